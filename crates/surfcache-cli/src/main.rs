@@ -1,1 +1,63 @@
-fn main() {}
+//! `surfcache`: the command-line front of the surface cache.
+//!
+//! Each subcommand lives in a module of its own; this file only parses the
+//! command line and maps errors to exit codes (1 for a failed job, 2 for a bad
+//! command line, 0 and silence for a closed pipe).
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+mod replay;
+mod synth;
+
+/// The KAGE surface cache: replay traces, render maps, inspect, benchmark.
+#[derive(Parser, Debug)]
+#[command(name = "surfcache", version, about, propagate_version = true)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Replay a request trace through a cache and report hits, misses and waste.
+    Replay(replay::Args),
+    /// Write a synthetic fly-through trace.
+    Synth(synth::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => {
+            let _ = e.print();
+            return match e.kind() {
+                clap::error::ErrorKind::DisplayHelp | clap::error::ErrorKind::DisplayVersion => {
+                    ExitCode::SUCCESS
+                }
+                _ => ExitCode::from(2),
+            };
+        }
+    };
+    let result = match cli.command {
+        Command::Replay(args) => replay::run(args),
+        Command::Synth(args) => synth::run(args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::FAILURE
+        }
+    }
+}
+
+/// A reader that closed our stdout early (`surfcache … | head`) is not an error.
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
