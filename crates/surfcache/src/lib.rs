@@ -1,1 +1,108 @@
-//! placeholder
+//! # surfcache — the KAGE surface cache
+//!
+//! A software renderer that lights its textures with illumination maps
+//! blends every texel of a lit surface once and keeps the result in a
+//! *surface cache*, so that later frames texture straight from it. This crate
+//! is that cache as Paul Nettle described it for Terminal Reality's KAGE
+//! engine (1997), grown into a library:
+//!
+//! - surfaces of **any size** up to 256×256 (no power-of-two rounding), so
+//!   only the texels a polygon covers at its mip level are cached;
+//! - **pages** 256 texels wide and of varied heights, surfaces side by side
+//!   in a page, so that every surface is addressed with one fixed stride;
+//! - **height classes** in steps of 8, their page counts laid out along a
+//!   perspective curve ([`Layout`]);
+//! - **hash lookup**, **LRU by access count**, **best-fit insertion** that
+//!   reuses a gap or evicts the oldest contiguous run of surfaces;
+//! - **frame pinning**: nothing used in the current frame is evicted;
+//! - the article's **waste** measure, kept incrementally ([`Stats`]);
+//! - a **rectangles-only** [`Atlas`] with the same placement and eviction
+//!   for GPU atlases.
+//!
+//! ## A page
+//!
+//! ```text
+//!  x = 0                                                       x = 255
+//!  ┌──────────┬─────┬──────────┬───────────────────┬────────┬──────┐
+//!  │ surface  │ srf │   gap    │      surface      │  srf   │ gap  │ page of
+//!  │  (16 h)  ├─────┘  free    │       (16 h)      ├────────┘ free │ height 16
+//!  │          │ waste          │                   │  waste        │
+//!  └──────────┴────────────────┴───────────────────┴───────────────┘
+//! ```
+//!
+//! A surface of `w × h` goes to the pages of the smallest height class `H ≥ h`
+//! and wastes `(H − h) · w` texels above it; gaps between surfaces are free,
+//! not waste. The algorithm and its costs are in the documentation of the
+//! placement engine (`packer.rs`); in short, a hit is a hash lookup plus
+//! O(1) list updates, and a miss costs O(surfaces of a few pages), flat in
+//! the size of the cache.
+//!
+//! ## A renderer's use
+//!
+//! ```
+//! use surfcache::{CacheConfig, SurfaceCache};
+//!
+//! // 2 MiB of 16-bit texels in pages 256 wide.
+//! let mut cache: SurfaceCache<(u32, u8)> = SurfaceCache::new(CacheConfig::default()).unwrap();
+//!
+//! cache.begin_frame();
+//! let key = (42, 1); // polygon 42 at mip level 1
+//! let (surface, hit) = cache
+//!     .get_or_insert_with(key, 40, 24, |slot| {
+//!         // Blend texture × light into the slot, row by row.
+//!         for v in 0..slot.placement.height {
+//!             slot.row_mut(v).fill(0x7bef);
+//!         }
+//!     })
+//!     .unwrap();
+//! assert!(!hit);
+//! // The rasterizer reads texel (u, v) at texels[v * stride + u].
+//! assert_eq!(surface.texels[3 * surface.stride + 5], 0x7bef);
+//! assert_eq!(surface.stride, 256);
+//!
+//! // Next frame: a hit, no blending.
+//! cache.begin_frame();
+//! assert!(cache.get(&key).is_some());
+//! assert_eq!(cache.stats().hits, 1);
+//! ```
+//!
+//! ## Filling a frame's misses in parallel
+//!
+//! [`SurfaceCache::place`] places without writing; [`SurfaceCache::pages_mut`]
+//! then hands out every page's rows as disjoint `&mut` slices, so the
+//! surfaces of different pages can be blended on different threads with no
+//! `unsafe` in the caller.
+//!
+//! ## Rectangles only
+//!
+//! See [`Atlas`]: the same placement and eviction, returning rectangles and
+//! the keys evicted.
+//!
+//! ## Limits
+//!
+//! - A surface larger than `max_width × max_height` is refused
+//!   ([`InsertError::TooLarge`]): split polygons first.
+//! - When every surface that could make room is pinned by the current frame,
+//!   insertion fails with [`InsertError::NoRoom`] (a *reject*); the caller
+//!   falls back (a coarser mip, texturing without the cache).
+//! - The eviction search is bounded ([`CacheConfig::search_depth`]): it finds
+//!   the best run among the pages of the least recently used surfaces, which
+//!   is the exact best fit for the [`Policy::Newest`] policy in all but rare
+//!   cases, at a cost that does not grow with the cache.
+#![forbid(unsafe_code)]
+
+mod atlas;
+mod cache;
+mod config;
+mod error;
+mod layout;
+mod packer;
+mod stats;
+
+pub use atlas::{Allocation, Atlas};
+pub use cache::{PageMut, Surface, SurfaceCache, SurfaceMut};
+pub use config::{CacheConfig, ConfigError, GapChoice, Layout, Policy};
+pub use error::InsertError;
+pub use layout::{PagePlan, class_heights, plan_pages};
+pub use packer::{EntryView, PageView, Placement};
+pub use stats::{ClassStats, Stats};

@@ -1,0 +1,128 @@
+//! Rectangles only: the cache's placement and eviction for GPU atlases.
+
+use std::hash::Hash;
+
+use crate::config::{CacheConfig, ConfigError};
+use crate::error::InsertError;
+use crate::packer::{Packer, PageView, Placement};
+use crate::stats::{ClassStats, Stats};
+
+/// The same placement, eviction and pinning as
+/// [`SurfaceCache`](crate::SurfaceCache), with no texels: a key goes in, a
+/// rectangle comes out, and the caller is told which keys were evicted so it
+/// can forget them. For glyph, light-map, decal or thumbnail atlases on a GPU.
+///
+/// The atlas is `page_width` texels wide and as many rows tall as the budget
+/// gives at `texel_bytes` bytes per texel; a placement's rectangle in it is
+/// `(x, y, width, height)`.
+///
+/// ```
+/// use surfcache::{Atlas, CacheConfig};
+///
+/// let mut atlas = Atlas::new(CacheConfig::with_budget(1 << 20), 4).unwrap();
+/// atlas.begin_frame();
+/// let glyph = atlas.insert('a', 12, 17).unwrap();
+/// assert!(glyph.evicted.is_empty());
+/// let rect = glyph.placement;
+/// assert_eq!((rect.width, rect.height), (12, 17));
+/// // Upload the glyph's pixels at (rect.x, rect.y) ...
+/// assert_eq!(atlas.get(&'a'), Some(rect));
+/// ```
+pub struct Atlas<K> {
+    packer: Packer<K>,
+}
+
+/// The result of [`Atlas::insert`].
+#[derive(Debug)]
+pub struct Allocation<'a, K> {
+    /// Where the new rectangle is.
+    pub placement: Placement,
+    /// Keys thrown out to make room: their rectangles are no longer valid.
+    pub evicted: &'a [K],
+}
+
+impl<K: Hash + Eq + Clone> Atlas<K> {
+    /// An atlas shaped by `config`, whose budget is counted in texels of
+    /// `texel_bytes` bytes (4 for RGBA8, 1 for an alpha-only glyph atlas).
+    pub fn new(config: CacheConfig, texel_bytes: usize) -> Result<Self, ConfigError> {
+        Ok(Atlas {
+            packer: Packer::new(&config, texel_bytes)?,
+        })
+    }
+
+    /// Width of the atlas in texels.
+    pub fn width(&self) -> u16 {
+        self.packer.page_width()
+    }
+
+    /// Height of the atlas in texels (rows used by pages).
+    pub fn height(&self) -> u32 {
+        self.packer.rows()
+    }
+
+    /// Starts a frame: rectangles used from now on are pinned until the next
+    /// call.
+    pub fn begin_frame(&mut self) {
+        self.packer.begin_frame();
+    }
+
+    /// Where `key` is, marking it used.
+    pub fn get(&mut self, key: &K) -> Option<Placement> {
+        let slot = self.packer.get(key)?;
+        Some(self.packer.placement_of(slot))
+    }
+
+    /// Where `key` is, without marking it used.
+    pub fn peek(&self, key: &K) -> Option<Placement> {
+        self.packer.peek(key)
+    }
+
+    /// Places a rectangle for `key` (replacing one of the same key).
+    pub fn insert(&mut self, key: K, width: u16, height: u16) -> Result<Allocation<'_, K>, InsertError> {
+        let slot = self.packer.insert(key, width, height)?;
+        Ok(Allocation {
+            placement: self.packer.placement_of(slot),
+            evicted: self.packer.last_evicted(),
+        })
+    }
+
+    /// Removes `key`; returns whether it was there.
+    pub fn remove(&mut self, key: &K) -> bool {
+        self.packer.remove(key)
+    }
+
+    /// Removes every rectangle (counters are kept).
+    pub fn clear(&mut self) {
+        self.packer.clear();
+    }
+
+    /// Number of rectangles held.
+    pub fn len(&self) -> usize {
+        self.packer.len()
+    }
+
+    /// Whether no rectangle is held.
+    pub fn is_empty(&self) -> bool {
+        self.packer.len() == 0
+    }
+
+    /// Counters and occupancy.
+    pub fn stats(&self) -> Stats {
+        self.packer.stats()
+    }
+
+    /// Statistics per height class, small to large.
+    pub fn class_stats(&self) -> impl ExactSizeIterator<Item = ClassStats> + '_ {
+        self.packer.class_stats()
+    }
+
+    /// Every page, top to bottom.
+    pub fn pages(&self) -> impl ExactSizeIterator<Item = PageView<'_, K>> + '_ {
+        self.packer.pages()
+    }
+
+    /// Recounts everything and compares it with the indexes and statistics.
+    pub fn check_invariants(&self) -> Result<(), String> {
+        self.packer.check_invariants()
+    }
+}

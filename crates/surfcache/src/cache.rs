@@ -1,0 +1,317 @@
+//! The surface cache with its pixel arena.
+
+use std::hash::Hash;
+
+use crate::config::{CacheConfig, ConfigError};
+use crate::error::InsertError;
+use crate::packer::{Packer, PageView, Placement};
+use crate::stats::{ClassStats, Stats};
+
+/// A cache of lit surfaces in one arena of `T` texels, `page_width` wide.
+///
+/// Texel `(u, v)` of a surface placed at `(x, y)` is
+/// `arena[(y + v) * stride + x + u]` with `stride == page_width`.
+/// See the [crate documentation](crate) for the algorithm and an example.
+pub struct SurfaceCache<K, T = u16> {
+    packer: Packer<K>,
+    arena: Vec<T>,
+    config: CacheConfig,
+}
+
+/// A cached surface, read-only.
+#[derive(Debug)]
+pub struct Surface<'a, T> {
+    /// Where it is.
+    pub placement: Placement,
+    /// Distance in texels between vertically neighbouring texels.
+    pub stride: usize,
+    /// The texels from `(0, 0)` of the surface to `(width − 1, height − 1)`:
+    /// texel `(u, v)` is `texels[v * stride + u]`.
+    pub texels: &'a [T],
+}
+
+/// A surface just placed (or looked up for writing), its texels writable.
+#[derive(Debug)]
+pub struct SurfaceMut<'a, T> {
+    /// Where it is.
+    pub placement: Placement,
+    /// Distance in texels between vertically neighbouring texels.
+    pub stride: usize,
+    /// Texel `(u, v)` is `texels[v * stride + u]`.
+    pub texels: &'a mut [T],
+}
+
+/// The texels of one page, writable: what [`SurfaceCache::pages_mut`] hands
+/// out so that the surfaces of different pages can be filled concurrently.
+#[derive(Debug)]
+pub struct PageMut<'a, T> {
+    /// Index of the page.
+    pub index: u32,
+    /// First arena row of the page.
+    pub y: u32,
+    /// Rows in the page.
+    pub height: u16,
+    /// The page's rows, `stride` texels each.
+    pub texels: &'a mut [T],
+    /// Width of a row.
+    pub stride: usize,
+}
+
+impl<'a, T> PageMut<'a, T> {
+    /// The texels of a surface placed in this page, writable.
+    ///
+    /// # Panics
+    /// If `placement` is not in this page.
+    pub fn surface(&mut self, placement: &Placement) -> SurfaceMut<'_, T> {
+        assert_eq!(placement.page, self.index, "the surface is in another page");
+        let start = usize::from(placement.x);
+        let len = span(placement, self.stride);
+        SurfaceMut {
+            placement: *placement,
+            stride: self.stride,
+            texels: &mut self.texels[start..start + len],
+        }
+    }
+}
+
+impl<T> Surface<'_, T> {
+    /// Texel `(u, v)`.
+    pub fn texel(&self, u: u16, v: u16) -> &T {
+        debug_assert!(u < self.placement.width && v < self.placement.height);
+        &self.texels[usize::from(v) * self.stride + usize::from(u)]
+    }
+
+    /// Row `v`, `width` texels.
+    pub fn row(&self, v: u16) -> &[T] {
+        let start = usize::from(v) * self.stride;
+        &self.texels[start..start + usize::from(self.placement.width)]
+    }
+}
+
+impl<T: Copy> SurfaceMut<'_, T> {
+    /// Row `v`, `width` texels, writable.
+    pub fn row_mut(&mut self, v: u16) -> &mut [T] {
+        let start = usize::from(v) * self.stride;
+        &mut self.texels[start..start + usize::from(self.placement.width)]
+    }
+
+    /// Sets every texel of the surface to `value`.
+    pub fn fill(&mut self, value: T) {
+        for v in 0..self.placement.height {
+            self.row_mut(v).fill(value);
+        }
+    }
+}
+
+/// Texels from a surface's first to its last, with the stride.
+fn span(p: &Placement, stride: usize) -> usize {
+    (usize::from(p.height) - 1) * stride + usize::from(p.width)
+}
+
+fn start(p: &Placement, stride: usize) -> usize {
+    p.y as usize * stride + usize::from(p.x)
+}
+
+impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
+    /// A cache shaped by `config`; the arena of `budget_bytes / size_of::<T>()`
+    /// texels (rounded down to whole page rows) is allocated here.
+    pub fn new(config: CacheConfig) -> Result<Self, ConfigError> {
+        let packer = Packer::new(&config, size_of::<T>())?;
+        let arena = vec![T::default(); packer.rows() as usize * usize::from(packer.page_width())];
+        Ok(SurfaceCache {
+            packer,
+            arena,
+            config,
+        })
+    }
+
+    /// The configuration it was built with.
+    pub fn config(&self) -> &CacheConfig {
+        &self.config
+    }
+
+    /// Texels between vertically neighbouring texels (the page width).
+    pub fn stride(&self) -> usize {
+        usize::from(self.packer.page_width())
+    }
+
+    /// The whole arena, `stride` texels per row.
+    pub fn arena(&self) -> &[T] {
+        &self.arena
+    }
+
+    /// Starts a frame: surfaces used from now on are pinned (never evicted)
+    /// until the next call, since the rasterizer still reads them.
+    pub fn begin_frame(&mut self) {
+        self.packer.begin_frame();
+    }
+
+    /// Frames begun so far.
+    pub fn frame(&self) -> u64 {
+        self.packer.frame()
+    }
+
+    /// The cache's access count: bumped on every hit and every insertion.
+    pub fn access_count(&self) -> u64 {
+        self.packer.access_count()
+    }
+
+    /// Looks up `key` and stamps it as used (a hit).
+    pub fn get(&mut self, key: &K) -> Option<Surface<'_, T>> {
+        let slot = self.packer.get(key)?;
+        Some(self.view(self.packer.placement_of(slot)))
+    }
+
+    /// Looks up `key` without stamping it or counting a hit.
+    pub fn peek(&self, key: &K) -> Option<Surface<'_, T>> {
+        self.packer.peek(key).map(|p| self.view(p))
+    }
+
+    /// Whether `key` is cached (no stamp).
+    pub fn contains(&self, key: &K) -> bool {
+        self.packer.contains(key)
+    }
+
+    /// The texels of a cached surface, writable, without stamping it.
+    pub fn peek_mut(&mut self, key: &K) -> Option<SurfaceMut<'_, T>> {
+        let p = self.packer.peek(key)?;
+        Some(self.view_mut(p))
+    }
+
+    /// Places a surface of `width × height` for `key` (replacing one of the
+    /// same key), evicting the best-fit run if there is no gap, and returns
+    /// its texels to fill. The texels hold whatever was there before. The
+    /// evicted keys are in [`SurfaceCache::last_evicted`].
+    pub fn insert(
+        &mut self,
+        key: K,
+        width: u16,
+        height: u16,
+    ) -> Result<SurfaceMut<'_, T>, InsertError> {
+        let p = self.place(key, width, height)?;
+        Ok(self.view_mut(p))
+    }
+
+    /// Like [`SurfaceCache::insert`] but returns only where the surface went,
+    /// so that a frame's misses can all be placed first and then filled
+    /// together through [`SurfaceCache::pages_mut`].
+    pub fn place(&mut self, key: K, width: u16, height: u16) -> Result<Placement, InsertError> {
+        let slot = self.packer.insert(key, width, height)?;
+        Ok(self.packer.placement_of(slot))
+    }
+
+    /// A hit, or on a miss a placement filled by `fill`. Returns the surface
+    /// and whether it was a hit. `width` and `height` are used only on a
+    /// miss: the key must name everything that decides the texels.
+    pub fn get_or_insert_with(
+        &mut self,
+        key: K,
+        width: u16,
+        height: u16,
+        fill: impl FnOnce(&mut SurfaceMut<'_, T>),
+    ) -> Result<(Surface<'_, T>, bool), InsertError> {
+        if let Some(slot) = self.packer.get(&key) {
+            let p = self.packer.placement_of(slot);
+            return Ok((self.view(p), true));
+        }
+        let p = self.place(key, width, height)?;
+        fill(&mut self.view_mut(p));
+        Ok((self.view(p), false))
+    }
+
+    /// Keys evicted by the last insertion.
+    pub fn last_evicted(&self) -> &[K] {
+        self.packer.last_evicted()
+    }
+
+    /// Every page's texels, writable and disjoint, top to bottom: fill the
+    /// surfaces of different pages in parallel with no `unsafe`.
+    pub fn pages_mut(&mut self) -> Vec<PageMut<'_, T>> {
+        let stride = self.stride();
+        let heights: Vec<(u32, u32, u16)> = self
+            .packer
+            .pages()
+            .map(|p| (p.index(), p.y(), p.height()))
+            .collect();
+        let mut rest: &mut [T] = &mut self.arena;
+        let mut out = Vec::with_capacity(heights.len());
+        for (index, y, height) in heights {
+            let (block, tail) = rest.split_at_mut(usize::from(height) * stride);
+            rest = tail;
+            out.push(PageMut {
+                index,
+                y,
+                height,
+                texels: block,
+                stride,
+            });
+        }
+        out
+    }
+
+    /// Removes `key`; returns whether it was there.
+    pub fn remove(&mut self, key: &K) -> bool {
+        self.packer.remove(key)
+    }
+
+    /// Removes every surface (counters are kept).
+    pub fn clear(&mut self) {
+        self.packer.clear();
+    }
+
+    /// Sets hits, misses, rejects, evictions and texels built back to zero.
+    pub fn reset_counters(&mut self) {
+        self.packer.reset_counters();
+    }
+
+    /// Number of surfaces cached.
+    pub fn len(&self) -> usize {
+        self.packer.len()
+    }
+
+    /// Whether the cache holds no surface.
+    pub fn is_empty(&self) -> bool {
+        self.packer.len() == 0
+    }
+
+    /// Counters and occupancy, in O(height classes).
+    pub fn stats(&self) -> Stats {
+        self.packer.stats()
+    }
+
+    /// Statistics per height class, small to large.
+    pub fn class_stats(&self) -> impl ExactSizeIterator<Item = ClassStats> + '_ {
+        self.packer.class_stats()
+    }
+
+    /// Every page, top to bottom, with its surfaces: for debuggers and tests.
+    pub fn pages(&self) -> impl ExactSizeIterator<Item = PageView<'_, K>> + '_ {
+        self.packer.pages()
+    }
+
+    /// Recounts everything and compares it with the indexes, lists and
+    /// statistics; `Err` names the first disagreement. O(surfaces + pages).
+    pub fn check_invariants(&self) -> Result<(), String> {
+        self.packer.check_invariants()
+    }
+
+    fn view(&self, p: Placement) -> Surface<'_, T> {
+        let stride = self.stride();
+        let s = start(&p, stride);
+        Surface {
+            placement: p,
+            stride,
+            texels: &self.arena[s..s + span(&p, stride)],
+        }
+    }
+
+    fn view_mut(&mut self, p: Placement) -> SurfaceMut<'_, T> {
+        let stride = self.stride();
+        let s = start(&p, stride);
+        SurfaceMut {
+            placement: p,
+            stride,
+            texels: &mut self.arena[s..s + span(&p, stride)],
+        }
+    }
+}

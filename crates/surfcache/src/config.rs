@@ -1,0 +1,309 @@
+//! How a cache is shaped: page width, largest surface, byte budget, height
+//! step, layout and the eviction policies. A [`CacheConfig`] is plain data;
+//! [`CacheConfig::validate`] (called by every constructor) checks it once and
+//! turns it into the page plan the cache is built from.
+
+use std::fmt;
+
+use crate::layout::{PagePlan, plan_pages};
+
+/// The shape of a cache: everything that is fixed when it is built.
+///
+/// ```
+/// use surfcache::{CacheConfig, Layout};
+/// let config = CacheConfig {
+///     budget_bytes: 8 << 20,
+///     layout: Layout::Uniform,
+///     ..CacheConfig::default()
+/// };
+/// assert_eq!(config.page_width, 256);
+/// ```
+#[derive(Clone, Debug, PartialEq)]
+pub struct CacheConfig {
+    /// Width of every page in texels, and so the stride of the arena.
+    /// A power of two in 1..=32768. Default value: 256.
+    pub page_width: u16,
+    /// Widest surface accepted, 1..=`page_width`. Default value: 256.
+    pub max_width: u16,
+    /// Tallest surface accepted, 1..=32768. Default value: 256.
+    pub max_height: u16,
+    /// Size of the arena in bytes; the number of texels is this divided by
+    /// the texel size (2 bytes for the default `u16` texels and for
+    /// [`Atlas`](crate::Atlas)). Default value: 2 MiB.
+    pub budget_bytes: usize,
+    /// Difference in height between neighbouring height classes of the
+    /// built-in layouts: classes are `step, 2·step, …` up to `max_height`.
+    /// Default value: 8 (the article's figure).
+    pub height_step: u16,
+    /// How many pages of each height class the budget is split into.
+    /// Default value: [`Layout::default`].
+    pub layout: Layout,
+    /// What "the oldest combined MRU" of a run of surfaces means.
+    /// Default value: [`Policy::default`].
+    pub policy: Policy,
+    /// Which gap a new surface goes into when several are wide enough.
+    /// Default value: [`GapChoice::default`].
+    pub gap_choice: GapChoice,
+    /// How many of a class's least recently used surfaces the eviction search
+    /// starts from (their pages are the candidates, with the page touched
+    /// least recently). `None` searches every page of the class: exact, and
+    /// the reference the bounded search is tested against, but its cost grows
+    /// with the cache. Default value: `Some(8)`.
+    pub search_depth: Option<usize>,
+}
+
+impl Default for CacheConfig {
+    fn default() -> Self {
+        CacheConfig {
+            page_width: 256,
+            max_width: 256,
+            max_height: 256,
+            budget_bytes: 2 << 20,
+            height_step: 8,
+            layout: Layout::default(),
+            policy: Policy::default(),
+            gap_choice: GapChoice::default(),
+            search_depth: Some(8),
+        }
+    }
+}
+
+/// How the budget is divided into pages of each height class.
+///
+/// See [`plan_pages`] for the exact rule.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Layout {
+    /// The article's "curve similar to the perspective curve": the number of
+    /// pages of height `h` is proportional to `h^-exponent`, so there are few
+    /// full-height pages and many small ones. With `exponent = 1` every class
+    /// gets the same number of rows; larger exponents favour small pages.
+    Perspective {
+        /// The power of the curve, finite and in `0.0..=4.0`.
+        exponent: f32,
+    },
+    /// The same number of pages in every height class.
+    Uniform,
+    /// Exactly these pages: `(height, count)` pairs, heights in
+    /// 1..=`max_height`, each height once. The classes are the listed heights;
+    /// rows the list does not use stay unused.
+    Explicit(Vec<(u16, u32)>),
+}
+
+impl Layout {
+    /// The default perspective exponent, chosen by measurement on the
+    /// synthetic and real fly-throughs (see `BENCHMARKS.md`).
+    pub const DEFAULT_EXPONENT: f32 = 1.0;
+}
+
+impl Default for Layout {
+    fn default() -> Self {
+        Layout::Perspective {
+            exponent: Self::DEFAULT_EXPONENT,
+        }
+    }
+}
+
+impl fmt::Display for Layout {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Layout::Perspective { exponent } => write!(f, "perspective:{exponent}"),
+            Layout::Uniform => f.write_str("uniform"),
+            Layout::Explicit(list) => {
+                f.write_str("explicit:")?;
+                for (i, (h, n)) in list.iter().enumerate() {
+                    if i > 0 {
+                        f.write_str(",")?;
+                    }
+                    write!(f, "{h}x{n}")?;
+                }
+                Ok(())
+            }
+        }
+    }
+}
+
+/// What "the oldest combined MRU" of a run of neighbouring surfaces means when
+/// the cache must evict to make room.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Policy {
+    /// A run is as young as its most recently used member: the run whose
+    /// newest member is oldest is evicted. Evicting it throws out nothing
+    /// newer than necessary. The default: fewer misses on the synthetic and
+    /// real traces (see `BENCHMARKS.md`).
+    #[default]
+    Newest,
+    /// A run's age is the sum of its members' ages (access count minus MRU),
+    /// compared among the shortest runs that are wide enough; the run with
+    /// the largest sum is evicted.
+    SumOfAges,
+    /// A run's age is the mean age of its texels (each member's age weighted
+    /// by its area); the oldest is evicted.
+    AreaWeighted,
+}
+
+impl fmt::Display for Policy {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Policy::Newest => "newest",
+            Policy::SumOfAges => "sum-of-ages",
+            Policy::AreaWeighted => "area-weighted",
+        })
+    }
+}
+
+/// Which gap takes a new surface when more than one is wide enough.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum GapChoice {
+    /// The narrowest gap that is wide enough, in the page whose widest gap is
+    /// narrowest: keeps wide gaps for wide surfaces. The default (see
+    /// `BENCHMARKS.md` for the measurement).
+    #[default]
+    Smallest,
+    /// The leftmost wide-enough gap of the first page (in page order) that
+    /// has one.
+    First,
+}
+
+impl fmt::Display for GapChoice {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            GapChoice::Smallest => "smallest",
+            GapChoice::First => "first",
+        })
+    }
+}
+
+/// Why a [`CacheConfig`] cannot be built.
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// `budget_bytes` is zero.
+    ZeroBudget,
+    /// `page_width` is zero, not a power of two, or above 32768.
+    PageWidth(u16),
+    /// `max_width` is zero or wider than a page.
+    MaxWidth {
+        /// The configured largest width.
+        max_width: u16,
+        /// The page width.
+        page_width: u16,
+    },
+    /// `max_height` is zero or above 32768.
+    MaxHeight(u16),
+    /// `height_step` is zero or above `max_height`.
+    HeightStep {
+        /// The configured step.
+        step: u16,
+        /// The configured largest height.
+        max_height: u16,
+    },
+    /// The perspective exponent is not finite or outside `0.0..=4.0`.
+    Exponent(f32),
+    /// An explicit layout is empty, repeats a height, or names a height
+    /// outside 1..=`max_height` or a count of zero.
+    ExplicitLayout(String),
+    /// The budget cannot hold the layout: one page of the tallest class, or an
+    /// explicit list of pages.
+    BudgetTooSmall {
+        /// Rows of `page_width` texels the layout needs at least.
+        needed_rows: u64,
+        /// Rows the budget gives.
+        budget_rows: u64,
+    },
+    /// The budget gives more rows than a 32-bit row index can address.
+    BudgetTooLarge {
+        /// Rows the budget gives.
+        budget_rows: u64,
+    },
+}
+
+impl fmt::Display for ConfigError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ConfigError::ZeroBudget => f.write_str("the cache budget is zero bytes"),
+            ConfigError::PageWidth(w) => write!(
+                f,
+                "page width {w} is not a power of two between 1 and 32768"
+            ),
+            ConfigError::MaxWidth {
+                max_width,
+                page_width,
+            } => write!(
+                f,
+                "largest surface width {max_width} must be between 1 and the page width {page_width}"
+            ),
+            ConfigError::MaxHeight(h) => {
+                write!(f, "largest surface height {h} must be between 1 and 32768")
+            }
+            ConfigError::HeightStep { step, max_height } => write!(
+                f,
+                "height step {step} must be between 1 and the largest surface height {max_height}"
+            ),
+            ConfigError::Exponent(e) => write!(
+                f,
+                "perspective exponent {e} must be a finite number between 0 and 4"
+            ),
+            ConfigError::ExplicitLayout(why) => write!(f, "explicit layout: {why}"),
+            ConfigError::BudgetTooSmall {
+                needed_rows,
+                budget_rows,
+            } => write!(
+                f,
+                "the budget gives {budget_rows} page rows but the layout needs at least {needed_rows}"
+            ),
+            ConfigError::BudgetTooLarge { budget_rows } => write!(
+                f,
+                "the budget gives {budget_rows} page rows, more than a 32-bit row index addresses"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for ConfigError {}
+
+impl CacheConfig {
+    /// A default configuration with the given budget in bytes.
+    pub fn with_budget(budget_bytes: usize) -> Self {
+        CacheConfig {
+            budget_bytes,
+            ..CacheConfig::default()
+        }
+    }
+
+    /// Checks every field and plans the pages for texels of `texel_bytes`
+    /// bytes each.
+    pub fn validate(&self, texel_bytes: usize) -> Result<PagePlan, ConfigError> {
+        if self.budget_bytes == 0 {
+            return Err(ConfigError::ZeroBudget);
+        }
+        if self.page_width == 0 || !self.page_width.is_power_of_two() || self.page_width > 32768 {
+            return Err(ConfigError::PageWidth(self.page_width));
+        }
+        if self.max_width == 0 || self.max_width > self.page_width {
+            return Err(ConfigError::MaxWidth {
+                max_width: self.max_width,
+                page_width: self.page_width,
+            });
+        }
+        if self.max_height == 0 || self.max_height > 32768 {
+            return Err(ConfigError::MaxHeight(self.max_height));
+        }
+        if self.height_step == 0 || self.height_step > self.max_height {
+            return Err(ConfigError::HeightStep {
+                step: self.height_step,
+                max_height: self.max_height,
+            });
+        }
+        if let Layout::Perspective { exponent } = self.layout
+            && !(exponent.is_finite() && (0.0..=4.0).contains(&exponent))
+        {
+            return Err(ConfigError::Exponent(exponent));
+        }
+        let texels = (self.budget_bytes / texel_bytes.max(1)) as u64;
+        let budget_rows = texels / u64::from(self.page_width);
+        if budget_rows > u64::from(u32::MAX) {
+            return Err(ConfigError::BudgetTooLarge { budget_rows });
+        }
+        plan_pages(self, budget_rows as u32)
+    }
+}

@@ -1,0 +1,1130 @@
+//! The placement engine shared by [`SurfaceCache`](crate::SurfaceCache) and
+//! [`Atlas`](crate::Atlas): pages, height classes, gaps, the LRU order,
+//! eviction, lookup and statistics. It knows rectangles, never texels.
+//!
+//! # Data
+//!
+//! ```text
+//! page (height H, width W)      entries sorted by x, gaps implicit
+//! ┌──────┬────┬───────────┬──────────────┬─────┬───────┐
+//! │  A   │ B  │   gap     │      C       │  D  │  gap  │
+//! │      ├────┘ (free)    │              ├─────┘ (free)│
+//! │      │waste           │              │waste        │
+//! └──────┴────────────────┴──────────────┴─────────────┘
+//! ```
+//!
+//! - `slots`: one record per live surface (key, page, x, size, MRU stamp,
+//!   links of its class's LRU list), recycled through a free list.
+//! - `pages`: per page its entries `(x, width, slot)` sorted by `x`, its
+//!   widest gap, and links of its class's page list ordered by last touch.
+//! - per class: the LRU list of its surfaces (oldest first), pages bucketed
+//!   by widest gap with a bit set of non-empty buckets (smallest-gap search
+//!   in O(W/64)), a max-tree over its pages' widest gaps (first-gap search
+//!   in O(log pages)), and incrementally kept statistics.
+//! - `lookup`: key → slot.
+//!
+//! # Insertion
+//!
+//! For a surface of `w × h`: the potential pages are those of the smallest
+//! class at least `h` tall. A gap of width `≥ w` is used first. Otherwise
+//! the eviction search looks at candidate pages — the pages of the class's
+//! `search_depth` least recently used surfaces, and the page touched least
+//! recently — and in each slides a window over the entries: every shortest
+//! run of neighbouring surfaces (with the gaps between and beside them) at
+//! least `w` wide, containing no surface used this frame, is scored by the
+//! [`Policy`]; the best run is evicted and the new surface takes its left
+//! end. If the class has neither a gap nor a run, the next taller classes
+//! are tried in order, then [`InsertError::NoRoom`] is returned.
+//!
+//! Costs: a hit is a hash lookup and O(1) list relinking. A miss is
+//! O(entries of one page) for a gap, O(`search_depth` × entries per page)
+//! for an eviction; neither grows with the number of pages or surfaces.
+
+use std::hash::Hash;
+
+use rustc_hash::FxHashMap;
+
+use crate::config::{CacheConfig, ConfigError, GapChoice, Policy};
+use crate::error::InsertError;
+use crate::layout::PagePlan;
+use crate::stats::{ClassStats, Stats};
+
+const NONE: u32 = u32::MAX;
+
+/// Where a surface sits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Placement {
+    /// Index of its page.
+    pub page: u32,
+    /// Left column inside the page (and the arena).
+    pub x: u16,
+    /// First arena row of its page (the surface's top row).
+    pub y: u32,
+    /// Width in texels.
+    pub width: u16,
+    /// Height in texels.
+    pub height: u16,
+}
+
+struct Slot<K> {
+    key: K,
+    page: u32,
+    x: u16,
+    width: u16,
+    height: u16,
+    mru: u64,
+    prev: u32,
+    next: u32,
+}
+
+#[derive(Clone, Copy, Debug)]
+struct Entry {
+    x: u16,
+    width: u16,
+    slot: u32,
+}
+
+impl Entry {
+    fn end(&self) -> u32 {
+        u32::from(self.x) + u32::from(self.width)
+    }
+}
+
+struct Page {
+    y: u32,
+    height: u16,
+    class: u16,
+    entries: Vec<Entry>,
+    max_gap: u16,
+    bucket_pos: u32,
+    touched: u64,
+    prev: u32,
+    next: u32,
+}
+
+#[derive(Clone, Copy)]
+struct List {
+    head: u32,
+    tail: u32,
+}
+
+impl List {
+    const EMPTY: List = List {
+        head: NONE,
+        tail: NONE,
+    };
+}
+
+struct Class {
+    height: u16,
+    first_page: u32,
+    page_count: u32,
+    lru: List,
+    page_lru: List,
+    buckets: Vec<Vec<u32>>,
+    bits: Vec<u64>,
+    tree: MaxTree,
+    stats: Stats,
+}
+
+/// A run chosen for eviction.
+#[derive(Clone, Copy, Debug)]
+struct Run {
+    page: u32,
+    first: usize,
+    last: usize,
+    x: u16,
+    span: u32,
+    cost: u128,
+}
+
+impl Run {
+    fn better_than(&self, other: &Run) -> bool {
+        (self.cost, self.span, self.last - self.first, self.page)
+            < (other.cost, other.span, other.last - other.first, other.page)
+    }
+}
+
+/// The placement engine. See the module documentation.
+pub(crate) struct Packer<K> {
+    width: u16,
+    max: (u16, u16),
+    policy: Policy,
+    gap_choice: GapChoice,
+    search_depth: Option<usize>,
+    slots: Vec<Option<Slot<K>>>,
+    free_slots: Vec<u32>,
+    pages: Vec<Page>,
+    classes: Vec<Class>,
+    /// Smallest class index whose height is at least `h`, for `h` in 0..=max height.
+    class_of_height: Vec<u16>,
+    lookup: FxHashMap<K, u32>,
+    access_count: u64,
+    frame_start: u64,
+    frame: u64,
+    rows: u32,
+    counters: Stats,
+    evicted: Vec<K>,
+    candidates: Vec<u32>,
+}
+
+impl<K: Hash + Eq + Clone> Packer<K> {
+    pub(crate) fn new(config: &CacheConfig, texel_bytes: usize) -> Result<Self, ConfigError> {
+        let plan = config.validate(texel_bytes)?;
+        Ok(Self::from_plan(config, &plan))
+    }
+
+    fn from_plan(config: &CacheConfig, plan: &PagePlan) -> Self {
+        let width = config.page_width;
+        let words = (usize::from(width) + 1).div_ceil(64);
+        let mut pages = Vec::new();
+        let mut classes = Vec::new();
+        let mut y = 0u32;
+        for (ci, &(height, count)) in plan.classes.iter().enumerate() {
+            let first_page = pages.len() as u32;
+            let mut class = Class {
+                height,
+                first_page,
+                page_count: count,
+                lru: List::EMPTY,
+                page_lru: List::EMPTY,
+                buckets: vec![Vec::new(); usize::from(width) + 1],
+                bits: vec![0; words],
+                tree: MaxTree::new(count as usize),
+                stats: Stats {
+                    pages: u64::from(count),
+                    cache_texels: u64::from(count) * u64::from(height) * u64::from(width),
+                    free_texels: u64::from(count) * u64::from(height) * u64::from(width),
+                    ..Stats::default()
+                },
+            };
+            for local in 0..count {
+                let index = first_page + local;
+                class.buckets[usize::from(width)].push(index);
+                class.tree.set(local as usize, width);
+                pages.push(Page {
+                    y,
+                    height,
+                    class: ci as u16,
+                    entries: Vec::new(),
+                    max_gap: width,
+                    bucket_pos: local,
+                    touched: 0,
+                    prev: NONE,
+                    next: NONE,
+                });
+                y += u32::from(height);
+            }
+            if count > 0 {
+                set_bit(&mut class.bits, usize::from(width));
+            }
+            classes.push(class);
+        }
+        let mut class_of_height = vec![u16::MAX; usize::from(config.max_height) + 1];
+        for (h, slot) in class_of_height.iter_mut().enumerate() {
+            if let Some(ci) = classes.iter().position(|c| usize::from(c.height) >= h) {
+                *slot = ci as u16;
+            }
+        }
+        let mut packer = Packer {
+            width,
+            max: (config.max_width, config.max_height),
+            policy: config.policy,
+            gap_choice: config.gap_choice,
+            search_depth: config.search_depth,
+            slots: Vec::new(),
+            free_slots: Vec::new(),
+            pages,
+            classes,
+            class_of_height,
+            lookup: FxHashMap::default(),
+            access_count: 0,
+            frame_start: 0,
+            frame: 0,
+            rows: y,
+            counters: Stats::default(),
+            evicted: Vec::new(),
+            candidates: Vec::new(),
+        };
+        for p in 0..packer.pages.len() as u32 {
+            packer.page_link_back(p);
+        }
+        packer
+    }
+
+    // ----- queries -------------------------------------------------------
+
+    pub(crate) fn page_width(&self) -> u16 {
+        self.width
+    }
+
+    pub(crate) fn rows(&self) -> u32 {
+        self.rows
+    }
+
+    pub(crate) fn access_count(&self) -> u64 {
+        self.access_count
+    }
+
+    pub(crate) fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.lookup.len()
+    }
+
+    pub(crate) fn contains(&self, key: &K) -> bool {
+        self.lookup.contains_key(key)
+    }
+
+    pub(crate) fn last_evicted(&self) -> &[K] {
+        &self.evicted
+    }
+
+    pub(crate) fn placement_of(&self, slot: u32) -> Placement {
+        let s = self.slot(slot);
+        Placement {
+            page: s.page,
+            x: s.x,
+            y: self.pages[s.page as usize].y,
+            width: s.width,
+            height: s.height,
+        }
+    }
+
+    /// Where `key` is, without stamping it.
+    pub(crate) fn peek(&self, key: &K) -> Option<Placement> {
+        self.lookup.get(key).map(|&s| self.placement_of(s))
+    }
+
+    pub(crate) fn stats(&self) -> Stats {
+        let mut total = self.counters;
+        for c in &self.classes {
+            let mut occupancy = c.stats;
+            occupancy.hits = 0;
+            occupancy.misses = 0;
+            occupancy.rejects = 0;
+            occupancy.evictions = 0;
+            occupancy.texels_built = 0;
+            total.add(&occupancy);
+        }
+        total
+    }
+
+    pub(crate) fn class_stats(&self) -> impl ExactSizeIterator<Item = ClassStats> + '_ {
+        self.classes.iter().map(|c| ClassStats {
+            height: c.height,
+            stats: c.stats,
+        })
+    }
+
+    pub(crate) fn pages(&self) -> impl ExactSizeIterator<Item = PageView<'_, K>> + '_ {
+        (0..self.pages.len()).map(move |i| PageView {
+            packer: self,
+            index: i as u32,
+        })
+    }
+
+    // ----- frames and access ----------------------------------------------
+
+    pub(crate) fn begin_frame(&mut self) {
+        self.frame_start = self.access_count;
+        self.frame += 1;
+    }
+
+    /// Looks `key` up and, if present, stamps it as just used.
+    pub(crate) fn get(&mut self, key: &K) -> Option<u32> {
+        let &slot = self.lookup.get(key)?;
+        self.access_count += 1;
+        let now = self.access_count;
+        let page = {
+            let s = self.slot_mut(slot);
+            s.mru = now;
+            s.page
+        };
+        let class = self.pages[page as usize].class;
+        self.lru_unlink(class, slot);
+        self.lru_push_back(class, slot);
+        self.touch_page(page, now);
+        self.counters.hits += 1;
+        self.classes[usize::from(class)].stats.hits += 1;
+        Some(slot)
+    }
+
+    pub(crate) fn remove(&mut self, key: &K) -> bool {
+        match self.lookup.get(key) {
+            Some(&slot) => {
+                self.remove_slot(slot);
+                self.after_mutation();
+                true
+            }
+            None => false,
+        }
+    }
+
+    pub(crate) fn clear(&mut self) {
+        let slots: Vec<u32> = self.lookup.values().copied().collect();
+        for slot in slots {
+            self.remove_slot(slot);
+        }
+        self.after_mutation();
+    }
+
+    pub(crate) fn reset_counters(&mut self) {
+        self.counters = Stats::default();
+        for c in &mut self.classes {
+            c.stats.hits = 0;
+            c.stats.misses = 0;
+            c.stats.rejects = 0;
+            c.stats.evictions = 0;
+            c.stats.texels_built = 0;
+        }
+    }
+
+    // ----- insertion ------------------------------------------------------
+
+    /// Places a surface of `width × height` under `key`, evicting if needed.
+    /// An existing surface of the same key is removed first. The keys thrown
+    /// out are in [`Packer::last_evicted`] until the next insertion.
+    pub(crate) fn insert(&mut self, key: K, width: u16, height: u16) -> Result<u32, InsertError> {
+        self.evicted.clear();
+        if width == 0 || height == 0 {
+            return Err(InsertError::ZeroSize { width, height });
+        }
+        if width > self.max.0 || height > self.max.1 {
+            return Err(InsertError::TooLarge {
+                width,
+                height,
+                max: self.max,
+            });
+        }
+        if let Some(&old) = self.lookup.get(&key) {
+            self.remove_slot(old);
+        }
+        let first_class = self.class_of_height[usize::from(height)];
+        if first_class == u16::MAX {
+            self.counters.rejects += 1;
+            return Err(InsertError::NoRoom);
+        }
+        for class in first_class..self.classes.len() as u16 {
+            if let Some((page, pos, x)) = self.find_gap(class, width) {
+                let slot = self.place(key, page, pos, x, width, height);
+                self.after_mutation();
+                return Ok(slot);
+            }
+            if let Some(run) = self.find_run(class, width) {
+                self.evict_run(&run);
+                let slot = self.place(key, run.page, run.first, run.x, width, height);
+                self.after_mutation();
+                return Ok(slot);
+            }
+        }
+        self.counters.rejects += 1;
+        self.classes[usize::from(first_class)].stats.rejects += 1;
+        Err(InsertError::NoRoom)
+    }
+
+    fn find_gap(&self, class: u16, width: u16) -> Option<(u32, usize, u16)> {
+        let c = &self.classes[usize::from(class)];
+        let page = match self.gap_choice {
+            GapChoice::Smallest => {
+                let bucket = lowest_bit_at_least(&c.bits, usize::from(width))?;
+                *c.buckets[bucket].last()?
+            }
+            GapChoice::First => c.first_page + c.tree.leftmost_at_least(width)? as u32,
+        };
+        let p = &self.pages[page as usize];
+        let mut best: Option<(usize, u16, u32)> = None;
+        for (pos, x, gap) in gaps(&p.entries, self.width) {
+            if gap < u32::from(width) {
+                continue;
+            }
+            match self.gap_choice {
+                GapChoice::First => return Some((page, pos, x)),
+                GapChoice::Smallest => {
+                    if best.is_none_or(|(_, _, g)| gap < g) {
+                        best = Some((pos, x, gap));
+                    }
+                }
+            }
+        }
+        best.map(|(pos, x, _)| (page, pos, x))
+    }
+
+    fn find_run(&mut self, class: u16, width: u16) -> Option<Run> {
+        let mut candidates = std::mem::take(&mut self.candidates);
+        candidates.clear();
+        let c = &self.classes[usize::from(class)];
+        match self.search_depth {
+            None => candidates.extend(c.first_page..c.first_page + c.page_count),
+            Some(depth) => {
+                let mut slot = c.lru.head;
+                let mut seen = 0;
+                while slot != NONE && seen < depth {
+                    let s = self.slot(slot);
+                    if s.mru > self.frame_start {
+                        break; // everything after this was used this frame
+                    }
+                    if !candidates.contains(&s.page) {
+                        candidates.push(s.page);
+                    }
+                    seen += 1;
+                    slot = s.next;
+                }
+                let oldest_page = c.page_lru.head;
+                if oldest_page != NONE && !candidates.contains(&oldest_page) {
+                    candidates.push(oldest_page);
+                }
+            }
+        }
+        let mut best: Option<Run> = None;
+        for &page in &candidates {
+            if let Some(run) = self.scan_page(page, width)
+                && best.is_none_or(|b| run.better_than(&b))
+            {
+                best = Some(run);
+            }
+        }
+        self.candidates = candidates;
+        best
+    }
+
+    /// The best run of `page` at least `width` wide, by the policy.
+    fn scan_page(&self, page: u32, width: u16) -> Option<Run> {
+        let entries = &self.pages[page as usize].entries;
+        let n = entries.len();
+        let w = u32::from(width);
+        let page_width = u32::from(self.width);
+        let pinned = |e: &Entry| self.slot(e.slot).mru > self.frame_start;
+        let left_of = |i: usize| if i == 0 { 0 } else { entries[i - 1].end() };
+        let right_of = |j: usize| {
+            if j + 1 < n {
+                u32::from(entries[j + 1].x)
+            } else {
+                page_width
+            }
+        };
+        let mut best: Option<Run> = None;
+        let mut i = 0;
+        let mut j = 0;
+        while i < n {
+            if pinned(&entries[i]) {
+                i += 1;
+                continue;
+            }
+            let left = left_of(i);
+            j = j.max(i);
+            while j < n && !pinned(&entries[j]) && right_of(j) - left < w {
+                j += 1;
+            }
+            if j == n {
+                break; // later starts only narrow the runs
+            }
+            if pinned(&entries[j]) {
+                i = j + 1; // no run starting before the pinned surface reaches far enough
+                continue;
+            }
+            let run = Run {
+                page,
+                first: i,
+                last: j,
+                x: left as u16,
+                span: right_of(j) - left,
+                cost: self.cost(&entries[i..=j]),
+            };
+            if best.is_none_or(|b| run.better_than(&b)) {
+                best = Some(run);
+            }
+            i += 1;
+        }
+        best
+    }
+
+    /// Lower is evicted first.
+    fn cost(&self, run: &[Entry]) -> u128 {
+        let now = u128::from(self.access_count);
+        match self.policy {
+            Policy::Newest => run
+                .iter()
+                .map(|e| u128::from(self.slot(e.slot).mru))
+                .max()
+                .unwrap_or(0),
+            Policy::SumOfAges => {
+                let sum: u128 = run
+                    .iter()
+                    .map(|e| now - u128::from(self.slot(e.slot).mru))
+                    .sum();
+                u128::MAX - sum
+            }
+            Policy::AreaWeighted => {
+                let (mut weighted, mut area) = (0u128, 0u128);
+                for e in run {
+                    let s = self.slot(e.slot);
+                    let a = u128::from(s.width) * u128::from(s.height);
+                    weighted += (now - u128::from(s.mru)) * a;
+                    area += a;
+                }
+                u128::MAX - weighted / area.max(1)
+            }
+        }
+    }
+
+    fn evict_run(&mut self, run: &Run) {
+        let slots: Vec<u32> = self.pages[run.page as usize].entries[run.first..=run.last]
+            .iter()
+            .map(|e| e.slot)
+            .collect();
+        for slot in slots {
+            let key = self.slot(slot).key.clone();
+            self.remove_slot(slot);
+            self.evicted.push(key);
+            self.counters.evictions += 1;
+            let class = self.pages[run.page as usize].class;
+            self.classes[usize::from(class)].stats.evictions += 1;
+        }
+    }
+
+    fn place(&mut self, key: K, page: u32, pos: usize, x: u16, width: u16, height: u16) -> u32 {
+        self.access_count += 1;
+        let now = self.access_count;
+        let slot = Slot {
+            key: key.clone(),
+            page,
+            x,
+            width,
+            height,
+            mru: now,
+            prev: NONE,
+            next: NONE,
+        };
+        let index = match self.free_slots.pop() {
+            Some(i) => {
+                self.slots[i as usize] = Some(slot);
+                i
+            }
+            None => {
+                self.slots.push(Some(slot));
+                (self.slots.len() - 1) as u32
+            }
+        };
+        self.lookup.insert(key, index);
+        let p = &mut self.pages[page as usize];
+        p.entries.insert(
+            pos,
+            Entry {
+                x,
+                width,
+                slot: index,
+            },
+        );
+        let class = p.class;
+        let page_height = p.height;
+        self.lru_push_back(class, index);
+        self.touch_page(page, now);
+        self.refresh_gap(page);
+        let area = u64::from(width) * u64::from(height);
+        self.counters.misses += 1;
+        self.counters.texels_built += area;
+        let st = &mut self.classes[usize::from(class)].stats;
+        st.misses += 1;
+        st.texels_built += area;
+        st.live_surfaces += 1;
+        st.used_texels += area;
+        st.waste_texels += u64::from(page_height - height) * u64::from(width);
+        st.free_texels -= u64::from(page_height) * u64::from(width);
+        index
+    }
+
+    fn remove_slot(&mut self, slot: u32) {
+        let s = self.slots[slot as usize]
+            .take()
+            .expect("slot indices in pages and lookup are live");
+        self.free_slots.push(slot);
+        self.lookup.remove(&s.key);
+        // The slot is gone from `slots`; unlink with its saved neighbours.
+        let page = s.page as usize;
+        let class = self.pages[page].class;
+        self.lru_unlink_links(class, s.prev, s.next);
+        let p = &mut self.pages[page];
+        let pos = p
+            .entries
+            .iter()
+            .position(|e| e.slot == slot)
+            .expect("a live slot has an entry in its page");
+        p.entries.remove(pos);
+        let page_height = p.height;
+        self.refresh_gap(s.page);
+        let st = &mut self.classes[usize::from(class)].stats;
+        st.live_surfaces -= 1;
+        st.used_texels -= u64::from(s.width) * u64::from(s.height);
+        st.waste_texels -= u64::from(page_height - s.height) * u64::from(s.width);
+        st.free_texels += u64::from(page_height) * u64::from(s.width);
+    }
+
+    // ----- gap index --------------------------------------------------------
+
+    fn refresh_gap(&mut self, page: u32) {
+        let p = &self.pages[page as usize];
+        let new = gaps(&p.entries, self.width)
+            .map(|(_, _, g)| g)
+            .max()
+            .unwrap_or(0) as u16;
+        let old = p.max_gap;
+        if new == old {
+            return;
+        }
+        let class = usize::from(p.class);
+        let c = &mut self.classes[class];
+        if old > 0 {
+            let pos = self.pages[page as usize].bucket_pos as usize;
+            let bucket = &mut c.buckets[usize::from(old)];
+            bucket.swap_remove(pos);
+            if let Some(&moved) = bucket.get(pos) {
+                self.pages[moved as usize].bucket_pos = pos as u32;
+            }
+            if bucket.is_empty() {
+                clear_bit(&mut c.bits, usize::from(old));
+            }
+        }
+        if new > 0 {
+            let bucket = &mut c.buckets[usize::from(new)];
+            self.pages[page as usize].bucket_pos = bucket.len() as u32;
+            bucket.push(page);
+            set_bit(&mut c.bits, usize::from(new));
+        }
+        c.tree.set((page - c.first_page) as usize, new);
+        self.pages[page as usize].max_gap = new;
+    }
+
+    // ----- lists ------------------------------------------------------------
+
+    fn slot(&self, slot: u32) -> &Slot<K> {
+        self.slots[slot as usize]
+            .as_ref()
+            .expect("slot indices in pages, lists and lookup are live")
+    }
+
+    fn slot_mut(&mut self, slot: u32) -> &mut Slot<K> {
+        self.slots[slot as usize]
+            .as_mut()
+            .expect("slot indices in pages, lists and lookup are live")
+    }
+
+    fn lru_push_back(&mut self, class: u16, slot: u32) {
+        let tail = self.classes[usize::from(class)].lru.tail;
+        {
+            let s = self.slot_mut(slot);
+            s.prev = tail;
+            s.next = NONE;
+        }
+        if tail == NONE {
+            self.classes[usize::from(class)].lru.head = slot;
+        } else {
+            self.slot_mut(tail).next = slot;
+        }
+        self.classes[usize::from(class)].lru.tail = slot;
+    }
+
+    fn lru_unlink(&mut self, class: u16, slot: u32) {
+        let (prev, next) = {
+            let s = self.slot(slot);
+            (s.prev, s.next)
+        };
+        self.lru_unlink_links(class, prev, next);
+    }
+
+    fn lru_unlink_links(&mut self, class: u16, prev: u32, next: u32) {
+        if prev == NONE {
+            self.classes[usize::from(class)].lru.head = next;
+        } else {
+            self.slot_mut(prev).next = next;
+        }
+        if next == NONE {
+            self.classes[usize::from(class)].lru.tail = prev;
+        } else {
+            self.slot_mut(next).prev = prev;
+        }
+    }
+
+    fn touch_page(&mut self, page: u32, now: u64) {
+        self.pages[page as usize].touched = now;
+        let class = usize::from(self.pages[page as usize].class);
+        if self.classes[class].page_lru.tail == page {
+            return;
+        }
+        self.page_unlink(page);
+        self.page_link_back(page);
+    }
+
+    fn page_link_back(&mut self, page: u32) {
+        let class = usize::from(self.pages[page as usize].class);
+        let tail = self.classes[class].page_lru.tail;
+        self.pages[page as usize].prev = tail;
+        self.pages[page as usize].next = NONE;
+        if tail == NONE {
+            self.classes[class].page_lru.head = page;
+        } else {
+            self.pages[tail as usize].next = page;
+        }
+        self.classes[class].page_lru.tail = page;
+    }
+
+    fn page_unlink(&mut self, page: u32) {
+        let class = usize::from(self.pages[page as usize].class);
+        let (prev, next) = (self.pages[page as usize].prev, self.pages[page as usize].next);
+        if prev == NONE {
+            self.classes[class].page_lru.head = next;
+        } else {
+            self.pages[prev as usize].next = next;
+        }
+        if next == NONE {
+            self.classes[class].page_lru.tail = prev;
+        } else {
+            self.pages[next as usize].prev = prev;
+        }
+    }
+
+    fn after_mutation(&self) {
+        #[cfg(feature = "checks")]
+        if let Err(e) = self.check_invariants() {
+            panic!("surface cache invariant broken: {e}");
+        }
+    }
+
+    // ----- the invariant checker ----------------------------------------------
+
+    /// Recounts everything from the pages and compares it with the indexes,
+    /// lists and statistics. Cost: O(surfaces + pages × page width).
+    pub(crate) fn check_invariants(&self) -> Result<(), String> {
+        let w = u32::from(self.width);
+        let mut live = 0usize;
+        let mut class_recount = vec![Stats::default(); self.classes.len()];
+        let mut y = 0u32;
+        for (pi, p) in self.pages.iter().enumerate() {
+            if p.y != y {
+                return Err(format!("page {pi} starts at row {} not {y}", p.y));
+            }
+            y += u32::from(p.height);
+            let mut end = 0u32;
+            for (ei, e) in p.entries.iter().enumerate() {
+                if e.width == 0 || u32::from(e.x) < end || e.end() > w {
+                    return Err(format!(
+                        "page {pi} entry {ei} at x {} width {} overlaps or leaves the page",
+                        e.x, e.width
+                    ));
+                }
+                end = e.end();
+                let s = self.slots.get(e.slot as usize).and_then(Option::as_ref);
+                let Some(s) = s else {
+                    return Err(format!("page {pi} entry {ei} names a free slot"));
+                };
+                if s.page != pi as u32 || s.x != e.x || s.width != e.width {
+                    return Err(format!("page {pi} entry {ei} disagrees with its slot"));
+                }
+                if s.height > p.height || s.height == 0 {
+                    return Err(format!(
+                        "page {pi} of height {} holds a surface {} tall",
+                        p.height, s.height
+                    ));
+                }
+                if self.lookup.get(&s.key) != Some(&e.slot) {
+                    return Err(format!("page {pi} entry {ei}: lookup does not find it"));
+                }
+                if s.mru > self.access_count {
+                    return Err(format!("page {pi} entry {ei} stamped in the future"));
+                }
+                let st = &mut class_recount[usize::from(p.class)];
+                st.live_surfaces += 1;
+                st.used_texels += u64::from(s.width) * u64::from(s.height);
+                st.waste_texels += u64::from(p.height - s.height) * u64::from(s.width);
+                live += 1;
+            }
+            let max_gap = gaps(&p.entries, self.width)
+                .map(|(_, _, g)| g)
+                .max()
+                .unwrap_or(0);
+            if u32::from(p.max_gap) != max_gap {
+                return Err(format!(
+                    "page {pi} records widest gap {} but has {max_gap}",
+                    p.max_gap
+                ));
+            }
+            let c = &self.classes[usize::from(p.class)];
+            if p.max_gap > 0 {
+                let bucket = &c.buckets[usize::from(p.max_gap)];
+                if bucket.get(p.bucket_pos as usize) != Some(&(pi as u32)) {
+                    return Err(format!("page {pi} is missing from its gap bucket"));
+                }
+            }
+            if c.tree.get((pi as u32 - c.first_page) as usize) != p.max_gap {
+                return Err(format!("page {pi}: gap tree disagrees"));
+            }
+        }
+        if live != self.lookup.len() {
+            return Err(format!(
+                "pages hold {live} surfaces, lookup {}",
+                self.lookup.len()
+            ));
+        }
+        let live_slots = self.slots.iter().filter(|s| s.is_some()).count();
+        if live_slots != live {
+            return Err(format!("{live_slots} live slots for {live} surfaces"));
+        }
+        for (ci, c) in self.classes.iter().enumerate() {
+            for (g, bucket) in c.buckets.iter().enumerate() {
+                let bit = c.bits[g / 64] >> (g % 64) & 1 == 1;
+                if bit == bucket.is_empty() {
+                    return Err(format!("class {ci} bucket {g}: bit disagrees"));
+                }
+                for &page in bucket {
+                    if usize::from(self.pages[page as usize].max_gap) != g {
+                        return Err(format!("class {ci} bucket {g} holds page {page}"));
+                    }
+                }
+            }
+            // LRU list: exactly the class's surfaces, oldest first.
+            let mut count = 0u64;
+            let mut slot = c.lru.head;
+            let mut prev = NONE;
+            let mut last_mru = 0;
+            while slot != NONE {
+                let s = self.slot(slot);
+                if s.prev != prev || usize::from(self.pages[s.page as usize].class) != ci {
+                    return Err(format!("class {ci}: LRU list is broken at slot {slot}"));
+                }
+                if s.mru < last_mru {
+                    return Err(format!("class {ci}: LRU list out of order"));
+                }
+                last_mru = s.mru;
+                count += 1;
+                if count > live as u64 {
+                    return Err(format!("class {ci}: LRU list has a cycle"));
+                }
+                prev = slot;
+                slot = s.next;
+            }
+            if prev != c.lru.tail {
+                return Err(format!("class {ci}: LRU tail is wrong"));
+            }
+            let r = &class_recount[ci];
+            let st = &c.stats;
+            let free = st.cache_texels - r.used_texels - r.waste_texels;
+            if count != r.live_surfaces
+                || st.live_surfaces != r.live_surfaces
+                || st.used_texels != r.used_texels
+                || st.waste_texels != r.waste_texels
+                || st.free_texels != free
+            {
+                return Err(format!(
+                    "class {ci}: statistics {st:?} differ from the recount {r:?} (LRU holds {count})"
+                ));
+            }
+            let mut pages_seen = 0;
+            let mut page = c.page_lru.head;
+            while page != NONE {
+                pages_seen += 1;
+                if pages_seen > c.page_count {
+                    return Err(format!("class {ci}: page list has a cycle"));
+                }
+                page = self.pages[page as usize].next;
+            }
+            if pages_seen != c.page_count {
+                return Err(format!(
+                    "class {ci}: page list holds {pages_seen} of {} pages",
+                    c.page_count
+                ));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Read-only view of one page, for debuggers and tests.
+pub struct PageView<'a, K> {
+    packer: &'a Packer<K>,
+    index: u32,
+}
+
+/// One surface of a [`PageView`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EntryView<'a, K> {
+    /// The surface's key.
+    pub key: &'a K,
+    /// Left column in the page.
+    pub x: u16,
+    /// Width in texels.
+    pub width: u16,
+    /// Height in texels.
+    pub height: u16,
+    /// MRU stamp: the access count of its last use.
+    pub mru: u64,
+    /// Used in the current frame, so it cannot be evicted.
+    pub pinned: bool,
+}
+
+impl<'a, K: Hash + Eq + Clone> PageView<'a, K> {
+    fn page(&self) -> &'a Page {
+        &self.packer.pages[self.index as usize]
+    }
+
+    /// Index of the page.
+    pub fn index(&self) -> u32 {
+        self.index
+    }
+
+    /// First arena row.
+    pub fn y(&self) -> u32 {
+        self.page().y
+    }
+
+    /// Height of the page (of its class).
+    pub fn height(&self) -> u16 {
+        self.page().height
+    }
+
+    /// Width of the page.
+    pub fn width(&self) -> u16 {
+        self.packer.width
+    }
+
+    /// Index of its height class.
+    pub fn class(&self) -> usize {
+        usize::from(self.page().class)
+    }
+
+    /// Its widest gap.
+    pub fn widest_gap(&self) -> u16 {
+        self.page().max_gap
+    }
+
+    /// Its surfaces, sorted by `x`.
+    pub fn entries(&self) -> impl ExactSizeIterator<Item = EntryView<'a, K>> + 'a {
+        let packer = self.packer;
+        self.page().entries.iter().map(move |e| {
+            let s = packer.slot(e.slot);
+            EntryView {
+                key: &s.key,
+                x: e.x,
+                width: e.width,
+                height: s.height,
+                mru: s.mru,
+                pinned: s.mru > packer.frame_start,
+            }
+        })
+    }
+}
+
+/// The gaps of a page: `(insert position, x, width)`, left to right.
+fn gaps(entries: &[Entry], page_width: u16) -> impl Iterator<Item = (usize, u16, u32)> + '_ {
+    let page_width = u32::from(page_width);
+    (0..=entries.len()).filter_map(move |i| {
+        let start = if i == 0 { 0 } else { entries[i - 1].end() };
+        let end = entries.get(i).map_or(page_width, |e| u32::from(e.x));
+        (end > start).then_some((i, start as u16, end - start))
+    })
+}
+
+fn set_bit(bits: &mut [u64], i: usize) {
+    bits[i / 64] |= 1 << (i % 64);
+}
+
+fn clear_bit(bits: &mut [u64], i: usize) {
+    bits[i / 64] &= !(1 << (i % 64));
+}
+
+fn lowest_bit_at_least(bits: &[u64], from: usize) -> Option<usize> {
+    let mut word = from / 64;
+    let mut mask = !0u64 << (from % 64);
+    while word < bits.len() {
+        let w = bits[word] & mask;
+        if w != 0 {
+            return Some(word * 64 + w.trailing_zeros() as usize);
+        }
+        word += 1;
+        mask = !0;
+    }
+    None
+}
+
+/// A max segment tree over the widest gaps of a class's pages: finds the
+/// leftmost page whose widest gap is at least `w` in O(log pages).
+struct MaxTree {
+    size: usize,
+    nodes: Vec<u16>,
+}
+
+impl MaxTree {
+    fn new(n: usize) -> Self {
+        let size = n.max(1).next_power_of_two();
+        MaxTree {
+            size,
+            nodes: vec![0; 2 * size],
+        }
+    }
+
+    fn get(&self, i: usize) -> u16 {
+        self.nodes[self.size + i]
+    }
+
+    fn set(&mut self, i: usize, v: u16) {
+        let mut n = self.size + i;
+        self.nodes[n] = v;
+        while n > 1 {
+            n /= 2;
+            self.nodes[n] = self.nodes[2 * n].max(self.nodes[2 * n + 1]);
+        }
+    }
+
+    fn leftmost_at_least(&self, w: u16) -> Option<usize> {
+        if self.nodes[1] < w {
+            return None;
+        }
+        let mut n = 1;
+        while n < self.size {
+            n = if self.nodes[2 * n] >= w { 2 * n } else { 2 * n + 1 };
+        }
+        Some(n - self.size)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gaps_of_a_page() {
+        let e = |x, width| Entry { x, width, slot: 0 };
+        let entries = [e(4, 10), e(14, 2), e(20, 236)];
+        let g: Vec<_> = gaps(&entries, 256).collect();
+        assert_eq!(g, vec![(0, 0, 4), (2, 16, 4)]);
+        assert_eq!(gaps(&[], 256).collect::<Vec<_>>(), vec![(0, 0, 256)]);
+        let full = [e(0, 256)];
+        assert_eq!(gaps(&full, 256).count(), 0);
+    }
+
+    #[test]
+    fn bit_search() {
+        let mut bits = vec![0u64; 5];
+        set_bit(&mut bits, 3);
+        set_bit(&mut bits, 200);
+        assert_eq!(lowest_bit_at_least(&bits, 0), Some(3));
+        assert_eq!(lowest_bit_at_least(&bits, 4), Some(200));
+        assert_eq!(lowest_bit_at_least(&bits, 201), None);
+        clear_bit(&mut bits, 3);
+        assert_eq!(lowest_bit_at_least(&bits, 0), Some(200));
+    }
+
+    #[test]
+    fn max_tree_finds_leftmost() {
+        let mut t = MaxTree::new(5);
+        for (i, v) in [3, 9, 2, 9, 1].into_iter().enumerate() {
+            t.set(i, v);
+        }
+        assert_eq!(t.leftmost_at_least(1), Some(0));
+        assert_eq!(t.leftmost_at_least(4), Some(1));
+        assert_eq!(t.leftmost_at_least(10), None);
+        t.set(1, 0);
+        assert_eq!(t.leftmost_at_least(4), Some(3));
+    }
+}
