@@ -1,0 +1,138 @@
+use super::*;
+use crate::light::{LightSample, light_grid_size};
+
+fn gradient(w: u32, h: u32) -> Texture<Rgb565> {
+    Texture::from_fn(w, h, |x, y| [(x * 37 % 256) as u8, (y * 23 % 256) as u8, ((x + y) * 11 % 256) as u8])
+        .unwrap()
+}
+
+fn both(req: &BlendRequest<'_>, stride: usize) -> Vec<Rgb565> {
+    let len = (req.height as usize - 1) * stride + req.width as usize;
+    let mut a = vec![Rgb565(0xDEAD); len];
+    let mut b = vec![Rgb565(0xDEAD); len];
+    blend(req, &mut a, stride).unwrap();
+    blend_reference(req, &mut b, stride).unwrap();
+    assert_eq!(a, b, "fast and reference differ for {req:?}");
+    a
+}
+
+#[test]
+fn light_of_one_copies_the_texture() {
+    let tex = gradient(28, 19);
+    for mip in 0..4 {
+        let light = IlluminationMap::uniform(4, 256, 256, LightSample::ONE).unwrap();
+        let req = BlendRequest::whole(&tex, &light, mip, -5, 7, 40, 30);
+        let out = both(&req, 256);
+        let level = tex.level(mip as usize).unwrap();
+        for v in 0..30 {
+            for u in 0..40 {
+                assert_eq!(out[v * 256 + u], level.texel_wrapped(u as i64 - 5, v as i64 + 7));
+            }
+        }
+    }
+}
+
+#[test]
+fn light_of_two_doubles_and_clamps() {
+    let tex = Texture::from_fn(2, 1, |x, _| if x == 0 { [64, 64, 64] } else { [200, 100, 40] })
+        .unwrap();
+    let light = IlluminationMap::uniform(4, 8, 8, LightSample::TWO).unwrap();
+    let out = both(&BlendRequest::whole(&tex, &light, 0, 0, 0, 2, 1), 2);
+    let a = Rgb565::from_rgb8(64, 64, 64);
+    assert_eq!(out[0], Rgb565::from_channels(a.r5() * 2, a.g6() * 2, a.b5() * 2));
+    let b = Rgb565::from_rgb8(200, 100, 40);
+    assert_eq!(out[1], Rgb565::from_channels(31, b.g6() * 2, b.b5() * 2));
+}
+
+#[test]
+fn bilinear_light_by_hand() {
+    // A white texel row lit by samples 0 and 1.0 (red only) 4 texels apart:
+    // the light at texel u is u/4, so red = round(31 · u / 4).
+    let tex = Texture::from_fn(1, 1, |_, _| [255, 255, 255]).unwrap();
+    let samples = vec![
+        LightSample::from_raw(0, 0, 0),
+        LightSample::from_raw(15, 0, 0),
+        LightSample::from_raw(0, 0, 0),
+        LightSample::from_raw(15, 0, 0),
+    ];
+    let light = IlluminationMap::new(2, 2, samples).unwrap();
+    let out = both(&BlendRequest::whole(&tex, &light, 0, 0, 0, 6, 1), 6);
+    let reds: Vec<u16> = out.iter().map(|t| t.r5()).collect();
+    // 0, 7.75, 15.5, 23.25 rounded; past the last sample the light is clamped.
+    assert_eq!(reds, [0, 8, 16, 23, 31, 31]);
+    assert!(out.iter().all(|t| t.g6() == 0 && t.b5() == 0));
+}
+
+#[test]
+fn sub_rectangles_match_the_whole_surface() {
+    let tex = gradient(37, 29);
+    let (gw, gh) = light_grid_size(200, 120, 4);
+    let samples = (0..gw * gh)
+        .map(|i| LightSample::from_raw((i * 7 % 32) as u16, (i * 13 % 64) as u16, (i * 3 % 32) as u16))
+        .collect();
+    let light = IlluminationMap::new(gw, gh, samples).unwrap();
+    for mip in 0..5u32 {
+        let (sw, sh) = (200u32.div_ceil(1 << mip), 120u32.div_ceil(1 << mip));
+        let whole = both(&BlendRequest::whole(&tex, &light, mip, 11, -3, sw, sh), 256);
+        let (x, y) = (sw as i32 / 3, sh as i32 / 2);
+        let (w, h) = (sw - x as u32, sh - y as u32);
+        let part = both(&BlendRequest::sub_rect(&tex, &light, mip, (11, -3), (x, y), w, h), 256);
+        for v in 0..h as usize {
+            for u in 0..w as usize {
+                assert_eq!(
+                    part[v * 256 + u],
+                    whole[(v + y as usize) * 256 + u + x as usize],
+                    "mip {mip} at ({u}, {v})"
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn writes_only_inside_the_rectangle() {
+    let tex = gradient(16, 16);
+    let light = IlluminationMap::uniform(4, 64, 64, LightSample::ONE).unwrap();
+    let mut dst = vec![Rgb565(0xBEEF); 10 * 20 + 5];
+    let req = BlendRequest::whole(&tex, &light, 0, 0, 0, 5, 11);
+    blend(&req, &mut dst, 20).unwrap();
+    for (i, t) in dst.iter().enumerate() {
+        let inside = i % 20 < 5;
+        assert_eq!(*t == Rgb565(0xBEEF), !inside && t.0 == 0xBEEF, "index {i}");
+        if !inside {
+            assert_eq!(*t, Rgb565(0xBEEF));
+        }
+    }
+}
+
+#[test]
+fn bad_requests_are_typed_errors() {
+    let tex = gradient(8, 8);
+    let light = IlluminationMap::uniform(4, 8, 8, LightSample::ONE).unwrap();
+    let mut dst = vec![Rgb565(0); 256 * 256];
+    let req = |mip, w, h| BlendRequest::whole(&tex, &light, mip, 0, 0, w, h);
+    for f in [blend, blend_reference] {
+        assert_eq!(
+            f(&req(0, 0, 4), &mut dst, 256),
+            Err(BlendError::BadSize { width: 0, height: 4 })
+        );
+        assert_eq!(
+            f(&req(0, 257, 4), &mut dst, 512),
+            Err(BlendError::BadSize { width: 257, height: 4 })
+        );
+        assert_eq!(
+            f(&req(4, 1, 1), &mut dst, 256),
+            Err(BlendError::NoSuchMip { mip: 4, levels: 4 })
+        );
+        assert_eq!(
+            f(&req(0, 8, 8), &mut dst, 7),
+            Err(BlendError::StrideTooSmall { stride: 7, width: 8 })
+        );
+        assert_eq!(
+            f(&req(0, 8, 8), &mut dst[..7 * 256 + 7], 256),
+            Err(BlendError::DstTooShort { needed: 7 * 256 + 8, actual: 7 * 256 + 7 })
+        );
+        // Exactly long enough is fine: the tail of an arena.
+        assert_eq!(f(&req(0, 8, 8), &mut dst[..7 * 256 + 8], 256), Ok(()));
+    }
+}

@@ -1,0 +1,244 @@
+//! Measuring the blend: throughput, the ratio to a plain copy, the speed-up
+//! over the reference, all in one run. This is what `surfcache bench blend`
+//! prints and what `BENCHMARKS.md` records; `benches/blend.rs` times the same
+//! workload under divan.
+//!
+//! # Workload
+//!
+//! A 128×128 procedural texture (the article's typical size) and an
+//! illumination map of varied, partly over-bright light at the article's
+//! ratio of 4. Each case blends one `width × height` surface at one mip level
+//! into a slot of a 256-texel-wide page, with a texture origin that is not
+//! aligned (so rows wrap as they do in a real scene). The illumination map is
+//! sized for the case (`ceil(width · 2^mip / 4) + 1` samples across), so a
+//! 256×256 request at mip 2 reads real samples all the way.
+//!
+//! Timing: each variant (fast, reference, copy) runs in batches for at least
+//! [`MeasureOptions::min_time`]; the best batch (least time per surface) is
+//! kept, which filters out interruptions by other processes.
+
+use std::hint::black_box;
+use std::time::{Duration, Instant};
+
+use crate::blend::{BlendRequest, blend, blend_reference};
+use crate::format::Rgb565;
+use crate::light::{IlluminationMap, LightSample, light_grid_size};
+use crate::texture::Texture;
+
+/// One measured case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BlendCase {
+    /// Name, e.g. `"256x256 mip 0"`.
+    pub name: String,
+    /// Width of the surface in texels.
+    pub width: u32,
+    /// Height of the surface in texels.
+    pub height: u32,
+    /// Mip level.
+    pub mip: u32,
+    /// Texels blended per second by the fast path.
+    pub texels_per_s: f64,
+    /// Time of the fast path over the time of copying the same bytes
+    /// (`copy_from_slice` of `width × height` 16-bit texels).
+    pub ratio_to_memcpy: f64,
+    /// Time of the reference over the time of the fast path.
+    pub speedup_over_reference: f64,
+    /// CPU cycles per texel at the CPU's nominal frequency, where known.
+    pub cycles_per_texel: Option<f64>,
+}
+
+/// A case to measure: size and mip level.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct CaseSpec {
+    /// Width in texels, 1..=256.
+    pub width: u32,
+    /// Height in texels, 1..=256.
+    pub height: u32,
+    /// Mip level of the 128×128 texture, 0..=7.
+    pub mip: u32,
+}
+
+/// The cases of issue 3: 256×256, 64×64, 16×16, 1×256 and 256×1, at mip 0
+/// and mip 2.
+pub fn standard_cases() -> Vec<CaseSpec> {
+    let mut cases = Vec::new();
+    for mip in [0, 2] {
+        for (width, height) in [(256, 256), (64, 64), (16, 16), (1, 256), (256, 1)] {
+            cases.push(CaseSpec { width, height, mip });
+        }
+    }
+    cases
+}
+
+/// How long to measure.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MeasureOptions {
+    /// Least time spent on each variant of each case. Default value: 200 ms.
+    pub min_time: Duration,
+}
+
+impl Default for MeasureOptions {
+    fn default() -> Self {
+        MeasureOptions {
+            min_time: Duration::from_millis(200),
+        }
+    }
+}
+
+/// The workload's texture: 128×128, smooth colour gradients with a brick-like
+/// pattern, so that every channel takes many values.
+pub fn workload_texture() -> Texture<Rgb565> {
+    Texture::from_fn(128, 128, |x, y| {
+        let mortar = (y % 16 == 0) || ((x + if (y / 16) % 2 == 0 { 0 } else { 16 }) % 32 == 0);
+        if mortar {
+            [200, 200, 190]
+        } else {
+            [
+                (120 + (x * 7 + y * 3) % 100) as u8,
+                (40 + (x * 5 + y * 11) % 80) as u8,
+                (20 + (x * 13 + y) % 60) as u8,
+            ]
+        }
+    })
+    .expect("128x128 is a valid texture size")
+}
+
+/// The workload's light for a surface of `width × height` texels at mip 0:
+/// a warm spot light with over-bright up to about 2.0, and a cool fill.
+pub fn workload_light(width: u32, height: u32) -> IlluminationMap {
+    let (gw, gh) = light_grid_size(width, height, 4);
+    let mut samples = Vec::with_capacity(gw as usize * gh as usize);
+    let (cx, cy) = (gw as f32 * 0.35, gh as f32 * 0.4);
+    let radius = (gw.max(gh) as f32) * 0.5;
+    for j in 0..gh {
+        for i in 0..gw {
+            let d = ((i as f32 - cx).powi(2) + (j as f32 - cy).powi(2)).sqrt() / radius;
+            let spot = (1.0 - d).max(0.0);
+            let r = 0.15 + 1.9 * spot;
+            let g = 0.2 + 1.6 * spot;
+            let b = 0.35 + 0.9 * spot + 0.1 * ((i + j) % 3) as f32;
+            samples.push(LightSample::from_rgb_f32(r, g, b));
+        }
+    }
+    IlluminationMap::new(gw, gh, samples).expect("grid sized by light_grid_size")
+}
+
+/// Measures `cases` (see the [module doc](self) for the workload).
+pub fn run_blend_cases(cases: &[CaseSpec], options: &MeasureOptions) -> Vec<BlendCase> {
+    let texture = workload_texture();
+    let hz = nominal_cpu_hz();
+    let mut out = Vec::with_capacity(cases.len());
+    for case in cases {
+        let mip = case.mip.min(texture.level_count() as u32 - 1);
+        let (w, h) = (case.width.clamp(1, 256), case.height.clamp(1, 256));
+        let light = workload_light(w << mip, h << mip);
+        let request = BlendRequest::whole(&texture, &light, mip, 37, 11, w, h);
+        let stride = 256usize;
+        let mut dst = vec![Rgb565(0); (h as usize - 1) * stride + w as usize];
+        let texels = f64::from(w) * f64::from(h);
+
+        let fast = time_per_call(options.min_time, || {
+            blend(black_box(&request), black_box(&mut dst), stride).expect("valid request");
+        });
+        let reference = time_per_call(options.min_time, || {
+            blend_reference(black_box(&request), black_box(&mut dst), stride)
+                .expect("valid request");
+        });
+        let src = vec![Rgb565(0x1234); w as usize * h as usize];
+        let mut copy_dst = vec![Rgb565(0); w as usize * h as usize];
+        let copy = time_per_call(options.min_time, || {
+            black_box(&mut copy_dst[..]).copy_from_slice(black_box(&src[..]));
+        });
+
+        out.push(BlendCase {
+            name: format!("{w}x{h} mip {mip}"),
+            width: w,
+            height: h,
+            mip,
+            texels_per_s: texels / fast,
+            ratio_to_memcpy: fast / copy,
+            speedup_over_reference: reference / fast,
+            cycles_per_texel: hz.map(|hz| fast * hz / texels),
+        });
+    }
+    out
+}
+
+/// Seconds per call of `f`: the best of batches run for at least `min_time`.
+fn time_per_call(min_time: Duration, mut f: impl FnMut()) -> f64 {
+    // Size a batch to about 1/20 of the time budget (at least one call).
+    let start = Instant::now();
+    f();
+    let once = start.elapsed().max(Duration::from_nanos(20));
+    let batch = ((min_time.as_secs_f64() / 20.0) / once.as_secs_f64()).clamp(1.0, 1e7) as u64;
+    let mut best = f64::INFINITY;
+    let begin = Instant::now();
+    loop {
+        let t = Instant::now();
+        for _ in 0..batch {
+            f();
+        }
+        best = best.min(t.elapsed().as_secs_f64() / batch as f64);
+        if begin.elapsed() >= min_time {
+            break;
+        }
+    }
+    best
+}
+
+/// The CPU's nominal clock in Hz, from `/proc/cpuinfo` (the `@ 2.60GHz` of
+/// the model name, else the first `cpu MHz`); `None` where that is unknown.
+pub fn nominal_cpu_hz() -> Option<f64> {
+    let info = std::fs::read_to_string("/proc/cpuinfo").ok()?;
+    parse_cpu_hz(&info)
+}
+
+fn parse_cpu_hz(info: &str) -> Option<f64> {
+    let from_model = info
+        .lines()
+        .find(|l| l.starts_with("model name"))
+        .and_then(|l| l.rsplit_once('@'))
+        .and_then(|(_, f)| f.trim().strip_suffix("GHz"))
+        .and_then(|f| f.trim().parse::<f64>().ok())
+        .map(|ghz| ghz * 1e9);
+    from_model.or_else(|| {
+        info.lines()
+            .find(|l| l.starts_with("cpu MHz"))
+            .and_then(|l| l.split_once(':'))
+            .and_then(|(_, f)| f.trim().parse::<f64>().ok())
+            .map(|mhz| mhz * 1e6)
+    })
+    .filter(|hz| hz.is_finite() && *hz > 0.0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn cpu_frequency_parsing() {
+        let a = "model name\t: Intel(R) Core(TM) i7 CPU @ 2.60GHz\ncpu MHz\t\t: 800.0\n";
+        assert_eq!(parse_cpu_hz(a), Some(2.6e9));
+        let b = "model name\t: Intel(R) Xeon(R) Processor\ncpu MHz\t\t: 2599.998\n";
+        assert!((parse_cpu_hz(b).unwrap() - 2_599_998_000.0).abs() < 1.0);
+        assert_eq!(parse_cpu_hz("nothing here"), None);
+    }
+
+    #[test]
+    fn a_quick_run() {
+        let cases = [CaseSpec {
+            width: 16,
+            height: 16,
+            mip: 2,
+        }];
+        let r = run_blend_cases(
+            &cases,
+            &MeasureOptions {
+                min_time: Duration::from_millis(5),
+            },
+        );
+        assert_eq!(r.len(), 1);
+        assert_eq!(r[0].name, "16x16 mip 2");
+        assert!(r[0].texels_per_s > 0.0 && r[0].ratio_to_memcpy > 0.0);
+    }
+}
