@@ -8,6 +8,9 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+mod inspect;
+mod check;
+mod options;
 mod replay;
 mod synth;
 
@@ -23,8 +26,12 @@ struct Cli {
 enum Command {
     /// Replay a request trace through a cache and report hits, misses and waste.
     Replay(replay::Args),
+    /// Report what the preparation step makes of a map: surfaces, faces, pieces, texels, textures.
+    Inspect(inspect::Args),
     /// Write a synthetic fly-through trace.
     Synth(synth::Args),
+    /// Check a replay's event log against its trace and pages.
+    Check(check::Args),
 }
 
 fn main() -> ExitCode {
@@ -42,7 +49,9 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Replay(args) => replay::run(args),
+        Command::Inspect(args) => inspect::run(args),
         Command::Synth(args) => synth::run(args),
+        Command::Check(args) => check::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,0 +1,57 @@
+//! `surfcache inspect MAP`: what the preparation step makes of one map.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use surfcache_world::inspect::InspectReport;
+use surfcache_world::{Assets, DensityMode, LoadOptions, default_base};
+
+/// Arguments of `surfcache inspect`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// A `.bsp` file, or a map name (`oa_dm1`) looked up as `maps/NAME.bsp`
+    /// in the base folder.
+    pub map: String,
+    /// The folder of `.pk3` files (default: `$SURFCACHE_BASE`, else
+    /// Debian's OpenArena folder if it exists).
+    #[arg(long)]
+    pub base: Option<PathBuf>,
+    /// Re-map every face to square texels at this density (texels per
+    /// world unit) instead of the map's own mapping.
+    #[arg(long)]
+    pub ideal_density: Option<f32>,
+    /// Print the report as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `surfcache inspect`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let assets = match default_base(args.base.as_deref()) {
+        Some(base) => Assets::open(&base).with_context(|| format!("opening base folder {}", base.display()))?,
+        None => Assets::none(),
+    };
+    let options = LoadOptions {
+        density: args.ideal_density.map_or(DensityMode::Native, DensityMode::Ideal),
+        illumination: false,
+        ..LoadOptions::default()
+    };
+    let prepared = assets.prepare(&args.map, &options)?;
+    let scripted = prepared
+        .bsp
+        .shaders
+        .iter()
+        .filter(|s| assets.shaders().get(&s.name).is_some())
+        .count() as u64;
+    let report = InspectReport::new(&prepared, scripted);
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        serde_json::to_writer_pretty(&mut out, &report)?;
+        writeln!(out)?;
+    } else {
+        out.write_all(report.to_text().as_bytes())?;
+    }
+    out.flush()?;
+    Ok(())
+}

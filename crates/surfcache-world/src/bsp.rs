@@ -1,0 +1,1014 @@
+//! The Quake 3 map file: IBSP version 46, read and written.
+//!
+//! A `.bsp` starts with the magic `IBSP`, the version (46) and a directory
+//! of 17 lumps, each an (offset, length) pair of little-endian `i32`s. Every
+//! lump but the entity text and the visibility data is an array of
+//! fixed-size records:
+//!
+//! | # | lump | record bytes | what |
+//! |---|---|---|---|
+//! | 0 | entities | text | spawn points, lights, worldspawn |
+//! | 1 | shaders | 72 | name (64 bytes), surface flags, content flags |
+//! | 2 | planes | 16 | normal, distance |
+//! | 3 | nodes | 36 | plane, two children, integer bounds |
+//! | 4 | leafs | 48 | cluster, area, bounds, leaf-surface and leaf-brush ranges |
+//! | 5 | leaf surfaces | 4 | surface index |
+//! | 6 | leaf brushes | 4 | brush index |
+//! | 7 | models | 40 | bounds, surface and brush ranges |
+//! | 8 | brushes | 12 | side range, shader |
+//! | 9 | brush sides | 8 | plane, shader |
+//! | 10 | vertices | 44 | position, texture st, light-map st, normal, colour |
+//! | 11 | indexes | 4 | vertex index, relative to a surface's first vertex |
+//! | 12 | fogs | 72 | shader name, brush, visible side |
+//! | 13 | surfaces | 104 | shader, fog, type, vertex and index ranges, light map, patch size |
+//! | 14 | light maps | 49152 | 128 × 128 × RGB8 |
+//! | 15 | light grid | 8 | ambient and directed RGB, direction |
+//! | 16 | visibility | — | cluster count, bytes per cluster, PVS bits |
+//!
+//! [`Bsp::parse`] checks, before allocating anything, that each lump lies
+//! inside the file and is a whole number of records; since every allocation
+//! is then bounded by the file's length, a hostile file cannot ask for more
+//! memory than a small multiple of its own size. After reading it checks
+//! every cross reference (a surface's shader, a node's children, a leaf's
+//! surface range, each index of a surface…) so that the rest of the crate can
+//! index without checks. [`Bsp::to_bytes`] writes the same layout back; the
+//! two round-trip exactly.
+
+use glam::{Vec2, Vec3};
+
+use crate::error::BspError;
+
+/// The 17 lumps of an IBSP v46 file, in directory order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[allow(missing_docs)]
+pub enum Lump {
+    Entities,
+    Shaders,
+    Planes,
+    Nodes,
+    Leafs,
+    LeafSurfaces,
+    LeafBrushes,
+    Models,
+    Brushes,
+    BrushSides,
+    Vertices,
+    Indexes,
+    Fogs,
+    Surfaces,
+    Lightmaps,
+    LightGrid,
+    Visibility,
+}
+
+impl Lump {
+    /// All lumps in directory order.
+    pub const ALL: [Lump; 17] = [
+        Lump::Entities,
+        Lump::Shaders,
+        Lump::Planes,
+        Lump::Nodes,
+        Lump::Leafs,
+        Lump::LeafSurfaces,
+        Lump::LeafBrushes,
+        Lump::Models,
+        Lump::Brushes,
+        Lump::BrushSides,
+        Lump::Vertices,
+        Lump::Indexes,
+        Lump::Fogs,
+        Lump::Surfaces,
+        Lump::Lightmaps,
+        Lump::LightGrid,
+        Lump::Visibility,
+    ];
+
+    /// The size of one record, or 1 for the byte lumps (entities, visibility).
+    pub fn record_size(self) -> usize {
+        match self {
+            Lump::Entities | Lump::Visibility => 1,
+            Lump::Shaders | Lump::Fogs => 72,
+            Lump::Planes => 16,
+            Lump::Nodes => 36,
+            Lump::Leafs => 48,
+            Lump::LeafSurfaces | Lump::LeafBrushes | Lump::Indexes => 4,
+            Lump::Models => 40,
+            Lump::Brushes => 12,
+            Lump::BrushSides | Lump::LightGrid => 8,
+            Lump::Vertices => 44,
+            Lump::Surfaces => 104,
+            Lump::Lightmaps => LIGHTMAP_BYTES,
+        }
+    }
+
+    /// The lump's name as the error messages print it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Lump::Entities => "entities",
+            Lump::Shaders => "shaders",
+            Lump::Planes => "planes",
+            Lump::Nodes => "nodes",
+            Lump::Leafs => "leafs",
+            Lump::LeafSurfaces => "leaf surfaces",
+            Lump::LeafBrushes => "leaf brushes",
+            Lump::Models => "models",
+            Lump::Brushes => "brushes",
+            Lump::BrushSides => "brush sides",
+            Lump::Vertices => "vertices",
+            Lump::Indexes => "indexes",
+            Lump::Fogs => "fogs",
+            Lump::Surfaces => "surfaces",
+            Lump::Lightmaps => "light maps",
+            Lump::LightGrid => "light grid",
+            Lump::Visibility => "visibility",
+        }
+    }
+}
+
+impl std::fmt::Display for Lump {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// The magic at the start of every file.
+pub const MAGIC: [u8; 4] = *b"IBSP";
+/// The only version read: Quake 3 Arena and OpenArena.
+pub const VERSION: i32 = 46;
+/// Width and height of a stored light map.
+pub const LIGHTMAP_SIZE: usize = 128;
+/// Bytes of one stored light map (RGB8).
+pub const LIGHTMAP_BYTES: usize = LIGHTMAP_SIZE * LIGHTMAP_SIZE * 3;
+const HEADER_BYTES: usize = 8 + 17 * 8;
+
+/// Surface flag: the sky (drawn as a sky box, never cached).
+pub const SURF_SKY: i32 = 0x4;
+/// Surface flag: no draw surface at all.
+pub const SURF_NODRAW: i32 = 0x80;
+/// Surface flag: the surface has no light map.
+pub const SURF_NOLIGHTMAP: i32 = 0x400;
+
+/// A shader reference: its name and flags.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BspShader {
+    /// The shader's name, e.g. `textures/base_wall/concrete` (up to 63 bytes).
+    pub name: String,
+    /// `SURF_*` flags.
+    pub surface_flags: i32,
+    /// `CONTENTS_*` flags.
+    pub content_flags: i32,
+}
+
+/// A plane: points `p` with `normal · p = dist`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BspPlane {
+    /// Unit normal.
+    pub normal: Vec3,
+    /// Distance from the origin along the normal.
+    pub dist: f32,
+}
+
+/// An inner node of the BSP tree.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BspNode {
+    /// Index of its splitting plane.
+    pub plane: i32,
+    /// Front and back child: `>= 0` a node, `< 0` the leaf `-(child + 1)`.
+    pub children: [i32; 2],
+    /// Integer bounds.
+    pub mins: [i32; 3],
+    /// Integer bounds.
+    pub maxs: [i32; 3],
+}
+
+/// A leaf of the BSP tree: a convex cell of space.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BspLeaf {
+    /// Visibility cluster, or -1 for a leaf inside solid.
+    pub cluster: i32,
+    /// Area portal area.
+    pub area: i32,
+    /// Integer bounds.
+    pub mins: [i32; 3],
+    /// Integer bounds.
+    pub maxs: [i32; 3],
+    /// First entry in the leaf-surface lump.
+    pub first_leaf_surface: i32,
+    /// Number of leaf-surface entries.
+    pub num_leaf_surfaces: i32,
+    /// First entry in the leaf-brush lump.
+    pub first_leaf_brush: i32,
+    /// Number of leaf-brush entries.
+    pub num_leaf_brushes: i32,
+}
+
+/// A model: model 0 is the world, the others are doors, platforms and such.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BspModel {
+    /// Bounds.
+    pub mins: Vec3,
+    /// Bounds.
+    pub maxs: Vec3,
+    /// First surface.
+    pub first_surface: i32,
+    /// Number of surfaces.
+    pub num_surfaces: i32,
+    /// First brush.
+    pub first_brush: i32,
+    /// Number of brushes.
+    pub num_brushes: i32,
+}
+
+/// A convex brush (for collision).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BspBrush {
+    /// First brush side.
+    pub first_side: i32,
+    /// Number of sides.
+    pub num_sides: i32,
+    /// Shader.
+    pub shader: i32,
+}
+
+/// One side of a brush.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BspBrushSide {
+    /// Plane.
+    pub plane: i32,
+    /// Shader.
+    pub shader: i32,
+}
+
+/// A vertex of a draw surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BspVertex {
+    /// World position.
+    pub position: Vec3,
+    /// Texture coordinates in repeats of the texture (before `tcMod`).
+    pub st: Vec2,
+    /// Light-map coordinates, 0..1 across the 128 × 128 light map.
+    pub lightmap: Vec2,
+    /// Normal.
+    pub normal: Vec3,
+    /// Vertex colour (RGBA8).
+    pub color: [u8; 4],
+}
+
+/// A fog volume.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BspFog {
+    /// Shader name.
+    pub shader: String,
+    /// Brush, or -1.
+    pub brush: i32,
+    /// Visible side, or -1.
+    pub visible_side: i32,
+}
+
+/// The four kinds of draw surface (0 is an unused "bad" type).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SurfaceType {
+    /// Type 0: never produced by the compiler; skipped.
+    Bad,
+    /// Type 1: a planar polygon, triangulated by its indexes.
+    Planar,
+    /// Type 2: a grid of biquadratic Bézier patches.
+    Patch,
+    /// Type 3: an arbitrary triangle mesh (models).
+    TriangleSoup,
+    /// Type 4: a flare (a light sprite; skipped).
+    Flare,
+}
+
+impl SurfaceType {
+    fn from_i32(v: i32) -> Option<SurfaceType> {
+        Some(match v {
+            0 => SurfaceType::Bad,
+            1 => SurfaceType::Planar,
+            2 => SurfaceType::Patch,
+            3 => SurfaceType::TriangleSoup,
+            4 => SurfaceType::Flare,
+            _ => return None,
+        })
+    }
+
+    fn to_i32(self) -> i32 {
+        match self {
+            SurfaceType::Bad => 0,
+            SurfaceType::Planar => 1,
+            SurfaceType::Patch => 2,
+            SurfaceType::TriangleSoup => 3,
+            SurfaceType::Flare => 4,
+        }
+    }
+}
+
+/// A draw surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BspSurface {
+    /// Shader.
+    pub shader: i32,
+    /// Fog, or -1.
+    pub fog: i32,
+    /// Kind of surface.
+    pub surface_type: SurfaceType,
+    /// First vertex.
+    pub first_vertex: i32,
+    /// Number of vertices.
+    pub num_vertices: i32,
+    /// First index.
+    pub first_index: i32,
+    /// Number of indexes (a multiple of 3).
+    pub num_indexes: i32,
+    /// Light map, or negative for none (-1), vertex lighting (-3) and such.
+    pub lightmap: i32,
+    /// Light-map rectangle as stored (most maps leave it zero).
+    pub lightmap_origin_xy: [i32; 2],
+    /// Light-map rectangle size as stored (most maps leave it zero).
+    pub lightmap_size: [i32; 2],
+    /// World position of the light map's corner.
+    pub lightmap_origin: Vec3,
+    /// Light-map s and t world vectors, and the surface normal (planar).
+    pub lightmap_vecs: [Vec3; 3],
+    /// Patch control points across (patches only).
+    pub patch_width: i32,
+    /// Patch control points down (patches only).
+    pub patch_height: i32,
+}
+
+/// A 128 × 128 RGB8 light map.
+#[derive(Clone, PartialEq)]
+pub struct Lightmap {
+    /// `LIGHTMAP_BYTES` bytes, rows top to bottom, RGB per texel.
+    pub rgb: Vec<u8>,
+}
+
+impl std::fmt::Debug for Lightmap {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "Lightmap({} bytes)", self.rgb.len())
+    }
+}
+
+impl Lightmap {
+    /// The RGB8 texel at (x, y), both `< LIGHTMAP_SIZE`.
+    pub fn texel(&self, x: usize, y: usize) -> [u8; 3] {
+        let i = (y * LIGHTMAP_SIZE + x) * 3;
+        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+    }
+}
+
+/// The potentially visible set: which clusters may see which.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct BspVisibility {
+    /// Number of clusters.
+    pub num_clusters: usize,
+    /// Bytes per cluster row.
+    pub bytes_per_cluster: usize,
+    /// `num_clusters × bytes_per_cluster` bytes of bits.
+    pub bits: Vec<u8>,
+}
+
+impl BspVisibility {
+    /// Whether cluster `to` is potentially visible from cluster `from`.
+    /// Clusters out of range (such as -1, solid) see nothing.
+    pub fn can_see(&self, from: i32, to: i32) -> bool {
+        if from < 0 || to < 0 {
+            return false;
+        }
+        let (from, to) = (from as usize, to as usize);
+        if from >= self.num_clusters || to >= self.num_clusters {
+            return false;
+        }
+        self.bits[from * self.bytes_per_cluster + (to >> 3)] & (1 << (to & 7)) != 0
+    }
+}
+
+/// A whole map file, as stored.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct Bsp {
+    /// Entity text (without the trailing NUL).
+    pub entities: String,
+    /// Shaders.
+    pub shaders: Vec<BspShader>,
+    /// Planes.
+    pub planes: Vec<BspPlane>,
+    /// Nodes; node 0 is the root.
+    pub nodes: Vec<BspNode>,
+    /// Leafs.
+    pub leafs: Vec<BspLeaf>,
+    /// Surface indexes referenced by the leafs.
+    pub leaf_surfaces: Vec<i32>,
+    /// Brush indexes referenced by the leafs.
+    pub leaf_brushes: Vec<i32>,
+    /// Models; model 0 is the world.
+    pub models: Vec<BspModel>,
+    /// Brushes.
+    pub brushes: Vec<BspBrush>,
+    /// Brush sides.
+    pub brush_sides: Vec<BspBrushSide>,
+    /// Vertices.
+    pub vertices: Vec<BspVertex>,
+    /// Indexes.
+    pub indexes: Vec<i32>,
+    /// Fogs.
+    pub fogs: Vec<BspFog>,
+    /// Draw surfaces.
+    pub surfaces: Vec<BspSurface>,
+    /// Light maps.
+    pub lightmaps: Vec<Lightmap>,
+    /// Light grid, 8 bytes per cell, kept raw.
+    pub light_grid: Vec<u8>,
+    /// Visibility, if the map was compiled with it.
+    pub visibility: Option<BspVisibility>,
+}
+
+/// Little-endian reader over one record.
+struct Rec<'a> {
+    b: &'a [u8],
+    pos: usize,
+}
+
+impl<'a> Rec<'a> {
+    fn new(b: &'a [u8]) -> Self {
+        Rec { b, pos: 0 }
+    }
+    fn bytes<const N: usize>(&mut self) -> [u8; N] {
+        let mut out = [0u8; N];
+        out.copy_from_slice(&self.b[self.pos..self.pos + N]);
+        self.pos += N;
+        out
+    }
+    fn i32(&mut self) -> i32 {
+        i32::from_le_bytes(self.bytes())
+    }
+    fn f32(&mut self) -> f32 {
+        f32::from_le_bytes(self.bytes())
+    }
+    fn vec2(&mut self) -> Vec2 {
+        Vec2::new(self.f32(), self.f32())
+    }
+    fn vec3(&mut self) -> Vec3 {
+        Vec3::new(self.f32(), self.f32(), self.f32())
+    }
+    fn ivec3(&mut self) -> [i32; 3] {
+        [self.i32(), self.i32(), self.i32()]
+    }
+    fn name64(&mut self) -> String {
+        let raw: [u8; 64] = self.bytes();
+        let end = raw.iter().position(|&c| c == 0).unwrap_or(64);
+        String::from_utf8_lossy(&raw[..end]).into_owned()
+    }
+}
+
+/// Checks that `count` elements starting at `first` lie inside `0..limit`.
+fn check_range(
+    lump: Lump,
+    record: usize,
+    field: &'static str,
+    first: i32,
+    count: i32,
+    limit: usize,
+) -> Result<(), BspError> {
+    let ok = first >= 0 && count >= 0 && (first as i64 + count as i64) <= limit as i64;
+    if ok {
+        Ok(())
+    } else {
+        Err(BspError::BadRange {
+            lump,
+            record,
+            field,
+            first: first as i64,
+            count: count as i64,
+            limit,
+        })
+    }
+}
+
+fn check_index(
+    lump: Lump,
+    record: usize,
+    field: &'static str,
+    value: i32,
+    limit: usize,
+) -> Result<(), BspError> {
+    if value >= 0 && (value as usize) < limit {
+        Ok(())
+    } else {
+        Err(BspError::BadIndex {
+            lump,
+            record,
+            field,
+            value: value as i64,
+            limit,
+        })
+    }
+}
+
+impl Bsp {
+    /// Reads and checks a whole `.bsp` file.
+    pub fn parse(data: &[u8]) -> Result<Bsp, BspError> {
+        if data.len() < HEADER_BYTES {
+            return Err(BspError::TooShort { len: data.len() });
+        }
+        let mut header = Rec::new(&data[..HEADER_BYTES]);
+        let magic: [u8; 4] = header.bytes();
+        if magic != MAGIC {
+            return Err(BspError::BadMagic { magic });
+        }
+        let version = header.i32();
+        if version != VERSION {
+            return Err(BspError::BadVersion { version });
+        }
+        let mut lumps: [&[u8]; 17] = [&[]; 17];
+        for lump in Lump::ALL {
+            let offset = header.i32() as i64;
+            let length = header.i32() as i64;
+            let end = offset + length;
+            if offset < 0 || length < 0 || end > data.len() as i64 {
+                return Err(BspError::LumpOutOfFile {
+                    lump,
+                    offset,
+                    length,
+                    file_len: data.len(),
+                });
+            }
+            let size = lump.record_size();
+            if length as usize % size != 0 {
+                return Err(BspError::LumpNotWhole {
+                    lump,
+                    length: length as usize,
+                    record_size: size,
+                });
+            }
+            lumps[lump as usize] = &data[offset as usize..end as usize];
+        }
+        let records = |lump: Lump| lumps[lump as usize].chunks_exact(lump.record_size()).map(Rec::new);
+
+        let entities = {
+            let raw = lumps[Lump::Entities as usize];
+            let end = raw.iter().position(|&c| c == 0).unwrap_or(raw.len());
+            String::from_utf8_lossy(&raw[..end]).into_owned()
+        };
+        let shaders = records(Lump::Shaders)
+            .map(|mut r| BspShader {
+                name: r.name64(),
+                surface_flags: r.i32(),
+                content_flags: r.i32(),
+            })
+            .collect();
+        let planes = records(Lump::Planes)
+            .map(|mut r| BspPlane {
+                normal: r.vec3(),
+                dist: r.f32(),
+            })
+            .collect();
+        let nodes = records(Lump::Nodes)
+            .map(|mut r| BspNode {
+                plane: r.i32(),
+                children: [r.i32(), r.i32()],
+                mins: r.ivec3(),
+                maxs: r.ivec3(),
+            })
+            .collect();
+        let leafs = records(Lump::Leafs)
+            .map(|mut r| BspLeaf {
+                cluster: r.i32(),
+                area: r.i32(),
+                mins: r.ivec3(),
+                maxs: r.ivec3(),
+                first_leaf_surface: r.i32(),
+                num_leaf_surfaces: r.i32(),
+                first_leaf_brush: r.i32(),
+                num_leaf_brushes: r.i32(),
+            })
+            .collect();
+        let leaf_surfaces = records(Lump::LeafSurfaces).map(|mut r| r.i32()).collect();
+        let leaf_brushes = records(Lump::LeafBrushes).map(|mut r| r.i32()).collect();
+        let models = records(Lump::Models)
+            .map(|mut r| BspModel {
+                mins: r.vec3(),
+                maxs: r.vec3(),
+                first_surface: r.i32(),
+                num_surfaces: r.i32(),
+                first_brush: r.i32(),
+                num_brushes: r.i32(),
+            })
+            .collect();
+        let brushes = records(Lump::Brushes)
+            .map(|mut r| BspBrush {
+                first_side: r.i32(),
+                num_sides: r.i32(),
+                shader: r.i32(),
+            })
+            .collect();
+        let brush_sides = records(Lump::BrushSides)
+            .map(|mut r| BspBrushSide {
+                plane: r.i32(),
+                shader: r.i32(),
+            })
+            .collect();
+        let vertices = records(Lump::Vertices)
+            .map(|mut r| BspVertex {
+                position: r.vec3(),
+                st: r.vec2(),
+                lightmap: r.vec2(),
+                normal: r.vec3(),
+                color: r.bytes(),
+            })
+            .collect();
+        let indexes = records(Lump::Indexes).map(|mut r| r.i32()).collect();
+        let fogs = records(Lump::Fogs)
+            .map(|mut r| BspFog {
+                shader: r.name64(),
+                brush: r.i32(),
+                visible_side: r.i32(),
+            })
+            .collect();
+        let mut surfaces = Vec::with_capacity(lumps[Lump::Surfaces as usize].len() / 104);
+        for (i, mut r) in records(Lump::Surfaces).enumerate() {
+            let shader = r.i32();
+            let fog = r.i32();
+            let ty = r.i32();
+            let surface_type = SurfaceType::from_i32(ty).ok_or(BspError::BadIndex {
+                lump: Lump::Surfaces,
+                record: i,
+                field: "surface type",
+                value: ty as i64,
+                limit: 5,
+            })?;
+            surfaces.push(BspSurface {
+                shader,
+                fog,
+                surface_type,
+                first_vertex: r.i32(),
+                num_vertices: r.i32(),
+                first_index: r.i32(),
+                num_indexes: r.i32(),
+                lightmap: r.i32(),
+                lightmap_origin_xy: [r.i32(), r.i32()],
+                lightmap_size: [r.i32(), r.i32()],
+                lightmap_origin: r.vec3(),
+                lightmap_vecs: [r.vec3(), r.vec3(), r.vec3()],
+                patch_width: r.i32(),
+                patch_height: r.i32(),
+            });
+        }
+        let lightmaps = lumps[Lump::Lightmaps as usize]
+            .chunks_exact(LIGHTMAP_BYTES)
+            .map(|c| Lightmap { rgb: c.to_vec() })
+            .collect();
+        let light_grid = lumps[Lump::LightGrid as usize].to_vec();
+        let visibility = parse_visibility(lumps[Lump::Visibility as usize])?;
+
+        let bsp = Bsp {
+            entities,
+            shaders,
+            planes,
+            nodes,
+            leafs,
+            leaf_surfaces,
+            leaf_brushes,
+            models,
+            brushes,
+            brush_sides,
+            vertices,
+            indexes,
+            fogs,
+            surfaces,
+            lightmaps,
+            light_grid,
+            visibility,
+        };
+        bsp.validate()?;
+        Ok(bsp)
+    }
+
+    /// Checks every cross reference. [`Bsp::parse`] calls it; call it again
+    /// after building or editing a `Bsp` by hand.
+    pub fn validate(&self) -> Result<(), BspError> {
+        use Lump as L;
+        for (i, n) in self.nodes.iter().enumerate() {
+            check_index(L::Nodes, i, "plane", n.plane, self.planes.len())?;
+            for &c in &n.children {
+                if c >= 0 {
+                    check_index(L::Nodes, i, "child node", c, self.nodes.len())?;
+                } else {
+                    // -(c + 1) without overflow for i32::MIN.
+                    let leaf = -(c as i64 + 1);
+                    if leaf >= self.leafs.len() as i64 {
+                        return Err(BspError::BadIndex {
+                            lump: L::Nodes,
+                            record: i,
+                            field: "child leaf",
+                            value: leaf,
+                            limit: self.leafs.len(),
+                        });
+                    }
+                }
+            }
+        }
+        let clusters = self.visibility.as_ref().map(|v| v.num_clusters);
+        for (i, l) in self.leafs.iter().enumerate() {
+            if l.cluster < -1 || clusters.is_some_and(|n| l.cluster >= 0 && l.cluster as usize >= n) {
+                return Err(BspError::BadIndex {
+                    lump: L::Leafs,
+                    record: i,
+                    field: "cluster",
+                    value: l.cluster as i64,
+                    limit: clusters.unwrap_or(0),
+                });
+            }
+            check_range(
+                L::Leafs,
+                i,
+                "leaf surfaces",
+                l.first_leaf_surface,
+                l.num_leaf_surfaces,
+                self.leaf_surfaces.len(),
+            )?;
+            check_range(
+                L::Leafs,
+                i,
+                "leaf brushes",
+                l.first_leaf_brush,
+                l.num_leaf_brushes,
+                self.leaf_brushes.len(),
+            )?;
+        }
+        for (i, &s) in self.leaf_surfaces.iter().enumerate() {
+            check_index(L::LeafSurfaces, i, "surface", s, self.surfaces.len())?;
+        }
+        for (i, &b) in self.leaf_brushes.iter().enumerate() {
+            check_index(L::LeafBrushes, i, "brush", b, self.brushes.len())?;
+        }
+        for (i, m) in self.models.iter().enumerate() {
+            check_range(L::Models, i, "surfaces", m.first_surface, m.num_surfaces, self.surfaces.len())?;
+            check_range(L::Models, i, "brushes", m.first_brush, m.num_brushes, self.brushes.len())?;
+        }
+        for (i, b) in self.brushes.iter().enumerate() {
+            check_range(L::Brushes, i, "sides", b.first_side, b.num_sides, self.brush_sides.len())?;
+            check_index(L::Brushes, i, "shader", b.shader, self.shaders.len())?;
+        }
+        for (i, s) in self.brush_sides.iter().enumerate() {
+            check_index(L::BrushSides, i, "plane", s.plane, self.planes.len())?;
+            check_index(L::BrushSides, i, "shader", s.shader, self.shaders.len())?;
+        }
+        for (i, f) in self.fogs.iter().enumerate() {
+            if f.brush != -1 {
+                check_index(L::Fogs, i, "brush", f.brush, self.brushes.len())?;
+            }
+        }
+        for (i, s) in self.surfaces.iter().enumerate() {
+            check_index(L::Surfaces, i, "shader", s.shader, self.shaders.len())?;
+            if s.fog != -1 {
+                check_index(L::Surfaces, i, "fog", s.fog, self.fogs.len())?;
+            }
+            check_range(L::Surfaces, i, "vertices", s.first_vertex, s.num_vertices, self.vertices.len())?;
+            check_range(L::Surfaces, i, "indexes", s.first_index, s.num_indexes, self.indexes.len())?;
+            if s.lightmap >= 0 {
+                check_index(L::Surfaces, i, "light map", s.lightmap, self.lightmaps.len())?;
+            }
+            match s.surface_type {
+                SurfaceType::Patch => {
+                    let (w, h) = (s.patch_width, s.patch_height);
+                    let grid_ok = w >= 3 && h >= 3 && w % 2 == 1 && h % 2 == 1;
+                    if !grid_ok || (w as i64) * (h as i64) != s.num_vertices as i64 {
+                        return Err(BspError::BadPatch {
+                            record: i,
+                            width: w,
+                            height: h,
+                            vertices: s.num_vertices,
+                        });
+                    }
+                }
+                SurfaceType::Planar | SurfaceType::TriangleSoup => {
+                    if s.num_indexes % 3 != 0 {
+                        return Err(BspError::BadRange {
+                            lump: L::Surfaces,
+                            record: i,
+                            field: "indexes (not whole triangles)",
+                            first: s.first_index as i64,
+                            count: s.num_indexes as i64,
+                            limit: self.indexes.len(),
+                        });
+                    }
+                    let first = s.first_index as usize;
+                    for k in first..first + s.num_indexes as usize {
+                        check_index(L::Indexes, k, "vertex", self.indexes[k], s.num_vertices as usize)?;
+                    }
+                }
+                SurfaceType::Bad | SurfaceType::Flare => {}
+            }
+        }
+        if let Some(v) = &self.visibility {
+            check_visibility(v)?;
+        }
+        Ok(())
+    }
+
+    /// The indexes of surface `s`'s triangles, relative to its first vertex.
+    pub fn surface_indexes(&self, s: &BspSurface) -> &[i32] {
+        let first = s.first_index as usize;
+        &self.indexes[first..first + s.num_indexes as usize]
+    }
+
+    /// The vertices of surface `s`.
+    pub fn surface_vertices(&self, s: &BspSurface) -> &[BspVertex] {
+        let first = s.first_vertex as usize;
+        &self.vertices[first..first + s.num_vertices as usize]
+    }
+
+    /// Writes the map in the IBSP v46 layout (lumps in directory order, each
+    /// padded to 4 bytes). `Bsp::parse(&bsp.to_bytes())` gives `bsp` back.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut lumps: Vec<Vec<u8>> = Vec::with_capacity(17);
+        let mut w = Vec::new();
+        // entities (with the trailing NUL the game expects)
+        w.extend_from_slice(self.entities.as_bytes());
+        w.push(0);
+        lumps.push(std::mem::take(&mut w));
+        for s in &self.shaders {
+            put_name(&mut w, &s.name);
+            put_i32s(&mut w, &[s.surface_flags, s.content_flags]);
+        }
+        lumps.push(std::mem::take(&mut w));
+        for p in &self.planes {
+            put_vec3(&mut w, p.normal);
+            put_f32(&mut w, p.dist);
+        }
+        lumps.push(std::mem::take(&mut w));
+        for n in &self.nodes {
+            put_i32s(&mut w, &[n.plane, n.children[0], n.children[1]]);
+            put_i32s(&mut w, &n.mins);
+            put_i32s(&mut w, &n.maxs);
+        }
+        lumps.push(std::mem::take(&mut w));
+        for l in &self.leafs {
+            put_i32s(&mut w, &[l.cluster, l.area]);
+            put_i32s(&mut w, &l.mins);
+            put_i32s(&mut w, &l.maxs);
+            put_i32s(
+                &mut w,
+                &[l.first_leaf_surface, l.num_leaf_surfaces, l.first_leaf_brush, l.num_leaf_brushes],
+            );
+        }
+        lumps.push(std::mem::take(&mut w));
+        put_i32s(&mut w, &self.leaf_surfaces);
+        lumps.push(std::mem::take(&mut w));
+        put_i32s(&mut w, &self.leaf_brushes);
+        lumps.push(std::mem::take(&mut w));
+        for m in &self.models {
+            put_vec3(&mut w, m.mins);
+            put_vec3(&mut w, m.maxs);
+            put_i32s(&mut w, &[m.first_surface, m.num_surfaces, m.first_brush, m.num_brushes]);
+        }
+        lumps.push(std::mem::take(&mut w));
+        for b in &self.brushes {
+            put_i32s(&mut w, &[b.first_side, b.num_sides, b.shader]);
+        }
+        lumps.push(std::mem::take(&mut w));
+        for s in &self.brush_sides {
+            put_i32s(&mut w, &[s.plane, s.shader]);
+        }
+        lumps.push(std::mem::take(&mut w));
+        for v in &self.vertices {
+            put_vec3(&mut w, v.position);
+            put_f32(&mut w, v.st.x);
+            put_f32(&mut w, v.st.y);
+            put_f32(&mut w, v.lightmap.x);
+            put_f32(&mut w, v.lightmap.y);
+            put_vec3(&mut w, v.normal);
+            w.extend_from_slice(&v.color);
+        }
+        lumps.push(std::mem::take(&mut w));
+        put_i32s(&mut w, &self.indexes);
+        lumps.push(std::mem::take(&mut w));
+        for f in &self.fogs {
+            put_name(&mut w, &f.shader);
+            put_i32s(&mut w, &[f.brush, f.visible_side]);
+        }
+        lumps.push(std::mem::take(&mut w));
+        for s in &self.surfaces {
+            put_i32s(
+                &mut w,
+                &[
+                    s.shader,
+                    s.fog,
+                    s.surface_type.to_i32(),
+                    s.first_vertex,
+                    s.num_vertices,
+                    s.first_index,
+                    s.num_indexes,
+                    s.lightmap,
+                    s.lightmap_origin_xy[0],
+                    s.lightmap_origin_xy[1],
+                    s.lightmap_size[0],
+                    s.lightmap_size[1],
+                ],
+            );
+            put_vec3(&mut w, s.lightmap_origin);
+            for v in s.lightmap_vecs {
+                put_vec3(&mut w, v);
+            }
+            put_i32s(&mut w, &[s.patch_width, s.patch_height]);
+        }
+        lumps.push(std::mem::take(&mut w));
+        for l in &self.lightmaps {
+            w.extend_from_slice(&l.rgb);
+        }
+        lumps.push(std::mem::take(&mut w));
+        lumps.push(self.light_grid.clone());
+        if let Some(v) = &self.visibility {
+            put_i32s(&mut w, &[v.num_clusters as i32, v.bytes_per_cluster as i32]);
+            w.extend_from_slice(&v.bits);
+        }
+        lumps.push(std::mem::take(&mut w));
+
+        let mut out = Vec::with_capacity(HEADER_BYTES + lumps.iter().map(|l| l.len() + 3).sum::<usize>());
+        out.extend_from_slice(&MAGIC);
+        put_i32s(&mut out, &[VERSION]);
+        let mut offset = HEADER_BYTES;
+        for l in &lumps {
+            put_i32s(&mut out, &[offset as i32, l.len() as i32]);
+            offset += l.len().next_multiple_of(4);
+        }
+        for l in &lumps {
+            out.extend_from_slice(l);
+            out.resize(out.len().next_multiple_of(4), 0);
+        }
+        out
+    }
+}
+
+fn parse_visibility(raw: &[u8]) -> Result<Option<BspVisibility>, BspError> {
+    if raw.is_empty() {
+        return Ok(None);
+    }
+    if raw.len() < 8 {
+        return Err(BspError::BadVisibility {
+            reason: format!("{} bytes, shorter than its 8-byte header", raw.len()),
+        });
+    }
+    let mut r = Rec::new(raw);
+    let n = r.i32();
+    let bpc = r.i32();
+    if n < 0 || bpc < 0 {
+        return Err(BspError::BadVisibility {
+            reason: format!("negative counts: {n} clusters, {bpc} bytes per cluster"),
+        });
+    }
+    let need = (n as u64) * (bpc as u64);
+    if need > (raw.len() - 8) as u64 {
+        return Err(BspError::BadVisibility {
+            reason: format!("{n} clusters × {bpc} bytes exceed the lump's {} bytes", raw.len() - 8),
+        });
+    }
+    let vis = BspVisibility {
+        num_clusters: n as usize,
+        bytes_per_cluster: bpc as usize,
+        bits: raw[8..8 + need as usize].to_vec(),
+    };
+    check_visibility(&vis)?;
+    Ok(Some(vis))
+}
+
+fn check_visibility(v: &BspVisibility) -> Result<(), BspError> {
+    if v.bytes_per_cluster * 8 < v.num_clusters {
+        return Err(BspError::BadVisibility {
+            reason: format!(
+                "{} bytes per cluster cannot hold {} cluster bits",
+                v.bytes_per_cluster, v.num_clusters
+            ),
+        });
+    }
+    if v.bits.len() != v.num_clusters * v.bytes_per_cluster {
+        return Err(BspError::BadVisibility {
+            reason: format!("{} bytes of bits for {} clusters", v.bits.len(), v.num_clusters),
+        });
+    }
+    Ok(())
+}
+
+fn put_i32s(w: &mut Vec<u8>, v: &[i32]) {
+    for x in v {
+        w.extend_from_slice(&x.to_le_bytes());
+    }
+}
+
+fn put_f32(w: &mut Vec<u8>, x: f32) {
+    w.extend_from_slice(&x.to_le_bytes());
+}
+
+fn put_vec3(w: &mut Vec<u8>, v: Vec3) {
+    put_f32(w, v.x);
+    put_f32(w, v.y);
+    put_f32(w, v.z);
+}
+
+fn put_name(w: &mut Vec<u8>, name: &str) {
+    let mut raw = [0u8; 64];
+    let b = name.as_bytes();
+    let n = b.len().min(63);
+    raw[..n].copy_from_slice(&b[..n]);
+    w.extend_from_slice(&raw);
+}

@@ -1,0 +1,224 @@
+//! The report of one map: what `surfcache inspect` prints.
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+
+use crate::bsp::SurfaceType;
+use crate::entities::SpawnPoint;
+use crate::load::PreparedMap;
+
+/// Surface counts by type, as stored in the file.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize)]
+pub struct SurfaceCounts {
+    /// Type 1.
+    pub planar: u64,
+    /// Type 2.
+    pub patch: u64,
+    /// Type 3.
+    pub triangle_soup: u64,
+    /// Type 4.
+    pub flare: u64,
+}
+
+/// One texture of the report.
+#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+pub struct TextureRow {
+    /// The shader name.
+    pub name: String,
+    /// The image file, if found.
+    pub file: Option<String>,
+    /// Width at mip 0 (the placeholder's when missing).
+    pub width: u32,
+    /// Height at mip 0.
+    pub height: u32,
+}
+
+/// Density percentiles over faces, texels per world unit.
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct Percentiles {
+    /// 10th percentile.
+    pub p10: f32,
+    /// Median.
+    pub p50: f32,
+    /// 90th percentile.
+    pub p90: f32,
+    /// 99th percentile.
+    pub p99: f32,
+    /// Largest.
+    pub max: f32,
+}
+
+/// What `surfcache inspect` reports about one map.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct InspectReport {
+    /// The map's name.
+    pub map: String,
+    /// Surfaces by type, as stored.
+    pub surfaces: SurfaceCounts,
+    /// Light maps stored.
+    pub lightmaps: u64,
+    /// Visibility clusters (0 without a PVS).
+    pub clusters: u64,
+    /// Leafs of the BSP tree.
+    pub leafs: u64,
+    /// Shaders referenced by the file.
+    pub shaders: u64,
+    /// Of those, how many a shader script defines.
+    pub shaders_scripted: u64,
+    /// Surfaces skipped: sky.
+    pub skipped_sky: u64,
+    /// Surfaces skipped: nodraw.
+    pub skipped_nodraw: u64,
+    /// Surfaces skipped: no light map.
+    pub skipped_unlit: u64,
+    /// Number of spawn points.
+    pub spawn_points: u64,
+    /// The spawn points.
+    pub spawn_point_list: Vec<SpawnPoint>,
+    /// Lit faces kept (convex polygons, before splitting).
+    pub faces: u64,
+    /// Faces that needed splitting.
+    pub faces_split: u64,
+    /// Pieces after splitting.
+    pub pieces: u64,
+    /// Largest piece `[width, height]` at mip 0.
+    pub max_piece: [u32; 2],
+    /// Texel area of the faces at mip 0, before splitting.
+    pub texel_area_mip0_before: u64,
+    /// Texel area of the pieces at mip 0.
+    pub texel_area_mip0: u64,
+    /// Face densities.
+    pub density: Percentiles,
+    /// Textures used and found.
+    pub textures_found: u64,
+    /// Textures used and missing (placeholders stand in).
+    pub textures_missing: u64,
+    /// Every texture used, with its size (`file` null when missing).
+    pub textures: Vec<TextureRow>,
+    /// Warning counts by kind.
+    pub warnings: BTreeMap<String, u64>,
+    /// The first warnings in full.
+    pub warning_examples: Vec<String>,
+}
+
+fn percentile(sorted: &[f32], q: f64) -> f32 {
+    if sorted.is_empty() {
+        return 0.0;
+    }
+    let i = ((sorted.len() - 1) as f64 * q).round() as usize;
+    sorted[i]
+}
+
+impl InspectReport {
+    /// Builds the report of a prepared map.
+    pub fn new(m: &PreparedMap, shaders_scripted: u64) -> InspectReport {
+        let mut surfaces = SurfaceCounts::default();
+        for s in &m.bsp.surfaces {
+            match s.surface_type {
+                SurfaceType::Planar => surfaces.planar += 1,
+                SurfaceType::Patch => surfaces.patch += 1,
+                SurfaceType::TriangleSoup => surfaces.triangle_soup += 1,
+                SurfaceType::Flare => surfaces.flare += 1,
+                SurfaceType::Bad => {}
+            }
+        }
+        let mut d = m.stats.densities.clone();
+        d.sort_by(f32::total_cmp);
+        let max_piece = m.pieces.iter().fold([0, 0], |[w, h], p| [w.max(p.rect.width), h.max(p.rect.height)]);
+        let row = |t: &crate::load::TextureInfo| TextureRow {
+            name: t.name.clone(),
+            file: t.file.clone(),
+            width: t.width,
+            height: t.height,
+        };
+        InspectReport {
+            map: m.name.clone(),
+            surfaces,
+            lightmaps: m.bsp.lightmaps.len() as u64,
+            clusters: m.bsp.visibility.as_ref().map_or(0, |v| v.num_clusters as u64),
+            leafs: m.bsp.leafs.len() as u64,
+            shaders: m.bsp.shaders.len() as u64,
+            shaders_scripted,
+            skipped_sky: m.stats.skipped_sky,
+            skipped_nodraw: m.stats.skipped_nodraw,
+            skipped_unlit: m.stats.skipped_unlit,
+            spawn_points: m.spawn_points.len() as u64,
+            spawn_point_list: m.spawn_points.clone(),
+            faces: m.stats.faces,
+            faces_split: m.stats.faces_split,
+            pieces: m.pieces.len() as u64,
+            max_piece,
+            texel_area_mip0_before: m.stats.texel_area_before,
+            texel_area_mip0: m.pieces.iter().map(|p| p.rect.area()).sum(),
+            density: Percentiles {
+                p10: percentile(&d, 0.10),
+                p50: percentile(&d, 0.50),
+                p90: percentile(&d, 0.90),
+                p99: percentile(&d, 0.99),
+                max: d.last().copied().unwrap_or(0.0),
+            },
+            textures_found: m.textures.iter().filter(|t| t.file.is_some()).count() as u64,
+            textures_missing: m.textures.iter().filter(|t| t.file.is_none()).count() as u64,
+            textures: m.textures.iter().map(row).collect(),
+            warnings: m.warnings.counts.clone(),
+            warning_examples: m.warnings.examples.clone(),
+        }
+    }
+
+    /// The report as text for a person.
+    pub fn to_text(&self) -> String {
+        use std::fmt::Write;
+        let mut s = String::new();
+        let mb = |t: u64| t as f64 / 1e6;
+        let _ = writeln!(s, "map {}", self.map);
+        let c = &self.surfaces;
+        let _ = writeln!(
+            s,
+            "surfaces: {} planar, {} patch, {} triangle soup, {} flare",
+            c.planar, c.patch, c.triangle_soup, c.flare
+        );
+        let _ = writeln!(s, "skipped: {} sky, {} nodraw, {} unlit", self.skipped_sky, self.skipped_nodraw, self.skipped_unlit);
+        let _ = writeln!(s, "light maps: {}   clusters: {}   leafs: {}", self.lightmaps, self.clusters, self.leafs);
+        let _ = writeln!(s, "shaders: {} ({} scripted)", self.shaders, self.shaders_scripted);
+        let _ = writeln!(
+            s,
+            "faces: {} lit, {} split -> {} pieces, largest {}x{}",
+            self.faces, self.faces_split, self.pieces, self.max_piece[0], self.max_piece[1]
+        );
+        let _ = writeln!(
+            s,
+            "texel area at mip 0: {:.1} M before splitting, {:.1} M after",
+            mb(self.texel_area_mip0_before),
+            mb(self.texel_area_mip0)
+        );
+        let d = &self.density;
+        let _ = writeln!(
+            s,
+            "density (texels/unit): p10 {:.2}  p50 {:.2}  p90 {:.2}  p99 {:.2}  max {:.2}",
+            d.p10, d.p50, d.p90, d.p99, d.max
+        );
+        let _ = writeln!(s, "spawn points: {}", self.spawn_points);
+        let _ = writeln!(s, "textures: {} found, {} missing", self.textures_found, self.textures_missing);
+        for t in &self.textures {
+            match &t.file {
+                Some(f) => {
+                    let _ = writeln!(s, "  {:>4}x{:<4} {}  ({f})", t.width, t.height, t.name);
+                }
+                None => {
+                    let _ = writeln!(s, "  missing   {}", t.name);
+                }
+            }
+        }
+        if self.warnings.is_empty() {
+            let _ = writeln!(s, "warnings: none");
+        } else {
+            let list: Vec<String> = self.warnings.iter().map(|(k, v)| format!("{v} {k}")).collect();
+            let _ = writeln!(s, "warnings: {}", list.join(", "));
+            for w in &self.warning_examples {
+                let _ = writeln!(s, "  {w}");
+            }
+        }
+        s
+    }
+}

@@ -1,0 +1,51 @@
+//! Scenes for the KAGE surface cache.
+//!
+//! This crate is the article's *preparation* step. It turns a Quake 3 map
+//! (OpenArena's, from `.pk3` files) or a built-in procedural scene into
+//! what a surface cache consumes: convex polygons, each with a texture, an
+//! affine map into that texture's texel space, a texel rectangle of at most
+//! 256 × 256 at mip 0 and an illumination map at a quarter of its
+//! resolution; plus the BSP tree, clusters and PVS to cull them, and camera
+//! paths to fly through them.
+//!
+//! The pipeline, one module a stage:
+//!
+//! ```text
+//! files (pk3 search path) ─► bsp (IBSP v46) ─► shader (scripts) ─► patch (Bézier)
+//!   ─► prepare (polygons in texel space, density, splitting) ─► illumination
+//!   ─► scene (pieces, visibility) ◄─ builtin (procedural rooms, ray-cast light)
+//!   ─► camera (Catmull–Rom paths)         inspect (the report of one map)
+//! ```
+//!
+//! ```no_run
+//! use surfcache_world::{Assets, LoadOptions};
+//! let assets = Assets::open("/usr/share/games/openarena/baseoa")?;
+//! let (scene, warnings) = assets.load_scene("oa_dm1", &LoadOptions::default())?;
+//! println!("{} pieces, {} texels at mip 0", scene.pieces.len(), scene.texel_area());
+//! # Ok::<(), surfcache_world::WorldError>(())
+//! ```
+
+#![forbid(unsafe_code)]
+
+pub mod bsp;
+pub mod entities;
+pub mod error;
+pub mod files;
+pub mod illumination;
+pub mod inspect;
+pub mod load;
+pub mod patch;
+pub mod prepare;
+pub mod scene;
+pub mod shader;
+
+pub use glam;
+
+pub use error::{BspError, FileError, WorldError};
+pub use files::{ReadLimits, SearchPath};
+pub use load::{Assets, LoadOptions, PreparedMap, default_base};
+pub use prepare::{DensityMode, Warnings};
+pub use scene::{
+    Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, TexelMap, TexelRect, TextureId,
+    VisLeaf, VisNode, Visibility,
+};

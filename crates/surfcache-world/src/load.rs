@@ -1,0 +1,717 @@
+//! Loading a map: search path → `.bsp` → textures → pieces → scene.
+//!
+//! [`Assets`] holds what several maps share: the search path, the parsed
+//! shader scripts and a cache of texture sizes and decoded textures.
+//! [`Assets::prepare`] runs the preparation step on one map without
+//! decoding any image ([`PreparedMap`], what `inspect` reports);
+//! [`Assets::load_scene`] goes on to decode the textures and build the
+//! illumination maps.
+
+use std::collections::HashMap;
+use std::io::Cursor;
+use std::ops::Range;
+use std::path::Path;
+use std::sync::{Arc, Mutex};
+
+use glam::{DVec2, DVec3, Vec3};
+use rayon::prelude::*;
+use surfcache_texels::Texture;
+
+use crate::bsp::{Bsp, LIGHTMAP_SIZE, SURF_NODRAW, SURF_NOLIGHTMAP, SURF_SKY, SurfaceType};
+use crate::entities::{SpawnPoint, parse_entities, spawn_points};
+use crate::error::WorldError;
+use crate::files::{ReadLimits, SearchPath, read_file_capped};
+use crate::illumination::{self, LightLookup};
+use crate::patch::{PatchVertex, tessellate};
+use crate::prepare::{self, DensityMode, PVert, Warnings};
+use crate::scene::{
+    Child, Piece, Plane, Scene, SceneTexture, TextureId, VisLeaf, VisNode, Visibility,
+};
+use crate::shader::{ShaderInfo, ShaderTable};
+
+/// The default base folder: where Debian's OpenArena packages put their
+/// pk3 files.
+pub const DEFAULT_BASE: &str = "/usr/share/games/openarena/baseoa";
+
+/// The environment variable that overrides [`DEFAULT_BASE`].
+pub const BASE_ENV: &str = "SURFCACHE_BASE";
+
+/// The size of the checker that stands in for a missing texture.
+pub const PLACEHOLDER_SIZE: u32 = 128;
+
+/// The base folder to use: `explicit` if given, else `$SURFCACHE_BASE`,
+/// else [`DEFAULT_BASE`] if it exists.
+pub fn default_base(explicit: Option<&Path>) -> Option<std::path::PathBuf> {
+    if let Some(p) = explicit {
+        return Some(p.to_path_buf());
+    }
+    if let Some(v) = std::env::var_os(BASE_ENV)
+        && !v.is_empty()
+    {
+        return Some(v.into());
+    }
+    let d = Path::new(DEFAULT_BASE);
+    d.is_dir().then(|| d.to_path_buf())
+}
+
+/// How to load a map.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoadOptions {
+    /// Keep the map's texel density or re-map to an ideal one.
+    ///
+    /// Default value: [`DensityMode::Native`].
+    pub density: DensityMode,
+    /// The largest texel density, in texels per world unit along either
+    /// texture axis, that a face may have; above it the mapping counts as
+    /// broken and is clamped (a warning).
+    ///
+    /// Default value: 16.
+    pub max_density: f32,
+    /// Build illumination maps ([`Scene::illumination`]).
+    ///
+    /// Default value: true.
+    pub illumination: bool,
+}
+
+impl Default for LoadOptions {
+    fn default() -> Self {
+        LoadOptions {
+            density: DensityMode::Native,
+            max_density: 16.0,
+            illumination: true,
+        }
+    }
+}
+
+impl LoadOptions {
+    fn check(&self) -> Result<(), WorldError> {
+        if !(self.max_density > 0.0 && self.max_density.is_finite()) {
+            return Err(WorldError::Option(format!("max_density {} must be positive", self.max_density)));
+        }
+        if let DensityMode::Ideal(d) = self.density
+            && !(d > 0.0 && d <= self.max_density)
+        {
+            return Err(WorldError::Option(format!(
+                "ideal density {d} must be in (0, max_density = {}]",
+                self.max_density
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// A texture as the preparation sees it: its name and size.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct TextureInfo {
+    /// The shader name.
+    pub name: String,
+    /// The image file found (`None`: missing, a placeholder stands in).
+    pub file: Option<String>,
+    /// Width at mip 0.
+    pub width: u32,
+    /// Height at mip 0.
+    pub height: u32,
+}
+
+/// What the preparation counted.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PrepareStats {
+    /// Surfaces skipped because their shader is sky.
+    pub skipped_sky: u64,
+    /// Surfaces skipped because their shader is nodraw.
+    pub skipped_nodraw: u64,
+    /// Surfaces skipped because they have no light map.
+    pub skipped_unlit: u64,
+    /// Flares and bad surfaces skipped.
+    pub skipped_other: u64,
+    /// Convex faces kept, before splitting.
+    pub faces: u64,
+    /// Faces that needed splitting.
+    pub faces_split: u64,
+    /// Texel area of the faces' rectangles at mip 0, before splitting.
+    pub texel_area_before: u64,
+    /// Per face, its density (texels per world unit), in face order.
+    pub densities: Vec<f32>,
+}
+
+/// One map after the preparation step, with no image decoded.
+#[derive(Debug)]
+pub struct PreparedMap {
+    /// The map's name.
+    pub name: String,
+    /// The file as read.
+    pub bsp: Bsp,
+    /// Textures, by [`TextureId`].
+    pub textures: Vec<TextureInfo>,
+    /// Pieces.
+    pub pieces: Vec<Piece>,
+    /// Culling structure.
+    pub visibility: Visibility,
+    /// Spawn points.
+    pub spawn_points: Vec<SpawnPoint>,
+    /// Counts.
+    pub stats: PrepareStats,
+    /// Warnings.
+    pub warnings: Warnings,
+    lights: Vec<PieceLight>,
+}
+
+/// How a piece is lit.
+#[derive(Clone, Debug)]
+enum PieceLight {
+    Lightmap { index: u32, lookup: LightLookup },
+}
+
+#[derive(Clone, Debug)]
+struct CachedTexture {
+    file: Option<String>,
+    width: u32,
+    height: u32,
+}
+
+/// The search path, shader scripts and texture cache shared by maps.
+pub struct Assets {
+    search: SearchPath,
+    shaders: ShaderTable,
+    sizes: Mutex<HashMap<String, CachedTexture>>,
+    decoded: Mutex<HashMap<String, Arc<Texture>>>,
+}
+
+impl std::fmt::Debug for Assets {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Assets")
+            .field("search", &self.search)
+            .field("shaders", &self.shaders.len())
+            .finish()
+    }
+}
+
+impl Assets {
+    /// Opens a base folder of pk3 files with the default read limits.
+    pub fn open(base: impl AsRef<Path>) -> Result<Assets, WorldError> {
+        Ok(Self::new(SearchPath::open(base)?))
+    }
+
+    /// Assets with no files at all (every texture is a placeholder).
+    pub fn none() -> Assets {
+        Self::new(SearchPath::empty(ReadLimits::default()))
+    }
+
+    /// Assets over a search path; reads every `scripts/*.shader`.
+    pub fn new(search: SearchPath) -> Assets {
+        let mut shaders = ShaderTable::new();
+        for name in search.list("scripts/", ".shader") {
+            if let Ok(bytes) = search.read(&name) {
+                shaders.add_script(&String::from_utf8_lossy(&bytes));
+            }
+        }
+        Assets {
+            search,
+            shaders,
+            sizes: Mutex::new(HashMap::new()),
+            decoded: Mutex::new(HashMap::new()),
+        }
+    }
+
+    /// The search path.
+    pub fn search_path(&self) -> &SearchPath {
+        &self.search
+    }
+
+    /// The shader scripts.
+    pub fn shaders(&self) -> &ShaderTable {
+        &self.shaders
+    }
+
+    /// The names of the maps in the search path (`maps/NAME.bsp`), sorted.
+    pub fn map_names(&self) -> Vec<String> {
+        self.search
+            .list("maps/", ".bsp")
+            .into_iter()
+            .filter_map(|p| {
+                let n = p.strip_prefix("maps/")?.strip_suffix(".bsp")?;
+                (!n.contains('/')).then(|| n.to_string())
+            })
+            .collect()
+    }
+
+    /// Reads a map: a path to a `.bsp` file on disk, or a name looked up as
+    /// `maps/NAME.bsp` in the search path. Returns its name and contents.
+    pub fn read_bsp(&self, map: &str) -> Result<(String, Bsp), WorldError> {
+        let path = Path::new(map);
+        let (name, bytes) = if map.to_ascii_lowercase().ends_with(".bsp") && path.is_file() {
+            let name = path.file_stem().map_or(map.to_string(), |s| s.to_string_lossy().into_owned());
+            (name, read_file_capped(path, self.search.limits().max_file_bytes)?)
+        } else {
+            let name = map.trim_end_matches(".bsp").to_string();
+            (name.clone(), self.search.read(&format!("maps/{name}.bsp"))?)
+        };
+        let bsp = Bsp::parse(&bytes).map_err(|source| WorldError::Bsp {
+            map: name.clone(),
+            source,
+        })?;
+        Ok((name, bsp))
+    }
+
+    fn texture_size(&self, image: &str, warnings: &mut Warnings) -> CachedTexture {
+        let stem = match image.rfind('.') {
+            Some(dot) if !image[dot..].contains('/') => &image[..dot],
+            _ => image,
+        };
+        let key = stem.to_ascii_lowercase();
+        if let Some(c) = self.sizes.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+            return c.clone();
+        }
+        let mut found = CachedTexture {
+            file: None,
+            width: PLACEHOLDER_SIZE,
+            height: PLACEHOLDER_SIZE,
+        };
+        for ext in ["tga", "jpg", "png"] {
+            let file = format!("{stem}.{ext}");
+            if !self.search.contains(&file) {
+                continue;
+            }
+            match self.search.read(&file).map_err(|e| e.to_string()).and_then(|b| image_size(&b, ext)) {
+                Ok((w, h)) => {
+                    found = CachedTexture {
+                        file: Some(file),
+                        width: w,
+                        height: h,
+                    };
+                    break;
+                }
+                Err(e) => warnings.add("bad_texture", || format!("{file}: {e}")),
+            }
+        }
+        self.sizes
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(key, found.clone());
+        found
+    }
+
+    fn decode(&self, file: &str) -> Result<Arc<Texture>, String> {
+        if let Some(t) = self.decoded.lock().unwrap_or_else(|e| e.into_inner()).get(file) {
+            return Ok(t.clone());
+        }
+        let bytes = self.search.read(file).map_err(|e| e.to_string())?;
+        let ext = file.rsplit('.').next().unwrap_or("");
+        let (w, h, rgb) = decode_rgb8(&bytes, ext)?;
+        let t = Arc::new(Texture::from_rgb8(w, h, &rgb).map_err(|e| e.to_string())?);
+        self.decoded
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .insert(file.to_string(), t.clone());
+        Ok(t)
+    }
+
+    /// The preparation step on one map (no image decoded, no light built).
+    pub fn prepare(&self, map: &str, options: &LoadOptions) -> Result<PreparedMap, WorldError> {
+        let (name, bsp) = self.read_bsp(map)?;
+        self.prepare_bsp(name, bsp, options)
+    }
+
+    /// [`Assets::prepare`] for a map already read.
+    pub fn prepare_bsp(&self, name: String, bsp: Bsp, options: &LoadOptions) -> Result<PreparedMap, WorldError> {
+        options.check()?;
+        let mut warnings = Warnings::default();
+        let mut stats = PrepareStats::default();
+
+        // Textures per shader, in shader order (ids are shader indexes of
+        // the shaders that are used; assigned in first-use order).
+        struct ShaderUse {
+            info: ShaderInfo,
+            skip: Option<&'static str>,
+        }
+        let uses: Vec<ShaderUse> = bsp
+            .shaders
+            .iter()
+            .map(|s| {
+                let info = self.shaders.get(&s.name).cloned().unwrap_or(ShaderInfo {
+                    tc_scale: [1.0, 1.0],
+                    ..ShaderInfo::default()
+                });
+                let skip = if info.sky || s.surface_flags & SURF_SKY != 0 {
+                    Some("sky")
+                } else if info.nodraw || s.surface_flags & SURF_NODRAW != 0 {
+                    Some("nodraw")
+                } else if info.nolightmap || s.surface_flags & SURF_NOLIGHTMAP != 0 {
+                    Some("unlit")
+                } else {
+                    None
+                };
+                ShaderUse { info, skip }
+            })
+            .collect();
+
+        let mut texture_of_shader: Vec<Option<u32>> = vec![None; bsp.shaders.len()];
+        let mut textures: Vec<TextureInfo> = Vec::new();
+        let mut kept: Vec<usize> = Vec::new();
+        for (si, s) in bsp.surfaces.iter().enumerate() {
+            let u = &uses[s.shader as usize];
+            match s.surface_type {
+                SurfaceType::Flare | SurfaceType::Bad => {
+                    stats.skipped_other += 1;
+                    continue;
+                }
+                _ => {}
+            }
+            match u.skip {
+                Some("sky") => stats.skipped_sky += 1,
+                Some("nodraw") => stats.skipped_nodraw += 1,
+                Some(_) => stats.skipped_unlit += 1,
+                None if s.lightmap < 0 => stats.skipped_unlit += 1,
+                None => {
+                    let sh = s.shader as usize;
+                    if texture_of_shader[sh].is_none() {
+                        let shader_name = &bsp.shaders[sh].name;
+                        let image = u.info.image.clone().unwrap_or_else(|| shader_name.clone());
+                        let c = self.texture_size(&image, &mut warnings);
+                        if c.file.is_none() {
+                            warnings.add("missing_texture", || {
+                                format!("{shader_name}: no image {image} (.tga/.jpg/.png); a checker stands in")
+                            });
+                        }
+                        texture_of_shader[sh] = Some(textures.len() as u32);
+                        textures.push(TextureInfo {
+                            name: shader_name.clone(),
+                            file: c.file,
+                            width: c.width,
+                            height: c.height,
+                        });
+                    }
+                    kept.push(si);
+                }
+            }
+        }
+
+        // Surfaces → pieces, in parallel, in surface order.
+        let max_density = f64::from(options.max_density);
+        let per_surface: Vec<(usize, SurfaceOut)> = kept
+            .par_iter()
+            .map(|&si| {
+                let s = &bsp.surfaces[si];
+                let tex = texture_of_shader[s.shader as usize].expect("texture assigned above");
+                let t = &textures[tex as usize];
+                let scale = uses[s.shader as usize].info.tc_scale;
+                let size = DVec2::new(
+                    f64::from(t.width) * f64::from(scale[0]),
+                    f64::from(t.height) * f64::from(scale[1]),
+                );
+                (si, surface_pieces(&bsp, si, tex, size, uses[s.shader as usize].info.two_sided, options.density, max_density))
+            })
+            .collect();
+
+        let mut pieces = Vec::new();
+        let mut lights = Vec::new();
+        let mut surface_pieces_range: Vec<Range<u32>> = vec![0..0; bsp.surfaces.len()];
+        for (si, out) in per_surface {
+            let start = pieces.len() as u32;
+            stats.faces += out.faces;
+            stats.faces_split += out.faces_split;
+            stats.texel_area_before += out.texel_area_before;
+            stats.densities.extend(out.densities);
+            warnings.merge(out.warnings);
+            pieces.extend(out.pieces);
+            lights.extend(out.lights);
+            surface_pieces_range[si] = start..pieces.len() as u32;
+        }
+
+        let visibility = build_visibility(&bsp, &surface_pieces_range);
+        let spawn_points = spawn_points(&parse_entities(&bsp.entities));
+        Ok(PreparedMap {
+            name,
+            bsp,
+            textures,
+            pieces,
+            visibility,
+            spawn_points,
+            stats,
+            warnings,
+            lights,
+        })
+    }
+
+    /// Loads a map as a scene: textures decoded (a checker for each missing
+    /// one) and, if asked, illumination maps built.
+    pub fn load_scene(&self, map: &str, options: &LoadOptions) -> Result<(Scene, Warnings), WorldError> {
+        let prepared = self.prepare(map, options)?;
+        Ok(self.finish(prepared, options))
+    }
+
+    /// Turns a prepared map into a scene.
+    pub fn finish(&self, prepared: PreparedMap, options: &LoadOptions) -> (Scene, Warnings) {
+        let PreparedMap {
+            name,
+            bsp,
+            textures,
+            pieces,
+            visibility,
+            spawn_points,
+            mut warnings,
+            lights,
+            ..
+        } = prepared;
+        let decoded: Vec<(SceneTexture, Option<String>)> = textures
+            .par_iter()
+            .map(|t| {
+                let (texture, found, err) = match &t.file {
+                    Some(f) => match self.decode(f) {
+                        Ok(tex) => ((*tex).clone(), true, None),
+                        Err(e) => (checker(&t.name, t.width, t.height), false, Some(format!("{f}: {e}"))),
+                    },
+                    None => (checker(&t.name, t.width, t.height), false, None),
+                };
+                (
+                    SceneTexture {
+                        name: t.name.clone(),
+                        texture,
+                        found,
+                    },
+                    err,
+                )
+            })
+            .collect();
+        let mut scene_textures = Vec::with_capacity(decoded.len());
+        for (t, err) in decoded {
+            if let Some(e) = err {
+                warnings.add("bad_texture", || e);
+            }
+            scene_textures.push(t);
+        }
+        let illumination = if options.illumination {
+            pieces
+                .par_iter()
+                .zip(lights.par_iter())
+                .map(|(p, l)| match l {
+                    PieceLight::Lightmap { index, lookup } => {
+                        illumination::from_lightmap(p.rect, lookup, &bsp.lightmaps[*index as usize])
+                    }
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let (mins, maxs) = bounds(&pieces);
+        (
+            Scene {
+                name,
+                textures: scene_textures,
+                pieces,
+                illumination,
+                visibility,
+                spawn_points,
+                mins,
+                maxs,
+            },
+            warnings,
+        )
+    }
+}
+
+pub(crate) fn bounds(pieces: &[Piece]) -> (Vec3, Vec3) {
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for p in pieces {
+        for &v in &p.polygon {
+            lo = lo.min(v);
+            hi = hi.max(v);
+        }
+    }
+    if pieces.is_empty() { (Vec3::ZERO, Vec3::ZERO) } else { (lo, hi) }
+}
+
+/// A checker of the texture's own colour (from a hash of its name): a
+/// missing texture stays recognisable and distinct from its neighbours.
+pub fn checker(name: &str, width: u32, height: u32) -> Texture {
+    let h = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
+    let c = [(h >> 8) as u8 | 0x80, (h >> 24) as u8 | 0x80, (h >> 40) as u8 | 0x80];
+    let dark = c.map(|x| x / 3);
+    Texture::from_fn(width, height, |x, y| if ((x / 16) + (y / 16)) % 2 == 0 { c } else { dark })
+        .expect("placeholder size within the texture limits")
+}
+
+fn image_format(ext: &str) -> Result<image::ImageFormat, String> {
+    image::ImageFormat::from_extension(ext).ok_or_else(|| format!("unknown image type .{ext}"))
+}
+
+fn image_limits() -> image::Limits {
+    let mut l = image::Limits::default();
+    l.max_image_width = Some(surfcache_texels::MAX_TEXTURE_SIZE);
+    l.max_image_height = Some(surfcache_texels::MAX_TEXTURE_SIZE);
+    l.max_alloc = Some(256 << 20);
+    l
+}
+
+/// Width and height of an image file, reading only its header.
+fn image_size(bytes: &[u8], ext: &str) -> Result<(u32, u32), String> {
+    let mut r = image::ImageReader::with_format(Cursor::new(bytes), image_format(ext)?);
+    r.limits(image_limits());
+    let (w, h) = r.into_dimensions().map_err(|e| e.to_string())?;
+    surfcache_texels::texture::check_texture_size(w, h).map_err(|e| e.to_string())?;
+    Ok((w, h))
+}
+
+/// Decodes an image file to 8-bit RGB.
+fn decode_rgb8(bytes: &[u8], ext: &str) -> Result<(u32, u32, Vec<u8>), String> {
+    let mut r = image::ImageReader::with_format(Cursor::new(bytes), image_format(ext)?);
+    r.limits(image_limits());
+    let img = r.decode().map_err(|e| e.to_string())?.into_rgb8();
+    Ok((img.width(), img.height(), img.into_raw()))
+}
+
+struct SurfaceOut {
+    pieces: Vec<Piece>,
+    lights: Vec<PieceLight>,
+    faces: u64,
+    faces_split: u64,
+    texel_area_before: u64,
+    densities: Vec<f32>,
+    warnings: Warnings,
+}
+
+/// One surface → its pieces.
+fn surface_pieces(
+    bsp: &Bsp,
+    si: usize,
+    texture: u32,
+    texture_size: DVec2,
+    two_sided: bool,
+    density: DensityMode,
+    max_density: f64,
+) -> SurfaceOut {
+    let s = &bsp.surfaces[si];
+    let lm_scale = LIGHTMAP_SIZE as f64;
+    let to_pvert = |position: Vec3, st: glam::Vec2, lm: glam::Vec2| PVert {
+        pos: position.as_dvec3(),
+        uv: st.as_dvec2() * texture_size,
+        lm: lm.as_dvec2() * lm_scale,
+    };
+    let (verts, front, tris): (Vec<PVert>, Vec<DVec3>, Vec<[u32; 3]>) = match s.surface_type {
+        SurfaceType::Patch => {
+            let control: Vec<PatchVertex> = bsp.surface_vertices(s).iter().map(PatchVertex::from).collect();
+            let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
+            (
+                t.vertices.iter().map(|v| to_pvert(v.position, v.st, v.lightmap)).collect(),
+                t.vertices.iter().map(|v| v.normal.as_dvec3()).collect(),
+                t.triangles,
+            )
+        }
+        _ => {
+            let vs = bsp.surface_vertices(s);
+            let idx = bsp.surface_indexes(s);
+            (
+                vs.iter().map(|v| to_pvert(v.position, v.st, v.lightmap)).collect(),
+                vs.iter().map(|v| v.normal.as_dvec3()).collect(),
+                idx.chunks_exact(3).map(|c| [c[0] as u32, c[1] as u32, c[2] as u32]).collect(),
+            )
+        }
+    };
+    let mut out = SurfaceOut {
+        pieces: Vec::new(),
+        lights: Vec::new(),
+        faces: 0,
+        faces_split: 0,
+        texel_area_before: 0,
+        densities: Vec::new(),
+        warnings: Warnings::default(),
+    };
+    let shader = &bsp.shaders[s.shader as usize].name;
+    for mut face in prepare::build_faces(&verts, &front, &tris) {
+        prepare::control_density(&mut face, density, max_density, &mut out.warnings, || {
+            format!("surface {si} ({shader})")
+        });
+        let (u0, v0, u1, v1) = prepare::rect_of(&face.verts);
+        out.faces += 1;
+        out.texel_area_before += ((u1 - u0) * (v1 - v0)) as u64;
+        let d = face.map.gu.cross(face.map.gv).length().sqrt() as f32;
+        out.densities.push(d);
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for v in &face.verts {
+            lo = lo.min(v.lm);
+            hi = hi.max(v.lm);
+        }
+        let (lo, hi) = (lo.floor().max(DVec2::ZERO), hi.ceil().min(DVec2::splat(lm_scale)));
+        let split = prepare::split_face(&face);
+        if split.len() > 1 {
+            out.faces_split += 1;
+        }
+        let plane = prepare::plane_of(&face);
+        let texel_map = face.map.to_texel_map();
+        for g in split {
+            let verts = prepare::drop_collinear(g.verts);
+            out.lights.push(PieceLight::Lightmap {
+                index: s.lightmap as u32,
+                lookup: LightLookup::new(&verts, lo, hi),
+            });
+            out.pieces.push(Piece {
+                texture: TextureId(texture),
+                polygon: prepare::positions(&verts),
+                texel_map,
+                rect: g.rect,
+                density: d,
+                plane,
+                two_sided,
+                surface: si as u32,
+            });
+        }
+    }
+    out
+}
+
+fn build_visibility(bsp: &Bsp, surface_pieces: &[Range<u32>]) -> Visibility {
+    let plane = |i: i32| {
+        let p = &bsp.planes[i as usize];
+        Plane {
+            normal: p.normal,
+            dist: p.dist,
+        }
+    };
+    let child = |c: i32| {
+        if c >= 0 {
+            Child::Node(c as u32)
+        } else {
+            Child::Leaf((-(c as i64 + 1)) as u32)
+        }
+    };
+    let nodes = bsp
+        .nodes
+        .iter()
+        .map(|n| VisNode {
+            plane: plane(n.plane),
+            children: [child(n.children[0]), child(n.children[1])],
+        })
+        .collect();
+    let mut in_leaf = vec![false; bsp.surfaces.len()];
+    let mut leaf_pieces = Vec::new();
+    let mut leafs = Vec::with_capacity(bsp.leafs.len());
+    for l in &bsp.leafs {
+        let first = leaf_pieces.len() as u32;
+        let refs = &bsp.leaf_surfaces[l.first_leaf_surface as usize..(l.first_leaf_surface + l.num_leaf_surfaces) as usize];
+        for &s in refs {
+            in_leaf[s as usize] = true;
+            leaf_pieces.extend(surface_pieces[s as usize].clone());
+        }
+        leafs.push(VisLeaf {
+            cluster: l.cluster,
+            mins: Vec3::from(l.mins.map(|x| x as f32)),
+            maxs: Vec3::from(l.maxs.map(|x| x as f32)),
+            first_piece: first,
+            num_pieces: leaf_pieces.len() as u32 - first,
+        });
+    }
+    let free_pieces = surface_pieces
+        .iter()
+        .enumerate()
+        .filter(|(s, _)| !in_leaf[*s])
+        .flat_map(|(_, r)| r.clone())
+        .collect();
+    Visibility {
+        nodes,
+        leafs,
+        leaf_pieces,
+        free_pieces,
+        pvs: bsp.visibility.clone(),
+    }
+}

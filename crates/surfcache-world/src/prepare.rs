@@ -1,0 +1,593 @@
+//! The preparation step: triangles → convex polygons in texture space →
+//! density control → pieces of at most 256 × 256 texels.
+//!
+//! 1. **Polygons.** A surface arrives as triangles whose vertices carry a
+//!    position, texel coordinates (texture coordinates × texture size) and
+//!    light-map coordinates. Adjacent triangles that lie in one plane and
+//!    share one affine texture and light-map mapping are merged greedily
+//!    while the union stays convex (a planar face of a brush comes back
+//!    whole; a curved patch stays a strip of small polygons). The cost is
+//!    linear in the triangles times the merges, with a hash map of edges.
+//! 2. **Mapping.** Each polygon's world→texel map is fitted exactly from its
+//!    largest triangle, in `f64`.
+//! 3. **Density.** The map's own density is kept ([`DensityMode::Native`]),
+//!    or replaced by square texels at one density for every face
+//!    ([`DensityMode::Ideal`], the article's reference point). Either way a
+//!    face whose mapping is broken (more than [`LoadOptions::max_density`]
+//!    texels per unit along an axis) has that axis clamped, and a face whose
+//!    rectangle would still exceed [`MAX_FACE_TEXELS`] is scaled down; both
+//!    are counted as warnings.
+//! 4. **Splitting.** A face whose rectangle exceeds 256 texels in either
+//!    axis is clipped along the texel grid lines `u0 + 256k` and `v0 + 256k`
+//!    (`u0, v0` its own rectangle's corner, so a face of 300 texels gives two
+//!    pieces, not three). Clipping interpolates every vertex attribute
+//!    linearly, which is exact because they are affine on the plane.
+//!
+//! [`LoadOptions::max_density`]: crate::LoadOptions::max_density
+
+use std::collections::{BTreeMap, HashMap};
+
+use glam::{DVec2, DVec3, Vec3};
+
+use crate::scene::{MAX_PIECE_SIZE, Plane, TexelMap, TexelRect};
+
+/// The largest texel area one face may cover at mip 0 before it is scaled
+/// down (a warning): 2^26 texels, that is 1024 full pieces.
+pub const MAX_FACE_TEXELS: f64 = (1u64 << 26) as f64;
+
+/// How faces get their texel density.
+#[derive(Clone, Copy, Debug, PartialEq, Default)]
+pub enum DensityMode {
+    /// Keep the map's own texture mapping (default).
+    #[default]
+    Native,
+    /// Re-map every face with square texels at this many texels per world
+    /// unit, keeping the direction of the texture's `u` axis and the texel
+    /// at the face's centre.
+    Ideal(f32),
+}
+
+/// A vertex on its way through the preparation.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct PVert {
+    /// World position.
+    pub pos: DVec3,
+    /// Texel coordinates at mip 0.
+    pub uv: DVec2,
+    /// Light-map coordinates in light-map texels (0..128).
+    pub lm: DVec2,
+}
+
+impl PVert {
+    fn lerp(&self, o: &PVert, t: f64) -> PVert {
+        PVert {
+            pos: self.pos.lerp(o.pos, t),
+            uv: self.uv.lerp(o.uv, t),
+            lm: self.lm.lerp(o.lm, t),
+        }
+    }
+}
+
+/// An affine map on a plane: `value = g · p + offset`, for two channels.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Affine {
+    pub gu: DVec3,
+    pub ou: f64,
+    pub gv: DVec3,
+    pub ov: f64,
+}
+
+impl Affine {
+    pub fn apply(&self, p: DVec3) -> DVec2 {
+        DVec2::new(self.gu.dot(p) + self.ou, self.gv.dot(p) + self.ov)
+    }
+
+    /// Fits the map taking `p[i]` to `t[i]` for a non-degenerate triangle;
+    /// the gradients lie in the triangle's plane.
+    pub fn fit(p: [DVec3; 3], t: [DVec2; 3]) -> Option<Affine> {
+        let (e1, e2) = (p[1] - p[0], p[2] - p[0]);
+        let (a, b, c) = (e1.dot(e1), e1.dot(e2), e2.dot(e2));
+        let det = a * c - b * b;
+        if det.abs() <= 1e-12 * a.max(c).max(1e-30).powi(2) || !det.is_finite() {
+            return None;
+        }
+        let solve = |d1: f64, d2: f64| {
+            let x = (d1 * c - d2 * b) / det;
+            let y = (a * d2 - b * d1) / det;
+            e1 * x + e2 * y
+        };
+        let (d1, d2) = (t[1] - t[0], t[2] - t[0]);
+        let gu = solve(d1.x, d2.x);
+        let gv = solve(d1.y, d2.y);
+        let m = Affine {
+            gu,
+            ou: t[0].x - gu.dot(p[0]),
+            gv,
+            ov: t[0].y - gv.dot(p[0]),
+        };
+        (m.gu.is_finite() && m.gv.is_finite() && m.ou.is_finite() && m.ov.is_finite()).then_some(m)
+    }
+
+    pub fn to_texel_map(self) -> TexelMap {
+        TexelMap {
+            u_axis: self.gu.as_vec3(),
+            u_offset: self.ou as f32,
+            v_axis: self.gv.as_vec3(),
+            v_offset: self.ov as f32,
+        }
+    }
+}
+
+/// A convex polygon of one surface with its mappings.
+#[derive(Clone, Debug)]
+pub(crate) struct Face {
+    pub verts: Vec<PVert>,
+    pub normal: DVec3,
+    pub dist: f64,
+    pub map: Affine,
+}
+
+/// Counted warnings, by kind.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Warnings {
+    /// Count per kind (`"missing_texture"`, `"broken_mapping"`, …).
+    pub counts: BTreeMap<String, u64>,
+    /// The first few messages, for a person to act on.
+    pub examples: Vec<String>,
+}
+
+impl Warnings {
+    const MAX_EXAMPLES: usize = 20;
+
+    /// Counts one warning of `kind`; keeps its message if few are kept yet.
+    pub fn add(&mut self, kind: &str, message: impl FnOnce() -> String) {
+        *self.counts.entry(kind.to_string()).or_insert(0) += 1;
+        if self.examples.len() < Self::MAX_EXAMPLES {
+            self.examples.push(message());
+        }
+    }
+
+    /// Total count.
+    pub fn total(&self) -> u64 {
+        self.counts.values().sum()
+    }
+
+    /// Adds another set of warnings.
+    pub fn merge(&mut self, other: Warnings) {
+        for (k, v) in other.counts {
+            *self.counts.entry(k).or_insert(0) += v;
+        }
+        for e in other.examples {
+            if self.examples.len() < Self::MAX_EXAMPLES {
+                self.examples.push(e);
+            }
+        }
+    }
+}
+
+const PLANE_EPS: f64 = 0.05;
+const MAP_EPS: f64 = 0.05;
+
+fn tri_normal(p: [DVec3; 3]) -> DVec3 {
+    (p[1] - p[0]).cross(p[2] - p[0])
+}
+
+/// Merges triangles into convex polygons that share a plane and affine
+/// mappings (see the module doc). `front` gives, per vertex, a direction the
+/// front of the surface faces (vertex normals); triangles are wound
+/// counter-clockwise about it.
+pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -> Vec<Face> {
+    // Weld identical vertices so that adjacency is found through indexes.
+    let mut weld: HashMap<[u64; 7], u32> = HashMap::new();
+    let mut remap = Vec::with_capacity(verts.len());
+    for v in verts {
+        let key = [
+            v.pos.x.to_bits(),
+            v.pos.y.to_bits(),
+            v.pos.z.to_bits(),
+            v.uv.x.to_bits(),
+            v.uv.y.to_bits(),
+            v.lm.x.to_bits(),
+            v.lm.y.to_bits(),
+        ];
+        let next = remap.len() as u32;
+        remap.push(*weld.entry(key).or_insert(next));
+    }
+
+    struct Poly {
+        idx: Vec<u32>,
+        normal: DVec3,
+        dist: f64,
+        map: Affine,
+        lm: Affine,
+        alive: bool,
+    }
+    let mut polys: Vec<Poly> = Vec::with_capacity(tris.len());
+    for t in tris {
+        let mut t = [remap[t[0] as usize], remap[t[1] as usize], remap[t[2] as usize]];
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            continue;
+        }
+        let p = t.map(|i| verts[i as usize].pos);
+        let mut n = tri_normal(p);
+        let len = n.length();
+        if !(len > 1e-6) {
+            continue;
+        }
+        let hint: DVec3 = t.iter().map(|&i| front[i as usize]).sum();
+        if n.dot(hint) < 0.0 {
+            t.swap(1, 2);
+            n = -n;
+        }
+        let p = t.map(|i| verts[i as usize].pos);
+        let n = n / len;
+        let Some(map) = Affine::fit(p, t.map(|i| verts[i as usize].uv)) else {
+            continue;
+        };
+        let Some(lm) = Affine::fit(p, t.map(|i| verts[i as usize].lm)) else {
+            continue;
+        };
+        polys.push(Poly {
+            idx: t.to_vec(),
+            normal: n,
+            dist: n.dot(p[0]),
+            map,
+            lm,
+            alive: true,
+        });
+    }
+
+    let mut edges: HashMap<(u32, u32), usize> = HashMap::with_capacity(polys.len() * 3);
+    for (pi, p) in polys.iter().enumerate() {
+        for k in 0..3 {
+            edges.insert((p.idx[k], p.idx[(k + 1) % 3]), pi);
+        }
+    }
+
+    let fits = |p: &Poly, v: &PVert| {
+        (p.normal.dot(v.pos) - p.dist).abs() < PLANE_EPS
+            && (p.map.apply(v.pos) - v.uv).abs().max_element() < MAP_EPS
+            && (p.lm.apply(v.pos) - v.lm).abs().max_element() < MAP_EPS
+    };
+    let convex = |idx: &[u32], n: DVec3| {
+        let m = idx.len();
+        (0..m).all(|k| {
+            let a = verts[idx[k] as usize].pos;
+            let b = verts[idx[(k + 1) % m] as usize].pos;
+            let c = verts[idx[(k + 2) % m] as usize].pos;
+            let (e1, e2) = (b - a, c - b);
+            e1.cross(e2).dot(n) >= -1e-6 * e1.length() * e2.length()
+        })
+    };
+
+    for pi in 0..polys.len() {
+        if !polys[pi].alive {
+            continue;
+        }
+        'restart: loop {
+            let m = polys[pi].idx.len();
+            for k in 0..m {
+                let (a, b) = (polys[pi].idx[k], polys[pi].idx[(k + 1) % m]);
+                let Some(&qi) = edges.get(&(b, a)) else { continue };
+                if qi == pi || !polys[qi].alive {
+                    continue;
+                }
+                let (p, q) = (&polys[pi], &polys[qi]);
+                if p.normal.dot(q.normal) < 0.9999 || !q.idx.iter().all(|&i| fits(p, &verts[i as usize])) {
+                    continue;
+                }
+                // p rotated to start at b and end at a; q from a round to b.
+                let mut merged: Vec<u32> = Vec::with_capacity(p.idx.len() + q.idx.len() - 2);
+                merged.extend((0..m).map(|j| p.idx[(k + 1 + j) % m]));
+                let qm = q.idx.len();
+                let qa = q.idx.iter().position(|&i| i == a).expect("edge of q");
+                merged.extend((1..qm - 1).map(|j| q.idx[(qa + j) % qm]));
+                let mut sorted = merged.clone();
+                sorted.sort_unstable();
+                sorted.dedup();
+                if sorted.len() != merged.len() || !convex(&merged, p.normal) {
+                    continue;
+                }
+                for j in 0..qm {
+                    edges.remove(&(q.idx[j], q.idx[(j + 1) % qm]));
+                }
+                edges.remove(&(a, b));
+                for j in 0..merged.len() {
+                    let e = (merged[j], merged[(j + 1) % merged.len()]);
+                    if e != (b, a) {
+                        edges.insert(e, pi);
+                    }
+                }
+                polys[qi].alive = false;
+                polys[pi].idx = merged;
+                continue 'restart;
+            }
+            break;
+        }
+    }
+
+    polys
+        .into_iter()
+        .filter(|p| p.alive)
+        .map(|p| {
+            let fverts: Vec<PVert> = p.idx.iter().map(|&i| verts[i as usize]).collect();
+            let map = fit_polygon(&fverts, |v| v.uv).unwrap_or(p.map);
+            Face {
+                verts: fverts,
+                normal: p.normal,
+                dist: p.dist,
+                map,
+            }
+        })
+        .collect()
+}
+
+/// Fits an affine map to a polygon's attribute from its largest fan
+/// triangle.
+pub(crate) fn fit_polygon(verts: &[PVert], attr: impl Fn(&PVert) -> DVec2) -> Option<Affine> {
+    let best = (1..verts.len().saturating_sub(1))
+        .max_by(|&i, &j| {
+            let ai = tri_normal([verts[0].pos, verts[i].pos, verts[i + 1].pos]).length_squared();
+            let aj = tri_normal([verts[0].pos, verts[j].pos, verts[j + 1].pos]).length_squared();
+            ai.total_cmp(&aj)
+        })?;
+    let tri = [&verts[0], &verts[best], &verts[best + 1]];
+    Affine::fit(tri.map(|v| v.pos), tri.map(&attr))
+}
+
+/// Density control of one face, in place: re-maps (ideal mode), clamps a
+/// broken mapping, bounds the face's texel area. Vertex texel coordinates
+/// are recomputed from the final map.
+pub(crate) fn control_density(
+    face: &mut Face,
+    mode: DensityMode,
+    max_density: f64,
+    warnings: &mut Warnings,
+    what: impl Fn() -> String,
+) {
+    let n = face.normal;
+    let centre = face.verts.iter().map(|v| v.pos).sum::<DVec3>() / face.verts.len() as f64;
+    let c_uv = face.map.apply(centre);
+    let (mut gu, mut gv) = (face.map.gu, face.map.gv);
+    if let DensityMode::Ideal(d) = mode {
+        let d = f64::from(d);
+        let mut e1 = gu - n * gu.dot(n);
+        if e1.length_squared() < 1e-18 {
+            e1 = n.any_orthonormal_vector();
+        }
+        let e1 = e1.normalize();
+        let mut e2 = n.cross(e1);
+        if gv.dot(e2) < 0.0 {
+            e2 = -e2;
+        }
+        gu = e1 * d;
+        gv = e2 * d;
+    }
+    let (lu, lv) = (gu.length(), gv.length());
+    if lu > max_density || lv > max_density {
+        warnings.add("broken_mapping", || {
+            format!("{}: {lu:.1} x {lv:.1} texels per unit, clamped to {max_density}", what())
+        });
+        if lu > max_density {
+            gu *= max_density / lu;
+        }
+        if lv > max_density {
+            gv *= max_density / lv;
+        }
+    }
+    let extent = |g: DVec3| {
+        let (lo, hi) = face
+            .verts
+            .iter()
+            .map(|v| g.dot(v.pos))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
+        hi - lo + 1.0
+    };
+    let area = extent(gu) * extent(gv);
+    if area > MAX_FACE_TEXELS {
+        let s = (MAX_FACE_TEXELS / area).sqrt();
+        warnings.add("face_too_large", || {
+            format!("{}: {area:.0} texels at mip 0, scaled by {s:.4}", what())
+        });
+        gu *= s;
+        gv *= s;
+    }
+    face.map = Affine {
+        gu,
+        ou: c_uv.x - gu.dot(centre),
+        gv,
+        ov: c_uv.y - gv.dot(centre),
+    };
+    for v in &mut face.verts {
+        v.uv = face.map.apply(v.pos);
+    }
+}
+
+/// The integer texel rectangle around a set of vertices.
+pub(crate) fn rect_of(verts: &[PVert]) -> (i64, i64, i64, i64) {
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for v in verts {
+        lo = lo.min(v.uv);
+        hi = hi.max(v.uv);
+    }
+    let (u0, v0) = (lo.x.floor() as i64, lo.y.floor() as i64);
+    let (u1, v1) = ((hi.x.ceil() as i64).max(u0 + 1), (hi.y.ceil() as i64).max(v0 + 1));
+    (u0, v0, u1, v1)
+}
+
+/// Keeps the part of a convex polygon where `f(v) >= 0` (Sutherland–Hodgman
+/// against one line).
+fn clip(poly: &[PVert], f: impl Fn(&PVert) -> f64) -> Vec<PVert> {
+    let mut out = Vec::with_capacity(poly.len() + 2);
+    for k in 0..poly.len() {
+        let (a, b) = (&poly[k], &poly[(k + 1) % poly.len()]);
+        let (fa, fb) = (f(a), f(b));
+        if fa >= 0.0 {
+            out.push(*a);
+        }
+        if (fa >= 0.0) != (fb >= 0.0) {
+            out.push(a.lerp(b, fa / (fa - fb)));
+        }
+    }
+    out
+}
+
+/// One piece of a face after splitting.
+pub(crate) struct PieceGeom {
+    pub verts: Vec<PVert>,
+    pub rect: TexelRect,
+}
+
+/// Splits a face along the texel grid into pieces of at most 256 × 256.
+pub(crate) fn split_face(face: &Face) -> Vec<PieceGeom> {
+    let (u0, v0, u1, v1) = rect_of(&face.verts);
+    let s = i64::from(MAX_PIECE_SIZE);
+    let mut out = Vec::new();
+    let mut cu = u0;
+    while cu < u1 {
+        let strip = if u1 - u0 <= s {
+            face.verts.clone()
+        } else {
+            let a = clip(&face.verts, |v| v.uv.x - cu as f64);
+            clip(&a, |v| (cu + s) as f64 - v.uv.x)
+        };
+        let mut cv = v0;
+        while cv < v1 && strip.len() >= 3 {
+            let cell = if v1 - v0 <= s {
+                strip.clone()
+            } else {
+                let a = clip(&strip, |v| v.uv.y - cv as f64);
+                clip(&a, |v| (cv + s) as f64 - v.uv.y)
+            };
+            if cell.len() >= 3 && polygon_area(&cell) > 1e-9 {
+                let (a0, b0, a1, b1) = rect_of(&cell);
+                // Clamp to the grid cell: float noise must not make 257.
+                let (a0, b0) = (a0.max(cu), b0.max(cv));
+                let (a1, b1) = (a1.min(cu + s).max(a0 + 1), b1.min(cv + s).max(b0 + 1));
+                out.push(PieceGeom {
+                    verts: cell,
+                    rect: TexelRect {
+                        u0: a0 as i32,
+                        v0: b0 as i32,
+                        width: (a1 - a0) as u32,
+                        height: (b1 - b0) as u32,
+                    },
+                });
+            }
+            cv += s;
+        }
+        cu += s;
+    }
+    out
+}
+
+fn polygon_area(p: &[PVert]) -> f64 {
+    let mut n = DVec3::ZERO;
+    for k in 1..p.len() - 1 {
+        n += tri_normal([p[0].pos, p[k].pos, p[k + 1].pos]);
+    }
+    n.length() * 0.5
+}
+
+/// Drops vertices that lie on the segment between their neighbours.
+pub(crate) fn drop_collinear(verts: Vec<PVert>) -> Vec<PVert> {
+    if verts.len() <= 3 {
+        return verts;
+    }
+    let m = verts.len();
+    let keep: Vec<PVert> = (0..m)
+        .filter(|&k| {
+            let a = verts[(k + m - 1) % m].pos;
+            let b = verts[k].pos;
+            let c = verts[(k + 1) % m].pos;
+            let (e1, e2) = (b - a, c - b);
+            e1.cross(e2).length() > 1e-9 * e1.length() * e2.length() && e1.length() > 1e-9
+        })
+        .map(|k| verts[k])
+        .collect();
+    if keep.len() >= 3 { keep } else { verts }
+}
+
+/// The plane of a face as the scene stores it.
+pub(crate) fn plane_of(face: &Face) -> Plane {
+    Plane {
+        normal: face.normal.as_vec3(),
+        dist: face.dist as f32,
+    }
+}
+
+/// Converts positions for the scene.
+pub(crate) fn positions(verts: &[PVert]) -> Vec<Vec3> {
+    verts.iter().map(|v| v.pos.as_vec3()).collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn pv(x: f64, y: f64, scale: f64) -> PVert {
+        PVert {
+            pos: DVec3::new(x, y, 0.0),
+            uv: DVec2::new(x * scale, y * scale),
+            lm: DVec2::new(x / 16.0, y / 16.0),
+        }
+    }
+
+    #[test]
+    fn quad_of_two_triangles_merges() {
+        let v = [pv(0.0, 0.0, 1.0), pv(100.0, 0.0, 1.0), pv(100.0, 50.0, 1.0), pv(0.0, 50.0, 1.0)];
+        let front = [DVec3::Z; 4];
+        let faces = build_faces(&v, &front, &[[0, 1, 2], [0, 2, 3]]);
+        assert_eq!(faces.len(), 1);
+        assert_eq!(faces[0].verts.len(), 4);
+        assert!((faces[0].normal - DVec3::Z).length() < 1e-9);
+        assert!((faces[0].map.gu - DVec3::X).length() < 1e-9);
+    }
+
+    #[test]
+    fn l_shape_stays_convex_pieces() {
+        // An L of three squares: no convex union of all three.
+        let mut v = Vec::new();
+        for (x, y) in [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (0.0, 1.0), (1.0, 1.0), (2.0, 1.0), (0.0, 2.0), (1.0, 2.0)] {
+            v.push(pv(x * 10.0, y * 10.0, 1.0));
+        }
+        let tris = [[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [3, 4, 7], [3, 7, 6]];
+        let faces = build_faces(&v, &[DVec3::Z; 8], &tris);
+        assert!(faces.len() >= 2 && faces.len() <= 3);
+        let total: f64 = faces.iter().map(|f| polygon_area(&f.verts)).sum();
+        assert!((total - 300.0).abs() < 1e-6);
+    }
+
+    #[test]
+    fn split_into_grid_cells() {
+        let v = [pv(0.0, 0.0, 1.0), pv(600.0, 0.0, 1.0), pv(600.0, 300.0, 1.0), pv(0.0, 300.0, 1.0)];
+        let faces = build_faces(&v, &[DVec3::Z; 4], &[[0, 1, 2], [0, 2, 3]]);
+        let pieces = split_face(&faces[0]);
+        assert_eq!(pieces.len(), 3 * 2);
+        let area: u64 = pieces.iter().map(|p| p.rect.area()).sum();
+        assert_eq!(area, 600 * 300);
+        assert!(pieces.iter().all(|p| p.rect.width <= 256 && p.rect.height <= 256));
+    }
+
+    #[test]
+    fn broken_mapping_is_clamped() {
+        let v = [pv(0.0, 0.0, 1000.0), pv(10.0, 0.0, 1000.0), pv(10.0, 10.0, 1000.0)];
+        let mut faces = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
+        let mut w = Warnings::default();
+        control_density(&mut faces[0], DensityMode::Native, 16.0, &mut w, || "t".into());
+        assert_eq!(w.counts.get("broken_mapping"), Some(&1));
+        assert!((faces[0].map.gu.length() - 16.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn ideal_density_gives_square_texels() {
+        let v = [pv(0.0, 0.0, 3.0), pv(10.0, 0.0, 3.0), pv(10.0, 10.0, 3.0)];
+        let mut faces = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
+        let mut w = Warnings::default();
+        control_density(&mut faces[0], DensityMode::Ideal(2.0), 16.0, &mut w, || "t".into());
+        let m = faces[0].map;
+        assert!((m.gu.length() - 2.0).abs() < 1e-9 && (m.gv.length() - 2.0).abs() < 1e-9);
+        assert!(m.gu.dot(m.gv).abs() < 1e-9);
+        assert!(w.counts.is_empty());
+    }
+}

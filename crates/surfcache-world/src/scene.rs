@@ -1,0 +1,280 @@
+//! What a renderer draws: textures, pieces and the visibility structure.
+//!
+//! A [`Scene`] is the output of the article's preparation step. Its
+//! [`Piece`]s are convex polygons, each covering at most 256 × 256 texels of
+//! its texture at mip 0, each with its own illumination map. The index of a
+//! piece in [`Scene::pieces`] is stable for a given input and options, and is
+//! what a renderer uses as (part of) its cache key.
+//!
+//! Texel space: a piece's [`TexelMap`] takes a world position to `(u, v)`
+//! in texels of its texture at mip 0. Textures repeat, so `u, v` may lie
+//! anywhere; the piece's [`TexelRect`] is the integer rectangle of texel
+//! space it covers, and its cached surface is that rectangle's texels (texel
+//! `(x, y)` of the surface is texture texel `(u0 + x, v0 + y)`, wrapped). At
+//! mip `m` the rectangle and the map scale by `2^-m`.
+
+use glam::{Vec2, Vec3};
+use surfcache_texels::{IlluminationMap, Texture};
+
+use crate::bsp::BspVisibility;
+use crate::entities::SpawnPoint;
+
+/// Index of a texture in [`Scene::textures`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[repr(transparent)]
+pub struct TextureId(pub u32);
+
+/// Index of a piece in [`Scene::pieces`] (a stable cache key).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+#[repr(transparent)]
+pub struct PieceId(pub u32);
+
+/// The largest side of a piece's texel rectangle at mip 0 (the article's
+/// surface limit).
+pub const MAX_PIECE_SIZE: u32 = 256;
+
+/// A plane: points `p` with `normal · p = dist`; the front is where
+/// `normal · p > dist`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Plane {
+    /// Unit normal.
+    pub normal: Vec3,
+    /// Distance from the origin along the normal.
+    pub dist: f32,
+}
+
+impl Plane {
+    /// Signed distance of `p` (positive in front).
+    #[inline]
+    pub fn distance(&self, p: Vec3) -> f32 {
+        self.normal.dot(p) - self.dist
+    }
+}
+
+/// An affine map from world position to texel space at mip 0:
+/// `u = u_axis · p + u_offset`, `v = v_axis · p + v_offset`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexelMap {
+    /// Gradient of `u` (texels per world unit, in the polygon's plane).
+    pub u_axis: Vec3,
+    /// `u` at the world origin.
+    pub u_offset: f32,
+    /// Gradient of `v`.
+    pub v_axis: Vec3,
+    /// `v` at the world origin.
+    pub v_offset: f32,
+}
+
+impl TexelMap {
+    /// The texel-space position of world point `p` at mip 0.
+    #[inline]
+    pub fn apply(&self, p: Vec3) -> Vec2 {
+        Vec2::new(self.u_axis.dot(p) + self.u_offset, self.v_axis.dot(p) + self.v_offset)
+    }
+
+    /// Texel density: the square root of texels per unit of world area
+    /// (texels per world unit for square texels).
+    pub fn density(&self) -> f32 {
+        self.u_axis.cross(self.v_axis).length().sqrt()
+    }
+}
+
+/// An integer rectangle of texel space at mip 0.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct TexelRect {
+    /// Left edge (may be negative or beyond the texture: textures wrap).
+    pub u0: i32,
+    /// Top edge.
+    pub v0: i32,
+    /// Width, `1..=256` for a piece.
+    pub width: u32,
+    /// Height, `1..=256` for a piece.
+    pub height: u32,
+}
+
+impl TexelRect {
+    /// Texels covered.
+    pub fn area(&self) -> u64 {
+        u64::from(self.width) * u64::from(self.height)
+    }
+}
+
+/// One cached surface: a convex polygon of one texture, at most 256 × 256
+/// texels at mip 0.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Piece {
+    /// Its texture.
+    pub texture: TextureId,
+    /// The polygon in world coordinates, convex, at least 3 vertices,
+    /// counter-clockwise seen from the front (right-handed about `plane.normal`).
+    pub polygon: Vec<Vec3>,
+    /// World position → texel `(u, v)` of the texture at mip 0.
+    pub texel_map: TexelMap,
+    /// The texels it covers at mip 0 (its cached surface at mip 0).
+    pub rect: TexelRect,
+    /// Texels per world unit (see [`TexelMap::density`]).
+    pub density: f32,
+    /// Its plane, for back-face culling.
+    pub plane: Plane,
+    /// Seen from both sides (a `cull none` shader): skip back-face culling.
+    pub two_sided: bool,
+    /// The map surface it came from (`u32::MAX` for the built-in scene).
+    pub surface: u32,
+}
+
+/// A texture of the scene with its mip chain.
+#[derive(Clone, Debug)]
+pub struct SceneTexture {
+    /// The shader or texture name.
+    pub name: String,
+    /// The texture (a checker placeholder when `found` is false).
+    pub texture: Texture,
+    /// Whether the image was found and decoded.
+    pub found: bool,
+}
+
+/// A child of a BSP node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Child {
+    /// An inner node (index into [`Visibility::nodes`]).
+    Node(u32),
+    /// A leaf (index into [`Visibility::leafs`]).
+    Leaf(u32),
+}
+
+/// An inner node: space split by a plane.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VisNode {
+    /// The splitting plane.
+    pub plane: Plane,
+    /// `[front, back]`: front is where [`Plane::distance`] `>= 0`.
+    pub children: [Child; 2],
+}
+
+/// A convex cell of space and the pieces that touch it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VisLeaf {
+    /// Its cluster for the PVS, or -1 (inside solid: sees nothing).
+    pub cluster: i32,
+    /// Bounds.
+    pub mins: Vec3,
+    /// Bounds.
+    pub maxs: Vec3,
+    /// Its pieces: `Visibility::leaf_pieces[first_piece..first_piece + num_pieces]`.
+    pub first_piece: u32,
+    /// Number of its pieces.
+    pub num_pieces: u32,
+}
+
+/// The BSP tree, leafs with clusters, the potentially visible set and which
+/// pieces each leaf holds.
+///
+/// To cull: find the camera's leaf with [`Visibility::leaf_at`], and draw a
+/// leaf's pieces when [`Visibility::cluster_visible`] says its cluster is
+/// potentially visible from the camera's. A piece may be listed by several
+/// leafs. [`Visibility::free_pieces`] (doors, platforms: models other than
+/// the world) belong to no leaf and are always candidates.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Visibility {
+    /// Inner nodes; node 0 is the root. Empty: the single leaf 0 (if any)
+    /// is all of space.
+    pub nodes: Vec<VisNode>,
+    /// Leafs.
+    pub leafs: Vec<VisLeaf>,
+    /// Piece ids listed by leafs.
+    pub leaf_pieces: Vec<u32>,
+    /// Pieces in no leaf.
+    pub free_pieces: Vec<u32>,
+    /// Cluster-to-cluster visibility; `None`: every cluster sees every other.
+    pub pvs: Option<BspVisibility>,
+}
+
+impl Visibility {
+    /// The leaf containing `p`, or `None` if there are no leafs.
+    pub fn leaf_at(&self, p: Vec3) -> Option<usize> {
+        if self.nodes.is_empty() {
+            return (!self.leafs.is_empty()).then_some(0);
+        }
+        let mut node = 0usize;
+        // A valid tree is acyclic; the bound guards a hand-made one.
+        for _ in 0..=self.nodes.len() {
+            let n = &self.nodes[node];
+            let side = if n.plane.distance(p) >= 0.0 { 0 } else { 1 };
+            match n.children[side] {
+                Child::Node(i) => node = i as usize,
+                Child::Leaf(l) => return Some(l as usize),
+            }
+        }
+        None
+    }
+
+    /// Whether cluster `to` may be visible from cluster `from`. A negative
+    /// cluster (solid) sees and is seen by nothing; without a PVS every
+    /// other pair is visible.
+    pub fn cluster_visible(&self, from: i32, to: i32) -> bool {
+        if from < 0 || to < 0 {
+            return false;
+        }
+        match &self.pvs {
+            Some(v) => v.can_see(from, to),
+            None => true,
+        }
+    }
+
+    /// The pieces listed by leaf `leaf`.
+    pub fn pieces_of_leaf(&self, leaf: usize) -> &[u32] {
+        let l = &self.leafs[leaf];
+        &self.leaf_pieces[l.first_piece as usize..(l.first_piece + l.num_pieces) as usize]
+    }
+
+    /// The potentially visible pieces from `eye`, sorted and without
+    /// duplicates (the free pieces included). When `eye` is in solid or
+    /// outside the tree, every piece of every leaf is returned.
+    pub fn visible_pieces(&self, eye: Vec3) -> Vec<u32> {
+        let cluster = self.leaf_at(eye).map_or(-1, |l| self.leafs[l].cluster);
+        let mut out: Vec<u32> = self.free_pieces.clone();
+        for (i, leaf) in self.leafs.iter().enumerate() {
+            if cluster < 0 || self.cluster_visible(cluster, leaf.cluster) {
+                out.extend_from_slice(self.pieces_of_leaf(i));
+            }
+        }
+        out.sort_unstable();
+        out.dedup();
+        out
+    }
+}
+
+/// A whole scene, ready for a renderer.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// A name for reports (`oa_dm1`, `builtin`).
+    pub name: String,
+    /// Textures, indexed by [`TextureId`].
+    pub textures: Vec<SceneTexture>,
+    /// Pieces, indexed by [`PieceId`].
+    pub pieces: Vec<Piece>,
+    /// One illumination map per piece (same index), covering the piece's
+    /// rectangle from its origin at one sample every 4 texels. Empty when
+    /// the scene was loaded without light ([`crate::LoadOptions::illumination`]).
+    pub illumination: Vec<IlluminationMap>,
+    /// Culling structure.
+    pub visibility: Visibility,
+    /// Where players start (camera paths go through them).
+    pub spawn_points: Vec<SpawnPoint>,
+    /// Bounds of all pieces.
+    pub mins: Vec3,
+    /// Bounds of all pieces.
+    pub maxs: Vec3,
+}
+
+impl Scene {
+    /// The texture of a piece.
+    pub fn texture_of(&self, piece: &Piece) -> &Texture {
+        &self.textures[piece.texture.0 as usize].texture
+    }
+
+    /// Sum of the pieces' texel areas at mip 0.
+    pub fn texel_area(&self) -> u64 {
+        self.pieces.iter().map(|p| p.rect.area()).sum()
+    }
+}
