@@ -1,0 +1,100 @@
+//! `surfcache replay`: a trace through one allocator, with the pages, the
+//! event log and the summary of `DESIGN.md`.
+
+use std::fs::File;
+use std::io::{BufReader, BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use surfcache_replay::{
+    Fluid, FluidOrder, Kage, ReplayAllocator, Request, Summary, read_trace, replay, write_log,
+    write_pages,
+};
+
+use crate::options::CacheArgs;
+
+/// Flags of `surfcache replay`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// The trace (CSV `frame,key,width,height`).
+    pub trace: PathBuf,
+    #[command(flatten)]
+    pub cache: CacheArgs,
+    /// The allocator: kage, pow2, fluid-lru, fluid-belady.
+    #[arg(long, default_value = "kage", value_parser = ["kage", "pow2", "fluid-lru", "fluid-belady"])]
+    pub allocator: String,
+    /// Write the pages (`page,y,height,width`) here.
+    #[arg(long)]
+    pub pages: Option<PathBuf>,
+    /// Write the event log (`event,frame,key,page,x,y,width,height`) here.
+    #[arg(long)]
+    pub log: Option<PathBuf>,
+    /// Print the summary as one JSON object.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Reads a trace file, naming it in errors.
+pub fn load_trace(path: &Path) -> Result<Vec<Request>> {
+    let file = File::open(path).with_context(|| format!("opening trace {}", path.display()))?;
+    read_trace(BufReader::new(file)).with_context(|| format!("in {}", path.display()))
+}
+
+/// Builds the named allocator.
+pub fn allocator(
+    name: &str,
+    cache: &CacheArgs,
+    trace: &[Request],
+) -> Result<Box<dyn ReplayAllocator>> {
+    let config = cache.config();
+    let budget = config.budget_bytes;
+    Ok(match name {
+        "kage" => Box::new(Kage::new(config).context("--cache-mb / --layout")?),
+        "pow2" => Box::new(Kage::pow2(config).context("--cache-mb / --layout")?),
+        "fluid-lru" => Box::new(Fluid::new(FluidOrder::Lru, budget, trace)),
+        "fluid-belady" => Box::new(Fluid::new(FluidOrder::Belady, budget, trace)),
+        other => anyhow::bail!("unknown allocator `{other}`"),
+    })
+}
+
+pub fn run(args: Args) -> Result<()> {
+    let trace = load_trace(&args.trace)?;
+    let mut alloc = allocator(&args.allocator, &args.cache, &trace)?;
+    let result = replay(alloc.as_mut(), &trace, args.log.is_some());
+    if let Some(path) = &args.pages {
+        write_pages(create(path)?, &alloc.pages())
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(path) = &args.log {
+        write_log(create(path)?, &result.events)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
+    let mut out = std::io::stdout().lock();
+    if args.json {
+        serde_json::to_writer(&mut out, &result.summary)?;
+        writeln!(out)?;
+    } else {
+        print_summary(&mut out, &result.summary)?;
+    }
+    Ok(())
+}
+
+fn create(path: &Path) -> Result<BufWriter<File>> {
+    let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    Ok(BufWriter::new(f))
+}
+
+fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
+    writeln!(out, "allocator        {}", s.allocator)?;
+    writeln!(out, "frames           {}", s.frames)?;
+    writeln!(out, "requests         {}", s.requests)?;
+    writeln!(out, "hits             {} ({:.2} %)", s.hits, 100.0 * s.hit_rate)?;
+    writeln!(out, "misses           {}", s.misses)?;
+    writeln!(out, "rejects          {}", s.rejects)?;
+    writeln!(out, "evictions        {}", s.evictions)?;
+    writeln!(out, "texels built     {}", s.texels_built)?;
+    writeln!(out, "mean waste       {:.2} %", s.mean_waste_pct)?;
+    writeln!(out, "mean free        {:.2} %", s.mean_free_pct)?;
+    writeln!(out, "cache            {} texels in {} pages", s.cache_texels, s.pages)?;
+    writeln!(out, "ns per request   {:.1}", s.ns_per_request)
+}

@@ -1,0 +1,21 @@
+//! Traces of surface requests and what is done with them: the trace format,
+//! the replay loop every allocator runs behind ([`ReplayAllocator`]), the
+//! event log and pages files, the consistency check of a log, a synthetic
+//! fly-through, and the references with no geometry (fluid LRU and Belady).
+//!
+//! The file formats are the contracts of `DESIGN.md`: other tools read them.
+
+mod allocators;
+mod check;
+mod replay;
+mod synth;
+mod trace;
+
+pub use allocators::{Fluid, FluidOrder, Kage};
+pub use check::{CheckError, Recount, check_log, read_log, read_pages};
+pub use replay::{
+    Event, Occupancy, PageRow, Replay, ReplayAllocator, Spot, Summary, replay, write_log,
+    write_pages,
+};
+pub use synth::{SynthParams, synth};
+pub use trace::{MAX_SIDE, Request, TraceError, read_trace, write_trace};
