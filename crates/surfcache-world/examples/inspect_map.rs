@@ -14,7 +14,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     if maps.is_empty() {
         for name in assets.map_names() {
             let t = Instant::now();
-            let m = assets.prepare(&name, &options)?;
+            let m = match assets.prepare(&name, &options) {
+                Ok(m) => m,
+                Err(e) => {
+                    println!("{name:16} ERROR {e}");
+                    continue;
+                }
+            };
             let r = InspectReport::new(&m, 0);
             println!(
                 "{name:16} faces {:6} pieces {:6} area {:8.1}M p50 {:.2} max {:?} warn {:?} {:.0} ms",

@@ -308,7 +308,7 @@ impl SurfaceType {
 pub struct BspSurface {
     /// Shader.
     pub shader: i32,
-    /// Fog, or -1.
+    /// Fog, or -1 (not checked: some maps store 0 without any fog).
     pub fog: i32,
     /// Kind of surface.
     pub surface_type: SurfaceType,
@@ -760,9 +760,8 @@ impl Bsp {
         }
         for (i, s) in self.surfaces.iter().enumerate() {
             check_index(L::Surfaces, i, "shader", s.shader, self.shaders.len())?;
-            if s.fog != -1 {
-                check_index(L::Surfaces, i, "fog", s.fog, self.fogs.len())?;
-            }
+            // The fog index is not checked: real maps (aggressor) store fog 0
+            // with no fog lump, and nothing here reads fogs.
             check_range(L::Surfaces, i, "vertices", s.first_vertex, s.num_vertices, self.vertices.len())?;
             check_range(L::Surfaces, i, "indexes", s.first_index, s.num_indexes, self.indexes.len())?;
             if s.lightmap >= 0 {

@@ -13,7 +13,7 @@
 //! 255 scaled down as a whole so that its hue is kept. The result, over 255,
 //! is the light factor (1.0: the texel unchanged).
 
-use glam::{DVec2, Vec3};
+use glam::{DVec2, DVec3, Vec3};
 use surfcache_texels::{IlluminationMap, LightSample, light_grid_size};
 
 use crate::bsp::{LIGHTMAP_SIZE, Lightmap};
@@ -50,6 +50,10 @@ pub(crate) struct LightLookup {
     dv: DVec2,
     lo: DVec2,
     hi: DVec2,
+    /// The same for the vertex colour.
+    rgb0: DVec3,
+    rgb_du: DVec3,
+    rgb_dv: DVec3,
 }
 
 impl LightLookup {
@@ -69,13 +73,17 @@ impl LightLookup {
                 let inv = 1.0 / det;
                 let du = (l1 * e2.y - l2 * e1.y) * inv;
                 let dv = (l2 * e1.x - l1 * e2.x) * inv;
-                best = Some((a.uv, a.lm, du, dv));
+                let (c1, c2) = (b.rgb - a.rgb, c.rgb - a.rgb);
+                let cu = (c1 * e2.y - c2 * e1.y) * inv;
+                let cv = (c2 * e1.x - c1 * e2.x) * inv;
+                best = Some((a.uv, a.lm, du, dv, a.rgb, cu, cv));
             }
         }
-        let (uv0, origin, du, dv) = best.unwrap_or_else(|| {
+        let (uv0, origin, du, dv, rgb0, rgb_du, rgb_dv) = best.unwrap_or_else(|| {
             let n = verts.len().max(1) as f64;
             let lm = verts.iter().map(|v| v.lm).sum::<DVec2>() / n;
-            (DVec2::ZERO, lm, DVec2::ZERO, DVec2::ZERO)
+            let rgb = verts.iter().map(|v| v.rgb).sum::<DVec3>() / n;
+            (DVec2::ZERO, lm, DVec2::ZERO, DVec2::ZERO, rgb, DVec3::ZERO, DVec3::ZERO)
         });
         LightLookup {
             uv0,
@@ -84,7 +92,17 @@ impl LightLookup {
             dv,
             lo,
             hi,
+            rgb0,
+            rgb_du,
+            rgb_dv,
         }
+    }
+
+    /// The interpolated vertex colour at texel `uv` (0..=255 per channel).
+    fn color_at(&self, uv: DVec2) -> [f32; 3] {
+        let d = uv - self.uv0;
+        let c = (self.rgb0 + self.rgb_du * d.x + self.rgb_dv * d.y).clamp(DVec3::ZERO, DVec3::splat(255.0));
+        [c.x as f32, c.y as f32, c.z as f32]
     }
 
     fn at(&self, uv: DVec2) -> DVec2 {
@@ -124,6 +142,25 @@ pub(crate) fn from_lightmap(rect: TexelRect, lookup: &LightLookup, map: &Lightma
                 f64::from(rect.v0) + f64::from(j * LIGHT_RATIO),
             );
             let [r, g, b] = overbright(bilinear(map, lookup.at(uv)));
+            samples.push(LightSample::from_rgb_f32(r, g, b));
+        }
+    }
+    IlluminationMap::new(w, h, samples).expect("grid sized by light_grid_size for a piece of at most 256x256")
+}
+
+/// The illumination map of a vertex-lit piece (light map index -3): the
+/// vertex colours, interpolated over the piece and brightened like a light
+/// map.
+pub(crate) fn from_vertex_colors(rect: TexelRect, lookup: &LightLookup) -> IlluminationMap {
+    let (w, h) = light_grid_size(rect.width, rect.height, LIGHT_RATIO);
+    let mut samples = Vec::with_capacity(w as usize * h as usize);
+    for j in 0..h {
+        for i in 0..w {
+            let uv = DVec2::new(
+                f64::from(rect.u0) + f64::from(i * LIGHT_RATIO),
+                f64::from(rect.v0) + f64::from(j * LIGHT_RATIO),
+            );
+            let [r, g, b] = overbright(lookup.color_at(uv));
             samples.push(LightSample::from_rgb_f32(r, g, b));
         }
     }

@@ -71,6 +71,13 @@ pub struct LoadOptions {
     ///
     /// Default value: true.
     pub illumination: bool,
+    /// Keep vertex-lit surfaces (light-map index -3, mostly detail models)
+    /// as pieces lit by their vertex colours. Maps with no light map at all
+    /// (oa_ctf2) keep them whatever this says, or they would be empty.
+    ///
+    /// Default value: false (the article's rule: no light map, no cached
+    /// surface).
+    pub vertex_lit: bool,
 }
 
 impl Default for LoadOptions {
@@ -79,6 +86,7 @@ impl Default for LoadOptions {
             density: DensityMode::Native,
             max_density: 16.0,
             illumination: true,
+            vertex_lit: false,
         }
     }
 }
@@ -156,10 +164,17 @@ pub struct PreparedMap {
     lights: Vec<PieceLight>,
 }
 
+/// The light-map index of a vertex-lit surface (Quake 3's
+/// `LIGHTMAP_BY_VERTEX`): its light is in the vertex colours. Two of the
+/// OpenArena maps (oa_ctf2, cbctf1) are lit this way almost entirely; their
+/// pieces get illumination maps interpolated from the vertex colours.
+pub const LIGHTMAP_BY_VERTEX: i32 = -3;
+
 /// How a piece is lit.
 #[derive(Clone, Debug)]
 enum PieceLight {
     Lightmap { index: u32, lookup: LightLookup },
+    Vertex { lookup: LightLookup },
 }
 
 #[derive(Clone, Debug)]
@@ -348,6 +363,7 @@ impl Assets {
         let mut texture_of_shader: Vec<Option<u32>> = vec![None; bsp.shaders.len()];
         let mut textures: Vec<TextureInfo> = Vec::new();
         let mut kept: Vec<usize> = Vec::new();
+        let vertex_lit = options.vertex_lit || bsp.lightmaps.is_empty();
         for (si, s) in bsp.surfaces.iter().enumerate() {
             let u = &uses[s.shader as usize];
             match s.surface_type {
@@ -361,7 +377,9 @@ impl Assets {
                 Some("sky") => stats.skipped_sky += 1,
                 Some("nodraw") => stats.skipped_nodraw += 1,
                 Some(_) => stats.skipped_unlit += 1,
-                None if s.lightmap < 0 => stats.skipped_unlit += 1,
+                None if s.lightmap < 0 && !(s.lightmap == LIGHTMAP_BY_VERTEX && vertex_lit) => {
+                    stats.skipped_unlit += 1
+                }
                 None => {
                     let sh = s.shader as usize;
                     if texture_of_shader[sh].is_none() {
@@ -488,6 +506,7 @@ impl Assets {
                     PieceLight::Lightmap { index, lookup } => {
                         illumination::from_lightmap(p.rect, lookup, &bsp.lightmaps[*index as usize])
                     }
+                    PieceLight::Vertex { lookup } => illumination::from_vertex_colors(p.rect, lookup),
                 })
                 .collect()
         } else {
@@ -583,17 +602,18 @@ fn surface_pieces(
 ) -> SurfaceOut {
     let s = &bsp.surfaces[si];
     let lm_scale = LIGHTMAP_SIZE as f64;
-    let to_pvert = |position: Vec3, st: glam::Vec2, lm: glam::Vec2| PVert {
+    let to_pvert = |position: Vec3, st: glam::Vec2, lm: glam::Vec2, rgb: Vec3| PVert {
         pos: position.as_dvec3(),
         uv: st.as_dvec2() * texture_size,
         lm: lm.as_dvec2() * lm_scale,
+        rgb: rgb.as_dvec3(),
     };
     let (verts, front, tris): (Vec<PVert>, Vec<DVec3>, Vec<[u32; 3]>) = match s.surface_type {
         SurfaceType::Patch => {
             let control: Vec<PatchVertex> = bsp.surface_vertices(s).iter().map(PatchVertex::from).collect();
             let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
             (
-                t.vertices.iter().map(|v| to_pvert(v.position, v.st, v.lightmap)).collect(),
+                t.vertices.iter().map(|v| to_pvert(v.position, v.st, v.lightmap, v.color)).collect(),
                 t.vertices.iter().map(|v| v.normal.as_dvec3()).collect(),
                 t.triangles,
             )
@@ -602,7 +622,9 @@ fn surface_pieces(
             let vs = bsp.surface_vertices(s);
             let idx = bsp.surface_indexes(s);
             (
-                vs.iter().map(|v| to_pvert(v.position, v.st, v.lightmap)).collect(),
+                vs.iter()
+                    .map(|v| to_pvert(v.position, v.st, v.lightmap, Vec3::new(f32::from(v.color[0]), f32::from(v.color[1]), f32::from(v.color[2]))))
+                    .collect(),
                 vs.iter().map(|v| v.normal.as_dvec3()).collect(),
                 idx.chunks_exact(3).map(|c| [c[0] as u32, c[1] as u32, c[2] as u32]).collect(),
             )
@@ -618,7 +640,11 @@ fn surface_pieces(
         warnings: Warnings::default(),
     };
     let shader = &bsp.shaders[s.shader as usize].name;
-    for mut face in prepare::build_faces(&verts, &front, &tris) {
+    let (faces, slivers) = prepare::build_faces(&verts, &front, &tris);
+    for _ in 0..slivers {
+        out.warnings.add("sliver_dropped", || format!("surface {si} ({shader}): a sliver triangle dropped"));
+    }
+    for mut face in faces {
         prepare::control_density(&mut face, density, max_density, &mut out.warnings, || {
             format!("surface {si} ({shader})")
         });
@@ -641,9 +667,14 @@ fn surface_pieces(
         let texel_map = face.map.to_texel_map();
         for g in split {
             let verts = prepare::drop_collinear(g.verts);
-            out.lights.push(PieceLight::Lightmap {
-                index: s.lightmap as u32,
-                lookup: LightLookup::new(&verts, lo, hi),
+            let lookup = LightLookup::new(&verts, lo, hi);
+            out.lights.push(if s.lightmap >= 0 {
+                PieceLight::Lightmap {
+                    index: s.lightmap as u32,
+                    lookup,
+                }
+            } else {
+                PieceLight::Vertex { lookup }
             });
             out.pieces.push(Piece {
                 texture: TextureId(texture),

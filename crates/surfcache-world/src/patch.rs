@@ -31,6 +31,8 @@ pub struct PatchVertex {
     pub lightmap: Vec2,
     /// Normal (not normalised after blending).
     pub normal: Vec3,
+    /// Vertex colour (RGB, 0..=255).
+    pub color: Vec3,
 }
 
 impl From<&BspVertex> for PatchVertex {
@@ -40,6 +42,7 @@ impl From<&BspVertex> for PatchVertex {
             st: v.st,
             lightmap: v.lightmap,
             normal: v.normal,
+            color: Vec3::new(f32::from(v.color[0]), f32::from(v.color[1]), f32::from(v.color[2])),
         }
     }
 }
@@ -52,6 +55,7 @@ impl PatchVertex {
             st: a.st * wa + b.st * wb + c.st * wc,
             lightmap: a.lightmap * wa + b.lightmap * wb + c.lightmap * wc,
             normal: a.normal * wa + b.normal * wb + c.normal * wc,
+            color: a.color * wa + b.color * wb + c.color * wc,
         }
     }
 }
@@ -138,6 +142,7 @@ mod tests {
                     st: Vec2::new(c as f32, r as f32),
                     lightmap: Vec2::ZERO,
                     normal: Vec3::Z,
+                    color: Vec3::ONE,
                 });
             }
         }

@@ -56,6 +56,8 @@ pub(crate) struct PVert {
     pub uv: DVec2,
     /// Light-map coordinates in light-map texels (0..128).
     pub lm: DVec2,
+    /// Vertex colour, 0..=255 per channel (the light of vertex-lit surfaces).
+    pub rgb: DVec3,
 }
 
 impl PVert {
@@ -64,6 +66,7 @@ impl PVert {
             pos: self.pos.lerp(o.pos, t),
             uv: self.uv.lerp(o.uv, t),
             lm: self.lm.lerp(o.lm, t),
+            rgb: self.rgb.lerp(o.rgb, t),
         }
     }
 }
@@ -176,7 +179,12 @@ fn tri_normal(p: [DVec3; 3]) -> DVec3 {
 /// mappings (see the module doc). `front` gives, per vertex, a direction the
 /// front of the surface faces (vertex normals); triangles are wound
 /// counter-clockwise about it.
-pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -> Vec<Face> {
+///
+/// Slivers (a triangle whose height is under 1/1000 of its longest edge:
+/// tessellated patches with collapsed control rows make them) are dropped:
+/// they cover no visible area, and their texture mapping is ill-conditioned
+/// (millions of texels per unit). The second value counts them.
+pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -> (Vec<Face>, u64) {
     // Weld identical vertices so that adjacency is found through indexes.
     let mut weld: HashMap<[u64; 7], u32> = HashMap::new();
     let mut remap = Vec::with_capacity(verts.len());
@@ -203,6 +211,7 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
         alive: bool,
     }
     let mut polys: Vec<Poly> = Vec::with_capacity(tris.len());
+    let mut slivers = 0u64;
     for t in tris {
         let mut t = [remap[t[0] as usize], remap[t[1] as usize], remap[t[2] as usize]];
         if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
@@ -212,6 +221,14 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
         let mut n = tri_normal(p);
         let len = n.length();
         if !(len > 1e-6) {
+            continue;
+        }
+        let longest = (p[1] - p[0])
+            .length_squared()
+            .max((p[2] - p[1]).length_squared())
+            .max((p[0] - p[2]).length_squared());
+        if len < 1e-3 * longest {
+            slivers += 1;
             continue;
         }
         let hint: DVec3 = t.iter().map(|&i| front[i as usize]).sum();
@@ -306,7 +323,7 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
         }
     }
 
-    polys
+    let faces = polys
         .into_iter()
         .filter(|p| p.alive)
         .map(|p| {
@@ -319,7 +336,8 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
                 map,
             }
         })
-        .collect()
+        .collect();
+    (faces, slivers)
 }
 
 /// Fits an affine map to a polygon's attribute from its largest fan
@@ -530,6 +548,7 @@ mod tests {
             pos: DVec3::new(x, y, 0.0),
             uv: DVec2::new(x * scale, y * scale),
             lm: DVec2::new(x / 16.0, y / 16.0),
+            rgb: DVec3::splat(128.0),
         }
     }
 
@@ -537,7 +556,7 @@ mod tests {
     fn quad_of_two_triangles_merges() {
         let v = [pv(0.0, 0.0, 1.0), pv(100.0, 0.0, 1.0), pv(100.0, 50.0, 1.0), pv(0.0, 50.0, 1.0)];
         let front = [DVec3::Z; 4];
-        let faces = build_faces(&v, &front, &[[0, 1, 2], [0, 2, 3]]);
+        let (faces, _) = build_faces(&v, &front, &[[0, 1, 2], [0, 2, 3]]);
         assert_eq!(faces.len(), 1);
         assert_eq!(faces[0].verts.len(), 4);
         assert!((faces[0].normal - DVec3::Z).length() < 1e-9);
@@ -552,7 +571,7 @@ mod tests {
             v.push(pv(x * 10.0, y * 10.0, 1.0));
         }
         let tris = [[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [3, 4, 7], [3, 7, 6]];
-        let faces = build_faces(&v, &[DVec3::Z; 8], &tris);
+        let (faces, _) = build_faces(&v, &[DVec3::Z; 8], &tris);
         assert!(faces.len() >= 2 && faces.len() <= 3);
         let total: f64 = faces.iter().map(|f| polygon_area(&f.verts)).sum();
         assert!((total - 300.0).abs() < 1e-6);
@@ -561,7 +580,7 @@ mod tests {
     #[test]
     fn split_into_grid_cells() {
         let v = [pv(0.0, 0.0, 1.0), pv(600.0, 0.0, 1.0), pv(600.0, 300.0, 1.0), pv(0.0, 300.0, 1.0)];
-        let faces = build_faces(&v, &[DVec3::Z; 4], &[[0, 1, 2], [0, 2, 3]]);
+        let (faces, _) = build_faces(&v, &[DVec3::Z; 4], &[[0, 1, 2], [0, 2, 3]]);
         let pieces = split_face(&faces[0]);
         assert_eq!(pieces.len(), 3 * 2);
         let area: u64 = pieces.iter().map(|p| p.rect.area()).sum();
@@ -572,7 +591,7 @@ mod tests {
     #[test]
     fn broken_mapping_is_clamped() {
         let v = [pv(0.0, 0.0, 1000.0), pv(10.0, 0.0, 1000.0), pv(10.0, 10.0, 1000.0)];
-        let mut faces = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
+        let (mut faces, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
         let mut w = Warnings::default();
         control_density(&mut faces[0], DensityMode::Native, 16.0, &mut w, || "t".into());
         assert_eq!(w.counts.get("broken_mapping"), Some(&1));
@@ -582,7 +601,7 @@ mod tests {
     #[test]
     fn ideal_density_gives_square_texels() {
         let v = [pv(0.0, 0.0, 3.0), pv(10.0, 0.0, 3.0), pv(10.0, 10.0, 3.0)];
-        let mut faces = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
+        let (mut faces, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
         let mut w = Warnings::default();
         control_density(&mut faces[0], DensityMode::Ideal(2.0), 16.0, &mut w, || "t".into());
         let m = faces[0].map;
