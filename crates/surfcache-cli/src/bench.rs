@@ -1,0 +1,104 @@
+//! `surfcache bench blend [--json] [--min-ms MS]`: blending throughput, the
+//! ratio to a copy of the same bytes and the speed-up over the reference,
+//! measured in one run by `surfcache_texels::measure`.
+
+use std::io::Write;
+use std::time::Duration;
+
+use anyhow::Context;
+use surfcache_texels::measure::{self, MeasureOptions};
+
+/// Benchmarks that need no harness.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    #[command(subcommand)]
+    what: What,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum What {
+    /// Blend texture × light into cache slots: 256x256, 64x64, 16x16, 1x256, 256x1 at mips 0 and 2.
+    Blend {
+        /// Print one JSON object `{"cases": [...]}` instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Least time spent on each variant of each case, in milliseconds.
+        #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=60_000))]
+        min_ms: u64,
+    },
+}
+
+#[derive(serde::Serialize)]
+struct Case {
+    name: String,
+    width: u32,
+    height: u32,
+    mip: u32,
+    texels_per_s: f64,
+    ratio_to_memcpy: f64,
+    speedup_over_reference: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cycles_per_texel: Option<f64>,
+}
+
+#[derive(serde::Serialize)]
+struct Report {
+    cases: Vec<Case>,
+}
+
+/// Runs `surfcache bench …`.
+pub fn run(args: Args) -> anyhow::Result<()> {
+    match args.what {
+        What::Blend { json, min_ms } => blend(json, min_ms),
+    }
+}
+
+fn blend(json: bool, min_ms: u64) -> anyhow::Result<()> {
+    let options = MeasureOptions {
+        min_time: Duration::from_millis(min_ms),
+    };
+    let cases = measure::run_blend_cases(&measure::standard_cases(), &options);
+    let mut out = std::io::stdout().lock();
+    if json {
+        let report = Report {
+            cases: cases
+                .into_iter()
+                .map(|c| Case {
+                    name: c.name,
+                    width: c.width,
+                    height: c.height,
+                    mip: c.mip,
+                    texels_per_s: c.texels_per_s,
+                    ratio_to_memcpy: c.ratio_to_memcpy,
+                    speedup_over_reference: c.speedup_over_reference,
+                    cycles_per_texel: c.cycles_per_texel,
+                })
+                .collect(),
+        };
+        serde_json::to_writer(&mut out, &report).context("writing JSON")?;
+        writeln!(out)?;
+    } else {
+        writeln!(
+            out,
+            "{:<16} {:>12} {:>10} {:>12} {:>13}",
+            "case", "Mtexels/s", "x memcpy", "x reference", "cycles/texel"
+        )?;
+        for c in cases {
+            writeln!(
+                out,
+                "{:<16} {:>12.1} {:>10.2} {:>12.1} {:>13}",
+                c.name,
+                c.texels_per_s / 1e6,
+                c.ratio_to_memcpy,
+                c.speedup_over_reference,
+                c.cycles_per_texel
+                    .map_or_else(|| "-".to_string(), |x| format!("{x:.2}"))
+            )?;
+        }
+        writeln!(
+            out,
+            "x memcpy: fast-path time over copy_from_slice of the same bytes; x reference: reference time over fast-path time"
+        )?;
+    }
+    Ok(())
+}
