@@ -7,7 +7,7 @@ use surfcache::{CacheConfig, GapChoice, Layout, Policy};
 #[derive(clap::Args, Debug, Clone)]
 pub struct CacheArgs {
     /// Cache size in MiB (2^20 bytes) of 16-bit texels.
-    #[arg(long, default_value = "2", value_parser = parse_mb)]
+    #[arg(long, default_value = "2", allow_hyphen_values = true, value_parser = parse_mb)]
     pub cache_mb: f64,
     /// Page layout: `perspective[:EXPONENT]`, `uniform`, or
     /// `explicit:HEIGHTxCOUNT,…` (e.g. `explicit:32x40,256x4`).
@@ -17,7 +17,7 @@ pub struct CacheArgs {
     #[arg(long, default_value = "newest", value_parser = parse_policy)]
     pub policy: Policy,
     /// Which gap a surface takes: smallest or first.
-    #[arg(long, default_value = "smallest", value_parser = parse_gap)]
+    #[arg(long, default_value = "first", value_parser = parse_gap)]
     pub gap: GapChoice,
     /// Height difference between page classes, 1..=256.
     #[arg(long, default_value = "8", value_parser = clap::value_parser!(u16).range(1..=256))]

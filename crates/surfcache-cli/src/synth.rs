@@ -20,7 +20,7 @@ pub struct Args {
     #[arg(long, default_value = "2000", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub frames: u32,
     /// Surfaces in the field.
-    #[arg(long, default_value = "40000", value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
+    #[arg(long, default_value = "3300", value_parser = clap::value_parser!(u32).range(1..=10_000_000))]
     pub surfaces: u32,
 }
 

@@ -1,12 +1,14 @@
 //! A synthetic fly-through: a camera moving through a field of surfaces of
 //! realistic sizes, each requested at the mip level its distance gives.
+//! Real fly-throughs come from the renderer (`surfcache trace`); this one
+//! exercises the cache without a map.
 //!
-//! The field is a strip of ground `length × 2·half_width` world units with
-//! surfaces scattered on it. Sizes at mip 0 follow what real maps show:
+//! The field is a square of ground 3200 world units on a side with surfaces
+//! scattered on it. Sizes at mip 0 follow what real maps show:
 //! most surfaces small to medium (sides log-uniform in 4..=128), some
 //! slivers (one side 1..=8, the other 32..=256) and a tenth near full size
-//! (200..=256 each side). The camera walks along the strip, swaying and
-//! turning; a surface is requested when it lies in the 90° view cone within
+//! (200..=256 each side). The camera walks a loop, swaying and turning
+//! (see [`synth`]); a surface is requested when it lies in the 90° view cone within
 //! the view distance, at mip `floor(log2(density · distance / focal))`
 //! (texels per pixel, with `focal` the pixels per world unit at distance 1
 //! for a 640-pixel-wide view), its size halved per level. Keys are
@@ -30,7 +32,7 @@ impl Default for SynthParams {
         SynthParams {
             seed: 1,
             frames: 2000,
-            surfaces: 40_000,
+            surfaces: 3_300,
         }
     }
 }
@@ -76,13 +78,20 @@ const VIEW_DISTANCE: f64 = 1500.0;
 const FOCAL: f64 = 320.0;
 /// Texels per world unit (the median of real maps).
 const DENSITY: f64 = 2.0;
-/// Half the width of the strip.
-const HALF_WIDTH: f64 = 800.0;
+/// Half the side of the square field.
+const HALF_SIDE: f64 = 1600.0;
+/// Radius of the camera's loop around the field's centre.
+const LOOP_RADIUS: f64 = 900.0;
 
 /// Generates the trace.
+///
+/// The camera walks a loop of radius 900 around the field's centre (about
+/// 1130 frames a lap), looking along its path with a slow sway of the head
+/// and now and then a look towards the centre, so surfaces come back every
+/// lap at new distances and mips: a cache that holds a lap's surfaces hits,
+/// a smaller one must choose what to keep.
 pub fn synth(p: &SynthParams) -> Vec<Request> {
     let mut rng = Rng(p.seed);
-    let length = f64::from(p.frames) * SPEED + VIEW_DISTANCE;
     let field: Vec<Placed> = (0..p.surfaces)
         .map(|_| {
             let kind = rng.unit();
@@ -96,36 +105,31 @@ pub fn synth(p: &SynthParams) -> Vec<Request> {
                 (rng.log_uniform(4.0, 128.0), rng.log_uniform(4.0, 128.0))
             };
             Placed {
-                x: rng.unit() * length,
-                z: (rng.unit() * 2.0 - 1.0) * HALF_WIDTH,
+                x: (rng.unit() * 2.0 - 1.0) * HALF_SIDE,
+                z: (rng.unit() * 2.0 - 1.0) * HALF_SIDE,
                 width,
                 height,
             }
         })
         .collect();
-    // Sort by x so each frame scans only the surfaces within view distance.
-    let mut order: Vec<u32> = (0..p.surfaces).collect();
-    order.sort_by(|&a, &b| field[a as usize].x.total_cmp(&field[b as usize].x));
     let mut out = Vec::new();
-    let mut first = 0usize;
     for frame in 0..p.frames {
         let t = f64::from(frame);
-        let cx = t * SPEED;
-        let cz = 0.5 * HALF_WIDTH * (t / 400.0).sin();
-        let yaw = 0.7 * (t / 170.0).sin();
+        let angle = t * SPEED / LOOP_RADIUS;
+        let (cx, cz) = (LOOP_RADIUS * angle.cos(), LOOP_RADIUS * angle.sin());
+        // Along the path (the tangent), swaying, and every ~700 frames a
+        // glance towards the centre.
+        let glance = (t / 110.0).sin().max(0.0).powi(8) * 1.4;
+        let yaw = angle + std::f64::consts::FRAC_PI_2 + 0.5 * (t / 90.0).sin() + glance;
         let (dir_x, dir_z) = (yaw.cos(), yaw.sin());
-        while first < order.len() && field[order[first] as usize].x < cx - VIEW_DISTANCE {
-            first += 1;
-        }
-        for &id in &order[first..] {
-            let s = &field[id as usize];
-            if s.x > cx + VIEW_DISTANCE {
-                break;
-            }
+        for (id, s) in field.iter().enumerate() {
             let (dx, dz) = (s.x - cx, s.z - cz);
             let depth = dx * dir_x + dz * dir_z;
+            if depth <= 1.0 || depth > VIEW_DISTANCE {
+                continue;
+            }
             let side = -dx * dir_z + dz * dir_x;
-            if depth <= 1.0 || depth > VIEW_DISTANCE || side.abs() > depth * 1.05 {
+            if side.abs() > depth * 1.05 {
                 continue;
             }
             let ratio = DENSITY * depth / FOCAL;
@@ -134,7 +138,7 @@ pub fn synth(p: &SynthParams) -> Vec<Request> {
             let height = (u32::from(s.height) >> mip).max(1) as u16;
             out.push(Request {
                 frame: u64::from(frame),
-                key: u64::from(id) * 16 + u64::from(mip),
+                key: id as u64 * 16 + u64::from(mip),
                 width,
                 height,
             });

@@ -90,9 +90,10 @@ pub enum Layout {
 }
 
 impl Layout {
-    /// The default perspective exponent, chosen by measurement on the
-    /// synthetic and real fly-throughs (see `BENCHMARKS.md`).
-    pub const DEFAULT_EXPONENT: f32 = 1.0;
+    /// The default perspective exponent, 1.5: on the synthetic fly-through it
+    /// gives the fewest misses + rejects at 2 and 16 MiB of the exponents
+    /// 0.5, 1, 1.5 and 2, and is second at 8 MiB (see `BENCHMARKS.md`).
+    pub const DEFAULT_EXPONENT: f32 = 1.5;
 }
 
 impl Default for Layout {
@@ -152,15 +153,19 @@ impl fmt::Display for Policy {
 }
 
 /// Which gap takes a new surface when more than one is wide enough.
+///
+/// Measured on the synthetic fly-through (`BENCHMARKS.md`): the two differ
+/// by under 0.5 % in misses; `First` had slightly fewer at 2 and 8 MiB, so it
+/// is the default. `First` packs surfaces towards the low pages, leaving the
+/// later pages' gaps whole for wide surfaces.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
 pub enum GapChoice {
     /// The narrowest gap that is wide enough, in the page whose widest gap is
-    /// narrowest: keeps wide gaps for wide surfaces. The default (see
-    /// `BENCHMARKS.md` for the measurement).
-    #[default]
+    /// narrowest: keeps wide gaps for wide surfaces.
     Smallest,
     /// The leftmost wide-enough gap of the first page (in page order) that
-    /// has one.
+    /// has one. The default.
+    #[default]
     First,
 }
 

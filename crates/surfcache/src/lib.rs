@@ -86,9 +86,12 @@
 //!   insertion fails with [`InsertError::NoRoom`] (a *reject*); the caller
 //!   falls back (a coarser mip, texturing without the cache).
 //! - The eviction search is bounded ([`CacheConfig::search_depth`]): it finds
-//!   the best run among the pages of the least recently used surfaces, which
-//!   is the exact best fit for the [`Policy::Newest`] policy in all but rare
-//!   cases, at a cost that does not grow with the cache.
+//!   the best run among the pages of the least recently used surfaces and
+//!   the page touched least recently, at a cost that does not grow with the
+//!   cache. On the synthetic fly-through it misses no more than the
+//!   exhaustive search (`search_depth: None`), which looks at every page.
+//! - Pages keep their height for the cache's life: a class whose demand
+//!   outgrows its pages evicts while other classes have free space.
 #![forbid(unsafe_code)]
 
 mod atlas;
