@@ -26,6 +26,18 @@ enum What {
         #[arg(long, default_value_t = 200, value_parser = clap::value_parser!(u64).range(1..=60_000))]
         min_ms: u64,
     },
+    /// Cost of a hit and of a miss's placement against cache size (2, 8, 16, 64 MiB).
+    Cache {
+        /// Print one JSON object `{"caches": [...]}` instead of a table.
+        #[arg(long)]
+        json: bool,
+        /// Workloads: `synthetic` (the fly-through) and/or `small` (random small surfaces).
+        #[arg(long, value_delimiter = ',', default_value = "synthetic,small", value_parser = ["synthetic", "small"])]
+        workload: Vec<String>,
+        /// Cache sizes in MiB.
+        #[arg(long, value_delimiter = ',', default_value = "2,8,16,64", value_parser = clap::value_parser!(u16).range(1..=1024))]
+        cache_mb: Vec<u16>,
+    },
 }
 
 #[derive(serde::Serialize)]
@@ -50,6 +62,11 @@ struct Report {
 pub fn run(args: Args) -> anyhow::Result<()> {
     match args.what {
         What::Blend { json, min_ms } => blend(json, min_ms),
+        What::Cache {
+            json,
+            workload,
+            cache_mb,
+        } => cache(json, &workload, &cache_mb),
     }
 }
 
@@ -100,5 +117,63 @@ fn blend(json: bool, min_ms: u64) -> anyhow::Result<()> {
             "x memcpy: fast-path time over copy_from_slice of the same bytes; x reference: reference time over fast-path time"
         )?;
     }
+    Ok(())
+}
+
+fn cache(json: bool, workloads: &[String], sizes: &[u16]) -> anyhow::Result<()> {
+    use surfcache_replay::measure;
+    let mut rows = Vec::new();
+    for name in workloads {
+        // The fly-through is the same at every size; the small-surface
+        // workload scales its key pool with the cache.
+        let fixed = (name == "synthetic")
+            .then(|| measure::workload(name, 0))
+            .flatten();
+        for &mb in sizes {
+            let trace = match &fixed {
+                Some(t) => t.clone(),
+                None => measure::workload(name, usize::from(mb)).context("unknown workload")?,
+            };
+            rows.push(measure::measure(name, usize::from(mb), &trace));
+        }
+    }
+    let mut out = std::io::stdout().lock();
+    if json {
+        serde_json::to_writer(&mut out, &serde_json::json!({ "caches": rows }))?;
+        writeln!(out)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "{:<10} {:>5} {:>8} {:>7} {:>8} {:>8} {:>9} {:>9} {:>11}",
+        "workload",
+        "MiB",
+        "live",
+        "hit %",
+        "hit p50",
+        "hit p99",
+        "miss p50",
+        "miss p99",
+        "requests/s"
+    )?;
+    for r in rows {
+        writeln!(
+            out,
+            "{:<10} {:>5} {:>8} {:>7.2} {:>8.0} {:>8.0} {:>9.0} {:>9.0} {:>11.0}",
+            r.workload,
+            r.cache_mb,
+            r.live_surfaces,
+            100.0 * r.hit_rate,
+            r.hit_ns_p50,
+            r.hit_ns_p99,
+            r.miss_ns_p50,
+            r.miss_ns_p99,
+            r.requests_per_s
+        )?;
+    }
+    writeln!(
+        out,
+        "times in ns per request (timer cost subtracted); misses place without writing texels"
+    )?;
     Ok(())
 }

@@ -28,11 +28,16 @@ pub struct Args {
 pub fn run(args: Args) -> Result<()> {
     let trace = load_trace(&args.trace)?;
     let open = |p: &PathBuf| -> Result<BufReader<File>> {
-        Ok(BufReader::new(File::open(p).with_context(|| format!("opening {}", p.display()))?))
+        Ok(BufReader::new(
+            File::open(p).with_context(|| format!("opening {}", p.display()))?,
+        ))
     };
-    let pages = read_pages(open(&args.pages)?).with_context(|| format!("in {}", args.pages.display()))?;
-    let events = read_log(open(&args.log)?).with_context(|| format!("in {}", args.log.display()))?;
-    let rc = check_log(&trace, &pages, &events).with_context(|| format!("in {}", args.log.display()))?;
+    let pages =
+        read_pages(open(&args.pages)?).with_context(|| format!("in {}", args.pages.display()))?;
+    let events =
+        read_log(open(&args.log)?).with_context(|| format!("in {}", args.log.display()))?;
+    let rc =
+        check_log(&trace, &pages, &events).with_context(|| format!("in {}", args.log.display()))?;
     if let Some(path) = &args.summary {
         let s: serde_json::Value = serde_json::from_reader(open(path)?)
             .with_context(|| format!("reading {}", path.display()))?;
@@ -53,7 +58,14 @@ pub fn run(args: Args) -> Result<()> {
     }
     println!(
         "ok: {} requests, {} hits, {} misses, {} rejects, {} evictions, {} moves, {} texels built, {} live",
-        trace.len(), rc.hits, rc.misses, rc.rejects, rc.evictions, rc.moves, rc.texels_built, rc.live
+        trace.len(),
+        rc.hits,
+        rc.misses,
+        rc.rejects,
+        rc.evictions,
+        rc.moves,
+        rc.texels_built,
+        rc.live
     );
     Ok(())
 }

@@ -28,11 +28,14 @@ pub struct Args {
 /// Runs `surfcache inspect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let assets = match default_base(args.base.as_deref()) {
-        Some(base) => Assets::open(&base).with_context(|| format!("opening base folder {}", base.display()))?,
+        Some(base) => Assets::open(&base)
+            .with_context(|| format!("opening base folder {}", base.display()))?,
         None => Assets::none(),
     };
     let options = LoadOptions {
-        density: args.ideal_density.map_or(DensityMode::Native, DensityMode::Ideal),
+        density: args
+            .ideal_density
+            .map_or(DensityMode::Native, DensityMode::Ideal),
         illumination: false,
         ..LoadOptions::default()
     };

@@ -9,8 +9,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand};
 
 mod bench;
-mod inspect;
 mod check;
+mod inspect;
 mod options;
 mod replay;
 mod synth;

@@ -77,8 +77,12 @@ fn parse_layout(s: &str) -> Result<Layout, String> {
                 let (h, n) = item
                     .split_once('x')
                     .ok_or_else(|| format!("`{item}` is not HEIGHTxCOUNT"))?;
-                let h: u16 = h.parse().map_err(|_| format!("height `{h}` is not a number"))?;
-                let n: u32 = n.parse().map_err(|_| format!("count `{n}` is not a number"))?;
+                let h: u16 = h
+                    .parse()
+                    .map_err(|_| format!("height `{h}` is not a number"))?;
+                let n: u32 = n
+                    .parse()
+                    .map_err(|_| format!("count `{n}` is not a number"))?;
                 list.push((h, n));
             }
             Ok(Layout::Explicit(list))
@@ -94,7 +98,9 @@ fn parse_policy(s: &str) -> Result<Policy, String> {
         "newest" => Ok(Policy::Newest),
         "sum-of-ages" => Ok(Policy::SumOfAges),
         "area-weighted" => Ok(Policy::AreaWeighted),
-        _ => Err(format!("`{s}` is not a policy: newest, sum-of-ages or area-weighted")),
+        _ => Err(format!(
+            "`{s}` is not a policy: newest, sum-of-ages or area-weighted"
+        )),
     }
 }
 

@@ -88,13 +88,22 @@ fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
     writeln!(out, "allocator        {}", s.allocator)?;
     writeln!(out, "frames           {}", s.frames)?;
     writeln!(out, "requests         {}", s.requests)?;
-    writeln!(out, "hits             {} ({:.2} %)", s.hits, 100.0 * s.hit_rate)?;
+    writeln!(
+        out,
+        "hits             {} ({:.2} %)",
+        s.hits,
+        100.0 * s.hit_rate
+    )?;
     writeln!(out, "misses           {}", s.misses)?;
     writeln!(out, "rejects          {}", s.rejects)?;
     writeln!(out, "evictions        {}", s.evictions)?;
     writeln!(out, "texels built     {}", s.texels_built)?;
     writeln!(out, "mean waste       {:.2} %", s.mean_waste_pct)?;
     writeln!(out, "mean free        {:.2} %", s.mean_free_pct)?;
-    writeln!(out, "cache            {} texels in {} pages", s.cache_texels, s.pages)?;
+    writeln!(
+        out,
+        "cache            {} texels in {} pages",
+        s.cache_texels, s.pages
+    )?;
     writeln!(out, "ns per request   {:.1}", s.ns_per_request)
 }

@@ -30,9 +30,15 @@ pub fn run(args: Args) -> Result<()> {
         frames: args.frames,
         surfaces: args.surfaces,
     });
-    let file = File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let file =
+        File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     write_trace(BufWriter::new(file), &trace)
         .with_context(|| format!("writing {}", args.out.display()))?;
-    eprintln!("wrote {} requests in {} frames to {}", trace.len(), args.frames, args.out.display());
+    eprintln!(
+        "wrote {} requests in {} frames to {}",
+        trace.len(),
+        args.frames,
+        args.out.display()
+    );
     Ok(())
 }

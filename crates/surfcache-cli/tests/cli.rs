@@ -34,34 +34,66 @@ fn replay_logs_are_consistent_with_pages_and_summary() {
     let dir = scratch("replay_logs");
     let trace = dir.join("synth.csv");
     let t = trace.to_str().unwrap();
-    ok(&surfcache(&["synth", "--out", t, "--frames", "300", "--seed", "7"]));
+    ok(&surfcache(&[
+        "synth", "--out", t, "--frames", "300", "--seed", "7",
+    ]));
     for allocator in ["kage", "pow2", "fluid-lru", "fluid-belady"] {
         for mb in ["2", "8"] {
             let pages = dir.join(format!("{allocator}-{mb}.pages.csv"));
             let log = dir.join(format!("{allocator}-{mb}.log.csv"));
             let json = dir.join(format!("{allocator}-{mb}.json"));
             let summary = ok(&surfcache(&[
-                "replay", t, "--cache-mb", mb, "--allocator", allocator,
-                "--pages", pages.to_str().unwrap(), "--log", log.to_str().unwrap(), "--json",
+                "replay",
+                t,
+                "--cache-mb",
+                mb,
+                "--allocator",
+                allocator,
+                "--pages",
+                pages.to_str().unwrap(),
+                "--log",
+                log.to_str().unwrap(),
+                "--json",
             ]));
             let v: serde_json::Value = serde_json::from_str(&summary).unwrap();
             for field in [
-                "requests", "hits", "misses", "rejects", "evictions", "hit_rate", "mean_waste_pct",
-                "mean_free_pct", "cache_texels", "pages", "texels_built", "ns_per_request",
+                "requests",
+                "hits",
+                "misses",
+                "rejects",
+                "evictions",
+                "hit_rate",
+                "mean_waste_pct",
+                "mean_free_pct",
+                "cache_texels",
+                "pages",
+                "texels_built",
+                "ns_per_request",
             ] {
-                assert!(v.get(field).is_some(), "{allocator} {mb}: no `{field}` in {summary}");
+                assert!(
+                    v.get(field).is_some(),
+                    "{allocator} {mb}: no `{field}` in {summary}"
+                );
             }
             std::fs::write(&json, &summary).unwrap();
             let checked = ok(&surfcache(&[
-                "check", t, "--pages", pages.to_str().unwrap(), "--log", log.to_str().unwrap(),
-                "--summary", json.to_str().unwrap(),
+                "check",
+                t,
+                "--pages",
+                pages.to_str().unwrap(),
+                "--log",
+                log.to_str().unwrap(),
+                "--summary",
+                json.to_str().unwrap(),
             ]));
             assert!(checked.starts_with("ok:"), "{checked}");
             // Every request answered once, in order.
             let log_text = std::fs::read_to_string(&log).unwrap();
             let answers = log_text
                 .lines()
-                .filter(|l| l.starts_with("hit,") || l.starts_with("insert,") || l.starts_with("reject,"))
+                .filter(|l| {
+                    l.starts_with("hit,") || l.starts_with("insert,") || l.starts_with("reject,")
+                })
                 .count();
             assert_eq!(answers as u64, v["requests"].as_u64().unwrap());
         }
@@ -72,7 +104,11 @@ fn replay_logs_are_consistent_with_pages_and_summary() {
 fn a_tampered_log_fails_the_check() {
     let dir = scratch("tampered");
     let trace = dir.join("t.csv");
-    std::fs::write(&trace, "frame,key,width,height\n0,1,200,16\n0,2,200,16\n1,1,200,16\n").unwrap();
+    std::fs::write(
+        &trace,
+        "frame,key,width,height\n0,1,200,16\n0,2,200,16\n1,1,200,16\n",
+    )
+    .unwrap();
     let pages = dir.join("p.csv");
     std::fs::write(&pages, "page,y,height,width\n0,0,16,256\n").unwrap();
     let log = dir.join("l.csv");
@@ -83,11 +119,19 @@ fn a_tampered_log_fails_the_check() {
     )
     .unwrap();
     let out = surfcache(&[
-        "check", trace.to_str().unwrap(), "--pages", pages.to_str().unwrap(), "--log", log.to_str().unwrap(),
+        "check",
+        trace.to_str().unwrap(),
+        "--pages",
+        pages.to_str().unwrap(),
+        "--log",
+        log.to_str().unwrap(),
     ]);
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("log line 3") && err.contains("overlaps"), "{err}");
+    assert!(
+        err.contains("log line 3") && err.contains("overlaps"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -95,9 +139,18 @@ fn bad_trace_rows_name_line_and_field() {
     let dir = scratch("bad_trace");
     for (body, expect) in [
         ("frame,key,width,height\n0,1,0,4\n", "line 2, field `width`"),
-        ("frame,key,width,height\n0,1,4,257\n", "line 2, field `height`"),
-        ("frame,key,width,height\n0,1,4,4\n0,x,4,4\n", "line 3, field `key`"),
-        ("frame,key,width,height\n5,1,4,4\n4,1,4,4\n", "line 3, field `frame`"),
+        (
+            "frame,key,width,height\n0,1,4,257\n",
+            "line 2, field `height`",
+        ),
+        (
+            "frame,key,width,height\n0,1,4,4\n0,x,4,4\n",
+            "line 3, field `key`",
+        ),
+        (
+            "frame,key,width,height\n5,1,4,4\n4,1,4,4\n",
+            "line 3, field `frame`",
+        ),
         ("nonsense\n", "line 1"),
     ] {
         let trace = dir.join("t.csv");
@@ -131,7 +184,12 @@ fn bad_flags_exit_2_naming_the_flag() {
     let dir = scratch("bad_layout");
     let trace = dir.join("t.csv");
     std::fs::write(&trace, "frame,key,width,height\n0,1,4,4\n").unwrap();
-    let out = surfcache(&["replay", trace.to_str().unwrap(), "--layout", "explicit:256x100"]);
+    let out = surfcache(&[
+        "replay",
+        trace.to_str().unwrap(),
+        "--layout",
+        "explicit:256x100",
+    ]);
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("layout needs"));
 }

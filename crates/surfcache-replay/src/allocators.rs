@@ -194,7 +194,11 @@ impl Fluid {
                 self.clock += 1;
                 self.clock
             }
-            FluidOrder::Belady => self.next_use.get(self.position - 1).copied().unwrap_or(u64::MAX),
+            FluidOrder::Belady => self
+                .next_use
+                .get(self.position - 1)
+                .copied()
+                .unwrap_or(u64::MAX),
         }
     }
 

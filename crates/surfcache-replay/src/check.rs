@@ -141,7 +141,10 @@ pub fn check_log(
                 req.frame
             )));
         }
-        let answers = matches!(e, Event::Hit { .. } | Event::Insert { .. } | Event::Reject { .. });
+        let answers = matches!(
+            e,
+            Event::Hit { .. } | Event::Insert { .. } | Event::Reject { .. }
+        );
         if answers && ev_key != req.key {
             return Err(err(format!(
                 "answers key {ev_key}, but request {} asks for key {}",
@@ -166,7 +169,9 @@ pub fn check_log(
             }
             Event::Insert { key, spot, .. } => {
                 if live.contains_key(&key) {
-                    return Err(err(format!("insert of key {key}, which is cached: should be a hit")));
+                    return Err(err(format!(
+                        "insert of key {key}, which is cached: should be a hit"
+                    )));
                 }
                 let size = (spot.width, spot.height);
                 if size != (req.width, req.height) && size != (req.height, req.width) {
@@ -186,7 +191,9 @@ pub fn check_log(
             }
             Event::Reject { key, .. } => {
                 if live.contains_key(&key) {
-                    return Err(err(format!("reject of key {key}, which is cached: should be a hit")));
+                    return Err(err(format!(
+                        "reject of key {key}, which is cached: should be a hit"
+                    )));
                 }
                 rc.rejects += 1;
                 next += 1;

@@ -7,6 +7,7 @@
 
 mod allocators;
 mod check;
+pub mod measure;
 mod replay;
 mod synth;
 mod trace;

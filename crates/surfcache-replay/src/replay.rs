@@ -173,7 +173,11 @@ pub struct Replay {
 /// Replays `trace` through `alloc`. With `log`, every event is kept (memory
 /// proportional to the trace).
 pub fn replay(alloc: &mut dyn ReplayAllocator, trace: &[Request], log: bool) -> Replay {
-    let mut events = Vec::with_capacity(if log { trace.len() + trace.len() / 4 } else { 0 });
+    let mut events = Vec::with_capacity(if log {
+        trace.len() + trace.len() / 4
+    } else {
+        0
+    });
     let mut s = Summary {
         allocator: alloc.name(),
         ..Summary::default()

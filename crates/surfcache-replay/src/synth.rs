@@ -100,7 +100,11 @@ pub fn synth(p: &SynthParams) -> Vec<Request> {
             } else if kind < 0.25 {
                 let long = rng.range(32, 256);
                 let thin = rng.range(1, 8);
-                if rng.next() & 1 == 0 { (long, thin) } else { (thin, long) }
+                if rng.next() & 1 == 0 {
+                    (long, thin)
+                } else {
+                    (thin, long)
+                }
             } else {
                 (rng.log_uniform(4.0, 128.0), rng.log_uniform(4.0, 128.0))
             };
@@ -133,7 +137,11 @@ pub fn synth(p: &SynthParams) -> Vec<Request> {
                 continue;
             }
             let ratio = DENSITY * depth / FOCAL;
-            let mip = if ratio <= 1.0 { 0 } else { (ratio.log2().floor() as u32).min(8) };
+            let mip = if ratio <= 1.0 {
+                0
+            } else {
+                (ratio.log2().floor() as u32).min(8)
+            };
             let width = (u32::from(s.width) >> mip).max(1) as u16;
             let height = (u32::from(s.height) >> mip).max(1) as u16;
             out.push(Request {
@@ -161,7 +169,10 @@ mod tests {
         let a = synth(&p);
         assert_eq!(a, synth(&p));
         assert!(!a.is_empty());
-        assert!(a.iter().all(|r| (1..=256).contains(&r.width) && (1..=256).contains(&r.height)));
+        assert!(
+            a.iter()
+                .all(|r| (1..=256).contains(&r.width) && (1..=256).contains(&r.height))
+        );
         assert!(a.windows(2).all(|w| w[0].frame <= w[1].frame));
     }
 }

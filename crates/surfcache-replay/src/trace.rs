@@ -82,7 +82,11 @@ pub fn read_trace(mut reader: impl BufRead) -> Result<Vec<Request>, TraceError> 
         }
         line_no += 1;
         if buf.len() > MAX_LINE {
-            return Err(bad(line_no, "row", format!("line longer than {MAX_LINE} bytes")));
+            return Err(bad(
+                line_no,
+                "row",
+                format!("line longer than {MAX_LINE} bytes"),
+            ));
         }
         let text = std::str::from_utf8(&buf)
             .map_err(|_| bad(line_no, "row", "not UTF-8 text".into()))?
@@ -140,8 +144,13 @@ fn bad(line: u64, field: &'static str, why: String) -> TraceError {
 }
 
 fn parse_u64(s: &str, line: u64, field: &'static str) -> Result<u64, TraceError> {
-    s.parse::<u64>()
-        .map_err(|_| bad(line, field, format!("`{s}` is not an unsigned 64-bit integer")))
+    s.parse::<u64>().map_err(|_| {
+        bad(
+            line,
+            field,
+            format!("`{s}` is not an unsigned 64-bit integer"),
+        )
+    })
 }
 
 fn parse_side(s: &str, line: u64, field: &'static str) -> Result<u16, TraceError> {
@@ -172,8 +181,18 @@ mod tests {
     #[test]
     fn round_trip() {
         let reqs = vec![
-            Request { frame: 0, key: 17, width: 64, height: 32 },
-            Request { frame: 2, key: u64::MAX, width: 1, height: 256 },
+            Request {
+                frame: 0,
+                key: 17,
+                width: 64,
+                height: 32,
+            },
+            Request {
+                frame: 2,
+                key: u64::MAX,
+                width: 1,
+                height: 256,
+            },
         ];
         let mut buf = Vec::new();
         write_trace(&mut buf, &reqs).unwrap();
@@ -200,6 +219,9 @@ mod tests {
             }
         }
         let e = read("frame,key,width,height\n0,1,4,4\n0,1,4,0\n").unwrap_err();
-        assert_eq!(e.to_string(), "trace line 3, field `height`: 0 is outside 1..=256");
+        assert_eq!(
+            e.to_string(),
+            "trace line 3, field `height`: 0 is outside 1..=256"
+        );
     }
 }

@@ -78,7 +78,12 @@ impl<K: Hash + Eq + Clone> Atlas<K> {
     }
 
     /// Places a rectangle for `key` (replacing one of the same key).
-    pub fn insert(&mut self, key: K, width: u16, height: u16) -> Result<Allocation<'_, K>, InsertError> {
+    pub fn insert(
+        &mut self,
+        key: K,
+        width: u16,
+        height: u16,
+    ) -> Result<Allocation<'_, K>, InsertError> {
         let slot = self.packer.insert(key, width, height)?;
         Ok(Allocation {
             placement: self.packer.placement_of(slot),

@@ -38,9 +38,9 @@ impl fmt::Display for InsertError {
                 "a surface of {width}x{height} texels is larger than the {}x{} the cache takes; split the polygon",
                 max.0, max.1
             ),
-            InsertError::NoRoom => f.write_str(
-                "no room: every surface that could be evicted is in use this frame",
-            ),
+            InsertError::NoRoom => {
+                f.write_str("no room: every surface that could be evicted is in use this frame")
+            }
         }
     }
 }

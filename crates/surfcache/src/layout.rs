@@ -226,7 +226,10 @@ mod tests {
                 assert!(p.classes.last().unwrap().1 >= 1);
                 let gentle = !matches!(layout, Layout::Perspective { exponent } if exponent > 1.0);
                 if mb >= 3 && gentle {
-                    assert!(p.classes.iter().all(|&(_, n)| n >= 1), "{layout} {mb} MB: {p:?}");
+                    assert!(
+                        p.classes.iter().all(|&(_, n)| n >= 1),
+                        "{layout} {mb} MB: {p:?}"
+                    );
                 }
             }
         }

@@ -77,11 +77,14 @@ struct Slot<K> {
     next: u32,
 }
 
+/// A surface in its page. The MRU stamp is kept here as well as in the slot
+/// so that the eviction scan reads only the page's own array.
 #[derive(Clone, Copy, Debug)]
 struct Entry {
     x: u16,
     width: u16,
     slot: u32,
+    mru: u64,
 }
 
 impl Entry {
@@ -166,6 +169,7 @@ pub(crate) struct Packer<K> {
     counters: Stats,
     evicted: Vec<K>,
     candidates: Vec<u32>,
+    window: Vec<usize>,
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -245,6 +249,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             counters: Stats::default(),
             evicted: Vec::new(),
             candidates: Vec::new(),
+            window: Vec::new(),
         };
         for p in 0..packer.pages.len() as u32 {
             packer.page_link_back(p);
@@ -338,12 +343,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let &slot = self.lookup.get(key)?;
         self.access_count += 1;
         let now = self.access_count;
-        let page = {
+        let (page, x) = {
             let s = self.slot_mut(slot);
             s.mru = now;
-            s.page
+            (s.page, s.x)
         };
-        let class = self.pages[page as usize].class;
+        let p = &mut self.pages[page as usize];
+        let pos = entry_at(&p.entries, x);
+        p.entries[pos].mru = now;
+        let class = p.class;
         self.lru_unlink(class, slot);
         self.lru_push_back(class, slot);
         self.touch_page(page, now);
@@ -479,24 +487,35 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
         }
         let mut best: Option<Run> = None;
+        let mut window = std::mem::take(&mut self.window);
         for &page in &candidates {
-            if let Some(run) = self.scan_page(page, width)
+            if let Some(run) = self.scan_page(page, width, &mut window)
                 && best.is_none_or(|b| run.better_than(&b))
             {
                 best = Some(run);
             }
         }
         self.candidates = candidates;
+        self.window = window;
         best
     }
 
     /// The best run of `page` at least `width` wide, by the policy.
-    fn scan_page(&self, page: u32, width: u16) -> Option<Run> {
+    ///
+    /// Two pointers over the entries: for each first member `i` the window
+    /// grows to the shortest run reaching `width` (a run's span reaches from
+    /// the end of the surface before it to the start of the one after it),
+    /// then `i` moves on. The window's aggregate is kept incrementally (a
+    /// monotone queue for the newest stamp, running sums for the others), so
+    /// a page costs O(entries) whatever the widths. `queue` is scratch.
+    fn scan_page(&self, page: u32, width: u16, queue: &mut Vec<usize>) -> Option<Run> {
         let entries = &self.pages[page as usize].entries;
         let n = entries.len();
         let w = u32::from(width);
         let page_width = u32::from(self.width);
-        let pinned = |e: &Entry| self.slot(e.slot).mru > self.frame_start;
+        let frame_start = self.frame_start;
+        let now = u128::from(self.access_count);
+        let pinned = |i: usize| entries[i].mru > frame_start;
         let left_of = |i: usize| if i == 0 { 0 } else { entries[i - 1].end() };
         let right_of = |j: usize| {
             if j + 1 < n {
@@ -505,84 +524,99 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 page_width
             }
         };
+        let area = |i: usize| {
+            let s = self.slot(entries[i].slot);
+            u128::from(s.width) * u128::from(s.height)
+        };
+        let weighted = matches!(self.policy, Policy::AreaWeighted);
+        // Window members are i..j (j exclusive).
+        let (mut i, mut j) = (0usize, 0usize);
+        let (mut sum_age, mut sum_weighted, mut sum_area) = (0u128, 0u128, 0u128);
+        queue.clear();
+        let mut head = 0usize;
         let mut best: Option<Run> = None;
-        let mut i = 0;
-        let mut j = 0;
         while i < n {
-            if pinned(&entries[i]) {
+            if pinned(i) {
                 i += 1;
+                j = i;
+                (sum_age, sum_weighted, sum_area) = (0, 0, 0);
+                queue.clear();
+                head = 0;
                 continue;
             }
             let left = left_of(i);
-            j = j.max(i);
-            while j < n && !pinned(&entries[j]) && right_of(j) - left < w {
+            while (j == i || right_of(j - 1) - left < w) && j < n && !pinned(j) {
+                let age = now - u128::from(entries[j].mru);
+                sum_age += age;
+                if weighted {
+                    let a = area(j);
+                    sum_weighted += age * a;
+                    sum_area += a;
+                }
+                while queue.len() > head && entries[queue[queue.len() - 1]].mru <= entries[j].mru {
+                    queue.pop();
+                }
+                queue.push(j);
                 j += 1;
             }
-            if j == n {
-                break; // later starts only narrow the runs
-            }
-            if pinned(&entries[j]) {
-                i = j + 1; // no run starting before the pinned surface reaches far enough
+            if j == i || right_of(j - 1) - left < w {
+                if j == n {
+                    break; // later starts only narrow the runs
+                }
+                // j is pinned: no run starting before it reaches far enough.
+                i = j + 1;
+                j = i;
+                (sum_age, sum_weighted, sum_area) = (0, 0, 0);
+                queue.clear();
+                head = 0;
                 continue;
             }
+            let cost = match self.policy {
+                Policy::Newest => u128::from(entries[queue[head]].mru),
+                Policy::SumOfAges => u128::MAX - sum_age,
+                Policy::AreaWeighted => u128::MAX - sum_weighted / sum_area.max(1),
+            };
             let run = Run {
                 page,
                 first: i,
-                last: j,
+                last: j - 1,
                 x: left as u16,
-                span: right_of(j) - left,
-                cost: self.cost(&entries[i..=j]),
+                span: right_of(j - 1) - left,
+                cost,
             };
             if best.is_none_or(|b| run.better_than(&b)) {
                 best = Some(run);
+            }
+            // Drop i from the window.
+            let age = now - u128::from(entries[i].mru);
+            sum_age -= age;
+            if weighted {
+                let a = area(i);
+                sum_weighted -= age * a;
+                sum_area -= a;
+            }
+            if queue.get(head) == Some(&i) {
+                head += 1;
             }
             i += 1;
         }
         best
     }
 
-    /// Lower is evicted first.
-    fn cost(&self, run: &[Entry]) -> u128 {
-        let now = u128::from(self.access_count);
-        match self.policy {
-            Policy::Newest => run
-                .iter()
-                .map(|e| u128::from(self.slot(e.slot).mru))
-                .max()
-                .unwrap_or(0),
-            Policy::SumOfAges => {
-                let sum: u128 = run
-                    .iter()
-                    .map(|e| now - u128::from(self.slot(e.slot).mru))
-                    .sum();
-                u128::MAX - sum
-            }
-            Policy::AreaWeighted => {
-                let (mut weighted, mut area) = (0u128, 0u128);
-                for e in run {
-                    let s = self.slot(e.slot);
-                    let a = u128::from(s.width) * u128::from(s.height);
-                    weighted += (now - u128::from(s.mru)) * a;
-                    area += a;
-                }
-                u128::MAX - weighted / area.max(1)
-            }
-        }
-    }
-
     fn evict_run(&mut self, run: &Run) {
-        let slots: Vec<u32> = self.pages[run.page as usize].entries[run.first..=run.last]
-            .iter()
-            .map(|e| e.slot)
-            .collect();
-        for slot in slots {
-            let key = self.slot(slot).key.clone();
-            self.remove_slot(slot);
+        let class = usize::from(self.pages[run.page as usize].class);
+        for pos in run.first..=run.last {
+            let slot = self.pages[run.page as usize].entries[pos].slot;
+            let key = self.unlink_slot(slot);
             self.evicted.push(key);
-            self.counters.evictions += 1;
-            let class = self.pages[run.page as usize].class;
-            self.classes[usize::from(class)].stats.evictions += 1;
         }
+        self.pages[run.page as usize]
+            .entries
+            .drain(run.first..=run.last);
+        let n = (run.last - run.first + 1) as u64;
+        self.counters.evictions += n;
+        self.classes[class].stats.evictions += n;
+        // The caller places the new surface in the run and refreshes the gap.
     }
 
     fn place(&mut self, key: K, page: u32, pos: usize, x: u16, width: u16, height: u16) -> u32 {
@@ -616,6 +650,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 x,
                 width,
                 slot: index,
+                mru: now,
             },
         );
         let class = p.class;
@@ -636,30 +671,38 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         index
     }
 
+    /// Removes a surface entirely, its page entry included.
     fn remove_slot(&mut self, slot: u32) {
+        let (page, x) = {
+            let s = self.slot(slot);
+            (s.page, s.x)
+        };
+        self.unlink_slot(slot);
+        let p = &mut self.pages[page as usize];
+        let pos = entry_at(&p.entries, x);
+        p.entries.remove(pos);
+        self.refresh_gap(page);
+    }
+
+    /// Frees a surface's slot, lookup entry, LRU links and statistics, and
+    /// returns its key; its page entry is left for the caller to remove.
+    fn unlink_slot(&mut self, slot: u32) -> K {
         let s = self.slots[slot as usize]
             .take()
             .expect("slot indices in pages and lookup are live");
         self.free_slots.push(slot);
         self.lookup.remove(&s.key);
-        // The slot is gone from `slots`; unlink with its saved neighbours.
         let page = s.page as usize;
         let class = self.pages[page].class;
+        // The slot is gone from `slots`; unlink with its saved neighbours.
         self.lru_unlink_links(class, s.prev, s.next);
-        let p = &mut self.pages[page];
-        let pos = p
-            .entries
-            .iter()
-            .position(|e| e.slot == slot)
-            .expect("a live slot has an entry in its page");
-        p.entries.remove(pos);
-        let page_height = p.height;
-        self.refresh_gap(s.page);
+        let page_height = self.pages[page].height;
         let st = &mut self.classes[usize::from(class)].stats;
         st.live_surfaces -= 1;
         st.used_texels -= u64::from(s.width) * u64::from(s.height);
         st.waste_texels -= u64::from(page_height - s.height) * u64::from(s.width);
         st.free_texels += u64::from(page_height) * u64::from(s.width);
+        s.key
     }
 
     // ----- gap index --------------------------------------------------------
@@ -772,7 +815,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     fn page_unlink(&mut self, page: u32) {
         let class = usize::from(self.pages[page as usize].class);
-        let (prev, next) = (self.pages[page as usize].prev, self.pages[page as usize].next);
+        let (prev, next) = (
+            self.pages[page as usize].prev,
+            self.pages[page as usize].next,
+        );
         if prev == NONE {
             self.classes[class].page_lru.head = next;
         } else {
@@ -819,7 +865,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 let Some(s) = s else {
                     return Err(format!("page {pi} entry {ei} names a free slot"));
                 };
-                if s.page != pi as u32 || s.x != e.x || s.width != e.width {
+                if s.page != pi as u32 || s.x != e.x || s.width != e.width || s.mru != e.mru {
                     return Err(format!("page {pi} entry {ei} disagrees with its slot"));
                 }
                 if s.height > p.height || s.height == 0 {
@@ -1015,6 +1061,13 @@ impl<'a, K: Hash + Eq + Clone> PageView<'a, K> {
     }
 }
 
+/// Position of the entry starting at `x` (entries are sorted by `x`).
+fn entry_at(entries: &[Entry], x: u16) -> usize {
+    entries
+        .binary_search_by_key(&x, |e| e.x)
+        .expect("a live slot has an entry at its x in its page")
+}
+
 /// The gaps of a page: `(insert position, x, width)`, left to right.
 fn gaps(entries: &[Entry], page_width: u16) -> impl Iterator<Item = (usize, u16, u32)> + '_ {
     let page_width = u32::from(page_width);
@@ -1082,7 +1135,11 @@ impl MaxTree {
         }
         let mut n = 1;
         while n < self.size {
-            n = if self.nodes[2 * n] >= w { 2 * n } else { 2 * n + 1 };
+            n = if self.nodes[2 * n] >= w {
+                2 * n
+            } else {
+                2 * n + 1
+            };
         }
         Some(n - self.size)
     }
@@ -1094,7 +1151,12 @@ mod tests {
 
     #[test]
     fn gaps_of_a_page() {
-        let e = |x, width| Entry { x, width, slot: 0 };
+        let e = |x, width| Entry {
+            x,
+            width,
+            slot: 0,
+            mru: 0,
+        };
         let entries = [e(4, 10), e(14, 2), e(20, 236)];
         let g: Vec<_> = gaps(&entries, 256).collect();
         assert_eq!(g, vec![(0, 0, 4), (2, 16, 4)]);

@@ -4,9 +4,7 @@
 use std::collections::{HashMap, HashSet};
 
 use proptest::prelude::*;
-use surfcache::{
-    Atlas, CacheConfig, GapChoice, InsertError, Layout, Policy, SurfaceCache,
-};
+use surfcache::{Atlas, CacheConfig, GapChoice, InsertError, Layout, Policy, SurfaceCache};
 
 #[derive(Clone, Debug)]
 enum Op {
@@ -44,19 +42,21 @@ fn config() -> impl Strategy<Value = CacheConfig> {
         prop_oneof![Just(None), Just(Some(1)), Just(Some(8))],
         prop_oneof![Just(8u16), Just(16), Just(32)],
     )
-        .prop_map(|(layout, policy, gap_choice, search_depth, height_step)| CacheConfig {
-            budget_bytes: 2 * 256 * 1400,
-            max_height: 128,
-            height_step,
-            layout: match layout {
-                Layout::Explicit(_) => Layout::Explicit(vec![(16, 6), (64, 3), (128, 2)]),
-                other => other,
+        .prop_map(
+            |(layout, policy, gap_choice, search_depth, height_step)| CacheConfig {
+                budget_bytes: 2 * 256 * 1400,
+                max_height: 128,
+                height_step,
+                layout: match layout {
+                    Layout::Explicit(_) => Layout::Explicit(vec![(16, 6), (64, 3), (128, 2)]),
+                    other => other,
+                },
+                policy,
+                gap_choice,
+                search_depth,
+                ..CacheConfig::default()
             },
-            policy,
-            gap_choice,
-            search_depth,
-            ..CacheConfig::default()
-        })
+        )
 }
 
 /// Fill value of a key: a hit must return the texels written at insert.
@@ -186,11 +186,18 @@ fn sizes_are_checked() {
     let mut cache: SurfaceCache<u32> = SurfaceCache::new(CacheConfig::default()).unwrap();
     assert_eq!(
         cache.insert(1, 0, 5).unwrap_err(),
-        InsertError::ZeroSize { width: 0, height: 5 }
+        InsertError::ZeroSize {
+            width: 0,
+            height: 5
+        }
     );
     assert_eq!(
         cache.insert(1, 257, 5).unwrap_err(),
-        InsertError::TooLarge { width: 257, height: 5, max: (256, 256) }
+        InsertError::TooLarge {
+            width: 257,
+            height: 5,
+            max: (256, 256)
+        }
     );
     assert!(cache.insert(1, 256, 256).is_ok());
     assert!(cache.insert(2, 1, 1).is_ok());
