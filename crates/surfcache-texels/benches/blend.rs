@@ -2,7 +2,8 @@
 //! same output bytes, for the cases of issue 3. After divan's table, the
 //! ratios measured in this same run are printed (see `surfcache_texels::measure`).
 //!
-//! `cargo bench -p surfcache-texels --bench blend`
+//! `cargo bench -p surfcache-texels --bench blend` (with `BLEND_RATIOS_ONLY=1`
+//! set, only the ratio table).
 
 use std::hint::black_box;
 use std::time::Duration;
@@ -15,7 +16,10 @@ const SIZES: [(u32, u32); 5] = [(256, 256), (64, 64), (16, 16), (1, 256), (256, 
 const MIPS: [u32; 2] = [0, 2];
 
 fn main() {
-    divan::main();
+    // `BLEND_RATIOS_ONLY=1` skips divan's table and prints only the ratios.
+    if std::env::var_os("BLEND_RATIOS_ONLY").is_none() {
+        divan::main();
+    }
     let rows = measure::run_blend_cases(
         &measure::standard_cases(),
         &MeasureOptions {

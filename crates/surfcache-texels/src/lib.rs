@@ -26,7 +26,7 @@
 //! # Ok::<(), Box<dyn std::error::Error>>(())
 //! ```
 
-#![forbid(unsafe_code)]
+#![deny(unsafe_code)]
 
 pub mod blend;
 #[cfg(feature = "decode")]
@@ -37,7 +37,7 @@ pub mod measure;
 pub mod mip;
 pub mod texture;
 
-pub use blend::{BlendError, BlendRequest, MAX_SURFACE_SIZE, blend, blend_reference};
+pub use blend::{BlendError, BlendRequest, MAX_SURFACE_SIZE, blend, blend_portable, blend_reference};
 pub use format::{Rgb565, Texel};
 pub use light::{
     DEFAULT_LIGHT_RATIO, IlluminationMap, LightError, LightSample, light_grid_size,

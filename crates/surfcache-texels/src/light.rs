@@ -282,16 +282,28 @@ pub(crate) struct WideningTables {
     pub(crate) g: [u16; 64],
 }
 
+/// Widens a red or blue step count for a ratio of `2^r`:
+/// `round(raw · 2^(14 − 2r) / 15)`. Division by a constant, so it vectorises.
+#[inline(always)]
+pub(crate) const fn widen_rb(raw: u16, r: u32) -> u16 {
+    ((raw as u32 * (2 << (LIGHT_FRAC_BITS - 2 * r)) + 15) / 30) as u16
+}
+
+/// Widens a green step count for a ratio of `2^r`: `round(raw · 2^(14 − 2r) / 30)`.
+#[inline(always)]
+pub(crate) const fn widen_g(raw: u16, r: u32) -> u16 {
+    ((raw as u32 * (2 << (LIGHT_FRAC_BITS - 2 * r)) + 30) / 60) as u16
+}
+
 const fn widening(r: u32) -> WideningTables {
-    let one = 1u32 << (LIGHT_FRAC_BITS - 2 * r);
     let mut rb = [0u16; 32];
     let mut g = [0u16; 64];
     let mut i = 0;
     while i < 64 {
         if i < 32 {
-            rb[i] = ((i as u32 * one * 2 + 15) / 30) as u16;
+            rb[i] = widen_rb(i as u16, r);
         }
-        g[i] = ((i as u32 * one * 2 + 30) / 60) as u16;
+        g[i] = widen_g(i as u16, r);
         i += 1;
     }
     WideningTables { rb, g }
@@ -323,6 +335,21 @@ mod tests {
             LightSample::from_raw(31, 63, 31)
         );
         assert_eq!(LightSample::TWO.to_rgb_f32(), [2.0, 2.0, 2.0]);
+    }
+
+    #[test]
+    fn widening_rounds_to_nearest() {
+        for (r, t) in WIDENING.iter().enumerate() {
+            let one = f64::from(1u32 << (LIGHT_FRAC_BITS - 2 * r as u32));
+            for raw in 0..32u16 {
+                let exact = f64::from(raw) * one / 15.0;
+                assert!((f64::from(t.rb[raw as usize]) - exact).abs() <= 0.5);
+            }
+            for raw in 0..64u16 {
+                let exact = f64::from(raw) * one / 30.0;
+                assert!((f64::from(t.g[raw as usize]) - exact).abs() <= 0.5);
+            }
+        }
     }
 
     #[test]

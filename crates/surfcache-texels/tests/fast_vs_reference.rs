@@ -2,7 +2,8 @@
 
 use proptest::prelude::*;
 use surfcache_texels::{
-    BlendRequest, IlluminationMap, LightSample, Rgb565, Texture, blend, blend_reference,
+    BlendRequest, IlluminationMap, LightSample, Rgb565, Texture, blend, blend_portable,
+    blend_reference,
 };
 
 /// A texture of any size from a seed: every channel value occurs.
@@ -43,8 +44,11 @@ fn check(req: &BlendRequest<'_>, stride: usize) -> Result<(), TestCaseError> {
     let len = (req.height as usize - 1) * stride + req.width as usize;
     let mut fast = vec![Rgb565(0x5A5A); len];
     let mut reference = vec![Rgb565(0x5A5A); len];
+    let mut portable = vec![Rgb565(0x5A5A); len];
     blend(req, &mut fast, stride).unwrap();
     blend_reference(req, &mut reference, stride).unwrap();
+    blend_portable(req, &mut portable, stride).unwrap();
+    prop_assert!(portable == fast, "portable and dispatched fast paths differ");
     if let Some(i) = (0..len).find(|&i| fast[i] != reference[i]) {
         return Err(TestCaseError::fail(format!(
             "texel ({}, {}): fast {:?}, reference {:?}",

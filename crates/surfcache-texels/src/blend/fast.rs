@@ -15,31 +15,56 @@
 //!                                  light(fy) = top + fy·step        (add step once per row)
 //! ```
 //!
-//! which is the reference's bilinear sum regrouped. At levels where a texel is
-//! one sample or less apart (`k = 0`), each row's light is gathered directly.
+//! which is the reference's bilinear sum regrouped. `H_j` is made by widening
+//! the few samples of row `j` that the request touches and upsampling them by
+//! `S` (a loop specialised for each `S`). At levels where a texel is one
+//! sample or less apart (`k = 0`), each row's light is the widened samples
+//! themselves.
+//!
+//! Scratch rows live in a thread-local buffer, so a call neither allocates
+//! nor clears kilobytes of stack for a small surface.
+
+use std::cell::RefCell;
 
 use super::{BlendError, BlendRequest, MAX_SURFACE_SIZE, validate};
 use crate::format::Rgb565;
-use crate::light::{IlluminationMap, WIDENING, WideningTables};
+use crate::light::{IlluminationMap, LightSample, widen_g, widen_rb};
 use crate::texture::MipLevel;
 
 const N: usize = MAX_SURFACE_SIZE as usize;
+/// Room for a row upsampled from the sample before the request's first texel
+/// (up to `S − 1 = 15` texels early) to the one after its last.
+const NH: usize = N + 32;
 
-/// Three channels of light for up to 256 texels, 14 fractional bits.
-struct LightRow {
-    r: [u16; N],
-    g: [u16; N],
-    b: [u16; N],
+/// Three channels of 16-bit values for a row of texels.
+#[derive(Clone)]
+struct Rgb16<const M: usize> {
+    c: [[u16; M]; 3],
 }
 
-impl LightRow {
+impl<const M: usize> Rgb16<M> {
     const fn new() -> Self {
-        LightRow {
-            r: [0; N],
-            g: [0; N],
-            b: [0; N],
-        }
+        Rgb16 { c: [[0; M]; 3] }
     }
+}
+
+struct Scratch {
+    tex: [Rgb565; N],
+    light: Rgb16<N>,
+    step: Rgb16<N>,
+    /// `H_j` and `H_{j+1}`, used in turn (swapping indices, not kilobytes).
+    h: [Rgb16<NH>; 2],
+    samples: Rgb16<{ N + 2 }>,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Box<Scratch>> = RefCell::new(Box::new(Scratch {
+        tex: [Rgb565(0); N],
+        light: Rgb16::new(),
+        step: Rgb16::new(),
+        h: [Rgb16::new(), Rgb16::new()],
+        samples: Rgb16::new(),
+    }));
 }
 
 /// Blends `request` into `dst`: output texel `(u, v)` goes to
@@ -50,187 +75,353 @@ impl LightRow {
 /// see the [module doc](super) for the formula. Nothing is written if the
 /// request is refused.
 pub fn blend(request: &BlendRequest<'_>, dst: &mut [Rgb565], stride: usize) -> Result<(), BlendError> {
-    let level = validate(request, dst.len(), stride)?;
-    let w = request.width as usize;
-    let h = request.height as usize;
-    let map = request.light;
-    let r = map.ratio_log2();
-    let mip = request.mip;
-    let tables = &WIDENING[r as usize];
+    blend_with(request, dst, stride, dispatch::best())
+}
 
-    let mut texrow = [Rgb565(0); N];
-    let mut light = LightRow::new();
+/// [`blend`] with code generated for the baseline of the target only (SSE2
+/// on x86-64), never a CPU-specific variant. Same texels; there for tests
+/// and to measure what the CPU-specific code gains.
+pub fn blend_portable(
+    request: &BlendRequest<'_>,
+    dst: &mut [Rgb565],
+    stride: usize,
+) -> Result<(), BlendError> {
+    blend_with(request, dst, stride, dispatch::Isa::Baseline)
+}
+
+fn blend_with(
+    request: &BlendRequest<'_>,
+    dst: &mut [Rgb565],
+    stride: usize,
+    isa: dispatch::Isa,
+) -> Result<(), BlendError> {
+    let level = validate(request, dst.len(), stride)?;
+    SCRATCH.with(|s| match s.try_borrow_mut() {
+        Ok(mut scratch) => dispatch::run(isa, request, level, dst, stride, &mut scratch),
+        // Only reachable if a blend runs inside a blend on one thread.
+        Err(_) => dispatch::run(isa, request, level, dst, stride, &mut new_scratch()),
+    });
+    Ok(())
+}
+
+/// Choosing the instruction set at run time. The kernel is plain safe Rust;
+/// compiled inside a function with `target_feature`, the compiler vectorises
+/// it with wider registers (16 lanes of 16 bits with AVX2 instead of 8).
+mod dispatch {
+    #![allow(unsafe_code)]
+
+    use super::{BlendRequest, MipLevel, Rgb565, Scratch};
+
+    /// Which code to run.
+    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
+    pub(super) enum Isa {
+        /// The target's baseline.
+        Baseline,
+        /// x86-64 with AVX2.
+        #[cfg(target_arch = "x86_64")]
+        Avx2,
+    }
+
+    /// The best code this CPU can run (detected once, then cached by std).
+    #[inline]
+    pub(super) fn best() -> Isa {
+        #[cfg(target_arch = "x86_64")]
+        if std::arch::is_x86_feature_detected!("avx2") {
+            return Isa::Avx2;
+        }
+        Isa::Baseline
+    }
+
+    #[inline]
+    pub(super) fn run(
+        isa: Isa,
+        req: &BlendRequest<'_>,
+        level: &MipLevel<Rgb565>,
+        dst: &mut [Rgb565],
+        stride: usize,
+        s: &mut Scratch,
+    ) {
+        match isa {
+            Isa::Baseline => super::run(req, level, dst, stride, s),
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: `Isa::Avx2` is only made by `best()` after
+            // `is_x86_feature_detected!("avx2")` returned true, so the CPU
+            // runs the AVX2 instructions of `run_avx2`.
+            Isa::Avx2 => unsafe { run_avx2(req, level, dst, stride, s) },
+        }
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2,avx512f,avx512bw,avx512vl")]
+    fn run_avx2(
+        req: &BlendRequest<'_>,
+        level: &MipLevel<Rgb565>,
+        dst: &mut [Rgb565],
+        stride: usize,
+        s: &mut Scratch,
+    ) {
+        super::run(req, level, dst, stride, s)
+    }
+}
+
+fn new_scratch() -> Box<Scratch> {
+    Box::new(Scratch {
+        tex: [Rgb565(0); N],
+        light: Rgb16::new(),
+        step: Rgb16::new(),
+        h: [Rgb16::new(), Rgb16::new()],
+        samples: Rgb16::new(),
+    })
+}
+
+/// Walks the texture rows of a request, wrapping without a division per row.
+struct TextureRows<'t> {
+    level: &'t MipLevel<Rgb565>,
+    x0: usize,
+    y: u32,
+}
+
+impl<'t> TextureRows<'t> {
+    fn new(level: &'t MipLevel<Rgb565>, u0: i32, v0: i32) -> Self {
+        TextureRows {
+            level,
+            x0: i64::from(u0).rem_euclid(i64::from(level.width())) as usize,
+            y: i64::from(v0).rem_euclid(i64::from(level.height())) as u32,
+        }
+    }
+
+    /// The current row, then moves down one.
+    #[inline]
+    fn next_row(&mut self) -> &'t [Rgb565] {
+        let row = self.level.row(self.y);
+        self.y += 1;
+        if self.y == self.level.height() {
+            self.y = 0;
+        }
+        row
+    }
+}
+
+#[inline(always)]
+fn run(req: &BlendRequest<'_>, level: &MipLevel<Rgb565>, dst: &mut [Rgb565], stride: usize, s: &mut Scratch) {
+    let w = req.width as usize;
+    let h = req.height as usize;
+    let map = req.light;
+    let r = map.ratio_log2();
+    let mip = req.mip;
+    let mut rows = TextureRows::new(level, req.u0, req.v0);
 
     if mip >= r {
-        // One sample or fewer per texel: gather each row's light.
+        // One sample or fewer per texel: each row's light is widened samples.
         let p = mip - r;
         let shift = 2 * r;
-        let cols = sample_columns(map, request.light_u0, w, p);
         for v in 0..h {
-            let t = i64::from(request.light_v0) + v as i64;
-            let j = clamp_index(t << p, map.height());
-            let row = &map.samples()[j * map.width() as usize..][..map.width() as usize];
-            for (u, &i) in cols[..w].iter().enumerate() {
-                let s = row[i as usize];
-                light.r[u] = tables.rb[s.r5() as usize] << shift;
-                light.g[u] = tables.g[s.g6() as usize] << shift;
-                light.b[u] = tables.rb[s.b5() as usize] << shift;
-            }
-            let tex = texture_row(level, request.u0, request.v0, v, w, &mut texrow);
-            kernel(&mut dst[v * stride..][..w], tex, &light, w);
+            let t = i64::from(req.light_v0) + v as i64;
+            let row = sample_row(map, t << p);
+            gather_widened(row, i64::from(req.light_u0), w, p, r, shift, &mut s.light);
+            let tex = rows.next_row();
+            blend_row::<false>(&mut dst[v * stride..][..w], tex, rows.x0, &mut s.tex, &mut s.light, &s.step);
         }
-        return Ok(());
+        return;
     }
 
     let k = r - mip;
     let size = 1i64 << k;
     let shift = 2 * mip;
-    let mut h_top = LightRow::new();
-    let mut h_bot = LightRow::new();
-    let mut step = LightRow::new();
-
-    let t0 = i64::from(request.light_v0);
-    let mut v = 0usize;
+    let ls = i64::from(req.light_u0);
+    let fx0 = (ls & (size - 1)) as usize;
+    let t0 = i64::from(req.light_v0);
     let mut j = t0 >> k;
     let mut fy = t0 & (size - 1);
-    interpolate_sample_row(map, tables, shift, k, request.light_u0, w, j, &mut h_top);
+    let mut v = 0usize;
+    let mut top = 0;
+    horizontal(map, j, ls, w, k, r, shift, &mut s.samples, &mut s.h[top]);
     while v < h {
-        interpolate_sample_row(map, tables, shift, k, request.light_u0, w, j + 1, &mut h_bot);
-        // Start of the band at row fy: light = S·top + fy·(bot − top).
-        let fy16 = fy as u16;
-        for u in 0..w {
-            let (dr, dg, db) = (
-                h_bot.r[u].wrapping_sub(h_top.r[u]),
-                h_bot.g[u].wrapping_sub(h_top.g[u]),
-                h_bot.b[u].wrapping_sub(h_top.b[u]),
-            );
-            step.r[u] = dr;
-            step.g[u] = dg;
-            step.b[u] = db;
-            light.r[u] = (h_top.r[u] << k).wrapping_add(dr.wrapping_mul(fy16));
-            light.g[u] = (h_top.g[u] << k).wrapping_add(dg.wrapping_mul(fy16));
-            light.b[u] = (h_top.b[u] << k).wrapping_add(db.wrapping_mul(fy16));
-        }
-        let rows = ((size - fy) as usize).min(h - v);
-        for _ in 0..rows {
-            let tex = texture_row(level, request.u0, request.v0, v, w, &mut texrow);
-            kernel(&mut dst[v * stride..][..w], tex, &light, w);
-            add_step(&mut light, &step, w);
+        horizontal(map, j + 1, ls, w, k, r, shift, &mut s.samples, &mut s.h[1 - top]);
+        band_start(&s.h[top], &s.h[1 - top], fx0, w, k, fy as u16, &mut s.light, &mut s.step);
+        let band_rows = ((size - fy) as usize).min(h - v);
+        for _ in 0..band_rows {
+            let tex = rows.next_row();
+            blend_row::<true>(&mut dst[v * stride..][..w], tex, rows.x0, &mut s.tex, &mut s.light, &s.step);
             v += 1;
         }
-        core::mem::swap(&mut h_top, &mut h_bot);
+        top = 1 - top;
         j += 1;
         fy = 0;
     }
-    Ok(())
 }
 
-/// Clamps a sample index to `0..len`.
-#[inline]
-fn clamp_index(i: i64, len: u32) -> usize {
-    i.clamp(0, i64::from(len) - 1) as usize
+/// Sample row `j` of the map, clamped.
+#[inline(always)]
+fn sample_row(map: &IlluminationMap, j: i64) -> &[LightSample] {
+    let width = map.width() as usize;
+    let j = j.clamp(0, i64::from(map.height()) - 1) as usize;
+    &map.samples()[j * width..][..width]
 }
 
-/// For point-sampled levels: the sample column of each texel of the row.
-fn sample_columns(map: &IlluminationMap, light_u0: i32, w: usize, p: u32) -> [u32; N] {
-    let mut cols = [0u32; N];
-    for (u, c) in cols[..w].iter_mut().enumerate() {
-        *c = clamp_index((i64::from(light_u0) + u as i64) << p, map.width()) as u32;
-    }
-    cols
+/// Widens one sample, shifted up by `shift`.
+#[inline(always)]
+fn widen(s: LightSample, r: u32, shift: u32) -> [u16; 3] {
+    [
+        widen_rb(s.r5(), r) << shift,
+        widen_g(s.g6(), r) << shift,
+        widen_rb(s.b5(), r) << shift,
+    ]
 }
 
-/// The light along sample row `j` (clamped) at each texel of the request,
-/// scaled by the spacing `S = 2^k`: `(S − fx)·a + fx·b`, stepped within each
-/// span between two samples.
-#[allow(clippy::too_many_arguments)]
-fn interpolate_sample_row(
-    map: &IlluminationMap,
-    tables: &WideningTables,
+/// `out[c][n] = widened(row[clamp((first + n) << p)])` for `n < count`: the
+/// contiguous, unclamped stretch in a loop the compiler vectorises, the rest
+/// one by one.
+#[inline(always)]
+fn gather_widened<const M: usize>(
+    row: &[LightSample],
+    first: i64,
+    count: usize,
+    p: u32,
+    r: u32,
     shift: u32,
-    k: u32,
-    light_u0: i32,
-    w: usize,
-    j: i64,
-    out: &mut LightRow,
+    out: &mut Rgb16<M>,
 ) {
-    let size = 1i64 << k;
-    let width = map.width();
-    let row = &map.samples()[clamp_index(j, map.height()) * width as usize..][..width as usize];
-    let widen = |i: i64| {
-        let s = row[clamp_index(i, width)];
-        [
-            tables.rb[s.r5() as usize] << shift,
-            tables.g[s.g6() as usize] << shift,
-            tables.rb[s.b5() as usize] << shift,
-        ]
-    };
-    let mut u = 0usize;
-    let mut s = i64::from(light_u0);
-    while u < w {
-        let i = s >> k;
-        let fx = s & (size - 1);
-        let n = ((size - fx) as usize).min(w - u);
-        let a = widen(i);
-        let b = widen(i + 1);
-        for c in 0..3 {
-            let d = b[c].wrapping_sub(a[c]);
-            let mut x = (a[c] << k).wrapping_add(d.wrapping_mul(fx as u16));
-            let dst = match c {
-                0 => &mut out.r[u..u + n],
-                1 => &mut out.g[u..u + n],
-                _ => &mut out.b[u..u + n],
-            };
-            for o in dst {
-                *o = x;
-                x = x.wrapping_add(d);
-            }
+    let last = row.len() as i64 - 1;
+    let [or, og, ob] = out.channels_mut();
+    if p == 0 && first >= 0 && first + count as i64 - 1 <= last {
+        let src = &row[first as usize..][..count];
+        for (((s, r_), g), b) in src.iter().zip(&mut or[..count]).zip(&mut og[..count]).zip(&mut ob[..count]) {
+            let [x, y, z] = widen(*s, r, shift);
+            *r_ = x;
+            *g = y;
+            *b = z;
         }
-        u += n;
-        s += n as i64;
+        return;
+    }
+    for n in 0..count {
+        let i = ((first + n as i64) << p).clamp(0, last) as usize;
+        let [x, y, z] = widen(row[i], r, shift);
+        or[n] = x;
+        og[n] = y;
+        ob[n] = z;
     }
 }
 
-/// Row `v` of the request in the texture, wrapped: a slice of the level when
-/// it does not cross the texture's right edge, else gathered into `scratch`.
-#[inline]
-fn texture_row<'t>(
-    level: &'t MipLevel<Rgb565>,
-    u0: i32,
-    v0: i32,
-    v: usize,
+impl<const M: usize> Rgb16<M> {
+    #[inline]
+    fn channels_mut(&mut self) -> [&mut [u16]; 3] {
+        let [a, b, c] = &mut self.c;
+        [&mut a[..], &mut b[..], &mut c[..]]
+    }
+}
+
+/// `H_j` for the request, scaled by `S = 2^k`, starting at the sample at or
+/// before the first texel: `out[fx0 + u]` is texel `u`'s value.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn horizontal<const M: usize>(
+    map: &IlluminationMap,
+    j: i64,
+    ls: i64,
     w: usize,
-    scratch: &'t mut [Rgb565; N],
-) -> &'t [Rgb565] {
-    let tw = level.width() as usize;
-    let y = (i64::from(v0) + v as i64).rem_euclid(i64::from(level.height()));
-    let row = level.row(y as u32);
-    let x0 = i64::from(u0).rem_euclid(tw as i64) as usize;
-    if x0 + w <= tw {
-        return &row[x0..x0 + w];
+    k: u32,
+    r: u32,
+    shift: u32,
+    samples: &mut Rgb16<M>,
+    out: &mut Rgb16<NH>,
+) {
+    let size = 1usize << k;
+    let fx0 = (ls & (size as i64 - 1)) as usize;
+    let blocks = (fx0 + w).div_ceil(size);
+    let row = sample_row(map, j);
+    gather_widened(row, ls >> k, blocks + 1, 0, r, shift, samples);
+    for c in 0..3 {
+        let a = &samples.c[c][..blocks + 1];
+        let o = &mut out.c[c][..blocks * size];
+        match k {
+            1 => upsample::<2>(a, o),
+            2 => upsample::<4>(a, o),
+            3 => upsample::<8>(a, o),
+            _ => upsample::<16>(a, o),
+        }
     }
-    let mut filled = 0;
-    let mut x = x0;
-    while filled < w {
-        let n = (tw - x).min(w - filled);
-        scratch[filled..filled + n].copy_from_slice(&row[x..x + n]);
-        filled += n;
-        x = 0;
-    }
-    &scratch[..w]
 }
 
-/// `light += step`, per channel, wrapping.
-#[inline]
-fn add_step(light: &mut LightRow, step: &LightRow, w: usize) {
-    for (l, s) in light.r[..w].iter_mut().zip(&step.r[..w]) {
-        *l = l.wrapping_add(*s);
+/// Linear upsampling by `S`: `out[n·S + f] = (S − f)·a[n] + f·a[n+1]`.
+///
+/// Written with an index and a constant `S` so that the compiler sees an
+/// interleaved store group and vectorises it.
+#[inline(always)]
+fn upsample<const S: usize>(a: &[u16], out: &mut [u16]) {
+    let blocks = out.len() / S;
+    let a = &a[..blocks + 1];
+    let out = &mut out[..blocks * S];
+    for n in 0..blocks {
+        let (x, y) = (a[n], a[n + 1]);
+        for f in 0..S {
+            out[n * S + f] = x
+                .wrapping_mul((S - f) as u16)
+                .wrapping_add(y.wrapping_mul(f as u16));
+        }
     }
-    for (l, s) in light.g[..w].iter_mut().zip(&step.g[..w]) {
-        *l = l.wrapping_add(*s);
+}
+
+/// Light and step at row `fy` of a band: `S·top + fy·step`, `bot − top`.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn band_start(
+    top: &Rgb16<NH>,
+    bot: &Rgb16<NH>,
+    fx0: usize,
+    w: usize,
+    k: u32,
+    fy: u16,
+    light: &mut Rgb16<N>,
+    step: &mut Rgb16<N>,
+) {
+    for c in 0..3 {
+        let t = &top.c[c][fx0..fx0 + w];
+        let b = &bot.c[c][fx0..fx0 + w];
+        for (((l, s), t), b) in light.c[c][..w].iter_mut().zip(&mut step.c[c][..w]).zip(t).zip(b) {
+            let d = b.wrapping_sub(*t);
+            *s = d;
+            *l = (t << k).wrapping_add(d.wrapping_mul(fy));
+        }
     }
-    for (l, s) in light.b[..w].iter_mut().zip(&step.b[..w]) {
-        *l = l.wrapping_add(*s);
+}
+
+/// One output row: splits the wrapped texture row into contiguous pieces
+/// (or gathers it when the texture is narrow) and runs the kernel on each.
+#[inline(always)]
+fn blend_row<const STEP: bool>(
+    dst: &mut [Rgb565],
+    tex_row: &[Rgb565],
+    x0: usize,
+    scratch: &mut [Rgb565; N],
+    light: &mut Rgb16<N>,
+    step: &Rgb16<N>,
+) {
+    let w = dst.len();
+    let tw = tex_row.len();
+    if x0 + w <= tw {
+        kernel::<STEP>(dst, &tex_row[x0..x0 + w], light, step, 0);
+        return;
+    }
+    if tw < 32 {
+        let mut filled = 0;
+        let mut x = x0;
+        while filled < w {
+            let n = (tw - x).min(w - filled);
+            scratch[filled..filled + n].copy_from_slice(&tex_row[x..x + n]);
+            filled += n;
+            x = 0;
+        }
+        kernel::<STEP>(dst, &scratch[..w], light, step, 0);
+        return;
+    }
+    let mut u = 0;
+    let mut x = x0;
+    while u < w {
+        let n = (tw - x).min(w - u);
+        kernel::<STEP>(&mut dst[u..u + n], &tex_row[x..x + n], light, step, u);
+        u += n;
+        x = 0;
     }
 }
 
@@ -244,17 +435,25 @@ fn mul_round(c: u16, light: u16) -> u16 {
     hi + (lo >> 15)
 }
 
-/// The row kernel: `dst[u] = texel[u] × light[u]` per channel, clamped.
-#[inline]
-fn kernel(dst: &mut [Rgb565], tex: &[Rgb565], light: &LightRow, w: usize) {
-    let dst = &mut dst[..w];
-    let tex = &tex[..w];
-    let (lr, lg, lb) = (&light.r[..w], &light.g[..w], &light.b[..w]);
-    for u in 0..w {
+/// The row kernel: `dst[u] = tex[u] × light[at + u]` per channel, clamped;
+/// with `STEP`, also `light += step` for the next row.
+#[inline(always)]
+fn kernel<const STEP: bool>(dst: &mut [Rgb565], tex: &[Rgb565], light: &mut Rgb16<N>, step: &Rgb16<N>, at: usize) {
+    let n = dst.len();
+    let [lr, lg, lb] = &mut light.c;
+    let (lr, lg, lb) = (&mut lr[at..at + n], &mut lg[at..at + n], &mut lb[at..at + n]);
+    let (sr, sg, sb) = (&step.c[0][at..at + n], &step.c[1][at..at + n], &step.c[2][at..at + n]);
+    let tex = &tex[..n];
+    for u in 0..n {
         let t = tex[u].0;
         let r = mul_round(t >> 11, lr[u]).min(31);
         let g = mul_round((t >> 5) & 63, lg[u]).min(63);
         let b = mul_round(t & 31, lb[u]).min(31);
         dst[u] = Rgb565((r << 11) | (g << 5) | b);
+        if STEP {
+            lr[u] = lr[u].wrapping_add(sr[u]);
+            lg[u] = lg[u].wrapping_add(sg[u]);
+            lb[u] = lb[u].wrapping_add(sb[u]);
+        }
     }
 }

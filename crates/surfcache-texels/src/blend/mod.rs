@@ -69,7 +69,7 @@ use crate::format::Rgb565;
 use crate::light::IlluminationMap;
 use crate::texture::{MipLevel, Texture};
 
-pub use fast::blend;
+pub use fast::{blend, blend_portable};
 pub use reference::blend_reference;
 
 /// The largest width or height of a blended surface (the article's 256).
