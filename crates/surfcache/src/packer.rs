@@ -1148,6 +1148,102 @@ impl MaxTree {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::config::Layout;
+    use proptest::prelude::*;
+
+    /// The run search as the article states it, by brute force: every
+    /// shortest run of unpinned neighbours (per first member) at least
+    /// `width` wide, its cost computed from scratch.
+    fn scan_page_reference<K: Hash + Eq + Clone>(
+        p: &Packer<K>,
+        page: u32,
+        width: u16,
+    ) -> Option<Run> {
+        let entries = &p.pages[page as usize].entries;
+        let n = entries.len();
+        let now = u128::from(p.access_count);
+        let mut best: Option<Run> = None;
+        for i in 0..n {
+            let left = if i == 0 { 0 } else { entries[i - 1].end() };
+            for j in i..n {
+                if entries[j].mru > p.frame_start {
+                    break;
+                }
+                let right = entries
+                    .get(j + 1)
+                    .map_or(u32::from(p.width), |e| u32::from(e.x));
+                if right - left < u32::from(width) {
+                    continue;
+                }
+                let members = &entries[i..=j];
+                let cost = match p.policy {
+                    Policy::Newest => members.iter().map(|e| u128::from(e.mru)).max().unwrap(),
+                    Policy::SumOfAges => {
+                        u128::MAX
+                            - members
+                                .iter()
+                                .map(|e| now - u128::from(e.mru))
+                                .sum::<u128>()
+                    }
+                    Policy::AreaWeighted => {
+                        let (mut w, mut a) = (0u128, 0u128);
+                        for e in members {
+                            let s = p.slot(e.slot);
+                            let area = u128::from(s.width) * u128::from(s.height);
+                            w += (now - u128::from(e.mru)) * area;
+                            a += area;
+                        }
+                        u128::MAX - w / a.max(1)
+                    }
+                };
+                let run = Run {
+                    page,
+                    first: i,
+                    last: j,
+                    x: left as u16,
+                    span: right - left,
+                    cost,
+                };
+                if best.is_none_or(|b| run.better_than(&b)) {
+                    best = Some(run);
+                }
+                break; // the shortest run from i
+            }
+        }
+        best
+    }
+
+    proptest! {
+        #[test]
+        fn incremental_scan_equals_brute_force(
+            ops in prop::collection::vec((0u32..60, 1u16..=64, 0u8..8), 1..300),
+            policy in prop_oneof![Just(Policy::Newest), Just(Policy::SumOfAges), Just(Policy::AreaWeighted)],
+        ) {
+            let config = CacheConfig {
+                layout: Layout::Explicit(vec![(16, 3)]),
+                max_height: 16,
+                policy,
+                ..CacheConfig::default()
+            };
+            let mut p: Packer<u32> = Packer::new(&config, 2).unwrap();
+            let mut queue = Vec::new();
+            for (key, width, action) in ops {
+                match action {
+                    0 => p.begin_frame(),
+                    1 => { p.get(&key); }
+                    2 => { p.remove(&key); }
+                    _ => { let _ = p.insert(key, width, 1 + (key % 16) as u16); }
+                }
+                for page in 0..3 {
+                    for w in [1u16, 7, 33, 100, 256] {
+                        let fast = p.scan_page(page, w, &mut queue).map(|r| (r.first, r.last, r.x, r.span, r.cost));
+                        let slow = scan_page_reference(&p, page, w).map(|r| (r.first, r.last, r.x, r.span, r.cost));
+                        prop_assert_eq!(fast, slow, "page {} width {}", page, w);
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn gaps_of_a_page() {
