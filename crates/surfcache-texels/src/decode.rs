@@ -70,7 +70,9 @@ pub enum DecodeError {
         message: String,
     },
     /// The image is larger than the limits (checked from its header).
-    #[error("image exceeds the limits ({MAX_TEXTURE_SIZE}x{MAX_TEXTURE_SIZE}, {DECODE_BYTE_BUDGET} bytes): {message}")]
+    #[error(
+        "image exceeds the limits ({MAX_TEXTURE_SIZE}x{MAX_TEXTURE_SIZE}, {DECODE_BYTE_BUDGET} bytes): {message}"
+    )]
     TooLarge {
         /// What the decoder said.
         message: String,

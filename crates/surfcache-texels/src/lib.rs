@@ -4,7 +4,7 @@
 //! process, especially for true-color illumination maps". This crate is that
 //! blending process and what it reads:
 //!
-//! - [`format`]: the texel format, [`Rgb565`];
+//! - [`format`](mod@format): the texel format, [`Rgb565`];
 //! - [`texture`]: a [`Texture`] and its mip chain (2×2 box filter, any size);
 //! - [`light`]: an [`IlluminationMap`] of 16-bit colour [`LightSample`]s with
 //!   over-bright, one per polygon, at a quarter of the surface resolution;
@@ -37,10 +37,10 @@ pub mod measure;
 pub mod mip;
 pub mod texture;
 
-pub use blend::{BlendError, BlendRequest, MAX_SURFACE_SIZE, blend, blend_portable, blend_reference};
-pub use format::{Rgb565, Texel};
-pub use light::{
-    DEFAULT_LIGHT_RATIO, IlluminationMap, LightError, LightSample, light_grid_size,
+pub use blend::{
+    BlendError, BlendRequest, MAX_SURFACE_SIZE, blend, blend_portable, blend_reference,
 };
+pub use format::{Rgb565, Texel};
+pub use light::{DEFAULT_LIGHT_RATIO, IlluminationMap, LightError, LightSample, light_grid_size};
 pub use mip::{MipChoice, MipParams, select_mip};
 pub use texture::{MAX_TEXTURE_SIZE, MipChain, MipLevel, Texture, TextureError};

@@ -24,7 +24,7 @@
 //! reaching a little past 2.0.
 //!
 //! Blending widens each factor to 16 bits of fixed point before it
-//! interpolates (see [`crate::blend`] for the exact arithmetic).
+//! interpolates (see [`crate::blend`](mod@crate::blend) for the exact arithmetic).
 
 use crate::texture::MAX_TEXTURE_SIZE;
 
@@ -310,8 +310,13 @@ const fn widening(r: u32) -> WideningTables {
 }
 
 /// One table per ratio `2^r`, `r` in `0..=4`.
-pub(crate) static WIDENING: [WideningTables; 5] =
-    [widening(0), widening(1), widening(2), widening(3), widening(4)];
+pub(crate) static WIDENING: [WideningTables; 5] = [
+    widening(0),
+    widening(1),
+    widening(2),
+    widening(3),
+    widening(4),
+];
 
 #[cfg(test)]
 mod tests {
@@ -329,7 +334,10 @@ mod tests {
     fn float_conversion() {
         assert_eq!(LightSample::from_rgb_f32(1.0, 1.0, 1.0), LightSample::ONE);
         assert_eq!(LightSample::from_rgb_f32(2.0, 2.0, 2.0), LightSample::TWO);
-        assert_eq!(LightSample::from_rgb_f32(-1.0, f32::NAN, 0.0), LightSample::BLACK);
+        assert_eq!(
+            LightSample::from_rgb_f32(-1.0, f32::NAN, 0.0),
+            LightSample::BLACK
+        );
         assert_eq!(
             LightSample::from_rgb_f32(9.0, 9.0, 9.0),
             LightSample::from_raw(31, 63, 31)
@@ -372,7 +380,11 @@ mod tests {
         ));
         assert!(matches!(
             IlluminationMap::new(2, 2, vec![LightSample::ONE; 3]),
-            Err(LightError::SampleCount { expected: 4, actual: 3, .. })
+            Err(LightError::SampleCount {
+                expected: 4,
+                actual: 3,
+                ..
+            })
         ));
         assert!(matches!(
             IlluminationMap::with_ratio(3, 1, 1, vec![LightSample::ONE]),

@@ -201,14 +201,15 @@ fn parse_cpu_hz(info: &str) -> Option<f64> {
         .and_then(|(_, f)| f.trim().strip_suffix("GHz"))
         .and_then(|f| f.trim().parse::<f64>().ok())
         .map(|ghz| ghz * 1e9);
-    from_model.or_else(|| {
-        info.lines()
-            .find(|l| l.starts_with("cpu MHz"))
-            .and_then(|l| l.split_once(':'))
-            .and_then(|(_, f)| f.trim().parse::<f64>().ok())
-            .map(|mhz| mhz * 1e6)
-    })
-    .filter(|hz| hz.is_finite() && *hz > 0.0)
+    from_model
+        .or_else(|| {
+            info.lines()
+                .find(|l| l.starts_with("cpu MHz"))
+                .and_then(|l| l.split_once(':'))
+                .and_then(|(_, f)| f.trim().parse::<f64>().ok())
+                .map(|mhz| mhz * 1e6)
+        })
+        .filter(|hz| hz.is_finite() && *hz > 0.0)
 }
 
 #[cfg(test)]

@@ -328,8 +328,14 @@ mod tests {
         let rgb = [0, 0, 0, 100, 0, 0, 255, 0, 0];
         let t = Texture::<Rgb565>::from_rgb8(3, 1, &rgb).unwrap();
         let m1 = t.level(1).unwrap();
-        assert_eq!(m1.texels(), &[Rgb565::from_rgb8(50, 0, 0), Rgb565::from_rgb8(255, 0, 0)]);
-        assert_eq!(t.level(2).unwrap().texels(), &[Rgb565::from_rgb8(153, 0, 0)]);
+        assert_eq!(
+            m1.texels(),
+            &[Rgb565::from_rgb8(50, 0, 0), Rgb565::from_rgb8(255, 0, 0)]
+        );
+        assert_eq!(
+            t.level(2).unwrap().texels(),
+            &[Rgb565::from_rgb8(153, 0, 0)]
+        );
         assert!(t.level(3).is_none());
 
         // 2×2 averaging with rounding: (10 + 20 + 30 + 41 + 2) / 4 = 25.
@@ -352,8 +358,8 @@ mod tests {
 
     #[test]
     fn wrapping_lookup() {
-        let t = Texture::<Rgb565>::from_fn(3, 2, |x, y| [(x * 80) as u8, (y * 200) as u8, 0])
-            .unwrap();
+        let t =
+            Texture::<Rgb565>::from_fn(3, 2, |x, y| [(x * 80) as u8, (y * 200) as u8, 0]).unwrap();
         let l = t.level(0).unwrap();
         assert_eq!(l.texel_wrapped(-1, 0), l.texel_wrapped(2, 0));
         assert_eq!(l.texel_wrapped(3, 5), l.texel_wrapped(0, 1));

@@ -44,8 +44,14 @@ fn png_round_trip() {
 #[test]
 fn tga_by_name() {
     let bytes = tga_bytes(3, 2, &RGB);
-    assert_eq!(decode_rgb8(&bytes, Some(ImageFormat::Tga)).unwrap(), (3, 2, RGB.to_vec()));
-    assert_eq!(Texture::<Rgb565>::decode(&bytes), Err(DecodeError::UnknownFormat));
+    assert_eq!(
+        decode_rgb8(&bytes, Some(ImageFormat::Tga)).unwrap(),
+        (3, 2, RGB.to_vec())
+    );
+    assert_eq!(
+        Texture::<Rgb565>::decode(&bytes),
+        Err(DecodeError::UnknownFormat)
+    );
     let t = Texture::<Rgb565>::decode_as(&bytes, ImageFormat::Tga).unwrap();
     assert_eq!(t.level(0).unwrap().texels()[5], Rgb565::WHITE);
 }
@@ -67,7 +73,10 @@ fn jpeg_decodes() {
 #[test]
 fn bad_bytes_are_typed_errors() {
     assert_eq!(decode_rgb8(b"", None), Err(DecodeError::UnknownFormat));
-    assert_eq!(decode_rgb8(b"hello world", None), Err(DecodeError::UnknownFormat));
+    assert_eq!(
+        decode_rgb8(b"hello world", None),
+        Err(DecodeError::UnknownFormat)
+    );
 
     let bytes = png_bytes(3, 2, &RGB);
     let e = decode_rgb8(&bytes[..bytes.len() - 20], None).unwrap_err();
@@ -78,7 +87,13 @@ fn bad_bytes_are_typed_errors() {
     assert!(matches!(e, DecodeError::Malformed { .. }), "{e:?}");
 
     let e = decode_rgb8(b"\xFF\xD8\xFF\xE0 not really a jpeg", None).unwrap_err();
-    assert!(matches!(e, DecodeError::Malformed { .. } | DecodeError::Unsupported { .. }), "{e:?}");
+    assert!(
+        matches!(
+            e,
+            DecodeError::Malformed { .. } | DecodeError::Unsupported { .. }
+        ),
+        "{e:?}"
+    );
 }
 
 #[test]

@@ -19,9 +19,16 @@ fn texture(w: u32, h: u32, seed: u32) -> Texture<Rgb565> {
 fn light(ratio: u32, gw: u32, gh: u32, seed: u32, bright: bool) -> IlluminationMap {
     let samples = (0..gw * gh)
         .map(|i| {
-            let v = i.wrapping_mul(2_246_822_519).wrapping_add(seed).rotate_left(13);
+            let v = i
+                .wrapping_mul(2_246_822_519)
+                .wrapping_add(seed)
+                .rotate_left(13);
             if bright {
-                LightSample::from_raw(31 - (v & 3) as u16, 63 - ((v >> 2) & 7) as u16, 28 + ((v >> 5) & 3) as u16)
+                LightSample::from_raw(
+                    31 - (v & 3) as u16,
+                    63 - ((v >> 2) & 7) as u16,
+                    28 + ((v >> 5) & 3) as u16,
+                )
             } else {
                 LightSample(v as u16)
             }
@@ -48,7 +55,10 @@ fn check(req: &BlendRequest<'_>, stride: usize) -> Result<(), TestCaseError> {
     blend(req, &mut fast, stride).unwrap();
     blend_reference(req, &mut reference, stride).unwrap();
     blend_portable(req, &mut portable, stride).unwrap();
-    prop_assert!(portable == fast, "portable and dispatched fast paths differ");
+    prop_assert!(
+        portable == fast,
+        "portable and dispatched fast paths differ"
+    );
     if let Some(i) = (0..len).find(|&i| fast[i] != reference[i]) {
         return Err(TestCaseError::fail(format!(
             "texel ({}, {}): fast {:?}, reference {:?}",

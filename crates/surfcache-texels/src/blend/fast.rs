@@ -74,7 +74,11 @@ thread_local! {
 /// Texel for texel the same as [`blend_reference`](super::blend_reference);
 /// see the [module doc](super) for the formula. Nothing is written if the
 /// request is refused.
-pub fn blend(request: &BlendRequest<'_>, dst: &mut [Rgb565], stride: usize) -> Result<(), BlendError> {
+pub fn blend(
+    request: &BlendRequest<'_>,
+    dst: &mut [Rgb565],
+    stride: usize,
+) -> Result<(), BlendError> {
     blend_with(request, dst, stride, dispatch::best())
 }
 
@@ -203,7 +207,13 @@ impl<'t> TextureRows<'t> {
 }
 
 #[inline(always)]
-fn run(req: &BlendRequest<'_>, level: &MipLevel<Rgb565>, dst: &mut [Rgb565], stride: usize, s: &mut Scratch) {
+fn run(
+    req: &BlendRequest<'_>,
+    level: &MipLevel<Rgb565>,
+    dst: &mut [Rgb565],
+    stride: usize,
+    s: &mut Scratch,
+) {
     let w = req.width as usize;
     let h = req.height as usize;
     let map = req.light;
@@ -220,7 +230,14 @@ fn run(req: &BlendRequest<'_>, level: &MipLevel<Rgb565>, dst: &mut [Rgb565], str
             let row = sample_row(map, t << p);
             gather_widened(row, i64::from(req.light_u0), w, p, r, shift, &mut s.light);
             let tex = rows.next_row();
-            blend_row::<false>(&mut dst[v * stride..][..w], tex, rows.x0, &mut s.tex, &mut s.light, &s.step);
+            blend_row::<false>(
+                &mut dst[v * stride..][..w],
+                tex,
+                rows.x0,
+                &mut s.tex,
+                &mut s.light,
+                &s.step,
+            );
         }
         return;
     }
@@ -237,12 +254,38 @@ fn run(req: &BlendRequest<'_>, level: &MipLevel<Rgb565>, dst: &mut [Rgb565], str
     let mut top = 0;
     horizontal(map, j, ls, w, k, r, shift, &mut s.samples, &mut s.h[top]);
     while v < h {
-        horizontal(map, j + 1, ls, w, k, r, shift, &mut s.samples, &mut s.h[1 - top]);
-        band_start(&s.h[top], &s.h[1 - top], fx0, w, k, fy as u16, &mut s.light, &mut s.step);
+        horizontal(
+            map,
+            j + 1,
+            ls,
+            w,
+            k,
+            r,
+            shift,
+            &mut s.samples,
+            &mut s.h[1 - top],
+        );
+        band_start(
+            &s.h[top],
+            &s.h[1 - top],
+            fx0,
+            w,
+            k,
+            fy as u16,
+            &mut s.light,
+            &mut s.step,
+        );
         let band_rows = ((size - fy) as usize).min(h - v);
         for _ in 0..band_rows {
             let tex = rows.next_row();
-            blend_row::<true>(&mut dst[v * stride..][..w], tex, rows.x0, &mut s.tex, &mut s.light, &s.step);
+            blend_row::<true>(
+                &mut dst[v * stride..][..w],
+                tex,
+                rows.x0,
+                &mut s.tex,
+                &mut s.light,
+                &s.step,
+            );
             v += 1;
         }
         top = 1 - top;
@@ -286,7 +329,12 @@ fn gather_widened<const M: usize>(
     let [or, og, ob] = out.channels_mut();
     if p == 0 && first >= 0 && first + count as i64 - 1 <= last {
         let src = &row[first as usize..][..count];
-        for (((s, r_), g), b) in src.iter().zip(&mut or[..count]).zip(&mut og[..count]).zip(&mut ob[..count]) {
+        for (((s, r_), g), b) in src
+            .iter()
+            .zip(&mut or[..count])
+            .zip(&mut og[..count])
+            .zip(&mut ob[..count])
+        {
             let [x, y, z] = widen(*s, r, shift);
             *r_ = x;
             *g = y;
@@ -378,7 +426,12 @@ fn band_start(
     for c in 0..3 {
         let t = &top.c[c][fx0..fx0 + w];
         let b = &bot.c[c][fx0..fx0 + w];
-        for (((l, s), t), b) in light.c[c][..w].iter_mut().zip(&mut step.c[c][..w]).zip(t).zip(b) {
+        for (((l, s), t), b) in light.c[c][..w]
+            .iter_mut()
+            .zip(&mut step.c[c][..w])
+            .zip(t)
+            .zip(b)
+        {
             let d = b.wrapping_sub(*t);
             *s = d;
             *l = (t << k).wrapping_add(d.wrapping_mul(fy));
@@ -438,11 +491,25 @@ fn mul_round(c: u16, light: u16) -> u16 {
 /// The row kernel: `dst[u] = tex[u] × light[at + u]` per channel, clamped;
 /// with `STEP`, also `light += step` for the next row.
 #[inline(always)]
-fn kernel<const STEP: bool>(dst: &mut [Rgb565], tex: &[Rgb565], light: &mut Rgb16<N>, step: &Rgb16<N>, at: usize) {
+fn kernel<const STEP: bool>(
+    dst: &mut [Rgb565],
+    tex: &[Rgb565],
+    light: &mut Rgb16<N>,
+    step: &Rgb16<N>,
+    at: usize,
+) {
     let n = dst.len();
     let [lr, lg, lb] = &mut light.c;
-    let (lr, lg, lb) = (&mut lr[at..at + n], &mut lg[at..at + n], &mut lb[at..at + n]);
-    let (sr, sg, sb) = (&step.c[0][at..at + n], &step.c[1][at..at + n], &step.c[2][at..at + n]);
+    let (lr, lg, lb) = (
+        &mut lr[at..at + n],
+        &mut lg[at..at + n],
+        &mut lb[at..at + n],
+    );
+    let (sr, sg, sb) = (
+        &step.c[0][at..at + n],
+        &step.c[1][at..at + n],
+        &step.c[2][at..at + n],
+    );
     let tex = &tex[..n];
     for u in 0..n {
         let t = tex[u].0;

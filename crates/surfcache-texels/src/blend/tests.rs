@@ -2,8 +2,14 @@ use super::*;
 use crate::light::{LightSample, light_grid_size};
 
 fn gradient(w: u32, h: u32) -> Texture<Rgb565> {
-    Texture::from_fn(w, h, |x, y| [(x * 37 % 256) as u8, (y * 23 % 256) as u8, ((x + y) * 11 % 256) as u8])
-        .unwrap()
+    Texture::from_fn(w, h, |x, y| {
+        [
+            (x * 37 % 256) as u8,
+            (y * 23 % 256) as u8,
+            ((x + y) * 11 % 256) as u8,
+        ]
+    })
+    .unwrap()
 }
 
 fn both(req: &BlendRequest<'_>, stride: usize) -> Vec<Rgb565> {
@@ -26,7 +32,10 @@ fn light_of_one_copies_the_texture() {
         let level = tex.level(mip as usize).unwrap();
         for v in 0..30 {
             for u in 0..40 {
-                assert_eq!(out[v * 256 + u], level.texel_wrapped(u as i64 - 5, v as i64 + 7));
+                assert_eq!(
+                    out[v * 256 + u],
+                    level.texel_wrapped(u as i64 - 5, v as i64 + 7)
+                );
             }
         }
     }
@@ -34,12 +43,19 @@ fn light_of_one_copies_the_texture() {
 
 #[test]
 fn light_of_two_doubles_and_clamps() {
-    let tex = Texture::from_fn(2, 1, |x, _| if x == 0 { [64, 64, 64] } else { [200, 100, 40] })
-        .unwrap();
+    let tex = Texture::from_fn(
+        2,
+        1,
+        |x, _| if x == 0 { [64, 64, 64] } else { [200, 100, 40] },
+    )
+    .unwrap();
     let light = IlluminationMap::uniform(4, 8, 8, LightSample::TWO).unwrap();
     let out = both(&BlendRequest::whole(&tex, &light, 0, 0, 0, 2, 1), 2);
     let a = Rgb565::from_rgb8(64, 64, 64);
-    assert_eq!(out[0], Rgb565::from_channels(a.r5() * 2, a.g6() * 2, a.b5() * 2));
+    assert_eq!(
+        out[0],
+        Rgb565::from_channels(a.r5() * 2, a.g6() * 2, a.b5() * 2)
+    );
     let b = Rgb565::from_rgb8(200, 100, 40);
     assert_eq!(out[1], Rgb565::from_channels(31, b.g6() * 2, b.b5() * 2));
 }
@@ -68,7 +84,13 @@ fn sub_rectangles_match_the_whole_surface() {
     let tex = gradient(37, 29);
     let (gw, gh) = light_grid_size(200, 120, 4);
     let samples = (0..gw * gh)
-        .map(|i| LightSample::from_raw((i * 7 % 32) as u16, (i * 13 % 64) as u16, (i * 3 % 32) as u16))
+        .map(|i| {
+            LightSample::from_raw(
+                (i * 7 % 32) as u16,
+                (i * 13 % 64) as u16,
+                (i * 3 % 32) as u16,
+            )
+        })
         .collect();
     let light = IlluminationMap::new(gw, gh, samples).unwrap();
     for mip in 0..5u32 {
@@ -76,7 +98,10 @@ fn sub_rectangles_match_the_whole_surface() {
         let whole = both(&BlendRequest::whole(&tex, &light, mip, 11, -3, sw, sh), 256);
         let (x, y) = (sw as i32 / 3, sh as i32 / 2);
         let (w, h) = (sw - x as u32, sh - y as u32);
-        let part = both(&BlendRequest::sub_rect(&tex, &light, mip, (11, -3), (x, y), w, h), 256);
+        let part = both(
+            &BlendRequest::sub_rect(&tex, &light, mip, (11, -3), (x, y), w, h),
+            256,
+        );
         for v in 0..h as usize {
             for u in 0..w as usize {
                 assert_eq!(
@@ -114,11 +139,17 @@ fn bad_requests_are_typed_errors() {
     for f in [blend, blend_reference] {
         assert_eq!(
             f(&req(0, 0, 4), &mut dst, 256),
-            Err(BlendError::BadSize { width: 0, height: 4 })
+            Err(BlendError::BadSize {
+                width: 0,
+                height: 4
+            })
         );
         assert_eq!(
             f(&req(0, 257, 4), &mut dst, 512),
-            Err(BlendError::BadSize { width: 257, height: 4 })
+            Err(BlendError::BadSize {
+                width: 257,
+                height: 4
+            })
         );
         assert_eq!(
             f(&req(4, 1, 1), &mut dst, 256),
@@ -126,11 +157,17 @@ fn bad_requests_are_typed_errors() {
         );
         assert_eq!(
             f(&req(0, 8, 8), &mut dst, 7),
-            Err(BlendError::StrideTooSmall { stride: 7, width: 8 })
+            Err(BlendError::StrideTooSmall {
+                stride: 7,
+                width: 8
+            })
         );
         assert_eq!(
             f(&req(0, 8, 8), &mut dst[..7 * 256 + 7], 256),
-            Err(BlendError::DstTooShort { needed: 7 * 256 + 8, actual: 7 * 256 + 7 })
+            Err(BlendError::DstTooShort {
+                needed: 7 * 256 + 8,
+                actual: 7 * 256 + 7
+            })
         );
         // Exactly long enough is fine: the tail of an arena.
         assert_eq!(f(&req(0, 8, 8), &mut dst[..7 * 256 + 8], 256), Ok(()));
