@@ -10,6 +10,7 @@ use clap::{Parser, Subcommand};
 
 mod bench;
 mod check;
+mod debugger;
 mod inspect;
 mod options;
 mod replay;

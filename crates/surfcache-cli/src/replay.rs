@@ -32,6 +32,10 @@ pub struct Args {
     /// Print the summary as one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Draw the pages at the end (the article's Figure 3) into this PNG
+    /// (allocators kage and pow2).
+    #[arg(long)]
+    pub debugger: Option<PathBuf>,
 }
 
 /// Reads a trace file, naming it in errors.
@@ -61,6 +65,23 @@ pub fn run(args: Args) -> Result<()> {
     let trace = load_trace(&args.trace)?;
     let mut alloc = allocator(&args.allocator, &args.cache, &trace)?;
     let result = replay(alloc.as_mut(), &trace, args.log.is_some());
+    if let Some(path) = &args.debugger {
+        // Replay again through the concrete cache, whose pages can be drawn.
+        let config = args.cache.config();
+        let mut kage = match args.allocator.as_str() {
+            "kage" => Kage::new(config)?,
+            "pow2" => Kage::pow2(config)?,
+            other => anyhow::bail!("--debugger draws pages of kage or pow2, not {other}"),
+        };
+        replay(&mut kage, &trace, false);
+        let atlas = kage.atlas();
+        let drawn = crate::debugger::write_debugger(path, atlas.pages(), atlas.class_stats())?;
+        eprintln!(
+            "drew {drawn} of {} pages to {}",
+            atlas.pages().len(),
+            path.display()
+        );
+    }
     if let Some(path) = &args.pages {
         write_pages(create(path)?, &alloc.pages())
             .with_context(|| format!("writing {}", path.display()))?;
