@@ -13,11 +13,12 @@
 //! └──────┴────────────────┴──────────────┴─────────────┘
 //! ```
 //!
-//! - `slots`: one record per live surface (key, page, x, size, MRU stamp,
-//!   links of its class's LRU list), recycled through a free list.
-//! - `pages`: per page its entries `(x, width, slot)` sorted by `x`, its
-//!   widest gap, and links of its class's page list ordered by last touch.
-//! - per class: the LRU list of its surfaces (oldest first), pages bucketed
+//! - `slots`: one record per live surface (key, page, x, size, MRU stamp),
+//!   recycled through a free list.
+//! - `pages`: per page its entries `(x, width, slot, MRU)` sorted by `x`,
+//!   its widest gap and the stamp of its last touch.
+//! - per class: the LRU order of its surfaces and of its pages (oldest
+//!   first, kept lazily: see `LazyLru`), pages bucketed
 //!   by widest gap with a bit set of non-empty buckets (smallest-gap search
 //!   in O(W/64)), a max-tree over its pages' widest gaps (first-gap search
 //!   in O(log pages)), and incrementally kept statistics.
@@ -36,10 +37,12 @@
 //! end. If the class has neither a gap nor a run, the next taller classes
 //! are tried in order, then [`InsertError::NoRoom`] is returned.
 //!
-//! Costs: a hit is a hash lookup and O(1) list relinking. A miss is
+//! Costs: a hit is a hash lookup, a binary search in its page's entries and
+//! two appends to the LRU queues. A miss is
 //! O(entries of one page) for a gap, O(`search_depth` × entries per page)
 //! for an eviction; neither grows with the number of pages or surfaces.
 
+use std::collections::VecDeque;
 use std::hash::Hash;
 
 use rustc_hash::FxHashMap;
@@ -48,8 +51,6 @@ use crate::config::{CacheConfig, ConfigError, GapChoice, Policy};
 use crate::error::InsertError;
 use crate::layout::PagePlan;
 use crate::stats::{ClassStats, Stats};
-
-const NONE: u32 = u32::MAX;
 
 /// Where a surface sits.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -73,8 +74,6 @@ struct Slot<K> {
     width: u16,
     height: u16,
     mru: u64,
-    prev: u32,
-    next: u32,
 }
 
 /// A surface in its page. The MRU stamp is kept here as well as in the slot
@@ -101,29 +100,49 @@ struct Page {
     max_gap: u16,
     bucket_pos: u32,
     touched: u64,
-    prev: u32,
-    next: u32,
 }
 
-#[derive(Clone, Copy)]
-struct List {
-    head: u32,
-    tail: u32,
+/// An LRU order kept lazily: every use appends `(index, stamp)`, and an
+/// entry is current while its item still carries that stamp (stamps are
+/// unique: the access count). Appending is one sequential write, where
+/// relinking a doubly linked list touches two random neighbours on every
+/// hit. Stale entries are dropped from the front before each search, and
+/// the queue is compacted when it grows past twice the items it orders, so
+/// its memory stays O(items) and each use costs O(1) amortised.
+#[derive(Default)]
+struct LazyLru {
+    queue: VecDeque<(u32, u64)>,
 }
 
-impl List {
-    const EMPTY: List = List {
-        head: NONE,
-        tail: NONE,
-    };
+impl LazyLru {
+    fn push(&mut self, index: u32, stamp: u64) {
+        self.queue.push_back((index, stamp));
+    }
+
+    /// Drops stale entries, everywhere if the queue is over twice `items`
+    /// long, else only from the front.
+    fn tidy(&mut self, items: usize, current: impl Fn(u32, u64) -> bool) {
+        if self.queue.len() > 2 * items + 64 {
+            self.queue.retain(|&(i, st)| current(i, st));
+        } else {
+            while let Some(&(i, st)) = self.queue.front() {
+                if current(i, st) {
+                    break;
+                }
+                self.queue.pop_front();
+            }
+        }
+    }
 }
 
 struct Class {
     height: u16,
     first_page: u32,
     page_count: u32,
-    lru: List,
-    page_lru: List,
+    /// Surfaces of the class, least recently used first.
+    lru: LazyLru,
+    /// Pages of the class, least recently touched first.
+    page_lru: LazyLru,
     buckets: Vec<Vec<u32>>,
     bits: Vec<u64>,
     tree: MaxTree,
@@ -190,8 +209,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 height,
                 first_page,
                 page_count: count,
-                lru: List::EMPTY,
-                page_lru: List::EMPTY,
+                lru: LazyLru::default(),
+                page_lru: LazyLru::default(),
                 buckets: vec![Vec::new(); usize::from(width) + 1],
                 bits: vec![0; words],
                 tree: MaxTree::new(count as usize),
@@ -214,9 +233,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     max_gap: width,
                     bucket_pos: local,
                     touched: 0,
-                    prev: NONE,
-                    next: NONE,
                 });
+                class.page_lru.push(index, 0);
                 y += u32::from(height);
             }
             if count > 0 {
@@ -230,7 +248,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 *slot = ci as u16;
             }
         }
-        let mut packer = Packer {
+        let packer = Packer {
             width,
             max: (config.max_width, config.max_height),
             policy: config.policy,
@@ -251,9 +269,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             candidates: Vec::new(),
             window: Vec::new(),
         };
-        for p in 0..packer.pages.len() as u32 {
-            packer.page_link_back(p);
-        }
         packer
     }
 
@@ -352,9 +367,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let pos = entry_at(&p.entries, x);
         p.entries[pos].mru = now;
         let class = p.class;
-        self.lru_unlink(class, slot);
-        self.lru_push_back(class, slot);
-        self.touch_page(page, now);
+        self.note_use(class, slot, page, now);
         self.counters.hits += 1;
         self.classes[usize::from(class)].stats.hits += 1;
         Some(slot)
@@ -461,28 +474,38 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     fn find_run(&mut self, class: u16, width: u16) -> Option<Run> {
+        self.tidy_lru(class);
         let mut candidates = std::mem::take(&mut self.candidates);
         candidates.clear();
         let c = &self.classes[usize::from(class)];
         match self.search_depth {
             None => candidates.extend(c.first_page..c.first_page + c.page_count),
             Some(depth) => {
-                let mut slot = c.lru.head;
                 let mut seen = 0;
-                while slot != NONE && seen < depth {
-                    let s = self.slot(slot);
-                    if s.mru > self.frame_start {
+                for &(slot, stamp) in &c.lru.queue {
+                    if seen >= depth || stamp > self.frame_start {
                         break; // everything after this was used this frame
                     }
+                    let Some(s) = self.slots[slot as usize]
+                        .as_ref()
+                        .filter(|s| s.mru == stamp)
+                    else {
+                        continue; // stale
+                    };
                     if !candidates.contains(&s.page) {
                         candidates.push(s.page);
                     }
                     seen += 1;
-                    slot = s.next;
                 }
-                let oldest_page = c.page_lru.head;
-                if oldest_page != NONE && !candidates.contains(&oldest_page) {
-                    candidates.push(oldest_page);
+                let oldest_page = c
+                    .page_lru
+                    .queue
+                    .iter()
+                    .find(|&&(p, st)| self.pages[p as usize].touched == st);
+                if let Some(&(page, _)) = oldest_page
+                    && !candidates.contains(&page)
+                {
+                    candidates.push(page);
                 }
             }
         }
@@ -629,8 +652,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             width,
             height,
             mru: now,
-            prev: NONE,
-            next: NONE,
         };
         let index = match self.free_slots.pop() {
             Some(i) => {
@@ -655,8 +676,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         );
         let class = p.class;
         let page_height = p.height;
-        self.lru_push_back(class, index);
-        self.touch_page(page, now);
+        self.note_use(class, index, page, now);
         self.refresh_gap(page);
         let area = u64::from(width) * u64::from(height);
         self.counters.misses += 1;
@@ -694,8 +714,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.lookup.remove(&s.key);
         let page = s.page as usize;
         let class = self.pages[page].class;
-        // The slot is gone from `slots`; unlink with its saved neighbours.
-        self.lru_unlink_links(class, s.prev, s.next);
+        // Its LRU entries are stale now that the slot is free.
         let page_height = self.pages[page].height;
         let st = &mut self.classes[usize::from(class)].stats;
         st.live_surfaces -= 1;
@@ -754,81 +773,26 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             .expect("slot indices in pages, lists and lookup are live")
     }
 
-    fn lru_push_back(&mut self, class: u16, slot: u32) {
-        let tail = self.classes[usize::from(class)].lru.tail;
-        {
-            let s = self.slot_mut(slot);
-            s.prev = tail;
-            s.next = NONE;
-        }
-        if tail == NONE {
-            self.classes[usize::from(class)].lru.head = slot;
-        } else {
-            self.slot_mut(tail).next = slot;
-        }
-        self.classes[usize::from(class)].lru.tail = slot;
-    }
-
-    fn lru_unlink(&mut self, class: u16, slot: u32) {
-        let (prev, next) = {
-            let s = self.slot(slot);
-            (s.prev, s.next)
-        };
-        self.lru_unlink_links(class, prev, next);
-    }
-
-    fn lru_unlink_links(&mut self, class: u16, prev: u32, next: u32) {
-        if prev == NONE {
-            self.classes[usize::from(class)].lru.head = next;
-        } else {
-            self.slot_mut(prev).next = next;
-        }
-        if next == NONE {
-            self.classes[usize::from(class)].lru.tail = prev;
-        } else {
-            self.slot_mut(next).prev = prev;
-        }
-    }
-
-    fn touch_page(&mut self, page: u32, now: u64) {
+    /// Records a use of `slot` in `page` at stamp `now` (the page's touch
+    /// time is set by the caller's stamp here too).
+    fn note_use(&mut self, class: u16, slot: u32, page: u32, now: u64) {
         self.pages[page as usize].touched = now;
-        let class = usize::from(self.pages[page as usize].class);
-        if self.classes[class].page_lru.tail == page {
-            return;
-        }
-        self.page_unlink(page);
-        self.page_link_back(page);
+        let c = &mut self.classes[usize::from(class)];
+        c.lru.push(slot, now);
+        c.page_lru.push(page, now);
     }
 
-    fn page_link_back(&mut self, page: u32) {
-        let class = usize::from(self.pages[page as usize].class);
-        let tail = self.classes[class].page_lru.tail;
-        self.pages[page as usize].prev = tail;
-        self.pages[page as usize].next = NONE;
-        if tail == NONE {
-            self.classes[class].page_lru.head = page;
-        } else {
-            self.pages[tail as usize].next = page;
-        }
-        self.classes[class].page_lru.tail = page;
-    }
-
-    fn page_unlink(&mut self, page: u32) {
-        let class = usize::from(self.pages[page as usize].class);
-        let (prev, next) = (
-            self.pages[page as usize].prev,
-            self.pages[page as usize].next,
-        );
-        if prev == NONE {
-            self.classes[class].page_lru.head = next;
-        } else {
-            self.pages[prev as usize].next = next;
-        }
-        if next == NONE {
-            self.classes[class].page_lru.tail = prev;
-        } else {
-            self.pages[next as usize].prev = prev;
-        }
+    /// Drops stale LRU entries of `class` (see [`LazyLru`]).
+    fn tidy_lru(&mut self, class: u16) {
+        let c = &mut self.classes[usize::from(class)];
+        let slots = &self.slots;
+        let pages = &self.pages;
+        c.lru.tidy(c.stats.live_surfaces as usize, |i, st| {
+            slots[i as usize].as_ref().is_some_and(|s| s.mru == st)
+        });
+        c.page_lru.tidy(c.page_count as usize, |p, st| {
+            pages[p as usize].touched == st
+        });
     }
 
     fn after_mutation(&self) {
@@ -929,29 +893,26 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     }
                 }
             }
-            // LRU list: exactly the class's surfaces, oldest first.
+            // LRU order: one current entry per live surface, stamps rising.
             let mut count = 0u64;
-            let mut slot = c.lru.head;
-            let mut prev = NONE;
-            let mut last_mru = 0;
-            while slot != NONE {
-                let s = self.slot(slot);
-                if s.prev != prev || usize::from(self.pages[s.page as usize].class) != ci {
-                    return Err(format!("class {ci}: LRU list is broken at slot {slot}"));
+            let mut last_stamp = 0;
+            for &(slot, stamp) in &c.lru.queue {
+                let Some(s) = self.slots.get(slot as usize).and_then(Option::as_ref) else {
+                    continue;
+                };
+                if s.mru != stamp {
+                    continue;
                 }
-                if s.mru < last_mru {
-                    return Err(format!("class {ci}: LRU list out of order"));
+                if usize::from(self.pages[s.page as usize].class) != ci {
+                    return Err(format!(
+                        "class {ci}: LRU holds slot {slot} of another class"
+                    ));
                 }
-                last_mru = s.mru;
+                if stamp < last_stamp {
+                    return Err(format!("class {ci}: LRU out of order at slot {slot}"));
+                }
+                last_stamp = stamp;
                 count += 1;
-                if count > live as u64 {
-                    return Err(format!("class {ci}: LRU list has a cycle"));
-                }
-                prev = slot;
-                slot = s.next;
-            }
-            if prev != c.lru.tail {
-                return Err(format!("class {ci}: LRU tail is wrong"));
             }
             let r = &class_recount[ci];
             let st = &c.stats;
@@ -966,18 +927,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     "class {ci}: statistics {st:?} differ from the recount {r:?} (LRU holds {count})"
                 ));
             }
-            let mut pages_seen = 0;
-            let mut page = c.page_lru.head;
-            while page != NONE {
-                pages_seen += 1;
-                if pages_seen > c.page_count {
-                    return Err(format!("class {ci}: page list has a cycle"));
-                }
-                page = self.pages[page as usize].next;
-            }
+            let pages_seen = c
+                .page_lru
+                .queue
+                .iter()
+                .filter(|&&(p, st)| self.pages[p as usize].touched == st)
+                .count() as u32;
             if pages_seen != c.page_count {
                 return Err(format!(
-                    "class {ci}: page list holds {pages_seen} of {} pages",
+                    "class {ci}: page order holds {pages_seen} of {} pages",
                     c.page_count
                 ));
             }
