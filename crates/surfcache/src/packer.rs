@@ -248,7 +248,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 *slot = ci as u16;
             }
         }
-        let packer = Packer {
+        Packer {
             width,
             max: (config.max_width, config.max_height),
             policy: config.policy,
@@ -268,8 +268,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             evicted: Vec::new(),
             candidates: Vec::new(),
             window: Vec::new(),
-        };
-        packer
+        }
     }
 
     // ----- queries -------------------------------------------------------
