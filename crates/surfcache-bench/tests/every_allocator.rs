@@ -1,0 +1,134 @@
+//! Every allocator, ours, the references and the peers, replays the same
+//! small fly-through; its event log must pass the one consistency check and
+//! its summary must equal the recount of its log.
+
+use surfcache::CacheConfig;
+use surfcache_bench::{PEERS, peer};
+use surfcache_replay::{
+    Fluid, FluidOrder, Kage, ReplayAllocator, Request, SynthParams, check_log, replay, synth,
+};
+
+const ALL: [&str; 8] = [
+    "kage",
+    "pow2",
+    "fluid-lru",
+    "fluid-belady",
+    "etagere",
+    "etagere-bucketed",
+    "guillotiere",
+    "rows",
+];
+
+fn build(name: &str, budget: usize, trace: &[Request]) -> Box<dyn ReplayAllocator> {
+    let config = CacheConfig {
+        budget_bytes: budget,
+        ..CacheConfig::default()
+    };
+    match name {
+        "kage" => Box::new(Kage::new(config).unwrap()),
+        "pow2" => Box::new(Kage::pow2(config).unwrap()),
+        "fluid-lru" => Box::new(Fluid::new(FluidOrder::Lru, budget, trace)),
+        "fluid-belady" => Box::new(Fluid::new(FluidOrder::Belady, budget, trace)),
+        other => peer(other, budget).unwrap().expect("a peer"),
+    }
+}
+
+fn small_trace() -> Vec<Request> {
+    synth(&SynthParams {
+        seed: 7,
+        frames: 150,
+        surfaces: 600,
+    })
+}
+
+#[test]
+fn every_log_passes_the_check_and_matches_its_summary() {
+    let trace = small_trace();
+    assert!(trace.len() > 10_000, "the trace exercises the caches");
+    for name in ALL {
+        // The trace's surfaces add up to ~0.7 MiB: the two smaller budgets
+        // make everyone evict (and some reject), 1 MiB holds nearly all.
+        for budget in [256 << 10, 512 << 10, 1 << 20] {
+            let mut alloc = build(name, budget, &trace);
+            let r = replay(alloc.as_mut(), &trace, true);
+            let pages = alloc.pages();
+            let rc = check_log(&trace, &pages, &r.events)
+                .unwrap_or_else(|e| panic!("{name} at {budget} bytes: {e}"));
+            let s = &r.summary;
+            let at = format!("{name} at {budget} bytes");
+            assert_eq!(s.requests, trace.len() as u64, "{at}");
+            assert_eq!(s.hits, rc.hits, "{at}");
+            assert_eq!(s.misses, rc.misses, "{at}");
+            assert_eq!(s.rejects, rc.rejects, "{at}");
+            assert_eq!(s.evictions, rc.evictions, "{at}");
+            assert_eq!(s.moves, rc.moves, "{at}");
+            assert_eq!(s.texels_built, rc.texels_built, "{at}");
+            assert_eq!(s.hits + s.misses + s.rejects, s.requests, "{at}");
+            assert!(s.misses > 0 && s.hits > 0, "{at}");
+            assert!(
+                (0.0..=100.0).contains(&s.mean_waste_pct)
+                    && (0.0..=100.0).contains(&s.mean_free_pct)
+                    && s.mean_waste_pct + s.mean_free_pct <= 100.0 + 1e-9,
+                "{at}: waste {} free {}",
+                s.mean_waste_pct,
+                s.mean_free_pct
+            );
+            if PEERS.contains(&name) {
+                assert_eq!(pages.len(), 1, "{at}: one atlas page");
+                assert_eq!(
+                    u64::from(pages[0].width) * u64::from(pages[0].height),
+                    s.cache_texels,
+                    "{at}"
+                );
+                assert!(s.evictions > 0 || budget == 1 << 20, "{at} evicts");
+            }
+        }
+    }
+}
+
+#[test]
+fn tiny_and_huge_budgets_do_not_panic() {
+    let trace = small_trace();
+    let short = &trace[..2_000];
+    for name in PEERS {
+        // 64 KiB: 128 × 256 texels, most surfaces rejected; 8 bytes: 2 × 2.
+        for budget in [64 << 10, 8, 2] {
+            let mut alloc = peer(name, budget).unwrap().unwrap();
+            let r = replay(alloc.as_mut(), short, true);
+            check_log(short, &alloc.pages(), &r.events)
+                .unwrap_or_else(|e| panic!("{name} at {budget} bytes: {e}"));
+        }
+        assert!(peer(name, 1).is_err(), "{name}: no texel is an error");
+        assert!(
+            peer(name, 8 << 30).is_err(),
+            "{name}: too large is an error"
+        );
+    }
+    assert!(peer("nope", 1 << 20).unwrap().is_none());
+}
+
+#[test]
+fn a_frame_that_needs_more_than_the_atlas_is_rejected_without_evicting_its_own() {
+    // 2 MiB = 1024 × 1024 texels: 16 surfaces of 256 × 256 fill it. Frame 0
+    // asks for 20 of them, frame 1 for 20 others.
+    let mut trace = Vec::new();
+    for frame in 0..2u64 {
+        for k in 0..20 {
+            trace.push(Request {
+                frame,
+                key: frame * 100 + k,
+                width: 256,
+                height: 256,
+            });
+        }
+    }
+    for name in PEERS {
+        let mut alloc = peer(name, 2 << 20).unwrap().unwrap();
+        let r = replay(alloc.as_mut(), &trace, true);
+        let rc =
+            check_log(&trace, &alloc.pages(), &r.events).unwrap_or_else(|e| panic!("{name}: {e}"));
+        assert_eq!(rc.misses, 32, "{name}: 16 per frame fit");
+        assert_eq!(rc.rejects, 8, "{name}");
+        assert_eq!(rc.evictions, 16, "{name}: frame 1 replaces frame 0");
+    }
+}
