@@ -28,6 +28,7 @@
 #![forbid(unsafe_code)]
 
 pub mod bsp;
+pub mod camera;
 pub mod entities;
 pub mod error;
 pub mod files;
@@ -41,6 +42,7 @@ pub mod shader;
 
 pub use glam;
 
+pub use camera::{CameraPath, CameraPose, PathOptions};
 pub use error::{BspError, FileError, WorldError};
 pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PreparedMap, default_base};

@@ -640,14 +640,19 @@ fn surface_pieces(
         warnings: Warnings::default(),
     };
     let shader = &bsp.shaders[s.shader as usize].name;
-    let (faces, slivers) = prepare::build_faces(&verts, &front, &tris);
+    let (faces, slivers, bad) = prepare::build_faces(&verts, &front, &tris);
     for _ in 0..slivers {
         out.warnings.add("sliver_dropped", || format!("surface {si} ({shader}): a sliver triangle dropped"));
     }
+    for _ in 0..bad {
+        out.warnings.add("bad_geometry", || format!("surface {si} ({shader}): a triangle out of range dropped"));
+    }
     for mut face in faces {
-        prepare::control_density(&mut face, density, max_density, &mut out.warnings, || {
+        if !prepare::control_density(&mut face, density, max_density, &mut out.warnings, || {
             format!("surface {si} ({shader})")
-        });
+        }) {
+            continue;
+        }
         let (u0, v0, u1, v1) = prepare::rect_of(&face.verts);
         out.faces += 1;
         out.texel_area_before += ((u1 - u0) * (v1 - v0)) as u64;

@@ -160,7 +160,7 @@ mod tests {
         assert_eq!(t.vertices.last().unwrap().position, Vec3::new(40.0, 20.0, 0.0));
         // A linear grid stays linear: the middle vertex is at the middle.
         let mid = t.vertices[PATCH_LEVEL / 2 * t.columns + PATCH_LEVEL];
-        assert!((mid.position - Vec3::new(20.0, 5.0, 0.0)).length() < 1e-4);
-        assert!((mid.st - Vec2::new(2.0, 0.5)).length() < 1e-5);
+        assert!((mid.position - Vec3::new(20.0, 10.0, 0.0)).length() < 1e-4);
+        assert!((mid.st - Vec2::new(2.0, 1.0)).length() < 1e-5);
     }
 }

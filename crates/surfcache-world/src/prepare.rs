@@ -35,6 +35,11 @@ use crate::scene::{MAX_PIECE_SIZE, Plane, TexelMap, TexelRect};
 /// down (a warning): 2^26 texels, that is 1024 full pieces.
 pub const MAX_FACE_TEXELS: f64 = (1u64 << 26) as f64;
 
+/// The largest world coordinate, texture coordinate (in texels) or
+/// light-map coordinate accepted; Quake 3 worlds lie within ±65536 units.
+/// Larger (or non-finite) values come only from broken files.
+pub const MAX_COORD: f64 = (1u64 << 24) as f64;
+
 /// How faces get their texel density.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub enum DensityMode {
@@ -184,7 +189,10 @@ fn tri_normal(p: [DVec3; 3]) -> DVec3 {
 /// tessellated patches with collapsed control rows make them) are dropped:
 /// they cover no visible area, and their texture mapping is ill-conditioned
 /// (millions of texels per unit). The second value counts them.
-pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -> (Vec<Face>, u64) {
+///
+/// Triangles with a vertex out of [`MAX_COORD`] (or not finite) are dropped
+/// too, counted in the third value.
+pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -> (Vec<Face>, u64, u64) {
     // Weld identical vertices so that adjacency is found through indexes.
     let mut weld: HashMap<[u64; 7], u32> = HashMap::new();
     let mut remap = Vec::with_capacity(verts.len());
@@ -212,9 +220,20 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
     }
     let mut polys: Vec<Poly> = Vec::with_capacity(tris.len());
     let mut slivers = 0u64;
+    let mut bad = 0u64;
+    let sane = |v: &PVert| {
+        v.pos.abs().max_element() <= MAX_COORD
+            && v.uv.abs().max_element() <= MAX_COORD
+            && v.lm.abs().max_element() <= MAX_COORD
+            && v.rgb.is_finite()
+    };
     for t in tris {
         let mut t = [remap[t[0] as usize], remap[t[1] as usize], remap[t[2] as usize]];
         if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            continue;
+        }
+        if !t.iter().all(|&i| sane(&verts[i as usize])) {
+            bad += 1;
             continue;
         }
         let p = t.map(|i| verts[i as usize].pos);
@@ -323,6 +342,49 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
         }
     }
 
+    // Second pass: polygons of one plane and mapping whose union is convex
+    // (a flat patch, a face cut by T-junctions) become that convex hull.
+    // Greedy merging cannot join them when they share a chain of edges.
+    let mut buckets: HashMap<(i64, i64, i64, i64), Vec<usize>> = HashMap::new();
+    for (i, p) in polys.iter().enumerate().filter(|(_, p)| p.alive) {
+        let q = |x: f64, s: f64| (x * s).round() as i64;
+        let key = (q(p.normal.x, 1e3), q(p.normal.y, 1e3), q(p.normal.z, 1e3), q(p.dist, 10.0));
+        buckets.entry(key).or_default().push(i);
+    }
+    let mut bucket_list: Vec<Vec<usize>> = buckets.into_values().filter(|b| b.len() > 1).collect();
+    bucket_list.sort_unstable();
+    let mut hulls: Vec<(Vec<PVert>, DVec3, f64, Affine)> = Vec::new();
+    for bucket in bucket_list {
+        let mut left: Vec<usize> = bucket;
+        while let Some(&first) = left.first() {
+            let group: Vec<usize> = left
+                .iter()
+                .copied()
+                .filter(|&j| polys[j].idx.iter().all(|&i| fits(&polys[first], &verts[i as usize])))
+                .collect();
+            left.retain(|j| !group.contains(j));
+            if group.len() < 2 {
+                continue;
+            }
+            let p = &polys[first];
+            let area: f64 = group
+                .iter()
+                .map(|&j| {
+                    let pv: Vec<PVert> = polys[j].idx.iter().map(|&i| verts[i as usize]).collect();
+                    polygon_area(&pv)
+                })
+                .sum();
+            let points: Vec<PVert> = group.iter().flat_map(|&j| polys[j].idx.iter().map(|&i| verts[i as usize])).collect();
+            let hull = convex_hull(&points, p.normal);
+            if hull.len() >= 3 && (polygon_area(&hull) - area).abs() <= 1e-6 * area.max(1.0) {
+                hulls.push((hull, p.normal, p.dist, p.map));
+                for &j in &group {
+                    polys[j].alive = false;
+                }
+            }
+        }
+    }
+
     let faces = polys
         .into_iter()
         .filter(|p| p.alive)
@@ -336,8 +398,46 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
                 map,
             }
         })
+        .chain(hulls.into_iter().map(|(hull, normal, dist, map)| {
+            let map = fit_polygon(&hull, |v| v.uv).unwrap_or(map);
+            Face {
+                verts: hull,
+                normal,
+                dist,
+                map,
+            }
+        }))
         .collect();
-    (faces, slivers)
+    (faces, slivers, bad)
+}
+
+/// The convex hull of points on a plane, counter-clockwise about `normal`,
+/// without collinear points (Andrew's monotone chain in plane coordinates).
+fn convex_hull(points: &[PVert], normal: DVec3) -> Vec<PVert> {
+    let e1 = normal.any_orthonormal_vector();
+    let e2 = normal.cross(e1);
+    let mut pts: Vec<(DVec2, PVert)> = points.iter().map(|v| (DVec2::new(v.pos.dot(e1), v.pos.dot(e2)), *v)).collect();
+    pts.sort_by(|a, b| a.0.x.total_cmp(&b.0.x).then(a.0.y.total_cmp(&b.0.y)));
+    pts.dedup_by(|a, b| (a.0 - b.0).length_squared() < 1e-12);
+    if pts.len() < 3 {
+        return Vec::new();
+    }
+    let cross = |o: DVec2, a: DVec2, b: DVec2| (a - o).perp_dot(b - o);
+    let mut hull: Vec<(DVec2, PVert)> = Vec::with_capacity(pts.len() * 2);
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(DVec2, PVert)>> =
+            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
+        for p in iter {
+            while hull.len() >= start + 2 && cross(hull[hull.len() - 2].0, hull[hull.len() - 1].0, p.0) <= 1e-9 {
+                hull.pop();
+            }
+            hull.push(*p);
+        }
+        hull.pop();
+    }
+    // e1 × e2 = normal, so counter-clockwise in (e1, e2) is counter-clockwise about normal.
+    hull.into_iter().map(|(_, v)| v).collect()
 }
 
 /// Fits an affine map to a polygon's attribute from its largest fan
@@ -362,7 +462,7 @@ pub(crate) fn control_density(
     max_density: f64,
     warnings: &mut Warnings,
     what: impl Fn() -> String,
-) {
+) -> bool {
     let n = face.normal;
     let centre = face.verts.iter().map(|v| v.pos).sum::<DVec3>() / face.verts.len() as f64;
     let c_uv = face.map.apply(centre);
@@ -419,6 +519,11 @@ pub(crate) fn control_density(
     for v in &mut face.verts {
         v.uv = face.map.apply(v.pos);
     }
+    let ok = face.verts.iter().all(|v| v.uv.abs().max_element() <= MAX_COORD);
+    if !ok {
+        warnings.add("bad_geometry", || format!("{}: texel coordinates out of range, face dropped", what()));
+    }
+    ok
 }
 
 /// The integer texel rectangle around a set of vertices.
@@ -556,7 +661,7 @@ mod tests {
     fn quad_of_two_triangles_merges() {
         let v = [pv(0.0, 0.0, 1.0), pv(100.0, 0.0, 1.0), pv(100.0, 50.0, 1.0), pv(0.0, 50.0, 1.0)];
         let front = [DVec3::Z; 4];
-        let (faces, _) = build_faces(&v, &front, &[[0, 1, 2], [0, 2, 3]]);
+        let (faces, _, _) = build_faces(&v, &front, &[[0, 1, 2], [0, 2, 3]]);
         assert_eq!(faces.len(), 1);
         assert_eq!(faces[0].verts.len(), 4);
         assert!((faces[0].normal - DVec3::Z).length() < 1e-9);
@@ -571,7 +676,7 @@ mod tests {
             v.push(pv(x * 10.0, y * 10.0, 1.0));
         }
         let tris = [[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [3, 4, 7], [3, 7, 6]];
-        let (faces, _) = build_faces(&v, &[DVec3::Z; 8], &tris);
+        let (faces, _, _) = build_faces(&v, &[DVec3::Z; 8], &tris);
         assert!(faces.len() >= 2 && faces.len() <= 3);
         let total: f64 = faces.iter().map(|f| polygon_area(&f.verts)).sum();
         assert!((total - 300.0).abs() < 1e-6);
@@ -580,7 +685,7 @@ mod tests {
     #[test]
     fn split_into_grid_cells() {
         let v = [pv(0.0, 0.0, 1.0), pv(600.0, 0.0, 1.0), pv(600.0, 300.0, 1.0), pv(0.0, 300.0, 1.0)];
-        let (faces, _) = build_faces(&v, &[DVec3::Z; 4], &[[0, 1, 2], [0, 2, 3]]);
+        let (faces, _, _) = build_faces(&v, &[DVec3::Z; 4], &[[0, 1, 2], [0, 2, 3]]);
         let pieces = split_face(&faces[0]);
         assert_eq!(pieces.len(), 3 * 2);
         let area: u64 = pieces.iter().map(|p| p.rect.area()).sum();
@@ -591,7 +696,7 @@ mod tests {
     #[test]
     fn broken_mapping_is_clamped() {
         let v = [pv(0.0, 0.0, 1000.0), pv(10.0, 0.0, 1000.0), pv(10.0, 10.0, 1000.0)];
-        let (mut faces, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
+        let (mut faces, _, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
         let mut w = Warnings::default();
         control_density(&mut faces[0], DensityMode::Native, 16.0, &mut w, || "t".into());
         assert_eq!(w.counts.get("broken_mapping"), Some(&1));
@@ -601,7 +706,7 @@ mod tests {
     #[test]
     fn ideal_density_gives_square_texels() {
         let v = [pv(0.0, 0.0, 3.0), pv(10.0, 0.0, 3.0), pv(10.0, 10.0, 3.0)];
-        let (mut faces, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
+        let (mut faces, _, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
         let mut w = Warnings::default();
         control_density(&mut faces[0], DensityMode::Ideal(2.0), 16.0, &mut w, || "t".into());
         let m = faces[0].map;
