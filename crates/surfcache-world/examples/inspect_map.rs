@@ -10,7 +10,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let base = default_base(None).ok_or("no base folder: set SURFCACHE_BASE")?;
     let assets = Assets::open(base)?;
     let maps: Vec<String> = std::env::args().skip(1).collect();
-    let options = LoadOptions { illumination: false, ..LoadOptions::default() };
+    let options = LoadOptions {
+        illumination: false,
+        ..LoadOptions::default()
+    };
     if maps.is_empty() {
         for name in assets.map_names() {
             let t = Instant::now();

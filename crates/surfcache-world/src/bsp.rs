@@ -533,7 +533,7 @@ impl Bsp {
                 });
             }
             let size = lump.record_size();
-            if length as usize % size != 0 {
+            if !(length as usize).is_multiple_of(size) {
                 return Err(BspError::LumpNotWhole {
                     lump,
                     length: length as usize,
@@ -542,7 +542,11 @@ impl Bsp {
             }
             lumps[lump as usize] = &data[offset as usize..end as usize];
         }
-        let records = |lump: Lump| lumps[lump as usize].chunks_exact(lump.record_size()).map(Rec::new);
+        let records = |lump: Lump| {
+            lumps[lump as usize]
+                .chunks_exact(lump.record_size())
+                .map(Rec::new)
+        };
 
         let entities = {
             let raw = lumps[Lump::Entities as usize];
@@ -709,7 +713,8 @@ impl Bsp {
         }
         let clusters = self.visibility.as_ref().map(|v| v.num_clusters);
         for (i, l) in self.leafs.iter().enumerate() {
-            if l.cluster < -1 || clusters.is_some_and(|n| l.cluster >= 0 && l.cluster as usize >= n) {
+            if l.cluster < -1 || clusters.is_some_and(|n| l.cluster >= 0 && l.cluster as usize >= n)
+            {
                 return Err(BspError::BadIndex {
                     lump: L::Leafs,
                     record: i,
@@ -742,11 +747,32 @@ impl Bsp {
             check_index(L::LeafBrushes, i, "brush", b, self.brushes.len())?;
         }
         for (i, m) in self.models.iter().enumerate() {
-            check_range(L::Models, i, "surfaces", m.first_surface, m.num_surfaces, self.surfaces.len())?;
-            check_range(L::Models, i, "brushes", m.first_brush, m.num_brushes, self.brushes.len())?;
+            check_range(
+                L::Models,
+                i,
+                "surfaces",
+                m.first_surface,
+                m.num_surfaces,
+                self.surfaces.len(),
+            )?;
+            check_range(
+                L::Models,
+                i,
+                "brushes",
+                m.first_brush,
+                m.num_brushes,
+                self.brushes.len(),
+            )?;
         }
         for (i, b) in self.brushes.iter().enumerate() {
-            check_range(L::Brushes, i, "sides", b.first_side, b.num_sides, self.brush_sides.len())?;
+            check_range(
+                L::Brushes,
+                i,
+                "sides",
+                b.first_side,
+                b.num_sides,
+                self.brush_sides.len(),
+            )?;
             check_index(L::Brushes, i, "shader", b.shader, self.shaders.len())?;
         }
         for (i, s) in self.brush_sides.iter().enumerate() {
@@ -762,10 +788,30 @@ impl Bsp {
             check_index(L::Surfaces, i, "shader", s.shader, self.shaders.len())?;
             // The fog index is not checked: real maps (aggressor) store fog 0
             // with no fog lump, and nothing here reads fogs.
-            check_range(L::Surfaces, i, "vertices", s.first_vertex, s.num_vertices, self.vertices.len())?;
-            check_range(L::Surfaces, i, "indexes", s.first_index, s.num_indexes, self.indexes.len())?;
+            check_range(
+                L::Surfaces,
+                i,
+                "vertices",
+                s.first_vertex,
+                s.num_vertices,
+                self.vertices.len(),
+            )?;
+            check_range(
+                L::Surfaces,
+                i,
+                "indexes",
+                s.first_index,
+                s.num_indexes,
+                self.indexes.len(),
+            )?;
             if s.lightmap >= 0 {
-                check_index(L::Surfaces, i, "light map", s.lightmap, self.lightmaps.len())?;
+                check_index(
+                    L::Surfaces,
+                    i,
+                    "light map",
+                    s.lightmap,
+                    self.lightmaps.len(),
+                )?;
             }
             match s.surface_type {
                 SurfaceType::Patch => {
@@ -793,7 +839,13 @@ impl Bsp {
                     }
                     let first = s.first_index as usize;
                     for k in first..first + s.num_indexes as usize {
-                        check_index(L::Indexes, k, "vertex", self.indexes[k], s.num_vertices as usize)?;
+                        check_index(
+                            L::Indexes,
+                            k,
+                            "vertex",
+                            self.indexes[k],
+                            s.num_vertices as usize,
+                        )?;
                     }
                 }
                 SurfaceType::Bad | SurfaceType::Flare => {}
@@ -848,7 +900,12 @@ impl Bsp {
             put_i32s(&mut w, &l.maxs);
             put_i32s(
                 &mut w,
-                &[l.first_leaf_surface, l.num_leaf_surfaces, l.first_leaf_brush, l.num_leaf_brushes],
+                &[
+                    l.first_leaf_surface,
+                    l.num_leaf_surfaces,
+                    l.first_leaf_brush,
+                    l.num_leaf_brushes,
+                ],
             );
         }
         lumps.push(std::mem::take(&mut w));
@@ -859,7 +916,15 @@ impl Bsp {
         for m in &self.models {
             put_vec3(&mut w, m.mins);
             put_vec3(&mut w, m.maxs);
-            put_i32s(&mut w, &[m.first_surface, m.num_surfaces, m.first_brush, m.num_brushes]);
+            put_i32s(
+                &mut w,
+                &[
+                    m.first_surface,
+                    m.num_surfaces,
+                    m.first_brush,
+                    m.num_brushes,
+                ],
+            );
         }
         lumps.push(std::mem::take(&mut w));
         for b in &self.brushes {
@@ -923,7 +988,8 @@ impl Bsp {
         }
         lumps.push(std::mem::take(&mut w));
 
-        let mut out = Vec::with_capacity(HEADER_BYTES + lumps.iter().map(|l| l.len() + 3).sum::<usize>());
+        let mut out =
+            Vec::with_capacity(HEADER_BYTES + lumps.iter().map(|l| l.len() + 3).sum::<usize>());
         out.extend_from_slice(&MAGIC);
         put_i32s(&mut out, &[VERSION]);
         let mut offset = HEADER_BYTES;
@@ -959,7 +1025,10 @@ fn parse_visibility(raw: &[u8]) -> Result<Option<BspVisibility>, BspError> {
     let need = (n as u64) * (bpc as u64);
     if need > (raw.len() - 8) as u64 {
         return Err(BspError::BadVisibility {
-            reason: format!("{n} clusters × {bpc} bytes exceed the lump's {} bytes", raw.len() - 8),
+            reason: format!(
+                "{n} clusters × {bpc} bytes exceed the lump's {} bytes",
+                raw.len() - 8
+            ),
         });
     }
     let vis = BspVisibility {
@@ -982,7 +1051,11 @@ fn check_visibility(v: &BspVisibility) -> Result<(), BspError> {
     }
     if v.bits.len() != v.num_clusters * v.bytes_per_cluster {
         return Err(BspError::BadVisibility {
-            reason: format!("{} bytes of bits for {} clusters", v.bits.len(), v.num_clusters),
+            reason: format!(
+                "{} bytes of bits for {} clusters",
+                v.bits.len(),
+                v.num_clusters
+            ),
         });
     }
     Ok(())

@@ -135,7 +135,9 @@ impl CameraPath {
         let mut order = vec![0usize];
         while !left.is_empty() {
             let here = eyes[*order.last().unwrap()];
-            let by_distance = |&&a: &&usize, &&b: &&usize| eyes[a].distance(here).total_cmp(&eyes[b].distance(here));
+            let by_distance = |&&a: &&usize, &&b: &&usize| {
+                eyes[a].distance(here).total_cmp(&eyes[b].distance(here))
+            };
             let pick = left
                 .iter()
                 .filter(|&&i| clear(here, eyes[i]))
@@ -179,7 +181,10 @@ impl CameraPath {
     fn param_at(&self, d: f32) -> f32 {
         let len = self.length();
         let d = if len > 0.0 { d.rem_euclid(len) } else { 0.0 };
-        let k = self.table.partition_point(|&x| x <= d).clamp(1, self.table.len() - 1);
+        let k = self
+            .table
+            .partition_point(|&x| x <= d)
+            .clamp(1, self.table.len() - 1);
         let (a, b) = (self.table[k - 1], self.table[k]);
         let f = if b > a { (d - a) / (b - a) } else { 0.0 };
         ((k - 1) as f32 + f) / STEPS_PER_SEGMENT as f32
@@ -193,8 +198,15 @@ impl CameraPath {
         let dir = ahead - position;
         let flat = dir.truncate().length();
         let yaw = if flat > 1e-6 { dir.y.atan2(dir.x) } else { 0.0 };
-        let pitch = dir.z.atan2(flat.max(1e-6)).clamp(-self.options.max_pitch, self.options.max_pitch);
-        CameraPose { position, yaw, pitch }
+        let pitch = dir
+            .z
+            .atan2(flat.max(1e-6))
+            .clamp(-self.options.max_pitch, self.options.max_pitch);
+        CameraPose {
+            position,
+            yaw,
+            pitch,
+        }
     }
 
     /// Poses for `frames` frames at `fps` frames per second from the start.
@@ -211,7 +223,9 @@ fn centripetal(p0: Vec3, p1: Vec3, p2: Vec3, p3: Vec3, t: f32) -> Vec3 {
     let t2 = t1 + knot(p1, p2);
     let t3 = t2 + knot(p2, p3);
     let t = t1 + (t2 - t1) * t;
-    let lerp = |a: Vec3, b: Vec3, ta: f32, tb: f32| a * ((tb - t) / (tb - ta)) + b * ((t - ta) / (tb - ta));
+    let lerp = |a: Vec3, b: Vec3, ta: f32, tb: f32| {
+        a * ((tb - t) / (tb - ta)) + b * ((t - ta) / (tb - ta))
+    };
     let a1 = lerp(p0, p1, t0, t1);
     let a2 = lerp(p1, p2, t1, t2);
     let a3 = lerp(p2, p3, t2, t3);
@@ -226,7 +240,12 @@ mod tests {
 
     #[test]
     fn passes_through_waypoints_at_constant_speed() {
-        let pts = [Vec3::ZERO, Vec3::new(1000.0, 0.0, 0.0), Vec3::new(1000.0, 1000.0, 0.0), Vec3::new(0.0, 1000.0, 0.0)];
+        let pts = [
+            Vec3::ZERO,
+            Vec3::new(1000.0, 0.0, 0.0),
+            Vec3::new(1000.0, 1000.0, 0.0),
+            Vec3::new(0.0, 1000.0, 0.0),
+        ];
         let path = CameraPath::through(&pts, PathOptions::default()).unwrap();
         assert!(path.length() > 3000.0 && path.length() < 4500.0);
         assert!(path.sample(0.0).position.distance(Vec3::ZERO) < 1e-3);
@@ -244,10 +263,20 @@ mod tests {
 
     #[test]
     fn spawn_tour_and_degenerate_input() {
-        let s = |x: f32, y: f32| SpawnPoint { origin: [x, y, 0.0], angle: 0.0 };
-        assert!(CameraPath::from_spawn_points(&[s(0.0, 0.0)], PathOptions::default(), |_, _| true).is_none());
-        let p = CameraPath::from_spawn_points(&[s(0.0, 0.0), s(500.0, 0.0), s(100.0, 0.0)], PathOptions::default(), |_, _| true)
-            .unwrap();
+        let s = |x: f32, y: f32| SpawnPoint {
+            origin: [x, y, 0.0],
+            angle: 0.0,
+        };
+        assert!(
+            CameraPath::from_spawn_points(&[s(0.0, 0.0)], PathOptions::default(), |_, _| true)
+                .is_none()
+        );
+        let p = CameraPath::from_spawn_points(
+            &[s(0.0, 0.0), s(500.0, 0.0), s(100.0, 0.0)],
+            PathOptions::default(),
+            |_, _| true,
+        )
+        .unwrap();
         assert_eq!(p.waypoints()[1], Vec3::new(100.0, 0.0, 26.0));
         assert_eq!(p.sample(0.0).position.z, 26.0);
     }

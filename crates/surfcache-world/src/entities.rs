@@ -74,7 +74,10 @@ fn parse_vec3(s: &str) -> Option<Vec3> {
 /// Splits entity text into entities.
 pub fn parse_entities(text: &str) -> Vec<Entity> {
     let mut out = Vec::new();
-    let mut tokens = Tokens { s: text.as_bytes(), pos: 0 };
+    let mut tokens = Tokens {
+        s: text.as_bytes(),
+        pos: 0,
+    };
     let mut current: Option<Entity> = None;
     let mut key: Option<String> = None;
     while let Some(tok) = tokens.next() {
@@ -100,10 +103,17 @@ pub fn parse_entities(text: &str) -> Vec<Entity> {
 pub fn spawn_points(entities: &[Entity]) -> Vec<SpawnPoint> {
     entities
         .iter()
-        .filter(|e| SPAWN_CLASSES.iter().any(|c| e.classname().eq_ignore_ascii_case(c)))
+        .filter(|e| {
+            SPAWN_CLASSES
+                .iter()
+                .any(|c| e.classname().eq_ignore_ascii_case(c))
+        })
         .filter_map(|e| {
             let o = e.origin()?;
-            let angle = e.get("angle").and_then(|a| a.trim().parse().ok()).unwrap_or(0.0f32);
+            let angle = e
+                .get("angle")
+                .and_then(|a| a.trim().parse().ok())
+                .unwrap_or(0.0f32);
             Some(SpawnPoint {
                 origin: o.to_array(),
                 angle: if angle.is_finite() { angle } else { 0.0 },
@@ -120,7 +130,10 @@ pub fn point_lights(entities: &[Entity]) -> Vec<PointLight> {
         .filter_map(|e| {
             Some(PointLight {
                 origin: e.origin()?,
-                intensity: e.get("light").and_then(|v| v.trim().parse().ok()).unwrap_or(300.0),
+                intensity: e
+                    .get("light")
+                    .and_then(|v| v.trim().parse().ok())
+                    .unwrap_or(300.0),
                 color: e.get("_color").and_then(parse_vec3).unwrap_or(Vec3::ONE),
             })
         })
@@ -153,9 +166,14 @@ impl Tokens<'_> {
                 }
                 b'"' => {
                     let start = self.pos + 1;
-                    let end = s[start..].iter().position(|&c| c == b'"').map_or(s.len(), |p| start + p);
+                    let end = s[start..]
+                        .iter()
+                        .position(|&c| c == b'"')
+                        .map_or(s.len(), |p| start + p);
                     self.pos = (end + 1).min(s.len());
-                    return Some(Tok::Str(String::from_utf8_lossy(&s[start..end]).into_owned()));
+                    return Some(Tok::Str(
+                        String::from_utf8_lossy(&s[start..end]).into_owned(),
+                    ));
                 }
                 _ => self.pos += 1,
             }
@@ -177,7 +195,13 @@ mod tests {
         let e = parse_entities(text);
         assert_eq!(e.len(), 4);
         let s = spawn_points(&e);
-        assert_eq!(s, vec![SpawnPoint { origin: [10.0, 20.0, 30.0], angle: 90.0 }]);
+        assert_eq!(
+            s,
+            vec![SpawnPoint {
+                origin: [10.0, 20.0, 30.0],
+                angle: 90.0
+            }]
+        );
         let l = point_lights(&e);
         assert_eq!(l.len(), 1);
         assert_eq!(l[0].intensity, 200.0);

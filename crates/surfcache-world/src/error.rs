@@ -69,7 +69,9 @@ pub enum BspError {
         version: i32,
     },
     /// A lump's offset and length do not lie inside the file.
-    #[error("lump {lump}: offset {offset} length {length} lies outside the file of {file_len} bytes")]
+    #[error(
+        "lump {lump}: offset {offset} length {length} lies outside the file of {file_len} bytes"
+    )]
     LumpOutOfFile {
         /// The lump.
         lump: Lump,
@@ -105,7 +107,9 @@ pub enum BspError {
         limit: usize,
     },
     /// A record's range (first, count) does not fit.
-    #[error("lump {lump}, record {record}: {field} range {first}+{count} is out of range 0..{limit}")]
+    #[error(
+        "lump {lump}, record {record}: {field} range {first}+{count} is out of range 0..{limit}"
+    )]
     BadRange {
         /// The lump holding the record.
         lump: Lump,

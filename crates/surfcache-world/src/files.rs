@@ -67,7 +67,10 @@ impl std::fmt::Debug for SearchPath {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("SearchPath")
             .field("root", &self.root)
-            .field("archives", &self.archives.iter().map(|a| &a.path).collect::<Vec<_>>())
+            .field(
+                "archives",
+                &self.archives.iter().map(|a| &a.path).collect::<Vec<_>>(),
+            )
             .field("files", &self.index.len())
             .finish()
     }
@@ -88,7 +91,10 @@ impl SearchPath {
     }
 
     /// [`SearchPath::open`] with explicit read limits.
-    pub fn with_limits(root: impl AsRef<Path>, limits: ReadLimits) -> Result<SearchPath, FileError> {
+    pub fn with_limits(
+        root: impl AsRef<Path>,
+        limits: ReadLimits,
+    ) -> Result<SearchPath, FileError> {
         let root = root.as_ref().to_path_buf();
         let io = |e: std::io::Error| FileError::Io {
             path: root.clone(),

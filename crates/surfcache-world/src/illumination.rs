@@ -13,7 +13,7 @@
 //! 255 scaled down as a whole so that its hue is kept. The result, over 255,
 //! is the light factor (1.0: the texel unchanged).
 
-use glam::{DVec2, DVec3, Vec3};
+use glam::{DVec2, DVec3};
 use surfcache_texels::{IlluminationMap, LightSample, light_grid_size};
 
 use crate::bsp::{LIGHTMAP_SIZE, Lightmap};
@@ -83,7 +83,15 @@ impl LightLookup {
             let n = verts.len().max(1) as f64;
             let lm = verts.iter().map(|v| v.lm).sum::<DVec2>() / n;
             let rgb = verts.iter().map(|v| v.rgb).sum::<DVec3>() / n;
-            (DVec2::ZERO, lm, DVec2::ZERO, DVec2::ZERO, rgb, DVec3::ZERO, DVec3::ZERO)
+            (
+                DVec2::ZERO,
+                lm,
+                DVec2::ZERO,
+                DVec2::ZERO,
+                rgb,
+                DVec3::ZERO,
+                DVec3::ZERO,
+            )
         });
         LightLookup {
             uv0,
@@ -101,7 +109,8 @@ impl LightLookup {
     /// The interpolated vertex colour at texel `uv` (0..=255 per channel).
     fn color_at(&self, uv: DVec2) -> [f32; 3] {
         let d = uv - self.uv0;
-        let c = (self.rgb0 + self.rgb_du * d.x + self.rgb_dv * d.y).clamp(DVec3::ZERO, DVec3::splat(255.0));
+        let c = (self.rgb0 + self.rgb_du * d.x + self.rgb_dv * d.y)
+            .clamp(DVec3::ZERO, DVec3::splat(255.0));
         [c.x as f32, c.y as f32, c.z as f32]
     }
 
@@ -120,7 +129,10 @@ fn bilinear(map: &Lightmap, p: DVec2) -> [f32; 3] {
     let x = (p.x - 0.5).clamp(0.0, max);
     let y = (p.y - 0.5).clamp(0.0, max);
     let (x0, y0) = (x.floor() as usize, y.floor() as usize);
-    let (x1, y1) = ((x0 + 1).min(LIGHTMAP_SIZE - 1), (y0 + 1).min(LIGHTMAP_SIZE - 1));
+    let (x1, y1) = (
+        (x0 + 1).min(LIGHTMAP_SIZE - 1),
+        (y0 + 1).min(LIGHTMAP_SIZE - 1),
+    );
     let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
     let t = |x, y| map.texel(x, y).map(f32::from);
     let (a, b, c, d) = (t(x0, y0), t(x1, y0), t(x0, y1), t(x1, y1));
@@ -132,7 +144,11 @@ fn bilinear(map: &Lightmap, p: DVec2) -> [f32; 3] {
 }
 
 /// The illumination map of a map piece, from its face's light map.
-pub(crate) fn from_lightmap(rect: TexelRect, lookup: &LightLookup, map: &Lightmap) -> IlluminationMap {
+pub(crate) fn from_lightmap(
+    rect: TexelRect,
+    lookup: &LightLookup,
+    map: &Lightmap,
+) -> IlluminationMap {
     let (w, h) = light_grid_size(rect.width, rect.height, LIGHT_RATIO);
     let mut samples = Vec::with_capacity(w as usize * h as usize);
     for j in 0..h {
@@ -145,7 +161,8 @@ pub(crate) fn from_lightmap(rect: TexelRect, lookup: &LightLookup, map: &Lightma
             samples.push(LightSample::from_rgb_f32(r, g, b));
         }
     }
-    IlluminationMap::new(w, h, samples).expect("grid sized by light_grid_size for a piece of at most 256x256")
+    IlluminationMap::new(w, h, samples)
+        .expect("grid sized by light_grid_size for a piece of at most 256x256")
 }
 
 /// The illumination map of a vertex-lit piece (light map index -3): the
@@ -164,18 +181,8 @@ pub(crate) fn from_vertex_colors(rect: TexelRect, lookup: &LightLookup) -> Illum
             samples.push(LightSample::from_rgb_f32(r, g, b));
         }
     }
-    IlluminationMap::new(w, h, samples).expect("grid sized by light_grid_size for a piece of at most 256x256")
-}
-
-/// A map of one light everywhere (pieces without a usable light map).
-pub(crate) fn uniform(rect: TexelRect, light: Vec3) -> IlluminationMap {
-    IlluminationMap::uniform(
-        LIGHT_RATIO,
-        rect.width,
-        rect.height,
-        LightSample::from_rgb_f32(light.x, light.y, light.z),
-    )
-    .expect("piece of at most 256x256")
+    IlluminationMap::new(w, h, samples)
+        .expect("grid sized by light_grid_size for a piece of at most 256x256")
 }
 
 #[cfg(test)]

@@ -125,7 +125,9 @@ impl InspectReport {
         }
         let mut d = m.stats.densities.clone();
         d.sort_by(f32::total_cmp);
-        let max_piece = m.pieces.iter().fold([0, 0], |[w, h], p| [w.max(p.rect.width), h.max(p.rect.height)]);
+        let max_piece = m.pieces.iter().fold([0, 0], |[w, h], p| {
+            [w.max(p.rect.width), h.max(p.rect.height)]
+        });
         let row = |t: &crate::load::TextureInfo| TextureRow {
             name: t.name.clone(),
             file: t.file.clone(),
@@ -136,7 +138,11 @@ impl InspectReport {
             map: m.name.clone(),
             surfaces,
             lightmaps: m.bsp.lightmaps.len() as u64,
-            clusters: m.bsp.visibility.as_ref().map_or(0, |v| v.num_clusters as u64),
+            clusters: m
+                .bsp
+                .visibility
+                .as_ref()
+                .map_or(0, |v| v.num_clusters as u64),
             leafs: m.bsp.leafs.len() as u64,
             shaders: m.bsp.shaders.len() as u64,
             shaders_scripted,
@@ -178,9 +184,21 @@ impl InspectReport {
             "surfaces: {} planar, {} patch, {} triangle soup, {} flare",
             c.planar, c.patch, c.triangle_soup, c.flare
         );
-        let _ = writeln!(s, "skipped: {} sky, {} nodraw, {} unlit", self.skipped_sky, self.skipped_nodraw, self.skipped_unlit);
-        let _ = writeln!(s, "light maps: {}   clusters: {}   leafs: {}", self.lightmaps, self.clusters, self.leafs);
-        let _ = writeln!(s, "shaders: {} ({} scripted)", self.shaders, self.shaders_scripted);
+        let _ = writeln!(
+            s,
+            "skipped: {} sky, {} nodraw, {} unlit",
+            self.skipped_sky, self.skipped_nodraw, self.skipped_unlit
+        );
+        let _ = writeln!(
+            s,
+            "light maps: {}   clusters: {}   leafs: {}",
+            self.lightmaps, self.clusters, self.leafs
+        );
+        let _ = writeln!(
+            s,
+            "shaders: {} ({} scripted)",
+            self.shaders, self.shaders_scripted
+        );
         let _ = writeln!(
             s,
             "faces: {} lit, {} split -> {} pieces, largest {}x{}",
@@ -199,7 +217,11 @@ impl InspectReport {
             d.p10, d.p50, d.p90, d.p99, d.max
         );
         let _ = writeln!(s, "spawn points: {}", self.spawn_points);
-        let _ = writeln!(s, "textures: {} found, {} missing", self.textures_found, self.textures_missing);
+        let _ = writeln!(
+            s,
+            "textures: {} found, {} missing",
+            self.textures_found, self.textures_missing
+        );
         for t in &self.textures {
             match &t.file {
                 Some(f) => {
@@ -213,7 +235,11 @@ impl InspectReport {
         if self.warnings.is_empty() {
             let _ = writeln!(s, "warnings: none");
         } else {
-            let list: Vec<String> = self.warnings.iter().map(|(k, v)| format!("{v} {k}")).collect();
+            let list: Vec<String> = self
+                .warnings
+                .iter()
+                .map(|(k, v)| format!("{v} {k}"))
+                .collect();
             let _ = writeln!(s, "warnings: {}", list.join(", "));
             for w in &self.warning_examples {
                 let _ = writeln!(s, "  {w}");

@@ -28,6 +28,7 @@
 #![forbid(unsafe_code)]
 
 pub mod bsp;
+pub mod builtin;
 pub mod camera;
 pub mod entities;
 pub mod error;
@@ -42,12 +43,13 @@ pub mod shader;
 
 pub use glam;
 
+pub use builtin::{BuiltinOptions, builtin_scene};
 pub use camera::{CameraPath, CameraPose, PathOptions};
 pub use error::{BspError, FileError, WorldError};
 pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PreparedMap, default_base};
 pub use prepare::{DensityMode, Warnings};
 pub use scene::{
-    Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, TexelMap, TexelRect, TextureId,
-    VisLeaf, VisNode, Visibility,
+    Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, TexelMap, TexelRect,
+    TextureId, VisLeaf, VisNode, Visibility,
 };

@@ -93,8 +93,11 @@ impl Default for LoadOptions {
 
 impl LoadOptions {
     fn check(&self) -> Result<(), WorldError> {
-        if !(self.max_density > 0.0 && self.max_density.is_finite()) {
-            return Err(WorldError::Option(format!("max_density {} must be positive", self.max_density)));
+        if self.max_density.is_nan() || self.max_density <= 0.0 || !self.max_density.is_finite() {
+            return Err(WorldError::Option(format!(
+                "max_density {} must be positive",
+                self.max_density
+            )));
         }
         if let DensityMode::Ideal(d) = self.density
             && !(d > 0.0 && d <= self.max_density)
@@ -255,8 +258,13 @@ impl Assets {
     pub fn read_bsp(&self, map: &str) -> Result<(String, Bsp), WorldError> {
         let path = Path::new(map);
         let (name, bytes) = if map.to_ascii_lowercase().ends_with(".bsp") && path.is_file() {
-            let name = path.file_stem().map_or(map.to_string(), |s| s.to_string_lossy().into_owned());
-            (name, read_file_capped(path, self.search.limits().max_file_bytes)?)
+            let name = path
+                .file_stem()
+                .map_or(map.to_string(), |s| s.to_string_lossy().into_owned());
+            (
+                name,
+                read_file_capped(path, self.search.limits().max_file_bytes)?,
+            )
         } else {
             let name = map.trim_end_matches(".bsp").to_string();
             (name.clone(), self.search.read(&format!("maps/{name}.bsp"))?)
@@ -274,7 +282,12 @@ impl Assets {
             _ => image,
         };
         let key = stem.to_ascii_lowercase();
-        if let Some(c) = self.sizes.lock().unwrap_or_else(|e| e.into_inner()).get(&key) {
+        if let Some(c) = self
+            .sizes
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(&key)
+        {
             return c.clone();
         }
         let mut found = CachedTexture {
@@ -287,7 +300,12 @@ impl Assets {
             if !self.search.contains(&file) {
                 continue;
             }
-            match self.search.read(&file).map_err(|e| e.to_string()).and_then(|b| image_size(&b, ext)) {
+            match self
+                .search
+                .read(&file)
+                .map_err(|e| e.to_string())
+                .and_then(|b| image_size(&b, ext))
+            {
                 Ok((w, h)) => {
                     found = CachedTexture {
                         file: Some(file),
@@ -307,7 +325,12 @@ impl Assets {
     }
 
     fn decode(&self, file: &str) -> Result<Arc<Texture>, String> {
-        if let Some(t) = self.decoded.lock().unwrap_or_else(|e| e.into_inner()).get(file) {
+        if let Some(t) = self
+            .decoded
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get(file)
+        {
             return Ok(t.clone());
         }
         let bytes = self.search.read(file).map_err(|e| e.to_string())?;
@@ -328,7 +351,12 @@ impl Assets {
     }
 
     /// [`Assets::prepare`] for a map already read.
-    pub fn prepare_bsp(&self, name: String, bsp: Bsp, options: &LoadOptions) -> Result<PreparedMap, WorldError> {
+    pub fn prepare_bsp(
+        &self,
+        name: String,
+        bsp: Bsp,
+        options: &LoadOptions,
+    ) -> Result<PreparedMap, WorldError> {
         options.check()?;
         let mut warnings = Warnings::default();
         let mut stats = PrepareStats::default();
@@ -417,7 +445,18 @@ impl Assets {
                     f64::from(t.width) * f64::from(scale[0]),
                     f64::from(t.height) * f64::from(scale[1]),
                 );
-                (si, surface_pieces(&bsp, si, tex, size, uses[s.shader as usize].info.two_sided, options.density, max_density))
+                (
+                    si,
+                    surface_pieces(
+                        &bsp,
+                        si,
+                        tex,
+                        size,
+                        uses[s.shader as usize].info.two_sided,
+                        options.density,
+                        max_density,
+                    ),
+                )
             })
             .collect();
 
@@ -453,7 +492,11 @@ impl Assets {
 
     /// Loads a map as a scene: textures decoded (a checker for each missing
     /// one) and, if asked, illumination maps built.
-    pub fn load_scene(&self, map: &str, options: &LoadOptions) -> Result<(Scene, Warnings), WorldError> {
+    pub fn load_scene(
+        &self,
+        map: &str,
+        options: &LoadOptions,
+    ) -> Result<(Scene, Warnings), WorldError> {
         let prepared = self.prepare(map, options)?;
         Ok(self.finish(prepared, options))
     }
@@ -477,7 +520,11 @@ impl Assets {
                 let (texture, found, err) = match &t.file {
                     Some(f) => match self.decode(f) {
                         Ok(tex) => ((*tex).clone(), true, None),
-                        Err(e) => (checker(&t.name, t.width, t.height), false, Some(format!("{f}: {e}"))),
+                        Err(e) => (
+                            checker(&t.name, t.width, t.height),
+                            false,
+                            Some(format!("{f}: {e}")),
+                        ),
                     },
                     None => (checker(&t.name, t.width, t.height), false, None),
                 };
@@ -506,7 +553,9 @@ impl Assets {
                     PieceLight::Lightmap { index, lookup } => {
                         illumination::from_lightmap(p.rect, lookup, &bsp.lightmaps[*index as usize])
                     }
-                    PieceLight::Vertex { lookup } => illumination::from_vertex_colors(p.rect, lookup),
+                    PieceLight::Vertex { lookup } => {
+                        illumination::from_vertex_colors(p.rect, lookup)
+                    }
                 })
                 .collect()
         } else {
@@ -538,17 +587,33 @@ pub(crate) fn bounds(pieces: &[Piece]) -> (Vec3, Vec3) {
             hi = hi.max(v);
         }
     }
-    if pieces.is_empty() { (Vec3::ZERO, Vec3::ZERO) } else { (lo, hi) }
+    if pieces.is_empty() {
+        (Vec3::ZERO, Vec3::ZERO)
+    } else {
+        (lo, hi)
+    }
 }
 
 /// A checker of the texture's own colour (from a hash of its name): a
 /// missing texture stays recognisable and distinct from its neighbours.
 pub fn checker(name: &str, width: u32, height: u32) -> Texture {
-    let h = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3));
-    let c = [(h >> 8) as u8 | 0x80, (h >> 24) as u8 | 0x80, (h >> 40) as u8 | 0x80];
+    let h = name.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x100_0000_01b3)
+    });
+    let c = [
+        (h >> 8) as u8 | 0x80,
+        (h >> 24) as u8 | 0x80,
+        (h >> 40) as u8 | 0x80,
+    ];
     let dark = c.map(|x| x / 3);
-    Texture::from_fn(width, height, |x, y| if ((x / 16) + (y / 16)) % 2 == 0 { c } else { dark })
-        .expect("placeholder size within the texture limits")
+    Texture::from_fn(width, height, |x, y| {
+        if ((x / 16) + (y / 16)) % 2 == 0 {
+            c
+        } else {
+            dark
+        }
+    })
+    .expect("placeholder size within the texture limits")
 }
 
 fn image_format(ext: &str) -> Result<image::ImageFormat, String> {
@@ -610,10 +675,17 @@ fn surface_pieces(
     };
     let (verts, front, tris): (Vec<PVert>, Vec<DVec3>, Vec<[u32; 3]>) = match s.surface_type {
         SurfaceType::Patch => {
-            let control: Vec<PatchVertex> = bsp.surface_vertices(s).iter().map(PatchVertex::from).collect();
+            let control: Vec<PatchVertex> = bsp
+                .surface_vertices(s)
+                .iter()
+                .map(PatchVertex::from)
+                .collect();
             let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
             (
-                t.vertices.iter().map(|v| to_pvert(v.position, v.st, v.lightmap, v.color)).collect(),
+                t.vertices
+                    .iter()
+                    .map(|v| to_pvert(v.position, v.st, v.lightmap, v.color))
+                    .collect(),
                 t.vertices.iter().map(|v| v.normal.as_dvec3()).collect(),
                 t.triangles,
             )
@@ -623,10 +695,23 @@ fn surface_pieces(
             let idx = bsp.surface_indexes(s);
             (
                 vs.iter()
-                    .map(|v| to_pvert(v.position, v.st, v.lightmap, Vec3::new(f32::from(v.color[0]), f32::from(v.color[1]), f32::from(v.color[2]))))
+                    .map(|v| {
+                        to_pvert(
+                            v.position,
+                            v.st,
+                            v.lightmap,
+                            Vec3::new(
+                                f32::from(v.color[0]),
+                                f32::from(v.color[1]),
+                                f32::from(v.color[2]),
+                            ),
+                        )
+                    })
                     .collect(),
                 vs.iter().map(|v| v.normal.as_dvec3()).collect(),
-                idx.chunks_exact(3).map(|c| [c[0] as u32, c[1] as u32, c[2] as u32]).collect(),
+                idx.chunks_exact(3)
+                    .map(|c| [c[0] as u32, c[1] as u32, c[2] as u32])
+                    .collect(),
             )
         }
     };
@@ -642,10 +727,14 @@ fn surface_pieces(
     let shader = &bsp.shaders[s.shader as usize].name;
     let (faces, slivers, bad) = prepare::build_faces(&verts, &front, &tris);
     for _ in 0..slivers {
-        out.warnings.add("sliver_dropped", || format!("surface {si} ({shader}): a sliver triangle dropped"));
+        out.warnings.add("sliver_dropped", || {
+            format!("surface {si} ({shader}): a sliver triangle dropped")
+        });
     }
     for _ in 0..bad {
-        out.warnings.add("bad_geometry", || format!("surface {si} ({shader}): a triangle out of range dropped"));
+        out.warnings.add("bad_geometry", || {
+            format!("surface {si} ({shader}): a triangle out of range dropped")
+        });
     }
     for mut face in faces {
         if !prepare::control_density(&mut face, density, max_density, &mut out.warnings, || {
@@ -663,7 +752,10 @@ fn surface_pieces(
             lo = lo.min(v.lm);
             hi = hi.max(v.lm);
         }
-        let (lo, hi) = (lo.floor().max(DVec2::ZERO), hi.ceil().min(DVec2::splat(lm_scale)));
+        let (lo, hi) = (
+            lo.floor().max(DVec2::ZERO),
+            hi.ceil().min(DVec2::splat(lm_scale)),
+        );
         let split = prepare::split_face(&face);
         if split.len() > 1 {
             out.faces_split += 1;
@@ -724,7 +816,8 @@ fn build_visibility(bsp: &Bsp, surface_pieces: &[Range<u32>]) -> Visibility {
     let mut leafs = Vec::with_capacity(bsp.leafs.len());
     for l in &bsp.leafs {
         let first = leaf_pieces.len() as u32;
-        let refs = &bsp.leaf_surfaces[l.first_leaf_surface as usize..(l.first_leaf_surface + l.num_leaf_surfaces) as usize];
+        let refs = &bsp.leaf_surfaces
+            [l.first_leaf_surface as usize..(l.first_leaf_surface + l.num_leaf_surfaces) as usize];
         for &s in refs {
             in_leaf[s as usize] = true;
             leaf_pieces.extend(surface_pieces[s as usize].clone());

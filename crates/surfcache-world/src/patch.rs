@@ -42,7 +42,11 @@ impl From<&BspVertex> for PatchVertex {
             st: v.st,
             lightmap: v.lightmap,
             normal: v.normal,
-            color: Vec3::new(f32::from(v.color[0]), f32::from(v.color[1]), f32::from(v.color[2])),
+            color: Vec3::new(
+                f32::from(v.color[0]),
+                f32::from(v.color[1]),
+                f32::from(v.color[2]),
+            ),
         }
     }
 }
@@ -157,7 +161,10 @@ mod tests {
         assert_eq!(t.triangles.len(), (t.columns - 1) * (t.rows - 1) * 2);
         assert!(t.vertices.iter().all(|v| v.position.z == 0.0));
         assert_eq!(t.vertices[0].position, Vec3::ZERO);
-        assert_eq!(t.vertices.last().unwrap().position, Vec3::new(40.0, 20.0, 0.0));
+        assert_eq!(
+            t.vertices.last().unwrap().position,
+            Vec3::new(40.0, 20.0, 0.0)
+        );
         // A linear grid stays linear: the middle vertex is at the middle.
         let mid = t.vertices[PATCH_LEVEL / 2 * t.columns + PATCH_LEVEL];
         assert!((mid.position - Vec3::new(20.0, 10.0, 0.0)).length() < 1e-4);

@@ -192,7 +192,11 @@ fn tri_normal(p: [DVec3; 3]) -> DVec3 {
 ///
 /// Triangles with a vertex out of [`MAX_COORD`] (or not finite) are dropped
 /// too, counted in the third value.
-pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -> (Vec<Face>, u64, u64) {
+pub(crate) fn build_faces(
+    verts: &[PVert],
+    front: &[DVec3],
+    tris: &[[u32; 3]],
+) -> (Vec<Face>, u64, u64) {
     // Weld identical vertices so that adjacency is found through indexes.
     let mut weld: HashMap<[u64; 7], u32> = HashMap::new();
     let mut remap = Vec::with_capacity(verts.len());
@@ -228,7 +232,11 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
             && v.rgb.is_finite()
     };
     for t in tris {
-        let mut t = [remap[t[0] as usize], remap[t[1] as usize], remap[t[2] as usize]];
+        let mut t = [
+            remap[t[0] as usize],
+            remap[t[1] as usize],
+            remap[t[2] as usize],
+        ];
         if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
             continue;
         }
@@ -239,7 +247,7 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
         let p = t.map(|i| verts[i as usize].pos);
         let mut n = tri_normal(p);
         let len = n.length();
-        if !(len > 1e-6) {
+        if len.is_nan() || len <= 1e-6 {
             continue;
         }
         let longest = (p[1] - p[0])
@@ -304,12 +312,16 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
             let m = polys[pi].idx.len();
             for k in 0..m {
                 let (a, b) = (polys[pi].idx[k], polys[pi].idx[(k + 1) % m]);
-                let Some(&qi) = edges.get(&(b, a)) else { continue };
+                let Some(&qi) = edges.get(&(b, a)) else {
+                    continue;
+                };
                 if qi == pi || !polys[qi].alive {
                     continue;
                 }
                 let (p, q) = (&polys[pi], &polys[qi]);
-                if p.normal.dot(q.normal) < 0.9999 || !q.idx.iter().all(|&i| fits(p, &verts[i as usize])) {
+                if p.normal.dot(q.normal) < 0.9999
+                    || !q.idx.iter().all(|&i| fits(p, &verts[i as usize]))
+                {
                     continue;
                 }
                 // p rotated to start at b and end at a; q from a round to b.
@@ -348,7 +360,12 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
     let mut buckets: HashMap<(i64, i64, i64, i64), Vec<usize>> = HashMap::new();
     for (i, p) in polys.iter().enumerate().filter(|(_, p)| p.alive) {
         let q = |x: f64, s: f64| (x * s).round() as i64;
-        let key = (q(p.normal.x, 1e3), q(p.normal.y, 1e3), q(p.normal.z, 1e3), q(p.dist, 10.0));
+        let key = (
+            q(p.normal.x, 1e3),
+            q(p.normal.y, 1e3),
+            q(p.normal.z, 1e3),
+            q(p.dist, 10.0),
+        );
         buckets.entry(key).or_default().push(i);
     }
     let mut bucket_list: Vec<Vec<usize>> = buckets.into_values().filter(|b| b.len() > 1).collect();
@@ -360,7 +377,12 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
             let group: Vec<usize> = left
                 .iter()
                 .copied()
-                .filter(|&j| polys[j].idx.iter().all(|&i| fits(&polys[first], &verts[i as usize])))
+                .filter(|&j| {
+                    polys[j]
+                        .idx
+                        .iter()
+                        .all(|&i| fits(&polys[first], &verts[i as usize]))
+                })
                 .collect();
             left.retain(|j| !group.contains(j));
             if group.len() < 2 {
@@ -374,7 +396,10 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
                     polygon_area(&pv)
                 })
                 .sum();
-            let points: Vec<PVert> = group.iter().flat_map(|&j| polys[j].idx.iter().map(|&i| verts[i as usize])).collect();
+            let points: Vec<PVert> = group
+                .iter()
+                .flat_map(|&j| polys[j].idx.iter().map(|&i| verts[i as usize]))
+                .collect();
             let hull = convex_hull(&points, p.normal);
             if hull.len() >= 3 && (polygon_area(&hull) - area).abs() <= 1e-6 * area.max(1.0) {
                 hulls.push((hull, p.normal, p.dist, p.map));
@@ -416,7 +441,10 @@ pub(crate) fn build_faces(verts: &[PVert], front: &[DVec3], tris: &[[u32; 3]]) -
 fn convex_hull(points: &[PVert], normal: DVec3) -> Vec<PVert> {
     let e1 = normal.any_orthonormal_vector();
     let e2 = normal.cross(e1);
-    let mut pts: Vec<(DVec2, PVert)> = points.iter().map(|v| (DVec2::new(v.pos.dot(e1), v.pos.dot(e2)), *v)).collect();
+    let mut pts: Vec<(DVec2, PVert)> = points
+        .iter()
+        .map(|v| (DVec2::new(v.pos.dot(e1), v.pos.dot(e2)), *v))
+        .collect();
     pts.sort_by(|a, b| a.0.x.total_cmp(&b.0.x).then(a.0.y.total_cmp(&b.0.y)));
     pts.dedup_by(|a, b| (a.0 - b.0).length_squared() < 1e-12);
     if pts.len() < 3 {
@@ -426,10 +454,15 @@ fn convex_hull(points: &[PVert], normal: DVec3) -> Vec<PVert> {
     let mut hull: Vec<(DVec2, PVert)> = Vec::with_capacity(pts.len() * 2);
     for pass in 0..2 {
         let start = hull.len();
-        let iter: Box<dyn Iterator<Item = &(DVec2, PVert)>> =
-            if pass == 0 { Box::new(pts.iter()) } else { Box::new(pts.iter().rev()) };
+        let iter: Box<dyn Iterator<Item = &(DVec2, PVert)>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
         for p in iter {
-            while hull.len() >= start + 2 && cross(hull[hull.len() - 2].0, hull[hull.len() - 1].0, p.0) <= 1e-9 {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2].0, hull[hull.len() - 1].0, p.0) <= 1e-9
+            {
                 hull.pop();
             }
             hull.push(*p);
@@ -443,12 +476,11 @@ fn convex_hull(points: &[PVert], normal: DVec3) -> Vec<PVert> {
 /// Fits an affine map to a polygon's attribute from its largest fan
 /// triangle.
 pub(crate) fn fit_polygon(verts: &[PVert], attr: impl Fn(&PVert) -> DVec2) -> Option<Affine> {
-    let best = (1..verts.len().saturating_sub(1))
-        .max_by(|&i, &j| {
-            let ai = tri_normal([verts[0].pos, verts[i].pos, verts[i + 1].pos]).length_squared();
-            let aj = tri_normal([verts[0].pos, verts[j].pos, verts[j + 1].pos]).length_squared();
-            ai.total_cmp(&aj)
-        })?;
+    let best = (1..verts.len().saturating_sub(1)).max_by(|&i, &j| {
+        let ai = tri_normal([verts[0].pos, verts[i].pos, verts[i + 1].pos]).length_squared();
+        let aj = tri_normal([verts[0].pos, verts[j].pos, verts[j + 1].pos]).length_squared();
+        ai.total_cmp(&aj)
+    })?;
     let tri = [&verts[0], &verts[best], &verts[best + 1]];
     Affine::fit(tri.map(|v| v.pos), tri.map(&attr))
 }
@@ -484,7 +516,10 @@ pub(crate) fn control_density(
     let (lu, lv) = (gu.length(), gv.length());
     if lu > max_density || lv > max_density {
         warnings.add("broken_mapping", || {
-            format!("{}: {lu:.1} x {lv:.1} texels per unit, clamped to {max_density}", what())
+            format!(
+                "{}: {lu:.1} x {lv:.1} texels per unit, clamped to {max_density}",
+                what()
+            )
         });
         if lu > max_density {
             gu *= max_density / lu;
@@ -498,7 +533,9 @@ pub(crate) fn control_density(
             .verts
             .iter()
             .map(|v| g.dot(v.pos))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| (lo.min(x), hi.max(x)));
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), x| {
+                (lo.min(x), hi.max(x))
+            });
         hi - lo + 1.0
     };
     let area = extent(gu) * extent(gv);
@@ -519,9 +556,14 @@ pub(crate) fn control_density(
     for v in &mut face.verts {
         v.uv = face.map.apply(v.pos);
     }
-    let ok = face.verts.iter().all(|v| v.uv.abs().max_element() <= MAX_COORD);
+    let ok = face
+        .verts
+        .iter()
+        .all(|v| v.uv.abs().max_element() <= MAX_COORD);
     if !ok {
-        warnings.add("bad_geometry", || format!("{}: texel coordinates out of range, face dropped", what()));
+        warnings.add("bad_geometry", || {
+            format!("{}: texel coordinates out of range, face dropped", what())
+        });
     }
     ok
 }
@@ -534,7 +576,10 @@ pub(crate) fn rect_of(verts: &[PVert]) -> (i64, i64, i64, i64) {
         hi = hi.max(v.uv);
     }
     let (u0, v0) = (lo.x.floor() as i64, lo.y.floor() as i64);
-    let (u1, v1) = ((hi.x.ceil() as i64).max(u0 + 1), (hi.y.ceil() as i64).max(v0 + 1));
+    let (u1, v1) = (
+        (hi.x.ceil() as i64).max(u0 + 1),
+        (hi.y.ceil() as i64).max(v0 + 1),
+    );
     (u0, v0, u1, v1)
 }
 
@@ -659,7 +704,12 @@ mod tests {
 
     #[test]
     fn quad_of_two_triangles_merges() {
-        let v = [pv(0.0, 0.0, 1.0), pv(100.0, 0.0, 1.0), pv(100.0, 50.0, 1.0), pv(0.0, 50.0, 1.0)];
+        let v = [
+            pv(0.0, 0.0, 1.0),
+            pv(100.0, 0.0, 1.0),
+            pv(100.0, 50.0, 1.0),
+            pv(0.0, 50.0, 1.0),
+        ];
         let front = [DVec3::Z; 4];
         let (faces, _, _) = build_faces(&v, &front, &[[0, 1, 2], [0, 2, 3]]);
         assert_eq!(faces.len(), 1);
@@ -672,10 +722,26 @@ mod tests {
     fn l_shape_stays_convex_pieces() {
         // An L of three squares: no convex union of all three.
         let mut v = Vec::new();
-        for (x, y) in [(0.0, 0.0), (1.0, 0.0), (2.0, 0.0), (0.0, 1.0), (1.0, 1.0), (2.0, 1.0), (0.0, 2.0), (1.0, 2.0)] {
+        for (x, y) in [
+            (0.0, 0.0),
+            (1.0, 0.0),
+            (2.0, 0.0),
+            (0.0, 1.0),
+            (1.0, 1.0),
+            (2.0, 1.0),
+            (0.0, 2.0),
+            (1.0, 2.0),
+        ] {
             v.push(pv(x * 10.0, y * 10.0, 1.0));
         }
-        let tris = [[0, 1, 4], [0, 4, 3], [1, 2, 5], [1, 5, 4], [3, 4, 7], [3, 7, 6]];
+        let tris = [
+            [0, 1, 4],
+            [0, 4, 3],
+            [1, 2, 5],
+            [1, 5, 4],
+            [3, 4, 7],
+            [3, 7, 6],
+        ];
         let (faces, _, _) = build_faces(&v, &[DVec3::Z; 8], &tris);
         assert!(faces.len() >= 2 && faces.len() <= 3);
         let total: f64 = faces.iter().map(|f| polygon_area(&f.verts)).sum();
@@ -684,21 +750,36 @@ mod tests {
 
     #[test]
     fn split_into_grid_cells() {
-        let v = [pv(0.0, 0.0, 1.0), pv(600.0, 0.0, 1.0), pv(600.0, 300.0, 1.0), pv(0.0, 300.0, 1.0)];
+        let v = [
+            pv(0.0, 0.0, 1.0),
+            pv(600.0, 0.0, 1.0),
+            pv(600.0, 300.0, 1.0),
+            pv(0.0, 300.0, 1.0),
+        ];
         let (faces, _, _) = build_faces(&v, &[DVec3::Z; 4], &[[0, 1, 2], [0, 2, 3]]);
         let pieces = split_face(&faces[0]);
         assert_eq!(pieces.len(), 3 * 2);
         let area: u64 = pieces.iter().map(|p| p.rect.area()).sum();
         assert_eq!(area, 600 * 300);
-        assert!(pieces.iter().all(|p| p.rect.width <= 256 && p.rect.height <= 256));
+        assert!(
+            pieces
+                .iter()
+                .all(|p| p.rect.width <= 256 && p.rect.height <= 256)
+        );
     }
 
     #[test]
     fn broken_mapping_is_clamped() {
-        let v = [pv(0.0, 0.0, 1000.0), pv(10.0, 0.0, 1000.0), pv(10.0, 10.0, 1000.0)];
+        let v = [
+            pv(0.0, 0.0, 1000.0),
+            pv(10.0, 0.0, 1000.0),
+            pv(10.0, 10.0, 1000.0),
+        ];
         let (mut faces, _, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
         let mut w = Warnings::default();
-        control_density(&mut faces[0], DensityMode::Native, 16.0, &mut w, || "t".into());
+        control_density(&mut faces[0], DensityMode::Native, 16.0, &mut w, || {
+            "t".into()
+        });
         assert_eq!(w.counts.get("broken_mapping"), Some(&1));
         assert!((faces[0].map.gu.length() - 16.0).abs() < 1e-9);
     }
@@ -708,7 +789,9 @@ mod tests {
         let v = [pv(0.0, 0.0, 3.0), pv(10.0, 0.0, 3.0), pv(10.0, 10.0, 3.0)];
         let (mut faces, _, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
         let mut w = Warnings::default();
-        control_density(&mut faces[0], DensityMode::Ideal(2.0), 16.0, &mut w, || "t".into());
+        control_density(&mut faces[0], DensityMode::Ideal(2.0), 16.0, &mut w, || {
+            "t".into()
+        });
         let m = faces[0].map;
         assert!((m.gu.length() - 2.0).abs() < 1e-9 && (m.gv.length() - 2.0).abs() < 1e-9);
         assert!(m.gu.dot(m.gv).abs() < 1e-9);

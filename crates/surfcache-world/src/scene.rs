@@ -69,7 +69,10 @@ impl TexelMap {
     /// The texel-space position of world point `p` at mip 0.
     #[inline]
     pub fn apply(&self, p: Vec3) -> Vec2 {
-        Vec2::new(self.u_axis.dot(p) + self.u_offset, self.v_axis.dot(p) + self.v_offset)
+        Vec2::new(
+            self.u_axis.dot(p) + self.u_offset,
+            self.v_axis.dot(p) + self.v_offset,
+        )
     }
 
     /// Texel density: the square root of texels per unit of world area

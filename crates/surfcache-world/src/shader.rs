@@ -62,7 +62,9 @@ impl ShaderTable {
             }
             t.next();
             let info = parse_body(&mut t);
-            self.shaders.entry(name.to_ascii_lowercase()).or_insert(info);
+            self.shaders
+                .entry(name.to_ascii_lowercase())
+                .or_insert(info);
         }
     }
 
@@ -154,7 +156,10 @@ fn parse_stage(t: &mut Tokenizer) -> (Option<String>, [f32; 2]) {
             }
             "tcmod" => {
                 let args = t.rest_of_line();
-                if args.first().is_some_and(|a| a.eq_ignore_ascii_case("scale")) {
+                if args
+                    .first()
+                    .is_some_and(|a| a.eq_ignore_ascii_case("scale"))
+                {
                     let p = |i: usize| args.get(i).and_then(|a| a.parse::<f32>().ok());
                     if let (Some(s), Some(u)) = (p(1), p(2))
                         && s.is_finite()
@@ -230,12 +235,19 @@ impl<'a> Tokenizer<'a> {
                 &s[start..start + 1]
             }
             b'"' => {
-                let end = s[start + 1..].iter().position(|&c| c == b'"' || c == b'\n').map_or(s.len(), |p| start + 1 + p);
+                let end = s[start + 1..]
+                    .iter()
+                    .position(|&c| c == b'"' || c == b'\n')
+                    .map_or(s.len(), |p| start + 1 + p);
                 self.pos = (end + 1).min(s.len());
                 &s[start + 1..end]
             }
             _ => {
-                while self.pos < s.len() && !s[self.pos].is_ascii_whitespace() && s[self.pos] != b'{' && s[self.pos] != b'}' {
+                while self.pos < s.len()
+                    && !s[self.pos].is_ascii_whitespace()
+                    && s[self.pos] != b'{'
+                    && s[self.pos] != b'}'
+                {
                     self.pos += 1;
                 }
                 &s[start..self.pos]

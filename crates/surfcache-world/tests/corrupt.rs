@@ -35,7 +35,10 @@ fn truncated_at_every_offset() {
         let r = Bsp::parse(&bytes[..len]);
         assert!(r.is_err(), "truncated to {len} of {} parsed", bytes.len());
     }
-    assert!(matches!(Bsp::parse(&bytes[..100]), Err(BspError::TooShort { len: 100 })));
+    assert!(matches!(
+        Bsp::parse(&bytes[..100]),
+        Err(BspError::TooShort { len: 100 })
+    ));
 }
 
 #[test]
@@ -45,14 +48,23 @@ fn bad_magic_and_version() {
     assert!(matches!(Bsp::parse(&b), Err(BspError::BadMagic { .. })));
     let mut b = common::small_bsp().to_bytes();
     set_i32(&mut b, 4, 47);
-    assert!(matches!(Bsp::parse(&b), Err(BspError::BadVersion { version: 47 })));
+    assert!(matches!(
+        Bsp::parse(&b),
+        Err(BspError::BadVersion { version: 47 })
+    ));
 }
 
 #[test]
 fn lumps_out_of_range_and_huge_counts() {
     let good = common::small_bsp().to_bytes();
     for lump in Lump::ALL {
-        for (offset, length) in [(-1, 4), (0, -4), (i32::MAX, 4), (0, i32::MAX), (good.len() as i32 - 4, 8)] {
+        for (offset, length) in [
+            (-1, 4),
+            (0, -4),
+            (i32::MAX, 4),
+            (0, i32::MAX),
+            (good.len() as i32 - 4, 8),
+        ] {
             let mut b = good.clone();
             set_i32(&mut b, lump_dir(lump), offset);
             set_i32(&mut b, lump_dir(lump) + 4, length);
@@ -65,7 +77,10 @@ fn lumps_out_of_range_and_huge_counts() {
             let mut b = good.clone();
             set_i32(&mut b, lump_dir(lump) + 4, lump.record_size() as i32 + 1);
             assert!(
-                matches!(Bsp::parse(&b), Err(BspError::LumpNotWhole { .. }) | Err(BspError::LumpOutOfFile { .. })),
+                matches!(
+                    Bsp::parse(&b),
+                    Err(BspError::LumpNotWhole { .. }) | Err(BspError::LumpOutOfFile { .. })
+                ),
                 "{lump}"
             );
         }
@@ -74,7 +89,10 @@ fn lumps_out_of_range_and_huge_counts() {
     let mut b = good.clone();
     let vis = lump_offset(&b, Lump::Visibility);
     set_i32(&mut b, vis, i32::MAX);
-    assert!(matches!(Bsp::parse(&b), Err(BspError::BadVisibility { .. })));
+    assert!(matches!(
+        Bsp::parse(&b),
+        Err(BspError::BadVisibility { .. })
+    ));
 }
 
 #[test]
@@ -86,18 +104,18 @@ fn negative_and_out_of_range_indices_name_lump_and_record() {
     let leaf_surfaces = lump_offset(&good, Lump::LeafSurfaces);
     let indexes = lump_offset(&good, Lump::Indexes);
     let cases: Vec<(usize, i32, Lump)> = vec![
-        (surfaces, -1, Lump::Surfaces),                    // shader
-        (surfaces + 104, 99, Lump::Surfaces),              // shader of record 1
-        (surfaces + 12, -5, Lump::Surfaces),               // first vertex
-        (surfaces + 16, i32::MAX, Lump::Surfaces),         // vertex count
-        (surfaces + 28, 7, Lump::Surfaces),                // light map
-        (surfaces + 104 * 2 + 96, 4, Lump::Surfaces),      // patch width
-        (nodes, -1, Lump::Nodes),                          // plane
-        (nodes + 4, i32::MIN, Lump::Nodes),                // child leaf
-        (nodes + 8, 5, Lump::Nodes),                       // child node
-        (leafs, -7, Lump::Leafs),                          // cluster
-        (leafs + 32, -1, Lump::Leafs),                     // first leaf surface
-        (leafs + 36, 1000, Lump::Leafs),                   // leaf surface count
+        (surfaces, -1, Lump::Surfaces),               // shader
+        (surfaces + 104, 99, Lump::Surfaces),         // shader of record 1
+        (surfaces + 12, -5, Lump::Surfaces),          // first vertex
+        (surfaces + 16, i32::MAX, Lump::Surfaces),    // vertex count
+        (surfaces + 28, 7, Lump::Surfaces),           // light map
+        (surfaces + 104 * 2 + 96, 4, Lump::Surfaces), // patch width
+        (nodes, -1, Lump::Nodes),                     // plane
+        (nodes + 4, i32::MIN, Lump::Nodes),           // child leaf
+        (nodes + 8, 5, Lump::Nodes),                  // child node
+        (leafs, -7, Lump::Leafs),                     // cluster
+        (leafs + 32, -1, Lump::Leafs),                // first leaf surface
+        (leafs + 36, 1000, Lump::Leafs),              // leaf surface count
         (leaf_surfaces, -2, Lump::LeafSurfaces),
         (indexes, 4, Lump::Indexes),
     ];
@@ -111,7 +129,10 @@ fn negative_and_out_of_range_indices_name_lump_and_record() {
             other => panic!("{other:?}"),
         };
         assert_eq!(named, lump, "{e}");
-        assert!(e.to_string().contains(lump.name()) || matches!(e, BspError::BadPatch { .. }), "{e}");
+        assert!(
+            e.to_string().contains(lump.name()) || matches!(e, BspError::BadPatch { .. }),
+            "{e}"
+        );
     }
 }
 
@@ -155,7 +176,11 @@ fn crc32(data: &[u8]) -> u32 {
     for &b in data {
         c ^= u32::from(b);
         for _ in 0..8 {
-            c = if c & 1 != 0 { (c >> 1) ^ 0xEDB8_8320 } else { c >> 1 };
+            c = if c & 1 != 0 {
+                (c >> 1) ^ 0xEDB8_8320
+            } else {
+                c >> 1
+            };
         }
     }
     !c
@@ -218,19 +243,40 @@ fn pk3_members_read_and_huge_claims_refused() {
         .unwrap()
         .write_all(&stored_zip("maps/huge.bsp", b"IBSP", Some(0xFFFF_FFF0)))
         .unwrap();
-    let search = SearchPath::with_limits(&d, ReadLimits { max_file_bytes: 1 << 20 }).unwrap();
+    let search = SearchPath::with_limits(
+        &d,
+        ReadLimits {
+            max_file_bytes: 1 << 20,
+        },
+    )
+    .unwrap();
     assert_eq!(search.read("MAPS/Small.bsp").unwrap(), bsp);
     match search.read("maps/huge.bsp") {
         Err(FileError::TooLarge { .. }) | Err(FileError::Zip { .. }) => {}
         other => panic!("{other:?}"),
     }
     // The cap applies to true sizes too.
-    let tight = SearchPath::with_limits(&d, ReadLimits { max_file_bytes: 100 }).unwrap();
-    assert!(matches!(tight.read("maps/small.bsp"), Err(FileError::TooLarge { .. })));
-    assert!(matches!(tight.read("maps/none.bsp"), Err(FileError::NotFound { .. })));
+    let tight = SearchPath::with_limits(
+        &d,
+        ReadLimits {
+            max_file_bytes: 100,
+        },
+    )
+    .unwrap();
+    assert!(matches!(
+        tight.read("maps/small.bsp"),
+        Err(FileError::TooLarge { .. })
+    ));
+    assert!(matches!(
+        tight.read("maps/none.bsp"),
+        Err(FileError::NotFound { .. })
+    ));
     // A map through the search path.
     let assets = Assets::new(search);
-    assert_eq!(assets.map_names(), vec!["huge".to_string(), "small".to_string()]);
+    assert_eq!(
+        assets.map_names(),
+        vec!["huge".to_string(), "small".to_string()]
+    );
     let prepared = assets.prepare("small", &LoadOptions::default()).unwrap();
     assert_eq!(prepared.pieces.len(), 4);
     let _ = std::fs::remove_dir_all(&d);

@@ -16,7 +16,9 @@ fn base() -> Option<std::path::PathBuf> {
 #[test]
 fn all_fifty_maps_of_pak1() {
     let Some(base) = base() else {
-        println!("skipped: OpenArena's pak1-maps.pk3 not found (install openarena-081-maps or set SURFCACHE_BASE)");
+        println!(
+            "skipped: OpenArena's pak1-maps.pk3 not found (install openarena-081-maps or set SURFCACHE_BASE)"
+        );
         return;
     };
     let t = Instant::now();
@@ -25,7 +27,11 @@ fn all_fifty_maps_of_pak1() {
     let names: Vec<String> = pak1
         .list("maps/", ".bsp")
         .iter()
-        .map(|p| p.trim_start_matches("maps/").trim_end_matches(".bsp").to_string())
+        .map(|p| {
+            p.trim_start_matches("maps/")
+                .trim_end_matches(".bsp")
+                .to_string()
+        })
         .collect();
     assert_eq!(names.len(), 50, "{names:?}");
     let assets = Assets::open(&base).unwrap();
@@ -35,17 +41,31 @@ fn all_fifty_maps_of_pak1() {
     };
     let mut total_pieces = 0;
     for name in &names {
-        let m = assets.prepare(name, &options).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let m = assets
+            .prepare(name, &options)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         let r = InspectReport::new(&m, 0);
         assert!(r.pieces > 0, "{name}: no pieces");
         for p in &m.pieces {
-            assert!((1..=256).contains(&p.rect.width) && (1..=256).contains(&p.rect.height), "{name}: {:?}", p.rect);
+            assert!(
+                (1..=256).contains(&p.rect.width) && (1..=256).contains(&p.rect.height),
+                "{name}: {:?}",
+                p.rect
+            );
             assert!(p.polygon.len() >= 3);
         }
-        assert!(r.density.max <= 16.0 + 1e-3, "{name}: density {}", r.density.max);
+        assert!(
+            r.density.max <= 16.0 + 1e-3,
+            "{name}: density {}",
+            r.density.max
+        );
         total_pieces += r.pieces;
     }
-    println!("{} maps, {total_pieces} pieces in {:.1} s", names.len(), t.elapsed().as_secs_f64());
+    println!(
+        "{} maps, {total_pieces} pieces in {:.1} s",
+        names.len(),
+        t.elapsed().as_secs_f64()
+    );
 }
 
 #[test]
@@ -55,11 +75,16 @@ fn oa_dm1_scene_with_light() {
         return;
     };
     let assets = Assets::open(&base).unwrap();
-    let (scene, warnings) = assets.load_scene("oa_dm1", &LoadOptions::default()).unwrap();
+    let (scene, warnings) = assets
+        .load_scene("oa_dm1", &LoadOptions::default())
+        .unwrap();
     assert_eq!(scene.illumination.len(), scene.pieces.len());
     assert!(scene.textures.iter().all(|t| t.found), "{warnings:?}");
     for (p, l) in scene.pieces.iter().zip(&scene.illumination) {
-        assert_eq!((l.width(), l.height()), (p.rect.width.div_ceil(4) + 1, p.rect.height.div_ceil(4) + 1));
+        assert_eq!(
+            (l.width(), l.height()),
+            (p.rect.width.div_ceil(4) + 1, p.rect.height.div_ceil(4) + 1)
+        );
     }
     // Some light, not all black, not all saturated.
     let mean: f32 = scene
@@ -67,7 +92,11 @@ fn oa_dm1_scene_with_light() {
         .iter()
         .flat_map(|l| l.samples().iter().map(|s| s.to_rgb_f32()[1]))
         .sum::<f32>()
-        / scene.illumination.iter().map(|l| l.samples().len()).sum::<usize>() as f32;
+        / scene
+            .illumination
+            .iter()
+            .map(|l| l.samples().len())
+            .sum::<usize>() as f32;
     assert!(mean > 0.1 && mean < 0.95, "mean light {mean}");
     // Every spawn point is in a leaf with a cluster, and sees some pieces.
     for s in &scene.spawn_points {

@@ -37,14 +37,23 @@ fn small_map_prepares_into_pieces_with_light() {
         // Every vertex maps inside the piece's rectangle.
         for &v in &p.polygon {
             let uv = p.texel_map.apply(v);
-            assert!(uv.x >= p.rect.u0 as f32 - 0.01 && uv.x <= (p.rect.u0 + p.rect.width as i32) as f32 + 0.01);
-            assert!(uv.y >= p.rect.v0 as f32 - 0.01 && uv.y <= (p.rect.v0 + p.rect.height as i32) as f32 + 0.01);
+            assert!(
+                uv.x >= p.rect.u0 as f32 - 0.01
+                    && uv.x <= (p.rect.u0 + p.rect.width as i32) as f32 + 0.01
+            );
+            assert!(
+                uv.y >= p.rect.v0 as f32 - 0.01
+                    && uv.y <= (p.rect.v0 + p.rect.height as i32) as f32 + 0.01
+            );
         }
     }
     let (scene, _) = assets.finish(prepared, &LoadOptions::default());
     assert_eq!(scene.illumination.len(), scene.pieces.len());
     for (p, l) in scene.pieces.iter().zip(&scene.illumination) {
-        assert_eq!((l.width(), l.height()), (p.rect.width.div_ceil(4) + 1, p.rect.height.div_ceil(4) + 1));
+        assert_eq!(
+            (l.width(), l.height()),
+            (p.rect.width.div_ceil(4) + 1, p.rect.height.div_ceil(4) + 1)
+        );
     }
     // Light-map texel (x, y) is (x, y, 32): ×4 over-bright, hue kept.
     let first = scene.illumination[0].samples()[0].to_rgb_f32();
@@ -65,7 +74,9 @@ fn ideal_density_remaps_every_face() {
         density: surfcache_world::DensityMode::Ideal(1.0),
         ..LoadOptions::default()
     };
-    let prepared = assets.prepare_bsp("small".into(), common::small_bsp(), &options).unwrap();
+    let prepared = assets
+        .prepare_bsp("small".into(), common::small_bsp(), &options)
+        .unwrap();
     for p in &prepared.pieces {
         assert!((p.density - 1.0).abs() < 1e-4);
     }

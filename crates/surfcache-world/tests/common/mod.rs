@@ -17,7 +17,13 @@ pub fn vertex(p: [f32; 3], st: [f32; 2], lm: [f32; 2]) -> BspVertex {
     }
 }
 
-fn surface(ty: SurfaceType, first_vertex: i32, num_vertices: i32, first_index: i32, num_indexes: i32) -> BspSurface {
+fn surface(
+    ty: SurfaceType,
+    first_vertex: i32,
+    num_vertices: i32,
+    first_index: i32,
+    num_indexes: i32,
+) -> BspSurface {
     BspSurface {
         shader: 0,
         fog: -1,
@@ -40,17 +46,29 @@ pub fn small_bsp() -> Bsp {
     let mut vertices = Vec::new();
     // Quad A: 64 x 64 units, texture 1/64 repeats per unit: 128 texels at 128².
     for (x, y) in [(0.0, 0.0), (64.0, 0.0), (64.0, 64.0), (0.0, 64.0)] {
-        vertices.push(vertex([x, y, 0.0], [x / 64.0, y / 64.0], [x / 256.0, y / 256.0]));
+        vertices.push(vertex(
+            [x, y, 0.0],
+            [x / 64.0, y / 64.0],
+            [x / 256.0, y / 256.0],
+        ));
     }
     // Quad B: 320 x 32 units at 1 texel per unit on a 128² texture: 320 texels wide.
     for (x, y) in [(0.0, 100.0), (320.0, 100.0), (320.0, 132.0), (0.0, 132.0)] {
-        vertices.push(vertex([x, y, 0.0], [x / 128.0, y / 128.0], [0.5 + x / 1024.0, 0.5 + (y - 100.0) / 1024.0]));
+        vertices.push(vertex(
+            [x, y, 0.0],
+            [x / 128.0, y / 128.0],
+            [0.5 + x / 1024.0, 0.5 + (y - 100.0) / 1024.0],
+        ));
     }
     // Patch: a flat 3 x 3 grid, 32 units square.
     for r in 0..3 {
         for c in 0..3 {
             let (x, y) = (200.0 + c as f32 * 16.0, r as f32 * 16.0);
-            vertices.push(vertex([x, y, 8.0], [c as f32 / 4.0, r as f32 / 4.0], [0.75 + c as f32 / 64.0, 0.75 + r as f32 / 64.0]));
+            vertices.push(vertex(
+                [x, y, 8.0],
+                [c as f32 / 4.0, r as f32 / 4.0],
+                [0.75 + c as f32 / 64.0, 0.75 + r as f32 / 64.0],
+            ));
         }
     }
     let indexes = vec![0, 1, 2, 0, 2, 3, 0, 1, 2, 0, 2, 3];
