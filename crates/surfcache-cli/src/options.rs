@@ -22,9 +22,12 @@ pub struct CacheArgs {
     /// Height difference between page classes, 1..=256.
     #[arg(long, default_value = "8", value_parser = clap::value_parser!(u16).range(1..=256))]
     pub height_step: u16,
-    /// LRU surfaces whose pages the eviction search looks at, or `all`.
-    #[arg(long, default_value = "8", value_parser = parse_depth)]
+    /// LRU surfaces whose pages the eviction search looks at, or `all` (every page).
+    #[arg(long, default_value = "0", value_parser = parse_depth)]
     pub search_depth: Depth,
+    /// Least recently touched pages the eviction search looks at too.
+    #[arg(long, default_value = "2", value_parser = clap::value_parser!(u16).range(0..=1024))]
+    pub search_pages: u16,
 }
 
 /// `--search-depth`: a number or `all`.
@@ -41,6 +44,7 @@ impl CacheArgs {
             policy: self.policy,
             gap_choice: self.gap,
             search_depth: self.search_depth.0,
+            search_pages: usize::from(self.search_pages),
             ..CacheConfig::default()
         }
     }
@@ -117,7 +121,7 @@ fn parse_depth(s: &str) -> Result<Depth, String> {
         return Ok(Depth(None));
     }
     match s.parse::<usize>() {
-        Ok(n) if n >= 1 => Ok(Depth(Some(n))),
-        _ => Err(format!("`{s}` is not a positive number or `all`")),
+        Ok(n) => Ok(Depth(Some(n))),
+        _ => Err(format!("`{s}` is not a number or `all`")),
     }
 }

@@ -45,11 +45,22 @@ pub struct CacheConfig {
     /// Default value: [`GapChoice::default`].
     pub gap_choice: GapChoice,
     /// How many of a class's least recently used surfaces the eviction search
-    /// starts from (their pages are the candidates, with the page touched
-    /// least recently). `None` searches every page of the class: exact, and
-    /// the reference the bounded search is tested against, but its cost grows
-    /// with the cache. Default value: `Some(8)`.
+    /// starts from: their pages are candidates, beside the
+    /// [`search_pages`](Self::search_pages) pages touched least recently.
+    /// `None` searches every page of the class: exact, and the reference the
+    /// bounded search is tested against, but its cost grows with the cache
+    /// (and on the synthetic fly-through it misses no less). Default value:
+    /// `Some(0)`: the pages touched least recently are the better candidates.
     pub search_depth: Option<usize>,
+    /// How many of a class's pages touched least recently are candidates of
+    /// the eviction search (ignored when `search_depth` is `None`). With
+    /// `search_depth`, this bounds a miss to scanning at most
+    /// `search_depth + search_pages` pages. Default value: 2 (on the
+    /// synthetic fly-through the 2 pages touched least recently, and no
+    /// surface's page, missed within 0.6 % of the best bound tried — up to 8
+    /// surfaces and 4 pages, or every page — at 2, 8 and 16 MiB, and fewest at
+    /// 8 MiB; see `BENCHMARKS.md`).
+    pub search_pages: usize,
 }
 
 impl Default for CacheConfig {
@@ -63,7 +74,8 @@ impl Default for CacheConfig {
             layout: Layout::default(),
             policy: Policy::default(),
             gap_choice: GapChoice::default(),
-            search_depth: Some(8),
+            search_depth: Some(0),
+            search_pages: 2,
         }
     }
 }

@@ -29,8 +29,8 @@
 //! For a surface of `w × h`: the potential pages are those of the smallest
 //! class at least `h` tall. A gap of width `≥ w` is used first. Otherwise
 //! the eviction search looks at candidate pages — the pages of the class's
-//! `search_depth` least recently used surfaces, and the page touched least
-//! recently — and in each slides a window over the entries: every shortest
+//! `search_depth` least recently used surfaces and its `search_pages` pages
+//! touched least recently — and in each slides a window over the entries: every shortest
 //! run of neighbouring surfaces (with the gaps between and beside them) at
 //! least `w` wide, containing no surface used this frame, is scored by the
 //! [`Policy`]; the best run is evicted and the new surface takes its left
@@ -42,7 +42,6 @@
 //! O(entries of one page) for a gap, O(`search_depth` × entries per page)
 //! for an eviction; neither grows with the number of pages or surfaces.
 
-use std::collections::VecDeque;
 use std::hash::Hash;
 
 use rustc_hash::FxHashMap;
@@ -106,30 +105,45 @@ struct Page {
 /// entry is current while its item still carries that stamp (stamps are
 /// unique: the access count). Appending is one sequential write, where
 /// relinking a doubly linked list touches two random neighbours on every
-/// hit. Stale entries are dropped from the front before each search, and
-/// the queue is compacted when it grows past twice the items it orders, so
-/// its memory stays O(items) and each use costs O(1) amortised.
+/// hit. Stale entries are skipped from the front before each search, and
+/// the queue is compacted when it grows past three times the items it
+/// orders, so its memory stays O(items) and each use costs O(1) amortised.
 #[derive(Default)]
 struct LazyLru {
-    queue: VecDeque<(u32, u64)>,
+    /// Entries, oldest first, from `head` on.
+    queue: Vec<(u32, u64)>,
+    head: usize,
 }
 
 impl LazyLru {
+    #[inline]
     fn push(&mut self, index: u32, stamp: u64) {
-        self.queue.push_back((index, stamp));
+        self.queue.push((index, stamp));
     }
 
-    /// Drops stale entries, everywhere if the queue is over twice `items`
-    /// long, else only from the front.
+    fn len(&self) -> usize {
+        self.queue.len() - self.head
+    }
+
+    /// The entries, oldest first (stale ones included).
+    fn iter(&self) -> impl Iterator<Item = &(u32, u64)> {
+        self.queue[self.head..].iter()
+    }
+
+    /// Drops stale entries: all of them if the queue is over three times
+    /// `items` long, else only those at the front.
     fn tidy(&mut self, items: usize, current: impl Fn(u32, u64) -> bool) {
-        if self.queue.len() > 2 * items + 64 {
+        if self.len() > 3 * items + 64 {
+            let head = self.head;
+            self.queue.drain(..head);
+            self.head = 0;
             self.queue.retain(|&(i, st)| current(i, st));
         } else {
-            while let Some(&(i, st)) = self.queue.front() {
+            while let Some(&(i, st)) = self.queue.get(self.head) {
                 if current(i, st) {
                     break;
                 }
-                self.queue.pop_front();
+                self.head += 1;
             }
         }
     }
@@ -174,6 +188,7 @@ pub(crate) struct Packer<K> {
     policy: Policy,
     gap_choice: GapChoice,
     search_depth: Option<usize>,
+    search_pages: usize,
     slots: Vec<Option<Slot<K>>>,
     free_slots: Vec<u32>,
     pages: Vec<Page>,
@@ -254,6 +269,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             policy: config.policy,
             gap_choice: config.gap_choice,
             search_depth: config.search_depth,
+            search_pages: config.search_pages,
             slots: Vec::new(),
             free_slots: Vec::new(),
             pages,
@@ -481,7 +497,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             None => candidates.extend(c.first_page..c.first_page + c.page_count),
             Some(depth) => {
                 let mut seen = 0;
-                for &(slot, stamp) in &c.lru.queue {
+                for &(slot, stamp) in c.lru.iter() {
                     if seen >= depth || stamp > self.frame_start {
                         break; // everything after this was used this frame
                     }
@@ -496,15 +512,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     }
                     seen += 1;
                 }
-                let oldest_page = c
+                for &(page, _) in c
                     .page_lru
-                    .queue
                     .iter()
-                    .find(|&&(p, st)| self.pages[p as usize].touched == st);
-                if let Some(&(page, _)) = oldest_page
-                    && !candidates.contains(&page)
+                    .filter(|&&(p, st)| self.pages[p as usize].touched == st)
+                    .take(self.search_pages)
                 {
-                    candidates.push(page);
+                    if !candidates.contains(&page) {
+                        candidates.push(page);
+                    }
                 }
             }
         }
@@ -551,6 +567,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             u128::from(s.width) * u128::from(s.height)
         };
         let weighted = matches!(self.policy, Policy::AreaWeighted);
+        let summed = !matches!(self.policy, Policy::Newest);
         // Window members are i..j (j exclusive).
         let (mut i, mut j) = (0usize, 0usize);
         let (mut sum_age, mut sum_weighted, mut sum_area) = (0u128, 0u128, 0u128);
@@ -569,7 +586,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let left = left_of(i);
             while (j == i || right_of(j - 1) - left < w) && j < n && !pinned(j) {
                 let age = now - u128::from(entries[j].mru);
-                sum_age += age;
+                if summed {
+                    sum_age += age;
+                }
                 if weighted {
                     let a = area(j);
                     sum_weighted += age * a;
@@ -598,20 +617,25 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 Policy::SumOfAges => u128::MAX - sum_age,
                 Policy::AreaWeighted => u128::MAX - sum_weighted / sum_area.max(1),
             };
-            let run = Run {
-                page,
-                first: i,
-                last: j - 1,
-                x: left as u16,
-                span: right_of(j - 1) - left,
-                cost,
-            };
-            if best.is_none_or(|b| run.better_than(&b)) {
-                best = Some(run);
+            // Most windows lose on cost alone: build a run only for the rest.
+            if best.is_none_or(|b| cost <= b.cost) {
+                let run = Run {
+                    page,
+                    first: i,
+                    last: j - 1,
+                    x: left as u16,
+                    span: right_of(j - 1) - left,
+                    cost,
+                };
+                if best.is_none_or(|b| run.better_than(&b)) {
+                    best = Some(run);
+                }
             }
             // Drop i from the window.
             let age = now - u128::from(entries[i].mru);
-            sum_age -= age;
+            if summed {
+                sum_age -= age;
+            }
             if weighted {
                 let a = area(i);
                 sum_weighted -= age * a;
@@ -727,10 +751,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     fn refresh_gap(&mut self, page: u32) {
         let p = &self.pages[page as usize];
-        let new = gaps(&p.entries, self.width)
-            .map(|(_, _, g)| g)
-            .max()
-            .unwrap_or(0) as u16;
+        let new = widest_gap(&p.entries, self.width);
         let old = p.max_gap;
         if new == old {
             return;
@@ -754,7 +775,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             bucket.push(page);
             set_bit(&mut c.bits, usize::from(new));
         }
-        c.tree.set((page - c.first_page) as usize, new);
+        if self.gap_choice == GapChoice::First {
+            c.tree.set((page - c.first_page) as usize, new);
+        }
         self.pages[page as usize].max_gap = new;
     }
 
@@ -779,6 +802,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let c = &mut self.classes[usize::from(class)];
         c.lru.push(slot, now);
         c.page_lru.push(page, now);
+        // A run of hits with no miss must not grow the queues without bound.
+        if c.lru.len() > 3 * c.stats.live_surfaces as usize + 64
+            || c.page_lru.len() > 3 * c.page_count as usize + 64
+        {
+            self.tidy_lru(class);
+        }
     }
 
     /// Drops stale LRU entries of `class` (see [`LazyLru`]).
@@ -866,7 +895,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     return Err(format!("page {pi} is missing from its gap bucket"));
                 }
             }
-            if c.tree.get((pi as u32 - c.first_page) as usize) != p.max_gap {
+            if self.gap_choice == GapChoice::First
+                && c.tree.get((pi as u32 - c.first_page) as usize) != p.max_gap
+            {
                 return Err(format!("page {pi}: gap tree disagrees"));
             }
         }
@@ -895,7 +926,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             // LRU order: one current entry per live surface, stamps rising.
             let mut count = 0u64;
             let mut last_stamp = 0;
-            for &(slot, stamp) in &c.lru.queue {
+            for &(slot, stamp) in c.lru.iter() {
                 let Some(s) = self.slots.get(slot as usize).and_then(Option::as_ref) else {
                     continue;
                 };
@@ -928,7 +959,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
             let pages_seen = c
                 .page_lru
-                .queue
                 .iter()
                 .filter(|&&(p, st)| self.pages[p as usize].touched == st)
                 .count() as u32;
@@ -1023,6 +1053,18 @@ fn entry_at(entries: &[Entry], x: u16) -> usize {
     entries
         .binary_search_by_key(&x, |e| e.x)
         .expect("a live slot has an entry at its x in its page")
+}
+
+/// The widest gap of a page (0 when full). A tight loop: it runs on every
+/// placement and removal.
+fn widest_gap(entries: &[Entry], page_width: u16) -> u16 {
+    let (mut end, mut widest) = (0u16, 0u16);
+    for e in entries {
+        widest = widest.max(e.x - end);
+        end = e.x + e.width;
+    }
+    // A page 32768 wide ends at 32768, which fits a u16 only as the bound.
+    widest.max((u32::from(page_width) - u32::from(end)) as u16)
 }
 
 /// The gaps of a page: `(insert position, x, width)`, left to right.
