@@ -281,3 +281,99 @@ fn pk3_members_read_and_huge_claims_refused() {
     assert_eq!(prepared.pieces.len(), 4);
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// Writes the bad-input corpus of `tests/bad-input/` (at the repository
+/// root) when `SURFCACHE_BLESS=1`; the CLI's `bad_input` test runs every
+/// file of it through the `surfcache` binary. Otherwise checks that the
+/// committed corpus is what this writes.
+#[test]
+fn bad_input_corpus_is_current() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad-input");
+    let good = common::small_bsp().to_bytes();
+    let mut files: Vec<(String, Vec<u8>)> = Vec::new();
+    for len in [0, 3, 100, 144, good.len() / 3, good.len() / 2, good.len() - 1] {
+        files.push((format!("maps/truncated-at-{len}.bsp"), good[..len].to_vec()));
+    }
+    let mut b = good.clone();
+    b[0] = b'X';
+    files.push(("maps/bad-magic.bsp".into(), b));
+    let mut b = good.clone();
+    set_i32(&mut b, 4, 47);
+    files.push(("maps/bad-version.bsp".into(), b));
+    for lump in [Lump::Vertices, Lump::Surfaces, Lump::Lightmaps, Lump::Visibility] {
+        let mut b = good.clone();
+        set_i32(&mut b, lump_dir(lump), i32::MAX);
+        files.push((format!("maps/{}-offset-past-end.bsp", lump.name().replace(' ', "-")), b));
+        let mut b = good.clone();
+        set_i32(&mut b, lump_dir(lump) + 4, i32::MAX);
+        files.push((format!("maps/{}-huge-length.bsp", lump.name().replace(' ', "-")), b));
+        let mut b = good.clone();
+        set_i32(&mut b, lump_dir(lump), -1);
+        files.push((format!("maps/{}-negative-offset.bsp", lump.name().replace(' ', "-")), b));
+    }
+    let surfaces = lump_offset(&good, Lump::Surfaces);
+    let leafs = lump_offset(&good, Lump::Leafs);
+    let vis = lump_offset(&good, Lump::Visibility);
+    for (name, at, value) in [
+        ("surface-negative-shader", surfaces, -1),
+        ("surface-vertices-before-array", surfaces + 12, -5),
+        ("surface-vertices-past-array", surfaces + 16, i32::MAX),
+        ("surface-missing-lightmap", surfaces + 28, 7),
+        ("patch-even-width", surfaces + 104 * 2 + 96, 4),
+        ("leaf-negative-cluster", leafs, -7),
+        ("leaf-surfaces-past-array", leafs + 36, 1000),
+        ("visibility-huge-cluster-count", vis, i32::MAX),
+    ] {
+        let mut b = good.clone();
+        set_i32(&mut b, at, value);
+        files.push((format!("maps/{name}.bsp"), b));
+    }
+    // Broken texture coordinates: a vertex's st far out (thousands of
+    // repeats over a few units) must be clamped, not turned into texels.
+    let verts = lump_offset(&good, Lump::Vertices);
+    let mut b = good.clone();
+    b[verts + 12..verts + 16].copy_from_slice(&1.0e7f32.to_le_bytes());
+    files.push(("maps/texcoords-thousands-of-repeats.bsp".into(), b));
+    let mut b = good.clone();
+    b[verts + 12..verts + 16].copy_from_slice(&f32::NAN.to_le_bytes());
+    files.push(("maps/texcoords-nan.bsp".into(), b));
+    // Archives, each in a folder of its own to be used as --base.
+    files.push(("pk3/not-a-zip/pak0.pk3".into(), b"this is not a zip archive".to_vec()));
+    let zip = stored_zip("maps/oa_dm1.bsp", &good, None);
+    files.push(("pk3/truncated-zip/pak0.pk3".into(), zip[..zip.len() / 2].to_vec()));
+    files.push((
+        "pk3/zip-bomb/pak0.pk3".into(),
+        stored_zip("maps/oa_dm1.bsp", b"IBSP", Some(0xFFFF_FFF0)),
+    ));
+    // Traces.
+    for (name, text) in [
+        ("empty", ""),
+        ("no-header", "0,1,4,4\n"),
+        ("width-zero", "frame,key,width,height\n0,1,0,4\n"),
+        ("height-257", "frame,key,width,height\n0,1,4,257\n"),
+        ("negative-key", "frame,key,width,height\n0,-1,4,4\n"),
+        ("frames-decrease", "frame,key,width,height\n5,1,4,4\n4,1,4,4\n"),
+        ("missing-field", "frame,key,width,height\n0,1,4\n"),
+        ("extra-field", "frame,key,width,height\n0,1,4,4,4\n"),
+        ("key-overflows", "frame,key,width,height\n0,18446744073709551616,4,4\n"),
+    ] {
+        files.push((format!("traces/{name}.csv"), text.as_bytes().to_vec()));
+    }
+    let mut long = b"frame,key,width,height\n0,".to_vec();
+    long.extend(std::iter::repeat_n(b'7', 100_000));
+    files.push(("traces/endless-line.csv".into(), long));
+    files.push(("traces/binary.csv".into(), (0..=255u8).cycle().take(4096).collect()));
+
+    let bless = std::env::var_os("SURFCACHE_BLESS").is_some();
+    for (name, data) in &files {
+        let path = root.join(name);
+        if bless {
+            std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+            std::fs::write(&path, data).unwrap();
+        } else {
+            let committed = std::fs::read(&path)
+                .unwrap_or_else(|e| panic!("{}: {e} (run with SURFCACHE_BLESS=1)", path.display()));
+            assert!(&committed == data, "{name} is stale: run with SURFCACHE_BLESS=1");
+        }
+    }
+}
