@@ -14,6 +14,7 @@ mod debugger;
 mod inspect;
 mod options;
 mod replay;
+mod sweep;
 mod synth;
 
 /// The KAGE surface cache: replay traces, render maps, inspect, benchmark.
@@ -36,6 +37,8 @@ enum Command {
     Check(check::Args),
     /// Measure blending speed (texels per second, against memcpy and the reference).
     Bench(bench::Args),
+    /// Replay traces through every allocator at several cache sizes: a table and a plot per trace.
+    Sweep(sweep::Args),
 }
 
 fn main() -> ExitCode {
@@ -57,6 +60,7 @@ fn main() -> ExitCode {
         Command::Synth(args) => synth::run(args),
         Command::Check(args) => check::run(args),
         Command::Bench(args) => bench::run(args),
+        Command::Sweep(args) => sweep::run(args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

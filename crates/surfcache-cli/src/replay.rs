@@ -20,8 +20,9 @@ pub struct Args {
     pub trace: PathBuf,
     #[command(flatten)]
     pub cache: CacheArgs,
-    /// The allocator: kage, pow2, fluid-lru, fluid-belady.
-    #[arg(long, default_value = "kage", value_parser = ["kage", "pow2", "fluid-lru", "fluid-belady"])]
+    /// The allocator: kage, pow2, fluid-lru, fluid-belady, or a peer on one
+    /// atlas of the same bytes: etagere, etagere-bucketed, guillotiere, rows.
+    #[arg(long, default_value = "kage", value_parser = ALLOCATORS)]
     pub allocator: String,
     /// Write the pages (`page,y,height,width`) here.
     #[arg(long)]
@@ -44,6 +45,18 @@ pub fn load_trace(path: &Path) -> Result<Vec<Request>> {
     read_trace(BufReader::new(file)).with_context(|| format!("in {}", path.display()))
 }
 
+/// Every allocator `--allocator` names: ours, the references, the peers.
+pub const ALLOCATORS: [&str; 8] = [
+    "kage",
+    "pow2",
+    "fluid-lru",
+    "fluid-belady",
+    "etagere",
+    "etagere-bucketed",
+    "guillotiere",
+    "rows",
+];
+
 /// Builds the named allocator.
 pub fn allocator(
     name: &str,
@@ -57,7 +70,10 @@ pub fn allocator(
         "pow2" => Box::new(Kage::pow2(config).context("--cache-mb / --layout")?),
         "fluid-lru" => Box::new(Fluid::new(FluidOrder::Lru, budget, trace)),
         "fluid-belady" => Box::new(Fluid::new(FluidOrder::Belady, budget, trace)),
-        other => anyhow::bail!("unknown allocator `{other}`"),
+        other => match surfcache_bench::peer(other, budget).context("--cache-mb")? {
+            Some(peer) => peer,
+            None => anyhow::bail!("unknown allocator `{other}`"),
+        },
     })
 }
 

@@ -1,0 +1,639 @@
+//! `surfcache sweep`: every allocator at every cache size on each trace,
+//! as a table, a CSV file and a PNG plot per trace (or one JSON object).
+//!
+//! A trace is a file in the trace format of `DESIGN.md`, whatever wrote it
+//! (`surfcache synth`, or `surfcache trace` for a real fly-through); with
+//! none, the synthetic fly-through of `surfcache synth` with its defaults is
+//! generated in memory. `kage` and `pow2` run with the defaults of the cache
+//! flags of `surfcache replay` (layout, policy, gap rule, height step, search
+//! depth); only the size changes.
+//!
+//! Columns, per allocator and size:
+//! - **miss %**: misses plus rejects, as a share of requests (a reject has to
+//!   be drawn uncached, so it costs what a miss costs or more);
+//! - **built %**: texels built into the cache (areas of the inserts), as a
+//!   share of the texels requested (rejected surfaces are not built, so
+//!   compare this with the rejects column);
+//! - **waste %**, **free %**: the summary's means over frames;
+//! - **ns/req**: wall time of the replay loop per request, the fastest of
+//!   `--repeat` runs (run on a quiet machine for figures worth quoting).
+
+use std::fs::{self, File};
+use std::io::{BufWriter, IsTerminal, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, anyhow, bail};
+use clap::Parser;
+use plotters::coord::Shift;
+use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
+use plotters::prelude::*;
+use serde::Serialize;
+use surfcache_replay::{Request, Summary, SynthParams, replay, synth};
+
+use crate::options::{CacheArgs, parse_mb};
+use crate::replay::{ALLOCATORS, allocator, load_trace};
+
+/// Flags of `surfcache sweep`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Traces (CSV `frame,key,width,height`). None: the synthetic
+    /// fly-through (`surfcache synth` defaults).
+    pub traces: Vec<PathBuf>,
+    /// Cache sizes in MiB, comma-separated.
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1,2,4,8,16,32",
+        value_parser = parse_mb
+    )]
+    pub cache_mb: Vec<f64>,
+    /// Allocators, comma-separated (default: all of `replay --allocator`).
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "kage,pow2,fluid-lru,fluid-belady,etagere,etagere-bucketed,guillotiere,rows",
+        value_parser = ALLOCATORS
+    )]
+    pub allocators: Vec<String>,
+    /// Folder for the plots (`sweep-NAME.png`) and tables (`sweep-NAME.csv`);
+    /// created if missing.
+    #[arg(long, default_value = ".")]
+    pub out: PathBuf,
+    /// Print every result as one JSON object instead of the tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Replay each allocator and size this many times and keep the fastest
+    /// (the counts are the same every time); for steadier ns/req.
+    #[arg(long, default_value = "1", value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub repeat: u32,
+}
+
+/// The cache flags at their defaults, as `surfcache replay` has them.
+#[derive(Parser)]
+struct Defaults {
+    #[command(flatten)]
+    cache: CacheArgs,
+}
+
+/// One trace to sweep.
+struct Workload {
+    /// Name in tables and file names.
+    name: String,
+    trace: Vec<Request>,
+}
+
+/// One allocator at one size.
+#[derive(Serialize)]
+struct Run {
+    /// The `--allocator` name (the summary's `allocator` may say more).
+    name: String,
+    cache_mb: f64,
+    /// Misses plus rejects, % of requests.
+    miss_pct: f64,
+    /// Texels built, % of texels requested.
+    built_pct: f64,
+    #[serde(flatten)]
+    summary: Summary,
+}
+
+#[derive(Serialize)]
+struct TraceResult {
+    trace: String,
+    requests: u64,
+    frames: u64,
+    texels_requested: u64,
+    runs: Vec<Run>,
+}
+
+#[derive(Serialize)]
+struct SweepJson<'a> {
+    traces: &'a [TraceResult],
+}
+
+pub fn run(args: Args) -> Result<()> {
+    sweep(args, &mut std::io::stdout().lock())
+}
+
+/// The sweep, with the tables or the JSON written to `out`.
+fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
+    let mut sizes = args.cache_mb.clone();
+    sizes.sort_by(f64::total_cmp);
+    sizes.dedup();
+    let mut names = args.allocators.clone();
+    names.dedup();
+    let base = Defaults::try_parse_from(["sweep"])
+        .context("default cache flags")?
+        .cache;
+    let workloads = workloads(&args.traces)?;
+    // Every allocator at every size is built once on no trace before any
+    // replay, so that a size a peer cannot have fails at once.
+    for &mb in &sizes {
+        for name in &names {
+            allocator(name, &with_size(&base, mb), &[])
+                .with_context(|| format!("{name} at {mb} MiB"))?;
+        }
+    }
+    fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    let progress = std::io::stderr().is_terminal();
+    let mut results = Vec::new();
+    for w in &workloads {
+        let texels_requested: u64 = w
+            .trace
+            .iter()
+            .map(|r| u64::from(r.width) * u64::from(r.height))
+            .sum();
+        let mut runs = Vec::new();
+        for &mb in &sizes {
+            for name in &names {
+                if progress {
+                    eprint!("\r\x1b[K{}: {name} at {mb} MiB", w.name);
+                }
+                let mut summary: Option<Summary> = None;
+                for _ in 0..args.repeat {
+                    let mut alloc = allocator(name, &with_size(&base, mb), &w.trace)?;
+                    let s = replay(alloc.as_mut(), &w.trace, false).summary;
+                    summary = Some(match summary {
+                        Some(best) if best.ns_per_request <= s.ns_per_request => best,
+                        _ => s,
+                    });
+                }
+                let summary = summary.expect("--repeat is at least 1");
+                runs.push(Run {
+                    name: name.clone(),
+                    cache_mb: mb,
+                    miss_pct: pct(summary.misses + summary.rejects, summary.requests),
+                    built_pct: pct(summary.texels_built, texels_requested),
+                    summary,
+                });
+            }
+        }
+        if progress {
+            eprint!("\r\x1b[K");
+        }
+        let result = TraceResult {
+            trace: w.name.clone(),
+            requests: w.trace.len() as u64,
+            frames: runs.first().map_or(0, |r| r.summary.frames),
+            texels_requested,
+            runs,
+        };
+        let csv = args.out.join(format!("sweep-{}.csv", w.name));
+        write_table(create(&csv)?, &result, ',')
+            .with_context(|| format!("writing {}", csv.display()))?;
+        let png = args.out.join(format!("sweep-{}.png", w.name));
+        plot(&png, &result, &names)?;
+        if !args.json {
+            write_table(&mut *out, &result, ' ')?;
+            writeln!(out)?;
+        }
+        eprintln!("wrote {} and {}", png.display(), csv.display());
+        results.push(result);
+    }
+    if args.json {
+        serde_json::to_writer(&mut *out, &SweepJson { traces: &results })?;
+        writeln!(out)?;
+    }
+    Ok(())
+}
+
+fn with_size(base: &CacheArgs, mb: f64) -> CacheArgs {
+    CacheArgs {
+        cache_mb: mb,
+        ..base.clone()
+    }
+}
+
+fn pct(a: u64, b: u64) -> f64 {
+    if b == 0 {
+        0.0
+    } else {
+        100.0 * a as f64 / b as f64
+    }
+}
+
+/// The traces named, or the synthetic one; names made safe and unique for
+/// file names.
+fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
+    if paths.is_empty() {
+        return Ok(vec![Workload {
+            name: "synthetic".into(),
+            trace: synth(&SynthParams::default()),
+        }]);
+    }
+    let mut out: Vec<Workload> = Vec::new();
+    for path in paths {
+        if !path.is_file() {
+            bail!(
+                "{} is not a trace file: give CSV traces (`surfcache synth`, or \
+                 `surfcache trace` for a map's fly-through)",
+                path.display()
+            );
+        }
+        let trace = load_trace(path)?;
+        let stem = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let mut name: String = stem
+            .chars()
+            .map(|c| {
+                if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
+                    c
+                } else {
+                    '_'
+                }
+            })
+            .collect();
+        if name.is_empty() {
+            name = "trace".into();
+        }
+        let taken = |n: &str| out.iter().any(|w| w.name == n);
+        if taken(&name) {
+            let mut i = 2;
+            while taken(&format!("{name}-{i}")) {
+                i += 1;
+            }
+            name = format!("{name}-{i}");
+        }
+        out.push(Workload { name, trace });
+    }
+    Ok(out)
+}
+
+fn create(path: &Path) -> Result<BufWriter<File>> {
+    let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
+    Ok(BufWriter::new(f))
+}
+
+/// The table, aligned with spaces for people or separated by commas.
+fn write_table(mut w: impl Write, r: &TraceResult, sep: char) -> std::io::Result<()> {
+    let header = [
+        "MiB",
+        "allocator",
+        "miss %",
+        "misses",
+        "rejects",
+        "built %",
+        "texels built",
+        "waste %",
+        "free %",
+        "ns/req",
+    ];
+    let widths = [6, 17, 7, 9, 8, 7, 13, 7, 6, 7];
+    if sep == ' ' {
+        writeln!(
+            w,
+            "{}: {} requests, {} frames, {} texels requested",
+            r.trace, r.requests, r.frames, r.texels_requested
+        )?;
+    }
+    let line = |w: &mut dyn Write, cells: &[String]| -> std::io::Result<()> {
+        if sep == ' ' {
+            let mut s = String::new();
+            for (i, (c, width)) in cells.iter().zip(widths).enumerate() {
+                if i == 1 {
+                    s.push_str(&format!(" {c:<width$}"));
+                } else {
+                    s.push_str(&format!(" {c:>width$}"));
+                }
+            }
+            writeln!(w, "{}", s.trim_end())
+        } else {
+            let head: Vec<&str> = cells.iter().map(String::as_str).collect();
+            writeln!(w, "{}", head.join(","))
+        }
+    };
+    let names: Vec<String> = if sep == ' ' {
+        header.iter().map(|s| s.to_string()).collect()
+    } else {
+        [
+            "cache_mb",
+            "allocator",
+            "miss_pct",
+            "misses",
+            "rejects",
+            "built_pct",
+            "texels_built",
+            "mean_waste_pct",
+            "mean_free_pct",
+            "ns_per_request",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    };
+    line(&mut w, &names)?;
+    for run in &r.runs {
+        let s = &run.summary;
+        line(
+            &mut w,
+            &[
+                format!("{}", run.cache_mb),
+                run.name.clone(),
+                format!("{:.3}", run.miss_pct),
+                s.misses.to_string(),
+                s.rejects.to_string(),
+                format!("{:.3}", run.built_pct),
+                s.texels_built.to_string(),
+                format!("{:.2}", s.mean_waste_pct),
+                format!("{:.2}", s.mean_free_pct),
+                format!("{:.1}", s.ns_per_request),
+            ],
+        )?;
+    }
+    w.flush()
+}
+
+/// Plot size in pixels.
+const PLOT: (u32, u32) = (1500, 960);
+
+/// One line per allocator: colour, width.
+fn style_of(name: &str) -> (RGBColor, u32) {
+    match name {
+        "kage" => (RGBColor(200, 30, 30), 4),
+        "pow2" => (RGBColor(240, 140, 40), 2),
+        "fluid-lru" => (RGBColor(120, 120, 120), 2),
+        "fluid-belady" => (RGBColor(0, 0, 0), 2),
+        "etagere" => (RGBColor(30, 90, 200), 2),
+        "etagere-bucketed" => (RGBColor(110, 170, 240), 2),
+        "guillotiere" => (RGBColor(40, 150, 70), 2),
+        "rows" => (RGBColor(150, 60, 170), 2),
+        _ => (RGBColor(90, 90, 90), 2),
+    }
+}
+
+/// Which number a panel shows.
+struct Metric {
+    title: &'static str,
+    log: bool,
+    value: fn(&Run) -> f64,
+}
+
+const METRICS: [Metric; 5] = [
+    Metric {
+        title: "misses + rejects, % of requests",
+        log: true,
+        value: |r| r.miss_pct,
+    },
+    Metric {
+        title: "texels built, % of texels requested",
+        log: true,
+        value: |r| r.built_pct,
+    },
+    Metric {
+        title: "waste, % of cache (mean over frames)",
+        log: false,
+        value: |r| r.summary.mean_waste_pct,
+    },
+    Metric {
+        title: "free, % of cache (mean over frames)",
+        log: false,
+        value: |r| r.summary.mean_free_pct,
+    },
+    Metric {
+        title: "ns per request",
+        log: true,
+        value: |r| r.summary.ns_per_request,
+    },
+];
+
+/// DejaVu Sans, embedded, as plotters' "sans-serif" (no system fonts).
+fn register_font() -> Result<()> {
+    plotters::style::register_font("sans-serif", FontStyle::Normal, dejavu::sans::regular())
+        .map_err(|_| anyhow!("the embedded DejaVu Sans font does not load"))
+}
+
+fn plot(path: &Path, r: &TraceResult, names: &[String]) -> Result<()> {
+    register_font()?;
+    let (w, h) = PLOT;
+    let mut buf = vec![255u8; (w * h * 3) as usize];
+    draw(&mut buf, r, names).map_err(|e| anyhow!("drawing {}: {e}", path.display()))?;
+    let img = image::RgbImage::from_raw(w, h, buf).context("plot buffer size")?;
+    img.save(path)
+        .with_context(|| format!("writing {}", path.display()))
+}
+
+type DrawResult = std::result::Result<(), Box<dyn std::error::Error + Send + Sync>>;
+
+fn draw(buf: &mut [u8], r: &TraceResult, names: &[String]) -> DrawResult {
+    let root = BitMapBackend::with_buffer(buf, PLOT).into_drawing_area();
+    root.fill(&WHITE)?;
+    let title = format!(
+        "surfcache sweep: {} ({} requests, {} frames)",
+        r.trace, r.requests, r.frames
+    );
+    let root = root.titled(&title, ("sans-serif", 26))?;
+    let panels = root.split_evenly((2, 3));
+    // x: log2 of the size, labelled in MiB.
+    let (lo, hi) = r.runs.iter().fold((f64::MAX, f64::MIN), |(lo, hi), run| {
+        let x = run.cache_mb.log2();
+        (lo.min(x), hi.max(x))
+    });
+    let pad = if hi - lo < 1.0 { 0.5 } else { 0.15 };
+    let x_range = (lo - pad)..(hi + pad);
+    for (area, metric) in panels.iter().zip(&METRICS) {
+        let series: Vec<(&String, Vec<(f64, f64)>)> = names
+            .iter()
+            .map(|name| {
+                let points = r
+                    .runs
+                    .iter()
+                    .filter(|run| &run.name == name)
+                    .map(|run| (run.cache_mb.log2(), (metric.value)(run)))
+                    .filter(|&(_, y)| y.is_finite() && (!metric.log || y > 0.0))
+                    .collect();
+                (name, points)
+            })
+            .collect();
+        let ys = series.iter().flat_map(|(_, p)| p.iter().map(|&(_, y)| y));
+        let (ymin, ymax) = ys.fold((f64::MAX, f64::MIN), |(a, b), y| (a.min(y), b.max(y)));
+        if ymin > ymax {
+            continue;
+        }
+        if metric.log {
+            let y_range = (ymin / 1.4)..(ymax * 1.4);
+            panel(
+                area,
+                metric.title,
+                x_range.clone(),
+                y_range.log_scale(),
+                &series,
+            )?;
+        } else {
+            let top = if ymax > 0.0 { ymax * 1.08 } else { 1.0 };
+            panel(area, metric.title, x_range.clone(), 0.0..top, &series)?;
+        }
+    }
+    legend(&panels[5], names)?;
+    root.present()?;
+    Ok(())
+}
+
+fn panel<Y>(
+    area: &DrawingArea<BitMapBackend<'_>, Shift>,
+    title: &str,
+    x_range: std::ops::Range<f64>,
+    y_range: Y,
+    series: &[(&String, Vec<(f64, f64)>)],
+) -> DrawResult
+where
+    Y: AsRangedCoord<Value = f64>,
+    Y::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    // One label per doubling: plotters then puts them on whole log2 steps.
+    let x_labels = (x_range.end - x_range.start).round() as usize + 1;
+    let mut chart = ChartBuilder::on(area)
+        .caption(title, ("sans-serif", 19))
+        .margin(12)
+        .x_label_area_size(38)
+        .y_label_area_size(62)
+        .build_cartesian_2d(x_range, y_range)?;
+    chart
+        .configure_mesh()
+        .x_desc("cache, MiB")
+        .x_labels(x_labels)
+        .x_label_formatter(&|v| mib_label(*v))
+        .y_labels(12)
+        .y_label_formatter(&|v| number_label(*v))
+        .label_style(("sans-serif", 15))
+        .axis_desc_style(("sans-serif", 15))
+        .light_line_style(TRANSPARENT)
+        .bold_line_style(RGBColor(225, 225, 225))
+        .draw()?;
+    // The references first, ours last (on top).
+    let mut order: Vec<&(&String, Vec<(f64, f64)>)> = series.iter().collect();
+    order.sort_by_key(|(name, _)| name.as_str() == "kage");
+    for (name, points) in order {
+        let (color, width) = style_of(name);
+        chart.draw_series(LineSeries::new(
+            points.iter().copied(),
+            color.stroke_width(width),
+        ))?;
+        chart.draw_series(
+            points
+                .iter()
+                .map(|&p| Circle::new(p, width + 1, color.filled())),
+        )?;
+    }
+    Ok(())
+}
+
+/// 2^v MiB as a label: whole numbers plain, fractions with two digits.
+fn mib_label(v: f64) -> String {
+    let mb = v.exp2();
+    if (mb - mb.round()).abs() < 1e-6 {
+        format!("{}", mb.round())
+    } else {
+        format!("{mb:.2}")
+    }
+}
+
+fn number_label(v: f64) -> String {
+    if v >= 100.0 || v == v.round() {
+        format!("{v:.0}")
+    } else if v >= 1.0 {
+        format!("{v:.1}")
+    } else {
+        format!("{v:.2}")
+    }
+}
+
+fn legend(area: &DrawingArea<BitMapBackend<'_>, Shift>, names: &[String]) -> DrawResult {
+    let font = ("sans-serif", 20).into_font();
+    for (i, name) in names.iter().enumerate() {
+        let y = 60 + 36 * i as i32;
+        let (color, width) = style_of(name);
+        area.draw(&PathElement::new(
+            vec![(40, y), (100, y)],
+            color.stroke_width(width),
+        ))?;
+        area.draw(&Circle::new((70, y), width + 1, color.filled()))?;
+        area.draw(&Text::new(name.as_str(), (115, y - 11), font.clone()))?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use surfcache_replay::write_trace;
+
+    fn scratch(name: &str) -> PathBuf {
+        let dir =
+            std::env::temp_dir().join(format!("surfcache-sweep-{name}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&dir);
+        fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    fn args(traces: Vec<PathBuf>, out: &Path, cache_mb: Vec<f64>, allocators: &[&str]) -> Args {
+        Args {
+            traces,
+            cache_mb,
+            allocators: allocators.iter().map(|s| s.to_string()).collect(),
+            out: out.to_path_buf(),
+            json: true,
+            repeat: 1,
+        }
+    }
+
+    fn sweep_quietly(args: Args) -> Result<()> {
+        sweep(args, &mut Vec::new())
+    }
+
+    #[test]
+    fn a_small_trace_gives_a_table_and_a_plot_for_every_allocator() {
+        let dir = scratch("small");
+        let trace = synth(&SynthParams {
+            seed: 3,
+            frames: 60,
+            surfaces: 300,
+        });
+        let path = dir.join("small fly.csv");
+        write_trace(File::create(&path).unwrap(), &trace).unwrap();
+        let mut out = Vec::new();
+        sweep(
+            args(vec![path], &dir, vec![1.0, 0.25], &ALLOCATORS),
+            &mut out,
+        )
+        .unwrap();
+        let json: serde_json::Value = serde_json::from_slice(&out).unwrap();
+        let runs = &json["traces"][0]["runs"];
+        assert_eq!(runs.as_array().unwrap().len(), 2 * ALLOCATORS.len());
+        assert_eq!(runs[0]["name"], "kage");
+        assert_eq!(runs[0]["cache_mb"], 0.25, "sizes sorted");
+        assert_eq!(runs[0]["requests"], trace.len() as u64);
+        // The name is made safe for a file name.
+        let csv = fs::read_to_string(dir.join("sweep-small_fly.csv")).unwrap();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines.len(), 1 + 2 * ALLOCATORS.len());
+        assert!(lines[0].starts_with("cache_mb,allocator,miss_pct"));
+        for name in ALLOCATORS {
+            assert!(
+                lines
+                    .iter()
+                    .any(|l| l.starts_with(&format!("0.25,{name},"))),
+                "{name}"
+            );
+        }
+        let png = image::open(dir.join("sweep-small_fly.png")).unwrap();
+        assert_eq!((png.width(), png.height()), PLOT);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn bad_traces_and_sizes_are_errors_before_any_replay() {
+        let dir = scratch("bad");
+        let missing = dir.join("oa_dm1");
+        let e = sweep_quietly(args(vec![missing], &dir, vec![1.0], &["kage"])).unwrap_err();
+        assert!(format!("{e:#}").contains("not a trace file"), "{e:#}");
+        let broken = dir.join("broken.csv");
+        fs::write(&broken, "frame,key,width,height\n0,1,300,2\n").unwrap();
+        assert!(sweep_quietly(args(vec![broken], &dir, vec![1.0], &["kage"])).is_err());
+        // etagere's coordinates are 16-bit: 4096 MiB is refused up front.
+        let e = sweep_quietly(args(vec![], &dir, vec![4096.0], &["etagere"])).unwrap_err();
+        assert!(format!("{e:#}").contains("etagere at 4096 MiB"), "{e:#}");
+        assert!(!dir.join("sweep-synthetic.png").exists());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+}
