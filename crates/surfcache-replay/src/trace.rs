@@ -96,7 +96,10 @@ pub fn read_trace(mut reader: impl BufRead) -> Result<Vec<Request>, TraceError> 
                 return Err(bad(
                     line_no,
                     "row",
-                    format!("expected the header `frame,key,width,height`, found `{text}`"),
+                    format!(
+                        "expected the header `frame,key,width,height`, found {:?}",
+                        text.chars().take(60).collect::<String>()
+                    ),
                 ));
             }
             continue;

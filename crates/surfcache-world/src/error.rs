@@ -153,12 +153,13 @@ pub enum WorldError {
     #[error(transparent)]
     File(#[from] FileError),
     /// A map file is malformed.
-    #[error("{map}: {source}")]
+    /// (The message carries the detail, so it is not repeated as a source.)
+    #[error("{map}: {error}")]
     Bsp {
-        /// The map's name or path.
+        /// The map's path on disk, or its name in the search path.
         map: String,
         /// What is wrong with it.
-        source: BspError,
+        error: BspError,
     },
     /// An option is out of its documented range.
     #[error("invalid option: {0}")]

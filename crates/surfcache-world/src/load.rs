@@ -257,22 +257,22 @@ impl Assets {
     /// `maps/NAME.bsp` in the search path. Returns its name and contents.
     pub fn read_bsp(&self, map: &str) -> Result<(String, Bsp), WorldError> {
         let path = Path::new(map);
-        let (name, bytes) = if map.to_ascii_lowercase().ends_with(".bsp") && path.is_file() {
+        let (name, bytes, shown) = if map.to_ascii_lowercase().ends_with(".bsp") && path.is_file() {
             let name = path
                 .file_stem()
                 .map_or(map.to_string(), |s| s.to_string_lossy().into_owned());
             (
                 name,
                 read_file_capped(path, self.search.limits().max_file_bytes)?,
+                path.display().to_string(),
             )
         } else {
             let name = map.trim_end_matches(".bsp").to_string();
-            (name.clone(), self.search.read(&format!("maps/{name}.bsp"))?)
+            let file = format!("maps/{name}.bsp");
+            let bytes = self.search.read(&file)?;
+            (name, bytes, file)
         };
-        let bsp = Bsp::parse(&bytes).map_err(|source| WorldError::Bsp {
-            map: name.clone(),
-            source,
-        })?;
+        let bsp = Bsp::parse(&bytes).map_err(|error| WorldError::Bsp { map: shown, error })?;
         Ok((name, bsp))
     }
 

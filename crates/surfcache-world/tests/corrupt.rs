@@ -291,7 +291,15 @@ fn bad_input_corpus_is_current() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad-input");
     let good = common::small_bsp().to_bytes();
     let mut files: Vec<(String, Vec<u8>)> = Vec::new();
-    for len in [0, 3, 100, 144, good.len() / 3, good.len() / 2, good.len() - 1] {
+    for len in [
+        0,
+        3,
+        100,
+        144,
+        good.len() / 3,
+        good.len() / 2,
+        good.len() - 16,
+    ] {
         files.push((format!("maps/truncated-at-{len}.bsp"), good[..len].to_vec()));
     }
     let mut b = good.clone();
@@ -300,16 +308,30 @@ fn bad_input_corpus_is_current() {
     let mut b = good.clone();
     set_i32(&mut b, 4, 47);
     files.push(("maps/bad-version.bsp".into(), b));
-    for lump in [Lump::Vertices, Lump::Surfaces, Lump::Lightmaps, Lump::Visibility] {
+    for lump in [
+        Lump::Vertices,
+        Lump::Surfaces,
+        Lump::Lightmaps,
+        Lump::Visibility,
+    ] {
         let mut b = good.clone();
         set_i32(&mut b, lump_dir(lump), i32::MAX);
-        files.push((format!("maps/{}-offset-past-end.bsp", lump.name().replace(' ', "-")), b));
+        files.push((
+            format!("maps/{}-offset-past-end.bsp", lump.name().replace(' ', "-")),
+            b,
+        ));
         let mut b = good.clone();
         set_i32(&mut b, lump_dir(lump) + 4, i32::MAX);
-        files.push((format!("maps/{}-huge-length.bsp", lump.name().replace(' ', "-")), b));
+        files.push((
+            format!("maps/{}-huge-length.bsp", lump.name().replace(' ', "-")),
+            b,
+        ));
         let mut b = good.clone();
         set_i32(&mut b, lump_dir(lump), -1);
-        files.push((format!("maps/{}-negative-offset.bsp", lump.name().replace(' ', "-")), b));
+        files.push((
+            format!("maps/{}-negative-offset.bsp", lump.name().replace(' ', "-")),
+            b,
+        ));
     }
     let surfaces = lump_offset(&good, Lump::Surfaces);
     let leafs = lump_offset(&good, Lump::Leafs);
@@ -338,9 +360,15 @@ fn bad_input_corpus_is_current() {
     b[verts + 12..verts + 16].copy_from_slice(&f32::NAN.to_le_bytes());
     files.push(("maps/texcoords-nan.bsp".into(), b));
     // Archives, each in a folder of its own to be used as --base.
-    files.push(("pk3/not-a-zip/pak0.pk3".into(), b"this is not a zip archive".to_vec()));
+    files.push((
+        "pk3/not-a-zip/pak0.pk3".into(),
+        b"this is not a zip archive".to_vec(),
+    ));
     let zip = stored_zip("maps/oa_dm1.bsp", &good, None);
-    files.push(("pk3/truncated-zip/pak0.pk3".into(), zip[..zip.len() / 2].to_vec()));
+    files.push((
+        "pk3/truncated-zip/pak0.pk3".into(),
+        zip[..zip.len() / 2].to_vec(),
+    ));
     files.push((
         "pk3/zip-bomb/pak0.pk3".into(),
         stored_zip("maps/oa_dm1.bsp", b"IBSP", Some(0xFFFF_FFF0)),
@@ -352,17 +380,26 @@ fn bad_input_corpus_is_current() {
         ("width-zero", "frame,key,width,height\n0,1,0,4\n"),
         ("height-257", "frame,key,width,height\n0,1,4,257\n"),
         ("negative-key", "frame,key,width,height\n0,-1,4,4\n"),
-        ("frames-decrease", "frame,key,width,height\n5,1,4,4\n4,1,4,4\n"),
+        (
+            "frames-decrease",
+            "frame,key,width,height\n5,1,4,4\n4,1,4,4\n",
+        ),
         ("missing-field", "frame,key,width,height\n0,1,4\n"),
         ("extra-field", "frame,key,width,height\n0,1,4,4,4\n"),
-        ("key-overflows", "frame,key,width,height\n0,18446744073709551616,4,4\n"),
+        (
+            "key-overflows",
+            "frame,key,width,height\n0,18446744073709551616,4,4\n",
+        ),
     ] {
         files.push((format!("traces/{name}.csv"), text.as_bytes().to_vec()));
     }
     let mut long = b"frame,key,width,height\n0,".to_vec();
     long.extend(std::iter::repeat_n(b'7', 100_000));
     files.push(("traces/endless-line.csv".into(), long));
-    files.push(("traces/binary.csv".into(), (0..=255u8).cycle().take(4096).collect()));
+    files.push((
+        "traces/binary.csv".into(),
+        (0..=255u8).cycle().take(4096).collect(),
+    ));
 
     let bless = std::env::var_os("SURFCACHE_BLESS").is_some();
     for (name, data) in &files {
@@ -373,7 +410,10 @@ fn bad_input_corpus_is_current() {
         } else {
             let committed = std::fs::read(&path)
                 .unwrap_or_else(|e| panic!("{}: {e} (run with SURFCACHE_BLESS=1)", path.display()));
-            assert!(&committed == data, "{name} is stale: run with SURFCACHE_BLESS=1");
+            assert!(
+                &committed == data,
+                "{name} is stale: run with SURFCACHE_BLESS=1"
+            );
         }
     }
 }

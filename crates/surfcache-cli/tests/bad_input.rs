@@ -1,0 +1,120 @@
+//! Every file of the bad-input corpus (`tests/bad-input/` at the repository
+//! root, written by the world crate's `bad_input_corpus_is_current` test)
+//! through the `surfcache` binary: each must end in a clear error — exit
+//! code 1, a message starting `error:`, no panic — within a time limit and
+//! under a cap on the memory the process may take.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+/// Address space allowed to one run (KiB): far above what these tiny inputs
+/// justify, far below what trusting a header's claim would take.
+const MEMORY_KIB: u64 = 2 * 1024 * 1024;
+const TIME_LIMIT: Duration = Duration::from_secs(20);
+
+fn corpus() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad-input")
+}
+
+fn files(dir: &str) -> Vec<PathBuf> {
+    let mut v: Vec<PathBuf> = std::fs::read_dir(corpus().join(dir))
+        .unwrap_or_else(|e| panic!("{dir}: {e}"))
+        .map(|e| e.unwrap().path())
+        .collect();
+    v.sort();
+    v
+}
+
+/// Runs `surfcache ARGS` under the memory cap and time limit; returns the
+/// exit code and stderr.
+fn run_capped(args: &[&str]) -> (Option<i32>, String) {
+    let bin = env!("CARGO_BIN_EXE_surfcache");
+    let script = format!("ulimit -v {MEMORY_KIB}; exec \"$0\" \"$@\"");
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg(script)
+        .arg(bin)
+        .args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("sh runs");
+    let started = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut err = String::new();
+            use std::io::Read;
+            child
+                .stderr
+                .take()
+                .unwrap()
+                .read_to_string(&mut err)
+                .unwrap();
+            return (status.code(), err);
+        }
+        if started.elapsed() > TIME_LIMIT {
+            let _ = child.kill();
+            panic!("surfcache {args:?} ran longer than {TIME_LIMIT:?}");
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+}
+
+fn assert_clean_error(args: &[&str]) -> String {
+    let (code, err) = run_capped(args);
+    assert_eq!(code, Some(1), "surfcache {args:?}: exit {code:?}\n{err}");
+    assert!(err.starts_with("error:"), "surfcache {args:?}: {err}");
+    assert!(!err.contains("panicked"), "surfcache {args:?}: {err}");
+    err
+}
+
+#[test]
+fn corrupt_maps_are_clear_errors() {
+    let maps = files("maps");
+    assert!(maps.len() >= 20, "corpus too small: {}", maps.len());
+    for map in maps {
+        let name = map.file_name().unwrap().to_string_lossy().to_string();
+        let (code, err) = run_capped(&["inspect", map.to_str().unwrap(), "--json"]);
+        // Broken texture coordinates are clamped with a warning: the map
+        // loads. Everything else is refused, naming what is wrong.
+        if name.starts_with("texcoords-") {
+            assert_eq!(code, Some(0), "{name}: {err}");
+            continue;
+        }
+        assert_eq!(code, Some(1), "{name}: exit {code:?}\n{err}");
+        assert!(
+            err.starts_with("error:") && !err.contains("panicked"),
+            "{name}: {err}"
+        );
+        assert!(
+            err.contains(&name),
+            "{name}: the error should name the file: {err}"
+        );
+    }
+}
+
+#[test]
+fn broken_archives_are_clear_errors() {
+    for dir in files("pk3") {
+        let err = assert_clean_error(&["inspect", "oa_dm1", "--base", dir.to_str().unwrap()]);
+        assert!(
+            err.contains("pak0.pk3") || err.contains("oa_dm1"),
+            "{}: {err}",
+            dir.display()
+        );
+    }
+}
+
+#[test]
+fn bad_traces_are_clear_errors() {
+    for trace in files("traces") {
+        let err = assert_clean_error(&["replay", trace.to_str().unwrap()]);
+        assert!(
+            err.contains("line") || err.contains("trace"),
+            "{}: {err}",
+            trace.display()
+        );
+    }
+}
