@@ -1,0 +1,263 @@
+//! Culling and clipping of one piece: back faces, the view frustum, and
+//! the screen-space setup the rasterizer needs.
+//!
+//! A piece is dropped when the eye is behind its plane (unless it is
+//! two-sided), or when nothing of it is left after clipping against the
+//! near plane and the four sides of the frustum (a pixel of guard band
+//! wide). What is left is projected to the screen, and its plane gives the
+//! screen-linear forms of `1/z`, `s/z` and `t/z` (surface texel coordinates
+//! over depth) that both passes evaluate at pixel centres. The setup is
+//! done in `f64`; the passes run in `f32`.
+//!
+//! Shared edges of neighbouring pieces are clipped and crossed with their
+//! end points in one canonical order, so both sides compute the same
+//! numbers and the fill rule leaves no crack and draws no pixel twice.
+
+use surfcache_world::Piece;
+use surfcache_world::glam::DVec3;
+
+use crate::camera::{NEAR, View};
+
+/// A clipped, projected piece, ready for the id and depth pass.
+#[derive(Clone, Debug)]
+pub(crate) struct ScreenPolygon {
+    /// The piece (index into `Scene::pieces`).
+    pub piece: u32,
+    /// Vertices in pixels, convex.
+    pub verts: Vec<[f32; 2]>,
+    /// Rows whose centres it may cover: `y0..y1`.
+    pub y0: u32,
+    /// End of the rows (exclusive).
+    pub y1: u32,
+    /// `1/z = a·sx + b·sy + c` over the piece's plane.
+    pub inv_z: [f32; 3],
+    /// The plane's `1/z` form in `f64` and the view-space texel gradients,
+    /// kept for the texturing setup once the mip level is known.
+    pub setup: TexelSetup,
+}
+
+/// What the texturing setup needs from the piece's plane.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct TexelSetup {
+    inv_z: [f64; 3],
+    /// `u` at the eye and the screen-linear form of the view-space `u` gradient.
+    u_eye: f64,
+    u_lin: [f64; 3],
+    v_eye: f64,
+    v_lin: [f64; 3],
+}
+
+impl TexelSetup {
+    /// Screen-linear forms of `s/z` and `t/z`, where `(s, t)` is the texel
+    /// of the surface at mip `mip` whose origin is `(su, sv)` in texels of
+    /// that level: `s = u · 2^-mip − su`.
+    pub fn surface_forms(&self, mip: u32, su: i32, sv: i32) -> ([f32; 3], [f32; 3]) {
+        let scale = (-f64::from(mip)).exp2();
+        let form = |eye: f64, lin: [f64; 3], origin: i32| {
+            let k = eye * scale - f64::from(origin);
+            [
+                (k * self.inv_z[0] + scale * lin[0]) as f32,
+                (k * self.inv_z[1] + scale * lin[1]) as f32,
+                (k * self.inv_z[2] + scale * lin[2]) as f32,
+            ]
+        };
+        (
+            form(self.u_eye, self.u_lin, su),
+            form(self.v_eye, self.v_lin, sv),
+        )
+    }
+}
+
+/// Why a piece was not set up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Culled {
+    /// The eye is behind (or in) its plane.
+    BackFace,
+    /// Nothing of it is inside the frustum, or it covers no pixel centre row.
+    Outside,
+}
+
+/// Culls, clips and projects piece `id`.
+pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon, Culled> {
+    let n = piece.plane.normal.as_dvec3();
+    // Signed distance of the eye from the plane; `k = -eye_distance`.
+    let eye_distance = n.dot(view.eye) - f64::from(piece.plane.dist);
+    let facing = eye_distance > 1e-3;
+    let behind = eye_distance < -1e-3;
+    if !(facing || (piece.two_sided && behind)) {
+        return Err(Culled::BackFace);
+    }
+    let mut poly: Vec<DVec3> = piece
+        .polygon
+        .iter()
+        .map(|p| view.to_view(p.as_dvec3()))
+        .collect();
+    if poly.len() < 3 || poly.iter().any(|v| !v.is_finite()) {
+        return Err(Culled::Outside);
+    }
+    let planes = [
+        DVec3::new(0.0, 0.0, 1.0),
+        DVec3::new(1.0, 0.0, view.tan_x),
+        DVec3::new(-1.0, 0.0, view.tan_x),
+        DVec3::new(0.0, 1.0, view.tan_y),
+        DVec3::new(0.0, -1.0, view.tan_y),
+    ];
+    let mut scratch = Vec::with_capacity(poly.len() + 5);
+    for (i, pl) in planes.iter().enumerate() {
+        let offset = if i == 0 { -f64::from(NEAR) } else { 0.0 };
+        clip(&poly, &mut scratch, |v| pl.dot(v) + offset);
+        std::mem::swap(&mut poly, &mut scratch);
+        if poly.len() < 3 {
+            return Err(Culled::Outside);
+        }
+    }
+    let verts: Vec<[f32; 2]> = poly
+        .iter()
+        .map(|&v| {
+            let (x, y) = view.project(v);
+            [x as f32, y as f32]
+        })
+        .collect();
+    let (ymin, ymax) = verts.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v[1]), hi.max(v[1]))
+    });
+    let h = view.height as f32;
+    let y0 = (ymin - 0.5).ceil().clamp(0.0, h) as u32;
+    let y1 = (ymax - 0.5).ceil().clamp(0.0, h) as u32;
+    if y0 >= y1 {
+        return Err(Culled::Outside);
+    }
+
+    // The plane in view space: n_v · V = k.
+    let k = -eye_distance;
+    let n_v = view.dir_to_view(n);
+    let lin = view.screen_linear(n_v);
+    let inv_z = [lin[0] / k, lin[1] / k, lin[2] / k];
+    let tm = &piece.texel_map;
+    let ua = tm.u_axis.as_dvec3();
+    let va = tm.v_axis.as_dvec3();
+    let setup = TexelSetup {
+        inv_z,
+        u_eye: ua.dot(view.eye) + f64::from(tm.u_offset),
+        u_lin: view.screen_linear(view.dir_to_view(ua)),
+        v_eye: va.dot(view.eye) + f64::from(tm.v_offset),
+        v_lin: view.screen_linear(view.dir_to_view(va)),
+    };
+    Ok(ScreenPolygon {
+        piece: id,
+        verts,
+        y0,
+        y1,
+        inv_z: [inv_z[0] as f32, inv_z[1] as f32, inv_z[2] as f32],
+        setup,
+    })
+}
+
+/// Sutherland–Hodgman: the part of convex `poly` where `dist(v) >= 0`.
+fn clip(poly: &[DVec3], out: &mut Vec<DVec3>, dist: impl Fn(DVec3) -> f64) {
+    out.clear();
+    let n = poly.len();
+    for i in 0..n {
+        let a = poly[i];
+        let b = poly[(i + 1) % n];
+        let (da, db) = (dist(a), dist(b));
+        if da >= 0.0 {
+            out.push(a);
+        }
+        if (da >= 0.0) != (db >= 0.0) {
+            // Canonical order: the same edge walked either way gives the
+            // same point.
+            let (p, q, dp, dq) = if lex_less(a, b) {
+                (a, b, da, db)
+            } else {
+                (b, a, db, da)
+            };
+            let t = dp / (dp - dq);
+            out.push(p + (q - p) * t);
+        }
+    }
+}
+
+fn lex_less(a: DVec3, b: DVec3) -> bool {
+    (a.x, a.y, a.z) < (b.x, b.y, b.z)
+}
+
+/// The pixels of row `y` whose centres are inside convex `verts`:
+/// `x0..x1`, clamped to `0..width`. Empty when `x0 >= x1`.
+///
+/// Fill rule: a centre on a left or top edge is inside, on a right or
+/// bottom edge outside, so pieces sharing an edge share no pixel.
+#[inline]
+pub(crate) fn span(verts: &[[f32; 2]], y: u32, width: u32) -> (u32, u32) {
+    let yc = y as f32 + 0.5;
+    let (mut xl, mut xr) = (f32::INFINITY, f32::NEG_INFINITY);
+    let n = verts.len();
+    for i in 0..n {
+        let a = verts[i];
+        let b = verts[if i + 1 == n { 0 } else { i + 1 }];
+        if (a[1] <= yc) != (b[1] <= yc) {
+            let (p, q) = if a[1] < b[1] { (a, b) } else { (b, a) };
+            let x = p[0] + (yc - p[1]) * (q[0] - p[0]) / (q[1] - p[1]);
+            xl = xl.min(x);
+            xr = xr.max(x);
+        }
+    }
+    if xl >= xr {
+        return (0, 0);
+    }
+    let w = width as f32;
+    let x0 = (xl - 0.5).ceil().clamp(0.0, w) as u32;
+    let x1 = (xr - 0.5).ceil().clamp(0.0, w) as u32;
+    (x0, x1)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn shared_edge_no_gap_no_overlap() {
+        // Two triangles splitting a quad along a diagonal.
+        let a = [[10.3, 5.2], [90.7, 5.2], [90.7, 60.9]];
+        let b = [[10.3, 5.2], [90.7, 60.9], [10.3, 60.9]];
+        for y in 0..70 {
+            let (a0, a1) = span(&a, y, 100);
+            let (b0, b1) = span(&b, y, 100);
+            let mut covered = [0u8; 100];
+            for x in a0..a1 {
+                covered[x as usize] += 1;
+            }
+            for x in b0..b1 {
+                covered[x as usize] += 1;
+            }
+            let yc = y as f32 + 0.5;
+            for (x, &c) in covered.iter().enumerate() {
+                let xc = x as f32 + 0.5;
+                let inside = (5.2..60.9).contains(&yc) && (10.3..90.7).contains(&xc);
+                assert_eq!(c, u8::from(inside), "pixel {x},{y}");
+            }
+        }
+    }
+
+    #[test]
+    fn clip_keeps_the_inside() {
+        let poly = [
+            DVec3::new(-1.0, 0.0, 0.0),
+            DVec3::new(1.0, 0.0, 0.0),
+            DVec3::new(1.0, 1.0, 0.0),
+            DVec3::new(-1.0, 1.0, 0.0),
+        ];
+        let mut out = Vec::new();
+        clip(&poly, &mut out, |v| v.x);
+        assert_eq!(out.len(), 4);
+        assert!(out.iter().all(|v| v.x >= 0.0));
+        let mut reversed = poly;
+        reversed.reverse();
+        let mut out2 = Vec::new();
+        clip(&reversed, &mut out2, |v| v.x);
+        // The same crossing points whichever way the polygon runs.
+        for p in &out {
+            assert!(out2.contains(p));
+        }
+    }
+}

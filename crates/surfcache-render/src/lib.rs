@@ -1,0 +1,55 @@
+//! # surfcache-render — a software renderer on the KAGE surface cache
+//!
+//! What the cache exists for: every pixel textured from a lit surface that
+//! was blended once and kept. One frame, one module a stage:
+//!
+//! ```text
+//! camera ─► clip: PVS of the eye's cluster, back faces, frustum, projection
+//!        ─► raster (id pass): piece ids + 1/z depth, in parallel bands
+//!             = the exact visible set and each piece's nearest visible depth
+//!        ─► surfaces: exact mip per visible piece ─► key (piece, mip, rect)
+//!             ─► cache: hit │ miss: place all │ reject: coarser, or uncached
+//!             ─► blend the misses, one parallel task per cache page
+//!        ─► raster (texture pass): runs of the id buffer textured from the
+//!             slots (stride 256), perspective-correct, in parallel bands
+//! ```
+//!
+//! - [`camera`]: the pose, field of view, resolution and projection.
+//! - [`key`]: [`SurfaceKey`], which names everything that decides a
+//!   surface's texels and packs into the trace's `u64`.
+//! - `clip`: culling and the screen-space setup of a piece.
+//! - [`raster`]: the id and depth pass, and the texturing pass
+//!   ([`Texturing`]: per pixel, or Quake's affine runs of 16).
+//! - [`surfaces`]: mip selection (formula there), the rectangle at a level,
+//!   the requests and the [`Fallback`], parallel blending.
+//! - [`Renderer`]: a frame, stage by stage, with its [`FrameStats`].
+//!
+//! ```no_run
+//! use surfcache::CacheConfig;
+//! use surfcache_render::{Cache, Camera, Frame, RenderOptions, Renderer};
+//! use surfcache_world::{BuiltinOptions, builtin_scene};
+//!
+//! let (scene, path) = builtin_scene(&BuiltinOptions::default());
+//! let mut cache = Cache::new(CacheConfig::with_budget(2 << 20))?;
+//! let mut renderer = Renderer::new(&scene, RenderOptions::default())?;
+//! let mut frame = Frame::new(640, 480);
+//! for pose in path.frames(30.0, 100) {
+//!     let stats = renderer.render(Some(&mut cache), &Camera::new(pose, 640, 480), &mut frame)?;
+//!     println!("{} visible, {} hits, {} misses", stats.visible, stats.hits, stats.misses);
+//! }
+//! # Ok::<(), Box<dyn std::error::Error>>(())
+//! ```
+#![forbid(unsafe_code)]
+
+pub mod camera;
+mod clip;
+pub mod key;
+pub mod raster;
+mod renderer;
+pub mod surfaces;
+
+pub use camera::{Camera, CameraError, View};
+pub use key::{SurfaceKey, SurfaceRect};
+pub use raster::Texturing;
+pub use renderer::{Cache, Frame, FrameStats, RenderError, RenderOptions, Renderer};
+pub use surfaces::{Fallback, LevelRect, SurfaceRequest, rect_at_mip};

@@ -1,0 +1,438 @@
+//! One frame, stage by stage, and what it measured.
+
+use std::fmt;
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+use surfcache::SurfaceCache;
+use surfcache_texels::{IlluminationMap, LightSample, MipParams, Rgb565, select_mip};
+use surfcache_world::glam::Vec3;
+use surfcache_world::Scene;
+
+use crate::camera::{Camera, CameraError};
+use crate::clip::{Culled, ScreenPolygon, setup};
+use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
+use crate::raster::{Coverage, Draw, Source, Texturing, id_pass, texture_pass};
+use crate::surfaces::{
+    Decision, Fallback, Job, RequestCounts, Sources, SurfaceRequest, blend_direct, blend_misses,
+    direct_job, request,
+};
+
+/// The surface cache a renderer textures from: RGB565 texels keyed by
+/// [`SurfaceKey`].
+pub type Cache = SurfaceCache<SurfaceKey, Rgb565>;
+
+/// How a renderer draws.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RenderOptions {
+    /// Perspective correction along spans. Default value: [`Texturing::Affine16`].
+    pub texturing: Texturing,
+    /// Rows per band of the parallel passes. Default value: 16.
+    pub band_rows: u32,
+    /// Added to `log2` of texels per pixel before choosing the level:
+    /// positive is blurrier and cheaper. Default value: 0.
+    pub mip_bias: f32,
+    /// What to do when the cache refuses a surface. Default value:
+    /// [`Fallback::default`].
+    pub fallback: Fallback,
+    /// Colour of pixels no piece covers. Default value: a dark blue.
+    pub background: Rgb565,
+}
+
+impl Default for RenderOptions {
+    fn default() -> Self {
+        RenderOptions {
+            texturing: Texturing::default(),
+            band_rows: 16,
+            mip_bias: 0.0,
+            fallback: Fallback::default(),
+            background: Rgb565::from_rgb8(20, 24, 40),
+        }
+    }
+}
+
+/// A frame: `width × height` RGB565 pixels, row major.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Frame {
+    /// Width in pixels.
+    pub width: u32,
+    /// Height in pixels.
+    pub height: u32,
+    /// The pixels.
+    pub pixels: Vec<Rgb565>,
+}
+
+impl Frame {
+    /// A black frame.
+    pub fn new(width: u32, height: u32) -> Frame {
+        Frame {
+            width,
+            height,
+            pixels: vec![Rgb565::BLACK; width as usize * height as usize],
+        }
+    }
+
+    /// The pixels as 8-bit RGB, row major (for PNG files).
+    pub fn to_rgb8(&self) -> Vec<u8> {
+        self.pixels.iter().flat_map(|p| p.to_rgb8()).collect()
+    }
+}
+
+/// What one frame did and how long each stage took.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct FrameStats {
+    /// Pieces in the potentially visible set of the camera's cluster.
+    pub candidates: u64,
+    /// Of those, dropped as back faces.
+    pub back_faces: u64,
+    /// Of those, dropped by the frustum (or covering no pixel row).
+    pub outside: u64,
+    /// Pieces rasterized in the id and depth pass.
+    pub drawn: u64,
+    /// Pieces owning at least one pixel: the exact visible set. Only these
+    /// request a surface.
+    pub visible: u64,
+    /// Pixels covered by some piece.
+    pub pixels_covered: u64,
+    /// Requests made to the cache (a fallback to a coarser level is one more).
+    pub requests: u64,
+    /// Requests found in the cache.
+    pub hits: u64,
+    /// Requests placed and built.
+    pub misses: u64,
+    /// Requests refused (nothing could be evicted).
+    pub rejects: u64,
+    /// Pieces drawn at a level coarser than their own after a reject.
+    pub coarser: u64,
+    /// Pieces blended uncached (after rejects, or every piece without a cache).
+    pub direct: u64,
+    /// Surfaces evicted.
+    pub evictions: u64,
+    /// Texels blended into the cache (the misses' areas).
+    pub texels_built: u64,
+    /// Texels blended outside the cache.
+    pub texels_direct: u64,
+    /// Blends refused by the texels crate (never for valid pieces; drawn grey).
+    pub blend_errors: u64,
+    /// Waste of the cache at the end of the frame, % of its texels.
+    pub waste_pct: f64,
+    /// Free texels of the cache at the end of the frame, %.
+    pub free_pct: f64,
+    /// Culling, the id and depth pass, gathering the visible set.
+    pub visibility: Duration,
+    /// Mip levels, requests, placement and blending.
+    pub build: Duration,
+    /// Texturing the frame.
+    pub raster: Duration,
+    /// The whole frame.
+    pub total: Duration,
+}
+
+/// Why a frame could not be rendered.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RenderError {
+    /// The camera is unusable.
+    Camera(CameraError),
+    /// The frame's size is not the camera's.
+    FrameSize {
+        /// The camera's size.
+        camera: (u32, u32),
+        /// The frame's size.
+        frame: (u32, u32),
+    },
+    /// The scene has more pieces than a key can name.
+    TooManyPieces(usize),
+}
+
+impl fmt::Display for RenderError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RenderError::Camera(e) => write!(f, "camera: {e}"),
+            RenderError::FrameSize { camera, frame } => write!(
+                f,
+                "the frame is {}x{} but the camera renders {}x{}",
+                frame.0, frame.1, camera.0, camera.1
+            ),
+            RenderError::TooManyPieces(n) => write!(
+                f,
+                "the scene has {n} pieces; a surface key names at most {MAX_PIECES}"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for RenderError {}
+
+/// A software renderer of one scene.
+///
+/// Holds the per-frame buffers (ids, depth, uncached surfaces) and the
+/// potentially visible set of the last cluster, so that frames after the
+/// first allocate little.
+pub struct Renderer<'s> {
+    scene: &'s Scene,
+    options: RenderOptions,
+    /// Mip levels of each piece's texture; 0 for a piece that cannot be drawn
+    /// (texture id out of range).
+    levels: Vec<u32>,
+    unlit: IlluminationMap,
+    /// The cluster whose PVS `pvs_list` is (`None`: not computed yet).
+    pvs_cluster: Option<i32>,
+    pvs_list: Vec<u32>,
+    ids: Vec<u32>,
+    depth: Vec<f32>,
+    direct: Vec<Rgb565>,
+    requests: Vec<SurfaceRequest>,
+}
+
+impl<'s> Renderer<'s> {
+    /// A renderer of `scene`.
+    pub fn new(scene: &'s Scene, options: RenderOptions) -> Result<Renderer<'s>, RenderError> {
+        if scene.pieces.len() > MAX_PIECES as usize {
+            return Err(RenderError::TooManyPieces(scene.pieces.len()));
+        }
+        let levels = scene
+            .pieces
+            .iter()
+            .map(|p| {
+                scene
+                    .textures
+                    .get(p.texture.0 as usize)
+                    .map_or(0, |t| (t.texture.level_count() as u32).min(MAX_MIPS))
+            })
+            .collect();
+        let unlit = IlluminationMap::uniform(4, 1, 1, LightSample::ONE)
+            .expect("a 1x1 uniform map is valid");
+        Ok(Renderer {
+            scene,
+            options,
+            levels,
+            unlit,
+            pvs_cluster: None,
+            pvs_list: Vec::new(),
+            ids: Vec::new(),
+            depth: Vec::new(),
+            direct: Vec::new(),
+            requests: Vec::new(),
+        })
+    }
+
+    /// The options.
+    pub fn options(&self) -> &RenderOptions {
+        &self.options
+    }
+
+    /// Changes the options (takes effect from the next frame).
+    pub fn set_options(&mut self, options: RenderOptions) {
+        self.options = options;
+    }
+
+    /// The requests of the last frame, in order: what `surfcache trace`
+    /// writes.
+    pub fn requests(&self) -> &[SurfaceRequest] {
+        &self.requests
+    }
+
+    /// Renders one frame into `frame` (sized as the camera). With a cache,
+    /// surfaces come from it (a new cache frame is begun); without one, every
+    /// visible surface is blended for this frame alone (the renderer the
+    /// cache exists to beat).
+    pub fn render(
+        &mut self,
+        mut cache: Option<&mut Cache>,
+        camera: &Camera,
+        frame: &mut Frame,
+    ) -> Result<FrameStats, RenderError> {
+        let started = Instant::now();
+        camera.validate().map_err(RenderError::Camera)?;
+        if (frame.width, frame.height) != (camera.width, camera.height)
+            || frame.pixels.len() != camera.width as usize * camera.height as usize
+        {
+            return Err(RenderError::FrameSize {
+                camera: (camera.width, camera.height),
+                frame: (frame.width, frame.height),
+            });
+        }
+        let scene = self.scene;
+        let view = camera.view();
+        let n_pixels = camera.width as usize * camera.height as usize;
+        self.ids.resize(n_pixels, 0);
+        self.depth.resize(n_pixels, 0.0);
+        let mut st = FrameStats::default();
+
+        // Visibility: PVS, back faces, frustum, then the id and depth pass.
+        self.update_pvs(camera.position);
+        let candidates = std::mem::take(&mut self.pvs_list);
+        st.candidates = candidates.len() as u64;
+        let levels = &self.levels;
+        let setups: Vec<Result<ScreenPolygon, Culled>> = candidates
+            .par_iter()
+            .with_min_len(64)
+            .map(|&id| match scene.pieces.get(id as usize) {
+                Some(p) if levels[id as usize] > 0 => setup(id, p, &view),
+                _ => Err(Culled::Outside),
+            })
+            .collect();
+        let mut polys = Vec::with_capacity(setups.len());
+        for s in setups {
+            match s {
+                Ok(p) => polys.push(p),
+                Err(Culled::BackFace) => st.back_faces += 1,
+                Err(Culled::Outside) => st.outside += 1,
+            }
+        }
+        st.drawn = polys.len() as u64;
+        let band = self.options.band_rows.clamp(1, camera.height);
+        let coverage = id_pass(&polys, camera.width, band, &mut self.ids, &mut self.depth);
+        st.visible = coverage.iter().filter(|c| c.pixels > 0).count() as u64;
+        st.pixels_covered = coverage.iter().map(|c| u64::from(c.pixels)).sum();
+        let t_vis = Instant::now();
+        st.visibility = t_vis - started;
+
+        // Build: a level per visible piece, requests, placement, blending.
+        let before = cache.as_ref().map(|c| c.stats());
+        if let Some(c) = cache.as_deref_mut() {
+            c.begin_frame();
+        }
+        self.requests.clear();
+        let mut n = RequestCounts::default();
+        let mut jobs: Vec<Job> = Vec::new();
+        let mut direct_jobs: Vec<Job> = Vec::new();
+        let mut decisions: Vec<Option<Decision>> = vec![None; polys.len()];
+        for (i, (p, c)) in polys.iter().zip(&coverage).enumerate() {
+            if c.pixels == 0 {
+                continue;
+            }
+            let piece = &scene.pieces[p.piece as usize];
+            let levels = self.levels[p.piece as usize];
+            let mip = self.mip_of(piece.density, c, camera, levels);
+            decisions[i] = Some(match cache.as_deref_mut() {
+                Some(cache) => request(
+                    cache,
+                    p.piece,
+                    &piece.rect,
+                    mip,
+                    levels,
+                    self.options.fallback,
+                    &mut jobs,
+                    &mut direct_jobs,
+                    &mut self.requests,
+                    &mut n,
+                ),
+                None => direct_job(p.piece, &piece.rect, mip, &mut direct_jobs, &mut n),
+            });
+        }
+        let sources = Sources {
+            scene,
+            unlit: &self.unlit,
+        };
+        if let Some(c) = cache.as_deref_mut() {
+            st.blend_errors += blend_misses(c, &mut jobs, &sources);
+        }
+        let (offsets, errors) = blend_direct(&direct_jobs, &mut self.direct, &sources);
+        st.blend_errors += errors;
+        let stride = cache.as_ref().map_or(256, |c| c.stride());
+        let draws: Vec<Option<Draw>> = polys
+            .iter()
+            .zip(&decisions)
+            .map(|(p, d)| {
+                let d = (*d)?;
+                let (mip, rect, source, offset, stride) = match d {
+                    Decision::Cached {
+                        mip,
+                        rect,
+                        placement,
+                    } => (
+                        mip,
+                        rect,
+                        Source::Arena,
+                        placement.y as usize * stride + usize::from(placement.x),
+                        stride,
+                    ),
+                    Decision::Direct { mip, rect, index } => (
+                        mip,
+                        rect,
+                        Source::Direct,
+                        offsets[index],
+                        usize::from(rect.width),
+                    ),
+                };
+                let (s_z, t_z) = p.setup.surface_forms(mip, rect.su, rect.sv);
+                Some(Draw {
+                    inv_z: p.inv_z,
+                    s_z,
+                    t_z,
+                    source,
+                    offset,
+                    stride,
+                    width: u32::from(rect.width),
+                    height: u32::from(rect.height),
+                })
+            })
+            .collect();
+        let t_build = Instant::now();
+        st.build = t_build - t_vis;
+
+        // Texture the frame from the id buffer.
+        let arena: &[Rgb565] = cache.as_ref().map_or(&[], |c| c.arena());
+        texture_pass(
+            &self.ids,
+            &draws,
+            arena,
+            &self.direct,
+            camera.width,
+            band,
+            self.options.texturing,
+            self.options.background,
+            &mut frame.pixels,
+        );
+        let done = Instant::now();
+        st.raster = done - t_build;
+        st.total = done - started;
+        self.pvs_list = candidates;
+
+        st.requests = n.requests;
+        st.hits = n.hits;
+        st.misses = n.misses;
+        st.rejects = n.rejects;
+        st.coarser = n.coarser;
+        st.direct = n.direct;
+        st.texels_built = n.texels_built;
+        st.texels_direct = n.texels_direct;
+        if let (Some(c), Some(before)) = (cache.as_ref(), before) {
+            let after = c.stats();
+            st.evictions = after.evictions - before.evictions;
+            st.waste_pct = after.waste_pct();
+            st.free_pct = after.free_pct();
+        }
+        Ok(st)
+    }
+
+    fn mip_of(&self, density: f32, c: &Coverage, camera: &Camera, levels: u32) -> u32 {
+        let distance = if c.max_inv_z > 0.0 {
+            1.0 / c.max_inv_z
+        } else {
+            f32::INFINITY
+        };
+        select_mip(&MipParams {
+            distance,
+            texel_density: density,
+            screen_width: camera.width,
+            fov_x: camera.fov_x,
+            pixel_aspect: camera.pixel_aspect,
+            levels,
+            bias: self.options.mip_bias,
+        })
+        .level
+    }
+
+    /// The PVS of the camera's cluster, kept while the camera stays in it
+    /// (outside every cluster, every piece, recomputed each frame).
+    fn update_pvs(&mut self, eye: Vec3) {
+        let vis = &self.scene.visibility;
+        let cluster = vis.leaf_at(eye).map_or(-1, |l| vis.leafs[l].cluster);
+        if self.pvs_cluster != Some(cluster) || cluster < 0 {
+            self.pvs_list = vis.visible_pieces(eye);
+            self.pvs_cluster = Some(cluster);
+        }
+    }
+}
