@@ -69,6 +69,9 @@ pub struct Placement {
 struct Slot<K> {
     key: K,
     page: u32,
+    /// Index of its entry in the page, kept current on every shift, so a hit
+    /// finds the entry without searching.
+    pos: u16,
     x: u16,
     width: u16,
     height: u16,
@@ -373,13 +376,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let &slot = self.lookup.get(key)?;
         self.access_count += 1;
         let now = self.access_count;
-        let (page, x) = {
+        let (page, pos) = {
             let s = self.slot_mut(slot);
             s.mru = now;
-            (s.page, s.x)
+            (s.page, usize::from(s.pos))
         };
         let p = &mut self.pages[page as usize];
-        let pos = entry_at(&p.entries, x);
         p.entries[pos].mru = now;
         let class = p.class;
         self.note_use(class, slot, page, now);
@@ -671,6 +673,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let slot = Slot {
             key: key.clone(),
             page,
+            pos: pos as u16,
             x,
             width,
             height,
@@ -699,6 +702,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         );
         let class = p.class;
         let page_height = p.height;
+        self.renumber(page, pos + 1);
         self.note_use(class, index, page, now);
         self.refresh_gap(page);
         let area = u64::from(width) * u64::from(height);
@@ -716,15 +720,26 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     /// Removes a surface entirely, its page entry included.
     fn remove_slot(&mut self, slot: u32) {
-        let (page, x) = {
+        let (page, pos) = {
             let s = self.slot(slot);
-            (s.page, s.x)
+            (s.page, usize::from(s.pos))
         };
         self.unlink_slot(slot);
-        let p = &mut self.pages[page as usize];
-        let pos = entry_at(&p.entries, x);
-        p.entries.remove(pos);
+        self.pages[page as usize].entries.remove(pos);
+        self.renumber(page, pos);
         self.refresh_gap(page);
+    }
+
+    /// Brings the slots' entry indices up to date from entry `from` on,
+    /// after entries were inserted or removed there. (After an eviction the
+    /// placement that follows renumbers the rest.)
+    fn renumber(&mut self, page: u32, from: usize) {
+        let entries = &self.pages[page as usize].entries;
+        for (i, e) in entries.iter().enumerate().skip(from) {
+            if let Some(s) = self.slots[e.slot as usize].as_mut() {
+                s.pos = i as u16;
+            }
+        }
     }
 
     /// Frees a surface's slot, lookup entry, LRU links and statistics, and
@@ -857,7 +872,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 let Some(s) = s else {
                     return Err(format!("page {pi} entry {ei} names a free slot"));
                 };
-                if s.page != pi as u32 || s.x != e.x || s.width != e.width || s.mru != e.mru {
+                if s.page != pi as u32
+                    || usize::from(s.pos) != ei
+                    || s.x != e.x
+                    || s.width != e.width
+                    || s.mru != e.mru
+                {
                     return Err(format!("page {pi} entry {ei} disagrees with its slot"));
                 }
                 if s.height > p.height || s.height == 0 {
@@ -1046,13 +1066,6 @@ impl<'a, K: Hash + Eq + Clone> PageView<'a, K> {
             }
         })
     }
-}
-
-/// Position of the entry starting at `x` (entries are sorted by `x`).
-fn entry_at(entries: &[Entry], x: u16) -> usize {
-    entries
-        .binary_search_by_key(&x, |e| e.x)
-        .expect("a live slot has an entry at its x in its page")
 }
 
 /// The widest gap of a page (0 when full). A tight loop: it runs on every
