@@ -14,8 +14,10 @@ mod debugger;
 mod inspect;
 mod options;
 mod replay;
+mod run;
 mod sweep;
 mod synth;
+mod trace;
 
 /// The KAGE surface cache: replay traces, render maps, inspect, benchmark.
 #[derive(Parser, Debug)]
@@ -27,6 +29,10 @@ struct Cli {
 
 #[derive(Subcommand, Debug)]
 enum Command {
+    /// Fly through a map (default: the built-in scene) with the software renderer on the cache: frames, debugger picture, CSV, JSON.
+    Run(run::Args),
+    /// Write the surface requests of `run`'s fly-through as a trace.
+    Trace(trace::Args),
     /// Replay a request trace through a cache and report hits, misses and waste.
     Replay(replay::Args),
     /// Report what the preparation step makes of a map: surfaces, faces, pieces, texels, textures.
@@ -55,6 +61,8 @@ fn main() -> ExitCode {
         }
     };
     let result = match cli.command {
+        Command::Run(args) => run::run(args),
+        Command::Trace(args) => trace::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Synth(args) => synth::run(args),

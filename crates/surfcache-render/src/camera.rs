@@ -177,10 +177,7 @@ impl View {
     /// The pixel a view-space point with `z > 0` lands on (continuous).
     #[inline]
     pub fn project(&self, v: DVec3) -> (f64, f64) {
-        (
-            self.cx + self.fx * v.x / v.z,
-            self.cy - self.fy * v.y / v.z,
-        )
+        (self.cx + self.fx * v.x / v.z, self.cy - self.fy * v.y / v.z)
     }
 
     /// Coefficients `(a, b, c)` of `a·sx + b·sy + c`, the screen-linear form

@@ -118,9 +118,11 @@ pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon
             [x as f32, y as f32]
         })
         .collect();
-    let (ymin, ymax) = verts.iter().fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
-        (lo.min(v[1]), hi.max(v[1]))
-    });
+    let (ymin, ymax) = verts
+        .iter()
+        .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v[1]), hi.max(v[1]))
+        });
     let h = view.height as f32;
     let y0 = (ymin - 0.5).ceil().clamp(0.0, h) as u32;
     let y1 = (ymax - 0.5).ceil().clamp(0.0, h) as u32;

@@ -146,7 +146,17 @@ mod tests {
         assert!(SurfaceKey::new(MAX_PIECES, 0, rect).is_none());
         assert!(SurfaceKey::new(0, 16, rect).is_none());
         assert!(SurfaceKey::new(0, 0, SurfaceRect { width: 0, ..rect }).is_none());
-        assert!(SurfaceKey::new(0, 0, SurfaceRect { height: 257, ..rect }).is_none());
+        assert!(
+            SurfaceKey::new(
+                0,
+                0,
+                SurfaceRect {
+                    height: 257,
+                    ..rect
+                }
+            )
+            .is_none()
+        );
     }
 
     #[test]
@@ -161,7 +171,10 @@ mod tests {
         assert_ne!(a, SurfaceKey::new(5, 2, r).unwrap());
         assert_ne!(a, SurfaceKey::new(6, 1, r).unwrap());
         assert_ne!(a, SurfaceKey::new(5, 1, SurfaceRect { x: 1, ..r }).unwrap());
-        assert_ne!(a, SurfaceKey::new(5, 1, SurfaceRect { width: 11, ..r }).unwrap());
+        assert_ne!(
+            a,
+            SurfaceKey::new(5, 1, SurfaceRect { width: 11, ..r }).unwrap()
+        );
     }
 
     #[test]

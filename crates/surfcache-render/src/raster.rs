@@ -159,7 +159,10 @@ fn id_band(
         c.pixels += 1;
         c.max_inv_z = c.max_inv_z.max(d);
     }
-    touched.into_iter().map(|i| (i, table[i as usize])).collect()
+    touched
+        .into_iter()
+        .map(|i| (i, table[i as usize]))
+        .collect()
 }
 
 /// Textures every pixel of `color` from `ids`: runs of one polygon are drawn

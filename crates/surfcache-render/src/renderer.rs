@@ -6,8 +6,8 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 use surfcache::SurfaceCache;
 use surfcache_texels::{IlluminationMap, LightSample, MipParams, Rgb565, select_mip};
-use surfcache_world::glam::Vec3;
 use surfcache_world::Scene;
+use surfcache_world::glam::Vec3;
 
 use crate::camera::{Camera, CameraError};
 use crate::clip::{Culled, ScreenPolygon, setup};

@@ -124,9 +124,17 @@ pub(crate) struct Job {
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Decision {
     /// From this cache placement (a hit or a miss being built).
-    Cached { mip: u32, rect: LevelRect, placement: Placement },
+    Cached {
+        mip: u32,
+        rect: LevelRect,
+        placement: Placement,
+    },
     /// From the frame's direct buffer: job `index` of the direct list.
-    Direct { mip: u32, rect: LevelRect, index: usize },
+    Direct {
+        mip: u32,
+        rect: LevelRect,
+        index: usize,
+    },
 }
 
 /// Counters of the request loop.
@@ -344,7 +352,8 @@ pub(crate) fn blend_direct(
     let mut slices = Vec::with_capacity(jobs.len());
     let mut rest: &mut [Rgb565] = buffer;
     for j in jobs {
-        let (mine, tail) = rest.split_at_mut(usize::from(j.rect.width) * usize::from(j.rect.height));
+        let (mine, tail) =
+            rest.split_at_mut(usize::from(j.rect.width) * usize::from(j.rect.height));
         slices.push(mine);
         rest = tail;
     }
