@@ -1,7 +1,7 @@
 //! `surfcache check`: a replay's log read against its trace and pages.
 
 use std::fs::File;
-use std::io::BufReader;
+use std::io::{BufReader, Write};
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
@@ -56,7 +56,8 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
     }
-    println!(
+    writeln!(
+        std::io::stdout().lock(),
         "ok: {} requests, {} hits, {} misses, {} rejects, {} evictions, {} moves, {} texels built, {} live",
         trace.len(),
         rc.hits,
@@ -66,6 +67,6 @@ pub fn run(args: Args) -> Result<()> {
         rc.moves,
         rc.texels_built,
         rc.live
-    );
+    )?;
     Ok(())
 }

@@ -193,3 +193,28 @@ fn bad_flags_exit_2_naming_the_flag() {
     assert_eq!(out.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&out.stderr).contains("layout needs"));
 }
+
+#[test]
+fn a_closed_pipe_is_a_quiet_exit() {
+    use std::process::Stdio;
+    let dir = scratch("pipe");
+    let trace = dir.join("t.csv");
+    let t = trace.to_str().unwrap();
+    ok(&surfcache(&["synth", "--out", t, "--frames", "200"]));
+    let log = dir.join("log.csv");
+    // A reader that goes away at once: the summary write meets a closed pipe.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_surfcache"))
+        .args(["replay", t, "--log", log.to_str().unwrap()])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success(), "{:?}", out.status);
+    assert!(
+        out.stderr.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
