@@ -227,6 +227,9 @@ pub enum ConfigError {
         /// Rows the budget gives.
         budget_rows: u64,
     },
+    /// `search_depth` is `Some(0)` and `search_pages` is 0: the eviction
+    /// search would have no candidate and nothing could ever be evicted.
+    EmptySearch,
     /// The budget gives more rows than a 32-bit row index can address.
     BudgetTooLarge {
         /// Rows the budget gives.
@@ -267,6 +270,9 @@ impl fmt::Display for ConfigError {
             } => write!(
                 f,
                 "the budget gives {budget_rows} page rows but the layout needs at least {needed_rows}"
+            ),
+            ConfigError::EmptySearch => f.write_str(
+                "the eviction search looks at no page: search_depth 0 needs search_pages of at least 1",
             ),
             ConfigError::BudgetTooLarge { budget_rows } => write!(
                 f,
@@ -315,6 +321,9 @@ impl CacheConfig {
             && !(exponent.is_finite() && (0.0..=4.0).contains(&exponent))
         {
             return Err(ConfigError::Exponent(exponent));
+        }
+        if self.search_depth == Some(0) && self.search_pages == 0 {
+            return Err(ConfigError::EmptySearch);
         }
         let texels = (self.budget_bytes / texel_bytes.max(1)) as u64;
         let budget_rows = texels / u64::from(self.page_width);

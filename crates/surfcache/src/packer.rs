@@ -815,7 +815,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     fn note_use(&mut self, class: u16, slot: u32, page: u32, now: u64) {
         self.pages[page as usize].touched = now;
         let c = &mut self.classes[usize::from(class)];
-        c.lru.push(slot, now);
+        // The surface order is kept only where the search reads it.
+        if matches!(self.search_depth, Some(d) if d > 0) {
+            c.lru.push(slot, now);
+        }
         c.page_lru.push(page, now);
         // A run of hits with no miss must not grow the queues without bound.
         if c.lru.len() > 3 * c.stats.live_surfaces as usize + 64
@@ -943,8 +946,14 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     }
                 }
             }
-            // LRU order: one current entry per live surface, stamps rising.
-            let mut count = 0u64;
+            // LRU order: one current entry per live surface, stamps rising
+            // (when the search keeps it).
+            let surface_order = matches!(self.search_depth, Some(d) if d > 0);
+            let mut count = if surface_order {
+                0
+            } else {
+                class_recount[ci].live_surfaces
+            };
             let mut last_stamp = 0;
             for &(slot, stamp) in c.lru.iter() {
                 let Some(s) = self.slots.get(slot as usize).and_then(Option::as_ref) else {

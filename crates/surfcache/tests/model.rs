@@ -39,11 +39,12 @@ fn config() -> impl Strategy<Value = CacheConfig> {
             Just(Policy::AreaWeighted)
         ],
         prop_oneof![Just(GapChoice::Smallest), Just(GapChoice::First)],
-        prop_oneof![Just(None), Just(Some(1)), Just(Some(8))],
+        prop_oneof![Just(None), Just(Some(0)), Just(Some(1)), Just(Some(8))],
         prop_oneof![Just(8u16), Just(16), Just(32)],
+        1usize..4,
     )
         .prop_map(
-            |(layout, policy, gap_choice, search_depth, height_step)| CacheConfig {
+            |(layout, policy, gap_choice, search_depth, height_step, search_pages)| CacheConfig {
                 budget_bytes: 2 * 256 * 1400,
                 max_height: 128,
                 height_step,
@@ -54,6 +55,7 @@ fn config() -> impl Strategy<Value = CacheConfig> {
                 policy,
                 gap_choice,
                 search_depth,
+                search_pages,
                 ..CacheConfig::default()
             },
         )
