@@ -451,17 +451,35 @@ fn draw(buf: &mut [u8], r: &TraceResult, names: &[String]) -> DrawResult {
             continue;
         }
         if metric.log {
-            let y_range = (ymin / 1.4)..(ymax * 1.4);
+            // plotters labels a log axis from the first power of ten in
+            // range: keep one in range (starting lower if need be), and ask
+            // for enough labels to get all nine steps of each decade (only
+            // 1, 2 and 5 are written out).
+            let mut start = ymin / 1.3;
+            let end = ymax * 1.4;
+            if 10f64.powf(start.log10().ceil()) > end {
+                start = 10f64.powf(start.log10().floor());
+            }
+            let decades = (end / start).log10().floor().max(1.0) as usize;
+            let y = Y {
+                labels: 12 * decades,
+                format: log_label,
+            };
             panel(
                 area,
                 metric.title,
                 x_range.clone(),
-                y_range.log_scale(),
+                (start..end).log_scale(),
+                y,
                 &series,
             )?;
         } else {
             let top = if ymax > 0.0 { ymax * 1.08 } else { 1.0 };
-            panel(area, metric.title, x_range.clone(), 0.0..top, &series)?;
+            let y = Y {
+                labels: 10,
+                format: number_label,
+            };
+            panel(area, metric.title, x_range.clone(), 0.0..top, y, &series)?;
         }
     }
     legend(&panels[5], names)?;
@@ -469,16 +487,23 @@ fn draw(buf: &mut [u8], r: &TraceResult, names: &[String]) -> DrawResult {
     Ok(())
 }
 
-fn panel<Y>(
+/// How a panel's y axis is labelled.
+struct Y {
+    labels: usize,
+    format: fn(f64) -> String,
+}
+
+fn panel<R>(
     area: &DrawingArea<BitMapBackend<'_>, Shift>,
     title: &str,
     x_range: std::ops::Range<f64>,
-    y_range: Y,
+    y_range: R,
+    y: Y,
     series: &[(&String, Vec<(f64, f64)>)],
 ) -> DrawResult
 where
-    Y: AsRangedCoord<Value = f64>,
-    Y::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
+    R: AsRangedCoord<Value = f64>,
+    R::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
     // One label per doubling: plotters then puts them on whole log2 steps.
     let x_labels = (x_range.end - x_range.start).round() as usize + 1;
@@ -493,8 +518,8 @@ where
         .x_desc("cache, MiB")
         .x_labels(x_labels)
         .x_label_formatter(&|v| mib_label(*v))
-        .y_labels(12)
-        .y_label_formatter(&|v| number_label(*v))
+        .y_labels(y.labels)
+        .y_label_formatter(&|v| (y.format)(*v))
         .label_style(("sans-serif", 15))
         .axis_desc_style(("sans-serif", 15))
         .light_line_style(TRANSPARENT)
@@ -525,6 +550,20 @@ fn mib_label(v: f64) -> String {
         format!("{}", mb.round())
     } else {
         format!("{mb:.2}")
+    }
+}
+
+/// A label on a log axis: 1, 2 and 5 times a power of ten, others blank.
+fn log_label(v: f64) -> String {
+    if v <= 0.0 {
+        return String::new();
+    }
+    let mantissa = v / 10f64.powf(v.log10().floor());
+    let m = mantissa.round();
+    if (mantissa - m).abs() < 1e-6 && matches!(m as u32, 1 | 2 | 5) {
+        number_label(v)
+    } else {
+        String::new()
     }
 }
 
