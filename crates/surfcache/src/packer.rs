@@ -568,8 +568,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let s = self.slot(entries[i].slot);
             u128::from(s.width) * u128::from(s.height)
         };
-        let weighted = matches!(self.policy, Policy::AreaWeighted);
-        let summed = !matches!(self.policy, Policy::Newest);
+        let policy = self.policy;
+        let weighted = matches!(policy, Policy::AreaWeighted);
+        let summed = !matches!(policy, Policy::Newest);
         // Window members are i..j (j exclusive).
         let (mut i, mut j) = (0usize, 0usize);
         let (mut sum_age, mut sum_weighted, mut sum_area) = (0u128, 0u128, 0u128);
@@ -587,19 +588,23 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
             let left = left_of(i);
             while (j == i || right_of(j - 1) - left < w) && j < n && !pinned(j) {
-                let age = now - u128::from(entries[j].mru);
                 if summed {
+                    let age = now - u128::from(entries[j].mru);
                     sum_age += age;
+                    if weighted {
+                        let a = area(j);
+                        sum_weighted += age * a;
+                        sum_area += a;
+                    }
+                } else {
+                    // The newest stamp of the window: a queue of falling stamps.
+                    while queue.len() > head
+                        && entries[queue[queue.len() - 1]].mru <= entries[j].mru
+                    {
+                        queue.pop();
+                    }
+                    queue.push(j);
                 }
-                if weighted {
-                    let a = area(j);
-                    sum_weighted += age * a;
-                    sum_area += a;
-                }
-                while queue.len() > head && entries[queue[queue.len() - 1]].mru <= entries[j].mru {
-                    queue.pop();
-                }
-                queue.push(j);
                 j += 1;
             }
             if j == i || right_of(j - 1) - left < w {
@@ -614,7 +619,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 head = 0;
                 continue;
             }
-            let cost = match self.policy {
+            let cost = match policy {
                 Policy::Newest => u128::from(entries[queue[head]].mru),
                 Policy::SumOfAges => u128::MAX - sum_age,
                 Policy::AreaWeighted => u128::MAX - sum_weighted / sum_area.max(1),
@@ -634,16 +639,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 }
             }
             // Drop i from the window.
-            let age = now - u128::from(entries[i].mru);
             if summed {
+                let age = now - u128::from(entries[i].mru);
                 sum_age -= age;
-            }
-            if weighted {
-                let a = area(i);
-                sum_weighted -= age * a;
-                sum_area -= a;
-            }
-            if queue.get(head) == Some(&i) {
+                if weighted {
+                    let a = area(i);
+                    sum_weighted -= age * a;
+                    sum_area -= a;
+                }
+            } else if queue.get(head) == Some(&i) {
                 head += 1;
             }
             i += 1;
