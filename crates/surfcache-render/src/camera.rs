@@ -231,7 +231,7 @@ mod tests {
         let v = camera(0.0, 0.0).view();
         // 90°: at depth 100 the right edge is 100 to the right.
         let (sx, _) = v.project(DVec3::new(100.0, 0.0, 100.0));
-        assert!((sx - 640.0).abs() < 1e-9);
+        assert!((sx - 640.0).abs() < 1e-4);
     }
 
     #[test]

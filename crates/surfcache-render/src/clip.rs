@@ -23,8 +23,8 @@ use crate::camera::{NEAR, View};
 pub(crate) struct ScreenPolygon {
     /// The piece (index into `Scene::pieces`).
     pub piece: u32,
-    /// Vertices in pixels, convex.
-    pub verts: Vec<[f32; 2]>,
+    /// Edges in pixels (of a convex polygon), not horizontal.
+    pub edges: Vec<Edge>,
     /// Rows whose centres it may cover: `y0..y1`.
     pub y0: u32,
     /// End of the rows (exclusive).
@@ -124,8 +124,8 @@ pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon
             (lo.min(v[1]), hi.max(v[1]))
         });
     let h = view.height as f32;
-    let y0 = (ymin - 0.5).ceil().clamp(0.0, h) as u32;
-    let y1 = (ymax - 0.5).ceil().clamp(0.0, h) as u32;
+    let y0 = ceil_in(ymin - 0.5, h);
+    let y1 = ceil_in(ymax - 0.5, h);
     if y0 >= y1 {
         return Err(Culled::Outside);
     }
@@ -147,7 +147,7 @@ pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon
     };
     Ok(ScreenPolygon {
         piece: id,
-        verts,
+        edges: edges(&verts),
         y0,
         y1,
         inv_z: [inv_z[0] as f32, inv_z[1] as f32, inv_z[2] as f32],
@@ -184,22 +184,56 @@ fn lex_less(a: DVec3, b: DVec3) -> bool {
     (a.x, a.y, a.z) < (b.x, b.y, b.z)
 }
 
-/// The pixels of row `y` whose centres are inside convex `verts`:
-/// `x0..x1`, clamped to `0..width`. Empty when `x0 >= x1`.
+/// An edge of a screen polygon, top to bottom.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Edge {
+    /// Its upper end (smaller `y`).
+    y_top: f32,
+    /// Its lower end.
+    y_bottom: f32,
+    /// `x` at `y_top`.
+    x_top: f32,
+    /// `dx / dy`.
+    slope: f32,
+}
+
+/// The non-horizontal edges of convex `verts`, each oriented top to bottom
+/// (so that an edge shared with a neighbour gives the same numbers).
+pub(crate) fn edges(verts: &[[f32; 2]]) -> Vec<Edge> {
+    let n = verts.len();
+    (0..n)
+        .filter_map(|i| {
+            let a = verts[i];
+            let b = verts[(i + 1) % n];
+            let (p, q) = if a[1] < b[1] {
+                (a, b)
+            } else if b[1] < a[1] {
+                (b, a)
+            } else {
+                return None;
+            };
+            Some(Edge {
+                y_top: p[1],
+                y_bottom: q[1],
+                x_top: p[0],
+                slope: (q[0] - p[0]) / (q[1] - p[1]),
+            })
+        })
+        .collect()
+}
+
+/// The pixels of row `y` whose centres are inside the convex polygon of
+/// `edges`: `x0..x1`, clamped to `0..width`. Empty when `x0 >= x1`.
 ///
 /// Fill rule: a centre on a left or top edge is inside, on a right or
 /// bottom edge outside, so pieces sharing an edge share no pixel.
 #[inline]
-pub(crate) fn span(verts: &[[f32; 2]], y: u32, width: u32) -> (u32, u32) {
+pub(crate) fn span(edges: &[Edge], y: u32, width: u32) -> (u32, u32) {
     let yc = y as f32 + 0.5;
     let (mut xl, mut xr) = (f32::INFINITY, f32::NEG_INFINITY);
-    let n = verts.len();
-    for i in 0..n {
-        let a = verts[i];
-        let b = verts[if i + 1 == n { 0 } else { i + 1 }];
-        if (a[1] <= yc) != (b[1] <= yc) {
-            let (p, q) = if a[1] < b[1] { (a, b) } else { (b, a) };
-            let x = p[0] + (yc - p[1]) * (q[0] - p[0]) / (q[1] - p[1]);
+    for e in edges {
+        if e.y_top <= yc && yc < e.y_bottom {
+            let x = e.x_top + (yc - e.y_top) * e.slope;
             xl = xl.min(x);
             xr = xr.max(x);
         }
@@ -208,9 +242,16 @@ pub(crate) fn span(verts: &[[f32; 2]], y: u32, width: u32) -> (u32, u32) {
         return (0, 0);
     }
     let w = width as f32;
-    let x0 = (xl - 0.5).ceil().clamp(0.0, w) as u32;
-    let x1 = (xr - 0.5).ceil().clamp(0.0, w) as u32;
-    (x0, x1)
+    (ceil_in(xl - 0.5, w), ceil_in(xr - 0.5, w))
+}
+
+/// `ceil(v)` clamped to `0..=max` (without a libm call: the baseline x86-64
+/// target has no rounding instruction).
+#[inline]
+pub(crate) fn ceil_in(v: f32, max: f32) -> u32 {
+    let v = v.clamp(0.0, max);
+    let i = v as u32; // NaN gives 0
+    if (i as f32) < v { i + 1 } else { i }
 }
 
 #[cfg(test)]
@@ -223,8 +264,8 @@ mod tests {
         let a = [[10.3, 5.2], [90.7, 5.2], [90.7, 60.9]];
         let b = [[10.3, 5.2], [90.7, 60.9], [10.3, 60.9]];
         for y in 0..70 {
-            let (a0, a1) = span(&a, y, 100);
-            let (b0, b1) = span(&b, y, 100);
+            let (a0, a1) = span(&edges(&a), y, 100);
+            let (b0, b1) = span(&edges(&b), y, 100);
             let mut covered = [0u8; 100];
             for x in a0..a1 {
                 covered[x as usize] += 1;

@@ -109,6 +109,8 @@ pub(crate) fn id_pass(
     coverage
 }
 
+// Not inlined: bands show up by name in profiles.
+#[inline(never)]
 fn id_band(
     polys: &[ScreenPolygon],
     width: u32,
@@ -127,37 +129,50 @@ fn id_band(
             continue;
         }
         let [a, b, c] = p.inv_z;
+        let i = i as u32;
         for y in r0..r1 {
-            let (x0, x1) = span(&p.verts, y, width);
+            let (x0, x1) = span(&p.edges, y, width);
             if x0 >= x1 {
                 continue;
             }
             let row = (y - y_start) as usize * w;
             let c_row = b * (y as f32 + 0.5) + c;
-            let ids = &mut ids[row + x0 as usize..row + x1 as usize];
-            let depth = &mut depth[row + x0 as usize..row + x1 as usize];
+            let (x0, x1) = (x0 as usize, x1 as usize);
+            let ids = &mut ids[row + x0..row + x1];
+            let depth = &mut depth[row + x0..row + x1];
+            // Branch-free with a bit mask so that it vectorises even without
+            // SSE4.1's blend: compare, and, and-not, or.
             for (k, (id, d)) in ids.iter_mut().zip(depth.iter_mut()).enumerate() {
-                let iz = a * ((x0 as usize + k) as f32 + 0.5) + c_row;
-                if iz > *d {
-                    *d = iz;
-                    *id = i as u32;
-                }
+                let iz = a * ((x0 + k) as f32 + 0.5) + c_row;
+                let m = 0u32.wrapping_sub(u32::from(iz > *d));
+                *d = f32::from_bits((d.to_bits() & !m) | (iz.to_bits() & m));
+                *id = (*id & !m) | (i & m);
             }
         }
     }
-    // Gather coverage: a dense table for the band, then only what it touched.
-    let mut table = vec![Coverage::default(); polys.len()];
+    gather(polys.len(), ids, depth)
+}
+
+/// A band's coverage, run by run: a dense table, then only the polygons it
+/// touched.
+#[inline(never)]
+fn gather(polys: usize, ids: &[u32], depth: &[f32]) -> Vec<(u32, Coverage)> {
+    let mut table = vec![Coverage::default(); polys];
     let mut touched = Vec::new();
-    for (&id, &d) in ids.iter().zip(depth.iter()) {
-        if id == NONE {
-            continue;
+    let mut x = 0;
+    while x < ids.len() {
+        let id = ids[x];
+        let end = run_end(ids, x);
+        if id != NONE {
+            let nearest = depth[x..end].iter().fold(0.0f32, |m, &d| m.max(d));
+            let c = &mut table[id as usize];
+            if c.pixels == 0 {
+                touched.push(id);
+            }
+            c.pixels += (end - x) as u32;
+            c.max_inv_z = c.max_inv_z.max(nearest);
         }
-        let c = &mut table[id as usize];
-        if c.pixels == 0 {
-            touched.push(id);
-        }
-        c.pixels += 1;
-        c.max_inv_z = c.max_inv_z.max(d);
+        x = end;
     }
     touched
         .into_iter()
@@ -186,34 +201,71 @@ pub(crate) fn texture_pass(
         .zip(ids.par_chunks(band))
         .enumerate()
         .for_each(|(b, (color, ids))| {
-            let y_start = b * band / w;
-            for (r, (out, ids)) in color.chunks_mut(w).zip(ids.chunks(w)).enumerate() {
-                let y = (y_start + r) as f32 + 0.5;
-                let mut x = 0;
-                while x < w {
-                    let id = ids[x];
-                    let mut end = x + 1;
-                    while end < w && ids[end] == id {
-                        end += 1;
-                    }
-                    let run = &mut out[x..end];
-                    match draws.get(id as usize).copied().flatten() {
-                        Some(d) => {
-                            let texels = match d.source {
-                                Source::Arena => arena,
-                                Source::Direct => direct,
-                            };
-                            match texturing {
-                                Texturing::PerPixel => per_pixel(&d, texels, x, y, run),
-                                Texturing::Affine16 => affine16(&d, texels, x, y, run),
-                            }
-                        }
-                        None => run.fill(background),
-                    }
-                    x = end;
-                }
-            }
+            texture_band(
+                ids,
+                draws,
+                arena,
+                direct,
+                w,
+                b * band / w,
+                texturing,
+                background,
+                color,
+            )
         });
+}
+
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn texture_band(
+    ids: &[u32],
+    draws: &[Option<Draw>],
+    arena: &[Rgb565],
+    direct: &[Rgb565],
+    w: usize,
+    y_start: usize,
+    texturing: Texturing,
+    background: Rgb565,
+    color: &mut [Rgb565],
+) {
+    for (r, (out, ids)) in color.chunks_mut(w).zip(ids.chunks(w)).enumerate() {
+        let y = (y_start + r) as f32 + 0.5;
+        let mut x = 0;
+        while x < w {
+            let id = ids[x];
+            let end = run_end(ids, x);
+            let run = &mut out[x..end];
+            match draws.get(id as usize).copied().flatten() {
+                Some(d) => {
+                    let texels = match d.source {
+                        Source::Arena => arena,
+                        Source::Direct => direct,
+                    };
+                    match texturing {
+                        Texturing::PerPixel => per_pixel(&d, texels, x, y, run),
+                        Texturing::Affine16 => affine16(&d, texels, x, y, run),
+                    }
+                }
+                None => run.fill(background),
+            }
+            x = end;
+        }
+    }
+}
+
+/// The end of the run of `ids[x]` that starts at `x`: compares 8 ids at a
+/// time (which the compiler vectorises), then finishes one by one.
+#[inline]
+fn run_end(ids: &[u32], x: usize) -> usize {
+    let id = ids[x];
+    let mut end = x + 1;
+    while let Some(block) = ids.get(end..end + 8) {
+        if block.iter().fold(false, |any, &v| any | (v != id)) {
+            break;
+        }
+        end += 8;
+    }
+    end + ids[end..].iter().take_while(|&&v| v == id).count()
 }
 
 /// The exact texel coordinates at pixel centre `(xc, y)`.
@@ -226,6 +278,8 @@ fn exact(d: &Draw, xc: f32, y: f32) -> (f32, f32) {
     (s, t)
 }
 
+/// The texel at integer coordinates, clamped to the surface. (Truncation
+/// towards zero and then the clamp give what `floor` and the clamp give.)
 #[inline]
 fn fetch(d: &Draw, texels: &[Rgb565], s: i32, t: i32) -> Rgb565 {
     let s = s.clamp(0, d.width as i32 - 1) as usize;
@@ -240,7 +294,7 @@ fn per_pixel(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565])
     for (k, px) in run.iter_mut().enumerate() {
         let (s, t) = exact(d, (x0 + k) as f32 + 0.5, y);
         // `as` saturates (NaN gives 0); the clamp does the rest.
-        *px = fetch(d, texels, s.floor() as i32, t.floor() as i32);
+        *px = fetch(d, texels, s as i32, t as i32);
     }
 }
 
@@ -248,6 +302,10 @@ const STEP: usize = 16;
 const ONE: f32 = 65536.0;
 
 fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) {
+    // The surface's texels: its first to its last.
+    let span = (d.height as usize - 1) * d.stride + d.width as usize;
+    let surface = texels.get(d.offset..d.offset + span).unwrap_or(&[]);
+    let (w, h) = (d.width as i32, d.height as i32);
     let (mut s0, mut t0) = exact(d, x0 as f32 + 0.5, y);
     for (c, chunk) in run.chunks_mut(STEP).enumerate() {
         let n = chunk.len();
@@ -258,10 +316,29 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
         let mut t = (t0 * ONE) as i32;
         let ds = ((s1 - s0) * (ONE / n as f32)) as i32;
         let dt = ((t1 - t0) * (ONE / n as f32)) as i32;
-        for px in chunk.iter_mut() {
-            *px = fetch(d, texels, s >> 16, t >> 16);
-            s = s.wrapping_add(ds);
-            t = t.wrapping_add(dt);
+        // The coordinates run linearly from the first pixel's to the last's
+        // (no wrapping at these increments), so when both ends are inside
+        // the surface every pixel is, and the clamps can be skipped.
+        let (se, te) = (
+            s.wrapping_add(ds.wrapping_mul(n as i32 - 1)),
+            t.wrapping_add(dt.wrapping_mul(n as i32 - 1)),
+        );
+        let inside =
+            |v: i32, e: i32, max: i32| v >= 0 && e >= 0 && (v >> 16) < max && (e >> 16) < max;
+        let small = ds.unsigned_abs() < 1 << 24 && dt.unsigned_abs() < 1 << 24;
+        if small && inside(s, se, w) && inside(t, te, h) && !surface.is_empty() {
+            for px in chunk.iter_mut() {
+                let i = (t >> 16) as usize * d.stride + (s >> 16) as usize;
+                *px = surface.get(i).copied().unwrap_or(Rgb565::BLACK);
+                s = s.wrapping_add(ds);
+                t = t.wrapping_add(dt);
+            }
+        } else {
+            for px in chunk.iter_mut() {
+                *px = fetch(d, texels, s >> 16, t >> 16);
+                s = s.wrapping_add(ds);
+                t = t.wrapping_add(dt);
+            }
         }
         (s0, t0) = (s1, t1);
     }
