@@ -1,11 +1,11 @@
 //! The two passes over the frame, each in horizontal bands run in parallel.
 //!
-//! 1. **Id and depth** ([`id_pass`]): every clipped piece is scan-converted
+//! 1. **Id and depth** (`id_pass`): every clipped piece is scan-converted
 //!    into a buffer of polygon indices with a `1/z` depth test. The result is
 //!    the article's "realtime visibility set", exact to the pixel: a piece is
 //!    visible when it owns at least one pixel, and its nearest visible point is
 //!    the largest `1/z` among its pixels (gathered per band, then merged).
-//! 2. **Texturing** ([`texture_pass`]): each row of the id buffer is cut into
+//! 2. **Texturing** (`texture_pass`): each row of the id buffer is cut into
 //!    runs of one polygon, and each run is textured from its surface: a slot
 //!    of the cache (stride 256) or an uncached buffer. Point sampling, with
 //!    the texel coordinates clamped to the surface (a pixel centre on the

@@ -1,0 +1,148 @@
+//! `surfcache run` and `surfcache trace` end to end on the built-in scene:
+//! the outputs are written, and `trace` then `replay` reproduces `run`'s
+//! hits, misses and rejects.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn surfcache(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_surfcache"))
+        .args(args)
+        .output()
+        .expect("the surfcache binary runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn ok(out: &Output) -> String {
+    assert!(
+        out.status.success(),
+        "exit {:?}\nstdout: {}\nstderr: {}",
+        out.status,
+        String::from_utf8_lossy(&out.stdout),
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout.clone()).unwrap()
+}
+
+fn field(json: &serde_json::Value, name: &str) -> u64 {
+    json[name]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no `{name}` in {json}"))
+}
+
+#[test]
+fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
+    let dir = scratch("run_and_trace");
+    let out = dir.join("run");
+    let common = [
+        "--frames",
+        "24",
+        "--size",
+        "160x120",
+        "--cache-mb",
+        "0.5",
+        "--fps",
+        "10",
+    ];
+    let mut args = vec![
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        "--every",
+        "8",
+        "--json",
+    ];
+    args.extend(common);
+    let run: serde_json::Value = serde_json::from_str(&ok(&surfcache(&args))).unwrap();
+    for f in [
+        "debugger.png",
+        "frames.csv",
+        "stats.json",
+        "frames/0000.png",
+        "frames/0016.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let csv = std::fs::read_to_string(out.join("frames.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 25);
+    let stats: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("stats.json")).unwrap()).unwrap();
+    assert_eq!(stats, run);
+    for f in [
+        "frames",
+        "fps",
+        "requests",
+        "hits",
+        "misses",
+        "rejects",
+        "hit_rate",
+        "mean_waste_pct",
+        "mean_free_pct",
+        "cache_texels",
+    ] {
+        assert!(!run[f].is_null(), "stats.json lacks {f}");
+    }
+    for p in ["p50", "p99", "max"] {
+        assert!(run["texels_built_per_frame"][p].is_u64());
+    }
+    assert!(
+        field(&run, "rejects") > 0,
+        "0.5 MiB should refuse some surfaces"
+    );
+
+    let trace = dir.join("trace.csv");
+    let mut args = vec!["trace", "--out", trace.to_str().unwrap()];
+    args.extend(common);
+    ok(&surfcache(&args));
+    let replayed: serde_json::Value = serde_json::from_str(&ok(&surfcache(&[
+        "replay",
+        trace.to_str().unwrap(),
+        "--cache-mb",
+        "0.5",
+        "--json",
+    ])))
+    .unwrap();
+    for f in ["requests", "hits", "misses", "rejects"] {
+        assert_eq!(field(&replayed, f), field(&run, f), "{f}");
+    }
+}
+
+#[test]
+fn bad_run_flags_are_usage_errors() {
+    for (flag, value) in [
+        ("--size", "640x0"),
+        ("--size", "640"),
+        ("--frames", "0"),
+        ("--cache-mb", "-1"),
+        ("--fallback", "sideways"),
+        ("--texturing", "bilinear"),
+    ] {
+        let out = surfcache(&["run", flag, value, "--out", "/nonexistent/never"]);
+        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(flag), "{flag} {value}: {err}");
+    }
+    let out = surfcache(&["trace", "--frames", "3"]);
+    assert_eq!(out.status.code(), Some(2), "trace needs --out");
+}
+
+#[test]
+fn a_missing_map_is_an_error_not_a_panic() {
+    let dir = scratch("missing_map");
+    let out = surfcache(&[
+        "run",
+        "no_such_map_here",
+        "--base",
+        dir.to_str().unwrap(),
+        "--out",
+        dir.join("o").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+}

@@ -1,0 +1,221 @@
+//! The renderer end to end: the cache never changes a pixel, a golden image
+//! of the built-in scene, the requests replay to the same counts, and a
+//! real map renders when OpenArena is installed.
+
+use std::path::PathBuf;
+use std::sync::OnceLock;
+
+use surfcache::CacheConfig;
+use surfcache_render::{Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, fly};
+use surfcache_replay::{Kage, Request, replay};
+use surfcache_world::{
+    Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene, default_base,
+};
+
+const W: u32 = 160;
+const H: u32 = 120;
+
+fn builtin() -> &'static (Scene, CameraPath) {
+    static SCENE: OnceLock<(Scene, CameraPath)> = OnceLock::new();
+    SCENE.get_or_init(|| builtin_scene(&BuiltinOptions::default()))
+}
+
+fn cache(bytes: usize) -> Cache {
+    Cache::new(CacheConfig::with_budget(bytes)).unwrap()
+}
+
+/// Renders `frames` frames 1/10 s apart; returns the frames and their stats.
+fn fly_through(
+    scene: &Scene,
+    path: &CameraPath,
+    mut cache: Option<&mut Cache>,
+    options: RenderOptions,
+    frames: usize,
+) -> (Vec<Frame>, Vec<FrameStats>, Vec<Request>) {
+    let mut r = Renderer::new(scene, options).unwrap();
+    let (mut out, mut stats, mut trace) = (Vec::new(), Vec::new(), Vec::new());
+    for (i, pose) in path.frames(10.0, frames).into_iter().enumerate() {
+        let mut frame = Frame::new(W, H);
+        stats.push(
+            r.render(cache.as_deref_mut(), &Camera::new(pose, W, H), &mut frame)
+                .unwrap(),
+        );
+        trace.extend(r.requests().iter().map(|q| Request {
+            frame: i as u64,
+            key: q.key.to_u64(),
+            width: q.width,
+            height: q.height,
+        }));
+        out.push(frame);
+    }
+    (out, stats, trace)
+}
+
+fn sum(stats: &[FrameStats], f: fn(&FrameStats) -> u64) -> u64 {
+    stats.iter().map(f).sum()
+}
+
+#[test]
+fn caching_never_changes_a_pixel() {
+    let (scene, path) = builtin();
+    // Uncached fallback: a refused surface is drawn at its own level, so the
+    // pixels cannot depend on the cache.
+    let options = RenderOptions {
+        fallback: Fallback::Direct,
+        ..RenderOptions::default()
+    };
+    let mut huge = cache(64 << 20);
+    let mut small = cache(640 << 10);
+    let (a, sa, _) = fly_through(scene, path, Some(&mut huge), options, 40);
+    let (b, sb, _) = fly_through(scene, path, Some(&mut small), options, 40);
+    let (c, _, _) = fly_through(scene, path, None, options, 40);
+    assert_eq!(sum(&sa, |s| s.rejects), 0);
+    assert!(
+        sum(&sb, |s| s.evictions) > 100,
+        "the small cache must thrash"
+    );
+    println!(
+        "huge: {} misses; small: {} misses, {} evictions, {} rejects",
+        sum(&sa, |s| s.misses),
+        sum(&sb, |s| s.misses),
+        sum(&sb, |s| s.evictions),
+        sum(&sb, |s| s.rejects)
+    );
+    assert!(sum(&sb, |s| s.misses) > sum(&sa, |s| s.misses));
+    assert!(sum(&sb, |s| s.rejects) > 0, "and refuse some surfaces");
+    for (i, ((a, b), c)) in a.iter().zip(&b).zip(&c).enumerate() {
+        assert!(a == b, "frame {i}: small cache differs from huge");
+        assert!(a == c, "frame {i}: uncached differs from cached");
+    }
+    // Every pixel is drawn from some piece: the built-in scene is closed.
+    assert!(sa.iter().all(|s| s.pixels_covered == u64::from(W * H)));
+}
+
+fn png_path() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/images/builtin_160x120.png")
+}
+
+fn read_png(path: &PathBuf) -> Option<(u32, u32, Vec<u8>)> {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).ok()?));
+    let mut reader = decoder.read_info().ok()?;
+    let mut buf = vec![0; reader.output_buffer_size()?];
+    let info = reader.next_frame(&mut buf).ok()?;
+    buf.truncate(info.buffer_size());
+    Some((info.width, info.height, buf))
+}
+
+fn write_png(path: &PathBuf, frame: &Frame) {
+    let file = std::fs::File::create(path).unwrap();
+    let mut enc = png::Encoder::new(std::io::BufWriter::new(file), frame.width, frame.height);
+    enc.set_color(png::ColorType::Rgb);
+    enc.set_depth(png::BitDepth::Eight);
+    enc.write_header()
+        .unwrap()
+        .write_image_data(&frame.to_rgb8())
+        .unwrap();
+}
+
+/// The built-in scene 2.5 s into its path. Set `SURFCACHE_BLESS=1` to
+/// rewrite the image (then look at it).
+#[test]
+fn golden_builtin_frame() {
+    let (scene, path) = builtin();
+    let mut c = cache(64 << 20);
+    let mut r = Renderer::new(scene, RenderOptions::default()).unwrap();
+    let mut frame = Frame::new(W, H);
+    let stats = r
+        .render(
+            Some(&mut c),
+            &Camera::new(path.sample(2.5), W, H),
+            &mut frame,
+        )
+        .unwrap();
+    assert!(stats.visible > 10 && stats.rejects == 0);
+    let file = png_path();
+    if std::env::var_os("SURFCACHE_BLESS").is_some() {
+        write_png(&file, &frame);
+        return;
+    }
+    let (w, h, want) =
+        read_png(&file).expect("tests/images/builtin_160x120.png (SURFCACHE_BLESS=1 writes it)");
+    assert_eq!((w, h), (W, H));
+    let got = frame.to_rgb8();
+    let differ = got
+        .chunks(3)
+        .zip(want.chunks(3))
+        .filter(|(a, b)| a != b)
+        .count();
+    if differ > 0 {
+        let actual = std::env::temp_dir().join("builtin_160x120.actual.png");
+        write_png(&actual, &frame);
+        panic!(
+            "{differ} pixels differ from the golden image; this frame is in {}",
+            actual.display()
+        );
+    }
+}
+
+#[test]
+fn requests_replay_to_the_same_counts() {
+    let (scene, path) = builtin();
+    let config = CacheConfig::with_budget(256 << 10);
+    let mut c = Cache::new(config.clone()).unwrap();
+    let (_, stats, trace) = fly_through(scene, path, Some(&mut c), RenderOptions::default(), 40);
+    let (hits, misses, rejects) = (
+        sum(&stats, |s| s.hits),
+        sum(&stats, |s| s.misses),
+        sum(&stats, |s| s.rejects),
+    );
+    assert!(
+        hits > 0 && misses > 0 && rejects > 0,
+        "{hits} {misses} {rejects}"
+    );
+    assert_eq!(trace.len() as u64, sum(&stats, |s| s.requests));
+    let s = c.stats();
+    assert_eq!((s.hits, s.misses, s.rejects), (hits, misses, rejects));
+    let mut kage = Kage::new(config).unwrap();
+    let r = replay(&mut kage, &trace, false).summary;
+    assert_eq!((r.hits, r.misses, r.rejects), (hits, misses, rejects));
+    assert_eq!(r.evictions, sum(&stats, |s| s.evictions));
+}
+
+#[test]
+fn bad_cameras_and_frames_are_errors() {
+    let (scene, path) = builtin();
+    let mut r = Renderer::new(scene, RenderOptions::default()).unwrap();
+    let mut cam = Camera::new(path.sample(0.0), W, H);
+    let mut frame = Frame::new(W, H);
+    cam.fov_x = 0.0;
+    assert!(r.render(None, &cam, &mut frame).is_err());
+    let cam = Camera::new(path.sample(0.0), W, H);
+    let mut wrong = Frame::new(W, H + 1);
+    assert!(r.render(None, &cam, &mut wrong).is_err());
+    // A camera far outside the scene sees nothing and draws the background.
+    let mut far = cam;
+    far.position.z += 1.0e6;
+    let s = r.render(None, &far, &mut frame).unwrap();
+    assert_eq!(s.visible, 0);
+}
+
+#[test]
+fn oa_dm1_renders() {
+    let Some(base) = default_base(None).filter(|b| b.join("pak1-maps.pk3").is_file()) else {
+        println!(
+            "skipped: OpenArena's pak1-maps.pk3 not found (install openarena-081-maps or set SURFCACHE_BASE)"
+        );
+        return;
+    };
+    let (scene, _) = Assets::open(base)
+        .unwrap()
+        .load_scene("oa_dm1", &LoadOptions::default())
+        .unwrap();
+    let path = fly::spawn_tour(&scene).expect("oa_dm1 has spawn points");
+    let mut c = cache(2 << 20);
+    let (_, stats, _) = fly_through(&scene, &path, Some(&mut c), RenderOptions::default(), 4);
+    for s in &stats {
+        assert!(s.visible > 20, "{s:?}");
+        assert!(s.pixels_covered > u64::from(W * H) / 2, "{s:?}");
+        assert_eq!(s.blend_errors, 0);
+    }
+    c.check_invariants().unwrap();
+}
