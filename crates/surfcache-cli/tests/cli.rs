@@ -129,7 +129,7 @@ fn a_tampered_log_fails_the_check() {
     assert_eq!(out.status.code(), Some(1));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        err.contains("log line 3") && err.contains("overlaps"),
+        err.contains("l.csv: line 3") && err.contains("overlaps"),
         "{err}"
     );
 }

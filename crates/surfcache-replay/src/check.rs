@@ -37,7 +37,8 @@ pub struct Recount {
     pub live: u64,
 }
 
-/// A line of the log that contradicts the trace, the pages or itself.
+/// A line of a log or pages file that is malformed or contradicts the
+/// trace, the pages or the log itself (line 0: the file as a whole).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct CheckError {
     /// 1-based line of the log file (the header is line 1), 0 at the end.
@@ -49,9 +50,9 @@ pub struct CheckError {
 impl fmt::Display for CheckError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         if self.line == 0 {
-            write!(f, "log: {}", self.why)
+            f.write_str(&self.why)
         } else {
-            write!(f, "log line {}: {}", self.line, self.why)
+            write!(f, "line {}: {}", self.line, self.why)
         }
     }
 }
@@ -267,101 +268,126 @@ fn unplace(maps: &mut HashMap<u32, Bitmap>, s: &Spot) {
     }
 }
 
+/// The most texels the pages file may describe in all: the checker keeps a
+/// bit per texel, so a file of a few bytes must not claim more.
+const MAX_PAGE_TEXELS: u64 = 1 << 31;
+
+/// The longest line the log and pages readers take.
+const MAX_LINE: usize = 4096;
+
+/// Calls `row` with the fields and line number of every non-empty line after
+/// the header, which must be `header`; each line must have `n` fields.
+fn read_rows(
+    mut reader: impl BufRead,
+    header: &str,
+    n: usize,
+    mut row: impl FnMut(&[&str], u64) -> Result<(), CheckError>,
+) -> Result<(), CheckError> {
+    let mut buf = Vec::new();
+    let mut line_no = 0u64;
+    loop {
+        buf.clear();
+        line_no += 1;
+        let err = |why: String| CheckError { line: line_no, why };
+        let read = std::io::Read::take(reader.by_ref(), MAX_LINE as u64 + 1)
+            .read_until(b'\n', &mut buf)
+            .map_err(|e| err(e.to_string()))?;
+        if read == 0 {
+            if line_no == 1 {
+                return Err(err(format!("empty file: expected the header `{header}`")));
+            }
+            return Ok(());
+        }
+        if buf.len() > MAX_LINE {
+            return Err(err(format!("line longer than {MAX_LINE} bytes")));
+        }
+        let line = std::str::from_utf8(&buf).map_err(|_| err("not UTF-8 text".into()))?;
+        let line = line.trim_end_matches(['\n', '\r']);
+        if line_no == 1 {
+            expect_header(line, header, line_no)?;
+        } else if !line.trim().is_empty() {
+            row(&fields(line, n, line_no)?, line_no)?;
+        }
+    }
+}
+
 /// Reads a pages file (`page,y,height,width`).
 pub fn read_pages(reader: impl BufRead) -> Result<Vec<PageRow>, CheckError> {
     let mut out = Vec::new();
-    for (i, line) in reader.lines().enumerate() {
-        let line_no = i as u64 + 1;
-        let line = line.map_err(|e| CheckError {
-            line: line_no,
-            why: e.to_string(),
-        })?;
-        if line_no == 1 {
-            expect_header(&line, "page,y,height,width", line_no)?;
-            continue;
-        }
-        if line.trim().is_empty() {
-            continue;
-        }
-        let f = fields(&line, 4, line_no)?;
+    let mut texels = 0u64;
+    read_rows(reader, "page,y,height,width", 4, |f, line_no| {
         let n = |j: usize| number::<u32>(f[j], line_no);
-        out.push(PageRow {
+        let p = PageRow {
             page: n(0)?,
             y: n(1)?,
             height: n(2)?,
             width: n(3)?,
-        });
-        // A page bitmap is allocated per row: refuse absurd pages.
-        let p = out.last().expect("just pushed");
-        if u64::from(p.width) * u64::from(p.height) > 1 << 32 {
+        };
+        texels += u64::from(p.width) * u64::from(p.height);
+        if texels > MAX_PAGE_TEXELS {
             return Err(CheckError {
                 line: line_no,
-                why: format!("page of {}x{} texels is too large", p.width, p.height),
+                why: format!("the pages add up to more than {MAX_PAGE_TEXELS} texels"),
             });
         }
-    }
+        out.push(p);
+        Ok(())
+    })?;
     Ok(out)
 }
 
 /// Reads an event log (`event,frame,key,page,x,y,width,height`).
 pub fn read_log(reader: impl BufRead) -> Result<Vec<Event>, CheckError> {
     let mut out = Vec::new();
-    for (i, line) in reader.lines().enumerate() {
-        let line_no = i as u64 + 1;
-        let line = line.map_err(|e| CheckError {
-            line: line_no,
-            why: e.to_string(),
-        })?;
-        if line_no == 1 {
-            expect_header(&line, "event,frame,key,page,x,y,width,height", line_no)?;
-            continue;
-        }
-        if line.trim().is_empty() {
-            continue;
-        }
-        let f = fields(&line, 8, line_no)?;
-        let frame = number::<u64>(f[1], line_no)?;
-        let key = number::<u64>(f[2], line_no)?;
-        let spot = || -> Result<Spot, CheckError> {
-            Ok(Spot {
-                page: number(f[3], line_no)?,
-                x: number(f[4], line_no)?,
-                y: number(f[5], line_no)?,
-                width: number(f[6], line_no)?,
-                height: number(f[7], line_no)?,
-            })
-        };
-        out.push(match f[0] {
-            "hit" => Event::Hit {
-                frame,
-                key,
-                spot: spot()?,
-            },
-            "insert" => Event::Insert {
-                frame,
-                key,
-                spot: spot()?,
-            },
-            "move" => Event::Move {
-                frame,
-                key,
-                spot: spot()?,
-            },
-            "evict" => Event::Evict { frame, key },
-            "reject" => Event::Reject {
-                frame,
-                key,
-                width: number(f[6], line_no)?,
-                height: number(f[7], line_no)?,
-            },
-            other => {
-                return Err(CheckError {
-                    line: line_no,
-                    why: format!("unknown event `{other}`"),
-                });
-            }
-        });
-    }
+    read_rows(
+        reader,
+        "event,frame,key,page,x,y,width,height",
+        8,
+        |f, line_no| {
+            let frame = number::<u64>(f[1], line_no)?;
+            let key = number::<u64>(f[2], line_no)?;
+            let spot = || -> Result<Spot, CheckError> {
+                Ok(Spot {
+                    page: number(f[3], line_no)?,
+                    x: number(f[4], line_no)?,
+                    y: number(f[5], line_no)?,
+                    width: number(f[6], line_no)?,
+                    height: number(f[7], line_no)?,
+                })
+            };
+            out.push(match f[0] {
+                "hit" => Event::Hit {
+                    frame,
+                    key,
+                    spot: spot()?,
+                },
+                "insert" => Event::Insert {
+                    frame,
+                    key,
+                    spot: spot()?,
+                },
+                "move" => Event::Move {
+                    frame,
+                    key,
+                    spot: spot()?,
+                },
+                "evict" => Event::Evict { frame, key },
+                "reject" => Event::Reject {
+                    frame,
+                    key,
+                    width: number(f[6], line_no)?,
+                    height: number(f[7], line_no)?,
+                },
+                other => {
+                    return Err(CheckError {
+                        line: line_no,
+                        why: format!("unknown event `{other}`"),
+                    });
+                }
+            });
+            Ok(())
+        },
+    )?;
     Ok(out)
 }
 
@@ -392,4 +418,160 @@ fn number<T: std::str::FromStr>(s: &str, line_no: u64) -> Result<T, CheckError> 
         line: line_no,
         why: format!("`{s}` is not a valid number here"),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::replay::{write_log, write_pages};
+
+    fn spot(page: u32, x: u32) -> Spot {
+        Spot {
+            page,
+            x,
+            y: 0,
+            width: 8,
+            height: 4,
+        }
+    }
+
+    #[test]
+    fn log_and_pages_round_trip() {
+        let events = vec![
+            Event::Insert {
+                frame: 0,
+                key: 1,
+                spot: spot(0, 0),
+            },
+            Event::Hit {
+                frame: 1,
+                key: 1,
+                spot: spot(0, 0),
+            },
+            Event::Evict { frame: 2, key: 1 },
+            Event::Move {
+                frame: 2,
+                key: 3,
+                spot: spot(1, 16),
+            },
+            Event::Reject {
+                frame: 2,
+                key: 2,
+                width: 9,
+                height: 9,
+            },
+        ];
+        let mut buf = Vec::new();
+        write_log(&mut buf, &events).unwrap();
+        assert_eq!(read_log(&buf[..]).unwrap(), events);
+        let pages = vec![PageRow {
+            page: 0,
+            y: 0,
+            height: 8,
+            width: 256,
+        }];
+        let mut buf = Vec::new();
+        write_pages(&mut buf, &pages).unwrap();
+        assert_eq!(read_pages(&buf[..]).unwrap(), pages);
+    }
+
+    #[test]
+    fn bad_files_name_the_line() {
+        let e =
+            read_log(&b"event,frame,key,page,x,y,width,height\nhit,0,1,0,0,0,8\n"[..]).unwrap_err();
+        assert_eq!(e.line, 2);
+        let e = read_log(&b"event,frame,key,page,x,y,width,height\nfly,0,1,0,0,0,8,4\n"[..])
+            .unwrap_err();
+        assert!(e.why.contains("unknown event"));
+        let e = read_pages(&b"page,y,height,width\n0,0,40000,40000\n1,0,40000,40000\n"[..])
+            .unwrap_err();
+        assert_eq!(e.line, 3, "{e}");
+        assert!(read_pages(&b""[..]).is_err());
+        let mut long = b"page,y,height,width\n".to_vec();
+        long.extend(std::iter::repeat_n(b'1', 10_000));
+        assert!(read_pages(&long[..]).unwrap_err().why.contains("longer"));
+    }
+
+    #[test]
+    fn the_check_catches_what_a_log_must_not_do() {
+        let trace = [
+            Request {
+                frame: 0,
+                key: 1,
+                width: 8,
+                height: 4,
+            },
+            Request {
+                frame: 0,
+                key: 2,
+                width: 8,
+                height: 4,
+            },
+            Request {
+                frame: 1,
+                key: 3,
+                width: 8,
+                height: 4,
+            },
+        ];
+        let pages = [PageRow {
+            page: 0,
+            y: 0,
+            height: 4,
+            width: 16,
+        }];
+        let ok = vec![
+            Event::Insert {
+                frame: 0,
+                key: 1,
+                spot: spot(0, 0),
+            },
+            Event::Insert {
+                frame: 0,
+                key: 2,
+                spot: spot(0, 8),
+            },
+            Event::Evict { frame: 1, key: 1 },
+            Event::Insert {
+                frame: 1,
+                key: 3,
+                spot: spot(0, 0),
+            },
+        ];
+        let rc = check_log(&trace, &pages, &ok).unwrap();
+        assert_eq!((rc.misses, rc.evictions, rc.live), (3, 1, 2));
+        // Evicting a surface used in the same frame.
+        let mut bad = ok.clone();
+        bad[2] = Event::Evict { frame: 0, key: 1 };
+        bad.swap(1, 2);
+        assert!(check_log(&trace, &pages, &bad).is_err());
+        // An overlap.
+        let mut bad = ok.clone();
+        bad[1] = Event::Insert {
+            frame: 0,
+            key: 2,
+            spot: spot(0, 4),
+        };
+        assert!(
+            check_log(&trace, &pages, &bad)
+                .unwrap_err()
+                .why
+                .contains("overlaps")
+        );
+        // A surface leaving its page.
+        let mut bad = ok.clone();
+        bad[1] = Event::Insert {
+            frame: 0,
+            key: 2,
+            spot: spot(0, 12),
+        };
+        assert!(
+            check_log(&trace, &pages, &bad)
+                .unwrap_err()
+                .why
+                .contains("leaves")
+        );
+        // A request left unanswered.
+        assert!(check_log(&trace, &pages, &ok[..2]).is_err());
+    }
 }
