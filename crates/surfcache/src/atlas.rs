@@ -4,8 +4,7 @@ use std::hash::Hash;
 
 use crate::config::{CacheConfig, ConfigError};
 use crate::error::InsertError;
-use crate::packer::{Packer, PageView, Placement};
-use crate::stats::{ClassStats, Stats};
+use crate::packer::{Packer, Placement};
 
 /// The same placement, eviction and pinning as
 /// [`SurfaceCache`](crate::SurfaceCache), with no texels: a key goes in, a
@@ -42,6 +41,8 @@ pub struct Allocation<'a, K> {
 }
 
 impl<K: Hash + Eq + Clone> Atlas<K> {
+    crate::packer::delegate_to_packer!();
+
     /// An atlas shaped by `config`, whose budget is counted in texels of
     /// `texel_bytes` bytes (4 for RGBA8, 1 for an alpha-only glyph atlas).
     pub fn new(config: CacheConfig, texel_bytes: usize) -> Result<Self, ConfigError> {
@@ -58,12 +59,6 @@ impl<K: Hash + Eq + Clone> Atlas<K> {
     /// Height of the atlas in texels (rows used by pages).
     pub fn height(&self) -> u32 {
         self.packer.rows()
-    }
-
-    /// Starts a frame: rectangles used from now on are pinned until the next
-    /// call.
-    pub fn begin_frame(&mut self) {
-        self.packer.begin_frame();
     }
 
     /// Where `key` is, marking it used.
@@ -89,45 +84,5 @@ impl<K: Hash + Eq + Clone> Atlas<K> {
             placement: self.packer.placement_of(slot),
             evicted: self.packer.last_evicted(),
         })
-    }
-
-    /// Removes `key`; returns whether it was there.
-    pub fn remove(&mut self, key: &K) -> bool {
-        self.packer.remove(key)
-    }
-
-    /// Removes every rectangle (counters are kept).
-    pub fn clear(&mut self) {
-        self.packer.clear();
-    }
-
-    /// Number of rectangles held.
-    pub fn len(&self) -> usize {
-        self.packer.len()
-    }
-
-    /// Whether no rectangle is held.
-    pub fn is_empty(&self) -> bool {
-        self.packer.len() == 0
-    }
-
-    /// Counters and occupancy.
-    pub fn stats(&self) -> Stats {
-        self.packer.stats()
-    }
-
-    /// Statistics per height class, small to large.
-    pub fn class_stats(&self) -> impl ExactSizeIterator<Item = ClassStats> + '_ {
-        self.packer.class_stats()
-    }
-
-    /// Every page, top to bottom.
-    pub fn pages(&self) -> impl ExactSizeIterator<Item = PageView<'_, K>> + '_ {
-        self.packer.pages()
-    }
-
-    /// Recounts everything and compares it with the indexes and statistics.
-    pub fn check_invariants(&self) -> Result<(), String> {
-        self.packer.check_invariants()
     }
 }

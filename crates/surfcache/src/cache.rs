@@ -4,8 +4,7 @@ use std::hash::Hash;
 
 use crate::config::{CacheConfig, ConfigError};
 use crate::error::InsertError;
-use crate::packer::{Packer, PageView, Placement};
-use crate::stats::{ClassStats, Stats};
+use crate::packer::{Packer, Placement};
 
 /// A cache of lit surfaces in one arena of `T` texels, `page_width` wide.
 ///
@@ -113,6 +112,8 @@ fn start(p: &Placement, stride: usize) -> usize {
 }
 
 impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
+    crate::packer::delegate_to_packer!();
+
     /// A cache shaped by `config`; the arena of `budget_bytes / size_of::<T>()`
     /// texels (rounded down to whole page rows) is allocated here.
     pub fn new(config: CacheConfig) -> Result<Self, ConfigError> {
@@ -140,22 +141,6 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
         &self.arena
     }
 
-    /// Starts a frame: surfaces used from now on are pinned (never evicted)
-    /// until the next call, since the rasterizer still reads them.
-    pub fn begin_frame(&mut self) {
-        self.packer.begin_frame();
-    }
-
-    /// Frames begun so far.
-    pub fn frame(&self) -> u64 {
-        self.packer.frame()
-    }
-
-    /// The cache's access count: bumped on every hit and every insertion.
-    pub fn access_count(&self) -> u64 {
-        self.packer.access_count()
-    }
-
     /// Looks up `key` and stamps it as used (a hit).
     pub fn get(&mut self, key: &K) -> Option<Surface<'_, T>> {
         let slot = self.packer.get(key)?;
@@ -165,11 +150,6 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
     /// Looks up `key` without stamping it or counting a hit.
     pub fn peek(&self, key: &K) -> Option<Surface<'_, T>> {
         self.packer.peek(key).map(|p| self.view(p))
-    }
-
-    /// Whether `key` is cached (no stamp).
-    pub fn contains(&self, key: &K) -> bool {
-        self.packer.contains(key)
     }
 
     /// The texels of a cached surface, writable, without stamping it.
@@ -219,11 +199,6 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
         Ok((self.view(p), false))
     }
 
-    /// Keys evicted by the last insertion.
-    pub fn last_evicted(&self) -> &[K] {
-        self.packer.last_evicted()
-    }
-
     /// Every page's texels, writable and disjoint, top to bottom: fill the
     /// surfaces of different pages in parallel with no `unsafe`.
     pub fn pages_mut(&mut self) -> Vec<PageMut<'_, T>> {
@@ -247,52 +222,6 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
             });
         }
         out
-    }
-
-    /// Removes `key`; returns whether it was there.
-    pub fn remove(&mut self, key: &K) -> bool {
-        self.packer.remove(key)
-    }
-
-    /// Removes every surface (counters are kept).
-    pub fn clear(&mut self) {
-        self.packer.clear();
-    }
-
-    /// Sets hits, misses, rejects, evictions and texels built back to zero.
-    pub fn reset_counters(&mut self) {
-        self.packer.reset_counters();
-    }
-
-    /// Number of surfaces cached.
-    pub fn len(&self) -> usize {
-        self.packer.len()
-    }
-
-    /// Whether the cache holds no surface.
-    pub fn is_empty(&self) -> bool {
-        self.packer.len() == 0
-    }
-
-    /// Counters and occupancy, in O(height classes).
-    pub fn stats(&self) -> Stats {
-        self.packer.stats()
-    }
-
-    /// Statistics per height class, small to large.
-    pub fn class_stats(&self) -> impl ExactSizeIterator<Item = ClassStats> + '_ {
-        self.packer.class_stats()
-    }
-
-    /// Every page, top to bottom, with its surfaces: for debuggers and tests.
-    pub fn pages(&self) -> impl ExactSizeIterator<Item = PageView<'_, K>> + '_ {
-        self.packer.pages()
-    }
-
-    /// Recounts everything and compares it with the indexes, lists and
-    /// statistics; `Err` names the first disagreement. O(surfaces + pages).
-    pub fn check_invariants(&self) -> Result<(), String> {
-        self.packer.check_invariants()
     }
 
     fn view(&self, p: Placement) -> Surface<'_, T> {

@@ -1006,6 +1006,86 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 }
 
+/// The methods [`SurfaceCache`](crate::SurfaceCache) and
+/// [`Atlas`](crate::Atlas) pass straight to the engine in their `packer`
+/// field: written once here so that the two front ends cannot drift apart.
+macro_rules! delegate_to_packer {
+    () => {
+        /// Starts a frame: what is used from now on is pinned (never
+        /// evicted) until the next call, since the frame still reads it.
+        pub fn begin_frame(&mut self) {
+            self.packer.begin_frame();
+        }
+
+        /// Frames begun so far.
+        pub fn frame(&self) -> u64 {
+            self.packer.frame()
+        }
+
+        /// The access count: bumped on every hit and every placement.
+        pub fn access_count(&self) -> u64 {
+            self.packer.access_count()
+        }
+
+        /// Removes `key`; returns whether it was there.
+        pub fn remove(&mut self, key: &K) -> bool {
+            self.packer.remove(key)
+        }
+
+        /// Removes everything (counters are kept).
+        pub fn clear(&mut self) {
+            self.packer.clear();
+        }
+
+        /// Sets hits, misses, rejects, evictions and texels built back to zero.
+        pub fn reset_counters(&mut self) {
+            self.packer.reset_counters();
+        }
+
+        /// Number of surfaces held.
+        pub fn len(&self) -> usize {
+            self.packer.len()
+        }
+
+        /// Whether nothing is held.
+        pub fn is_empty(&self) -> bool {
+            self.packer.len() == 0
+        }
+
+        /// Whether `key` is held (no stamp).
+        pub fn contains(&self, key: &K) -> bool {
+            self.packer.contains(key)
+        }
+
+        /// Counters and occupancy, in O(height classes).
+        pub fn stats(&self) -> $crate::Stats {
+            self.packer.stats()
+        }
+
+        /// Statistics per height class, small to large.
+        pub fn class_stats(&self) -> impl ExactSizeIterator<Item = $crate::ClassStats> + '_ {
+            self.packer.class_stats()
+        }
+
+        /// Every page, top to bottom, with its surfaces: for debuggers and tests.
+        pub fn pages(&self) -> impl ExactSizeIterator<Item = $crate::PageView<'_, K>> + '_ {
+            self.packer.pages()
+        }
+
+        /// Keys evicted by the last placement.
+        pub fn last_evicted(&self) -> &[K] {
+            self.packer.last_evicted()
+        }
+
+        /// Recounts everything and compares it with the indexes, lists and
+        /// statistics; `Err` names the first disagreement. O(surfaces + pages).
+        pub fn check_invariants(&self) -> Result<(), String> {
+            self.packer.check_invariants()
+        }
+    };
+}
+pub(crate) use delegate_to_packer;
+
 /// Read-only view of one page, for debuggers and tests.
 pub struct PageView<'a, K> {
     packer: &'a Packer<K>,
