@@ -52,6 +52,10 @@ pub struct FlyArgs {
     /// positive is blurrier and cheaper.
     #[arg(long, default_value = "0", allow_hyphen_values = true, value_parser = parse_bias)]
     pub mip_bias: f32,
+    /// Cache only the part of each piece inside the view frustum, widened to
+    /// blocks of this many texels (0: whole pieces).
+    #[arg(long, default_value = "0", value_parser = clap::value_parser!(u16).range(0..=256))]
+    pub visible_block: u16,
     /// When the cache refuses a surface: `coarser[:LEVELS]` tries up to
     /// LEVELS (default 2) coarser mip levels, then blends it uncached;
     /// `direct` blends it uncached at once.
@@ -202,6 +206,7 @@ impl FlyArgs {
         RenderOptions {
             texturing: self.texturing,
             mip_bias: self.mip_bias,
+            visible_block: self.visible_block,
             fallback: self.fallback,
             ..RenderOptions::default()
         }

@@ -17,6 +17,7 @@ use surfcache_world::Piece;
 use surfcache_world::glam::DVec3;
 
 use crate::camera::{NEAR, View};
+use crate::surfaces::UvBounds;
 
 /// A clipped, projected piece, ready for the id and depth pass.
 #[derive(Clone, Debug)]
@@ -31,6 +32,8 @@ pub(crate) struct ScreenPolygon {
     pub y1: u32,
     /// `1/z = a·sx + b·sy + c` over the piece's plane.
     pub inv_z: [f32; 3],
+    /// Texel-space bounds (mip 0) of the part inside the frustum.
+    pub seen: UvBounds,
     /// The plane's `1/z` form in `f64` and the view-space texel gradients,
     /// kept for the texturing setup once the mip level is known.
     pub setup: TexelSetup,
@@ -145,8 +148,26 @@ pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon
         v_eye: va.dot(view.eye) + f64::from(tm.v_offset),
         v_lin: view.screen_linear(view.dir_to_view(va)),
     };
+    let mut seen = UvBounds {
+        u0: f64::INFINITY,
+        v0: f64::INFINITY,
+        u1: f64::NEG_INFINITY,
+        v1: f64::NEG_INFINITY,
+    };
+    for v in &poly {
+        let world = view.eye + view.right * v.x + view.up * v.y + view.forward * v.z;
+        let (u, t) = (
+            ua.dot(world) + f64::from(tm.u_offset),
+            va.dot(world) + f64::from(tm.v_offset),
+        );
+        seen.u0 = seen.u0.min(u);
+        seen.u1 = seen.u1.max(u);
+        seen.v0 = seen.v0.min(t);
+        seen.v1 = seen.v1.max(t);
+    }
     Ok(ScreenPolygon {
         piece: id,
+        seen,
         edges: edges(&verts),
         y0,
         y1,

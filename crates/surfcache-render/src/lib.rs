@@ -54,4 +54,4 @@ pub use camera::{Camera, CameraError, View};
 pub use key::{SurfaceKey, SurfaceRect};
 pub use raster::Texturing;
 pub use renderer::{Cache, Frame, FrameStats, RenderError, RenderOptions, Renderer};
-pub use surfaces::{Fallback, LevelRect, SurfaceRequest, rect_at_mip};
+pub use surfaces::{Fallback, LevelRect, SurfaceRequest, UvBounds, rect_at_mip, visible_part};

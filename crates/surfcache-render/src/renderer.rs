@@ -32,6 +32,11 @@ pub struct RenderOptions {
     /// Added to `log2` of texels per pixel before choosing the level:
     /// positive is blurrier and cheaper. Default value: 0.
     pub mip_bias: f32,
+    /// Cache only the part of a piece inside the view frustum, widened to
+    /// whole blocks of this many texels (at the piece's level) so that it
+    /// changes only when the view crosses a block edge; 0 caches the whole
+    /// piece. Default value: 0.
+    pub visible_block: u16,
     /// What to do when the cache refuses a surface. Default value:
     /// [`Fallback::default`].
     pub fallback: Fallback,
@@ -45,6 +50,7 @@ impl Default for RenderOptions {
             texturing: Texturing::default(),
             band_rows: 16,
             mip_bias: 0.0,
+            visible_block: 0,
             fallback: Fallback::default(),
             background: Rgb565::from_rgb8(20, 24, 40),
         }
@@ -310,6 +316,8 @@ impl<'s> Renderer<'s> {
                     cache,
                     p.piece,
                     &piece.rect,
+                    &p.seen,
+                    self.options.visible_block,
                     mip,
                     levels,
                     self.options.fallback,
@@ -318,7 +326,15 @@ impl<'s> Renderer<'s> {
                     &mut self.requests,
                     &mut n,
                 ),
-                None => direct_job(p.piece, &piece.rect, mip, &mut direct_jobs, &mut n),
+                None => direct_job(
+                    p.piece,
+                    &piece.rect,
+                    &p.seen,
+                    self.options.visible_block,
+                    mip,
+                    &mut direct_jobs,
+                    &mut n,
+                ),
             });
         }
         let sources = Sources {
@@ -356,7 +372,11 @@ impl<'s> Renderer<'s> {
                         usize::from(rect.width),
                     ),
                 };
-                let (s_z, t_z) = p.setup.surface_forms(mip, rect.su, rect.sv);
+                let (s_z, t_z) = p.setup.surface_forms(
+                    mip,
+                    rect.su + i32::from(rect.x),
+                    rect.sv + i32::from(rect.y),
+                );
                 Some(Draw {
                     inv_z: p.inv_z,
                     s_z,

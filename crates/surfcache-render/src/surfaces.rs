@@ -68,17 +68,69 @@ impl Default for Fallback {
     }
 }
 
-/// A piece's surface at one level: origin in texels of that level and size.
+/// A rectangle of a piece's surface at one level.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct LevelRect {
-    /// Texture column of the surface's first texel at this level.
+    /// Texture column of the piece's whole rectangle's first texel at this level.
     pub su: i32,
-    /// Texture row of the surface's first texel at this level.
+    /// Texture row of the piece's whole rectangle's first texel at this level.
     pub sv: i32,
+    /// Left column of this rectangle inside the piece's (0 for the whole).
+    pub x: u16,
+    /// Top row of this rectangle inside the piece's (0 for the whole).
+    pub y: u16,
     /// Width, `1..=256`.
     pub width: u16,
     /// Height, `1..=256`.
     pub height: u16,
+}
+
+/// Bounds in texel space at mip 0 of the part of a piece inside the view
+/// frustum.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct UvBounds {
+    /// Smallest `u`.
+    pub u0: f64,
+    /// Smallest `v`.
+    pub v0: f64,
+    /// Largest `u`.
+    pub u1: f64,
+    /// Largest `v`.
+    pub v1: f64,
+}
+
+/// The part of a piece's surface at `mip` that holds `seen` (the texels of
+/// the piece inside the view frustum), widened outwards to whole blocks of
+/// `block` texels counted from the piece's corner, so that it changes only
+/// when the view crosses a block edge. `block == 0` gives the whole
+/// rectangle ([`rect_at_mip`]).
+pub fn visible_part(rect: &TexelRect, mip: u32, seen: &UvBounds, block: u16) -> LevelRect {
+    let full = rect_at_mip(rect, mip);
+    if block == 0 {
+        return full;
+    }
+    let scale = (-f64::from(mip.min(30))).exp2();
+    let bk = f64::from(block);
+    let axis = |lo: f64, hi: f64, origin: i32, size: u16| -> (u16, u16) {
+        let size_f = f64::from(size);
+        let a = ((lo * scale).floor() - f64::from(origin)) / bk;
+        let b = ((hi * scale).ceil() - f64::from(origin)) / bk;
+        if !(a.is_finite() && b.is_finite()) {
+            return (0, size);
+        }
+        let a = (a.floor() * bk).clamp(0.0, size_f - 1.0);
+        let b = (b.ceil() * bk).clamp(a + 1.0, size_f);
+        (a as u16, (b - a) as u16)
+    };
+    let (x, width) = axis(seen.u0, seen.u1, full.su, full.width);
+    let (y, height) = axis(seen.v0, seen.v1, full.sv, full.height);
+    LevelRect {
+        x,
+        y,
+        width,
+        height,
+        ..full
+    }
 }
 
 /// The surface of a piece covering `rect` at mip 0, at level `mip`
@@ -94,6 +146,8 @@ pub fn rect_at_mip(rect: &TexelRect, mip: u32) -> LevelRect {
     LevelRect {
         su: su as i32,
         sv: sv as i32,
+        x: 0,
+        y: 0,
         width: w,
         height: h,
     }
@@ -157,6 +211,8 @@ pub(crate) fn request(
     cache: &mut SurfaceCache<SurfaceKey, Rgb565>,
     piece: u32,
     rect: &TexelRect,
+    seen: &UvBounds,
+    block: u16,
     mip: u32,
     levels: u32,
     fallback: Fallback,
@@ -173,13 +229,13 @@ pub(crate) fn request(
     let first = mip.min(levels - 1);
     let last = first.saturating_add(extra).min(levels - 1);
     for m in first..=last {
-        let r = rect_at_mip(rect, m);
+        let r = visible_part(rect, m, seen, block);
         let Some(key) = SurfaceKey::new(
             piece,
             m,
             crate::key::SurfaceRect {
-                x: 0,
-                y: 0,
+                x: r.x,
+                y: r.y,
                 width: r.width,
                 height: r.height,
             },
@@ -221,18 +277,20 @@ pub(crate) fn request(
             Err(_) => n.rejects += 1,
         }
     }
-    direct_job(piece, rect, first, direct, n)
+    direct_job(piece, rect, seen, block, first, direct, n)
 }
 
 /// Schedules piece `piece` for blending outside the cache at `mip`.
 pub(crate) fn direct_job(
     piece: u32,
     rect: &TexelRect,
+    seen: &UvBounds,
+    block: u16,
     mip: u32,
     direct: &mut Vec<Job>,
     n: &mut RequestCounts,
 ) -> Decision {
-    let r = rect_at_mip(rect, mip);
+    let r = visible_part(rect, mip, seen, block);
     n.direct += 1;
     n.texels_direct += u64::from(r.width) * u64::from(r.height);
     direct.push(Job {
@@ -272,7 +330,7 @@ impl Sources<'_> {
             light,
             job.mip,
             (job.rect.su, job.rect.sv),
-            (0, 0),
+            (i32::from(job.rect.x), i32::from(job.rect.y)),
             u32::from(job.rect.width),
             u32::from(job.rect.height),
         )
@@ -386,6 +444,8 @@ mod tests {
             LevelRect {
                 su: -5,
                 sv: 7,
+                x: 0,
+                y: 0,
                 width: 256,
                 height: 3
             }
@@ -396,6 +456,8 @@ mod tests {
             LevelRect {
                 su: -2,
                 sv: 1,
+                x: 0,
+                y: 0,
                 width: 65,
                 height: 2
             }
@@ -404,5 +466,37 @@ mod tests {
         assert_eq!((tiny.width, tiny.height), (2, 1));
         let r = rect_at_mip(&rect(1000, 1000, 1, 1), 40);
         assert_eq!((r.width, r.height), (1, 1));
+    }
+
+    #[test]
+    fn visible_parts_are_whole_blocks_inside_the_piece() {
+        let r = rect(100, -40, 256, 200);
+        let seen = UvBounds {
+            u0: 170.2,
+            v0: -100.0,
+            u1: 201.0,
+            v1: -30.5,
+        };
+        // Level 1: the piece is [50, 178) x [-20, 80); seen [85, 101) x [-50, -15).
+        let p = visible_part(&r, 1, &seen, 16);
+        assert_eq!((p.su, p.sv), (50, -20));
+        assert_eq!((p.x, p.width), (32, 32));
+        assert_eq!((p.y, p.height), (0, 16));
+        assert_eq!(visible_part(&r, 1, &seen, 0), rect_at_mip(&r, 1));
+        let nan = UvBounds {
+            u0: f64::NAN,
+            ..seen
+        };
+        let p = visible_part(&r, 0, &nan, 16);
+        assert_eq!((p.x, p.width), (0, 256));
+        // Seen entirely off the piece: still one texel at least, inside.
+        let off = UvBounds {
+            u0: 9000.0,
+            v0: 9000.0,
+            u1: 9001.0,
+            v1: 9001.0,
+        };
+        let p = visible_part(&r, 0, &off, 16);
+        assert!(p.width >= 1 && u32::from(p.x) + u32::from(p.width) <= 256);
     }
 }
