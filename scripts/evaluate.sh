@@ -1,0 +1,109 @@
+#!/usr/bin/env bash
+# The article's claims and the issue-5 targets on real fly-throughs of the 50
+# maps of OpenArena's pak1-maps.pk3 (BENCHMARKS.md, "The article's claims on
+# real maps"). Every figure of that section comes from this script's outputs.
+#
+#   scripts/evaluate.sh                  # all 50 maps, 300 frames each
+#   MAPS="oa_dm1 oa_dm2" FRAMES=100 scripts/evaluate.sh   # a quick look
+#
+# Environment (defaults in brackets):
+#   OUT     output folder [/tmp/surfcache-eval]; traces, JSON, plots go there
+#   FRAMES  frames per fly-through [300] (at 30 fps: 10 s, 2000 units)
+#   MAPS    maps to evaluate [every .bsp in pak1-maps.pk3]
+#   BASE    folder of the .pk3 files [/usr/share/games/openarena/baseoa]
+#   BIN     the surfcache binary [built into $CARGO_TARGET_DIR or /tmp/target-eval]
+#   REPEAT  replays per allocator and size in the target sweep, fastest kept [3]
+#
+# Traces are written with `--fallback direct`, so a trace is exactly what the
+# renderer asks for: a refused surface is one request (a reject on replay),
+# never followed by requests for coarser levels that depend on the cache the
+# trace was made with; the trace is then the same whatever --cache-mb it was
+# made with (checked on oa_dm1). Two traces per map: mip selection as the
+# renderer does it, and mip 0 everywhere (`--mip-bias -8`: a pixel would have
+# to cover 256 texels of mip 0 to get level 1).
+#
+# Layouts: perspective with exponents 0.5..3, uniform, and one fitted to the
+# trace itself (scripts/demand_layout.py). At the end, scripts/evaluate.py prints the tables of BENCHMARKS.md.
+set -euo pipefail
+
+here=$(cd "$(dirname "$0")/.." && pwd)
+OUT=${OUT:-/tmp/surfcache-eval}
+FRAMES=${FRAMES:-300}
+BASE=${BASE:-/usr/share/games/openarena/baseoa}
+REPEAT=${REPEAT:-3}
+target=${CARGO_TARGET_DIR:-/tmp/target-eval}
+BIN=${BIN:-$target/release/surfcache}
+
+if [[ -z ${BIN_PREBUILT:-} ]]; then
+  (cd "$here" && CARGO_TARGET_DIR=$target cargo build --release -q -p surfcache-cli)
+fi
+if [[ -z ${MAPS:-} ]]; then
+  MAPS=$(unzip -Z1 "$BASE/pak1-maps.pk3" | sed -n 's#^maps/\([^/]*\)\.bsp$#\1#p' | sort)
+fi
+
+mkdir -p "$OUT"/{traces,stats,sweep,ladder,variants}
+commit=$(git -C "$here" rev-parse --short HEAD)
+dirty=$(git -C "$here" status --porcelain --untracked-files=no -- crates Cargo.toml Cargo.lock | wc -l)
+{
+  echo "commit=$commit"
+  echo "dirty_files=$dirty"
+  echo "frames=$FRAMES"
+  echo "date=$(date -u +%FT%TZ)"
+  echo "machine=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores"
+  echo "load_at_start=$(cut -d' ' -f1-3 /proc/loadavg)"
+} > "$OUT/meta.txt"
+start=$(date +%s)
+
+sizes=2,8,16
+ladder=1,1.5,2,3,4,6,8,12,16,24,32,48,64
+layouts="perspective:0.5 perspective:1 perspective:1.5 perspective:2 perspective:2.5 perspective:3 uniform"
+
+for map in $MAPS; do
+  t="$OUT/traces/$map.csv"
+  t0="$OUT/traces/$map-mip0.csv"
+  echo "== $map" >&2
+  # 1. The traces (the cache size only changes how fast the renderer runs).
+  [[ -s $t ]] || "$BIN" trace "$map" --base "$BASE" --out "$t" --frames "$FRAMES" \
+    --size 640x480 --fallback direct --cache-mb 64 --threads 1 2>>"$OUT/trace.log"
+  [[ -s $t0 ]] || "$BIN" trace "$map" --base "$BASE" --out "$t0" --frames "$FRAMES" \
+    --size 640x480 --fallback direct --cache-mb 64 --threads 1 --mip-bias -8 2>>"$OUT/trace.log"
+  # 2. What a frame asks for.
+  python3 "$here/scripts/trace_stats.py" "$t" > "$OUT/stats/$map.json"
+  python3 "$here/scripts/trace_stats.py" "$t0" > "$OUT/stats/$map-mip0.json"
+  # 3. Every allocator at 2, 8, 16 MiB (the targets; waste of claim 1).
+  "$BIN" sweep "$t" --cache-mb $sizes --repeat "$REPEAT" --out "$OUT/sweep" --json \
+    > "$OUT/sweep/$map.json" 2>/dev/null
+  # 4. kage and pow2 on a ladder of sizes (claim 2).
+  "$BIN" sweep "$t" --cache-mb $ladder --allocators kage,pow2 --out "$OUT/ladder" --json \
+    > "$OUT/ladder/$map.json" 2>/dev/null
+  # 5. Layouts, policies and gap rules (claims 4 and 5).
+  v="$OUT/variants/$map.jsonl"
+  : > "$v"
+  for mb in 2 8 16; do
+    for layout in $layouts; do
+      printf '{"map":"%s","mb":%s,"layout":"%s","policy":"newest","gap":"first","r":' \
+        "$map" "$mb" "$layout" >> "$v"
+      "$BIN" replay "$t" --cache-mb "$mb" --layout "$layout" --json | tr -d '\n' >> "$v"
+      echo '}' >> "$v"
+    done
+    for policy in newest sum-of-ages area-weighted; do
+      for gap in first smallest; do
+        printf '{"map":"%s","mb":%s,"layout":"perspective:1.5","policy":"%s","gap":"%s","r":' \
+          "$map" "$mb" "$policy" "$gap" >> "$v"
+        "$BIN" replay "$t" --cache-mb "$mb" --policy "$policy" --gap "$gap" --json | tr -d '\n' >> "$v"
+        echo '}' >> "$v"
+      done
+    done
+    # The layout fitted to this trace's demand (an oracle, scripts/demand_layout.py):
+    # how much of what the default layout misses is the layout.
+    layout=$(python3 "$here/scripts/demand_layout.py" "$t" "$mb")
+    printf '{"map":"%s","mb":%s,"layout":"demand","policy":"newest","gap":"first","r":' \
+      "$map" "$mb" >> "$v"
+    "$BIN" replay "$t" --cache-mb "$mb" --layout "$layout" --json | tr -d '\n' >> "$v"
+    echo '}' >> "$v"
+  done
+done
+
+echo "seconds=$(( $(date +%s) - start ))" >> "$OUT/meta.txt"
+echo "load_at_end=$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/meta.txt"
+python3 "$here/scripts/evaluate.py" "$OUT" | tee "$OUT/report.md"
