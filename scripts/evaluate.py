@@ -350,6 +350,15 @@ def main():
         lambda n: " ".join(n.split()[1:]),
     )
     section_targets(data, featured)
+    rj = os.path.join(out, "rejects.jsonl")
+    if os.path.exists(rj):
+        print("Where kage's rejects are (default layout; pages of height 256, rejects, "
+              "rejects by the class of the surface):\n")
+        for line in open(rj):
+            r = json.loads(line)
+            print(f"- {r['label']} MiB: {r['pages_256']} pages of 256, {r['rejects']} rejects, "
+                  f"by class {r['rejects_by_class']}")
+        print()
 
 
 if __name__ == "__main__":

@@ -104,6 +104,20 @@ for map in $MAPS; do
   done
 done
 
+# 6. Where kage's rejects are, on the maps shown in full.
+FEATURED=${FEATURED:-oa_dm1 oa_dm4 ps37ctf}
+: > "$OUT/rejects.jsonl"
+for map in $FEATURED; do
+  [[ -s "$OUT/traces/$map.csv" ]] || continue
+  for mb in 2 8 16; do
+    "$BIN" replay "$OUT/traces/$map.csv" --cache-mb "$mb" --pages "$OUT/p.csv" --log "$OUT/l.csv" \
+      --json > /dev/null
+    python3 "$here/scripts/rejects_by_class.py" "$OUT/p.csv" "$OUT/l.csv" "$map $mb" \
+      >> "$OUT/rejects.jsonl"
+  done
+done
+rm -f "$OUT/p.csv" "$OUT/l.csv"
+
 echo "seconds=$(( $(date +%s) - start ))" >> "$OUT/meta.txt"
 echo "load_at_end=$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/meta.txt"
-python3 "$here/scripts/evaluate.py" "$OUT" | tee "$OUT/report.md"
+python3 "$here/scripts/evaluate.py" "$OUT" $FEATURED | tee "$OUT/report.md"
