@@ -2,9 +2,11 @@
 //! as a table, a CSV file and a PNG plot per trace (or one JSON object).
 //!
 //! A trace is a file in the trace format of `DESIGN.md`, whatever wrote it
-//! (`surfcache synth`, or `surfcache trace` for a real fly-through); with
-//! none, the synthetic fly-through of `surfcache synth` with its defaults is
-//! generated in memory. `kage` and `pow2` run with the defaults of the cache
+//! (`surfcache synth`, or `surfcache trace` for a real fly-through), or a
+//! map, whose fly-through is recorded on the spot (300 frames at 640×480,
+//! the `direct` fallback, the map looked up in the default base folder);
+//! with none, the synthetic fly-through of `surfcache synth` with its
+//! defaults is generated in memory. `kage` and `pow2` run with the defaults of the cache
 //! flags of `surfcache replay` (layout, policy, gap rule, height step, search
 //! depth); only the size changes.
 //!
@@ -22,7 +24,7 @@ use std::fs::{self, File};
 use std::io::{BufWriter, IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow, bail};
+use anyhow::{Context, Result, anyhow};
 use clap::Parser;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
@@ -36,7 +38,9 @@ use crate::replay::{ALLOCATORS, allocator, load_trace};
 /// Flags of `surfcache sweep`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Traces (CSV `frame,key,width,height`). None: the synthetic
+    /// Traces (CSV `frame,key,width,height`), or maps (`oa_dm1`, a `.bsp`,
+    /// or `builtin`) whose 300-frame fly-through is recorded as `surfcache
+    /// trace MAP --frames 300 --fallback direct` would. None: the synthetic
     /// fly-through (`surfcache synth` defaults).
     pub traces: Vec<PathBuf>,
     /// Cache sizes in MiB, comma-separated.
@@ -211,8 +215,32 @@ fn pct(a: u64, b: u64) -> f64 {
     }
 }
 
-/// The traces named, or the synthetic one; names made safe and unique for
-/// file names.
+/// The fly-through of a map (or of the built-in scene, for `builtin`) as
+/// `surfcache trace MAP --frames 300 --fallback direct` records it: with the
+/// `direct` fallback a refused surface asks for nothing more, so the trace
+/// does not depend on the cache it was recorded with.
+fn map_trace(map: &Path) -> Result<Vec<Request>> {
+    let name = map.to_string_lossy();
+    let mut argv = vec!["trace", "--frames", "300", "--fallback", "direct"];
+    if name != "builtin" {
+        argv.push(&name);
+    }
+    let fly = Fly::try_parse_from(argv).map_err(|e| anyhow!("{e}"))?.fly;
+    let (trace, _) = crate::trace::record(&fly).with_context(|| {
+        format!("{name} is not a trace file, and flying through it as a map failed")
+    })?;
+    Ok(trace)
+}
+
+/// The fly-through flags at their defaults.
+#[derive(Parser)]
+struct Fly {
+    #[command(flatten)]
+    fly: crate::run::FlyArgs,
+}
+
+/// The traces or maps named, or the synthetic trace; names made safe and
+/// unique for file names.
 fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
     if paths.is_empty() {
         return Ok(vec![Workload {
@@ -222,14 +250,11 @@ fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
     }
     let mut out: Vec<Workload> = Vec::new();
     for path in paths {
-        if !path.is_file() {
-            bail!(
-                "{} is not a trace file: give CSV traces (`surfcache synth`, or \
-                 `surfcache trace` for a map's fly-through)",
-                path.display()
-            );
-        }
-        let trace = load_trace(path)?;
+        let trace = if path.is_file() {
+            load_trace(path)?
+        } else {
+            map_trace(path)?
+        };
         let stem = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())

@@ -10,6 +10,7 @@ use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
+use surfcache::Stats;
 use surfcache_render::{Frame, Renderer};
 use surfcache_replay::{Request, write_trace};
 
@@ -27,31 +28,12 @@ pub struct Args {
 
 /// Runs `surfcache trace`.
 pub fn run(args: Args) -> Result<()> {
-    let flight = args.fly.load()?;
-    let pool = args.fly.pool()?;
-    let mut cache = args.fly.new_cache()?;
-    let mut renderer = Renderer::new(&flight.scene, args.fly.render_options())?;
-    let mut frame = Frame::new(args.fly.size.width, args.fly.size.height);
-    let mut requests = Vec::new();
-    let bar = progress(args.fly.frames, &flight.scene.name);
-    for i in 0..args.fly.frames {
-        let camera = args.fly.camera(&flight.path, i);
-        pool.install(|| renderer.render(Some(&mut cache), &camera, &mut frame))?;
-        requests.extend(renderer.requests().iter().map(|r| Request {
-            frame: u64::from(i),
-            key: r.key.to_u64(),
-            width: r.width,
-            height: r.height,
-        }));
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
+    let (requests, s) = record(&args.fly)?;
     let file =
         File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
     let mut w = BufWriter::new(file);
     write_trace(&mut w, &requests).with_context(|| format!("writing {}", args.out.display()))?;
     w.flush()?;
-    let s = cache.stats();
     eprintln!(
         "{} requests over {} frames ({} hits, {} misses, {} rejects) written to {}",
         requests.len(),
@@ -62,4 +44,29 @@ pub fn run(args: Args) -> Result<()> {
         args.out.display()
     );
     Ok(())
+}
+
+/// Flies `fly`'s path through its scene and returns every request the
+/// renderer made, in order, with the statistics of the cache it used.
+pub fn record(fly: &FlyArgs) -> Result<(Vec<Request>, Stats)> {
+    let flight = fly.load()?;
+    let pool = fly.pool()?;
+    let mut cache = fly.new_cache()?;
+    let mut renderer = Renderer::new(&flight.scene, fly.render_options())?;
+    let mut frame = Frame::new(fly.size.width, fly.size.height);
+    let mut requests = Vec::new();
+    let bar = progress(fly.frames, &flight.scene.name);
+    for i in 0..fly.frames {
+        let camera = fly.camera(&flight.path, i);
+        pool.install(|| renderer.render(Some(&mut cache), &camera, &mut frame))?;
+        requests.extend(renderer.requests().iter().map(|r| Request {
+            frame: u64::from(i),
+            key: r.key.to_u64(),
+            width: r.width,
+            height: r.height,
+        }));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    Ok((requests, cache.stats()))
 }

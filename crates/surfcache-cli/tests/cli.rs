@@ -218,3 +218,29 @@ fn a_closed_pipe_is_a_quiet_exit() {
         String::from_utf8_lossy(&out.stderr)
     );
 }
+
+#[test]
+fn sweep_of_a_real_map_prints_the_table_and_writes_the_plot() {
+    let base = std::path::Path::new("/usr/share/games/openarena/baseoa");
+    if std::env::var_os("SURFCACHE_BASE").is_none() && !base.join("pak1-maps.pk3").is_file() {
+        eprintln!("skipped: the OpenArena packages are not installed");
+        return;
+    }
+    let dir = scratch("sweep_map");
+    let out = ok(&surfcache(&[
+        "sweep",
+        "oa_dm1",
+        "--cache-mb",
+        "2,8",
+        "--allocators",
+        "kage,etagere,fluid-belady",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    for name in ["kage", "etagere", "fluid-belady"] {
+        assert!(out.contains(name), "{out}");
+    }
+    let png = std::fs::read(dir.join("sweep-oa_dm1.png")).unwrap();
+    assert!(png.starts_with(b"\x89PNG"));
+    assert!(dir.join("sweep-oa_dm1.csv").is_file());
+}
