@@ -1,33 +1,10 @@
 //! The `surfcache` binary end to end: synth, replay, check, and bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Command;
 
-fn surfcache(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_surfcache"))
-        .args(args)
-        .output()
-        .expect("the surfcache binary runs")
-}
+mod common;
 
-/// A fresh directory per test.
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "exit {:?}\nstdout: {}\nstderr: {}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
+use common::{ok, scratch, surfcache};
 
 #[test]
 fn replay_logs_are_consistent_with_pages_and_summary() {

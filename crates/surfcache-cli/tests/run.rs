@@ -2,33 +2,10 @@
 //! the outputs are written, and `trace` then `replay` reproduces `run`'s
 //! hits, misses and rejects.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
 
-fn surfcache(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_surfcache"))
-        .args(args)
-        .output()
-        .expect("the surfcache binary runs")
-}
+mod common;
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
-fn ok(out: &Output) -> String {
-    assert!(
-        out.status.success(),
-        "exit {:?}\nstdout: {}\nstderr: {}",
-        out.status,
-        String::from_utf8_lossy(&out.stdout),
-        String::from_utf8_lossy(&out.stderr)
-    );
-    String::from_utf8(out.stdout.clone()).unwrap()
-}
+use common::{ok, scratch, surfcache};
 
 fn field(json: &serde_json::Value, name: &str) -> u64 {
     json[name]
