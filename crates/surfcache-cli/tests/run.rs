@@ -2,7 +2,6 @@
 //! the outputs are written, and `trace` then `replay` reproduces `run`'s
 //! hits, misses and rejects.
 
-
 mod common;
 
 use common::{ok, scratch, surfcache};
