@@ -81,6 +81,16 @@ fn corrupt_maps_are_clear_errors() {
         // loads. Everything else is refused, naming what is wrong.
         if name.starts_with("texcoords-") {
             assert_eq!(code, Some(0), "{name}: {err}");
+            let out = Command::new(env!("CARGO_BIN_EXE_surfcache"))
+                .args(["inspect", map.to_str().unwrap(), "--json"])
+                .output()
+                .unwrap();
+            let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            let warnings = &report["warnings"];
+            assert!(
+                warnings.get("bad_geometry").is_some() || warnings.get("broken_mapping").is_some(),
+                "{name}: the broken coordinates must be counted: {warnings}"
+            );
             continue;
         }
         assert_eq!(code, Some(1), "{name}: exit {code:?}\n{err}");

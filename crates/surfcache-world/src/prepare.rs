@@ -225,11 +225,15 @@ pub(crate) fn build_faces(
     let mut polys: Vec<Poly> = Vec::with_capacity(tris.len());
     let mut slivers = 0u64;
     let mut bad = 0u64;
+    // `max_element` passes over NaN, so finiteness is checked on its own.
     let sane = |v: &PVert| {
-        v.pos.abs().max_element() <= MAX_COORD
+        v.pos.is_finite()
+            && v.uv.is_finite()
+            && v.lm.is_finite()
+            && v.rgb.is_finite()
+            && v.pos.abs().max_element() <= MAX_COORD
             && v.uv.abs().max_element() <= MAX_COORD
             && v.lm.abs().max_element() <= MAX_COORD
-            && v.rgb.is_finite()
     };
     for t in tris {
         let mut t = [
