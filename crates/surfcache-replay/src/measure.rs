@@ -17,7 +17,7 @@ use std::time::Instant;
 
 use surfcache::{Atlas, CacheConfig};
 
-use crate::synth::{SynthParams, synth};
+use crate::synth::{Rng, SynthParams, synth};
 use crate::trace::Request;
 
 /// The figures of one cache size and workload.
@@ -49,17 +49,10 @@ pub struct CacheCost {
 pub fn small_surfaces(mb: usize, n: usize, seed: u64) -> Vec<Request> {
     let texels = (mb << 20) / 2;
     let pool = (2 * texels / 324).max(64) as u64; // mean area of 4..=32 squared ≈ 324
-    let mut state = seed;
-    let mut next = move || {
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    };
+    let mut rng = Rng(seed);
     (0..n)
         .map(|i| {
-            let key = next() % pool;
+            let key = rng.next() % pool;
             let h = key.wrapping_mul(0x2545_f491_4f6c_dd1d);
             Request {
                 frame: (i / 500) as u64,
