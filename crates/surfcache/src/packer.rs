@@ -200,6 +200,9 @@ pub(crate) struct Packer<K> {
     class_of_height: Vec<u16>,
     lookup: FxHashMap<K, u32>,
     access_count: u64,
+    /// The access count when the current frame began; surfaces stamped
+    /// after it are pinned. `u64::MAX` until the first frame: a cache that
+    /// never calls `begin_frame` pins nothing and is a plain LRU cache.
     frame_start: u64,
     frame: u64,
     rows: u32,
@@ -280,7 +283,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             class_of_height,
             lookup: FxHashMap::default(),
             access_count: 0,
-            frame_start: 0,
+            frame_start: u64::MAX,
             frame: 0,
             rows: y,
             counters: Stats::default(),
@@ -1013,6 +1016,7 @@ macro_rules! delegate_to_packer {
     () => {
         /// Starts a frame: what is used from now on is pinned (never
         /// evicted) until the next call, since the frame still reads it.
+        /// Before the first call nothing is pinned.
         pub fn begin_frame(&mut self) {
             self.packer.begin_frame();
         }

@@ -76,12 +76,15 @@ proptest! {
         // in the current frame.
         let mut model: HashMap<u16, (u16, u16)> = HashMap::new();
         let mut this_frame: HashSet<u16> = HashSet::new();
+        // Nothing is pinned before the first frame begins.
+        let mut framed = false;
         let (mut hits, mut misses, mut rejects, mut evictions, mut built) = (0u64, 0u64, 0u64, 0u64, 0u64);
         for op in ops {
             match op {
                 Op::Frame => {
                     cache.begin_frame();
                     this_frame.clear();
+                    framed = true;
                 }
                 Op::Remove { key } => {
                     prop_assert_eq!(cache.remove(&key), model.remove(&key).is_some());
@@ -109,7 +112,7 @@ proptest! {
                                 misses += 1;
                                 built += u64::from(width) * u64::from(height);
                                 for k in cache.last_evicted() {
-                                    prop_assert!(!this_frame.contains(k), "evicted {} used this frame", k);
+                                    prop_assert!(!framed || !this_frame.contains(k), "evicted {} used this frame", k);
                                     prop_assert!(model.remove(k).is_some());
                                     evictions += 1;
                                 }
@@ -145,7 +148,7 @@ proptest! {
                 for e in page.entries() {
                     prop_assert!(e.x >= end && e.x + e.width <= page.width() && e.height <= page.height());
                     end = e.x + e.width;
-                    prop_assert_eq!(e.pinned, this_frame.contains(e.key));
+                    prop_assert_eq!(e.pinned, framed && this_frame.contains(e.key));
                 }
             }
             prop_assert_eq!(rows as usize * cache.stride(), cache.arena().len());
@@ -256,4 +259,19 @@ fn gaps_are_used_before_evicting_and_runs_by_age() {
     evicted.sort();
     assert_eq!(evicted, vec![4, 5]);
     cache.check_invariants().unwrap();
+}
+
+#[test]
+fn without_frames_nothing_is_pinned() {
+    // A cache that never calls begin_frame is a plain LRU cache: when full,
+    // it evicts rather than refusing.
+    let config = CacheConfig {
+        layout: Layout::Explicit(vec![(256, 1)]),
+        ..CacheConfig::default()
+    };
+    let mut atlas: Atlas<u32> = Atlas::new(config, 2).unwrap();
+    atlas.insert(1, 256, 200).unwrap();
+    let a = atlas.insert(2, 256, 10).unwrap();
+    assert_eq!(a.evicted, &[1]);
+    assert!(atlas.pages().all(|p| p.entries().all(|e| !e.pinned)));
 }

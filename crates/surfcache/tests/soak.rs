@@ -93,6 +93,9 @@ fn soak(
     let mut rng = Rng(seed);
     let mut model: HashMap<u32, (u16, u16)> = HashMap::new();
     let mut frame: HashSet<u32> = HashSet::new();
+    // The soak begins its first frame at once: pinning is what it checks.
+    cache.begin_frame();
+    atlas.begin_frame();
     let (mut placed, mut evicted, mut rejected) = (0u64, 0u64, 0u64);
     // A working set that drifts: keys near a moving centre, like a camera.
     for step in 0..steps {
