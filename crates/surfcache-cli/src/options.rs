@@ -28,6 +28,10 @@ pub struct CacheArgs {
     /// Least recently touched pages the eviction search looks at too.
     #[arg(long, default_value = "2", value_parser = clap::value_parser!(u16).range(0..=1024))]
     pub search_pages: u16,
+    /// Pages re-divided by demand (`true` or `false`): a surface that finds
+    /// no room in its class takes an empty slab, divided anew for its class.
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub redivide: bool,
 }
 
 /// `--search-depth`: a number or `all`.
@@ -45,6 +49,7 @@ impl CacheArgs {
             gap_choice: self.gap,
             search_depth: self.search_depth.0,
             search_pages: usize::from(self.search_pages),
+            redivide: self.redivide,
             ..CacheConfig::default()
         }
     }

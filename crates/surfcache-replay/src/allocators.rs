@@ -21,7 +21,12 @@ pub struct Kage {
 impl Kage {
     /// Our cache with `config`.
     pub fn new(config: CacheConfig) -> Result<Self, ConfigError> {
-        let name = format!("kage({}, {})", config.layout, config.policy);
+        let name = format!(
+            "kage({}, {}{})",
+            config.layout,
+            config.policy,
+            if config.redivide { ", redivide" } else { "" }
+        );
         Ok(Kage {
             atlas: Atlas::new(config, 2)?,
             name,
@@ -45,11 +50,14 @@ impl Kage {
     }
 }
 
-fn spot_of(p: surfcache::Placement) -> Spot {
+/// A placement as the log reports it: its slab is the page (one slab per
+/// page unless pages are re-divided), `y` its row inside the slab.
+fn spot_of(atlas: &Atlas<u64>, p: surfcache::Placement) -> Spot {
+    let slab = atlas.slab_of_page(p.page);
     Spot {
-        page: p.page,
+        page: slab.index,
         x: u32::from(p.x),
-        y: 0,
+        y: p.y - slab.y,
         width: p.width,
         height: p.height,
     }
@@ -66,7 +74,7 @@ impl ReplayAllocator for Kage {
 
     fn lookup(&mut self, key: u64) -> Option<Spot> {
         let p = self.atlas.get(&key)?;
-        let mut s = spot_of(p);
+        let mut s = spot_of(&self.atlas, p);
         if let Some(real) = &self.pow2 {
             (s.width, s.height) = real[&key];
         }
@@ -87,7 +95,8 @@ impl ReplayAllocator for Kage {
         };
         let a = self.atlas.insert(key, w, h).ok()?;
         evicted.extend_from_slice(a.evicted);
-        let mut s = spot_of(a.placement);
+        let placement = a.placement;
+        let mut s = spot_of(&self.atlas, placement);
         if let Some(real) = &mut self.pow2 {
             for k in evicted.iter() {
                 if let Some((ew, eh)) = real.remove(k) {
@@ -104,12 +113,13 @@ impl ReplayAllocator for Kage {
 
     fn pages(&self) -> Vec<PageRow> {
         self.atlas
-            .pages()
-            .map(|p| PageRow {
-                page: p.index(),
-                y: p.y(),
-                height: u32::from(p.height()),
-                width: u32::from(p.width()),
+            .slabs()
+            .iter()
+            .map(|s| PageRow {
+                page: s.index,
+                y: s.y,
+                height: s.rows,
+                width: u32::from(self.atlas.width()),
             })
             .collect()
     }

@@ -203,16 +203,21 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
     /// surfaces of different pages in parallel with no `unsafe`.
     pub fn pages_mut(&mut self) -> Vec<PageMut<'_, T>> {
         let stride = self.stride();
-        let heights: Vec<(u32, u32, u16)> = self
+        // Row order (pages() gives it), skipping rows no page holds.
+        let spans: Vec<(u32, u32, u16)> = self
             .packer
             .pages()
             .map(|p| (p.index(), p.y(), p.height()))
             .collect();
         let mut rest: &mut [T] = &mut self.arena;
-        let mut out = Vec::with_capacity(heights.len());
-        for (index, y, height) in heights {
-            let (block, tail) = rest.split_at_mut(usize::from(height) * stride);
+        let mut row = 0u32;
+        let mut out = Vec::with_capacity(spans.len());
+        for (index, y, height) in spans {
+            let skip = (y - row) as usize * stride;
+            let (_, tail) = std::mem::take(&mut rest).split_at_mut(skip);
+            let (block, tail) = tail.split_at_mut(usize::from(height) * stride);
             rest = tail;
+            row = y + u32::from(height);
             out.push(PageMut {
                 index,
                 y,

@@ -61,6 +61,17 @@ pub struct CacheConfig {
     /// surfaces and 4 pages, or every page — at 2, 8 and 16 MiB, and fewest at
     /// 8 MiB; see `BENCHMARKS.md`).
     pub search_pages: usize,
+    /// Pages re-divided by demand (the article's "future work"): the pages
+    /// are laid out in *slabs* as tall as the tallest class, and when a
+    /// surface finds no room in its class and the taller ones, an empty
+    /// slab (at most one a frame) is divided anew to hold a page of that
+    /// class first, the rest of its rows going back to the classes it held.
+    /// A class whose pages are all in use so no longer refuses surfaces
+    /// while other classes' pages stand empty. With this on, the slabs are
+    /// what the replay reports as pages, each surface at its row inside its
+    /// slab. Default value: `true` (fewer misses + rejects on the real
+    /// fly-throughs at every size; see `BENCHMARKS.md`).
+    pub redivide: bool,
 }
 
 impl Default for CacheConfig {
@@ -76,6 +87,7 @@ impl Default for CacheConfig {
             gap_choice: GapChoice::default(),
             search_depth: Some(0),
             search_pages: 2,
+            redivide: true,
         }
     }
 }

@@ -107,5 +107,5 @@ pub use cache::{PageMut, Surface, SurfaceCache, SurfaceMut};
 pub use config::{CacheConfig, ConfigError, GapChoice, Layout, Policy};
 pub use error::InsertError;
 pub use layout::{PagePlan, class_heights, plan_pages};
-pub use packer::{EntryView, PageView, Placement};
+pub use packer::{EntryView, PageView, Placement, Slab};
 pub use stats::{ClassStats, Stats};

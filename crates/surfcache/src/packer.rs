@@ -102,6 +102,24 @@ struct Page {
     max_gap: u16,
     bucket_pos: u32,
     touched: u64,
+    /// The slab whose rows it lies in.
+    slab: u32,
+    /// Its place in its class's list of pages.
+    class_pos: u32,
+    /// False once re-division has taken its rows (its index is reused).
+    alive: bool,
+}
+
+/// A run of arena rows that pages tile: as tall as the tallest class when
+/// pages are re-divided by demand, else exactly one page.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Slab {
+    /// Index of the slab.
+    pub index: u32,
+    /// Its first arena row.
+    pub y: u32,
+    /// Its rows.
+    pub rows: u32,
 }
 
 /// An LRU order kept lazily: every use appends `(index, stamp)`, and an
@@ -154,8 +172,8 @@ impl LazyLru {
 
 struct Class {
     height: u16,
-    first_page: u32,
-    page_count: u32,
+    /// Its pages; a page's `class_pos` is its place here.
+    pages: Vec<u32>,
     /// Surfaces of the class, least recently used first.
     lru: LazyLru,
     /// Pages of the class, least recently touched first.
@@ -192,6 +210,10 @@ pub(crate) struct Packer<K> {
     gap_choice: GapChoice,
     search_depth: Option<usize>,
     search_pages: usize,
+    redivide: bool,
+    slabs: Vec<Slab>,
+    /// Indices of pages taken by re-division, for reuse.
+    free_pages: Vec<u32>,
     slots: Vec<Option<Slot<K>>>,
     free_slots: Vec<u32>,
     pages: Vec<Page>,
@@ -204,6 +226,8 @@ pub(crate) struct Packer<K> {
     /// after it are pinned. `u64::MAX` until the first frame: a cache that
     /// never calls `begin_frame` pins nothing and is a plain LRU cache.
     frame_start: u64,
+    /// The frame of the last re-division: one a frame at most.
+    redivided_in: u64,
     frame: u64,
     rows: u32,
     counters: Stats,
@@ -221,47 +245,74 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     fn from_plan(config: &CacheConfig, plan: &PagePlan) -> Self {
         let width = config.page_width;
         let words = (usize::from(width) + 1).div_ceil(64);
-        let mut pages = Vec::new();
-        let mut classes = Vec::new();
-        let mut y = 0u32;
-        for (ci, &(height, count)) in plan.classes.iter().enumerate() {
-            let first_page = pages.len() as u32;
-            let mut class = Class {
+        let mut classes: Vec<Class> = plan
+            .classes
+            .iter()
+            .map(|&(height, _)| Class {
                 height,
-                first_page,
-                page_count: count,
+                pages: Vec::new(),
                 lru: LazyLru::default(),
                 page_lru: LazyLru::default(),
                 buckets: vec![Vec::new(); usize::from(width) + 1],
                 bits: vec![0; words],
-                tree: MaxTree::new(count as usize),
-                stats: Stats {
-                    pages: u64::from(count),
-                    cache_texels: u64::from(count) * u64::from(height) * u64::from(width),
-                    free_texels: u64::from(count) * u64::from(height) * u64::from(width),
-                    ..Stats::default()
-                },
-            };
-            for local in 0..count {
-                let index = first_page + local;
-                class.buckets[usize::from(width)].push(index);
-                class.tree.set(local as usize, width);
+                tree: MaxTree::new(0),
+                stats: Stats::default(),
+            })
+            .collect();
+        // Which class each page belongs to, in row order, grouped in slabs.
+        let slabs: Vec<(u32, Vec<u16>)> = if config.redivide {
+            slab_layout(plan)
+        } else {
+            plan.classes
+                .iter()
+                .enumerate()
+                .flat_map(|(ci, &(h, n))| {
+                    std::iter::repeat_n((u32::from(h), vec![ci as u16]), n as usize)
+                })
+                .collect()
+        };
+        let mut pages = Vec::new();
+        let mut slab_list = Vec::new();
+        let mut y = 0u32;
+        for (si, (rows, members)) in slabs.iter().enumerate() {
+            let slab_y = y;
+            for &ci in members {
+                let index = pages.len() as u32;
+                let c = &mut classes[usize::from(ci)];
                 pages.push(Page {
                     y,
-                    height,
-                    class: ci as u16,
+                    height: c.height,
+                    class: ci,
                     entries: Vec::new(),
                     max_gap: width,
-                    bucket_pos: local,
+                    bucket_pos: c.buckets[usize::from(width)].len() as u32,
                     touched: 0,
+                    slab: si as u32,
+                    class_pos: c.pages.len() as u32,
+                    alive: true,
                 });
-                class.page_lru.push(index, 0);
-                y += u32::from(height);
+                c.buckets[usize::from(width)].push(index);
+                set_bit(&mut c.bits, usize::from(width));
+                c.pages.push(index);
+                c.page_lru.push(index, 0);
+                let area = u64::from(c.height) * u64::from(width);
+                c.stats.pages += 1;
+                c.stats.cache_texels += area;
+                c.stats.free_texels += area;
+                y += u32::from(c.height);
             }
-            if count > 0 {
-                set_bit(&mut class.bits, usize::from(width));
+            slab_list.push(Slab {
+                index: si as u32,
+                y: slab_y,
+                rows: *rows,
+            });
+            y = slab_y + rows;
+        }
+        for c in &mut classes {
+            c.tree = MaxTree::new(c.pages.len());
+            for i in 0..c.pages.len() {
+                c.tree.set(i, width);
             }
-            classes.push(class);
         }
         let mut class_of_height = vec![u16::MAX; usize::from(config.max_height) + 1];
         for (h, slot) in class_of_height.iter_mut().enumerate() {
@@ -276,6 +327,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             gap_choice: config.gap_choice,
             search_depth: config.search_depth,
             search_pages: config.search_pages,
+            redivide: config.redivide,
+            slabs: slab_list,
+            free_pages: Vec::new(),
             slots: Vec::new(),
             free_slots: Vec::new(),
             pages,
@@ -284,6 +338,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             lookup: FxHashMap::default(),
             access_count: 0,
             frame_start: u64::MAX,
+            redivided_in: u64::MAX,
             frame: 0,
             rows: y,
             counters: Stats::default(),
@@ -360,11 +415,24 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         })
     }
 
+    /// Live pages in row order.
     pub(crate) fn pages(&self) -> impl ExactSizeIterator<Item = PageView<'_, K>> + '_ {
-        (0..self.pages.len()).map(move |i| PageView {
+        let mut live: Vec<u32> = (0..self.pages.len() as u32)
+            .filter(|&i| self.pages[i as usize].alive)
+            .collect();
+        live.sort_unstable_by_key(|&i| self.pages[i as usize].y);
+        live.into_iter().map(move |index| PageView {
             packer: self,
-            index: i as u32,
+            index,
         })
+    }
+
+    pub(crate) fn slabs(&self) -> &[Slab] {
+        &self.slabs
+    }
+
+    pub(crate) fn slab_of_page(&self, page: u32) -> Slab {
+        self.slabs[self.pages[page as usize].slab as usize]
     }
 
     // ----- frames and access ----------------------------------------------
@@ -461,9 +529,173 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 return Ok(slot);
             }
         }
+        if self.redivide
+            && self.redivided_in != self.frame
+            && let Some(slab) = self.slab_to_redivide(first_class)
+        {
+            self.redivided_in = self.frame;
+            self.redivide_slab(slab, first_class);
+            if let Some((page, pos, x)) = self.find_gap(first_class, width) {
+                let slot = self.place(key, page, pos, x, width, height);
+                self.after_mutation();
+                return Ok(slot);
+            }
+        }
         self.counters.rejects += 1;
         self.classes[usize::from(first_class)].stats.rejects += 1;
         Err(InsertError::NoRoom)
+    }
+
+    // ----- pages re-divided by demand ---------------------------------------
+
+    /// The slab to re-divide for a surface of `class` that found no room:
+    /// tall enough and holding no surface at all, the first such. Measured
+    /// on the synthetic and real fly-throughs (`BENCHMARKS.md`), taking
+    /// slabs that still held surfaces (the least recently used, none used in
+    /// the last two frames) cost up to 40 % more misses at 2 MiB, where a
+    /// frame's surfaces overflow the cache; empty slabs only, and one
+    /// re-division a frame, gain at 8 and 16 MiB and lose little at 2.
+    /// O(pages), on a path that would otherwise reject.
+    fn slab_to_redivide(&self, class: u16) -> Option<u32> {
+        let height = u32::from(self.classes[usize::from(class)].height);
+        let mut occupied = vec![false; self.slabs.len()];
+        for p in self
+            .pages
+            .iter()
+            .filter(|p| p.alive && !p.entries.is_empty())
+        {
+            occupied[p.slab as usize] = true;
+        }
+        (0..self.slabs.len())
+            .find(|&i| self.slabs[i].rows >= height && !occupied[i])
+            .map(|i| i as u32)
+    }
+
+    /// Divides the rows of an empty `slab` anew: a page of `class` first,
+    /// then the classes it held, in their order, as long as they fit, then
+    /// pages of the smallest class.
+    fn redivide_slab(&mut self, slab: u32, class: u16) {
+        let old: Vec<u32> = (0..self.pages.len() as u32)
+            .filter(|&p| self.pages[p as usize].alive && self.pages[p as usize].slab == slab)
+            .collect();
+        let mut old_classes = Vec::with_capacity(old.len());
+        for &p in &old {
+            old_classes.push(self.pages[p as usize].class);
+            self.detach_page(p);
+        }
+        let Slab { y, rows, .. } = self.slabs[slab as usize];
+        let mut layout = vec![class];
+        let mut used = u32::from(self.classes[usize::from(class)].height);
+        for ci in old_classes {
+            let h = u32::from(self.classes[usize::from(ci)].height);
+            if used + h <= rows {
+                layout.push(ci);
+                used += h;
+            }
+        }
+        let smallest = u32::from(self.classes[0].height);
+        while used + smallest <= rows {
+            layout.push(0);
+            used += smallest;
+        }
+        let mut row = y;
+        let mut touched = Vec::new();
+        for ci in layout {
+            self.attach_page(slab, row, ci);
+            row += u32::from(self.classes[usize::from(ci)].height);
+            if !touched.contains(&ci) {
+                touched.push(ci);
+            }
+        }
+        if self.gap_choice == GapChoice::First {
+            for ci in touched {
+                self.rebuild_tree(ci);
+            }
+        }
+    }
+
+    /// Takes an empty page out of its class (its index becomes free).
+    fn detach_page(&mut self, page: u32) {
+        let p = &mut self.pages[page as usize];
+        debug_assert!(p.entries.is_empty() && p.alive);
+        p.alive = false;
+        let (class, pos, gap, bucket_pos, height) = (
+            p.class,
+            p.class_pos as usize,
+            p.max_gap,
+            p.bucket_pos as usize,
+            p.height,
+        );
+        let c = &mut self.classes[usize::from(class)];
+        c.pages.swap_remove(pos);
+        if let Some(&moved) = c.pages.get(pos) {
+            self.pages[moved as usize].class_pos = pos as u32;
+        }
+        if gap > 0 {
+            let bucket = &mut c.buckets[usize::from(gap)];
+            bucket.swap_remove(bucket_pos);
+            if let Some(&moved) = bucket.get(bucket_pos) {
+                self.pages[moved as usize].bucket_pos = bucket_pos as u32;
+            }
+            if bucket.is_empty() {
+                clear_bit(&mut c.bits, usize::from(gap));
+            }
+        }
+        let area = u64::from(height) * u64::from(self.width);
+        c.stats.pages -= 1;
+        c.stats.cache_texels -= area;
+        c.stats.free_texels -= area;
+        if self.gap_choice == GapChoice::First {
+            self.rebuild_tree(class);
+        }
+        self.free_pages.push(page);
+    }
+
+    /// Adds an empty page of `class` at arena row `y` of `slab`.
+    fn attach_page(&mut self, slab: u32, y: u32, class: u16) {
+        // A fresh stamp: entries left in the page orders under a reused
+        // index must not pass for this page's.
+        self.access_count += 1;
+        let c = &mut self.classes[usize::from(class)];
+        let width = self.width;
+        let page = Page {
+            y,
+            height: c.height,
+            class,
+            entries: Vec::new(),
+            max_gap: width,
+            bucket_pos: c.buckets[usize::from(width)].len() as u32,
+            touched: self.access_count,
+            slab,
+            class_pos: c.pages.len() as u32,
+            alive: true,
+        };
+        let index = match self.free_pages.pop() {
+            Some(i) => {
+                self.pages[i as usize] = page;
+                i
+            }
+            None => {
+                self.pages.push(page);
+                (self.pages.len() - 1) as u32
+            }
+        };
+        c.buckets[usize::from(width)].push(index);
+        set_bit(&mut c.bits, usize::from(width));
+        c.pages.push(index);
+        c.page_lru.push(index, self.access_count);
+        let area = u64::from(c.height) * u64::from(width);
+        c.stats.pages += 1;
+        c.stats.cache_texels += area;
+        c.stats.free_texels += area;
+    }
+
+    fn rebuild_tree(&mut self, class: u16) {
+        let c = &mut self.classes[usize::from(class)];
+        c.tree = MaxTree::new(c.pages.len());
+        for (i, &p) in c.pages.iter().enumerate() {
+            c.tree.set(i, self.pages[p as usize].max_gap);
+        }
     }
 
     fn find_gap(&self, class: u16, width: u16) -> Option<(u32, usize, u16)> {
@@ -473,7 +705,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 let bucket = lowest_bit_at_least(&c.bits, usize::from(width))?;
                 *c.buckets[bucket].last()?
             }
-            GapChoice::First => c.first_page + c.tree.leftmost_at_least(width)? as u32,
+            GapChoice::First => c.pages[c.tree.leftmost_at_least(width)?],
         };
         let p = &self.pages[page as usize];
         let mut best: Option<(usize, u16, u32)> = None;
@@ -499,7 +731,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         candidates.clear();
         let c = &self.classes[usize::from(class)];
         match self.search_depth {
-            None => candidates.extend(c.first_page..c.first_page + c.page_count),
+            None => candidates.extend(c.pages.iter().copied()),
             Some(depth) => {
                 let mut seen = 0;
                 for &(slot, stamp) in c.lru.iter() {
@@ -520,7 +752,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 for &(page, _) in c
                     .page_lru
                     .iter()
-                    .filter(|&&(p, st)| self.pages[p as usize].touched == st)
+                    .filter(|&&(p, st)| page_current(&self.pages, p, st, class))
                     .take(self.search_pages)
                 {
                     if !candidates.contains(&page) {
@@ -798,7 +1030,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             set_bit(&mut c.bits, usize::from(new));
         }
         if self.gap_choice == GapChoice::First {
-            c.tree.set((page - c.first_page) as usize, new);
+            c.tree
+                .set(self.pages[page as usize].class_pos as usize, new);
         }
         self.pages[page as usize].max_gap = new;
     }
@@ -829,7 +1062,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         c.page_lru.push(page, now);
         // A run of hits with no miss must not grow the queues without bound.
         if c.lru.len() > 3 * c.stats.live_surfaces as usize + 64
-            || c.page_lru.len() > 3 * c.page_count as usize + 64
+            || c.page_lru.len() > 3 * c.pages.len() + 64
         {
             self.tidy_lru(class);
         }
@@ -843,9 +1076,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         c.lru.tidy(c.stats.live_surfaces as usize, |i, st| {
             slots[i as usize].as_ref().is_some_and(|s| s.mru == st)
         });
-        c.page_lru.tidy(c.page_count as usize, |p, st| {
-            pages[p as usize].touched == st
-        });
+        c.page_lru
+            .tidy(c.pages.len(), |p, st| page_current(pages, p, st, class));
     }
 
     fn after_mutation(&self) {
@@ -863,12 +1095,64 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let w = u32::from(self.width);
         let mut live = 0usize;
         let mut class_recount = vec![Stats::default(); self.classes.len()];
-        let mut y = 0u32;
-        for (pi, p) in self.pages.iter().enumerate() {
-            if p.y != y {
-                return Err(format!("page {pi} starts at row {} not {y}", p.y));
+        // Live pages tile their slabs without overlap; slabs tile the arena.
+        let mut slab_y = 0u32;
+        for (si, slab) in self.slabs.iter().enumerate() {
+            if slab.y != slab_y || slab.index != si as u32 {
+                return Err(format!("slab {si} starts at row {} not {slab_y}", slab.y));
             }
-            y += u32::from(p.height);
+            slab_y += slab.rows;
+        }
+        if slab_y != self.rows {
+            return Err(format!("slabs cover {slab_y} rows of {}", self.rows));
+        }
+        let mut spans: Vec<(u32, u32, u32, usize)> = self
+            .pages
+            .iter()
+            .enumerate()
+            .filter(|(_, p)| p.alive)
+            .map(|(i, p)| (p.slab, p.y, u32::from(p.height), i))
+            .collect();
+        spans.sort_unstable();
+        let mut last: Option<(u32, u32)> = None;
+        for &(slab, y, h, i) in &spans {
+            let sl = self
+                .slabs
+                .get(slab as usize)
+                .ok_or(format!("page {i} in no slab"))?;
+            if y < sl.y || y + h > sl.y + sl.rows {
+                return Err(format!("page {i} (rows {y}+{h}) leaves slab {slab}"));
+            }
+            if let Some((ls, end)) = last
+                && ls == slab
+                && y < end
+            {
+                return Err(format!("page {i} overlaps another page of slab {slab}"));
+            }
+            last = Some((slab, y + h));
+        }
+        for pi in self.free_pages.iter().map(|&i| i as usize) {
+            if self.pages.get(pi).is_none_or(|p| p.alive) {
+                return Err(format!("free page {pi} is alive"));
+            }
+        }
+        for (pi, p) in self.pages.iter().enumerate() {
+            if !p.alive {
+                if !p.entries.is_empty() {
+                    return Err(format!("taken page {pi} still holds surfaces"));
+                }
+                continue;
+            }
+            let c = &self.classes[usize::from(p.class)];
+            if c.pages.get(p.class_pos as usize) != Some(&(pi as u32)) {
+                return Err(format!("page {pi} is missing from its class's list"));
+            }
+            if p.height != c.height {
+                return Err(format!(
+                    "page {pi} is {} tall in a class of {}",
+                    p.height, c.height
+                ));
+            }
             let mut end = 0u32;
             for (ei, e) in p.entries.iter().enumerate() {
                 if e.width == 0 || u32::from(e.x) < end || e.end() > w {
@@ -925,8 +1209,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     return Err(format!("page {pi} is missing from its gap bucket"));
                 }
             }
-            if self.gap_choice == GapChoice::First
-                && c.tree.get((pi as u32 - c.first_page) as usize) != p.max_gap
+            if self.gap_choice == GapChoice::First && c.tree.get(p.class_pos as usize) != p.max_gap
             {
                 return Err(format!("page {pi}: gap tree disagrees"));
             }
@@ -996,13 +1279,17 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let pages_seen = c
                 .page_lru
                 .iter()
-                .filter(|&&(p, st)| self.pages[p as usize].touched == st)
-                .count() as u32;
-            if pages_seen != c.page_count {
+                .filter(|&&(p, st)| page_current(&self.pages, p, st, ci as u16))
+                .count();
+            if pages_seen != c.pages.len() {
                 return Err(format!(
                     "class {ci}: page order holds {pages_seen} of {} pages",
-                    c.page_count
+                    c.pages.len()
                 ));
+            }
+            let area = c.pages.len() as u64 * u64::from(c.height) * u64::from(self.width);
+            if st.pages != c.pages.len() as u64 || st.cache_texels != area {
+                return Err(format!("class {ci}: page count or area is stale"));
             }
         }
         Ok(())
@@ -1076,6 +1363,17 @@ macro_rules! delegate_to_packer {
             self.packer.pages()
         }
 
+        /// The slabs that the pages tile (one per page unless pages are
+        /// re-divided by demand, see [`CacheConfig::redivide`](crate::CacheConfig::redivide)).
+        pub fn slabs(&self) -> &[$crate::Slab] {
+            self.packer.slabs()
+        }
+
+        /// The slab that page `page` lies in.
+        pub fn slab_of_page(&self, page: u32) -> $crate::Slab {
+            self.packer.slab_of_page(page)
+        }
+
         /// Keys evicted by the last placement.
         pub fn last_evicted(&self) -> &[K] {
             self.packer.last_evicted()
@@ -1138,6 +1436,11 @@ impl<'a, K: Hash + Eq + Clone> PageView<'a, K> {
         self.packer.width
     }
 
+    /// The slab it lies in.
+    pub fn slab(&self) -> u32 {
+        self.page().slab
+    }
+
     /// Index of its height class.
     pub fn class(&self) -> usize {
         usize::from(self.page().class)
@@ -1163,6 +1466,51 @@ impl<'a, K: Hash + Eq + Clone> PageView<'a, K> {
             }
         })
     }
+}
+
+/// Whether a page-order entry `(page, stamp)` is current for `class`: the
+/// page is alive, in that class, and last touched at that stamp.
+fn page_current(pages: &[Page], page: u32, stamp: u64, class: u16) -> bool {
+    let p = &pages[page as usize];
+    p.alive && p.class == class && p.touched == stamp
+}
+
+/// Lays the planned pages out in slabs as tall as the tallest class, for
+/// pages re-divided by demand: first-fit decreasing (tallest pages first,
+/// each into the first slab with room), as many slabs as the budget holds;
+/// a slab's rows left over go to pages of the smallest class, a slab no
+/// page reached stays empty, and pages that fit no slab are dropped.
+/// Returns each slab's rows and classes.
+fn slab_layout(plan: &PagePlan) -> Vec<(u32, Vec<u16>)> {
+    let Some(&(slab_rows, _)) = plan.classes.last() else {
+        return Vec::new();
+    };
+    let slab_rows = u32::from(slab_rows);
+    let count = (plan.budget_rows / slab_rows.max(1)) as usize;
+    let mut slabs: Vec<(u32, Vec<u16>)> = vec![(0, Vec::new()); count];
+    for (ci, &(h, n)) in plan.classes.iter().enumerate().rev() {
+        for _ in 0..n {
+            if let Some(slab) = slabs
+                .iter_mut()
+                .find(|(used, _)| used + u32::from(h) <= slab_rows)
+            {
+                slab.0 += u32::from(h);
+                slab.1.push(ci as u16);
+            }
+        }
+    }
+    let smallest = u32::from(plan.classes[0].0);
+    // A slab no planned page reached stays empty, for re-division to use.
+    for (used, members) in slabs.iter_mut().filter(|(_, m)| !m.is_empty()) {
+        while *used + smallest <= slab_rows {
+            *used += smallest;
+            members.push(0);
+        }
+    }
+    for slab in &mut slabs {
+        slab.0 = slab_rows;
+    }
+    slabs
 }
 
 /// The widest gap of a page (0 when full). A tight loop: it runs on every

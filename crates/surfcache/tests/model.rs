@@ -42,21 +42,25 @@ fn config() -> impl Strategy<Value = CacheConfig> {
         prop_oneof![Just(None), Just(Some(0)), Just(Some(1)), Just(Some(8))],
         prop_oneof![Just(8u16), Just(16), Just(32)],
         1usize..4,
+        any::<bool>(),
     )
         .prop_map(
-            |(layout, policy, gap_choice, search_depth, height_step, search_pages)| CacheConfig {
-                budget_bytes: 2 * 256 * 1400,
-                max_height: 128,
-                height_step,
-                layout: match layout {
-                    Layout::Explicit(_) => Layout::Explicit(vec![(16, 6), (64, 3), (128, 2)]),
-                    other => other,
-                },
-                policy,
-                gap_choice,
-                search_depth,
-                search_pages,
-                ..CacheConfig::default()
+            |(layout, policy, gap_choice, search_depth, height_step, search_pages, redivide)| {
+                CacheConfig {
+                    budget_bytes: 2 * 256 * 1400,
+                    max_height: 128,
+                    height_step,
+                    layout: match layout {
+                        Layout::Explicit(_) => Layout::Explicit(vec![(16, 6), (64, 3), (128, 2)]),
+                        other => other,
+                    },
+                    policy,
+                    gap_choice,
+                    search_depth,
+                    search_pages,
+                    redivide,
+                    ..CacheConfig::default()
+                }
             },
         )
 }
@@ -142,8 +146,9 @@ proptest! {
             // Pages never overlap and lie inside the arena.
             let mut rows = 0;
             for page in cache.pages() {
-                prop_assert_eq!(page.y(), rows);
-                rows += u32::from(page.height());
+                // Row order, no overlap (re-division may leave rows unused).
+                prop_assert!(page.y() >= rows);
+                rows = page.y() + u32::from(page.height());
                 let mut end = 0;
                 for e in page.entries() {
                     prop_assert!(e.x >= end && e.x + e.width <= page.width() && e.height <= page.height());
@@ -151,7 +156,7 @@ proptest! {
                     prop_assert_eq!(e.pinned, framed && this_frame.contains(e.key));
                 }
             }
-            prop_assert_eq!(rows as usize * cache.stride(), cache.arena().len());
+            prop_assert!(rows as usize * cache.stride() <= cache.arena().len());
         }
     }
 
@@ -214,6 +219,7 @@ fn a_pinned_frame_rejects_instead_of_evicting() {
     // One page per class: the 256 class holds one full-size surface.
     let config = CacheConfig {
         layout: Layout::Explicit(vec![(256, 1)]),
+        redivide: false,
         ..CacheConfig::default()
     };
     let mut cache: SurfaceCache<u32> = SurfaceCache::new(config).unwrap();
@@ -231,6 +237,7 @@ fn gaps_are_used_before_evicting_and_runs_by_age() {
     let config = CacheConfig {
         layout: Layout::Explicit(vec![(16, 1)]),
         max_height: 16,
+        redivide: false,
         ..CacheConfig::default()
     };
     let mut cache: SurfaceCache<u32> = SurfaceCache::new(config).unwrap();
@@ -267,6 +274,7 @@ fn without_frames_nothing_is_pinned() {
     // it evicts rather than refusing.
     let config = CacheConfig {
         layout: Layout::Explicit(vec![(256, 1)]),
+        redivide: false,
         ..CacheConfig::default()
     };
     let mut atlas: Atlas<u32> = Atlas::new(config, 2).unwrap();
@@ -274,4 +282,39 @@ fn without_frames_nothing_is_pinned() {
     let a = atlas.insert(2, 256, 10).unwrap();
     assert_eq!(a.evicted, &[1]);
     assert!(atlas.pages().all(|p| p.entries().all(|e| !e.pinned)));
+}
+
+#[test]
+fn redivision_makes_room_where_a_fixed_layout_refuses() {
+    let run = |redivide: bool| {
+        let config = CacheConfig {
+            redivide,
+            ..CacheConfig::default()
+        };
+        let mut cache: SurfaceCache<u32> = SurfaceCache::new(config).unwrap();
+        // Fill the small classes first, in an old frame.
+        cache.begin_frame();
+        for k in 0..400 {
+            let _ = cache.insert(1000 + k, 24, 8 + (k % 3) as u16 * 8);
+        }
+        // Each frame asks for the same four full-size surfaces; re-division
+        // makes at most one new page a frame.
+        let mut cached = 0;
+        for _ in 0..4 {
+            cache.begin_frame();
+            cached = (0..4)
+                .filter(|&k| cache.get(&k).is_some() || cache.insert(k, 256, 256).is_ok())
+                .count();
+            cache.check_invariants().unwrap();
+        }
+        (cached, cache.slabs().len())
+    };
+    let (fixed, _) = run(false);
+    let (adaptive, slabs) = run(true);
+    assert!(fixed < 4, "the fixed layout has {fixed} full-size pages");
+    assert_eq!(
+        adaptive, 4,
+        "re-division should make room for all four in time"
+    );
+    assert_eq!(slabs, 16, "2 MiB of 16-bit texels is 16 slabs of 256 rows");
 }

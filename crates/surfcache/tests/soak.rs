@@ -69,6 +69,26 @@ fn configs() -> Vec<(&'static str, CacheConfig)> {
             },
         ),
         (
+            "redivide",
+            CacheConfig {
+                redivide: true,
+                budget_bytes: 2 << 20,
+                ..base.clone()
+            },
+        ),
+        (
+            "redivide-narrow",
+            CacheConfig {
+                redivide: true,
+                page_width: 128,
+                max_width: 128,
+                max_height: 128,
+                height_step: 16,
+                gap_choice: GapChoice::Smallest,
+                ..base.clone()
+            },
+        ),
+        (
             "explicit",
             CacheConfig {
                 layout: Layout::Explicit(vec![(8, 40), (32, 12), (100, 4), (256, 2)]),
