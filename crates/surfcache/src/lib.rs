@@ -15,6 +15,10 @@
 //! - **hash lookup**, **LRU by access count**, **best-fit insertion** that
 //!   reuses a gap or evicts the oldest contiguous run of surfaces;
 //! - **frame pinning**: nothing used in the current frame is evicted;
+//! - **pages re-divided by demand** (the article's future work): pages lie
+//!   in slabs as tall as the tallest class, and a class that runs out of
+//!   room takes an empty slab, divided anew around a page of its height
+//!   ([`CacheConfig::redivide`]);
 //! - the article's **waste** measure, kept incrementally ([`Stats`]);
 //! - a **rectangles-only** [`Atlas`] with the same placement and eviction
 //!   for GPU atlases.
@@ -90,8 +94,11 @@
 //!   the page touched least recently, at a cost that does not grow with the
 //!   cache. On the synthetic fly-through it misses no more than the
 //!   exhaustive search (`search_depth: None`), which looks at every page.
-//! - Pages keep their height for the cache's life: a class whose demand
-//!   outgrows its pages evicts while other classes have free space.
+//! - Re-division takes only slabs that hold no surface, at most one a
+//!   frame, so it never evicts to re-divide: where no slab is empty, a
+//!   class whose demand outgrows its pages still evicts (or refuses) while
+//!   other classes have free space. With `redivide: false` pages keep their
+//!   height for the cache's life, as in the article.
 #![forbid(unsafe_code)]
 
 mod atlas;
