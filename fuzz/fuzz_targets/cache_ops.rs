@@ -27,6 +27,7 @@ fuzz_target!(|data: &[u8]| {
         gap_choice: if head[3] & 64 == 0 { GapChoice::First } else { GapChoice::Smallest },
         search_depth: if head[3] & 128 == 0 { Some(usize::from(head[0] & 7)) } else { None },
         search_pages: usize::from(head[1] >> 4),
+        redivide: head[2] & 0x40 != 0,
     };
     // Invalid configurations must be errors, never panics.
     let Ok(mut cache) = SurfaceCache::<u16, u8>::new(config.clone()) else {
