@@ -554,104 +554,48 @@ fn build(l: &Layout) -> Builder {
         let cell = b.cells.len();
         let a = room_origin(i0, j0);
         let door0 = (ROOM - CORRIDOR_W) / 2.0;
-        if j0 == j1 {
-            // along x, between the rooms' east and west walls
+        // The corridor runs along x (between the rooms' east and west walls)
+        // or along y; its side walls face across it.
+        let (x0, x1, y0, y1, wall_axis, walls, along) = if j0 == j1 {
             let (x0, x1) = (a.x + ROOM, room_origin(i1, j1).x);
             let (y0, y1) = (a.y + door0, a.y + door0 + CORRIDOR_W);
-            b.cells.push(Cell {
-                mins: Vec3::new(x0, y0, 0.0),
-                maxs: Vec3::new(x1, y1, CORRIDOR_H),
-            });
-            b.quad(
-                2,
-                0.0,
-                1.0,
-                Vec2::new(x0, y0),
-                Vec2::new(x1, y1),
-                T_PANEL,
-                cell,
-            );
-            b.quad(
-                2,
-                CORRIDOR_H,
-                -1.0,
-                Vec2::new(x0, y0),
-                Vec2::new(x1, y1),
-                T_PANEL,
-                cell,
-            );
-            b.quad(
-                1,
-                y0,
-                1.0,
-                Vec2::new(x0, 0.0),
-                Vec2::new(x1, CORRIDOR_H),
-                T_PANEL,
-                cell,
-            );
-            b.quad(
-                1,
-                y1,
-                -1.0,
-                Vec2::new(x0, 0.0),
-                Vec2::new(x1, CORRIDOR_H),
-                T_PANEL,
-                cell,
-            );
-            b.lights.push(Light {
-                origin: Vec3::new((x0 + x1) / 2.0, (y0 + y1) / 2.0, CORRIDOR_H - 24.0),
-                color: Vec3::new(0.9, 1.0, 0.8),
-                radius: 300.0,
-            });
+            (x0, x1, y0, y1, 1, (y0, y1), (x0, x1))
         } else {
             let (y0, y1) = (a.y + ROOM, room_origin(i1, j1).y);
             let (x0, x1) = (a.x + door0, a.x + door0 + CORRIDOR_W);
-            b.cells.push(Cell {
-                mins: Vec3::new(x0, y0, 0.0),
-                maxs: Vec3::new(x1, y1, CORRIDOR_H),
-            });
+            (x0, x1, y0, y1, 0, (x0, x1), (y0, y1))
+        };
+        b.cells.push(Cell {
+            mins: Vec3::new(x0, y0, 0.0),
+            maxs: Vec3::new(x1, y1, CORRIDOR_H),
+        });
+        for (z, facing) in [(0.0, 1.0), (CORRIDOR_H, -1.0)] {
             b.quad(
                 2,
-                0.0,
-                1.0,
+                z,
+                facing,
                 Vec2::new(x0, y0),
                 Vec2::new(x1, y1),
                 T_PANEL,
                 cell,
             );
-            b.quad(
-                2,
-                CORRIDOR_H,
-                -1.0,
-                Vec2::new(x0, y0),
-                Vec2::new(x1, y1),
-                T_PANEL,
-                cell,
-            );
-            b.quad(
-                0,
-                x0,
-                1.0,
-                Vec2::new(y0, 0.0),
-                Vec2::new(y1, CORRIDOR_H),
-                T_PANEL,
-                cell,
-            );
-            b.quad(
-                0,
-                x1,
-                -1.0,
-                Vec2::new(y0, 0.0),
-                Vec2::new(y1, CORRIDOR_H),
-                T_PANEL,
-                cell,
-            );
-            b.lights.push(Light {
-                origin: Vec3::new((x0 + x1) / 2.0, (y0 + y1) / 2.0, CORRIDOR_H - 24.0),
-                color: Vec3::new(0.9, 1.0, 0.8),
-                radius: 300.0,
-            });
         }
+        for (w, facing) in [(walls.0, 1.0), (walls.1, -1.0)] {
+            b.quad(
+                wall_axis,
+                w,
+                facing,
+                Vec2::new(along.0, 0.0),
+                Vec2::new(along.1, CORRIDOR_H),
+                T_PANEL,
+                cell,
+            );
+        }
+        b.lights.push(Light {
+            origin: Vec3::new((x0 + x1) / 2.0, (y0 + y1) / 2.0, CORRIDOR_H - 24.0),
+            color: Vec3::new(0.9, 1.0, 0.8),
+            radius: 300.0,
+        });
     }
     b
 }
