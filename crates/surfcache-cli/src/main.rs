@@ -18,6 +18,7 @@ mod run;
 mod sweep;
 mod synth;
 mod trace;
+mod view;
 
 /// The KAGE surface cache: replay traces, render maps, inspect, benchmark.
 #[derive(Parser, Debug)]
@@ -31,6 +32,8 @@ struct Cli {
 enum Command {
     /// Fly through a map (default: the built-in scene) with the software renderer on the cache: frames, debugger picture, CSV, JSON.
     Run(run::Args),
+    /// Fly through a map in a window, by hand or on run's tour, with a HUD (F1) and the live page debugger (Tab).
+    View(view::Args),
     /// Write the surface requests of `run`'s fly-through as a trace.
     Trace(trace::Args),
     /// Replay a request trace through a cache and report hits, misses and waste.
@@ -62,6 +65,7 @@ fn main() -> ExitCode {
     };
     let result = match cli.command {
         Command::Run(args) => run::run(args),
+        Command::View(args) => view::run(args),
         Command::Trace(args) => trace::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Inspect(args) => inspect::run(args),

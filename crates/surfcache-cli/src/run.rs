@@ -38,9 +38,9 @@ pub struct FlyArgs {
     /// OpenArena folder if it exists).
     #[arg(long)]
     pub base: Option<PathBuf>,
-    /// Frames to render.
-    #[arg(long, default_value = "600", value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
-    pub frames: u32,
+    /// Frames to render [default: 600; `view`: until the window is closed].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
+    pub frames: Option<u32>,
     /// Frame size, WIDTHxHEIGHT (each 1..=8192).
     #[arg(long, default_value = "640x480", value_parser = parse_size)]
     pub size: Size,
@@ -164,7 +164,15 @@ pub struct Flight {
     pub path: CameraPath,
 }
 
+/// Frames of a fly-through without `--frames`.
+pub const DEFAULT_FRAMES: u32 = 600;
+
 impl FlyArgs {
+    /// `--frames`, or its default.
+    pub fn frames(&self) -> u32 {
+        self.frames.unwrap_or(DEFAULT_FRAMES)
+    }
+
     /// Loads the scene (printing a line about warnings) and its path.
     pub fn load(&self) -> Result<Flight> {
         let Some(map) = &self.map else {
@@ -433,9 +441,11 @@ impl Tally {
     }
 }
 
-const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms";
+/// The header of `frames.csv`.
+pub const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms";
 
-fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats) -> std::io::Result<()> {
+/// One row of `frames.csv`.
+pub fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats) -> std::io::Result<()> {
     let ms = |d: Duration| d.as_secs_f64() * 1000.0;
     writeln!(
         w,
@@ -493,8 +503,8 @@ pub fn run(args: Args) -> Result<()> {
     let mut renderer = Renderer::new(&flight.scene, args.fly.render_options())?;
     let mut frame = Frame::new(args.fly.size.width, args.fly.size.height);
     let mut tally = Tally::new();
-    let bar = progress(args.fly.frames, &flight.scene.name);
-    for i in 0..args.fly.frames {
+    let bar = progress(args.fly.frames(), &flight.scene.name);
+    for i in 0..args.fly.frames() {
         let camera = args.fly.camera(&flight.path, i);
         let stats = pool.install(|| renderer.render(cache.as_mut(), &camera, &mut frame))?;
         csv_row(&mut csv, i, &stats)?;

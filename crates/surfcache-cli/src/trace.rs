@@ -37,7 +37,7 @@ pub fn run(args: Args) -> Result<()> {
     eprintln!(
         "{} requests over {} frames ({} hits, {} misses, {} rejects) written to {}",
         requests.len(),
-        args.fly.frames,
+        args.fly.frames(),
         s.hits,
         s.misses,
         s.rejects,
@@ -55,8 +55,8 @@ pub fn record(fly: &FlyArgs) -> Result<(Vec<Request>, Stats)> {
     let mut renderer = Renderer::new(&flight.scene, fly.render_options())?;
     let mut frame = Frame::new(fly.size.width, fly.size.height);
     let mut requests = Vec::new();
-    let bar = progress(fly.frames, &flight.scene.name);
-    for i in 0..fly.frames {
+    let bar = progress(fly.frames(), &flight.scene.name);
+    for i in 0..fly.frames() {
         let camera = fly.camera(&flight.path, i);
         pool.install(|| renderer.render(Some(&mut cache), &camera, &mut frame))?;
         requests.extend(renderer.requests().iter().map(|r| Request {

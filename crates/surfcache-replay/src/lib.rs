@@ -19,4 +19,4 @@ pub use replay::{
     write_pages,
 };
 pub use synth::{SynthParams, synth};
-pub use trace::{MAX_SIDE, Request, TraceError, read_trace, write_trace};
+pub use trace::{MAX_SIDE, Request, TraceError, TraceWriter, read_trace, write_trace};

@@ -165,12 +165,38 @@ fn parse_side(s: &str, line: u64, field: &'static str) -> Result<u16, TraceError
 }
 
 /// Writes a trace with its header.
-pub fn write_trace(mut w: impl Write, requests: &[Request]) -> io::Result<()> {
-    writeln!(w, "frame,key,width,height")?;
+pub fn write_trace(w: impl Write, requests: &[Request]) -> io::Result<()> {
+    let mut t = TraceWriter::new(w)?;
     for r in requests {
-        writeln!(w, "{},{},{},{}", r.frame, r.key, r.width, r.height)?;
+        t.push(r)?;
     }
-    w.flush()
+    t.finish().map(drop)
+}
+
+/// Writes a trace request by request, for a recorder that cannot hold the
+/// whole trace (a flight by hand of unknown length). The header is written
+/// at once; frames must not decrease, as [`read_trace`] requires.
+pub struct TraceWriter<W: Write> {
+    w: W,
+}
+
+impl<W: Write> TraceWriter<W> {
+    /// Writes the header.
+    pub fn new(mut w: W) -> io::Result<TraceWriter<W>> {
+        writeln!(w, "frame,key,width,height")?;
+        Ok(TraceWriter { w })
+    }
+
+    /// Writes one request.
+    pub fn push(&mut self, r: &Request) -> io::Result<()> {
+        writeln!(self.w, "{},{},{},{}", r.frame, r.key, r.width, r.height)
+    }
+
+    /// Flushes, and gives the writer back.
+    pub fn finish(mut self) -> io::Result<W> {
+        self.w.flush()?;
+        Ok(self.w)
+    }
 }
 
 #[cfg(test)]
@@ -200,6 +226,17 @@ mod tests {
         let mut buf = Vec::new();
         write_trace(&mut buf, &reqs).unwrap();
         assert_eq!(read_trace(&buf[..]).unwrap(), reqs);
+        // Request by request, the same bytes; no request, a valid empty trace.
+        let mut t = TraceWriter::new(Vec::new()).unwrap();
+        assert_eq!(read_trace(&t_bytes(&mut t)[..]).unwrap(), vec![]);
+        for r in &reqs {
+            t.push(r).unwrap();
+        }
+        assert_eq!(t.finish().unwrap(), buf);
+    }
+
+    fn t_bytes(t: &mut TraceWriter<Vec<u8>>) -> Vec<u8> {
+        t.w.clone()
     }
 
     #[test]

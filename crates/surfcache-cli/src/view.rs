@@ -1,0 +1,206 @@
+//! `surfcache view [MAP]`: the renderer in a window, flown by hand or on
+//! `run`'s tour, with the HUD and the live page debugger (the
+//! `surfcache-view` crate). This module only maps flags and writes what
+//! the flight records: its requests as a trace (`--record`) and its
+//! frames' statistics and cameras (`--camera-out`).
+
+#[cfg(feature = "view")]
+pub use enabled::{Args, run};
+
+#[cfg(not(feature = "view"))]
+pub use disabled::{Args, run};
+
+#[cfg(feature = "view")]
+mod enabled {
+    use std::fs::File;
+    use std::io::{BufWriter, Write};
+    use std::path::{Path, PathBuf};
+
+    use anyhow::{Context, Result};
+    use surfcache_render::Renderer;
+    use surfcache_replay::{Request, TraceWriter};
+    use surfcache_view::{CacheSource, DebuggerMode, FrameRecord, ViewOptions};
+
+    use crate::run::{CSV_HEADER, FlyArgs, csv_row};
+
+    /// Flags of `surfcache view`.
+    #[derive(clap::Args, Debug)]
+    pub struct Args {
+        #[command(flatten)]
+        pub fly: FlyArgs,
+        /// Start on the tour of `surfcache run` (P toggles it).
+        #[arg(long)]
+        pub autopilot: bool,
+        /// After the last of `--frames` frames, write the window's pixels to
+        /// this PNG and exit.
+        #[arg(long, requires = "frames")]
+        pub screenshot: Option<PathBuf>,
+        /// The HUD at start, `on` or `off` (F1 toggles it).
+        #[arg(long, default_value = "on", value_parser = parse_on_off, action = clap::ArgAction::Set)]
+        pub hud: bool,
+        /// The page debugger at start: `off`, `side` (beside the view) or
+        /// `full` (the whole window); Tab cycles.
+        #[arg(long, default_value = "off")]
+        pub debugger: DebuggerMode,
+        /// After the last of `--frames` frames, a click at window pixel X,Y
+        /// (selects a surface in the debugger, for scripted screenshots).
+        #[arg(long, requires = "frames", value_parser = parse_point)]
+        pub click: Option<(u32, u32)>,
+        /// Write the flight's requests as a trace (the format of `surfcache
+        /// trace`), to replay or sweep a path flown by hand.
+        #[arg(long)]
+        pub record: Option<PathBuf>,
+        /// Write every frame's statistics and camera: the columns of
+        /// `frames.csv`, then cam_x,cam_y,cam_z,yaw,pitch.
+        #[arg(long)]
+        pub camera_out: Option<PathBuf>,
+    }
+
+    fn parse_on_off(s: &str) -> Result<bool, String> {
+        match s {
+            "on" => Ok(true),
+            "off" => Ok(false),
+            _ => Err(format!("`{s}` is not on or off")),
+        }
+    }
+
+    fn parse_point(s: &str) -> Result<(u32, u32), String> {
+        let bad = || format!("`{s}` is not X,Y (window pixels, e.g. 200,300)");
+        let (x, y) = s.split_once(',').ok_or_else(bad)?;
+        Ok((
+            x.trim().parse().map_err(|_| bad())?,
+            y.trim().parse().map_err(|_| bad())?,
+        ))
+    }
+
+    fn create(path: &Path) -> Result<BufWriter<File>> {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        }
+        Ok(BufWriter::new(
+            File::create(path).with_context(|| format!("creating {}", path.display()))?,
+        ))
+    }
+
+    /// Runs `surfcache view`.
+    pub fn run(args: Args) -> Result<()> {
+        // Outputs first: a bad path fails before the map loads.
+        let mut trace = match &args.record {
+            Some(p) => Some(TraceWriter::new(create(p)?).with_context(|| p.display().to_string())?),
+            None => None,
+        };
+        let mut cameras = match &args.camera_out {
+            Some(p) => {
+                let mut w = create(p)?;
+                writeln!(w, "{CSV_HEADER},cam_x,cam_y,cam_z,yaw,pitch")?;
+                Some(w)
+            }
+            None => None,
+        };
+        let flight = args.fly.load()?;
+        let pool = args.fly.pool()?;
+        let cache = args.fly.new_cache()?;
+        let renderer = Renderer::new(&flight.scene, args.fly.render_options())?;
+        let mut record = |f: &FrameRecord<'_>| -> Result<(), String> {
+            if let Some(t) = trace.as_mut() {
+                for r in f.requests {
+                    t.push(&Request {
+                        frame: f.index,
+                        key: r.key.to_u64(),
+                        width: r.width,
+                        height: r.height,
+                    })
+                    .map_err(|e| format!("--record: {e}"))?;
+                }
+            }
+            if let Some(w) = cameras.as_mut() {
+                let mut line = Vec::with_capacity(256);
+                let i = u32::try_from(f.index).unwrap_or(u32::MAX);
+                csv_row(&mut line, i, f.stats).map_err(|e| e.to_string())?;
+                line.pop(); // the row's newline: the camera follows
+                let c = f.camera;
+                writeln!(
+                    line,
+                    ",{:.3},{:.3},{:.3},{:.5},{:.5}",
+                    c.position.x, c.position.y, c.position.z, c.yaw, c.pitch
+                )
+                .map_err(|e| e.to_string())?;
+                w.write_all(&line)
+                    .map_err(|e| format!("--camera-out: {e}"))?;
+            }
+            Ok(())
+        };
+        let options = ViewOptions {
+            size: (args.fly.size.width, args.fly.size.height),
+            fps: args.fly.fps,
+            autopilot: args.autopilot,
+            frames: args.fly.frames,
+            screenshot: args.screenshot.clone(),
+            hud: args.hud,
+            debugger: args.debugger,
+            click: args.click,
+            title: format!("surfcache view: {}", flight.scene.name),
+        };
+        let path = &flight.path;
+        let summary = surfcache_view::view(
+            renderer,
+            CacheSource::Keep(Box::new(cache)),
+            &|t| path.sample(t),
+            &pool,
+            &mut record,
+            options,
+        )?;
+        if let Some(t) = trace {
+            t.finish().context("--record")?;
+        }
+        if let Some(mut w) = cameras {
+            w.flush().context("--camera-out")?;
+        }
+        let n = summary.frames.max(1) as f64;
+        let pct = |a: u64, b: u64| {
+            if b > 0 {
+                100.0 * a as f64 / b as f64
+            } else {
+                0.0
+            }
+        };
+        println!(
+            "{} frames of {}x{} in {:.2} s: {:.1} fps (render {:.2} ms, conversion, HUD and \
+             present {:.2} ms a frame); hits {:.1} % of {} requests, {} rejects",
+            summary.frames,
+            summary.width,
+            summary.height,
+            summary.seconds,
+            summary.fps(),
+            summary.render_seconds * 1000.0 / n,
+            summary.present_seconds * 1000.0 / n,
+            pct(summary.hits, summary.requests),
+            summary.requests,
+            summary.rejects
+        );
+        if let Some(p) = &args.screenshot {
+            println!("screenshot written to {}", p.display());
+        }
+        Ok(())
+    }
+}
+
+#[cfg(not(feature = "view"))]
+mod disabled {
+    use anyhow::{Result, bail};
+
+    /// Flags of `surfcache view` (this build has no viewer).
+    #[derive(clap::Args, Debug)]
+    pub struct Args {
+        #[arg(trailing_var_arg = true, allow_hyphen_values = true, hide = true)]
+        rest: Vec<String>,
+    }
+
+    /// Says how to get the viewer.
+    pub fn run(_: Args) -> Result<()> {
+        bail!(
+            "this surfcache was built without the viewer: rebuild with `--features view` \
+             (the default)"
+        )
+    }
+}

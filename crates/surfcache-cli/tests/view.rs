@@ -1,0 +1,260 @@
+//! `surfcache view` in a real window under Xvfb: its screenshot is `run`'s
+//! frame pixel for pixel, its recording is `trace`'s trace, its camera
+//! file has `frames.csv`'s rows, and without a display it says so.
+//!
+//! The window tests need an X server: `xvfb-run` (Debian's `xvfb`), or a
+//! `DISPLAY`. Where neither can be had they skip with a message, unless
+//! `SURFCACHE_REQUIRE_X` is set (as CI sets it), where they fail.
+#![cfg(feature = "view")]
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use common::{ok, scratch, surfcache};
+
+/// The command prefix that gives a command an X server, if one can be had.
+fn x_server() -> Option<Vec<String>> {
+    let has_xvfb = Command::new("xvfb-run")
+        .arg("--help")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if has_xvfb {
+        let args = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24"];
+        return Some(args.iter().map(|s| s.to_string()).collect());
+    }
+    std::env::var("DISPLAY")
+        .ok()
+        .filter(|d| !d.is_empty())
+        .map(|_| Vec::new())
+}
+
+fn x_or_skip(test: &str) -> Option<Vec<String>> {
+    let x = x_server();
+    if x.is_none() {
+        assert!(
+            std::env::var_os("SURFCACHE_REQUIRE_X").is_none(),
+            "{test}: SURFCACHE_REQUIRE_X is set but there is no xvfb-run and no DISPLAY \
+             (apt-get install xvfb)"
+        );
+        eprintln!("{test}: skipped, no X server (install xvfb, or set DISPLAY)");
+    }
+    x
+}
+
+/// Runs `surfcache view ARGS` under the X server.
+fn view(x: &[String], args: &[&str]) -> Output {
+    let bin = env!("CARGO_BIN_EXE_surfcache");
+    let mut cmd = match x.split_first() {
+        Some((first, rest)) => {
+            let mut c = Command::new(first);
+            c.args(rest).arg(bin);
+            c
+        }
+        None => Command::new(bin),
+    };
+    cmd.arg("view")
+        .args(args)
+        .output()
+        .expect("the viewer runs")
+}
+
+struct Picture {
+    width: u32,
+    height: u32,
+    rgb: Vec<u8>,
+}
+
+impl Picture {
+    fn open(path: &Path) -> Picture {
+        let img = image::open(path)
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+            .to_rgb8();
+        Picture {
+            width: img.width(),
+            height: img.height(),
+            rgb: img.into_raw(),
+        }
+    }
+
+    fn px(&self, x: u32, y: u32) -> [u8; 3] {
+        let i = (y * self.width + x) as usize * 3;
+        [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
+    }
+
+    /// Pixels of the `w × h` rectangle at `(x0, y0)` that differ from
+    /// `other`'s at `(0, 0)`.
+    fn differences(&self, x0: u32, y0: u32, other: &Picture) -> usize {
+        let mut n = 0;
+        for y in 0..other.height {
+            for x in 0..other.width {
+                n += usize::from(self.px(x0 + x, y0 + y) != other.px(x, y));
+            }
+        }
+        n
+    }
+
+    fn count(&self, c: [u8; 3]) -> usize {
+        self.rgb.chunks(3).filter(|p| *p == c).count()
+    }
+}
+
+const FRAMES: &str = "12";
+const FLIGHT: [&str; 8] = [
+    "--frames",
+    FRAMES,
+    "--size",
+    "320x240",
+    "--fallback",
+    "coarser",
+    "--cache-mb",
+    "0.5",
+];
+
+#[test]
+fn the_viewer_shows_runs_frames_and_records_traces_frames() {
+    let Some(x) = x_or_skip("the_viewer_shows_runs_frames_and_records_traces_frames") else {
+        return;
+    };
+    let dir = scratch("view_window");
+    let p = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    let run_dir = p("run");
+    let mut args = vec!["run", "--out", &run_dir, "--every", "11"];
+    args.extend(FLIGHT);
+    ok(&surfcache(&args));
+    let run_frame = Picture::open(&dir.join("run/frames/0011.png"));
+
+    // The 3D view alone: run's last frame, pixel for pixel.
+    let (shot, trace, cams) = (p("view.png"), p("view-trace.csv"), p("view-cams.csv"));
+    let mut args = vec!["--autopilot", "--hud", "off", "--screenshot", &shot];
+    args.extend(["--record", &trace, "--camera-out", &cams]);
+    args.extend(FLIGHT);
+    let out = ok(&view(&x, &args));
+    assert!(out.contains("12 frames of 320x240"), "{out}");
+    let v = Picture::open(Path::new(&shot));
+    assert_eq!((v.width, v.height), (320, 240));
+    assert_eq!(
+        v.differences(0, 0, &run_frame),
+        0,
+        "the screenshot is run's frame 11"
+    );
+
+    // Its requests are trace's, byte for byte.
+    let trace2 = p("trace.csv");
+    let mut args = vec!["trace", "--out", &trace2];
+    args.extend(FLIGHT);
+    ok(&surfcache(&args));
+    assert_eq!(
+        std::fs::read_to_string(&trace).unwrap(),
+        std::fs::read_to_string(&trace2).unwrap()
+    );
+
+    // Its camera file is frames.csv's columns and rows (times aside), then
+    // the camera.
+    let frames_csv = std::fs::read_to_string(dir.join("run/frames.csv")).unwrap();
+    let cams = std::fs::read_to_string(&cams).unwrap();
+    let (run_lines, cam_lines): (Vec<&str>, Vec<&str>) =
+        (frames_csv.lines().collect(), cams.lines().collect());
+    assert_eq!(cam_lines.len(), run_lines.len());
+    assert_eq!(
+        cam_lines[0],
+        format!("{},cam_x,cam_y,cam_z,yaw,pitch", run_lines[0])
+    );
+    let timeless = |l: &str| l.split(',').take(18).collect::<Vec<_>>().join(",");
+    for (a, b) in run_lines[1..].iter().zip(&cam_lines[1..]) {
+        assert_eq!(timeless(a), timeless(b));
+        assert_eq!(b.split(',').count(), a.split(',').count() + 5);
+    }
+
+    // With the HUD, its panel at the top changes and the rest does not.
+    let hud = p("hud.png");
+    let mut args = vec!["--autopilot", "--screenshot", &hud];
+    args.extend(FLIGHT);
+    ok(&view(&x, &args));
+    let h = Picture::open(Path::new(&hud));
+    assert!(h.differences(0, 0, &run_frame) > 500, "the HUD is drawn");
+    let below = (180..240)
+        .flat_map(|y| (0..320).map(move |x| (x, y)))
+        .filter(|&(x, y)| h.px(x, y) != run_frame.px(x, y))
+        .count();
+    assert_eq!(below, 0, "below the HUD's panel, the frame is untouched");
+
+    // The debugger beside: the window grows, the view is still run's frame,
+    // and the pages are drawn (free purple, outlines green).
+    let side = p("side.png");
+    let mut args = vec![
+        "--autopilot",
+        "--hud",
+        "off",
+        "--debugger",
+        "side",
+        "--screenshot",
+        &side,
+    ];
+    args.extend(FLIGHT);
+    ok(&view(&x, &args));
+    let s = Picture::open(Path::new(&side));
+    assert_eq!((s.width, s.height), (320 + 400, 240));
+    assert_eq!(s.differences(0, 0, &run_frame), 0);
+    assert!(s.count([120, 50, 150]) > 100 && s.count([60, 220, 90]) > 100);
+
+    // Full window, then a click on a surface used in the last frame: its
+    // details appear, framed in white.
+    let full = p("full.png");
+    let mut args = vec!["--autopilot", "--debugger", "full", "--screenshot", &full];
+    args.extend(FLIGHT);
+    ok(&view(&x, &args));
+    let f = Picture::open(Path::new(&full));
+    let used = [40, 96, 56];
+    let (cx, cy) = (0..f.height)
+        .flat_map(|y| (0..f.width).map(move |x| (x, y)))
+        .find(|&(x, y)| f.px(x, y) == used && y > 100)
+        .expect("a surface used in the last frame is drawn");
+    let clicked = p("clicked.png");
+    let at = format!("{cx},{cy}");
+    let mut args = vec!["--autopilot", "--debugger", "full", "--click", &at];
+    args.extend(["--screenshot", &clicked]);
+    args.extend(FLIGHT);
+    ok(&view(&x, &args));
+    let c = Picture::open(Path::new(&clicked));
+    let white = [255, 255, 255];
+    assert!(
+        c.count(white) > f.count(white) + 100,
+        "the details box and the selection are drawn"
+    );
+}
+
+#[test]
+fn without_a_display_the_viewer_says_what_to_do() {
+    let out = Command::new(env!("CARGO_BIN_EXE_surfcache"))
+        .args(["view", "--frames", "1"])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .env_remove("WAYLAND_SOCKET")
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cannot open a window"), "{err}");
+    assert!(
+        err.contains("xvfb-run") && err.contains("apt-get install"),
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_view_flags_are_usage_errors() {
+    for (args, what) in [
+        (vec!["view", "--screenshot", "x.png"], "--frames"),
+        (vec!["view", "--hud", "maybe"], "on or off"),
+        (vec!["view", "--debugger", "left"], "off, side or full"),
+        (vec!["view", "--frames", "2", "--click", "3"], "X,Y"),
+    ] {
+        let out = surfcache(&args);
+        assert_eq!(out.status.code(), Some(2), "{args:?}");
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(err.contains(what), "{args:?}: {err}");
+    }
+}
