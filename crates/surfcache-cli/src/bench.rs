@@ -70,11 +70,42 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 }
 
+/// A progress bar over `n` measurements on stderr (hidden when stderr is
+/// not a terminal), with a line saying what is measured and how long it may
+/// take, so that a run of several seconds is not silent.
+fn steps(n: usize, what: &str, unit: &str) -> indicatif::ProgressBar {
+    let bar = indicatif::ProgressBar::new(n as u64);
+    bar.set_style(
+        indicatif::ProgressStyle::with_template(&format!(
+            "{{prefix}} [{{bar:40}}] {{pos}}/{{len}} {unit} {{msg}}"
+        ))
+        .expect("a valid template")
+        .progress_chars("=> "),
+    );
+    bar.set_prefix(what.to_string());
+    if !bar.is_hidden() {
+        bar.println(format!(
+            "{what}: {n} {unit} to measure; keep the machine quiet"
+        ));
+    }
+    bar
+}
+
 fn blend(json: bool, min_ms: u64) -> anyhow::Result<()> {
     let options = MeasureOptions {
         min_time: Duration::from_millis(min_ms),
     };
-    let cases = measure::run_blend_cases(&measure::standard_cases(), &options);
+    let specs = measure::standard_cases();
+    let bar = steps(specs.len(), "bench blend", "cases");
+    let mut cases = Vec::with_capacity(specs.len());
+    for spec in specs {
+        cases.extend(measure::run_blend_cases(
+            std::slice::from_ref(&spec),
+            &options,
+        ));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
     let mut out = std::io::stdout().lock();
     if json {
         let report = Report {
@@ -123,6 +154,7 @@ fn blend(json: bool, min_ms: u64) -> anyhow::Result<()> {
 fn cache(json: bool, workloads: &[String], sizes: &[u16]) -> anyhow::Result<()> {
     use surfcache_replay::measure;
     let mut rows = Vec::new();
+    let bar = steps(workloads.len() * sizes.len(), "bench cache", "caches");
     for name in workloads {
         // The fly-through is the same at every size; the small-surface
         // workload scales its key pool with the cache.
@@ -134,9 +166,12 @@ fn cache(json: bool, workloads: &[String], sizes: &[u16]) -> anyhow::Result<()> 
                 Some(t) => t.clone(),
                 None => measure::workload(name, usize::from(mb)).context("unknown workload")?,
             };
+            bar.set_message(format!("{name} at {mb} MiB"));
             rows.push(measure::measure(name, usize::from(mb), &trace));
+            bar.inc(1);
         }
     }
+    bar.finish_and_clear();
     let mut out = std::io::stdout().lock();
     if json {
         serde_json::to_writer(&mut out, &serde_json::json!({ "caches": rows }))?;

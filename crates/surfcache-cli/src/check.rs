@@ -50,9 +50,12 @@ pub fn run(args: Args) -> Result<()> {
             ("texels_built", rc.texels_built),
             ("pages", pages.len() as u64),
         ] {
-            let got = s.get(field).and_then(serde_json::Value::as_u64);
-            if got != Some(value) {
-                bail!("summary field `{field}` is {got:?}, the log recounts {value}");
+            match s.get(field) {
+                None => bail!("summary has no field `{field}` (the log recounts {value})"),
+                Some(got) if got.as_u64() != Some(value) => {
+                    bail!("summary field `{field}` is {got}, the log recounts {value}")
+                }
+                Some(_) => {}
             }
         }
     }

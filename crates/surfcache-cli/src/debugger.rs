@@ -7,7 +7,9 @@
 //! pages (left) to large (right): the share of the class's texels holding
 //! surfaces (green), wasted (red) and free (purple).
 
+use std::fs::File;
 use std::hash::Hash;
+use std::io::{BufWriter, Write};
 use std::path::Path;
 
 use anyhow::{Context, Result};
@@ -27,10 +29,12 @@ const FREE: Rgb<u8> = Rgb([120, 50, 150]);
 const BACKGROUND: Rgb<u8> = Rgb([16, 16, 16]);
 const TEXT: Rgb<u8> = Rgb([220, 220, 220]);
 
-/// Draws the pages and the per-class graph into a PNG at `path`.
+/// Draws the pages and the per-class graph as a PNG into `out` (the file at
+/// `path`, opened before the work by [`crate::output::create`]).
 /// Returns how many pages were drawn (the rest did not fit).
 pub fn write_debugger<'a, K: Hash + Eq + Clone + 'a>(
     path: &Path,
+    mut out: BufWriter<File>,
     pages: impl Iterator<Item = PageView<'a, K>>,
     classes: impl Iterator<Item = ClassStats>,
 ) -> Result<usize> {
@@ -117,7 +121,8 @@ pub fn write_debugger<'a, K: Hash + Eq + Clone + 'a>(
     }
     text(&mut img, gx, 14 + gh + 4, "SMALL");
     text(&mut img, gx + gw - 20, 14 + gh + 4, "LARGE");
-    img.save(path)
+    img.write_to(&mut out, image::ImageFormat::Png)
+        .and_then(|()| out.flush().map_err(image::ImageError::IoError))
         .with_context(|| format!("writing {}", path.display()))?;
     Ok(placed.len())
 }

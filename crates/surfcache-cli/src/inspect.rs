@@ -2,9 +2,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use surfcache_world::inspect::InspectReport;
-use surfcache_world::{Assets, DensityMode, LoadOptions, default_base};
+use surfcache_world::{DensityMode, LoadOptions};
+
+use crate::map::MapArg;
 
 /// Arguments of `surfcache inspect`.
 #[derive(clap::Args, Debug)]
@@ -17,21 +18,29 @@ pub struct Args {
     #[arg(long)]
     pub base: Option<PathBuf>,
     /// Re-map every face to square texels at this density (texels per
-    /// world unit) instead of the map's own mapping.
-    #[arg(long)]
+    /// world unit, in (0, 16]) instead of the map's own mapping.
+    #[arg(long, value_parser = parse_density)]
     pub ideal_density: Option<f32>,
     /// Print the report as one JSON object.
     #[arg(long)]
     pub json: bool,
 }
 
+/// `--ideal-density`: in (0, the loader's largest density].
+fn parse_density(s: &str) -> Result<f32, String> {
+    let max = LoadOptions::default().max_density;
+    match s.parse::<f32>() {
+        Ok(d) if d > 0.0 && d <= max => Ok(d),
+        _ => Err(format!(
+            "`{s}` is not a density in (0, {max}] texels per world unit"
+        )),
+    }
+}
+
 /// Runs `surfcache inspect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let assets = match default_base(args.base.as_deref()) {
-        Some(base) => Assets::open(&base)
-            .with_context(|| format!("opening base folder {}", base.display()))?,
-        None => Assets::none(),
-    };
+    let map = MapArg::parse(&args.map)?;
+    let assets = map.open_assets(args.base.as_deref())?;
     let options = LoadOptions {
         density: args
             .ideal_density
@@ -39,7 +48,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         illumination: false,
         ..LoadOptions::default()
     };
-    let prepared = assets.prepare(&args.map, &options)?;
+    let prepared = assets.prepare(&map.as_loader_arg(), &options)?;
     let scripted = prepared
         .bsp
         .shaders

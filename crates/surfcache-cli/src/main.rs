@@ -3,6 +3,19 @@
 //! Each subcommand lives in a module of its own; this file only parses the
 //! command line and maps errors to exit codes (1 for a failed job, 2 for a bad
 //! command line, 0 and silence for a closed pipe).
+//!
+//! Nothing here prints with `println!` or `eprintln!`, which panic when the
+//! stream is closed: results go through a locked writer whose errors are
+//! returned (a closed stdout ends the command quietly), and notes on stderr
+//! go through [`note!`], which drops a write to a closed stderr.
+
+/// A line on stderr; a closed stderr is not an error (nor a panic).
+macro_rules! note {
+    ($($arg:tt)*) => {{
+        use std::io::Write as _;
+        let _ = writeln!(std::io::stderr().lock(), $($arg)*);
+    }};
+}
 
 use std::process::ExitCode;
 
@@ -12,7 +25,9 @@ mod bench;
 mod check;
 mod debugger;
 mod inspect;
+mod map;
 mod options;
+mod output;
 mod replay;
 mod run;
 mod sweep;
@@ -74,16 +89,27 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e:#}");
-            ExitCode::FAILURE
+            note!("error: {e:#}");
+            if e.downcast_ref::<options::UsageError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::FAILURE
+            }
         }
     }
 }
 
-/// A reader that closed our stdout early (`surfcache … | head`) is not an error.
+/// A reader that closed our stdout early (`surfcache … | head`) is not an
+/// error, whether the write was ours or serde_json's.
 fn is_broken_pipe(e: &anyhow::Error) -> bool {
     e.chain().any(|c| {
-        c.downcast_ref::<std::io::Error>()
-            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+        let kind = c
+            .downcast_ref::<std::io::Error>()
+            .map(std::io::Error::kind)
+            .or_else(|| {
+                c.downcast_ref::<serde_json::Error>()
+                    .and_then(serde_json::Error::io_error_kind)
+            });
+        kind == Some(std::io::ErrorKind::BrokenPipe)
     })
 }

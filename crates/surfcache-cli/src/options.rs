@@ -1,7 +1,39 @@
 //! Flag values shared by several subcommands, parsed by clap so that a bad
-//! value is an error naming the flag (exit code 2).
+//! value is an error naming the flag (exit code 2), and the checks of flag
+//! combinations that clap cannot make, run before any work and reported the
+//! same way ([`UsageError`]).
 
-use surfcache::{CacheConfig, GapChoice, Layout, Policy};
+use std::fmt;
+
+use surfcache::{CacheConfig, ConfigError, GapChoice, Layout, Policy};
+
+/// Flags that cannot work together or a value only a later check refuses:
+/// reported as `error: FLAGS: MESSAGE` with exit code 2, like clap's own.
+#[derive(Debug)]
+pub struct UsageError {
+    /// The flags at fault, with the values given (`--search-depth 0 --search-pages 0`).
+    pub flags: String,
+    /// What is wrong and what would do.
+    pub message: String,
+}
+
+impl UsageError {
+    /// A usage error about `flags`.
+    pub fn new(flags: impl Into<String>, message: impl Into<String>) -> UsageError {
+        UsageError {
+            flags: flags.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for UsageError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.flags, self.message)
+    }
+}
+
+impl std::error::Error for UsageError {}
 
 /// The cache shape flags.
 #[derive(clap::Args, Debug, Clone)]
@@ -38,6 +70,15 @@ pub struct CacheArgs {
 #[derive(Clone, Copy, Debug)]
 pub struct Depth(pub Option<usize>);
 
+impl fmt::Display for Depth {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Some(n) => write!(f, "{n}"),
+            None => f.write_str("all"),
+        }
+    }
+}
+
 impl CacheArgs {
     /// The cache configuration these flags describe.
     pub fn config(&self) -> CacheConfig {
@@ -53,15 +94,79 @@ impl CacheArgs {
             ..CacheConfig::default()
         }
     }
+
+    /// The configuration, checked as the cache will check it (for 16-bit
+    /// texels) without building anything: a combination of flags that
+    /// cannot make a cache is a [`UsageError`] naming those flags.
+    pub fn checked_config(&self) -> Result<CacheConfig, UsageError> {
+        self.plan().map(|_| self.config())
+    }
+
+    /// [`checked_config`](Self::checked_config), once per command before
+    /// any work, also saying on stderr when an explicit layout leaves part
+    /// of the budget unused.
+    pub fn check(&self) -> Result<(), UsageError> {
+        let plan = self.plan()?;
+        let (used, rows) = (plan.rows_used(), u64::from(plan.budget_rows));
+        if matches!(self.layout, Layout::Explicit(_)) && used * 100 < rows * 99 {
+            note!(
+                "note: --layout {} uses {used} of the {rows} page rows --cache-mb {} gives \
+                 ({:.0} % unused)",
+                self.layout,
+                self.cache_mb,
+                100.0 * (rows - used) as f64 / rows as f64
+            );
+        }
+        Ok(())
+    }
+
+    fn plan(&self) -> Result<surfcache::PagePlan, UsageError> {
+        self.config()
+            .validate(2)
+            .map_err(|e| UsageError::new(self.flags_of(&e), e.to_string()))
+    }
+
+    /// The flags, with their values, that an error of the cache's
+    /// configuration is about.
+    pub fn flags_of(&self, e: &ConfigError) -> String {
+        let mb = format!("--cache-mb {}", self.cache_mb);
+        let layout = format!("--layout {}", self.layout);
+        match e {
+            ConfigError::HeightStep { .. } => format!("--height-step {}", self.height_step),
+            ConfigError::Exponent(_) | ConfigError::ExplicitLayout(_) => layout,
+            ConfigError::BudgetTooSmall { .. } => format!("{mb} {layout}"),
+            ConfigError::EmptySearch => format!(
+                "--search-depth {} --search-pages {}",
+                self.search_depth, self.search_pages
+            ),
+            _ => mb,
+        }
+    }
+
+    /// An error of building the cache from these flags (the arena refused,
+    /// most likely), naming the flag that would fix it.
+    pub fn build_error(&self, e: ConfigError) -> anyhow::Error {
+        match e {
+            ConfigError::OutOfMemory { .. } => {
+                anyhow::anyhow!("{}: {e}; pass a smaller --cache-mb", self.flags_of(&e))
+            }
+            e => UsageError::new(self.flags_of(&e), e.to_string()).into(),
+        }
+    }
 }
 
-/// A cache size in MiB: positive, at most 4096.
+/// The largest `--cache-mb`: 1 GiB of texels, hundreds of times what a
+/// fly-through of a real map at 640×480 asks for in a frame (about 2.7 MB,
+/// see `BENCHMARKS.md`), and memory any machine that runs the renderer has.
+pub const MAX_MB: f64 = 1024.0;
+
+/// A cache size in MiB: positive, at most [`MAX_MB`].
 pub fn parse_mb(s: &str) -> Result<f64, String> {
     let v: f64 = s
         .parse()
         .map_err(|_| format!("`{s}` is not a number of MiB"))?;
-    if !(v.is_finite() && v > 0.0 && v <= 4096.0) {
-        return Err(format!("{s} MiB is outside the range (0, 4096]"));
+    if !(v.is_finite() && v > 0.0 && v <= MAX_MB) {
+        return Err(format!("{s} MiB is outside the range (0, {MAX_MB}]"));
     }
     Ok(v)
 }

@@ -2,7 +2,7 @@
 //! event log and the summary of `DESIGN.md`.
 
 use std::fs::File;
-use std::io::{BufReader, BufWriter, Write};
+use std::io::{BufReader, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -11,7 +11,8 @@ use surfcache_replay::{
     write_pages,
 };
 
-use crate::options::CacheArgs;
+use crate::options::{CacheArgs, UsageError};
+use crate::output;
 
 /// Flags of `surfcache replay`.
 #[derive(clap::Args, Debug)]
@@ -63,14 +64,16 @@ pub fn allocator(
     cache: &CacheArgs,
     trace: &[Request],
 ) -> Result<Box<dyn ReplayAllocator>> {
-    let config = cache.config();
+    let config = cache.checked_config()?;
     let budget = config.budget_bytes;
     Ok(match name {
-        "kage" => Box::new(Kage::new(config).context("--cache-mb / --layout")?),
-        "pow2" => Box::new(Kage::pow2(config).context("--cache-mb / --layout")?),
+        "kage" => Box::new(Kage::new(config).map_err(|e| cache.build_error(e))?),
+        "pow2" => Box::new(Kage::pow2(config).map_err(|e| cache.build_error(e))?),
         "fluid-lru" => Box::new(Fluid::new(FluidOrder::Lru, budget, trace)),
         "fluid-belady" => Box::new(Fluid::new(FluidOrder::Belady, budget, trace)),
-        other => match surfcache_bench::peer(other, budget).context("--cache-mb")? {
+        other => match surfcache_bench::peer(other, budget)
+            .map_err(|e| UsageError::new(format!("--cache-mb {}", cache.cache_mb), e.to_string()))?
+        {
             Some(peer) => peer,
             None => anyhow::bail!("unknown allocator `{other}`"),
         },
@@ -78,33 +81,44 @@ pub fn allocator(
 }
 
 pub fn run(args: Args) -> Result<()> {
+    // Flags and outputs first, then the work.
+    args.cache.check()?;
+    if args.debugger.is_some() && !matches!(args.allocator.as_str(), "kage" | "pow2") {
+        return Err(UsageError::new(
+            format!("--debugger with --allocator {}", args.allocator),
+            "the debugger draws the pages of kage or pow2 only",
+        )
+        .into());
+    }
+    let debugger = args.debugger.as_deref().map(output::create).transpose()?;
+    let pages_out = args.pages.as_deref().map(output::create).transpose()?;
+    let log_out = args.log.as_deref().map(output::create).transpose()?;
     let trace = load_trace(&args.trace)?;
     let mut alloc = allocator(&args.allocator, &args.cache, &trace)?;
     let result = replay(alloc.as_mut(), &trace, args.log.is_some());
-    if let Some(path) = &args.debugger {
+    if let (Some(path), Some(out)) = (&args.debugger, debugger) {
         // Replay again through the concrete cache, whose pages can be drawn.
-        let config = args.cache.config();
-        let mut kage = match args.allocator.as_str() {
-            "kage" => Kage::new(config)?,
-            "pow2" => Kage::pow2(config)?,
-            other => anyhow::bail!("--debugger draws pages of kage or pow2, not {other}"),
-        };
+        let config = args.cache.checked_config()?;
+        let mut kage = if args.allocator == "pow2" {
+            Kage::pow2(config)
+        } else {
+            Kage::new(config)
+        }
+        .map_err(|e| args.cache.build_error(e))?;
         replay(&mut kage, &trace, false);
         let atlas = kage.atlas();
-        let drawn = crate::debugger::write_debugger(path, atlas.pages(), atlas.class_stats())?;
-        eprintln!(
+        let drawn = crate::debugger::write_debugger(path, out, atlas.pages(), atlas.class_stats())?;
+        note!(
             "drew {drawn} of {} pages to {}",
             atlas.pages().len(),
             path.display()
         );
     }
-    if let Some(path) = &args.pages {
-        write_pages(create(path)?, &alloc.pages())
-            .with_context(|| format!("writing {}", path.display()))?;
+    if let (Some(path), Some(out)) = (&args.pages, pages_out) {
+        write_pages(out, &alloc.pages()).with_context(|| format!("writing {}", path.display()))?;
     }
-    if let Some(path) = &args.log {
-        write_log(create(path)?, &result.events)
-            .with_context(|| format!("writing {}", path.display()))?;
+    if let (Some(path), Some(out)) = (&args.log, log_out) {
+        write_log(out, &result.events).with_context(|| format!("writing {}", path.display()))?;
     }
     let mut out = std::io::stdout().lock();
     if args.json {
@@ -113,12 +127,8 @@ pub fn run(args: Args) -> Result<()> {
     } else {
         print_summary(&mut out, &result.summary)?;
     }
+    out.flush()?;
     Ok(())
-}
-
-fn create(path: &Path) -> Result<BufWriter<File>> {
-    let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    Ok(BufWriter::new(f))
 }
 
 fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {

@@ -10,8 +10,8 @@
 //! `surfcache trace` (in `trace.rs`) flies the same path and writes the
 //! requests instead.
 
-use std::fs::{self, File};
-use std::io::{BufWriter, Write};
+use std::fs;
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
@@ -21,12 +21,12 @@ use serde::Serialize;
 use surfcache_render::{
     Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing, fly,
 };
-use surfcache_world::{
-    Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene, default_base,
-};
+use surfcache_world::{BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene};
 
 use crate::debugger::write_debugger;
+use crate::map::MapArg;
 use crate::options::CacheArgs;
+use crate::output;
 
 /// What to fly through and how: shared by `run` and `trace`.
 #[derive(clap::Args, Debug, Clone)]
@@ -56,11 +56,6 @@ pub struct FlyArgs {
     /// blocks of this many texels (0: whole pieces).
     #[arg(long, default_value = "0", value_parser = clap::value_parser!(u16).range(0..=256))]
     pub visible_block: u16,
-    /// When the cache refuses a surface: `coarser[:LEVELS]` tries up to
-    /// LEVELS (default 2) coarser mip levels, then blends it uncached;
-    /// `direct` blends it uncached at once.
-    #[arg(long, default_value = "coarser", value_parser = parse_fallback)]
-    pub fallback: Fallback,
     /// Perspective correction: `affine16` (exact every 16 pixels, as Quake)
     /// or `per-pixel`.
     #[arg(long, default_value = "affine16", value_parser = parse_texturing)]
@@ -77,7 +72,13 @@ pub struct FlyArgs {
 pub struct Args {
     #[command(flatten)]
     pub fly: FlyArgs,
-    /// The folder for frames, the debugger picture, the CSV and the JSON.
+    /// When the cache refuses a surface: `coarser[:LEVELS]` tries up to
+    /// LEVELS (default 2) coarser mip levels, then blends it uncached;
+    /// `direct` blends it uncached at once.
+    #[arg(long, default_value = "coarser", value_parser = parse_fallback)]
+    pub fallback: Fallback,
+    /// The folder for frames, the debugger picture, the CSV and the JSON
+    /// (created if missing; frames of an earlier run in it are removed).
     #[arg(long, default_value = "surfcache-run")]
     pub out: PathBuf,
     /// Write every K-th frame as a PNG (0: none).
@@ -134,7 +135,8 @@ fn parse_bias(s: &str) -> Result<f32, String> {
     }
 }
 
-fn parse_fallback(s: &str) -> Result<Fallback, String> {
+/// `--fallback`: `coarser[:LEVELS]` or `direct`.
+pub fn parse_fallback(s: &str) -> Result<Fallback, String> {
     match s.split_once(':') {
         None if s == "coarser" => Ok(Fallback::default()),
         None if s == "direct" => Ok(Fallback::Direct),
@@ -165,27 +167,31 @@ pub struct Flight {
 }
 
 impl FlyArgs {
+    /// Checks the flags that clap cannot check alone (the map argument, the
+    /// cache's shape), before any work: a bad one is an error naming it.
+    pub fn check(&self) -> Result<()> {
+        self.cache.check()?;
+        self.map_arg().map(|_| ())
+    }
+
+    fn map_arg(&self) -> Result<Option<MapArg>> {
+        self.map.as_deref().map(MapArg::parse).transpose()
+    }
+
     /// Loads the scene (printing a line about warnings) and its path.
     pub fn load(&self) -> Result<Flight> {
-        let Some(map) = &self.map else {
+        let Some(map) = self.map_arg()? else {
             let (scene, path) = builtin_scene(&BuiltinOptions::default());
             return Ok(Flight { scene, path });
         };
-        let assets = match default_base(self.base.as_deref()) {
-            Some(base) => Assets::open(&base)
-                .with_context(|| format!("opening base folder {}", base.display()))?,
-            None if Path::new(map).is_file() => Assets::none(),
-            None => bail!(
-                "no base folder for map `{map}`: pass --base DIR (the folder of .pk3 files), set \
-                 SURFCACHE_BASE, or install the openarena packages"
-            ),
-        };
+        let assets = map.open_assets(self.base.as_deref())?;
+        let name = map.as_loader_arg();
         let (scene, warnings) = assets
-            .load_scene(map, &LoadOptions::default())
-            .with_context(|| format!("loading map `{map}`"))?;
+            .load_scene(&name, &LoadOptions::default())
+            .with_context(|| format!("loading map `{name}`"))?;
         if warnings.total() > 0 {
-            eprintln!(
-                "{map}: {} warnings while loading ({})",
+            note!(
+                "{name}: {} warnings while loading ({})",
                 warnings.total(),
                 warnings
                     .counts
@@ -196,18 +202,19 @@ impl FlyArgs {
             );
         }
         let Some(path) = fly::spawn_tour(&scene) else {
-            bail!("map `{map}` has fewer than two spawn points: no fly-through to take");
+            bail!("map `{name}` has fewer than two spawn points: no fly-through to take");
         };
         Ok(Flight { scene, path })
     }
 
-    /// The renderer's options these flags describe.
-    pub fn render_options(&self) -> RenderOptions {
+    /// The renderer's options these flags describe, with `fallback` (whose
+    /// default differs between `run` and `trace`).
+    pub fn render_options(&self, fallback: Fallback) -> RenderOptions {
         RenderOptions {
             texturing: self.texturing,
             mip_bias: self.mip_bias,
             visible_block: self.visible_block,
-            fallback: self.fallback,
+            fallback,
             ..RenderOptions::default()
         }
     }
@@ -229,9 +236,10 @@ impl FlyArgs {
             .context("starting the thread pool")
     }
 
-    /// The cache these flags describe.
+    /// The cache these flags describe (its arena allocated: do this before
+    /// loading the map, so that a size the machine cannot hold fails first).
     pub fn new_cache(&self) -> Result<Cache> {
-        Cache::new(self.cache.config()).context("--cache-mb / --layout / --height-step")
+        Cache::new(self.cache.checked_config()?).map_err(|e| self.cache.build_error(e))
     }
 }
 
@@ -474,30 +482,37 @@ pub fn write_png(path: &Path, frame: &Frame) -> Result<()> {
 
 /// Runs `surfcache run`.
 pub fn run(args: Args) -> Result<()> {
-    let flight = args.fly.load()?;
-    let pool = args.fly.pool()?;
-    let threads = pool.current_num_threads();
+    // Flags, outputs and the cache's memory first: a mistake in any fails
+    // before the map is loaded.
+    args.fly.check()?;
+    let frames_dir = args.out.join("frames");
+    output::create_dir(&frames_dir)?;
+    remove_old_frames(&frames_dir)?;
+    let csv_path = args.out.join("frames.csv");
+    let mut csv = output::create(&csv_path)?;
+    let debugger_path = args.out.join("debugger.png");
+    let debugger = (!args.no_cache)
+        .then(|| output::create(&debugger_path))
+        .transpose()?;
+    let json_path = args.out.join("stats.json");
+    let mut json = output::create(&json_path)?;
     let mut cache = if args.no_cache {
         None
     } else {
         Some(args.fly.new_cache()?)
     };
-    let frames_dir = args.out.join("frames");
-    fs::create_dir_all(&frames_dir)
-        .with_context(|| format!("creating {}", frames_dir.display()))?;
-    let csv_path = args.out.join("frames.csv");
-    let mut csv = BufWriter::new(
-        File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?,
-    );
+    let pool = args.fly.pool()?;
+    let threads = pool.current_num_threads();
+    let flight = args.fly.load()?;
     writeln!(csv, "{CSV_HEADER}")?;
-    let mut renderer = Renderer::new(&flight.scene, args.fly.render_options())?;
+    let mut renderer = Renderer::new(&flight.scene, args.fly.render_options(args.fallback))?;
     let mut frame = Frame::new(args.fly.size.width, args.fly.size.height);
     let mut tally = Tally::new();
     let bar = progress(args.fly.frames, &flight.scene.name);
     for i in 0..args.fly.frames {
         let camera = args.fly.camera(&flight.path, i);
         let stats = pool.install(|| renderer.render(cache.as_mut(), &camera, &mut frame))?;
-        csv_row(&mut csv, i, &stats)?;
+        csv_row(&mut csv, i, &stats).with_context(|| format!("writing {}", csv_path.display()))?;
         if args.every > 0 && i % args.every == 0 {
             write_png(&frames_dir.join(format!("{i:04}.png")), &frame)?;
         }
@@ -511,18 +526,17 @@ pub fn run(args: Args) -> Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    csv.flush()?;
-    if let Some(c) = &cache {
-        write_debugger(&args.out.join("debugger.png"), c.pages(), c.class_stats())?;
+    csv.flush()
+        .with_context(|| format!("writing {}", csv_path.display()))?;
+    if let (Some(c), Some(out)) = (&cache, debugger) {
+        write_debugger(&debugger_path, out, c.pages(), c.class_stats())?;
     }
     let summary = tally.summary(&flight.scene, &args.fly, threads, cache.as_ref());
-    let json_path = args.out.join("stats.json");
-    let mut json = BufWriter::new(
-        File::create(&json_path).with_context(|| format!("creating {}", json_path.display()))?,
-    );
-    serde_json::to_writer_pretty(&mut json, &summary)?;
-    writeln!(json)?;
-    json.flush()?;
+    serde_json::to_writer_pretty(&mut json, &summary)
+        .map_err(std::io::Error::from)
+        .and_then(|()| writeln!(json))
+        .and_then(|()| json.flush())
+        .with_context(|| format!("writing {}", json_path.display()))?;
     let mut out = std::io::stdout().lock();
     if args.json {
         serde_json::to_writer_pretty(&mut out, &summary)?;
@@ -531,6 +545,33 @@ pub fn run(args: Args) -> Result<()> {
         print_table(&mut out, &summary, &args.out)?;
     }
     out.flush()?;
+    Ok(())
+}
+
+/// Removes the frames (`NNNN.png`) an earlier run left in `dir`, so that a
+/// reused `--out` holds this run's frames only; other files are left alone.
+fn remove_old_frames(dir: &Path) -> Result<()> {
+    let mut removed = 0;
+    for entry in fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
+        let path = entry
+            .with_context(|| format!("reading {}", dir.display()))?
+            .path();
+        let is_frame = path.extension().is_some_and(|e| e == "png")
+            && path.file_stem().is_some_and(|s| {
+                let s = s.to_string_lossy();
+                s.len() >= 4 && s.bytes().all(|b| b.is_ascii_digit())
+            });
+        if is_frame && path.is_file() {
+            fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
+            removed += 1;
+        }
+    }
+    if removed > 0 {
+        note!(
+            "removed {removed} frames of an earlier run from {}",
+            dir.display()
+        );
+    }
     Ok(())
 }
 

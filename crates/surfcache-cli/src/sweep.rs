@@ -20,19 +20,21 @@
 //! - **ns/req**: wall time of the replay loop per request, the fastest of
 //!   `--repeat` runs (run on a quiet machine for figures worth quoting).
 
-use std::fs::{self, File};
-use std::io::{BufWriter, IsTerminal, Write};
+use std::io::{IsTerminal, Write};
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result, anyhow};
+use anyhow::{Context, Result, anyhow, bail};
 use clap::Parser;
 use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
 use serde::Serialize;
+use surfcache_render::Fallback;
 use surfcache_replay::{Request, Summary, SynthParams, replay, synth};
 
+use crate::map::MapArg;
 use crate::options::{CacheArgs, parse_mb};
+use crate::output;
 use crate::replay::{ALLOCATORS, allocator, load_trace};
 
 /// Flags of `surfcache sweep`.
@@ -128,16 +130,17 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
     let base = Defaults::try_parse_from(["sweep"])
         .context("default cache flags")?
         .cache;
-    let workloads = workloads(&args.traces)?;
     // Every allocator at every size is built once on no trace before any
-    // replay, so that a size a peer cannot have fails at once.
+    // replay, so that a size a peer cannot have fails at once; the output
+    // folder is made before any work too.
     for &mb in &sizes {
         for name in &names {
             allocator(name, &with_size(&base, mb), &[])
                 .with_context(|| format!("{name} at {mb} MiB"))?;
         }
     }
-    fs::create_dir_all(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
+    output::create_dir(&args.out)?;
+    let workloads = workloads(&args.traces)?;
     let progress = std::io::stderr().is_terminal();
     let mut results = Vec::new();
     for w in &workloads {
@@ -150,7 +153,11 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
         for &mb in &sizes {
             for name in &names {
                 if progress {
-                    eprint!("\r\x1b[K{}: {name} at {mb} MiB", w.name);
+                    let _ = write!(
+                        std::io::stderr().lock(),
+                        "\r\x1b[K{}: {name} at {mb} MiB",
+                        w.name
+                    );
                 }
                 let mut summary: Option<Summary> = None;
                 for _ in 0..args.repeat {
@@ -172,7 +179,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
             }
         }
         if progress {
-            eprint!("\r\x1b[K");
+            let _ = write!(std::io::stderr().lock(), "\r\x1b[K");
         }
         let result = TraceResult {
             trace: w.name.clone(),
@@ -182,7 +189,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
             runs,
         };
         let csv = args.out.join(format!("sweep-{}.csv", w.name));
-        write_table(create(&csv)?, &result, ',')
+        write_table(output::create(&csv)?, &result, ',')
             .with_context(|| format!("writing {}", csv.display()))?;
         let png = args.out.join(format!("sweep-{}.png", w.name));
         plot(&png, &result, &names)?;
@@ -190,7 +197,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
             write_table(&mut *out, &result, ' ')?;
             writeln!(out)?;
         }
-        eprintln!("wrote {} and {}", png.display(), csv.display());
+        note!("wrote {} and {}", png.display(), csv.display());
         results.push(result);
     }
     if args.json {
@@ -215,19 +222,59 @@ fn pct(a: u64, b: u64) -> f64 {
     }
 }
 
-/// The fly-through of a map (or of the built-in scene, for `builtin`) as
-/// `surfcache trace MAP --frames 300 --fallback direct` records it: with the
-/// `direct` fallback a refused surface asks for nothing more, so the trace
-/// does not depend on the cache it was recorded with.
-fn map_trace(map: &Path) -> Result<Vec<Request>> {
-    let name = map.to_string_lossy();
-    let mut argv = vec!["trace", "--frames", "300", "--fallback", "direct"];
-    if name != "builtin" {
-        argv.push(&name);
+/// What one argument of `sweep` names.
+enum Source {
+    /// A trace file.
+    Trace(PathBuf),
+    /// A map (`None`: the built-in scene), flown through on the spot.
+    Map(Option<MapArg>),
+}
+
+impl Source {
+    /// Tells a trace from a map, checking either before any work: `builtin`
+    /// is the built-in scene, a `.bsp` file or a name without a folder is a
+    /// map, any other file is a trace.
+    fn of(path: &Path) -> Result<Source> {
+        let given = path.to_string_lossy();
+        if given == "builtin" {
+            return Ok(Source::Map(None));
+        }
+        let is_bsp = path
+            .extension()
+            .is_some_and(|e| e.eq_ignore_ascii_case("bsp"));
+        if path.is_file() && !is_bsp {
+            return Ok(Source::Trace(path.to_path_buf()));
+        }
+        if path.components().count() > 1 && !is_bsp && !path.exists() {
+            bail!(
+                "{given}: no such file; sweep takes trace files (CSV frame,key,width,height), \
+                 `.bsp` files, map names such as oa_dm1, or `builtin`"
+            );
+        }
+        if path.is_dir() {
+            bail!(
+                "{given} is a folder; sweep takes trace files (CSV frame,key,width,height), \
+                 `.bsp` files, map names such as oa_dm1, or `builtin`"
+            );
+        }
+        Ok(Source::Map(Some(MapArg::parse(&given)?)))
     }
+}
+
+/// The fly-through of a map (or of the built-in scene) as `surfcache trace
+/// MAP --frames 300` records it: with its `direct` fallback a refused surface
+/// asks for nothing more, so the trace does not depend on the cache it was
+/// recorded with.
+fn map_trace(map: Option<&MapArg>) -> Result<Vec<Request>> {
+    let name = map.map(MapArg::as_loader_arg);
+    let mut argv = vec!["trace", "--frames", "300"];
+    argv.extend(name.as_deref());
     let fly = Fly::try_parse_from(argv).map_err(|e| anyhow!("{e}"))?.fly;
-    let (trace, _) = crate::trace::record(&fly).with_context(|| {
-        format!("{name} is not a trace file, and flying through it as a map failed")
+    let (trace, _) = crate::trace::record(&fly, Fallback::Direct).with_context(|| {
+        format!(
+            "flying through {}",
+            name.as_deref().unwrap_or("the built-in scene")
+        )
     })?;
     Ok(trace)
 }
@@ -240,7 +287,8 @@ struct Fly {
 }
 
 /// The traces or maps named, or the synthetic trace; names made safe and
-/// unique for file names.
+/// unique for file names. Every argument is checked before any is loaded or
+/// flown through, and a trace without requests is an error.
 fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
     if paths.is_empty() {
         return Ok(vec![Workload {
@@ -248,13 +296,27 @@ fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
             trace: synth(&SynthParams::default()),
         }]);
     }
+    let sources = paths
+        .iter()
+        .map(|p| Source::of(p))
+        .collect::<Result<Vec<_>>>()?;
+    for s in &sources {
+        if let Source::Map(Some(map)) = s {
+            map.open_assets(None)?;
+        }
+    }
     let mut out: Vec<Workload> = Vec::new();
-    for path in paths {
-        let trace = if path.is_file() {
-            load_trace(path)?
-        } else {
-            map_trace(path)?
+    for (path, source) in paths.iter().zip(&sources) {
+        let trace = match source {
+            Source::Trace(p) => load_trace(p)?,
+            Source::Map(map) => map_trace(map.as_ref())?,
         };
+        if trace.is_empty() {
+            bail!(
+                "{}: the trace has no requests: nothing to sweep",
+                path.display()
+            );
+        }
         let stem = path
             .file_stem()
             .map(|s| s.to_string_lossy().into_owned())
@@ -283,11 +345,6 @@ fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
         out.push(Workload { name, trace });
     }
     Ok(out)
-}
-
-fn create(path: &Path) -> Result<BufWriter<File>> {
-    let f = File::create(path).with_context(|| format!("creating {}", path.display()))?;
-    Ok(BufWriter::new(f))
 }
 
 /// The table, aligned with spaces for people or separated by commas.
@@ -620,6 +677,7 @@ fn legend(area: &DrawingArea<BitMapBackend<'_>, Shift>, names: &[String]) -> Dra
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::fs::{self, File};
     use surfcache_replay::write_trace;
 
     fn scratch(name: &str) -> PathBuf {
@@ -690,7 +748,7 @@ mod tests {
         let dir = scratch("bad");
         let missing = dir.join("oa_dm1");
         let e = sweep_quietly(args(vec![missing], &dir, vec![1.0], &["kage"])).unwrap_err();
-        assert!(format!("{e:#}").contains("not a trace file"), "{e:#}");
+        assert!(format!("{e:#}").contains("oa_dm1: no such file"), "{e:#}");
         let broken = dir.join("broken.csv");
         fs::write(&broken, "frame,key,width,height\n0,1,300,2\n").unwrap();
         assert!(sweep_quietly(args(vec![broken], &dir, vec![1.0], &["kage"])).is_err());

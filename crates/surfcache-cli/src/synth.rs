@@ -1,16 +1,17 @@
 //! `surfcache synth`: a synthetic fly-through trace.
 
-use std::fs::File;
-use std::io::BufWriter;
+use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use surfcache_replay::{SynthParams, synth, write_trace};
 
+use crate::output::Output;
+
 /// Flags of `surfcache synth`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
-    /// Where to write the trace.
+    /// Where to write the trace (`-`: stdout).
     #[arg(long)]
     pub out: PathBuf,
     /// Seed of the generator.
@@ -25,20 +26,20 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
+    let mut out = Output::open(&args.out)?;
+    let shown = Output::describe(&args.out);
     let trace = synth(&SynthParams {
         seed: args.seed,
         frames: args.frames,
         surfaces: args.surfaces,
     });
-    let file =
-        File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    write_trace(BufWriter::new(file), &trace)
-        .with_context(|| format!("writing {}", args.out.display()))?;
-    eprintln!(
-        "wrote {} requests in {} frames to {}",
+    write_trace(&mut out, &trace)
+        .and_then(|()| out.flush())
+        .with_context(|| format!("writing {shown}"))?;
+    note!(
+        "wrote {} requests in {} frames to {shown}",
         trace.len(),
         args.frames,
-        args.out.display()
     );
     Ok(())
 }

@@ -1,58 +1,70 @@
 //! `surfcache trace [MAP] --out TRACE`: the requests of `surfcache run`'s
-//! fly-through, in the trace format of `DESIGN.md`. The same flags give the
-//! same frames, the same visible pieces and mip levels, and so the same
-//! requests, so `surfcache replay TRACE` with the same cache flags reproduces
-//! `run`'s hits, misses and rejects (a reject's fallback to a coarser level
-//! is a request of its own, in the order the renderer made it).
+//! fly-through, in the trace format of `DESIGN.md`.
+//!
+//! A trace is what the renderer asks for, so by default a surface the cache
+//! refuses is one request (`--fallback direct`: blended uncached) and never
+//! followed by requests for coarser levels, which would depend on the cache
+//! the trace was recorded with: the trace is then the same at every
+//! `--cache-mb`, and replaying it at another size is what a run at that size
+//! asks. With `--fallback coarser` (`run`'s default) and the same flags as a
+//! `run`, the trace holds that run's requests, coarser retries included, in
+//! the order the renderer made them, and `surfcache replay TRACE` with the
+//! same cache flags reproduces the run's hits, misses and rejects.
 
-use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::Write;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use surfcache::Stats;
-use surfcache_render::{Frame, Renderer};
+use surfcache_render::{Fallback, Frame, Renderer};
 use surfcache_replay::{Request, write_trace};
 
-use crate::run::{FlyArgs, progress};
+use crate::output::Output;
+use crate::run::{FlyArgs, parse_fallback, progress};
 
 /// Flags of `surfcache trace`.
 #[derive(clap::Args, Debug)]
 pub struct Args {
     #[command(flatten)]
     pub fly: FlyArgs,
-    /// The trace file to write (CSV `frame,key,width,height`).
+    /// When the cache refuses a surface: `direct` (the default for a trace,
+    /// unlike `run`) blends it uncached, so the trace is what the renderer
+    /// asks for whatever the cache; `coarser[:LEVELS]` also records the
+    /// requests for up to LEVELS coarser mip levels, as `run` makes them.
+    #[arg(long, default_value = "direct", value_parser = parse_fallback)]
+    pub fallback: Fallback,
+    /// The trace file to write (CSV `frame,key,width,height`; `-`: stdout).
     #[arg(long)]
     pub out: PathBuf,
 }
 
 /// Runs `surfcache trace`.
 pub fn run(args: Args) -> Result<()> {
-    let (requests, s) = record(&args.fly)?;
-    let file =
-        File::create(&args.out).with_context(|| format!("creating {}", args.out.display()))?;
-    let mut w = BufWriter::new(file);
-    write_trace(&mut w, &requests).with_context(|| format!("writing {}", args.out.display()))?;
-    w.flush()?;
-    eprintln!(
-        "{} requests over {} frames ({} hits, {} misses, {} rejects) written to {}",
+    args.fly.check()?;
+    let mut w = Output::open(&args.out)?;
+    let shown = Output::describe(&args.out);
+    let (requests, s) = record(&args.fly, args.fallback)?;
+    write_trace(&mut w, &requests)
+        .and_then(|()| w.flush())
+        .with_context(|| format!("writing {shown}"))?;
+    note!(
+        "{} requests over {} frames ({} hits, {} misses, {} rejects) written to {shown}",
         requests.len(),
         args.fly.frames,
         s.hits,
         s.misses,
         s.rejects,
-        args.out.display()
     );
     Ok(())
 }
 
 /// Flies `fly`'s path through its scene and returns every request the
 /// renderer made, in order, with the statistics of the cache it used.
-pub fn record(fly: &FlyArgs) -> Result<(Vec<Request>, Stats)> {
-    let flight = fly.load()?;
-    let pool = fly.pool()?;
+pub fn record(fly: &FlyArgs, fallback: Fallback) -> Result<(Vec<Request>, Stats)> {
     let mut cache = fly.new_cache()?;
-    let mut renderer = Renderer::new(&flight.scene, fly.render_options())?;
+    let pool = fly.pool()?;
+    let flight = fly.load()?;
+    let mut renderer = Renderer::new(&flight.scene, fly.render_options(fallback))?;
     let mut frame = Frame::new(fly.size.width, fly.size.height);
     let mut requests = Vec::new();
     let bar = progress(fly.frames, &flight.scene.name);

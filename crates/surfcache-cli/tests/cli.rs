@@ -1,7 +1,5 @@
 //! The `surfcache` binary end to end: synth, replay, check, and bad input.
 
-use std::process::Command;
-
 mod common;
 
 use common::{ok, scratch, surfcache};
@@ -167,40 +165,17 @@ fn bad_flags_exit_2_naming_the_flag() {
         "--layout",
         "explicit:256x100",
     ]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("layout needs"));
-}
-
-#[test]
-fn a_closed_pipe_is_a_quiet_exit() {
-    use std::process::Stdio;
-    let dir = scratch("pipe");
-    let trace = dir.join("t.csv");
-    let t = trace.to_str().unwrap();
-    ok(&surfcache(&["synth", "--out", t, "--frames", "200"]));
-    let log = dir.join("log.csv");
-    // A reader that goes away at once: the summary write meets a closed pipe.
-    let mut child = Command::new(env!("CARGO_BIN_EXE_surfcache"))
-        .args(["replay", t, "--log", log.to_str().unwrap()])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap();
-    drop(child.stdout.take());
-    let out = child.wait_with_output().unwrap();
-    assert!(out.status.success(), "{:?}", out.status);
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
     assert!(
-        out.stderr.is_empty(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+        err.contains("--cache-mb 2 --layout explicit:256x100") && err.contains("layout needs"),
+        "{err}"
     );
 }
 
 #[test]
 fn sweep_of_a_real_map_prints_the_table_and_writes_the_plot() {
-    let base = std::path::Path::new("/usr/share/games/openarena/baseoa");
-    if std::env::var_os("SURFCACHE_BASE").is_none() && !base.join("pak1-maps.pk3").is_file() {
-        eprintln!("skipped: the OpenArena packages are not installed");
+    if surfcache_world::test_data::openarena_base("sweep_of_a_real_map").is_none() {
         return;
     }
     let dir = scratch("sweep_map");

@@ -72,8 +72,16 @@ fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
         "0.5 MiB should refuse some surfaces"
     );
 
+    // With run's fallback, the trace holds run's requests, coarser retries
+    // included.
     let trace = dir.join("trace.csv");
-    let mut args = vec!["trace", "--out", trace.to_str().unwrap()];
+    let mut args = vec![
+        "trace",
+        "--out",
+        trace.to_str().unwrap(),
+        "--fallback",
+        "coarser",
+    ];
     args.extend(common);
     ok(&surfcache(&args));
     let replayed: serde_json::Value = serde_json::from_str(&ok(&surfcache(&[
@@ -87,6 +95,42 @@ fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
     for f in ["requests", "hits", "misses", "rejects"] {
         assert_eq!(field(&replayed, f), field(&run, f), "{f}");
     }
+}
+
+#[test]
+fn a_trace_is_the_same_at_every_cache_size_by_default() {
+    let dir = scratch("trace_default");
+    let record = |mb: &str, extra: &[&str]| {
+        let path = dir.join(format!("t-{mb}-{}.csv", extra.len()));
+        let mut args = vec![
+            "trace",
+            "--frames",
+            "24",
+            "--size",
+            "160x120",
+            "--fps",
+            "10",
+            "--cache-mb",
+            mb,
+            "--out",
+            path.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        ok(&surfcache(&args));
+        std::fs::read_to_string(&path).unwrap()
+    };
+    // At 0.5 MiB surfaces are refused (see above); the default trace still
+    // is what the renderer asks, the same as at 8 MiB.
+    let small = record("0.5", &[]);
+    assert_eq!(small, record("8", &[]));
+    assert!(small.lines().count() > 100, "{small}");
+    // `--fallback coarser` records the retries of the cache it ran with.
+    let coarser = record("0.5", &["--fallback", "coarser"]);
+    assert!(coarser.lines().count() > small.lines().count());
+    assert_eq!(coarser, record("0.5", &["--fallback", "coarser:2"]));
+    // The help says so.
+    let help = ok(&surfcache(&["trace", "--help"]));
+    assert!(help.contains("[default: direct]"), "{help}");
 }
 
 #[test]

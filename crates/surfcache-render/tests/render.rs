@@ -8,9 +8,7 @@ use std::sync::OnceLock;
 use surfcache::CacheConfig;
 use surfcache_render::{Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, fly};
 use surfcache_replay::{Kage, Request, replay};
-use surfcache_world::{
-    Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene, default_base,
-};
+use surfcache_world::{Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene};
 
 const W: u32 = 160;
 const H: u32 = 120;
@@ -199,10 +197,7 @@ fn bad_cameras_and_frames_are_errors() {
 
 #[test]
 fn oa_dm1_renders() {
-    let Some(base) = default_base(None).filter(|b| b.join("pak1-maps.pk3").is_file()) else {
-        println!(
-            "skipped: OpenArena's pak1-maps.pk3 not found (install openarena-081-maps or set SURFCACHE_BASE)"
-        );
+    let Some(base) = surfcache_world::test_data::openarena_base("oa_dm1_renders") else {
         return;
     };
     let (scene, _) = Assets::open(base)

@@ -11,8 +11,10 @@ use crate::bsp::Lump;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum FileError {
-    /// The operating system refused a read.
-    #[error("{}: {source}", path.display())]
+    /// The operating system refused a read. The message names the file;
+    /// what the system said is the [`source`](std::error::Error::source)
+    /// (`{:#}` in anyhow prints both, once each).
+    #[error("{}", path.display())]
     Io {
         /// The file or folder.
         path: PathBuf,

@@ -40,6 +40,7 @@ pub mod patch;
 pub mod prepare;
 pub mod scene;
 pub mod shader;
+pub mod test_data;
 
 pub use glam;
 

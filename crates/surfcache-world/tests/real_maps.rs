@@ -1,24 +1,17 @@
 //! Every map of OpenArena's `pak1-maps.pk3` is prepared without an error,
 //! and every piece is at most 256 × 256. Skipped (with a message) when the
-//! OpenArena packages are not installed.
+//! OpenArena packages are not installed, failed where `SURFCACHE_REQUIRE_DATA=1`.
 
 use std::time::Instant;
 
 use surfcache_world::files::SearchPath;
 use surfcache_world::inspect::InspectReport;
-use surfcache_world::{Assets, LoadOptions, default_base};
-
-fn base() -> Option<std::path::PathBuf> {
-    let b = default_base(None)?;
-    b.join("pak1-maps.pk3").is_file().then_some(b)
-}
+use surfcache_world::test_data::openarena_base;
+use surfcache_world::{Assets, LoadOptions};
 
 #[test]
 fn all_fifty_maps_of_pak1() {
-    let Some(base) = base() else {
-        println!(
-            "skipped: OpenArena's pak1-maps.pk3 not found (install openarena-081-maps or set SURFCACHE_BASE)"
-        );
+    let Some(base) = openarena_base("all_fifty_maps_of_pak1") else {
         return;
     };
     let t = Instant::now();
@@ -70,8 +63,7 @@ fn all_fifty_maps_of_pak1() {
 
 #[test]
 fn oa_dm1_scene_with_light() {
-    let Some(base) = base() else {
-        println!("skipped: OpenArena data not found");
+    let Some(base) = openarena_base("oa_dm1_scene_with_light") else {
         return;
     };
     let assets = Assets::open(&base).unwrap();

@@ -115,10 +115,19 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
     crate::packer::delegate_to_packer!();
 
     /// A cache shaped by `config`; the arena of `budget_bytes / size_of::<T>()`
-    /// texels (rounded down to whole page rows) is allocated here.
+    /// texels (rounded down to whole page rows) is allocated here, and
+    /// [`ConfigError::OutOfMemory`] returned if the allocator refuses it.
     pub fn new(config: CacheConfig) -> Result<Self, ConfigError> {
         let packer = Packer::new(&config, size_of::<T>())?;
-        let arena = vec![T::default(); packer.rows() as usize * usize::from(packer.page_width())];
+        let texels = packer.rows() as usize * usize::from(packer.page_width());
+        // A budget the machine cannot hold is an error, not an abort.
+        let mut arena = Vec::new();
+        arena
+            .try_reserve_exact(texels)
+            .map_err(|_| ConfigError::OutOfMemory {
+                bytes: texels.saturating_mul(size_of::<T>()),
+            })?;
+        arena.resize(texels, T::default());
         Ok(SurfaceCache {
             packer,
             arena,

@@ -247,6 +247,12 @@ pub enum ConfigError {
         /// Rows the budget gives.
         budget_rows: u64,
     },
+    /// The memory for the arena could not be had: the allocator refused
+    /// `bytes` (the budget, rounded down to whole page rows).
+    OutOfMemory {
+        /// Bytes asked for.
+        bytes: usize,
+    },
 }
 
 impl fmt::Display for ConfigError {
@@ -289,6 +295,11 @@ impl fmt::Display for ConfigError {
             ConfigError::BudgetTooLarge { budget_rows } => write!(
                 f,
                 "the budget gives {budget_rows} page rows, more than a 32-bit row index addresses"
+            ),
+            ConfigError::OutOfMemory { bytes } => write!(
+                f,
+                "out of memory: the arena of {bytes} bytes ({:.1} MiB) could not be allocated",
+                *bytes as f64 / f64::from(1u32 << 20)
             ),
         }
     }
