@@ -1,9 +1,10 @@
-//! The fast blend gives exactly the reference's texels, on random requests.
+//! The fast blend gives exactly the reference's texels, on random requests,
+//! with every kernel this CPU can run.
 
 use proptest::prelude::*;
 use surfcache_texels::{
-    BlendRequest, IlluminationMap, LightSample, Rgb565, Texture, blend, blend_portable,
-    blend_reference,
+    BlendRequest, IlluminationMap, Kernel, LightSample, Rgb565, Texture, blend, blend_reference,
+    blend_with_kernel,
 };
 
 /// A texture of any size from a seed: every channel value occurs.
@@ -49,22 +50,31 @@ fn size() -> impl Strategy<Value = (u32, u32)> {
 
 fn check(req: &BlendRequest<'_>, stride: usize) -> Result<(), TestCaseError> {
     let len = (req.height as usize - 1) * stride + req.width as usize;
-    let mut fast = vec![Rgb565(0x5A5A); len];
     let mut reference = vec![Rgb565(0x5A5A); len];
-    let mut portable = vec![Rgb565(0x5A5A); len];
-    blend(req, &mut fast, stride).unwrap();
     blend_reference(req, &mut reference, stride).unwrap();
-    blend_portable(req, &mut portable, stride).unwrap();
-    prop_assert!(
-        portable == fast,
-        "portable and dispatched fast paths differ"
-    );
-    if let Some(i) = (0..len).find(|&i| fast[i] != reference[i]) {
+    let mut fast = vec![Rgb565(0x5A5A); len];
+    blend(req, &mut fast, stride).unwrap();
+    compare("blend", &fast, &reference, stride)?;
+    for kernel in Kernel::ALL.into_iter().filter(|k| k.is_supported()) {
+        let mut out = vec![Rgb565(0x5A5A); len];
+        blend_with_kernel(kernel, req, &mut out, stride).unwrap();
+        compare(kernel.name(), &out, &reference, stride)?;
+    }
+    Ok(())
+}
+
+fn compare(
+    what: &str,
+    got: &[Rgb565],
+    reference: &[Rgb565],
+    stride: usize,
+) -> Result<(), TestCaseError> {
+    if let Some(i) = (0..got.len()).find(|&i| got[i] != reference[i]) {
         return Err(TestCaseError::fail(format!(
-            "texel ({}, {}): fast {:?}, reference {:?}",
+            "texel ({}, {}): {what} {:?}, reference {:?}",
             i % stride,
             i / stride,
-            fast[i],
+            got[i],
             reference[i]
         )));
     }

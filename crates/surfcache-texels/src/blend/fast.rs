@@ -72,99 +72,231 @@ thread_local! {
 /// rows are `stride` texels apart (256 in the article's cache).
 ///
 /// Texel for texel the same as [`blend_reference`](super::blend_reference);
-/// see the [module doc](super) for the formula. Nothing is written if the
-/// request is refused.
+/// see the [module doc](super) for the formula. Runs the best [`Kernel`] this
+/// CPU supports. Nothing is written if the request is refused.
 pub fn blend(
     request: &BlendRequest<'_>,
     dst: &mut [Rgb565],
     stride: usize,
 ) -> Result<(), BlendError> {
-    blend_with(request, dst, stride, dispatch::best())
+    run_kernel(Kernel::best(), request, dst, stride)
 }
 
 /// [`blend`] with code generated for the baseline of the target only (SSE2
-/// on x86-64), never a CPU-specific variant. Same texels; there for tests
-/// and to measure what the CPU-specific code gains.
+/// on x86-64), never a CPU-specific variant: [`Kernel::Portable`]. Same
+/// texels; there for tests and to measure what the CPU-specific code gains.
 pub fn blend_portable(
     request: &BlendRequest<'_>,
     dst: &mut [Rgb565],
     stride: usize,
 ) -> Result<(), BlendError> {
-    blend_with(request, dst, stride, dispatch::Isa::Baseline)
+    run_kernel(Kernel::Portable, request, dst, stride)
 }
 
-fn blend_with(
+/// [`blend`] with the given kernel, which this CPU must support
+/// ([`Kernel::is_supported`]); otherwise [`BlendError::UnsupportedKernel`] and
+/// nothing is written. Every kernel gives the same texels.
+pub fn blend_with_kernel(
+    kernel: Kernel,
     request: &BlendRequest<'_>,
     dst: &mut [Rgb565],
     stride: usize,
-    isa: dispatch::Isa,
+) -> Result<(), BlendError> {
+    if !kernel.is_supported() {
+        return Err(BlendError::UnsupportedKernel {
+            kernel: kernel.name(),
+        });
+    }
+    run_kernel(kernel, request, dst, stride)
+}
+
+/// `kernel` must be supported: every caller checked, or got it from
+/// [`Kernel::best`].
+fn run_kernel(
+    kernel: Kernel,
+    request: &BlendRequest<'_>,
+    dst: &mut [Rgb565],
+    stride: usize,
 ) -> Result<(), BlendError> {
     let level = validate(request, dst.len(), stride)?;
     SCRATCH.with(|s| match s.try_borrow_mut() {
-        Ok(mut scratch) => dispatch::run(isa, request, level, dst, stride, &mut scratch),
+        Ok(mut scratch) => dispatch::run(kernel, request, level, dst, stride, &mut scratch),
         // Only reachable if a blend runs inside a blend on one thread.
-        Err(_) => dispatch::run(isa, request, level, dst, stride, &mut new_scratch()),
+        Err(_) => dispatch::run(kernel, request, level, dst, stride, &mut new_scratch()),
     });
     Ok(())
 }
 
-/// Choosing the instruction set at run time. The kernel is plain safe Rust;
-/// compiled inside a function with `target_feature`, the compiler vectorises
-/// it with wider registers (16 lanes of 16 bits with AVX2 instead of 8).
+/// A compiled variant of the fast blend: the same safe Rust, compiled for a
+/// set of CPU features so that the compiler vectorises it with wider
+/// registers. Every variant gives the same texels.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum Kernel {
+    /// The target's baseline (SSE2 on x86-64, 8 lanes of 16 bits): runs
+    /// everywhere.
+    Portable,
+    /// x86-64 with AVX2 (16 lanes of 16 bits): Intel since Haswell, AMD
+    /// since Zen.
+    Avx2,
+    /// x86-64 with AVX2 and AVX-512 F, BW and VL (32 lanes of 16 bits).
+    Avx512,
+}
+
+impl Kernel {
+    /// Every variant, from the most preferred (widest) to the baseline.
+    pub const ALL: [Kernel; 3] = [Kernel::Avx512, Kernel::Avx2, Kernel::Portable];
+
+    /// The CPU features its code is compiled with: exactly those the CPU
+    /// must have for [`Kernel::is_supported`]. The same list is what the
+    /// variant's `#[target_feature]` enables (both are written from one
+    /// list, in `dispatch`).
+    pub fn features(self) -> &'static [&'static str] {
+        match self {
+            Kernel::Portable => &[],
+            Kernel::Avx2 => dispatch::AVX2,
+            Kernel::Avx512 => dispatch::AVX512,
+        }
+    }
+
+    /// Whether this CPU has every feature of [`Kernel::features`] (detected
+    /// once, then cached by std). Always false for the x86 variants on other
+    /// architectures.
+    pub fn is_supported(self) -> bool {
+        self.supported_by(dispatch::detected)
+    }
+
+    /// The first of [`Kernel::ALL`] this CPU supports: what [`blend`] runs.
+    pub fn best() -> Kernel {
+        Kernel::best_by(dispatch::detected)
+    }
+
+    /// Its name: `portable`, `avx2`, `avx512`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Portable => "portable",
+            Kernel::Avx2 => "avx2",
+            Kernel::Avx512 => "avx512",
+        }
+    }
+
+    fn supported_by(self, has: impl Fn(&str) -> bool) -> bool {
+        let arch_ok = match self {
+            Kernel::Portable => true,
+            Kernel::Avx2 | Kernel::Avx512 => cfg!(target_arch = "x86_64"),
+        };
+        arch_ok && self.features().iter().all(|f| has(f))
+    }
+
+    fn best_by(has: impl Fn(&str) -> bool) -> Kernel {
+        Kernel::ALL
+            .into_iter()
+            .find(|k| k.supported_by(&has))
+            .unwrap_or(Kernel::Portable)
+    }
+}
+
+/// [`Kernel::best`] for a CPU whose features `has` reports (for tests).
+#[cfg(test)]
+pub(super) fn best_by(has: impl Fn(&str) -> bool) -> Kernel {
+    Kernel::best_by(has)
+}
+
+/// The features detection knows (for tests).
+#[cfg(test)]
+pub(super) fn dispatch_detectable() -> &'static [&'static str] {
+    dispatch::DETECTABLE
+}
+
+impl std::fmt::Display for Kernel {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Choosing the instruction set at run time.
+///
+/// The rule that keeps this sound: a variant runs only on a CPU that has
+/// every feature its code was compiled with. Each variant's feature list is
+/// written once, in `kernel!`, which makes from it both the
+/// `#[target_feature(enable = ..)]` attributes of the function and the list
+/// [`Kernel::features`] that detection checks; `detected` knows each
+/// feature by name and says no to a name it does not know.
 mod dispatch {
     #![allow(unsafe_code)]
 
-    use super::{BlendRequest, MipLevel, Rgb565, Scratch};
+    use super::{BlendRequest, Kernel, MipLevel, Rgb565, Scratch};
 
-    /// Which code to run.
-    #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-    pub(super) enum Isa {
-        /// The target's baseline.
-        Baseline,
-        /// x86-64 with AVX2.
-        #[cfg(target_arch = "x86_64")]
-        Avx2,
+    /// A variant compiled with `features`: the function and its list.
+    macro_rules! kernel {
+        ($name:ident, $list:ident = [$($feature:literal),+]) => {
+            pub(super) const $list: &[&str] = &[$($feature),+];
+
+            #[cfg(target_arch = "x86_64")]
+            $(#[target_feature(enable = $feature)])+
+            fn $name(
+                req: &BlendRequest<'_>,
+                level: &MipLevel<Rgb565>,
+                dst: &mut [Rgb565],
+                stride: usize,
+                s: &mut Scratch,
+            ) {
+                super::run(req, level, dst, stride, s)
+            }
+        };
     }
 
-    /// The best code this CPU can run (detected once, then cached by std).
-    #[inline]
-    pub(super) fn best() -> Isa {
+    kernel!(run_avx2, AVX2 = ["avx2"]);
+    kernel!(
+        run_avx512,
+        AVX512 = ["avx2", "avx512f", "avx512bw", "avx512vl"]
+    );
+
+    /// The features `detected` knows (and every one it knows).
+    #[cfg(test)]
+    pub(super) const DETECTABLE: &[&str] = &["avx2", "avx512f", "avx512bw", "avx512vl"];
+
+    /// Whether the CPU has `feature`; false for a name not listed here.
+    pub(super) fn detected(feature: &str) -> bool {
         #[cfg(target_arch = "x86_64")]
-        if std::arch::is_x86_feature_detected!("avx2") {
-            return Isa::Avx2;
+        {
+            match feature {
+                "avx2" => std::arch::is_x86_feature_detected!("avx2"),
+                "avx512f" => std::arch::is_x86_feature_detected!("avx512f"),
+                "avx512bw" => std::arch::is_x86_feature_detected!("avx512bw"),
+                "avx512vl" => std::arch::is_x86_feature_detected!("avx512vl"),
+                _ => false,
+            }
         }
-        Isa::Baseline
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            let _ = feature;
+            false
+        }
     }
 
+    /// Runs `kernel`, which the caller made sure this CPU supports.
     #[inline]
     pub(super) fn run(
-        isa: Isa,
+        kernel: Kernel,
         req: &BlendRequest<'_>,
         level: &MipLevel<Rgb565>,
         dst: &mut [Rgb565],
         stride: usize,
         s: &mut Scratch,
     ) {
-        match isa {
-            Isa::Baseline => super::run(req, level, dst, stride, s),
+        debug_assert!(kernel.is_supported(), "{kernel} is not supported here");
+        match kernel {
             #[cfg(target_arch = "x86_64")]
-            // SAFETY: `Isa::Avx2` is only made by `best()` after
-            // `is_x86_feature_detected!("avx2")` returned true, so the CPU
-            // runs the AVX2 instructions of `run_avx2`.
-            Isa::Avx2 => unsafe { run_avx2(req, level, dst, stride, s) },
+            // SAFETY: callers run only a kernel that `is_supported()`: the
+            // CPU has every feature in `AVX2`, which are exactly the features
+            // `run_avx2` is compiled with (both come from one `kernel!` list).
+            Kernel::Avx2 => unsafe { run_avx2(req, level, dst, stride, s) },
+            #[cfg(target_arch = "x86_64")]
+            // SAFETY: as above, with `AVX512` and `run_avx512`.
+            Kernel::Avx512 => unsafe { run_avx512(req, level, dst, stride, s) },
+            _ => super::run(req, level, dst, stride, s),
         }
-    }
-
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2,avx512f,avx512bw,avx512vl")]
-    fn run_avx2(
-        req: &BlendRequest<'_>,
-        level: &MipLevel<Rgb565>,
-        dst: &mut [Rgb565],
-        stride: usize,
-        s: &mut Scratch,
-    ) {
-        super::run(req, level, dst, stride, s)
     }
 }
 

@@ -61,6 +61,11 @@
 //! vectorises. All light values stay in 16 bits; the true value of every
 //! intermediate fits, so wrapping arithmetic gives exactly the reference's
 //! result. Tests compare the two texel for texel.
+//!
+//! The fast path is compiled several times for different CPU features (a
+//! [`Kernel`] each); [`blend`] runs the widest one the CPU has every feature
+//! of, and tests compare each one the test machine can run with the
+//! reference.
 
 mod fast;
 mod reference;
@@ -69,7 +74,7 @@ use crate::format::Rgb565;
 use crate::light::IlluminationMap;
 use crate::texture::{MipLevel, Texture};
 
-pub use fast::{blend, blend_portable};
+pub use fast::{Kernel, blend, blend_portable, blend_with_kernel};
 pub use reference::blend_reference;
 
 /// The largest width or height of a blended surface (the article's 256).
@@ -178,6 +183,12 @@ pub enum BlendError {
         needed: usize,
         /// The texels given.
         actual: usize,
+    },
+    /// [`blend_with_kernel`] was asked for a kernel this CPU cannot run.
+    #[error("the {kernel} blend kernel needs CPU features this machine lacks")]
+    UnsupportedKernel {
+        /// The kernel's name.
+        kernel: &'static str,
     },
 }
 

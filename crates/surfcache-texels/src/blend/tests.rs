@@ -173,3 +173,95 @@ fn bad_requests_are_typed_errors() {
         assert_eq!(f(&req(0, 8, 8), &mut dst[..7 * 256 + 8], 256), Ok(()));
     }
 }
+
+#[test]
+fn every_kernel_is_chosen_only_with_all_its_features() {
+    // Detection and the compiled features come from one list per kernel;
+    // every name in it must be one that detection knows (an unknown name
+    // would make the kernel unreachable, never unsound, but is a mistake).
+    for k in Kernel::ALL {
+        for f in k.features() {
+            assert!(
+                fast::dispatch_detectable().contains(f),
+                "{k} needs {f}, which detection does not know"
+            );
+        }
+    }
+    assert!(Kernel::Portable.features().is_empty());
+    assert_eq!(Kernel::Avx2.features(), ["avx2"]);
+    assert_eq!(
+        Kernel::Avx512.features(),
+        ["avx2", "avx512f", "avx512bw", "avx512vl"]
+    );
+    // A CPU with every feature runs the widest kernel.
+    let all = |_: &str| true;
+    let widest = if cfg!(target_arch = "x86_64") {
+        Kernel::Avx512
+    } else {
+        Kernel::Portable
+    };
+    assert_eq!(fast::best_by(all), widest);
+    assert_eq!(fast::best_by(|_: &str| false), Kernel::Portable);
+    // Take away any one feature a kernel was compiled with: that kernel is
+    // never chosen (the AVX2-only CPU gets AVX2 code, not AVX-512).
+    for k in Kernel::ALL {
+        for missing in k.features() {
+            let chosen = fast::best_by(|f: &str| f != *missing);
+            assert_ne!(chosen, k, "{k} chosen without {missing}");
+            for f in chosen.features() {
+                assert_ne!(f, missing, "{chosen} chosen without {missing}");
+            }
+        }
+    }
+    if cfg!(target_arch = "x86_64") {
+        let avx2_only = |f: &str| f == "avx2";
+        assert_eq!(fast::best_by(avx2_only), Kernel::Avx2);
+    }
+    // What this CPU gets is supported, and nothing wider is.
+    let best = Kernel::best();
+    assert!(best.is_supported());
+    let at = Kernel::ALL.iter().position(|&k| k == best).unwrap();
+    assert!(Kernel::ALL[..at].iter().all(|k| !k.is_supported()));
+}
+
+#[test]
+fn every_supported_kernel_matches_the_reference() {
+    let tex = gradient(37, 29);
+    let (gw, gh) = light_grid_size(256, 256, 4);
+    let samples = (0..gw * gh)
+        .map(|i| {
+            LightSample::from_raw(
+                (i * 7 % 32) as u16,
+                (i * 13 % 64) as u16,
+                (i * 3 % 32) as u16,
+            )
+        })
+        .collect();
+    let light = IlluminationMap::new(gw, gh, samples).unwrap();
+    let mut ran = Vec::new();
+    for k in Kernel::ALL {
+        let mut dst = vec![Rgb565(0); 256 * 256];
+        if !k.is_supported() {
+            let req = BlendRequest::whole(&tex, &light, 0, 0, 0, 4, 4);
+            assert_eq!(
+                blend_with_kernel(k, &req, &mut dst, 256),
+                Err(BlendError::UnsupportedKernel { kernel: k.name() })
+            );
+            assert!(dst.iter().all(|&t| t == Rgb565(0)), "{k} wrote texels");
+            continue;
+        }
+        ran.push(k);
+        for mip in 0..5 {
+            for (w, h) in [(256, 256), (1, 256), (256, 1), (17, 5), (3, 200)] {
+                let req = BlendRequest::whole(&tex, &light, mip, -7, 13, w, h);
+                let mut want = vec![Rgb565(0); 256 * 256];
+                dst.fill(Rgb565(0));
+                blend_with_kernel(k, &req, &mut dst, 256).unwrap();
+                blend_reference(&req, &mut want, 256).unwrap();
+                assert!(dst == want, "{k} differs at mip {mip}, {w}x{h}");
+            }
+        }
+    }
+    eprintln!("kernels run on this CPU: {ran:?}");
+    assert!(ran.contains(&Kernel::Portable));
+}
