@@ -21,7 +21,7 @@ use serde::Serialize;
 use surfcache_render::{
     Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing, fly,
 };
-use surfcache_world::{BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene};
+use surfcache_world::{Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene};
 
 use crate::debugger::write_debugger;
 use crate::map::MapArg;
@@ -171,20 +171,29 @@ impl FlyArgs {
     /// cache's shape), before any work: a bad one is an error naming it.
     pub fn check(&self) -> Result<()> {
         self.cache.check()?;
-        self.map_arg().map(|_| ())
+        self.map.as_deref().map(MapArg::parse).transpose()?;
+        Ok(())
     }
 
-    fn map_arg(&self) -> Result<Option<MapArg>> {
-        self.map.as_deref().map(MapArg::parse).transpose()
+    /// [`check`](Self::check), then opens what the map needs (its base
+    /// folder, which must hold a named map): the last step before work, so
+    /// that a map that is not there fails before any output is touched.
+    pub fn open(&self) -> Result<Option<(MapArg, Assets)>> {
+        self.check()?;
+        let Some(map) = self.map.as_deref().map(MapArg::parse).transpose()? else {
+            return Ok(None);
+        };
+        let assets = map.open_assets(self.base.as_deref())?;
+        Ok(Some((map, assets)))
     }
 
-    /// Loads the scene (printing a line about warnings) and its path.
-    pub fn load(&self) -> Result<Flight> {
-        let Some(map) = self.map_arg()? else {
+    /// Loads the scene [`open`](Self::open) found (printing a line about
+    /// warnings) and its path; `None` is the built-in scene.
+    pub fn load(&self, opened: Option<(MapArg, Assets)>) -> Result<Flight> {
+        let Some((map, assets)) = opened else {
             let (scene, path) = builtin_scene(&BuiltinOptions::default());
             return Ok(Flight { scene, path });
         };
-        let assets = map.open_assets(self.base.as_deref())?;
         let name = map.as_loader_arg();
         let (scene, warnings) = assets
             .load_scene(&name, &LoadOptions::default())
@@ -482,9 +491,9 @@ pub fn write_png(path: &Path, frame: &Frame) -> Result<()> {
 
 /// Runs `surfcache run`.
 pub fn run(args: Args) -> Result<()> {
-    // Flags, outputs and the cache's memory first: a mistake in any fails
-    // before the map is loaded.
-    args.fly.check()?;
+    // Flags and map, outputs, and the cache's memory first: a mistake in
+    // any fails before the map is loaded.
+    let opened = args.fly.open()?;
     let frames_dir = args.out.join("frames");
     output::create_dir(&frames_dir)?;
     remove_old_frames(&frames_dir)?;
@@ -503,7 +512,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let pool = args.fly.pool()?;
     let threads = pool.current_num_threads();
-    let flight = args.fly.load()?;
+    let flight = args.fly.load(opened)?;
     writeln!(csv, "{CSV_HEADER}")?;
     let mut renderer = Renderer::new(&flight.scene, args.fly.render_options(args.fallback))?;
     let mut frame = Frame::new(args.fly.size.width, args.fly.size.height);

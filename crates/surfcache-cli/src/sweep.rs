@@ -31,6 +31,7 @@ use plotters::prelude::*;
 use serde::Serialize;
 use surfcache_render::Fallback;
 use surfcache_replay::{Request, Summary, SynthParams, replay, synth};
+use surfcache_world::Assets;
 
 use crate::map::MapArg;
 use crate::options::{CacheArgs, parse_mb};
@@ -261,16 +262,22 @@ impl Source {
     }
 }
 
+/// A [`Source`] ready to be read or flown.
+enum Opened {
+    Trace(PathBuf),
+    Map(Box<Option<(MapArg, Assets)>>),
+}
+
 /// The fly-through of a map (or of the built-in scene) as `surfcache trace
 /// MAP --frames 300` records it: with its `direct` fallback a refused surface
 /// asks for nothing more, so the trace does not depend on the cache it was
 /// recorded with.
-fn map_trace(map: Option<&MapArg>) -> Result<Vec<Request>> {
-    let name = map.map(MapArg::as_loader_arg);
+fn map_trace(map: Option<(MapArg, Assets)>) -> Result<Vec<Request>> {
+    let name = map.as_ref().map(|(m, _)| m.as_loader_arg());
     let mut argv = vec!["trace", "--frames", "300"];
     argv.extend(name.as_deref());
     let fly = Fly::try_parse_from(argv).map_err(|e| anyhow!("{e}"))?.fly;
-    let (trace, _) = crate::trace::record(&fly, Fallback::Direct).with_context(|| {
+    let (trace, _) = crate::trace::record(&fly, map, Fallback::Direct).with_context(|| {
         format!(
             "flying through {}",
             name.as_deref().unwrap_or("the built-in scene")
@@ -296,20 +303,23 @@ fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
             trace: synth(&SynthParams::default()),
         }]);
     }
-    let sources = paths
-        .iter()
-        .map(|p| Source::of(p))
-        .collect::<Result<Vec<_>>>()?;
-    for s in &sources {
-        if let Source::Map(Some(map)) = s {
-            map.open_assets(None)?;
-        }
+    // Every map found (its base folder opened) before any is flown.
+    let mut sources = Vec::new();
+    for p in paths {
+        sources.push(match Source::of(p)? {
+            Source::Trace(t) => Opened::Trace(t),
+            Source::Map(None) => Opened::Map(Box::new(None)),
+            Source::Map(Some(m)) => {
+                let assets = m.open_assets(None)?;
+                Opened::Map(Box::new(Some((m, assets))))
+            }
+        });
     }
     let mut out: Vec<Workload> = Vec::new();
-    for (path, source) in paths.iter().zip(&sources) {
+    for (path, source) in paths.iter().zip(sources) {
         let trace = match source {
-            Source::Trace(p) => load_trace(p)?,
-            Source::Map(map) => map_trace(map.as_ref())?,
+            Opened::Trace(p) => load_trace(&p)?,
+            Opened::Map(map) => map_trace(*map)?,
         };
         if trace.is_empty() {
             bail!(

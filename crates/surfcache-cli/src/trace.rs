@@ -19,6 +19,9 @@ use surfcache::Stats;
 use surfcache_render::{Fallback, Frame, Renderer};
 use surfcache_replay::{Request, write_trace};
 
+use surfcache_world::Assets;
+
+use crate::map::MapArg;
 use crate::output::Output;
 use crate::run::{FlyArgs, parse_fallback, progress};
 
@@ -40,10 +43,10 @@ pub struct Args {
 
 /// Runs `surfcache trace`.
 pub fn run(args: Args) -> Result<()> {
-    args.fly.check()?;
+    let opened = args.fly.open()?;
     let mut w = Output::open(&args.out)?;
     let shown = Output::describe(&args.out);
-    let (requests, s) = record(&args.fly, args.fallback)?;
+    let (requests, s) = record(&args.fly, opened, args.fallback)?;
     write_trace(&mut w, &requests)
         .and_then(|()| w.flush())
         .with_context(|| format!("writing {shown}"))?;
@@ -58,12 +61,17 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Flies `fly`'s path through its scene and returns every request the
-/// renderer made, in order, with the statistics of the cache it used.
-pub fn record(fly: &FlyArgs, fallback: Fallback) -> Result<(Vec<Request>, Stats)> {
+/// Flies `fly`'s path through the scene [`FlyArgs::open`] found and returns
+/// every request the renderer made, in order, with the statistics of the
+/// cache it used.
+pub fn record(
+    fly: &FlyArgs,
+    opened: Option<(MapArg, Assets)>,
+    fallback: Fallback,
+) -> Result<(Vec<Request>, Stats)> {
     let mut cache = fly.new_cache()?;
     let pool = fly.pool()?;
-    let flight = fly.load()?;
+    let flight = fly.load(opened)?;
     let mut renderer = Renderer::new(&flight.scene, fly.render_options(fallback))?;
     let mut frame = Frame::new(fly.size.width, fly.size.height);
     let mut requests = Vec::new();

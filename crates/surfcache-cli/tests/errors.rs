@@ -116,34 +116,43 @@ fn map_arguments_say_what_was_given_and_what_was_expected() {
     let empty_base = dir.join("base");
     std::fs::create_dir_all(&empty_base).unwrap();
     let b = empty_base.to_str().unwrap();
+    let out = dir.join("run-out");
     for cmd in ["inspect", "run"] {
+        let mut base = vec!["--base", b];
+        if cmd == "run" {
+            base.extend(["--out", out.to_str().unwrap()]);
+        }
         for (given, expect) in [
             (dir.join("missing.bsp"), "missing.bsp: no such file"),
             (dir.clone(), "is a folder, not a map"),
             ("/dev/null".into(), "/dev/null is not a regular file"),
             (txt.clone(), "notes.txt is not a `.bsp` file"),
         ] {
-            let err = job_error(&[cmd, given.to_str().unwrap(), "--base", b], expect);
+            let mut args = vec![cmd, given.to_str().unwrap()];
+            args.extend(&base);
+            let err = job_error(&args, expect);
             assert!(!err.contains("search path"), "{err}");
         }
-        job_error(
-            &[cmd, "oa_nope", "--base", b],
-            "map `oa_nope` is not in base folder",
-        );
+        let mut args = vec![cmd, "oa_nope"];
+        args.extend(&base);
+        job_error(&args, "map `oa_nope` is not in base folder");
     }
-    // Without a base folder, a map name gets the same hint everywhere.
-    for cmd in ["inspect", "run"] {
-        let out = Command::new(env!("CARGO_BIN_EXE_surfcache"))
-            .args([cmd, "oa_dm1"])
-            .env("SURFCACHE_BASE", "")
-            .env("HOME", &dir)
-            .output()
-            .unwrap();
-        if std::path::Path::new(surfcache_world::load::DEFAULT_BASE).is_dir() {
-            continue; // Debian's folder is there: the name is found.
+    assert!(!out.exists(), "a map that is not there touches no output");
+    // Without a base folder, a map name gets the same hint everywhere
+    // (where Debian's folder is there, the name is found instead).
+    if !Path::new(surfcache_world::load::DEFAULT_BASE).is_dir() {
+        for args in [
+            vec!["inspect", "oa_dm1"],
+            vec!["run", "oa_dm1", "--out", out.to_str().unwrap()],
+        ] {
+            let got = Command::new(env!("CARGO_BIN_EXE_surfcache"))
+                .args(&args)
+                .env("SURFCACHE_BASE", "")
+                .output()
+                .unwrap();
+            assert_eq!(got.status.code(), Some(1), "{args:?}");
+            assert!(stderr(&got).contains("pass --base DIR"), "{}", stderr(&got));
         }
-        assert_eq!(out.status.code(), Some(1));
-        assert!(stderr(&out).contains("pass --base DIR"), "{}", stderr(&out));
     }
     // A missing base folder: the OS error once.
     let err = job_error(
@@ -200,11 +209,14 @@ fn outputs_are_made_before_the_work_the_same_way_everywhere() {
         &["replay", &d("missing.csv"), "--debugger", &blocked],
         "file",
     );
-    let err = job_error(
-        &["trace", "no_such_map", "--base", &d("a"), "--out", &blocked],
-        "creating folder",
-    );
-    assert!(!err.contains("no_such_map"), "{err}");
+    let broken_map = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../tests/bad-input/maps/bad-magic.bsp")
+        .to_string_lossy()
+        .into_owned();
+    for cmd in ["trace", "run"] {
+        let err = job_error(&[cmd, &broken_map, "--out", &blocked], "creating");
+        assert!(!err.contains("IBSP"), "{cmd}: {err}");
+    }
     // `-` is stdout, not a file named `-`.
     let out = Command::new(env!("CARGO_BIN_EXE_surfcache"))
         .args(["synth", "--out", "-", "--frames", "10"])
