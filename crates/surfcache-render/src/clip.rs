@@ -39,6 +39,40 @@ pub(crate) struct ScreenPolygon {
     pub setup: TexelSetup,
 }
 
+#[cfg(test)]
+impl ScreenPolygon {
+    /// A polygon given on the screen (convex `verts` in pixels) with its
+    /// `1/z` form, for tests of the passes.
+    pub fn on_screen(piece: u32, verts: &[[f32; 2]], inv_z: [f32; 3], height: u32) -> Self {
+        let (ymin, ymax) = verts
+            .iter()
+            .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
+                (lo.min(v[1]), hi.max(v[1]))
+            });
+        let h = height as f32;
+        ScreenPolygon {
+            piece,
+            edges: edges(verts),
+            y0: ceil_in(ymin - 0.5, h),
+            y1: ceil_in(ymax - 0.5, h),
+            inv_z,
+            seen: UvBounds {
+                u0: 0.0,
+                v0: 0.0,
+                u1: 0.0,
+                v1: 0.0,
+            },
+            setup: TexelSetup {
+                inv_z: [0.0; 3],
+                u_eye: 0.0,
+                u_lin: [0.0; 3],
+                v_eye: 0.0,
+                v_lin: [0.0; 3],
+            },
+        }
+    }
+}
+
 /// What the texturing setup needs from the piece's plane.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct TexelSetup {

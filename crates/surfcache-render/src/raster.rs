@@ -20,8 +20,12 @@
 //! as Quake did. The error of the latter is measured against the former in
 //! the tests and in `BENCHMARKS.md`.
 //!
-//! Bands share nothing writable: each owns its rows of the id, depth and
-//! colour buffers (`par_chunks_mut`), and reads the polygons and surfaces.
+//! Bands share nothing writable. An id band rasterizes into its thread's
+//! scratch id and depth buffers (a band of 1920 × 16 pixels is 240 KiB, kept
+//! in the core's cache from band to band) and hands on only the band's runs
+//! (a few thousand per 1080p frame) and coverage; a texturing band owns its
+//! rows of the colour buffer (`par_chunks_mut`) and reads the runs, the
+//! polygons and the surfaces. No frame-sized id or depth buffer is written.
 
 use rayon::prelude::*;
 use surfcache_texels::Rgb565;
@@ -77,34 +81,112 @@ pub(crate) struct Coverage {
     pub pixels: u32,
 }
 
-/// Rasterizes `polys` into `ids` and `depth` (both `width × height`, row
-/// major) in bands of `band_rows`, and returns each polygon's coverage.
+// A run's ends are `u16`: every column of the widest frame fits.
+const _: () = assert!(crate::camera::MAX_SIZE <= u16::MAX as u32);
+
+/// One run of a row: pixels `x0..x1` owned by polygon `id` (or [`NONE`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Run {
+    pub x0: u16,
+    pub x1: u16,
+    pub id: u32,
+}
+
+/// The id pass's result: every row of the frame cut into runs of one
+/// polygon, left to right, covering the row.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Runs {
+    runs: Vec<Run>,
+    /// `runs[rows[y]..rows[y + 1]]` is row `y`.
+    rows: Vec<usize>,
+}
+
+impl Runs {
+    /// The runs of row `y`.
+    #[inline]
+    pub fn row(&self, y: usize) -> &[Run] {
+        &self.runs[self.rows[y]..self.rows[y + 1]]
+    }
+
+    /// Rows held.
+    pub fn height(&self) -> usize {
+        self.rows.len().saturating_sub(1)
+    }
+}
+
+/// A band's id and depth buffers: scratch that each thread keeps from band
+/// to band (and frame to frame), so that it stays in the core's cache
+/// instead of a frame-sized buffer going out to memory and back.
+struct BandScratch {
+    ids: Vec<u32>,
+    depth: Vec<f32>,
+}
+
+thread_local! {
+    static BAND: std::cell::RefCell<BandScratch> = const {
+        std::cell::RefCell::new(BandScratch { ids: Vec::new(), depth: Vec::new() })
+    };
+}
+
+/// What one band of the id pass found.
+struct BandResult {
+    coverage: Vec<(u32, Coverage)>,
+    runs: Vec<Run>,
+    /// Runs in each of the band's rows.
+    row_runs: Vec<u32>,
+}
+
+/// Rasterizes `polys` into a `width × height` frame of ids with a `1/z`
+/// depth test, in bands of `band_rows` run in parallel; writes the frame's
+/// runs into `out` and returns each polygon's coverage.
 pub(crate) fn id_pass(
     polys: &[ScreenPolygon],
     width: u32,
+    height: u32,
     band_rows: u32,
-    ids: &mut [u32],
-    depth: &mut [f32],
+    out: &mut Runs,
 ) -> Vec<Coverage> {
-    let w = width as usize;
-    let band = band_rows.max(1) as usize * w;
-    let per_band: Vec<Vec<(u32, Coverage)>> = ids
-        .par_chunks_mut(band)
-        .zip(depth.par_chunks_mut(band))
-        .enumerate()
-        .map(|(b, (ids, depth))| {
-            let y_start = (b * band / w) as u32;
-            let rows = (ids.len() / w) as u32;
-            id_band(polys, width, y_start, rows, ids, depth)
+    let band_rows = band_rows.max(1);
+    let bands = height.div_ceil(band_rows);
+    let per_band: Vec<BandResult> = (0..bands)
+        .into_par_iter()
+        .map(|b| {
+            let y_start = b * band_rows;
+            let rows = band_rows.min(height - y_start);
+            let n = rows as usize * width as usize;
+            let run = |s: &mut BandScratch| {
+                s.ids.resize(n, NONE);
+                s.depth.resize(n, 0.0);
+                let (ids, depth) = (&mut s.ids[..n], &mut s.depth[..n]);
+                id_band(polys, width, y_start, rows, ids, depth);
+                gather(polys.len(), width as usize, ids, depth)
+            };
+            BAND.with(|s| match s.try_borrow_mut() {
+                Ok(mut s) => run(&mut s),
+                // Only if a band ran inside a band on one thread.
+                Err(_) => run(&mut BandScratch {
+                    ids: Vec::new(),
+                    depth: Vec::new(),
+                }),
+            })
         })
         .collect();
     let mut coverage = vec![Coverage::default(); polys.len()];
-    for list in per_band {
-        for (i, c) in list {
+    out.runs.clear();
+    out.rows.clear();
+    out.rows.push(0);
+    for band in per_band {
+        for (i, c) in band.coverage {
             let d = &mut coverage[i as usize];
             d.max_inv_z = d.max_inv_z.max(c.max_inv_z);
             d.pixels += c.pixels;
         }
+        let mut at = out.runs.len();
+        for n in band.row_runs {
+            at += n as usize;
+            out.rows.push(at);
+        }
+        out.runs.extend_from_slice(&band.runs);
     }
     coverage
 }
@@ -118,7 +200,7 @@ fn id_band(
     rows: u32,
     ids: &mut [u32],
     depth: &mut [f32],
-) -> Vec<(u32, Coverage)> {
+) {
     ids.fill(NONE);
     depth.fill(0.0);
     let w = width as usize;
@@ -141,8 +223,11 @@ fn id_band(
             let ids = &mut ids[row + x0..row + x1];
             let depth = &mut depth[row + x0..row + x1];
             // Branch-free with a bit mask so that it vectorises even without
-            // SSE4.1's blend: compare, and, and-not, or.
-            for (k, (id, d)) in ids.iter_mut().zip(depth.iter_mut()).enumerate() {
+            // SSE4.1's blend: compare, and, and-not, or. The pixel's column
+            // counts in `i32` (exact in `f32` below 2^24, as `usize` is):
+            // packed 32-bit conversion exists in SSE2, 64-bit does not.
+            let x0 = x0 as i32;
+            for (k, (id, d)) in (0i32..).zip(ids.iter_mut().zip(depth.iter_mut())) {
                 let iz = a * ((x0 + k) as f32 + 0.5) + c_row;
                 let m = 0u32.wrapping_sub(u32::from(iz > *d));
                 *d = f32::from_bits((d.to_bits() & !m) | (iz.to_bits() & m));
@@ -150,41 +235,62 @@ fn id_band(
             }
         }
     }
-    gather(polys.len(), ids, depth)
 }
 
-/// A band's coverage, run by run: a dense table, then only the polygons it
+/// A band's runs and coverage: a dense table, then only the polygons it
 /// touched.
+///
+/// The nearest point of a run (pixels of one polygon in one row) is at one
+/// of its two ends: the stored `1/z` along a row of one polygon is
+/// `fl(fl(a · fl(x + 0.5)) + c)`, and each of those roundings is monotonic
+/// in `x`, so the largest value is at the first or the last pixel. This is
+/// exactly the maximum over every pixel of the run (tested against it).
 #[inline(never)]
-fn gather(polys: usize, ids: &[u32], depth: &[f32]) -> Vec<(u32, Coverage)> {
+fn gather(polys: usize, w: usize, ids: &[u32], depth: &[f32]) -> BandResult {
     let mut table = vec![Coverage::default(); polys];
     let mut touched = Vec::new();
-    let mut x = 0;
-    while x < ids.len() {
-        let id = ids[x];
-        let end = run_end(ids, x);
-        if id != NONE {
-            let nearest = depth[x..end].iter().fold(0.0f32, |m, &d| m.max(d));
-            let c = &mut table[id as usize];
-            if c.pixels == 0 {
-                touched.push(id);
+    let mut runs = Vec::new();
+    let mut row_runs = Vec::with_capacity(ids.len() / w);
+    for (ids, depth) in ids.chunks(w).zip(depth.chunks(w)) {
+        let before = runs.len();
+        let mut x = 0;
+        while x < ids.len() {
+            let id = ids[x];
+            let end = run_end(ids, x);
+            runs.push(Run {
+                x0: x as u16,
+                x1: end as u16,
+                id,
+            });
+            if id != NONE {
+                let nearest = 0.0f32.max(depth[x]).max(depth[end - 1]);
+                let c = &mut table[id as usize];
+                if c.pixels == 0 {
+                    touched.push(id);
+                }
+                c.pixels += (end - x) as u32;
+                c.max_inv_z = c.max_inv_z.max(nearest);
             }
-            c.pixels += (end - x) as u32;
-            c.max_inv_z = c.max_inv_z.max(nearest);
+            x = end;
         }
-        x = end;
+        row_runs.push((runs.len() - before) as u32);
     }
-    touched
-        .into_iter()
-        .map(|i| (i, table[i as usize]))
-        .collect()
+    BandResult {
+        coverage: touched
+            .into_iter()
+            .map(|i| (i, table[i as usize]))
+            .collect(),
+        runs,
+        row_runs,
+    }
 }
 
-/// Textures every pixel of `color` from `ids`: runs of one polygon are drawn
-/// from its [`Draw`]; pixels of no polygon get `background`.
+/// Textures every pixel of `color` from the id pass's `runs`: runs of one
+/// polygon are drawn from its [`Draw`]; pixels of no polygon get
+/// `background`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn texture_pass(
-    ids: &[u32],
+    runs: &Runs,
     draws: &[Option<Draw>],
     arena: &[Rgb565],
     direct: &[Rgb565],
@@ -196,13 +302,13 @@ pub(crate) fn texture_pass(
 ) {
     let w = width as usize;
     let band = band_rows.max(1) as usize * w;
+    assert_eq!(runs.height() * w, color.len(), "runs of another frame size");
     color
         .par_chunks_mut(band)
-        .zip(ids.par_chunks(band))
         .enumerate()
-        .for_each(|(b, (color, ids))| {
+        .for_each(|(b, color)| {
             texture_band(
-                ids,
+                runs,
                 draws,
                 arena,
                 direct,
@@ -218,7 +324,7 @@ pub(crate) fn texture_pass(
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn texture_band(
-    ids: &[u32],
+    runs: &Runs,
     draws: &[Option<Draw>],
     arena: &[Rgb565],
     direct: &[Rgb565],
@@ -228,27 +334,24 @@ fn texture_band(
     background: Rgb565,
     color: &mut [Rgb565],
 ) {
-    for (r, (out, ids)) in color.chunks_mut(w).zip(ids.chunks(w)).enumerate() {
+    for (r, out) in color.chunks_mut(w).enumerate() {
         let y = (y_start + r) as f32 + 0.5;
-        let mut x = 0;
-        while x < w {
-            let id = ids[x];
-            let end = run_end(ids, x);
-            let run = &mut out[x..end];
-            match draws.get(id as usize).copied().flatten() {
+        for run in runs.row(y_start + r) {
+            let x = usize::from(run.x0);
+            let span = &mut out[x..usize::from(run.x1)];
+            match draws.get(run.id as usize).copied().flatten() {
                 Some(d) => {
                     let texels = match d.source {
                         Source::Arena => arena,
                         Source::Direct => direct,
                     };
                     match texturing {
-                        Texturing::PerPixel => per_pixel(&d, texels, x, y, run),
-                        Texturing::Affine16 => affine16(&d, texels, x, y, run),
+                        Texturing::PerPixel => per_pixel(&d, texels, x, y, span),
+                        Texturing::Affine16 => affine16(&d, texels, x, y, span),
                     }
                 }
-                None => run.fill(background),
+                None => span.fill(background),
             }
-            x = end;
         }
     }
 }
@@ -327,11 +430,9 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
             |v: i32, e: i32, max: i32| v >= 0 && e >= 0 && (v >> 16) < max && (e >> 16) < max;
         let small = ds.unsigned_abs() < 1 << 24 && dt.unsigned_abs() < 1 << 24;
         if small && inside(s, se, w) && inside(t, te, h) && !surface.is_empty() {
-            for px in chunk.iter_mut() {
-                let i = (t >> 16) as usize * d.stride + (s >> 16) as usize;
-                *px = surface.get(i).copied().unwrap_or(Rgb565::BLACK);
-                s = s.wrapping_add(ds);
-                t = t.wrapping_add(dt);
+            match <&mut [Rgb565; STEP]>::try_from(&mut *chunk) {
+                Ok(full) => sample_inside(full, surface, d.stride, s, t, ds, dt),
+                Err(_) => sample_inside(chunk, surface, d.stride, s, t, ds, dt),
             }
         } else {
             for px in chunk.iter_mut() {
@@ -344,9 +445,232 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
     }
 }
 
+/// Samples `out.len() <= STEP` pixels stepping `(s, t)` by `(ds, dt)` (16.16
+/// fixed point), every one inside the surface: first the texel indices, in
+/// a loop of plain integer lanes the compiler vectorises, then one load and
+/// store per pixel. The same texels as stepping pixel by pixel (wrapping
+/// sums are the same however they are grouped).
+#[inline(always)]
+fn sample_inside<O: AsMut<[Rgb565]> + ?Sized>(
+    out: &mut O,
+    surface: &[Rgb565],
+    stride: usize,
+    s: i32,
+    t: i32,
+    ds: i32,
+    dt: i32,
+) {
+    let out = out.as_mut();
+    let mut index = [0u32; STEP];
+    let stride = stride as u32;
+    let (mut sk, mut tk) = (s, t);
+    for i in &mut index {
+        *i = ((tk >> 16) as u32)
+            .wrapping_mul(stride)
+            .wrapping_add((sk >> 16) as u32);
+        sk = sk.wrapping_add(ds);
+        tk = tk.wrapping_add(dt);
+    }
+    for (px, &i) in out.iter_mut().zip(&index) {
+        *px = surface.get(i as usize).copied().unwrap_or(Rgb565::BLACK);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The id pass by its definition, pixel by pixel over a frame-sized
+    /// buffer: every polygon in order, a pixel taken when its `1/z` is
+    /// larger; coverage from every pixel. What the banded pass must equal.
+    fn reference_ids(
+        polys: &[ScreenPolygon],
+        width: u32,
+        height: u32,
+    ) -> (Vec<u32>, Vec<Coverage>) {
+        let w = width as usize;
+        let mut ids = vec![NONE; w * height as usize];
+        let mut depth = vec![0.0f32; w * height as usize];
+        for (i, p) in polys.iter().enumerate() {
+            for y in p.y0..p.y1.min(height) {
+                let (x0, x1) = span(&p.edges, y, width);
+                for x in x0..x1 {
+                    let iz = p.inv_z[0] * (x as f32 + 0.5)
+                        + (p.inv_z[1] * (y as f32 + 0.5) + p.inv_z[2]);
+                    let at = y as usize * w + x as usize;
+                    if iz > depth[at] {
+                        depth[at] = iz;
+                        ids[at] = i as u32;
+                    }
+                }
+            }
+        }
+        let mut coverage = vec![Coverage::default(); polys.len()];
+        for (&id, &d) in ids.iter().zip(&depth) {
+            if id != NONE {
+                let c = &mut coverage[id as usize];
+                c.pixels += 1;
+                c.max_inv_z = c.max_inv_z.max(d);
+            }
+        }
+        (ids, coverage)
+    }
+
+    /// Texturing by its definition: each maximal stretch of one id in a row
+    /// of a frame-sized id buffer.
+    #[allow(clippy::too_many_arguments)]
+    fn reference_texture(
+        ids: &[u32],
+        draws: &[Option<Draw>],
+        texels: &[Rgb565],
+        width: u32,
+        texturing: Texturing,
+        background: Rgb565,
+        color: &mut [Rgb565],
+    ) {
+        let w = width as usize;
+        for (r, (out, ids)) in color.chunks_mut(w).zip(ids.chunks(w)).enumerate() {
+            let y = r as f32 + 0.5;
+            let mut x = 0;
+            while x < w {
+                let mut end = x + 1;
+                while end < w && ids[end] == ids[x] {
+                    end += 1;
+                }
+                let run = &mut out[x..end];
+                match draws.get(ids[x] as usize).copied().flatten() {
+                    Some(d) => match texturing {
+                        Texturing::PerPixel => per_pixel(&d, texels, x, y, run),
+                        Texturing::Affine16 => reference_affine16(&d, texels, x, y, run),
+                    },
+                    None => run.fill(background),
+                }
+                x = end;
+            }
+        }
+    }
+
+    /// Affine runs of 16 stepped pixel by pixel, every texel clamped: what
+    /// `affine16` computes with its unclamped stretches.
+    fn reference_affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) {
+        let (mut s0, mut t0) = exact(d, x0 as f32 + 0.5, y);
+        for (c, chunk) in run.chunks_mut(STEP).enumerate() {
+            let n = chunk.len();
+            let (s1, t1) = exact(d, (x0 + c * STEP + n) as f32 + 0.5, y);
+            let mut s = (s0 * ONE) as i32;
+            let mut t = (t0 * ONE) as i32;
+            let ds = ((s1 - s0) * (ONE / n as f32)) as i32;
+            let dt = ((t1 - t0) * (ONE / n as f32)) as i32;
+            for px in chunk.iter_mut() {
+                *px = fetch(d, texels, s >> 16, t >> 16);
+                s = s.wrapping_add(ds);
+                t = t.wrapping_add(dt);
+            }
+            (s0, t0) = (s1, t1);
+        }
+    }
+
+    /// A small deterministic generator (xorshift).
+    struct Rng(u64);
+    impl Rng {
+        fn next(&mut self) -> u64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            self.0
+        }
+        fn f(&mut self, lo: f32, hi: f32) -> f32 {
+            lo + (hi - lo) * (self.next() % 1_000_001) as f32 / 1e6
+        }
+    }
+
+    #[test]
+    fn banded_passes_equal_the_reference() {
+        let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
+        let texels: Vec<Rgb565> = (0..256 * 300)
+            .map(|i| Rgb565((i * 7919 % 65536) as u16))
+            .collect();
+        let mut covered = 0;
+        for case in 0..60 {
+            let (width, height) = (1 + (rng.next() % 300) as u32, 1 + (rng.next() % 200) as u32);
+            let n = (rng.next() % 40) as usize;
+            let (wf, hf) = (width as f32, height as f32);
+            let polys: Vec<ScreenPolygon> = (0..n)
+                .map(|i| {
+                    // Triangles (always convex), partly off screen, and
+                    // planes that sometimes pass through 1/z = 0, with shared
+                    // depths now and then so that ties are decided too.
+                    let verts: Vec<[f32; 2]> = (0..3)
+                        .map(|_| [rng.f(-0.3 * wf, 1.3 * wf), rng.f(-0.3 * hf, 1.3 * hf)])
+                        .collect();
+                    let inv_z = if rng.next().is_multiple_of(4) {
+                        [0.0, 0.0, 0.5]
+                    } else {
+                        [rng.f(-0.01, 0.01), rng.f(-0.01, 0.01), rng.f(-0.5, 2.0)]
+                    };
+                    ScreenPolygon::on_screen(i as u32, &verts, inv_z, height)
+                })
+                .collect();
+            let (want_ids, want_cov) = reference_ids(&polys, width, height);
+            let band = 1 + (rng.next() % 20) as u32;
+            let mut runs = Runs::default();
+            let cov = id_pass(&polys, width, height, band, &mut runs);
+            let mut ids = Vec::new();
+            for y in 0..height as usize {
+                for r in runs.row(y) {
+                    ids.extend(std::iter::repeat_n(r.id, usize::from(r.x1 - r.x0)));
+                }
+            }
+            assert_eq!(ids, want_ids, "case {case}: ids");
+            covered += ids.iter().filter(|&&i| i != NONE).count();
+            for (i, (a, b)) in cov.iter().zip(&want_cov).enumerate() {
+                assert_eq!(a.pixels, b.pixels, "case {case}: pixels of {i}");
+                assert_eq!(
+                    a.max_inv_z.to_bits(),
+                    b.max_inv_z.to_bits(),
+                    "case {case}: nearest of {i}"
+                );
+            }
+            // Texturing from the runs against texturing from the ids.
+            let draws: Vec<Option<Draw>> = (0..n)
+                .map(|_| {
+                    (!rng.next().is_multiple_of(5)).then(|| {
+                        let (w, h) = (1 + (rng.next() % 256) as u32, 1 + (rng.next() % 256) as u32);
+                        Draw {
+                            inv_z: [rng.f(-0.01, 0.01), rng.f(-0.01, 0.01), rng.f(0.1, 2.0)],
+                            s_z: [rng.f(-1.0, 1.0), rng.f(-1.0, 1.0), rng.f(-50.0, 300.0)],
+                            t_z: [rng.f(-1.0, 1.0), rng.f(-1.0, 1.0), rng.f(-50.0, 300.0)],
+                            source: Source::Arena,
+                            offset: (rng.next() % 2000) as usize,
+                            stride: 256,
+                            width: w,
+                            height: h,
+                        }
+                    })
+                })
+                .collect();
+            for texturing in [Texturing::Affine16, Texturing::PerPixel] {
+                let bg = Rgb565(0x1234);
+                let mut want = vec![Rgb565::BLACK; ids.len()];
+                reference_texture(&want_ids, &draws, &texels, width, texturing, bg, &mut want);
+                let mut got = vec![Rgb565::BLACK; ids.len()];
+                let band = 1 + (rng.next() % 20) as u32;
+                texture_pass(
+                    &runs,
+                    &draws,
+                    &texels,
+                    &[],
+                    width,
+                    band,
+                    texturing,
+                    bg,
+                    &mut got,
+                );
+                assert!(got == want, "case {case}: {texturing:?} pixels differ");
+            }
+        }
+        assert!(covered > 100_000, "the cases cover {covered} pixels");
+    }
 
     fn draw(w: u32, h: u32) -> Draw {
         // A plane receding to the right: 1/z falls with x, s grows with x.

@@ -12,7 +12,7 @@ use surfcache_world::glam::Vec3;
 use crate::camera::{Camera, CameraError};
 use crate::clip::{Culled, ScreenPolygon, setup};
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
-use crate::raster::{Coverage, Draw, Source, Texturing, id_pass, texture_pass};
+use crate::raster::{Coverage, Draw, Runs, Source, Texturing, id_pass, texture_pass};
 use crate::surfaces::{
     Decision, Fallback, Job, RequestCounts, Sources, SurfaceRequest, blend_direct, blend_misses,
     direct_job, request,
@@ -171,7 +171,7 @@ impl std::error::Error for RenderError {}
 
 /// A software renderer of one scene.
 ///
-/// Holds the per-frame buffers (ids, depth, uncached surfaces) and the
+/// Holds the per-frame buffers (the id pass's runs, uncached surfaces) and the
 /// potentially visible set of the last cluster, so that frames after the
 /// first allocate little.
 pub struct Renderer<'s> {
@@ -184,8 +184,7 @@ pub struct Renderer<'s> {
     /// The cluster whose PVS `pvs_list` is (`None`: not computed yet).
     pvs_cluster: Option<i32>,
     pvs_list: Vec<u32>,
-    ids: Vec<u32>,
-    depth: Vec<f32>,
+    runs: Runs,
     direct: Vec<Rgb565>,
     requests: Vec<SurfaceRequest>,
 }
@@ -215,8 +214,7 @@ impl<'s> Renderer<'s> {
             unlit,
             pvs_cluster: None,
             pvs_list: Vec::new(),
-            ids: Vec::new(),
-            depth: Vec::new(),
+            runs: Runs::default(),
             direct: Vec::new(),
             requests: Vec::new(),
         })
@@ -260,9 +258,6 @@ impl<'s> Renderer<'s> {
         }
         let scene = self.scene;
         let view = camera.view();
-        let n_pixels = camera.width as usize * camera.height as usize;
-        self.ids.resize(n_pixels, 0);
-        self.depth.resize(n_pixels, 0.0);
         let mut st = FrameStats::default();
 
         // Visibility: PVS, back faces, frustum, then the id and depth pass.
@@ -288,7 +283,7 @@ impl<'s> Renderer<'s> {
         }
         st.drawn = polys.len() as u64;
         let band = self.options.band_rows.clamp(1, camera.height);
-        let coverage = id_pass(&polys, camera.width, band, &mut self.ids, &mut self.depth);
+        let coverage = id_pass(&polys, camera.width, camera.height, band, &mut self.runs);
         st.visible = coverage.iter().filter(|c| c.pixels > 0).count() as u64;
         st.pixels_covered = coverage.iter().map(|c| u64::from(c.pixels)).sum();
         let t_vis = Instant::now();
@@ -395,7 +390,7 @@ impl<'s> Renderer<'s> {
         // Texture the frame from the id buffer.
         let arena: &[Rgb565] = cache.as_ref().map_or(&[], |c| c.arena());
         texture_pass(
-            &self.ids,
+            &self.runs,
             &draws,
             arena,
             &self.direct,

@@ -1,0 +1,89 @@
+//! Times the renderer's passes on one fly-through, for profiling
+//! (`perf record`, `valgrind --tool=callgrind`) and for checking that a
+//! change leaves every pixel as it was (the printed hash covers every pixel
+//! of every timed frame).
+//!
+//! `cargo run --release -p surfcache-render --example passes -- [MAP|builtin]
+//! [--size WxH] [--frames N] [--cache-mb MB|none] [--threads T]`
+
+use std::time::Duration;
+
+use surfcache::CacheConfig;
+use surfcache_render::{Cache, Camera, Frame, FrameStats, RenderOptions, Renderer, fly};
+use surfcache_world::{Assets, BuiltinOptions, LoadOptions, builtin_scene, default_base};
+
+fn main() -> Result<(), Box<dyn std::error::Error>> {
+    let mut map = "builtin".to_string();
+    let (mut w, mut h, mut frames, mut cache_mb, mut threads) = (1920, 1080, 100, Some(32), 0);
+    let mut args = std::env::args().skip(1);
+    while let Some(a) = args.next() {
+        let mut value = || args.next().ok_or(format!("{a} needs a value"));
+        match a.as_str() {
+            "--size" => {
+                let v = value()?;
+                let (a, b) = v.split_once('x').ok_or("--size is WIDTHxHEIGHT")?;
+                (w, h) = (a.parse()?, b.parse()?);
+            }
+            "--frames" => frames = value()?.parse()?,
+            "--cache-mb" => {
+                let v = value()?;
+                cache_mb = if v == "none" { None } else { Some(v.parse()?) };
+            }
+            "--threads" => threads = value()?.parse()?,
+            _ if a.starts_with("--") => return Err(format!("unknown flag {a}").into()),
+            _ => map = a,
+        }
+    }
+    let (scene, path) = if map == "builtin" {
+        builtin_scene(&BuiltinOptions::default())
+    } else {
+        let base = default_base(None).ok_or("no OpenArena data")?;
+        let (scene, _) = Assets::open(base)?.load_scene(&map, &LoadOptions::default())?;
+        let path = fly::spawn_tour(&scene).ok_or("the map has no spawn point")?;
+        (scene, path)
+    };
+    let poses = path.frames(30.0, frames);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    pool.install(|| -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
+        let mut cache = match cache_mb {
+            Some(mb) => Some(Cache::new(CacheConfig::with_budget(mb << 20))?),
+            None => None,
+        };
+        let mut r = Renderer::new(&scene, RenderOptions::default())?;
+        let mut frame = Frame::new(w, h);
+        let mut lap = |cache: &mut Option<Cache>, hash: &mut u64| -> Vec<FrameStats> {
+            poses
+                .iter()
+                .map(|&p| {
+                    let s = r
+                        .render(cache.as_mut(), &Camera::new(p, w, h), &mut frame)
+                        .expect("valid camera");
+                    for px in &frame.pixels {
+                        *hash = (*hash ^ u64::from(px.0)).wrapping_mul(0x100_0000_01b3);
+                    }
+                    s
+                })
+                .collect()
+        };
+        let mut hash = 0xcbf2_9ce4_8422_2325u64;
+        lap(&mut cache, &mut 0); // warm-up lap
+        let s = lap(&mut cache, &mut hash);
+        let n = s.len() as f64;
+        let ms = |f: fn(&FrameStats) -> Duration| {
+            s.iter().map(|x| f(x).as_secs_f64()).sum::<f64>() * 1e3 / n
+        };
+        println!(
+            "{map} {w}x{h} {frames} frames, cache {}: {:.1} fps, ms/frame {:.2} (visibility {:.2}, build {:.2}, raster {:.2}), pixel hash {hash:016x}",
+            cache_mb.map_or("none".into(), |mb| format!("{mb} MiB")),
+            n / (ms(|x| x.total) * n / 1e3),
+            ms(|x| x.total),
+            ms(|x| x.visibility),
+            ms(|x| x.build),
+            ms(|x| x.raster),
+        );
+        Ok(())
+    })
+    .map_err(|e| e as Box<dyn std::error::Error>)
+}
