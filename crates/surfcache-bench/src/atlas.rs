@@ -14,8 +14,8 @@
 //!
 //! **Evictions before a reject are real.** The allocators cannot say in
 //! advance whether freeing space will make room (fragmentation), so a reject
-//! can follow evictions. Those surfaces really are gone: they are pushed to
-//! the `evicted` list, the replay loop writes their `evict` lines before the
+//! can follow evictions. Those surfaces really are gone: they are pushed to the
+//! list of side effects, the replay loop writes their `evict` lines before the
 //! `reject` line, and the summary counts them. The cheap test first (pinned
 //! texels plus the request against the atlas) avoids the hopeless cases
 //! without evicting anything.
@@ -25,7 +25,7 @@
 //! move to the front of the recency list.
 
 use rustc_hash::FxHashMap;
-use surfcache_replay::{Occupancy, PageRow, ReplayAllocator, Spot};
+use surfcache_replay::{Occupancy, PageRow, ReplayAllocator, SideEffect, Spot};
 
 use crate::lru::{Link, Lru};
 use crate::size::AtlasSize;
@@ -211,7 +211,7 @@ impl<P: Packer> AtlasCache<P> {
 
     /// Throws out the least recently used surface if it was not used in
     /// this frame; false when there is none.
-    fn evict_one(&mut self, evicted: &mut Vec<u64>) -> bool {
+    fn evict_one(&mut self, effects: &mut Vec<SideEffect>) -> bool {
         let Some(link) = self.recency.least() else {
             return false;
         };
@@ -224,7 +224,7 @@ impl<P: Packer> AtlasCache<P> {
         self.packer.deallocate(e.id);
         self.reserved -= e.area;
         self.live -= area(e.spot.width, e.spot.height);
-        evicted.push(e.key);
+        effects.push(SideEffect::Evict(e.key));
         true
     }
 }
@@ -259,8 +259,7 @@ impl<P: Packer> ReplayAllocator for AtlasCache<P> {
         key: u64,
         width: u16,
         height: u16,
-        evicted: &mut Vec<u64>,
-        _moved: &mut Vec<(u64, Spot)>,
+        effects: &mut Vec<SideEffect>,
     ) -> Option<Spot> {
         if self.by_key.contains_key(&key) {
             // The replay loop inserts only after a failed look-up; answer a
@@ -280,7 +279,7 @@ impl<P: Packer> ReplayAllocator for AtlasCache<P> {
             if let Some(p) = self.packer.allocate(width, height) {
                 break p;
             }
-            if !self.evict_one(evicted) {
+            if !self.evict_one(effects) {
                 return None;
             }
         };
@@ -319,6 +318,7 @@ impl<P: Packer> ReplayAllocator for AtlasCache<P> {
             waste: allocated.saturating_sub(self.live),
             free: cache - allocated,
             cache,
+            rounding: 0,
         }
     }
 }

@@ -35,7 +35,7 @@
 use std::collections::BTreeMap;
 
 use rustc_hash::FxHashMap;
-use surfcache_replay::{Occupancy, PageRow, ReplayAllocator, Spot};
+use surfcache_replay::{Occupancy, PageRow, ReplayAllocator, SideEffect, Spot};
 
 use crate::lru::{Link, Lru};
 use crate::size::AtlasSize;
@@ -128,7 +128,7 @@ impl Rows {
 
     /// Throws out the least recently used row unless it is in use this
     /// frame; returns the gap its span joined, or `None`.
-    fn evict_row(&mut self, evicted: &mut Vec<u64>) -> Option<(u32, u32)> {
+    fn evict_row(&mut self, effects: &mut Vec<SideEffect>) -> Option<(u32, u32)> {
         let link = self.rows.least()?;
         if self.rows.get(link).frame == self.frame {
             return None;
@@ -139,7 +139,7 @@ impl Rows {
             if let Some((_, s)) = self.surfaces.remove(&key) {
                 self.live -= u64::from(s.width) * u64::from(s.height);
             }
-            evicted.push(key);
+            effects.push(SideEffect::Evict(key));
         }
         let (mut start, mut end) = (row.top, row.top + row.height);
         if let Some(after) = self.gaps.remove(&end) {
@@ -177,8 +177,7 @@ impl ReplayAllocator for Rows {
         key: u64,
         width: u16,
         height: u16,
-        evicted: &mut Vec<u64>,
-        _moved: &mut Vec<(u64, Spot)>,
+        effects: &mut Vec<SideEffect>,
     ) -> Option<Spot> {
         if self.surfaces.contains_key(&key) {
             // Only a failed look-up leads here; answer a repeat as a hit.
@@ -202,7 +201,7 @@ impl ReplayAllocator for Rows {
                 let start = match self.gap_for(h) {
                     Some(start) => start,
                     None => loop {
-                        let (start, end) = self.evict_row(evicted)?;
+                        let (start, end) = self.evict_row(effects)?;
                         if end - start >= h {
                             break start;
                         }
@@ -240,6 +239,7 @@ impl ReplayAllocator for Rows {
             waste: self.allocated - self.live,
             free: cache - self.allocated,
             cache,
+            rounding: 0,
         }
     }
 }

@@ -5,7 +5,8 @@
 use surfcache::CacheConfig;
 use surfcache_bench::{PEERS, peer};
 use surfcache_replay::{
-    Fluid, FluidOrder, Kage, ReplayAllocator, Request, SynthParams, check_log, replay, synth,
+    Fluid, FluidOrder, Geometry, Kage, ReplayAllocator, Request, SynthParams, check_log, replay,
+    synth,
 };
 
 const ALL: [&str; 8] = [
@@ -33,6 +34,15 @@ fn build(name: &str, budget: usize, trace: &[Request]) -> Box<dyn ReplayAllocato
     }
 }
 
+/// How the check reads an allocator's pages: the peers have one 2-D atlas.
+fn geometry(name: &str) -> Geometry {
+    if PEERS.contains(&name) {
+        Geometry::Atlas
+    } else {
+        Geometry::Pages
+    }
+}
+
 fn small_trace() -> Vec<Request> {
     synth(&SynthParams {
         seed: 7,
@@ -52,7 +62,7 @@ fn every_log_passes_the_check_and_matches_its_summary() {
             let mut alloc = build(name, budget, &trace);
             let r = replay(alloc.as_mut(), &trace, true);
             let pages = alloc.pages();
-            let rc = check_log(&trace, &pages, &r.events)
+            let rc = check_log(&trace, &pages, &r.events, geometry(name))
                 .unwrap_or_else(|e| panic!("{name} at {budget} bytes: {e}"));
             let s = &r.summary;
             let at = format!("{name} at {budget} bytes");
@@ -62,6 +72,32 @@ fn every_log_passes_the_check_and_matches_its_summary() {
             assert_eq!(s.rejects, rc.rejects, "{at}");
             assert_eq!(s.evictions, rc.evictions, "{at}");
             assert_eq!(s.moves, rc.moves, "{at}");
+            assert_eq!(s.moved_texels, rc.moved_texels, "{at}");
+            assert_eq!(s.divisions, rc.divisions, "{at}");
+            if !pages.is_empty() {
+                let paged: u64 = pages
+                    .iter()
+                    .map(|p| u64::from(p.width) * u64::from(p.height))
+                    .sum();
+                assert_eq!(paged, s.cache_texels, "{at}: the pages are the cache");
+            }
+            // Waste is recounted from the log wherever pages are divisions:
+            // ours and the fluid references (no pages, no waste).
+            match rc.mean_waste_pct(s.cache_texels) {
+                Some(recount) => assert!(
+                    (recount - s.mean_waste_pct).abs() < 1e-9,
+                    "{at}: waste {} recounted {recount}",
+                    s.mean_waste_pct
+                ),
+                None => assert!(
+                    PEERS.contains(&name) || s.mean_waste_pct == 0.0,
+                    "{at}: waste {} not recounted",
+                    s.mean_waste_pct
+                ),
+            }
+            if name == "kage" {
+                assert!(s.divisions > 0, "{at}: pages divided by demand");
+            }
             assert_eq!(s.texels_built, rc.texels_built, "{at}");
             assert_eq!(s.hits + s.misses + s.rejects, s.requests, "{at}");
             assert!(s.misses > 0 && s.hits > 0, "{at}");
@@ -95,7 +131,7 @@ fn tiny_and_huge_budgets_do_not_panic() {
         for budget in [64 << 10, 8, 2] {
             let mut alloc = peer(name, budget).unwrap().unwrap();
             let r = replay(alloc.as_mut(), short, true);
-            check_log(short, &alloc.pages(), &r.events)
+            check_log(short, &alloc.pages(), &r.events, Geometry::Atlas)
                 .unwrap_or_else(|e| panic!("{name} at {budget} bytes: {e}"));
         }
         assert!(peer(name, 1).is_err(), "{name}: no texel is an error");
@@ -125,8 +161,8 @@ fn a_frame_that_needs_more_than_the_atlas_is_rejected_without_evicting_its_own()
     for name in PEERS {
         let mut alloc = peer(name, 2 << 20).unwrap().unwrap();
         let r = replay(alloc.as_mut(), &trace, true);
-        let rc =
-            check_log(&trace, &alloc.pages(), &r.events).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let rc = check_log(&trace, &alloc.pages(), &r.events, Geometry::Atlas)
+            .unwrap_or_else(|e| panic!("{name}: {e}"));
         assert_eq!(rc.misses, 32, "{name}: 16 per frame fit");
         assert_eq!(rc.rejects, 8, "{name}");
         assert_eq!(rc.evictions, 16, "{name}: frame 1 replaces frame 0");

@@ -134,9 +134,18 @@ fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
     writeln!(out, "misses           {}", s.misses)?;
     writeln!(out, "rejects          {}", s.rejects)?;
     writeln!(out, "evictions        {}", s.evictions)?;
+    writeln!(
+        out,
+        "moves            {} ({} texels copied)",
+        s.moves, s.moved_texels
+    )?;
+    writeln!(out, "divisions        {}", s.divisions)?;
     writeln!(out, "texels built     {}", s.texels_built)?;
     writeln!(out, "mean waste       {:.2} %", s.mean_waste_pct)?;
     writeln!(out, "mean free        {:.2} %", s.mean_free_pct)?;
+    if s.mean_rounding_pct > 0.0 {
+        writeln!(out, "mean rounding    {:.2} %", s.mean_rounding_pct)?;
+    }
     writeln!(
         out,
         "cache            {} texels in {} pages",

@@ -14,7 +14,11 @@ fn replay_logs_are_consistent_with_pages_and_summary() {
     ok(&surfcache(&[
         "synth", "--out", t, "--frames", "300", "--seed", "7",
     ]));
-    for allocator in ["kage", "pow2", "fluid-lru", "fluid-belady"] {
+    let peers = ["etagere", "etagere-bucketed", "guillotiere", "rows"];
+    for allocator in ["kage", "pow2", "fluid-lru", "fluid-belady"]
+        .into_iter()
+        .chain(peers)
+    {
         for mb in ["2", "8"] {
             let pages = dir.join(format!("{allocator}-{mb}.pages.csv"));
             let log = dir.join(format!("{allocator}-{mb}.log.csv"));
@@ -53,7 +57,7 @@ fn replay_logs_are_consistent_with_pages_and_summary() {
                 );
             }
             std::fs::write(&json, &summary).unwrap();
-            let checked = ok(&surfcache(&[
+            let mut check = vec![
                 "check",
                 t,
                 "--pages",
@@ -62,8 +66,24 @@ fn replay_logs_are_consistent_with_pages_and_summary() {
                 log.to_str().unwrap(),
                 "--summary",
                 json.to_str().unwrap(),
-            ]));
+            ];
+            if peers.contains(&allocator) {
+                check.push("--atlas");
+            }
+            let checked = ok(&surfcache(&check));
             assert!(checked.starts_with("ok:"), "{checked}");
+            if allocator == "kage" {
+                assert!(v["divisions"].as_u64().unwrap() > 0, "{summary}");
+                // The waste is recounted: a summary that claims other waste
+                // fails, naming the field.
+                let mut wrong = v.clone();
+                wrong["mean_waste_pct"] = (v["mean_waste_pct"].as_f64().unwrap() + 0.01).into();
+                std::fs::write(&json, wrong.to_string()).unwrap();
+                let out = surfcache(&check);
+                assert_eq!(out.status.code(), Some(1));
+                let err = String::from_utf8_lossy(&out.stderr);
+                assert!(err.contains("field `mean_waste_pct`"), "{err}");
+            }
             // Every request answered once, in order.
             let log_text = std::fs::read_to_string(&log).unwrap();
             let answers = log_text
@@ -112,6 +132,36 @@ fn a_tampered_log_fails_the_check() {
 }
 
 #[test]
+fn a_division_over_a_live_surface_fails_the_check() {
+    let dir = scratch("division");
+    let trace = dir.join("t.csv");
+    std::fs::write(&trace, "frame,key,width,height\n0,1,8,4\n1,2,8,8\n").unwrap();
+    let pages = dir.join("p.csv");
+    std::fs::write(&pages, "page,y,height,width\n0,0,16,256\n").unwrap();
+    let log = dir.join("l.csv");
+    std::fs::write(
+        &log,
+        "event,frame,key,page,x,y,width,height\ndivide,0,,0,0,0,256,4\ninsert,0,1,0,0,0,8,4\n\
+         divide,1,,0,0,0,256,8\ninsert,1,2,0,0,0,8,8\n",
+    )
+    .unwrap();
+    let out = surfcache(&[
+        "check",
+        trace.to_str().unwrap(),
+        "--pages",
+        pages.to_str().unwrap(),
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("l.csv: line 4") && err.contains("where key 1 is live"),
+        "{err}"
+    );
+}
+
+#[test]
 fn bad_trace_rows_name_line_and_field() {
     let dir = scratch("bad_trace");
     for (body, expect) in [
@@ -129,6 +179,10 @@ fn bad_trace_rows_name_line_and_field() {
             "line 3, field `frame`",
         ),
         ("nonsense\n", "line 1"),
+        (
+            "frame,key,width,height\n0,1,4,4\n1,1,4,8\n",
+            "line 3, field `width`: key 1 is 4x8 here but 4x4 on line 2",
+        ),
     ] {
         let trace = dir.join("t.csv");
         std::fs::write(&trace, body).unwrap();

@@ -2,20 +2,70 @@
 //! ours with power-of-two surfaces (`pow2`, the article's comparison), and
 //! two references with no geometry at all (`fluid-lru`, `fluid-belady`).
 
-use std::collections::{BTreeSet, HashMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 
-use surfcache::{Atlas, CacheConfig, ConfigError};
+use surfcache::{Atlas, CacheConfig, ConfigError, Placement};
 
-use crate::replay::{Occupancy, PageRow, ReplayAllocator, Spot};
+use crate::replay::{Occupancy, PageRow, ReplayAllocator, SideEffect, Spot};
 use crate::trace::Request;
 
 /// The KAGE cache (rectangles only), 16-bit texels.
+///
+/// The log shows its slabs as the pages file's rows and its pages as the
+/// divisions of those slabs (`divide` lines). The cache places a surface at
+/// the top row of a page; [`Kage`] keeps the divisions it has reported, to
+/// know each surface's page height (the `pow2` waste) and to report a
+/// division only once.
 pub struct Kage {
     atlas: Atlas<u64>,
     name: String,
-    /// Round sizes up to powers of two; live surfaces' real sizes.
-    pow2: Option<HashMap<u64, (u16, u16)>>,
-    rounding_waste: u64,
+    redivide: bool,
+    /// Per slab, the pages the log has been told of: first row in the slab
+    /// → height. A slab starts as one page of its full height.
+    divisions: Vec<BTreeMap<u32, u32>>,
+    /// Live surfaces per slab, and the slab of each live key.
+    slab_live: Vec<u32>,
+    slab_of: HashMap<u64, u32>,
+    /// Round sizes up to powers of two, with the live surfaces' real sizes.
+    pow2: Option<Pow2>,
+}
+
+/// What `pow2` keeps of its live surfaces.
+#[derive(Default)]
+struct Pow2 {
+    /// Key → real size as stored (transposed where the slot is rotated) and
+    /// its page's height.
+    real: HashMap<u64, (u16, u16, u32)>,
+    /// `(H − h) · w` of the real surfaces.
+    waste: u64,
+    /// The slot columns right of each real surface, `(slot w − w) · H`.
+    rounding: u64,
+}
+
+impl Pow2 {
+    /// Texels of (waste, rounding) a real `w × h` surface in a `slot_w` wide
+    /// slot of a page `page_h` tall stands for.
+    fn cost(w: u16, h: u16, slot_w: u16, page_h: u32) -> (u64, u64) {
+        (
+            u64::from(page_h.saturating_sub(u32::from(h))) * u64::from(w),
+            u64::from(slot_w - w) * u64::from(page_h),
+        )
+    }
+
+    fn add(&mut self, key: u64, real: (u16, u16), slot_w: u16, page_h: u32) {
+        let (w, r) = Pow2::cost(real.0, real.1, slot_w, page_h);
+        self.waste += w;
+        self.rounding += r;
+        self.real.insert(key, (real.0, real.1, page_h));
+    }
+
+    fn remove(&mut self, key: u64) {
+        if let Some((w, h, page_h)) = self.real.remove(&key) {
+            let (dw, dr) = Pow2::cost(w, h, w.next_power_of_two(), page_h);
+            self.waste -= dw;
+            self.rounding -= dr;
+        }
+    }
 }
 
 impl Kage {
@@ -27,20 +77,33 @@ impl Kage {
             config.policy,
             if config.redivide { ", redivide" } else { "" }
         );
+        let redivide = config.redivide;
+        let atlas = Atlas::new(config, 2)?;
+        let divisions = atlas
+            .slabs()
+            .iter()
+            .map(|s| BTreeMap::from([(0, s.rows)]))
+            .collect();
+        let slabs = atlas.slabs().len();
         Ok(Kage {
-            atlas: Atlas::new(config, 2)?,
+            atlas,
             name,
+            redivide,
+            divisions,
+            slab_live: vec![0; slabs],
+            slab_of: HashMap::new(),
             pow2: None,
-            rounding_waste: 0,
         })
     }
 
     /// Our cache with every surface rounded up to power-of-two sides, as
-    /// caches before KAGE did. The rounding counts as waste.
+    /// caches before KAGE did. The log shows each surface at its real size
+    /// at the corner of its slot; the slot's rows below the surface are
+    /// waste, its columns right of it are reported as rounding.
     pub fn pow2(config: CacheConfig) -> Result<Self, ConfigError> {
         let mut k = Kage::new(config)?;
         k.name = "pow2".into();
-        k.pow2 = Some(HashMap::new());
+        k.pow2 = Some(Pow2::default());
         Ok(k)
     }
 
@@ -48,19 +111,72 @@ impl Kage {
     pub fn atlas(&self) -> &Atlas<u64> {
         &self.atlas
     }
+
+    /// A placement as the log reports it: its slab is the page of the log,
+    /// `y` its row inside the slab.
+    fn spot_of(&self, p: Placement) -> Spot {
+        let slab = self.atlas.slab_of_page(p.page);
+        Spot {
+            page: slab.index,
+            x: u32::from(p.x),
+            y: p.y - slab.y,
+            width: p.width,
+            height: p.height,
+        }
+    }
+
+    /// Records that `key` was thrown out.
+    fn forget(&mut self, key: u64) {
+        if let Some(slab) = self.slab_of.remove(&key) {
+            self.slab_live[slab as usize] -= 1;
+        }
+        if let Some(p) = &mut self.pow2 {
+            p.remove(key);
+        }
+    }
+
+    /// Reports the pages of `slab` that the log has not been told of. The
+    /// cache divides only empty slabs, so this is called when a surface
+    /// lands in a slab that held none: the divisions replaced then hold no
+    /// live surface.
+    fn report_divisions(&mut self, slab: u32, effects: &mut Vec<SideEffect>) {
+        let known = &mut self.divisions[slab as usize];
+        let base = self.atlas.slabs()[slab as usize].y;
+        let mut now: Vec<(u32, u32)> = self
+            .atlas
+            .pages()
+            .filter(|p| p.slab() == slab)
+            .map(|p| (p.y() - base, u32::from(p.height())))
+            .collect();
+        now.sort_unstable();
+        for (y, height) in now {
+            if known.get(&y) == Some(&height) {
+                continue;
+            }
+            divide(known, y, height);
+            effects.push(SideEffect::Divide {
+                slab,
+                y,
+                width: u32::from(self.atlas.width()),
+                height,
+            });
+        }
+    }
 }
 
-/// A placement as the log reports it: its slab is the page (one slab per
-/// page unless pages are re-divided), `y` its row inside the slab.
-fn spot_of(atlas: &Atlas<u64>, p: surfcache::Placement) -> Spot {
-    let slab = atlas.slab_of_page(p.page);
-    Spot {
-        page: slab.index,
-        x: u32::from(p.x),
-        y: p.y - slab.y,
-        width: p.width,
-        height: p.height,
+/// Makes rows `y .. y + height` one page in `known`, dropping the pages it
+/// overlaps.
+fn divide(known: &mut BTreeMap<u32, u32>, y: u32, height: u32) {
+    let gone: Vec<u32> = known
+        .range(..y + height)
+        .rev()
+        .take_while(|&(&start, &h)| start + h > y)
+        .map(|(&start, _)| start)
+        .collect();
+    for start in gone {
+        known.remove(&start);
     }
+    known.insert(y, height);
 }
 
 impl ReplayAllocator for Kage {
@@ -74,9 +190,10 @@ impl ReplayAllocator for Kage {
 
     fn lookup(&mut self, key: u64) -> Option<Spot> {
         let p = self.atlas.get(&key)?;
-        let mut s = spot_of(&self.atlas, p);
-        if let Some(real) = &self.pow2 {
-            (s.width, s.height) = real[&key];
+        let mut s = self.spot_of(p);
+        if let Some(p2) = &self.pow2 {
+            let &(w, h, _) = &p2.real[&key];
+            (s.width, s.height) = (w, h);
         }
         Some(s)
     }
@@ -86,26 +203,32 @@ impl ReplayAllocator for Kage {
         key: u64,
         width: u16,
         height: u16,
-        evicted: &mut Vec<u64>,
-        _moved: &mut Vec<(u64, Spot)>,
+        effects: &mut Vec<SideEffect>,
     ) -> Option<Spot> {
         let (w, h) = match self.pow2 {
             Some(_) => (width.next_power_of_two(), height.next_power_of_two()),
             None => (width, height),
         };
-        let a = self.atlas.insert(key, w, h).ok()?;
-        evicted.extend_from_slice(a.evicted);
-        let placement = a.placement;
-        let mut s = spot_of(&self.atlas, placement);
-        if let Some(real) = &mut self.pow2 {
-            for k in evicted.iter() {
-                if let Some((ew, eh)) = real.remove(k) {
-                    let (pw, ph) = (ew.next_power_of_two(), eh.next_power_of_two());
-                    self.rounding_waste -= area(pw, ph) - area(ew, eh);
-                }
-            }
-            real.insert(key, (width, height));
-            self.rounding_waste += area(w, h) - area(width, height);
+        let (placement, evicted) = match self.atlas.insert(key, w, h) {
+            Ok(a) => (a.placement, a.evicted.to_vec()),
+            Err(_) => return None,
+        };
+        for k in evicted {
+            self.forget(k);
+            effects.push(SideEffect::Evict(k));
+        }
+        let mut s = self.spot_of(placement);
+        if self.redivide && self.slab_live[s.page as usize] == 0 {
+            self.report_divisions(s.page, effects);
+        }
+        self.slab_live[s.page as usize] += 1;
+        self.slab_of.insert(key, s.page);
+        if let Some(p2) = &mut self.pow2 {
+            let page_h = self.divisions[s.page as usize]
+                .get(&s.y)
+                .copied()
+                .unwrap_or(u32::from(placement.height));
+            p2.add(key, (width, height), placement.width, page_h);
             (s.width, s.height) = (width, height);
         }
         Some(s)
@@ -124,12 +247,25 @@ impl ReplayAllocator for Kage {
             .collect()
     }
 
+    /// The cache is every row of the slabs: rows that no page holds are
+    /// free.
     fn occupancy(&self) -> Occupancy {
         let s = self.atlas.stats();
-        Occupancy {
-            waste: s.waste_texels + self.rounding_waste,
-            free: s.free_texels,
-            cache: s.cache_texels,
+        let cache = u64::from(self.atlas.height()) * u64::from(self.atlas.width());
+        let unpaged = cache.saturating_sub(s.cache_texels);
+        match &self.pow2 {
+            None => Occupancy {
+                waste: s.waste_texels,
+                free: s.free_texels + unpaged,
+                cache,
+                rounding: 0,
+            },
+            Some(p2) => Occupancy {
+                waste: p2.waste,
+                free: s.free_texels + unpaged,
+                cache,
+                rounding: p2.rounding,
+            },
         }
     }
 }
@@ -254,8 +390,7 @@ impl ReplayAllocator for Fluid {
         key: u64,
         width: u16,
         height: u16,
-        evicted: &mut Vec<u64>,
-        _moved: &mut Vec<(u64, Spot)>,
+        effects: &mut Vec<SideEffect>,
     ) -> Option<Spot> {
         let need = area(width, height);
         if self.pinned + need > self.capacity {
@@ -280,7 +415,7 @@ impl ReplayAllocator for Fluid {
             self.by_rank.remove(&(rank, k));
             let ((w, h), _) = self.live.remove(&k).expect("ranked keys are live");
             self.used -= area(w, h);
-            evicted.push(k);
+            effects.push(SideEffect::Evict(k));
         }
         let rank = self.rank();
         self.live.insert(key, ((width, height), rank));
@@ -305,6 +440,7 @@ impl ReplayAllocator for Fluid {
             waste: 0,
             free: self.capacity - self.used,
             cache: self.capacity,
+            rounding: 0,
         }
     }
 }

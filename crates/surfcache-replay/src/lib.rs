@@ -13,10 +13,10 @@ mod synth;
 mod trace;
 
 pub use allocators::{Fluid, FluidOrder, Kage};
-pub use check::{CheckError, Recount, check_log, read_log, read_pages};
+pub use check::{CheckError, Geometry, Recount, check_log, read_log, read_pages};
 pub use replay::{
-    Event, Occupancy, PageRow, Replay, ReplayAllocator, Spot, Summary, replay, write_log,
-    write_pages,
+    Event, Occupancy, PageRow, Replay, ReplayAllocator, SideEffect, Spot, Summary, replay,
+    write_log, write_pages,
 };
 pub use synth::{SynthParams, synth};
 pub use trace::{MAX_SIDE, Request, TraceError, read_trace, write_trace};

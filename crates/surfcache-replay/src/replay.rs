@@ -1,6 +1,7 @@
 //! The replay loop shared by every allocator, and the files it writes: the
 //! pages (`page,y,height,width`), the event log
-//! (`event,frame,key,page,x,y,width,height`) and the summary.
+//! (`event,frame,key,page,x,y,width,height`) and the summary. `FORMATS.md`
+//! at the root of the repository is the reference for all three.
 
 use std::io::{self, Write};
 use std::time::Instant;
@@ -16,7 +17,8 @@ pub struct Spot {
     pub page: u32,
     /// Column inside the page.
     pub x: u32,
-    /// Row inside the page (0 in strip pages).
+    /// Row inside the page or slab: the top row of the page (division) it
+    /// lies in, for our pages; any row inside a 2-D atlas page.
     pub y: u32,
     /// Width as stored (swapped with height where stored rotated).
     pub width: u16,
@@ -46,6 +48,33 @@ pub struct Occupancy {
     pub free: u64,
     /// Texels of the whole cache.
     pub cache: u64,
+    /// Texels held by live surfaces beyond their size and not counted as
+    /// waste (`pow2`'s rounded-up columns; 0 for the others).
+    pub rounding: u64,
+}
+
+/// What placing one surface did besides placing it, in the order it
+/// happened. The replay loop writes one log line for each, in this order,
+/// before the `insert` or `reject` line of the request.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SideEffect {
+    /// The surface of this key was thrown out.
+    Evict(u64),
+    /// The live surface of this key now sits here (compaction, re-division).
+    Move(u64, Spot),
+    /// From now on rows `y .. y + height` of slab `slab` form one page of
+    /// that height, `width` wide; the pages it overlaps are gone (they held
+    /// no live surface).
+    Divide {
+        /// The slab (a row of the pages file).
+        slab: u32,
+        /// First row of the page inside the slab.
+        y: u32,
+        /// Columns of the page (the slab's width).
+        width: u32,
+        /// Rows of the page.
+        height: u32,
+    },
 }
 
 /// An allocator driven by the replay loop. Every request is a `lookup`,
@@ -59,16 +88,16 @@ pub trait ReplayAllocator {
     fn begin_frame(&mut self, frame: u64);
     /// A hit: where the surface is. Stamps it as used.
     fn lookup(&mut self, key: u64) -> Option<Spot>;
-    /// A miss: place the surface, pushing the keys it evicted to `evicted`
-    /// (in eviction order) and any surfaces it moved to `moved`. `None` is
-    /// a reject (nothing placed, nothing evicted).
+    /// A miss: place the surface, pushing what that did to `effects` in
+    /// the order it happened (evictions, moves, divisions). `None` is a
+    /// reject: nothing placed, though what `effects` reports did happen (a
+    /// peer may evict and still find no room).
     fn insert(
         &mut self,
         key: u64,
         width: u16,
         height: u16,
-        evicted: &mut Vec<u64>,
-        moved: &mut Vec<(u64, Spot)>,
+        effects: &mut Vec<SideEffect>,
     ) -> Option<Spot>;
     /// The pages, for the pages file (empty for allocators with no geometry).
     fn pages(&self) -> Vec<PageRow>;
@@ -124,6 +153,33 @@ pub enum Event {
         /// New place.
         spot: Spot,
     },
+    /// Rows `y .. y + height` of a slab became one page of that height.
+    Divide {
+        /// Frame.
+        frame: u64,
+        /// The slab (a row of the pages file).
+        slab: u32,
+        /// First row of the page inside the slab.
+        y: u32,
+        /// Columns of the page.
+        width: u32,
+        /// Rows of the page.
+        height: u32,
+    },
+}
+
+impl Event {
+    /// The frame of the request the event serves.
+    pub fn frame(&self) -> u64 {
+        match *self {
+            Event::Hit { frame, .. }
+            | Event::Insert { frame, .. }
+            | Event::Evict { frame, .. }
+            | Event::Reject { frame, .. }
+            | Event::Move { frame, .. }
+            | Event::Divide { frame, .. } => frame,
+        }
+    }
 }
 
 /// The summary of one replay; its JSON form is the `--json` contract.
@@ -143,6 +199,10 @@ pub struct Summary {
     pub evictions: u64,
     /// Moves made by compaction or re-division.
     pub moves: u64,
+    /// Texels copied by those moves (the area of each moved surface).
+    pub moved_texels: u64,
+    /// Pages made by re-division (`divide` lines).
+    pub divisions: u64,
     /// hits / requests.
     pub hit_rate: f64,
     /// Waste of live surfaces as % of `cache_texels`, sampled at the end of
@@ -160,6 +220,10 @@ pub struct Summary {
     pub ns_per_request: f64,
     /// Frames in the trace.
     pub frames: u64,
+    /// Texels held by live surfaces beyond what they need, besides the
+    /// waste (the columns a `pow2` slot has right of its surface), as % of
+    /// `cache_texels`, averaged like `mean_waste_pct`; 0 for the others.
+    pub mean_rounding_pct: f64,
 }
 
 /// Everything a replay produces.
@@ -182,14 +246,14 @@ pub fn replay(alloc: &mut dyn ReplayAllocator, trace: &[Request], log: bool) -> 
         allocator: alloc.name(),
         ..Summary::default()
     };
-    let mut evicted = Vec::new();
-    let mut moved = Vec::new();
-    let (mut waste_sum, mut free_sum) = (0f64, 0f64);
+    let mut effects = Vec::new();
+    let (mut waste_sum, mut free_sum, mut rounding_sum) = (0f64, 0f64, 0f64);
     let mut sample = |alloc: &dyn ReplayAllocator, s: &mut Summary| {
         let o = alloc.occupancy();
         if o.cache > 0 {
-            waste_sum += 100.0 * o.waste as f64 / o.cache as f64;
+            waste_sum += waste_pct(o.waste, o.cache);
             free_sum += 100.0 * o.free as f64 / o.cache as f64;
+            rounding_sum += 100.0 * o.rounding as f64 / o.cache as f64;
         }
         s.frames += 1;
     };
@@ -215,21 +279,45 @@ pub fn replay(alloc: &mut dyn ReplayAllocator, trace: &[Request], log: bool) -> 
             }
             continue;
         }
-        evicted.clear();
-        moved.clear();
-        let placed = alloc.insert(r.key, r.width, r.height, &mut evicted, &mut moved);
-        s.evictions += evicted.len() as u64;
-        s.moves += moved.len() as u64;
-        if log {
-            events.extend(evicted.iter().map(|&key| Event::Evict {
-                frame: r.frame,
-                key,
-            }));
-            events.extend(moved.iter().map(|&(key, spot)| Event::Move {
-                frame: r.frame,
-                key,
-                spot,
-            }));
+        effects.clear();
+        let placed = alloc.insert(r.key, r.width, r.height, &mut effects);
+        for &e in &effects {
+            let event = match e {
+                SideEffect::Evict(key) => {
+                    s.evictions += 1;
+                    Event::Evict {
+                        frame: r.frame,
+                        key,
+                    }
+                }
+                SideEffect::Move(key, spot) => {
+                    s.moves += 1;
+                    s.moved_texels += u64::from(spot.width) * u64::from(spot.height);
+                    Event::Move {
+                        frame: r.frame,
+                        key,
+                        spot,
+                    }
+                }
+                SideEffect::Divide {
+                    slab,
+                    y,
+                    width,
+                    height,
+                } => {
+                    s.divisions += 1;
+                    Event::Divide {
+                        frame: r.frame,
+                        slab,
+                        y,
+                        width,
+                        height,
+                    }
+                }
+            };
+            if log {
+                events.push(event);
+            }
         }
         match placed {
             Some(spot) => {
@@ -267,6 +355,7 @@ pub fn replay(alloc: &mut dyn ReplayAllocator, trace: &[Request], log: bool) -> 
     if s.frames > 0 {
         s.mean_waste_pct = waste_sum / s.frames as f64;
         s.mean_free_pct = free_sum / s.frames as f64;
+        s.mean_rounding_pct = rounding_sum / s.frames as f64;
     }
     s.ns_per_request = if s.requests == 0 {
         0.0
@@ -274,6 +363,13 @@ pub fn replay(alloc: &mut dyn ReplayAllocator, trace: &[Request], log: bool) -> 
         elapsed.as_nanos() as f64 / s.requests as f64
     };
     Replay { summary: s, events }
+}
+
+/// Waste as a percentage of the cache, the one formula the replay and the
+/// check both use, so that their means agree to the last bit when their
+/// counts do.
+pub(crate) fn waste_pct(waste: u64, cache: u64) -> f64 {
+    100.0 * waste as f64 / cache as f64
 }
 
 fn ratio(a: u64, b: u64) -> f64 {
@@ -304,6 +400,13 @@ pub fn write_log(mut w: impl Write, events: &[Event]) -> io::Result<()> {
                 writeln!(w, "move,{frame},{key},{}", spot_fields(&spot))?
             }
             Event::Evict { frame, key } => writeln!(w, "evict,{frame},{key},,,,,")?,
+            Event::Divide {
+                frame,
+                slab,
+                y,
+                width,
+                height,
+            } => writeln!(w, "divide,{frame},,{slab},0,{y},{width},{height}")?,
             Event::Reject {
                 frame,
                 key,

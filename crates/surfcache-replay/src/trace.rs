@@ -1,8 +1,14 @@
 //! The trace contract: CSV `frame,key,width,height` with a header.
 //!
 //! `frame` never decreases; `key` is an opaque unsigned 64-bit id of one
-//! surface at one mip level; `width` and `height` are 1..=256.
+//! surface at one mip level; `width` and `height` are 1..=256. A key names
+//! one surface of one size: a key that comes back with another size is
+//! refused, naming the line (the cache would treat it as a changed surface,
+//! so a replay of such a trace would not measure what it claims to).
+//! `FORMATS.md` at the root of the repository is the reference.
 
+use std::collections::HashMap;
+use std::collections::hash_map::Entry;
 use std::fmt;
 use std::io::{self, BufRead, Read, Write};
 
@@ -74,6 +80,8 @@ pub fn read_trace(mut reader: impl BufRead) -> Result<Vec<Request>, TraceError> 
     let mut buf = Vec::new();
     let mut line_no = 0u64;
     let mut last_frame = 0u64;
+    // Each key's size and the line that first gave it.
+    let mut sizes: HashMap<u64, (u16, u16, u64)> = HashMap::new();
     loop {
         buf.clear();
         let n = Read::take(reader.by_ref(), MAX_LINE as u64 + 1).read_until(b'\n', &mut buf)?;
@@ -129,6 +137,24 @@ pub fn read_trace(mut reader: impl BufRead) -> Result<Vec<Request>, TraceError> 
             ));
         }
         last_frame = frame;
+        match sizes.entry(key) {
+            Entry::Vacant(v) => {
+                v.insert((width, height, line_no));
+            }
+            Entry::Occupied(o) => {
+                let &(w, h, first) = o.get();
+                if (w, h) != (width, height) {
+                    return Err(bad(
+                        line_no,
+                        "width",
+                        format!(
+                            "key {key} is {width}x{height} here but {w}x{h} on line {first}; \
+                             a key names one surface of one size"
+                        ),
+                    ));
+                }
+            }
+        }
         out.push(Request {
             frame,
             key,
@@ -203,6 +229,19 @@ mod tests {
     }
 
     #[test]
+    fn a_key_keeps_its_size() {
+        // The same size again, in any frame, is fine; transposed is not.
+        let ok = read("frame,key,width,height\n0,1,4,8\n0,2,8,4\n3,1,4,8\n").unwrap();
+        assert_eq!(ok.len(), 3);
+        let e = read("frame,key,width,height\n0,1,4,8\n0,2,8,4\n3,1,8,4\n").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "trace line 4, field `width`: key 1 is 8x4 here but 4x8 on line 2; \
+             a key names one surface of one size"
+        );
+    }
+
+    #[test]
     fn bad_rows_name_line_and_field() {
         let cases = [
             ("", "row"),
@@ -214,6 +253,7 @@ mod tests {
             ("frame,key,width,height\n0,1,4\n", "height"),
             ("frame,key,width,height\n0,1,4,4,5\n", "row"),
             ("frame,key,width,height\nx,1,4,4\n", "frame"),
+            ("frame,key,width,height\n0,1,4,4\n1,1,4,8\n", "width"),
         ];
         for (text, field) in cases {
             match read(text) {
