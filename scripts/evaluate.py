@@ -321,7 +321,7 @@ def section_targets(data, featured):
                 if abs(r["cache_mb"] - mb) > 1e-9:
                     continue
                 rows.append([int(mb), r["name"], miss(r), r["rejects"], r["texels_built"],
-                             fmt(r["mean_waste_pct"], 1), fmt(r["mean_free_pct"], 1),
+                             fmt(r["mean_waste_pct"] + r.get("mean_rounding_pct", 0), 1), fmt(r["mean_free_pct"], 1),
                              fmt(r["ns_per_request"], 0)])
         print(table(["MiB", "allocator", "misses + rejects", "rejects", "texels built", "waste %",
                      "free %", "ns/request"], rows))

@@ -1,5 +1,5 @@
 //! `surfcache replay`: a trace through one allocator, with the pages, the
-//! event log and the summary of `DESIGN.md`.
+//! event log and the summary of `FORMATS.md`.
 
 use std::fs::File;
 use std::io::{BufReader, BufWriter, Write};

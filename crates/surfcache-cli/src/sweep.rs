@@ -1,7 +1,7 @@
 //! `surfcache sweep`: every allocator at every cache size on each trace,
 //! as a table, a CSV file and a PNG plot per trace (or one JSON object).
 //!
-//! A trace is a file in the trace format of `DESIGN.md`, whatever wrote it
+//! A trace is a file in the trace format of `FORMATS.md`, whatever wrote it
 //! (`surfcache synth`, or `surfcache trace` for a real fly-through), or a
 //! map, whose fly-through is recorded on the spot (300 frames at 640×480,
 //! the `direct` fallback, the map looked up in the default base folder);
@@ -16,7 +16,9 @@
 //! - **built %**: texels built into the cache (areas of the inserts), as a
 //!   share of the texels requested (rejected surfaces are not built, so
 //!   compare this with the rejects column);
-//! - **waste %**, **free %**: the summary's means over frames;
+//! - **waste %**, **free %**: the summary's means over frames; for `pow2` the
+//!   waste includes the columns its slots round up (`mean_rounding_pct`), so
+//!   the CSV calls the column `held_waste_pct`;
 //! - **ns/req**: wall time of the replay loop per request, the fastest of
 //!   `--repeat` runs (run on a quiet machine for figures worth quoting).
 
@@ -339,7 +341,7 @@ fn write_table(mut w: impl Write, r: &TraceResult, sep: char) -> std::io::Result
             "rejects",
             "built_pct",
             "texels_built",
-            "mean_waste_pct",
+            "held_waste_pct",
             "mean_free_pct",
             "ns_per_request",
         ]
@@ -360,7 +362,7 @@ fn write_table(mut w: impl Write, r: &TraceResult, sep: char) -> std::io::Result
                 s.rejects.to_string(),
                 format!("{:.3}", run.built_pct),
                 s.texels_built.to_string(),
-                format!("{:.2}", s.mean_waste_pct),
+                format!("{:.2}", s.held_waste_pct()),
                 format!("{:.2}", s.mean_free_pct),
                 format!("{:.1}", s.ns_per_request),
             ],
@@ -408,7 +410,7 @@ const METRICS: [Metric; 5] = [
     Metric {
         title: "waste, % of cache (mean over frames)",
         log: false,
-        value: |r| r.summary.mean_waste_pct,
+        value: |r| r.summary.held_waste_pct(),
     },
     Metric {
         title: "free, % of cache (mean over frames)",

@@ -1,5 +1,5 @@
 //! `surfcache trace [MAP] --out TRACE`: the requests of `surfcache run`'s
-//! fly-through, in the trace format of `DESIGN.md`. The same flags give the
+//! fly-through, in the trace format of `FORMATS.md`. The same flags give the
 //! same frames, the same visible pieces and mip levels, and so the same
 //! requests, so `surfcache replay TRACE` with the same cache flags reproduces
 //! `run`'s hits, misses and rejects (a reject's fallback to a coarser level

@@ -3,7 +3,9 @@
 //! event log and pages files, the consistency check of a log, a synthetic
 //! fly-through, and the references with no geometry (fluid LRU and Belady).
 //!
-//! The file formats are the contracts of `DESIGN.md`: other tools read them.
+//! The file formats are contracts that other tools read; `FORMATS.md` at the
+//! root of the repository specifies them, with the rules [`check_log`]
+//! verifies.
 
 mod allocators;
 mod check;

@@ -226,6 +226,16 @@ pub struct Summary {
     pub mean_rounding_pct: f64,
 }
 
+impl Summary {
+    /// Every texel held by live surfaces without holding their texels, as %
+    /// of the cache: the waste plus `pow2`'s rounding (the two add up to
+    /// what a power-of-two cache loses to its rounding, the article's
+    /// comparison); the waste alone for every other allocator.
+    pub fn held_waste_pct(&self) -> f64 {
+        self.mean_waste_pct + self.mean_rounding_pct
+    }
+}
+
 /// Everything a replay produces.
 pub struct Replay {
     /// The summary.
