@@ -9,8 +9,9 @@ use surfcache_replay::{
     synth,
 };
 
-const ALL: [&str; 8] = [
+const ALL: [&str; 9] = [
     "kage",
+    "kage-fixed",
     "pow2",
     "fluid-lru",
     "fluid-belady",
@@ -27,6 +28,14 @@ fn build(name: &str, budget: usize, trace: &[Request]) -> Box<dyn ReplayAllocato
     };
     match name {
         "kage" => Box::new(Kage::new(config).unwrap()),
+        // Fixed pages: every slab one page, never divided.
+        "kage-fixed" => Box::new(
+            Kage::new(CacheConfig {
+                redivide: false,
+                ..config
+            })
+            .unwrap(),
+        ),
         "pow2" => Box::new(Kage::pow2(config).unwrap()),
         "fluid-lru" => Box::new(Fluid::new(FluidOrder::Lru, budget, trace)),
         "fluid-belady" => Box::new(Fluid::new(FluidOrder::Belady, budget, trace)),
@@ -95,8 +104,10 @@ fn every_log_passes_the_check_and_matches_its_summary() {
                     s.mean_waste_pct
                 ),
             }
-            if name == "kage" {
-                assert!(s.divisions > 0, "{at}: pages divided by demand");
+            match name {
+                "kage" => assert!(s.divisions > 0, "{at}: pages divided by demand"),
+                "kage-fixed" => assert_eq!(s.divisions, 0, "{at}: fixed pages"),
+                _ => {}
             }
             assert_eq!(s.texels_built, rc.texels_built, "{at}");
             assert_eq!(s.hits + s.misses + s.rejects, s.requests, "{at}");

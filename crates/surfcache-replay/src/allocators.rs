@@ -33,38 +33,58 @@ pub struct Kage {
 /// What `pow2` keeps of its live surfaces.
 #[derive(Default)]
 struct Pow2 {
-    /// Key → real size as stored (transposed where the slot is rotated) and
+    /// Key → its real size (as requested), whether its slot is rotated, and
     /// its page's height.
-    real: HashMap<u64, (u16, u16, u32)>,
-    /// `(H − h) · w` of the real surfaces.
+    real: HashMap<u64, Pow2Surface>,
+    /// `(H − h) · w` of the real surfaces, as stored.
     waste: u64,
     /// The slot columns right of each real surface, `(slot w − w) · H`.
     rounding: u64,
 }
 
-impl Pow2 {
-    /// Texels of (waste, rounding) a real `w × h` surface in a `slot_w` wide
-    /// slot of a page `page_h` tall stands for.
-    fn cost(w: u16, h: u16, slot_w: u16, page_h: u32) -> (u64, u64) {
+#[derive(Clone, Copy)]
+struct Pow2Surface {
+    size: (u16, u16),
+    rotated: bool,
+    page_height: u32,
+}
+
+impl Pow2Surface {
+    /// The real surface as stored: transposed in a rotated slot.
+    fn stored(&self) -> (u16, u16) {
+        if self.rotated {
+            (self.size.1, self.size.0)
+        } else {
+            self.size
+        }
+    }
+
+    /// Texels of (waste, rounding) it stands for: its slot is its stored
+    /// size rounded up to powers of two.
+    fn cost(&self) -> (u64, u64) {
+        let (w, h) = self.stored();
+        let h_page = self.page_height;
         (
-            u64::from(page_h.saturating_sub(u32::from(h))) * u64::from(w),
-            u64::from(slot_w - w) * u64::from(page_h),
+            u64::from(h_page.saturating_sub(u32::from(h))) * u64::from(w),
+            u64::from(w.next_power_of_two() - w) * u64::from(h_page),
         )
     }
+}
 
-    fn add(&mut self, key: u64, real: (u16, u16), slot_w: u16, page_h: u32) {
-        let (w, r) = Pow2::cost(real.0, real.1, slot_w, page_h);
+impl Pow2 {
+    fn add(&mut self, key: u64, s: Pow2Surface) {
+        let (w, r) = s.cost();
         self.waste += w;
         self.rounding += r;
-        self.real.insert(key, (real.0, real.1, page_h));
+        self.real.insert(key, s);
     }
 
-    fn remove(&mut self, key: u64) {
-        if let Some((w, h, page_h)) = self.real.remove(&key) {
-            let (dw, dr) = Pow2::cost(w, h, w.next_power_of_two(), page_h);
-            self.waste -= dw;
-            self.rounding -= dr;
-        }
+    fn remove(&mut self, key: u64) -> Option<Pow2Surface> {
+        let s = self.real.remove(&key)?;
+        let (w, r) = s.cost();
+        self.waste -= w;
+        self.rounding -= r;
+        Some(s)
     }
 }
 
@@ -164,6 +184,14 @@ impl Kage {
     }
 }
 
+/// The height of the page `s` sits at the top of, as the log has it.
+fn page_height(divisions: &[BTreeMap<u32, u32>], s: &Spot) -> u32 {
+    divisions[s.page as usize]
+        .get(&s.y)
+        .copied()
+        .unwrap_or(u32::from(s.height))
+}
+
 /// Makes rows `y .. y + height` one page in `known`, dropping the pages it
 /// overlaps.
 fn divide(known: &mut BTreeMap<u32, u32>, y: u32, height: u32) {
@@ -192,8 +220,7 @@ impl ReplayAllocator for Kage {
         let p = self.atlas.get(&key)?;
         let mut s = self.spot_of(p);
         if let Some(p2) = &self.pow2 {
-            let &(w, h, _) = &p2.real[&key];
-            (s.width, s.height) = (w, h);
+            (s.width, s.height) = p2.real[&key].stored();
         }
         Some(s)
     }
@@ -224,12 +251,13 @@ impl ReplayAllocator for Kage {
         self.slab_live[s.page as usize] += 1;
         self.slab_of.insert(key, s.page);
         if let Some(p2) = &mut self.pow2 {
-            let page_h = self.divisions[s.page as usize]
-                .get(&s.y)
-                .copied()
-                .unwrap_or(u32::from(placement.height));
-            p2.add(key, (width, height), placement.width, page_h);
-            (s.width, s.height) = (width, height);
+            let surface = Pow2Surface {
+                size: (width, height),
+                rotated: false,
+                page_height: page_height(&self.divisions, &s),
+            };
+            p2.add(key, surface);
+            (s.width, s.height) = surface.stored();
         }
         Some(s)
     }
