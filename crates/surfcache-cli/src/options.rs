@@ -6,9 +6,11 @@ use surfcache::{CacheConfig, GapChoice, Layout, Policy};
 /// The cache shape flags.
 #[derive(clap::Args, Debug, Clone)]
 pub struct CacheArgs {
-    /// Cache size in MiB (2^20 bytes) of 16-bit texels.
-    #[arg(long, default_value = "2", allow_hyphen_values = true, value_parser = parse_mb)]
-    pub cache_mb: f64,
+    /// Cache size in MiB (2^20 bytes) of 16-bit texels, or `auto` (run and
+    /// trace: sized from the frame and the scene's density, the default
+    /// there); replay's default is 2.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_cache_mb)]
+    pub cache_mb: Option<CacheMb>,
     /// Page layout: `perspective[:EXPONENT]`, `uniform`, or
     /// `explicit:HEIGHTxCOUNT,…` (e.g. `explicit:32x40,256x4`).
     #[arg(long, default_value = "perspective", value_parser = parse_layout)]
@@ -38,11 +40,42 @@ pub struct CacheArgs {
 #[derive(Clone, Copy, Debug)]
 pub struct Depth(pub Option<usize>);
 
+/// `--cache-mb`: MiB, or `auto`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CacheMb {
+    /// Sized from the frame ([`surfcache_render::sizing`]).
+    Auto,
+    /// This many MiB.
+    MiB(f64),
+}
+
+/// The cache size of commands that have no frame to size one from.
+pub const DEFAULT_MB: f64 = 2.0;
+
 impl CacheArgs {
-    /// The cache configuration these flags describe.
-    pub fn config(&self) -> CacheConfig {
+    /// The size in MiB for a command without frames: `--cache-mb MB`, 2
+    /// without the flag, an error for `auto`.
+    pub fn fixed_mb(&self) -> anyhow::Result<f64> {
+        match self.cache_mb {
+            None => Ok(DEFAULT_MB),
+            Some(CacheMb::MiB(mb)) => Ok(mb),
+            Some(CacheMb::Auto) => anyhow::bail!(
+                "--cache-mb auto sizes a cache from a frame, which only `run` and `trace` \
+                 have: give a size in MiB"
+            ),
+        }
+    }
+
+    /// The cache configuration for a command without frames
+    /// ([`CacheArgs::fixed_mb`]).
+    pub fn config(&self) -> anyhow::Result<CacheConfig> {
+        Ok(self.config_bytes(mb_to_bytes(self.fixed_mb()?)))
+    }
+
+    /// The cache configuration these flags describe, of `budget_bytes`.
+    pub fn config_bytes(&self, budget_bytes: usize) -> CacheConfig {
         CacheConfig {
-            budget_bytes: (self.cache_mb * f64::from(1u32 << 20)) as usize,
+            budget_bytes,
             height_step: self.height_step,
             layout: self.layout.clone(),
             policy: self.policy,
@@ -52,6 +85,20 @@ impl CacheArgs {
             redivide: self.redivide,
             ..CacheConfig::default()
         }
+    }
+}
+
+/// Bytes of `mb` MiB.
+pub fn mb_to_bytes(mb: f64) -> usize {
+    (mb * f64::from(1u32 << 20)) as usize
+}
+
+/// `--cache-mb`: `auto` or [`parse_mb`].
+pub fn parse_cache_mb(s: &str) -> Result<CacheMb, String> {
+    if s == "auto" {
+        Ok(CacheMb::Auto)
+    } else {
+        parse_mb(s).map(CacheMb::MiB)
     }
 }
 

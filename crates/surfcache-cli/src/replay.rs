@@ -63,7 +63,7 @@ pub fn allocator(
     cache: &CacheArgs,
     trace: &[Request],
 ) -> Result<Box<dyn ReplayAllocator>> {
-    let config = cache.config();
+    let config = cache.config()?;
     let budget = config.budget_bytes;
     Ok(match name {
         "kage" => Box::new(Kage::new(config).context("--cache-mb / --layout")?),
@@ -83,7 +83,7 @@ pub fn run(args: Args) -> Result<()> {
     let result = replay(alloc.as_mut(), &trace, args.log.is_some());
     if let Some(path) = &args.debugger {
         // Replay again through the concrete cache, whose pages can be drawn.
-        let config = args.cache.config();
+        let config = args.cache.config()?;
         let mut kage = match args.allocator.as_str() {
             "kage" => Kage::new(config)?,
             "pow2" => Kage::pow2(config)?,

@@ -19,14 +19,15 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use surfcache_render::{
-    Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing, fly,
+    BuildBudget, Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing,
+    fly, sizing,
 };
 use surfcache_world::{
     Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene, default_base,
 };
 
 use crate::debugger::write_debugger;
-use crate::options::CacheArgs;
+use crate::options::{CacheArgs, CacheMb, mb_to_bytes};
 
 /// What to fly through and how: shared by `run` and `trace`.
 #[derive(clap::Args, Debug, Clone)]
@@ -68,6 +69,13 @@ pub struct FlyArgs {
     /// Threads for the parallel stages (0: one per core).
     #[arg(long, default_value = "0", value_parser = clap::value_parser!(u16).range(0..=256))]
     pub threads: u16,
+    /// Texels the renderer may blend into the cache per frame: a number,
+    /// `auto` (one per pixel, at least 65 536; run's default) or `unlimited`
+    /// (trace's default: only then do the requests replay to run's counts).
+    /// Surfaces past it are drawn coarser and built in later frames, those
+    /// covering most pixels first.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_budget)]
+    pub build_budget: Option<BuildBudget>,
     #[command(flatten)]
     pub cache: CacheArgs,
 }
@@ -148,6 +156,16 @@ fn parse_fallback(s: &str) -> Result<Fallback, String> {
     }
 }
 
+fn parse_budget(s: &str) -> Result<BuildBudget, String> {
+    match s {
+        "auto" => Ok(BuildBudget::Auto),
+        "unlimited" => Ok(BuildBudget::Unlimited),
+        _ => s.parse::<u64>().map(BuildBudget::Texels).map_err(|_| {
+            format!("`{s}` is not a build budget: a number of texels, auto or unlimited")
+        }),
+    }
+}
+
 fn parse_texturing(s: &str) -> Result<Texturing, String> {
     match s {
         "affine16" => Ok(Texturing::Affine16),
@@ -201,13 +219,15 @@ impl FlyArgs {
         Ok(Flight { scene, path })
     }
 
-    /// The renderer's options these flags describe.
-    pub fn render_options(&self) -> RenderOptions {
+    /// The renderer's options these flags describe; `budget` is the build
+    /// budget without `--build-budget`.
+    pub fn render_options(&self, budget: BuildBudget) -> RenderOptions {
         RenderOptions {
             texturing: self.texturing,
             mip_bias: self.mip_bias,
             visible_block: self.visible_block,
             fallback: self.fallback,
+            build_budget: self.build_budget.unwrap_or(budget),
             ..RenderOptions::default()
         }
     }
@@ -229,9 +249,59 @@ impl FlyArgs {
             .context("starting the thread pool")
     }
 
-    /// The cache these flags describe.
-    pub fn new_cache(&self) -> Result<Cache> {
-        Cache::new(self.cache.config()).context("--cache-mb / --layout / --height-step")
+    /// The cache these flags describe for `flight`, and how its size was
+    /// chosen. `--cache-mb auto` (the default) measures the scene's density
+    /// on frames along the path ([`surfcache_render::sizing`]).
+    pub fn new_cache(&self, flight: &Flight) -> Result<(Cache, CacheSize)> {
+        let size = match self.cache.cache_mb {
+            Some(CacheMb::MiB(mb)) => CacheSize {
+                bytes: mb_to_bytes(mb),
+                auto: false,
+                density: None,
+            },
+            None | Some(CacheMb::Auto) => {
+                let mut probe =
+                    Renderer::new(&flight.scene, self.render_options(BuildBudget::Unlimited))?;
+                let step = (self.frames / DENSITY_SAMPLES).max(1);
+                let cameras: Vec<Camera> = (0..self.frames)
+                    .step_by(step as usize)
+                    .map(|i| self.camera(&flight.path, i))
+                    .collect();
+                let density = self
+                    .pool()?
+                    .install(|| sizing::measure_density(&mut probe, &cameras))?;
+                CacheSize {
+                    bytes: sizing::auto_cache_bytes(self.size.width, self.size.height, density),
+                    auto: true,
+                    density: Some(density),
+                }
+            }
+        };
+        let cache = Cache::new(self.cache.config_bytes(size.bytes))
+            .context("--cache-mb / --layout / --height-step")?;
+        Ok((cache, size))
+    }
+}
+
+/// Frames along the path whose working sets `--cache-mb auto` measures.
+pub const DENSITY_SAMPLES: u32 = 64;
+
+/// How the cache's size was chosen.
+#[derive(Serialize, Debug, Clone, Copy)]
+pub struct CacheSize {
+    /// Bytes asked for (the cache holds whole page rows of them).
+    pub bytes: usize,
+    /// Chosen by `--cache-mb auto`.
+    pub auto: bool,
+    /// The scene's density that `auto` measured: the largest texels per
+    /// pixel among the sampled frames' working sets.
+    pub density: Option<f64>,
+}
+
+impl CacheSize {
+    /// MiB.
+    pub fn mb(&self) -> f64 {
+        self.bytes as f64 / f64::from(1u32 << 20)
     }
 }
 
@@ -271,6 +341,35 @@ fn percentiles(mut v: Vec<u64>) -> Percentiles {
         p50: at(0.5),
         p99: at(0.99),
         max: v.last().copied().unwrap_or(0),
+    }
+}
+
+/// Milliseconds per frame, summarised.
+#[derive(Serialize, Debug, Clone, Copy)]
+pub struct PercentilesMs {
+    /// Median.
+    pub p50: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest.
+    pub max: f64,
+}
+
+fn percentiles_ms(v: Vec<Duration>) -> PercentilesMs {
+    let ns = percentiles(v.iter().map(|d| d.as_nanos() as u64).collect());
+    let ms = |n: u64| n as f64 / 1e6;
+    PercentilesMs {
+        p50: ms(ns.p50),
+        p99: ms(ns.p99),
+        max: ms(ns.max),
+    }
+}
+
+fn pct(a: u64, b: u64) -> f64 {
+    if b == 0 {
+        0.0
+    } else {
+        100.0 * a as f64 / b as f64
     }
 }
 
@@ -316,22 +415,51 @@ pub struct RunSummary {
     pub misses: u64,
     /// Requests refused.
     pub rejects: u64,
+    /// rejects / requests, %.
+    pub reject_pct: f64,
     /// hits / requests.
     pub hit_rate: f64,
-    /// Pieces drawn at a coarser level after a reject.
+    /// Pieces drawn at a level coarser than their exact one (after a
+    /// reject, or deferred by the build budget), summed over frames.
     pub coarser: u64,
+    /// Their pixels, summed over frames.
+    pub pixels_coarser: u64,
+    /// pixels_coarser / pixels covered, %.
+    pub pixels_coarser_pct: f64,
     /// Pieces blended uncached.
     pub direct: u64,
     /// Surfaces evicted.
     pub evictions: u64,
     /// Texels blended into the cache per frame.
     pub texels_built_per_frame: Percentiles,
+    /// `--build-budget`: a number, `auto` or `unlimited`.
+    pub build_budget: String,
+    /// The texels it allows a frame (`null`: no limit).
+    pub build_budget_texels: Option<u64>,
+    /// Misses left for a later frame by the budget, summed over frames.
+    pub deferred: u64,
+    /// Their texels at their exact levels, summed over frames.
+    pub texels_deferred: u64,
+    /// The same per frame.
+    pub texels_deferred_per_frame: Percentiles,
+    /// The most consecutive frames a visible piece was drawn coarser than
+    /// its exact level.
+    pub max_deferral_age: u32,
+    /// Milliseconds per frame (rendering alone).
+    pub frame_ms: PercentilesMs,
     /// Texels blended outside the cache, all frames.
     pub texels_direct: u64,
     /// Waste as % of the cache's texels, sampled at the end of every frame, averaged.
     pub mean_waste_pct: f64,
     /// Free texels as %, averaged the same way.
     pub mean_free_pct: f64,
+    /// The cache's size in MiB (0 with `--no-cache`).
+    pub cache_mb: f64,
+    /// Whether `--cache-mb auto` chose it.
+    pub cache_auto: bool,
+    /// The density `auto` measured (texels of a frame's working set per
+    /// pixel, the largest of the sampled frames).
+    pub density: Option<f64>,
     /// Texels in the cache.
     pub cache_texels: u64,
     /// Pages in the cache.
@@ -366,7 +494,8 @@ impl Tally {
         scene: &Scene,
         args: &FlyArgs,
         threads: usize,
-        cache: Option<&Cache>,
+        cache: Option<(&Cache, CacheSize)>,
+        budget: BuildBudget,
     ) -> RunSummary {
         let f = &self.stats;
         let n = f.len().max(1) as f64;
@@ -381,7 +510,11 @@ impl Tally {
         let hits = sum(|s| s.hits);
         let build = ms(|s| s.build);
         let frame_ms = ms(|s| s.total);
-        let cs = cache.map(|c| c.stats());
+        let cs = cache.map(|(c, _)| c.stats());
+        let size = cache.map(|(_, s)| s);
+        let rejects = sum(|s| s.rejects);
+        let covered = sum(|s| s.pixels_covered);
+        let pixels_coarser = sum(|s| s.pixels_coarser);
         RunSummary {
             scene: scene.name.clone(),
             pieces: scene.pieces.len(),
@@ -402,19 +535,36 @@ impl Tally {
             requests,
             hits,
             misses: sum(|s| s.misses),
-            rejects: sum(|s| s.rejects),
+            rejects,
+            reject_pct: pct(rejects, requests),
             hit_rate: if requests > 0 {
                 hits as f64 / requests as f64
             } else {
                 0.0
             },
             coarser: sum(|s| s.coarser),
+            pixels_coarser,
+            pixels_coarser_pct: pct(pixels_coarser, covered),
             direct: sum(|s| s.direct),
             evictions: sum(|s| s.evictions),
             texels_built_per_frame: percentiles(f.iter().map(|s| s.texels_built).collect()),
+            build_budget: match budget {
+                BuildBudget::Unlimited => "unlimited".into(),
+                BuildBudget::Auto => "auto".into(),
+                BuildBudget::Texels(n) => n.to_string(),
+            },
+            build_budget_texels: budget.texels(args.size.width, args.size.height),
+            deferred: sum(|s| s.deferred),
+            texels_deferred: sum(|s| s.texels_deferred),
+            texels_deferred_per_frame: percentiles(f.iter().map(|s| s.texels_deferred).collect()),
+            max_deferral_age: f.iter().map(|s| s.deferral_age).max().unwrap_or(0),
+            frame_ms: percentiles_ms(f.iter().map(|s| s.total).collect()),
             texels_direct: sum(|s| s.texels_direct),
             mean_waste_pct: f.iter().map(|s| s.waste_pct).sum::<f64>() / n,
             mean_free_pct: f.iter().map(|s| s.free_pct).sum::<f64>() / n,
+            cache_mb: size.map_or(0.0, |s| s.mb()),
+            cache_auto: size.is_some_and(|s| s.auto),
+            density: size.and_then(|s| s.density),
             cache_texels: cs.map_or(0, |s| s.cache_texels),
             pages: cs.map_or(0, |s| s.pages),
             mean_visible: sum(|s| s.visible) as f64 / n,
@@ -433,13 +583,13 @@ impl Tally {
     }
 }
 
-const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms";
+const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget";
 
 fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats) -> std::io::Result<()> {
     let ms = |d: Duration| d.as_secs_f64() * 1000.0;
     writeln!(
         w,
-        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4}",
+        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{}",
         s.candidates,
         s.back_faces,
         s.outside,
@@ -460,7 +610,12 @@ fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats) -> std::io::Result<()> {
         ms(s.visibility),
         ms(s.build),
         ms(s.raster),
-        ms(s.total)
+        ms(s.total),
+        s.pixels_coarser,
+        s.deferred,
+        s.texels_deferred,
+        s.deferral_age,
+        s.build_budget.map_or(String::new(), |b| b.to_string())
     )
 }
 
@@ -477,10 +632,11 @@ pub fn run(args: Args) -> Result<()> {
     let flight = args.fly.load()?;
     let pool = args.fly.pool()?;
     let threads = pool.current_num_threads();
-    let mut cache = if args.no_cache {
-        None
+    let (mut cache, size) = if args.no_cache {
+        (None, None)
     } else {
-        Some(args.fly.new_cache()?)
+        let (c, size) = args.fly.new_cache(&flight)?;
+        (Some(c), Some(size))
     };
     let frames_dir = args.out.join("frames");
     fs::create_dir_all(&frames_dir)
@@ -490,7 +646,7 @@ pub fn run(args: Args) -> Result<()> {
         File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?,
     );
     writeln!(csv, "{CSV_HEADER}")?;
-    let mut renderer = Renderer::new(&flight.scene, args.fly.render_options())?;
+    let mut renderer = Renderer::new(&flight.scene, args.fly.render_options(BuildBudget::Auto))?;
     let mut frame = Frame::new(args.fly.size.width, args.fly.size.height);
     let mut tally = Tally::new();
     let bar = progress(args.fly.frames, &flight.scene.name);
@@ -515,7 +671,13 @@ pub fn run(args: Args) -> Result<()> {
     if let Some(c) = &cache {
         write_debugger(&args.out.join("debugger.png"), c.pages(), c.class_stats())?;
     }
-    let summary = tally.summary(&flight.scene, &args.fly, threads, cache.as_ref());
+    let summary = tally.summary(
+        &flight.scene,
+        &args.fly,
+        threads,
+        cache.as_ref().zip(size),
+        renderer.options().build_budget,
+    );
     let json_path = args.out.join("stats.json");
     let mut json = BufWriter::new(
         File::create(&json_path).with_context(|| format!("creating {}", json_path.display()))?,
@@ -547,6 +709,16 @@ fn print_table(out: &mut impl Write, s: &RunSummary, dir: &Path) -> std::io::Res
         if s.cached { "" } else { ", no cache" }
     )?;
     writeln!(out, "frames             {}", s.frames)?;
+    if s.cached {
+        match s.density {
+            Some(d) if s.cache_auto => writeln!(
+                out,
+                "cache              {:.2} MiB (auto: {d:.2} texels per pixel)",
+                s.cache_mb
+            )?,
+            _ => writeln!(out, "cache              {:.2} MiB", s.cache_mb)?,
+        }
+    }
     writeln!(
         out,
         "frames per second  {:.1} ({:.1} warm)",
@@ -568,15 +740,36 @@ fn print_table(out: &mut impl Write, s: &RunSummary, dir: &Path) -> std::io::Res
     )?;
     writeln!(
         out,
+        "frame time         median {:.2} ms, p99 {:.2} ms, max {:.2} ms",
+        s.frame_ms.p50, s.frame_ms.p99, s.frame_ms.max
+    )?;
+    writeln!(
+        out,
         "texels built/frame median {}, p99 {}, max {}",
         t.p50, t.p99, t.max
     )?;
+    if s.cached {
+        let d = &s.texels_deferred_per_frame;
+        match s.build_budget_texels {
+            Some(b) => writeln!(
+                out,
+                "build budget       {b} texels/frame ({}): {} deferred, texels deferred/frame p99 {}, max {}; longest coarse run {} frames",
+                s.build_budget, s.deferred, d.p99, d.max, s.max_deferral_age
+            )?,
+            None => writeln!(out, "build budget       unlimited")?,
+        }
+        writeln!(
+            out,
+            "drawn coarser      {:.2} % of covered pixels",
+            s.pixels_coarser_pct
+        )?;
+    }
     writeln!(out, "waste              {:.2} %", s.mean_waste_pct)?;
     writeln!(out, "free               {:.2} %", s.mean_free_pct)?;
     writeln!(
         out,
-        "rejects            {} ({} pieces drawn coarser, {} uncached)",
-        s.rejects, s.coarser, s.direct
+        "rejects            {} ({:.2} % of requests; {} uncached)",
+        s.rejects, s.reject_pct, s.direct
     )?;
     writeln!(out, "written to         {}", dir.display())?;
     Ok(())

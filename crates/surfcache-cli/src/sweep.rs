@@ -202,7 +202,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
 
 fn with_size(base: &CacheArgs, mb: f64) -> CacheArgs {
     CacheArgs {
-        cache_mb: mb,
+        cache_mb: Some(crate::options::CacheMb::MiB(mb)),
         ..base.clone()
     }
 }

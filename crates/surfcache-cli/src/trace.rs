@@ -11,7 +11,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use surfcache::Stats;
-use surfcache_render::{Frame, Renderer};
+use surfcache_render::{BuildBudget, Frame, Renderer};
 use surfcache_replay::{Request, write_trace};
 
 use crate::run::{FlyArgs, progress};
@@ -51,8 +51,8 @@ pub fn run(args: Args) -> Result<()> {
 pub fn record(fly: &FlyArgs) -> Result<(Vec<Request>, Stats)> {
     let flight = fly.load()?;
     let pool = fly.pool()?;
-    let mut cache = fly.new_cache()?;
-    let mut renderer = Renderer::new(&flight.scene, fly.render_options())?;
+    let (mut cache, _) = fly.new_cache(&flight)?;
+    let mut renderer = Renderer::new(&flight.scene, fly.render_options(BuildBudget::Unlimited))?;
     let mut frame = Frame::new(fly.size.width, fly.size.height);
     let mut requests = Vec::new();
     let bar = progress(fly.frames, &flight.scene.name);

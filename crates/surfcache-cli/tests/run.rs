@@ -33,6 +33,9 @@ fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
         "--every",
         "8",
         "--json",
+        // Only without a budget are run's requests the replay loop's.
+        "--build-budget",
+        "unlimited",
     ];
     args.extend(common);
     let run: serde_json::Value = serde_json::from_str(&ok(&surfcache(&args))).unwrap();
@@ -90,6 +93,82 @@ fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
 }
 
 #[test]
+fn run_defaults_to_a_cache_and_a_budget_that_fit_the_frame() {
+    let dir = scratch("run_auto");
+    let out = dir.join("run");
+    let base = [
+        "run",
+        "--frames",
+        "12",
+        "--size",
+        "160x120",
+        "--every",
+        "0",
+        "--json",
+        "--out",
+        out.to_str().unwrap(),
+    ];
+    let auto: serde_json::Value = serde_json::from_str(&ok(&surfcache(&base))).unwrap();
+    assert_eq!(auto["cache_auto"], true);
+    let density = auto["density"].as_f64().unwrap();
+    assert!(density > 0.5, "{auto}");
+    // Above the floor of 1 MiB, the size is 2 bytes x 2 x density x pixels.
+    let mb = auto["cache_mb"].as_f64().unwrap();
+    let rule = (2.0 * 2.0 * density * 160.0 * 120.0 / f64::from(1 << 20)).max(1.0);
+    assert!((mb - rule).abs() < 0.01, "{mb} MiB, the rule gives {rule}");
+    assert_eq!(auto["build_budget"], "auto");
+    assert_eq!(field(&auto, "build_budget_texels"), 65536, "the floor");
+    for f in ["deferred", "texels_deferred", "pixels_coarser"] {
+        assert!(auto[f].is_u64(), "stats.json lacks {f}");
+    }
+    assert!(auto["max_deferral_age"].is_u64());
+    for p in ["p50", "p99", "max"] {
+        assert!(auto["frame_ms"][p].as_f64().unwrap() > 0.0);
+        assert!(auto["texels_deferred_per_frame"][p].is_u64());
+    }
+    let csv = std::fs::read_to_string(out.join("frames.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for c in [
+        "texels_built",
+        "texels_deferred",
+        "deferred",
+        "pixels_coarser",
+        "deferral_age",
+        "build_budget",
+    ] {
+        assert!(header.contains(&c), "frames.csv lacks {c}");
+    }
+    let budget = header.iter().position(|c| *c == "build_budget").unwrap();
+    let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
+    assert_eq!(row[budget], "65536");
+
+    let mut fixed = base.to_vec();
+    fixed.extend(["--cache-mb", "3", "--build-budget", "1000"]);
+    let fixed: serde_json::Value = serde_json::from_str(&ok(&surfcache(&fixed))).unwrap();
+    assert_eq!(fixed["cache_auto"], false);
+    assert_eq!(fixed["cache_mb"].as_f64(), Some(3.0));
+    assert!(fixed["density"].is_null());
+    assert_eq!(field(&fixed, "build_budget_texels"), 1000);
+    assert!(field(&fixed, "deferred") > 0, "1000 texels defer surfaces");
+
+    // A command without frames has nothing to size a cache from.
+    let trace = dir.join("trace.csv");
+    ok(&surfcache(&[
+        "trace",
+        "--frames",
+        "2",
+        "--size",
+        "64x48",
+        "--out",
+        trace.to_str().unwrap(),
+    ]));
+    let out = surfcache(&["replay", trace.to_str().unwrap(), "--cache-mb", "auto"]);
+    assert_eq!(out.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("--cache-mb auto"), "{err}");
+}
+
+#[test]
 fn bad_run_flags_are_usage_errors() {
     for (flag, value) in [
         ("--size", "640x0"),
@@ -98,6 +177,9 @@ fn bad_run_flags_are_usage_errors() {
         ("--cache-mb", "-1"),
         ("--fallback", "sideways"),
         ("--texturing", "bilinear"),
+        ("--build-budget", "lots"),
+        ("--build-budget", "-5"),
+        ("--cache-mb", "automatic"),
     ] {
         let out = surfcache(&["run", flag, value, "--out", "/nonexistent/never"]);
         assert_eq!(out.status.code(), Some(2), "{flag} {value}");

@@ -42,16 +42,19 @@
 //! ```
 #![forbid(unsafe_code)]
 
+pub mod budget;
 pub mod camera;
 mod clip;
 pub mod fly;
 pub mod key;
 pub mod raster;
 mod renderer;
+pub mod sizing;
 pub mod surfaces;
 
+pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};
 pub use camera::{Camera, CameraError, View};
 pub use key::{SurfaceKey, SurfaceRect};
 pub use raster::Texturing;
-pub use renderer::{Cache, Frame, FrameStats, RenderError, RenderOptions, Renderer};
+pub use renderer::{Cache, Frame, FrameStats, RenderError, RenderOptions, Renderer, WorkingSet};
 pub use surfaces::{Fallback, LevelRect, SurfaceRequest, UvBounds, rect_at_mip, visible_part};

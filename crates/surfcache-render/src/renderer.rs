@@ -9,13 +9,14 @@ use surfcache_texels::{IlluminationMap, LightSample, MipParams, Rgb565, select_m
 use surfcache_world::Scene;
 use surfcache_world::glam::Vec3;
 
+use crate::budget::{BuildBudget, Deferrals};
 use crate::camera::{Camera, CameraError};
 use crate::clip::{Culled, ScreenPolygon, setup};
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
 use crate::raster::{Coverage, Draw, Source, Texturing, id_pass, texture_pass};
 use crate::surfaces::{
-    Decision, Fallback, Job, RequestCounts, Sources, SurfaceRequest, blend_direct, blend_misses,
-    direct_job, request,
+    Decision, Fallback, Job, RequestCounts, Sources, SurfaceRequest, Wanted, blend_direct,
+    blend_misses, direct_job, request, request_within_budget, visible_part,
 };
 
 /// The surface cache a renderer textures from: RGB565 texels keyed by
@@ -40,6 +41,13 @@ pub struct RenderOptions {
     /// What to do when the cache refuses a surface. Default value:
     /// [`Fallback::default`].
     pub fallback: Fallback,
+    /// Texels a frame may blend into the cache ([`crate::budget`]); misses
+    /// past it are drawn coarser and built in later frames, the surfaces
+    /// covering most pixels first. Only [`BuildBudget::Unlimited`] makes
+    /// the same requests as `surfcache replay` replays. Default value:
+    /// [`BuildBudget::Unlimited`] (`surfcache run` uses
+    /// [`BuildBudget::Auto`]).
+    pub build_budget: BuildBudget,
     /// Colour of pixels no piece covers. Default value: a dark blue.
     pub background: Rgb565,
 }
@@ -52,6 +60,7 @@ impl Default for RenderOptions {
             mip_bias: 0.0,
             visible_block: 0,
             fallback: Fallback::default(),
+            build_budget: BuildBudget::default(),
             background: Rgb565::from_rgb8(20, 24, 40),
         }
     }
@@ -108,8 +117,11 @@ pub struct FrameStats {
     pub misses: u64,
     /// Requests refused (nothing could be evicted).
     pub rejects: u64,
-    /// Pieces drawn at a level coarser than their own after a reject.
+    /// Pieces drawn at a level coarser than their exact one: after a reject,
+    /// or deferred by the build budget.
     pub coarser: u64,
+    /// Pixels of those pieces: the pixels drawn coarser than their exact level.
+    pub pixels_coarser: u64,
     /// Pieces blended uncached (after rejects, or every piece without a cache).
     pub direct: u64,
     /// Surfaces evicted.
@@ -118,6 +130,16 @@ pub struct FrameStats {
     pub texels_built: u64,
     /// Texels blended outside the cache.
     pub texels_direct: u64,
+    /// The build budget of the frame in texels (`None`: no limit).
+    pub build_budget: Option<u64>,
+    /// Misses left for a later frame by the build budget (drawn coarser).
+    pub deferred: u64,
+    /// Texels of those misses at their exact levels.
+    pub texels_deferred: u64,
+    /// The most consecutive frames, counting this one, that a piece visible
+    /// in this frame has been drawn coarser than its exact level (0: every
+    /// piece drawn exact).
+    pub deferral_age: u32,
     /// Blends refused by the texels crate (never for valid pieces; drawn grey).
     pub blend_errors: u64,
     /// Waste of the cache at the end of the frame, % of its texels.
@@ -132,6 +154,31 @@ pub struct FrameStats {
     pub raster: Duration,
     /// The whole frame.
     pub total: Duration,
+}
+
+/// The surfaces one frame asks for at their exact levels
+/// ([`Renderer::working_set`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct WorkingSet {
+    /// Visible pieces (one surface each).
+    pub surfaces: u64,
+    /// Texels of their surfaces.
+    pub texels: u64,
+    /// Pixels of the frame.
+    pub pixels: u64,
+    /// Pixels some piece covers.
+    pub pixels_covered: u64,
+}
+
+impl WorkingSet {
+    /// Texels per pixel of the frame: the scene's density as the frame sees it.
+    pub fn texels_per_pixel(&self) -> f64 {
+        if self.pixels == 0 {
+            0.0
+        } else {
+            self.texels as f64 / self.pixels as f64
+        }
+    }
 }
 
 /// Why a frame could not be rendered.
@@ -188,6 +235,8 @@ pub struct Renderer<'s> {
     depth: Vec<f32>,
     direct: Vec<Rgb565>,
     requests: Vec<SurfaceRequest>,
+    /// Pieces drawn coarser than their exact level, and for how long.
+    deferrals: Deferrals<u32>,
 }
 
 impl<'s> Renderer<'s> {
@@ -219,6 +268,7 @@ impl<'s> Renderer<'s> {
             depth: Vec::new(),
             direct: Vec::new(),
             requests: Vec::new(),
+            deferrals: Deferrals::new(),
         })
     }
 
@@ -259,38 +309,9 @@ impl<'s> Renderer<'s> {
             });
         }
         let scene = self.scene;
-        let view = camera.view();
-        let n_pixels = camera.width as usize * camera.height as usize;
-        self.ids.resize(n_pixels, 0);
-        self.depth.resize(n_pixels, 0.0);
         let mut st = FrameStats::default();
-
-        // Visibility: PVS, back faces, frustum, then the id and depth pass.
-        self.update_pvs(camera.position);
-        let candidates = std::mem::take(&mut self.pvs_list);
-        st.candidates = candidates.len() as u64;
-        let levels = &self.levels;
-        let setups: Vec<Result<ScreenPolygon, Culled>> = candidates
-            .par_iter()
-            .with_min_len(64)
-            .map(|&id| match scene.pieces.get(id as usize) {
-                Some(p) if levels[id as usize] > 0 => setup(id, p, &view),
-                _ => Err(Culled::Outside),
-            })
-            .collect();
-        let mut polys = Vec::with_capacity(setups.len());
-        for s in setups {
-            match s {
-                Ok(p) => polys.push(p),
-                Err(Culled::BackFace) => st.back_faces += 1,
-                Err(Culled::Outside) => st.outside += 1,
-            }
-        }
-        st.drawn = polys.len() as u64;
+        let (polys, coverage) = self.visibility(camera, &mut st);
         let band = self.options.band_rows.clamp(1, camera.height);
-        let coverage = id_pass(&polys, camera.width, band, &mut self.ids, &mut self.depth);
-        st.visible = coverage.iter().filter(|c| c.pixels > 0).count() as u64;
-        st.pixels_covered = coverage.iter().map(|c| u64::from(c.pixels)).sum();
         let t_vis = Instant::now();
         st.visibility = t_vis - started;
 
@@ -304,6 +325,13 @@ impl<'s> Renderer<'s> {
         let mut jobs: Vec<Job> = Vec::new();
         let mut direct_jobs: Vec<Job> = Vec::new();
         let mut decisions: Vec<Option<Decision>> = vec![None; polys.len()];
+        let mut exact: Vec<u32> = vec![0; polys.len()];
+        let budget = self
+            .options
+            .build_budget
+            .texels(camera.width, camera.height);
+        st.build_budget = budget;
+        let mut wanted = Vec::new();
         for (i, (p, c)) in polys.iter().zip(&coverage).enumerate() {
             if c.pixels == 0 {
                 continue;
@@ -311,32 +339,83 @@ impl<'s> Renderer<'s> {
             let piece = &scene.pieces[p.piece as usize];
             let levels = self.levels[p.piece as usize];
             let mip = self.mip_of(piece.density, c, camera, levels);
-            decisions[i] = Some(match cache.as_deref_mut() {
-                Some(cache) => request(
-                    cache,
-                    p.piece,
-                    &piece.rect,
-                    &p.seen,
-                    self.options.visible_block,
-                    mip,
-                    levels,
-                    self.options.fallback,
-                    &mut jobs,
-                    &mut direct_jobs,
-                    &mut self.requests,
-                    &mut n,
-                ),
-                None => direct_job(
-                    p.piece,
-                    &piece.rect,
-                    &p.seen,
-                    self.options.visible_block,
-                    mip,
-                    &mut direct_jobs,
-                    &mut n,
-                ),
-            });
+            exact[i] = mip.min(levels.clamp(1, MAX_MIPS) - 1);
+            match (cache.as_deref_mut(), budget) {
+                (Some(_), Some(_)) => wanted.push((
+                    i,
+                    Wanted {
+                        piece: p.piece,
+                        rect: &piece.rect,
+                        seen: p.seen,
+                        mip,
+                        levels,
+                        coverage: u64::from(c.pixels),
+                    },
+                )),
+                (Some(cache), None) => {
+                    decisions[i] = Some(request(
+                        cache,
+                        p.piece,
+                        &piece.rect,
+                        &p.seen,
+                        self.options.visible_block,
+                        mip,
+                        levels,
+                        self.options.fallback,
+                        &mut jobs,
+                        &mut direct_jobs,
+                        &mut self.requests,
+                        &mut n,
+                        false,
+                    ))
+                }
+                (None, _) => {
+                    decisions[i] = Some(direct_job(
+                        p.piece,
+                        &piece.rect,
+                        &p.seen,
+                        self.options.visible_block,
+                        mip,
+                        &mut direct_jobs,
+                        &mut n,
+                    ))
+                }
+            }
         }
+        if let (Some(c), Some(budget)) = (cache.as_deref_mut(), budget) {
+            let list: Vec<Wanted> = wanted.iter().map(|w| w.1).collect();
+            let got = request_within_budget(
+                c,
+                &list,
+                budget,
+                &self.deferrals,
+                self.options.visible_block,
+                self.options.fallback,
+                &mut jobs,
+                &mut direct_jobs,
+                &mut self.requests,
+                &mut n,
+            );
+            for ((i, _), d) in wanted.iter().zip(got) {
+                decisions[*i] = Some(d);
+            }
+        }
+        // Pieces drawn coarser than their exact level, for whatever reason
+        // (a reject, or the budget), and for how many frames in a row.
+        for ((p, c), (d, &m)) in polys
+            .iter()
+            .zip(&coverage)
+            .zip(decisions.iter().zip(&exact))
+        {
+            if let Some(d) = d
+                && d.mip() > m
+            {
+                st.coarser += 1;
+                st.pixels_coarser += u64::from(c.pixels);
+                self.deferrals.mark(p.piece);
+            }
+        }
+        st.deferral_age = self.deferrals.end_frame();
         let sources = Sources {
             scene,
             unlit: &self.unlit,
@@ -408,13 +487,13 @@ impl<'s> Renderer<'s> {
         let done = Instant::now();
         st.raster = done - t_build;
         st.total = done - started;
-        self.pvs_list = candidates;
 
         st.requests = n.requests;
         st.hits = n.hits;
         st.misses = n.misses;
         st.rejects = n.rejects;
-        st.coarser = n.coarser;
+        st.deferred = n.deferred;
+        st.texels_deferred = n.texels_deferred;
         st.direct = n.direct;
         st.texels_built = n.texels_built;
         st.texels_direct = n.texels_direct;
@@ -425,6 +504,72 @@ impl<'s> Renderer<'s> {
             st.free_pct = after.free_pct();
         }
         Ok(st)
+    }
+
+    /// Visibility: PVS, back faces, frustum, then the id and depth pass.
+    /// Returns the drawn polygons and their coverage (counts into `st`).
+    fn visibility(
+        &mut self,
+        camera: &Camera,
+        st: &mut FrameStats,
+    ) -> (Vec<ScreenPolygon>, Vec<Coverage>) {
+        let scene = self.scene;
+        let view = camera.view();
+        let n_pixels = camera.width as usize * camera.height as usize;
+        self.ids.resize(n_pixels, 0);
+        self.depth.resize(n_pixels, 0.0);
+        self.update_pvs(camera.position);
+        let levels = &self.levels;
+        st.candidates = self.pvs_list.len() as u64;
+        let setups: Vec<Result<ScreenPolygon, Culled>> = self
+            .pvs_list
+            .par_iter()
+            .with_min_len(64)
+            .map(|&id| match scene.pieces.get(id as usize) {
+                Some(p) if levels[id as usize] > 0 => setup(id, p, &view),
+                _ => Err(Culled::Outside),
+            })
+            .collect();
+        let mut polys = Vec::with_capacity(setups.len());
+        for s in setups {
+            match s {
+                Ok(p) => polys.push(p),
+                Err(Culled::BackFace) => st.back_faces += 1,
+                Err(Culled::Outside) => st.outside += 1,
+            }
+        }
+        st.drawn = polys.len() as u64;
+        let band = self.options.band_rows.clamp(1, camera.height);
+        let coverage = id_pass(&polys, camera.width, band, &mut self.ids, &mut self.depth);
+        st.visible = coverage.iter().filter(|c| c.pixels > 0).count() as u64;
+        st.pixels_covered = coverage.iter().map(|c| u64::from(c.pixels)).sum();
+        (polys, coverage)
+    }
+
+    /// What a frame from `camera` asks the cache for, without a cache and
+    /// without drawing: the visible pieces' surfaces at their exact levels
+    /// (the frame's *working set*). [`crate::sizing`] sizes a cache from it.
+    pub fn working_set(&mut self, camera: &Camera) -> Result<WorkingSet, RenderError> {
+        camera.validate().map_err(RenderError::Camera)?;
+        let mut st = FrameStats::default();
+        let (polys, coverage) = self.visibility(camera, &mut st);
+        let mut ws = WorkingSet {
+            pixels: u64::from(camera.width) * u64::from(camera.height),
+            pixels_covered: st.pixels_covered,
+            ..WorkingSet::default()
+        };
+        for (p, c) in polys.iter().zip(&coverage) {
+            if c.pixels == 0 {
+                continue;
+            }
+            let piece = &self.scene.pieces[p.piece as usize];
+            let levels = self.levels[p.piece as usize];
+            let mip = self.mip_of(piece.density, c, camera, levels);
+            let r = visible_part(&piece.rect, mip, &p.seen, self.options.visible_block);
+            ws.surfaces += 1;
+            ws.texels += u64::from(r.width) * u64::from(r.height);
+        }
+        Ok(ws)
     }
 
     fn mip_of(&self, density: f32, c: &Coverage, camera: &Camera, levels: u32) -> u32 {

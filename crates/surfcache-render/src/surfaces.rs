@@ -44,12 +44,22 @@
 //! try is blended *directly*: into a buffer of the frame, outside the cache,
 //! and drawn from there. Either way it is drawn, never a hole; the counts are
 //! in [`crate::FrameStats`] (`coarser`, `direct`).
+//!
+//! # Within a build budget
+//!
+//! With a [`crate::BuildBudget`] other than `Unlimited`, every visible piece
+//! is looked up at its exact level first, and the misses are then built in
+//! the order and within the budget of [`crate::budget`]; the others are
+//! drawn from a coarser level (cached, or a stand-in blended now) and built
+//! in a later frame. The requests are then no longer the replay loop's
+//! (a deferred miss is looked up and not placed).
 
 use rayon::prelude::*;
 use surfcache::{Placement, SurfaceCache};
 use surfcache_texels::{BlendRequest, IlluminationMap, Rgb565, blend};
 use surfcache_world::{Scene, TexelRect};
 
+use crate::budget::{Deferrals, FrameBudget, Miss};
 use crate::key::{MAX_MIPS, SurfaceKey};
 
 /// What a renderer does when the cache refuses a surface.
@@ -191,6 +201,15 @@ pub(crate) enum Decision {
     },
 }
 
+impl Decision {
+    /// The level it is drawn at.
+    pub fn mip(&self) -> u32 {
+        match *self {
+            Decision::Cached { mip, .. } | Decision::Direct { mip, .. } => mip,
+        }
+    }
+}
+
 /// Counters of the request loop.
 #[derive(Clone, Copy, Debug, Default)]
 pub(crate) struct RequestCounts {
@@ -198,10 +217,180 @@ pub(crate) struct RequestCounts {
     pub hits: u64,
     pub misses: u64,
     pub rejects: u64,
-    pub coarser: u64,
     pub direct: u64,
     pub texels_built: u64,
     pub texels_direct: u64,
+    pub deferred: u64,
+    pub texels_deferred: u64,
+}
+
+/// Texels of a level rectangle.
+fn area(r: &LevelRect) -> u64 {
+    u64::from(r.width) * u64::from(r.height)
+}
+
+/// The key of piece `piece`'s surface `r` at level `mip` (`None` past the
+/// levels a key can name).
+fn key_of(piece: u32, mip: u32, r: &LevelRect) -> Option<SurfaceKey> {
+    SurfaceKey::new(
+        piece,
+        mip,
+        crate::key::SurfaceRect {
+            x: r.x,
+            y: r.y,
+            width: r.width,
+            height: r.height,
+        },
+    )
+}
+
+/// A visible piece's wish for this frame: its surface at its exact level.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Wanted<'a> {
+    pub piece: u32,
+    pub rect: &'a TexelRect,
+    pub seen: UvBounds,
+    /// The exact level.
+    pub mip: u32,
+    /// Levels of its texture.
+    pub levels: u32,
+    /// Pixels it owns on screen.
+    pub coverage: u64,
+}
+
+/// Levels coarser than the exact one at which a deferred surface with
+/// nothing cached is blended to stand in for it (1/16 of its texels).
+pub const STAND_IN_LEVELS: u32 = 2;
+
+/// Asks the cache for every wanted surface within a build budget of
+/// `budget` texels ([`crate::budget`]): all exact lookups first (pinning
+/// the frame's hits), then the misses in [`FrameBudget`]'s order, built
+/// while it admits them; the others are drawn from the finest coarser
+/// level cached, or from a stand-in blended [`STAND_IN_LEVELS`] coarser.
+/// Returns one decision per wanted surface, in order.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn request_within_budget(
+    cache: &mut SurfaceCache<SurfaceKey, Rgb565>,
+    wanted: &[Wanted<'_>],
+    budget: u64,
+    ages: &Deferrals<u32>,
+    block: u16,
+    fallback: Fallback,
+    jobs: &mut Vec<Job>,
+    direct: &mut Vec<Job>,
+    trace: &mut Vec<SurfaceRequest>,
+    n: &mut RequestCounts,
+) -> Vec<Decision> {
+    let mut out: Vec<Option<Decision>> = vec![None; wanted.len()];
+    let mut cached_coarser: Vec<Option<u32>> = vec![None; wanted.len()];
+    let mut misses = Vec::new();
+    for (i, w) in wanted.iter().enumerate() {
+        let levels = w.levels.clamp(1, MAX_MIPS);
+        let m = w.mip.min(levels - 1);
+        let r = visible_part(w.rect, m, &w.seen, block);
+        let Some(key) = key_of(w.piece, m, &r) else {
+            out[i] = Some(direct_job(w.piece, w.rect, &w.seen, block, m, direct, n));
+            continue;
+        };
+        n.requests += 1;
+        trace.push(SurfaceRequest {
+            key,
+            width: r.width,
+            height: r.height,
+        });
+        if let Some(s) = cache.get(&key) {
+            n.hits += 1;
+            out[i] = Some(Decision::Cached {
+                mip: m,
+                rect: r,
+                placement: s.placement,
+            });
+            continue;
+        }
+        let texels = area(&r);
+        let coarser = (m + 1..levels).find(|&c| {
+            key_of(w.piece, c, &visible_part(w.rect, c, &w.seen, block))
+                .is_some_and(|k| cache.peek(&k).is_some())
+        });
+        let fallback = match coarser {
+            Some(_) => 0,
+            None if m + 1 >= levels => texels,
+            None => area(&visible_part(
+                w.rect,
+                (m + STAND_IN_LEVELS).min(levels - 1),
+                &w.seen,
+                block,
+            )),
+        };
+        cached_coarser[i] = coarser;
+        misses.push(Miss {
+            tag: i,
+            texels,
+            coverage: w.coverage,
+            age: ages.age(w.piece),
+            fallback,
+        });
+    }
+    let mut spend = FrameBudget::new(budget, &mut misses);
+    for m in &misses {
+        let (i, w) = (m.tag, &wanted[m.tag]);
+        let before = n.texels_built + n.texels_direct;
+        if spend.admits(m) {
+            out[i] = Some(request(
+                cache, w.piece, w.rect, &w.seen, block, w.mip, w.levels, fallback, jobs, direct,
+                trace, n, true,
+            ));
+            spend.spend(m, n.texels_built + n.texels_direct - before);
+            continue;
+        }
+        n.deferred += 1;
+        n.texels_deferred += m.texels;
+        let levels = w.levels.clamp(1, MAX_MIPS);
+        // The finest coarser level cached (found before, unless a build of
+        // this frame has evicted it since).
+        let first = cached_coarser[i].unwrap_or(levels);
+        let cached = (first..levels).find_map(|c| {
+            let r = visible_part(w.rect, c, &w.seen, block);
+            let key = key_of(w.piece, c, &r)?;
+            let placement = cache.get(&key)?.placement;
+            Some((c, r, key, placement))
+        });
+        out[i] = Some(match cached {
+            Some((c, r, key, placement)) => {
+                n.requests += 1;
+                n.hits += 1;
+                trace.push(SurfaceRequest {
+                    key,
+                    width: r.width,
+                    height: r.height,
+                });
+                Decision::Cached {
+                    mip: c,
+                    rect: r,
+                    placement,
+                }
+            }
+            None => request(
+                cache,
+                w.piece,
+                w.rect,
+                &w.seen,
+                block,
+                (w.mip + STAND_IN_LEVELS).min(levels - 1),
+                w.levels,
+                fallback,
+                jobs,
+                direct,
+                trace,
+                n,
+                false,
+            ),
+        });
+        spend.defer(m, n.texels_built + n.texels_direct - before);
+    }
+    out.into_iter()
+        .map(|d| d.expect("every wanted surface is decided"))
+        .collect()
 }
 
 /// Asks the cache for piece `piece`'s surface at `mip`, falling back as
@@ -220,6 +409,7 @@ pub(crate) fn request(
     direct: &mut Vec<Job>,
     trace: &mut Vec<SurfaceRequest>,
     n: &mut RequestCounts,
+    looked_up: bool,
 ) -> Decision {
     let levels = levels.clamp(1, MAX_MIPS);
     let extra = match fallback {
@@ -230,38 +420,30 @@ pub(crate) fn request(
     let last = first.saturating_add(extra).min(levels - 1);
     for m in first..=last {
         let r = visible_part(rect, m, seen, block);
-        let Some(key) = SurfaceKey::new(
-            piece,
-            m,
-            crate::key::SurfaceRect {
-                x: r.x,
-                y: r.y,
-                width: r.width,
-                height: r.height,
-            },
-        ) else {
+        let Some(key) = key_of(piece, m, &r) else {
             break;
         };
-        n.requests += 1;
-        trace.push(SurfaceRequest {
-            key,
-            width: r.width,
-            height: r.height,
-        });
-        if let Some(s) = cache.get(&key) {
-            n.hits += 1;
-            n.coarser += u64::from(m > first);
-            return Decision::Cached {
-                mip: m,
-                rect: r,
-                placement: s.placement,
-            };
+        // The caller has asked for the first level already (and missed).
+        if !(looked_up && m == first) {
+            n.requests += 1;
+            trace.push(SurfaceRequest {
+                key,
+                width: r.width,
+                height: r.height,
+            });
+            if let Some(s) = cache.get(&key) {
+                n.hits += 1;
+                return Decision::Cached {
+                    mip: m,
+                    rect: r,
+                    placement: s.placement,
+                };
+            }
         }
         match cache.place(key, r.width, r.height) {
             Ok(placement) => {
                 n.misses += 1;
-                n.texels_built += u64::from(r.width) * u64::from(r.height);
-                n.coarser += u64::from(m > first);
+                n.texels_built += area(&r);
                 jobs.push(Job {
                     piece,
                     mip: m,
@@ -292,7 +474,7 @@ pub(crate) fn direct_job(
 ) -> Decision {
     let r = visible_part(rect, mip, seen, block);
     n.direct += 1;
-    n.texels_direct += u64::from(r.width) * u64::from(r.height);
+    n.texels_direct += area(&r);
     direct.push(Job {
         piece,
         mip,
