@@ -38,9 +38,11 @@ impl std::error::Error for UsageError {}
 /// The cache shape flags.
 #[derive(clap::Args, Debug, Clone)]
 pub struct CacheArgs {
-    /// Cache size in MiB (2^20 bytes) of 16-bit texels.
-    #[arg(long, default_value = "2", allow_hyphen_values = true, value_parser = parse_mb)]
-    pub cache_mb: f64,
+    /// Cache size in MiB (2^20 bytes) of 16-bit texels, or `auto` (run and
+    /// trace: sized from the frame and the scene's density, the default
+    /// there); replay's default is 2.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_cache_mb)]
+    pub cache_mb: Option<CacheMb>,
     /// Page layout: `perspective[:EXPONENT]`, `uniform`, or
     /// `explicit:HEIGHTxCOUNT,…` (e.g. `explicit:32x40,256x4`).
     #[arg(long, default_value = "perspective", value_parser = parse_layout)]
@@ -79,11 +81,38 @@ impl fmt::Display for Depth {
     }
 }
 
+/// `--cache-mb`: MiB, or `auto`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum CacheMb {
+    /// Sized from the frame ([`surfcache_render::sizing`]).
+    Auto,
+    /// This many MiB.
+    MiB(f64),
+}
+
+/// The cache size of commands that have no frame to size one from.
+pub const DEFAULT_MB: f64 = 2.0;
+
 impl CacheArgs {
-    /// The cache configuration these flags describe.
-    pub fn config(&self) -> CacheConfig {
+    /// The size in MiB for a command without frames: `--cache-mb MB`, 2
+    /// without the flag, a usage error for `auto`.
+    pub fn fixed_mb(&self) -> Result<f64, UsageError> {
+        match self.cache_mb {
+            None => Ok(DEFAULT_MB),
+            Some(CacheMb::MiB(mb)) => Ok(mb),
+            Some(CacheMb::Auto) => Err(UsageError::new(
+                "--cache-mb auto",
+                "auto sizes a cache from a frame, which only `run` and `trace` have: give a \
+                 size in MiB",
+            )),
+        }
+    }
+
+    /// The cache configuration these flags describe, of `budget_bytes`
+    /// (not checked).
+    pub fn config_bytes(&self, budget_bytes: usize) -> CacheConfig {
         CacheConfig {
-            budget_bytes: (self.cache_mb * f64::from(1u32 << 20)) as usize,
+            budget_bytes,
             height_step: self.height_step,
             layout: self.layout.clone(),
             policy: self.policy,
@@ -95,41 +124,66 @@ impl CacheArgs {
         }
     }
 
-    /// The configuration, checked as the cache will check it (for 16-bit
-    /// texels) without building anything: a combination of flags that
-    /// cannot make a cache is a [`UsageError`] naming those flags.
-    pub fn checked_config(&self) -> Result<CacheConfig, UsageError> {
-        self.plan().map(|_| self.config())
+    /// The configuration of `budget_bytes`, checked as the cache will check
+    /// it (for 16-bit texels) without building anything: a combination of
+    /// flags that cannot make a cache is a [`UsageError`] naming them.
+    pub fn checked_bytes(&self, budget_bytes: usize) -> Result<CacheConfig, UsageError> {
+        self.plan(budget_bytes)
+            .map(|_| self.config_bytes(budget_bytes))
     }
 
-    /// [`checked_config`](Self::checked_config), once per command before
-    /// any work, also saying on stderr when an explicit layout leaves part
-    /// of the budget unused.
-    pub fn check(&self) -> Result<(), UsageError> {
-        let plan = self.plan()?;
+    /// The checked configuration for a command without frames
+    /// ([`CacheArgs::fixed_mb`]).
+    pub fn checked_config(&self) -> Result<CacheConfig, UsageError> {
+        self.checked_bytes(mb_to_bytes(self.fixed_mb()?))
+    }
+
+    /// Checks the flags once per command, before any work: at the size
+    /// given, or `default_mb` without `--cache-mb` (`None`: sized later,
+    /// from the frame, so checked at the largest size, where only the size
+    /// can still be wrong). Says on stderr when an explicit layout leaves
+    /// part of a known budget unused.
+    pub fn check(&self, default_mb: Option<f64>) -> Result<(), UsageError> {
+        let mb = match self.cache_mb {
+            Some(CacheMb::MiB(mb)) => Some(mb),
+            Some(CacheMb::Auto) => None,
+            None => default_mb,
+        };
+        let Some(mb) = mb else {
+            return match self.plan(mb_to_bytes(MAX_MB)) {
+                Err(e) if !e.flags.contains("--cache-mb") => Err(e),
+                _ => Ok(()),
+            };
+        };
+        let plan = self.plan(mb_to_bytes(mb))?;
         let (used, rows) = (plan.rows_used(), u64::from(plan.budget_rows));
         if matches!(self.layout, Layout::Explicit(_)) && used * 100 < rows * 99 {
             note!(
-                "note: --layout {} uses {used} of the {rows} page rows --cache-mb {} gives \
+                "note: --layout {} uses {used} of the {rows} page rows --cache-mb {mb} gives \
                  ({:.0} % unused)",
                 self.layout,
-                self.cache_mb,
                 100.0 * (rows - used) as f64 / rows as f64
             );
         }
         Ok(())
     }
 
-    fn plan(&self) -> Result<surfcache::PagePlan, UsageError> {
-        self.config()
+    fn plan(&self, budget_bytes: usize) -> Result<surfcache::PagePlan, UsageError> {
+        self.config_bytes(budget_bytes)
             .validate(2)
-            .map_err(|e| UsageError::new(self.flags_of(&e), e.to_string()))
+            .map_err(|e| UsageError::new(self.flags_of(&e, budget_bytes), e.to_string()))
     }
 
     /// The flags, with their values, that an error of the cache's
-    /// configuration is about.
-    pub fn flags_of(&self, e: &ConfigError) -> String {
-        let mb = format!("--cache-mb {}", self.cache_mb);
+    /// configuration of `budget_bytes` is about.
+    pub fn flags_of(&self, e: &ConfigError, budget_bytes: usize) -> String {
+        let given = budget_bytes as f64 / f64::from(1u32 << 20);
+        // Without the flag the size is replay's 2 MiB or run's `auto`.
+        let mb = match self.cache_mb {
+            Some(CacheMb::MiB(mb)) => format!("--cache-mb {mb}"),
+            None if given == DEFAULT_MB => format!("--cache-mb {DEFAULT_MB}"),
+            _ => format!("--cache-mb auto ({given:.2} MiB)"),
+        };
         let layout = format!("--layout {}", self.layout);
         match e {
             ConfigError::HeightStep { .. } => format!("--height-step {}", self.height_step),
@@ -143,15 +197,30 @@ impl CacheArgs {
         }
     }
 
-    /// An error of building the cache from these flags (the arena refused,
-    /// most likely), naming the flag that would fix it.
-    pub fn build_error(&self, e: ConfigError) -> anyhow::Error {
+    /// An error of building the cache of `budget_bytes` from these flags
+    /// (the arena refused, most likely), naming the flag that would fix it.
+    pub fn build_error(&self, e: ConfigError, budget_bytes: usize) -> anyhow::Error {
+        let flags = self.flags_of(&e, budget_bytes);
         match e {
             ConfigError::OutOfMemory { .. } => {
-                anyhow::anyhow!("{}: {e}; pass a smaller --cache-mb", self.flags_of(&e))
+                anyhow::anyhow!("{flags}: {e}; pass a smaller --cache-mb")
             }
-            e => UsageError::new(self.flags_of(&e), e.to_string()).into(),
+            e => UsageError::new(flags, e.to_string()).into(),
         }
+    }
+}
+
+/// Bytes of `mb` MiB.
+pub fn mb_to_bytes(mb: f64) -> usize {
+    (mb * f64::from(1u32 << 20)) as usize
+}
+
+/// `--cache-mb`: `auto` or [`parse_mb`].
+pub fn parse_cache_mb(s: &str) -> Result<CacheMb, String> {
+    if s == "auto" {
+        Ok(CacheMb::Auto)
+    } else {
+        parse_mb(s).map(CacheMb::MiB)
     }
 }
 

@@ -1,5 +1,5 @@
 //! `surfcache replay`: a trace through one allocator, with the pages, the
-//! event log and the summary of `DESIGN.md`.
+//! event log and the summary of `FORMATS.md`.
 
 use std::fs::File;
 use std::io::{BufReader, Write};
@@ -11,7 +11,7 @@ use surfcache_replay::{
     write_pages,
 };
 
-use crate::options::{CacheArgs, UsageError};
+use crate::options::{CacheArgs, DEFAULT_MB, UsageError};
 use crate::output;
 
 /// Flags of `surfcache replay`.
@@ -67,13 +67,16 @@ pub fn allocator(
     let config = cache.checked_config()?;
     let budget = config.budget_bytes;
     Ok(match name {
-        "kage" => Box::new(Kage::new(config).map_err(|e| cache.build_error(e))?),
-        "pow2" => Box::new(Kage::pow2(config).map_err(|e| cache.build_error(e))?),
+        "kage" => Box::new(Kage::new(config).map_err(|e| cache.build_error(e, budget))?),
+        "pow2" => Box::new(Kage::pow2(config).map_err(|e| cache.build_error(e, budget))?),
         "fluid-lru" => Box::new(Fluid::new(FluidOrder::Lru, budget, trace)),
         "fluid-belady" => Box::new(Fluid::new(FluidOrder::Belady, budget, trace)),
-        other => match surfcache_bench::peer(other, budget)
-            .map_err(|e| UsageError::new(format!("--cache-mb {}", cache.cache_mb), e.to_string()))?
-        {
+        other => match surfcache_bench::peer(other, budget).map_err(|e| {
+            UsageError::new(
+                format!("--cache-mb {}", budget as f64 / f64::from(1u32 << 20)),
+                e.to_string(),
+            )
+        })? {
             Some(peer) => peer,
             None => anyhow::bail!("unknown allocator `{other}`"),
         },
@@ -82,7 +85,8 @@ pub fn allocator(
 
 pub fn run(args: Args) -> Result<()> {
     // Flags and outputs first, then the work.
-    args.cache.check()?;
+    args.cache.check(Some(DEFAULT_MB))?;
+    args.cache.checked_config()?;
     if args.debugger.is_some() && !matches!(args.allocator.as_str(), "kage" | "pow2") {
         return Err(UsageError::new(
             format!("--debugger with --allocator {}", args.allocator),
@@ -99,12 +103,13 @@ pub fn run(args: Args) -> Result<()> {
     if let (Some(path), Some(out)) = (&args.debugger, debugger) {
         // Replay again through the concrete cache, whose pages can be drawn.
         let config = args.cache.checked_config()?;
+        let budget = config.budget_bytes;
         let mut kage = if args.allocator == "pow2" {
             Kage::pow2(config)
         } else {
             Kage::new(config)
         }
-        .map_err(|e| args.cache.build_error(e))?;
+        .map_err(|e| args.cache.build_error(e, budget))?;
         replay(&mut kage, &trace, false);
         let atlas = kage.atlas();
         let drawn = crate::debugger::write_debugger(path, out, atlas.pages(), atlas.class_stats())?;
@@ -144,9 +149,18 @@ fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
     writeln!(out, "misses           {}", s.misses)?;
     writeln!(out, "rejects          {}", s.rejects)?;
     writeln!(out, "evictions        {}", s.evictions)?;
+    writeln!(
+        out,
+        "moves            {} ({} texels copied)",
+        s.moves, s.moved_texels
+    )?;
+    writeln!(out, "divisions        {}", s.divisions)?;
     writeln!(out, "texels built     {}", s.texels_built)?;
     writeln!(out, "mean waste       {:.2} %", s.mean_waste_pct)?;
     writeln!(out, "mean free        {:.2} %", s.mean_free_pct)?;
+    if s.mean_rounding_pct > 0.0 {
+        writeln!(out, "mean rounding    {:.2} %", s.mean_rounding_pct)?;
+    }
     writeln!(
         out,
         "cache            {} texels in {} pages",

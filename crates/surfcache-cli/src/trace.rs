@@ -1,13 +1,14 @@
 //! `surfcache trace [MAP] --out TRACE`: the requests of `surfcache run`'s
-//! fly-through, in the trace format of `DESIGN.md`.
+//! fly-through, in the trace format of `FORMATS.md`.
 //!
 //! A trace is what the renderer asks for, so by default a surface the cache
 //! refuses is one request (`--fallback direct`: blended uncached) and never
 //! followed by requests for coarser levels, which would depend on the cache
 //! the trace was recorded with: the trace is then the same at every
 //! `--cache-mb`, and replaying it at another size is what a run at that size
-//! asks. With `--fallback coarser` (`run`'s default) and the same flags as a
-//! `run`, the trace holds that run's requests, coarser retries included, in
+//! asks. With `--fallback coarser` (`run`'s default), `--build-budget` as
+//! the run had it (`trace` builds without a budget by default, `run` with
+//! `auto`) and the same flags as a `run`, the trace holds that run's requests, coarser retries included, in
 //! the order the renderer made them, and `surfcache replay TRACE` with the
 //! same cache flags reproduces the run's hits, misses and rejects.
 
@@ -16,7 +17,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use surfcache::Stats;
-use surfcache_render::{Fallback, Frame, Renderer};
+use surfcache_render::{BuildBudget, Fallback, Frame, Renderer};
 use surfcache_replay::{Request, write_trace};
 
 use surfcache_world::Assets;
@@ -69,10 +70,13 @@ pub fn record(
     opened: Option<(MapArg, Assets)>,
     fallback: Fallback,
 ) -> Result<(Vec<Request>, Stats)> {
-    let mut cache = fly.new_cache()?;
-    let pool = fly.pool()?;
     let flight = fly.load(opened)?;
-    let mut renderer = Renderer::new(&flight.scene, fly.render_options(fallback))?;
+    let pool = fly.pool()?;
+    let (mut cache, _) = fly.new_cache(&flight)?;
+    let mut renderer = Renderer::new(
+        &flight.scene,
+        fly.render_options(fallback, BuildBudget::Unlimited),
+    )?;
     let mut frame = Frame::new(fly.size.width, fly.size.height);
     let mut requests = Vec::new();
     let bar = progress(fly.frames, &flight.scene.name);

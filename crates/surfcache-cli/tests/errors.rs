@@ -47,7 +47,7 @@ fn flag_combinations_are_usage_errors_found_before_any_work() {
     std::fs::write(&trace, "frame,key,width,height\n0,1,4,4\n").unwrap();
     let t = trace.to_str().unwrap();
     let search = ["--search-pages", "0", "--search-depth", "0"];
-    let layout = ["--layout", "explicit:256x100"];
+    let layout = ["--layout", "explicit:256x100", "--cache-mb", "2"];
     for (extra, flags) in [
         (&search[..], "--search-depth 0 --search-pages 0"),
         (&layout[..], "--cache-mb 2 --layout explicit:256x100"),
