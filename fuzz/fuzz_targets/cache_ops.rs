@@ -1,6 +1,7 @@
-//! The cache driven by a decoded sequence of operations; with the `checks`
-//! feature every mutation runs the invariant checker, which panics on any
-//! broken invariant. The configuration comes from the first bytes.
+//! The cache driven by a decoded sequence of operations, re-division,
+//! compaction and rotation included; with the `checks` feature every
+//! mutation runs the invariant checker (which knows slabs and their
+//! divisions), panicking on any broken invariant. The configuration comes from the first bytes.
 #![no_main]
 
 use libfuzzer_sys::fuzz_target;
@@ -28,6 +29,8 @@ fuzz_target!(|data: &[u8]| {
         search_depth: if head[3] & 128 == 0 { Some(usize::from(head[0] & 7)) } else { None },
         search_pages: usize::from(head[1] >> 4),
         redivide: head[2] & 0x40 != 0,
+        rotate: head[2] & 0x80 != 0,
+        move_budget: if head[1] & 0x40 != 0 { 4096 } else { 0 },
     };
     // Invalid configurations must be errors, never panics.
     let Ok(mut cache) = SurfaceCache::<u16, u8>::new(config.clone()) else {
@@ -58,8 +61,11 @@ fuzz_target!(|data: &[u8]| {
                 if !hit {
                     let (w, h) = (u16::from(w) + u16::from(kind >> 7), u16::from(h));
                     let c = cache.place(key, w, h);
+                    let c_changes = cache.last_changes().to_vec();
                     let a = atlas.insert(key, w, h).map(|a| a.placement);
                     assert_eq!(c, a);
+                    // Divisions, moves and evictions: the same, in the same order.
+                    assert_eq!(&c_changes[..], atlas.last_changes());
                 }
             }
         }

@@ -22,16 +22,21 @@ pub struct CacheArgs {
     /// Height difference between page classes, 1..=256.
     #[arg(long, default_value = "8", value_parser = clap::value_parser!(u16).range(1..=256))]
     pub height_step: u16,
-    /// LRU surfaces whose pages the eviction search looks at, or `all` (every page).
+    /// Candidates the eviction search looks at beyond `--search-pages`, or `all` (every page and slab).
     #[arg(long, default_value = "0", value_parser = parse_depth)]
     pub search_depth: Depth,
-    /// Least recently touched pages the eviction search looks at too.
-    #[arg(long, default_value = "2", value_parser = clap::value_parser!(u16).range(0..=1024))]
+    /// Candidates of the eviction search: the class's pages touched least recently, and the slabs of the cache's pages touched least recently.
+    #[arg(long, default_value = "8", value_parser = clap::value_parser!(u16).range(0..=1024))]
     pub search_pages: u16,
-    /// Pages re-divided by demand (`true` or `false`): a surface that finds
-    /// no room in its class takes an empty slab, divided anew for its class.
+    /// Pages re-divided by demand (`true` or `false`): slab rows become pages of a class when it first needs room, empty pages give their rows back, and the coldest rows are taken back when they are older than what the class would evict; `false`: the layout's pages, fixed.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub redivide: bool,
+    /// Store a surface rotated (u and v swapped) where its page wastes less that way (`true` or `false`).
+    #[arg(long, default_value_t = CacheConfig::default().rotate, action = clap::ArgAction::Set)]
+    pub rotate: bool,
+    /// Texels that in-page compaction may move per frame (0: no compaction).
+    #[arg(long, default_value_t = CacheConfig::default().move_budget)]
+    pub move_budget: u64,
 }
 
 /// `--search-depth`: a number or `all`.
@@ -50,6 +55,8 @@ impl CacheArgs {
             search_depth: self.search_depth.0,
             search_pages: usize::from(self.search_pages),
             redivide: self.redivide,
+            rotate: self.rotate,
+            move_budget: self.move_budget,
             ..CacheConfig::default()
         }
     }

@@ -303,6 +303,7 @@ pub(crate) fn direct_job(
             y: 0,
             width: r.width,
             height: r.height,
+            rotated: false,
         },
     });
     Decision::Direct {

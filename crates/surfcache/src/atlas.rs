@@ -38,6 +38,10 @@ pub struct Allocation<'a, K> {
     pub placement: Placement,
     /// Keys thrown out to make room: their rectangles are no longer valid.
     pub evicted: &'a [K],
+    /// Everything the placement did besides placing, in order: evictions,
+    /// moves (copy each moved rectangle's texels, in this order) and
+    /// divisions of slab rows into pages.
+    pub changes: &'a [crate::Change<K>],
 }
 
 impl<K: Hash + Eq + Clone> Atlas<K> {
@@ -83,6 +87,7 @@ impl<K: Hash + Eq + Clone> Atlas<K> {
         Ok(Allocation {
             placement: self.packer.placement_of(slot),
             evicted: self.packer.last_evicted(),
+            changes: self.packer.last_changes(),
         })
     }
 }

@@ -4,7 +4,7 @@ use std::hash::Hash;
 
 use crate::config::{CacheConfig, ConfigError};
 use crate::error::InsertError;
-use crate::packer::{Packer, Placement};
+use crate::packer::{Change, Packer, Placement};
 
 /// A cache of lit surfaces in one arena of `T` texels, `page_width` wide.
 ///
@@ -18,14 +18,17 @@ pub struct SurfaceCache<K, T = u16> {
 }
 
 /// A cached surface, read-only.
+///
+/// Texel `(u, v)` is `texels[v * stride + u]`, or `texels[u * stride + v]`
+/// where [`Placement::rotated`] says it is stored with `u` and `v` swapped
+/// ([`Surface::texel`] does either).
 #[derive(Debug)]
 pub struct Surface<'a, T> {
     /// Where it is.
     pub placement: Placement,
-    /// Distance in texels between vertically neighbouring texels.
+    /// Distance in texels between vertically neighbouring stored texels.
     pub stride: usize,
-    /// The texels from `(0, 0)` of the surface to `(width − 1, height − 1)`:
-    /// texel `(u, v)` is `texels[v * stride + u]`.
+    /// The stored texels from the first to the last, row by row.
     pub texels: &'a [T],
 }
 
@@ -74,13 +77,18 @@ impl<'a, T> PageMut<'a, T> {
 }
 
 impl<T> Surface<'_, T> {
-    /// Texel `(u, v)`.
+    /// Texel `(u, v)` of the surface, rotated or not.
     pub fn texel(&self, u: u16, v: u16) -> &T {
-        debug_assert!(u < self.placement.width && v < self.placement.height);
-        &self.texels[usize::from(v) * self.stride + usize::from(u)]
+        let (col, row) = if self.placement.rotated {
+            (v, u)
+        } else {
+            (u, v)
+        };
+        debug_assert!(col < self.placement.width && row < self.placement.height);
+        &self.texels[usize::from(row) * self.stride + usize::from(col)]
     }
 
-    /// Row `v`, `width` texels.
+    /// Stored row `v`, `width` texels.
     pub fn row(&self, v: u16) -> &[T] {
         let start = usize::from(v) * self.stride;
         &self.texels[start..start + usize::from(self.placement.width)]
@@ -176,13 +184,33 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
     /// so that a frame's misses can all be placed first and then filled
     /// together through [`SurfaceCache::pages_mut`].
     pub fn place(&mut self, key: K, width: u16, height: u16) -> Result<Placement, InsertError> {
-        let slot = self.packer.insert(key, width, height)?;
-        Ok(self.packer.placement_of(slot))
+        let slot = self.packer.insert(key, width, height);
+        self.apply_moves();
+        Ok(self.packer.placement_of(slot?))
+    }
+
+    /// Copies the texels of the surfaces the last placement moved
+    /// (compaction shifts surfaces left within their page, in order, so
+    /// each copy reads texels no earlier copy wrote).
+    fn apply_moves(&mut self) {
+        let stride = self.stride();
+        for change in self.packer.last_changes() {
+            if let Change::Moved { from, to, .. } = change {
+                for v in 0..usize::from(from.height) {
+                    let src = start(from, stride) + v * stride;
+                    let dst = start(to, stride) + v * stride;
+                    self.arena
+                        .copy_within(src..src + usize::from(from.width), dst);
+                }
+            }
+        }
     }
 
     /// A hit, or on a miss a placement filled by `fill`. Returns the surface
-    /// and whether it was a hit. `width` and `height` are used only on a
-    /// miss: the key must name everything that decides the texels.
+    /// and whether it was a hit. The key must name everything that decides
+    /// the texels; a key held at another size is a changed surface: it is
+    /// replaced, never handed back at its old size. `fill` writes the
+    /// stored texels: see [`Placement::rotated`].
     pub fn get_or_insert_with(
         &mut self,
         key: K,
@@ -190,7 +218,7 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
         height: u16,
         fill: impl FnOnce(&mut SurfaceMut<'_, T>),
     ) -> Result<(Surface<'_, T>, bool), InsertError> {
-        if let Some(slot) = self.packer.get(&key) {
+        if let Some(slot) = self.packer.get_sized(&key, Some((width, height))) {
             let p = self.packer.placement_of(slot);
             return Ok((self.view(p), true));
         }

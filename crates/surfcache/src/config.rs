@@ -44,34 +44,47 @@ pub struct CacheConfig {
     /// Which gap a new surface goes into when several are wide enough.
     /// Default value: [`GapChoice::default`].
     pub gap_choice: GapChoice,
-    /// How many of a class's least recently used surfaces the eviction search
-    /// starts from: their pages are candidates, beside the
-    /// [`search_pages`](Self::search_pages) pages touched least recently.
-    /// `None` searches every page of the class: exact, and the reference the
-    /// bounded search is tested against, but its cost grows with the cache
-    /// (and on the synthetic fly-through it misses no less). Default value:
-    /// `Some(0)`: the pages touched least recently are the better candidates.
+    /// How far the eviction search goes beyond the
+    /// [`search_pages`](Self::search_pages) candidates: `Some(n)` looks at
+    /// `n` more of the class's pages touched least recently (and as many
+    /// more slabs when rows are taken back); `None` searches every page and
+    /// slab: exact, the reference the bounded search is tested against, but
+    /// its cost grows with the cache. Default value: `Some(0)`.
     pub search_depth: Option<usize>,
-    /// How many of a class's pages touched least recently are candidates of
-    /// the eviction search (ignored when `search_depth` is `None`). With
-    /// `search_depth`, this bounds a miss to scanning at most
-    /// `search_depth + search_pages` pages. Default value: 2 (on the
-    /// synthetic fly-through the 2 pages touched least recently, and no
-    /// surface's page, missed within 0.6 % of the best bound tried — up to 8
-    /// surfaces and 4 pages, or every page — at 2, 8 and 16 MiB, and fewest at
-    /// 8 MiB; see `BENCHMARKS.md`).
+    /// How many candidates the eviction search looks at: the class's pages
+    /// touched least recently, for a run of surfaces, and the slabs of the
+    /// cache's pages touched least recently, for rows to take back
+    /// (ignored when `search_depth` is `None`). This bounds a miss to
+    /// scanning `search_pages + search_depth` pages and as many slabs.
+    /// Default value: 8 (on six real fly-throughs at 2 to 32 MiB, 8% fewer
+    /// misses + rejects than 2, within 1% of 16 and of the exhaustive
+    /// search; see `BENCHMARKS.md`).
     pub search_pages: usize,
-    /// Pages re-divided by demand (the article's "future work"): the pages
-    /// are laid out in *slabs* as tall as the tallest class, and when a
-    /// surface finds no room in its class and the taller ones, an empty
-    /// slab (at most one a frame) is divided anew to hold a page of that
-    /// class first, the rest of its rows going back to the classes it held.
-    /// A class whose pages are all in use so no longer refuses surfaces
-    /// while other classes' pages stand empty. With this on, the slabs are
-    /// what the replay reports as pages, each surface at its row inside its
-    /// slab. Default value: `true` (fewer misses + rejects on the real
-    /// fly-throughs at every size; see `BENCHMARKS.md`).
+    /// Pages re-divided by demand (the article's "future work"). The arena
+    /// is cut into *slabs* as tall as the tallest class, all rows free at
+    /// first; the first time a class needs room and has no gap, free rows
+    /// become a page of its height, a page that empties gives its rows back,
+    /// and when nothing is free the coldest rows of the cache are taken back
+    /// for the class that needs them if everything they hold is older than
+    /// what the class would otherwise evict. The layout then only matters
+    /// with this off, when the pages are the layout's, fixed for the cache's
+    /// life, as in the article. Default value: `true` (on every real and
+    /// synthetic trace of `BENCHMARKS.md`, fewer misses + rejects than any
+    /// fixed layout, the layout fitted to each trace included).
     pub redivide: bool,
+    /// Store a surface with `u` and `v` swapped where its page would waste
+    /// less that way (the article's rotated slivers): a 200×3 surface goes
+    /// to a 200-tall page as 3×200 instead of wasting five rows of an 8-tall
+    /// page. [`Placement::rotated`](crate::Placement::rotated) tells the
+    /// reader. Default value: `false` (see `BENCHMARKS.md` for the measured
+    /// effect).
+    pub rotate: bool,
+    /// Texels that in-page compaction may move in one frame (0: none).
+    /// A page whose gaps are each too narrow for a new surface but add up to
+    /// enough has its surfaces shifted left instead of evicting; pages used
+    /// in the current frame are never compacted. Default value: 0 (see
+    /// `BENCHMARKS.md` for the measured effect).
+    pub move_budget: u64,
 }
 
 impl Default for CacheConfig {
@@ -86,8 +99,10 @@ impl Default for CacheConfig {
             policy: Policy::default(),
             gap_choice: GapChoice::default(),
             search_depth: Some(0),
-            search_pages: 2,
+            search_pages: 8,
             redivide: true,
+            rotate: false,
+            move_budget: 0,
         }
     }
 }

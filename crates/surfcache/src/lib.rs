@@ -15,10 +15,15 @@
 //! - **hash lookup**, **LRU by access count**, **best-fit insertion** that
 //!   reuses a gap or evicts the oldest contiguous run of surfaces;
 //! - **frame pinning**: nothing used in the current frame is evicted;
-//! - **pages re-divided by demand** (the article's future work): pages lie
-//!   in slabs as tall as the tallest class, and a class that runs out of
-//!   room takes an empty slab, divided anew around a page of its height
-//!   ([`CacheConfig::redivide`]);
+//! - **pages re-divided by demand** (the article's future work): the arena
+//!   is cut into slabs as tall as the tallest class; free slab rows become a
+//!   page of a class the first time it needs room, a page that empties gives
+//!   its rows back, and the coldest rows of the whole cache are taken back
+//!   for a class when everything they hold is older than what the class
+//!   would evict: one LRU decision across classes ([`CacheConfig::redivide`]);
+//! - **in-page compaction** and **rotated storage** of slivers, the
+//!   article's other future work ([`CacheConfig::move_budget`],
+//!   [`CacheConfig::rotate`]), reported as [`Change`]s;
 //! - the article's **waste** measure, kept incrementally ([`Stats`]);
 //! - a **rectangles-only** [`Atlas`] with the same placement and eviction
 //!   for GPU atlases.
@@ -37,7 +42,7 @@
 //! A surface of `w × h` goes to the pages of the smallest height class `H ≥ h`
 //! and wastes `(H − h) · w` texels above it; gaps between surfaces are free,
 //! not waste. The algorithm and its costs are in the documentation of the
-//! placement engine (`packer.rs`); in short, a hit is a hash lookup plus
+//! placement engine (`packer/`, one module per mechanism); in short, a hit is a hash lookup plus
 //! O(1) list updates, and a miss costs O(surfaces of a few pages), flat in
 //! the size of the cache.
 //!
@@ -89,16 +94,16 @@
 //! - When every surface that could make room is pinned by the current frame,
 //!   insertion fails with [`InsertError::NoRoom`] (a *reject*); the caller
 //!   falls back (a coarser mip, texturing without the cache).
-//! - The eviction search is bounded ([`CacheConfig::search_depth`]): it finds
-//!   the best run among the pages of the least recently used surfaces and
-//!   the page touched least recently, at a cost that does not grow with the
-//!   cache. On the synthetic fly-through it misses no more than the
-//!   exhaustive search (`search_depth: None`), which looks at every page.
-//! - Re-division takes only slabs that hold no surface, at most one a
-//!   frame, so it never evicts to re-divide: where no slab is empty, a
-//!   class whose demand outgrows its pages still evicts (or refuses) while
-//!   other classes have free space. With `redivide: false` pages keep their
-//!   height for the cache's life, as in the article.
+//! - The eviction search is bounded ([`CacheConfig::search_pages`]): it
+//!   looks at the class's pages touched least recently and the slabs of the
+//!   cache's pages touched least recently, at a cost that does not grow with
+//!   the cache; on real fly-throughs it misses within 1 % of the exhaustive
+//!   search (`search_depth: None`), which looks at every page and slab.
+//! - Rows are taken back a run of whole pages at a time, and only pages
+//!   none of whose surfaces was used in the current frame: a frame whose
+//!   surfaces are spread over every slab can still be refused room while
+//!   gaps stand free in pages of other heights. With `redivide: false`
+//!   pages keep their height for the cache's life, as in the article.
 #![forbid(unsafe_code)]
 
 mod atlas;
@@ -114,5 +119,5 @@ pub use cache::{PageMut, Surface, SurfaceCache, SurfaceMut};
 pub use config::{CacheConfig, ConfigError, GapChoice, Layout, Policy};
 pub use error::InsertError;
 pub use layout::{PagePlan, class_heights, plan_pages};
-pub use packer::{EntryView, PageView, Placement, Slab};
+pub use packer::{Change, Division, EntryView, PageView, Placement, Slab};
 pub use stats::{ClassStats, Stats};

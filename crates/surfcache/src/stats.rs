@@ -30,6 +30,12 @@ pub struct Stats {
     pub cache_texels: u64,
     /// Number of pages.
     pub pages: u64,
+    /// Surfaces moved by compaction.
+    pub moves: u64,
+    /// Texels those moves copied.
+    pub moved_texels: u64,
+    /// Pages made from free slab rows (re-division by demand).
+    pub divisions: u64,
 }
 
 impl Stats {
@@ -70,6 +76,9 @@ impl Stats {
         self.free_texels += o.free_texels;
         self.cache_texels += o.cache_texels;
         self.pages += o.pages;
+        self.moves += o.moves;
+        self.moved_texels += o.moved_texels;
+        self.divisions += o.divisions;
     }
 }
 

@@ -4,7 +4,9 @@
 use std::collections::{HashMap, HashSet};
 
 use proptest::prelude::*;
-use surfcache::{Atlas, CacheConfig, GapChoice, InsertError, Layout, Policy, SurfaceCache};
+use surfcache::{
+    Atlas, CacheConfig, Change, GapChoice, InsertError, Layout, Placement, Policy, SurfaceCache,
+};
 
 #[derive(Clone, Debug)]
 enum Op {
@@ -43,9 +45,21 @@ fn config() -> impl Strategy<Value = CacheConfig> {
         prop_oneof![Just(8u16), Just(16), Just(32)],
         1usize..4,
         any::<bool>(),
+        any::<bool>(),
+        prop_oneof![Just(0u64), Just(600), Just(1 << 20)],
     )
         .prop_map(
-            |(layout, policy, gap_choice, search_depth, height_step, search_pages, redivide)| {
+            |(
+                layout,
+                policy,
+                gap_choice,
+                search_depth,
+                height_step,
+                search_pages,
+                redivide,
+                rotate,
+                move_budget,
+            )| {
                 CacheConfig {
                     budget_bytes: 2 * 256 * 1400,
                     max_height: 128,
@@ -59,6 +73,8 @@ fn config() -> impl Strategy<Value = CacheConfig> {
                     search_depth,
                     search_pages,
                     redivide,
+                    rotate,
+                    move_budget,
                     ..CacheConfig::default()
                 }
             },
@@ -97,7 +113,9 @@ proptest! {
                 Op::Request { key, width, height } => {
                     if let Some(&(w, h)) = model.get(&key) {
                         let s = cache.get(&key).expect("model says cached");
-                        prop_assert_eq!((s.placement.width, s.placement.height), (w, h));
+                        let p = s.placement;
+                        let held = if p.rotated { (p.height, p.width) } else { (p.width, p.height) };
+                        prop_assert_eq!(held, (w, h));
                         for v in 0..h {
                             for u in 0..w {
                                 prop_assert_eq!(*s.texel(u, v), texel(key, u, v));
@@ -108,9 +126,13 @@ proptest! {
                     } else {
                         match cache.insert(key, width, height) {
                             Ok(mut slot) => {
-                                for v in 0..height {
-                                    for (u, t) in slot.row_mut(v).iter_mut().enumerate() {
-                                        *t = texel(key, u as u16, v);
+                                let p = slot.placement;
+                                prop_assert_eq!(p.rotated, (p.width, p.height) != (width, height));
+                                // Stored row r, column c is texel (c, r), or (r, c) rotated.
+                                for r in 0..p.height {
+                                    for (c, t) in slot.row_mut(r).iter_mut().enumerate() {
+                                        let c = c as u16;
+                                        *t = if p.rotated { texel(key, r, c) } else { texel(key, c, r) };
                                     }
                                 }
                                 misses += 1;
@@ -119,6 +141,12 @@ proptest! {
                                     prop_assert!(!framed || !this_frame.contains(k), "evicted {} used this frame", k);
                                     prop_assert!(model.remove(k).is_some());
                                     evictions += 1;
+                                }
+                                for change in cache.last_changes() {
+                                    if let Change::Moved { key: k, .. } = change {
+                                        prop_assert!(!framed || !this_frame.contains(k), "moved {} used this frame", k);
+                                        prop_assert!(model.contains_key(k));
+                                    }
                                 }
                                 model.insert(key, (width, height));
                                 this_frame.insert(key);
@@ -165,10 +193,14 @@ proptest! {
         // Same engine: the atlas and the cache make the same decisions.
         let mut cache: SurfaceCache<u16> = SurfaceCache::new(config.clone()).unwrap();
         let mut atlas: Atlas<u16> = Atlas::new(config, 2).unwrap();
+        let mut reader = Reader::new(atlas.slabs().iter().map(|s| (s.y, s.rows)).collect(), atlas.width());
         for op in ops {
             match op {
                 Op::Frame => { cache.begin_frame(); atlas.begin_frame(); }
-                Op::Remove { key } => prop_assert_eq!(cache.remove(&key), atlas.remove(&key)),
+                Op::Remove { key } => {
+                    prop_assert_eq!(cache.remove(&key), atlas.remove(&key));
+                    reader.live.remove(&key);
+                }
                 Op::Request { key, width, height } => {
                     let a = atlas.get(&key);
                     let c = cache.get(&key).map(|s| s.placement);
@@ -180,8 +212,15 @@ proptest! {
                             Ok(alloc) => {
                                 prop_assert_eq!(Ok(alloc.placement), c);
                                 prop_assert_eq!(alloc.evicted, &c_evicted[..]);
+                                let changes = alloc.changes.to_vec();
+                                let placed = alloc.placement;
+                                reader.apply(&changes).map_err(TestCaseError::fail)?;
+                                reader.place(key, placed).map_err(TestCaseError::fail)?;
                             }
-                            Err(e) => prop_assert_eq!(Err(e), c),
+                            Err(e) => {
+                                prop_assert_eq!(Err(e), c);
+                                reader.apply(atlas.last_changes()).map_err(TestCaseError::fail)?;
+                            }
                         }
                     }
                 }
@@ -189,6 +228,185 @@ proptest! {
         }
         prop_assert!(atlas.check_invariants().is_ok());
     }
+}
+
+/// An outside reader of the change stream, as the replay's log checker is:
+/// it keeps each slab's divisions and the live rectangles, and holds every
+/// placement to lie in one division at its top row, apart from the others,
+/// and every division to cut no live rectangle.
+/// Rows `(first, count)`.
+type Rows = (u32, u32);
+
+struct Reader {
+    /// Per slab its rows and its divisions.
+    slabs: Vec<(Rows, Vec<Rows>)>,
+    live: HashMap<u16, Placement>,
+    width: u16,
+}
+
+impl Reader {
+    fn new(slabs: Vec<(u32, u32)>, width: u16) -> Self {
+        // A slab not yet divided is one page of its full height.
+        let slabs = slabs.into_iter().map(|s| (s, vec![s])).collect();
+        Reader {
+            slabs,
+            live: HashMap::new(),
+            width,
+        }
+    }
+
+    fn apply(&mut self, changes: &[Change<u16>]) -> Result<(), String> {
+        for change in changes {
+            match change {
+                Change::Evicted(k) => {
+                    self.live
+                        .remove(k)
+                        .ok_or(format!("evicted {k}, not live"))?;
+                }
+                Change::Moved { key, from, to } => {
+                    if self.live.get(key) != Some(from) {
+                        return Err(format!("moved {key} from where it is not"));
+                    }
+                    self.live.remove(key);
+                    self.place(*key, *to)?;
+                }
+                Change::Divided(d) => {
+                    let ((sy, rows), divisions) = &mut self.slabs[d.slab as usize];
+                    let (y, h) = (d.y, u32::from(d.height));
+                    if y < *sy || y + h > *sy + *rows {
+                        return Err(format!("division {d:?} leaves its slab"));
+                    }
+                    for p in self.live.values() {
+                        if p.y < y + h
+                            && y < p.y + u32::from(p.height)
+                            && p.y >= *sy
+                            && p.y < *sy + *rows
+                        {
+                            return Err(format!("division {d:?} cuts a live surface at {p:?}"));
+                        }
+                    }
+                    divisions.retain(|&(dy, dh)| dy + dh <= y || y + h <= dy);
+                    divisions.push((y, h));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn place(&mut self, key: u16, p: Placement) -> Result<(), String> {
+        let in_division = self.slabs.iter().any(|(_, ds)| {
+            ds.iter()
+                .any(|&(y, h)| y == p.y && u32::from(p.height) <= h)
+        });
+        if !in_division || p.x + p.width > self.width {
+            return Err(format!("{key} at {p:?} is at the top of no division"));
+        }
+        for (k, q) in &self.live {
+            let apart = p.x + p.width <= q.x
+                || q.x + q.width <= p.x
+                || p.y + u32::from(p.height) <= q.y
+                || q.y + u32::from(q.height) <= p.y;
+            if !apart {
+                return Err(format!("{key} at {p:?} overlaps {k} at {q:?}"));
+            }
+        }
+        self.live.insert(key, p);
+        Ok(())
+    }
+}
+
+#[test]
+fn a_key_asked_for_at_another_size_is_a_changed_surface() {
+    let mut cache: SurfaceCache<u32> = SurfaceCache::new(CacheConfig::default()).unwrap();
+    cache.begin_frame();
+    let (_, hit) = cache.get_or_insert_with(7, 10, 4, |s| s.fill(1)).unwrap();
+    assert!(!hit);
+    let (s, hit) = cache.get_or_insert_with(7, 12, 4, |s| s.fill(2)).unwrap();
+    assert!(!hit, "another size is a miss, never the old slot");
+    assert_eq!((s.placement.width, s.placement.height), (12, 4));
+    assert_eq!(*s.texel(11, 3), 2);
+    let (_, hit) = cache.get_or_insert_with(7, 12, 4, |s| s.fill(3)).unwrap();
+    assert!(hit);
+    assert_eq!(cache.len(), 1);
+    assert_eq!(cache.stats().misses, 2);
+    cache.check_invariants().unwrap();
+}
+
+#[test]
+fn rotation_stores_slivers_across_and_reads_them_back() {
+    let config = CacheConfig {
+        rotate: true,
+        ..CacheConfig::default()
+    };
+    let mut cache: SurfaceCache<u16> = SurfaceCache::new(config).unwrap();
+    cache.begin_frame();
+    // 200×3 wastes 5 rows of an 8-tall page; 3×200 wastes nothing in a 200-tall one.
+    let mut slot = cache.insert(1, 200, 3).unwrap();
+    let p = slot.placement;
+    assert!(p.rotated);
+    assert_eq!((p.width, p.height), (3, 200));
+    for r in 0..p.height {
+        for (c, t) in slot.row_mut(r).iter_mut().enumerate() {
+            *t = texel(1, r, c as u16);
+        }
+    }
+    let s = cache.get(&1).unwrap();
+    for v in 0..3 {
+        for u in 0..200 {
+            assert_eq!(*s.texel(u, v), texel(1, u, v));
+        }
+    }
+    assert_eq!(cache.stats().waste_texels, 0);
+    // A square surface is never rotated.
+    assert!(!cache.insert(2, 20, 20).unwrap().placement.rotated);
+}
+
+#[test]
+fn compaction_joins_gaps_and_keeps_texels() {
+    let config = CacheConfig {
+        layout: Layout::Explicit(vec![(8, 1)]),
+        max_height: 8,
+        redivide: false,
+        move_budget: 1 << 20,
+        ..CacheConfig::default()
+    };
+    let mut cache: SurfaceCache<u16> = SurfaceCache::new(config).unwrap();
+    cache.begin_frame();
+    // Eight surfaces 32 wide fill the page; every other one is removed,
+    // leaving four gaps of 32: none fits 64 until the page is compacted.
+    for k in 0..8u16 {
+        cache.insert(k, 32, 8).unwrap().fill(k);
+    }
+    for k in (0..8u16).step_by(2) {
+        cache.remove(&k);
+    }
+    cache.begin_frame();
+    let placed = cache.place(100, 64, 8).unwrap();
+    assert_eq!(
+        cache.last_evicted(),
+        &[] as &[u16],
+        "compaction instead of eviction"
+    );
+    let moves: Vec<u16> = cache
+        .last_changes()
+        .iter()
+        .filter_map(|c| match c {
+            Change::Moved { key, .. } => Some(*key),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(moves, vec![1, 3, 5, 7]);
+    assert_eq!(placed.x, 128);
+    for k in [1u16, 3, 5, 7] {
+        let s = cache.peek(&k).unwrap();
+        assert!(
+            s.texels.iter().step_by(256).all(|&t| t == k),
+            "{k} kept its texels"
+        );
+    }
+    let st = cache.stats();
+    assert_eq!((st.moves, st.moved_texels), (4, 4 * 32 * 8));
+    cache.check_invariants().unwrap();
 }
 
 #[test]

@@ -1,0 +1,738 @@
+//! The placement engine shared by [`SurfaceCache`](crate::SurfaceCache) and
+//! [`Atlas`](crate::Atlas): slabs, pages, height classes, gaps, the LRU
+//! order, eviction, lookup and statistics. It knows rectangles, never texels.
+//!
+//! # Data
+//!
+//! ```text
+//! slab (256 rows)            page (height H, width W): entries sorted by x
+//! ┌───────────────────────┐  ┌──────┬────┬─────────┬──────────┬─────┬─────┐
+//! │ page, class 16        │  │  A   │ B  │  gap    │    C     │  D  │ gap │
+//! ├───────────────────────┤  │      ├────┘ (free)  │          ├─────┘     │
+//! │ page, class 64        │  │      │waste         │          │waste      │
+//! │                       │  └──────┴──────────────┴──────────┴───────────┘
+//! ├───────────────────────┤
+//! │ free rows             │  a slab's free rows become a page of a class
+//! ├───────────────────────┤  the first time that class needs room; a page
+//! │ page, class 8         │  that empties gives its rows back
+//! └───────────────────────┘
+//! ```
+//!
+//! - `slots`: one record per live surface (key, page, x, size, MRU stamp),
+//!   recycled through a free list; `lookup` maps a key to its slot.
+//! - `pages`: per page its entries `(x, width, slot)` sorted by `x`, its
+//!   widest gap, the newest stamp of its surfaces and two places in the LRU
+//!   order of pages ([`order`]).
+//! - `classes`: per height class its pages in LRU order, its gap index
+//!   ([`gaps`]) and incrementally kept statistics.
+//! - `slabs`: per slab its pages sorted by row, and an index of slabs by
+//!   their largest run of free rows ([`slabs`]).
+//!
+//! # Insertion
+//!
+//! For a surface of `w × h` (stored rotated where that wastes less and
+//! [`CacheConfig::rotate`] is on): the potential pages are those of the
+//! smallest class at least `h` tall. In order, the first that succeeds:
+//!
+//! 1. a gap of width `≥ w` in a page of the class;
+//! 2. free rows: a slab's free rows become a new page of the class (a
+//!    *division*), [`slabs`];
+//! 3. compaction: a page of the class whose gaps add up to `w` has its
+//!    surfaces shifted left, within the per-frame move budget, [`compact`];
+//! 4. eviction: the class's best run of surfaces, or rows of a slab taken
+//!    back if everything they hold is older, [`evict`];
+//! 5. a gap, then a run, in the next taller classes;
+//!
+//! and otherwise [`InsertError::NoRoom`]. With fixed pages
+//! ([`CacheConfig::redivide`] off) steps 2 and the rows of 4 do not exist:
+//! the pages are the layout's, for the cache's life, as in the article.
+//!
+//! Costs: a hit is one hash probe and O(1) writes (the slot's stamp, the
+//! page's stamp, and on a page's first touch in a frame one relink in each
+//! page order). A miss is O(entries of a few pages + pages of a few slabs),
+//! flat in the size of the cache.
+
+mod check;
+mod compact;
+mod evict;
+mod gaps;
+mod ids;
+mod order;
+mod slabs;
+mod views;
+
+use std::hash::Hash;
+
+use rustc_hash::FxHashMap;
+
+use crate::config::{CacheConfig, ConfigError, GapChoice, Policy};
+use crate::error::InsertError;
+use crate::layout::PagePlan;
+use crate::stats::{ClassStats, Stats};
+
+use evict::Victim;
+use gaps::GapIndex;
+pub(crate) use ids::{ClassId, PageId, SlabId, SlotId};
+use order::{Link, Order, PageList};
+use slabs::{FreeRows, SlabState};
+pub(crate) use views::delegate_to_packer;
+pub use views::{EntryView, PageView};
+
+/// Where a surface sits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct Placement {
+    /// Index of its page.
+    pub page: u32,
+    /// Left column inside the page (and the arena).
+    pub x: u16,
+    /// First arena row of its page (the surface's top row).
+    pub y: u32,
+    /// Width in texels, as stored (the surface's height when `rotated`).
+    pub width: u16,
+    /// Height in texels, as stored (the surface's width when `rotated`).
+    pub height: u16,
+    /// Stored with `u` and `v` swapped: texel `(u, v)` of the surface is at
+    /// stored column `v`, row `u`.
+    pub rotated: bool,
+}
+
+/// A run of arena rows that pages tile: as tall as the tallest class when
+/// pages are re-divided by demand, else exactly one page.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Slab {
+    /// Index of the slab.
+    pub index: u32,
+    /// Its first arena row.
+    pub y: u32,
+    /// Its rows.
+    pub rows: u32,
+}
+
+/// Rows of a slab made one page of their height: from now on, arena rows
+/// `y .. y + height` form a page (the log's `divide` event).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Division {
+    /// The slab.
+    pub slab: u32,
+    /// First arena row of the new page.
+    pub y: u32,
+    /// Its height.
+    pub height: u16,
+}
+
+/// Something an insertion did besides placing its surface, in the order it
+/// happened: a renderer forgets what was evicted and re-reads what moved.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Change<K> {
+    /// The surface of this key was thrown out.
+    Evicted(K),
+    /// A live surface was moved by compaction, keeping its texels (a
+    /// [`SurfaceCache`](crate::SurfaceCache) copies them; an
+    /// [`Atlas`](crate::Atlas) user copies the rectangle, in this order).
+    Moved {
+        /// Its key.
+        key: K,
+        /// Where it was.
+        from: Placement,
+        /// Where it is now.
+        to: Placement,
+    },
+    /// Rows of a slab became a new page.
+    Divided(Division),
+}
+
+pub(crate) struct Slot<K> {
+    key: K,
+    page: PageId,
+    x: u16,
+    width: u16,
+    height: u16,
+    rotated: bool,
+    /// The access count of its last use.
+    mru: u64,
+}
+
+/// A surface in its page.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Entry {
+    x: u16,
+    width: u16,
+    slot: SlotId,
+}
+
+impl Entry {
+    fn end(&self) -> u32 {
+        u32::from(self.x) + u32::from(self.width)
+    }
+}
+
+pub(crate) struct Page {
+    y: u32,
+    height: u16,
+    class: ClassId,
+    slab: SlabId,
+    entries: Vec<Entry>,
+    max_gap: u16,
+    bucket_pos: u32,
+    /// The newest stamp of its surfaces (an upper bound once the newest is
+    /// gone): whether it is pinned, and its age when rows are taken back.
+    last: u64,
+    /// The frame of its last move in the page orders.
+    frame: u64,
+    /// Its places in its class's order and in the order of all pages.
+    links: [Link; 2],
+    /// False once its rows went back to its slab (its index is reused).
+    alive: bool,
+}
+
+struct Class {
+    height: u16,
+    /// Its pages, least recently touched first.
+    pages: PageList,
+    gaps: GapIndex,
+    stats: Stats,
+}
+
+/// The placement engine. See the module documentation.
+pub(crate) struct Packer<K> {
+    width: u16,
+    max: (u16, u16),
+    policy: Policy,
+    gap_choice: GapChoice,
+    search_depth: Option<usize>,
+    search_pages: usize,
+    /// Pages divided by demand (else the layout's pages, fixed).
+    lazy: bool,
+    rotate: bool,
+    /// Texels compaction may move in one frame.
+    move_budget: u64,
+    moved_this_frame: u64,
+    slots: Vec<Option<Slot<K>>>,
+    free_slots: Vec<SlotId>,
+    pages: Vec<Page>,
+    free_pages: Vec<PageId>,
+    classes: Vec<Class>,
+    /// Smallest class whose height is at least `h`, for `h` in 0..=max height.
+    class_of_height: Vec<ClassId>,
+    slabs: Vec<SlabState>,
+    /// The slabs as the public sees them (fixed when the cache is built).
+    slab_list: Vec<Slab>,
+    free_rows: FreeRows,
+    /// Every page, least recently touched first.
+    all_pages: PageList,
+    lookup: FxHashMap<K, SlotId>,
+    access_count: u64,
+    /// The access count when the current frame began; surfaces stamped
+    /// after it are pinned. `u64::MAX` until the first frame: a cache that
+    /// never calls `begin_frame` pins nothing and is a plain LRU cache.
+    frame_start: u64,
+    frame: u64,
+    rows: u32,
+    counters: Stats,
+    /// Texels of slab rows in no page.
+    free_row_texels: u64,
+    evicted: Vec<K>,
+    changes: Vec<Change<K>>,
+    candidates: Vec<PageId>,
+    queue: Vec<usize>,
+}
+
+impl<K: Hash + Eq + Clone> Packer<K> {
+    pub(crate) fn new(config: &CacheConfig, texel_bytes: usize) -> Result<Self, ConfigError> {
+        let plan = config.validate(texel_bytes)?;
+        Ok(Self::from_plan(config, &plan))
+    }
+
+    fn from_plan(config: &CacheConfig, plan: &PagePlan) -> Self {
+        let width = config.page_width;
+        let classes: Vec<Class> = plan
+            .classes
+            .iter()
+            .map(|&(height, _)| Class {
+                height,
+                pages: PageList::default(),
+                gaps: GapIndex::new(width),
+                stats: Stats::default(),
+            })
+            .collect();
+        let mut class_of_height = vec![ClassId::NONE; usize::from(config.max_height) + 1];
+        for (h, slot) in class_of_height.iter_mut().enumerate() {
+            if let Some(ci) = classes.iter().position(|c| usize::from(c.height) >= h) {
+                *slot = ClassId::new(ci);
+            }
+        }
+        let slab_rows = plan.classes.last().map_or(1, |&(h, _)| u32::from(h));
+        let mut packer = Packer {
+            width,
+            max: (config.max_width, config.max_height),
+            policy: config.policy,
+            gap_choice: config.gap_choice,
+            search_depth: config.search_depth,
+            search_pages: config.search_pages,
+            lazy: config.redivide,
+            rotate: config.rotate,
+            move_budget: config.move_budget,
+            moved_this_frame: 0,
+            slots: Vec::new(),
+            free_slots: Vec::new(),
+            pages: Vec::new(),
+            free_pages: Vec::new(),
+            classes,
+            class_of_height,
+            slabs: Vec::new(),
+            slab_list: Vec::new(),
+            free_rows: FreeRows::new(slab_rows),
+            all_pages: PageList::default(),
+            lookup: FxHashMap::default(),
+            access_count: 0,
+            frame_start: u64::MAX,
+            frame: 0,
+            rows: 0,
+            counters: Stats::default(),
+            free_row_texels: 0,
+            evicted: Vec::new(),
+            changes: Vec::new(),
+            candidates: Vec::new(),
+            queue: Vec::new(),
+        };
+        if config.redivide {
+            // Slabs as tall as the tallest class, all rows free.
+            for _ in 0..plan.budget_rows / slab_rows {
+                packer.add_slab(slab_rows);
+            }
+        } else {
+            // The layout's pages, each a slab of its own, for good.
+            for (ci, &(height, count)) in plan.classes.iter().enumerate() {
+                for _ in 0..count {
+                    let slab = packer.add_slab(u32::from(height));
+                    let y = packer.slabs[slab.index()].y;
+                    packer.carve(slab, y, ClassId::new(ci));
+                }
+            }
+            packer.changes.clear();
+            packer.counters.divisions = 0;
+        }
+        packer
+    }
+
+    // ----- queries -------------------------------------------------------
+
+    pub(crate) fn page_width(&self) -> u16 {
+        self.width
+    }
+
+    pub(crate) fn rows(&self) -> u32 {
+        self.rows
+    }
+
+    pub(crate) fn access_count(&self) -> u64 {
+        self.access_count
+    }
+
+    pub(crate) fn frame(&self) -> u64 {
+        self.frame
+    }
+
+    pub(crate) fn len(&self) -> usize {
+        self.lookup.len()
+    }
+
+    pub(crate) fn contains(&self, key: &K) -> bool {
+        self.lookup.contains_key(key)
+    }
+
+    pub(crate) fn last_evicted(&self) -> &[K] {
+        &self.evicted
+    }
+
+    pub(crate) fn last_changes(&self) -> &[Change<K>] {
+        &self.changes
+    }
+
+    pub(crate) fn placement_of(&self, slot: SlotId) -> Placement {
+        let s = self.slot(slot);
+        Placement {
+            page: s.page.0,
+            x: s.x,
+            y: self.pages[s.page.index()].y,
+            width: s.width,
+            height: s.height,
+            rotated: s.rotated,
+        }
+    }
+
+    /// Where `key` is, without stamping it.
+    pub(crate) fn peek(&self, key: &K) -> Option<Placement> {
+        self.lookup.get(key).map(|&s| self.placement_of(s))
+    }
+
+    pub(crate) fn stats(&self) -> Stats {
+        let mut total = self.counters;
+        for c in &self.classes {
+            let mut occupancy = c.stats;
+            occupancy.hits = 0;
+            occupancy.misses = 0;
+            occupancy.rejects = 0;
+            occupancy.evictions = 0;
+            occupancy.texels_built = 0;
+            total.add(&occupancy);
+        }
+        total.free_texels += self.free_row_texels;
+        total.cache_texels += self.free_row_texels;
+        total
+    }
+
+    pub(crate) fn class_stats(&self) -> impl ExactSizeIterator<Item = ClassStats> + '_ {
+        self.classes.iter().map(|c| ClassStats {
+            height: c.height,
+            stats: c.stats,
+        })
+    }
+
+    // ----- frames and access ----------------------------------------------
+
+    pub(crate) fn begin_frame(&mut self) {
+        self.frame_start = self.access_count;
+        self.frame += 1;
+        self.moved_this_frame = 0;
+    }
+
+    /// Looks `key` up and, if present, stamps it as just used: one probe,
+    /// the slot's and the page's stamps, and at most one relink of the page
+    /// a frame (every time when frames are not used).
+    #[inline]
+    pub(crate) fn get(&mut self, key: &K) -> Option<SlotId> {
+        self.get_sized(key, None)
+    }
+
+    /// [`Packer::get`], but only if the surface is `size` (unrotated) when
+    /// a size is given: a key held at another size is no hit.
+    #[inline]
+    pub(crate) fn get_sized(&mut self, key: &K, size: Option<(u16, u16)>) -> Option<SlotId> {
+        let &slot = self.lookup.get(key)?;
+        let s = self.slots[slot.index()]
+            .as_mut()
+            .expect("lookup names live slots");
+        if let Some(size) = size {
+            let held = if s.rotated {
+                (s.height, s.width)
+            } else {
+                (s.width, s.height)
+            };
+            if held != size {
+                return None;
+            }
+        }
+        self.access_count += 1;
+        let now = self.access_count;
+        s.mru = now;
+        let page = s.page;
+        let p = &mut self.pages[page.index()];
+        p.last = now;
+        let class = p.class;
+        if p.frame != self.frame || self.frame_start == u64::MAX {
+            p.frame = self.frame;
+            self.touch(page, class);
+        }
+        self.counters.hits += 1;
+        Some(slot)
+    }
+
+    /// Moves `page` to the recent end of both orders.
+    fn touch(&mut self, page: PageId, class: ClassId) {
+        self.classes[class.index()]
+            .pages
+            .move_to_back(&mut self.pages, page, Order::Class);
+        self.all_pages
+            .move_to_back(&mut self.pages, page, Order::All);
+    }
+
+    pub(crate) fn remove(&mut self, key: &K) -> bool {
+        match self.lookup.get(key) {
+            Some(&slot) => {
+                self.remove_slot(slot);
+                self.after_mutation();
+                true
+            }
+            None => false,
+        }
+    }
+
+    pub(crate) fn clear(&mut self) {
+        let slots: Vec<SlotId> = self.lookup.values().copied().collect();
+        for slot in slots {
+            self.remove_slot(slot);
+        }
+        self.after_mutation();
+    }
+
+    pub(crate) fn reset_counters(&mut self) {
+        self.counters = Stats::default();
+        for c in &mut self.classes {
+            c.stats.hits = 0;
+            c.stats.misses = 0;
+            c.stats.rejects = 0;
+            c.stats.evictions = 0;
+            c.stats.texels_built = 0;
+        }
+    }
+
+    // ----- insertion ------------------------------------------------------
+
+    /// How a surface of `width × height` is stored: `(width, height,
+    /// rotated)`. Rotated where that is allowed and wastes strictly less.
+    fn orientation(&self, width: u16, height: u16) -> (u16, u16, bool) {
+        if !self.rotate || height > self.max.0 || width > self.max.1 {
+            return (width, height, false);
+        }
+        let waste = |w: u16, h: u16| {
+            let c = self.class_of_height[usize::from(h)];
+            if c.is_none() {
+                u32::MAX
+            } else {
+                u32::from(self.classes[c.index()].height - h) * u32::from(w)
+            }
+        };
+        if waste(height, width) < waste(width, height) {
+            (height, width, true)
+        } else {
+            (width, height, false)
+        }
+    }
+
+    /// Places a surface of `width × height` under `key`, evicting if needed.
+    /// An existing surface of the same key is removed first (a changed
+    /// surface). What else happened is in [`Packer::last_changes`] until the
+    /// next insertion.
+    pub(crate) fn insert(
+        &mut self,
+        key: K,
+        width: u16,
+        height: u16,
+    ) -> Result<SlotId, InsertError> {
+        self.evicted.clear();
+        self.changes.clear();
+        if width == 0 || height == 0 {
+            return Err(InsertError::ZeroSize { width, height });
+        }
+        if width > self.max.0 || height > self.max.1 {
+            return Err(InsertError::TooLarge {
+                width,
+                height,
+                max: self.max,
+            });
+        }
+        if let Some(&old) = self.lookup.get(&key) {
+            self.remove_slot(old);
+        }
+        let (w, h, rotated) = self.orientation(width, height);
+        let first = self.class_of_height[usize::from(h)];
+        if first.is_none() {
+            self.counters.rejects += 1;
+            return Err(InsertError::NoRoom);
+        }
+        let spot = self.make_room(first, w);
+        let Some((page, pos, x)) = spot else {
+            self.counters.rejects += 1;
+            self.classes[first.index()].stats.rejects += 1;
+            self.after_mutation();
+            return Err(InsertError::NoRoom);
+        };
+        let slot = self.place(key, page, pos, x, w, h, rotated);
+        self.after_mutation();
+        Ok(slot)
+    }
+
+    /// Finds or makes room for a surface `w` wide of class `first` (see
+    /// the module documentation for the order): `(page, entry position, x)`.
+    fn make_room(&mut self, first: ClassId, w: u16) -> Option<(PageId, usize, u16)> {
+        if let Some(spot) = self.find_gap(first, w) {
+            return Some(spot);
+        }
+        let height = u32::from(self.classes[first.index()].height);
+        if let Some((slab, y)) = self.free_rows_for(height) {
+            let page = self.carve(slab, y, first);
+            return Some((page, 0, 0));
+        }
+        if let Some(spot) = self.compact_for(first, w) {
+            return Some(spot);
+        }
+        match self.choose_victim(first, w) {
+            Some(Victim::Run { page, run }) => {
+                self.evict_run(page, &run);
+                return Some((page, run.first, run.start as u16));
+            }
+            Some(Victim::Rows { slab, run }) => {
+                self.take_rows(slab, &run);
+                let page = self.carve(slab, run.start, first);
+                return Some((page, 0, 0));
+            }
+            None => {}
+        }
+        let taller = first.index() + 1..self.classes.len();
+        for class in taller.clone().map(ClassId::new) {
+            if let Some(spot) = self.find_gap(class, w) {
+                return Some(spot);
+            }
+        }
+        for class in taller.map(ClassId::new) {
+            if let Some((page, run, _)) = self.find_run(class, w) {
+                self.evict_run(page, &run);
+                return Some((page, run.first, run.start as u16));
+            }
+        }
+        None
+    }
+
+    fn find_gap(&self, class: ClassId, width: u16) -> Option<(PageId, usize, u16)> {
+        let page = self.classes[class.index()]
+            .gaps
+            .find(self.gap_choice, width)?;
+        let entries = &self.pages[page.index()].entries;
+        let (pos, x) = gaps::gap_in(entries, self.width, self.gap_choice, width)?;
+        Some((page, pos, x))
+    }
+
+    /// Evicts the surfaces of `run` in `page`; the caller places the new
+    /// surface in the room and so refreshes the page's gap.
+    fn evict_run(&mut self, page: PageId, run: &evict::Run) {
+        for pos in run.first..=run.last {
+            let slot = self.pages[page.index()].entries[pos].slot;
+            self.evict_slot(slot);
+        }
+        self.pages[page.index()].entries.drain(run.first..=run.last);
+    }
+
+    /// Throws a surface out: its slot, lookup entry and statistics (its
+    /// page entry is left to the caller).
+    fn evict_slot(&mut self, slot: SlotId) {
+        let class = self.pages[self.slot(slot).page.index()].class;
+        let key = self.unlink_slot(slot);
+        self.counters.evictions += 1;
+        self.classes[class.index()].stats.evictions += 1;
+        self.changes.push(Change::Evicted(key.clone()));
+        self.evicted.push(key);
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn place(
+        &mut self,
+        key: K,
+        page: PageId,
+        pos: usize,
+        x: u16,
+        width: u16,
+        height: u16,
+        rotated: bool,
+    ) -> SlotId {
+        self.access_count += 1;
+        let now = self.access_count;
+        let slot = Slot {
+            key: key.clone(),
+            page,
+            x,
+            width,
+            height,
+            rotated,
+            mru: now,
+        };
+        let index = match self.free_slots.pop() {
+            Some(i) => {
+                self.slots[i.index()] = Some(slot);
+                i
+            }
+            None => {
+                self.slots.push(Some(slot));
+                SlotId::new(self.slots.len() - 1)
+            }
+        };
+        self.lookup.insert(key, index);
+        let p = &mut self.pages[page.index()];
+        p.entries.insert(
+            pos,
+            Entry {
+                x,
+                width,
+                slot: index,
+            },
+        );
+        p.last = now;
+        let class = p.class;
+        let page_height = p.height;
+        if p.frame != self.frame || self.frame_start == u64::MAX {
+            p.frame = self.frame;
+            self.touch(page, class);
+        }
+        self.refresh_gap(page);
+        let area = u64::from(width) * u64::from(height);
+        self.counters.misses += 1;
+        self.counters.texels_built += area;
+        let st = &mut self.classes[class.index()].stats;
+        st.misses += 1;
+        st.texels_built += area;
+        st.live_surfaces += 1;
+        st.used_texels += area;
+        st.waste_texels += u64::from(page_height - height) * u64::from(width);
+        st.free_texels -= u64::from(page_height) * u64::from(width);
+        index
+    }
+
+    /// Removes a surface entirely, its page entry included; a page left
+    /// empty gives its rows back to its slab.
+    fn remove_slot(&mut self, slot: SlotId) {
+        let (page, x) = {
+            let s = self.slot(slot);
+            (s.page, s.x)
+        };
+        self.unlink_slot(slot);
+        let entries = &mut self.pages[page.index()].entries;
+        let pos = entries
+            .binary_search_by_key(&x, |e| e.x)
+            .expect("a live surface has its entry");
+        entries.remove(pos);
+        self.refresh_gap(page);
+        if self.lazy && self.pages[page.index()].entries.is_empty() {
+            self.release(page);
+        }
+    }
+
+    /// Frees a surface's slot, lookup entry and statistics, and returns its
+    /// key; its page entry is left for the caller to remove.
+    fn unlink_slot(&mut self, slot: SlotId) -> K {
+        let s = self.slots[slot.index()]
+            .take()
+            .expect("slot indices in pages and lookup are live");
+        self.free_slots.push(slot);
+        self.lookup.remove(&s.key);
+        let p = &self.pages[s.page.index()];
+        let st = &mut self.classes[p.class.index()].stats;
+        st.live_surfaces -= 1;
+        st.used_texels -= u64::from(s.width) * u64::from(s.height);
+        st.waste_texels -= u64::from(p.height - s.height) * u64::from(s.width);
+        st.free_texels += u64::from(p.height) * u64::from(s.width);
+        s.key
+    }
+
+    /// Brings the gap index up to date with `page`'s entries.
+    fn refresh_gap(&mut self, page: PageId) {
+        let p = &self.pages[page.index()];
+        let new = gaps::widest_gap(&p.entries, self.width);
+        let (old, class) = (p.max_gap, p.class);
+        self.classes[class.index()]
+            .gaps
+            .update(&mut self.pages, page, old, new);
+    }
+
+    fn slot(&self, slot: SlotId) -> &Slot<K> {
+        self.slots[slot.index()]
+            .as_ref()
+            .expect("slot indices in pages and lookup are live")
+    }
+
+    fn after_mutation(&self) {
+        #[cfg(feature = "checks")]
+        if let Err(e) = self.check_invariants() {
+            panic!("surface cache invariant broken: {e}");
+        }
+    }
+}
