@@ -4,7 +4,7 @@
 
 use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 
-use surfcache::{Atlas, CacheConfig, ConfigError, Placement};
+use surfcache::{Atlas, CacheConfig, Change, ConfigError, Placement};
 
 use crate::replay::{Occupancy, PageRow, ReplayAllocator, SideEffect, Spot};
 use crate::trace::Request;
@@ -12,20 +12,16 @@ use crate::trace::Request;
 /// The KAGE cache (rectangles only), 16-bit texels.
 ///
 /// The log shows its slabs as the pages file's rows and its pages as the
-/// divisions of those slabs (`divide` lines). The cache places a surface at
-/// the top row of a page; [`Kage`] keeps the divisions it has reported, to
-/// know each surface's page height (the `pow2` waste) and to report a
-/// division only once.
+/// divisions of those slabs: the cache's [`Change`]s become the log's
+/// `evict`, `move` and `divide` lines, in the order they happened. [`Kage`]
+/// keeps the divisions it has reported, to know each surface's page height
+/// (the `pow2` waste).
 pub struct Kage {
     atlas: Atlas<u64>,
     name: String,
-    redivide: bool,
     /// Per slab, the pages the log has been told of: first row in the slab
     /// → height. A slab starts as one page of its full height.
     divisions: Vec<BTreeMap<u32, u32>>,
-    /// Live surfaces per slab, and the slab of each live key.
-    slab_live: Vec<u32>,
-    slab_of: HashMap<u64, u32>,
     /// Round sizes up to powers of two, with the live surfaces' real sizes.
     pow2: Option<Pow2>,
 }
@@ -97,21 +93,16 @@ impl Kage {
             config.policy,
             if config.redivide { ", redivide" } else { "" }
         );
-        let redivide = config.redivide;
         let atlas = Atlas::new(config, 2)?;
         let divisions = atlas
             .slabs()
             .iter()
             .map(|s| BTreeMap::from([(0, s.rows)]))
             .collect();
-        let slabs = atlas.slabs().len();
         Ok(Kage {
             atlas,
             name,
-            redivide,
             divisions,
-            slab_live: vec![0; slabs],
-            slab_of: HashMap::new(),
             pow2: None,
         })
     }
@@ -145,41 +136,39 @@ impl Kage {
         }
     }
 
-    /// Records that `key` was thrown out.
-    fn forget(&mut self, key: u64) {
-        if let Some(slab) = self.slab_of.remove(&key) {
-            self.slab_live[slab as usize] -= 1;
-        }
-        if let Some(p) = &mut self.pow2 {
-            p.remove(key);
-        }
-    }
-
-    /// Reports the pages of `slab` that the log has not been told of. The
-    /// cache divides only empty slabs, so this is called when a surface
-    /// lands in a slab that held none: the divisions replaced then hold no
-    /// live surface.
-    fn report_divisions(&mut self, slab: u32, effects: &mut Vec<SideEffect>) {
-        let known = &mut self.divisions[slab as usize];
-        let base = self.atlas.slabs()[slab as usize].y;
-        let mut now: Vec<(u32, u32)> = self
-            .atlas
-            .pages()
-            .filter(|p| p.slab() == slab)
-            .map(|p| (p.y() - base, u32::from(p.height())))
-            .collect();
-        now.sort_unstable();
-        for (y, height) in now {
-            if known.get(&y) == Some(&height) {
-                continue;
+    /// Turns the cache's changes into the log's side effects.
+    fn report(&mut self, changes: &[Change<u64>], effects: &mut Vec<SideEffect>) {
+        for change in changes {
+            match *change {
+                Change::Evicted(k) => {
+                    if let Some(p) = &mut self.pow2 {
+                        p.remove(k);
+                    }
+                    effects.push(SideEffect::Evict(k));
+                }
+                Change::Moved { key, to, .. } => {
+                    let mut s = self.spot_of(to);
+                    if let Some(p2) = &mut self.pow2 {
+                        let mut surface = p2.real[&key];
+                        p2.remove(key);
+                        surface.page_height = page_height(&self.divisions, &s);
+                        p2.add(key, surface);
+                        (s.width, s.height) = surface.stored();
+                    }
+                    effects.push(SideEffect::Move(key, s));
+                }
+                Change::Divided(d) => {
+                    let slab = self.atlas.slabs()[d.slab as usize];
+                    let (y, height) = (d.y - slab.y, u32::from(d.height));
+                    divide(&mut self.divisions[d.slab as usize], y, height);
+                    effects.push(SideEffect::Divide {
+                        slab: d.slab,
+                        y,
+                        width: u32::from(self.atlas.width()),
+                        height,
+                    });
+                }
             }
-            divide(known, y, height);
-            effects.push(SideEffect::Divide {
-                slab,
-                y,
-                width: u32::from(self.atlas.width()),
-                height,
-            });
         }
     }
 }
@@ -236,24 +225,17 @@ impl ReplayAllocator for Kage {
             Some(_) => (width.next_power_of_two(), height.next_power_of_two()),
             None => (width, height),
         };
-        let (placement, evicted) = match self.atlas.insert(key, w, h) {
-            Ok(a) => (a.placement, a.evicted.to_vec()),
+        let placement = match self.atlas.insert(key, w, h) {
+            Ok(a) => a.placement,
             Err(_) => return None,
         };
-        for k in evicted {
-            self.forget(k);
-            effects.push(SideEffect::Evict(k));
-        }
+        let changes = self.atlas.last_changes().to_vec();
+        self.report(&changes, effects);
         let mut s = self.spot_of(placement);
-        if self.redivide && self.slab_live[s.page as usize] == 0 {
-            self.report_divisions(s.page, effects);
-        }
-        self.slab_live[s.page as usize] += 1;
-        self.slab_of.insert(key, s.page);
         if let Some(p2) = &mut self.pow2 {
             let surface = Pow2Surface {
                 size: (width, height),
-                rotated: false,
+                rotated: placement.rotated,
                 page_height: page_height(&self.divisions, &s),
             };
             p2.add(key, surface);
