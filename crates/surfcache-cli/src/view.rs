@@ -12,22 +12,25 @@ pub use disabled::{Args, run};
 
 #[cfg(feature = "view")]
 mod enabled {
-    use std::fs::File;
-    use std::io::{BufWriter, Write};
-    use std::path::{Path, PathBuf};
+    use std::io::Write;
+    use std::path::PathBuf;
 
     use anyhow::{Context, Result};
-    use surfcache_render::Renderer;
+    use surfcache_render::{BuildBudget, Cache, Fallback, Renderer, sizing};
     use surfcache_replay::{Request, TraceWriter};
     use surfcache_view::{CacheSource, DebuggerMode, FrameRecord, ViewOptions};
 
-    use crate::run::{CSV_HEADER, FlyArgs, csv_row};
+    use crate::output;
+    use crate::run::{CSV_HEADER, FlyArgs, csv_row, parse_fallback};
 
     /// Flags of `surfcache view`.
     #[derive(clap::Args, Debug)]
     pub struct Args {
         #[command(flatten)]
         pub fly: FlyArgs,
+        /// When the cache refuses a surface, as `surfcache run`'s.
+        #[arg(long, default_value = "coarser", value_parser = parse_fallback)]
+        pub fallback: Fallback,
         /// Start on the tour of `surfcache run` (P toggles it).
         #[arg(long)]
         pub autopilot: bool,
@@ -73,34 +76,42 @@ mod enabled {
         ))
     }
 
-    fn create(path: &Path) -> Result<BufWriter<File>> {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        }
-        Ok(BufWriter::new(
-            File::create(path).with_context(|| format!("creating {}", path.display()))?,
-        ))
-    }
-
     /// Runs `surfcache view`.
     pub fn run(args: Args) -> Result<()> {
-        // Outputs first: a bad path fails before the map loads.
+        // Flags and map, then outputs, then the work, as `run`.
+        let opened = args.fly.open()?;
         let mut trace = match &args.record {
-            Some(p) => Some(TraceWriter::new(create(p)?).with_context(|| p.display().to_string())?),
+            Some(p) => Some(
+                TraceWriter::new(output::create(p)?).with_context(|| p.display().to_string())?,
+            ),
             None => None,
         };
         let mut cameras = match &args.camera_out {
             Some(p) => {
-                let mut w = create(p)?;
+                let mut w = output::create(p)?;
                 writeln!(w, "{CSV_HEADER},cam_x,cam_y,cam_z,yaw,pitch")?;
                 Some(w)
             }
             None => None,
         };
-        let flight = args.fly.load()?;
+        let flight = args.fly.load(opened)?;
         let pool = args.fly.pool()?;
-        let cache = args.fly.new_cache()?;
-        let renderer = Renderer::new(&flight.scene, args.fly.render_options())?;
+        let (cache, size) = args.fly.new_cache(&flight)?;
+        let renderer = Renderer::new(
+            &flight.scene,
+            args.fly.render_options(args.fallback, BuildBudget::Auto),
+        )?;
+        // `--cache-mb auto` follows the window: the size for each new render
+        // size by the same rule, with the scene's density measured once.
+        let flags = &args.fly.cache;
+        let source = match size.density {
+            Some(density) if size.auto => CacheSource::FollowSize(Box::new(move |w, h| {
+                let bytes = sizing::auto_cache_bytes(w, h, density);
+                let config = flags.checked_bytes(bytes).map_err(|e| e.to_string())?;
+                Cache::new(config).map_err(|e| format!("{:#}", flags.build_error(e, bytes)))
+            })),
+            _ => CacheSource::Keep(Box::new(cache)),
+        };
         let mut record = |f: &FrameRecord<'_>| -> Result<(), String> {
             if let Some(t) = trace.as_mut() {
                 for r in f.requests {
@@ -144,7 +155,7 @@ mod enabled {
         let path = &flight.path;
         let summary = surfcache_view::view(
             renderer,
-            CacheSource::Keep(Box::new(cache)),
+            source,
             &|t| path.sample(t),
             &pool,
             &mut record,

@@ -101,7 +101,9 @@ impl Picture {
 }
 
 const FRAMES: &str = "12";
-const FLIGHT: [&str; 8] = [
+/// The flight of every command here, every choice that decides its frames
+/// and requests explicit (`run` and `trace` differ in some defaults).
+const FLIGHT: [&str; 10] = [
     "--frames",
     FRAMES,
     "--size",
@@ -110,6 +112,8 @@ const FLIGHT: [&str; 8] = [
     "coarser",
     "--cache-mb",
     "0.5",
+    "--build-budget",
+    "auto",
 ];
 
 #[test]

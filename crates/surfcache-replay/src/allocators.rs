@@ -2,20 +2,86 @@
 //! ours with power-of-two surfaces (`pow2`, the article's comparison), and
 //! two references with no geometry at all (`fluid-lru`, `fluid-belady`).
 
-use std::collections::{BTreeSet, HashMap, HashSet};
+use std::collections::{BTreeMap, BTreeSet, HashMap, HashSet};
 
-use surfcache::{Atlas, CacheConfig, ConfigError};
+use surfcache::{Atlas, CacheConfig, Change, ConfigError, Placement};
 
-use crate::replay::{Occupancy, PageRow, ReplayAllocator, Spot};
+use crate::replay::{Occupancy, PageRow, ReplayAllocator, SideEffect, Spot};
 use crate::trace::Request;
 
 /// The KAGE cache (rectangles only), 16-bit texels.
+///
+/// The log shows its slabs as the pages file's rows and its pages as the
+/// divisions of those slabs: the cache's [`Change`]s become the log's
+/// `evict`, `move` and `divide` lines, in the order they happened. [`Kage`]
+/// keeps the divisions it has reported, to know each surface's page height
+/// (the `pow2` waste).
 pub struct Kage {
     atlas: Atlas<u64>,
     name: String,
-    /// Round sizes up to powers of two; live surfaces' real sizes.
-    pow2: Option<HashMap<u64, (u16, u16)>>,
-    rounding_waste: u64,
+    /// Per slab, the pages the log has been told of: first row in the slab
+    /// → height. A slab starts as one page of its full height.
+    divisions: Vec<BTreeMap<u32, u32>>,
+    /// Round sizes up to powers of two, with the live surfaces' real sizes.
+    pow2: Option<Pow2>,
+}
+
+/// What `pow2` keeps of its live surfaces.
+#[derive(Default)]
+struct Pow2 {
+    /// Key → its real size (as requested), whether its slot is rotated, and
+    /// its page's height.
+    real: HashMap<u64, Pow2Surface>,
+    /// `(H − h) · w` of the real surfaces, as stored.
+    waste: u64,
+    /// The slot columns right of each real surface, `(slot w − w) · H`.
+    rounding: u64,
+}
+
+#[derive(Clone, Copy)]
+struct Pow2Surface {
+    size: (u16, u16),
+    rotated: bool,
+    page_height: u32,
+}
+
+impl Pow2Surface {
+    /// The real surface as stored: transposed in a rotated slot.
+    fn stored(&self) -> (u16, u16) {
+        if self.rotated {
+            (self.size.1, self.size.0)
+        } else {
+            self.size
+        }
+    }
+
+    /// Texels of (waste, rounding) it stands for: its slot is its stored
+    /// size rounded up to powers of two.
+    fn cost(&self) -> (u64, u64) {
+        let (w, h) = self.stored();
+        let h_page = self.page_height;
+        (
+            u64::from(h_page.saturating_sub(u32::from(h))) * u64::from(w),
+            u64::from(w.next_power_of_two() - w) * u64::from(h_page),
+        )
+    }
+}
+
+impl Pow2 {
+    fn add(&mut self, key: u64, s: Pow2Surface) {
+        let (w, r) = s.cost();
+        self.waste += w;
+        self.rounding += r;
+        self.real.insert(key, s);
+    }
+
+    fn remove(&mut self, key: u64) -> Option<Pow2Surface> {
+        let s = self.real.remove(&key)?;
+        let (w, r) = s.cost();
+        self.waste -= w;
+        self.rounding -= r;
+        Some(s)
+    }
 }
 
 impl Kage {
@@ -27,20 +93,28 @@ impl Kage {
             config.policy,
             if config.redivide { ", redivide" } else { "" }
         );
+        let atlas = Atlas::new(config, 2)?;
+        let divisions = atlas
+            .slabs()
+            .iter()
+            .map(|s| BTreeMap::from([(0, s.rows)]))
+            .collect();
         Ok(Kage {
-            atlas: Atlas::new(config, 2)?,
+            atlas,
             name,
+            divisions,
             pow2: None,
-            rounding_waste: 0,
         })
     }
 
     /// Our cache with every surface rounded up to power-of-two sides, as
-    /// caches before KAGE did. The rounding counts as waste.
+    /// caches before KAGE did. The log shows each surface at its real size
+    /// at the corner of its slot; the slot's rows below the surface are
+    /// waste, its columns right of it are reported as rounding.
     pub fn pow2(config: CacheConfig) -> Result<Self, ConfigError> {
         let mut k = Kage::new(config)?;
         k.name = "pow2".into();
-        k.pow2 = Some(HashMap::new());
+        k.pow2 = Some(Pow2::default());
         Ok(k)
     }
 
@@ -48,19 +122,78 @@ impl Kage {
     pub fn atlas(&self) -> &Atlas<u64> {
         &self.atlas
     }
+
+    /// A placement as the log reports it: its slab is the page of the log,
+    /// `y` its row inside the slab.
+    fn spot_of(&self, p: Placement) -> Spot {
+        let slab = self.atlas.slab_of_page(p.page);
+        Spot {
+            page: slab.index,
+            x: u32::from(p.x),
+            y: p.y - slab.y,
+            width: p.width,
+            height: p.height,
+        }
+    }
+
+    /// Turns the cache's changes into the log's side effects.
+    fn report(&mut self, changes: &[Change<u64>], effects: &mut Vec<SideEffect>) {
+        for change in changes {
+            match *change {
+                Change::Evicted(k) => {
+                    if let Some(p) = &mut self.pow2 {
+                        p.remove(k);
+                    }
+                    effects.push(SideEffect::Evict(k));
+                }
+                Change::Moved { key, to, .. } => {
+                    let mut s = self.spot_of(to);
+                    if let Some(p2) = &mut self.pow2 {
+                        let mut surface = p2.real[&key];
+                        p2.remove(key);
+                        surface.page_height = page_height(&self.divisions, &s);
+                        p2.add(key, surface);
+                        (s.width, s.height) = surface.stored();
+                    }
+                    effects.push(SideEffect::Move(key, s));
+                }
+                Change::Divided(d) => {
+                    let slab = self.atlas.slabs()[d.slab as usize];
+                    let (y, height) = (d.y - slab.y, u32::from(d.height));
+                    divide(&mut self.divisions[d.slab as usize], y, height);
+                    effects.push(SideEffect::Divide {
+                        slab: d.slab,
+                        y,
+                        width: u32::from(self.atlas.width()),
+                        height,
+                    });
+                }
+            }
+        }
+    }
 }
 
-/// A placement as the log reports it: its slab is the page (one slab per
-/// page unless pages are re-divided), `y` its row inside the slab.
-fn spot_of(atlas: &Atlas<u64>, p: surfcache::Placement) -> Spot {
-    let slab = atlas.slab_of_page(p.page);
-    Spot {
-        page: slab.index,
-        x: u32::from(p.x),
-        y: p.y - slab.y,
-        width: p.width,
-        height: p.height,
+/// The height of the page `s` sits at the top of, as the log has it.
+fn page_height(divisions: &[BTreeMap<u32, u32>], s: &Spot) -> u32 {
+    divisions[s.page as usize]
+        .get(&s.y)
+        .copied()
+        .unwrap_or(u32::from(s.height))
+}
+
+/// Makes rows `y .. y + height` one page in `known`, dropping the pages it
+/// overlaps.
+fn divide(known: &mut BTreeMap<u32, u32>, y: u32, height: u32) {
+    let gone: Vec<u32> = known
+        .range(..y + height)
+        .rev()
+        .take_while(|&(&start, &h)| start + h > y)
+        .map(|(&start, _)| start)
+        .collect();
+    for start in gone {
+        known.remove(&start);
     }
+    known.insert(y, height);
 }
 
 impl ReplayAllocator for Kage {
@@ -74,9 +207,9 @@ impl ReplayAllocator for Kage {
 
     fn lookup(&mut self, key: u64) -> Option<Spot> {
         let p = self.atlas.get(&key)?;
-        let mut s = spot_of(&self.atlas, p);
-        if let Some(real) = &self.pow2 {
-            (s.width, s.height) = real[&key];
+        let mut s = self.spot_of(p);
+        if let Some(p2) = &self.pow2 {
+            (s.width, s.height) = p2.real[&key].stored();
         }
         Some(s)
     }
@@ -86,27 +219,27 @@ impl ReplayAllocator for Kage {
         key: u64,
         width: u16,
         height: u16,
-        evicted: &mut Vec<u64>,
-        _moved: &mut Vec<(u64, Spot)>,
+        effects: &mut Vec<SideEffect>,
     ) -> Option<Spot> {
         let (w, h) = match self.pow2 {
             Some(_) => (width.next_power_of_two(), height.next_power_of_two()),
             None => (width, height),
         };
-        let a = self.atlas.insert(key, w, h).ok()?;
-        evicted.extend_from_slice(a.evicted);
-        let placement = a.placement;
-        let mut s = spot_of(&self.atlas, placement);
-        if let Some(real) = &mut self.pow2 {
-            for k in evicted.iter() {
-                if let Some((ew, eh)) = real.remove(k) {
-                    let (pw, ph) = (ew.next_power_of_two(), eh.next_power_of_two());
-                    self.rounding_waste -= area(pw, ph) - area(ew, eh);
-                }
-            }
-            real.insert(key, (width, height));
-            self.rounding_waste += area(w, h) - area(width, height);
-            (s.width, s.height) = (width, height);
+        let placement = match self.atlas.insert(key, w, h) {
+            Ok(a) => a.placement,
+            Err(_) => return None,
+        };
+        let changes = self.atlas.last_changes().to_vec();
+        self.report(&changes, effects);
+        let mut s = self.spot_of(placement);
+        if let Some(p2) = &mut self.pow2 {
+            let surface = Pow2Surface {
+                size: (width, height),
+                rotated: placement.rotated,
+                page_height: page_height(&self.divisions, &s),
+            };
+            p2.add(key, surface);
+            (s.width, s.height) = surface.stored();
         }
         Some(s)
     }
@@ -124,12 +257,25 @@ impl ReplayAllocator for Kage {
             .collect()
     }
 
+    /// The cache is every row of the slabs: rows that no page holds are
+    /// free.
     fn occupancy(&self) -> Occupancy {
         let s = self.atlas.stats();
-        Occupancy {
-            waste: s.waste_texels + self.rounding_waste,
-            free: s.free_texels,
-            cache: s.cache_texels,
+        let cache = u64::from(self.atlas.height()) * u64::from(self.atlas.width());
+        let unpaged = cache.saturating_sub(s.cache_texels);
+        match &self.pow2 {
+            None => Occupancy {
+                waste: s.waste_texels,
+                free: s.free_texels + unpaged,
+                cache,
+                rounding: 0,
+            },
+            Some(p2) => Occupancy {
+                waste: p2.waste,
+                free: s.free_texels + unpaged,
+                cache,
+                rounding: p2.rounding,
+            },
         }
     }
 }
@@ -254,8 +400,7 @@ impl ReplayAllocator for Fluid {
         key: u64,
         width: u16,
         height: u16,
-        evicted: &mut Vec<u64>,
-        _moved: &mut Vec<(u64, Spot)>,
+        effects: &mut Vec<SideEffect>,
     ) -> Option<Spot> {
         let need = area(width, height);
         if self.pinned + need > self.capacity {
@@ -280,7 +425,7 @@ impl ReplayAllocator for Fluid {
             self.by_rank.remove(&(rank, k));
             let ((w, h), _) = self.live.remove(&k).expect("ranked keys are live");
             self.used -= area(w, h);
-            evicted.push(k);
+            effects.push(SideEffect::Evict(k));
         }
         let rank = self.rank();
         self.live.insert(key, ((width, height), rank));
@@ -305,6 +450,7 @@ impl ReplayAllocator for Fluid {
             waste: 0,
             free: self.capacity - self.used,
             cache: self.capacity,
+            rounding: 0,
         }
     }
 }

@@ -86,8 +86,6 @@ pub(crate) struct Hooks<'h> {
     pub tour: &'h dyn Fn(f32) -> CameraPose,
     pub sink: &'h mut dyn FnMut(&FrameRecord<'_>) -> Result<(), String>,
     pub pool: &'h rayon::ThreadPool,
-    /// Texels a frame put off: the renderer's per-frame build budget.
-    pub deferred: fn(&FrameStats) -> u64,
 }
 
 pub(crate) struct App<'s, 'h> {
@@ -418,7 +416,7 @@ impl<'s, 'h> App<'s, 'h> {
                     requests_total: self.summary.requests,
                     hits_total: self.summary.hits,
                     texels_built: self.stats.texels_built,
-                    texels_deferred: (self.hooks.deferred)(&self.stats),
+                    texels_deferred: self.stats.texels_deferred,
                     rejects: self.stats.rejects,
                     rejects_total: self.summary.rejects,
                     waste_pct: self.stats.waste_pct,

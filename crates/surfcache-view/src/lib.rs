@@ -285,20 +285,6 @@ pub fn view<'s>(
     record: &mut dyn FnMut(&FrameRecord<'_>) -> Result<(), String>,
     options: ViewOptions,
 ) -> Result<ViewSummary, ViewError> {
-    view_with(renderer, cache, tour, pool, record, options, |_| 0)
-}
-
-/// [`view`], with the texels each frame deferred (a build budget's) read
-/// from its statistics by `deferred`.
-pub fn view_with<'s>(
-    renderer: Renderer<'s>,
-    cache: CacheSource<'_>,
-    tour: &dyn Fn(f32) -> CameraPose,
-    pool: &rayon::ThreadPool,
-    record: &mut dyn FnMut(&FrameRecord<'_>) -> Result<(), String>,
-    options: ViewOptions,
-    deferred: fn(&FrameStats) -> u64,
-) -> Result<ViewSummary, ViewError> {
     let (w, h) = options.size;
     if !(1..=surfcache_render::camera::MAX_SIZE).contains(&w)
         || !(1..=surfcache_render::camera::MAX_SIZE).contains(&h)
@@ -312,7 +298,6 @@ pub fn view_with<'s>(
         tour,
         sink: record,
         pool,
-        deferred,
     };
     let mut app = app::App::new(renderer, cache, hooks, options)?;
     let ran = without_panic(|| event_loop.run_app(&mut app));
