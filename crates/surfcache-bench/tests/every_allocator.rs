@@ -9,9 +9,10 @@ use surfcache_replay::{
     synth,
 };
 
-const ALL: [&str; 9] = [
+const ALL: [&str; 10] = [
     "kage",
     "kage-fixed",
+    "kage-rotate",
     "pow2",
     "fluid-lru",
     "fluid-belady",
@@ -32,6 +33,14 @@ fn build(name: &str, budget: usize, trace: &[Request]) -> Box<dyn ReplayAllocato
         "kage-fixed" => Box::new(
             Kage::new(CacheConfig {
                 redivide: false,
+                ..config
+            })
+            .unwrap(),
+        ),
+        // Rotated slivers, whatever the default.
+        "kage-rotate" => Box::new(
+            Kage::new(CacheConfig {
+                rotate: true,
                 ..config
             })
             .unwrap(),
@@ -108,6 +117,11 @@ fn every_log_passes_the_check_and_matches_its_summary() {
                 "kage" => assert!(s.divisions > 0, "{at}: pages divided by demand"),
                 "kage-fixed" => assert_eq!(s.divisions, 0, "{at}: fixed pages"),
                 _ => {}
+            }
+            if name == "kage-rotate" {
+                assert!(rc.rotated > 0, "{at}: slivers stored rotated");
+            } else {
+                assert_eq!(rc.rotated, 0, "{at}: nothing rotated");
             }
             assert_eq!(s.texels_built, rc.texels_built, "{at}");
             assert_eq!(s.hits + s.misses + s.rejects, s.requests, "{at}");

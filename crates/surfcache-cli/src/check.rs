@@ -129,7 +129,7 @@ pub fn run(args: Args) -> Result<()> {
     writeln!(
         std::io::stdout().lock(),
         "ok: {} requests, {} hits, {} misses, {} rejects, {} evictions, {} moves \
-         ({} texels), {} divisions, {} texels built, {} live",
+         ({} texels), {} divisions, {} texels built, {} stored rotated, {} live",
         trace.len(),
         rc.hits,
         rc.misses,
@@ -139,6 +139,7 @@ pub fn run(args: Args) -> Result<()> {
         rc.moved_texels,
         rc.divisions,
         rc.texels_built,
+        rc.rotated,
         rc.live
     )?;
     Ok(())

@@ -151,6 +151,7 @@ impl Kage {
                     if let Some(p2) = &mut self.pow2 {
                         let mut surface = p2.real[&key];
                         p2.remove(key);
+                        surface.rotated = to.rotated;
                         surface.page_height = page_height(&self.divisions, &s);
                         p2.add(key, surface);
                         (s.width, s.height) = surface.stored();
@@ -225,12 +226,11 @@ impl ReplayAllocator for Kage {
             Some(_) => (width.next_power_of_two(), height.next_power_of_two()),
             None => (width, height),
         };
-        let placement = match self.atlas.insert(key, w, h) {
-            Ok(a) => a.placement,
-            Err(_) => return None,
-        };
+        let placed = self.atlas.insert(key, w, h).map(|a| a.placement);
+        // What the cache did is reported whether or not it then found room.
         let changes = self.atlas.last_changes().to_vec();
         self.report(&changes, effects);
+        let placement = placed.ok()?;
         let mut s = self.spot_of(placement);
         if let Some(p2) = &mut self.pow2 {
             let surface = Pow2Surface {

@@ -63,6 +63,8 @@ pub struct Recount {
     pub divisions: u64,
     /// Sum of inserted areas.
     pub texels_built: u64,
+    /// Inserts stored rotated (width and height swapped, not square).
+    pub rotated: u64,
     /// Surfaces live at the end.
     pub live: u64,
     /// Waste of the live surfaces at the end of every frame, in texels
@@ -472,6 +474,9 @@ pub fn check_log(
                 }
                 st.place(key, spot, (req.width, req.height)).map_err(err)?;
                 st.used.entry(key).or_insert(line);
+                if req.width != req.height && spot.width == req.height {
+                    rc.rotated += 1;
+                }
                 rc.misses += 1;
                 rc.texels_built += u64::from(req.width) * u64::from(req.height);
                 next += 1;
@@ -938,6 +943,7 @@ hit,2,3,1,0,0,12,4
         );
         assert_eq!((rc.moves, rc.moved_texels, rc.divisions), (1, 48, 4));
         assert_eq!(rc.texels_built, 32 + 128 + 48 + 32 + 900);
+        assert_eq!(rc.rotated, 1, "key 3, 4x12 stored 12x4");
     }
 
     #[test]
