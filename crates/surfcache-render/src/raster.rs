@@ -434,6 +434,17 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
                 Ok(full) => sample_inside(full, surface, d.stride, s, t, ds, dt),
                 Err(_) => sample_inside(chunk, surface, d.stride, s, t, ds, dt),
             }
+        } else if !surface.is_empty() {
+            // Clamped to the surface, so at most its last texel (the `min`
+            // only tells the compiler so): `fetch` without the checks.
+            let last = surface.len() - 1;
+            for px in chunk.iter_mut() {
+                let si = (s >> 16).clamp(0, w - 1) as usize;
+                let ti = (t >> 16).clamp(0, h - 1) as usize;
+                *px = surface[(ti * d.stride + si).min(last)];
+                s = s.wrapping_add(ds);
+                t = t.wrapping_add(dt);
+            }
         } else {
             for px in chunk.iter_mut() {
                 *px = fetch(d, texels, s >> 16, t >> 16);
@@ -461,6 +472,9 @@ fn sample_inside<O: AsMut<[Rgb565]> + ?Sized>(
     dt: i32,
 ) {
     let out = out.as_mut();
+    // Every index is inside (the caller checked both ends); the `min` only
+    // tells the compiler so.
+    let last = surface.len() - 1;
     let mut index = [0u32; STEP];
     let stride = stride as u32;
     let (mut sk, mut tk) = (s, t);
@@ -472,7 +486,7 @@ fn sample_inside<O: AsMut<[Rgb565]> + ?Sized>(
         tk = tk.wrapping_add(dt);
     }
     for (px, &i) in out.iter_mut().zip(&index) {
-        *px = surface.get(i as usize).copied().unwrap_or(Rgb565::BLACK);
+        *px = surface[(i as usize).min(last)];
     }
 }
 
