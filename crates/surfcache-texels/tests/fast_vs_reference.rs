@@ -42,6 +42,8 @@ fn size() -> impl Strategy<Value = (u32, u32)> {
     prop_oneof![
         3 => (1u32..=256, 1u32..=256),
         1 => Just((1, 256)),
+        // Slivers, blended column by column.
+        2 => (1u32..=4, 5u32..=256),
         1 => Just((256, 1)),
         1 => Just((256, 256)),
         2 => (1u32..=8, 1u32..=8),

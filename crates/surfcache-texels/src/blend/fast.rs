@@ -28,7 +28,7 @@ use std::cell::RefCell;
 
 use super::{BlendError, BlendRequest, MAX_SURFACE_SIZE, validate};
 use crate::format::Rgb565;
-use crate::light::{IlluminationMap, LightSample, widen_g, widen_rb};
+use crate::light::{IlluminationMap, LightSample, WIDENING, widen_g, widen_rb};
 use crate::texture::MipLevel;
 
 const N: usize = MAX_SURFACE_SIZE as usize;
@@ -50,6 +50,8 @@ impl<const M: usize> Rgb16<M> {
 
 struct Scratch {
     tex: [Rgb565; N],
+    /// The second row of a pair, gathered when the texture is narrow.
+    tex_b: [Rgb565; N],
     light: Rgb16<N>,
     step: Rgb16<N>,
     /// `H_j` and `H_{j+1}`, used in turn (swapping indices, not kilobytes).
@@ -60,6 +62,7 @@ struct Scratch {
 thread_local! {
     static SCRATCH: RefCell<Box<Scratch>> = RefCell::new(Box::new(Scratch {
         tex: [Rgb565(0); N],
+        tex_b: [Rgb565(0); N],
         light: Rgb16::new(),
         step: Rgb16::new(),
         h: [Rgb16::new(), Rgb16::new()],
@@ -303,6 +306,7 @@ mod dispatch {
 fn new_scratch() -> Box<Scratch> {
     Box::new(Scratch {
         tex: [Rgb565(0); N],
+        tex_b: [Rgb565(0); N],
         light: Rgb16::new(),
         step: Rgb16::new(),
         h: [Rgb16::new(), Rgb16::new()],
@@ -348,6 +352,9 @@ fn run(
 ) {
     let w = req.width as usize;
     let h = req.height as usize;
+    if w <= MAX_COLUMNS_WIDTH && h > w {
+        return run_columns(req, level, dst, stride, s);
+    }
     let map = req.light;
     let r = map.ratio_log2();
     let mip = req.mip;
@@ -408,7 +415,26 @@ fn run(
             &mut s.step,
         );
         let band_rows = ((size - fy) as usize).min(h - v);
-        for _ in 0..band_rows {
+        // Two rows a kernel pass: the light is loaded and stored once for
+        // both (the second row's is the first's plus the step).
+        for _ in 0..band_rows / 2 {
+            let tex_a = rows.next_row();
+            let tex_b = rows.next_row();
+            let (a, b) = dst[v * stride..].split_at_mut(stride);
+            blend_two_rows(
+                &mut a[..w],
+                &mut b[..w],
+                tex_a,
+                tex_b,
+                rows.x0,
+                &mut s.tex,
+                &mut s.tex_b,
+                &mut s.light,
+                &s.step,
+            );
+            v += 2;
+        }
+        if band_rows % 2 == 1 {
             let tex = rows.next_row();
             blend_row::<true>(
                 &mut dst[v * stride..][..w],
@@ -423,6 +449,101 @@ fn run(
         top = 1 - top;
         j += 1;
         fy = 0;
+    }
+}
+
+/// Requests at most this wide and taller than wide are blended column by
+/// column ([`run_columns`]): a row of one texel costs a whole row's set-up.
+const MAX_COLUMNS_WIDTH: usize = 4;
+
+/// The transposed path for slivers (`1×N`): each column of the request is
+/// blended as if it were a row. The light down a column is the same
+/// two-stage interpolation as across a row, in the other order: first the
+/// column's value `H_j` in each sample row (`(S−fx)·a + fx·b`), then those
+/// upsampled by `S` down the column (`(S−fy)·H_j + fy·H_{j+1}`, which is the
+/// row path's `S·H_j + fy·step` regrouped, so the same integers). The
+/// column's texels are gathered into a row, run through the kernel, and
+/// scattered into the destination.
+#[inline(always)]
+fn run_columns(
+    req: &BlendRequest<'_>,
+    level: &MipLevel<Rgb565>,
+    dst: &mut [Rgb565],
+    stride: usize,
+    s: &mut Scratch,
+) {
+    let (w, h) = (req.width as usize, req.height as usize);
+    let map = req.light;
+    let r = map.ratio_log2();
+    let mip = req.mip;
+    let t0 = i64::from(req.light_v0);
+    for c in 0..w {
+        // The texels of column `c`, wrapping down the texture.
+        let rows = TextureRows::new(level, req.u0, req.v0);
+        let tw = level.width() as usize;
+        let x = (rows.x0 + c) % tw;
+        let texels = level.texels();
+        let mut y = rows.y as usize;
+        let mut filled = 0;
+        while filled < h {
+            let n = (level.height() as usize - y).min(h - filled);
+            for (t, row) in s.tex[filled..filled + n]
+                .iter_mut()
+                .zip(texels[y * tw + x..].chunks(tw))
+            {
+                *t = row[0];
+            }
+            filled += n;
+            y = 0;
+        }
+        let u = i64::from(req.light_u0) + c as i64;
+        if mip >= r {
+            let p = mip - r;
+            let shift = 2 * r;
+            let [lr, lg, lb] = s.light.channels_mut();
+            for v in 0..h {
+                let row = sample_row(map, (t0 + v as i64) << p);
+                let i = (u << p).clamp(0, row.len() as i64 - 1) as usize;
+                let [x, y, z] = widen_lookup(row[i], r, shift);
+                (lr[v], lg[v], lb[v]) = (x, y, z);
+            }
+        } else {
+            let k = r - mip;
+            let size = 1usize << k;
+            let shift = 2 * mip;
+            let (i, fx) = (u >> k, (u & (size as i64 - 1)) as u16);
+            let fy0 = (t0 & (size as i64 - 1)) as usize;
+            let blocks = (fy0 + h).div_ceil(size);
+            let j0 = t0 >> k;
+            let col = &mut s.samples;
+            for n in 0..=blocks {
+                let row = sample_row(map, j0 + n as i64);
+                let last = row.len() as i64 - 1;
+                let a = widen_lookup(row[i.clamp(0, last) as usize], r, shift);
+                let b = widen_lookup(row[(i + 1).clamp(0, last) as usize], r, shift);
+                for ch in 0..3 {
+                    col.c[ch][n] = a[ch]
+                        .wrapping_mul(size as u16 - fx)
+                        .wrapping_add(b[ch].wrapping_mul(fx));
+                }
+            }
+            let up = &mut s.h[0];
+            for ch in 0..3 {
+                let a = &col.c[ch][..blocks + 1];
+                let o = &mut up.c[ch][..blocks * size];
+                match k {
+                    1 => upsample::<2>(a, o),
+                    2 => upsample::<4>(a, o),
+                    3 => upsample::<8>(a, o),
+                    _ => upsample::<16>(a, o),
+                }
+                s.light.c[ch][..h].copy_from_slice(&up.c[ch][fy0..fy0 + h]);
+            }
+        }
+        kernel::<false>(&mut s.tex_b[..h], &s.tex[..h], &mut s.light, &s.step, 0);
+        for (v, t) in s.tex_b[..h].iter().enumerate() {
+            dst[v * stride + c] = *t;
+        }
     }
 }
 
@@ -441,6 +562,18 @@ fn widen(s: LightSample, r: u32, shift: u32) -> [u16; 3] {
         widen_rb(s.r5(), r) << shift,
         widen_g(s.g6(), r) << shift,
         widen_rb(s.b5(), r) << shift,
+    ]
+}
+
+/// [`widen`] by table, for one sample at a time (the computed form is for
+/// loops the compiler vectorises).
+#[inline(always)]
+fn widen_lookup(s: LightSample, r: u32, shift: u32) -> [u16; 3] {
+    let t = &WIDENING[r as usize];
+    [
+        t.rb[s.r5() as usize] << shift,
+        t.g[s.g6() as usize] << shift,
+        t.rb[s.b5() as usize] << shift,
     ]
 }
 
@@ -610,6 +743,108 @@ fn blend_row<const STEP: bool>(
     }
 }
 
+/// Two output rows of a band, `a` and the one below it `b`, whose texture
+/// rows start at the same column `x0` (so they wrap at the same place):
+/// [`blend_row`] for both in one pass of [`kernel_two`].
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn blend_two_rows(
+    a: &mut [Rgb565],
+    b: &mut [Rgb565],
+    tex_a: &[Rgb565],
+    tex_b: &[Rgb565],
+    x0: usize,
+    scratch_a: &mut [Rgb565; N],
+    scratch_b: &mut [Rgb565; N],
+    light: &mut Rgb16<N>,
+    step: &Rgb16<N>,
+) {
+    let w = a.len();
+    let tw = tex_a.len();
+    if x0 + w <= tw {
+        kernel_two(a, b, &tex_a[x0..x0 + w], &tex_b[x0..x0 + w], light, step, 0);
+        return;
+    }
+    if tw < 32 {
+        let mut filled = 0;
+        let mut x = x0;
+        while filled < w {
+            let n = (tw - x).min(w - filled);
+            scratch_a[filled..filled + n].copy_from_slice(&tex_a[x..x + n]);
+            scratch_b[filled..filled + n].copy_from_slice(&tex_b[x..x + n]);
+            filled += n;
+            x = 0;
+        }
+        kernel_two(a, b, &scratch_a[..w], &scratch_b[..w], light, step, 0);
+        return;
+    }
+    let mut u = 0;
+    let mut x = x0;
+    while u < w {
+        let n = (tw - x).min(w - u);
+        kernel_two(
+            &mut a[u..u + n],
+            &mut b[u..u + n],
+            &tex_a[x..x + n],
+            &tex_b[x..x + n],
+            light,
+            step,
+            u,
+        );
+        u += n;
+        x = 0;
+    }
+}
+
+/// One texel times its light, per channel, rounded and clamped, repacked.
+#[inline(always)]
+fn modulate(t: u16, lr: u16, lg: u16, lb: u16) -> Rgb565 {
+    let r = mul_round(t >> 11, lr).min(31);
+    let g = mul_round((t >> 5) & 63, lg).min(63);
+    let b = mul_round(t & 31, lb).min(31);
+    Rgb565((r << 11) | (g << 5) | b)
+}
+
+/// [`kernel`] with `STEP` for two rows: `a` with the light, `b` with the
+/// light plus the step; the light moves on by two steps.
+#[inline(always)]
+fn kernel_two(
+    a: &mut [Rgb565],
+    b: &mut [Rgb565],
+    tex_a: &[Rgb565],
+    tex_b: &[Rgb565],
+    light: &mut Rgb16<N>,
+    step: &Rgb16<N>,
+    at: usize,
+) {
+    let n = a.len();
+    let [lr, lg, lb] = &mut light.c;
+    let (lr, lg, lb) = (
+        &mut lr[at..at + n],
+        &mut lg[at..at + n],
+        &mut lb[at..at + n],
+    );
+    let (sr, sg, sb) = (
+        &step.c[0][at..at + n],
+        &step.c[1][at..at + n],
+        &step.c[2][at..at + n],
+    );
+    let (b, tex_a, tex_b) = (&mut b[..n], &tex_a[..n], &tex_b[..n]);
+    for u in 0..n {
+        let (r0, g0, b0) = (lr[u], lg[u], lb[u]);
+        let (r1, g1, b1) = (
+            r0.wrapping_add(sr[u]),
+            g0.wrapping_add(sg[u]),
+            b0.wrapping_add(sb[u]),
+        );
+        a[u] = modulate(tex_a[u].0, r0, g0, b0);
+        b[u] = modulate(tex_b[u].0, r1, g1, b1);
+        lr[u] = r1.wrapping_add(sr[u]);
+        lg[u] = g1.wrapping_add(sg[u]);
+        lb[u] = b1.wrapping_add(sb[u]);
+    }
+}
+
 /// `(c · light + 2^13) >> 14` with 16-bit lanes: `4c · light` split into its
 /// high half plus the carry of adding 2^15 to its low half.
 #[inline(always)]
@@ -644,11 +879,7 @@ fn kernel<const STEP: bool>(
     );
     let tex = &tex[..n];
     for u in 0..n {
-        let t = tex[u].0;
-        let r = mul_round(t >> 11, lr[u]).min(31);
-        let g = mul_round((t >> 5) & 63, lg[u]).min(63);
-        let b = mul_round(t & 31, lb[u]).min(31);
-        dst[u] = Rgb565((r << 11) | (g << 5) | b);
+        dst[u] = modulate(tex[u].0, lr[u], lg[u], lb[u]);
         if STEP {
             lr[u] = lr[u].wrapping_add(sr[u]);
             lg[u] = lg[u].wrapping_add(sg[u]);

@@ -252,7 +252,16 @@ fn every_supported_kernel_matches_the_reference() {
         }
         ran.push(k);
         for mip in 0..5 {
-            for (w, h) in [(256, 256), (1, 256), (256, 1), (17, 5), (3, 200)] {
+            for (w, h) in [
+                (256, 256),
+                (1, 256),
+                (256, 1),
+                (17, 5),
+                (3, 200),
+                (4, 256),
+                (2, 3),
+                (5, 9),
+            ] {
                 let req = BlendRequest::whole(&tex, &light, mip, -7, 13, w, h);
                 let mut want = vec![Rgb565(0); 256 * 256];
                 dst.fill(Rgb565(0));
