@@ -211,8 +211,9 @@ impl State {
             let Some(slab) = self.slabs.get_mut(&spot.page) else {
                 return Err(format!("page {} is not in the pages file", spot.page));
             };
-            if spot.x + u32::from(spot.width) > slab.width
-                || spot.y + u32::from(spot.height) > slab.rows
+            // In u64: a log may say any u32 for x and y.
+            if u64::from(spot.x) + u64::from(spot.width) > u64::from(slab.width)
+                || u64::from(spot.y) + u64::from(spot.height) > u64::from(slab.rows)
             {
                 return Err(format!(
                     "key {key}: {}x{} at x {} y {} leaves page {} of {}x{}",
@@ -308,10 +309,10 @@ impl State {
                 "divide of slab {slab_index}, which is not in the pages file"
             ));
         };
-        if height == 0 || y + height > slab.rows {
+        if height == 0 || u64::from(y) + u64::from(height) > u64::from(slab.rows) {
             return Err(format!(
                 "divide of rows {y}..{} of slab {slab_index}, which has {} rows",
-                y + height,
+                u64::from(y) + u64::from(height),
                 slab.rows
             ));
         }
@@ -401,6 +402,24 @@ pub fn check_log(
             line: 0,
             why: "the pages file lists a page twice".into(),
         });
+    }
+    // Pages (slabs) are rows of one arena: none overlaps another.
+    let mut by_row: Vec<&PageRow> = pages.iter().collect();
+    by_row.sort_by_key(|p| p.y);
+    for w in by_row.windows(2) {
+        if u64::from(w[0].y) + u64::from(w[0].height) > u64::from(w[1].y) {
+            return Err(CheckError {
+                line: 0,
+                why: format!(
+                    "pages {} (rows {}..{}) and {} (from row {}) overlap in the arena",
+                    w[0].page,
+                    w[0].y,
+                    u64::from(w[0].y) + u64::from(w[0].height),
+                    w[1].page,
+                    w[1].y
+                ),
+            });
+        }
     }
     let mut st = State {
         geometry: (!pages.is_empty()).then_some(geometry),
@@ -1002,6 +1021,45 @@ hit,2,3,1,0,0,12,4
         // live in it; the smallest is named).
         let log = edit(|l| l.insert(5, "divide,0,,0,0,16,32,8".into()));
         fails(&log, 6, "where key 1 is live");
+    }
+
+    #[test]
+    fn pages_do_not_overlap_in_the_arena() {
+        let trace = crate::trace::read_trace(TRACE.as_bytes()).unwrap();
+        let pages = read_pages(&b"page,y,height,width\n0,0,64,32\n1,63,64,32\n"[..]).unwrap();
+        let events = read_log(LOG.as_bytes()).unwrap();
+        let e = check_log(&trace, &pages, &events, Geometry::Pages).unwrap_err();
+        assert_eq!(e.line, 0);
+        assert!(
+            e.why
+                .contains("pages 0 (rows 0..64) and 1 (from row 63) overlap"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn places_far_out_of_range_are_errors_not_overflows() {
+        let far = u32::MAX;
+        fails(
+            &with_line(4, &format!("insert,0,1,0,{far},16,8,4")),
+            4,
+            "leaves page 0",
+        );
+        fails(
+            &with_line(4, &format!("insert,0,1,0,0,{far},8,4")),
+            4,
+            "leaves page 0",
+        );
+        fails(
+            &with_line(3, &format!("divide,0,,0,0,{far},32,8")),
+            3,
+            "which has 64 rows",
+        );
+        fails(
+            &with_line(3, &format!("divide,0,,0,0,16,32,{far}")),
+            3,
+            "which has 64 rows",
+        );
     }
 
     #[test]
