@@ -6,9 +6,10 @@ use std::io::{BufReader, Write};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use clap::builder::TypedValueParser as _;
+use surfcache_peers::{AllocatorKind, BuildError};
 use surfcache_replay::{
-    Fluid, FluidOrder, Kage, ReplayAllocator, Request, Summary, read_trace, replay, write_log,
-    write_pages,
+    ReplayAllocator, Request, Summary, read_trace, replay, write_log, write_pages,
 };
 
 use crate::options::{CacheArgs, DEFAULT_MB, UsageError};
@@ -21,10 +22,10 @@ pub struct Args {
     pub trace: PathBuf,
     #[command(flatten)]
     pub cache: CacheArgs,
-    /// The allocator: kage, pow2, fluid-lru, fluid-belady, or a peer on one
-    /// atlas of the same bytes: etagere, etagere-bucketed, guillotiere, rows.
-    #[arg(long, default_value = "kage", value_parser = ALLOCATORS)]
-    pub allocator: String,
+    /// The allocator: ours (kage, pow2), a reference (fluid-lru,
+    /// fluid-belady), or a peer on one atlas of the same bytes.
+    #[arg(long, default_value = "kage", value_parser = allocator_parser())]
+    pub allocator: AllocatorKind,
     /// Write the pages (`page,y,height,width`) here.
     #[arg(long)]
     pub pages: Option<PathBuf>,
@@ -46,40 +47,32 @@ pub fn load_trace(path: &Path) -> Result<Vec<Request>> {
     read_trace(BufReader::new(file)).with_context(|| format!("in {}", path.display()))
 }
 
-/// Every allocator `--allocator` names: ours, the references, the peers.
-pub const ALLOCATORS: [&str; 8] = [
-    "kage",
-    "pow2",
-    "fluid-lru",
-    "fluid-belady",
-    "etagere",
-    "etagere-bucketed",
-    "guillotiere",
-    "rows",
-];
+/// `--allocator`'s parser: the names of [`AllocatorKind::ALL`], listed in
+/// the help and in the error for another.
+pub fn allocator_parser() -> impl clap::builder::TypedValueParser<Value = AllocatorKind> {
+    clap::builder::PossibleValuesParser::new(AllocatorKind::ALL.map(AllocatorKind::name))
+        .map(|s| s.parse::<AllocatorKind>().expect("one of the listed names"))
+}
 
-/// Builds the named allocator.
+/// Builds `kind` with the cache flags, a bad budget or shape being an
+/// error naming the flags.
 pub fn allocator(
-    name: &str,
+    kind: AllocatorKind,
     cache: &CacheArgs,
     trace: &[Request],
 ) -> Result<Box<dyn ReplayAllocator>> {
     let config = cache.checked_config()?;
     let budget = config.budget_bytes;
-    Ok(match name {
-        "kage" => Box::new(Kage::new(config).map_err(|e| cache.build_error(e, budget))?),
-        "pow2" => Box::new(Kage::pow2(config).map_err(|e| cache.build_error(e, budget))?),
-        "fluid-lru" => Box::new(Fluid::new(FluidOrder::Lru, budget, trace)),
-        "fluid-belady" => Box::new(Fluid::new(FluidOrder::Belady, budget, trace)),
-        other => match surfcache_bench::peer(other, budget).map_err(|e| {
-            UsageError::new(
-                format!("--cache-mb {}", budget as f64 / f64::from(1u32 << 20)),
-                e.to_string(),
-            )
-        })? {
-            Some(peer) => peer,
-            None => anyhow::bail!("unknown allocator `{other}`"),
-        },
+    kind.build(config, trace).map_err(|e| match e {
+        BuildError::Config(e) => cache.build_error(e, budget),
+        BuildError::Size(e) => UsageError::new(
+            format!(
+                "--cache-mb {} with --allocator {kind}",
+                budget as f64 / f64::from(1u32 << 20)
+            ),
+            e.to_string(),
+        )
+        .into(),
     })
 }
 
@@ -87,7 +80,7 @@ pub fn run(args: Args) -> Result<()> {
     // Flags and outputs first, then the work.
     args.cache.check(Some(DEFAULT_MB))?;
     args.cache.checked_config()?;
-    if args.debugger.is_some() && !matches!(args.allocator.as_str(), "kage" | "pow2") {
+    if args.debugger.is_some() && !args.allocator.is_kage() {
         return Err(UsageError::new(
             format!("--debugger with --allocator {}", args.allocator),
             "the debugger draws the pages of kage or pow2 only",
@@ -98,18 +91,17 @@ pub fn run(args: Args) -> Result<()> {
     let pages_out = args.pages.as_deref().map(output::create).transpose()?;
     let log_out = args.log.as_deref().map(output::create).transpose()?;
     let trace = load_trace(&args.trace)?;
-    let mut alloc = allocator(&args.allocator, &args.cache, &trace)?;
+    let mut alloc = allocator(args.allocator, &args.cache, &trace)?;
     let result = replay(alloc.as_mut(), &trace, args.log.is_some());
     if let (Some(path), Some(out)) = (&args.debugger, debugger) {
         // Replay again through the concrete cache, whose pages can be drawn.
         let config = args.cache.checked_config()?;
         let budget = config.budget_bytes;
-        let mut kage = if args.allocator == "pow2" {
-            Kage::pow2(config)
-        } else {
-            Kage::new(config)
-        }
-        .map_err(|e| args.cache.build_error(e, budget))?;
+        let mut kage = args
+            .allocator
+            .kage(config)
+            .expect("checked: kage or pow2")
+            .map_err(|e| args.cache.build_error(e, budget))?;
         replay(&mut kage, &trace, false);
         let atlas = kage.atlas();
         let drawn = crate::debugger::write_debugger(path, out, atlas.pages(), atlas.class_stats())?;

@@ -31,6 +31,7 @@ use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
 use serde::Serialize;
+use surfcache_peers::AllocatorKind;
 use surfcache_render::Fallback;
 use surfcache_replay::{Request, Summary, SynthParams, replay, synth};
 use surfcache_world::Assets;
@@ -38,7 +39,7 @@ use surfcache_world::Assets;
 use crate::map::MapArg;
 use crate::options::{CacheArgs, parse_mb};
 use crate::output;
-use crate::replay::{ALLOCATORS, allocator, load_trace};
+use crate::replay::{allocator, allocator_parser, load_trace};
 
 /// Flags of `surfcache sweep`.
 #[derive(clap::Args, Debug)]
@@ -57,13 +58,8 @@ pub struct Args {
     )]
     pub cache_mb: Vec<f64>,
     /// Allocators, comma-separated (default: all of `replay --allocator`).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "kage,pow2,fluid-lru,fluid-belady,etagere,etagere-bucketed,guillotiere,rows",
-        value_parser = ALLOCATORS
-    )]
-    pub allocators: Vec<String>,
+    #[arg(long, value_delimiter = ',', value_parser = allocator_parser())]
+    pub allocators: Vec<AllocatorKind>,
     /// Folder for the plots (`sweep-NAME.png`) and tables (`sweep-NAME.csv`);
     /// created if missing.
     #[arg(long, default_value = ".")]
@@ -128,8 +124,13 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
     let mut sizes = args.cache_mb.clone();
     sizes.sort_by(f64::total_cmp);
     sizes.dedup();
-    let mut names = args.allocators.clone();
+    let mut names = if args.allocators.is_empty() {
+        AllocatorKind::ALL.to_vec()
+    } else {
+        args.allocators.clone()
+    };
     names.dedup();
+    let labels: Vec<String> = names.iter().map(ToString::to_string).collect();
     let base = Defaults::try_parse_from(["sweep"])
         .context("default cache flags")?
         .cache;
@@ -138,7 +139,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
     // folder is made before any work too.
     for &mb in &sizes {
         for name in &names {
-            allocator(name, &with_size(&base, mb), &[])
+            allocator(*name, &with_size(&base, mb), &[])
                 .with_context(|| format!("{name} at {mb} MiB"))?;
         }
     }
@@ -164,7 +165,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
                 }
                 let mut summary: Option<Summary> = None;
                 for _ in 0..args.repeat {
-                    let mut alloc = allocator(name, &with_size(&base, mb), &w.trace)?;
+                    let mut alloc = allocator(*name, &with_size(&base, mb), &w.trace)?;
                     let s = replay(alloc.as_mut(), &w.trace, false).summary;
                     summary = Some(match summary {
                         Some(best) if best.ns_per_request <= s.ns_per_request => best,
@@ -173,7 +174,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
                 }
                 let summary = summary.expect("--repeat is at least 1");
                 runs.push(Run {
-                    name: name.clone(),
+                    name: name.to_string(),
                     cache_mb: mb,
                     miss_pct: pct(summary.misses + summary.rejects, summary.requests),
                     built_pct: pct(summary.texels_built, texels_requested),
@@ -195,7 +196,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
         write_table(output::create(&csv)?, &result, ',')
             .with_context(|| format!("writing {}", csv.display()))?;
         let png = args.out.join(format!("sweep-{}.png", w.name));
-        plot(&png, &result, &names)?;
+        plot(&png, &result, &labels)?;
         if !args.json {
             write_table(&mut *out, &result, ' ')?;
             writeln!(out)?;
@@ -443,16 +444,18 @@ const PLOT: (u32, u32) = (1500, 960);
 
 /// One line per allocator: colour, width.
 fn style_of(name: &str) -> (RGBColor, u32) {
-    match name {
-        "kage" => (RGBColor(200, 30, 30), 4),
-        "pow2" => (RGBColor(240, 140, 40), 2),
-        "fluid-lru" => (RGBColor(120, 120, 120), 2),
-        "fluid-belady" => (RGBColor(0, 0, 0), 2),
-        "etagere" => (RGBColor(30, 90, 200), 2),
-        "etagere-bucketed" => (RGBColor(110, 170, 240), 2),
-        "guillotiere" => (RGBColor(40, 150, 70), 2),
-        "rows" => (RGBColor(150, 60, 170), 2),
-        _ => (RGBColor(90, 90, 90), 2),
+    let Ok(kind) = name.parse::<AllocatorKind>() else {
+        return (RGBColor(90, 90, 90), 2);
+    };
+    match kind {
+        AllocatorKind::Kage => (RGBColor(200, 30, 30), 4),
+        AllocatorKind::Pow2 => (RGBColor(240, 140, 40), 2),
+        AllocatorKind::FluidLru => (RGBColor(120, 120, 120), 2),
+        AllocatorKind::FluidBelady => (RGBColor(0, 0, 0), 2),
+        AllocatorKind::Etagere => (RGBColor(30, 90, 200), 2),
+        AllocatorKind::EtagereBucketed => (RGBColor(110, 170, 240), 2),
+        AllocatorKind::Guillotiere => (RGBColor(40, 150, 70), 2),
+        AllocatorKind::Rows => (RGBColor(150, 60, 170), 2),
     }
 }
 
@@ -701,10 +704,11 @@ mod tests {
     }
 
     fn args(traces: Vec<PathBuf>, out: &Path, cache_mb: Vec<f64>, allocators: &[&str]) -> Args {
+        let allocators = allocators.iter().map(|s| s.parse().unwrap()).collect();
         Args {
             traces,
             cache_mb,
-            allocators: allocators.iter().map(|s| s.to_string()).collect(),
+            allocators,
             out: out.to_path_buf(),
             json: true,
             repeat: 1,
@@ -718,36 +722,77 @@ mod tests {
     #[test]
     fn a_small_trace_gives_a_table_and_a_plot_for_every_allocator() {
         let dir = scratch("small");
+        // About 1.4 MiB of surfaces: every size evicts.
         let trace = synth(&SynthParams {
             seed: 3,
             frames: 60,
-            surfaces: 300,
+            surfaces: 1200,
         });
         let path = dir.join("small fly.csv");
         write_trace(File::create(&path).unwrap(), &trace).unwrap();
         let mut out = Vec::new();
-        sweep(
-            args(vec![path], &dir, vec![1.0, 0.25], &ALLOCATORS),
-            &mut out,
-        )
-        .unwrap();
+        let sizes = [1.0, 0.25, 0.5];
+        // No --allocators: every one.
+        sweep(args(vec![path], &dir, sizes.to_vec(), &[]), &mut out).unwrap();
         let json: serde_json::Value = serde_json::from_slice(&out).unwrap();
-        let runs = &json["traces"][0]["runs"];
-        assert_eq!(runs.as_array().unwrap().len(), 2 * ALLOCATORS.len());
+        let runs = json["traces"][0]["runs"].as_array().unwrap();
+        let all = AllocatorKind::ALL.len();
+        assert_eq!(runs.len(), sizes.len() * all);
         assert_eq!(runs[0]["name"], "kage");
         assert_eq!(runs[0]["cache_mb"], 0.25, "sizes sorted");
         assert_eq!(runs[0]["requests"], trace.len() as u64);
+        // What must hold of the numbers, not only their shape: the offline
+        // limit misses no more than LRU of the same bytes, and neither
+        // misses more in a larger cache.
+        let cost = |name: &str, mb: f64| {
+            let r = runs
+                .iter()
+                .find(|r| r["name"] == name && r["cache_mb"] == mb)
+                .unwrap_or_else(|| panic!("{name} at {mb} MiB"));
+            r["misses"].as_u64().unwrap() + r["rejects"].as_u64().unwrap()
+        };
+        let mut sorted = sizes;
+        sorted.sort_by(f64::total_cmp);
+        for &mb in &sorted {
+            assert!(
+                cost("fluid-belady", mb) <= cost("fluid-lru", mb),
+                "Belady above LRU at {mb} MiB"
+            );
+        }
+        for pair in sorted.windows(2) {
+            for name in ["fluid-lru", "fluid-belady"] {
+                assert!(
+                    cost(name, pair[1]) <= cost(name, pair[0]),
+                    "{name}: more misses at {} MiB than at {} MiB",
+                    pair[1],
+                    pair[0]
+                );
+            }
+        }
+        assert!(cost("fluid-belady", 0.25) > cost("fluid-belady", 1.0));
+        // Every allocator the sweep builds writes a log that passes the check.
+        let base = Defaults::try_parse_from(["sweep"]).unwrap().cache;
+        for &mb in &sorted {
+            for kind in AllocatorKind::ALL {
+                let mut alloc = allocator(kind, &with_size(&base, mb), &trace).unwrap();
+                let r = replay(alloc.as_mut(), &trace, true);
+                let rc =
+                    surfcache_replay::check_log(&trace, &alloc.pages(), &r.events, kind.geometry())
+                        .unwrap_or_else(|e| panic!("{kind} at {mb} MiB: {e}"));
+                assert_eq!(rc.misses + rc.rejects, cost(kind.name(), mb), "{kind}");
+            }
+        }
         // The name is made safe for a file name.
         let csv = fs::read_to_string(dir.join("sweep-small_fly.csv")).unwrap();
         let lines: Vec<&str> = csv.lines().collect();
-        assert_eq!(lines.len(), 1 + 2 * ALLOCATORS.len());
+        assert_eq!(lines.len(), 1 + sizes.len() * all);
         assert!(lines[0].starts_with("cache_mb,allocator,miss_pct"));
-        for name in ALLOCATORS {
+        for kind in AllocatorKind::ALL {
             assert!(
                 lines
                     .iter()
-                    .any(|l| l.starts_with(&format!("0.25,{name},"))),
-                "{name}"
+                    .any(|l| l.starts_with(&format!("0.25,{kind},"))),
+                "{kind}"
             );
         }
         let png = image::open(dir.join("sweep-small_fly.png")).unwrap();

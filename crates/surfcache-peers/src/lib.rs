@@ -16,37 +16,17 @@
 //! evicting one is rejected.
 //!
 //! The references with no geometry (`fluid-lru`, `fluid-belady`) and ours
-//! (`kage`, `pow2`) live in `surfcache-replay`; [`peer`] builds only the
-//! peers of this crate.
+//! (`kage`, `pow2`) live in `surfcache-replay`; [`AllocatorKind`] is the one
+//! list of all of them, by name, and builds any.
 #![forbid(unsafe_code)]
 
 pub mod atlas;
+mod kind;
 mod lru;
 pub mod rows;
 mod size;
 
 pub use atlas::{AtlasCache, Etagere, EtagereBucketed, Guillotiere, Packer, Placed};
+pub use kind::{AllocatorKind, BuildError, UnknownAllocator};
 pub use rows::Rows;
 pub use size::{AtlasSize, MAX_SIDE, SizeError};
-use surfcache_replay::ReplayAllocator;
-
-/// The names [`peer`] knows, in the order tables list them.
-pub const PEERS: [&str; 4] = ["etagere", "etagere-bucketed", "guillotiere", "rows"];
-
-/// The peer called `name` with an atlas of `budget_bytes` of 16-bit
-/// texels; `Ok(None)` if `name` is not one of [`PEERS`].
-pub fn peer(
-    name: &str,
-    budget_bytes: usize,
-) -> Result<Option<Box<dyn ReplayAllocator>>, SizeError> {
-    if !PEERS.contains(&name) {
-        return Ok(None);
-    }
-    let size = AtlasSize::for_budget(budget_bytes)?;
-    Ok(Some(match name {
-        "etagere" => Box::new(Etagere::new(size)),
-        "etagere-bucketed" => Box::new(EtagereBucketed::new(size)),
-        "guillotiere" => Box::new(Guillotiere::new(size)),
-        _ => Box::new(Rows::new(size)),
-    }))
-}

@@ -3,53 +3,34 @@
 //! its summary must equal the recount of its log.
 
 use surfcache::CacheConfig;
-use surfcache_bench::{PEERS, peer};
-use surfcache_replay::{
-    Fluid, FluidOrder, Geometry, Kage, ReplayAllocator, Request, SynthParams, check_log, replay,
-    synth,
-};
+use surfcache_peers::AllocatorKind;
+use surfcache_replay::{ReplayAllocator, Request, SynthParams, check_log, replay, synth};
 
-const ALL: [&str; 9] = [
-    "kage",
-    "kage-fixed",
-    "pow2",
-    "fluid-lru",
-    "fluid-belady",
-    "etagere",
-    "etagere-bucketed",
-    "guillotiere",
-    "rows",
-];
-
-fn build(name: &str, budget: usize, trace: &[Request]) -> Box<dyn ReplayAllocator> {
-    let config = CacheConfig {
-        budget_bytes: budget,
-        ..CacheConfig::default()
-    };
-    match name {
-        "kage" => Box::new(Kage::new(config).unwrap()),
-        // Fixed pages: every slab one page, never divided.
-        "kage-fixed" => Box::new(
-            Kage::new(CacheConfig {
-                redivide: false,
-                ..config
-            })
-            .unwrap(),
-        ),
-        "pow2" => Box::new(Kage::pow2(config).unwrap()),
-        "fluid-lru" => Box::new(Fluid::new(FluidOrder::Lru, budget, trace)),
-        "fluid-belady" => Box::new(Fluid::new(FluidOrder::Belady, budget, trace)),
-        other => peer(other, budget).unwrap().expect("a peer"),
-    }
+/// Every allocator at its defaults, and ours with fixed pages (every slab
+/// one page, never divided), with the names the assertions use.
+fn cases() -> Vec<(String, AllocatorKind, CacheConfig)> {
+    let mut v: Vec<_> = AllocatorKind::ALL
+        .into_iter()
+        .map(|k| (k.to_string(), k, CacheConfig::default()))
+        .collect();
+    v.push((
+        "kage-fixed".into(),
+        AllocatorKind::Kage,
+        CacheConfig {
+            redivide: false,
+            ..CacheConfig::default()
+        },
+    ));
+    v
 }
 
-/// How the check reads an allocator's pages: the peers have one 2-D atlas.
-fn geometry(name: &str) -> Geometry {
-    if PEERS.contains(&name) {
-        Geometry::Atlas
-    } else {
-        Geometry::Pages
-    }
+fn peers() -> impl Iterator<Item = AllocatorKind> {
+    AllocatorKind::ALL.into_iter().filter(|k| k.is_peer())
+}
+
+fn peer(kind: AllocatorKind, budget: usize) -> Box<dyn ReplayAllocator> {
+    kind.build(CacheConfig::with_budget(budget), &[])
+        .unwrap_or_else(|e| panic!("{kind} at {budget} bytes: {e}"))
 }
 
 fn small_trace() -> Vec<Request> {
@@ -64,14 +45,18 @@ fn small_trace() -> Vec<Request> {
 fn every_log_passes_the_check_and_matches_its_summary() {
     let trace = small_trace();
     assert!(trace.len() > 10_000, "the trace exercises the caches");
-    for name in ALL {
+    for (name, kind, config) in cases() {
         // The trace's surfaces add up to ~0.7 MiB: the two smaller budgets
         // make everyone evict (and some reject), 1 MiB holds nearly all.
         for budget in [256 << 10, 512 << 10, 1 << 20] {
-            let mut alloc = build(name, budget, &trace);
+            let config = CacheConfig {
+                budget_bytes: budget,
+                ..config.clone()
+            };
+            let mut alloc = kind.build(config, &trace).unwrap();
             let r = replay(alloc.as_mut(), &trace, true);
             let pages = alloc.pages();
-            let rc = check_log(&trace, &pages, &r.events, geometry(name))
+            let rc = check_log(&trace, &pages, &r.events, kind.geometry())
                 .unwrap_or_else(|e| panic!("{name} at {budget} bytes: {e}"));
             let s = &r.summary;
             let at = format!("{name} at {budget} bytes");
@@ -99,12 +84,12 @@ fn every_log_passes_the_check_and_matches_its_summary() {
                     s.mean_waste_pct
                 ),
                 None => assert!(
-                    PEERS.contains(&name) || s.mean_waste_pct == 0.0,
+                    kind.is_peer() || s.mean_waste_pct == 0.0,
                     "{at}: waste {} not recounted",
                     s.mean_waste_pct
                 ),
             }
-            match name {
+            match name.as_str() {
                 "kage" => assert!(s.divisions > 0, "{at}: pages divided by demand"),
                 "kage-fixed" => assert_eq!(s.divisions, 0, "{at}: fixed pages"),
                 _ => {}
@@ -120,7 +105,7 @@ fn every_log_passes_the_check_and_matches_its_summary() {
                 s.mean_waste_pct,
                 s.mean_free_pct
             );
-            if PEERS.contains(&name) {
+            if kind.is_peer() {
                 assert_eq!(pages.len(), 1, "{at}: one atlas page");
                 assert_eq!(
                     u64::from(pages[0].width) * u64::from(pages[0].height),
@@ -137,21 +122,18 @@ fn every_log_passes_the_check_and_matches_its_summary() {
 fn tiny_and_huge_budgets_do_not_panic() {
     let trace = small_trace();
     let short = &trace[..2_000];
-    for name in PEERS {
+    for kind in peers() {
         // 64 KiB: 128 × 256 texels, most surfaces rejected; 8 bytes: 2 × 2.
         for budget in [64 << 10, 8, 2] {
-            let mut alloc = peer(name, budget).unwrap().unwrap();
+            let mut alloc = peer(kind, budget);
             let r = replay(alloc.as_mut(), short, true);
-            check_log(short, &alloc.pages(), &r.events, Geometry::Atlas)
-                .unwrap_or_else(|e| panic!("{name} at {budget} bytes: {e}"));
+            check_log(short, &alloc.pages(), &r.events, kind.geometry())
+                .unwrap_or_else(|e| panic!("{kind} at {budget} bytes: {e}"));
         }
-        assert!(peer(name, 1).is_err(), "{name}: no texel is an error");
-        assert!(
-            peer(name, 8 << 30).is_err(),
-            "{name}: too large is an error"
-        );
+        let build = |budget| kind.build(CacheConfig::with_budget(budget), &[]);
+        assert!(build(1).is_err(), "{kind}: no texel is an error");
+        assert!(build(8 << 30).is_err(), "{kind}: too large is an error");
     }
-    assert!(peer("nope", 1 << 20).unwrap().is_none());
 }
 
 #[test]
@@ -169,13 +151,13 @@ fn a_frame_that_needs_more_than_the_atlas_is_rejected_without_evicting_its_own()
             });
         }
     }
-    for name in PEERS {
-        let mut alloc = peer(name, 2 << 20).unwrap().unwrap();
+    for kind in peers() {
+        let mut alloc = peer(kind, 2 << 20);
         let r = replay(alloc.as_mut(), &trace, true);
-        let rc = check_log(&trace, &alloc.pages(), &r.events, Geometry::Atlas)
-            .unwrap_or_else(|e| panic!("{name}: {e}"));
-        assert_eq!(rc.misses, 32, "{name}: 16 per frame fit");
-        assert_eq!(rc.rejects, 8, "{name}");
-        assert_eq!(rc.evictions, 16, "{name}: frame 1 replaces frame 0");
+        let rc = check_log(&trace, &alloc.pages(), &r.events, kind.geometry())
+            .unwrap_or_else(|e| panic!("{kind}: {e}"));
+        assert_eq!(rc.misses, 32, "{kind}: 16 per frame fit");
+        assert_eq!(rc.rejects, 8, "{kind}");
+        assert_eq!(rc.evictions, 16, "{kind}: frame 1 replaces frame 0");
     }
 }
