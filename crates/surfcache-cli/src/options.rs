@@ -45,25 +45,25 @@ pub struct CacheArgs {
     pub cache_mb: Option<CacheMb>,
     /// Page layout: `perspective[:EXPONENT]`, `uniform`, or
     /// `explicit:HEIGHTxCOUNT,…` (e.g. `explicit:32x40,256x4`).
-    #[arg(long, default_value = "perspective", value_parser = parse_layout)]
+    #[arg(long, default_value_t = CacheConfig::default().layout, value_parser = parse_layout)]
     pub layout: Layout,
     /// What "oldest combined MRU" of a run means: newest, sum-of-ages, area-weighted.
-    #[arg(long, default_value = "newest", value_parser = parse_policy)]
+    #[arg(long, default_value_t = CacheConfig::default().policy, value_parser = parse_policy)]
     pub policy: Policy,
     /// Which gap a surface takes: smallest or first.
-    #[arg(long, default_value = "first", value_parser = parse_gap)]
+    #[arg(long, default_value_t = CacheConfig::default().gap_choice, value_parser = parse_gap)]
     pub gap: GapChoice,
     /// Height difference between page classes, 1..=256.
-    #[arg(long, default_value = "8", value_parser = clap::value_parser!(u16).range(1..=256))]
+    #[arg(long, default_value_t = CacheConfig::default().height_step, value_parser = clap::value_parser!(u16).range(1..=256))]
     pub height_step: u16,
     /// Candidates the eviction search looks at beyond `--search-pages`, or `all` (every page and slab).
-    #[arg(long, default_value = "0", value_parser = parse_depth)]
+    #[arg(long, default_value_t = Depth(CacheConfig::default().search_depth), value_parser = parse_depth)]
     pub search_depth: Depth,
     /// Candidates of the eviction search: the class's pages touched least recently, and the slabs of the cache's pages touched least recently.
-    #[arg(long, default_value = "8", value_parser = clap::value_parser!(u16).range(0..=1024))]
+    #[arg(long, default_value_t = default_search_pages(), value_parser = clap::value_parser!(u16).range(0..=1024))]
     pub search_pages: u16,
     /// Pages re-divided by demand (`true` or `false`): slab rows become pages of a class when it first needs room, empty pages give their rows back, and the coldest rows are taken back when they are older than what the class would evict; `false`: the layout's pages, fixed.
-    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    #[arg(long, default_value_t = CacheConfig::default().redivide, action = clap::ArgAction::Set)]
     pub redivide: bool,
     /// Store a surface rotated (u and v swapped) where its page wastes less that way (`true` or `false`).
     #[arg(long, default_value_t = CacheConfig::default().rotate, action = clap::ArgAction::Set)]
@@ -71,6 +71,11 @@ pub struct CacheArgs {
     /// Texels that in-page compaction may move per frame (0: no compaction).
     #[arg(long, default_value_t = CacheConfig::default().move_budget)]
     pub move_budget: u64,
+}
+
+/// `--search-pages`' default: the core's, as a flag value.
+fn default_search_pages() -> u16 {
+    u16::try_from(CacheConfig::default().search_pages).expect("a default in 0..=1024")
 }
 
 /// `--search-depth`: a number or `all`.
@@ -248,58 +253,15 @@ pub fn parse_mb(s: &str) -> Result<f64, String> {
 }
 
 fn parse_layout(s: &str) -> Result<Layout, String> {
-    let (name, rest) = s.split_once(':').unwrap_or((s, ""));
-    match name {
-        "perspective" if rest.is_empty() => Ok(Layout::default()),
-        "perspective" => {
-            let exponent: f32 = rest
-                .parse()
-                .map_err(|_| format!("exponent `{rest}` is not a number"))?;
-            if !(exponent.is_finite() && (0.0..=4.0).contains(&exponent)) {
-                return Err(format!("exponent {exponent} is outside 0..=4"));
-            }
-            Ok(Layout::Perspective { exponent })
-        }
-        "uniform" if rest.is_empty() => Ok(Layout::Uniform),
-        "explicit" => {
-            let mut list = Vec::new();
-            for item in rest.split(',') {
-                let (h, n) = item
-                    .split_once('x')
-                    .ok_or_else(|| format!("`{item}` is not HEIGHTxCOUNT"))?;
-                let h: u16 = h
-                    .parse()
-                    .map_err(|_| format!("height `{h}` is not a number"))?;
-                let n: u32 = n
-                    .parse()
-                    .map_err(|_| format!("count `{n}` is not a number"))?;
-                list.push((h, n));
-            }
-            Ok(Layout::Explicit(list))
-        }
-        _ => Err(format!(
-            "`{s}` is not a layout: use perspective[:EXPONENT], uniform or explicit:HxN,…"
-        )),
-    }
+    s.parse().map_err(|e: surfcache::ParseError| e.why)
 }
 
 fn parse_policy(s: &str) -> Result<Policy, String> {
-    match s {
-        "newest" => Ok(Policy::Newest),
-        "sum-of-ages" => Ok(Policy::SumOfAges),
-        "area-weighted" => Ok(Policy::AreaWeighted),
-        _ => Err(format!(
-            "`{s}` is not a policy: newest, sum-of-ages or area-weighted"
-        )),
-    }
+    s.parse().map_err(|e: surfcache::ParseError| e.why)
 }
 
 fn parse_gap(s: &str) -> Result<GapChoice, String> {
-    match s {
-        "smallest" => Ok(GapChoice::Smallest),
-        "first" => Ok(GapChoice::First),
-        _ => Err(format!("`{s}` is not a gap choice: smallest or first")),
-    }
+    s.parse().map_err(|e: surfcache::ParseError| e.why)
 }
 
 fn parse_depth(s: &str) -> Result<Depth, String> {

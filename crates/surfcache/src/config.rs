@@ -4,6 +4,7 @@
 //! turns it into the page plan the cache is built from.
 
 use std::fmt;
+use std::str::FromStr;
 
 use crate::layout::{PagePlan, plan_pages};
 
@@ -217,6 +218,114 @@ impl fmt::Display for GapChoice {
     }
 }
 
+/// A [`Layout`], [`Policy`] or [`GapChoice`] that does not parse: what was
+/// given and what is accepted.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParseError {
+    /// The text given.
+    pub given: String,
+    /// What is wrong, and what would parse.
+    pub why: String,
+}
+
+impl ParseError {
+    fn new(given: &str, why: impl Into<String>) -> ParseError {
+        ParseError {
+            given: given.to_string(),
+            why: why.into(),
+        }
+    }
+}
+
+impl fmt::Display for ParseError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "`{}`: {}", self.given, self.why)
+    }
+}
+
+impl std::error::Error for ParseError {}
+
+/// The text of [`Layout`]'s `Display`: `perspective[:EXPONENT]` (exponent
+/// in `0..=4`, default [`Layout::DEFAULT_EXPONENT`]), `uniform`, or
+/// `explicit:HEIGHTxCOUNT,…`. Every valid layout parses back from its
+/// `Display` to itself.
+///
+/// ```
+/// use surfcache::Layout;
+/// let l: Layout = "explicit:32x40,256x4".parse().unwrap();
+/// assert_eq!(l, Layout::Explicit(vec![(32, 40), (256, 4)]));
+/// assert_eq!(l.to_string().parse::<Layout>(), Ok(l));
+/// assert_eq!("perspective".parse::<Layout>(), Ok(Layout::default()));
+/// ```
+impl FromStr for Layout {
+    type Err = ParseError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let err = |why: String| ParseError::new(s, why);
+        let (name, rest) = match s.split_once(':') {
+            Some((name, rest)) => (name, Some(rest)),
+            None => (s, None),
+        };
+        match (name, rest) {
+            ("perspective", None) => Ok(Layout::default()),
+            ("perspective", Some(e)) => {
+                let exponent: f32 = e
+                    .parse()
+                    .map_err(|_| err(format!("exponent `{e}` is not a number")))?;
+                if !(exponent.is_finite() && (0.0..=4.0).contains(&exponent)) {
+                    return Err(err(format!("exponent {exponent} is outside 0..=4")));
+                }
+                Ok(Layout::Perspective { exponent })
+            }
+            ("uniform", None) => Ok(Layout::Uniform),
+            ("explicit", Some(list)) => list
+                .split(',')
+                .map(|item| {
+                    let (h, n) = item
+                        .split_once('x')
+                        .ok_or_else(|| err(format!("`{item}` is not HEIGHTxCOUNT")))?;
+                    let h: u16 = h
+                        .parse()
+                        .map_err(|_| err(format!("height `{h}` is not a number")))?;
+                    let n: u32 = n
+                        .parse()
+                        .map_err(|_| err(format!("count `{n}` is not a number")))?;
+                    Ok((h, n))
+                })
+                .collect::<Result<Vec<_>, _>>()
+                .map(Layout::Explicit),
+            _ => Err(err(
+                "not a layout: perspective[:EXPONENT], uniform or explicit:HxN,…".into(),
+            )),
+        }
+    }
+}
+
+/// The text of [`Policy`]'s `Display`: `newest`, `sum-of-ages` or
+/// `area-weighted`.
+impl FromStr for Policy {
+    type Err = ParseError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [Policy::Newest, Policy::SumOfAges, Policy::AreaWeighted]
+            .into_iter()
+            .find(|p| p.to_string() == s)
+            .ok_or_else(|| ParseError::new(s, "not a policy: newest, sum-of-ages or area-weighted"))
+    }
+}
+
+/// The text of [`GapChoice`]'s `Display`: `smallest` or `first`.
+impl FromStr for GapChoice {
+    type Err = ParseError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        [GapChoice::Smallest, GapChoice::First]
+            .into_iter()
+            .find(|g| g.to_string() == s)
+            .ok_or_else(|| ParseError::new(s, "not a gap choice: smallest or first"))
+    }
+}
+
 /// Why a [`CacheConfig`] cannot be built.
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
@@ -369,5 +478,42 @@ impl CacheConfig {
             return Err(ConfigError::BudgetTooLarge { budget_rows });
         }
         plan_pages(self, budget_rows as u32)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn layouts_policies_and_gap_choices_round_trip_through_display() {
+        for l in [
+            Layout::default(),
+            Layout::Perspective { exponent: 0.0 },
+            Layout::Perspective { exponent: 2.75 },
+            Layout::Uniform,
+            Layout::Explicit(vec![(8, 100), (256, 3)]),
+        ] {
+            assert_eq!(l.to_string().parse::<Layout>(), Ok(l.clone()), "{l}");
+        }
+        for p in [Policy::Newest, Policy::SumOfAges, Policy::AreaWeighted] {
+            assert_eq!(p.to_string().parse::<Policy>(), Ok(p));
+        }
+        for g in [GapChoice::Smallest, GapChoice::First] {
+            assert_eq!(g.to_string().parse::<GapChoice>(), Ok(g));
+        }
+        for (bad, why) in [
+            ("spiral", "not a layout"),
+            ("perspective:5", "outside 0..=4"),
+            ("perspective:x", "not a number"),
+            ("uniform:2", "not a layout"),
+            ("explicit:16", "not HEIGHTxCOUNT"),
+            ("explicit:16xz", "count `z`"),
+        ] {
+            let e = bad.parse::<Layout>().unwrap_err();
+            assert!(e.to_string().contains(why), "{bad}: {e}");
+        }
+        assert!("random".parse::<Policy>().is_err());
+        assert!("last".parse::<GapChoice>().is_err());
     }
 }

@@ -116,7 +116,7 @@ mod stats;
 
 pub use atlas::{Allocation, Atlas};
 pub use cache::{PageMut, Surface, SurfaceCache, SurfaceMut};
-pub use config::{CacheConfig, ConfigError, GapChoice, Layout, Policy};
+pub use config::{CacheConfig, ConfigError, GapChoice, Layout, ParseError, Policy};
 pub use error::InsertError;
 pub use layout::{PagePlan, class_heights, plan_pages};
 pub use packer::{Change, Division, EntryView, PageView, Placement, Slab};
