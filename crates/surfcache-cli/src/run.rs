@@ -19,8 +19,9 @@ use anyhow::{Context, Result, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use surfcache_render::{
-    Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing, fly,
+    Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing,
 };
+use surfcache_world::tour::scene_tour;
 use surfcache_world::{
     Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene, default_base,
 };
@@ -195,9 +196,15 @@ impl FlyArgs {
                     .join(", ")
             );
         }
-        let Some(path) = fly::spawn_tour(&scene) else {
-            bail!("map `{map}` has fewer than two spawn points: no fly-through to take");
-        };
+        let (tour, path) =
+            scene_tour(&scene).with_context(|| format!("map `{map}`: no camera tour"))?;
+        eprintln!(
+            "{map}: the tour visits {} of {} spawn points, {:.0} units a lap ({:.1} s)",
+            scene.spawn_points.len() - tour.left_out.len(),
+            scene.spawn_points.len(),
+            path.length(),
+            path.duration()
+        );
         Ok(Flight { scene, path })
     }
 
@@ -433,13 +440,17 @@ impl Tally {
     }
 }
 
-const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms";
+const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,cam_x,cam_y,cam_z,yaw,pitch";
 
-fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats) -> std::io::Result<()> {
+/// One row of `frames.csv`: the frame's statistics, then where the camera
+/// stood (world units) and looked (yaw counter-clockwise from +x, pitch
+/// above the horizon, degrees).
+fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats, camera: &Camera) -> std::io::Result<()> {
     let ms = |d: Duration| d.as_secs_f64() * 1000.0;
+    let p = camera.position;
     writeln!(
         w,
-        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4}",
+        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.2},{:.2},{:.2},{:.3},{:.3}",
         s.candidates,
         s.back_faces,
         s.outside,
@@ -460,7 +471,12 @@ fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats) -> std::io::Result<()> {
         ms(s.visibility),
         ms(s.build),
         ms(s.raster),
-        ms(s.total)
+        ms(s.total),
+        p.x,
+        p.y,
+        p.z,
+        camera.yaw.to_degrees(),
+        camera.pitch.to_degrees()
     )
 }
 
@@ -497,7 +513,7 @@ pub fn run(args: Args) -> Result<()> {
     for i in 0..args.fly.frames {
         let camera = args.fly.camera(&flight.path, i);
         let stats = pool.install(|| renderer.render(cache.as_mut(), &camera, &mut frame))?;
-        csv_row(&mut csv, i, &stats)?;
+        csv_row(&mut csv, i, &stats, &camera)?;
         if args.every > 0 && i % args.every == 0 {
             write_png(&frames_dir.join(format!("{i:04}.png")), &frame)?;
         }

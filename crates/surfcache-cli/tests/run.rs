@@ -47,6 +47,32 @@ fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
     }
     let csv = std::fs::read_to_string(out.join("frames.csv")).unwrap();
     assert_eq!(csv.lines().count(), 25);
+    // The camera's pose closes every row: it moves at the path's 200 units
+    // a second (20 a frame at --fps 10) and its angles are degrees.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        header[header.len() - 5..],
+        ["cam_x", "cam_y", "cam_z", "yaw", "pitch"]
+    );
+    let poses: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            v[v.len() - 5..]
+                .iter()
+                .map(|x| x.parse().unwrap())
+                .collect()
+        })
+        .collect();
+    for w in poses.windows(2) {
+        let step = (0..3)
+            .map(|k| (w[1][k] - w[0][k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(step > 10.0 && step < 21.0, "{step}: {w:?}");
+        assert!(w[1][3].abs() <= 180.0 && w[1][4].abs() <= 90.0, "{w:?}");
+    }
     let stats: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("stats.json")).unwrap()).unwrap();
     assert_eq!(stats, run);

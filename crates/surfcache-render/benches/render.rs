@@ -9,7 +9,8 @@
 use std::time::Duration;
 
 use surfcache::CacheConfig;
-use surfcache_render::{Cache, Camera, Frame, FrameStats, RenderOptions, Renderer, Texturing, fly};
+use surfcache_render::{Cache, Camera, Frame, FrameStats, RenderOptions, Renderer, Texturing};
+use surfcache_world::tour::scene_tour;
 use surfcache_world::{
     Assets, BuiltinOptions, CameraPose, LoadOptions, Scene, builtin_scene, default_base,
 };
@@ -142,7 +143,7 @@ fn main() {
                 .unwrap()
                 .load_scene(map, &LoadOptions::default())
                 .unwrap();
-            let path = fly::spawn_tour(&scene).unwrap();
+            let (_, path) = scene_tour(&scene).unwrap();
             (scene, path)
         };
         let poses = path.frames(30.0, frames);

@@ -22,7 +22,6 @@
 //!   ([`Texturing`]: per pixel, or Quake's affine runs of 16).
 //! - [`surfaces`]: mip selection (formula there), the rectangle at a level,
 //!   the requests and the [`Fallback`], parallel blending.
-//! - [`fly`]: the camera path through a map's spawn points.
 //! - [`Renderer`]: a frame, stage by stage, with its [`FrameStats`].
 //!
 //! ```no_run
@@ -44,7 +43,6 @@
 
 pub mod camera;
 mod clip;
-pub mod fly;
 pub mod key;
 pub mod raster;
 mod renderer;

@@ -6,8 +6,9 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use surfcache::CacheConfig;
-use surfcache_render::{Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, fly};
+use surfcache_render::{Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer};
 use surfcache_replay::{Kage, Request, replay};
+use surfcache_world::tour::scene_tour;
 use surfcache_world::{
     Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene, default_base,
 };
@@ -209,7 +210,7 @@ fn oa_dm1_renders() {
         .unwrap()
         .load_scene("oa_dm1", &LoadOptions::default())
         .unwrap();
-    let path = fly::spawn_tour(&scene).expect("oa_dm1 has spawn points");
+    let (_, path) = scene_tour(&scene).expect("oa_dm1 has a tour");
     let mut c = cache(2 << 20);
     let (_, stats, _) = fly_through(&scene, &path, Some(&mut c), RenderOptions::default(), 4);
     for s in &stats {

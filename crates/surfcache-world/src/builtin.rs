@@ -30,6 +30,7 @@ use crate::prepare::{self, Affine, Face, PVert};
 use crate::scene::{
     Child, Piece, Plane, Scene, SceneTexture, TextureId, VisLeaf, VisNode, Visibility,
 };
+use crate::solid::Solid;
 
 const ROOM: f32 = 512.0;
 const ROOM_H: f32 = 256.0;
@@ -783,6 +784,7 @@ pub fn builtin_scene(options: &BuiltinOptions) -> (Scene, CameraPath) {
             illumination,
             visibility,
             spawn_points,
+            solid: Solid::default(),
             mins,
             maxs,
         },

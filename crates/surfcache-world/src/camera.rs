@@ -1,10 +1,16 @@
 //! Camera paths: smooth, deterministic fly-throughs at walking speed.
 //!
-//! A path is a closed centripetal Catmull–Rom spline through waypoints
-//! (centripetal so that it never loops or cusps between unevenly spaced
-//! points), travelled at constant speed by an arc-length table. The view
-//! looks a fixed distance ahead along the path, so turns are anticipated
-//! and the view never snaps.
+//! A path is one of two kinds, sampled the same way ([`CameraPath::sample`]):
+//!
+//! - a closed centripetal Catmull–Rom spline through waypoints (centripetal
+//!   so that it never loops or cusps between unevenly spaced points),
+//!   travelled at constant speed by an arc-length table, the view looking a
+//!   fixed distance ahead along it ([`CameraPath::through`]; the built-in
+//!   scene's path);
+//! - a closed list of timed poses, interpolated linearly (position, yaw and
+//!   pitch), the output of a map's tour through its playable space
+//!   ([`crate::tour`]), which decides the timing: slower in bends, stops to
+//!   turn in place.
 //!
 //! Conventions (Quake's): `z` is up; `yaw` is radians counter-clockwise from
 //! `+x` in the `xy` plane; `pitch` is radians above the horizon.
@@ -69,14 +75,30 @@ impl CameraPose {
 
 const STEPS_PER_SEGMENT: usize = 64;
 
+/// One timed pose of a keyed path.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct CameraKey {
+    /// Seconds from the start of the lap; never decreases.
+    pub time: f32,
+    pub position: Vec3,
+    /// Unwrapped along the lap (consecutive keys differ by less than π).
+    pub yaw: f32,
+    pub pitch: f32,
+}
+
 /// A closed camera path.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CameraPath {
     points: Vec<Vec3>,
     /// Cumulative arc length at each table entry (`STEPS_PER_SEGMENT` per
-    /// segment, plus the end).
+    /// segment, plus the end). Empty for a keyed path.
     table: Vec<f32>,
     options: PathOptions,
+    /// The timed poses of a keyed path, the last at the lap's end (the
+    /// first pose again); empty for a spline.
+    keys: Vec<CameraKey>,
+    /// Length of a keyed path's lap.
+    keyed_length: f32,
 }
 
 impl CameraPath {
@@ -99,6 +121,8 @@ impl CameraPath {
             points,
             table: Vec::new(),
             options,
+            keys: Vec::new(),
+            keyed_length: 0.0,
         };
         let n = path.points.len();
         let mut table = Vec::with_capacity(n * STEPS_PER_SEGMENT + 1);
@@ -152,19 +176,39 @@ impl CameraPath {
         Self::through(&waypoints, options)
     }
 
-    /// The waypoints.
+    /// A keyed path: `keys` cover one lap, the last being the first again
+    /// at the lap's end; `corners` are reported as its waypoints.
+    pub(crate) fn from_keys(keys: Vec<CameraKey>, corners: Vec<Vec3>, length: f32) -> CameraPath {
+        debug_assert!(keys.len() >= 2 && keys.windows(2).all(|w| w[0].time <= w[1].time));
+        CameraPath {
+            points: corners,
+            table: Vec::new(),
+            options: PathOptions::default(),
+            keys,
+            keyed_length: length,
+        }
+    }
+
+    /// The waypoints (a tour's: the corners of its route).
     pub fn waypoints(&self) -> &[Vec3] {
         &self.points
     }
 
     /// Length of one lap, world units.
     pub fn length(&self) -> f32 {
-        *self.table.last().expect("table is never empty")
+        if self.keys.is_empty() {
+            *self.table.last().expect("table is never empty")
+        } else {
+            self.keyed_length
+        }
     }
 
     /// Seconds for one lap.
     pub fn duration(&self) -> f32 {
-        self.length() / self.options.speed
+        match self.keys.last() {
+            None => self.length() / self.options.speed,
+            Some(k) => k.time,
+        }
     }
 
     /// The spline at parameter `s` (segment index + fraction), wrapping.
@@ -190,8 +234,12 @@ impl CameraPath {
         ((k - 1) as f32 + f) / STEPS_PER_SEGMENT as f32
     }
 
-    /// The pose `seconds` into the path (wrapping after a lap).
+    /// The pose `seconds` into the path (wrapping after a lap). Yaw is in
+    /// `(-π, π]`.
     pub fn sample(&self, seconds: f32) -> CameraPose {
+        if !self.keys.is_empty() {
+            return self.sample_keys(seconds);
+        }
         let d = seconds * self.options.speed;
         let position = self.point_at(self.param_at(d));
         let ahead = self.point_at(self.param_at(d + self.options.look_ahead));
@@ -206,6 +254,53 @@ impl CameraPath {
             position,
             yaw,
             pitch,
+        }
+    }
+
+    fn sample_keys(&self, seconds: f32) -> CameraPose {
+        let keys = &self.keys;
+        let lap = self.duration();
+        let t = if lap > 0.0 && seconds.is_finite() {
+            seconds.rem_euclid(lap)
+        } else {
+            0.0
+        };
+        let k = keys
+            .partition_point(|key| key.time <= t)
+            .clamp(1, keys.len() - 1);
+        let (a, b) = (&keys[k - 1], &keys[k]);
+        let f = if b.time > a.time {
+            ((t - a.time) / (b.time - a.time)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let yaw = a.yaw + (b.yaw - a.yaw) * f;
+        let yaw = {
+            let w = (yaw + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU)
+                - std::f32::consts::PI;
+            if w <= -std::f32::consts::PI {
+                w + std::f32::consts::TAU
+            } else {
+                w
+            }
+        };
+        CameraPose {
+            position: a.position.lerp(b.position, f),
+            yaw,
+            pitch: a.pitch + (b.pitch - a.pitch) * f,
+        }
+    }
+
+    /// Positions along a keyed path's lap, every key (for checking it
+    /// against the map); a spline's points every `1/64` of a segment.
+    pub fn lap_points(&self) -> Vec<Vec3> {
+        if self.keys.is_empty() {
+            let n = self.points.len() * STEPS_PER_SEGMENT;
+            (0..=n)
+                .map(|k| self.point_at(k as f32 / STEPS_PER_SEGMENT as f32))
+                .collect()
+        } else {
+            self.keys.iter().map(|k| k.position).collect()
         }
     }
 

@@ -14,7 +14,9 @@
 //! files (pk3 search path) ─► bsp (IBSP v46) ─► shader (scripts) ─► patch (Bézier)
 //!   ─► prepare (polygons in texel space, density, splitting) ─► illumination
 //!   ─► scene (pieces, visibility) ◄─ builtin (procedural rooms, ray-cast light)
-//!   ─► camera (Catmull–Rom paths)         inspect (the report of one map)
+//!   ─► camera (Catmull–Rom paths, timed poses)   inspect (the report of one map)
+//! bsp ─► solid (brushes, leaf clusters) ─► tour (spawn point to spawn point
+//!   over the floors, around walls, at eye height) ─► camera
 //! ```
 //!
 //! ```no_run
@@ -40,6 +42,8 @@ pub mod patch;
 pub mod prepare;
 pub mod scene;
 pub mod shader;
+pub mod solid;
+pub mod tour;
 
 pub use glam;
 
@@ -53,3 +57,5 @@ pub use scene::{
     Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, TexelMap, TexelRect,
     TextureId, VisLeaf, VisNode, Visibility,
 };
+pub use solid::Solid;
+pub use tour::{Tour, TourError, TourOptions};

@@ -28,6 +28,7 @@ use crate::scene::{
     Child, Piece, Plane, Scene, SceneTexture, TextureId, VisLeaf, VisNode, Visibility,
 };
 use crate::shader::{ShaderInfo, ShaderTable};
+use crate::solid::Solid;
 
 /// The default base folder: where Debian's OpenArena packages put their
 /// pk3 files.
@@ -570,6 +571,7 @@ impl Assets {
                 illumination,
                 visibility,
                 spawn_points,
+                solid: Solid::from_bsp(&bsp),
                 mins,
                 maxs,
             },

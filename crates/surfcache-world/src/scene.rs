@@ -18,6 +18,7 @@ use surfcache_texels::{IlluminationMap, Texture};
 
 use crate::bsp::BspVisibility;
 use crate::entities::SpawnPoint;
+use crate::solid::Solid;
 
 /// Index of a texture in [`Scene::textures`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -264,6 +265,9 @@ pub struct Scene {
     pub visibility: Visibility,
     /// Where players start (camera paths go through them).
     pub spawn_points: Vec<SpawnPoint>,
+    /// The solid space a camera keeps out of (empty for the built-in scene,
+    /// which has a path of its own).
+    pub solid: Solid,
     /// Bounds of all pieces.
     pub mins: Vec3,
     /// Bounds of all pieces.

@@ -1,0 +1,568 @@
+//! The solid space of a map: where a camera may stand and move.
+//!
+//! A Quake 3 map keeps, beside the surfaces it draws, the convex *brushes*
+//! it was built from: each is the intersection of the half-spaces behind
+//! its sides' planes, and carries the content flags of its shader (solid,
+//! player clip, lava, …). The BSP tree splits space into leafs, and a leaf
+//! with no cluster (-1) is outside the map or inside structural solid.
+//! [`Solid`] keeps both, copied out of the [`Bsp`], and answers three
+//! questions exactly (no sampling):
+//!
+//! - [`Solid::point_clear`]: is a point inside the map and at least `margin`
+//!   away from every blocking brush (each brush's planes pushed out by
+//!   `margin`, a slightly larger solid than the brush grown by a sphere);
+//! - [`Solid::segment_clear`]: the same for every point of a segment: the
+//!   segment is clipped against each pushed-out brush (Liang–Barsky over the
+//!   planes), and sent down the BSP tree, split at each plane it crosses,
+//!   to check that every leaf it passes through has a cluster;
+//! - [`Solid::column`]: the solid intervals of a vertical line, for finding
+//!   floors and ceilings.
+//!
+//! Brushes are found through a grid of 128-unit cells over `xy`, each
+//! listing the brushes whose bounds overlap it, so a query looks at the few
+//! brushes near it, not the thousands of the map. The blocking contents are
+//! [`BLOCKING`]: what is solid to the eye, what is solid to a player
+//! (player clip keeps the camera in the space a player can reach), and the
+//! liquids that kill. Curved patches collide in the game through their own
+//! surfaces, not brushes, and are not in here.
+
+use glam::{Vec2, Vec3};
+
+use crate::bsp::Bsp;
+
+/// Content flag: solid to everything (walls, floors).
+pub const CONTENTS_SOLID: i32 = 0x1;
+/// Content flag: lava.
+pub const CONTENTS_LAVA: i32 = 0x8;
+/// Content flag: slime.
+pub const CONTENTS_SLIME: i32 = 0x10;
+/// Content flag: water.
+pub const CONTENTS_WATER: i32 = 0x20;
+/// Content flag: solid to players only (invisible walls, smooth ramps over
+/// stairs).
+pub const CONTENTS_PLAYERCLIP: i32 = 0x10000;
+
+/// The contents a camera keeps out of.
+pub const BLOCKING: i32 = CONTENTS_SOLID | CONTENTS_PLAYERCLIP | CONTENTS_LAVA | CONTENTS_SLIME;
+
+/// The contents a camera may stand on: solid and player clip (a floor of
+/// lava is no floor).
+pub const STANDABLE: i32 = CONTENTS_SOLID | CONTENTS_PLAYERCLIP;
+
+const CELL: f32 = 128.0;
+/// Coordinates beyond this are not geometry (Quake 3's world is ±65536).
+const WORLD_LIMIT: f32 = 65536.0;
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Side {
+    normal: Vec3,
+    dist: f32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Brush {
+    first: u32,
+    count: u32,
+    mins: Vec3,
+    maxs: Vec3,
+    contents: i32,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Node {
+    normal: Vec3,
+    dist: f32,
+    /// `>= 0` a node, `< 0` the leaf `-(child + 1)`.
+    children: [i32; 2],
+}
+
+/// One solid interval of a vertical line (see [`Solid::column`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Span {
+    /// Lowest `z` inside.
+    pub bottom: f32,
+    /// Highest `z` inside.
+    pub top: f32,
+    /// Content flags of the brush.
+    pub contents: i32,
+}
+
+/// The blocking brushes and the leaf clusters of a map (see the
+/// [module doc](self)).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Solid {
+    sides: Vec<Side>,
+    brushes: Vec<Brush>,
+    nodes: Vec<Node>,
+    leaf_clusters: Vec<i32>,
+    origin: Vec2,
+    dims: [usize; 2],
+    /// Per cell, a range of `cell_brushes`.
+    cells: Vec<(u32, u32)>,
+    cell_brushes: Vec<u32>,
+}
+
+impl Solid {
+    /// The blocking brushes (every model's: doors and platforms are drawn
+    /// where they were built, so they block there) and the BSP tree's leaf
+    /// clusters. Brushes with no finite bounds are left out.
+    pub fn from_bsp(bsp: &Bsp) -> Solid {
+        let mut sides = Vec::new();
+        let mut brushes = Vec::new();
+        for b in &bsp.brushes {
+            let contents = bsp
+                .shaders
+                .get(b.shader as usize)
+                .map_or(0, |s| s.content_flags);
+            if contents & BLOCKING == 0 || b.num_sides <= 0 {
+                continue;
+            }
+            let first = sides.len();
+            for s in &bsp.brush_sides[b.first_side as usize..(b.first_side + b.num_sides) as usize]
+            {
+                let p = bsp.planes[s.plane as usize];
+                if p.normal.is_finite() && p.dist.is_finite() && p.normal.length_squared() > 0.5 {
+                    sides.push(Side {
+                        normal: p.normal,
+                        dist: p.dist,
+                    });
+                }
+            }
+            match brush_bounds(&sides[first..]) {
+                Some((mins, maxs)) => brushes.push(Brush {
+                    first: first as u32,
+                    count: (sides.len() - first) as u32,
+                    mins,
+                    maxs,
+                    contents,
+                }),
+                None => sides.truncate(first),
+            }
+        }
+        let nodes = bsp
+            .nodes
+            .iter()
+            .map(|n| {
+                let p = bsp.planes[n.plane as usize];
+                Node {
+                    normal: p.normal,
+                    dist: p.dist,
+                    children: n.children,
+                }
+            })
+            .collect();
+        let leaf_clusters = bsp.leafs.iter().map(|l| l.cluster).collect();
+        let mut solid = Solid {
+            sides,
+            brushes,
+            nodes,
+            leaf_clusters,
+            ..Solid::default()
+        };
+        solid.build_grid();
+        solid
+    }
+
+    fn build_grid(&mut self) {
+        if self.brushes.is_empty() {
+            return;
+        }
+        let (lo, hi) = self.bounds();
+        self.origin = lo.truncate();
+        let dims = [
+            (((hi.x - lo.x) / CELL).ceil() as usize).max(1),
+            (((hi.y - lo.y) / CELL).ceil() as usize).max(1),
+        ];
+        self.dims = dims;
+        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1]];
+        for (i, b) in self.brushes.iter().enumerate() {
+            let (x0, y0) = self.cell_of(b.mins.truncate());
+            let (x1, y1) = self.cell_of(b.maxs.truncate());
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    lists[y * dims[0] + x].push(i as u32);
+                }
+            }
+        }
+        let mut cells = Vec::with_capacity(lists.len());
+        let mut flat = Vec::new();
+        for l in lists {
+            cells.push((flat.len() as u32, l.len() as u32));
+            flat.extend(l);
+        }
+        self.cells = cells;
+        self.cell_brushes = flat;
+    }
+
+    fn cell_of(&self, p: Vec2) -> (usize, usize) {
+        let c = ((p - self.origin) / CELL).floor();
+        (
+            (c.x.max(0.0) as usize).min(self.dims[0] - 1),
+            (c.y.max(0.0) as usize).min(self.dims[1] - 1),
+        )
+    }
+
+    /// Calls `f` with every brush whose cell overlaps the `xy` box (a brush
+    /// may come more than once).
+    fn for_brushes_near(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(&Brush) -> bool) -> bool {
+        if self.brushes.is_empty() {
+            return false;
+        }
+        let (x0, y0) = self.cell_of(lo);
+        let (x1, y1) = self.cell_of(hi);
+        for y in y0..=y1 {
+            for x in x0..=x1 {
+                let (first, count) = self.cells[y * self.dims[0] + x];
+                for &b in &self.cell_brushes[first as usize..(first + count) as usize] {
+                    if f(&self.brushes[b as usize]) {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    /// Number of blocking brushes.
+    pub fn brush_count(&self) -> usize {
+        self.brushes.len()
+    }
+
+    /// Whether there is nothing to collide with (the built-in scene, a map
+    /// with no brushes).
+    pub fn is_empty(&self) -> bool {
+        self.brushes.is_empty()
+    }
+
+    /// Bounds of the blocking brushes (zero when there are none).
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        if self.brushes.is_empty() {
+            return (Vec3::ZERO, Vec3::ZERO);
+        }
+        self.brushes.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), b| (lo.min(b.mins), hi.max(b.maxs)),
+        )
+    }
+
+    /// Whether `p` is in a leaf with a cluster (true when the map has no
+    /// tree).
+    pub fn in_map(&self, p: Vec3) -> bool {
+        if self.nodes.is_empty() {
+            return true;
+        }
+        let mut node = 0i32;
+        for _ in 0..=self.nodes.len() {
+            let n = &self.nodes[node as usize];
+            let side = usize::from(n.normal.dot(p) - n.dist < 0.0);
+            node = n.children[side];
+            if node < 0 {
+                return self.cluster_of_leaf(node) >= 0;
+            }
+        }
+        false
+    }
+
+    fn cluster_of_leaf(&self, child: i32) -> i32 {
+        let leaf = (-(child as i64 + 1)) as usize;
+        self.leaf_clusters.get(leaf).copied().unwrap_or(-1)
+    }
+
+    /// Whether `p` is in the map and at least `margin` from every blocking
+    /// brush.
+    pub fn point_clear(&self, p: Vec3, margin: f32) -> bool {
+        if !p.is_finite() || !self.in_map(p) {
+            return false;
+        }
+        let m = Vec3::splat(margin);
+        !self.for_brushes_near(
+            p.truncate() - m.truncate(),
+            p.truncate() + m.truncate(),
+            |b| {
+                p.cmpge(b.mins - m).all()
+                    && p.cmple(b.maxs + m).all()
+                    && self
+                        .sides(b)
+                        .iter()
+                        .all(|s| s.normal.dot(p) - s.dist < margin)
+            },
+        )
+    }
+
+    /// Whether every point of the segment `a → b` is in the map and at least
+    /// `margin` from every blocking brush.
+    pub fn segment_clear(&self, a: Vec3, b: Vec3, margin: f32) -> bool {
+        if !a.is_finite() || !b.is_finite() || !self.segment_in_map(a, b) {
+            return false;
+        }
+        let m = Vec3::splat(margin);
+        let (lo, hi) = (a.min(b) - m, a.max(b) + m);
+        !self.for_brushes_near(lo.truncate(), hi.truncate(), |br| {
+            hi.cmpge(br.mins).all()
+                && lo.cmple(br.maxs).all()
+                && segment_hits(self.sides(br), a, b, margin)
+        })
+    }
+
+    /// Whether every leaf the segment passes through has a cluster.
+    fn segment_in_map(&self, a: Vec3, b: Vec3) -> bool {
+        if self.nodes.is_empty() {
+            return true;
+        }
+        let mut stack = vec![(0i32, a, b)];
+        let mut budget = 1usize << 20;
+        while let Some((node, p, q)) = stack.pop() {
+            if node < 0 {
+                if self.cluster_of_leaf(node) < 0 {
+                    return false;
+                }
+                continue;
+            }
+            budget -= 1;
+            if budget == 0 {
+                return false;
+            }
+            let n = &self.nodes[node as usize];
+            let dp = n.normal.dot(p) - n.dist;
+            let dq = n.normal.dot(q) - n.dist;
+            // The front side holds the plane itself (as `in_map`).
+            match (dp >= 0.0, dq >= 0.0) {
+                (true, true) => stack.push((n.children[0], p, q)),
+                (false, false) => stack.push((n.children[1], p, q)),
+                (p_front, _) => {
+                    let t = dp / (dp - dq);
+                    let mid = p.lerp(q, t);
+                    let (front, back) = if p_front { (p, q) } else { (q, p) };
+                    stack.push((n.children[0], front, mid));
+                    stack.push((n.children[1], mid, back));
+                }
+            }
+        }
+        true
+    }
+
+    /// The blocking brushes cut by the vertical line through `(x, y)`, as
+    /// intervals of `z`, sorted by their bottoms (they may overlap). A brush
+    /// counts as closed here: a line along its side cuts it.
+    pub fn column(&self, x: f32, y: f32) -> Vec<Span> {
+        let mut out = Vec::new();
+        let p = Vec2::new(x, y);
+        self.for_brushes_near(p, p, |b| {
+            if p.cmpge(b.mins.truncate()).all() && p.cmple(b.maxs.truncate()).all() {
+                let (mut bottom, mut top) = (f32::NEG_INFINITY, f32::INFINITY);
+                let mut inside = true;
+                for s in self.sides(b) {
+                    // n·(x, y, z) < d  ⇔  n.z · z < d − n.xy · (x, y).
+                    let rest = s.dist - s.normal.truncate().dot(p);
+                    if s.normal.z.abs() < 1e-6 {
+                        // A line on the side itself is inside: two brushes
+                        // that meet there must not leave a gap between them.
+                        if rest < -1e-3 {
+                            inside = false;
+                            break;
+                        }
+                    } else if s.normal.z > 0.0 {
+                        top = top.min(rest / s.normal.z);
+                    } else {
+                        bottom = bottom.max(rest / s.normal.z);
+                    }
+                }
+                if inside && bottom < top && bottom.is_finite() && top.is_finite() {
+                    out.push(Span {
+                        bottom,
+                        top,
+                        contents: b.contents,
+                    });
+                }
+            }
+            false
+        });
+        out.sort_by(|a, b| a.bottom.total_cmp(&b.bottom).then(a.top.total_cmp(&b.top)));
+        out.dedup();
+        out
+    }
+
+    fn sides(&self, b: &Brush) -> &[Side] {
+        &self.sides[b.first as usize..(b.first + b.count) as usize]
+    }
+}
+
+/// Whether the segment `a → b` enters the brush whose planes are pushed out
+/// by `margin`: the segment's parameter range is narrowed plane by plane.
+fn segment_hits(sides: &[Side], a: Vec3, b: Vec3, margin: f32) -> bool {
+    let (mut t0, mut t1) = (0.0f32, 1.0f32);
+    for s in sides {
+        let da = s.normal.dot(a) - s.dist - margin;
+        let db = s.normal.dot(b) - s.dist - margin;
+        match (da >= 0.0, db >= 0.0) {
+            (true, true) => return false,
+            (false, false) => {}
+            (true, false) => t0 = t0.max(da / (da - db)),
+            (false, true) => t1 = t1.min(da / (da - db)),
+        }
+        if t0 > t1 {
+            return false;
+        }
+    }
+    true
+}
+
+/// Bounds of a convex brush: from its axial sides where it has all six (the
+/// map compiler writes them first), else from the corners where three
+/// planes meet inside all the others.
+fn brush_bounds(sides: &[Side]) -> Option<(Vec3, Vec3)> {
+    let mut lo = [None::<f32>; 3];
+    let mut hi = [None::<f32>; 3];
+    for s in sides {
+        for axis in 0..3 {
+            let n = s.normal[axis];
+            let others = s.normal.length_squared() - n * n;
+            if others < 1e-10 {
+                if n > 0.0 {
+                    hi[axis] = Some(hi[axis].map_or(s.dist, |h: f32| h.min(s.dist)));
+                } else {
+                    lo[axis] = Some(lo[axis].map_or(-s.dist, |l: f32| l.max(-s.dist)));
+                }
+            }
+        }
+    }
+    let (mins, maxs) = if let ([Some(a), Some(b), Some(c)], [Some(d), Some(e), Some(f)]) = (lo, hi)
+    {
+        (Vec3::new(a, b, c), Vec3::new(d, e, f))
+    } else {
+        corner_bounds(sides)?
+    };
+    let ok = mins.is_finite()
+        && maxs.is_finite()
+        && mins.cmple(maxs).all()
+        && mins.abs().max_element() <= WORLD_LIMIT
+        && maxs.abs().max_element() <= WORLD_LIMIT;
+    ok.then_some((mins, maxs))
+}
+
+fn corner_bounds(sides: &[Side]) -> Option<(Vec3, Vec3)> {
+    if sides.len() > 64 {
+        return None;
+    }
+    let mut lo = Vec3::splat(f32::INFINITY);
+    let mut hi = Vec3::splat(f32::NEG_INFINITY);
+    for i in 0..sides.len() {
+        for j in i + 1..sides.len() {
+            for k in j + 1..sides.len() {
+                let (a, b, c) = (sides[i], sides[j], sides[k]);
+                let det = a.normal.dot(b.normal.cross(c.normal));
+                if det.abs() < 1e-6 {
+                    continue;
+                }
+                let p = (b.normal.cross(c.normal) * a.dist
+                    + c.normal.cross(a.normal) * b.dist
+                    + a.normal.cross(b.normal) * c.dist)
+                    / det;
+                if sides.iter().all(|s| s.normal.dot(p) - s.dist <= 0.01) {
+                    lo = lo.min(p);
+                    hi = hi.max(p);
+                }
+            }
+        }
+    }
+    lo.is_finite().then_some((lo, hi))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A solid of axis-aligned boxes, no tree.
+    pub(crate) fn boxes(list: &[(Vec3, Vec3)]) -> Solid {
+        let mut s = Solid::default();
+        for &(lo, hi) in list {
+            let first = s.sides.len() as u32;
+            for axis in 0..3 {
+                let mut n = Vec3::ZERO;
+                n[axis] = 1.0;
+                s.sides.push(Side {
+                    normal: n,
+                    dist: hi[axis],
+                });
+                s.sides.push(Side {
+                    normal: -n,
+                    dist: -lo[axis],
+                });
+            }
+            s.brushes.push(Brush {
+                first,
+                count: 6,
+                mins: lo,
+                maxs: hi,
+                contents: CONTENTS_SOLID,
+            });
+        }
+        s.build_grid();
+        s
+    }
+
+    #[test]
+    fn points_segments_and_columns_against_a_box() {
+        let s = boxes(&[(Vec3::new(0.0, 0.0, 0.0), Vec3::new(100.0, 100.0, 10.0))]);
+        assert!(!s.point_clear(Vec3::new(50.0, 50.0, 5.0), 0.0));
+        assert!(s.point_clear(Vec3::new(50.0, 50.0, 30.0), 12.0));
+        assert!(!s.point_clear(Vec3::new(50.0, 50.0, 20.0), 12.0));
+        // Over the box, through it, beside it.
+        assert!(s.segment_clear(
+            Vec3::new(-50.0, 50.0, 40.0),
+            Vec3::new(150.0, 50.0, 40.0),
+            12.0
+        ));
+        assert!(!s.segment_clear(
+            Vec3::new(-50.0, 50.0, 5.0),
+            Vec3::new(150.0, 50.0, 5.0),
+            0.0
+        ));
+        assert!(!s.segment_clear(
+            Vec3::new(-50.0, -50.0, 20.0),
+            Vec3::new(150.0, 150.0, 0.0),
+            0.0
+        ));
+        assert!(s.segment_clear(
+            Vec3::new(-50.0, -20.0, 5.0),
+            Vec3::new(150.0, -20.0, 5.0),
+            12.0
+        ));
+        assert!(!s.segment_clear(
+            Vec3::new(-50.0, -5.0, 5.0),
+            Vec3::new(150.0, -5.0, 5.0),
+            12.0
+        ));
+        let c = s.column(50.0, 50.0);
+        assert_eq!(c.len(), 1);
+        assert_eq!((c[0].bottom, c[0].top), (0.0, 10.0));
+        assert!(s.column(150.0, 50.0).is_empty());
+    }
+
+    #[test]
+    fn bounds_without_axial_sides_come_from_the_corners() {
+        // A tetrahedron x, y, z ≥ 0, x + y + z ≤ 1, with no +x, +y, +z side.
+        let n = Vec3::ONE.normalize();
+        let sides = [
+            Side {
+                normal: -Vec3::X,
+                dist: 0.0,
+            },
+            Side {
+                normal: -Vec3::Y,
+                dist: 0.0,
+            },
+            Side {
+                normal: -Vec3::Z,
+                dist: 0.0,
+            },
+            Side {
+                normal: n,
+                dist: n.x,
+            },
+        ];
+        let (lo, hi) = brush_bounds(&sides).unwrap();
+        assert!(lo.abs().max_element() < 1e-5);
+        assert!((hi - Vec3::ONE).abs().max_element() < 1e-5);
+    }
+}

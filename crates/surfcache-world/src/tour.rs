@@ -1,0 +1,795 @@
+//! Camera tours through the playable space of a map.
+//!
+//! A tour is what a player walking the map would see: it goes from spawn
+//! point to spawn point over the floors, at eye height, around walls and
+//! pillars, turning at a bounded rate. It is planned on the map's solid
+//! space ([`Solid`]: the blocking brushes and the BSP leafs that have a
+//! cluster) in five steps:
+//!
+//! 1. **Floors.** A lattice of vertical lines, [`TourOptions::spacing`]
+//!    apart, is cut against the brushes. Where a solid interval's top (a
+//!    floor of solid or player clip) has room above it, the point
+//!    [`TourOptions::eye_height`] above the floor is a *standing place* if
+//!    it is inside the map and [`TourOptions::clearance`] away from every
+//!    brush. One line gives a standing place per storey.
+//! 2. **Steps.** Standing places on neighbouring lines (the 8 around) are
+//!    joined where the rise is one a player can walk (a step plus a 37°
+//!    slope) and the straight segment between the eyes stays clear. Each
+//!    spawn point stands on the floor below it and is joined to the places
+//!    around it the same way.
+//! 3. **Order.** Shortest walks between the spawn points (Dijkstra on the
+//!    steps) give a distance between each pair; the spawn points that share
+//!    a walkable region with the most others are visited (all of them, in
+//!    nearly every map), in the order of a nearest-neighbour tour improved
+//!    by 2-opt, as a closed loop.
+//! 4. **Straightening.** Each leg's zig-zag over the lattice is pulled
+//!    taut: from each point the walk jumps to the farthest later point that
+//!    a clear straight segment reaches without leaving the floor's height
+//!    (no point skipped is more than 16 units above or below the segment).
+//! 5. **Motion** ([`Tour::camera_path`]). Corners are rounded by quadratic
+//!    Bézier arcs (radius up to [`TourOptions::corner_radius`], halved until
+//!    the arc is clear); a corner sharper than about 137° or with no clear
+//!    arc is a stop where the camera turns in place (a dead end, a spawn
+//!    point in a corner). The camera looks along its motion, pitched with
+//!    the slope; its speed is capped so that it never turns faster than
+//!    [`TourOptions::turn_rate`], and changes by at most
+//!    [`TourOptions::acceleration`], so it slows into bends and stops.
+//!
+//! Every point of the resulting path is thus in the map and clear of
+//! blocking brushes by half the clearance or more (the full clearance on
+//! straight legs). What it does not know: curved patches and models have
+//! no brushes, so a camera may graze one where the map's author put no clip
+//! brush behind it; jump pads and teleporters are not walked, so a spawn
+//! point reached only through them is left out (and reported).
+//!
+//! Cost: one vertical cut per lattice line and one segment test per step;
+//! on the 50 OpenArena maps, tens to a few hundred milliseconds per map.
+
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
+use std::f32::consts::{PI, TAU};
+
+use glam::{Vec2, Vec3};
+
+use crate::camera::{CameraKey, CameraPath};
+use crate::entities::SpawnPoint;
+use crate::scene::Scene;
+use crate::solid::{STANDABLE, Solid, Span};
+
+/// How a tour is planned and travelled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TourOptions {
+    /// Distance between the lattice's vertical lines, world units.
+    ///
+    /// Default value: 32 (about a player's width).
+    pub spacing: f32,
+    /// Height of the eye above the floor.
+    ///
+    /// Default value: 50 (Quake 3's player origin is 24 above the feet, the
+    /// eye 26 above the origin).
+    pub eye_height: f32,
+    /// Distance the eye keeps from every blocking brush on straight legs
+    /// (half of it on arcs and the last step to a spawn point).
+    ///
+    /// Default value: 12 (a player's box is 15 either side of the eye).
+    pub clearance: f32,
+    /// The fewest spawn points a tour visits where the map has that many.
+    ///
+    /// Default value: 6.
+    pub min_spawns: usize,
+    /// Speed on straight legs, world units per second.
+    ///
+    /// Default value: 200 (between Quake 3's walk and run, 320).
+    pub speed: f32,
+    /// The fastest the view turns, radians per second.
+    ///
+    /// Default value: 2 (about 115°/s: half a turn in 1.6 s).
+    pub turn_rate: f32,
+    /// The largest change of speed, world units per second².
+    ///
+    /// Default value: 600 (from a stop to full speed in a third of a second).
+    pub acceleration: f32,
+    /// The largest pitch, radians either way.
+    ///
+    /// Default value: 0.35 (20°).
+    pub max_pitch: f32,
+    /// The largest radius of a rounded corner, world units.
+    ///
+    /// Default value: 64.
+    pub corner_radius: f32,
+}
+
+impl Default for TourOptions {
+    fn default() -> Self {
+        TourOptions {
+            spacing: 32.0,
+            eye_height: 50.0,
+            clearance: 12.0,
+            min_spawns: 6,
+            speed: 200.0,
+            turn_rate: 2.0,
+            acceleration: 600.0,
+            max_pitch: 0.35,
+            corner_radius: 64.0,
+        }
+    }
+}
+
+/// Why no tour could be planned.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum TourError {
+    /// The map names fewer than two spawn points.
+    #[error("{0} spawn points: a tour needs two or more")]
+    TooFewSpawnPoints(usize),
+    /// The map has no brushes to find floors on.
+    #[error("no blocking brushes: no floors to walk on")]
+    NoBrushes,
+    /// No two spawn points stand on floors joined by walkable steps.
+    #[error("no two of the {0} spawn points are joined by walkable floor")]
+    Unreachable(usize),
+    /// An option is out of its range.
+    #[error("invalid tour option: {0}")]
+    Option(String),
+}
+
+/// A planned tour: the straightened closed route and what it visits.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tour {
+    /// The route's corners, eye positions, as a closed loop (the last
+    /// corner leads back to the first). Starts at the first visited spawn
+    /// point.
+    pub route: Vec<Vec3>,
+    /// Indexes (into the spawn points given) of the spawn points visited,
+    /// in the order visited. Of spawn points at one place, only the first
+    /// is listed.
+    pub visits: Vec<usize>,
+    /// Spawn points left out: not standing in clear space, or not joined
+    /// by walkable floor to the region toured.
+    pub left_out: Vec<usize>,
+    /// Standing places on the lattice.
+    pub standing_places: usize,
+    /// Per corner of `route`, whether it is a spawn point (its arc is kept
+    /// within a few units of it).
+    pinned: Vec<bool>,
+    options: TourOptions,
+}
+
+impl TourOptions {
+    fn check(&self) -> Result<(), TourError> {
+        let positive = [
+            ("spacing", self.spacing),
+            ("speed", self.speed),
+            ("turn_rate", self.turn_rate),
+            ("acceleration", self.acceleration),
+        ];
+        for (name, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(TourError::Option(format!("{name} {v} must be positive")));
+            }
+        }
+        let non_negative = [
+            ("eye_height", self.eye_height),
+            ("clearance", self.clearance),
+            ("max_pitch", self.max_pitch),
+            ("corner_radius", self.corner_radius),
+        ];
+        for (name, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(TourError::Option(format!("{name} {v} must be 0 or more")));
+            }
+        }
+        Ok(())
+    }
+
+    /// The rise a walking step of horizontal length `h` may have.
+    fn max_rise(&self, h: f32) -> f32 {
+        20.0 + 0.75 * h
+    }
+}
+
+/// The walkable graph: standing places and the steps between them.
+struct Graph {
+    points: Vec<Vec3>,
+    edges: Vec<Vec<(u32, f32)>>,
+}
+
+impl Graph {
+    fn add(&mut self, p: Vec3) -> u32 {
+        self.points.push(p);
+        self.edges.push(Vec::new());
+        (self.points.len() - 1) as u32
+    }
+
+    fn join(&mut self, a: u32, b: u32) {
+        let d = self.points[a as usize].distance(self.points[b as usize]);
+        self.edges[a as usize].push((b, d));
+        self.edges[b as usize].push((a, d));
+    }
+
+    /// Distances and predecessors from `from`.
+    fn dijkstra(&self, from: u32) -> (Vec<f32>, Vec<u32>) {
+        let n = self.points.len();
+        let mut dist = vec![f32::INFINITY; n];
+        let mut pred = vec![u32::MAX; n];
+        let mut heap = BinaryHeap::new();
+        dist[from as usize] = 0.0;
+        // Non-negative floats order as their bits.
+        heap.push(Reverse((0u32, from)));
+        while let Some(Reverse((bits, u))) = heap.pop() {
+            let d = f32::from_bits(bits);
+            if d > dist[u as usize] {
+                continue;
+            }
+            for &(v, w) in &self.edges[u as usize] {
+                let nd = d + w;
+                if nd < dist[v as usize] {
+                    dist[v as usize] = nd;
+                    pred[v as usize] = u;
+                    heap.push(Reverse((nd.to_bits(), v)));
+                }
+            }
+        }
+        (dist, pred)
+    }
+}
+
+/// Merges a column's spans into disjoint solid intervals; each keeps the
+/// contents of the brush that makes its top.
+fn merge_spans(spans: &[Span]) -> Vec<Span> {
+    let mut out: Vec<Span> = Vec::new();
+    for &s in spans {
+        match out.last_mut() {
+            Some(last) if s.bottom <= last.top => {
+                if s.top > last.top {
+                    last.top = s.top;
+                    last.contents = s.contents;
+                }
+            }
+            _ => out.push(s),
+        }
+    }
+    out
+}
+
+/// The eye positions over each floor of the column at `(x, y)`.
+fn standing_places(solid: &Solid, x: f32, y: f32, o: &TourOptions) -> Vec<Vec3> {
+    let merged = merge_spans(&solid.column(x, y));
+    let mut out = Vec::new();
+    for (k, s) in merged.iter().enumerate() {
+        if s.contents & STANDABLE == 0 {
+            continue;
+        }
+        let ceiling = merged.get(k + 1).map_or(f32::INFINITY, |c| c.bottom);
+        let eye = Vec3::new(x, y, s.top + o.eye_height);
+        if eye.z + o.clearance <= ceiling && solid.point_clear(eye, o.clearance) {
+            out.push(eye);
+        }
+    }
+    out
+}
+
+/// Where the eye of a player standing at spawn point `s` is: eye height
+/// above the floor under it (the game drops a player to the floor), or
+/// above the origin if there is no floor within reach. `None` if neither is
+/// clear.
+fn spawn_eye(solid: &Solid, s: &SpawnPoint, o: &TourOptions) -> Option<Vec3> {
+    let origin = Vec3::from(s.origin);
+    if !origin.is_finite() {
+        return None;
+    }
+    let merged = merge_spans(&solid.column(origin.x, origin.y));
+    let floor = merged
+        .iter()
+        .filter(|m| m.contents & STANDABLE != 0 && m.top <= origin.z + 1.0)
+        .map(|m| m.top)
+        .fold(f32::NEG_INFINITY, f32::max);
+    let eye = if origin.z - floor <= 256.0 {
+        Vec3::new(origin.x, origin.y, floor + o.eye_height)
+    } else {
+        origin + Vec3::Z * (o.eye_height - 24.0)
+    };
+    solid.point_clear(eye, o.clearance * 0.5).then_some(eye)
+}
+
+/// The default tour of a scene: its spawn points through its solid space
+/// with [`TourOptions::default`], and the camera's motion along it.
+pub fn scene_tour(scene: &Scene) -> Result<(Tour, CameraPath), TourError> {
+    let tour = plan(&scene.solid, &scene.spawn_points, &TourOptions::default())?;
+    let path = tour.camera_path(&scene.solid);
+    Ok((tour, path))
+}
+
+/// Plans a tour of `spawns` through `solid` (see the [module doc](self)).
+pub fn plan(
+    solid: &Solid,
+    spawns: &[SpawnPoint],
+    options: &TourOptions,
+) -> Result<Tour, TourError> {
+    options.check()?;
+    if spawns.len() < 2 {
+        return Err(TourError::TooFewSpawnPoints(spawns.len()));
+    }
+    if solid.is_empty() {
+        return Err(TourError::NoBrushes);
+    }
+    let o = options;
+    let (lo, hi) = solid.bounds();
+    // The lattice: at most 2^20 lines (a 32 km map would get wider spacing).
+    let mut spacing = o.spacing;
+    while ((hi.x - lo.x) / spacing + 1.0) * ((hi.y - lo.y) / spacing + 1.0) > (1 << 20) as f32 {
+        spacing *= 2.0;
+    }
+    let nx = ((hi.x - lo.x) / spacing) as usize + 1;
+    let ny = ((hi.y - lo.y) / spacing) as usize + 1;
+    let line = |i: usize, j: usize| {
+        Vec2::new(
+            lo.x + (i as f32 + 0.5) * spacing,
+            lo.y + (j as f32 + 0.5) * spacing,
+        )
+    };
+    let mut graph = Graph {
+        points: Vec::new(),
+        edges: Vec::new(),
+    };
+    // Per line, the range of its standing places in `graph.points`.
+    let mut lines: Vec<(u32, u32)> = Vec::with_capacity(nx * ny);
+    for j in 0..ny {
+        for i in 0..nx {
+            let p = line(i, j);
+            let first = graph.points.len() as u32;
+            for eye in standing_places(solid, p.x, p.y, o) {
+                graph.add(eye);
+            }
+            lines.push((first, graph.points.len() as u32 - first));
+        }
+    }
+    let standing = graph.points.len();
+    let places = |i: usize, j: usize| {
+        let (first, count) = lines[j * nx + i];
+        first..first + count
+    };
+    for j in 0..ny {
+        for i in 0..nx {
+            for (di, dj) in [(1isize, 0isize), (0, 1), (1, 1), (-1, 1)] {
+                let (ni, nj) = (i as isize + di, j as isize + dj);
+                if ni < 0 || ni >= nx as isize || nj >= ny as isize {
+                    continue;
+                }
+                for a in places(i, j) {
+                    for b in places(ni as usize, nj as usize) {
+                        let (pa, pb) = (graph.points[a as usize], graph.points[b as usize]);
+                        let h = pa.truncate().distance(pb.truncate());
+                        if (pa.z - pb.z).abs() <= o.max_rise(h)
+                            && solid.segment_clear(pa, pb, o.clearance)
+                        {
+                            graph.join(a, b);
+                        }
+                    }
+                }
+            }
+        }
+    }
+    // Spawn points, joined to the standing places around them.
+    let mut spawn_node: Vec<Option<u32>> = Vec::with_capacity(spawns.len());
+    for s in spawns {
+        let Some(eye) = spawn_eye(solid, s, o) else {
+            spawn_node.push(None);
+            continue;
+        };
+        let node = graph.add(eye);
+        let ci = ((eye.x - lo.x) / spacing - 0.5).floor() as isize;
+        let cj = ((eye.y - lo.y) / spacing - 0.5).floor() as isize;
+        for j in cj - 1..=cj + 2 {
+            for i in ci - 1..=ci + 2 {
+                if i < 0 || j < 0 || i >= nx as isize || j >= ny as isize {
+                    continue;
+                }
+                for b in places(i as usize, j as usize) {
+                    let pb = graph.points[b as usize];
+                    let h = eye.truncate().distance(pb.truncate());
+                    if (eye.z - pb.z).abs() <= o.max_rise(h)
+                        && solid.segment_clear(eye, pb, o.clearance * 0.5)
+                    {
+                        graph.join(node, b);
+                    }
+                }
+            }
+        }
+        spawn_node.push(Some(node));
+    }
+
+    // Distances between spawn points; regions of spawn points that reach
+    // each other. Spawn points at one place (a deathmatch and a team spawn
+    // point, say) are one stop.
+    let same_as: Vec<usize> = (0..spawns.len())
+        .map(|i| {
+            (0..i)
+                .find(|&j| {
+                    Vec3::from(spawns[j].origin).distance(Vec3::from(spawns[i].origin)) < 1.0
+                })
+                .unwrap_or(i)
+        })
+        .collect();
+    let usable: Vec<usize> = (0..spawns.len())
+        .filter(|&i| spawn_node[i].is_some() && same_as[i] == i)
+        .collect();
+    let mut trees: Vec<(Vec<f32>, Vec<u32>)> = Vec::with_capacity(usable.len());
+    for &i in &usable {
+        trees.push(graph.dijkstra(spawn_node[i].expect("usable")));
+    }
+    let reach = |a: usize, b: usize| trees[a].0[spawn_node[usable[b]].expect("usable") as usize];
+    let mut region = vec![usize::MAX; usable.len()];
+    let mut best: Vec<usize> = Vec::new();
+    for a in 0..usable.len() {
+        if region[a] != usize::MAX {
+            continue;
+        }
+        let members: Vec<usize> = (0..usable.len())
+            .filter(|&b| region[b] == usize::MAX && reach(a, b).is_finite())
+            .collect();
+        for &b in &members {
+            region[b] = a;
+        }
+        if members.len() > best.len() {
+            best = members;
+        }
+    }
+    if best.len() < 2 {
+        return Err(TourError::Unreachable(spawns.len()));
+    }
+    let order = closed_order(&best, &|a, b| reach(a, b));
+
+    // Legs along the lattice, each pulled taut.
+    let mut route: Vec<Vec3> = Vec::new();
+    let mut pinned: Vec<bool> = Vec::new();
+    for k in 0..order.len() {
+        let (a, b) = (order[k], order[(k + 1) % order.len()]);
+        let pred = &trees[a].1;
+        let start = spawn_node[usable[a]].expect("usable");
+        let mut walk = vec![spawn_node[usable[b]].expect("usable")];
+        while *walk.last().expect("non-empty") != start {
+            walk.push(pred[*walk.last().expect("non-empty") as usize]);
+        }
+        walk.reverse();
+        let points: Vec<Vec3> = walk.iter().map(|&n| graph.points[n as usize]).collect();
+        let taut = pull_taut(solid, &points, o.clearance);
+        pinned.push(true);
+        pinned.resize(pinned.len() + taut.len() - 2, false);
+        route.extend_from_slice(&taut[..taut.len() - 1]);
+    }
+    let visits: Vec<usize> = order.iter().map(|&a| usable[a]).collect();
+    let left_out = (0..spawns.len())
+        .filter(|&i| !visits.contains(&same_as[i]))
+        .collect();
+    Ok(Tour {
+        route,
+        visits,
+        left_out,
+        standing_places: standing,
+        pinned,
+        options: *o,
+    })
+}
+
+/// A closed visiting order of `members` (indexes into the distance
+/// function): nearest neighbour from the first, then 2-opt.
+fn closed_order(members: &[usize], dist: &dyn Fn(usize, usize) -> f32) -> Vec<usize> {
+    let mut left: Vec<usize> = members[1..].to_vec();
+    let mut order = vec![members[0]];
+    while !left.is_empty() {
+        let here = *order.last().expect("non-empty");
+        let (k, _) = left
+            .iter()
+            .enumerate()
+            .min_by(|x, y| dist(here, *x.1).total_cmp(&dist(here, *y.1)))
+            .expect("non-empty");
+        order.push(left.swap_remove(k));
+    }
+    let n = order.len();
+    // 2-opt: reverse order[i+1..=j] while that shortens the loop.
+    let mut improved = n >= 4;
+    let mut rounds = 0;
+    while improved && rounds < 100 {
+        improved = false;
+        rounds += 1;
+        for i in 0..n - 1 {
+            for j in i + 2..n {
+                let (a, b) = (order[i], order[i + 1]);
+                let (c, e) = (order[j], order[(j + 1) % n]);
+                if a == e {
+                    continue;
+                }
+                let before = dist(a, b) + dist(c, e);
+                let after = dist(a, c) + dist(b, e);
+                if after + 1e-3 < before {
+                    order[i + 1..=j].reverse();
+                    improved = true;
+                }
+            }
+        }
+    }
+    order
+}
+
+/// The walk `points` with every point dropped that a clear straight
+/// segment can skip without leaving the floor's height.
+fn pull_taut(solid: &Solid, points: &[Vec3], clearance: f32) -> Vec<Vec3> {
+    const REACH: usize = 48;
+    let mut out = vec![points[0]];
+    let mut i = 0;
+    while i + 1 < points.len() {
+        let mut j = i + 1;
+        for k in i + 2..points.len().min(i + REACH + 1) {
+            if follows_floor(&points[i..=k]) && solid.segment_clear(points[i], points[k], clearance)
+            {
+                j = k;
+            } else {
+                break;
+            }
+        }
+        out.push(points[j]);
+        i = j;
+    }
+    out
+}
+
+/// Whether every inner point of `run` is within 16 units of height of the
+/// straight segment from its first to its last point.
+fn follows_floor(run: &[Vec3]) -> bool {
+    let (a, b) = (run[0], run[run.len() - 1]);
+    let ab = (b - a).truncate();
+    let len2 = ab.length_squared();
+    run[1..run.len() - 1].iter().all(|p| {
+        let t = if len2 > 0.0 {
+            ((p.truncate() - a.truncate()).dot(ab) / len2).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (a.z + (b.z - a.z) * t - p.z).abs() <= 16.0
+    })
+}
+
+/// Wraps an angle difference into `(-π, π]`.
+fn wrap(a: f32) -> f32 {
+    let w = (a + PI).rem_euclid(TAU) - PI;
+    if w <= -PI { w + TAU } else { w }
+}
+
+impl Tour {
+    /// Length of the route's corners joined straight, world units.
+    pub fn route_length(&self) -> f32 {
+        let n = self.route.len();
+        (0..n)
+            .map(|k| self.route[k].distance(self.route[(k + 1) % n]))
+            .sum()
+    }
+
+    /// The camera's motion along the route (step 5 of the [module
+    /// doc](self)). `solid` must be the one the tour was planned on: the
+    /// rounded corners are checked against it.
+    pub fn camera_path(&self, solid: &Solid) -> CameraPath {
+        let o = &self.options;
+        let q = &self.route;
+        let n = q.len();
+        // Dense points along the rounded route, with stops.
+        let mut pts: Vec<(Vec3, bool)> = Vec::new();
+        let corner = |k: usize| -> (Vec3, Vec3, bool) {
+            let (a, c, b) = (q[(k + n - 1) % n], q[k], q[(k + 1) % n]);
+            let (din, dout) = ((c - a).normalize_or_zero(), (b - c).normalize_or_zero());
+            let angle = din.dot(dout).clamp(-1.0, 1.0).acos();
+            if angle < 1e-3 {
+                return (c, c, false);
+            }
+            if angle > 2.4 {
+                return (c, c, true);
+            }
+            let mut r = o
+                .corner_radius
+                .min(0.45 * c.distance(a))
+                .min(0.45 * c.distance(b));
+            if self.pinned[k] {
+                // The arc passes within r/2 of its corner.
+                r = r.min(PINNED_RADIUS);
+            }
+            while r >= 4.0 {
+                let (p0, p2) = (c - din * r, c + dout * r);
+                let arc: Vec<Vec3> = (0..=ARC_STEPS).map(|s| bezier(p0, c, p2, s)).collect();
+                if arc
+                    .windows(2)
+                    .all(|w| solid.segment_clear(w[0], w[1], o.clearance * 0.5))
+                {
+                    return (p0, p2, false);
+                }
+                r *= 0.5;
+            }
+            (c, c, true)
+        };
+        let corners: Vec<(Vec3, Vec3, bool)> = (0..n).map(corner).collect();
+        for k in 0..n {
+            let (p0, p2, stop) = corners[k];
+            if stop || p0 == p2 {
+                pts.push((q[k], stop));
+            } else {
+                for s in 0..ARC_STEPS {
+                    pts.push((bezier(p0, q[k], p2, s), false));
+                }
+            }
+            // The straight part to the next corner's start.
+            let from = if stop || p0 == p2 { q[k] } else { p2 };
+            let to = corners[(k + 1) % n].0;
+            let steps = (from.distance(to) / 4.0).ceil() as usize;
+            for s in 1..steps {
+                pts.push((from.lerp(to, s as f32 / steps as f32), false));
+            }
+        }
+        pts.dedup_by(|b, a| a.0.distance(b.0) < 1e-3);
+        while pts.len() > 1 && pts[0].0.distance(pts[pts.len() - 1].0) < 1e-3 {
+            pts.pop();
+        }
+        let m = pts.len();
+        // View direction per point: along the chord leaving it.
+        let mut yaw = vec![0.0f32; m];
+        let mut raw_pitch = vec![0.0f32; m];
+        for i in 0..m {
+            let d = pts[(i + 1) % m].0 - pts[i].0;
+            let flat = d.truncate().length();
+            yaw[i] = if flat > 1e-6 {
+                d.y.atan2(d.x)
+            } else {
+                i.checked_sub(1).map_or(0.0, |p| yaw[p])
+            };
+            raw_pitch[i] = d.z.atan2(flat.max(1e-6)).clamp(-o.max_pitch, o.max_pitch);
+        }
+        for i in 1..m {
+            yaw[i] = yaw[i - 1] + wrap(yaw[i] - yaw[i - 1]);
+        }
+        // Pitch smoothed over ±16 points (±64 units).
+        const W: usize = 16;
+        let pitch: Vec<f32> = (0..m)
+            .map(|i| {
+                (0..=2 * W)
+                    .map(|k| raw_pitch[(i + m * 2 + k - W) % m])
+                    .sum::<f32>()
+                    / (2 * W + 1) as f32
+            })
+            .collect();
+        // Speeds at the points: capped by the turn rate over the chords on
+        // either side, zero at stops, then limited by the acceleration.
+        let len: Vec<f32> = (0..m)
+            .map(|i| pts[i].0.distance(pts[(i + 1) % m].0))
+            .collect();
+        let turn = |i: usize| -> f32 {
+            let j = (i + 1) % m;
+            if pts[j].1 {
+                0.0
+            } else {
+                let dy = wrap(yaw[j] - yaw[i]);
+                let dp = pitch[j] - pitch[i];
+                (dy * dy + dp * dp).sqrt()
+            }
+        };
+        let cap = |i: usize| -> f32 {
+            let t = turn(i);
+            if t > 1e-6 {
+                o.speed.min(o.turn_rate * len[i] / t)
+            } else {
+                o.speed
+            }
+        };
+        let mut v: Vec<f32> = (0..m)
+            .map(|i| {
+                if pts[i].1 {
+                    0.0
+                } else {
+                    cap(i).min(cap((i + m - 1) % m))
+                }
+            })
+            .collect();
+        let a2 = 2.0 * o.acceleration;
+        for _ in 0..2 {
+            for i in 0..m {
+                let j = (i + 1) % m;
+                v[j] = v[j].min((v[i] * v[i] + a2 * len[i]).sqrt());
+            }
+            for i in (0..m).rev() {
+                let j = (i + 1) % m;
+                v[i] = v[i].min((v[j] * v[j] + a2 * len[i]).sqrt());
+            }
+        }
+        // Keys: a point's pose; a stop holds its position while it turns.
+        let mut keys: Vec<CameraKey> = Vec::with_capacity(m + 8);
+        let mut t = 0.0f32;
+        let mut last_yaw = yaw[0];
+        let mut last_pitch = pitch[0];
+        for i in 0..=m {
+            let k = i % m;
+            let (p, stop) = pts[k];
+            // `yaw` is unwrapped along the loop; coming back to the start,
+            // its yaw is taken to the nearest turn of the lap's end.
+            let y = last_yaw + wrap(yaw[k] - last_yaw);
+            if i > 0 {
+                let prev = i - 1;
+                let mean = 0.5 * (v[prev] + v[k]);
+                let travel = len[prev] / mean.max(1.0);
+                let rot = if stop {
+                    0.0
+                } else {
+                    (wrap(y - last_yaw).powi(2) + (pitch[k] - last_pitch).powi(2)).sqrt()
+                };
+                t += travel.max(len[prev] / o.speed).max(rot / o.turn_rate);
+            }
+            if stop && i > 0 {
+                // Arrive looking the old way, then turn in place.
+                keys.push(CameraKey {
+                    time: t,
+                    position: p,
+                    yaw: last_yaw,
+                    pitch: last_pitch,
+                });
+                let rot = (wrap(y - last_yaw).powi(2) + (pitch[k] - last_pitch).powi(2)).sqrt();
+                t += rot / o.turn_rate;
+            }
+            keys.push(CameraKey {
+                time: t,
+                position: p,
+                yaw: y,
+                pitch: pitch[k],
+            });
+            last_yaw = y;
+            last_pitch = pitch[k];
+        }
+        let length = len.iter().sum();
+        CameraPath::from_keys(keys, q.clone(), length)
+    }
+}
+
+const ARC_STEPS: usize = 12;
+/// The largest corner radius at a spawn point.
+const PINNED_RADIUS: f32 = 16.0;
+
+fn bezier(p0: Vec3, c: Vec3, p2: Vec3, s: usize) -> Vec3 {
+    let t = s as f32 / ARC_STEPS as f32;
+    p0 * ((1.0 - t) * (1.0 - t)) + c * (2.0 * t * (1.0 - t)) + p2 * (t * t)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn wrap_is_into_half_open_range() {
+        assert!((wrap(3.0 * PI) - PI).abs() < 1e-5);
+        assert!((wrap(-PI) - PI).abs() < 1e-5);
+        assert!((wrap(0.5) - 0.5).abs() < 1e-6);
+        assert!((wrap(-TAU + 0.5) - 0.5).abs() < 1e-5);
+    }
+
+    #[test]
+    fn two_opt_untangles_a_crossed_loop() {
+        // Corners of a square, visited crosswise by nearest neighbour ties.
+        let p = [
+            Vec2::new(0.0, 0.0),
+            Vec2::new(10.0, 10.0),
+            Vec2::new(10.0, 0.0),
+            Vec2::new(0.0, 10.0),
+        ];
+        let d = |a: usize, b: usize| p[a].distance(p[b]);
+        let order = closed_order(&[0, 1, 2, 3], &d);
+        let lap: f32 = (0..4).map(|k| d(order[k], order[(k + 1) % 4])).sum();
+        assert!((lap - 40.0).abs() < 1e-3, "{order:?} {lap}");
+    }
+
+    #[test]
+    fn pulled_taut_only_where_the_floor_stays() {
+        let solid = Solid::default();
+        let flat: Vec<Vec3> = (0..10)
+            .map(|i| Vec3::new(i as f32 * 32.0, 0.0, 50.0))
+            .collect();
+        assert_eq!(pull_taut(&solid, &flat, 12.0), vec![flat[0], flat[9]]);
+        // A dip of 40 units in the middle: the walk keeps to it.
+        let mut dip = flat.clone();
+        dip[5].z = 10.0;
+        let t = pull_taut(&solid, &dip, 12.0);
+        assert!(t.contains(&dip[5]), "{t:?}");
+    }
+}
