@@ -291,17 +291,29 @@ impl CameraPath {
         }
     }
 
-    /// Positions along a keyed path's lap, every key (for checking it
-    /// against the map); a spline's points every `1/64` of a segment.
-    pub fn lap_points(&self) -> Vec<Vec3> {
+    /// The lap as continuous pieces of polyline, for checking it against
+    /// the map: a spline is one piece, its points every `1/64` of a segment;
+    /// a keyed path is split where it cuts (two keys at one time, at two
+    /// places), its points being the keys.
+    pub fn pieces(&self) -> Vec<Vec<Vec3>> {
         if self.keys.is_empty() {
             let n = self.points.len() * STEPS_PER_SEGMENT;
-            (0..=n)
-                .map(|k| self.point_at(k as f32 / STEPS_PER_SEGMENT as f32))
-                .collect()
-        } else {
-            self.keys.iter().map(|k| k.position).collect()
+            return vec![
+                (0..=n)
+                    .map(|k| self.point_at(k as f32 / STEPS_PER_SEGMENT as f32))
+                    .collect(),
+            ];
         }
+        let mut out = vec![vec![self.keys[0].position]];
+        for w in self.keys.windows(2) {
+            if w[1].time <= w[0].time && w[1].position != w[0].position {
+                out.push(Vec::new());
+            }
+            out.last_mut()
+                .expect("non-empty")
+                .push(w[1].position);
+        }
+        out
     }
 
     /// Poses for `frames` frames at `fps` frames per second from the start.

@@ -18,6 +18,9 @@
 //! - [`Solid::column`]: the solid intervals of a vertical line, for finding
 //!   floors and ceilings.
 //!
+//! It also keeps the map's jump pads ([`JumpPad`]: a `trigger_push` and
+//! the target it throws a player at), which join floors no walk joins.
+//!
 //! Brushes are found through a grid of 128-unit cells over `xy`, each
 //! listing the brushes whose bounds overlap it, so a query looks at the few
 //! brushes near it, not the thousands of the map. The blocking contents are
@@ -29,6 +32,7 @@
 use glam::{Vec2, Vec3};
 
 use crate::bsp::Bsp;
+use crate::entities::parse_entities;
 
 /// Content flag: solid to everything (walls, floors).
 pub const CONTENTS_SOLID: i32 = 0x1;
@@ -52,6 +56,39 @@ pub const STANDABLE: i32 = CONTENTS_SOLID | CONTENTS_PLAYERCLIP;
 const CELL: f32 = 128.0;
 /// Coordinates beyond this are not geometry (Quake 3's world is ±65536).
 const WORLD_LIMIT: f32 = 65536.0;
+
+/// A jump pad: a `trigger_push` that throws a player at a target.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct JumpPad {
+    /// The centre of the trigger's bounds (where the throw starts; a
+    /// player's origin, 24 above the feet).
+    pub origin: Vec3,
+    /// The target: the top of the throw's arc.
+    pub apex: Vec3,
+}
+
+impl JumpPad {
+    /// Quake 3's gravity, units per second².
+    pub const GRAVITY: f32 = 800.0;
+
+    /// The player origin `t` seconds after the throw: a parabola through
+    /// the apex, as the game aims it (the vertical speed that reaches the
+    /// apex's height, the horizontal speed that gets there meanwhile).
+    /// `None` if the apex is not above the pad.
+    pub fn at(&self, t: f32) -> Option<Vec3> {
+        let height = self.apex.z - self.origin.z;
+        if !(height > 0.0) {
+            return None;
+        }
+        let rise = (height / (0.5 * Self::GRAVITY)).sqrt();
+        let v = Vec3::new(
+            (self.apex.x - self.origin.x) / rise,
+            (self.apex.y - self.origin.y) / rise,
+            Self::GRAVITY * rise,
+        );
+        Some(self.origin + v * t - Vec3::Z * (0.5 * Self::GRAVITY * t * t))
+    }
+}
 
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Side {
@@ -100,6 +137,7 @@ pub struct Solid {
     /// Per cell, a range of `cell_brushes`.
     cells: Vec<(u32, u32)>,
     cell_brushes: Vec<u32>,
+    jump_pads: Vec<JumpPad>,
 }
 
 impl Solid {
@@ -157,6 +195,7 @@ impl Solid {
             brushes,
             nodes,
             leaf_clusters,
+            jump_pads: jump_pads(bsp),
             ..Solid::default()
         };
         solid.build_grid();
@@ -221,6 +260,11 @@ impl Solid {
             }
         }
         false
+    }
+
+    /// The map's jump pads.
+    pub fn jump_pads(&self) -> &[JumpPad] {
+        &self.jump_pads
     }
 
     /// Number of blocking brushes.
@@ -385,6 +429,26 @@ impl Solid {
     fn sides(&self, b: &Brush) -> &[Side] {
         &self.sides[b.first as usize..(b.first + b.count) as usize]
     }
+}
+
+/// The `trigger_push` entities whose model and target exist.
+fn jump_pads(bsp: &Bsp) -> Vec<JumpPad> {
+    let entities = parse_entities(&bsp.entities);
+    entities
+        .iter()
+        .filter(|e| e.classname().eq_ignore_ascii_case("trigger_push"))
+        .filter_map(|e| {
+            let model: usize = e.get("model")?.strip_prefix('*')?.parse().ok()?;
+            let m = bsp.models.get(model)?;
+            let target = e.get("target")?;
+            let apex = entities
+                .iter()
+                .find(|t| t.get("targetname") == Some(target))?
+                .origin()?;
+            let origin = (m.mins + m.maxs) * 0.5;
+            (origin.is_finite() && apex.is_finite()).then_some(JumpPad { origin, apex })
+        })
+        .collect()
 }
 
 /// Whether the segment `a → b` enters the brush whose planes are pushed out

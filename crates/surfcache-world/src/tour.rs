@@ -3,47 +3,69 @@
 //! A tour is what a player walking the map would see: it goes from spawn
 //! point to spawn point over the floors, at eye height, around walls and
 //! pillars, turning at a bounded rate. It is planned on the map's solid
-//! space ([`Solid`]: the blocking brushes and the BSP leafs that have a
-//! cluster) in five steps:
+//! space ([`Solid`]: the blocking brushes, the BSP leafs that have a
+//! cluster, the jump pads) in five steps:
 //!
 //! 1. **Floors.** A lattice of vertical lines, [`TourOptions::spacing`]
 //!    apart, is cut against the brushes. Where a solid interval's top (a
-//!    floor of solid or player clip) has room above it, the point
-//!    [`TourOptions::eye_height`] above the floor is a *standing place* if
-//!    it is inside the map and [`TourOptions::clearance`] away from every
-//!    brush. One line gives a standing place per storey.
+//!    floor of solid or player clip, not of lava) has room above it, the
+//!    point [`TourOptions::eye_height`] above the floor is a *standing
+//!    place* if it is inside the map and [`TourOptions::clearance`] away
+//!    from every brush. One line gives a standing place per storey.
 //! 2. **Steps.** Standing places on neighbouring lines (the 8 around) are
-//!    joined where the rise is one a player can walk (a step plus a 37°
-//!    slope) and the straight segment between the eyes stays clear. Each
-//!    spawn point stands on the floor below it and is joined to the places
-//!    around it the same way.
-//! 3. **Order.** Shortest walks between the spawn points (Dijkstra on the
-//!    steps) give a distance between each pair; the spawn points that share
-//!    a walkable region with the most others are visited (all of them, in
-//!    nearly every map), in the order of a nearest-neighbour tour improved
-//!    by 2-opt, as a closed loop.
+//!    joined both ways where the rise is one a player can walk (a step plus
+//!    a 37° slope) and the straight segment between the eyes stays clear;
+//!    one way where the lower one is a drop off a ledge (forward at the
+//!    upper eye's height, then down, both clear; up to 512 units). A jump
+//!    pad adds a one-way chain along the arc the game would throw a player
+//!    on (a parabola through its target, under Quake 3's gravity), from the
+//!    places around the pad to those where the arc comes down, as long as
+//!    eye and feet stay clear. Each spawn point stands on the floor below
+//!    it (the game drops a player there) and is joined to the places around
+//!    it.
+//! 3. **Order.** Shortest walks (Dijkstra) give the distance from each
+//!    spawn point to each other; spawn points at one place count once. All
+//!    spawn points that stand in clear space are visited, as a closed loop:
+//!    a nearest-neighbour order improved by 2-opt (measured whole, since
+//!    drops and throws make walks one-way). Where no walk leads from one
+//!    spawn point to the next (doors are drawn shut, lifts and teleporters
+//!    are not taken), the camera walks to the farthest place it can reach
+//!    and the tour *cuts* to the next spawn point, as a teleporter would;
+//!    the order keeps cuts as few as it can.
 //! 4. **Straightening.** Each leg's zig-zag over the lattice is pulled
 //!    taut: from each point the walk jumps to the farthest later point that
 //!    a clear straight segment reaches without leaving the floor's height
 //!    (no point skipped is more than 16 units above or below the segment).
 //! 5. **Motion** ([`Tour::camera_path`]). Corners are rounded by quadratic
-//!    Bézier arcs (radius up to [`TourOptions::corner_radius`], halved until
-//!    the arc is clear); a corner sharper than about 137° or with no clear
-//!    arc is a stop where the camera turns in place (a dead end, a spawn
-//!    point in a corner). The camera looks along its motion, pitched with
-//!    the slope; its speed is capped so that it never turns faster than
-//!    [`TourOptions::turn_rate`], and changes by at most
-//!    [`TourOptions::acceleration`], so it slows into bends and stops.
+//!    Bézier arcs (radius up to [`TourOptions::corner_radius`], 16 at a
+//!    spawn point so that the arc passes within 8 units of it, halved until
+//!    the arc is clear); a corner sharper than about 137°, with no clear
+//!    arc, or at a cut is a stop where the camera turns in place. The
+//!    camera looks along its motion (the yaw of the path's direction; the
+//!    pitch of its slope, smoothed over 64 units and clamped to
+//!    [`TourOptions::max_pitch`]); its speed is capped so that it never
+//!    turns faster than [`TourOptions::turn_rate`], and changes by at most
+//!    [`TourOptions::acceleration`], so it slows into bends and stops. A
+//!    cut keeps the view's direction, and the camera then turns in place.
+//!
+//! ```text
+//!   spawn A ─ lattice walk (zig-zag) ─► pulled taut ─► rounded, timed
+//!      ·  ·  ·  ·                 A───────┐             A──────╮
+//!      ·  ████  ·                      ██ │                 ██ │
+//!      ·  ████  ·   ─►                 ██ │    ─►           ██ │
+//!      ·  ·  ·  B                         B                    ╰B
+//! ```
 //!
 //! Every point of the resulting path is thus in the map and clear of
 //! blocking brushes by half the clearance or more (the full clearance on
-//! straight legs). What it does not know: curved patches and models have
-//! no brushes, so a camera may graze one where the map's author put no clip
-//! brush behind it; jump pads and teleporters are not walked, so a spawn
-//! point reached only through them is left out (and reported).
+//! straight legs); the test `tests/tours.rs` checks this on the 50
+//! OpenArena maps against the brushes read anew from each file. What the
+//! planner does not know: curved patches and models have no brushes, so a
+//! camera may graze one where the map's author put no clip brush behind it.
 //!
-//! Cost: one vertical cut per lattice line and one segment test per step;
-//! on the 50 OpenArena maps, tens to a few hundred milliseconds per map.
+//! Cost: one vertical cut per lattice line, one segment test per step, one
+//! Dijkstra per spawn point; on the 50 OpenArena maps 10 ms to 1 s per map,
+//! 4 s for czest2ctf (half a million standing places on its terrain).
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -118,15 +140,13 @@ impl Default for TourOptions {
 /// Why no tour could be planned.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum TourError {
-    /// The map names fewer than two spawn points.
-    #[error("{0} spawn points: a tour needs two or more")]
+    /// The map names fewer than two spawn points (at distinct places, in
+    /// clear space).
+    #[error("{0} usable spawn points: a tour needs two or more")]
     TooFewSpawnPoints(usize),
     /// The map has no brushes to find floors on.
     #[error("no blocking brushes: no floors to walk on")]
     NoBrushes,
-    /// No two spawn points stand on floors joined by walkable steps.
-    #[error("no two of the {0} spawn points are joined by walkable floor")]
-    Unreachable(usize),
     /// An option is out of its range.
     #[error("invalid tour option: {0}")]
     Option(String),
@@ -143,14 +163,16 @@ pub struct Tour {
     /// in the order visited. Of spawn points at one place, only the first
     /// is listed.
     pub visits: Vec<usize>,
-    /// Spawn points left out: not standing in clear space, or not joined
-    /// by walkable floor to the region toured.
+    /// Spawn points left out: those not standing in clear space.
     pub left_out: Vec<usize>,
     /// Standing places on the lattice.
     pub standing_places: usize,
     /// Per corner of `route`, whether it is a spawn point (its arc is kept
     /// within a few units of it).
     pinned: Vec<bool>,
+    /// Per corner of `route`, whether the tour cuts from it to the next
+    /// (no walk joins them).
+    cut_after: Vec<bool>,
     options: TourOptions,
 }
 
@@ -201,9 +223,14 @@ impl Graph {
     }
 
     fn join(&mut self, a: u32, b: u32) {
+        self.link(a, b);
+        self.link(b, a);
+    }
+
+    /// A one-way step (a drop, a throw).
+    fn link(&mut self, a: u32, b: u32) {
         let d = self.points[a as usize].distance(self.points[b as usize]);
         self.edges[a as usize].push((b, d));
-        self.edges[b as usize].push((a, d));
     }
 
     /// Distances and predecessors from `from`.
@@ -344,6 +371,7 @@ pub fn plan(
         }
     }
     let standing = graph.points.len();
+    let mut drops: Vec<(u32, u32)> = Vec::new();
     let places = |i: usize, j: usize| {
         let (first, count) = lines[j * nx + i];
         first..first + count
@@ -359,15 +387,48 @@ pub fn plan(
                     for b in places(ni as usize, nj as usize) {
                         let (pa, pb) = (graph.points[a as usize], graph.points[b as usize]);
                         let h = pa.truncate().distance(pb.truncate());
-                        if (pa.z - pb.z).abs() <= o.max_rise(h)
-                            && solid.segment_clear(pa, pb, o.clearance)
-                        {
-                            graph.join(a, b);
+                        if (pa.z - pb.z).abs() <= o.max_rise(h) {
+                            if solid.segment_clear(pa, pb, o.clearance) {
+                                graph.join(a, b);
+                            }
+                        } else if (pa.z - pb.z).abs() <= MAX_DROP {
+                            // Off a ledge: forward at the upper eye's
+                            // height, then down.
+                            let (hi_, lo_) = if pa.z > pb.z { (a, b) } else { (b, a) };
+                            drops.push((hi_, lo_));
                         }
                     }
                 }
             }
         }
+    }
+    for (hi_, lo_) in drops {
+        let (ph, pl) = (graph.points[hi_ as usize], graph.points[lo_ as usize]);
+        let over = Vec3::new(pl.x, pl.y, ph.z);
+        if solid.segment_clear(ph, over, o.clearance) && solid.segment_clear(over, pl, o.clearance)
+        {
+            let w = graph.add(over);
+            graph.link(hi_, w);
+            graph.link(w, lo_);
+        }
+    }
+    // Jump pads: from the places around the pad, along the throw's arc, to
+    // the places where it lands.
+    for pad in solid.jump_pads() {
+        throw(solid, &mut graph, pad, o, &|p: Vec3, r: isize| {
+            let ci = ((p.x - lo.x) / spacing - 0.5).floor() as isize;
+            let cj = ((p.y - lo.y) / spacing - 0.5).floor() as isize;
+            let mut out = Vec::new();
+            for j in cj - r..=cj + 1 + r {
+                for i in ci - r..=ci + 1 + r {
+                    if i >= 0 && j >= 0 && i < nx as isize && j < ny as isize {
+                        let (first, count) = lines[j as usize * nx + i as usize];
+                        out.extend(first..first + count);
+                    }
+                }
+            }
+            out
+        });
     }
     // Spawn points, joined to the standing places around them.
     let mut spawn_node: Vec<Option<u32>> = Vec::with_capacity(spawns.len());
@@ -418,35 +479,44 @@ pub fn plan(
         trees.push(graph.dijkstra(spawn_node[i].expect("usable")));
     }
     let reach = |a: usize, b: usize| trees[a].0[spawn_node[usable[b]].expect("usable") as usize];
-    let mut region = vec![usize::MAX; usable.len()];
-    let mut best: Vec<usize> = Vec::new();
-    for a in 0..usable.len() {
-        if region[a] != usize::MAX {
-            continue;
-        }
-        let members: Vec<usize> = (0..usable.len())
-            .filter(|&b| region[b] == usize::MAX && reach(a, b).is_finite())
-            .collect();
-        for &b in &members {
-            region[b] = a;
-        }
-        if members.len() > best.len() {
-            best = members;
-        }
+    if usable.len() < 2 {
+        return Err(TourError::TooFewSpawnPoints(usable.len()));
     }
-    if best.len() < 2 {
-        return Err(TourError::Unreachable(spawns.len()));
-    }
-    let order = closed_order(&best, &|a, b| reach(a, b));
+    // Where no walk leads from one spawn point to the next, the tour cuts
+    // (as a teleporter would); the order keeps cuts few.
+    let cost = |a: usize, b: usize| {
+        let d = reach(a, b);
+        if d.is_finite() { d } else { CUT_COST }
+    };
+    let all: Vec<usize> = (0..usable.len()).collect();
+    let order = closed_order(&all, &cost);
 
     // Legs along the lattice, each pulled taut.
     let mut route: Vec<Vec3> = Vec::new();
     let mut pinned: Vec<bool> = Vec::new();
+    let mut cut_after: Vec<bool> = Vec::new();
     for k in 0..order.len() {
         let (a, b) = (order[k], order[(k + 1) % order.len()]);
-        let pred = &trees[a].1;
+        let (dist, pred) = &trees[a];
         let start = spawn_node[usable[a]].expect("usable");
-        let mut walk = vec![spawn_node[usable[b]].expect("usable")];
+        let cut = !reach(a, b).is_finite();
+        // Before a cut, the camera walks to the farthest place it can reach
+        // (so that a spawn point shut in by doors is still walked from).
+        let end = if cut {
+            (0..dist.len())
+                .filter(|&i| dist[i].is_finite())
+                .max_by(|&x, &y| dist[x].total_cmp(&dist[y]))
+                .map_or(start, |i| i as u32)
+        } else {
+            spawn_node[usable[b]].expect("usable")
+        };
+        if end == start {
+            route.push(graph.points[start as usize]);
+            pinned.push(true);
+            cut_after.push(true);
+            continue;
+        }
+        let mut walk = vec![end];
         while *walk.last().expect("non-empty") != start {
             walk.push(pred[*walk.last().expect("non-empty") as usize]);
         }
@@ -455,7 +525,13 @@ pub fn plan(
         let taut = pull_taut(solid, &points, o.clearance);
         pinned.push(true);
         pinned.resize(pinned.len() + taut.len() - 2, false);
+        cut_after.resize(cut_after.len() + taut.len() - 1, false);
         route.extend_from_slice(&taut[..taut.len() - 1]);
+        if cut {
+            route.push(taut[taut.len() - 1]);
+            pinned.push(false);
+            cut_after.push(true);
+        }
     }
     let visits: Vec<usize> = order.iter().map(|&a| usable[a]).collect();
     let left_out = (0..spawns.len())
@@ -467,6 +543,7 @@ pub fn plan(
         left_out,
         standing_places: standing,
         pinned,
+        cut_after,
         options: *o,
     })
 }
@@ -486,24 +563,25 @@ fn closed_order(members: &[usize], dist: &dyn Fn(usize, usize) -> f32) -> Vec<us
         order.push(left.swap_remove(k));
     }
     let n = order.len();
-    // 2-opt: reverse order[i+1..=j] while that shortens the loop.
-    let mut improved = n >= 4;
+    // 2-opt: reverse order[i+1..=j] while that shortens the loop. Walks
+    // need not be the same both ways (drops and jump pads are one-way), so
+    // the loop is measured whole.
+    let lap = |o: &[usize]| (0..o.len()).map(|k| dist(o[k], o[(k + 1) % o.len()])).sum::<f32>();
+    let mut best = lap(&order);
+    let mut improved = n >= 3;
     let mut rounds = 0;
-    while improved && rounds < 100 {
+    while improved && rounds < 50 {
         improved = false;
         rounds += 1;
         for i in 0..n - 1 {
-            for j in i + 2..n {
-                let (a, b) = (order[i], order[i + 1]);
-                let (c, e) = (order[j], order[(j + 1) % n]);
-                if a == e {
-                    continue;
-                }
-                let before = dist(a, b) + dist(c, e);
-                let after = dist(a, c) + dist(b, e);
-                if after + 1e-3 < before {
-                    order[i + 1..=j].reverse();
+            for j in i + 1..n {
+                order[i + 1..=j].reverse();
+                let l = lap(&order);
+                if l + 1e-3 < best {
+                    best = l;
                     improved = true;
+                } else {
+                    order[i + 1..=j].reverse();
                 }
             }
         }
@@ -556,12 +634,20 @@ fn wrap(a: f32) -> f32 {
 }
 
 impl Tour {
-    /// Length of the route's corners joined straight, world units.
+    /// Length of the route's corners joined straight (cuts left out),
+    /// world units.
     pub fn route_length(&self) -> f32 {
         let n = self.route.len();
         (0..n)
+            .filter(|&k| !self.cut_after[k])
             .map(|k| self.route[k].distance(self.route[(k + 1) % n]))
             .sum()
+    }
+
+    /// How many times the tour cuts from one place to another (where no
+    /// walk joins two spawn points: doors drawn shut, lifts, teleporters).
+    pub fn cuts(&self) -> usize {
+        self.cut_after.iter().filter(|&&c| c).count()
     }
 
     /// The camera's motion along the route (step 5 of the [module
@@ -571,10 +657,14 @@ impl Tour {
         let o = &self.options;
         let q = &self.route;
         let n = q.len();
-        // Dense points along the rounded route, with stops.
-        let mut pts: Vec<(Vec3, bool)> = Vec::new();
+        let cut = &self.cut_after;
+        // Each corner: where its arc starts and ends, or a stop.
         let corner = |k: usize| -> (Vec3, Vec3, bool) {
-            let (a, c, b) = (q[(k + n - 1) % n], q[k], q[(k + 1) % n]);
+            let km = (k + n - 1) % n;
+            let (a, c, b) = (q[km], q[k], q[(k + 1) % n]);
+            if cut[k] || cut[km] {
+                return (c, c, true);
+            }
             let (din, dout) = ((c - a).normalize_or_zero(), (b - c).normalize_or_zero());
             let angle = din.dot(dout).clamp(-1.0, 1.0).acos();
             if angle < 1e-3 {
@@ -605,40 +695,84 @@ impl Tour {
             (c, c, true)
         };
         let corners: Vec<(Vec3, Vec3, bool)> = (0..n).map(corner).collect();
+        // Dense points along the rounded route, at most 4 units apart.
+        let mut pts: Vec<Pt> = Vec::new();
         for k in 0..n {
             let (p0, p2, stop) = corners[k];
             if stop || p0 == p2 {
-                pts.push((q[k], stop));
+                pts.push(Pt {
+                    p: q[k],
+                    stop,
+                    cut: cut[k],
+                });
             } else {
                 for s in 0..ARC_STEPS {
-                    pts.push((bezier(p0, q[k], p2, s), false));
+                    pts.push(Pt {
+                        p: bezier(p0, q[k], p2, s),
+                        stop: false,
+                        cut: false,
+                    });
                 }
+            }
+            if cut[k] {
+                continue;
             }
             // The straight part to the next corner's start.
             let from = if stop || p0 == p2 { q[k] } else { p2 };
             let to = corners[(k + 1) % n].0;
             let steps = (from.distance(to) / 4.0).ceil() as usize;
             for s in 1..steps {
-                pts.push((from.lerp(to, s as f32 / steps as f32), false));
+                pts.push(Pt {
+                    p: from.lerp(to, s as f32 / steps as f32),
+                    stop: false,
+                    cut: false,
+                });
             }
         }
-        pts.dedup_by(|b, a| a.0.distance(b.0) < 1e-3);
-        while pts.len() > 1 && pts[0].0.distance(pts[pts.len() - 1].0) < 1e-3 {
-            pts.pop();
-        }
+        pts.dedup_by(|b, a| {
+            let same = !a.cut && a.p.distance(b.p) < 1e-3;
+            if same {
+                a.stop |= b.stop;
+                a.cut |= b.cut;
+            }
+            same
+        });
         let m = pts.len();
-        // View direction per point: along the chord leaving it.
-        let mut yaw = vec![0.0f32; m];
+        let next = |i: usize| (i + 1) % m;
+        // Length of the chord leaving each point (0 for a cut).
+        let len: Vec<f32> = (0..m)
+            .map(|i| {
+                if pts[i].cut {
+                    0.0
+                } else {
+                    pts[i].p.distance(pts[next(i)].p)
+                }
+            })
+            .collect();
+        // View direction per point: along the chord leaving it; across a
+        // cut, and up or down a vertical chord, the last direction is kept.
+        let mut dir_yaw: Vec<Option<f32>> = vec![None; m];
         let mut raw_pitch = vec![0.0f32; m];
         for i in 0..m {
-            let d = pts[(i + 1) % m].0 - pts[i].0;
+            let d = pts[next(i)].p - pts[i].p;
             let flat = d.truncate().length();
-            yaw[i] = if flat > 1e-6 {
-                d.y.atan2(d.x)
-            } else {
-                i.checked_sub(1).map_or(0.0, |p| yaw[p])
-            };
-            raw_pitch[i] = d.z.atan2(flat.max(1e-6)).clamp(-o.max_pitch, o.max_pitch);
+            if !pts[i].cut {
+                if flat > 1e-3 {
+                    dir_yaw[i] = Some(d.y.atan2(d.x));
+                }
+                raw_pitch[i] = d.z.atan2(flat.max(1e-6)).clamp(-o.max_pitch, o.max_pitch);
+            }
+        }
+        let first = dir_yaw.iter().position(Option::is_some);
+        let mut yaw = vec![0.0f32; m];
+        if let Some(f) = first {
+            let mut last = dir_yaw[f].expect("found");
+            for k in 0..m {
+                let i = (f + k) % m;
+                let y = dir_yaw[i].unwrap_or(last);
+                yaw[i] = y;
+                last = y;
+            }
         }
         for i in 1..m {
             yaw[i] = yaw[i - 1] + wrap(yaw[i] - yaw[i - 1]);
@@ -655,12 +789,9 @@ impl Tour {
             .collect();
         // Speeds at the points: capped by the turn rate over the chords on
         // either side, zero at stops, then limited by the acceleration.
-        let len: Vec<f32> = (0..m)
-            .map(|i| pts[i].0.distance(pts[(i + 1) % m].0))
-            .collect();
         let turn = |i: usize| -> f32 {
-            let j = (i + 1) % m;
-            if pts[j].1 {
+            let j = next(i);
+            if pts[j].stop {
                 0.0
             } else {
                 let dy = wrap(yaw[j] - yaw[i]);
@@ -678,7 +809,7 @@ impl Tour {
         };
         let mut v: Vec<f32> = (0..m)
             .map(|i| {
-                if pts[i].1 {
+                if pts[i].stop {
                     0.0
                 } else {
                     cap(i).min(cap((i + m - 1) % m))
@@ -688,35 +819,33 @@ impl Tour {
         let a2 = 2.0 * o.acceleration;
         for _ in 0..2 {
             for i in 0..m {
-                let j = (i + 1) % m;
+                let j = next(i);
                 v[j] = v[j].min((v[i] * v[i] + a2 * len[i]).sqrt());
             }
             for i in (0..m).rev() {
-                let j = (i + 1) % m;
+                let j = next(i);
                 v[i] = v[i].min((v[j] * v[j] + a2 * len[i]).sqrt());
             }
         }
-        // Keys: a point's pose; a stop holds its position while it turns.
+        // Keys: a point's pose; a stop holds its position while it turns; a
+        // cut is two keys at one time.
         let mut keys: Vec<CameraKey> = Vec::with_capacity(m + 8);
         let mut t = 0.0f32;
         let mut last_yaw = yaw[0];
         let mut last_pitch = pitch[0];
         for i in 0..=m {
             let k = i % m;
-            let (p, stop) = pts[k];
+            let Pt { p, stop, .. } = pts[k];
             // `yaw` is unwrapped along the loop; coming back to the start,
             // its yaw is taken to the nearest turn of the lap's end.
             let y = last_yaw + wrap(yaw[k] - last_yaw);
-            if i > 0 {
+            let rot = (wrap(y - last_yaw).powi(2) + (pitch[k] - last_pitch).powi(2)).sqrt();
+            if i > 0 && !pts[i - 1].cut {
                 let prev = i - 1;
                 let mean = 0.5 * (v[prev] + v[k]);
                 let travel = len[prev] / mean.max(1.0);
-                let rot = if stop {
-                    0.0
-                } else {
-                    (wrap(y - last_yaw).powi(2) + (pitch[k] - last_pitch).powi(2)).sqrt()
-                };
-                t += travel.max(len[prev] / o.speed).max(rot / o.turn_rate);
+                let turning = if stop { 0.0 } else { rot / o.turn_rate };
+                t += travel.max(len[prev] / o.speed).max(turning);
             }
             if stop && i > 0 {
                 // Arrive looking the old way, then turn in place.
@@ -726,7 +855,6 @@ impl Tour {
                     yaw: last_yaw,
                     pitch: last_pitch,
                 });
-                let rot = (wrap(y - last_yaw).powi(2) + (pitch[k] - last_pitch).powi(2)).sqrt();
                 t += rot / o.turn_rate;
             }
             keys.push(CameraKey {
@@ -743,7 +871,83 @@ impl Tour {
     }
 }
 
+/// A point of the camera's dense path.
+#[derive(Clone, Copy, Debug)]
+struct Pt {
+    p: Vec3,
+    /// The camera stops here (and turns in place).
+    stop: bool,
+    /// The chord leaving this point is a cut.
+    cut: bool,
+}
+
 const ARC_STEPS: usize = 12;
+/// What a cut counts as in the visiting order, world units: more than any
+/// walk, so that the order takes as few as it can.
+const CUT_COST: f32 = 1e7;
+/// The highest drop off a ledge that the tour takes.
+const MAX_DROP: f32 = 512.0;
+/// Time step along a jump pad's arc, seconds.
+const THROW_STEP: f32 = 0.05;
+
+/// Adds a jump pad's arc to the graph: the places around the pad lead to
+/// the arc's start, the arc's points lead one to the next while both the
+/// eye and the feet stay clear, and its last point leads to the places
+/// where it comes down. `around(p, r)` lists the places on the lines within
+/// `r` of `p`.
+fn throw(
+    solid: &Solid,
+    graph: &mut Graph,
+    pad: &crate::solid::JumpPad,
+    o: &TourOptions,
+    around: &dyn Fn(Vec3, isize) -> Vec<u32>,
+) {
+    let eye_above_origin = o.eye_height - 24.0;
+    let feet = |p: Vec3| p - Vec3::Z * (o.eye_height - 6.0);
+    let mut arc: Vec<Vec3> = Vec::new();
+    let mut t = 0.0f32;
+    while t < 4.0 {
+        let Some(p) = pad.at(t) else { return };
+        let eye = p + Vec3::Z * eye_above_origin;
+        if let Some(&prev) = arc.last() {
+            if !(solid.segment_clear(prev, eye, o.clearance * 0.5)
+                && solid.segment_clear(feet(prev), feet(eye), 2.0))
+            {
+                break;
+            }
+        } else if !solid.point_clear(eye, o.clearance * 0.5) {
+            return;
+        }
+        arc.push(eye);
+        t += THROW_STEP;
+    }
+    if arc.len() < 3 {
+        return;
+    }
+    let nodes: Vec<u32> = arc.iter().map(|&p| graph.add(p)).collect();
+    for w in nodes.windows(2) {
+        graph.link(w[0], w[1]);
+    }
+    let start = arc[0];
+    for b in around(start, 1) {
+        let pb = graph.points[b as usize];
+        if (pb.z - start.z).abs() <= o.max_rise(pb.truncate().distance(start.truncate()))
+            && solid.segment_clear(pb, start, o.clearance * 0.5)
+        {
+            graph.link(b, nodes[0]);
+        }
+    }
+    let end = *arc.last().expect("three or more");
+    for b in around(end, 1) {
+        let pb = graph.points[b as usize];
+        if pb.z <= end.z + 24.0
+            && end.z - pb.z <= MAX_DROP
+            && solid.segment_clear(end, pb, o.clearance * 0.5)
+        {
+            graph.link(*nodes.last().expect("three or more"), b);
+        }
+    }
+}
 /// The largest corner radius at a spawn point.
 const PINNED_RADIUS: f32 = 16.0;
 

@@ -101,11 +101,15 @@ fn every_tour_of_pak1_stays_in_empty_space() {
         let plan_ms = t.elapsed().as_secs_f64() * 1000.0;
 
         // Points one unit apart along the whole lap.
-        let keys = path.lap_points();
+        // Points one unit apart along every piece of the lap (a tour cuts
+        // where no walk joins two spawn points: nothing is between).
         let mut points = Vec::new();
-        for w in keys.windows(2) {
-            let steps = (w[0].distance(w[1]).ceil() as usize).max(1);
-            points.extend((0..steps).map(|s| w[0].lerp(w[1], s as f32 / steps as f32)));
+        for piece in path.pieces() {
+            points.push(piece[0]);
+            for w in piece.windows(2) {
+                let steps = (w[0].distance(w[1]).ceil() as usize).max(1);
+                points.extend((1..=steps).map(|s| w[0].lerp(w[1], s as f32 / steps as f32)));
+            }
         }
         let brushes = solid_brushes(&bsp);
         let in_solid = points
@@ -150,9 +154,10 @@ fn every_tour_of_pak1_stays_in_empty_space() {
             failures.push(format!("{name}: the view turns at {fastest:.2} rad/s"));
         }
         println!(
-            "{name:16} {visited:2}/{:2} spawn points ({} planned), lap {:6.0} units {:5.1} s, {:6} standing places, planned in {plan_ms:4.0} ms",
+            "{name:16} {visited:2}/{:2} spawn points ({} planned, {} cuts), lap {:6.0} units {:5.1} s, {:6} standing places, planned in {plan_ms:4.0} ms",
             spawns.len(),
             planned.visits.len(),
+            planned.cuts(),
             path.length(),
             path.duration(),
             planned.standing_places,
