@@ -309,9 +309,7 @@ impl CameraPath {
             if w[1].time <= w[0].time && w[1].position != w[0].position {
                 out.push(Vec::new());
             }
-            out.last_mut()
-                .expect("non-empty")
-                .push(w[1].position);
+            out.last_mut().expect("non-empty").push(w[1].position);
         }
         out
     }

@@ -212,12 +212,16 @@ impl TourOptions {
 /// The walkable graph: standing places and the steps between them.
 struct Graph {
     points: Vec<Vec3>,
+    cramped: Vec<bool>,
     edges: Vec<Vec<(u32, f32)>>,
 }
 
 impl Graph {
-    fn add(&mut self, p: Vec3) -> u32 {
+    /// A node; a `cramped` one (near a wall) costs more to step through,
+    /// so that walks keep to the middle of rooms and corridors.
+    fn add(&mut self, p: Vec3, cramped: bool) -> u32 {
         self.points.push(p);
+        self.cramped.push(cramped);
         self.edges.push(Vec::new());
         (self.points.len() - 1) as u32
     }
@@ -230,7 +234,11 @@ impl Graph {
     /// A one-way step (a drop, a throw).
     fn link(&mut self, a: u32, b: u32) {
         let d = self.points[a as usize].distance(self.points[b as usize]);
-        self.edges[a as usize].push((b, d));
+        let penalty = 1.0
+            + CRAMPED_PENALTY
+                * (f32::from(u8::from(self.cramped[a as usize]))
+                    + f32::from(u8::from(self.cramped[b as usize])));
+        self.edges[a as usize].push((b, d * penalty));
     }
 
     /// Distances and predecessors from `from`.
@@ -356,6 +364,7 @@ pub fn plan(
     };
     let mut graph = Graph {
         points: Vec::new(),
+        cramped: Vec::new(),
         edges: Vec::new(),
     };
     // Per line, the range of its standing places in `graph.points`.
@@ -365,7 +374,7 @@ pub fn plan(
             let p = line(i, j);
             let first = graph.points.len() as u32;
             for eye in standing_places(solid, p.x, p.y, o) {
-                graph.add(eye);
+                graph.add(eye, !solid.point_clear(eye, ROOMY * o.clearance));
             }
             lines.push((first, graph.points.len() as u32 - first));
         }
@@ -407,7 +416,7 @@ pub fn plan(
         let over = Vec3::new(pl.x, pl.y, ph.z);
         if solid.segment_clear(ph, over, o.clearance) && solid.segment_clear(over, pl, o.clearance)
         {
-            let w = graph.add(over);
+            let w = graph.add(over, false);
             graph.link(hi_, w);
             graph.link(w, lo_);
         }
@@ -437,7 +446,7 @@ pub fn plan(
             spawn_node.push(None);
             continue;
         };
-        let node = graph.add(eye);
+        let node = graph.add(eye, false);
         let ci = ((eye.x - lo.x) / spacing - 0.5).floor() as isize;
         let cj = ((eye.y - lo.y) / spacing - 0.5).floor() as isize;
         for j in cj - 1..=cj + 2 {
@@ -522,7 +531,7 @@ pub fn plan(
         }
         walk.reverse();
         let points: Vec<Vec3> = walk.iter().map(|&n| graph.points[n as usize]).collect();
-        let taut = pull_taut(solid, &points, o.clearance);
+        let taut = pull_taut(solid, &points, &[ROOMY * o.clearance, o.clearance]);
         pinned.push(true);
         pinned.resize(pinned.len() + taut.len() - 2, false);
         cut_after.resize(cut_after.len() + taut.len() - 1, false);
@@ -566,7 +575,11 @@ fn closed_order(members: &[usize], dist: &dyn Fn(usize, usize) -> f32) -> Vec<us
     // 2-opt: reverse order[i+1..=j] while that shortens the loop. Walks
     // need not be the same both ways (drops and jump pads are one-way), so
     // the loop is measured whole.
-    let lap = |o: &[usize]| (0..o.len()).map(|k| dist(o[k], o[(k + 1) % o.len()])).sum::<f32>();
+    let lap = |o: &[usize]| {
+        (0..o.len())
+            .map(|k| dist(o[k], o[(k + 1) % o.len()]))
+            .sum::<f32>()
+    };
     let mut best = lap(&order);
     let mut improved = n >= 3;
     let mut rounds = 0;
@@ -590,18 +603,25 @@ fn closed_order(members: &[usize], dist: &dyn Fn(usize, usize) -> f32) -> Vec<us
 }
 
 /// The walk `points` with every point dropped that a clear straight
-/// segment can skip without leaving the floor's height.
-fn pull_taut(solid: &Solid, points: &[Vec3], clearance: f32) -> Vec<Vec3> {
+/// segment can skip without leaving the floor's height: clear by the first
+/// of `clearances` that lets the walk skip a point at all.
+fn pull_taut(solid: &Solid, points: &[Vec3], clearances: &[f32]) -> Vec<Vec3> {
     const REACH: usize = 48;
     let mut out = vec![points[0]];
     let mut i = 0;
     while i + 1 < points.len() {
         let mut j = i + 1;
-        for k in i + 2..points.len().min(i + REACH + 1) {
-            if follows_floor(&points[i..=k]) && solid.segment_clear(points[i], points[k], clearance)
-            {
-                j = k;
-            } else {
+        for &clearance in clearances {
+            for k in i + 2..points.len().min(i + REACH + 1) {
+                if follows_floor(&points[i..=k])
+                    && solid.segment_clear(points[i], points[k], clearance)
+                {
+                    j = k;
+                } else {
+                    break;
+                }
+            }
+            if j > i + 1 {
                 break;
             }
         }
@@ -882,6 +902,11 @@ struct Pt {
 }
 
 const ARC_STEPS: usize = 12;
+/// A standing place closer than this many clearances to a brush is
+/// cramped; taut walks keep this far from brushes where they can.
+const ROOMY: f32 = 2.0;
+/// The extra cost of a step per cramped end.
+const CRAMPED_PENALTY: f32 = 0.5;
 /// What a cut counts as in the visiting order, world units: more than any
 /// walk, so that the order takes as few as it can.
 const CUT_COST: f32 = 1e7;
@@ -924,7 +949,7 @@ fn throw(
     if arc.len() < 3 {
         return;
     }
-    let nodes: Vec<u32> = arc.iter().map(|&p| graph.add(p)).collect();
+    let nodes: Vec<u32> = arc.iter().map(|&p| graph.add(p, false)).collect();
     for w in nodes.windows(2) {
         graph.link(w[0], w[1]);
     }
@@ -989,11 +1014,11 @@ mod tests {
         let flat: Vec<Vec3> = (0..10)
             .map(|i| Vec3::new(i as f32 * 32.0, 0.0, 50.0))
             .collect();
-        assert_eq!(pull_taut(&solid, &flat, 12.0), vec![flat[0], flat[9]]);
+        assert_eq!(pull_taut(&solid, &flat, &[12.0]), vec![flat[0], flat[9]]);
         // A dip of 40 units in the middle: the walk keeps to it.
         let mut dip = flat.clone();
         dip[5].z = 10.0;
-        let t = pull_taut(&solid, &dip, 12.0);
+        let t = pull_taut(&solid, &dip, &[24.0, 12.0]);
         assert!(t.contains(&dip[5]), "{t:?}");
     }
 }
