@@ -3,7 +3,9 @@
 //! event log and pages files, the consistency check of a log, a synthetic
 //! fly-through, and the references with no geometry (fluid LRU and Belady).
 //!
-//! The file formats are the contracts of `DESIGN.md`: other tools read them.
+//! The file formats are contracts that other tools read; `FORMATS.md` at the
+//! root of the repository specifies them, with the rules [`check_log`]
+//! verifies.
 
 mod allocators;
 mod check;
@@ -13,10 +15,10 @@ mod synth;
 mod trace;
 
 pub use allocators::{Fluid, FluidOrder, Kage};
-pub use check::{CheckError, Recount, check_log, read_log, read_pages};
+pub use check::{CheckError, Geometry, Recount, check_log, read_log, read_pages};
 pub use replay::{
-    Event, Occupancy, PageRow, Replay, ReplayAllocator, Spot, Summary, replay, write_log,
-    write_pages,
+    Event, Occupancy, PageRow, Replay, ReplayAllocator, SideEffect, Spot, Summary, replay,
+    write_log, write_pages,
 };
 pub use synth::{SynthParams, synth};
 pub use trace::{MAX_SIDE, Request, TraceError, read_trace, write_trace};

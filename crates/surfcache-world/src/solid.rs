@@ -77,7 +77,7 @@ impl JumpPad {
     /// `None` if the apex is not above the pad.
     pub fn at(&self, t: f32) -> Option<Vec3> {
         let height = self.apex.z - self.origin.z;
-        if !(height > 0.0) {
+        if height.is_nan() || height <= 0.0 {
             return None;
         }
         let rise = (height / (0.5 * Self::GRAVITY)).sqrt();
