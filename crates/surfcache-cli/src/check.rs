@@ -76,12 +76,16 @@ pub fn run(args: Args) -> Result<()> {
             ("texels_built", rc.texels_built),
             ("pages", pages.len() as u64),
         ] {
-            let got = field(name);
-            if got != Some(value) {
-                bail!(
-                    "{}: field `{name}` is {got:?}, the log recounts {value}",
+            match s.get(name) {
+                None => bail!(
+                    "{}: no field `{name}` (the log recounts {value})",
                     path.display()
-                );
+                ),
+                Some(got) if got.as_u64() != Some(value) => bail!(
+                    "{}: field `{name}` is {got}, the log recounts {value}",
+                    path.display()
+                ),
+                Some(_) => {}
             }
         }
         // Beyond the fixed fields of the contract: compared where present.
@@ -115,13 +119,16 @@ pub fn run(args: Args) -> Result<()> {
             }
         }
         if let Some(recount) = rc.mean_waste_pct(cache) {
-            let got = s.get("mean_waste_pct").and_then(serde_json::Value::as_f64);
-            match got {
-                Some(got) if (got - recount).abs() <= WASTE_TOLERANCE_PCT => {}
-                _ => bail!(
-                    "{}: field `mean_waste_pct` is {got:?}, the log recounts {recount} \
+            match s.get("mean_waste_pct") {
+                Some(got)
+                    if got
+                        .as_f64()
+                        .is_some_and(|g| (g - recount).abs() <= WASTE_TOLERANCE_PCT) => {}
+                got => bail!(
+                    "{}: field `mean_waste_pct` is {}, the log recounts {recount} \
                      (waste against the height of each surface's page)",
-                    path.display()
+                    path.display(),
+                    got.map_or_else(|| "missing".to_string(), ToString::to_string)
                 ),
             }
         }

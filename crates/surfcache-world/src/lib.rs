@@ -43,6 +43,7 @@ pub mod prepare;
 pub mod scene;
 pub mod shader;
 pub mod solid;
+pub mod test_data;
 pub mod tour;
 
 pub use glam;

@@ -17,20 +17,11 @@ use surfcache_world::bsp::Bsp;
 use surfcache_world::files::SearchPath;
 use surfcache_world::glam::Vec3;
 use surfcache_world::solid::CONTENTS_SOLID;
-use surfcache_world::{Solid, TourOptions, default_base, entities, tour};
+use surfcache_world::test_data::openarena_base;
+use surfcache_world::{Solid, TourOptions, entities, tour};
 
 fn pak1() -> Option<SearchPath> {
-    let base = default_base(None).filter(|b| b.join("pak1-maps.pk3").is_file());
-    let Some(base) = base else {
-        assert!(
-            std::env::var("SURFCACHE_REQUIRE_DATA").as_deref() != Ok("1"),
-            "SURFCACHE_REQUIRE_DATA=1 but OpenArena's pak1-maps.pk3 was not found"
-        );
-        println!(
-            "skipped: OpenArena's pak1-maps.pk3 not found (install openarena-081-maps or set SURFCACHE_BASE)"
-        );
-        return None;
-    };
+    let base = openarena_base("tours")?;
     let mut s = SearchPath::empty(Default::default());
     s.add_archive(&base.join("pak1-maps.pk3")).unwrap();
     Some(s)
