@@ -6,8 +6,9 @@ use surfcache::CacheConfig;
 use surfcache_peers::AllocatorKind;
 use surfcache_replay::{ReplayAllocator, Request, SynthParams, check_log, replay, synth};
 
-/// Every allocator at its defaults, and ours with fixed pages (every slab
-/// one page, never divided), with the names the assertions use.
+/// Every allocator at its defaults, ours with fixed pages (every slab one
+/// page, never divided) and with rotation, with the names the assertions
+/// use.
 fn cases() -> Vec<(String, AllocatorKind, CacheConfig)> {
     let mut v: Vec<_> = AllocatorKind::ALL
         .into_iter()
@@ -18,6 +19,15 @@ fn cases() -> Vec<(String, AllocatorKind, CacheConfig)> {
         AllocatorKind::Kage,
         CacheConfig {
             redivide: false,
+            ..CacheConfig::default()
+        },
+    ));
+    // Rotated slivers, whatever the default.
+    v.push((
+        "kage-rotate".into(),
+        AllocatorKind::Kage,
+        CacheConfig {
+            rotate: true,
             ..CacheConfig::default()
         },
     ));
@@ -93,6 +103,11 @@ fn every_log_passes_the_check_and_matches_its_summary() {
                 "kage" => assert!(s.divisions > 0, "{at}: pages divided by demand"),
                 "kage-fixed" => assert_eq!(s.divisions, 0, "{at}: fixed pages"),
                 _ => {}
+            }
+            if name == "kage-rotate" {
+                assert!(rc.rotated > 0, "{at}: slivers stored rotated");
+            } else {
+                assert_eq!(rc.rotated, 0, "{at}: nothing rotated");
             }
             assert_eq!(s.texels_built, rc.texels_built, "{at}");
             assert_eq!(s.hits + s.misses + s.rejects, s.requests, "{at}");
