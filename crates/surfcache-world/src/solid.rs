@@ -31,8 +31,9 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::bsp::Bsp;
+use crate::bsp::{Bsp, SurfaceType};
 use crate::entities::parse_entities;
+use crate::patch::{PatchVertex, tessellate};
 
 /// Content flag: solid to everything (walls, floors).
 pub const CONTENTS_SOLID: i32 = 0x1;
@@ -176,6 +177,22 @@ impl Solid {
                 }),
                 None => sides.truncate(first),
             }
+        }
+        for (normal, dist, mins, maxs) in patch_slabs(bsp) {
+            let first = sides.len();
+            sides.extend(
+                normal
+                    .iter()
+                    .zip(&dist)
+                    .map(|(&normal, &dist)| Side { normal, dist }),
+            );
+            brushes.push(Brush {
+                first: first as u32,
+                count: (sides.len() - first) as u32,
+                mins,
+                maxs,
+                contents: CONTENTS_SOLID,
+            });
         }
         let nodes = bsp
             .nodes
@@ -429,6 +446,73 @@ impl Solid {
     fn sides(&self, b: &Brush) -> &[Side] {
         &self.sides[b.first as usize..(b.first + b.count) as usize]
     }
+}
+
+/// Half the thickness of the slab that stands for a patch's triangle.
+const PATCH_HALF_THICKNESS: f32 = 2.0;
+
+/// The curved patches that block, as thin convex slabs, one per triangle of
+/// a tessellation at half the drawn one's resolution: the triangle's plane
+/// pushed both ways by [`PATCH_HALF_THICKNESS`] and its three edges' planes
+/// (normals, distances, bounds).
+#[allow(clippy::type_complexity)]
+fn patch_slabs(bsp: &Bsp) -> Vec<([Vec3; 5], [f32; 5], Vec3, Vec3)> {
+    let mut out = Vec::new();
+    for s in &bsp.surfaces {
+        let blocks = bsp
+            .shaders
+            .get(s.shader as usize)
+            .is_some_and(|sh| sh.content_flags & BLOCKING != 0);
+        if s.surface_type != SurfaceType::Patch || !blocks {
+            continue;
+        }
+        let control: Vec<PatchVertex> = bsp
+            .surface_vertices(s)
+            .iter()
+            .map(PatchVertex::from)
+            .collect();
+        let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
+        // Every other vertex each way (the drawn grid has an odd count).
+        let (cols, rows) = (t.columns.div_ceil(2), t.rows.div_ceil(2));
+        let at = |c: usize, r: usize| t.vertices[(2 * r) * t.columns + 2 * c].position;
+        for r in 0..rows - 1 {
+            for c in 0..cols - 1 {
+                let (a, b, cc, d) = (at(c, r), at(c + 1, r), at(c + 1, r + 1), at(c, r + 1));
+                for tri in [[a, b, cc], [a, cc, d]] {
+                    out.extend(slab(tri));
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The thin convex slab around a triangle, `None` if it is degenerate.
+fn slab(t: [Vec3; 3]) -> Option<([Vec3; 5], [f32; 5], Vec3, Vec3)> {
+    let n = (t[1] - t[0]).cross(t[2] - t[0]);
+    if !n.is_finite() || n.length() < 1e-3 {
+        return None;
+    }
+    let n = n.normalize();
+    let d = n.dot(t[0]);
+    let h = PATCH_HALF_THICKNESS;
+    let mut normals = [n, -n, Vec3::ZERO, Vec3::ZERO, Vec3::ZERO];
+    let mut dists = [d + h, -d + h, 0.0, 0.0, 0.0];
+    for k in 0..3 {
+        let (a, b, other) = (t[k], t[(k + 1) % 3], t[(k + 2) % 3]);
+        let mut e = (b - a).cross(n).normalize_or_zero();
+        if e.dot(other - a) > 0.0 {
+            e = -e;
+        }
+        if e == Vec3::ZERO {
+            return None;
+        }
+        normals[2 + k] = e;
+        dists[2 + k] = e.dot(a);
+    }
+    let lo = t[0].min(t[1]).min(t[2]) - Vec3::splat(h);
+    let hi = t[0].max(t[1]).max(t[2]) + Vec3::splat(h);
+    Some((normals, dists, lo, hi))
 }
 
 /// The `trigger_push` entities whose model and target exist.

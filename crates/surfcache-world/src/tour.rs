@@ -60,12 +60,14 @@
 //! blocking brushes by half the clearance or more (the full clearance on
 //! straight legs); the test `tests/tours.rs` checks this on the 50
 //! OpenArena maps against the brushes read anew from each file. What the
-//! planner does not know: curved patches and models have no brushes, so a
-//! camera may graze one where the map's author put no clip brush behind it.
+//! planner does not know: models (`misc_model` meshes) have no brushes and
+//! no collision in the game either, so a camera may graze one where the
+//! map's author put no clip brush around it.
 //!
 //! Cost: one vertical cut per lattice line, one segment test per step, one
-//! Dijkstra per spawn point; on the 50 OpenArena maps 10 ms to 1 s per map,
-//! 4 s for czest2ctf (half a million standing places on its terrain).
+//! Dijkstra per spawn point; on the 50 OpenArena maps 20 ms to 1.6 s per map
+//! (release build, measured by `tests/tours.rs`; czest2ctf, the largest, is
+//! planned at 64-unit spacing to stay within 2^18 lattice lines).
 
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
@@ -349,9 +351,10 @@ pub fn plan(
     }
     let o = options;
     let (lo, hi) = solid.bounds();
-    // The lattice: at most 2^20 lines (a 32 km map would get wider spacing).
+    // The lattice: at most 2^18 lines (a map wider than 16 000 units gets
+    // wider spacing).
     let mut spacing = o.spacing;
-    while ((hi.x - lo.x) / spacing + 1.0) * ((hi.y - lo.y) / spacing + 1.0) > (1 << 20) as f32 {
+    while ((hi.x - lo.x) / spacing + 1.0) * ((hi.y - lo.y) / spacing + 1.0) > (1 << 18) as f32 {
         spacing *= 2.0;
     }
     let nx = ((hi.x - lo.x) / spacing) as usize + 1;
