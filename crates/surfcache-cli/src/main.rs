@@ -7,7 +7,7 @@
 //! Nothing here prints with `println!` or `eprintln!`, which panic when the
 //! stream is closed: results go through a locked writer whose errors are
 //! returned (a closed stdout ends the command quietly), and notes on stderr
-//! go through [`note!`], which drops a write to a closed stderr.
+//! go through `note!`, which drops a write to a closed stderr.
 
 /// A line on stderr; a closed stderr is not an error (nor a panic).
 macro_rules! note {

@@ -33,13 +33,13 @@ use plotters::prelude::*;
 use serde::Serialize;
 use surfcache_peers::AllocatorKind;
 use surfcache_render::Fallback;
-use surfcache_replay::{Request, Summary, SynthParams, replay, synth};
+use surfcache_replay::{Request, Summary, SynthParams, synth};
 use surfcache_world::Assets;
 
 use crate::map::MapArg;
-use crate::options::{CacheArgs, parse_mb};
+use crate::options::{CacheArgs, UsageError, parse_mb};
 use crate::output;
-use crate::replay::{allocator, allocator_parser, load_trace};
+use crate::replay::{allocator_parser, load_trace};
 
 /// Flags of `surfcache sweep`.
 #[derive(clap::Args, Debug)]
@@ -137,12 +137,24 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
     // Every allocator at every size is built once on no trace before any
     // replay, so that a size a peer cannot have fails at once; the output
     // folder is made before any work too.
-    for &mb in &sizes {
-        for name in &names {
-            allocator(*name, &with_size(&base, mb), &[])
-                .with_context(|| format!("{name} at {mb} MiB"))?;
-        }
-    }
+    let configs = sizes
+        .iter()
+        .map(|&mb| {
+            with_size(&base, mb)
+                .checked_config()
+                .with_context(|| format!("at {mb} MiB"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    surfcache_peers::sweep::check(&names, &configs).map_err(|e| {
+        UsageError::new(
+            format!(
+                "--cache-mb {} with --allocators {}",
+                mib(e.budget_bytes),
+                e.kind
+            ),
+            e.error.to_string(),
+        )
+    })?;
     output::create_dir(&args.out)?;
     let workloads = workloads(&args.traces)?;
     let progress = std::io::stderr().is_terminal();
@@ -153,35 +165,27 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
             .iter()
             .map(|r| u64::from(r.width) * u64::from(r.height))
             .sum();
-        let mut runs = Vec::new();
-        for &mb in &sizes {
-            for name in &names {
+        let points =
+            surfcache_peers::sweep::sweep(&w.trace, &names, &configs, args.repeat, |kind, c| {
                 if progress {
                     let _ = write!(
                         std::io::stderr().lock(),
-                        "\r\x1b[K{}: {name} at {mb} MiB",
-                        w.name
+                        "\r\x1b[K{}: {kind} at {} MiB",
+                        w.name,
+                        mib(c.budget_bytes)
                     );
                 }
-                let mut summary: Option<Summary> = None;
-                for _ in 0..args.repeat {
-                    let mut alloc = allocator(*name, &with_size(&base, mb), &w.trace)?;
-                    let s = replay(alloc.as_mut(), &w.trace, false).summary;
-                    summary = Some(match summary {
-                        Some(best) if best.ns_per_request <= s.ns_per_request => best,
-                        _ => s,
-                    });
-                }
-                let summary = summary.expect("--repeat is at least 1");
-                runs.push(Run {
-                    name: name.to_string(),
-                    cache_mb: mb,
-                    miss_pct: pct(summary.misses + summary.rejects, summary.requests),
-                    built_pct: pct(summary.texels_built, texels_requested),
-                    summary,
-                });
-            }
-        }
+            })?;
+        let runs: Vec<Run> = points
+            .into_iter()
+            .map(|p| Run {
+                name: p.kind.to_string(),
+                cache_mb: mib(p.budget_bytes),
+                miss_pct: pct(p.summary.misses + p.summary.rejects, p.summary.requests),
+                built_pct: pct(p.summary.texels_built, texels_requested),
+                summary: p.summary,
+            })
+            .collect();
         if progress {
             let _ = write!(std::io::stderr().lock(), "\r\x1b[K");
         }
@@ -209,6 +213,11 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
         writeln!(out)?;
     }
     Ok(())
+}
+
+/// Bytes as MiB.
+fn mib(bytes: usize) -> f64 {
+    bytes as f64 / f64::from(1u32 << 20)
 }
 
 fn with_size(base: &CacheArgs, mb: f64) -> CacheArgs {
@@ -692,7 +701,9 @@ fn legend(area: &DrawingArea<BitMapBackend<'_>, Shift>, names: &[String]) -> Dra
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::replay::allocator;
     use std::fs::{self, File};
+    use surfcache_replay::replay;
     use surfcache_replay::write_trace;
 
     fn scratch(name: &str) -> PathBuf {
@@ -811,7 +822,10 @@ mod tests {
         assert!(sweep_quietly(args(vec![broken], &dir, vec![1.0], &["kage"])).is_err());
         // etagere's coordinates are 16-bit: 4096 MiB is refused up front.
         let e = sweep_quietly(args(vec![], &dir, vec![4096.0], &["etagere"])).unwrap_err();
-        assert!(format!("{e:#}").contains("etagere at 4096 MiB"), "{e:#}");
+        assert!(
+            format!("{e:#}").contains("--cache-mb 4096 with --allocators etagere"),
+            "{e:#}"
+        );
         assert!(!dir.join("sweep-synthetic.png").exists());
         fs::remove_dir_all(&dir).unwrap();
     }

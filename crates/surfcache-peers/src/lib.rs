@@ -1,5 +1,5 @@
 //! The peers our cache is measured against, behind the same
-//! [`ReplayAllocator`] interface as `kage`, so that one replay loop, one
+//! [`ReplayAllocator`](surfcache_replay::ReplayAllocator) interface as `kage`, so that one replay loop, one
 //! event log and one consistency check serve them all:
 //!
 //! | name | what | module |
@@ -25,6 +25,7 @@ mod kind;
 mod lru;
 pub mod rows;
 mod size;
+pub mod sweep;
 
 pub use atlas::{AtlasCache, Etagere, EtagereBucketed, Guillotiere, Packer, Placed};
 pub use kind::{AllocatorKind, BuildError, UnknownAllocator};
