@@ -617,7 +617,7 @@ fn corner_bounds(sides: &[Side]) -> Option<(Vec3, Vec3)> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// A solid of axis-aligned boxes, no tree.
@@ -685,6 +685,43 @@ mod tests {
         assert_eq!(c.len(), 1);
         assert_eq!((c[0].bottom, c[0].top), (0.0, 10.0));
         assert!(s.column(150.0, 50.0).is_empty());
+    }
+
+    #[test]
+    fn a_jump_pad_throws_through_its_apex() {
+        let pad = JumpPad {
+            origin: Vec3::new(0.0, 0.0, 0.0),
+            apex: Vec3::new(300.0, 0.0, 200.0),
+        };
+        let rise = (200.0f32 / 400.0).sqrt();
+        assert!(pad.at(0.0).unwrap().distance(pad.origin) < 1e-4);
+        assert!(pad.at(rise).unwrap().distance(pad.apex) < 1e-2);
+        // Symmetric about the apex, and lower on either side of it.
+        let (a, b) = (pad.at(rise - 0.1).unwrap(), pad.at(rise + 0.1).unwrap());
+        assert!((a.z - b.z).abs() < 1e-2 && a.z < 200.0);
+        let flat = JumpPad {
+            apex: Vec3::new(300.0, 0.0, -10.0),
+            ..pad
+        };
+        assert_eq!(flat.at(0.5), None);
+    }
+
+    #[test]
+    fn a_patch_triangle_is_a_thin_slab() {
+        let (normals, dists, lo, hi) = slab([
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(100.0, 0.0, 0.0),
+            Vec3::new(0.0, 100.0, 0.0),
+        ])
+        .unwrap();
+        let inside = |p: Vec3| normals.iter().zip(&dists).all(|(n, &d)| n.dot(p) - d < 0.0);
+        assert!(inside(Vec3::new(10.0, 10.0, 1.0)));
+        assert!(inside(Vec3::new(10.0, 10.0, -1.0)));
+        assert!(!inside(Vec3::new(10.0, 10.0, 3.0)));
+        assert!(!inside(Vec3::new(60.0, 60.0, 0.0)));
+        assert!(!inside(Vec3::new(-1.0, 10.0, 0.0)));
+        assert_eq!((lo.z, hi.z), (-2.0, 2.0));
+        assert!(slab([Vec3::ZERO, Vec3::X, Vec3::X * 2.0]).is_none());
     }
 
     #[test]

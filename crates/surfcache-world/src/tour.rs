@@ -989,6 +989,121 @@ mod tests {
     use super::*;
 
     #[test]
+    fn a_tour_walks_around_a_wall_between_two_spawn_points() {
+        // A floor 1024 × 512; a wall across it from y = 0 to 400, leaving a
+        // gap of 112 at the far side; a spawn point on either side.
+        let wall = (Vec3::new(496.0, 0.0, 0.0), Vec3::new(528.0, 400.0, 256.0));
+        let solid = crate::solid::tests::boxes(&[
+            (Vec3::new(0.0, 0.0, -16.0), Vec3::new(1024.0, 512.0, 0.0)),
+            wall,
+        ]);
+        let spawn = |x: f32| SpawnPoint {
+            origin: [x, 100.0, 24.0],
+            angle: 0.0,
+        };
+        let spawns = [spawn(256.0), spawn(768.0)];
+        let o = TourOptions::default();
+        let tour = plan(&solid, &spawns, &o).unwrap();
+        assert_eq!(tour.visits, vec![0, 1]);
+        assert!(tour.left_out.is_empty());
+        assert_eq!(tour.cuts(), 0);
+        let path = tour.camera_path(&solid);
+        let pieces = path.pieces();
+        assert_eq!(pieces.len(), 1);
+        let lap = &pieces[0];
+        // Around the wall through the gap, never into it, at eye height.
+        assert!(lap.iter().any(|p| p.y > 400.0));
+        for w in lap.windows(2) {
+            assert!(
+                solid.segment_clear(w[0], w[1], o.clearance * 0.5 - 0.01),
+                "{w:?}"
+            );
+        }
+        assert!(lap.iter().all(|p| (p.z - o.eye_height).abs() < 1e-3));
+        // Both spawn points passed, within 8 units.
+        for s in &spawns {
+            let at = Vec3::from(s.origin).truncate();
+            assert!(lap.iter().any(|p| p.truncate().distance(at) <= 8.0));
+        }
+        // The view never turns faster than the turn rate, at 60 fps.
+        let poses = path.frames(60.0, (path.duration() * 60.0) as usize);
+        for w in poses.windows(2) {
+            let turn = wrap(w[1].yaw - w[0].yaw).abs();
+            assert!(turn * 60.0 <= o.turn_rate * 1.01 + 1e-3, "{turn}");
+        }
+        // The lap is longer than the straight line there and back.
+        assert!(
+            path.length() > 2.0 * 512.0 + 2.0 * 300.0,
+            "{}",
+            path.length()
+        );
+    }
+
+    #[test]
+    fn sealed_rooms_are_joined_by_cuts_that_keep_the_view() {
+        // The same floor with the wall all the way across: no walk joins
+        // the two spawn points.
+        let solid = crate::solid::tests::boxes(&[
+            (Vec3::new(0.0, 0.0, -16.0), Vec3::new(1024.0, 512.0, 0.0)),
+            (Vec3::new(496.0, 0.0, 0.0), Vec3::new(528.0, 512.0, 256.0)),
+        ]);
+        let spawn = |x: f32| SpawnPoint {
+            origin: [x, 100.0, 24.0],
+            angle: 0.0,
+        };
+        let o = TourOptions::default();
+        let tour = plan(&solid, &[spawn(256.0), spawn(768.0)], &o).unwrap();
+        assert_eq!(tour.cuts(), 2);
+        let path = tour.camera_path(&solid);
+        // Each side is walked (to its farthest place) before the cut.
+        let pieces = path.pieces();
+        assert!(pieces.len() >= 2);
+        for piece in &pieces {
+            let side = piece[0].x < 512.0;
+            assert!(piece.iter().all(|p| (p.x < 512.0) == side), "{piece:?}");
+            for w in piece.windows(2) {
+                assert!(solid.segment_clear(w[0], w[1], o.clearance * 0.5 - 0.01));
+            }
+        }
+        assert!(pieces.iter().filter(|p| p.len() > 10).count() >= 2);
+        // A cut moves the camera, not its view.
+        let poses = path.frames(60.0, (path.duration() * 60.0) as usize);
+        for w in poses.windows(2) {
+            assert!(wrap(w[1].yaw - w[0].yaw).abs() * 60.0 <= o.turn_rate * 1.01 + 1e-3);
+        }
+        assert!(
+            poses
+                .windows(2)
+                .any(|w| w[0].position.distance(w[1].position) > 100.0)
+        );
+    }
+
+    #[test]
+    fn too_few_spawn_points_and_no_brushes_are_errors() {
+        let s = SpawnPoint {
+            origin: [0.0, 0.0, 24.0],
+            angle: 0.0,
+        };
+        let o = TourOptions::default();
+        assert_eq!(
+            plan(&Solid::default(), &[s], &o),
+            Err(TourError::TooFewSpawnPoints(1))
+        );
+        assert_eq!(
+            plan(&Solid::default(), &[s, s], &o),
+            Err(TourError::NoBrushes)
+        );
+        let bad = TourOptions {
+            turn_rate: 0.0,
+            ..o
+        };
+        assert!(matches!(
+            plan(&Solid::default(), &[s, s], &bad),
+            Err(TourError::Option(_))
+        ));
+    }
+
+    #[test]
     fn wrap_is_into_half_open_range() {
         assert!((wrap(3.0 * PI) - PI).abs() < 1e-5);
         assert!((wrap(-PI) - PI).abs() < 1e-5);
