@@ -31,95 +31,58 @@ use super::order::Order;
 use super::{Entry, Packer, Page, Slot};
 use crate::config::Policy;
 
-/// Items sorted along one axis, for [`best_run`].
-pub(crate) trait Items {
-    /// Number of items.
-    fn count(&self) -> usize;
-    /// First coordinate of item `i`.
-    fn start(&self, i: usize) -> u32;
-    /// One past its last coordinate.
-    fn end(&self, i: usize) -> u32;
-    /// Its MRU stamp (the newest of what it holds).
-    fn stamp(&self, i: usize) -> u64;
-    /// Its area, for [`Policy::AreaWeighted`].
-    fn area(&self, i: usize) -> u128;
+/// One item of a scan: a surface along `x` in a page, or a page along `y`
+/// in a slab. The scan copies them into a flat array first, so that its
+/// inner loop reads one sequential array and nothing else.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Item {
+    /// First coordinate.
+    pub(crate) start: u32,
+    /// One past the last.
+    pub(crate) end: u32,
+    /// MRU stamp (for a page, the newest of its surfaces).
+    pub(crate) stamp: u64,
+    /// Area, for [`Policy::AreaWeighted`].
+    pub(crate) area: u32,
+}
+
+/// The items of a scan and the axis they lie on.
+pub(crate) struct Axis<'a> {
+    pub(crate) items: &'a [Item],
     /// The axis runs from `origin` to `limit`.
-    fn origin(&self) -> u32;
-    /// See [`Items::origin`].
-    fn limit(&self) -> u32;
+    pub(crate) origin: u32,
+    /// See `origin`.
+    pub(crate) limit: u32,
 }
 
-/// The surfaces of a page, along `x`.
-pub(crate) struct Surfaces<'a, K> {
-    pub(crate) entries: &'a [Entry],
-    pub(crate) slots: &'a [Option<Slot<K>>],
-    pub(crate) width: u16,
-}
-
-impl<K> Surfaces<'_, K> {
-    fn slot(&self, i: usize) -> &Slot<K> {
-        self.slots[self.entries[i].slot.index()]
+/// Copies the surfaces of a page into `out`.
+fn surfaces_of<K>(entries: &[Entry], slots: &[Option<Slot<K>>], out: &mut Vec<Item>) {
+    out.clear();
+    out.extend(entries.iter().map(|e| {
+        let s = slots[e.slot.index()]
             .as_ref()
-            .expect("page entries name live slots")
-    }
+            .expect("page entries name live slots");
+        Item {
+            start: u32::from(e.x),
+            end: e.end(),
+            stamp: s.mru,
+            area: u32::from(s.width) * u32::from(s.height),
+        }
+    }));
 }
 
-impl<K> Items for Surfaces<'_, K> {
-    fn count(&self) -> usize {
-        self.entries.len()
-    }
-    fn start(&self, i: usize) -> u32 {
-        u32::from(self.entries[i].x)
-    }
-    fn end(&self, i: usize) -> u32 {
-        self.entries[i].end()
-    }
-    fn stamp(&self, i: usize) -> u64 {
-        self.slot(i).mru
-    }
-    fn area(&self, i: usize) -> u128 {
-        let s = self.slot(i);
-        u128::from(s.width) * u128::from(s.height)
-    }
-    fn origin(&self) -> u32 {
-        0
-    }
-    fn limit(&self) -> u32 {
-        u32::from(self.width)
-    }
-}
-
-/// The pages of a slab, along `y`.
-pub(crate) struct SlabPages<'a> {
-    pub(crate) ids: &'a [PageId],
-    pub(crate) pages: &'a [Page],
-    pub(crate) y: u32,
-    pub(crate) rows: u32,
-}
-
-impl Items for SlabPages<'_> {
-    fn count(&self) -> usize {
-        self.ids.len()
-    }
-    fn start(&self, i: usize) -> u32 {
-        self.pages[self.ids[i].index()].y
-    }
-    fn end(&self, i: usize) -> u32 {
-        let p = &self.pages[self.ids[i].index()];
-        p.y + u32::from(p.height)
-    }
-    fn stamp(&self, i: usize) -> u64 {
-        self.pages[self.ids[i].index()].last
-    }
-    fn area(&self, i: usize) -> u128 {
-        u128::from(self.pages[self.ids[i].index()].height)
-    }
-    fn origin(&self) -> u32 {
-        self.y
-    }
-    fn limit(&self) -> u32 {
-        self.y + self.rows
-    }
+/// Copies the pages of a slab into `out`.
+fn pages_of(ids: &[PageId], pages: &[Page], out: &mut Vec<Item>) {
+    out.clear();
+    out.extend(ids.iter().map(|id| {
+        let p = &pages[id.index()];
+        Item {
+            start: p.y,
+            end: p.y + u32::from(p.height),
+            stamp: p.last,
+            area: u32::from(p.height),
+        }
+    }));
 }
 
 /// A run of items chosen for eviction: items `first..=last`, spanning
@@ -142,7 +105,9 @@ impl Run {
 }
 
 /// The best run of `items` at least `need` long, by `policy`, among the
-/// runs of items none of which is stamped after `frame_start`.
+/// runs of items none of which is stamped after `frame_start` or at or
+/// after `bound` (a run must be older than one already found elsewhere:
+/// items that young end the windows at once, which prunes most of a scan).
 ///
 /// Two pointers: for each first member `i` the window grows to the shortest
 /// run reaching `need` (a run reaches from the end of the item before it to
@@ -151,28 +116,30 @@ impl Run {
 /// sums for the others), so the scan is O(items) whatever the sizes.
 /// `queue` is scratch.
 pub(crate) fn best_run(
-    items: &impl Items,
+    axis: &Axis<'_>,
     need: u32,
     frame_start: u64,
+    bound: u64,
     now: u64,
     policy: Policy,
     queue: &mut Vec<usize>,
 ) -> Option<Run> {
-    let n = items.count();
+    let items = axis.items;
+    let n = items.len();
     let now = u128::from(now);
-    let pinned = |i: usize| items.stamp(i) > frame_start;
+    let pinned = |i: usize| items[i].stamp > frame_start || items[i].stamp >= bound;
     let left_of = |i: usize| {
         if i == 0 {
-            items.origin()
+            axis.origin
         } else {
-            items.end(i - 1)
+            items[i - 1].end
         }
     };
     let right_of = |j: usize| {
         if j + 1 < n {
-            items.start(j + 1)
+            items[j + 1].start
         } else {
-            items.limit()
+            axis.limit
         }
     };
     let weighted = matches!(policy, Policy::AreaWeighted);
@@ -195,16 +162,16 @@ pub(crate) fn best_run(
         let left = left_of(i);
         while (j == i || right_of(j - 1) - left < need) && j < n && !pinned(j) {
             if summed {
-                let age = now - u128::from(items.stamp(j));
+                let age = now - u128::from(items[j].stamp);
                 sum_age += age;
                 if weighted {
-                    let a = items.area(j);
+                    let a = u128::from(items[j].area);
                     sum_weighted += age * a;
                     sum_area += a;
                 }
             } else {
                 // The newest stamp of the window: a queue of falling stamps.
-                while queue.len() > head && items.stamp(queue[queue.len() - 1]) <= items.stamp(j) {
+                while queue.len() > head && items[queue[queue.len() - 1]].stamp <= items[j].stamp {
                     queue.pop();
                 }
                 queue.push(j);
@@ -224,7 +191,7 @@ pub(crate) fn best_run(
             continue;
         }
         let cost = match policy {
-            Policy::Newest => u128::from(items.stamp(queue[head])),
+            Policy::Newest => u128::from(items[queue[head]].stamp),
             Policy::SumOfAges => u128::MAX - sum_age,
             Policy::AreaWeighted => u128::MAX - sum_weighted / sum_area.max(1),
         };
@@ -243,10 +210,10 @@ pub(crate) fn best_run(
         }
         // Drop i from the window.
         if summed {
-            let age = now - u128::from(items.stamp(i));
+            let age = now - u128::from(items[i].stamp);
             sum_age -= age;
             if weighted {
-                let a = items.area(i);
+                let a = u128::from(items[i].area);
                 sum_weighted -= age * a;
                 sum_area -= a;
             }
@@ -281,16 +248,24 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         candidates.extend(list.iter(&self.pages, Order::Class).take(take));
         let mut best: Option<(PageId, Run)> = None;
         let mut queue = std::mem::take(&mut self.queue);
+        let mut items = std::mem::take(&mut self.items);
         for &page in &candidates {
-            let items = Surfaces {
-                entries: &self.pages[page.index()].entries,
-                slots: &self.slots,
-                width: self.width,
+            surfaces_of(&self.pages[page.index()].entries, &self.slots, &mut items);
+            let axis = Axis {
+                items: &items,
+                origin: 0,
+                limit: u32::from(self.width),
+            };
+            // Under `Newest` a run elsewhere must be older than the best so far.
+            let bound = match (self.policy, best) {
+                (Policy::Newest, Some((_, b))) => b.cost as u64,
+                _ => u64::MAX,
             };
             let found = best_run(
-                &items,
+                &axis,
                 u32::from(width),
                 self.frame_start,
+                bound,
                 self.access_count,
                 self.policy,
                 &mut queue,
@@ -303,6 +278,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
         self.candidates = candidates;
         self.queue = queue;
+        self.items = items;
         let (page, run) = best?;
         let entries = &self.pages[page.index()].entries;
         let newest = entries[run.first..=run.last]
@@ -314,8 +290,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     /// The best run of pages at least `rows` tall in the slabs of the pages
-    /// touched least recently, by the newest stamp it holds.
-    pub(crate) fn find_rows(&mut self, rows: u32) -> Option<(SlabId, Run)> {
+    /// touched least recently, by the newest stamp it holds, which must be
+    /// below `bound`.
+    pub(crate) fn find_rows(&mut self, rows: u32, bound: u64) -> Option<(SlabId, Run)> {
         let mut slabs: Vec<SlabId> = Vec::new();
         let take = match self.search_depth {
             None => usize::MAX,
@@ -332,18 +309,21 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
         let mut queue = std::mem::take(&mut self.queue);
         let mut best: Option<(SlabId, Run)> = None;
+        let mut items = std::mem::take(&mut self.items);
         for slab in slabs {
             let s = &self.slabs[slab.index()];
-            let items = SlabPages {
-                ids: &s.pages,
-                pages: &self.pages,
-                y: s.y,
-                rows: s.rows,
+            pages_of(&s.pages, &self.pages, &mut items);
+            let axis = Axis {
+                items: &items,
+                origin: s.y,
+                limit: s.y + s.rows,
             };
+            let bound = best.map_or(bound, |(_, b)| b.cost as u64);
             let found = best_run(
-                &items,
+                &axis,
                 rows,
                 self.frame_start,
+                bound,
                 self.access_count,
                 Policy::Newest,
                 &mut queue,
@@ -355,6 +335,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
         }
         self.queue = queue;
+        self.items = items;
         best
     }
 
@@ -363,7 +344,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     pub(crate) fn choose_victim(&mut self, class: ClassId, width: u16) -> Option<Victim> {
         let run = self.find_run(class, width);
         let rows = if self.lazy {
-            self.find_rows(u32::from(self.classes[class.index()].height))
+            let bound = run.map_or(u64::MAX, |(_, _, newest)| newest);
+            self.find_rows(u32::from(self.classes[class.index()].height), bound)
         } else {
             None
         };
@@ -382,74 +364,53 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 mod tests {
     use super::*;
 
-    /// Items given as `(start, end, stamp)`.
-    struct Plain(Vec<(u32, u32, u64)>, u32);
-
-    impl Items for Plain {
-        fn count(&self) -> usize {
-            self.0.len()
-        }
-        fn start(&self, i: usize) -> u32 {
-            self.0[i].0
-        }
-        fn end(&self, i: usize) -> u32 {
-            self.0[i].1
-        }
-        fn stamp(&self, i: usize) -> u64 {
-            self.0[i].2
-        }
-        fn area(&self, i: usize) -> u128 {
-            u128::from(self.0[i].1 - self.0[i].0)
-        }
-        fn origin(&self) -> u32 {
-            0
-        }
-        fn limit(&self) -> u32 {
-            self.1
-        }
-    }
-
     /// The run search as the article states it, by brute force: every
     /// shortest run of unpinned neighbours (per first member) at least
     /// `need` long, its cost computed from scratch.
     fn reference(
-        items: &Plain,
+        axis: &Axis<'_>,
         need: u32,
         frame_start: u64,
         now: u64,
         policy: Policy,
     ) -> Option<Run> {
-        let n = items.count();
+        let items = axis.items;
+        let n = items.len();
+        let now = u128::from(now);
         let mut best: Option<Run> = None;
         for i in 0..n {
-            let left = if i == 0 { 0 } else { items.end(i - 1) };
+            let left = if i == 0 {
+                axis.origin
+            } else {
+                items[i - 1].end
+            };
             for j in i..n {
-                if items.stamp(j) > frame_start {
+                if items[j].stamp > frame_start {
                     break;
                 }
                 let right = if j + 1 < n {
-                    items.start(j + 1)
+                    items[j + 1].start
                 } else {
-                    items.limit()
+                    axis.limit
                 };
                 if right - left < need {
                     continue;
                 }
-                let members = i..=j;
-                let now = u128::from(now);
+                let members = &items[i..=j];
                 let cost = match policy {
-                    Policy::Newest => members.map(|m| u128::from(items.stamp(m))).max().unwrap(),
+                    Policy::Newest => members.iter().map(|m| u128::from(m.stamp)).max().unwrap(),
                     Policy::SumOfAges => {
                         u128::MAX
                             - members
-                                .map(|m| now - u128::from(items.stamp(m)))
+                                .iter()
+                                .map(|m| now - u128::from(m.stamp))
                                 .sum::<u128>()
                     }
                     Policy::AreaWeighted => {
                         let (mut w, mut a) = (0u128, 0u128);
                         for m in members {
-                            w += (now - u128::from(items.stamp(m))) * items.area(m);
-                            a += items.area(m);
+                            w += (now - u128::from(m.stamp)) * u128::from(m.area);
+                            a += u128::from(m.area);
                         }
                         u128::MAX - w / a.max(1)
                     }
@@ -484,13 +445,16 @@ mod tests {
             let mut at = 0;
             for (gap, len, stamp) in widths {
                 if at + gap + len > 256 { break; }
-                items.push((at + gap, at + gap + len, stamp));
+                items.push(Item { start: at + gap, end: at + gap + len, stamp, area: len });
                 at += gap + len;
             }
-            let items = Plain(items, 256);
+            let axis = Axis { items: &items, origin: 0, limit: 256 };
             let mut queue = Vec::new();
-            let fast = best_run(&items, need, frame_start, 60, policy, &mut queue);
-            prop_assert_eq!(fast, reference(&items, need, frame_start, 60, policy));
+            let fast = best_run(&axis, need, frame_start, u64::MAX, 60, policy, &mut queue);
+            prop_assert_eq!(fast, reference(&axis, need, frame_start, 60, policy));
+            // A bound prunes exactly the runs holding a stamp at or above it.
+            let bounded = best_run(&axis, need, frame_start, 30, 60, policy, &mut queue);
+            prop_assert_eq!(bounded, reference(&axis, need, frame_start.min(29), 60, policy));
         }
     }
 }

@@ -235,6 +235,7 @@ pub(crate) struct Packer<K> {
     changes: Vec<Change<K>>,
     candidates: Vec<PageId>,
     queue: Vec<usize>,
+    items: Vec<evict::Item>,
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -294,6 +295,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             changes: Vec::new(),
             candidates: Vec::new(),
             queue: Vec::new(),
+            items: Vec::new(),
         };
         if config.redivide {
             // Slabs as tall as the tallest class, all rows free.
