@@ -51,11 +51,11 @@ pub struct CacheConfig {
     /// slab: exact, the reference the bounded search is tested against, but
     /// its cost grows with the cache. Default value: `Some(0)`.
     pub search_depth: Option<usize>,
-    /// How many candidates the eviction search looks at: the class's pages
-    /// touched least recently, for a run of surfaces, and the slabs of the
-    /// cache's pages touched least recently, for rows to take back
-    /// (ignored when `search_depth` is `None`). This bounds a miss to
-    /// scanning `search_pages + search_depth` pages and as many slabs.
+    /// How many of the class's pages touched least recently the eviction
+    /// search scans for a run of surfaces (ignored when `search_depth` is
+    /// `None`); rows to take back are sought in one slab, that of the oldest
+    /// page that could hold a winning run. This bounds a miss to scanning
+    /// `search_pages + search_depth` pages and `1 + search_depth` slabs.
     /// Default value: 8 (on six real fly-throughs at 2 to 32 MiB, 8% fewer
     /// misses + rejects than 2, within 1% of 16 and of the exhaustive
     /// search; see `BENCHMARKS.md`).

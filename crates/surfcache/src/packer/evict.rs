@@ -293,24 +293,35 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// touched least recently, by the newest stamp it holds, which must be
     /// below `bound`.
     pub(crate) fn find_rows(&mut self, rows: u32, bound: u64) -> Option<(SlabId, Run)> {
-        let mut slabs: Vec<SlabId> = Vec::new();
         let take = match self.search_depth {
             None => usize::MAX,
-            Some(depth) => self.search_pages + depth,
+            // One slab, the oldest that could win: on seven traces at 2 to
+            // 32 MiB, 2 % fewer misses + rejects than the slabs of the
+            // `search_pages` oldest pages, and a quarter of the scan.
+            Some(depth) => 1 + depth,
         };
-        for page in self.all_pages.iter(&self.pages, Order::All) {
-            let slab = self.pages[page.index()].slab;
-            if !slabs.contains(&slab) {
-                slabs.push(slab);
-                if slabs.len() >= take {
-                    break;
-                }
+        // The slabs of the oldest pages that could be in a winning run (a
+        // page as young as `bound` cannot), from a bounded walk of the order.
+        let mut slabs = std::mem::take(&mut self.slab_candidates);
+        slabs.clear();
+        for page in self
+            .all_pages
+            .iter(&self.pages, Order::All)
+            .take(take.saturating_mul(4))
+        {
+            let p = &self.pages[page.index()];
+            if p.last >= bound || p.last > self.frame_start || slabs.contains(&p.slab) {
+                continue;
+            }
+            slabs.push(p.slab);
+            if slabs.len() >= take {
+                break;
             }
         }
         let mut queue = std::mem::take(&mut self.queue);
         let mut best: Option<(SlabId, Run)> = None;
         let mut items = std::mem::take(&mut self.items);
-        for slab in slabs {
+        for &slab in &slabs {
             let s = &self.slabs[slab.index()];
             pages_of(&s.pages, &self.pages, &mut items);
             let axis = Axis {
@@ -336,6 +347,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
         self.queue = queue;
         self.items = items;
+        self.slab_candidates = slabs;
         best
     }
 

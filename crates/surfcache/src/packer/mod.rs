@@ -236,6 +236,7 @@ pub(crate) struct Packer<K> {
     candidates: Vec<PageId>,
     queue: Vec<usize>,
     items: Vec<evict::Item>,
+    slab_candidates: Vec<SlabId>,
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -296,6 +297,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             candidates: Vec::new(),
             queue: Vec::new(),
             items: Vec::new(),
+            slab_candidates: Vec::new(),
         };
         if config.redivide {
             // Slabs as tall as the tallest class, all rows free.
