@@ -67,8 +67,7 @@ impl<K: Hash + Eq + Clone> Atlas<K> {
 
     /// Where `key` is, marking it used.
     pub fn get(&mut self, key: &K) -> Option<Placement> {
-        let slot = self.packer.get(key)?;
-        Some(self.packer.placement_of(slot))
+        self.packer.get(key)
     }
 
     /// Where `key` is, without marking it used.

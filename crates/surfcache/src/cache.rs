@@ -151,8 +151,8 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
 
     /// Looks up `key` and stamps it as used (a hit).
     pub fn get(&mut self, key: &K) -> Option<Surface<'_, T>> {
-        let slot = self.packer.get(key)?;
-        Some(self.view(self.packer.placement_of(slot)))
+        let p = self.packer.get(key)?;
+        Some(self.view(p))
     }
 
     /// Looks up `key` without stamping it or counting a hit.
@@ -218,8 +218,7 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
         height: u16,
         fill: impl FnOnce(&mut SurfaceMut<'_, T>),
     ) -> Result<(Surface<'_, T>, bool), InsertError> {
-        if let Some(slot) = self.packer.get_sized(&key, Some((width, height))) {
-            let p = self.packer.placement_of(slot);
+        if let Some(p) = self.packer.get_sized(&key, Some((width, height))) {
             return Ok((self.view(p), true));
         }
         let p = self.place(key, width, height)?;

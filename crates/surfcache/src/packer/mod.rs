@@ -405,14 +405,14 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// the slot's and the page's stamps, and at most one relink of the page
     /// a frame (every time when frames are not used).
     #[inline]
-    pub(crate) fn get(&mut self, key: &K) -> Option<SlotId> {
+    pub(crate) fn get(&mut self, key: &K) -> Option<Placement> {
         self.get_sized(key, None)
     }
 
     /// [`Packer::get`], but only if the surface is `size` (unrotated) when
     /// a size is given: a key held at another size is no hit.
     #[inline]
-    pub(crate) fn get_sized(&mut self, key: &K, size: Option<(u16, u16)>) -> Option<SlotId> {
+    pub(crate) fn get_sized(&mut self, key: &K, size: Option<(u16, u16)>) -> Option<Placement> {
         let &slot = self.lookup.get(key)?;
         let s = self.slots[slot.index()]
             .as_mut()
@@ -431,15 +431,24 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let now = self.access_count;
         s.mru = now;
         let page = s.page;
+        let mut placement = Placement {
+            page: page.0,
+            x: s.x,
+            y: 0,
+            width: s.width,
+            height: s.height,
+            rotated: s.rotated,
+        };
         let p = &mut self.pages[page.index()];
         p.last = now;
-        let class = p.class;
+        placement.y = p.y;
         if p.frame != self.frame || self.frame_start == u64::MAX {
             p.frame = self.frame;
+            let class = p.class;
             self.touch(page, class);
         }
         self.counters.hits += 1;
-        Some(slot)
+        Some(placement)
     }
 
     /// Moves `page` to the recent end of both orders.
