@@ -49,12 +49,16 @@ mod enabled {
         /// (selects a surface in the debugger, for scripted screenshots).
         #[arg(long, requires = "frames", value_parser = parse_point)]
         pub click: Option<(u32, u32)>,
+        /// Show the details of the surface of this key in the debugger from
+        /// the start (a key of a trace, decimal or 0x hex).
+        #[arg(long, value_parser = parse_key)]
+        pub select: Option<u64>,
         /// Write the flight's requests as a trace (the format of `surfcache
         /// trace`), to replay or sweep a path flown by hand.
         #[arg(long)]
         pub record: Option<PathBuf>,
-        /// Write every frame's statistics and camera: the columns of
-        /// `frames.csv`, then cam_x,cam_y,cam_z,yaw,pitch.
+        /// Write every frame's statistics and camera, as `run`'s
+        /// `frames.csv`.
         #[arg(long)]
         pub camera_out: Option<PathBuf>,
     }
@@ -65,6 +69,14 @@ mod enabled {
             "off" => Ok(false),
             _ => Err(format!("`{s}` is not on or off")),
         }
+    }
+
+    fn parse_key(s: &str) -> Result<u64, String> {
+        match s.strip_prefix("0x") {
+            Some(hex) => u64::from_str_radix(hex, 16),
+            None => s.parse(),
+        }
+        .map_err(|_| format!("`{s}` is not a surface key (decimal, or hex after 0x)"))
     }
 
     fn parse_point(s: &str) -> Result<(u32, u32), String> {
@@ -89,7 +101,7 @@ mod enabled {
         let mut cameras = match &args.camera_out {
             Some(p) => {
                 let mut w = output::create(p)?;
-                writeln!(w, "{CSV_HEADER},cam_x,cam_y,cam_z,yaw,pitch")?;
+                writeln!(w, "{CSV_HEADER}")?;
                 Some(w)
             }
             None => None,
@@ -125,19 +137,8 @@ mod enabled {
                 }
             }
             if let Some(w) = cameras.as_mut() {
-                let mut line = Vec::with_capacity(256);
                 let i = u32::try_from(f.index).unwrap_or(u32::MAX);
-                csv_row(&mut line, i, f.stats).map_err(|e| e.to_string())?;
-                line.pop(); // the row's newline: the camera follows
-                let c = f.camera;
-                writeln!(
-                    line,
-                    ",{:.3},{:.3},{:.3},{:.5},{:.5}",
-                    c.position.x, c.position.y, c.position.z, c.yaw, c.pitch
-                )
-                .map_err(|e| e.to_string())?;
-                w.write_all(&line)
-                    .map_err(|e| format!("--camera-out: {e}"))?;
+                csv_row(w, i, f.stats, f.camera).map_err(|e| format!("--camera-out: {e}"))?;
             }
             Ok(())
         };
@@ -150,6 +151,7 @@ mod enabled {
             hud: args.hud,
             debugger: args.debugger,
             click: args.click,
+            select: args.select,
             title: format!("surfcache view: {}", flight.scene.name),
         };
         let path = &flight.path;

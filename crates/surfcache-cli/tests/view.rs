@@ -154,21 +154,27 @@ fn the_viewer_shows_runs_frames_and_records_traces_frames() {
         std::fs::read_to_string(&trace2).unwrap()
     );
 
-    // Its camera file is frames.csv's columns and rows (times aside), then
-    // the camera.
+    // Its camera file is frames.csv, times aside.
     let frames_csv = std::fs::read_to_string(dir.join("run/frames.csv")).unwrap();
     let cams = std::fs::read_to_string(&cams).unwrap();
     let (run_lines, cam_lines): (Vec<&str>, Vec<&str>) =
         (frames_csv.lines().collect(), cams.lines().collect());
     assert_eq!(cam_lines.len(), run_lines.len());
-    assert_eq!(
-        cam_lines[0],
-        format!("{},cam_x,cam_y,cam_z,yaw,pitch", run_lines[0])
-    );
-    let timeless = |l: &str| l.split(',').take(18).collect::<Vec<_>>().join(",");
+    assert_eq!(cam_lines[0], run_lines[0]);
+    let timed: Vec<usize> = (run_lines[0].split(','))
+        .enumerate()
+        .filter(|(_, c)| c.ends_with("_ms"))
+        .map(|(i, _)| i)
+        .collect();
+    assert_eq!(timed.len(), 4, "{}", run_lines[0]);
+    let timeless = |l: &str| {
+        (l.split(',').enumerate())
+            .filter(|(i, _)| !timed.contains(i))
+            .map(|(_, v)| v.to_string())
+            .collect::<Vec<_>>()
+    };
     for (a, b) in run_lines[1..].iter().zip(&cam_lines[1..]) {
         assert_eq!(timeless(a), timeless(b));
-        assert_eq!(b.split(',').count(), a.split(',').count() + 5);
     }
 
     // With the HUD, its panel at the top changes and the rest does not.

@@ -22,7 +22,7 @@ use std::time::Instant;
 
 use softbuffer::{Context, Surface};
 use surfcache_debugger::{Canvas, Rect, colors};
-use surfcache_render::{Cache, Camera, Frame, FrameStats, Renderer};
+use surfcache_render::{Cache, Camera, Frame, FrameStats, Renderer, SurfaceKey};
 use surfcache_world::CameraPose;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -137,6 +137,8 @@ impl<'s, 'h> App<'s, 'h> {
             CacheSource::FollowSize(mut f) => (f(w, h).map_err(ViewError::Cache)?, Some(f)),
         };
         let pose = (hooks.tour)(0.0);
+        let mut debugger = LiveDebugger::default();
+        debugger.select(options.select.map(SurfaceKey::from_u64));
         let scripted = options.frames.is_some();
         Ok(App {
             renderer,
@@ -162,7 +164,7 @@ impl<'s, 'h> App<'s, 'h> {
             history: History::default(),
             stats: FrameStats::default(),
             frame_ms: 0.0,
-            debugger: LiveDebugger::default(),
+            debugger,
             summary: ViewSummary {
                 width: w,
                 height: h,

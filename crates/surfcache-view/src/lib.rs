@@ -123,6 +123,9 @@ pub struct ViewOptions {
     /// (a script's way to select a surface in the debugger). Default
     /// value: none.
     pub click: Option<(u32, u32)>,
+    /// The surface the debugger shows the details of from the start, by
+    /// its key (as a trace writes it). Default value: none.
+    pub select: Option<u64>,
     /// The window's title. Default value: "surfcache view".
     pub title: String,
 }
@@ -138,6 +141,7 @@ impl Default for ViewOptions {
             hud: true,
             debugger: DebuggerMode::Off,
             click: None,
+            select: None,
             title: "surfcache view".to_string(),
         }
     }

@@ -108,6 +108,11 @@ impl LiveDebugger {
         self.selected
     }
 
+    /// Selects a surface by its key (whether or not it is cached now).
+    pub fn select(&mut self, key: Option<SurfaceKey>) {
+        self.selected = key;
+    }
+
     /// Selects the surface under pixel `(x, y)` of a debugger drawn in
     /// `area` (nothing, if the pixel holds no surface). Returns whether a
     /// surface is selected now.
