@@ -4,7 +4,9 @@
 //! false`): whole frames are milliseconds long, and the ratios are what
 //! matter, measured in one run on the same frames.
 //!
-//! `cargo bench -p surfcache-render [-- FRAMES [MAP…]]`; prints Markdown.
+//! `cargo bench -p surfcache-render [-- [--size WxH] [--cache-mb A,B] FRAMES
+//! [MAP…]]` (defaults: 640x480, 2 and 8 MiB, 300 frames, builtin and
+//! oa_dm1); prints Markdown.
 
 use std::time::Duration;
 
@@ -13,9 +15,6 @@ use surfcache_render::{Cache, Camera, Frame, FrameStats, RenderOptions, Renderer
 use surfcache_world::{
     Assets, BuiltinOptions, CameraPose, LoadOptions, Scene, builtin_scene, default_base,
 };
-
-const W: u32 = 640;
-const H: u32 = 480;
 
 struct Run {
     fps: f64,
@@ -28,6 +27,7 @@ struct Run {
 }
 
 fn measure(
+    (w, h): (u32, u32),
     scene: &Scene,
     poses: &[CameraPose],
     cache_mb: Option<usize>,
@@ -41,12 +41,12 @@ fn measure(
     pool.install(|| {
         let mut cache = cache_mb.map(|mb| Cache::new(CacheConfig::with_budget(mb << 20)).unwrap());
         let mut r = Renderer::new(scene, options).unwrap();
-        let mut frame = Frame::new(W, H);
+        let mut frame = Frame::new(w, h);
         let mut go = |cache: &mut Option<Cache>| -> Vec<FrameStats> {
             poses
                 .iter()
                 .map(|&p| {
-                    r.render(cache.as_mut(), &Camera::new(p, W, H), &mut frame)
+                    r.render(cache.as_mut(), &Camera::new(p, w, h), &mut frame)
                         .unwrap()
                 })
                 .collect()
@@ -81,7 +81,7 @@ fn measure(
 
 /// Share of pixels that differ between affine-16 and per-pixel texturing,
 /// and the mean difference of the differing ones in 8-bit RGB units.
-fn texturing_error(scene: &Scene, poses: &[CameraPose]) -> (f64, f64) {
+fn texturing_error((w, h): (u32, u32), scene: &Scene, poses: &[CameraPose]) -> (f64, f64) {
     let mut cache = Cache::new(CacheConfig::with_budget(64 << 20)).unwrap();
     let mut fast = Renderer::new(scene, RenderOptions::default()).unwrap();
     let mut exact = Renderer::new(
@@ -92,10 +92,10 @@ fn texturing_error(scene: &Scene, poses: &[CameraPose]) -> (f64, f64) {
         },
     )
     .unwrap();
-    let (mut a, mut b) = (Frame::new(W, H), Frame::new(W, H));
+    let (mut a, mut b) = (Frame::new(w, h), Frame::new(w, h));
     let (mut differ, mut total, mut diff_sum) = (0u64, 0u64, 0f64);
     for &p in poses.iter().step_by(10) {
-        let c = Camera::new(p, W, H);
+        let c = Camera::new(p, w, h);
         fast.render(Some(&mut cache), &c, &mut a).unwrap();
         exact.render(Some(&mut cache), &c, &mut b).unwrap();
         for (x, y) in a.pixels.iter().zip(&b.pixels) {
@@ -117,15 +117,30 @@ fn texturing_error(scene: &Scene, poses: &[CameraPose]) -> (f64, f64) {
 }
 
 fn main() {
-    let args: Vec<String> = std::env::args()
-        .skip(1)
-        .filter(|a| a != "--bench")
-        .collect();
+    let mut size = (640, 480);
+    let mut caches = vec![2usize, 8];
+    let mut args = Vec::new();
+    let mut it = std::env::args().skip(1).filter(|a| a != "--bench");
+    while let Some(a) = it.next() {
+        match a.as_str() {
+            "--size" => {
+                let v = it.next().expect("--size WIDTHxHEIGHT");
+                let (w, h) = v.split_once('x').expect("--size WIDTHxHEIGHT");
+                size = (w.parse().expect("a width"), h.parse().expect("a height"));
+            }
+            "--cache-mb" => {
+                let v = it.next().expect("--cache-mb A,B");
+                caches = v.split(',').map(|m| m.parse().expect("MiB")).collect();
+            }
+            _ => args.push(a),
+        }
+    }
     let frames: usize = args.first().and_then(|s| s.parse().ok()).unwrap_or(300);
     let mut maps: Vec<String> = args.iter().skip(1).cloned().collect();
     if maps.is_empty() {
         maps = vec!["builtin".into(), "oa_dm1".into()];
     }
+    println!("{}x{}, {frames} frames", size.0, size.1);
     println!(
         "| scene | cache | threads | fps | vis ms | build ms | raster ms | build share | hit rate | rejects/frame | texels blended/frame |"
     );
@@ -148,8 +163,16 @@ fn main() {
         let poses = path.frames(30.0, frames);
         for threads in [1, 2] {
             let mut cached_fps = Vec::new();
-            for cache in [Some(2), Some(8), None] {
-                let r = measure(&scene, &poses, cache, RenderOptions::default(), threads);
+            let configs = caches.iter().map(|&mb| Some(mb)).chain([None]);
+            for cache in configs {
+                let r = measure(
+                    size,
+                    &scene,
+                    &poses,
+                    cache,
+                    RenderOptions::default(),
+                    threads,
+                );
                 let label = cache.map_or("none: blend every frame".to_string(), |mb| {
                     format!("{mb} MiB")
                 });
@@ -171,15 +194,15 @@ fn main() {
                         "| {map} | speed-up of the cache | {threads} | {} |",
                         cached_fps
                             .iter()
-                            .map(|f| format!("{:.2}×", f / r.fps))
+                            .zip(&caches)
+                            .map(|(f, mb)| format!("{:.2}× ({mb} MiB)", f / r.fps))
                             .collect::<Vec<_>>()
-                            .join(" (2 MiB), ")
-                            + " (8 MiB)"
+                            .join(", ")
                     ),
                 }
             }
         }
-        let (pct, mean) = texturing_error(&scene, &poses);
+        let (pct, mean) = texturing_error(size, &scene, &poses);
         println!(
             "| {map} | affine-16 vs per-pixel: {pct:.2} % of pixels differ, by {mean:.1}/255 on average |"
         );

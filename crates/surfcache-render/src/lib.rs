@@ -6,11 +6,12 @@
 //! ```text
 //! camera ─► clip: PVS of the eye's cluster, back faces, frustum, projection
 //!        ─► raster (id pass): piece ids + 1/z depth, in parallel bands
-//!             = the exact visible set and each piece's nearest visible depth
+//!             = each row's runs of one piece, the exact visible set and
+//!               each piece's nearest visible depth
 //!        ─► surfaces: exact mip per visible piece ─► key (piece, mip, rect)
 //!             ─► cache: hit │ miss: place all │ reject: coarser, or uncached
 //!             ─► blend the misses, one parallel task per cache page
-//!        ─► raster (texture pass): runs of the id buffer textured from the
+//!        ─► raster (texture pass): the id pass's runs textured from the
 //!             slots (stride 256), perspective-correct, in parallel bands
 //! ```
 //!
