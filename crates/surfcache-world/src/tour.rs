@@ -486,11 +486,33 @@ pub fn plan(
     let usable: Vec<usize> = (0..spawns.len())
         .filter(|&i| spawn_node[i].is_some() && same_as[i] == i)
         .collect();
-    let mut trees: Vec<(Vec<f32>, Vec<u32>)> = Vec::with_capacity(usable.len());
-    for &i in &usable {
-        trees.push(graph.dijkstra(spawn_node[i].expect("usable")));
+    // Per spawn point, its shortest-walk tree: the distances to the other
+    // spawn points, the farthest place it reaches, the predecessors (4
+    // bytes a node, kept for every spawn point).
+    struct Tree {
+        to_spawn: Vec<f32>,
+        farthest: u32,
+        pred: Vec<u32>,
     }
-    let reach = |a: usize, b: usize| trees[a].0[spawn_node[usable[b]].expect("usable") as usize];
+    let mut trees: Vec<Tree> = Vec::with_capacity(usable.len());
+    for &i in &usable {
+        let start = spawn_node[i].expect("usable");
+        let (dist, pred) = graph.dijkstra(start);
+        let farthest = (0..dist.len())
+            .filter(|&n| dist[n].is_finite())
+            .max_by(|&x, &y| dist[x].total_cmp(&dist[y]))
+            .map_or(start, |n| n as u32);
+        let to_spawn = usable
+            .iter()
+            .map(|&j| dist[spawn_node[j].expect("usable") as usize])
+            .collect();
+        trees.push(Tree {
+            to_spawn,
+            farthest,
+            pred,
+        });
+    }
+    let reach = |a: usize, b: usize| trees[a].to_spawn[b];
     if usable.len() < 2 {
         return Err(TourError::TooFewSpawnPoints(usable.len()));
     }
@@ -509,16 +531,13 @@ pub fn plan(
     let mut cut_after: Vec<bool> = Vec::new();
     for k in 0..order.len() {
         let (a, b) = (order[k], order[(k + 1) % order.len()]);
-        let (dist, pred) = &trees[a];
+        let pred = &trees[a].pred;
         let start = spawn_node[usable[a]].expect("usable");
         let cut = !reach(a, b).is_finite();
         // Before a cut, the camera walks to the farthest place it can reach
         // (so that a spawn point shut in by doors is still walked from).
         let end = if cut {
-            (0..dist.len())
-                .filter(|&i| dist[i].is_finite())
-                .max_by(|&x, &y| dist[x].total_cmp(&dist[y]))
-                .map_or(start, |i| i as u32)
+            trees[a].farthest
         } else {
             spawn_node[usable[b]].expect("usable")
         };
