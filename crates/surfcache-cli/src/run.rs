@@ -15,13 +15,14 @@ use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
 
-use anyhow::{Context, Result, bail};
+use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use surfcache_render::{
     BuildBudget, Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing,
-    fly, sizing,
+    sizing,
 };
+use surfcache_world::tour::scene_tour;
 use surfcache_world::{Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene};
 
 use crate::debugger::write_debugger;
@@ -228,9 +229,15 @@ impl FlyArgs {
                     .join(", ")
             );
         }
-        let Some(path) = fly::spawn_tour(&scene) else {
-            bail!("map `{name}` has fewer than two spawn points: no fly-through to take");
-        };
+        let (tour, path) =
+            scene_tour(&scene).with_context(|| format!("map `{name}`: no camera tour"))?;
+        note!(
+            "{name}: the tour visits {} of {} spawn points, {:.0} units a lap ({:.1} s)",
+            scene.spawn_points.len() - tour.left_out.len(),
+            scene.spawn_points.len(),
+            path.length(),
+            path.duration()
+        );
         Ok(Flight { scene, path })
     }
 
@@ -601,13 +608,17 @@ impl Tally {
     }
 }
 
-const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget";
+const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget,cam_x,cam_y,cam_z,yaw,pitch";
 
-fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats) -> std::io::Result<()> {
+/// One row of `frames.csv`: the frame's statistics, then where the camera
+/// stood (world units) and looked (yaw counter-clockwise from +x, pitch
+/// above the horizon, degrees).
+fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats, camera: &Camera) -> std::io::Result<()> {
     let ms = |d: Duration| d.as_secs_f64() * 1000.0;
+    let p = camera.position;
     writeln!(
         w,
-        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{}",
+        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{:.2},{:.2},{:.2},{:.3},{:.3}",
         s.candidates,
         s.back_faces,
         s.outside,
@@ -633,7 +644,12 @@ fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats) -> std::io::Result<()> {
         s.deferred,
         s.texels_deferred,
         s.deferral_age,
-        s.build_budget.map_or(String::new(), |b| b.to_string())
+        s.build_budget.map_or(String::new(), |b| b.to_string()),
+        p.x,
+        p.y,
+        p.z,
+        camera.yaw.to_degrees(),
+        camera.pitch.to_degrees()
     )
 }
 
@@ -681,7 +697,8 @@ pub fn run(args: Args) -> Result<()> {
     for i in 0..args.fly.frames {
         let camera = args.fly.camera(&flight.path, i);
         let stats = pool.install(|| renderer.render(cache.as_mut(), &camera, &mut frame))?;
-        csv_row(&mut csv, i, &stats).with_context(|| format!("writing {}", csv_path.display()))?;
+        csv_row(&mut csv, i, &stats, &camera)
+            .with_context(|| format!("writing {}", csv_path.display()))?;
         if args.every > 0 && i % args.every == 0 {
             write_png(&frames_dir.join(format!("{i:04}.png")), &frame)?;
         }
