@@ -19,7 +19,8 @@
 //!   floors and ceilings.
 //!
 //! It also keeps the map's jump pads ([`JumpPad`]: a `trigger_push` and
-//! the target it throws a player at), which join floors no walk joins.
+//! the target it throws a player at) and teleporters ([`Teleporter`]),
+//! which join floors no walk joins.
 //!
 //! Brushes are found through a grid of 128-unit cells over `xy`, each
 //! listing the brushes whose bounds overlap it, so a query looks at the few
@@ -91,6 +92,15 @@ impl JumpPad {
     }
 }
 
+/// A teleporter: a `trigger_teleport` and the place it sends a player to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Teleporter {
+    /// The centre of the trigger's bounds.
+    pub origin: Vec3,
+    /// The destination (a player origin).
+    pub destination: Vec3,
+}
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 struct Side {
     normal: Vec3,
@@ -139,6 +149,7 @@ pub struct Solid {
     cells: Vec<(u32, u32)>,
     cell_brushes: Vec<u32>,
     jump_pads: Vec<JumpPad>,
+    teleporters: Vec<Teleporter>,
 }
 
 impl Solid {
@@ -213,6 +224,7 @@ impl Solid {
             nodes,
             leaf_clusters,
             jump_pads: jump_pads(bsp),
+            teleporters: teleporters(bsp),
             ..Solid::default()
         };
         solid.build_grid();
@@ -282,6 +294,11 @@ impl Solid {
     /// The map's jump pads.
     pub fn jump_pads(&self) -> &[JumpPad] {
         &self.jump_pads
+    }
+
+    /// The map's teleporters.
+    pub fn teleporters(&self) -> &[Teleporter] {
+        &self.teleporters
     }
 
     /// Number of blocking brushes.
@@ -531,6 +548,29 @@ fn jump_pads(bsp: &Bsp) -> Vec<JumpPad> {
                 .origin()?;
             let origin = (m.mins + m.maxs) * 0.5;
             (origin.is_finite() && apex.is_finite()).then_some(JumpPad { origin, apex })
+        })
+        .collect()
+}
+
+/// The `trigger_teleport` entities whose model and target exist.
+fn teleporters(bsp: &Bsp) -> Vec<Teleporter> {
+    let entities = parse_entities(&bsp.entities);
+    entities
+        .iter()
+        .filter(|e| e.classname().eq_ignore_ascii_case("trigger_teleport"))
+        .filter_map(|e| {
+            let model: usize = e.get("model")?.strip_prefix('*')?.parse().ok()?;
+            let m = bsp.models.get(model)?;
+            let target = e.get("target")?;
+            let destination = entities
+                .iter()
+                .find(|t| t.get("targetname") == Some(target))?
+                .origin()?;
+            let origin = (m.mins + m.maxs) * 0.5;
+            (origin.is_finite() && destination.is_finite()).then_some(Teleporter {
+                origin,
+                destination,
+            })
         })
         .collect()
 }

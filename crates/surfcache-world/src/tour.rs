@@ -20,18 +20,20 @@
 //!    pad adds a one-way chain along the arc the game would throw a player
 //!    on (a parabola through its target, under Quake 3's gravity), from the
 //!    places around the pad to those where the arc comes down, as long as
-//!    eye and feet stay clear. Each spawn point stands on the floor below
-//!    it (the game drops a player there) and is joined to the places around
-//!    it.
+//!    eye and feet stay clear. A teleporter adds a one-way *cut* from the
+//!    place in its trigger to the place at its destination (the camera
+//!    jumps, keeping its view, as a player's would). Each spawn point
+//!    stands on the floor below it (the game drops a player there) and is
+//!    joined to the places around it.
 //! 3. **Order.** Shortest walks (Dijkstra) give the distance from each
 //!    spawn point to each other; spawn points at one place count once. All
 //!    spawn points that stand in clear space are visited, as a closed loop:
 //!    a nearest-neighbour order improved by 2-opt (measured whole, since
-//!    drops and throws make walks one-way). Where no walk leads from one
-//!    spawn point to the next (doors are drawn shut, lifts and teleporters
+//!    drops, throws and teleporters make walks one-way). Where no walk
+//!    leads from one spawn point to the next (doors are drawn shut, lifts
 //!    are not taken), the camera walks to the farthest place it can reach
-//!    and the tour *cuts* to the next spawn point, as a teleporter would;
-//!    the order keeps cuts as few as it can.
+//!    and the tour cuts to the next spawn point, as a teleporter would; the
+//!    order keeps such cuts as few as it can.
 //! 4. **Straightening.** Each leg's zig-zag over the lattice is pulled
 //!    taut: from each point the walk jumps to the farthest later point that
 //!    a clear straight segment reaches without leaving the floor's height
@@ -215,6 +217,8 @@ impl TourOptions {
 struct Graph {
     points: Vec<Vec3>,
     cramped: Vec<bool>,
+    /// Steps that are cuts (teleporters), from and to.
+    cuts: Vec<(u32, u32)>,
     edges: Vec<Vec<(u32, f32)>>,
 }
 
@@ -305,12 +309,12 @@ fn standing_places(solid: &Solid, x: f32, y: f32, o: &TourOptions) -> Vec<Vec3> 
     out
 }
 
-/// Where the eye of a player standing at spawn point `s` is: eye height
+/// Where the eye of a player put at `origin` (a spawn point, a teleporter's
+/// destination) stands: eye height
 /// above the floor under it (the game drops a player to the floor), or
 /// above the origin if there is no floor within reach. `None` if neither is
 /// clear.
-fn spawn_eye(solid: &Solid, s: &SpawnPoint, o: &TourOptions) -> Option<Vec3> {
-    let origin = Vec3::from(s.origin);
+fn spawn_eye(solid: &Solid, origin: Vec3, o: &TourOptions) -> Option<Vec3> {
     if !origin.is_finite() {
         return None;
     }
@@ -368,6 +372,7 @@ pub fn plan(
     let mut graph = Graph {
         points: Vec::new(),
         cramped: Vec::new(),
+        cuts: Vec::new(),
         edges: Vec::new(),
     };
     // Per line, the range of its standing places in `graph.points`.
@@ -424,51 +429,56 @@ pub fn plan(
             graph.link(w, lo_);
         }
     }
+    // The places on the lattice lines within `r` lines of `p`.
+    let around = |p: Vec3, r: isize| -> Vec<u32> {
+        let ci = ((p.x - lo.x) / spacing - 0.5).floor() as isize;
+        let cj = ((p.y - lo.y) / spacing - 0.5).floor() as isize;
+        let mut out = Vec::new();
+        for j in cj - r..=cj + 1 + r {
+            for i in ci - r..=ci + 1 + r {
+                if i >= 0 && j >= 0 && i < nx as isize && j < ny as isize {
+                    let (first, count) = lines[j as usize * nx + i as usize];
+                    out.extend(first..first + count);
+                }
+            }
+        }
+        out
+    };
+    // A standing place off the lattice, joined both ways to those around.
+    let attach = |graph: &mut Graph, eye: Vec3| -> u32 {
+        let node = graph.add(eye, false);
+        for b in around(eye, 1) {
+            let pb = graph.points[b as usize];
+            let h = eye.truncate().distance(pb.truncate());
+            if (eye.z - pb.z).abs() <= o.max_rise(h)
+                && solid.segment_clear(eye, pb, o.clearance * 0.5)
+            {
+                graph.join(node, b);
+            }
+        }
+        node
+    };
     // Jump pads: from the places around the pad, along the throw's arc, to
     // the places where it lands.
     for pad in solid.jump_pads() {
-        throw(solid, &mut graph, pad, o, &|p: Vec3, r: isize| {
-            let ci = ((p.x - lo.x) / spacing - 0.5).floor() as isize;
-            let cj = ((p.y - lo.y) / spacing - 0.5).floor() as isize;
-            let mut out = Vec::new();
-            for j in cj - r..=cj + 1 + r {
-                for i in ci - r..=ci + 1 + r {
-                    if i >= 0 && j >= 0 && i < nx as isize && j < ny as isize {
-                        let (first, count) = lines[j as usize * nx + i as usize];
-                        out.extend(first..first + count);
-                    }
-                }
-            }
-            out
-        });
+        throw(solid, &mut graph, pad, o, &around);
+    }
+    // Teleporters: from the trigger to the destination, a cut.
+    for t in solid.teleporters() {
+        if let (Some(from), Some(to)) = (
+            spawn_eye(solid, t.origin, o),
+            spawn_eye(solid, t.destination, o),
+        ) {
+            let (a, b) = (attach(&mut graph, from), attach(&mut graph, to));
+            graph.edges[a as usize].push((b, TELEPORT_COST));
+            graph.cuts.push((a, b));
+        }
     }
     // Spawn points, joined to the standing places around them.
     let mut spawn_node: Vec<Option<u32>> = Vec::with_capacity(spawns.len());
     for s in spawns {
-        let Some(eye) = spawn_eye(solid, s, o) else {
-            spawn_node.push(None);
-            continue;
-        };
-        let node = graph.add(eye, false);
-        let ci = ((eye.x - lo.x) / spacing - 0.5).floor() as isize;
-        let cj = ((eye.y - lo.y) / spacing - 0.5).floor() as isize;
-        for j in cj - 1..=cj + 2 {
-            for i in ci - 1..=ci + 2 {
-                if i < 0 || j < 0 || i >= nx as isize || j >= ny as isize {
-                    continue;
-                }
-                for b in places(i as usize, j as usize) {
-                    let pb = graph.points[b as usize];
-                    let h = eye.truncate().distance(pb.truncate());
-                    if (eye.z - pb.z).abs() <= o.max_rise(h)
-                        && solid.segment_clear(eye, pb, o.clearance * 0.5)
-                    {
-                        graph.join(node, b);
-                    }
-                }
-            }
-        }
-        spawn_node.push(Some(node));
+        spawn_node
+            .push(spawn_eye(solid, Vec3::from(s.origin), o).map(|eye| attach(&mut graph, eye)));
     }
 
     // Distances between spawn points; regions of spawn points that reach
@@ -552,16 +562,35 @@ pub fn plan(
             walk.push(pred[*walk.last().expect("non-empty") as usize]);
         }
         walk.reverse();
-        let points: Vec<Vec3> = walk.iter().map(|&n| graph.points[n as usize]).collect();
-        let taut = pull_taut(solid, &points, &[ROOMY * o.clearance, o.clearance]);
-        pinned.push(true);
-        pinned.resize(pinned.len() + taut.len() - 2, false);
-        cut_after.resize(cut_after.len() + taut.len() - 1, false);
-        route.extend_from_slice(&taut[..taut.len() - 1]);
-        if cut {
-            route.push(taut[taut.len() - 1]);
-            pinned.push(false);
-            cut_after.push(true);
+        // The walk in pieces split at teleporters, each pulled taut; the
+        // last point of the last piece is the next leg's first (unless the
+        // leg ends in a cut).
+        let mut pieces: Vec<Vec<Vec3>> = vec![Vec::new()];
+        for (i, &n) in walk.iter().enumerate() {
+            pieces
+                .last_mut()
+                .expect("non-empty")
+                .push(graph.points[n as usize]);
+            if walk
+                .get(i + 1)
+                .is_some_and(|&m| graph.cuts.contains(&(n, m)))
+            {
+                pieces.push(Vec::new());
+            }
+        }
+        let count = pieces.len();
+        for (pi, piece) in pieces.iter().enumerate() {
+            let last_piece = pi + 1 == count;
+            let taut = pull_taut(solid, piece, &[ROOMY * o.clearance, o.clearance]);
+            for (qi, &p) in taut.iter().enumerate() {
+                let last_point = qi + 1 == taut.len();
+                if last_piece && last_point && !cut {
+                    break;
+                }
+                route.push(p);
+                pinned.push(pi == 0 && qi == 0);
+                cut_after.push(last_point && (!last_piece || cut));
+            }
         }
     }
     let visits: Vec<usize> = order.iter().map(|&a| usable[a]).collect();
@@ -932,6 +961,8 @@ const CRAMPED_PENALTY: f32 = 0.5;
 /// What a cut counts as in the visiting order, world units: more than any
 /// walk, so that the order takes as few as it can.
 const CUT_COST: f32 = 1e7;
+/// What stepping through a teleporter counts as in a walk, world units.
+const TELEPORT_COST: f32 = 128.0;
 /// The highest drop off a ledge that the tour takes.
 const MAX_DROP: f32 = 512.0;
 /// Time step along a jump pad's arc, seconds.
