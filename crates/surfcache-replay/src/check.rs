@@ -504,8 +504,9 @@ pub fn check_log(
                 }
                 st.unused("move", key).map_err(err)?;
                 let old = st.unplace(key);
+                // A move is no use: nothing reads the surface for it, so
+                // it may be evicted or moved again in the same frame.
                 st.place(key, spot, old.asked).map_err(err)?;
-                st.used.insert(key, line);
                 rc.moves += 1;
                 rc.moved_texels += u64::from(spot.width) * u64::from(spot.height);
             }
@@ -1042,9 +1043,12 @@ hit,2,3,1,0,0,12,4
             9,
             "move of key 1, used in this frame (line 7)",
         );
-        // Moved to in this frame is used in this frame.
-        let log = edit(|l| l.insert(9, "move,1,3,1,12,0,12,4".into()));
-        fails(&log, 10, "move of key 3, used in this frame (line 9)");
+        // A move is no use: the surface may move again in the same frame.
+        let log = edit(|l| {
+            l.insert(9, "move,1,3,1,12,0,12,4".into());
+            l.insert(10, "move,1,3,1,0,0,12,4".into());
+        });
+        run(&log, Geometry::Pages).unwrap();
         // In the next frame it may move again.
         let log = edit(|l| l.insert(11, "move,2,3,1,12,0,12,4".into()))
             .replace("hit,2,3,1,0,0,12,4", "hit,2,3,1,12,0,12,4");

@@ -216,6 +216,9 @@ pub struct Summary {
     pub pages: u64,
     /// Sum of the areas of inserted surfaces.
     pub texels_built: u64,
+    /// Sum of the areas of rejected requests: what the renderer blends
+    /// uncached instead (with `texels_built`, the texels blended in all).
+    pub texels_rejected: u64,
     /// Wall time of the replay loop per request, in nanoseconds.
     pub ns_per_request: f64,
     /// Frames in the trace.
@@ -343,6 +346,7 @@ pub fn replay(alloc: &mut dyn ReplayAllocator, trace: &[Request], log: bool) -> 
             }
             None => {
                 s.rejects += 1;
+                s.texels_rejected += u64::from(r.width) * u64::from(r.height);
                 if log {
                     events.push(Event::Reject {
                         frame: r.frame,
