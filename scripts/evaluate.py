@@ -328,6 +328,29 @@ def section_targets(data, featured):
         print()
 
 
+def section_runs(out):
+    """`surfcache run` at its defaults per map: frame time, deferrals (OUT/runs)."""
+    d = os.path.join(out, "runs")
+    if not os.path.isdir(d):
+        return
+    sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+    import frame_fit
+
+    runs = {}
+    for f in sorted(os.listdir(d)):
+        if f.endswith(".json"):
+            try:
+                runs[f[:-5]] = json.load(open(os.path.join(d, f)))
+            except ValueError as e:
+                print(f"skipping runs/{f}: {e}", file=sys.stderr)
+    if not runs:
+        return
+    print("### Frame time at run's defaults (cache and build budget auto, 640x480)\n")
+    print(frame_fit.summary("640x480", runs) + "\n")
+    print(frame_fit.table(frame_fit.HEAD, [frame_fit.row(k, v) for k, v in runs.items()]))
+    print()
+
+
 def main():
     out = sys.argv[1]
     featured = sys.argv[2:] or ["oa_dm1", "oa_dm4", "ps37ctf"]
@@ -350,6 +373,7 @@ def main():
         lambda n: " ".join(n.split()[1:]),
     )
     section_targets(data, featured)
+    section_runs(out)
     rj = os.path.join(out, "rejects.jsonl")
     if os.path.exists(rj):
         print("Where kage's rejects are (default layout; pages of height 256, rejects, "

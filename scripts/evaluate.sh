@@ -23,7 +23,10 @@
 # to cover 256 texels of mip 0 to get level 1).
 #
 # Layouts: perspective with exponents 0.5..3, uniform, and one fitted to the
-# trace itself (scripts/demand_layout.py). At the end, scripts/evaluate.py prints the tables of BENCHMARKS.md.
+# trace itself (scripts/demand_layout.py). Each map is also run as `surfcache run`
+# has it by default (cache and build budget auto, 640x480): frame time p50 and
+# p99 and the texels deferred per map (OUT/runs). At the end,
+# scripts/evaluate.py prints the tables of BENCHMARKS.md.
 set -euo pipefail
 
 here=$(cd "$(dirname "$0")/.." && pwd)
@@ -41,7 +44,7 @@ if [[ -z ${MAPS:-} ]]; then
   MAPS=$(unzip -Z1 "$BASE/pak1-maps.pk3" | sed -n 's#^maps/\([^/]*\)\.bsp$#\1#p' | sort)
 fi
 
-mkdir -p "$OUT"/{traces,stats,sweep,ladder,variants}
+mkdir -p "$OUT"/{traces,stats,sweep,ladder,variants,runs}
 commit=$(git -C "$here" rev-parse --short HEAD)
 dirty=$(git -C "$here" status --porcelain --untracked-files=no -- crates Cargo.toml Cargo.lock | wc -l)
 {
@@ -67,6 +70,10 @@ for map in $MAPS; do
     --size 640x480 --fallback direct --cache-mb 64 --threads 1 2>>"$OUT/trace.log"
   [[ -s $t0 ]] || "$BIN" trace "$map" --base "$BASE" --out "$t0" --frames "$FRAMES" \
     --size 640x480 --fallback direct --cache-mb 64 --threads 1 --mip-bias -8 2>>"$OUT/trace.log"
+  # 1b. The renderer as `surfcache run` has it by default (cache sized from
+  # the frame, build budget auto): frame time p50/p99, deferred texels.
+  [[ -s "$OUT/runs/$map.json" ]] || "$BIN" run "$map" --base "$BASE" --frames "$FRAMES" \
+    --size 640x480 --every 0 --json --out "$OUT/run-tmp" > "$OUT/runs/$map.json" 2>>"$OUT/trace.log"
   # 2. What a frame asks for.
   python3 "$here/scripts/trace_stats.py" "$t" > "$OUT/stats/$map.json"
   python3 "$here/scripts/trace_stats.py" "$t0" > "$OUT/stats/$map-mip0.json"
@@ -117,6 +124,7 @@ for map in $FEATURED; do
   done
 done
 rm -f "$OUT/p.csv" "$OUT/l.csv"
+rm -rf "$OUT/run-tmp"
 
 echo "seconds=$(( $(date +%s) - start ))" >> "$OUT/meta.txt"
 echo "load_at_end=$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/meta.txt"

@@ -434,7 +434,9 @@ pub struct RunSummary {
     pub texels_built_per_frame: Percentiles,
     /// `--build-budget`: a number, `auto` or `unlimited`.
     pub build_budget: String,
-    /// The texels it allows a frame (`null`: no limit).
+    /// The texels it allows a frame (`null`: no limit); `auto` raises this
+    /// base in frames whose waiting surfaces need more to be drawn coarser
+    /// for at most 4 frames (each frame's budget is in `frames.csv`).
     pub build_budget_texels: Option<u64>,
     /// Misses left for a later frame by the budget, summed over frames.
     pub deferred: u64,

@@ -140,7 +140,9 @@ fn run_defaults_to_a_cache_and_a_budget_that_fit_the_frame() {
     }
     let budget = header.iter().position(|c| *c == "build_budget").unwrap();
     let row: Vec<&str> = csv.lines().nth(1).unwrap().split(',').collect();
-    assert_eq!(row[budget], "65536");
+    // Auto raises the base where the deadline needs it (a first frame does).
+    let first: u64 = row[budget].parse().unwrap();
+    assert!(first >= 65536, "{first}");
 
     let mut fixed = base.to_vec();
     fixed.extend(["--cache-mb", "3", "--build-budget", "1000"]);

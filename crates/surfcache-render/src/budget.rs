@@ -55,7 +55,9 @@ pub enum BuildBudget {
     Unlimited,
     /// At most this many texels a frame (see [the guarantee](self#the-guarantee)).
     Texels(u64),
-    /// [`BuildBudget::auto_texels`] of the frame's size.
+    /// [`BuildBudget::auto_texels`] of the frame's size, raised where
+    /// needed to draw no surface coarser for more than
+    /// [`BuildBudget::AUTO_DEADLINE`] frames in a row.
     Auto,
 }
 
@@ -73,14 +75,21 @@ impl BuildBudget {
     /// 256×256 surface, so that tiny frames still refine.
     pub const AUTO_FLOOR: u64 = 256 * 256;
 
-    /// The budget `Auto` chooses for a frame of `width × height` pixels:
-    /// `max(AUTO_FLOOR, AUTO_TEXELS_PER_PIXEL · width · height)`.
+    /// The most frames in a row `Auto` lets a surface be drawn coarser than
+    /// its exact level: the budget of a frame rises above its base where the
+    /// misses waiting need it ([`FrameBudget::with_deadline`]).
+    pub const AUTO_DEADLINE: u32 = 4;
+
+    /// The base budget `Auto` gives a frame of `width × height` pixels:
+    /// `max(AUTO_FLOOR, AUTO_TEXELS_PER_PIXEL · width · height)`, raised in
+    /// a frame whose waiting misses need more to meet [`Self::AUTO_DEADLINE`].
     pub fn auto_texels(width: u32, height: u32) -> u64 {
         let pixels = f64::from(width) * f64::from(height);
         ((Self::AUTO_TEXELS_PER_PIXEL * pixels) as u64).max(Self::AUTO_FLOOR)
     }
 
-    /// The texels a frame of `width × height` may build (`None`: no limit).
+    /// The texels a frame of `width × height` may build (`None`: no limit);
+    /// for `Auto`, the base before the deadline raises it.
     pub fn texels(self, width: u32, height: u32) -> Option<u64> {
         match self {
             BuildBudget::Unlimited => None,
@@ -129,6 +138,42 @@ pub struct FrameBudget {
 }
 
 impl FrameBudget {
+    /// [`FrameBudget::new`] with the budget raised, where needed, so that no
+    /// miss stays coarser for more than `deadline` frames in a row if the
+    /// frames after this one ask for nothing new: a miss of age `a` has
+    /// `deadline + 1 − a` frames left (this one included) to be built, and
+    /// the budget becomes the larger of `base` and the least rate that
+    /// meets every deadline, `max over k of (texels of the misses with at
+    /// most k frames left) / k`, plus the fallbacks charged. This is what
+    /// [`BuildBudget::Auto`] does: a frame that turns a corner spreads its
+    /// new surfaces evenly over the frames the deadline allows instead of
+    /// blending them at once or leaving them coarse.
+    pub fn with_deadline<T: Ord + Copy>(
+        base: u64,
+        deadline: u32,
+        misses: &mut [Miss<T>],
+    ) -> FrameBudget {
+        let mut b = FrameBudget::new(base, misses);
+        let frames_left = |m: &Miss<T>| {
+            if m.forced() {
+                1
+            } else {
+                u64::from((deadline + 1).saturating_sub(m.age).max(1))
+            }
+        };
+        // Ordered by age, oldest first: frames left only grow along the list.
+        let (mut cumulative, mut rate) = (0u64, 0u64);
+        for (i, m) in misses.iter().enumerate() {
+            cumulative = cumulative.saturating_add(m.texels);
+            let k = frames_left(m);
+            if misses.get(i + 1).is_none_or(|n| frames_left(n) != k) {
+                rate = rate.max(cumulative.div_ceil(k));
+            }
+        }
+        b.budget = base.max(rate.saturating_add(b.charged));
+        b
+    }
+
     /// Orders `misses` by priority and charges their fallbacks.
     pub fn new<T: Ord + Copy>(budget: u64, misses: &mut [Miss<T>]) -> FrameBudget {
         misses.sort_unstable_by(|a, b| {
@@ -173,7 +218,7 @@ impl FrameBudget {
         self.charged
     }
 
-    /// The budget.
+    /// The budget of the frame.
     pub fn budget(&self) -> u64 {
         self.budget
     }
@@ -331,6 +376,26 @@ mod tests {
         assert_eq!(m[1].tag, 0);
         // A budget below the stand-ins builds only the forced miss.
         assert_eq!(plan_builds(150, &mut m), 1);
+    }
+
+    #[test]
+    fn a_deadline_spreads_a_burst_over_the_frames_it_allows() {
+        // Ten new misses of 1000 texels (5 frames left each) and one of age
+        // 3 (2 frames left): the rate is max(1000 / 2, 11 000 / 5) = 2200.
+        let mut m: Vec<_> = (0..10).map(|i| miss(i, 1000, 50, 0, 0)).collect();
+        m.push(miss(10, 1000, 1, 3, 0));
+        let b = FrameBudget::with_deadline(500, 4, &mut m);
+        assert_eq!(b.budget(), 2200);
+        assert_eq!(m[0].tag, 10, "the oldest first");
+        // A base above the need stays.
+        assert_eq!(FrameBudget::with_deadline(5000, 4, &mut m).budget(), 5000);
+        // One of age 4 must be built now, with all that is older or as old.
+        m.push(miss(11, 3000, 1, 4, 0));
+        let b = FrameBudget::with_deadline(500, 4, &mut m);
+        assert_eq!(b.budget(), 14_000_u64.div_ceil(5).max(3000));
+        // Fallbacks charged are added on top.
+        let mut f = vec![miss(0, 1600, 1, 0, 100), miss(1, 1600, 1, 0, 100)];
+        assert_eq!(FrameBudget::with_deadline(0, 4, &mut f).budget(), 640 + 200);
     }
 
     #[test]

@@ -22,6 +22,11 @@
 //!   ([`Texturing`]: per pixel, or Quake's affine runs of 16).
 //! - [`surfaces`]: mip selection (formula there), the rectangle at a level,
 //!   the requests and the [`Fallback`], parallel blending.
+//! - [`budget`]: the per-frame build budget ([`BuildBudget`],
+//!   [`FrameBudget`], [`Deferrals`]): misses built by screen coverage while
+//!   it lasts, the others drawn coarser and built in later frames.
+//! - [`sizing`]: a cache that fits the frame, from its pixels and the
+//!   scene's density ([`Renderer::working_set`]).
 //! - [`fly`]: the camera path through a map's spawn points.
 //! - [`Renderer`]: a frame, stage by stage, with its [`FrameStats`].
 //!

@@ -130,7 +130,8 @@ pub struct FrameStats {
     pub texels_built: u64,
     /// Texels blended outside the cache.
     pub texels_direct: u64,
-    /// The build budget of the frame in texels (`None`: no limit).
+    /// The build budget of the frame in texels (`None`: no limit); with
+    /// [`BuildBudget::Auto`], as the deadline raised it.
     pub build_budget: Option<u64>,
     /// Misses left for a later frame by the build budget (drawn coarser).
     pub deferred: u64,
@@ -384,10 +385,12 @@ impl<'s> Renderer<'s> {
         }
         if let (Some(c), Some(budget)) = (cache.as_deref_mut(), budget) {
             let list: Vec<Wanted> = wanted.iter().map(|w| w.1).collect();
-            let got = request_within_budget(
+            let (got, frame_budget) = request_within_budget(
                 c,
                 &list,
                 budget,
+                (self.options.build_budget == BuildBudget::Auto)
+                    .then_some(BuildBudget::AUTO_DEADLINE),
                 &self.deferrals,
                 self.options.visible_block,
                 self.options.fallback,
@@ -396,6 +399,7 @@ impl<'s> Renderer<'s> {
                 &mut self.requests,
                 &mut n,
             );
+            st.build_budget = Some(frame_budget);
             for ((i, _), d) in wanted.iter().zip(got) {
                 decisions[*i] = Some(d);
             }

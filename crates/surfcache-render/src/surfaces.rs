@@ -267,12 +267,15 @@ pub const STAND_IN_LEVELS: u32 = 2;
 /// the frame's hits), then the misses in [`FrameBudget`]'s order, built
 /// while it admits them; the others are drawn from the finest coarser
 /// level cached, or from a stand-in blended [`STAND_IN_LEVELS`] coarser.
-/// Returns one decision per wanted surface, in order.
+/// With a `deadline`, the budget rises where the misses waiting need it
+/// ([`FrameBudget::with_deadline`]). Returns one decision per wanted
+/// surface, in order, and the frame's budget.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn request_within_budget(
     cache: &mut SurfaceCache<SurfaceKey, Rgb565>,
     wanted: &[Wanted<'_>],
     budget: u64,
+    deadline: Option<u32>,
     ages: &Deferrals<u32>,
     block: u16,
     fallback: Fallback,
@@ -280,7 +283,7 @@ pub(crate) fn request_within_budget(
     direct: &mut Vec<Job>,
     trace: &mut Vec<SurfaceRequest>,
     n: &mut RequestCounts,
-) -> Vec<Decision> {
+) -> (Vec<Decision>, u64) {
     let mut out: Vec<Option<Decision>> = vec![None; wanted.len()];
     let mut cached_coarser: Vec<Option<u32>> = vec![None; wanted.len()];
     let mut misses = Vec::new();
@@ -331,7 +334,10 @@ pub(crate) fn request_within_budget(
             fallback,
         });
     }
-    let mut spend = FrameBudget::new(budget, &mut misses);
+    let mut spend = match deadline {
+        Some(d) => FrameBudget::with_deadline(budget, d, &mut misses),
+        None => FrameBudget::new(budget, &mut misses),
+    };
     for m in &misses {
         let (i, w) = (m.tag, &wanted[m.tag]);
         let before = n.texels_built + n.texels_direct;
@@ -388,9 +394,11 @@ pub(crate) fn request_within_budget(
         });
         spend.defer(m, n.texels_built + n.texels_direct - before);
     }
-    out.into_iter()
+    let decisions = out
+        .into_iter()
         .map(|d| d.expect("every wanted surface is decided"))
-        .collect()
+        .collect();
+    (decisions, spend.budget())
 }
 
 /// Asks the cache for piece `piece`'s surface at `mip`, falling back as

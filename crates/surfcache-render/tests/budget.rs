@@ -104,6 +104,24 @@ fn deferred_surfaces_are_built_within_four_frames() {
             }
         }
     }
+    // Auto, whose base is below the need here, raises the budget where the
+    // deadline needs it: every view is exact within four frames.
+    let base = BuildBudget::auto_texels(W, H);
+    assert!(
+        need_a.min(need_b) > 2 * base,
+        "the base alone would be late"
+    );
+    let auto = render_all(scene, &mut big_cache(), BuildBudget::Auto, &poses);
+    for start in [0, 6] {
+        assert!(auto[start].deferred > 0);
+        for (i, f) in auto.iter().enumerate().skip(start).take(6) {
+            assert!(f.deferral_age <= 4, "frame {i}: {f:?}");
+            assert!(f.build_budget.unwrap() >= base);
+            if i >= start + 4 {
+                assert_eq!((f.deferred, f.pixels_coarser), (0, 0), "frame {i}");
+            }
+        }
+    }
     // The exact surfaces built add up to what the unlimited renderer built
     // (stand-ins aside): the budget spreads the work, it does not drop any.
     assert!(s.iter().map(built).sum::<u64>() >= need_a + need_b);

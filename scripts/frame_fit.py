@@ -1,0 +1,109 @@
+#!/usr/bin/env python3
+"""Tables of scripts/frame_fit.sh's outputs (stdlib only): per frame size,
+the worst and median map for each target, then one row per map.
+
+Usage: frame_fit.py OUT_DIR [--maps]   (--maps: the per-map rows too)
+"""
+
+import json
+import os
+import statistics
+import sys
+
+
+def load(out):
+    data = {}
+    for size in sorted(os.listdir(out)):
+        d = os.path.join(out, size)
+        if not os.path.isdir(d) or "x" not in size:
+            continue
+        runs = {}
+        for f in sorted(os.listdir(d)):
+            if f.endswith(".json"):
+                try:
+                    runs[f[:-5]] = json.load(open(os.path.join(d, f)))
+                except ValueError as e:
+                    print(f"skipping {size}/{f}: {e}", file=sys.stderr)
+        if runs:
+            data[size] = runs
+    return data
+
+
+def row(name, r):
+    ms = r["frame_ms"]
+    ratio = ms["p99"] / ms["p50"] if ms["p50"] > 0 else float("nan")
+    return [
+        name,
+        f"{r['cache_mb']:.1f}",
+        f"{r['density']:.2f}" if r.get("density") is not None else "",
+        f"{r['reject_pct']:.2f}",
+        f"{ms['p50']:.2f}",
+        f"{ms['p99']:.2f}",
+        f"{ratio:.2f}",
+        f"{r['texels_deferred'] / max(r['frames'], 1):.0f}",
+        str(r["max_deferral_age"]),
+        f"{r['pixels_coarser_pct']:.2f}",
+    ]
+
+
+HEAD = [
+    "map",
+    "cache MiB",
+    "texels/px",
+    "rejects %",
+    "p50 ms",
+    "p99 ms",
+    "p99/p50",
+    "deferred texels/frame",
+    "max coarse frames",
+    "coarser px %",
+]
+
+
+def table(head, rows):
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    lines += ["| " + " | ".join(r) + " |" for r in rows]
+    return "\n".join(lines)
+
+
+def summary(size, runs):
+    maps = {k: v for k, v in runs.items() if k != "builtin"}
+    out = [f"### {size}: {len(maps)} maps" + (" and the built-in scene" if "builtin" in runs else "")]
+    ratio = lambda r: r["frame_ms"]["p99"] / max(r["frame_ms"]["p50"], 1e-9)
+    checks = [
+        ("rejects < 1 %", lambda r: r["reject_pct"], lambda v: v < 1.0, "{:.2f} %"),
+        ("p99 <= 2x p50", ratio, lambda v: v <= 2.0, "{:.2f}x"),
+        ("coarse <= 4 frames", lambda r: r["max_deferral_age"], lambda v: v <= 4, "{}"),
+    ]
+    rows = []
+    for name, f, ok, fmt in checks:
+        vals = {k: f(v) for k, v in runs.items()}
+        worst = max(vals, key=vals.get)
+        fails = sorted(k for k, v in vals.items() if not ok(v))
+        rows.append([
+            name,
+            f"{len(vals) - len(fails)} of {len(vals)}",
+            fmt.format(statistics.median(vals.values())),
+            f"{fmt.format(vals[worst])} ({worst})",
+            ", ".join(fails[:8]) + (" …" if len(fails) > 8 else ""),
+        ])
+    out.append(table(["target", "met", "median", "worst", "missed on"], rows))
+    return "\n\n".join(out)
+
+
+def main():
+    if len(sys.argv) < 2:
+        sys.exit(__doc__)
+    out = sys.argv[1]
+    data = load(out)
+    meta = os.path.join(out, "meta.txt")
+    if os.path.exists(meta):
+        print("```\n" + open(meta).read().strip() + "\n```\n")
+    for size, runs in data.items():
+        print(summary(size, runs) + "\n")
+        if "--maps" in sys.argv:
+            print(table(HEAD, [row(k, v) for k, v in sorted(runs.items())]) + "\n")
+
+
+if __name__ == "__main__":
+    main()
