@@ -40,6 +40,8 @@ def row(name, r):
         f"{ms['p50']:.2f}",
         f"{ms['p99']:.2f}",
         f"{ratio:.2f}",
+        f"{r['build_ms']['p99']:.2f}",
+        f"{r['build_ms']['max']:.2f}",
         f"{r['texels_deferred'] / max(r['frames'], 1):.0f}",
         str(r["max_deferral_age"]),
         f"{r['pixels_coarser_pct']:.2f}",
@@ -54,6 +56,8 @@ HEAD = [
     "p50 ms",
     "p99 ms",
     "p99/p50",
+    "build p99 ms",
+    "build max ms",
     "deferred texels/frame",
     "max coarse frames",
     "coarser px %",
@@ -70,9 +74,14 @@ def summary(size, runs):
     maps = {k: v for k, v in runs.items() if k != "builtin"}
     out = [f"### {size}: {len(maps)} maps" + (" and the built-in scene" if "builtin" in runs else "")]
     ratio = lambda r: r["frame_ms"]["p99"] / max(r["frame_ms"]["p50"], 1e-9)
+    # What the build stage alone adds at its p99 to a median frame: the part
+    # of a frame-time spike the budget decides (the wall-clock p99 also holds
+    # every stall of a shared machine).
+    build = lambda r: 1 + r["build_ms"]["p99"] / max(r["frame_ms"]["p50"], 1e-9)
     checks = [
         ("rejects < 1 %", lambda r: r["reject_pct"], lambda v: v < 1.0, "{:.2f} %"),
-        ("p99 <= 2x p50", ratio, lambda v: v <= 2.0, "{:.2f}x"),
+        ("p99 <= 2x p50 (wall clock)", ratio, lambda v: v <= 2.0, "{:.2f}x"),
+        ("1 + build p99 / p50 <= 2", build, lambda v: v <= 2.0, "{:.2f}x"),
         ("coarse <= 4 frames", lambda r: r["max_deferral_age"], lambda v: v <= 4, "{}"),
     ]
     rows = []

@@ -449,6 +449,9 @@ pub struct RunSummary {
     pub max_deferral_age: u32,
     /// Milliseconds per frame (rendering alone).
     pub frame_ms: PercentilesMs,
+    /// Milliseconds per frame of the build stage (requests, placement,
+    /// blending): the part the build budget bounds.
+    pub build_ms: PercentilesMs,
     /// Texels blended outside the cache, all frames.
     pub texels_direct: u64,
     /// Waste as % of the cache's texels, sampled at the end of every frame, averaged.
@@ -561,6 +564,7 @@ impl Tally {
             texels_deferred_per_frame: percentiles(f.iter().map(|s| s.texels_deferred).collect()),
             max_deferral_age: f.iter().map(|s| s.deferral_age).max().unwrap_or(0),
             frame_ms: percentiles_ms(f.iter().map(|s| s.total).collect()),
+            build_ms: percentiles_ms(f.iter().map(|s| s.build).collect()),
             texels_direct: sum(|s| s.texels_direct),
             mean_waste_pct: f.iter().map(|s| s.waste_pct).sum::<f64>() / n,
             mean_free_pct: f.iter().map(|s| s.free_pct).sum::<f64>() / n,
@@ -742,8 +746,8 @@ fn print_table(out: &mut impl Write, s: &RunSummary, dir: &Path) -> std::io::Res
     )?;
     writeln!(
         out,
-        "frame time         median {:.2} ms, p99 {:.2} ms, max {:.2} ms",
-        s.frame_ms.p50, s.frame_ms.p99, s.frame_ms.max
+        "frame time         median {:.2} ms, p99 {:.2} ms, max {:.2} ms (build p99 {:.2} ms, max {:.2} ms)",
+        s.frame_ms.p50, s.frame_ms.p99, s.frame_ms.max, s.build_ms.p99, s.build_ms.max
     )?;
     writeln!(
         out,
