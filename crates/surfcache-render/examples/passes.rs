@@ -9,7 +9,8 @@
 use std::time::Duration;
 
 use surfcache::CacheConfig;
-use surfcache_render::{Cache, Camera, Frame, FrameStats, RenderOptions, Renderer, fly};
+use surfcache_render::{Cache, Camera, Frame, FrameStats, RenderOptions, Renderer};
+use surfcache_world::tour::scene_tour;
 use surfcache_world::{Assets, BuiltinOptions, LoadOptions, builtin_scene, default_base};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -39,7 +40,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     } else {
         let base = default_base(None).ok_or("no OpenArena data")?;
         let (scene, _) = Assets::open(base)?.load_scene(&map, &LoadOptions::default())?;
-        let path = fly::spawn_tour(&scene).ok_or("the map has no spawn point")?;
+        let (_, path) = scene_tour(&scene)?;
         (scene, path)
     };
     let poses = path.frames(30.0, frames);

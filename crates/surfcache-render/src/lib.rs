@@ -27,7 +27,6 @@
 //!   it lasts, the others drawn coarser and built in later frames.
 //! - [`sizing`]: a cache that fits the frame, from its pixels and the
 //!   scene's density ([`Renderer::working_set`]).
-//! - [`fly`]: the camera path through a map's spawn points.
 //! - [`Renderer`]: a frame, stage by stage, with its [`FrameStats`].
 //!
 //! ```no_run
@@ -50,7 +49,6 @@
 pub mod budget;
 pub mod camera;
 mod clip;
-pub mod fly;
 pub mod key;
 pub mod raster;
 mod renderer;
