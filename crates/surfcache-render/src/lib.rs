@@ -6,11 +6,12 @@
 //! ```text
 //! camera ─► clip: PVS of the eye's cluster, back faces, frustum, projection
 //!        ─► raster (id pass): piece ids + 1/z depth, in parallel bands
-//!             = the exact visible set and each piece's nearest visible depth
+//!             = each row's runs of one piece, the exact visible set and
+//!               each piece's nearest visible depth
 //!        ─► surfaces: exact mip per visible piece ─► key (piece, mip, rect)
 //!             ─► cache: hit │ miss: place all │ reject: coarser, or uncached
 //!             ─► blend the misses, one parallel task per cache page
-//!        ─► raster (texture pass): runs of the id buffer textured from the
+//!        ─► raster (texture pass): the id pass's runs textured from the
 //!             slots (stride 256), perspective-correct, in parallel bands
 //! ```
 //!
@@ -22,6 +23,11 @@
 //!   ([`Texturing`]: per pixel, or Quake's affine runs of 16).
 //! - [`surfaces`]: mip selection (formula there), the rectangle at a level,
 //!   the requests and the [`Fallback`], parallel blending.
+//! - [`budget`]: the per-frame build budget ([`BuildBudget`],
+//!   [`FrameBudget`], [`Deferrals`]): misses built by screen coverage while
+//!   it lasts, the others drawn coarser and built in later frames.
+//! - [`sizing`]: a cache that fits the frame, from its pixels and the
+//!   scene's density ([`Renderer::working_set`]).
 //! - [`Renderer`]: a frame, stage by stage, with its [`FrameStats`].
 //!
 //! ```no_run
