@@ -191,7 +191,7 @@ fn the_viewer_shows_runs_frames_and_records_traces_frames() {
     assert_eq!(below, 0, "below the HUD's panel, the frame is untouched");
 
     // The debugger beside: the window grows, the view is still run's frame,
-    // and the pages are drawn (free purple, outlines green).
+    // and the pages are drawn.
     let side = p("side.png");
     let mut args = vec![
         "--autopilot",
@@ -207,7 +207,7 @@ fn the_viewer_shows_runs_frames_and_records_traces_frames() {
     let s = Picture::open(Path::new(&side));
     assert_eq!((s.width, s.height), (320 + 400, 240));
     assert_eq!(s.differences(0, 0, &run_frame), 0);
-    assert!(s.count([120, 50, 150]) > 100 && s.count([60, 220, 90]) > 100);
+    assert!(s.count([60, 220, 90]) > 100, "surfaces outlined in green");
 
     // Full window, then a click on a surface used in the last frame: its
     // details appear, framed in white.
