@@ -783,6 +783,7 @@ pub fn builtin_scene(options: &BuiltinOptions) -> (Scene, CameraPath) {
             illumination,
             visibility,
             spawn_points,
+            sky: None,
             mins,
             maxs,
         },

@@ -22,7 +22,7 @@ pub struct SurfaceCounts {
 }
 
 /// One texture of the report.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize)]
+#[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct TextureRow {
     /// The shader name.
     pub name: String,
@@ -32,6 +32,26 @@ pub struct TextureRow {
     pub width: u32,
     /// Height at mip 0.
     pub height: u32,
+    /// Which stage of the shader gave the image, and why (the rules of
+    /// `surfcache_world::shader`), with the script that defines it.
+    pub base: String,
+    /// `tcMod scale` of that stage.
+    pub tc_scale: [f32; 2],
+}
+
+/// The sky of the report.
+#[derive(Clone, Debug, PartialEq, Serialize)]
+pub struct SkyRow {
+    /// The sky shader.
+    pub shader: String,
+    /// Polygons of the sky surfaces.
+    pub polygons: u64,
+    /// The far box's base name, if any.
+    pub far_box: Option<String>,
+    /// The cloud stage's image, if any.
+    pub clouds: Option<String>,
+    /// The cloud stage's `tcMod scroll` (repeats per second).
+    pub scroll: [f32; 2],
 }
 
 /// Density percentiles over faces, texels per world unit.
@@ -88,6 +108,13 @@ pub struct InspectReport {
     pub texel_area_mip0_before: u64,
     /// Texel area of the pieces at mip 0.
     pub texel_area_mip0: u64,
+    /// World-space polygon area (square units) before the preparation (the
+    /// kept surfaces' triangles) and after it (the pieces), and where any
+    /// difference went.
+    pub polygon_area: crate::prepare::AreaLoss,
+    /// `polygon_area.input - polygon_area.output`: 0 up to float rounding
+    /// when no face loses area.
+    pub polygon_area_lost: f64,
     /// Face densities.
     pub density: Percentiles,
     /// Textures used and found.
@@ -96,6 +123,8 @@ pub struct InspectReport {
     pub textures_missing: u64,
     /// Every texture used, with its size (`file` null when missing).
     pub textures: Vec<TextureRow>,
+    /// The sky, if the map has sky surfaces (drawn apart from the cache).
+    pub sky: Option<SkyRow>,
     /// Warning counts by kind.
     pub warnings: BTreeMap<String, u64>,
     /// The first warnings in full.
@@ -133,6 +162,8 @@ impl InspectReport {
             file: t.file.clone(),
             width: t.width,
             height: t.height,
+            base: t.base.clone(),
+            tc_scale: t.tc_scale,
         };
         InspectReport {
             map: m.name.clone(),
@@ -157,6 +188,8 @@ impl InspectReport {
             max_piece,
             texel_area_mip0_before: m.stats.texel_area_before,
             texel_area_mip0: m.pieces.iter().map(|p| p.rect.area()).sum(),
+            polygon_area: m.stats.area,
+            polygon_area_lost: m.stats.area.lost(),
             density: Percentiles {
                 p10: percentile(&d, 0.10),
                 p50: percentile(&d, 0.50),
@@ -167,6 +200,13 @@ impl InspectReport {
             textures_found: m.textures.iter().filter(|t| t.file.is_some()).count() as u64,
             textures_missing: m.textures.iter().filter(|t| t.file.is_none()).count() as u64,
             textures: m.textures.iter().map(row).collect(),
+            sky: m.sky.as_ref().map(|k| SkyRow {
+                shader: k.shader.clone(),
+                polygons: k.polygons.len() as u64,
+                far_box: k.info.far_box.clone(),
+                clouds: k.info.clouds.as_ref().map(|c| c.image.clone()),
+                scroll: k.info.clouds.as_ref().map_or([0.0; 2], |c| c.scroll),
+            }),
             warnings: m.warnings.counts.clone(),
             warning_examples: m.warnings.examples.clone(),
         }
@@ -210,6 +250,18 @@ impl InspectReport {
             mb(self.texel_area_mip0_before),
             mb(self.texel_area_mip0)
         );
+        let a = &self.polygon_area;
+        let _ = writeln!(
+            s,
+            "polygon area: {:.0} before, {:.0} after (lost {:.3}: {:.3} out of range, {:.3} degenerate, {:.3} unmapped, {:.3} in dropped faces)",
+            a.input,
+            a.output,
+            self.polygon_area_lost,
+            a.bad,
+            a.degenerate,
+            a.unmapped,
+            a.dropped_faces
+        );
         let d = &self.density;
         let _ = writeln!(
             s,
@@ -223,13 +275,37 @@ impl InspectReport {
             self.textures_found, self.textures_missing
         );
         for t in &self.textures {
+            let scale = if t.tc_scale == [1.0, 1.0] {
+                String::new()
+            } else {
+                format!(", tcMod scale {} {}", t.tc_scale[0], t.tc_scale[1])
+            };
             match &t.file {
                 Some(f) => {
-                    let _ = writeln!(s, "  {:>4}x{:<4} {}  ({f})", t.width, t.height, t.name);
+                    let _ = writeln!(s, "  {:>4}x{:<4} {}", t.width, t.height, t.name);
+                    let _ = writeln!(s, "            {f}: {}{scale}", t.base);
                 }
                 None => {
                     let _ = writeln!(s, "  missing   {}", t.name);
+                    let _ = writeln!(s, "            {}{scale}", t.base);
                 }
+            }
+        }
+        match &self.sky {
+            Some(k) => {
+                let _ = writeln!(
+                    s,
+                    "sky: {} ({} polygons), far box {}, clouds {} scrolling {} {} per second",
+                    k.shader,
+                    k.polygons,
+                    k.far_box.as_deref().unwrap_or("none"),
+                    k.clouds.as_deref().unwrap_or("none"),
+                    k.scroll[0],
+                    k.scroll[1]
+                );
+            }
+            None => {
+                let _ = writeln!(s, "sky: none");
             }
         }
         if self.warnings.is_empty() {

@@ -48,7 +48,7 @@ pub use camera::{CameraPath, CameraPose, PathOptions};
 pub use error::{BspError, FileError, WorldError};
 pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PreparedMap, default_base};
-pub use prepare::{DensityMode, Warnings};
+pub use prepare::{AreaLoss, DensityMode, Warnings};
 pub use scene::{
     Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, TexelMap, TexelRect,
     TextureId, VisLeaf, VisNode, Visibility,

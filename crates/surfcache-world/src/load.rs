@@ -23,11 +23,12 @@ use crate::error::WorldError;
 use crate::files::{ReadLimits, SearchPath, read_file_capped};
 use crate::illumination::{self, LightLookup};
 use crate::patch::{PatchVertex, tessellate};
-use crate::prepare::{self, DensityMode, PVert, Warnings};
+use crate::prepare::{self, AreaLoss, DensityMode, PVert, Warnings};
 use crate::scene::{
-    Child, Piece, Plane, Scene, SceneTexture, TextureId, VisLeaf, VisNode, Visibility,
+    Child, Piece, Plane, Scene, SceneTexture, Sky, SkyClouds, TextureId, VisLeaf, VisNode,
+    Visibility,
 };
-use crate::shader::{ShaderInfo, ShaderTable};
+use crate::shader::{ShaderInfo, ShaderTable, SkyInfo};
 
 /// The default base folder: where Debian's OpenArena packages put their
 /// pk3 files.
@@ -112,12 +113,17 @@ impl LoadOptions {
 }
 
 /// A texture as the preparation sees it: its name and size.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct TextureInfo {
     /// The shader name.
     pub name: String,
     /// The image file found (`None`: missing, a placeholder stands in).
     pub file: Option<String>,
+    /// Why that image: which stage of the shader it is (see
+    /// [`crate::shader`]), and the script that defines the shader.
+    pub base: String,
+    /// `tcMod scale` of the base stage (1, 1 when absent).
+    pub tc_scale: [f32; 2],
     /// Width at mip 0.
     pub width: u32,
     /// Height at mip 0.
@@ -143,6 +149,8 @@ pub struct PrepareStats {
     pub texel_area_before: u64,
     /// Per face, its density (texels per world unit), in face order.
     pub densities: Vec<f32>,
+    /// World-space polygon area before and after the preparation.
+    pub area: AreaLoss,
 }
 
 /// One map after the preparation step, with no image decoded.
@@ -164,7 +172,21 @@ pub struct PreparedMap {
     pub stats: PrepareStats,
     /// Warnings.
     pub warnings: Warnings,
+    /// The sky: its shader and polygons (`None`: no sky surface).
+    pub sky: Option<PreparedSky>,
     lights: Vec<PieceLight>,
+}
+
+/// The sky of a prepared map (no image decoded).
+#[derive(Clone, Debug)]
+pub struct PreparedSky {
+    /// The shader of most sky surfaces (a map rarely has more than one; the
+    /// others' polygons are drawn with this one).
+    pub shader: String,
+    /// What its script says.
+    pub info: SkyInfo,
+    /// Convex polygons of all sky surfaces.
+    pub polygons: Vec<Vec<Vec3>>,
 }
 
 /// The light-map index of a vertex-lit surface (Quake 3's
@@ -218,9 +240,11 @@ impl Assets {
     /// Assets over a search path; reads every `scripts/*.shader`.
     pub fn new(search: SearchPath) -> Assets {
         let mut shaders = ShaderTable::new();
-        for name in search.list("scripts/", ".shader") {
+        let mut names = search.list("scripts/", ".shader");
+        crate::shader::script_order(&mut names);
+        for name in names {
             if let Ok(bytes) = search.read(&name) {
-                shaders.add_script(&String::from_utf8_lossy(&bytes));
+                shaders.add_named_script(&name, &String::from_utf8_lossy(&bytes));
             }
         }
         Assets {
@@ -371,11 +395,12 @@ impl Assets {
             .shaders
             .iter()
             .map(|s| {
-                let info = self.shaders.get(&s.name).cloned().unwrap_or(ShaderInfo {
-                    tc_scale: [1.0, 1.0],
-                    ..ShaderInfo::default()
-                });
-                let skip = if info.sky || s.surface_flags & SURF_SKY != 0 {
+                let info = self
+                    .shaders
+                    .get(&s.name)
+                    .cloned()
+                    .unwrap_or_else(ShaderInfo::unscripted);
+                let skip = if info.sky.is_some() || s.surface_flags & SURF_SKY != 0 {
                     Some("sky")
                 } else if info.nodraw || s.surface_flags & SURF_NODRAW != 0 {
                     Some("nodraw")
@@ -391,6 +416,7 @@ impl Assets {
         let mut texture_of_shader: Vec<Option<u32>> = vec![None; bsp.shaders.len()];
         let mut textures: Vec<TextureInfo> = Vec::new();
         let mut kept: Vec<usize> = Vec::new();
+        let mut sky_surfaces: Vec<usize> = Vec::new();
         let vertex_lit = options.vertex_lit || bsp.lightmaps.is_empty();
         for (si, s) in bsp.surfaces.iter().enumerate() {
             let u = &uses[s.shader as usize];
@@ -402,7 +428,10 @@ impl Assets {
                 _ => {}
             }
             match u.skip {
-                Some("sky") => stats.skipped_sky += 1,
+                Some("sky") => {
+                    stats.skipped_sky += 1;
+                    sky_surfaces.push(si);
+                }
                 Some("nodraw") => stats.skipped_nodraw += 1,
                 Some(_) => stats.skipped_unlit += 1,
                 None if s.lightmap < 0 && !(s.lightmap == LIGHTMAP_BY_VERTEX && vertex_lit) => {
@@ -420,9 +449,16 @@ impl Assets {
                             });
                         }
                         texture_of_shader[sh] = Some(textures.len() as u32);
+                        let base = if u.info.script.is_empty() {
+                            u.info.base.to_string()
+                        } else {
+                            format!("{} (in {})", u.info.base, u.info.script)
+                        };
                         textures.push(TextureInfo {
                             name: shader_name.clone(),
                             file: c.file,
+                            base,
+                            tc_scale: u.info.tc_scale,
                             width: c.width,
                             height: c.height,
                         });
@@ -469,12 +505,19 @@ impl Assets {
             stats.faces_split += out.faces_split;
             stats.texel_area_before += out.texel_area_before;
             stats.densities.extend(out.densities);
+            stats.area.merge(&out.area);
             warnings.merge(out.warnings);
             pieces.extend(out.pieces);
             lights.extend(out.lights);
             surface_pieces_range[si] = start..pieces.len() as u32;
         }
 
+        let sky = prepare_sky(&bsp, &sky_surfaces, |sh| {
+            uses[sh].info.sky.clone().unwrap_or(SkyInfo {
+                cloud_height: 128.0,
+                ..SkyInfo::default()
+            })
+        });
         let visibility = build_visibility(&bsp, &surface_pieces_range);
         let spawn_points = spawn_points(&parse_entities(&bsp.entities));
         Ok(PreparedMap {
@@ -487,6 +530,7 @@ impl Assets {
             stats,
             warnings,
             lights,
+            sky,
         })
     }
 
@@ -512,8 +556,10 @@ impl Assets {
             spawn_points,
             mut warnings,
             lights,
+            sky,
             ..
         } = prepared;
+        let sky = sky.map(|sky| self.sky_of(sky, &mut warnings));
         let decoded: Vec<(SceneTexture, Option<String>)> = textures
             .par_iter()
             .map(|t| {
@@ -570,12 +616,87 @@ impl Assets {
                 illumination,
                 visibility,
                 spawn_points,
+                sky,
                 mins,
                 maxs,
             },
             warnings,
         )
     }
+}
+
+impl Assets {
+    /// Decodes a sky's images (a missing one is a warning: a far box needs
+    /// all six, else the clouds alone are drawn, else a plain colour).
+    fn sky_of(&self, sky: PreparedSky, warnings: &mut Warnings) -> Sky {
+        let mut load = |image: &str| -> Option<Texture> {
+            let c = self.texture_size(image, warnings);
+            let Some(file) = c.file else {
+                warnings.add("missing_sky", || {
+                    format!("{}: no sky image {image}", sky.shader)
+                });
+                return None;
+            };
+            match self.decode(&file) {
+                Ok(t) => Some((*t).clone()),
+                Err(e) => {
+                    warnings.add("bad_texture", || format!("{file}: {e}"));
+                    None
+                }
+            }
+        };
+        let far_box = sky.info.far_box.as_ref().and_then(|base| {
+            let faces: Vec<Texture> = ["rt", "bk", "lf", "ft", "up", "dn"]
+                .iter()
+                .map_while(|side| load(&format!("{base}_{side}")))
+                .collect();
+            let faces: [Texture; 6] = faces.try_into().ok()?;
+            Some(Box::new(faces))
+        });
+        let clouds = sky.info.clouds.as_ref().and_then(|c| {
+            Some(SkyClouds {
+                texture: load(&c.image)?,
+                scale: c.scale,
+                scroll: c.scroll,
+            })
+        });
+        Sky {
+            shader: sky.shader,
+            polygons: sky.polygons,
+            far_box,
+            clouds,
+            cloud_height: sky.info.cloud_height,
+        }
+    }
+}
+
+/// The convex polygons of the sky surfaces, and the sky shader most of them
+/// use.
+fn prepare_sky(
+    bsp: &Bsp,
+    surfaces: &[usize],
+    info: impl Fn(usize) -> SkyInfo,
+) -> Option<PreparedSky> {
+    let mut count: HashMap<usize, usize> = HashMap::new();
+    for &si in surfaces {
+        *count.entry(bsp.surfaces[si].shader as usize).or_insert(0) += 1;
+    }
+    let (&shader, _) = count
+        .iter()
+        .max_by_key(|&(&sh, &n)| (n, std::cmp::Reverse(sh)))?;
+    let mut polygons = Vec::new();
+    for &si in surfaces {
+        let s = &bsp.surfaces[si];
+        let (verts, front, tris) = surface_triangles(bsp, s, DVec2::ONE);
+        let mut area = AreaLoss::default();
+        let (faces, ..) = prepare::build_faces(&verts, &front, &tris, &mut area);
+        polygons.extend(faces.iter().map(|f| prepare::positions(&f.verts)));
+    }
+    Some(PreparedSky {
+        shader: bsp.shaders[shader].name.clone(),
+        info: info(shader),
+        polygons,
+    })
 }
 
 pub(crate) fn bounds(pieces: &[Piece]) -> (Vec3, Vec3) {
@@ -652,20 +773,18 @@ struct SurfaceOut {
     faces_split: u64,
     texel_area_before: u64,
     densities: Vec<f32>,
+    area: AreaLoss,
     warnings: Warnings,
 }
 
-/// One surface → its pieces.
-fn surface_pieces(
+/// A surface's triangles: vertices (texel coordinates = texture
+/// coordinates × `texture_size`), per-vertex front directions, indexes.
+/// Patches are tessellated.
+fn surface_triangles(
     bsp: &Bsp,
-    si: usize,
-    texture: u32,
+    s: &crate::bsp::BspSurface,
     texture_size: DVec2,
-    two_sided: bool,
-    density: DensityMode,
-    max_density: f64,
-) -> SurfaceOut {
-    let s = &bsp.surfaces[si];
+) -> (Vec<PVert>, Vec<DVec3>, Vec<[u32; 3]>) {
     let lm_scale = LIGHTMAP_SIZE as f64;
     let to_pvert = |position: Vec3, st: glam::Vec2, lm: glam::Vec2, rgb: Vec3| PVert {
         pos: position.as_dvec3(),
@@ -673,7 +792,7 @@ fn surface_pieces(
         lm: lm.as_dvec2() * lm_scale,
         rgb: rgb.as_dvec3(),
     };
-    let (verts, front, tris): (Vec<PVert>, Vec<DVec3>, Vec<[u32; 3]>) = match s.surface_type {
+    match s.surface_type {
         SurfaceType::Patch => {
             let control: Vec<PatchVertex> = bsp
                 .surface_vertices(s)
@@ -714,7 +833,22 @@ fn surface_pieces(
                     .collect(),
             )
         }
-    };
+    }
+}
+
+/// One surface → its pieces.
+fn surface_pieces(
+    bsp: &Bsp,
+    si: usize,
+    texture: u32,
+    texture_size: DVec2,
+    two_sided: bool,
+    density: DensityMode,
+    max_density: f64,
+) -> SurfaceOut {
+    let s = &bsp.surfaces[si];
+    let lm_scale = LIGHTMAP_SIZE as f64;
+    let (verts, front, tris) = surface_triangles(bsp, s, texture_size);
     let mut out = SurfaceOut {
         pieces: Vec::new(),
         lights: Vec::new(),
@@ -722,13 +856,24 @@ fn surface_pieces(
         faces_split: 0,
         texel_area_before: 0,
         densities: Vec::new(),
+        area: AreaLoss::default(),
         warnings: Warnings::default(),
     };
     let shader = &bsp.shaders[s.shader as usize].name;
-    let (faces, slivers, bad) = prepare::build_faces(&verts, &front, &tris);
+    let (faces, slivers, bad, remapped) =
+        prepare::build_faces(&verts, &front, &tris, &mut out.area);
+    if remapped > 0 {
+        out.warnings.add("bad_texcoords", || {
+            format!(
+                "surface {si} ({shader}): {remapped} vertices with texture or light-map coordinates out of range; projected on their plane at 1 texel per unit"
+            )
+        });
+    }
     for _ in 0..slivers {
-        out.warnings.add("sliver_dropped", || {
-            format!("surface {si} ({shader}): a sliver triangle dropped")
+        out.warnings.add("sliver_alone", || {
+            format!(
+                "surface {si} ({shader}): a sliver triangle fits no neighbour; kept with its own mapping"
+            )
         });
     }
     for _ in 0..bad {
@@ -740,6 +885,7 @@ fn surface_pieces(
         if !prepare::control_density(&mut face, density, max_density, &mut out.warnings, || {
             format!("surface {si} ({shader})")
         }) {
+            out.area.dropped_faces += prepare::polygon_area(&face.verts);
             continue;
         }
         let (u0, v0, u1, v1) = prepare::rect_of(&face.verts);
@@ -763,7 +909,7 @@ fn surface_pieces(
         let plane = prepare::plane_of(&face);
         let texel_map = face.map.to_texel_map();
         for g in split {
-            let verts = prepare::drop_collinear(g.verts);
+            let verts = prepare::drop_repeated(g.verts);
             let lookup = LightLookup::new(&verts, lo, hi);
             out.lights.push(if s.lightmap >= 0 {
                 PieceLight::Lightmap {
@@ -773,9 +919,11 @@ fn surface_pieces(
             } else {
                 PieceLight::Vertex { lookup }
             });
+            let polygon = prepare::positions(&verts);
+            out.area.output += prepare::area_of(&polygon);
             out.pieces.push(Piece {
                 texture: TextureId(texture),
-                polygon: prepare::positions(&verts),
+                polygon,
                 texel_map,
                 rect: g.rect,
                 density: d,

@@ -173,6 +173,47 @@ impl Warnings {
     }
 }
 
+/// World-space polygon area (square units) through the preparation: what
+/// came in as triangles, and where any of it went.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize)]
+pub struct AreaLoss {
+    /// Area of the kept surfaces' triangles as the file (or the patch
+    /// tessellation) gives them.
+    pub input: f64,
+    /// Of that, in triangles with a vertex out of range (dropped).
+    pub bad: f64,
+    /// In degenerate triangles (a repeated vertex, or under 5·10⁻⁷ square
+    /// units; dropped).
+    pub degenerate: f64,
+    /// In triangles whose mapping could not be fitted (dropped).
+    pub unmapped: f64,
+    /// In faces dropped by the density control.
+    pub dropped_faces: f64,
+    /// Area of the pieces, as stored (`f32` vertices).
+    pub output: f64,
+    /// Area of the convex faces the triangles were merged into.
+    pub faces: f64,
+}
+
+impl AreaLoss {
+    /// Adds another account.
+    pub fn merge(&mut self, o: &AreaLoss) {
+        self.input += o.input;
+        self.bad += o.bad;
+        self.degenerate += o.degenerate;
+        self.unmapped += o.unmapped;
+        self.dropped_faces += o.dropped_faces;
+        self.output += o.output;
+        self.faces += o.faces;
+    }
+
+    /// The area lost, `input - output` (float rounding aside, 0 when
+    /// nothing is lost).
+    pub fn lost(&self) -> f64 {
+        self.input - self.output
+    }
+}
+
 const PLANE_EPS: f64 = 0.05;
 const MAP_EPS: f64 = 0.05;
 
@@ -186,17 +227,71 @@ fn tri_normal(p: [DVec3; 3]) -> DVec3 {
 /// counter-clockwise about it.
 ///
 /// Slivers (a triangle whose height is under 1/1000 of its longest edge:
-/// tessellated patches with collapsed control rows make them) are dropped:
-/// they cover no visible area, and their texture mapping is ill-conditioned
-/// (millions of texels per unit). The second value counts them.
+/// tessellated patches with collapsed control rows and T-junction fixes
+/// make them) have an ill-conditioned normal and texture mapping of their
+/// own (millions of texels per unit), but they are part of the surface: a
+/// sliver is merged into a neighbour whose plane and mapping its vertices
+/// fit (the neighbour's mapping is then used), and only a sliver with no
+/// such neighbour stays a face of its own, its mapping clamped by the
+/// density control. The second value counts those.
 ///
-/// Triangles with a vertex out of [`MAX_COORD`] (or not finite) are dropped
-/// too, counted in the third value.
+/// A vertex whose texture or light-map coordinates are out of
+/// [`MAX_COORD`] (or not finite) keeps its place: its texel coordinates
+/// become its position projected on the two world axes across its normal's
+/// largest component (one texel per unit), its light-map coordinates are
+/// clamped to the light map; the fourth value counts such vertices. Only
+/// triangles with a position out of range (or not finite) are dropped,
+/// counted in the third value.
 pub(crate) fn build_faces(
     verts: &[PVert],
     front: &[DVec3],
     tris: &[[u32; 3]],
-) -> (Vec<Face>, u64, u64) {
+    lost: &mut AreaLoss,
+) -> (Vec<Face>, u64, u64, u64) {
+    let pos_ok = |v: &PVert| v.pos.is_finite() && v.pos.abs().max_element() <= MAX_COORD;
+    let coord_ok = |c: DVec2| c.is_finite() && c.abs().max_element() <= MAX_COORD;
+    let mut remapped = 0u64;
+    let fixed: Vec<PVert>;
+    let verts = if verts
+        .iter()
+        .all(|v| !pos_ok(v) || (coord_ok(v.uv) && coord_ok(v.lm) && v.rgb.is_finite()))
+    {
+        verts
+    } else {
+        fixed = verts
+            .iter()
+            .zip(front)
+            .map(|(v, n)| {
+                let mut v = *v;
+                if !pos_ok(&v) || (coord_ok(v.uv) && coord_ok(v.lm) && v.rgb.is_finite()) {
+                    return v;
+                }
+                remapped += 1;
+                if !coord_ok(v.uv) {
+                    let a = n.abs();
+                    v.uv = if a.z >= a.x && a.z >= a.y {
+                        DVec2::new(v.pos.x, v.pos.y)
+                    } else if a.y >= a.x {
+                        DVec2::new(v.pos.x, v.pos.z)
+                    } else {
+                        DVec2::new(v.pos.y, v.pos.z)
+                    };
+                }
+                if !coord_ok(v.lm) {
+                    v.lm = if v.lm.is_finite() {
+                        v.lm.clamp(DVec2::ZERO, DVec2::splat(crate::bsp::LIGHTMAP_SIZE as f64))
+                    } else {
+                        DVec2::ZERO
+                    };
+                }
+                if !v.rgb.is_finite() {
+                    v.rgb = DVec3::ZERO;
+                }
+                v
+            })
+            .collect();
+        &fixed
+    };
     // Weld identical vertices so that adjacency is found through indexes.
     let mut weld: HashMap<[u64; 7], u32> = HashMap::new();
     let mut remap = Vec::with_capacity(verts.len());
@@ -221,9 +316,9 @@ pub(crate) fn build_faces(
         map: Affine,
         lm: Affine,
         alive: bool,
+        sliver: bool,
     }
     let mut polys: Vec<Poly> = Vec::with_capacity(tris.len());
-    let mut slivers = 0u64;
     let mut bad = 0u64;
     // `max_element` passes over NaN, so finiteness is checked on its own.
     let sane = |v: &PVert| {
@@ -241,27 +336,33 @@ pub(crate) fn build_faces(
             remap[t[1] as usize],
             remap[t[2] as usize],
         ];
-        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
-            continue;
-        }
         if !t.iter().all(|&i| sane(&verts[i as usize])) {
             bad += 1;
+            let p = t.map(|i| verts[i as usize].pos);
+            let a = tri_normal(p).length() * 0.5;
+            if a.is_finite() {
+                lost.input += a;
+                lost.bad += a;
+            }
             continue;
         }
         let p = t.map(|i| verts[i as usize].pos);
         let mut n = tri_normal(p);
         let len = n.length();
+        lost.input += len * 0.5;
+        if t[0] == t[1] || t[1] == t[2] || t[0] == t[2] {
+            lost.degenerate += len * 0.5;
+            continue;
+        }
         if len.is_nan() || len <= 1e-6 {
+            lost.degenerate += len * 0.5;
             continue;
         }
         let longest = (p[1] - p[0])
             .length_squared()
             .max((p[2] - p[1]).length_squared())
             .max((p[0] - p[2]).length_squared());
-        if len < 1e-3 * longest {
-            slivers += 1;
-            continue;
-        }
+        let sliver = len < 1e-3 * longest;
         let hint: DVec3 = t.iter().map(|&i| front[i as usize]).sum();
         if n.dot(hint) < 0.0 {
             t.swap(1, 2);
@@ -270,9 +371,11 @@ pub(crate) fn build_faces(
         let p = t.map(|i| verts[i as usize].pos);
         let n = n / len;
         let Some(map) = Affine::fit(p, t.map(|i| verts[i as usize].uv)) else {
+            lost.unmapped += len * 0.5;
             continue;
         };
         let Some(lm) = Affine::fit(p, t.map(|i| verts[i as usize].lm)) else {
+            lost.unmapped += len * 0.5;
             continue;
         };
         polys.push(Poly {
@@ -282,6 +385,7 @@ pub(crate) fn build_faces(
             map,
             lm,
             alive: true,
+            sliver,
         });
     }
 
@@ -323,7 +427,9 @@ pub(crate) fn build_faces(
                     continue;
                 }
                 let (p, q) = (&polys[pi], &polys[qi]);
-                if p.normal.dot(q.normal) < 0.9999
+                // A sliver's own normal is noise: its vertices decide.
+                if p.sliver
+                    || (!q.sliver && p.normal.dot(q.normal) < 0.9999)
                     || !q.idx.iter().all(|&i| fits(p, &verts[i as usize]))
                 {
                     continue;
@@ -362,7 +468,11 @@ pub(crate) fn build_faces(
     // (a flat patch, a face cut by T-junctions) become that convex hull.
     // Greedy merging cannot join them when they share a chain of edges.
     let mut buckets: HashMap<(i64, i64, i64, i64), Vec<usize>> = HashMap::new();
-    for (i, p) in polys.iter().enumerate().filter(|(_, p)| p.alive) {
+    for (i, p) in polys
+        .iter()
+        .enumerate()
+        .filter(|(_, p)| p.alive && !p.sliver)
+    {
         let q = |x: f64, s: f64| (x * s).round() as i64;
         let key = (
             q(p.normal.x, 1e3),
@@ -414,6 +524,7 @@ pub(crate) fn build_faces(
         }
     }
 
+    let slivers = polys.iter().filter(|p| p.alive && p.sliver).count() as u64;
     let faces = polys
         .into_iter()
         .filter(|p| p.alive)
@@ -436,8 +547,9 @@ pub(crate) fn build_faces(
                 map,
             }
         }))
-        .collect();
-    (faces, slivers, bad)
+        .collect::<Vec<Face>>();
+    lost.faces += faces.iter().map(|f| polygon_area(&f.verts)).sum::<f64>();
+    (faces, slivers, bad, remapped)
 }
 
 /// The convex hull of points on a plane, counter-clockwise about `normal`,
@@ -588,7 +700,9 @@ pub(crate) fn rect_of(verts: &[PVert]) -> (i64, i64, i64, i64) {
 }
 
 /// Keeps the part of a convex polygon where `f(v) >= 0` (Sutherland–Hodgman
-/// against one line).
+/// against one line). A vertex on the line is kept once: a crossing is
+/// only made where the two ends lie strictly on opposite sides, so the
+/// result has no repeated vertex.
 fn clip(poly: &[PVert], f: impl Fn(&PVert) -> f64) -> Vec<PVert> {
     let mut out = Vec::with_capacity(poly.len() + 2);
     for k in 0..poly.len() {
@@ -597,7 +711,7 @@ fn clip(poly: &[PVert], f: impl Fn(&PVert) -> f64) -> Vec<PVert> {
         if fa >= 0.0 {
             out.push(*a);
         }
-        if (fa >= 0.0) != (fb >= 0.0) {
+        if (fa > 0.0 && fb < 0.0) || (fa < 0.0 && fb > 0.0) {
             out.push(a.lerp(b, fa / (fa - fb)));
         }
     }
@@ -653,31 +767,41 @@ pub(crate) fn split_face(face: &Face) -> Vec<PieceGeom> {
     out
 }
 
-fn polygon_area(p: &[PVert]) -> f64 {
+/// The area of a polygon: the length of its vector area (for a planar
+/// polygon, its area; for a face that the map compiler left a hair off
+/// planar, its area projected on its best plane).
+pub(crate) fn polygon_area(p: &[PVert]) -> f64 {
     let mut n = DVec3::ZERO;
-    for k in 1..p.len() - 1 {
+    for k in 1..p.len().saturating_sub(1) {
         n += tri_normal([p[0].pos, p[k].pos, p[k + 1].pos]);
     }
     n.length() * 0.5
 }
 
-/// Drops vertices that lie on the segment between their neighbours.
-pub(crate) fn drop_collinear(verts: Vec<PVert>) -> Vec<PVert> {
-    if verts.len() <= 3 {
-        return verts;
+/// Drops repeated vertices (a vertex within 1/10000 of a unit of the one
+/// before it), keeping at least 3.
+///
+/// Vertices that lie on the segment between their neighbours are kept:
+/// they are where a neighbouring face's corner meets this face's edge (the
+/// map compiler put them there to avoid T-junctions), and a shared edge
+/// is drawn without a crack only when both faces have the same vertices on
+/// it. (Dropping them also dropped both copies of a repeated vertex, and
+/// with them a triangle of the face: the holes of issue 12.)
+pub(crate) fn drop_repeated(verts: Vec<PVert>) -> Vec<PVert> {
+    const EPS2: f64 = 1e-8;
+    let mut out: Vec<PVert> = Vec::with_capacity(verts.len());
+    for v in &verts {
+        if out
+            .last()
+            .is_none_or(|l| (l.pos - v.pos).length_squared() > EPS2)
+        {
+            out.push(*v);
+        }
     }
-    let m = verts.len();
-    let keep: Vec<PVert> = (0..m)
-        .filter(|&k| {
-            let a = verts[(k + m - 1) % m].pos;
-            let b = verts[k].pos;
-            let c = verts[(k + 1) % m].pos;
-            let (e1, e2) = (b - a, c - b);
-            e1.cross(e2).length() > 1e-9 * e1.length() * e2.length() && e1.length() > 1e-9
-        })
-        .map(|k| verts[k])
-        .collect();
-    if keep.len() >= 3 { keep } else { verts }
+    while out.len() > 1 && (out[0].pos - out[out.len() - 1].pos).length_squared() <= EPS2 {
+        out.pop();
+    }
+    if out.len() >= 3 { out } else { verts }
 }
 
 /// The plane of a face as the scene stores it.
@@ -686,6 +810,21 @@ pub(crate) fn plane_of(face: &Face) -> Plane {
         normal: face.normal.as_vec3(),
         dist: face.dist as f32,
     }
+}
+
+/// The area of a polygon given as `f32` positions (computed in `f64`, as
+/// [`polygon_area`] does).
+pub fn area_of(polygon: &[Vec3]) -> f64 {
+    let mut n = DVec3::ZERO;
+    for k in 1..polygon.len().saturating_sub(1) {
+        let (a, b, c) = (
+            polygon[0].as_dvec3(),
+            polygon[k].as_dvec3(),
+            polygon[k + 1].as_dvec3(),
+        );
+        n += (b - a).cross(c - a);
+    }
+    n.length() * 0.5
 }
 
 /// Converts positions for the scene.
@@ -715,7 +854,12 @@ mod tests {
             pv(0.0, 50.0, 1.0),
         ];
         let front = [DVec3::Z; 4];
-        let (faces, _, _) = build_faces(&v, &front, &[[0, 1, 2], [0, 2, 3]]);
+        let (faces, _, _, _) = build_faces(
+            &v,
+            &front,
+            &[[0, 1, 2], [0, 2, 3]],
+            &mut AreaLoss::default(),
+        );
         assert_eq!(faces.len(), 1);
         assert_eq!(faces[0].verts.len(), 4);
         assert!((faces[0].normal - DVec3::Z).length() < 1e-9);
@@ -746,7 +890,7 @@ mod tests {
             [3, 4, 7],
             [3, 7, 6],
         ];
-        let (faces, _, _) = build_faces(&v, &[DVec3::Z; 8], &tris);
+        let (faces, _, _, _) = build_faces(&v, &[DVec3::Z; 8], &tris, &mut AreaLoss::default());
         assert!(faces.len() >= 2 && faces.len() <= 3);
         let total: f64 = faces.iter().map(|f| polygon_area(&f.verts)).sum();
         assert!((total - 300.0).abs() < 1e-6);
@@ -760,7 +904,12 @@ mod tests {
             pv(600.0, 300.0, 1.0),
             pv(0.0, 300.0, 1.0),
         ];
-        let (faces, _, _) = build_faces(&v, &[DVec3::Z; 4], &[[0, 1, 2], [0, 2, 3]]);
+        let (faces, _, _, _) = build_faces(
+            &v,
+            &[DVec3::Z; 4],
+            &[[0, 1, 2], [0, 2, 3]],
+            &mut AreaLoss::default(),
+        );
         let pieces = split_face(&faces[0]);
         assert_eq!(pieces.len(), 3 * 2);
         let area: u64 = pieces.iter().map(|p| p.rect.area()).sum();
@@ -779,7 +928,8 @@ mod tests {
             pv(10.0, 0.0, 1000.0),
             pv(10.0, 10.0, 1000.0),
         ];
-        let (mut faces, _, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
+        let (mut faces, _, _, _) =
+            build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]], &mut AreaLoss::default());
         let mut w = Warnings::default();
         control_density(&mut faces[0], DensityMode::Native, 16.0, &mut w, || {
             "t".into()
@@ -791,7 +941,8 @@ mod tests {
     #[test]
     fn ideal_density_gives_square_texels() {
         let v = [pv(0.0, 0.0, 3.0), pv(10.0, 0.0, 3.0), pv(10.0, 10.0, 3.0)];
-        let (mut faces, _, _) = build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]]);
+        let (mut faces, _, _, _) =
+            build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]], &mut AreaLoss::default());
         let mut w = Warnings::default();
         control_density(&mut faces[0], DensityMode::Ideal(2.0), 16.0, &mut w, || {
             "t".into()

@@ -247,6 +247,39 @@ impl Visibility {
     }
 }
 
+/// The sky of a scene: the polygons of its sky surfaces and what they show.
+///
+/// Sky surfaces carry no cached surface: a renderer draws them apart (by
+/// view direction, not by texture mapping), and counts their pixels as
+/// covered.
+#[derive(Clone, Debug)]
+pub struct Sky {
+    /// The sky shader's name.
+    pub shader: String,
+    /// Convex polygons of the sky surfaces, in world coordinates.
+    pub polygons: Vec<Vec<Vec3>>,
+    /// The six far-box images, in the order right, back, left, front, up,
+    /// down (`_rt _bk _lf _ft _up _dn`), when the shader names a far box and
+    /// all six were found.
+    pub far_box: Option<Box<[Texture; 6]>>,
+    /// The cloud layer: its texture, `tcMod scale` and `tcMod scroll`
+    /// (repeats per second), when the shader has a cloud stage.
+    pub clouds: Option<SkyClouds>,
+    /// The cloud height of `skyParms` (world units).
+    pub cloud_height: f32,
+}
+
+/// A cloud layer of a sky (see [`Sky`]).
+#[derive(Clone, Debug)]
+pub struct SkyClouds {
+    /// The cloud image.
+    pub texture: Texture,
+    /// `tcMod scale`.
+    pub scale: [f32; 2],
+    /// `tcMod scroll`, texture repeats per second.
+    pub scroll: [f32; 2],
+}
+
 /// A whole scene, ready for a renderer.
 #[derive(Clone, Debug)]
 pub struct Scene {
@@ -264,6 +297,8 @@ pub struct Scene {
     pub visibility: Visibility,
     /// Where players start (camera paths go through them).
     pub spawn_points: Vec<SpawnPoint>,
+    /// The sky, if the scene has sky surfaces.
+    pub sky: Option<Sky>,
     /// Bounds of all pieces.
     pub mins: Vec3,
     /// Bounds of all pieces.

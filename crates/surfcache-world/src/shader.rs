@@ -1,46 +1,185 @@
-//! Shader scripts (`scripts/*.shader`): just enough to find a surface's
-//! texture.
+//! Shader scripts (`scripts/*.shader`): what a surface cache needs of a
+//! surface's shader — its base image, its density, its sky.
 //!
 //! A script is a list of `name { … }` blocks; inside, global keywords and
 //! stages `{ … }`. We read:
 //!
-//! - `surfaceparm sky`, `surfaceparm nodraw`, `surfaceparm nolightmap` and
-//!   `skyparms`: the surface carries no cached surface;
-//! - `cull none` / `cull disable` / `cull twosided`: the surface is seen from
-//!   both sides;
-//! - the first stage whose `map` (or `clampmap`, or the first frame of
-//!   `animMap`) is neither `$lightmap` nor `$whiteimage`: its image is the
-//!   diffuse texture, and that stage's `tcMod scale` multiplies the texture
-//!   coordinates.
+//! - `surfaceparm sky`, `surfaceparm nodraw`, `surfaceparm nolightmap`:
+//!   the surface carries no cached surface (a sky is drawn apart, see
+//!   [`SkyInfo`]);
+//! - `skyParms FARBOX CLOUDHEIGHT -`: a sky with the six far-box images
+//!   `FARBOX_rt`, `_bk`, `_lf`, `_ft`, `_up`, `_dn` (`-` for none), clouds
+//!   at that height;
+//! - `cull none` / `cull disable` / `cull twosided`: seen from both sides;
+//! - the stages, to find the **base stage** as Quake 3 draws it:
 //!
-//! Everything else (blend functions, waves, deforms) is beyond what a surface
-//! cache of diffuse × light needs and is ignored. When a shader name has no
-//! script, the name itself is the image, as in the game.
+//! # The base stage
+//!
+//! The base image is the first stage that textures the surface itself. A
+//! stage does not when its map is `$lightmap` or `$whiteimage`, when its
+//! texture coordinates are `tcGen environment` (a reflection, not the
+//! surface), or when it is a `detail` stage (an optional fine overlay,
+//! usually at `tcMod scale 8 8` or so). Where the `$lightmap` stage comes
+//! first, the base is the stage that multiplies it by the texture: the
+//! first texturing stage blended `blendFunc filter` (that is
+//! `GL_DST_COLOR GL_ZERO`, or `GL_ZERO GL_SRC_COLOR`); if no stage is
+//! blended that way, the first texturing stage. The base stage's
+//! `tcMod scale` multiplies its texture coordinates (so a scale of 2 draws
+//! the texture twice as dense), and an `animMap` stage gives its first
+//! frame. [`BaseStage`] says which rule chose the image, for `inspect`.
+//!
+//! # Shaders defined more than once
+//!
+//! The engine lists `scripts/*.shader` in path order (case-insensitive,
+//! the winning copy of each file in the pk3 search path), joins their text
+//! in *reverse* order and takes the first definition of a name in the
+//! joined text. So the definition in the script that sorts **last** wins,
+//! and inside one script the first. [`ShaderTable::add_script`] is called
+//! in path order and follows that rule: a later script's definition
+//! replaces an earlier script's, a second definition in the same script is
+//! ignored.
+//!
+//! Everything else (waves, deforms, colour generators) is beyond what a
+//! surface cache of diffuse × light needs and is ignored. When a shader
+//! name has no script, the name itself is the image, as in the game.
 
 use std::collections::HashMap;
+use std::fmt;
+
+/// A sky: far-box images and cloud layers.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct SkyInfo {
+    /// The far box's base name (`env/space1`): images
+    /// `{base}_rt`, `_bk`, `_lf`, `_ft`, `_up`, `_dn`. `None` for `-`.
+    pub far_box: Option<String>,
+    /// `skyParms`' cloud height (Quake 3's default 128 where absent or `-`).
+    pub cloud_height: f32,
+    /// The first cloud stage: image, `tcMod scale` and `tcMod scroll` (texture
+    /// repeats per second).
+    pub clouds: Option<CloudLayer>,
+}
+
+/// A cloud stage of a sky shader.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CloudLayer {
+    /// The image as written.
+    pub image: String,
+    /// `tcMod scale` (1, 1 when absent).
+    pub scale: [f32; 2],
+    /// `tcMod scroll` in repeats per second (0, 0 when absent).
+    pub scroll: [f32; 2],
+}
+
+/// Which rule chose a shader's base image (see the module doc).
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub enum BaseStage {
+    /// No script defines the shader: its name is the image.
+    #[default]
+    NoScript,
+    /// The script has no stage that textures the surface.
+    NoStage,
+    /// The first stage that textures the surface (1-based stage number).
+    First {
+        /// Stage number, from 1.
+        stage: u32,
+        /// Stages passed over before it, with why.
+        skipped: Vec<(u32, &'static str)>,
+        /// The image is the first frame of an `animMap`.
+        anim_map: bool,
+    },
+    /// The `$lightmap` stage comes first; this is the stage blended with it
+    /// as `filter`.
+    Filter {
+        /// Stage number, from 1.
+        stage: u32,
+        /// Stages passed over before it, with why.
+        skipped: Vec<(u32, &'static str)>,
+        /// The image is the first frame of an `animMap`.
+        anim_map: bool,
+    },
+}
+
+impl fmt::Display for BaseStage {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let rest = |f: &mut fmt::Formatter<'_>, skipped: &[(u32, &str)], anim: bool| {
+            if anim {
+                write!(f, ", animMap's first frame")?;
+            }
+            for (n, why) in skipped {
+                write!(f, "; stage {n} skipped ({why})")?;
+            }
+            Ok(())
+        };
+        match self {
+            BaseStage::NoScript => write!(f, "no script defines the shader: its name is the image"),
+            BaseStage::NoStage => write!(
+                f,
+                "no stage textures the surface: the shader name is the image"
+            ),
+            BaseStage::First {
+                stage,
+                skipped,
+                anim_map,
+            } => {
+                write!(f, "stage {stage}: the first that textures the surface")?;
+                rest(f, skipped, *anim_map)
+            }
+            BaseStage::Filter {
+                stage,
+                skipped,
+                anim_map,
+            } => {
+                write!(
+                    f,
+                    "stage {stage}: blended as filter after the $lightmap stage"
+                )?;
+                rest(f, skipped, *anim_map)
+            }
+        }
+    }
+}
 
 /// What the crate needs of one shader.
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct ShaderInfo {
-    /// The diffuse image path as written (its extension is not trusted), or
+    /// The base image path as written (its extension is not trusted), or
     /// `None` when no stage names one.
     pub image: Option<String>,
-    /// `tcMod scale` of the diffuse stage (1, 1 when absent).
+    /// How the base image was chosen.
+    pub base: BaseStage,
+    /// `tcMod scale` of the base stage (1, 1 when absent): the texture's
+    /// repeats per texture-coordinate unit.
     pub tc_scale: [f32; 2],
-    /// `surfaceparm sky` or `skyparms`.
-    pub sky: bool,
+    /// `surfaceparm sky` or `skyParms`: the sky, drawn apart.
+    pub sky: Option<SkyInfo>,
     /// `surfaceparm nodraw`.
     pub nodraw: bool,
     /// `surfaceparm nolightmap`.
     pub nolightmap: bool,
     /// `cull none`, `disable` or `twosided`.
     pub two_sided: bool,
+    /// The script that holds the definition used (empty for
+    /// [`ShaderTable::add_script`] without a name).
+    pub script: String,
+}
+
+impl ShaderInfo {
+    /// The info of a shader no script defines: the name is the image.
+    pub fn unscripted() -> ShaderInfo {
+        ShaderInfo {
+            tc_scale: [1.0, 1.0],
+            ..ShaderInfo::default()
+        }
+    }
 }
 
 /// All shaders of a set of scripts, by lower-case name.
 #[derive(Clone, Debug, Default)]
 pub struct ShaderTable {
     shaders: HashMap<String, ShaderInfo>,
+    scripts: u32,
+    /// Names defined in more than one script.
+    overridden: u64,
 }
 
 impl ShaderTable {
@@ -49,9 +188,19 @@ impl ShaderTable {
         Self::default()
     }
 
-    /// Parses one script and adds its shaders; a name already known keeps
-    /// its first definition.
+    /// Parses one script and adds its shaders (see the module doc for the
+    /// order: call this in path order). A name defined by an earlier script
+    /// is replaced; a name defined twice in this script keeps its first
+    /// definition.
     pub fn add_script(&mut self, text: &str) {
+        self.add_named_script("", text);
+    }
+
+    /// [`ShaderTable::add_script`], remembering the script's name.
+    pub fn add_named_script(&mut self, script: &str, text: &str) {
+        self.scripts += 1;
+        let this = self.scripts;
+        let mut seen_here: HashMap<String, u32> = HashMap::new();
         let mut t = Tokenizer::new(text);
         while let Some(name) = t.next() {
             if name == "{" || name == "}" {
@@ -61,10 +210,15 @@ impl ShaderTable {
                 continue;
             }
             t.next();
-            let info = parse_body(&mut t);
-            self.shaders
-                .entry(name.to_ascii_lowercase())
-                .or_insert(info);
+            let mut info = parse_body(&mut t);
+            info.script = script.to_string();
+            let key = name.to_ascii_lowercase();
+            if seen_here.insert(key.clone(), this).is_some() {
+                continue;
+            }
+            if self.shaders.insert(key, info).is_some() {
+                self.overridden += 1;
+            }
         }
     }
 
@@ -82,34 +236,69 @@ impl ShaderTable {
     pub fn is_empty(&self) -> bool {
         self.shaders.is_empty()
     }
+
+    /// How many definitions replaced one of an earlier script.
+    pub fn overridden(&self) -> u64 {
+        self.overridden
+    }
+}
+
+/// The order in which the engine reads scripts: by path, compared as
+/// Quake 3's `FS_PathCmp` does (letters upper-cased, `\\` and `:` as `/`).
+pub fn script_order(names: &mut [String]) {
+    let key = |s: &str| -> Vec<u8> {
+        s.bytes()
+            .map(|c| match c {
+                b'\\' | b':' => b'/',
+                c => c.to_ascii_uppercase(),
+            })
+            .collect()
+    };
+    names.sort_by_cached_key(|n| key(n));
+}
+
+/// One stage as far as the base rules care.
+#[derive(Clone, Debug, Default)]
+struct Stage {
+    /// `map`/`clampMap` image, or the first frame of `animMap`.
+    image: Option<String>,
+    anim_map: bool,
+    lightmap: bool,
+    white: bool,
+    environment: bool,
+    detail: bool,
+    filter: bool,
+    scale: [f32; 2],
+    scroll: [f32; 2],
 }
 
 fn parse_body(t: &mut Tokenizer) -> ShaderInfo {
-    let mut info = ShaderInfo {
-        tc_scale: [1.0, 1.0],
-        ..ShaderInfo::default()
-    };
-    let mut found_stage = false;
+    let mut info = ShaderInfo::unscripted();
+    let mut stages: Vec<Stage> = Vec::new();
+    let mut sky_parms: Option<(Option<String>, f32)> = None;
+    let mut sky_parm = false;
     while let Some(tok) = t.next() {
         match tok.to_ascii_lowercase().as_str() {
             "}" => break,
-            "{" => {
-                let (image, scale) = parse_stage(t);
-                if !found_stage && let Some(img) = image {
-                    found_stage = true;
-                    info.image = Some(img);
-                    info.tc_scale = scale;
-                }
-            }
+            "{" => stages.push(parse_stage(t)),
             "surfaceparm" => match t.rest_of_line().first().map(|s| s.to_ascii_lowercase()) {
-                Some(p) if p == "sky" => info.sky = true,
+                Some(p) if p == "sky" => sky_parm = true,
                 Some(p) if p == "nodraw" => info.nodraw = true,
                 Some(p) if p == "nolightmap" => info.nolightmap = true,
                 _ => {}
             },
             "skyparms" => {
-                info.sky = true;
-                t.rest_of_line();
+                let args = t.rest_of_line();
+                let far = args
+                    .first()
+                    .filter(|a| a.as_str() != "-")
+                    .map(|a| a.to_string());
+                let height = args
+                    .get(1)
+                    .and_then(|a| a.parse::<f32>().ok())
+                    .filter(|h| h.is_finite() && *h > 0.0)
+                    .unwrap_or(128.0);
+                sky_parms = Some((far, height));
             }
             "cull" => {
                 if let Some(v) = t.rest_of_line().first() {
@@ -122,14 +311,101 @@ fn parse_body(t: &mut Tokenizer) -> ShaderInfo {
             }
         }
     }
+    if sky_parm || sky_parms.is_some() {
+        let (far_box, cloud_height) = sky_parms.unwrap_or((None, 128.0));
+        let clouds = stages.iter().find_map(|s| {
+            (!s.lightmap && !s.white).then_some(())?;
+            Some(CloudLayer {
+                image: s.image.clone()?,
+                scale: s.scale,
+                scroll: s.scroll,
+            })
+        });
+        info.sky = Some(SkyInfo {
+            far_box,
+            cloud_height,
+            clouds,
+        });
+    }
+    choose_base(&stages, &mut info);
     info
 }
 
-/// Reads a stage up to its `}`: (diffuse image, tcMod scale).
-fn parse_stage(t: &mut Tokenizer) -> (Option<String>, [f32; 2]) {
-    let mut image = None;
-    let mut scale = [1.0f32, 1.0];
+/// The base-stage rules of the module doc.
+fn choose_base(stages: &[Stage], info: &mut ShaderInfo) {
+    let mut skipped = Vec::new();
+    let mut first: Option<usize> = None;
+    let mut filter: Option<usize> = None;
+    let lightmap_first = stages.first().is_some_and(|s| s.lightmap);
+    for (i, s) in stages.iter().enumerate() {
+        let n = i as u32 + 1;
+        let why = if s.lightmap {
+            Some("$lightmap")
+        } else if s.white {
+            Some("$whiteimage")
+        } else if s.image.is_none() {
+            Some("no image")
+        } else if s.environment {
+            Some("tcGen environment")
+        } else if s.detail {
+            Some("detail")
+        } else {
+            None
+        };
+        match why {
+            Some(w) => skipped.push((n, w)),
+            None => {
+                first.get_or_insert(i);
+                if s.filter {
+                    filter = Some(i);
+                    break;
+                }
+                if !lightmap_first {
+                    break;
+                }
+            }
+        }
+    }
+    let chosen = match (lightmap_first, filter, first) {
+        (true, Some(f), _) => Some((f, true)),
+        (_, _, Some(i)) => Some((i, false)),
+        _ => None,
+    };
+    let Some((i, by_filter)) = chosen else {
+        info.base = BaseStage::NoStage;
+        return;
+    };
+    let s = &stages[i];
+    let n = i as u32 + 1;
+    skipped.retain(|(k, _)| *k < n);
+    info.image = s.image.clone();
+    info.tc_scale = s.scale;
+    info.base = if by_filter {
+        BaseStage::Filter {
+            stage: n,
+            skipped,
+            anim_map: s.anim_map,
+        }
+    } else {
+        BaseStage::First {
+            stage: n,
+            skipped,
+            anim_map: s.anim_map,
+        }
+    };
+}
+
+/// Reads a stage up to its `}`.
+fn parse_stage(t: &mut Tokenizer) -> Stage {
+    let mut st = Stage {
+        scale: [1.0, 1.0],
+        ..Stage::default()
+    };
     let mut depth = 0;
+    let num = |a: Option<&String>| {
+        a.and_then(|a| a.parse::<f32>().ok())
+            .filter(|x| x.is_finite())
+    };
     while let Some(tok) = t.next() {
         match tok.to_ascii_lowercase().as_str() {
             "{" => depth += 1,
@@ -143,32 +419,61 @@ fn parse_stage(t: &mut Tokenizer) -> (Option<String>, [f32; 2]) {
                 let args = t.rest_of_line();
                 if let Some(a) = args.first() {
                     let low = a.to_ascii_lowercase();
-                    if !low.starts_with('$') {
-                        image = Some(a.clone());
+                    if low == "$lightmap" {
+                        st.lightmap = true;
+                    } else if low == "$whiteimage" || low == "*white" {
+                        st.white = true;
+                    } else if !low.starts_with('$') {
+                        st.image = Some(a.clone());
                     }
                 }
             }
             "animmap" => {
                 let args = t.rest_of_line();
                 if let Some(a) = args.get(1) {
-                    image = Some(a.clone());
+                    st.image = Some(a.clone());
+                    st.anim_map = true;
                 }
             }
-            "tcmod" => {
+            "tcgen" | "texgen" => {
                 let args = t.rest_of_line();
                 if args
                     .first()
-                    .is_some_and(|a| a.eq_ignore_ascii_case("scale"))
+                    .is_some_and(|a| a.eq_ignore_ascii_case("environment"))
                 {
-                    let p = |i: usize| args.get(i).and_then(|a| a.parse::<f32>().ok());
-                    if let (Some(s), Some(u)) = (p(1), p(2))
-                        && s.is_finite()
-                        && u.is_finite()
-                        && s != 0.0
-                        && u != 0.0
-                    {
-                        scale = [scale[0] * s, scale[1] * u];
+                    st.environment = true;
+                }
+            }
+            "detail" => {
+                st.detail = true;
+                t.rest_of_line();
+            }
+            "blendfunc" => {
+                let args: Vec<String> = t
+                    .rest_of_line()
+                    .iter()
+                    .map(|a| a.to_ascii_lowercase())
+                    .collect();
+                let a: Vec<&str> = args.iter().map(String::as_str).collect();
+                st.filter = matches!(
+                    a.as_slice(),
+                    ["filter", ..]
+                        | ["gl_dst_color", "gl_zero", ..]
+                        | ["gl_zero", "gl_src_color", ..]
+                );
+            }
+            "tcmod" => {
+                let args = t.rest_of_line();
+                let kind = args.first().map(|a| a.to_ascii_lowercase());
+                let (a, b) = (num(args.get(1)), num(args.get(2)));
+                match (kind.as_deref(), a, b) {
+                    (Some("scale"), Some(s), Some(u)) if s != 0.0 && u != 0.0 => {
+                        st.scale = [st.scale[0] * s, st.scale[1] * u];
                     }
+                    (Some("scroll"), Some(s), Some(u)) => {
+                        st.scroll = [st.scroll[0] + s, st.scroll[1] + u];
+                    }
+                    _ => {}
                 }
             }
             _ => {
@@ -176,7 +481,7 @@ fn parse_stage(t: &mut Tokenizer) -> (Option<String>, [f32; 2]) {
             }
         }
     }
-    (image, scale)
+    st
 }
 
 /// Quake 3's script tokenizer: whitespace-separated words, `"quoted
@@ -288,43 +593,144 @@ impl<'a> Tokenizer<'a> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn diffuse_stage_scale_and_flags() {
+    fn one(script: &str) -> ShaderInfo {
         let mut t = ShaderTable::new();
-        t.add_script(
-            r#"
-// comment
-textures/base/floor
-{
-    qer_editorimage textures/base/floor_ed.tga
-    {
-        map $lightmap
-        rgbGen identity
+        t.add_script(script);
+        assert_eq!(t.len(), 1, "{script}");
+        t.shaders.into_values().next().unwrap()
     }
-    {
-        map textures/base/floor.tga
-        blendFunc filter
-        tcMod scale 2 0.5
-    }
-}
-textures/skies/blue { surfaceparm sky surfaceparm noimpact skyparms - 512 - }
-textures/fence
-{
-    cull none
-    /* block
-       comment */
-    { animMap 5 textures/a.tga textures/b.tga }
-}
-"#,
+
+    #[test]
+    fn lightmap_first_then_the_filter_stage() {
+        let s = one(
+            "textures/base/floor\n{\n qer_editorimage textures/base/floor_ed.tga\n\
+             { map $lightmap\n rgbGen identity }\n\
+             { map textures/base/glow.tga\n blendFunc add }\n\
+             { map textures/base/floor.tga\n blendFunc GL_DST_COLOR GL_ZERO }\n}",
         );
-        assert_eq!(t.len(), 3);
-        let f = t.get("Textures/Base/Floor").unwrap();
-        assert_eq!(f.image.as_deref(), Some("textures/base/floor.tga"));
-        assert_eq!(f.tc_scale, [2.0, 0.5]);
-        assert!(t.get("textures/skies/blue").unwrap().sky);
-        let fence = t.get("textures/fence").unwrap();
-        assert!(fence.two_sided);
-        assert_eq!(fence.image.as_deref(), Some("textures/a.tga"));
+        assert_eq!(s.image.as_deref(), Some("textures/base/floor.tga"));
+        assert!(
+            matches!(s.base, BaseStage::Filter { stage: 3, .. }),
+            "{}",
+            s.base
+        );
+    }
+
+    #[test]
+    fn lightmap_first_without_filter_takes_the_first_texturing_stage() {
+        let s = one(
+            "a\n{\n { map $lightmap }\n { map textures/a.tga\n blendFunc GL_ONE GL_ONE }\n\
+             { map textures/b.tga\n blendFunc GL_ONE GL_ONE } }",
+        );
+        assert_eq!(s.image.as_deref(), Some("textures/a.tga"));
+        assert!(matches!(s.base, BaseStage::First { stage: 2, .. }));
+    }
+
+    #[test]
+    fn environment_stage_is_not_the_base() {
+        let s = one("textures/base_light/xlight5\n{\n\
+             { map textures/effects/envmap2.tga\n rgbGen identity\n tcGen environment }\n\
+             { map textures/base_light/xlight5.tga\n blendfunc gl_one gl_one_minus_src_alpha }\n\
+             { map $lightmap\n blendfunc filter } }");
+        assert_eq!(s.image.as_deref(), Some("textures/base_light/xlight5.tga"));
+        match &s.base {
+            BaseStage::First { stage, skipped, .. } => {
+                assert_eq!(*stage, 2);
+                assert_eq!(skipped, &[(1, "tcGen environment")]);
+            }
+            b => panic!("{b}"),
+        }
+        assert!(s.to_owned().base.to_string().contains("tcGen environment"));
+    }
+
+    #[test]
+    fn detail_stage_is_not_the_base() {
+        let s = one(
+            "t\n{\n { map textures/detail/noise.tga\n detail\n tcMod scale 8 8\n blendFunc GL_DST_COLOR GL_SRC_COLOR }\n\
+             { map textures/t.tga\n tcMod scale 0.5 0.5 }\n { map $lightmap\n blendfunc filter } }",
+        );
+        assert_eq!(s.image.as_deref(), Some("textures/t.tga"));
+        assert_eq!(
+            s.tc_scale,
+            [0.5, 0.5],
+            "the base stage's scale, not the detail's"
+        );
+    }
+
+    #[test]
+    fn tcmod_scale_multiplies_and_animmap_gives_its_first_frame() {
+        let s = one(
+            "f\n{\n cull none\n { animMap 5 textures/a.tga textures/b.tga\n tcMod scale 2 3\n tcMod scale 2 0.5 } }",
+        );
+        assert_eq!(s.image.as_deref(), Some("textures/a.tga"));
+        assert_eq!(s.tc_scale, [4.0, 1.5]);
+        assert!(s.two_sided);
+        assert!(matches!(
+            s.base,
+            BaseStage::First {
+                stage: 1,
+                anim_map: true,
+                ..
+            }
+        ));
+    }
+
+    #[test]
+    fn whiteimage_and_no_stage() {
+        let s = one("w\n{\n { map $whiteimage } }");
+        assert_eq!(s.image, None);
+        assert_eq!(s.base, BaseStage::NoStage);
+    }
+
+    #[test]
+    fn sky_far_box_and_clouds() {
+        let s = one(
+            "textures/skies/blue\n{\n surfaceparm sky\n surfaceparm noimpact\n skyparms env/blue 512 -\n\
+             { map textures/skies/clouds.tga\n tcMod scale 3 2\n tcMod scroll 0.05 -0.01 } }",
+        );
+        let sky = s.sky.unwrap();
+        assert_eq!(sky.far_box.as_deref(), Some("env/blue"));
+        assert_eq!(sky.cloud_height, 512.0);
+        let c = sky.clouds.unwrap();
+        assert_eq!(c.image, "textures/skies/clouds.tga");
+        assert_eq!(c.scale, [3.0, 2.0]);
+        assert_eq!(c.scroll, [0.05, -0.01]);
+        let only = one("s\n{ surfaceparm sky\n skyparms - - - }");
+        let sky = only.sky.unwrap();
+        assert_eq!(
+            (sky.far_box, sky.cloud_height, sky.clouds),
+            (None, 128.0, None)
+        );
+    }
+
+    #[test]
+    fn later_script_wins_first_definition_inside_a_script() {
+        let mut t = ShaderTable::new();
+        t.add_named_script(
+            "scripts/a.shader",
+            "x { { map a1.tga } }\nx { { map a2.tga } }",
+        );
+        assert_eq!(t.get("X").unwrap().image.as_deref(), Some("a1.tga"));
+        t.add_named_script("scripts/b.shader", "x { { map b.tga } }");
+        let x = t.get("x").unwrap();
+        assert_eq!(x.image.as_deref(), Some("b.tga"));
+        assert_eq!(x.script, "scripts/b.shader");
+        assert_eq!(t.overridden(), 1);
+        let mut names = vec![
+            "scripts/ab.shader".to_string(),
+            "scripts/a_b.shader".to_string(),
+            "scripts/B.shader".to_string(),
+        ];
+        script_order(&mut names);
+        // Upper-cased, '_' (0x5F) sorts after every letter.
+        assert_eq!(
+            names,
+            [
+                "scripts/ab.shader",
+                "scripts/a_b.shader",
+                "scripts/B.shader"
+            ]
+        );
     }
 
     #[test]
@@ -333,5 +739,6 @@ textures/fence
         t.add_script("{ { } } name { map \"unterminated");
         t.add_script("/* never closed");
         t.add_script("a { { tcMod scale x } ");
+        t.add_script("b { skyparms\n { blendfunc } { tcmod scroll } }");
     }
 }

@@ -8,9 +8,15 @@ use surfcache_world::files::SearchPath;
 use surfcache_world::inspect::InspectReport;
 use surfcache_world::{Assets, LoadOptions, default_base};
 
+/// The base folder with OpenArena's `pak1-maps.pk3`, or `None` (the test
+/// then skips with a message), except that `SURFCACHE_REQUIRE_DATA=1` makes
+/// missing data a failure.
 fn base() -> Option<std::path::PathBuf> {
-    let b = default_base(None)?;
-    b.join("pak1-maps.pk3").is_file().then_some(b)
+    let found = default_base(None).filter(|b| b.join("pak1-maps.pk3").is_file());
+    if found.is_none() && std::env::var("SURFCACHE_REQUIRE_DATA").is_ok_and(|v| v == "1") {
+        panic!("SURFCACHE_REQUIRE_DATA=1 but OpenArena's pak1-maps.pk3 was not found");
+    }
+    found
 }
 
 #[test]
@@ -40,6 +46,7 @@ fn all_fifty_maps_of_pak1() {
         ..LoadOptions::default()
     };
     let mut total_pieces = 0;
+    let mut worst_loss = 0.0f64;
     for name in &names {
         let m = assets
             .prepare(name, &options)
@@ -59,8 +66,25 @@ fn all_fifty_maps_of_pak1() {
             "{name}: density {}",
             r.density.max
         );
+        // No face loses area: the pieces cover the surfaces' triangles.
+        let a = &r.polygon_area;
+        assert!(a.input > 0.0, "{name}: no polygon area");
+        assert_eq!(
+            (a.bad, a.dropped_faces),
+            (0.0, 0.0),
+            "{name}: area dropped: {a:?}"
+        );
+        // Degenerate and unfittable triangles have (next to) no area.
+        assert!(
+            a.degenerate + a.unmapped <= 1e-9 * a.input
+                && r.polygon_area_lost.abs() <= 1e-6 * a.input,
+            "{name}: polygon area {a:?}, lost {}",
+            r.polygon_area_lost
+        );
+        worst_loss = worst_loss.max(r.polygon_area_lost.abs() / a.input);
         total_pieces += r.pieces;
     }
+    println!("worst relative area change over the maps: {worst_loss:.2e}");
     println!(
         "{} maps, {total_pieces} pieces in {:.1} s",
         names.len(),
