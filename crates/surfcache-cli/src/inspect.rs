@@ -16,10 +16,10 @@ pub struct Args {
     /// Debian's OpenArena folder if it exists).
     #[arg(long)]
     pub base: Option<PathBuf>,
-    /// Re-map every face to square texels at this density (texels per
-    /// world unit) instead of the map's own mapping.
-    #[arg(long)]
-    pub ideal_density: Option<f32>,
+    /// Texel density: `native` (the map's own mapping) or `ideal:D` (every
+    /// face re-mapped to square texels at D texels per world unit).
+    #[arg(long, default_value = "native", value_parser = crate::options::parse_density)]
+    pub density: DensityMode,
     /// Print the report as one JSON object.
     #[arg(long)]
     pub json: bool,
@@ -33,9 +33,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         None => Assets::none(),
     };
     let options = LoadOptions {
-        density: args
-            .ideal_density
-            .map_or(DensityMode::Native, DensityMode::Ideal),
+        density: args.density,
         illumination: false,
         ..LoadOptions::default()
     };

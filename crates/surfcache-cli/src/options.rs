@@ -2,6 +2,33 @@
 //! value is an error naming the flag (exit code 2).
 
 use surfcache::{CacheConfig, GapChoice, Layout, Policy};
+use surfcache_world::DensityMode;
+
+/// `--density native|ideal:D`: keep the map's texel density, or re-map every
+/// face to square texels at D texels per world unit (0 < D <= 16, the
+/// largest density the preparation accepts).
+pub fn parse_density(s: &str) -> Result<DensityMode, String> {
+    match s.split_once(':') {
+        None if s == "native" => Ok(DensityMode::Native),
+        Some(("ideal", d)) => match d.parse::<f32>() {
+            Ok(v) if v.is_finite() && v > 0.0 && v <= 16.0 => Ok(DensityMode::Ideal(v)),
+            _ => Err(format!(
+                "`{d}` is not a density in texels per world unit, 0 < D <= 16"
+            )),
+        },
+        _ => Err(format!(
+            "`{s}` is not a density: `native` or `ideal:D` (D texels per world unit)"
+        )),
+    }
+}
+
+/// The flag value of a density, as [`parse_density`] reads it.
+pub fn density_flag(d: DensityMode) -> String {
+    match d {
+        DensityMode::Native => "native".into(),
+        DensityMode::Ideal(v) => format!("ideal:{v}"),
+    }
+}
 
 /// The cache shape flags.
 #[derive(clap::Args, Debug, Clone)]

@@ -21,8 +21,10 @@ use serde::Serialize;
 use surfcache_render::{
     Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing, fly,
 };
+use surfcache_texels::Rgb565;
 use surfcache_world::{
-    Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene, default_base,
+    Assets, BuiltinOptions, CameraPath, DensityMode, LoadOptions, Scene, builtin_scene,
+    default_base,
 };
 
 use crate::debugger::write_debugger;
@@ -65,6 +67,11 @@ pub struct FlyArgs {
     /// or `per-pixel`.
     #[arg(long, default_value = "affine16", value_parser = parse_texturing)]
     pub texturing: Texturing,
+    /// Texel density: `native` (the map's own mapping) or `ideal:D` (every
+    /// face re-mapped to square texels at D texels per world unit, the
+    /// article's first lever). The built-in scene has one density of its own.
+    #[arg(long, default_value = "native", value_parser = crate::options::parse_density)]
+    pub density: DensityMode,
     /// Threads for the parallel stages (0: one per core).
     #[arg(long, default_value = "0", value_parser = clap::value_parser!(u16).range(0..=256))]
     pub threads: u16,
@@ -90,6 +97,23 @@ pub struct Args {
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Colour of pixels that no polygon and no sky covers (holes), `R,G,B`
+    /// (0..=255 each): a garish one makes holes easy to see.
+    #[arg(long, default_value = "20,24,40", value_parser = parse_rgb)]
+    pub background: [u8; 3],
+}
+
+fn parse_rgb(s: &str) -> Result<[u8; 3], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || format!("`{s}` is not a colour R,G,B with each of 0..=255 (e.g. 255,0,255)");
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let mut c = [0u8; 3];
+    for (c, p) in c.iter_mut().zip(&parts) {
+        *c = p.trim().parse::<u8>().map_err(|_| bad())?;
+    }
+    Ok(c)
 }
 
 /// A frame size.
@@ -180,8 +204,12 @@ impl FlyArgs {
                  SURFCACHE_BASE, or install the openarena packages"
             ),
         };
+        let options = LoadOptions {
+            density: self.density,
+            ..LoadOptions::default()
+        };
         let (scene, warnings) = assets
-            .load_scene(map, &LoadOptions::default())
+            .load_scene(map, &options)
             .with_context(|| format!("loading map `{map}`"))?;
         if warnings.total() > 0 {
             eprintln!(
@@ -210,6 +238,11 @@ impl FlyArgs {
             fallback: self.fallback,
             ..RenderOptions::default()
         }
+    }
+
+    /// The time of frame `i`, seconds.
+    pub fn time(&self, i: u32) -> f64 {
+        f64::from(i) / f64::from(self.fps)
     }
 
     /// The camera of frame `i`.
@@ -338,6 +371,15 @@ pub struct RunSummary {
     pub pages: u64,
     /// Mean pieces visible per frame.
     pub mean_visible: f64,
+    /// Pixels covered by no polygon and no sky, all frames (0 inside a
+    /// closed map).
+    pub holes: u64,
+    /// Frames with at least one hole pixel.
+    pub frames_with_holes: u64,
+    /// Pixels of sky (drawn outside the cache), all frames.
+    pub sky_pixels: u64,
+    /// The texel density: `native` or `ideal:D`.
+    pub density: String,
     /// Mean stage times.
     pub ms_per_frame: StageMs,
     /// Share of frame time spent building surfaces, %.
@@ -418,6 +460,10 @@ impl Tally {
             cache_texels: cs.map_or(0, |s| s.cache_texels),
             pages: cs.map_or(0, |s| s.pages),
             mean_visible: sum(|s| s.visible) as f64 / n,
+            holes: sum(|s| s.holes),
+            frames_with_holes: f.iter().filter(|s| s.holes > 0).count() as u64,
+            sky_pixels: sum(|s| s.sky_pixels),
+            density: crate::options::density_flag(args.density),
             ms_per_frame: StageMs {
                 visibility: ms(|s| s.visibility),
                 build,
@@ -433,19 +479,21 @@ impl Tally {
     }
 }
 
-const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms";
+const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,sky_pixels,holes,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms";
 
 fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats) -> std::io::Result<()> {
     let ms = |d: Duration| d.as_secs_f64() * 1000.0;
     writeln!(
         w,
-        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4}",
+        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4}",
         s.candidates,
         s.back_faces,
         s.outside,
         s.drawn,
         s.visible,
         s.pixels_covered,
+        s.sky_pixels,
+        s.holes,
         s.requests,
         s.hits,
         s.misses,
@@ -490,12 +538,18 @@ pub fn run(args: Args) -> Result<()> {
         File::create(&csv_path).with_context(|| format!("creating {}", csv_path.display()))?,
     );
     writeln!(csv, "{CSV_HEADER}")?;
-    let mut renderer = Renderer::new(&flight.scene, args.fly.render_options())?;
+    let [r, g, b] = args.background;
+    let options = RenderOptions {
+        background: Rgb565::from_rgb8(r, g, b),
+        ..args.fly.render_options()
+    };
+    let mut renderer = Renderer::new(&flight.scene, options)?;
     let mut frame = Frame::new(args.fly.size.width, args.fly.size.height);
     let mut tally = Tally::new();
     let bar = progress(args.fly.frames, &flight.scene.name);
     for i in 0..args.fly.frames {
         let camera = args.fly.camera(&flight.path, i);
+        renderer.set_time(args.fly.time(i));
         let stats = pool.install(|| renderer.render(cache.as_mut(), &camera, &mut frame))?;
         csv_row(&mut csv, i, &stats)?;
         if args.every > 0 && i % args.every == 0 {
@@ -570,6 +624,11 @@ fn print_table(out: &mut impl Write, s: &RunSummary, dir: &Path) -> std::io::Res
         out,
         "texels built/frame median {}, p99 {}, max {}",
         t.p50, t.p99, t.max
+    )?;
+    writeln!(
+        out,
+        "holes              {} pixels in {} frames (sky {} pixels)",
+        s.holes, s.frames_with_holes, s.sky_pixels
     )?;
     writeln!(out, "waste              {:.2} %", s.mean_waste_pct)?;
     writeln!(out, "free               {:.2} %", s.mean_free_pct)?;

@@ -43,6 +43,10 @@ pub struct Args {
     /// trace MAP --frames 300 --fallback direct` would. None: the synthetic
     /// fly-through (`surfcache synth` defaults).
     pub traces: Vec<PathBuf>,
+    /// Texel density of the maps' fly-throughs recorded here: `native` or
+    /// `ideal:D` (see `surfcache run --density`); traces are replayed as they are.
+    #[arg(long, default_value = "native", value_parser = crate::options::parse_density)]
+    pub density: surfcache_world::DensityMode,
     /// Cache sizes in MiB, comma-separated.
     #[arg(
         long,
@@ -128,7 +132,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
     let base = Defaults::try_parse_from(["sweep"])
         .context("default cache flags")?
         .cache;
-    let workloads = workloads(&args.traces)?;
+    let workloads = workloads(&args.traces, args.density)?;
     // Every allocator at every size is built once on no trace before any
     // replay, so that a size a peer cannot have fails at once.
     for &mb in &sizes {
@@ -219,9 +223,18 @@ fn pct(a: u64, b: u64) -> f64 {
 /// `surfcache trace MAP --frames 300 --fallback direct` records it: with the
 /// `direct` fallback a refused surface asks for nothing more, so the trace
 /// does not depend on the cache it was recorded with.
-fn map_trace(map: &Path) -> Result<Vec<Request>> {
+fn map_trace(map: &Path, density: surfcache_world::DensityMode) -> Result<Vec<Request>> {
     let name = map.to_string_lossy();
-    let mut argv = vec!["trace", "--frames", "300", "--fallback", "direct"];
+    let density = crate::options::density_flag(density);
+    let mut argv = vec![
+        "trace",
+        "--frames",
+        "300",
+        "--fallback",
+        "direct",
+        "--density",
+        &density,
+    ];
     if name != "builtin" {
         argv.push(&name);
     }
@@ -241,7 +254,7 @@ struct Fly {
 
 /// The traces or maps named, or the synthetic trace; names made safe and
 /// unique for file names.
-fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
+fn workloads(paths: &[PathBuf], density: surfcache_world::DensityMode) -> Result<Vec<Workload>> {
     if paths.is_empty() {
         return Ok(vec![Workload {
             name: "synthetic".into(),
@@ -253,7 +266,7 @@ fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
         let trace = if path.is_file() {
             load_trace(path)?
         } else {
-            map_trace(path)?
+            map_trace(path, density)?
         };
         let stem = path
             .file_stem()
@@ -633,6 +646,7 @@ mod tests {
     fn args(traces: Vec<PathBuf>, out: &Path, cache_mb: Vec<f64>, allocators: &[&str]) -> Args {
         Args {
             traces,
+            density: surfcache_world::DensityMode::Native,
             cache_mb,
             allocators: allocators.iter().map(|s| s.to_string()).collect(),
             out: out.to_path_buf(),

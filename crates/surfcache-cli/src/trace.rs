@@ -58,6 +58,7 @@ pub fn record(fly: &FlyArgs) -> Result<(Vec<Request>, Stats)> {
     let bar = progress(fly.frames, &flight.scene.name);
     for i in 0..fly.frames {
         let camera = fly.camera(&flight.path, i);
+        renderer.set_time(fly.time(i));
         pool.install(|| renderer.render(Some(&mut cache), &camera, &mut frame))?;
         requests.extend(renderer.requests().iter().map(|r| Request {
             frame: u64::from(i),

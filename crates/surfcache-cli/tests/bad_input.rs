@@ -77,8 +77,9 @@ fn corrupt_maps_are_clear_errors() {
     for map in maps {
         let name = map.file_name().unwrap().to_string_lossy().to_string();
         let (code, err) = run_capped(&["inspect", map.to_str().unwrap(), "--json"]);
-        // Broken texture coordinates are clamped with a warning: the map
-        // loads. Everything else is refused, naming what is wrong.
+        // Broken texture coordinates are clamped or re-projected with a
+        // warning: the map loads. Everything else is refused, naming what is
+        // wrong.
         if name.starts_with("texcoords-") {
             assert_eq!(code, Some(0), "{name}: {err}");
             let out = Command::new(env!("CARGO_BIN_EXE_surfcache"))
@@ -88,7 +89,9 @@ fn corrupt_maps_are_clear_errors() {
             let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
             let warnings = &report["warnings"];
             assert!(
-                warnings.get("bad_geometry").is_some() || warnings.get("broken_mapping").is_some(),
+                warnings.get("bad_geometry").is_some()
+                    || warnings.get("broken_mapping").is_some()
+                    || warnings.get("bad_texcoords").is_some(),
                 "{name}: the broken coordinates must be counted: {warnings}"
             );
             continue;

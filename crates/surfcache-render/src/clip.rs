@@ -127,8 +127,8 @@ pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon
             (lo.min(v[1]), hi.max(v[1]))
         });
     let h = view.height as f32;
-    let y0 = ceil_in(ymin - 0.5, h);
-    let y1 = ceil_in(ymax - 0.5, h);
+    let y0 = ceil_in(ymin - 0.5 - CRACK_GUARD, h);
+    let y1 = ceil_in(ymax - 0.5 + CRACK_GUARD, h);
     if y0 >= y1 {
         return Err(Culled::Outside);
     }
@@ -210,13 +210,34 @@ fn lex_less(a: DVec3, b: DVec3) -> bool {
 pub(crate) struct Edge {
     /// Its upper end (smaller `y`).
     y_top: f32,
-    /// Its lower end.
-    y_bottom: f32,
+    /// The rows it bounds: centres in `y_from..y_to`, its own extent
+    /// widened by [`CRACK_GUARD`] at both ends (so that a centre just past
+    /// an exactly horizontal edge, which bounds nothing, still finds the
+    /// polygon's sides).
+    y_from: f32,
+    y_to: f32,
     /// `x` at `y_top`.
     x_top: f32,
     /// `dx / dy`.
     slope: f32,
+    /// How far a span crossing this edge is widened, in pixels along `x`:
+    /// [`CRACK_GUARD`] measured across the edge.
+    widen: f32,
 }
+
+/// Spans are widened by this many pixels across each edge (1/512).
+///
+/// Neighbouring pieces that share an edge compute it from the same end
+/// points and meet exactly. But where one face's edge has a vertex in its
+/// middle that its neighbour's lacks (a T-junction: a face split along a
+/// texel grid line meeting an unsplit neighbour, or the map's own), the two
+/// sides round differently, by a few ulps, and a pixel centre that falls in
+/// between belongs to neither: a crack through which the background (a hole)
+/// shows, about one pixel in a few hundred frames. Widening every span by
+/// a 1/512 pixel closes such cracks; a centre that lands within the guard of
+/// a shared edge is claimed by both sides and the depth test keeps one, so
+/// nothing is drawn twice.
+pub(crate) const CRACK_GUARD: f32 = 1.0 / 512.0;
 
 /// The non-horizontal edges of convex `verts`, each oriented top to bottom
 /// (so that an edge shared with a neighbour gives the same numbers).
@@ -233,11 +254,14 @@ pub(crate) fn edges(verts: &[[f32; 2]]) -> Vec<Edge> {
             } else {
                 return None;
             };
+            let slope = (q[0] - p[0]) / (q[1] - p[1]);
             Some(Edge {
                 y_top: p[1],
-                y_bottom: q[1],
+                y_from: p[1] - CRACK_GUARD,
+                y_to: q[1] + CRACK_GUARD,
                 x_top: p[0],
-                slope: (q[0] - p[0]) / (q[1] - p[1]),
+                slope,
+                widen: CRACK_GUARD * (1.0 + slope * slope).sqrt(),
             })
         })
         .collect()
@@ -247,16 +271,17 @@ pub(crate) fn edges(verts: &[[f32; 2]]) -> Vec<Edge> {
 /// `edges`: `x0..x1`, clamped to `0..width`. Empty when `x0 >= x1`.
 ///
 /// Fill rule: a centre on a left or top edge is inside, on a right or
-/// bottom edge outside, so pieces sharing an edge share no pixel.
+/// bottom edge outside, each edge widened by [`CRACK_GUARD`] (so pieces
+/// sharing an edge may both claim a centre on it; the depth test keeps one).
 #[inline]
 pub(crate) fn span(edges: &[Edge], y: u32, width: u32) -> (u32, u32) {
     let yc = y as f32 + 0.5;
     let (mut xl, mut xr) = (f32::INFINITY, f32::NEG_INFINITY);
     for e in edges {
-        if e.y_top <= yc && yc < e.y_bottom {
+        if e.y_from <= yc && yc < e.y_to {
             let x = e.x_top + (yc - e.y_top) * e.slope;
-            xl = xl.min(x);
-            xr = xr.max(x);
+            xl = xl.min(x - e.widen);
+            xr = xr.max(x + e.widen);
         }
     }
     if xl >= xr {
@@ -280,8 +305,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn shared_edge_no_gap_no_overlap() {
-        // Two triangles splitting a quad along a diagonal.
+    fn shared_edge_no_gap_overlap_only_within_the_guard() {
+        // Two triangles splitting a quad along a diagonal: every centre
+        // inside is covered, once, except centres within the crack guard of
+        // the diagonal, which both may claim.
         let a = [[10.3, 5.2], [90.7, 5.2], [90.7, 60.9]];
         let b = [[10.3, 5.2], [90.7, 60.9], [10.3, 60.9]];
         for y in 0..70 {
@@ -298,7 +325,17 @@ mod tests {
             for (x, &c) in covered.iter().enumerate() {
                 let xc = x as f32 + 0.5;
                 let inside = (5.2..60.9).contains(&yc) && (10.3..90.7).contains(&xc);
-                assert_eq!(c, u8::from(inside), "pixel {x},{y}");
+                // Distance of the centre from the shared diagonal, pixels.
+                let (dx, dy) = (90.7f32 - 10.3, 60.9f32 - 5.2);
+                let off = ((xc - 10.3) * dy - (yc - 5.2) * dx).abs() / dx.hypot(dy);
+                let expected = if !inside {
+                    0
+                } else if off <= 1.5 * CRACK_GUARD {
+                    c.max(1) // either side, or both
+                } else {
+                    1
+                };
+                assert_eq!(c, expected, "pixel {x},{y}");
             }
         }
     }

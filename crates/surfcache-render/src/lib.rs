@@ -48,6 +48,7 @@ pub mod fly;
 pub mod key;
 pub mod raster;
 mod renderer;
+pub mod sky;
 pub mod surfaces;
 
 pub use camera::{Camera, CameraError, View};

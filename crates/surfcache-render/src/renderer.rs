@@ -6,13 +6,14 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 use surfcache::SurfaceCache;
 use surfcache_texels::{IlluminationMap, LightSample, MipParams, Rgb565, select_mip};
-use surfcache_world::Scene;
 use surfcache_world::glam::Vec3;
+use surfcache_world::{Piece, Plane, Scene, TexelMap, TexelRect, TextureId};
 
 use crate::camera::{Camera, CameraError};
 use crate::clip::{Culled, ScreenPolygon, setup};
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
-use crate::raster::{Coverage, Draw, Source, Texturing, id_pass, texture_pass};
+use crate::raster::{Coverage, Draw, NONE, Source, Texturing, id_pass, texture_pass};
+use crate::sky::sky_pass;
 use crate::surfaces::{
     Decision, Fallback, Job, RequestCounts, Sources, SurfaceRequest, blend_direct, blend_misses,
     direct_job, request,
@@ -100,6 +101,11 @@ pub struct FrameStats {
     pub visible: u64,
     /// Pixels covered by some piece.
     pub pixels_covered: u64,
+    /// Pixels covered by the sky (drawn outside the cache).
+    pub sky_pixels: u64,
+    /// Pixels covered by no piece and no sky: holes in the world, drawn in
+    /// [`RenderOptions::background`]. 0 for a camera inside a closed map.
+    pub holes: u64,
     /// Requests made to the cache (a fallback to a coarser level is one more).
     pub requests: u64,
     /// Requests found in the cache.
@@ -188,6 +194,10 @@ pub struct Renderer<'s> {
     depth: Vec<f32>,
     direct: Vec<Rgb565>,
     requests: Vec<SurfaceRequest>,
+    /// The sky's polygons as pieces (for culling and the id pass).
+    sky_pieces: Vec<Piece>,
+    /// Seconds since the start, for the sky's scrolling clouds.
+    time: f64,
 }
 
 impl<'s> Renderer<'s> {
@@ -208,6 +218,12 @@ impl<'s> Renderer<'s> {
             .collect();
         let unlit = IlluminationMap::uniform(4, 1, 1, LightSample::ONE)
             .expect("a 1x1 uniform map is valid");
+        let sky_pieces = scene.sky.as_ref().map_or_else(Vec::new, |sky| {
+            sky.polygons
+                .iter()
+                .filter_map(|poly| sky_piece(poly))
+                .collect()
+        });
         Ok(Renderer {
             scene,
             options,
@@ -219,7 +235,15 @@ impl<'s> Renderer<'s> {
             depth: Vec::new(),
             direct: Vec::new(),
             requests: Vec::new(),
+            sky_pieces,
+            time: 0.0,
         })
+    }
+
+    /// Sets the time of the next frames, in seconds (the sky's clouds
+    /// scroll with it). Default value: 0.
+    pub fn set_time(&mut self, seconds: f64) {
+        self.time = seconds;
     }
 
     /// The options.
@@ -287,10 +311,30 @@ impl<'s> Renderer<'s> {
             }
         }
         st.drawn = polys.len() as u64;
+        // The sky's polygons go through the same pass, after the pieces:
+        // ids from `first_sky` on are sky.
+        let first_sky = polys.len();
+        polys.extend(
+            self.sky_pieces
+                .par_iter()
+                .filter_map(|p| setup(u32::MAX, p, &view).ok())
+                .collect::<Vec<_>>(),
+        );
         let band = self.options.band_rows.clamp(1, camera.height);
         let coverage = id_pass(&polys, camera.width, band, &mut self.ids, &mut self.depth);
-        st.visible = coverage.iter().filter(|c| c.pixels > 0).count() as u64;
-        st.pixels_covered = coverage.iter().map(|c| u64::from(c.pixels)).sum();
+        st.visible = coverage[..first_sky]
+            .iter()
+            .filter(|c| c.pixels > 0)
+            .count() as u64;
+        st.pixels_covered = coverage[..first_sky]
+            .iter()
+            .map(|c| u64::from(c.pixels))
+            .sum();
+        st.sky_pixels = coverage[first_sky..]
+            .iter()
+            .map(|c| u64::from(c.pixels))
+            .sum();
+        st.holes = n_pixels as u64 - st.pixels_covered - st.sky_pixels;
         let t_vis = Instant::now();
         st.visibility = t_vis - started;
 
@@ -304,7 +348,7 @@ impl<'s> Renderer<'s> {
         let mut jobs: Vec<Job> = Vec::new();
         let mut direct_jobs: Vec<Job> = Vec::new();
         let mut decisions: Vec<Option<Decision>> = vec![None; polys.len()];
-        for (i, (p, c)) in polys.iter().zip(&coverage).enumerate() {
+        for (i, (p, c)) in polys[..first_sky].iter().zip(&coverage).enumerate() {
             if c.pixels == 0 {
                 continue;
             }
@@ -405,6 +449,20 @@ impl<'s> Renderer<'s> {
             self.options.background,
             &mut frame.pixels,
         );
+        if let Some(sky) = &scene.sky
+            && st.sky_pixels > 0
+        {
+            sky_pass(
+                sky,
+                &view,
+                self.time,
+                &self.ids,
+                first_sky as u32,
+                NONE,
+                band,
+                &mut frame.pixels,
+            );
+        }
         let done = Instant::now();
         st.raster = done - t_build;
         st.total = done - started;
@@ -455,4 +513,41 @@ impl<'s> Renderer<'s> {
             self.pvs_cluster = Some(cluster);
         }
     }
+}
+
+/// A sky polygon as a piece for culling and the id pass: seen from both
+/// sides (a sky brush's faces point into the map, and a camera that strays
+/// outside should still see sky, not holes), with no texture mapping.
+fn sky_piece(polygon: &[Vec3]) -> Option<Piece> {
+    if polygon.len() < 3 {
+        return None;
+    }
+    let mut n = Vec3::ZERO;
+    for k in 1..polygon.len() - 1 {
+        n += (polygon[k] - polygon[0]).cross(polygon[k + 1] - polygon[0]);
+    }
+    let normal = n.try_normalize()?;
+    Some(Piece {
+        texture: TextureId(u32::MAX),
+        polygon: polygon.to_vec(),
+        texel_map: TexelMap {
+            u_axis: Vec3::ZERO,
+            u_offset: 0.0,
+            v_axis: Vec3::ZERO,
+            v_offset: 0.0,
+        },
+        rect: TexelRect {
+            u0: 0,
+            v0: 0,
+            width: 1,
+            height: 1,
+        },
+        density: 0.0,
+        plane: Plane {
+            normal,
+            dist: normal.dot(polygon[0]),
+        },
+        two_sided: true,
+        surface: u32::MAX,
+    })
 }

@@ -50,6 +50,6 @@ pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PreparedMap, default_base};
 pub use prepare::{AreaLoss, DensityMode, Warnings};
 pub use scene::{
-    Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, TexelMap, TexelRect,
-    TextureId, VisLeaf, VisNode, Visibility,
+    Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, Sky, SkyClouds, TexelMap,
+    TexelRect, TextureId, VisLeaf, VisNode, Visibility,
 };

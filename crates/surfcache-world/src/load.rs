@@ -72,12 +72,15 @@ pub struct LoadOptions {
     ///
     /// Default value: true.
     pub illumination: bool,
-    /// Keep vertex-lit surfaces (light-map index -3, mostly detail models)
-    /// as pieces lit by their vertex colours. Maps with no light map at all
-    /// (oa_ctf2) keep them whatever this says, or they would be empty.
+    /// Keep the surfaces that have no light map (vertex-lit models and
+    /// terrain, `surfaceparm nolightmap` shaders: liquids, glass, trims) as
+    /// pieces lit by their vertex colours, as Quake 3 draws them; leaving
+    /// them out leaves holes where nothing stands behind them. Maps with no
+    /// light map at all (oa_ctf2) keep them whatever this says, or they
+    /// would be empty.
     ///
-    /// Default value: false (the article's rule: no light map, no cached
-    /// surface).
+    /// Default value: true (false: the article's strict rule, no light map,
+    /// no cached surface).
     pub vertex_lit: bool,
 }
 
@@ -87,7 +90,7 @@ impl Default for LoadOptions {
             density: DensityMode::Native,
             max_density: 16.0,
             illumination: true,
-            vertex_lit: false,
+            vertex_lit: true,
         }
     }
 }
@@ -139,7 +142,7 @@ pub struct PrepareStats {
     pub skipped_nodraw: u64,
     /// Surfaces skipped because they have no light map.
     pub skipped_unlit: u64,
-    /// Flares and bad surfaces skipped.
+    /// Flares, fog volumes and bad surfaces skipped.
     pub skipped_other: u64,
     /// Convex faces kept, before splitting.
     pub faces: u64,
@@ -404,7 +407,12 @@ impl Assets {
                     Some("sky")
                 } else if info.nodraw || s.surface_flags & SURF_NODRAW != 0 {
                     Some("nodraw")
-                } else if info.nolightmap || s.surface_flags & SURF_NOLIGHTMAP != 0 {
+                } else if info.fog {
+                    // A fog volume's face: the surface behind it is drawn.
+                    Some("fog")
+                } else if !options.vertex_lit
+                    && (info.nolightmap || s.surface_flags & SURF_NOLIGHTMAP != 0)
+                {
                     Some("unlit")
                 } else {
                     None
@@ -433,8 +441,12 @@ impl Assets {
                     sky_surfaces.push(si);
                 }
                 Some("nodraw") => stats.skipped_nodraw += 1,
+                Some("fog") => stats.skipped_other += 1,
                 Some(_) => stats.skipped_unlit += 1,
-                None if s.lightmap < 0 && !(s.lightmap == LIGHTMAP_BY_VERTEX && vertex_lit) => {
+                None if s.lightmap < 0
+                    && !(vertex_lit
+                        && (options.vertex_lit || s.lightmap == LIGHTMAP_BY_VERTEX)) =>
+                {
                     stats.skipped_unlit += 1
                 }
                 None => {

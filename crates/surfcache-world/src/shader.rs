@@ -4,9 +4,10 @@
 //! A script is a list of `name { … }` blocks; inside, global keywords and
 //! stages `{ … }`. We read:
 //!
-//! - `surfaceparm sky`, `surfaceparm nodraw`, `surfaceparm nolightmap`:
-//!   the surface carries no cached surface (a sky is drawn apart, see
-//!   [`SkyInfo`]);
+//! - `surfaceparm sky`, `surfaceparm nodraw`, `surfaceparm fog`: the
+//!   surface carries no cached surface (a sky is drawn apart, see
+//!   [`SkyInfo`]); `surfaceparm nolightmap`: it is lit by its vertex
+//!   colours;
 //! - `skyParms FARBOX CLOUDHEIGHT -`: a sky with the six far-box images
 //!   `FARBOX_rt`, `_bk`, `_lf`, `_ft`, `_up`, `_dn` (`-` for none), clouds
 //!   at that height;
@@ -156,6 +157,8 @@ pub struct ShaderInfo {
     pub nodraw: bool,
     /// `surfaceparm nolightmap`.
     pub nolightmap: bool,
+    /// `surfaceparm fog`: a fog volume's face (not drawn as a surface).
+    pub fog: bool,
     /// `cull none`, `disable` or `twosided`.
     pub two_sided: bool,
     /// The script that holds the definition used (empty for
@@ -285,6 +288,7 @@ fn parse_body(t: &mut Tokenizer) -> ShaderInfo {
                 Some(p) if p == "sky" => sky_parm = true,
                 Some(p) if p == "nodraw" => info.nodraw = true,
                 Some(p) if p == "nolightmap" => info.nolightmap = true,
+                Some(p) if p == "fog" => info.fog = true,
                 _ => {}
             },
             "skyparms" => {

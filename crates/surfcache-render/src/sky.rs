@@ -1,0 +1,187 @@
+//! The sky, drawn outside the surface cache.
+//!
+//! Sky surfaces have no texture mapping of their own: what they show
+//! depends only on the direction of the view ray. Their polygons go through
+//! the id and depth pass like pieces (so that nearer walls hide them and
+//! their pixels count as covered), and every pixel they own is then coloured
+//! here, from the ray's direction:
+//!
+//! - a **far box** (`skyParms` with six images): the ray's largest axis picks
+//!   the face, the other two components over it give the texel, with the
+//!   faces oriented as Quake 3 lays them out (`_rt` towards `+x`, `_lf`
+//!   towards `−x`, `_bk` towards `+y`, `_ft` towards `−y`, `_up`, `_dn`);
+//! - else the **cloud layer**: the ray meets a dome (a sphere of radius
+//!   [`DOME_RADIUS`] whose top is the cloud height above the eye), and the
+//!   angles of that point, seen from the dome's centre, are the texture
+//!   coordinates, times the stage's `tcMod scale`, moved by its
+//!   `tcMod scroll` × time;
+//! - else (the images are missing) a plain [`SKY_COLOUR`].
+//!
+//! The sky is point-sampled from mip 0 and costs a few arithmetic
+//! operations and two `acos` per sky pixel; it reads no cache slot and
+//! makes no request, so it does not enter the cache's statistics.
+
+use rayon::prelude::*;
+use surfcache_texels::Rgb565;
+use surfcache_world::Sky;
+use surfcache_world::glam::DVec3;
+
+use crate::camera::View;
+
+/// The radius of the cloud dome, world units (Quake 3's value).
+pub const DOME_RADIUS: f64 = 4096.0;
+
+/// The colour of a sky whose images are missing.
+pub const SKY_COLOUR: Rgb565 = Rgb565::from_rgb8(110, 140, 190);
+
+/// For each far-box side (`+x, −x, +y, −y, +z, −z`): which image
+/// (`_rt _bk _lf _ft _up _dn` order), and for the face coordinates
+/// `(s, t)` and the distance `d`, which ray component (1-based, signed)
+/// gives each: `s = ray[a]·sign / ray[c]·sign`, and so on.
+const SIDES: [(usize, [i8; 3]); 6] = [
+    (0, [-2, 3, 1]),  // +x: _rt
+    (2, [2, 3, -1]),  // -x: _lf
+    (1, [1, 3, 2]),   // +y: _bk
+    (3, [-1, 3, -2]), // -y: _ft
+    (4, [-2, -1, 3]), // +z: _up
+    (5, [-2, 1, -3]), // -z: _dn
+];
+
+/// What a ray sees of the far box: (image, u, v) with `u, v` in `0..1`
+/// from the image's top left.
+pub(crate) fn far_box_texel(d: DVec3) -> (usize, f64, f64) {
+    let a = d.abs();
+    let side = if a.x >= a.y && a.x >= a.z {
+        usize::from(d.x < 0.0)
+    } else if a.y >= a.z {
+        2 + usize::from(d.y < 0.0)
+    } else {
+        4 + usize::from(d.z < 0.0)
+    };
+    let (image, map) = SIDES[side];
+    let pick = |k: i8| {
+        let c = [d.x, d.y, d.z][(k.unsigned_abs() - 1) as usize];
+        if k < 0 { -c } else { c }
+    };
+    let dist = pick(map[2]).max(1e-12);
+    let (s, t) = (pick(map[0]) / dist, pick(map[1]) / dist);
+    (
+        image,
+        ((s + 1.0) * 0.5).clamp(0.0, 1.0),
+        (1.0 - (t + 1.0) * 0.5).clamp(0.0, 1.0),
+    )
+}
+
+/// Cloud texture coordinates (before scale and scroll) of a ray: the angles
+/// of the point where it meets the dome, from the dome's centre.
+pub(crate) fn cloud_coords(d: DVec3, cloud_height: f64) -> (f64, f64) {
+    let d = d.normalize_or(DVec3::Z);
+    // The dome's centre is `below` under the eye; its top is the clouds.
+    let below = DOME_RADIUS - cloud_height.clamp(1.0, DOME_RADIUS - 1.0);
+    // |t·d + below·z|² = R², the positive root.
+    let b = below * d.z;
+    let t = -b + (b * b + DOME_RADIUS * DOME_RADIUS - below * below).sqrt();
+    let p = (d * t + DVec3::Z * below) / DOME_RADIUS;
+    (p.x.clamp(-1.0, 1.0).acos(), p.y.clamp(-1.0, 1.0).acos())
+}
+
+/// Colours the pixels of `color` whose id is in `first_sky..` (and not
+/// `none`) with the sky seen along their rays.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn sky_pass(
+    sky: &Sky,
+    view: &View,
+    time: f64,
+    ids: &[u32],
+    first_sky: u32,
+    none: u32,
+    band_rows: u32,
+    color: &mut [Rgb565],
+) {
+    let w = view.width as usize;
+    let band = band_rows.max(1) as usize * w;
+    color
+        .par_chunks_mut(band)
+        .zip(ids.par_chunks(band))
+        .enumerate()
+        .for_each(|(b, (color, ids))| {
+            let y0 = b * band / w;
+            for (i, (c, &id)) in color.iter_mut().zip(ids).enumerate() {
+                if id < first_sky || id == none {
+                    continue;
+                }
+                let (x, y) = ((i % w) as f64 + 0.5, (y0 + i / w) as f64 + 0.5);
+                let d = view.forward + view.right * ((x - view.cx) / view.fx)
+                    - view.up * ((y - view.cy) / view.fy);
+                *c = sky_colour(sky, d, time);
+            }
+        });
+}
+
+/// The sky's colour along direction `d` at `time` seconds.
+pub fn sky_colour(sky: &Sky, d: DVec3, time: f64) -> Rgb565 {
+    if let Some(faces) = &sky.far_box {
+        let (i, u, v) = far_box_texel(d);
+        let level = &faces[i].levels()[0];
+        let (w, h) = (f64::from(level.width()), f64::from(level.height()));
+        let x = ((u * w) as i64).min(level.width() as i64 - 1);
+        let y = ((v * h) as i64).min(level.height() as i64 - 1);
+        return level.texel_wrapped(x, y);
+    }
+    if let Some(c) = &sky.clouds {
+        let (s, t) = cloud_coords(d, f64::from(sky.cloud_height));
+        let s = s * f64::from(c.scale[0]) + f64::from(c.scroll[0]) * time;
+        let t = t * f64::from(c.scale[1]) + f64::from(c.scroll[1]) * time;
+        let level = &c.texture.levels()[0];
+        let x = (s.rem_euclid(1.0) * f64::from(level.width())) as i64;
+        let y = (t.rem_euclid(1.0) * f64::from(level.height())) as i64;
+        return level.texel_wrapped(x, y);
+    }
+    SKY_COLOUR
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn far_box_sides_and_orientation() {
+        // Straight along each axis: the centre of the right image.
+        for (d, image) in [
+            (DVec3::X, 0),
+            (DVec3::NEG_X, 2),
+            (DVec3::Y, 1),
+            (DVec3::NEG_Y, 3),
+            (DVec3::Z, 4),
+            (DVec3::NEG_Z, 5),
+        ] {
+            let (i, u, v) = far_box_texel(d);
+            assert_eq!(i, image, "{d}");
+            assert!((u - 0.5).abs() < 1e-12 && (v - 0.5).abs() < 1e-12);
+        }
+        // Looking along +x, up is the top of the image and +y (left) its left.
+        let (_, u, v) = far_box_texel(DVec3::new(1.0, 0.0, 0.5));
+        assert!((v - 0.25).abs() < 1e-12 && (u - 0.5).abs() < 1e-12);
+        let (_, u, _) = far_box_texel(DVec3::new(1.0, 0.5, 0.0));
+        assert!((u - 0.25).abs() < 1e-12);
+        // Neighbouring sides meet: just either side of the +x/+y edge, the
+        // coordinates are at the images' facing borders.
+        let (a, ua, _) = far_box_texel(DVec3::new(1.0, 0.999, 0.0));
+        let (b, ub, _) = far_box_texel(DVec3::new(0.999, 1.0, 0.0));
+        assert_eq!((a, b), (0, 1));
+        assert!(ua < 0.001 && ub > 0.999, "{ua} {ub}");
+    }
+
+    #[test]
+    fn clouds_straight_up_are_the_dome_top_and_move_away_from_it() {
+        let (s, t) = cloud_coords(DVec3::Z, 512.0);
+        let half_pi = std::f64::consts::FRAC_PI_2;
+        assert!((s - half_pi).abs() < 1e-9 && (t - half_pi).abs() < 1e-9);
+        let (s2, _) = cloud_coords(DVec3::new(1.0, 0.0, 1.0), 512.0);
+        let (s3, _) = cloud_coords(DVec3::new(1.0, 0.0, 0.2), 512.0);
+        assert!(s3 < s2 && s2 < s, "{s3} {s2} {s}");
+        // Below the horizon the ray still meets the dome (no NaN).
+        let (s4, t4) = cloud_coords(DVec3::new(0.3, 0.2, -1.0), 512.0);
+        assert!(s4.is_finite() && t4.is_finite());
+    }
+}
