@@ -2,9 +2,10 @@
 
 use std::path::PathBuf;
 
-use anyhow::Context;
 use surfcache_world::inspect::InspectReport;
-use surfcache_world::{Assets, DensityMode, LoadOptions, default_base};
+use surfcache_world::{DensityMode, LoadOptions};
+
+use crate::map::MapArg;
 
 /// Arguments of `surfcache inspect`.
 #[derive(clap::Args, Debug)]
@@ -27,17 +28,14 @@ pub struct Args {
 
 /// Runs `surfcache inspect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let assets = match default_base(args.base.as_deref()) {
-        Some(base) => Assets::open(&base)
-            .with_context(|| format!("opening base folder {}", base.display()))?,
-        None => Assets::none(),
-    };
+    let map = MapArg::parse(&args.map)?;
+    let assets = map.open_assets(args.base.as_deref())?;
     let options = LoadOptions {
         density: args.density,
         illumination: false,
         ..LoadOptions::default()
     };
-    let prepared = assets.prepare(&args.map, &options)?;
+    let prepared = assets.prepare(&map.as_loader_arg(), &options)?;
     let scripted = prepared
         .bsp
         .shaders

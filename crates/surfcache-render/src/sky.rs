@@ -27,6 +27,7 @@ use surfcache_world::Sky;
 use surfcache_world::glam::DVec3;
 
 use crate::camera::View;
+use crate::raster::{NONE, Runs};
 
 /// The radius of the cloud dome, world units (Quake 3's value).
 pub const DOME_RADIUS: f64 = 4096.0;
@@ -85,16 +86,14 @@ pub(crate) fn cloud_coords(d: DVec3, cloud_height: f64) -> (f64, f64) {
     (p.x.clamp(-1.0, 1.0).acos(), p.y.clamp(-1.0, 1.0).acos())
 }
 
-/// Colours the pixels of `color` whose id is in `first_sky..` (and not
-/// `none`) with the sky seen along their rays.
-#[allow(clippy::too_many_arguments)]
+/// Colours the pixels of `color` whose run's id is in `first_sky..` (and
+/// not [`NONE`]) with the sky seen along their rays.
 pub(crate) fn sky_pass(
     sky: &Sky,
     view: &View,
     time: f64,
-    ids: &[u32],
+    runs: &Runs,
     first_sky: u32,
-    none: u32,
     band_rows: u32,
     color: &mut [Rgb565],
 ) {
@@ -102,18 +101,25 @@ pub(crate) fn sky_pass(
     let band = band_rows.max(1) as usize * w;
     color
         .par_chunks_mut(band)
-        .zip(ids.par_chunks(band))
         .enumerate()
-        .for_each(|(b, (color, ids))| {
+        .for_each(|(b, color)| {
             let y0 = b * band / w;
-            for (i, (c, &id)) in color.iter_mut().zip(ids).enumerate() {
-                if id < first_sky || id == none {
-                    continue;
+            for (r, row) in color.chunks_mut(w).enumerate() {
+                let y = y0 + r;
+                let yc = y as f64 + 0.5;
+                for run in runs.row(y) {
+                    if run.id < first_sky || run.id == NONE {
+                        continue;
+                    }
+                    let x0 = usize::from(run.x0);
+                    let pixels = &mut row[x0..usize::from(run.x1)];
+                    for (k, c) in pixels.iter_mut().enumerate() {
+                        let xc = (x0 + k) as f64 + 0.5;
+                        let d = view.forward + view.right * ((xc - view.cx) / view.fx)
+                            - view.up * ((yc - view.cy) / view.fy);
+                        *c = sky_colour(sky, d, time);
+                    }
                 }
-                let (x, y) = ((i % w) as f64 + 0.5, (y0 + i / w) as f64 + 0.5);
-                let d = view.forward + view.right * ((x - view.cx) / view.fx)
-                    - view.up * ((y - view.cy) / view.fy);
-                *c = sky_colour(sky, d, time);
             }
         });
 }

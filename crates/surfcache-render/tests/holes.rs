@@ -24,7 +24,8 @@
 use surfcache_render::{Camera, Frame, RenderOptions, Renderer, fly};
 use surfcache_world::files::SearchPath;
 use surfcache_world::glam::Vec3;
-use surfcache_world::{Assets, LoadOptions, default_base};
+use surfcache_world::test_data::openarena_base;
+use surfcache_world::{Assets, LoadOptions};
 
 const W: u32 = 128;
 const H: u32 = 96;
@@ -32,20 +33,9 @@ const FRAMES: usize = 24;
 /// Hole pixels a frame may have (0.1 % of the frame).
 const HAIRLINE: u64 = (W * H / 1000) as u64;
 
-fn base() -> Option<std::path::PathBuf> {
-    let found = default_base(None).filter(|b| b.join("pak1-maps.pk3").is_file());
-    if found.is_none() && std::env::var("SURFCACHE_REQUIRE_DATA").is_ok_and(|v| v == "1") {
-        panic!("SURFCACHE_REQUIRE_DATA=1 but OpenArena's pak1-maps.pk3 was not found");
-    }
-    found
-}
-
 #[test]
 fn no_hole_on_any_tour_of_the_fifty_maps() {
-    let Some(base) = base() else {
-        println!(
-            "skipped: OpenArena's pak1-maps.pk3 not found (install openarena-081-maps or set SURFCACHE_BASE)"
-        );
+    let Some(base) = openarena_base("no_hole_on_any_tour_of_the_fifty_maps") else {
         return;
     };
     let mut pak1 = SearchPath::empty(Default::default());
