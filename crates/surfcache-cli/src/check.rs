@@ -136,7 +136,7 @@ pub fn run(args: Args) -> Result<()> {
     writeln!(
         std::io::stdout().lock(),
         "ok: {} requests, {} hits, {} misses, {} rejects, {} evictions, {} moves \
-         ({} texels), {} divisions, {} texels built, {} live",
+         ({} texels), {} divisions, {} texels built, {} stored rotated, {} live",
         trace.len(),
         rc.hits,
         rc.misses,
@@ -146,6 +146,7 @@ pub fn run(args: Args) -> Result<()> {
         rc.moved_texels,
         rc.divisions,
         rc.texels_built,
+        rc.rotated,
         rc.live
     )?;
     Ok(())

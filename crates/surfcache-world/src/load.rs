@@ -29,6 +29,7 @@ use crate::scene::{
     Visibility,
 };
 use crate::shader::{ShaderInfo, ShaderTable, SkyInfo};
+use crate::solid::Solid;
 
 /// The default base folder: where Debian's OpenArena packages put their
 /// pk3 files.
@@ -629,6 +630,7 @@ impl Assets {
                 visibility,
                 spawn_points,
                 sky,
+                solid: Solid::from_bsp(&bsp),
                 mins,
                 maxs,
             },

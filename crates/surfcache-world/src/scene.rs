@@ -18,6 +18,7 @@ use surfcache_texels::{IlluminationMap, Texture};
 
 use crate::bsp::BspVisibility;
 use crate::entities::SpawnPoint;
+use crate::solid::Solid;
 
 /// Index of a texture in [`Scene::textures`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
@@ -299,6 +300,9 @@ pub struct Scene {
     pub spawn_points: Vec<SpawnPoint>,
     /// The sky, if the scene has sky surfaces.
     pub sky: Option<Sky>,
+    /// The solid space a camera keeps out of (empty for the built-in scene,
+    /// which has a path of its own).
+    pub solid: Solid,
     /// Bounds of all pieces.
     pub mins: Vec3,
     /// Bounds of all pieces.
