@@ -4,7 +4,8 @@
 //! of every timed frame).
 //!
 //! `cargo run --release -p surfcache-render --example passes -- [MAP|builtin]
-//! [--size WxH] [--frames N] [--cache-mb MB|none] [--threads T]`
+//! [--size WxH] [--frames N] [--cache-mb MB|none] [--threads T]
+//! [--rotate] [--move-budget TEXELS]`
 
 use std::time::Duration;
 
@@ -15,6 +16,7 @@ use surfcache_world::{Assets, BuiltinOptions, LoadOptions, builtin_scene, defaul
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut map = "builtin".to_string();
     let (mut w, mut h, mut frames, mut cache_mb, mut threads) = (1920, 1080, 100, Some(32), 0);
+    let (mut rotate, mut move_budget) = (false, 0);
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut value = || args.next().ok_or(format!("{a} needs a value"));
@@ -30,6 +32,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 cache_mb = if v == "none" { None } else { Some(v.parse()?) };
             }
             "--threads" => threads = value()?.parse()?,
+            "--rotate" => rotate = true,
+            "--move-budget" => move_budget = value()?.parse()?,
             _ if a.starts_with("--") => return Err(format!("unknown flag {a}").into()),
             _ => map = a,
         }
@@ -48,7 +52,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .build()?;
     pool.install(|| -> Result<(), Box<dyn std::error::Error + Send + Sync>> {
         let mut cache = match cache_mb {
-            Some(mb) => Some(Cache::new(CacheConfig::with_budget(mb << 20))?),
+            Some(mb) => Some(Cache::new(CacheConfig {
+                rotate,
+                move_budget,
+                ..CacheConfig::with_budget(mb << 20)
+            })?),
             None => None,
         };
         let mut r = Renderer::new(&scene, RenderOptions::default())?;
@@ -68,14 +76,16 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 .collect()
         };
         let mut hash = 0xcbf2_9ce4_8422_2325u64;
-        lap(&mut cache, &mut 0); // warm-up lap
+        let warm = lap(&mut cache, &mut 0); // warm-up lap
         let s = lap(&mut cache, &mut hash);
+        let rotated: u64 = warm.iter().chain(&s).map(|x| x.rotated).sum();
+        let moves: u64 = warm.iter().chain(&s).map(|x| x.moves).sum();
         let n = s.len() as f64;
         let ms = |f: fn(&FrameStats) -> Duration| {
             s.iter().map(|x| f(x).as_secs_f64()).sum::<f64>() * 1e3 / n
         };
         println!(
-            "{map} {w}x{h} {frames} frames, cache {}: {:.1} fps, ms/frame {:.2} (visibility {:.2}, build {:.2}, raster {:.2}), pixel hash {hash:016x}",
+            "{map} {w}x{h} {frames} frames, cache {}: {:.1} fps, ms/frame {:.2} (visibility {:.2}, build {:.2}, raster {:.2}), pieces drawn rotated {rotated}, moves {moves}, pixel hash {hash:016x}",
             cache_mb.map_or("none".into(), |mb| format!("{mb} MiB")),
             n / (ms(|x| x.total) * n / 1e3),
             ms(|x| x.total),

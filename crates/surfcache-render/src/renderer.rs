@@ -126,6 +126,12 @@ pub struct FrameStats {
     pub direct: u64,
     /// Surfaces evicted.
     pub evictions: u64,
+    /// Surfaces the cache moved (in-page compaction, re-division), copying
+    /// their texels.
+    pub moves: u64,
+    /// Pieces drawn from a slot stored rotated (`u` and `v` swapped,
+    /// [`surfcache::CacheConfig::rotate`]).
+    pub rotated: u64,
     /// Texels blended into the cache (the misses' areas).
     pub texels_built: u64,
     /// Texels blended outside the cache.
@@ -424,12 +430,16 @@ impl<'s> Renderer<'s> {
         let (offsets, errors) = blend_direct(&direct_jobs, &mut self.direct, &sources);
         st.blend_errors += errors;
         let stride = cache.as_ref().map_or(256, |c| c.stride());
+        st.rotated = decisions
+            .iter()
+            .filter(|d| matches!(d, Some(Decision::Cached { placement, .. }) if placement.rotated))
+            .count() as u64;
         let draws: Vec<Option<Draw>> = polys
             .iter()
             .zip(&decisions)
             .map(|(p, d)| {
                 let d = (*d)?;
-                let (mip, rect, source, offset, stride) = match d {
+                let (mip, rect, source, offset, stride, rotated) = match d {
                     Decision::Cached {
                         mip,
                         rect,
@@ -440,6 +450,7 @@ impl<'s> Renderer<'s> {
                         Source::Arena,
                         placement.y as usize * stride + usize::from(placement.x),
                         stride,
+                        placement.rotated,
                     ),
                     Decision::Direct { mip, rect, index } => (
                         mip,
@@ -447,6 +458,7 @@ impl<'s> Renderer<'s> {
                         Source::Direct,
                         offsets[index],
                         usize::from(rect.width),
+                        false,
                     ),
                 };
                 let (s_z, t_z) = p.setup.surface_forms(
@@ -454,15 +466,32 @@ impl<'s> Renderer<'s> {
                     rect.su + i32::from(rect.x),
                     rect.sv + i32::from(rect.y),
                 );
-                Some(Draw {
-                    inv_z: p.inv_z,
-                    s_z,
-                    t_z,
-                    source,
-                    offset,
-                    stride,
-                    width: u32::from(rect.width),
-                    height: u32::from(rect.height),
+                let (width, height) = (u32::from(rect.width), u32::from(rect.height));
+                // A rotated slot stores texel (s, t) at column t, row s: the
+                // rasterizer samples it with the two forms and the two sizes
+                // swapped, so its loops never ask which kind of slot it reads.
+                Some(if rotated {
+                    Draw {
+                        inv_z: p.inv_z,
+                        s_z: t_z,
+                        t_z: s_z,
+                        source,
+                        offset,
+                        stride,
+                        width: height,
+                        height: width,
+                    }
+                } else {
+                    Draw {
+                        inv_z: p.inv_z,
+                        s_z,
+                        t_z,
+                        source,
+                        offset,
+                        stride,
+                        width,
+                        height,
+                    }
                 })
             })
             .collect();
@@ -498,6 +527,7 @@ impl<'s> Renderer<'s> {
         if let (Some(c), Some(before)) = (cache.as_ref(), before) {
             let after = c.stats();
             st.evictions = after.evictions - before.evictions;
+            st.moves = after.moves - before.moves;
             st.waste_pct = after.waste_pct();
             st.free_pct = after.free_pct();
         }

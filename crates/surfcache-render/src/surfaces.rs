@@ -45,6 +45,28 @@
 //! and drawn from there. Either way it is drawn, never a hole; the counts are
 //! in [`crate::FrameStats`] (`coarser`, `direct`).
 //!
+//! # Rotated slots
+//!
+//! With [`surfcache::CacheConfig::rotate`] the cache may store a surface
+//! with `u` and `v` swapped ([`surfcache::Placement::rotated`]): texel
+//! `(u, v)` at stored column `v`, row `u`. Such a miss is blended as it is
+//! (along its long rows, where the blend is fastest) into a scratch buffer
+//! of its page's task and written into the slot transposed. The rasterizer
+//! reads it with its two texture-coordinate forms and sizes swapped, set up
+//! once per polygon, so no pixel loop asks which kind of slot it reads.
+//!
+//! # Placements held during a frame
+//!
+//! A placement may change when the cache places another surface: in-page
+//! compaction ([`surfcache::CacheConfig::move_budget`]) moves surfaces,
+//! copying their texels, and eviction (re-division's included) throws them
+//! out. Neither touches a surface used in the current frame, and every
+//! placement this module hands on is of a surface used in it (a hit stamps
+//! it, a placement is new), so it stays where it is until the frame is
+//! drawn. A level only peeked at (the coarser
+//! level a deferred surface may be drawn from) is looked up again, with a
+//! stamp, when it is chosen.
+//!
 //! # Within a build budget
 //!
 //! With a [`crate::BuildBudget`] other than `Unlimited`, every visible piece
@@ -535,6 +557,25 @@ impl Sources<'_> {
             }
         }
     }
+
+    /// Blends `job` into `scratch` (resized) and writes it transposed into
+    /// the rotated slot `dst`: the blend runs along the surface's long rows,
+    /// as it does fastest, and the slot gets texel `(u, v)` at stored column
+    /// `v`, row `u` ([`surfcache::Placement::rotated`]).
+    fn blend_rotated(
+        &self,
+        job: &Job,
+        scratch: &mut Vec<Rgb565>,
+        dst: &mut [Rgb565],
+        stride: usize,
+    ) -> u64 {
+        let (w, h) = (usize::from(job.rect.width), usize::from(job.rect.height));
+        scratch.clear();
+        scratch.resize(w * h, Rgb565::BLACK);
+        let errors = self.blend_into(job, scratch, w);
+        transpose(scratch, w, h, dst, stride);
+        errors
+    }
 }
 
 /// Blends the frame's misses into their slots, one parallel task per page.
@@ -565,13 +606,43 @@ pub(crate) fn blend_misses(
     work.into_par_iter()
         .map(|(mut page, mine)| {
             let mut errors = 0;
+            // Rotated surfaces of this page, blended as they are and then
+            // written transposed.
+            let mut scratch = Vec::new();
             for j in mine {
                 let s = page.surface(&j.placement);
-                errors += src.blend_into(j, s.texels, s.stride);
+                errors += if j.placement.rotated {
+                    src.blend_rotated(j, &mut scratch, s.texels, s.stride)
+                } else {
+                    src.blend_into(j, s.texels, s.stride)
+                };
             }
             errors
         })
         .sum()
+}
+
+/// Writes the `width × height` texels of `src` (row by row, `width` apart)
+/// into `dst` transposed: texel `(u, v)` to `dst[u * stride + v]`, so that
+/// `dst` holds `width` rows of `height` texels, `stride` apart.
+///
+/// Row by row of `dst`: each stored row is written once, contiguously, and
+/// read from `src` `width` apart; `src` is one surface (at most 128 KiB,
+/// mostly a sliver of a few KiB) and stays in the core's cache.
+pub(crate) fn transpose<T: Copy>(
+    src: &[T],
+    width: usize,
+    height: usize,
+    dst: &mut [T],
+    stride: usize,
+) {
+    assert!(src.len() >= width * height && height <= stride);
+    assert!(width == 0 || dst.len() >= (width - 1) * stride + height);
+    for (u, row) in dst.chunks_mut(stride).take(width).enumerate() {
+        for (out, &t) in row[..height].iter_mut().zip(src[u..].iter().step_by(width)) {
+            *out = t;
+        }
+    }
 }
 
 /// Blends the uncached surfaces into `buffer` (resized), each at its own
@@ -616,6 +687,30 @@ mod tests {
             v0,
             width,
             height,
+        }
+    }
+
+    #[test]
+    fn transpose_moves_each_texel_to_its_swapped_place() {
+        for (w, h) in [(1, 1), (5, 3), (3, 5), (256, 1), (1, 256), (17, 9)] {
+            let src: Vec<u32> = (0..w * h).map(|i| i as u32).collect();
+            let stride = 256;
+            let mut dst = vec![u32::MAX; (w - 1) * stride + h + 7];
+            transpose(&src, w, h, &mut dst, stride);
+            for u in 0..w {
+                for v in 0..h {
+                    assert_eq!(dst[u * stride + v], src[v * w + u], "{w}x{h} at ({u}, {v})");
+                }
+                // Nothing beyond the stored row is touched.
+                if u + 1 < w {
+                    assert!(
+                        dst[u * stride + h..(u + 1) * stride]
+                            .iter()
+                            .all(|&t| t == u32::MAX)
+                    );
+                }
+            }
+            assert!(dst[(w - 1) * stride + h..].iter().all(|&t| t == u32::MAX));
         }
     }
 
