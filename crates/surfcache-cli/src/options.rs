@@ -1,7 +1,39 @@
 //! Flag values shared by several subcommands, parsed by clap so that a bad
-//! value is an error naming the flag (exit code 2).
+//! value is an error naming the flag (exit code 2), and the checks of flag
+//! combinations that clap cannot make, run before any work and reported the
+//! same way ([`UsageError`]).
 
-use surfcache::{CacheConfig, GapChoice, Layout, Policy};
+use std::fmt;
+
+use surfcache::{CacheConfig, ConfigError, GapChoice, Layout, Policy};
+
+/// Flags that cannot work together or a value only a later check refuses:
+/// reported as `error: FLAGS: MESSAGE` with exit code 2, like clap's own.
+#[derive(Debug)]
+pub struct UsageError {
+    /// The flags at fault, with the values given (`--search-depth 0 --search-pages 0`).
+    pub flags: String,
+    /// What is wrong and what would do.
+    pub message: String,
+}
+
+impl UsageError {
+    /// A usage error about `flags`.
+    pub fn new(flags: impl Into<String>, message: impl Into<String>) -> UsageError {
+        UsageError {
+            flags: flags.into(),
+            message: message.into(),
+        }
+    }
+}
+
+impl fmt::Display for UsageError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.flags, self.message)
+    }
+}
+
+impl std::error::Error for UsageError {}
 
 /// The cache shape flags.
 #[derive(clap::Args, Debug, Clone)]
@@ -45,6 +77,15 @@ pub struct CacheArgs {
 #[derive(Clone, Copy, Debug)]
 pub struct Depth(pub Option<usize>);
 
+impl fmt::Display for Depth {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self.0 {
+            Some(n) => write!(f, "{n}"),
+            None => f.write_str("all"),
+        }
+    }
+}
+
 /// `--cache-mb`: MiB, or `auto`.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum CacheMb {
@@ -59,25 +100,21 @@ pub const DEFAULT_MB: f64 = 2.0;
 
 impl CacheArgs {
     /// The size in MiB for a command without frames: `--cache-mb MB`, 2
-    /// without the flag, an error for `auto`.
-    pub fn fixed_mb(&self) -> anyhow::Result<f64> {
+    /// without the flag, a usage error for `auto`.
+    pub fn fixed_mb(&self) -> Result<f64, UsageError> {
         match self.cache_mb {
             None => Ok(DEFAULT_MB),
             Some(CacheMb::MiB(mb)) => Ok(mb),
-            Some(CacheMb::Auto) => anyhow::bail!(
-                "--cache-mb auto sizes a cache from a frame, which only `run` and `trace` \
-                 have: give a size in MiB"
-            ),
+            Some(CacheMb::Auto) => Err(UsageError::new(
+                "--cache-mb auto",
+                "auto sizes a cache from a frame, which only `run` and `trace` have: give a \
+                 size in MiB",
+            )),
         }
     }
 
-    /// The cache configuration for a command without frames
-    /// ([`CacheArgs::fixed_mb`]).
-    pub fn config(&self) -> anyhow::Result<CacheConfig> {
-        Ok(self.config_bytes(mb_to_bytes(self.fixed_mb()?)))
-    }
-
-    /// The cache configuration these flags describe, of `budget_bytes`.
+    /// The cache configuration these flags describe, of `budget_bytes`
+    /// (not checked).
     pub fn config_bytes(&self, budget_bytes: usize) -> CacheConfig {
         CacheConfig {
             budget_bytes,
@@ -91,6 +128,91 @@ impl CacheArgs {
             rotate: self.rotate,
             move_budget: self.move_budget,
             ..CacheConfig::default()
+        }
+    }
+
+    /// The configuration of `budget_bytes`, checked as the cache will check
+    /// it (for 16-bit texels) without building anything: a combination of
+    /// flags that cannot make a cache is a [`UsageError`] naming them.
+    pub fn checked_bytes(&self, budget_bytes: usize) -> Result<CacheConfig, UsageError> {
+        self.plan(budget_bytes)
+            .map(|_| self.config_bytes(budget_bytes))
+    }
+
+    /// The checked configuration for a command without frames
+    /// ([`CacheArgs::fixed_mb`]).
+    pub fn checked_config(&self) -> Result<CacheConfig, UsageError> {
+        self.checked_bytes(mb_to_bytes(self.fixed_mb()?))
+    }
+
+    /// Checks the flags once per command, before any work: at the size
+    /// given, or `default_mb` without `--cache-mb` (`None`: sized later,
+    /// from the frame, so checked at the largest size, where only the size
+    /// can still be wrong). Says on stderr when an explicit layout leaves
+    /// part of a known budget unused.
+    pub fn check(&self, default_mb: Option<f64>) -> Result<(), UsageError> {
+        let mb = match self.cache_mb {
+            Some(CacheMb::MiB(mb)) => Some(mb),
+            Some(CacheMb::Auto) => None,
+            None => default_mb,
+        };
+        let Some(mb) = mb else {
+            return match self.plan(mb_to_bytes(MAX_MB)) {
+                Err(e) if !e.flags.contains("--cache-mb") => Err(e),
+                _ => Ok(()),
+            };
+        };
+        let plan = self.plan(mb_to_bytes(mb))?;
+        let (used, rows) = (plan.rows_used(), u64::from(plan.budget_rows));
+        if matches!(self.layout, Layout::Explicit(_)) && used * 100 < rows * 99 {
+            note!(
+                "note: --layout {} uses {used} of the {rows} page rows --cache-mb {mb} gives \
+                 ({:.0} % unused)",
+                self.layout,
+                100.0 * (rows - used) as f64 / rows as f64
+            );
+        }
+        Ok(())
+    }
+
+    fn plan(&self, budget_bytes: usize) -> Result<surfcache::PagePlan, UsageError> {
+        self.config_bytes(budget_bytes)
+            .validate(2)
+            .map_err(|e| UsageError::new(self.flags_of(&e, budget_bytes), e.to_string()))
+    }
+
+    /// The flags, with their values, that an error of the cache's
+    /// configuration of `budget_bytes` is about.
+    pub fn flags_of(&self, e: &ConfigError, budget_bytes: usize) -> String {
+        let given = budget_bytes as f64 / f64::from(1u32 << 20);
+        // Without the flag the size is replay's 2 MiB or run's `auto`.
+        let mb = match self.cache_mb {
+            Some(CacheMb::MiB(mb)) => format!("--cache-mb {mb}"),
+            None if given == DEFAULT_MB => format!("--cache-mb {DEFAULT_MB}"),
+            _ => format!("--cache-mb auto ({given:.2} MiB)"),
+        };
+        let layout = format!("--layout {}", self.layout);
+        match e {
+            ConfigError::HeightStep { .. } => format!("--height-step {}", self.height_step),
+            ConfigError::Exponent(_) | ConfigError::ExplicitLayout(_) => layout,
+            ConfigError::BudgetTooSmall { .. } => format!("{mb} {layout}"),
+            ConfigError::EmptySearch => format!(
+                "--search-depth {} --search-pages {}",
+                self.search_depth, self.search_pages
+            ),
+            _ => mb,
+        }
+    }
+
+    /// An error of building the cache of `budget_bytes` from these flags
+    /// (the arena refused, most likely), naming the flag that would fix it.
+    pub fn build_error(&self, e: ConfigError, budget_bytes: usize) -> anyhow::Error {
+        let flags = self.flags_of(&e, budget_bytes);
+        match e {
+            ConfigError::OutOfMemory { .. } => {
+                anyhow::anyhow!("{flags}: {e}; pass a smaller --cache-mb")
+            }
+            e => UsageError::new(flags, e.to_string()).into(),
         }
     }
 }
@@ -109,13 +231,18 @@ pub fn parse_cache_mb(s: &str) -> Result<CacheMb, String> {
     }
 }
 
-/// A cache size in MiB: positive, at most 4096.
+/// The largest `--cache-mb`: 1 GiB of texels, hundreds of times what a
+/// fly-through of a real map at 640×480 asks for in a frame (about 2.7 MB,
+/// see `BENCHMARKS.md`), and memory any machine that runs the renderer has.
+pub const MAX_MB: f64 = 1024.0;
+
+/// A cache size in MiB: positive, at most [`MAX_MB`].
 pub fn parse_mb(s: &str) -> Result<f64, String> {
     let v: f64 = s
         .parse()
         .map_err(|_| format!("`{s}` is not a number of MiB"))?;
-    if !(v.is_finite() && v > 0.0 && v <= 4096.0) {
-        return Err(format!("{s} MiB is outside the range (0, 4096]"));
+    if !(v.is_finite() && v > 0.0 && v <= MAX_MB) {
+        return Err(format!("{s} MiB is outside the range (0, {MAX_MB}]"));
     }
     Ok(v)
 }

@@ -50,6 +50,32 @@ fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
     }
     let csv = std::fs::read_to_string(out.join("frames.csv")).unwrap();
     assert_eq!(csv.lines().count(), 25);
+    // The camera's pose closes every row: it moves at the path's 200 units
+    // a second (20 a frame at --fps 10) and its angles are degrees.
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        header[header.len() - 5..],
+        ["cam_x", "cam_y", "cam_z", "yaw", "pitch"]
+    );
+    let poses: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| {
+            let v: Vec<&str> = l.split(',').collect();
+            v[v.len() - 5..]
+                .iter()
+                .map(|x| x.parse().unwrap())
+                .collect()
+        })
+        .collect();
+    for w in poses.windows(2) {
+        let step = (0..3)
+            .map(|k| (w[1][k] - w[0][k]).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        assert!(step > 10.0 && step < 21.0, "{step}: {w:?}");
+        assert!(w[1][3].abs() <= 180.0 && w[1][4].abs() <= 90.0, "{w:?}");
+    }
     let stats: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("stats.json")).unwrap()).unwrap();
     assert_eq!(stats, run);
@@ -75,8 +101,16 @@ fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
         "0.5 MiB should refuse some surfaces"
     );
 
+    // With run's fallback, the trace holds run's requests, coarser retries
+    // included.
     let trace = dir.join("trace.csv");
-    let mut args = vec!["trace", "--out", trace.to_str().unwrap()];
+    let mut args = vec![
+        "trace",
+        "--out",
+        trace.to_str().unwrap(),
+        "--fallback",
+        "coarser",
+    ];
     args.extend(common);
     ok(&surfcache(&args));
     let replayed: serde_json::Value = serde_json::from_str(&ok(&surfcache(&[
@@ -90,6 +124,42 @@ fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
     for f in ["requests", "hits", "misses", "rejects"] {
         assert_eq!(field(&replayed, f), field(&run, f), "{f}");
     }
+}
+
+#[test]
+fn a_trace_is_the_same_at_every_cache_size_by_default() {
+    let dir = scratch("trace_default");
+    let record = |mb: &str, extra: &[&str]| {
+        let path = dir.join(format!("t-{mb}-{}.csv", extra.len()));
+        let mut args = vec![
+            "trace",
+            "--frames",
+            "24",
+            "--size",
+            "160x120",
+            "--fps",
+            "10",
+            "--cache-mb",
+            mb,
+            "--out",
+            path.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        ok(&surfcache(&args));
+        std::fs::read_to_string(&path).unwrap()
+    };
+    // At 0.5 MiB surfaces are refused (see above); the default trace still
+    // is what the renderer asks, the same as at 8 MiB.
+    let small = record("0.5", &[]);
+    assert_eq!(small, record("8", &[]));
+    assert!(small.lines().count() > 100, "{small}");
+    // `--fallback coarser` records the retries of the cache it ran with.
+    let coarser = record("0.5", &["--fallback", "coarser"]);
+    assert!(coarser.lines().count() > small.lines().count());
+    assert_eq!(coarser, record("0.5", &["--fallback", "coarser:2"]));
+    // The help says so.
+    let help = ok(&surfcache(&["trace", "--help"]));
+    assert!(help.contains("[default: direct]"), "{help}");
 }
 
 #[test]
@@ -162,8 +232,9 @@ fn run_defaults_to_a_cache_and_a_budget_that_fit_the_frame() {
         "--out",
         trace.to_str().unwrap(),
     ]));
+    // A usage error (exit 2), found before the trace is read.
     let out = surfcache(&["replay", trace.to_str().unwrap(), "--cache-mb", "auto"]);
-    assert_eq!(out.status.code(), Some(1));
+    assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("--cache-mb auto"), "{err}");
 }
