@@ -455,6 +455,11 @@ pub struct RunSummary {
     pub direct: u64,
     /// Surfaces evicted.
     pub evictions: u64,
+    /// Surfaces the cache moved to join gaps (`--move-budget`).
+    pub moves: u64,
+    /// Pieces drawn from slots stored rotated (`--rotate true`), summed
+    /// over frames.
+    pub rotated: u64,
     /// Texels blended into the cache per frame.
     pub texels_built_per_frame: Percentiles,
     /// `--build-budget`: a number, `auto` or `unlimited`.
@@ -572,6 +577,8 @@ impl Tally {
             pixels_coarser_pct: pct(pixels_coarser, covered),
             direct: sum(|s| s.direct),
             evictions: sum(|s| s.evictions),
+            moves: sum(|s| s.moves),
+            rotated: sum(|s| s.rotated),
             texels_built_per_frame: percentiles(f.iter().map(|s| s.texels_built).collect()),
             build_budget: match budget {
                 BuildBudget::Unlimited => "unlimited".into(),
@@ -608,7 +615,7 @@ impl Tally {
     }
 }
 
-const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget,cam_x,cam_y,cam_z,yaw,pitch";
+const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget,moves,rotated,cam_x,cam_y,cam_z,yaw,pitch";
 
 /// One row of `frames.csv`: the frame's statistics, then where the camera
 /// stood (world units) and looked (yaw counter-clockwise from +x, pitch
@@ -618,7 +625,7 @@ fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats, camera: &Camera) -> std::
     let p = camera.position;
     writeln!(
         w,
-        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{:.2},{:.2},{:.2},{:.3},{:.3}",
+        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{},{},{:.2},{:.2},{:.2},{:.3},{:.3}",
         s.candidates,
         s.back_faces,
         s.outside,
@@ -645,6 +652,8 @@ fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats, camera: &Camera) -> std::
         s.texels_deferred,
         s.deferral_age,
         s.build_budget.map_or(String::new(), |b| b.to_string()),
+        s.moves,
+        s.rotated,
         p.x,
         p.y,
         p.z,
@@ -833,6 +842,13 @@ fn print_table(out: &mut impl Write, s: &RunSummary, dir: &Path) -> std::io::Res
             out,
             "drawn coarser      {:.2} % of covered pixels",
             s.pixels_coarser_pct
+        )?;
+    }
+    if s.moves > 0 || s.rotated > 0 {
+        writeln!(
+            out,
+            "moves, rotated     {} surfaces moved; {} pieces drawn from rotated slots",
+            s.moves, s.rotated
         )?;
     }
     writeln!(out, "waste              {:.2} %", s.mean_waste_pct)?;

@@ -275,3 +275,68 @@ fn a_missing_map_is_an_error_not_a_panic() {
     assert_eq!(out.status.code(), Some(1));
     assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
 }
+
+#[test]
+fn rotate_and_move_budget_reach_the_renderer_and_its_trace() {
+    let dir = scratch("run_rotate");
+    let common = [
+        "--frames",
+        "40",
+        "--size",
+        "160x120",
+        "--fps",
+        "10",
+        "--cache-mb",
+        "0.375",
+        "--redivide",
+        "false",
+        "--move-budget",
+        "1000000",
+        "--build-budget",
+        "unlimited",
+    ];
+    let run = |rotate: &str| -> serde_json::Value {
+        let out = dir.join(format!("run-{rotate}"));
+        let mut args = vec!["run", "--out", out.to_str().unwrap(), "--every", "0"];
+        args.extend(common);
+        args.extend(["--json", "--rotate", rotate]);
+        serde_json::from_str(&ok(&surfcache(&args))).unwrap()
+    };
+    let (on, off) = (run("true"), run("false"));
+    assert!(field(&on, "rotated") > 0, "--rotate true rotates: {on}");
+    assert_eq!(field(&off, "rotated"), 0);
+    assert!(
+        field(&on, "moves") > 0,
+        "--move-budget moves surfaces: {on}"
+    );
+    // Trace with the same flags, replayed with them: run's counts.
+    let trace = dir.join("trace.csv");
+    let mut args = vec![
+        "trace",
+        "--out",
+        trace.to_str().unwrap(),
+        "--fallback",
+        "coarser",
+    ];
+    args.extend(common);
+    args.extend(["--rotate", "true"]);
+    ok(&surfcache(&args));
+    let replayed: serde_json::Value = serde_json::from_str(&ok(&surfcache(&[
+        "replay",
+        trace.to_str().unwrap(),
+        "--cache-mb",
+        "0.375",
+        "--redivide",
+        "false",
+        "--move-budget",
+        "1000000",
+        "--rotate",
+        "true",
+        "--json",
+    ])))
+    .unwrap();
+    for f in ["requests", "hits", "misses", "rejects"] {
+        assert_eq!(field(&replayed, f), field(&on, f), "{f}");
+    }
+    assert_eq!(field(&replayed, "moves"), field(&on, "moves"));
+}

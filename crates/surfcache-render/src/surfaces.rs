@@ -570,7 +570,7 @@ impl Sources<'_> {
         stride: usize,
     ) -> u64 {
         let (w, h) = (usize::from(job.rect.width), usize::from(job.rect.height));
-        scratch.clear();
+        // The blend writes every texel: only growth is filled.
         scratch.resize(w * h, Rgb565::BLACK);
         let errors = self.blend_into(job, scratch, w);
         transpose(scratch, w, h, dst, stride);
