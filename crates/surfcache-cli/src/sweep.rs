@@ -31,14 +31,15 @@ use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
 use serde::Serialize;
+use surfcache_peers::AllocatorKind;
 use surfcache_render::Fallback;
-use surfcache_replay::{Request, Summary, SynthParams, replay, synth};
+use surfcache_replay::{Request, Summary, SynthParams, synth};
 use surfcache_world::Assets;
 
 use crate::map::MapArg;
-use crate::options::{CacheArgs, parse_mb};
+use crate::options::{CacheArgs, UsageError, parse_mb};
 use crate::output;
-use crate::replay::{ALLOCATORS, allocator, load_trace};
+use crate::replay::{allocator_parser, load_trace};
 
 /// Flags of `surfcache sweep`.
 #[derive(clap::Args, Debug)]
@@ -57,13 +58,8 @@ pub struct Args {
     )]
     pub cache_mb: Vec<f64>,
     /// Allocators, comma-separated (default: all of `replay --allocator`).
-    #[arg(
-        long,
-        value_delimiter = ',',
-        default_value = "kage,pow2,fluid-lru,fluid-belady,etagere,etagere-bucketed,guillotiere,rows",
-        value_parser = ALLOCATORS
-    )]
-    pub allocators: Vec<String>,
+    #[arg(long, value_delimiter = ',', value_parser = allocator_parser())]
+    pub allocators: Vec<AllocatorKind>,
     /// Folder for the plots (`sweep-NAME.png`) and tables (`sweep-NAME.csv`);
     /// created if missing.
     #[arg(long, default_value = ".")]
@@ -128,20 +124,37 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
     let mut sizes = args.cache_mb.clone();
     sizes.sort_by(f64::total_cmp);
     sizes.dedup();
-    let mut names = args.allocators.clone();
+    let mut names = if args.allocators.is_empty() {
+        AllocatorKind::ALL.to_vec()
+    } else {
+        args.allocators.clone()
+    };
     names.dedup();
+    let labels: Vec<String> = names.iter().map(ToString::to_string).collect();
     let base = Defaults::try_parse_from(["sweep"])
         .context("default cache flags")?
         .cache;
     // Every allocator at every size is built once on no trace before any
     // replay, so that a size a peer cannot have fails at once; the output
     // folder is made before any work too.
-    for &mb in &sizes {
-        for name in &names {
-            allocator(name, &with_size(&base, mb), &[])
-                .with_context(|| format!("{name} at {mb} MiB"))?;
-        }
-    }
+    let configs = sizes
+        .iter()
+        .map(|&mb| {
+            with_size(&base, mb)
+                .checked_config()
+                .with_context(|| format!("at {mb} MiB"))
+        })
+        .collect::<Result<Vec<_>>>()?;
+    surfcache_peers::sweep::check(&names, &configs).map_err(|e| {
+        UsageError::new(
+            format!(
+                "--cache-mb {} with --allocators {}",
+                mib(e.budget_bytes),
+                e.kind
+            ),
+            e.error.to_string(),
+        )
+    })?;
     output::create_dir(&args.out)?;
     let workloads = workloads(&args.traces)?;
     let progress = std::io::stderr().is_terminal();
@@ -152,35 +165,27 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
             .iter()
             .map(|r| u64::from(r.width) * u64::from(r.height))
             .sum();
-        let mut runs = Vec::new();
-        for &mb in &sizes {
-            for name in &names {
+        let points =
+            surfcache_peers::sweep::sweep(&w.trace, &names, &configs, args.repeat, |kind, c| {
                 if progress {
                     let _ = write!(
                         std::io::stderr().lock(),
-                        "\r\x1b[K{}: {name} at {mb} MiB",
-                        w.name
+                        "\r\x1b[K{}: {kind} at {} MiB",
+                        w.name,
+                        mib(c.budget_bytes)
                     );
                 }
-                let mut summary: Option<Summary> = None;
-                for _ in 0..args.repeat {
-                    let mut alloc = allocator(name, &with_size(&base, mb), &w.trace)?;
-                    let s = replay(alloc.as_mut(), &w.trace, false).summary;
-                    summary = Some(match summary {
-                        Some(best) if best.ns_per_request <= s.ns_per_request => best,
-                        _ => s,
-                    });
-                }
-                let summary = summary.expect("--repeat is at least 1");
-                runs.push(Run {
-                    name: name.clone(),
-                    cache_mb: mb,
-                    miss_pct: pct(summary.misses + summary.rejects, summary.requests),
-                    built_pct: pct(summary.texels_built, texels_requested),
-                    summary,
-                });
-            }
-        }
+            })?;
+        let runs: Vec<Run> = points
+            .into_iter()
+            .map(|p| Run {
+                name: p.kind.to_string(),
+                cache_mb: mib(p.budget_bytes),
+                miss_pct: pct(p.summary.misses + p.summary.rejects, p.summary.requests),
+                built_pct: pct(p.summary.texels_built, texels_requested),
+                summary: p.summary,
+            })
+            .collect();
         if progress {
             let _ = write!(std::io::stderr().lock(), "\r\x1b[K");
         }
@@ -195,7 +200,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
         write_table(output::create(&csv)?, &result, ',')
             .with_context(|| format!("writing {}", csv.display()))?;
         let png = args.out.join(format!("sweep-{}.png", w.name));
-        plot(&png, &result, &names)?;
+        plot(&png, &result, &labels)?;
         if !args.json {
             write_table(&mut *out, &result, ' ')?;
             writeln!(out)?;
@@ -208,6 +213,11 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
         writeln!(out)?;
     }
     Ok(())
+}
+
+/// Bytes as MiB.
+fn mib(bytes: usize) -> f64 {
+    bytes as f64 / f64::from(1u32 << 20)
 }
 
 fn with_size(base: &CacheArgs, mb: f64) -> CacheArgs {
@@ -443,16 +453,18 @@ const PLOT: (u32, u32) = (1500, 960);
 
 /// One line per allocator: colour, width.
 fn style_of(name: &str) -> (RGBColor, u32) {
-    match name {
-        "kage" => (RGBColor(200, 30, 30), 4),
-        "pow2" => (RGBColor(240, 140, 40), 2),
-        "fluid-lru" => (RGBColor(120, 120, 120), 2),
-        "fluid-belady" => (RGBColor(0, 0, 0), 2),
-        "etagere" => (RGBColor(30, 90, 200), 2),
-        "etagere-bucketed" => (RGBColor(110, 170, 240), 2),
-        "guillotiere" => (RGBColor(40, 150, 70), 2),
-        "rows" => (RGBColor(150, 60, 170), 2),
-        _ => (RGBColor(90, 90, 90), 2),
+    let Ok(kind) = name.parse::<AllocatorKind>() else {
+        return (RGBColor(90, 90, 90), 2);
+    };
+    match kind {
+        AllocatorKind::Kage => (RGBColor(200, 30, 30), 4),
+        AllocatorKind::Pow2 => (RGBColor(240, 140, 40), 2),
+        AllocatorKind::FluidLru => (RGBColor(120, 120, 120), 2),
+        AllocatorKind::FluidBelady => (RGBColor(0, 0, 0), 2),
+        AllocatorKind::Etagere => (RGBColor(30, 90, 200), 2),
+        AllocatorKind::EtagereBucketed => (RGBColor(110, 170, 240), 2),
+        AllocatorKind::Guillotiere => (RGBColor(40, 150, 70), 2),
+        AllocatorKind::Rows => (RGBColor(150, 60, 170), 2),
     }
 }
 
@@ -689,7 +701,9 @@ fn legend(area: &DrawingArea<BitMapBackend<'_>, Shift>, names: &[String]) -> Dra
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::replay::allocator;
     use std::fs::{self, File};
+    use surfcache_replay::replay;
     use surfcache_replay::write_trace;
 
     fn scratch(name: &str) -> PathBuf {
@@ -701,10 +715,11 @@ mod tests {
     }
 
     fn args(traces: Vec<PathBuf>, out: &Path, cache_mb: Vec<f64>, allocators: &[&str]) -> Args {
+        let allocators = allocators.iter().map(|s| s.parse().unwrap()).collect();
         Args {
             traces,
             cache_mb,
-            allocators: allocators.iter().map(|s| s.to_string()).collect(),
+            allocators,
             out: out.to_path_buf(),
             json: true,
             repeat: 1,
@@ -718,36 +733,77 @@ mod tests {
     #[test]
     fn a_small_trace_gives_a_table_and_a_plot_for_every_allocator() {
         let dir = scratch("small");
+        // About 1.4 MiB of surfaces: every size evicts.
         let trace = synth(&SynthParams {
             seed: 3,
             frames: 60,
-            surfaces: 300,
+            surfaces: 1200,
         });
         let path = dir.join("small fly.csv");
         write_trace(File::create(&path).unwrap(), &trace).unwrap();
         let mut out = Vec::new();
-        sweep(
-            args(vec![path], &dir, vec![1.0, 0.25], &ALLOCATORS),
-            &mut out,
-        )
-        .unwrap();
+        let sizes = [1.0, 0.25, 0.5];
+        // No --allocators: every one.
+        sweep(args(vec![path], &dir, sizes.to_vec(), &[]), &mut out).unwrap();
         let json: serde_json::Value = serde_json::from_slice(&out).unwrap();
-        let runs = &json["traces"][0]["runs"];
-        assert_eq!(runs.as_array().unwrap().len(), 2 * ALLOCATORS.len());
+        let runs = json["traces"][0]["runs"].as_array().unwrap();
+        let all = AllocatorKind::ALL.len();
+        assert_eq!(runs.len(), sizes.len() * all);
         assert_eq!(runs[0]["name"], "kage");
         assert_eq!(runs[0]["cache_mb"], 0.25, "sizes sorted");
         assert_eq!(runs[0]["requests"], trace.len() as u64);
+        // What must hold of the numbers, not only their shape: the offline
+        // limit misses no more than LRU of the same bytes, and neither
+        // misses more in a larger cache.
+        let cost = |name: &str, mb: f64| {
+            let r = runs
+                .iter()
+                .find(|r| r["name"] == name && r["cache_mb"] == mb)
+                .unwrap_or_else(|| panic!("{name} at {mb} MiB"));
+            r["misses"].as_u64().unwrap() + r["rejects"].as_u64().unwrap()
+        };
+        let mut sorted = sizes;
+        sorted.sort_by(f64::total_cmp);
+        for &mb in &sorted {
+            assert!(
+                cost("fluid-belady", mb) <= cost("fluid-lru", mb),
+                "Belady above LRU at {mb} MiB"
+            );
+        }
+        for pair in sorted.windows(2) {
+            for name in ["fluid-lru", "fluid-belady"] {
+                assert!(
+                    cost(name, pair[1]) <= cost(name, pair[0]),
+                    "{name}: more misses at {} MiB than at {} MiB",
+                    pair[1],
+                    pair[0]
+                );
+            }
+        }
+        assert!(cost("fluid-belady", 0.25) > cost("fluid-belady", 1.0));
+        // Every allocator the sweep builds writes a log that passes the check.
+        let base = Defaults::try_parse_from(["sweep"]).unwrap().cache;
+        for &mb in &sorted {
+            for kind in AllocatorKind::ALL {
+                let mut alloc = allocator(kind, &with_size(&base, mb), &trace).unwrap();
+                let r = replay(alloc.as_mut(), &trace, true);
+                let rc =
+                    surfcache_replay::check_log(&trace, &alloc.pages(), &r.events, kind.geometry())
+                        .unwrap_or_else(|e| panic!("{kind} at {mb} MiB: {e}"));
+                assert_eq!(rc.misses + rc.rejects, cost(kind.name(), mb), "{kind}");
+            }
+        }
         // The name is made safe for a file name.
         let csv = fs::read_to_string(dir.join("sweep-small_fly.csv")).unwrap();
         let lines: Vec<&str> = csv.lines().collect();
-        assert_eq!(lines.len(), 1 + 2 * ALLOCATORS.len());
+        assert_eq!(lines.len(), 1 + sizes.len() * all);
         assert!(lines[0].starts_with("cache_mb,allocator,miss_pct"));
-        for name in ALLOCATORS {
+        for kind in AllocatorKind::ALL {
             assert!(
                 lines
                     .iter()
-                    .any(|l| l.starts_with(&format!("0.25,{name},"))),
-                "{name}"
+                    .any(|l| l.starts_with(&format!("0.25,{kind},"))),
+                "{kind}"
             );
         }
         let png = image::open(dir.join("sweep-small_fly.png")).unwrap();
@@ -766,7 +822,10 @@ mod tests {
         assert!(sweep_quietly(args(vec![broken], &dir, vec![1.0], &["kage"])).is_err());
         // etagere's coordinates are 16-bit: 4096 MiB is refused up front.
         let e = sweep_quietly(args(vec![], &dir, vec![4096.0], &["etagere"])).unwrap_err();
-        assert!(format!("{e:#}").contains("etagere at 4096 MiB"), "{e:#}");
+        assert!(
+            format!("{e:#}").contains("--cache-mb 4096 with --allocators etagere"),
+            "{e:#}"
+        );
         assert!(!dir.join("sweep-synthetic.png").exists());
         fs::remove_dir_all(&dir).unwrap();
     }
