@@ -17,24 +17,13 @@ pub struct Args {
     /// Debian's OpenArena folder if it exists).
     #[arg(long)]
     pub base: Option<PathBuf>,
-    /// Re-map every face to square texels at this density (texels per
-    /// world unit, in (0, 16]) instead of the map's own mapping.
-    #[arg(long, value_parser = parse_density)]
-    pub ideal_density: Option<f32>,
+    /// Texel density: `native` (the map's own mapping) or `ideal:D` (every
+    /// face re-mapped to square texels at D texels per world unit).
+    #[arg(long, default_value = "native", value_parser = crate::options::parse_density)]
+    pub density: DensityMode,
     /// Print the report as one JSON object.
     #[arg(long)]
     pub json: bool,
-}
-
-/// `--ideal-density`: in (0, the loader's largest density].
-fn parse_density(s: &str) -> Result<f32, String> {
-    let max = LoadOptions::default().max_density;
-    match s.parse::<f32>() {
-        Ok(d) if d > 0.0 && d <= max => Ok(d),
-        _ => Err(format!(
-            "`{s}` is not a density in (0, {max}] texels per world unit"
-        )),
-    }
 }
 
 /// Runs `surfcache inspect`.
@@ -42,9 +31,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let map = MapArg::parse(&args.map)?;
     let assets = map.open_assets(args.base.as_deref())?;
     let options = LoadOptions {
-        density: args
-            .ideal_density
-            .map_or(DensityMode::Native, DensityMode::Ideal),
+        density: args.density,
         illumination: false,
         ..LoadOptions::default()
     };

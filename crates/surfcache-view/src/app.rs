@@ -343,6 +343,9 @@ impl<'s, 'h> App<'s, 'h> {
         } else {
             self.pose = fly(self.pose, self.held, dt as f32);
         }
+        // The scene's clock (the sky's clouds), as `run`'s: frames over fps
+        // when scripted, else the wall clock.
+        self.renderer.set_time(self.clock());
         let camera = Camera::new(self.pose, rw, rh);
         let (renderer, cache, frame) = (&mut self.renderer, &mut self.cache, &mut self.frame);
         let stats = self

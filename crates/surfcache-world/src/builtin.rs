@@ -784,6 +784,7 @@ pub fn builtin_scene(options: &BuiltinOptions) -> (Scene, CameraPath) {
             illumination,
             visibility,
             spawn_points,
+            sky: None,
             solid: Solid::default(),
             mins,
             maxs,
