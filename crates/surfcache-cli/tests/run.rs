@@ -182,9 +182,9 @@ fn run_defaults_to_a_cache_and_a_budget_that_fit_the_frame() {
     assert_eq!(auto["cache_auto"], true);
     let density = auto["density"].as_f64().unwrap();
     assert!(density > 0.5, "{auto}");
-    // Above the floor of 1 MiB, the size is 2 bytes x 2 x density x pixels.
+    // Above the floor of 1 MiB, the size is 2 bytes x 4 x density x pixels.
     let mb = auto["cache_mb"].as_f64().unwrap();
-    let rule = (2.0 * 2.0 * density * 160.0 * 120.0 / f64::from(1 << 20)).max(1.0);
+    let rule = (2.0 * 4.0 * density * 160.0 * 120.0 / f64::from(1 << 20)).max(1.0);
     assert!((mb - rule).abs() < 0.01, "{mb} MiB, the rule gives {rule}");
     assert_eq!(auto["build_budget"], "auto");
     assert_eq!(field(&auto, "build_budget_texels"), 65536, "the floor");

@@ -30,7 +30,7 @@ use crate::camera::Camera;
 use crate::renderer::{RenderError, Renderer};
 
 /// Cache texels per working-set texel.
-pub const HEADROOM: f64 = 2.0;
+pub const HEADROOM: f64 = 4.0;
 
 /// The smallest cache, in texels: 1 MiB of 16-bit texels (Quake's floor was
 /// the cache of a 320×240 screen).
