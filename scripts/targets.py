@@ -22,7 +22,10 @@ def main(out):
     out = Path(out)
     rows = []
     for f in sorted((out / "sweep").glob("*.json")):
-        data = json.loads(f.read_text())
+        text = f.read_text()
+        if not text.strip():
+            continue  # a map still being swept
+        data = json.loads(text)
         for t in data["traces"]:
             by = {}
             for r in t["runs"]:
