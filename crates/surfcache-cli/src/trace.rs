@@ -82,6 +82,7 @@ pub fn record(
     let bar = progress(fly.frames, &flight.scene.name);
     for i in 0..fly.frames {
         let camera = fly.camera(&flight.path, i);
+        renderer.set_time(fly.time(i));
         pool.install(|| renderer.render(Some(&mut cache), &camera, &mut frame))?;
         requests.extend(renderer.requests().iter().map(|r| Request {
             frame: u64::from(i),

@@ -6,14 +6,15 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 use surfcache::SurfaceCache;
 use surfcache_texels::{IlluminationMap, LightSample, MipParams, Rgb565, select_mip};
-use surfcache_world::Scene;
 use surfcache_world::glam::Vec3;
+use surfcache_world::{Piece, Plane, Scene, TexelMap, TexelRect, TextureId};
 
 use crate::budget::{BuildBudget, Deferrals};
 use crate::camera::{Camera, CameraError};
 use crate::clip::{Culled, ScreenPolygon, setup};
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
 use crate::raster::{Coverage, Draw, Runs, Source, Texturing, id_pass, texture_pass};
+use crate::sky::sky_pass;
 use crate::surfaces::{
     Decision, Fallback, Job, RequestCounts, Sources, SurfaceRequest, Wanted, blend_direct,
     blend_misses, direct_job, request, request_within_budget, visible_part,
@@ -109,6 +110,11 @@ pub struct FrameStats {
     pub visible: u64,
     /// Pixels covered by some piece.
     pub pixels_covered: u64,
+    /// Pixels covered by the sky (drawn outside the cache).
+    pub sky_pixels: u64,
+    /// Pixels covered by no piece and no sky: holes in the world, drawn in
+    /// [`RenderOptions::background`]. 0 for a camera inside a closed map.
+    pub holes: u64,
     /// Requests made to the cache (a fallback to a coarser level is one more).
     pub requests: u64,
     /// Requests found in the cache.
@@ -126,6 +132,12 @@ pub struct FrameStats {
     pub direct: u64,
     /// Surfaces evicted.
     pub evictions: u64,
+    /// Surfaces the cache moved (in-page compaction, re-division), copying
+    /// their texels.
+    pub moves: u64,
+    /// Pieces drawn from a slot stored rotated (`u` and `v` swapped,
+    /// [`surfcache::CacheConfig::rotate`]).
+    pub rotated: u64,
     /// Texels blended into the cache (the misses' areas).
     pub texels_built: u64,
     /// Texels blended outside the cache.
@@ -235,6 +247,10 @@ pub struct Renderer<'s> {
     runs: Runs,
     direct: Vec<Rgb565>,
     requests: Vec<SurfaceRequest>,
+    /// The sky's polygons as pieces (for culling and the id pass).
+    sky_pieces: Vec<Piece>,
+    /// Seconds since the start, for the sky's scrolling clouds.
+    time: f64,
     /// Pieces drawn coarser than their exact level, and for how long.
     deferrals: Deferrals<u32>,
 }
@@ -257,6 +273,12 @@ impl<'s> Renderer<'s> {
             .collect();
         let unlit = IlluminationMap::uniform(4, 1, 1, LightSample::ONE)
             .expect("a 1x1 uniform map is valid");
+        let sky_pieces = scene.sky.as_ref().map_or_else(Vec::new, |sky| {
+            sky.polygons
+                .iter()
+                .filter_map(|poly| sky_piece(poly))
+                .collect()
+        });
         Ok(Renderer {
             scene,
             options,
@@ -267,8 +289,16 @@ impl<'s> Renderer<'s> {
             runs: Runs::default(),
             direct: Vec::new(),
             requests: Vec::new(),
+            sky_pieces,
+            time: 0.0,
             deferrals: Deferrals::new(),
         })
+    }
+
+    /// Sets the time of the next frames, in seconds (the sky's clouds
+    /// scroll with it). Default value: 0.
+    pub fn set_time(&mut self, seconds: f64) {
+        self.time = seconds;
     }
 
     /// The options.
@@ -309,7 +339,7 @@ impl<'s> Renderer<'s> {
         }
         let scene = self.scene;
         let mut st = FrameStats::default();
-        let (polys, coverage) = self.visibility(camera, &mut st);
+        let (polys, coverage, first_sky) = self.visibility(camera, &mut st);
         let band = self.options.band_rows.clamp(1, camera.height);
         let t_vis = Instant::now();
         st.visibility = t_vis - started;
@@ -331,7 +361,7 @@ impl<'s> Renderer<'s> {
             .texels(camera.width, camera.height);
         st.build_budget = budget;
         let mut wanted = Vec::new();
-        for (i, (p, c)) in polys.iter().zip(&coverage).enumerate() {
+        for (i, (p, c)) in polys[..first_sky].iter().zip(&coverage).enumerate() {
             if c.pixels == 0 {
                 continue;
             }
@@ -428,12 +458,16 @@ impl<'s> Renderer<'s> {
         let (offsets, errors) = blend_direct(&direct_jobs, &mut self.direct, &sources);
         st.blend_errors += errors;
         let stride = cache.as_ref().map_or(256, |c| c.stride());
+        st.rotated = decisions
+            .iter()
+            .filter(|d| matches!(d, Some(Decision::Cached { placement, .. }) if placement.rotated))
+            .count() as u64;
         let draws: Vec<Option<Draw>> = polys
             .iter()
             .zip(&decisions)
             .map(|(p, d)| {
                 let d = (*d)?;
-                let (mip, rect, source, offset, stride) = match d {
+                let (mip, rect, source, offset, stride, rotated) = match d {
                     Decision::Cached {
                         mip,
                         rect,
@@ -444,6 +478,7 @@ impl<'s> Renderer<'s> {
                         Source::Arena,
                         placement.y as usize * stride + usize::from(placement.x),
                         stride,
+                        placement.rotated,
                     ),
                     Decision::Direct { mip, rect, index } => (
                         mip,
@@ -451,6 +486,7 @@ impl<'s> Renderer<'s> {
                         Source::Direct,
                         offsets[index],
                         usize::from(rect.width),
+                        false,
                     ),
                 };
                 let (s_z, t_z) = p.setup.surface_forms(
@@ -458,15 +494,32 @@ impl<'s> Renderer<'s> {
                     rect.su + i32::from(rect.x),
                     rect.sv + i32::from(rect.y),
                 );
-                Some(Draw {
-                    inv_z: p.inv_z,
-                    s_z,
-                    t_z,
-                    source,
-                    offset,
-                    stride,
-                    width: u32::from(rect.width),
-                    height: u32::from(rect.height),
+                let (width, height) = (u32::from(rect.width), u32::from(rect.height));
+                // A rotated slot stores texel (s, t) at column t, row s: the
+                // rasterizer samples it with the two forms and the two sizes
+                // swapped, so its loops never ask which kind of slot it reads.
+                Some(if rotated {
+                    Draw {
+                        inv_z: p.inv_z,
+                        s_z: t_z,
+                        t_z: s_z,
+                        source,
+                        offset,
+                        stride,
+                        width: height,
+                        height: width,
+                    }
+                } else {
+                    Draw {
+                        inv_z: p.inv_z,
+                        s_z,
+                        t_z,
+                        source,
+                        offset,
+                        stride,
+                        width,
+                        height,
+                    }
                 })
             })
             .collect();
@@ -486,6 +539,19 @@ impl<'s> Renderer<'s> {
             self.options.background,
             &mut frame.pixels,
         );
+        if let Some(sky) = &scene.sky
+            && st.sky_pixels > 0
+        {
+            sky_pass(
+                sky,
+                &camera.view(),
+                self.time,
+                &self.runs,
+                first_sky as u32,
+                band,
+                &mut frame.pixels,
+            );
+        }
         let done = Instant::now();
         st.raster = done - t_build;
         st.total = done - started;
@@ -502,6 +568,7 @@ impl<'s> Renderer<'s> {
         if let (Some(c), Some(before)) = (cache.as_ref(), before) {
             let after = c.stats();
             st.evictions = after.evictions - before.evictions;
+            st.moves = after.moves - before.moves;
             st.waste_pct = after.waste_pct();
             st.free_pct = after.free_pct();
         }
@@ -514,7 +581,7 @@ impl<'s> Renderer<'s> {
         &mut self,
         camera: &Camera,
         st: &mut FrameStats,
-    ) -> (Vec<ScreenPolygon>, Vec<Coverage>) {
+    ) -> (Vec<ScreenPolygon>, Vec<Coverage>, usize) {
         let scene = self.scene;
         let view = camera.view();
         self.update_pvs(camera.position);
@@ -538,11 +605,24 @@ impl<'s> Renderer<'s> {
             }
         }
         st.drawn = polys.len() as u64;
+        // The sky's polygons go through the same pass, after the pieces:
+        // ids from `first_sky` on are sky.
+        let first_sky = polys.len();
+        polys.extend(
+            self.sky_pieces
+                .par_iter()
+                .filter_map(|p| setup(u32::MAX, p, &view).ok())
+                .collect::<Vec<_>>(),
+        );
         let band = self.options.band_rows.clamp(1, camera.height);
         let coverage = id_pass(&polys, camera.width, camera.height, band, &mut self.runs);
-        st.visible = coverage.iter().filter(|c| c.pixels > 0).count() as u64;
-        st.pixels_covered = coverage.iter().map(|c| u64::from(c.pixels)).sum();
-        (polys, coverage)
+        let (pieces, sky) = coverage.split_at(first_sky);
+        st.visible = pieces.iter().filter(|c| c.pixels > 0).count() as u64;
+        st.pixels_covered = pieces.iter().map(|c| u64::from(c.pixels)).sum();
+        st.sky_pixels = sky.iter().map(|c| u64::from(c.pixels)).sum();
+        st.holes =
+            u64::from(camera.width) * u64::from(camera.height) - st.pixels_covered - st.sky_pixels;
+        (polys, coverage, first_sky)
     }
 
     /// What a frame from `camera` asks the cache for, without a cache and
@@ -551,13 +631,13 @@ impl<'s> Renderer<'s> {
     pub fn working_set(&mut self, camera: &Camera) -> Result<WorkingSet, RenderError> {
         camera.validate().map_err(RenderError::Camera)?;
         let mut st = FrameStats::default();
-        let (polys, coverage) = self.visibility(camera, &mut st);
+        let (polys, coverage, first_sky) = self.visibility(camera, &mut st);
         let mut ws = WorkingSet {
             pixels: u64::from(camera.width) * u64::from(camera.height),
             pixels_covered: st.pixels_covered,
             ..WorkingSet::default()
         };
-        for (p, c) in polys.iter().zip(&coverage) {
+        for (p, c) in polys[..first_sky].iter().zip(&coverage) {
             if c.pixels == 0 {
                 continue;
             }
@@ -599,4 +679,41 @@ impl<'s> Renderer<'s> {
             self.pvs_cluster = Some(cluster);
         }
     }
+}
+
+/// A sky polygon as a piece for culling and the id pass: seen from both
+/// sides (a sky brush's faces point into the map, and a camera that strays
+/// outside should still see sky, not holes), with no texture mapping.
+fn sky_piece(polygon: &[Vec3]) -> Option<Piece> {
+    if polygon.len() < 3 {
+        return None;
+    }
+    let mut n = Vec3::ZERO;
+    for k in 1..polygon.len() - 1 {
+        n += (polygon[k] - polygon[0]).cross(polygon[k + 1] - polygon[0]);
+    }
+    let normal = n.try_normalize()?;
+    Some(Piece {
+        texture: TextureId(u32::MAX),
+        polygon: polygon.to_vec(),
+        texel_map: TexelMap {
+            u_axis: Vec3::ZERO,
+            u_offset: 0.0,
+            v_axis: Vec3::ZERO,
+            v_offset: 0.0,
+        },
+        rect: TexelRect {
+            u0: 0,
+            v0: 0,
+            width: 1,
+            height: 1,
+        },
+        density: 0.0,
+        plane: Plane {
+            normal,
+            dist: normal.dot(polygon[0]),
+        },
+        two_sided: true,
+        surface: u32::MAX,
+    })
 }
