@@ -22,8 +22,11 @@ use surfcache_render::{
     BuildBudget, Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing,
     sizing,
 };
+use surfcache_texels::Rgb565;
 use surfcache_world::tour::scene_tour;
-use surfcache_world::{Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene};
+use surfcache_world::{
+    Assets, BuiltinOptions, CameraPath, DensityMode, LoadOptions, Scene, builtin_scene,
+};
 
 use crate::debugger::write_debugger;
 use crate::map::MapArg;
@@ -62,6 +65,11 @@ pub struct FlyArgs {
     /// or `per-pixel`.
     #[arg(long, default_value = "affine16", value_parser = parse_texturing)]
     pub texturing: Texturing,
+    /// Texel density: `native` (the map's own mapping) or `ideal:D` (every
+    /// face re-mapped to square texels at D texels per world unit, the
+    /// article's first lever). The built-in scene has one density of its own.
+    #[arg(long, default_value = "native", value_parser = crate::options::parse_density)]
+    pub density: DensityMode,
     /// Threads for the parallel stages (0: one per core).
     #[arg(long, default_value = "0", value_parser = clap::value_parser!(u16).range(0..=256))]
     pub threads: u16,
@@ -100,6 +108,23 @@ pub struct Args {
     /// Print the summary as JSON instead of a table.
     #[arg(long)]
     pub json: bool,
+    /// Colour of pixels that no polygon and no sky covers (holes), `R,G,B`
+    /// (0..=255 each): a garish one makes holes easy to see.
+    #[arg(long, default_value = "20,24,40", value_parser = parse_rgb)]
+    pub background: [u8; 3],
+}
+
+fn parse_rgb(s: &str) -> Result<[u8; 3], String> {
+    let parts: Vec<&str> = s.split(',').collect();
+    let bad = || format!("`{s}` is not a colour R,G,B with each of 0..=255 (e.g. 255,0,255)");
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let mut c = [0u8; 3];
+    for (c, p) in c.iter_mut().zip(&parts) {
+        *c = p.trim().parse::<u8>().map_err(|_| bad())?;
+    }
+    Ok(c)
 }
 
 /// A frame size.
@@ -214,8 +239,12 @@ impl FlyArgs {
             return Ok(Flight { scene, path });
         };
         let name = map.as_loader_arg();
+        let options = LoadOptions {
+            density: self.density,
+            ..LoadOptions::default()
+        };
         let (scene, warnings) = assets
-            .load_scene(&name, &LoadOptions::default())
+            .load_scene(&name, &options)
             .with_context(|| format!("loading map `{name}`"))?;
         if warnings.total() > 0 {
             note!(
@@ -253,6 +282,11 @@ impl FlyArgs {
             build_budget: self.build_budget.unwrap_or(budget),
             ..RenderOptions::default()
         }
+    }
+
+    /// The time of frame `i`, seconds.
+    pub fn time(&self, i: u32) -> f64 {
+        f64::from(i) / f64::from(self.fps)
     }
 
     /// The camera of frame `i`.
@@ -501,6 +535,15 @@ pub struct RunSummary {
     pub pages: u64,
     /// Mean pieces visible per frame.
     pub mean_visible: f64,
+    /// Pixels covered by no polygon and no sky, all frames (0 inside a
+    /// closed map).
+    pub holes: u64,
+    /// Frames with at least one hole pixel.
+    pub frames_with_holes: u64,
+    /// Pixels of sky (drawn outside the cache), all frames.
+    pub sky_pixels: u64,
+    /// The texel density of the map (`--density`): `native` or `ideal:D`.
+    pub texel_density: String,
     /// Mean stage times.
     pub ms_per_frame: StageMs,
     /// Share of frame time spent building surfaces, %.
@@ -606,6 +649,10 @@ impl Tally {
             cache_texels: cs.map_or(0, |s| s.cache_texels),
             pages: cs.map_or(0, |s| s.pages),
             mean_visible: sum(|s| s.visible) as f64 / n,
+            holes: sum(|s| s.holes),
+            frames_with_holes: f.iter().filter(|s| s.holes > 0).count() as u64,
+            sky_pixels: sum(|s| s.sky_pixels),
+            texel_density: crate::options::density_flag(args.density),
             ms_per_frame: StageMs {
                 visibility: ms(|s| s.visibility),
                 build,
@@ -621,7 +668,7 @@ impl Tally {
     }
 }
 
-const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget,moves,rotated,cam_x,cam_y,cam_z,yaw,pitch";
+const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,sky_pixels,holes,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget,moves,rotated,cam_x,cam_y,cam_z,yaw,pitch";
 
 /// One row of `frames.csv`: the frame's statistics, then where the camera
 /// stood (world units) and looked (yaw counter-clockwise from +x, pitch
@@ -631,13 +678,15 @@ fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats, camera: &Camera) -> std::
     let p = camera.position;
     writeln!(
         w,
-        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{},{},{:.2},{:.2},{:.2},{:.3},{:.3}",
+        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{},{},{:.2},{:.2},{:.2},{:.3},{:.3}",
         s.candidates,
         s.back_faces,
         s.outside,
         s.drawn,
         s.visible,
         s.pixels_covered,
+        s.sky_pixels,
+        s.holes,
         s.requests,
         s.hits,
         s.misses,
@@ -702,15 +751,18 @@ pub fn run(args: Args) -> Result<()> {
         (Some(c), Some(size))
     };
     writeln!(csv, "{CSV_HEADER}")?;
-    let mut renderer = Renderer::new(
-        &flight.scene,
-        args.fly.render_options(args.fallback, BuildBudget::Auto),
-    )?;
+    let [r, g, b] = args.background;
+    let options = RenderOptions {
+        background: Rgb565::from_rgb8(r, g, b),
+        ..args.fly.render_options(args.fallback, BuildBudget::Auto)
+    };
+    let mut renderer = Renderer::new(&flight.scene, options)?;
     let mut frame = Frame::new(args.fly.size.width, args.fly.size.height);
     let mut tally = Tally::new();
     let bar = progress(args.fly.frames, &flight.scene.name);
     for i in 0..args.fly.frames {
         let camera = args.fly.camera(&flight.path, i);
+        renderer.set_time(args.fly.time(i));
         let stats = pool.install(|| renderer.render(cache.as_mut(), &camera, &mut frame))?;
         csv_row(&mut csv, i, &stats, &camera)
             .with_context(|| format!("writing {}", csv_path.display()))?;
@@ -833,6 +885,11 @@ fn print_table(out: &mut impl Write, s: &RunSummary, dir: &Path) -> std::io::Res
         out,
         "texels built/frame median {}, p99 {}, max {}",
         t.p50, t.p99, t.max
+    )?;
+    writeln!(
+        out,
+        "holes              {} pixels in {} frames (sky {} pixels)",
+        s.holes, s.frames_with_holes, s.sky_pixels
     )?;
     if s.cached {
         let d = &s.texels_deferred_per_frame;

@@ -49,6 +49,10 @@ pub struct Args {
     /// trace MAP --frames 300 --fallback direct` would. None: the synthetic
     /// fly-through (`surfcache synth` defaults).
     pub traces: Vec<PathBuf>,
+    /// Texel density of the maps' fly-throughs recorded here: `native` or
+    /// `ideal:D` (see `surfcache run --density`); traces are replayed as they are.
+    #[arg(long, default_value = "native", value_parser = crate::options::parse_density)]
+    pub density: surfcache_world::DensityMode,
     /// Cache sizes in MiB, comma-separated.
     #[arg(
         long,
@@ -156,7 +160,7 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
         )
     })?;
     output::create_dir(&args.out)?;
-    let workloads = workloads(&args.traces)?;
+    let workloads = workloads(&args.traces, args.density)?;
     let progress = std::io::stderr().is_terminal();
     let mut results = Vec::new();
     for w in &workloads {
@@ -284,9 +288,13 @@ enum Opened {
 /// MAP --frames 300` records it: with its `direct` fallback a refused surface
 /// asks for nothing more, so the trace does not depend on the cache it was
 /// recorded with.
-fn map_trace(map: Option<(MapArg, Assets)>) -> Result<Vec<Request>> {
+fn map_trace(
+    map: Option<(MapArg, Assets)>,
+    density: surfcache_world::DensityMode,
+) -> Result<Vec<Request>> {
     let name = map.as_ref().map(|(m, _)| m.as_loader_arg());
-    let mut argv = vec!["trace", "--frames", "300"];
+    let density = crate::options::density_flag(density);
+    let mut argv = vec!["trace", "--frames", "300", "--density", &density];
     argv.extend(name.as_deref());
     let fly = Fly::try_parse_from(argv).map_err(|e| anyhow!("{e}"))?.fly;
     let (trace, _) = crate::trace::record(&fly, map, Fallback::Direct).with_context(|| {
@@ -308,7 +316,7 @@ struct Fly {
 /// The traces or maps named, or the synthetic trace; names made safe and
 /// unique for file names. Every argument is checked before any is loaded or
 /// flown through, and a trace without requests is an error.
-fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
+fn workloads(paths: &[PathBuf], density: surfcache_world::DensityMode) -> Result<Vec<Workload>> {
     if paths.is_empty() {
         return Ok(vec![Workload {
             name: "synthetic".into(),
@@ -331,7 +339,7 @@ fn workloads(paths: &[PathBuf]) -> Result<Vec<Workload>> {
     for (path, source) in paths.iter().zip(sources) {
         let trace = match source {
             Opened::Trace(p) => load_trace(&p)?,
-            Opened::Map(map) => map_trace(*map)?,
+            Opened::Map(map) => map_trace(*map, density)?,
         };
         if trace.is_empty() {
             bail!(
@@ -718,6 +726,7 @@ mod tests {
         let allocators = allocators.iter().map(|s| s.parse().unwrap()).collect();
         Args {
             traces,
+            density: surfcache_world::DensityMode::Native,
             cache_mb,
             allocators,
             out: out.to_path_buf(),

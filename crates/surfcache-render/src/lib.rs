@@ -54,6 +54,7 @@ pub mod key;
 pub mod raster;
 mod renderer;
 pub mod sizing;
+pub mod sky;
 pub mod surfaces;
 
 pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};

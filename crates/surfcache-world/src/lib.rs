@@ -53,10 +53,10 @@ pub use camera::{CameraPath, CameraPose, PathOptions};
 pub use error::{BspError, FileError, WorldError};
 pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PreparedMap, default_base};
-pub use prepare::{DensityMode, Warnings};
+pub use prepare::{AreaLoss, DensityMode, Warnings};
 pub use scene::{
-    Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, TexelMap, TexelRect,
-    TextureId, VisLeaf, VisNode, Visibility,
+    Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, Sky, SkyClouds, TexelMap,
+    TexelRect, TextureId, VisLeaf, VisNode, Visibility,
 };
 pub use solid::Solid;
 pub use tour::{Tour, TourError, TourOptions};

@@ -33,6 +33,7 @@ fn all_fifty_maps_of_pak1() {
         ..LoadOptions::default()
     };
     let mut total_pieces = 0;
+    let mut worst_loss = 0.0f64;
     for name in &names {
         let m = assets
             .prepare(name, &options)
@@ -52,8 +53,25 @@ fn all_fifty_maps_of_pak1() {
             "{name}: density {}",
             r.density.max
         );
+        // No face loses area: the pieces cover the surfaces' triangles.
+        let a = &r.polygon_area;
+        assert!(a.input > 0.0, "{name}: no polygon area");
+        assert_eq!(
+            (a.bad, a.dropped_faces),
+            (0.0, 0.0),
+            "{name}: area dropped: {a:?}"
+        );
+        // Degenerate and unfittable triangles have (next to) no area.
+        assert!(
+            a.degenerate + a.unmapped <= 1e-9 * a.input
+                && r.polygon_area_lost.abs() <= 1e-6 * a.input,
+            "{name}: polygon area {a:?}, lost {}",
+            r.polygon_area_lost
+        );
+        worst_loss = worst_loss.max(r.polygon_area_lost.abs() / a.input);
         total_pieces += r.pieces;
     }
+    println!("worst relative area change over the maps: {worst_loss:.2e}");
     println!(
         "{} maps, {total_pieces} pieces in {:.1} s",
         names.len(),
