@@ -813,7 +813,7 @@ pub(crate) fn plane_of(face: &Face) -> Plane {
 }
 
 /// The area of a polygon given as `f32` positions (computed in `f64`, as
-/// [`polygon_area`] does).
+/// the preparation's own area sum does).
 pub fn area_of(polygon: &[Vec3]) -> f64 {
     let mut n = DVec3::ZERO;
     for k in 1..polygon.len().saturating_sub(1) {
