@@ -31,10 +31,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             return None;
         }
         let budget = self.move_budget.saturating_sub(self.moved_this_frame);
-        let take = match self.search_depth {
-            None => usize::MAX,
-            Some(depth) => self.search_pages + depth,
-        };
+        let take = self.candidate_pages();
         let list = self.classes[class.index()].pages;
         let mut chosen = None;
         for page in list.iter(&self.pages, Order::Class).take(take) {
@@ -66,14 +63,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 let s = self.slots[e.slot.index()]
                     .as_mut()
                     .expect("entries name live slots");
-                let from = Placement {
-                    page: page.0,
-                    x: e.x,
-                    y,
-                    width: s.width,
-                    height: s.height,
-                    rotated: s.rotated,
-                };
+                let from = s.placement(y);
                 s.x = x;
                 let key = s.key.clone();
                 self.pages[page.index()].entries[i].x = x;

@@ -241,10 +241,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let mut candidates = std::mem::take(&mut self.candidates);
         candidates.clear();
         let list = self.classes[class.index()].pages;
-        let take = match self.search_depth {
-            None => usize::MAX,
-            Some(depth) => self.search_pages + depth,
-        };
+        let take = self.candidate_pages();
         candidates.extend(list.iter(&self.pages, Order::Class).take(take));
         let mut best: Option<(PageId, Run)> = None;
         let mut queue = std::mem::take(&mut self.queue);

@@ -152,6 +152,20 @@ pub(crate) struct Slot<K> {
     mru: u64,
 }
 
+impl<K> Slot<K> {
+    /// Where it is, in a page whose first arena row is `y`.
+    fn placement(&self, y: u32) -> Placement {
+        Placement {
+            page: self.page.0,
+            x: self.x,
+            y,
+            width: self.width,
+            height: self.height,
+            rotated: self.rotated,
+        }
+    }
+}
+
 /// A surface in its page.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Entry {
@@ -355,13 +369,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     pub(crate) fn placement_of(&self, slot: SlotId) -> Placement {
         let s = self.slot(slot);
-        Placement {
-            page: s.page.0,
-            x: s.x,
-            y: self.pages[s.page.index()].y,
-            width: s.width,
-            height: s.height,
-            rotated: s.rotated,
+        s.placement(self.pages[s.page.index()].y)
+    }
+
+    /// How many of a class's pages, least recently touched first, a search
+    /// for a run (or a page to compact) looks at.
+    fn candidate_pages(&self) -> usize {
+        match self.search_depth {
+            None => usize::MAX,
+            Some(depth) => self.search_pages + depth,
         }
     }
 
@@ -431,17 +447,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let now = self.access_count;
         s.mru = now;
         let page = s.page;
-        let mut placement = Placement {
-            page: page.0,
-            x: s.x,
-            y: 0,
-            width: s.width,
-            height: s.height,
-            rotated: s.rotated,
-        };
         let p = &mut self.pages[page.index()];
+        let placement = s.placement(p.y);
         p.last = now;
-        placement.y = p.y;
         if p.frame != self.frame || self.frame_start == u64::MAX {
             p.frame = self.frame;
             let class = p.class;
