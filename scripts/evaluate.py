@@ -351,6 +351,20 @@ def section_runs(out):
     print()
 
 
+def section_preparation(out):
+    """Seconds and peak RSS of preparing each map (OUT/prep, `inspect --scene`)."""
+    folder = os.path.join(out, "prep")
+    if not os.path.isdir(folder) or not os.listdir(folder):
+        return
+    print("### Preparing a map\n")
+    sys.stdout.flush()
+    import subprocess
+
+    here = os.path.dirname(os.path.abspath(__file__))
+    subprocess.run([sys.executable, os.path.join(here, "preparation.py"), folder], check=True)
+    print()
+
+
 def main():
     out = sys.argv[1]
     featured = sys.argv[2:] or ["oa_dm1", "oa_dm4", "ps37ctf"]
@@ -374,6 +388,7 @@ def main():
     )
     section_targets(data, featured)
     section_runs(out)
+    section_preparation(out)
     rj = os.path.join(out, "rejects.jsonl")
     if os.path.exists(rj):
         print("Where kage's rejects are (default layout; pages of height 256, rejects, "

@@ -23,7 +23,8 @@
 # to cover 256 texels of mip 0 to get level 1).
 #
 # Layouts: perspective with exponents 0.5..3, uniform, and one fitted to the
-# trace itself (scripts/demand_layout.py). Each map is also run as `surfcache run`
+# trace itself (scripts/demand_layout.py). Each map's preparation is timed and its
+# peak RSS measured (`inspect --scene`, OUT/prep). Each map is also run as `surfcache run`
 # has it by default (cache and build budget auto, 640x480): frame time p50 and
 # p99 and the texels deferred per map (OUT/runs). At the end,
 # scripts/evaluate.py prints the tables of BENCHMARKS.md.
@@ -44,7 +45,7 @@ if [[ -z ${MAPS:-} ]]; then
   MAPS=$(unzip -Z1 "$BASE/pak1-maps.pk3" | sed -n 's#^maps/\([^/]*\)\.bsp$#\1#p' | sort)
 fi
 
-mkdir -p "$OUT"/{traces,stats,sweep,ladder,variants,runs}
+mkdir -p "$OUT"/{traces,stats,sweep,ladder,variants,runs,prep}
 commit=$(git -C "$here" rev-parse --short HEAD)
 dirty=$(git -C "$here" status --porcelain --untracked-files=no -- crates Cargo.toml Cargo.lock | wc -l)
 {
@@ -74,6 +75,10 @@ for map in $MAPS; do
   # the frame, build budget auto): frame time p50/p99, deferred texels.
   [[ -s "$OUT/runs/$map.json" ]] || "$BIN" run "$map" --base "$BASE" --frames "$FRAMES" \
     --size 640x480 --every 0 --json --out "$OUT/run-tmp" > "$OUT/runs/$map.json" 2>>"$OUT/trace.log"
+  # 1c. What preparing the map costs (seconds, CPU seconds, peak RSS of a
+  # process that only prepares it: scripts/preparation.py's table).
+  [[ -s "$OUT/prep/$map.json" ]] || "$BIN" inspect "$map" --base "$BASE" --scene --json \
+    > "$OUT/prep/$map.json" 2>>"$OUT/trace.log"
   # 2. What a frame asks for.
   python3 "$here/scripts/trace_stats.py" "$t" > "$OUT/stats/$map.json"
   python3 "$here/scripts/trace_stats.py" "$t0" > "$OUT/stats/$map-mip0.json"

@@ -1,8 +1,11 @@
 //! `surfcache inspect MAP`: what the preparation step makes of one map.
 
 use std::path::PathBuf;
+use std::time::Instant;
 
-use surfcache_world::inspect::InspectReport;
+use anyhow::Context;
+use surfcache_world::inspect::{InspectReport, PreparationCost};
+use surfcache_world::tour::scene_tour;
 use surfcache_world::{DensityMode, LoadOptions};
 
 use crate::map::MapArg;
@@ -24,25 +27,50 @@ pub struct Args {
     /// Print the report as one JSON object.
     #[arg(long)]
     pub json: bool,
+    /// Also load the scene as `run` does (decode the textures, build the
+    /// illumination maps and the camera tour) and report what the whole
+    /// preparation cost: seconds per stage and the peak resident memory.
+    #[arg(long)]
+    pub scene: bool,
 }
 
 /// Runs `surfcache inspect`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    let start = Instant::now();
     let map = MapArg::parse(&args.map)?;
     let assets = map.open_assets(args.base.as_deref())?;
     let options = LoadOptions {
         density: args.density,
-        illumination: false,
+        illumination: args.scene,
         ..LoadOptions::default()
     };
     let prepared = assets.prepare(&map.as_loader_arg(), &options)?;
+    let prepared_at = start.elapsed();
     let scripted = prepared
         .bsp
         .shaders
         .iter()
         .filter(|s| assets.shaders().get(&s.name).is_some())
         .count() as u64;
-    let report = InspectReport::new(&prepared, scripted);
+    let mut report = InspectReport::new(&prepared, scripted);
+    if args.scene {
+        let name = prepared.name.clone();
+        let (scene, _) = assets.finish(prepared, &options);
+        let scene_at = start.elapsed();
+        scene_tour(&scene).with_context(|| format!("map `{name}`: no camera tour"))?;
+        let toured_at = start.elapsed();
+        let mut cost = PreparationCost {
+            seconds: toured_at.as_secs_f64(),
+            prepare_seconds: prepared_at.as_secs_f64(),
+            scene_seconds: (scene_at - prepared_at).as_secs_f64(),
+            tour_seconds: (toured_at - scene_at).as_secs_f64(),
+            cpu_seconds: PreparationCost::cpu_seconds(),
+            peak_rss_mb: PreparationCost::peak_rss_bytes().map(|b| b as f64 / 1e6),
+            ..PreparationCost::default()
+        };
+        cost.count_scene(&scene);
+        report.preparation = Some(cost);
+    }
     use std::io::Write;
     let mut out = std::io::stdout().lock();
     if args.json {

@@ -1,8 +1,23 @@
-//! Illumination maps: a piece's light at one sample every 4 texels.
+//! Illumination maps: a piece's light at one sample every `R` texels.
 //!
 //! Sample `(i, j)` of a piece's map lies on the corner of texel
-//! `(u0 + 4i, v0 + 4j)` of its rectangle (the texels crate's convention),
-//! so a `W × H` piece has `ceil(W/4) + 1` × `ceil(H/4) + 1` samples.
+//! `(u0 + R·i, v0 + R·j)` of its rectangle (the texels crate's convention),
+//! so a `W × H` piece has `ceil(W/R) + 1` × `ceil(H/R) + 1` samples.
+//!
+//! # The ratio `R`
+//!
+//! The article's ratio is 4 ([`LIGHT_RATIO`]), and it is the finest used.
+//! A Quake 3 light map is coarse (a light-map texel usually spans 16 world
+//! units, 16 to 64 texels of a detailed texture), and sampling it every 4
+//! texels stores up to 256 samples for each of its texels, which hold
+//! nothing the bilinear read between two of them does not: on the 50
+//! OpenArena maps that was 95 % of the preparation time and most of its
+//! memory (czest3ctf: 180 M samples, 360 MB, 9 s of one core). A face's
+//! ratio is therefore the largest power of two up to 16 (the largest the
+//! blender takes, and Quake's own) with which two neighbouring samples are
+//! no further apart than one light-map texel (`face_ratio`); all pieces
+//! of a face share it, so their samples stay on one grid. Vertex-lit faces,
+//! whose light is linear across the face, take 16.
 //!
 //! For a map's face, each sample's texel position is taken to light-map
 //! coordinates by the face's affine texel→light-map map, and the 128 × 128
@@ -20,8 +35,12 @@ use crate::bsp::{LIGHTMAP_SIZE, Lightmap};
 use crate::prepare::PVert;
 use crate::scene::TexelRect;
 
-/// Texels at mip 0 per light sample along each axis.
+/// Texels at mip 0 per light sample along each axis: the article's, and the
+/// finest a face gets (`face_ratio` may choose a coarser one).
 pub const LIGHT_RATIO: u32 = 4;
+
+/// The coarsest ratio a face gets (the blender's largest, Quake's own).
+pub const MAX_FACE_RATIO: u32 = surfcache_texels::light::MAX_LIGHT_RATIO;
 
 /// Quake 3's over-bright shift for light maps (`r_mapOverBrightBits`).
 pub const OVERBRIGHT_SHIFT: u32 = 2;
@@ -54,6 +73,8 @@ pub(crate) struct LightLookup {
     rgb0: DVec3,
     rgb_du: DVec3,
     rgb_dv: DVec3,
+    /// Texels per sample ([`face_ratio`]; [`LIGHT_RATIO`] until set).
+    ratio: u32,
 }
 
 impl LightLookup {
@@ -103,7 +124,14 @@ impl LightLookup {
             rgb0,
             rgb_du,
             rgb_dv,
+            ratio: LIGHT_RATIO,
         }
+    }
+
+    /// The same lookup with one sample every `ratio` texels.
+    pub fn with_ratio(self, ratio: u32) -> LightLookup {
+        debug_assert!(ratio.is_power_of_two() && (LIGHT_RATIO..=MAX_FACE_RATIO).contains(&ratio));
+        LightLookup { ratio, ..self }
     }
 
     /// The interpolated vertex colour at texel `uv` (0..=255 per channel).
@@ -124,11 +152,25 @@ impl LightLookup {
     }
 }
 
+/// The ratio of a face read from a light map through `lookup` (see the
+/// module doc): the largest power of two in `LIGHT_RATIO..=MAX_FACE_RATIO`
+/// whose step along either texture axis moves at most one light-map texel.
+pub(crate) fn face_ratio(lookup: &LightLookup) -> u32 {
+    let step = lookup.du.length().max(lookup.dv.length());
+    let mut r = MAX_FACE_RATIO;
+    while r > LIGHT_RATIO && f64::from(r) * step > 1.0 {
+        r /= 2;
+    }
+    r
+}
+
 fn bilinear(map: &Lightmap, p: DVec2) -> [f32; 3] {
     let max = (LIGHTMAP_SIZE - 1) as f64;
     let x = (p.x - 0.5).clamp(0.0, max);
     let y = (p.y - 0.5).clamp(0.0, max);
-    let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+    // Non-negative after the clamp: truncation is the floor (and is inlined,
+    // where `floor` is a libm call on the baseline x86-64 target).
+    let (x0, y0) = (x as usize, y as usize);
     let (x1, y1) = (
         (x0 + 1).min(LIGHTMAP_SIZE - 1),
         (y0 + 1).min(LIGHTMAP_SIZE - 1),
@@ -149,45 +191,94 @@ pub(crate) fn from_lightmap(
     lookup: &LightLookup,
     map: &Lightmap,
 ) -> IlluminationMap {
-    let (w, h) = light_grid_size(rect.width, rect.height, LIGHT_RATIO);
+    let r = lookup.ratio;
+    let (w, h) = light_grid_size(rect.width, rect.height, r);
     let mut samples = Vec::with_capacity(w as usize * h as usize);
     for j in 0..h {
         for i in 0..w {
             let uv = DVec2::new(
-                f64::from(rect.u0) + f64::from(i * LIGHT_RATIO),
-                f64::from(rect.v0) + f64::from(j * LIGHT_RATIO),
+                f64::from(rect.u0) + f64::from(i * r),
+                f64::from(rect.v0) + f64::from(j * r),
             );
             let [r, g, b] = overbright(bilinear(map, lookup.at(uv)));
             samples.push(LightSample::from_rgb_f32(r, g, b));
         }
     }
-    IlluminationMap::new(w, h, samples)
-        .expect("grid sized by light_grid_size for a piece of at most 256x256")
+    IlluminationMap::with_ratio(r, w, h, samples)
+        .expect("grid sized by light_grid_size for a piece of at most 256x256, ratio a power of two up to 16")
 }
 
 /// The illumination map of a vertex-lit piece (light map index -3): the
 /// vertex colours, interpolated over the piece and brightened like a light
 /// map.
 pub(crate) fn from_vertex_colors(rect: TexelRect, lookup: &LightLookup) -> IlluminationMap {
-    let (w, h) = light_grid_size(rect.width, rect.height, LIGHT_RATIO);
+    let r = lookup.ratio;
+    let (w, h) = light_grid_size(rect.width, rect.height, r);
     let mut samples = Vec::with_capacity(w as usize * h as usize);
     for j in 0..h {
         for i in 0..w {
             let uv = DVec2::new(
-                f64::from(rect.u0) + f64::from(i * LIGHT_RATIO),
-                f64::from(rect.v0) + f64::from(j * LIGHT_RATIO),
+                f64::from(rect.u0) + f64::from(i * r),
+                f64::from(rect.v0) + f64::from(j * r),
             );
             let [r, g, b] = overbright(lookup.color_at(uv));
             samples.push(LightSample::from_rgb_f32(r, g, b));
         }
     }
-    IlluminationMap::new(w, h, samples)
-        .expect("grid sized by light_grid_size for a piece of at most 256x256")
+    IlluminationMap::with_ratio(r, w, h, samples)
+        .expect("grid sized by light_grid_size for a piece of at most 256x256, ratio a power of two up to 16")
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn lookup(texels_per_lm: f64) -> LightLookup {
+        let v = |u: f64, v: f64| PVert {
+            pos: DVec3::ZERO,
+            uv: DVec2::new(u, v),
+            lm: DVec2::new(u, v) / texels_per_lm,
+            rgb: DVec3::ZERO,
+        };
+        let verts = [v(0.0, 0.0), v(256.0, 0.0), v(256.0, 256.0)];
+        LightLookup::new(&verts, DVec2::ZERO, DVec2::splat(128.0))
+    }
+
+    #[test]
+    fn a_face_samples_its_light_map_no_coarser_than_one_texel() {
+        // Quake 3's usual 16 texels per light-map texel: Quake's ratio.
+        assert_eq!(face_ratio(&lookup(16.0)), 16);
+        assert_eq!(face_ratio(&lookup(64.0)), 16);
+        assert_eq!(face_ratio(&lookup(15.9)), 8);
+        assert_eq!(face_ratio(&lookup(8.0)), 8);
+        assert_eq!(face_ratio(&lookup(7.0)), 4);
+        // Never finer than the article's 4.
+        assert_eq!(face_ratio(&lookup(1.0)), 4);
+        // A coarser grid still holds the light map's values at its samples.
+        let mut rgb = vec![0u8; LIGHTMAP_SIZE * LIGHTMAP_SIZE * 3];
+        for (i, c) in rgb.iter_mut().enumerate() {
+            *c = (i * 37 % 64) as u8;
+        }
+        let map = Lightmap { rgb };
+        let rect = TexelRect {
+            u0: 0,
+            v0: 0,
+            width: 256,
+            height: 256,
+        };
+        let fine = from_lightmap(rect, &lookup(16.0), &map);
+        let coarse = from_lightmap(rect, &lookup(16.0).with_ratio(16), &map);
+        assert_eq!((fine.ratio(), coarse.ratio()), (4, 16));
+        assert_eq!((coarse.width(), coarse.height()), (17, 17));
+        for j in 0..17 {
+            for i in 0..17 {
+                assert_eq!(
+                    coarse.samples()[j * 17 + i],
+                    fine.samples()[(4 * j) * 65 + 4 * i]
+                );
+            }
+        }
+    }
 
     #[test]
     fn overbright_keeps_hue() {

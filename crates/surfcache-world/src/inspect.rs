@@ -129,6 +129,83 @@ pub struct InspectReport {
     pub warnings: BTreeMap<String, u64>,
     /// The first warnings in full.
     pub warning_examples: Vec<String>,
+    /// What the whole preparation cost (with `inspect --scene`: the scene
+    /// as `run` loads it, textures decoded, illumination maps and tour
+    /// built); `None` when only the preparation step ran.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub preparation: Option<PreparationCost>,
+}
+
+/// The time and memory of preparing one map into a scene with its tour, as
+/// `surfcache run` does before its first frame (the cache aside).
+#[derive(Clone, Debug, Default, PartialEq, Serialize)]
+pub struct PreparationCost {
+    /// Wall-clock seconds from opening the base folder to the tour built.
+    pub seconds: f64,
+    /// Of which: reading the map and the preparation step (pieces,
+    /// visibility).
+    pub prepare_seconds: f64,
+    /// Of which: decoding the textures and building the illumination maps.
+    pub scene_seconds: f64,
+    /// Of which: building the camera tour.
+    pub tour_seconds: f64,
+    /// CPU seconds (user + system, all threads) of the process when the
+    /// tour is built: the figure that load on a shared machine does not
+    /// inflate (`None` where it cannot be read).
+    pub cpu_seconds: Option<f64>,
+    /// The process's peak resident memory when the tour is built, MB
+    /// (`VmHWM` of `/proc/self/status`; `None` where it cannot be read).
+    pub peak_rss_mb: Option<f64>,
+    /// Light samples of all illumination maps (2 bytes each).
+    pub light_samples: u64,
+    /// Texels of all decoded textures with their mip chains (2 bytes each).
+    pub texture_texels: u64,
+}
+
+impl PreparationCost {
+    /// Fills [`light_samples`](Self::light_samples) and
+    /// [`texture_texels`](Self::texture_texels) from a loaded scene.
+    pub fn count_scene(&mut self, scene: &crate::Scene) {
+        self.light_samples = scene
+            .illumination
+            .iter()
+            .map(|l| l.samples().len() as u64)
+            .sum();
+        self.texture_texels = scene
+            .textures
+            .iter()
+            .flat_map(|t| t.texture.levels())
+            .map(|l| l.texels().len() as u64)
+            .sum();
+    }
+
+    /// The process's CPU time so far, user + system, in seconds (Linux's
+    /// `/proc/self/stat`, in clock ticks taken as the usual 100 a second;
+    /// `None` on other systems or if it cannot be read).
+    pub fn cpu_seconds() -> Option<f64> {
+        let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+        // The command name may hold spaces: fields are counted after it.
+        let rest = &stat[stat.rfind(')')? + 1..];
+        let mut fields = rest.split_whitespace().skip(11);
+        let user: u64 = fields.next()?.parse().ok()?;
+        let system: u64 = fields.next()?.parse().ok()?;
+        Some((user + system) as f64 / 100.0)
+    }
+
+    /// The process's peak resident set size so far, in bytes (Linux's
+    /// `VmHWM`; `None` on other systems or if it cannot be read).
+    pub fn peak_rss_bytes() -> Option<u64> {
+        let status = std::fs::read_to_string("/proc/self/status").ok()?;
+        let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+        let kb: u64 = line
+            .trim_start_matches("VmHWM:")
+            .trim()
+            .trim_end_matches("kB")
+            .trim()
+            .parse()
+            .ok()?;
+        Some(kb * 1024)
+    }
 }
 
 fn percentile(sorted: &[f32], q: f64) -> f32 {
@@ -209,6 +286,7 @@ impl InspectReport {
             }),
             warnings: m.warnings.counts.clone(),
             warning_examples: m.warnings.examples.clone(),
+            preparation: None,
         }
     }
 
@@ -307,6 +385,22 @@ impl InspectReport {
             None => {
                 let _ = writeln!(s, "sky: none");
             }
+        }
+        if let Some(c) = &self.preparation {
+            let _ = writeln!(
+                s,
+                "preparation: {:.2} s ({:.2} s prepare, {:.2} s textures and light, {:.2} s tour; {} CPU), peak memory {}, {:.1} M light samples, {:.1} M texture texels",
+                c.seconds,
+                c.prepare_seconds,
+                c.scene_seconds,
+                c.tour_seconds,
+                c.cpu_seconds
+                    .map_or("unknown".to_string(), |t| format!("{t:.2} s")),
+                c.peak_rss_mb
+                    .map_or("unknown".to_string(), |m| format!("{m:.0} MB")),
+                c.light_samples as f64 / 1e6,
+                c.texture_texels as f64 / 1e6
+            );
         }
         if self.warnings.is_empty() {
             let _ = writeln!(s, "warnings: none");

@@ -5,7 +5,7 @@
 //! what a surface cache consumes: convex polygons, each with a texture, an
 //! affine map into that texture's texel space, a texel rectangle of at most
 //! 256 × 256 at mip 0 and an illumination map at a quarter of its
-//! resolution; plus the BSP tree, clusters and PVS to cull them, and camera
+//! resolution or coarser (no finer than its light map); plus the BSP tree, clusters and PVS to cull them, and camera
 //! paths to fly through them.
 //!
 //! The pipeline, one module a stage:

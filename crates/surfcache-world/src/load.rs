@@ -916,6 +916,13 @@ fn surface_pieces(
             lo.floor().max(DVec2::ZERO),
             hi.ceil().min(DVec2::splat(lm_scale)),
         );
+        // One light ratio for the whole face, so that its pieces' samples
+        // lie on one grid (vertex-lit light is linear: the coarsest).
+        let ratio = if s.lightmap >= 0 {
+            illumination::face_ratio(&LightLookup::new(&face.verts, lo, hi))
+        } else {
+            illumination::MAX_FACE_RATIO
+        };
         let split = prepare::split_face(&face);
         if split.len() > 1 {
             out.faces_split += 1;
@@ -924,7 +931,7 @@ fn surface_pieces(
         let texel_map = face.map.to_texel_map();
         for g in split {
             let verts = prepare::drop_repeated(g.verts);
-            let lookup = LightLookup::new(&verts, lo, hi);
+            let lookup = LightLookup::new(&verts, lo, hi).with_ratio(ratio);
             out.lights.push(if s.lightmap >= 0 {
                 PieceLight::Lightmap {
                     index: s.lightmap as u32,

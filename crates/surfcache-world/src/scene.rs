@@ -291,7 +291,8 @@ pub struct Scene {
     /// Pieces, indexed by [`PieceId`].
     pub pieces: Vec<Piece>,
     /// One illumination map per piece (same index), covering the piece's
-    /// rectangle from its origin at one sample every 4 texels. Empty when
+    /// rectangle from its origin at one sample every 4, 8 or 16 texels (its
+    /// face's ratio, see [`crate::illumination`]). Empty when
     /// the scene was loaded without light ([`crate::LoadOptions::illumination`]).
     pub illumination: Vec<IlluminationMap>,
     /// Culling structure.

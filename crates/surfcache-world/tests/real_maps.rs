@@ -91,9 +91,15 @@ fn oa_dm1_scene_with_light() {
     assert_eq!(scene.illumination.len(), scene.pieces.len());
     assert!(scene.textures.iter().all(|t| t.found), "{warnings:?}");
     for (p, l) in scene.pieces.iter().zip(&scene.illumination) {
+        // One sample every 4 texels (the article's) or coarser, where the
+        // light map is coarser than that (illumination's face_ratio).
+        assert!([4, 8, 16].contains(&l.ratio()), "ratio {}", l.ratio());
         assert_eq!(
             (l.width(), l.height()),
-            (p.rect.width.div_ceil(4) + 1, p.rect.height.div_ceil(4) + 1)
+            (
+                p.rect.width.div_ceil(l.ratio()) + 1,
+                p.rect.height.div_ceil(l.ratio()) + 1
+            )
         );
     }
     // Some light, not all black, not all saturated.
