@@ -28,7 +28,7 @@ use std::cell::RefCell;
 
 use super::{BlendError, BlendRequest, MAX_SURFACE_SIZE, validate};
 use crate::format::Rgb565;
-use crate::light::{IlluminationMap, LightSample, WIDENING, widen_g, widen_rb};
+use crate::light::{IlluminationMap, LightSample, widen_g, widen_rb};
 use crate::texture::MipLevel;
 
 const N: usize = MAX_SURFACE_SIZE as usize;
@@ -49,25 +49,34 @@ impl<const M: usize> Rgb16<M> {
 }
 
 struct Scratch {
-    tex: [Rgb565; N],
-    /// The second row of a pair, gathered when the texture is narrow.
-    tex_b: [Rgb565; N],
-    light: Rgb16<N>,
-    step: Rgb16<N>,
+    /// Texture rows gathered when the texture is narrower than a row (two:
+    /// a kernel pass may write two rows); the column path gathers a column
+    /// into the first and blends it into the second.
+    tex: [[Rgb565; N]; 2],
+    /// Light samples of one column, before widening (the column path).
+    raw: [[LightSample; N]; 2],
+    light: Rgb16<NH>,
+    step: Rgb16<NH>,
     /// `H_j` and `H_{j+1}`, used in turn (swapping indices, not kilobytes).
     h: [Rgb16<NH>; 2],
     samples: Rgb16<{ N + 2 }>,
 }
 
+impl Scratch {
+    fn boxed() -> Box<Scratch> {
+        Box::new(Scratch {
+            tex: [[Rgb565(0); N]; 2],
+            raw: [[LightSample(0); N]; 2],
+            light: Rgb16::new(),
+            step: Rgb16::new(),
+            h: [Rgb16::new(), Rgb16::new()],
+            samples: Rgb16::new(),
+        })
+    }
+}
+
 thread_local! {
-    static SCRATCH: RefCell<Box<Scratch>> = RefCell::new(Box::new(Scratch {
-        tex: [Rgb565(0); N],
-        tex_b: [Rgb565(0); N],
-        light: Rgb16::new(),
-        step: Rgb16::new(),
-        h: [Rgb16::new(), Rgb16::new()],
-        samples: Rgb16::new(),
-    }));
+    static SCRATCH: RefCell<Box<Scratch>> = RefCell::new(Scratch::boxed());
 }
 
 /// Blends `request` into `dst`: output texel `(u, v)` goes to
@@ -125,7 +134,7 @@ fn run_kernel(
     SCRATCH.with(|s| match s.try_borrow_mut() {
         Ok(mut scratch) => dispatch::run(kernel, request, level, dst, stride, &mut scratch),
         // Only reachable if a blend runs inside a blend on one thread.
-        Err(_) => dispatch::run(kernel, request, level, dst, stride, &mut new_scratch()),
+        Err(_) => dispatch::run(kernel, request, level, dst, stride, &mut Scratch::boxed()),
     });
     Ok(())
 }
@@ -303,17 +312,6 @@ mod dispatch {
     }
 }
 
-fn new_scratch() -> Box<Scratch> {
-    Box::new(Scratch {
-        tex: [Rgb565(0); N],
-        tex_b: [Rgb565(0); N],
-        light: Rgb16::new(),
-        step: Rgb16::new(),
-        h: [Rgb16::new(), Rgb16::new()],
-        samples: Rgb16::new(),
-    })
-}
-
 /// Walks the texture rows of a request, wrapping without a division per row.
 struct TextureRows<'t> {
     level: &'t MipLevel<Rgb565>,
@@ -369,9 +367,9 @@ fn run(
             let row = sample_row(map, t << p);
             gather_widened(row, i64::from(req.light_u0), w, p, r, shift, &mut s.light);
             let tex = rows.next_row();
-            blend_row::<false>(
-                &mut dst[v * stride..][..w],
-                tex,
+            blend_rows::<1, false>(
+                [&mut dst[v * stride..][..w]],
+                [tex],
                 rows.x0,
                 &mut s.tex,
                 &mut s.light,
@@ -421,14 +419,11 @@ fn run(
             let tex_a = rows.next_row();
             let tex_b = rows.next_row();
             let (a, b) = dst[v * stride..].split_at_mut(stride);
-            blend_two_rows(
-                &mut a[..w],
-                &mut b[..w],
-                tex_a,
-                tex_b,
+            blend_rows::<2, true>(
+                [&mut a[..w], &mut b[..w]],
+                [tex_a, tex_b],
                 rows.x0,
                 &mut s.tex,
-                &mut s.tex_b,
                 &mut s.light,
                 &s.step,
             );
@@ -436,9 +431,9 @@ fn run(
         }
         if band_rows % 2 == 1 {
             let tex = rows.next_row();
-            blend_row::<true>(
-                &mut dst[v * stride..][..w],
-                tex,
+            blend_rows::<1, true>(
+                [&mut dst[v * stride..][..w]],
+                [tex],
                 rows.x0,
                 &mut s.tex,
                 &mut s.light,
@@ -461,9 +456,14 @@ const MAX_COLUMNS_WIDTH: usize = 4;
 /// two-stage interpolation as across a row, in the other order: first the
 /// column's value `H_j` in each sample row (`(S−fx)·a + fx·b`), then those
 /// upsampled by `S` down the column (`(S−fy)·H_j + fy·H_{j+1}`, which is the
-/// row path's `S·H_j + fy·step` regrouped, so the same integers). The
-/// column's texels are gathered into a row, run through the kernel, and
-/// scattered into the destination.
+/// row path's `S·H_j + fy·step` regrouped, so the same integers).
+///
+/// A column touches one or two samples of each sample row, at the same
+/// index in every row: those are copied out first (the only loads a row
+/// apart), then widened and interpolated in loops over the column that the
+/// compiler vectorises like the row path's. The column's texels are
+/// gathered into a row, run through the kernel, and scattered into the
+/// destination.
 #[inline(always)]
 fn run_columns(
     req: &BlendRequest<'_>,
@@ -477,72 +477,190 @@ fn run_columns(
     let r = map.ratio_log2();
     let mip = req.mip;
     let t0 = i64::from(req.light_v0);
+    let start = TextureRows::new(level, req.u0, req.v0);
+    let (tw, th) = (level.width() as usize, level.height() as usize);
+    let [column, blended] = &mut s.tex;
     for c in 0..w {
         // The texels of column `c`, wrapping down the texture.
-        let rows = TextureRows::new(level, req.u0, req.v0);
-        let tw = level.width() as usize;
-        let x = (rows.x0 + c) % tw;
+        let x = (start.x0 + c) % tw;
         let texels = level.texels();
-        let mut y = rows.y as usize;
+        let mut y = start.y as usize;
         let mut filled = 0;
         while filled < h {
-            let n = (level.height() as usize - y).min(h - filled);
-            for (t, row) in s.tex[filled..filled + n]
-                .iter_mut()
-                .zip(texels[y * tw + x..].chunks(tw))
-            {
-                *t = row[0];
-            }
+            let n = (th - y).min(h - filled);
+            strided::gather(&texels[y * tw + x..], tw, &mut column[filled..filled + n]);
             filled += n;
             y = 0;
         }
         let u = i64::from(req.light_u0) + c as i64;
-        if mip >= r {
+        let at = if mip >= r {
+            // One sample or fewer per texel: the column's light is the
+            // widened sample at its corner in every row.
             let p = mip - r;
-            let shift = 2 * r;
+            let raw = &mut s.raw[0][..h];
+            column_samples(map, u << p, t0 << p, 1 << p, raw);
             let [lr, lg, lb] = s.light.channels_mut();
-            for v in 0..h {
-                let row = sample_row(map, (t0 + v as i64) << p);
-                let i = (u << p).clamp(0, row.len() as i64 - 1) as usize;
-                let [x, y, z] = widen_lookup(row[i], r, shift);
-                (lr[v], lg[v], lb[v]) = (x, y, z);
+            for (((s, lr), lg), lb) in raw
+                .iter()
+                .zip(&mut lr[..h])
+                .zip(&mut lg[..h])
+                .zip(&mut lb[..h])
+            {
+                [*lr, *lg, *lb] = widen(*s, r, 2 * r);
             }
+            0
         } else {
             let k = r - mip;
             let size = 1usize << k;
             let shift = 2 * mip;
-            let (i, fx) = (u >> k, (u & (size as i64 - 1)) as u16);
+            let fx = (u & (size as i64 - 1)) as u16;
             let fy0 = (t0 & (size as i64 - 1)) as usize;
             let blocks = (fy0 + h).div_ceil(size);
-            let j0 = t0 >> k;
-            let col = &mut s.samples;
-            for n in 0..=blocks {
-                let row = sample_row(map, j0 + n as i64);
-                let last = row.len() as i64 - 1;
-                let a = widen_lookup(row[i.clamp(0, last) as usize], r, shift);
-                let b = widen_lookup(row[(i + 1).clamp(0, last) as usize], r, shift);
-                for ch in 0..3 {
-                    col.c[ch][n] = a[ch]
-                        .wrapping_mul(size as u16 - fx)
-                        .wrapping_add(b[ch].wrapping_mul(fx));
-                }
+            let [ra, rb] = &mut s.raw;
+            let (ra, rb) = (&mut ra[..blocks + 1], &mut rb[..blocks + 1]);
+            column_samples(map, u >> k, t0 >> k, 1, ra);
+            column_samples(map, (u >> k) + 1, t0 >> k, 1, rb);
+            let [cr, cg, cb] = s.samples.channels_mut();
+            for ((((a, b), cr), cg), cb) in ra
+                .iter()
+                .zip(rb.iter())
+                .zip(&mut cr[..blocks + 1])
+                .zip(&mut cg[..blocks + 1])
+                .zip(&mut cb[..blocks + 1])
+            {
+                let (a, b) = (widen(*a, r, shift), widen(*b, r, shift));
+                let lerp = |a: u16, b: u16| {
+                    a.wrapping_mul(size as u16 - fx)
+                        .wrapping_add(b.wrapping_mul(fx))
+                };
+                (*cr, *cg, *cb) = (lerp(a[0], b[0]), lerp(a[1], b[1]), lerp(a[2], b[2]));
             }
-            let up = &mut s.h[0];
             for ch in 0..3 {
-                let a = &col.c[ch][..blocks + 1];
-                let o = &mut up.c[ch][..blocks * size];
-                match k {
-                    1 => upsample::<2>(a, o),
-                    2 => upsample::<4>(a, o),
-                    3 => upsample::<8>(a, o),
-                    _ => upsample::<16>(a, o),
-                }
-                s.light.c[ch][..h].copy_from_slice(&up.c[ch][fy0..fy0 + h]);
+                upsample_by(
+                    k,
+                    &s.samples.c[ch][..blocks + 1],
+                    &mut s.light.c[ch][..blocks * size],
+                );
             }
+            fy0
+        };
+        kernel::<1, false>(
+            &mut blended[..h],
+            &mut [],
+            &column[..h],
+            &[],
+            &mut s.light,
+            &s.step,
+            at,
+        );
+        strided::scatter(&blended[..h], &mut dst[c..], stride);
+    }
+}
+
+/// `out[n] = row (first_row + n)[first]` of the map, both clamped to the
+/// grid, rows `row_step` apart: the samples down one column.
+#[inline(always)]
+fn column_samples(
+    map: &IlluminationMap,
+    first: i64,
+    first_row: i64,
+    row_step: i64,
+    out: &mut [LightSample],
+) {
+    let width = map.width() as usize;
+    let i = first.clamp(0, width as i64 - 1) as usize;
+    let height = i64::from(map.height());
+    let column = &map.samples()[i..];
+    // Rows above the grid take its first row, rows below its last; the
+    // ones in between are `row_step · width` samples apart.
+    let above = if first_row >= 0 {
+        0
+    } else {
+        ((-first_row + row_step - 1) / row_step).min(out.len() as i64) as usize
+    };
+    // The first row inside (if any is), and how many follow it inside.
+    let j0 = first_row + above as i64 * row_step;
+    let inside = ((height - j0 + row_step - 1) / row_step).clamp(0, (out.len() - above) as i64);
+    let (top, rest) = out.split_at_mut(above);
+    let (mid, bottom) = rest.split_at_mut(inside as usize);
+    top.fill(column[0]);
+    if !mid.is_empty() {
+        strided::gather(
+            &column[j0 as usize * width..],
+            row_step as usize * width,
+            mid,
+        );
+    }
+    bottom.fill(column[(height as usize - 1) * width]);
+}
+
+/// Copies to and from every `stride`-th element of a slice: the column
+/// path's loads and stores a row apart, where a bounds check per element
+/// was a third of the loop's instructions (callgrind: 8 instructions a
+/// texel for the scatter, 6 without), checked once per call instead.
+mod strided {
+    #![allow(unsafe_code)]
+
+    /// `out[n] = src[n · stride]` for every `n < out.len()`.
+    ///
+    /// Panics if `src` is too short for that.
+    #[inline(always)]
+    pub(super) fn gather<T: Copy>(src: &[T], stride: usize, out: &mut [T]) {
+        let Some(last) = out.len().checked_sub(1) else {
+            return;
+        };
+        assert!(last.checked_mul(stride).is_some_and(|i| i < src.len()));
+        let p = src.as_ptr();
+        // Four a pass: the loop's own counting is most of the instructions
+        // of one element a pass.
+        let mut quads = out.chunks_exact_mut(4);
+        let mut n = 0;
+        for o in &mut quads {
+            // SAFETY: n + 3 ≤ last, so every index is at most last · stride
+            // < src.len() (asserted above, without overflow).
+            unsafe {
+                o[0] = *p.add(n * stride);
+                o[1] = *p.add((n + 1) * stride);
+                o[2] = *p.add((n + 2) * stride);
+                o[3] = *p.add((n + 3) * stride);
+            }
+            n += 4;
         }
-        kernel::<false>(&mut s.tex_b[..h], &s.tex[..h], &mut s.light, &s.step, 0);
-        for (v, t) in s.tex_b[..h].iter().enumerate() {
-            dst[v * stride + c] = *t;
+        for o in quads.into_remainder() {
+            // SAFETY: n ≤ last, so n · stride < src.len() (as above).
+            *o = unsafe { *p.add(n * stride) };
+            n += 1;
+        }
+    }
+
+    /// `dst[n · stride] = src[n]` for every `n < src.len()`.
+    ///
+    /// Panics if `dst` is too short for that.
+    #[inline(always)]
+    pub(super) fn scatter<T: Copy>(src: &[T], dst: &mut [T], stride: usize) {
+        let Some(last) = src.len().checked_sub(1) else {
+            return;
+        };
+        assert!(last.checked_mul(stride).is_some_and(|i| i < dst.len()));
+        let p = dst.as_mut_ptr();
+        let mut quads = src.chunks_exact(4);
+        let mut n = 0;
+        for s in &mut quads {
+            // SAFETY: n + 3 ≤ last, so every index is at most last · stride
+            // < dst.len() (asserted above, without overflow); `dst` is
+            // borrowed mutably for the whole call.
+            unsafe {
+                *p.add(n * stride) = s[0];
+                *p.add((n + 1) * stride) = s[1];
+                *p.add((n + 2) * stride) = s[2];
+                *p.add((n + 3) * stride) = s[3];
+            }
+            n += 4;
+        }
+        for s in quads.remainder() {
+            // SAFETY: n ≤ last, so n · stride < dst.len() (as above).
+            unsafe { *p.add(n * stride) = *s };
+            n += 1;
         }
     }
 }
@@ -562,18 +680,6 @@ fn widen(s: LightSample, r: u32, shift: u32) -> [u16; 3] {
         widen_rb(s.r5(), r) << shift,
         widen_g(s.g6(), r) << shift,
         widen_rb(s.b5(), r) << shift,
-    ]
-}
-
-/// [`widen`] by table, for one sample at a time (the computed form is for
-/// loops the compiler vectorises).
-#[inline(always)]
-fn widen_lookup(s: LightSample, r: u32, shift: u32) -> [u16; 3] {
-    let t = &WIDENING[r as usize];
-    [
-        t.rb[s.r5() as usize] << shift,
-        t.g[s.g6() as usize] << shift,
-        t.rb[s.b5() as usize] << shift,
     ]
 }
 
@@ -600,19 +706,13 @@ fn gather_widened<const M: usize>(
             .zip(&mut og[..count])
             .zip(&mut ob[..count])
         {
-            let [x, y, z] = widen(*s, r, shift);
-            *r_ = x;
-            *g = y;
-            *b = z;
+            [*r_, *g, *b] = widen(*s, r, shift);
         }
         return;
     }
     for n in 0..count {
         let i = ((first + n as i64) << p).clamp(0, last) as usize;
-        let [x, y, z] = widen(row[i], r, shift);
-        or[n] = x;
-        og[n] = y;
-        ob[n] = z;
+        [or[n], og[n], ob[n]] = widen(row[i], r, shift);
     }
 }
 
@@ -645,14 +745,22 @@ fn horizontal<const M: usize>(
     let row = sample_row(map, j);
     gather_widened(row, ls >> k, blocks + 1, 0, r, shift, samples);
     for c in 0..3 {
-        let a = &samples.c[c][..blocks + 1];
-        let o = &mut out.c[c][..blocks * size];
-        match k {
-            1 => upsample::<2>(a, o),
-            2 => upsample::<4>(a, o),
-            3 => upsample::<8>(a, o),
-            _ => upsample::<16>(a, o),
-        }
+        upsample_by(
+            k,
+            &samples.c[c][..blocks + 1],
+            &mut out.c[c][..blocks * size],
+        );
+    }
+}
+
+/// [`upsample`] by `S = 2^k`, `k` in `1..=4`, with `S` a constant in each arm.
+#[inline(always)]
+fn upsample_by(k: u32, a: &[u16], out: &mut [u16]) {
+    match k {
+        1 => upsample::<2>(a, out),
+        2 => upsample::<4>(a, out),
+        3 => upsample::<8>(a, out),
+        _ => upsample::<16>(a, out),
     }
 }
 
@@ -685,8 +793,8 @@ fn band_start(
     w: usize,
     k: u32,
     fy: u16,
-    light: &mut Rgb16<N>,
-    step: &mut Rgb16<N>,
+    light: &mut Rgb16<NH>,
+    step: &mut Rgb16<NH>,
 ) {
     for c in 0..3 {
         let t = &top.c[c][fx0..fx0 + w];
@@ -704,89 +812,48 @@ fn band_start(
     }
 }
 
-/// One output row: splits the wrapped texture row into contiguous pieces
-/// (or gathers it when the texture is narrow) and runs the kernel on each.
+/// `R` output rows of a band (one, or two that start at the same texture
+/// column `x0`, so they wrap at the same place) in passes of
+/// [`kernel`]: splits the wrapped texture rows into contiguous pieces, or
+/// gathers them into `scratch` when the texture is narrow.
 #[inline(always)]
-fn blend_row<const STEP: bool>(
-    dst: &mut [Rgb565],
-    tex_row: &[Rgb565],
+fn blend_rows<const R: usize, const STEP: bool>(
+    mut dst: [&mut [Rgb565]; R],
+    tex_rows: [&[Rgb565]; R],
     x0: usize,
-    scratch: &mut [Rgb565; N],
-    light: &mut Rgb16<N>,
-    step: &Rgb16<N>,
+    scratch: &mut [[Rgb565; N]],
+    light: &mut Rgb16<NH>,
+    step: &Rgb16<NH>,
 ) {
-    let w = dst.len();
-    let tw = tex_row.len();
+    let w = dst[0].len();
+    let tw = tex_rows[0].len();
     if x0 + w <= tw {
-        kernel::<STEP>(dst, &tex_row[x0..x0 + w], light, step, 0);
+        kernel_rows::<R, STEP>(dst, tex_rows.map(|t| &t[x0..x0 + w]), light, step, 0);
         return;
     }
     if tw < 32 {
+        let (scratch, _) = scratch.split_at_mut(R);
         let mut filled = 0;
         let mut x = x0;
         while filled < w {
             let n = (tw - x).min(w - filled);
-            scratch[filled..filled + n].copy_from_slice(&tex_row[x..x + n]);
+            for (s, t) in scratch.iter_mut().zip(tex_rows) {
+                s[filled..filled + n].copy_from_slice(&t[x..x + n]);
+            }
             filled += n;
             x = 0;
         }
-        kernel::<STEP>(dst, &scratch[..w], light, step, 0);
+        let tex = std::array::from_fn(|i| &scratch[i][..w]);
+        kernel_rows::<R, STEP>(dst, tex, light, step, 0);
         return;
     }
     let mut u = 0;
     let mut x = x0;
     while u < w {
         let n = (tw - x).min(w - u);
-        kernel::<STEP>(&mut dst[u..u + n], &tex_row[x..x + n], light, step, u);
-        u += n;
-        x = 0;
-    }
-}
-
-/// Two output rows of a band, `a` and the one below it `b`, whose texture
-/// rows start at the same column `x0` (so they wrap at the same place):
-/// [`blend_row`] for both in one pass of [`kernel_two`].
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn blend_two_rows(
-    a: &mut [Rgb565],
-    b: &mut [Rgb565],
-    tex_a: &[Rgb565],
-    tex_b: &[Rgb565],
-    x0: usize,
-    scratch_a: &mut [Rgb565; N],
-    scratch_b: &mut [Rgb565; N],
-    light: &mut Rgb16<N>,
-    step: &Rgb16<N>,
-) {
-    let w = a.len();
-    let tw = tex_a.len();
-    if x0 + w <= tw {
-        kernel_two(a, b, &tex_a[x0..x0 + w], &tex_b[x0..x0 + w], light, step, 0);
-        return;
-    }
-    if tw < 32 {
-        let mut filled = 0;
-        let mut x = x0;
-        while filled < w {
-            let n = (tw - x).min(w - filled);
-            scratch_a[filled..filled + n].copy_from_slice(&tex_a[x..x + n]);
-            scratch_b[filled..filled + n].copy_from_slice(&tex_b[x..x + n]);
-            filled += n;
-            x = 0;
-        }
-        kernel_two(a, b, &scratch_a[..w], &scratch_b[..w], light, step, 0);
-        return;
-    }
-    let mut u = 0;
-    let mut x = x0;
-    while u < w {
-        let n = (tw - x).min(w - u);
-        kernel_two(
-            &mut a[u..u + n],
-            &mut b[u..u + n],
-            &tex_a[x..x + n],
-            &tex_b[x..x + n],
+        kernel_rows::<R, STEP>(
+            dst.each_mut().map(|d| &mut d[u..u + n]),
+            tex_rows.map(|t| &t[x..x + n]),
             light,
             step,
             u,
@@ -805,18 +872,56 @@ fn modulate(t: u16, lr: u16, lg: u16, lb: u16) -> Rgb565 {
     Rgb565((r << 11) | (g << 5) | b)
 }
 
-/// [`kernel`] with `STEP` for two rows: `a` with the light, `b` with the
-/// light plus the step; the light moves on by two steps.
+/// `(c · light + 2^13) >> 14` with 16-bit lanes: `4c · light` split into its
+/// high half plus the carry of adding 2^15 to its low half.
 #[inline(always)]
-fn kernel_two(
+fn mul_round(c: u16, light: u16) -> u16 {
+    let c4 = c << 2;
+    let hi = ((u32::from(c4) * u32::from(light)) >> 16) as u16;
+    let lo = c4.wrapping_mul(light);
+    hi + (lo >> 15)
+}
+
+/// [`kernel`] for the rows of an array: the rows as separate arguments,
+/// which is what lets the compiler take them for distinct slices when it
+/// vectorises the kernel (through an array it cannot; measured: scalar code).
+#[inline(always)]
+fn kernel_rows<const R: usize, const STEP: bool>(
+    dst: [&mut [Rgb565]; R],
+    tex: [&[Rgb565]; R],
+    light: &mut Rgb16<NH>,
+    step: &Rgb16<NH>,
+    at: usize,
+) {
+    let (mut dst, mut tex) = (dst.into_iter(), tex.into_iter());
+    let (a, tex_a) = (
+        dst.next().unwrap_or_default(),
+        tex.next().unwrap_or_default(),
+    );
+    let (b, tex_b) = (
+        dst.next().unwrap_or_default(),
+        tex.next().unwrap_or_default(),
+    );
+    kernel::<R, STEP>(a, b, tex_a, tex_b, light, step, at);
+}
+
+/// The row kernel, for `R` rows of a band at once (1 or 2): `a[u] =
+/// tex_a[u] × light[at + u]` per channel, clamped, and with two rows `b[u]
+/// = tex_b[u] × (light + step)[at + u]` (`b` and `tex_b` are unused with
+/// one). With `STEP` the light then moves on by `R` steps, to the row after
+/// the last; without, it is left as it was (`R` is then 1). The light is
+/// loaded and stored once for both rows.
+#[inline(always)]
+fn kernel<const R: usize, const STEP: bool>(
     a: &mut [Rgb565],
     b: &mut [Rgb565],
     tex_a: &[Rgb565],
     tex_b: &[Rgb565],
-    light: &mut Rgb16<N>,
-    step: &Rgb16<N>,
+    light: &mut Rgb16<NH>,
+    step: &Rgb16<NH>,
     at: usize,
 ) {
+    const { assert!(R == 1 || R == 2) };
     let n = a.len();
     let [lr, lg, lb] = &mut light.c;
     let (lr, lg, lb) = (
@@ -829,61 +934,27 @@ fn kernel_two(
         &step.c[1][at..at + n],
         &step.c[2][at..at + n],
     );
-    let (b, tex_a, tex_b) = (&mut b[..n], &tex_a[..n], &tex_b[..n]);
+    let tex_a = &tex_a[..n];
+    let (b, tex_b) = if R == 2 {
+        (&mut b[..n], &tex_b[..n])
+    } else {
+        (&mut b[..0], &tex_b[..0])
+    };
     for u in 0..n {
-        let (r0, g0, b0) = (lr[u], lg[u], lb[u]);
-        let (r1, g1, b1) = (
-            r0.wrapping_add(sr[u]),
-            g0.wrapping_add(sg[u]),
-            b0.wrapping_add(sb[u]),
-        );
-        a[u] = modulate(tex_a[u].0, r0, g0, b0);
-        b[u] = modulate(tex_b[u].0, r1, g1, b1);
-        lr[u] = r1.wrapping_add(sr[u]);
-        lg[u] = g1.wrapping_add(sg[u]);
-        lb[u] = b1.wrapping_add(sb[u]);
-    }
-}
-
-/// `(c · light + 2^13) >> 14` with 16-bit lanes: `4c · light` split into its
-/// high half plus the carry of adding 2^15 to its low half.
-#[inline(always)]
-fn mul_round(c: u16, light: u16) -> u16 {
-    let c4 = c << 2;
-    let hi = ((u32::from(c4) * u32::from(light)) >> 16) as u16;
-    let lo = c4.wrapping_mul(light);
-    hi + (lo >> 15)
-}
-
-/// The row kernel: `dst[u] = tex[u] × light[at + u]` per channel, clamped;
-/// with `STEP`, also `light += step` for the next row.
-#[inline(always)]
-fn kernel<const STEP: bool>(
-    dst: &mut [Rgb565],
-    tex: &[Rgb565],
-    light: &mut Rgb16<N>,
-    step: &Rgb16<N>,
-    at: usize,
-) {
-    let n = dst.len();
-    let [lr, lg, lb] = &mut light.c;
-    let (lr, lg, lb) = (
-        &mut lr[at..at + n],
-        &mut lg[at..at + n],
-        &mut lb[at..at + n],
-    );
-    let (sr, sg, sb) = (
-        &step.c[0][at..at + n],
-        &step.c[1][at..at + n],
-        &step.c[2][at..at + n],
-    );
-    let tex = &tex[..n];
-    for u in 0..n {
-        dst[u] = modulate(tex[u].0, lr[u], lg[u], lb[u]);
+        let (mut r, mut g, mut bl) = (lr[u], lg[u], lb[u]);
+        a[u] = modulate(tex_a[u].0, r, g, bl);
+        if R == 2 {
+            (r, g, bl) = (
+                r.wrapping_add(sr[u]),
+                g.wrapping_add(sg[u]),
+                bl.wrapping_add(sb[u]),
+            );
+            b[u] = modulate(tex_b[u].0, r, g, bl);
+        }
         if STEP {
-            lr[u] = lr[u].wrapping_add(sr[u]);
-            lg[u] = lg[u].wrapping_add(sg[u]);
-            lb[u] = lb[u].wrapping_add(sb[u]);
+            lr[u] = r.wrapping_add(sr[u]);
+            lg[u] = g.wrapping_add(sg[u]);
+            lb[u] = bl.wrapping_add(sb[u]);
         }
     }
 }

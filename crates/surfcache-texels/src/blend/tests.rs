@@ -274,3 +274,70 @@ fn every_supported_kernel_matches_the_reference() {
     eprintln!("kernels run on this CPU: {ran:?}");
     assert!(ran.contains(&Kernel::Portable));
 }
+
+#[test]
+fn every_supported_kernel_matches_the_reference_on_slivers_at_every_ratio() {
+    // The column path (at most 4 wide, taller than wide) and the row path
+    // beside it, at every light ratio, with the light's origin before, on
+    // and after the grid (clamped rows and columns), heights that are not a
+    // multiple of the copy loops' four, and textures narrower and shorter
+    // than the request (wrapping down a column).
+    let textures = [gradient(37, 29), gradient(3, 7), gradient(128, 128)];
+    let sizes = [
+        (1, 256),
+        (1, 255),
+        (2, 97),
+        (3, 5),
+        (4, 256),
+        (4, 5),
+        (1, 2),
+        (5, 6),
+        (256, 1),
+        (6, 5),
+    ];
+    for ratio_log2 in 0..=4u32 {
+        let ratio = 1 << ratio_log2;
+        let (gw, gh) = light_grid_size(300, 300, ratio);
+        let samples = (0..gw * gh)
+            .map(|i| {
+                LightSample::from_raw(
+                    (i * 7 % 32) as u16,
+                    (i * 13 % 64) as u16,
+                    (i * 29 % 32) as u16,
+                )
+            })
+            .collect();
+        let light = IlluminationMap::with_ratio(ratio, gw, gh, samples).unwrap();
+        for k in Kernel::ALL.into_iter().filter(|k| k.is_supported()) {
+            for (t, tex) in textures.iter().enumerate() {
+                for mip in 0..tex.level_count() as u32 {
+                    for (w, h) in sizes {
+                        for (lu, lv) in [(0, 0), (-9, -23), (1, 3), (250, 290)] {
+                            let req = BlendRequest {
+                                texture: tex,
+                                light: &light,
+                                mip,
+                                u0: 11 - lu,
+                                v0: -5 + lv,
+                                width: w,
+                                height: h,
+                                light_u0: lu,
+                                light_v0: lv,
+                            };
+                            let stride = w.max(7) as usize;
+                            let len = (h as usize - 1) * stride + w as usize;
+                            let mut got = vec![Rgb565(0xDEAD); len];
+                            let mut want = got.clone();
+                            blend_with_kernel(k, &req, &mut got, stride).unwrap();
+                            blend_reference(&req, &mut want, stride).unwrap();
+                            assert!(
+                                got == want,
+                                "{k}: ratio {ratio}, texture {t}, mip {mip}, {w}x{h} at ({lu}, {lv})"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
