@@ -82,6 +82,45 @@ pub enum DecodeError {
     Texture(#[from] TextureError),
 }
 
+/// An `image` reader over bytes in memory.
+type Reader<'a> = image::ImageReader<Cursor<&'a [u8]>>;
+
+/// A reader of `bytes` with the format named or guessed, and the limits set.
+fn reader(
+    bytes: &[u8],
+    format: Option<ImageFormat>,
+) -> Result<(Reader<'_>, ImageFormat), DecodeError> {
+    let format = match format {
+        Some(f) => f,
+        None => match image::guess_format(bytes) {
+            Ok(image::ImageFormat::Png) => ImageFormat::Png,
+            Ok(image::ImageFormat::Jpeg) => ImageFormat::Jpeg,
+            _ => return Err(DecodeError::UnknownFormat),
+        },
+    };
+    let mut reader = image::ImageReader::with_format(Cursor::new(bytes), format.to_image());
+    let mut limits = image::Limits::default();
+    limits.max_image_width = Some(MAX_TEXTURE_SIZE);
+    limits.max_image_height = Some(MAX_TEXTURE_SIZE);
+    limits.max_alloc = Some(DECODE_BYTE_BUDGET);
+    reader.limits(limits);
+    Ok((reader, format))
+}
+
+/// The width and height an image's header declares, checked against the
+/// limits and the texture size rules, without decoding a pixel (how a
+/// scene is laid out before any texture is decoded).
+///
+/// With `format` `None` the format is guessed from the signature (PNG, JPEG).
+pub fn image_size(bytes: &[u8], format: Option<ImageFormat>) -> Result<(u32, u32), DecodeError> {
+    let (reader, format) = reader(bytes, format)?;
+    let (w, h) = reader
+        .into_dimensions()
+        .map_err(|e| from_image_error(e, Some(format)))?;
+    crate::texture::check_texture_size(w, h)?;
+    Ok((w, h))
+}
+
 /// Decodes image bytes to 8-bit RGB: `(width, height, rgb)`.
 ///
 /// With `format` `None` the format is guessed from the signature (PNG, JPEG).
@@ -89,24 +128,10 @@ pub fn decode_rgb8(
     bytes: &[u8],
     format: Option<ImageFormat>,
 ) -> Result<(u32, u32, Vec<u8>), DecodeError> {
-    let mut reader = image::ImageReader::new(Cursor::new(bytes));
-    let format = match format {
-        Some(f) => Some(f),
-        None => match image::guess_format(bytes) {
-            Ok(image::ImageFormat::Png) => Some(ImageFormat::Png),
-            Ok(image::ImageFormat::Jpeg) => Some(ImageFormat::Jpeg),
-            _ => return Err(DecodeError::UnknownFormat),
-        },
-    };
-    if let Some(f) = format {
-        reader.set_format(f.to_image());
-    }
-    let mut limits = image::Limits::default();
-    limits.max_image_width = Some(MAX_TEXTURE_SIZE);
-    limits.max_image_height = Some(MAX_TEXTURE_SIZE);
-    limits.max_alloc = Some(DECODE_BYTE_BUDGET);
-    reader.limits(limits);
-    let image = reader.decode().map_err(|e| from_image_error(e, format))?;
+    let (reader, format) = reader(bytes, format)?;
+    let image = reader
+        .decode()
+        .map_err(|e| from_image_error(e, Some(format)))?;
     let rgb = image.into_rgb8();
     let (w, h) = rgb.dimensions();
     crate::texture::check_texture_size(w, h)?;

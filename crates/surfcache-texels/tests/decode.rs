@@ -117,3 +117,20 @@ fn extensions() {
     assert_eq!(ImageFormat::from_extension("tga"), Some(ImageFormat::Tga));
     assert_eq!(ImageFormat::from_extension("bmp"), None);
 }
+
+#[test]
+fn sizes_come_from_the_header_with_the_same_limits() {
+    use surfcache_texels::decode::image_size;
+    assert_eq!(image_size(&png_bytes(3, 2, &RGB), None), Ok((3, 2)));
+    let tga = tga_bytes(3, 2, &RGB);
+    assert_eq!(image_size(&tga, Some(ImageFormat::Tga)), Ok((3, 2)));
+    // A header alone is enough: the pixels are not read.
+    assert_eq!(image_size(&tga[..18], Some(ImageFormat::Tga)), Ok((3, 2)));
+    assert_eq!(image_size(&tga, None), Err(DecodeError::UnknownFormat));
+    let mut huge = tga.clone();
+    huge[12..14].copy_from_slice(&60000u16.to_le_bytes());
+    let e = image_size(&huge, Some(ImageFormat::Tga)).unwrap_err();
+    assert!(matches!(e, DecodeError::TooLarge { .. }), "{e:?}");
+    let e = image_size(&png_bytes(3, 2, &RGB)[..10], None).unwrap_err();
+    assert!(matches!(e, DecodeError::Malformed { .. }), "{e:?}");
+}

@@ -167,3 +167,29 @@ pub enum WorldError {
     #[error("invalid option: {0}")]
     Option(String),
 }
+
+/// A texture image could not be read or decoded. Never fatal: the loader
+/// counts it as a `bad_texture` warning and a placeholder stands in.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ImageError {
+    /// The file could not be read from the search path.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// The file's extension names no format the decoder reads.
+    #[error("{file}: not a PNG, JPEG or TGA file name")]
+    UnknownType {
+        /// The file.
+        file: String,
+    },
+    /// The decoder refused the bytes (damaged, unsupported, over the
+    /// limits of [`surfcache_texels::decode`]).
+    /// (The message carries the detail, so it is not repeated as a source.)
+    #[error("{file}: {error}")]
+    Decode {
+        /// The file.
+        file: String,
+        /// What the decoder said.
+        error: surfcache_texels::decode::DecodeError,
+    },
+}

@@ -50,7 +50,7 @@ pub use glam;
 
 pub use builtin::{BuiltinOptions, builtin_scene};
 pub use camera::{CameraPath, CameraPose, PathOptions};
-pub use error::{BspError, FileError, WorldError};
+pub use error::{BspError, FileError, ImageError, WorldError};
 pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PreparedMap, default_base};
 pub use prepare::{AreaLoss, DensityMode, Warnings};

@@ -8,18 +8,17 @@
 //! illumination maps.
 
 use std::collections::HashMap;
-use std::io::Cursor;
 use std::ops::Range;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
 use glam::{DVec2, DVec3, Vec3};
 use rayon::prelude::*;
-use surfcache_texels::Texture;
+use surfcache_texels::{Texture, decode};
 
 use crate::bsp::{Bsp, LIGHTMAP_SIZE, SURF_NODRAW, SURF_NOLIGHTMAP, SURF_SKY, SurfaceType};
 use crate::entities::{SpawnPoint, parse_entities, spawn_points};
-use crate::error::WorldError;
+use crate::error::{ImageError, WorldError};
 use crate::files::{ReadLimits, SearchPath, read_file_capped};
 use crate::illumination::{self, LightLookup};
 use crate::patch::{PatchVertex, tessellate};
@@ -328,12 +327,7 @@ impl Assets {
             if !self.search.contains(&file) {
                 continue;
             }
-            match self
-                .search
-                .read(&file)
-                .map_err(|e| e.to_string())
-                .and_then(|b| image_size(&b, ext))
-            {
+            match self.image_size(&file) {
                 Ok((w, h)) => {
                     found = CachedTexture {
                         file: Some(file),
@@ -342,7 +336,7 @@ impl Assets {
                     };
                     break;
                 }
-                Err(e) => warnings.add("bad_texture", || format!("{file}: {e}")),
+                Err(e) => warnings.add("bad_texture", || e.to_string()),
             }
         }
         self.sizes
@@ -352,7 +346,17 @@ impl Assets {
         found
     }
 
-    fn decode(&self, file: &str) -> Result<Arc<Texture>, String> {
+    /// The size an image file declares (its header only).
+    fn image_size(&self, file: &str) -> Result<(u32, u32), ImageError> {
+        let format = image_format(file)?;
+        let bytes = self.search.read(file)?;
+        decode::image_size(&bytes, Some(format)).map_err(|error| ImageError::Decode {
+            file: file.to_string(),
+            error,
+        })
+    }
+
+    fn decode(&self, file: &str) -> Result<Arc<Texture>, ImageError> {
         if let Some(t) = self
             .decoded
             .lock()
@@ -361,10 +365,15 @@ impl Assets {
         {
             return Ok(t.clone());
         }
-        let bytes = self.search.read(file).map_err(|e| e.to_string())?;
-        let ext = file.rsplit('.').next().unwrap_or("");
-        let (w, h, rgb) = decode_rgb8(&bytes, ext)?;
-        let t = Arc::new(Texture::from_rgb8(w, h, &rgb).map_err(|e| e.to_string())?);
+        let format = image_format(file)?;
+        let bytes = self.search.read(file)?;
+        let t =
+            Arc::new(
+                Texture::decode_as(&bytes, format).map_err(|error| ImageError::Decode {
+                    file: file.to_string(),
+                    error,
+                })?,
+            );
         self.decoded
             .lock()
             .unwrap_or_else(|e| e.into_inner())
@@ -582,7 +591,7 @@ impl Assets {
                         Err(e) => (
                             checker(&t.name, t.width, t.height),
                             false,
-                            Some(format!("{f}: {e}")),
+                            Some(e.to_string()),
                         ),
                     },
                     None => (checker(&t.name, t.width, t.height), false, None),
@@ -654,7 +663,7 @@ impl Assets {
             match self.decode(&file) {
                 Ok(t) => Some((*t).clone()),
                 Err(e) => {
-                    warnings.add("bad_texture", || format!("{file}: {e}"));
+                    warnings.add("bad_texture", || e.to_string());
                     None
                 }
             }
@@ -751,33 +760,13 @@ pub fn checker(name: &str, width: u32, height: u32) -> Texture {
     .expect("placeholder size within the texture limits")
 }
 
-fn image_format(ext: &str) -> Result<image::ImageFormat, String> {
-    image::ImageFormat::from_extension(ext).ok_or_else(|| format!("unknown image type .{ext}"))
-}
-
-fn image_limits() -> image::Limits {
-    let mut l = image::Limits::default();
-    l.max_image_width = Some(surfcache_texels::MAX_TEXTURE_SIZE);
-    l.max_image_height = Some(surfcache_texels::MAX_TEXTURE_SIZE);
-    l.max_alloc = Some(256 << 20);
-    l
-}
-
-/// Width and height of an image file, reading only its header.
-fn image_size(bytes: &[u8], ext: &str) -> Result<(u32, u32), String> {
-    let mut r = image::ImageReader::with_format(Cursor::new(bytes), image_format(ext)?);
-    r.limits(image_limits());
-    let (w, h) = r.into_dimensions().map_err(|e| e.to_string())?;
-    surfcache_texels::texture::check_texture_size(w, h).map_err(|e| e.to_string())?;
-    Ok((w, h))
-}
-
-/// Decodes an image file to 8-bit RGB.
-fn decode_rgb8(bytes: &[u8], ext: &str) -> Result<(u32, u32, Vec<u8>), String> {
-    let mut r = image::ImageReader::with_format(Cursor::new(bytes), image_format(ext)?);
-    r.limits(image_limits());
-    let img = r.decode().map_err(|e| e.to_string())?.into_rgb8();
-    Ok((img.width(), img.height(), img.into_raw()))
+/// The decoder's format for a file name's extension.
+fn image_format(file: &str) -> Result<decode::ImageFormat, ImageError> {
+    file.rsplit_once('.')
+        .and_then(|(_, ext)| decode::ImageFormat::from_extension(ext))
+        .ok_or_else(|| ImageError::UnknownType {
+            file: file.to_string(),
+        })
 }
 
 struct SurfaceOut {
@@ -1011,5 +1000,63 @@ fn build_visibility(bsp: &Bsp, surface_pieces: &[Range<u32>]) -> Visibility {
         leaf_pieces,
         free_pieces,
         pvs: bsp.visibility.clone(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::FileError;
+
+    /// An uncompressed true-colour TGA, top-left origin.
+    fn tga(w: u16, h: u16) -> Vec<u8> {
+        let mut out = vec![0u8, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+        out.extend_from_slice(&w.to_le_bytes());
+        out.extend_from_slice(&h.to_le_bytes());
+        out.extend_from_slice(&[24, 0x20]);
+        out.extend(std::iter::repeat_n([0u8, 0, 255], usize::from(w * h)).flatten());
+        out
+    }
+
+    #[test]
+    fn textures_are_sized_and_decoded_by_the_texels_decoder_with_typed_errors() {
+        let dir = std::env::temp_dir().join(format!("surfcache-load-{}", std::process::id()));
+        let textures = dir.join("textures");
+        std::fs::create_dir_all(&textures).unwrap();
+        std::fs::write(textures.join("good.tga"), tga(2, 1)).unwrap();
+        std::fs::write(textures.join("short.tga"), &tga(2, 1)[..10]).unwrap();
+        std::fs::write(textures.join("huge.tga"), &tga(5000, 1)[..18]).unwrap();
+        let assets = Assets::open(&dir).unwrap();
+        let mut warnings = Warnings::default();
+
+        let good = assets.texture_size("textures/good", &mut warnings);
+        assert_eq!(
+            (good.file.as_deref(), good.width, good.height),
+            (Some("textures/good.tga"), 2, 1)
+        );
+        let t = assets.decode("textures/good.tga").unwrap();
+        assert_eq!(
+            t.level(0).unwrap().texels()[0],
+            surfcache_texels::Rgb565(0xF800)
+        );
+        assert_eq!(warnings.total(), 0);
+
+        // A damaged file and one over the size limit: placeholders, warned.
+        for name in ["textures/short", "textures/huge"] {
+            let c = assets.texture_size(name, &mut warnings);
+            assert_eq!((c.file, c.width), (None, PLACEHOLDER_SIZE), "{name}");
+        }
+        assert_eq!(warnings.counts.get("bad_texture"), Some(&2));
+        let e = assets.decode("textures/short.tga").unwrap_err();
+        assert!(matches!(e, ImageError::Decode { .. }), "{e:?}");
+        assert!(e.to_string().starts_with("textures/short.tga: "), "{e}");
+        let e = assets.decode("textures/missing.tga").unwrap_err();
+        assert!(
+            matches!(e, ImageError::File(FileError::NotFound { .. })),
+            "{e:?}"
+        );
+        let e = assets.decode("textures/good.bmp").unwrap_err();
+        assert!(matches!(e, ImageError::UnknownType { .. }), "{e:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
