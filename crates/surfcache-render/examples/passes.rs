@@ -5,7 +5,11 @@
 //!
 //! `cargo run --release -p surfcache-render --example passes -- [MAP|builtin]
 //! [--size WxH] [--frames N] [--cache-mb MB|none] [--threads T]
-//! [--rotate] [--move-budget TEXELS]`
+//! [--rotate] [--move-budget TEXELS] [--laps L]`
+//!
+//! With `--laps L` the timed lap is flown `L` times and each frame's stages
+//! count at their fastest of the `L`: on a machine shared with other jobs
+//! that is what the code costs, the rest being time the others took.
 
 use std::time::Duration;
 
@@ -17,7 +21,7 @@ use surfcache_world::{Assets, BuiltinOptions, LoadOptions, builtin_scene, defaul
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut map = "builtin".to_string();
     let (mut w, mut h, mut frames, mut cache_mb, mut threads) = (1920, 1080, 100, Some(32), 0);
-    let (mut rotate, mut move_budget) = (false, 0);
+    let (mut rotate, mut move_budget, mut laps) = (false, 0, 1usize);
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut value = || args.next().ok_or(format!("{a} needs a value"));
@@ -35,6 +39,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--threads" => threads = value()?.parse()?,
             "--rotate" => rotate = true,
             "--move-budget" => move_budget = value()?.parse()?,
+            "--laps" => laps = value()?.parse::<usize>()?.max(1),
             _ if a.starts_with("--") => return Err(format!("unknown flag {a}").into()),
             _ => map = a,
         }
@@ -78,7 +83,15 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         };
         let mut hash = 0xcbf2_9ce4_8422_2325u64;
         let warm = lap(&mut cache, &mut 0); // warm-up lap
-        let s = lap(&mut cache, &mut hash);
+        let mut s = lap(&mut cache, &mut hash);
+        for _ in 1..laps {
+            for (best, again) in s.iter_mut().zip(lap(&mut cache, &mut 0)) {
+                best.visibility = best.visibility.min(again.visibility);
+                best.build = best.build.min(again.build);
+                best.raster = best.raster.min(again.raster);
+                best.total = best.total.min(again.total);
+            }
+        }
         let rotated: u64 = warm.iter().chain(&s).map(|x| x.rotated).sum();
         let moves: u64 = warm.iter().chain(&s).map(|x| x.moves).sum();
         let n = s.len() as f64;

@@ -146,6 +146,19 @@ pub(crate) fn id_pass(
     band_rows: u32,
     out: &mut Runs,
 ) -> Vec<Coverage> {
+    id_pass_with(Isa::best(), polys, width, height, band_rows, out)
+}
+
+/// [`id_pass`] with the band code compiled for `isa`, which this CPU must
+/// support.
+fn id_pass_with(
+    isa: Isa,
+    polys: &[ScreenPolygon],
+    width: u32,
+    height: u32,
+    band_rows: u32,
+    out: &mut Runs,
+) -> Vec<Coverage> {
     let band_rows = band_rows.max(1);
     let bands = height.div_ceil(band_rows);
     let per_band: Vec<BandResult> = (0..bands)
@@ -158,8 +171,8 @@ pub(crate) fn id_pass(
                 s.ids.resize(n, NONE);
                 s.depth.resize(n, 0.0);
                 let (ids, depth) = (&mut s.ids[..n], &mut s.depth[..n]);
-                id_band(polys, width, y_start, rows, ids, depth);
-                gather(polys.len(), width as usize, ids, depth)
+                isa.id_band(polys, width, y_start, rows, ids, depth);
+                isa.gather(polys.len(), width as usize, ids, depth)
             };
             BAND.with(|s| match s.try_borrow_mut() {
                 Ok(mut s) => run(&mut s),
@@ -191,8 +204,7 @@ pub(crate) fn id_pass(
     coverage
 }
 
-// Not inlined: bands show up by name in profiles.
-#[inline(never)]
+#[inline(always)]
 fn id_band(
     polys: &[ScreenPolygon],
     width: u32,
@@ -245,7 +257,7 @@ fn id_band(
 /// `fl(fl(a · fl(x + 0.5)) + c)`, and each of those roundings is monotonic
 /// in `x`, so the largest value is at the first or the last pixel. This is
 /// exactly the maximum over every pixel of the run (tested against it).
-#[inline(never)]
+#[inline(always)]
 fn gather(polys: usize, w: usize, ids: &[u32], depth: &[f32]) -> BandResult {
     let mut table = vec![Coverage::default(); polys];
     let mut touched = Vec::new();
@@ -321,6 +333,9 @@ pub(crate) fn texture_pass(
         });
 }
 
+// Not inlined: bands show up by name in profiles. Compiled for the
+// baseline only: with AVX2 (as the id pass, [`Isa`]) it executed 7 % more
+// instructions (callgrind, oa_dm1 at 1920×1080).
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn texture_band(
@@ -358,7 +373,7 @@ fn texture_band(
 
 /// The end of the run of `ids[x]` that starts at `x`: compares 8 ids at a
 /// time (which the compiler vectorises), then finishes one by one.
-#[inline]
+#[inline(always)]
 fn run_end(ids: &[u32], x: usize) -> usize {
     let id = ids[x];
     let mut end = x + 1;
@@ -488,6 +503,110 @@ fn sample_inside<O: AsMut<[Rgb565]> + ?Sized>(
     for (px, &i) in out.iter_mut().zip(&index) {
         *px = surface[(i as usize).min(last)];
     }
+}
+
+/// The instruction set the id pass's band functions are compiled for: the
+/// same code, which the compiler vectorises 4 lanes wide for the x86-64
+/// baseline (SSE2) and 8 wide with AVX2 (the depth test, the run search).
+/// Every variant gives the same ids and depths: the same IEEE operations in
+/// wider registers (Rust never fuses a multiply and an add on its own).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Isa {
+    /// The target's baseline.
+    Baseline,
+    /// x86-64 with AVX2.
+    Avx2,
+}
+
+impl Isa {
+    /// Every variant, widest first.
+    #[cfg(test)]
+    const ALL: [Isa; 2] = [Isa::Avx2, Isa::Baseline];
+
+    /// Whether this CPU runs it (detected once, then cached by std).
+    fn is_supported(self) -> bool {
+        match self {
+            Isa::Baseline => true,
+            Isa::Avx2 => isa::has_avx2(),
+        }
+    }
+
+    /// The widest variant this CPU runs.
+    fn best() -> Isa {
+        if Isa::Avx2.is_supported() {
+            Isa::Avx2
+        } else {
+            Isa::Baseline
+        }
+    }
+}
+
+/// The band functions once per [`Isa`], each a thin entry (not inlined, so
+/// that bands show up by name in profiles) around the same inlined body.
+///
+/// The rule that keeps this sound: an AVX2 entry runs only where
+/// `is_x86_feature_detected!("avx2")` said yes, and enables nothing else.
+mod isa {
+    #![allow(unsafe_code)]
+
+    use super::{Isa, ScreenPolygon};
+
+    /// Whether the CPU has AVX2.
+    pub(super) fn has_avx2() -> bool {
+        #[cfg(target_arch = "x86_64")]
+        {
+            std::arch::is_x86_feature_detected!("avx2")
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        {
+            false
+        }
+    }
+
+    /// Defines `$name` (baseline) and `$avx2` (AVX2) around `$body`, and
+    /// the [`Isa`] method `$method` that runs the one asked for.
+    macro_rules! band_fn {
+        ($method:ident, $name:ident, $avx2:ident, $body:path,
+         ($($arg:ident: $ty:ty),*) $(-> $ret:ty)?) => {
+            #[inline(never)]
+            #[allow(clippy::too_many_arguments)]
+            fn $name($($arg: $ty),*) $(-> $ret)? {
+                $body($($arg),*)
+            }
+
+            #[cfg(target_arch = "x86_64")]
+            #[target_feature(enable = "avx2")]
+            #[inline(never)]
+            #[allow(clippy::too_many_arguments)]
+            fn $avx2($($arg: $ty),*) $(-> $ret)? {
+                $body($($arg),*)
+            }
+
+            impl Isa {
+                /// The band function for this instruction set, which the
+                /// CPU must support (checked in debug builds).
+                #[allow(clippy::too_many_arguments)]
+                pub(super) fn $method(self, $($arg: $ty),*) $(-> $ret)? {
+                    debug_assert!(self.is_supported(), "{self:?} is not supported here");
+                    match self {
+                        #[cfg(target_arch = "x86_64")]
+                        // SAFETY: `Avx2` is only ever chosen (by
+                        // `Isa::best`, or by tests through
+                        // `Isa::is_supported`) where `has_avx2()` is true,
+                        // and `avx2` is the one feature this entry enables.
+                        Isa::Avx2 => unsafe { $avx2($($arg),*) },
+                        _ => $name($($arg),*),
+                    }
+                }
+            }
+        };
+    }
+
+    band_fn!(id_band, id_band, id_band_avx2, super::id_band,
+        (polys: &[ScreenPolygon], width: u32, y_start: u32, rows: u32,
+         ids: &mut [u32], depth: &mut [f32]));
+    band_fn!(gather, gather, gather_avx2, super::gather,
+        (polys: usize, w: usize, ids: &[u32], depth: &[f32]) -> super::BandResult);
 }
 
 #[cfg(test)]
@@ -627,8 +746,23 @@ mod tests {
                 .collect();
             let (want_ids, want_cov) = reference_ids(&polys, width, height);
             let band = 1 + (rng.next() % 20) as u32;
+            // Every instruction set this CPU runs gives the same runs and
+            // coverage; the best one's are checked against the reference.
+            let isas: Vec<Isa> = Isa::ALL.into_iter().filter(|i| i.is_supported()).collect();
             let mut runs = Runs::default();
             let cov = id_pass(&polys, width, height, band, &mut runs);
+            for &isa in &isas {
+                let mut again = Runs::default();
+                let c = id_pass_with(isa, &polys, width, height, band, &mut again);
+                assert_eq!(again.runs, runs.runs, "case {case}: {isa:?} runs");
+                assert_eq!(again.rows, runs.rows, "case {case}: {isa:?} rows");
+                for (a, b) in c.iter().zip(&cov) {
+                    assert_eq!(
+                        (a.pixels, a.max_inv_z.to_bits()),
+                        (b.pixels, b.max_inv_z.to_bits())
+                    );
+                }
+            }
             let mut ids = Vec::new();
             for y in 0..height as usize {
                 for r in runs.row(y) {
@@ -698,6 +832,16 @@ mod tests {
             width: w,
             height: h,
         }
+    }
+
+    #[test]
+    fn the_best_instruction_set_is_supported() {
+        assert!(Isa::best().is_supported());
+        assert!(Isa::Baseline.is_supported());
+        if Isa::Avx2.is_supported() {
+            assert_eq!(Isa::best(), Isa::Avx2);
+        }
+        eprintln!("passes run with {:?}", Isa::best());
     }
 
     #[test]
