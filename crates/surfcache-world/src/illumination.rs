@@ -164,6 +164,26 @@ pub(crate) fn face_ratio(lookup: &LightLookup) -> u32 {
     r
 }
 
+/// How a piece is lit: from its face's light map, or from its vertex
+/// colours (light-map index [`crate::load::LIGHTMAP_BY_VERTEX`]).
+#[derive(Clone, Debug)]
+pub(crate) enum PieceLight {
+    Lightmap { index: u32, lookup: LightLookup },
+    Vertex { lookup: LightLookup },
+}
+
+impl PieceLight {
+    /// The illumination map of the piece of rectangle `rect`.
+    pub(crate) fn illumination(&self, rect: TexelRect, lightmaps: &[Lightmap]) -> IlluminationMap {
+        match self {
+            PieceLight::Lightmap { index, lookup } => {
+                from_lightmap(rect, lookup, &lightmaps[*index as usize])
+            }
+            PieceLight::Vertex { lookup } => from_vertex_colors(rect, lookup),
+        }
+    }
+}
+
 fn bilinear(map: &Lightmap, p: DVec2) -> [f32; 3] {
     let max = (LIGHTMAP_SIZE - 1) as f64;
     let x = (p.x - 0.5).clamp(0.0, max);

@@ -284,7 +284,7 @@ impl InspectReport {
                 clouds: k.info.clouds.as_ref().map(|c| c.image.clone()),
                 scroll: k.info.clouds.as_ref().map_or([0.0; 2], |c| c.scroll),
             }),
-            warnings: m.warnings.counts.clone(),
+            warnings: m.warnings.by_name(),
             warning_examples: m.warnings.examples.clone(),
             preparation: None,
         }

@@ -45,6 +45,7 @@ pub mod shader;
 pub mod solid;
 pub mod test_data;
 pub mod tour;
+pub mod warnings;
 
 pub use glam;
 
@@ -53,10 +54,11 @@ pub use camera::{CameraPath, CameraPose, PathOptions};
 pub use error::{BspError, FileError, ImageError, WorldError};
 pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PreparedMap, default_base};
-pub use prepare::{AreaLoss, DensityMode, Warnings};
+pub use prepare::{AreaLoss, DensityMode};
 pub use scene::{
     Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, Sky, SkyClouds, TexelMap,
     TexelRect, TextureId, VisLeaf, VisNode, Visibility,
 };
 pub use solid::Solid;
 pub use tour::{Tour, TourError, TourOptions};
+pub use warnings::{Warning, Warnings};

@@ -12,23 +12,20 @@ use std::ops::Range;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
-use glam::{DVec2, DVec3, Vec3};
+use glam::{DVec2, Vec3};
 use rayon::prelude::*;
 use surfcache_texels::{Texture, decode};
 
-use crate::bsp::{Bsp, LIGHTMAP_SIZE, SURF_NODRAW, SURF_NOLIGHTMAP, SURF_SKY, SurfaceType};
+use crate::bsp::{Bsp, SURF_NODRAW, SURF_NOLIGHTMAP, SURF_SKY, SurfaceType};
 use crate::entities::{SpawnPoint, parse_entities, spawn_points};
 use crate::error::{ImageError, WorldError};
 use crate::files::{ReadLimits, SearchPath, read_file_capped};
-use crate::illumination::{self, LightLookup};
-use crate::patch::{PatchVertex, tessellate};
-use crate::prepare::{self, AreaLoss, DensityMode, PVert, Warnings};
-use crate::scene::{
-    Child, Piece, Plane, Scene, SceneTexture, Sky, SkyClouds, TextureId, VisLeaf, VisNode,
-    Visibility,
-};
+use crate::illumination::PieceLight;
+use crate::prepare::{self, AreaLoss, DensityMode};
+use crate::scene::{Piece, Scene, SceneTexture, Sky, SkyClouds, Visibility};
 use crate::shader::{ShaderInfo, ShaderTable, SkyInfo};
 use crate::solid::Solid;
+use crate::warnings::{Warning, Warnings};
 
 /// The default base folder: where Debian's OpenArena packages put their
 /// pk3 files.
@@ -163,7 +160,7 @@ pub struct PreparedMap {
     pub name: String,
     /// The file as read.
     pub bsp: Bsp,
-    /// Textures, by [`TextureId`].
+    /// Textures, by [`TextureId`](crate::scene::TextureId).
     pub textures: Vec<TextureInfo>,
     /// Pieces.
     pub pieces: Vec<Piece>,
@@ -197,13 +194,6 @@ pub struct PreparedSky {
 /// OpenArena maps (oa_ctf2, cbctf1) are lit this way almost entirely; their
 /// pieces get illumination maps interpolated from the vertex colours.
 pub const LIGHTMAP_BY_VERTEX: i32 = -3;
-
-/// How a piece is lit.
-#[derive(Clone, Debug)]
-enum PieceLight {
-    Lightmap { index: u32, lookup: LightLookup },
-    Vertex { lookup: LightLookup },
-}
 
 #[derive(Clone, Debug)]
 struct CachedTexture {
@@ -336,7 +326,7 @@ impl Assets {
                     };
                     break;
                 }
-                Err(e) => warnings.add("bad_texture", || e.to_string()),
+                Err(e) => warnings.add(Warning::BadTexture, || e.to_string()),
             }
         }
         self.sizes
@@ -466,7 +456,7 @@ impl Assets {
                         let image = u.info.image.clone().unwrap_or_else(|| shader_name.clone());
                         let c = self.texture_size(&image, &mut warnings);
                         if c.file.is_none() {
-                            warnings.add("missing_texture", || {
+                            warnings.add(Warning::MissingTexture, || {
                                 format!("{shader_name}: no image {image} (.tga/.jpg/.png); a checker stands in")
                             });
                         }
@@ -492,7 +482,7 @@ impl Assets {
 
         // Surfaces → pieces, in parallel, in surface order.
         let max_density = f64::from(options.max_density);
-        let per_surface: Vec<(usize, SurfaceOut)> = kept
+        let per_surface: Vec<(usize, prepare::SurfaceOut)> = kept
             .par_iter()
             .map(|&si| {
                 let s = &bsp.surfaces[si];
@@ -505,7 +495,7 @@ impl Assets {
                 );
                 (
                     si,
-                    surface_pieces(
+                    prepare::surface_pieces(
                         &bsp,
                         si,
                         tex,
@@ -540,7 +530,7 @@ impl Assets {
                 ..SkyInfo::default()
             })
         });
-        let visibility = build_visibility(&bsp, &surface_pieces_range);
+        let visibility = Visibility::from_bsp(&bsp, &surface_pieces_range);
         let spawn_points = spawn_points(&parse_entities(&bsp.entities));
         Ok(PreparedMap {
             name,
@@ -609,7 +599,7 @@ impl Assets {
         let mut scene_textures = Vec::with_capacity(decoded.len());
         for (t, err) in decoded {
             if let Some(e) = err {
-                warnings.add("bad_texture", || e);
+                warnings.add(Warning::BadTexture, || e);
             }
             scene_textures.push(t);
         }
@@ -617,14 +607,7 @@ impl Assets {
             pieces
                 .par_iter()
                 .zip(lights.par_iter())
-                .map(|(p, l)| match l {
-                    PieceLight::Lightmap { index, lookup } => {
-                        illumination::from_lightmap(p.rect, lookup, &bsp.lightmaps[*index as usize])
-                    }
-                    PieceLight::Vertex { lookup } => {
-                        illumination::from_vertex_colors(p.rect, lookup)
-                    }
-                })
+                .map(|(p, l)| l.illumination(p.rect, &bsp.lightmaps))
                 .collect()
         } else {
             Vec::new()
@@ -655,7 +638,7 @@ impl Assets {
         let mut load = |image: &str| -> Option<Texture> {
             let c = self.texture_size(image, warnings);
             let Some(file) = c.file else {
-                warnings.add("missing_sky", || {
+                warnings.add(Warning::MissingSky, || {
                     format!("{}: no sky image {image}", sky.shader)
                 });
                 return None;
@@ -663,7 +646,7 @@ impl Assets {
             match self.decode(&file) {
                 Ok(t) => Some((*t).clone()),
                 Err(e) => {
-                    warnings.add("bad_texture", || e.to_string());
+                    warnings.add(Warning::BadTexture, || e.to_string());
                     None
                 }
             }
@@ -710,7 +693,7 @@ fn prepare_sky(
     let mut polygons = Vec::new();
     for &si in surfaces {
         let s = &bsp.surfaces[si];
-        let (verts, front, tris) = surface_triangles(bsp, s, DVec2::ONE);
+        let (verts, front, tris) = prepare::surface_triangles(bsp, s, DVec2::ONE);
         let mut area = AreaLoss::default();
         let (faces, ..) = prepare::build_faces(&verts, &front, &tris, &mut area);
         polygons.extend(faces.iter().map(|f| prepare::positions(&f.verts)));
@@ -769,240 +752,6 @@ fn image_format(file: &str) -> Result<decode::ImageFormat, ImageError> {
         })
 }
 
-struct SurfaceOut {
-    pieces: Vec<Piece>,
-    lights: Vec<PieceLight>,
-    faces: u64,
-    faces_split: u64,
-    texel_area_before: u64,
-    densities: Vec<f32>,
-    area: AreaLoss,
-    warnings: Warnings,
-}
-
-/// A surface's triangles: vertices (texel coordinates = texture
-/// coordinates × `texture_size`), per-vertex front directions, indexes.
-/// Patches are tessellated.
-fn surface_triangles(
-    bsp: &Bsp,
-    s: &crate::bsp::BspSurface,
-    texture_size: DVec2,
-) -> (Vec<PVert>, Vec<DVec3>, Vec<[u32; 3]>) {
-    let lm_scale = LIGHTMAP_SIZE as f64;
-    let to_pvert = |position: Vec3, st: glam::Vec2, lm: glam::Vec2, rgb: Vec3| PVert {
-        pos: position.as_dvec3(),
-        uv: st.as_dvec2() * texture_size,
-        lm: lm.as_dvec2() * lm_scale,
-        rgb: rgb.as_dvec3(),
-    };
-    match s.surface_type {
-        SurfaceType::Patch => {
-            let control: Vec<PatchVertex> = bsp
-                .surface_vertices(s)
-                .iter()
-                .map(PatchVertex::from)
-                .collect();
-            let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
-            (
-                t.vertices
-                    .iter()
-                    .map(|v| to_pvert(v.position, v.st, v.lightmap, v.color))
-                    .collect(),
-                t.vertices.iter().map(|v| v.normal.as_dvec3()).collect(),
-                t.triangles,
-            )
-        }
-        _ => {
-            let vs = bsp.surface_vertices(s);
-            let idx = bsp.surface_indexes(s);
-            (
-                vs.iter()
-                    .map(|v| {
-                        to_pvert(
-                            v.position,
-                            v.st,
-                            v.lightmap,
-                            Vec3::new(
-                                f32::from(v.color[0]),
-                                f32::from(v.color[1]),
-                                f32::from(v.color[2]),
-                            ),
-                        )
-                    })
-                    .collect(),
-                vs.iter().map(|v| v.normal.as_dvec3()).collect(),
-                idx.chunks_exact(3)
-                    .map(|c| [c[0] as u32, c[1] as u32, c[2] as u32])
-                    .collect(),
-            )
-        }
-    }
-}
-
-/// One surface → its pieces.
-fn surface_pieces(
-    bsp: &Bsp,
-    si: usize,
-    texture: u32,
-    texture_size: DVec2,
-    two_sided: bool,
-    density: DensityMode,
-    max_density: f64,
-) -> SurfaceOut {
-    let s = &bsp.surfaces[si];
-    let lm_scale = LIGHTMAP_SIZE as f64;
-    let (verts, front, tris) = surface_triangles(bsp, s, texture_size);
-    let mut out = SurfaceOut {
-        pieces: Vec::new(),
-        lights: Vec::new(),
-        faces: 0,
-        faces_split: 0,
-        texel_area_before: 0,
-        densities: Vec::new(),
-        area: AreaLoss::default(),
-        warnings: Warnings::default(),
-    };
-    let shader = &bsp.shaders[s.shader as usize].name;
-    let (faces, slivers, bad, remapped) =
-        prepare::build_faces(&verts, &front, &tris, &mut out.area);
-    if remapped > 0 {
-        out.warnings.add("bad_texcoords", || {
-            format!(
-                "surface {si} ({shader}): {remapped} vertices with texture or light-map coordinates out of range; projected on their plane at 1 texel per unit"
-            )
-        });
-    }
-    for _ in 0..slivers {
-        out.warnings.add("sliver_alone", || {
-            format!(
-                "surface {si} ({shader}): a sliver triangle fits no neighbour; kept with its own mapping"
-            )
-        });
-    }
-    for _ in 0..bad {
-        out.warnings.add("bad_geometry", || {
-            format!("surface {si} ({shader}): a triangle out of range dropped")
-        });
-    }
-    for mut face in faces {
-        if !prepare::control_density(&mut face, density, max_density, &mut out.warnings, || {
-            format!("surface {si} ({shader})")
-        }) {
-            out.area.dropped_faces += prepare::polygon_area(&face.verts);
-            continue;
-        }
-        let (u0, v0, u1, v1) = prepare::rect_of(&face.verts);
-        out.faces += 1;
-        out.texel_area_before += ((u1 - u0) * (v1 - v0)) as u64;
-        let d = face.map.gu.cross(face.map.gv).length().sqrt() as f32;
-        out.densities.push(d);
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for v in &face.verts {
-            lo = lo.min(v.lm);
-            hi = hi.max(v.lm);
-        }
-        let (lo, hi) = (
-            lo.floor().max(DVec2::ZERO),
-            hi.ceil().min(DVec2::splat(lm_scale)),
-        );
-        // One light ratio for the whole face, so that its pieces' samples
-        // lie on one grid (vertex-lit light is linear: the coarsest).
-        let ratio = if s.lightmap >= 0 {
-            illumination::face_ratio(&LightLookup::new(&face.verts, lo, hi))
-        } else {
-            illumination::MAX_FACE_RATIO
-        };
-        let split = prepare::split_face(&face);
-        if split.len() > 1 {
-            out.faces_split += 1;
-        }
-        let plane = prepare::plane_of(&face);
-        let texel_map = face.map.to_texel_map();
-        for g in split {
-            let verts = prepare::drop_repeated(g.verts);
-            let lookup = LightLookup::new(&verts, lo, hi).with_ratio(ratio);
-            out.lights.push(if s.lightmap >= 0 {
-                PieceLight::Lightmap {
-                    index: s.lightmap as u32,
-                    lookup,
-                }
-            } else {
-                PieceLight::Vertex { lookup }
-            });
-            let polygon = prepare::positions(&verts);
-            out.area.output += prepare::area_of(&polygon);
-            out.pieces.push(Piece {
-                texture: TextureId(texture),
-                polygon,
-                texel_map,
-                rect: g.rect,
-                density: d,
-                plane,
-                two_sided,
-                surface: si as u32,
-            });
-        }
-    }
-    out
-}
-
-fn build_visibility(bsp: &Bsp, surface_pieces: &[Range<u32>]) -> Visibility {
-    let plane = |i: i32| {
-        let p = &bsp.planes[i as usize];
-        Plane {
-            normal: p.normal,
-            dist: p.dist,
-        }
-    };
-    let child = |c: i32| {
-        if c >= 0 {
-            Child::Node(c as u32)
-        } else {
-            Child::Leaf((-(c as i64 + 1)) as u32)
-        }
-    };
-    let nodes = bsp
-        .nodes
-        .iter()
-        .map(|n| VisNode {
-            plane: plane(n.plane),
-            children: [child(n.children[0]), child(n.children[1])],
-        })
-        .collect();
-    let mut in_leaf = vec![false; bsp.surfaces.len()];
-    let mut leaf_pieces = Vec::new();
-    let mut leafs = Vec::with_capacity(bsp.leafs.len());
-    for l in &bsp.leafs {
-        let first = leaf_pieces.len() as u32;
-        let refs = &bsp.leaf_surfaces
-            [l.first_leaf_surface as usize..(l.first_leaf_surface + l.num_leaf_surfaces) as usize];
-        for &s in refs {
-            in_leaf[s as usize] = true;
-            leaf_pieces.extend(surface_pieces[s as usize].clone());
-        }
-        leafs.push(VisLeaf {
-            cluster: l.cluster,
-            mins: Vec3::from(l.mins.map(|x| x as f32)),
-            maxs: Vec3::from(l.maxs.map(|x| x as f32)),
-            first_piece: first,
-            num_pieces: leaf_pieces.len() as u32 - first,
-        });
-    }
-    let free_pieces = surface_pieces
-        .iter()
-        .enumerate()
-        .filter(|(s, _)| !in_leaf[*s])
-        .flat_map(|(_, r)| r.clone())
-        .collect();
-    Visibility {
-        nodes,
-        leafs,
-        leaf_pieces,
-        free_pieces,
-        pvs: bsp.visibility.clone(),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1046,7 +795,7 @@ mod tests {
             let c = assets.texture_size(name, &mut warnings);
             assert_eq!((c.file, c.width), (None, PLACEHOLDER_SIZE), "{name}");
         }
-        assert_eq!(warnings.counts.get("bad_texture"), Some(&2));
+        assert_eq!(warnings.count(Warning::BadTexture), 2);
         let e = assets.decode("textures/short.tga").unwrap_err();
         assert!(matches!(e, ImageError::Decode { .. }), "{e:?}");
         assert!(e.to_string().starts_with("textures/short.tga: "), "{e}");

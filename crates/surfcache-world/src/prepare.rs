@@ -25,11 +25,15 @@
 //!
 //! [`LoadOptions::max_density`]: crate::LoadOptions::max_density
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::HashMap;
 
 use glam::{DVec2, DVec3, Vec3};
 
-use crate::scene::{MAX_PIECE_SIZE, Plane, TexelMap, TexelRect};
+use crate::bsp::{Bsp, BspSurface, LIGHTMAP_SIZE, SurfaceType};
+use crate::illumination::{self, LightLookup, PieceLight};
+use crate::patch::{PatchVertex, tessellate};
+use crate::scene::{MAX_PIECE_SIZE, Piece, Plane, TexelMap, TexelRect, TextureId};
+use crate::warnings::{Warning, Warnings};
 
 /// The largest texel area one face may cover at mip 0 before it is scaled
 /// down (a warning): 2^26 texels, that is 1024 full pieces.
@@ -133,44 +137,6 @@ pub(crate) struct Face {
     pub normal: DVec3,
     pub dist: f64,
     pub map: Affine,
-}
-
-/// Counted warnings, by kind.
-#[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Warnings {
-    /// Count per kind (`"missing_texture"`, `"broken_mapping"`, …).
-    pub counts: BTreeMap<String, u64>,
-    /// The first few messages, for a person to act on.
-    pub examples: Vec<String>,
-}
-
-impl Warnings {
-    const MAX_EXAMPLES: usize = 20;
-
-    /// Counts one warning of `kind`; keeps its message if few are kept yet.
-    pub fn add(&mut self, kind: &str, message: impl FnOnce() -> String) {
-        *self.counts.entry(kind.to_string()).or_insert(0) += 1;
-        if self.examples.len() < Self::MAX_EXAMPLES {
-            self.examples.push(message());
-        }
-    }
-
-    /// Total count.
-    pub fn total(&self) -> u64 {
-        self.counts.values().sum()
-    }
-
-    /// Adds another set of warnings.
-    pub fn merge(&mut self, other: Warnings) {
-        for (k, v) in other.counts {
-            *self.counts.entry(k).or_insert(0) += v;
-        }
-        for e in other.examples {
-            if self.examples.len() < Self::MAX_EXAMPLES {
-                self.examples.push(e);
-            }
-        }
-    }
 }
 
 /// World-space polygon area (square units) through the preparation: what
@@ -631,7 +597,7 @@ pub(crate) fn control_density(
     }
     let (lu, lv) = (gu.length(), gv.length());
     if lu > max_density || lv > max_density {
-        warnings.add("broken_mapping", || {
+        warnings.add(Warning::BrokenMapping, || {
             format!(
                 "{}: {lu:.1} x {lv:.1} texels per unit, clamped to {max_density}",
                 what()
@@ -657,7 +623,7 @@ pub(crate) fn control_density(
     let area = extent(gu) * extent(gv);
     if area > MAX_FACE_TEXELS {
         let s = (MAX_FACE_TEXELS / area).sqrt();
-        warnings.add("face_too_large", || {
+        warnings.add(Warning::FaceTooLarge, || {
             format!("{}: {area:.0} texels at mip 0, scaled by {s:.4}", what())
         });
         gu *= s;
@@ -677,7 +643,7 @@ pub(crate) fn control_density(
         .iter()
         .all(|v| v.uv.abs().max_element() <= MAX_COORD);
     if !ok {
-        warnings.add("bad_geometry", || {
+        warnings.add(Warning::BadGeometry, || {
             format!("{}: texel coordinates out of range, face dropped", what())
         });
     }
@@ -832,6 +798,187 @@ pub(crate) fn positions(verts: &[PVert]) -> Vec<Vec3> {
     verts.iter().map(|v| v.pos.as_vec3()).collect()
 }
 
+// ---- One BSP surface through the steps above ----
+
+/// What one surface prepares into: its pieces with how each is lit, and
+/// what was counted on the way.
+pub(crate) struct SurfaceOut {
+    pub(crate) pieces: Vec<Piece>,
+    pub(crate) lights: Vec<PieceLight>,
+    pub(crate) faces: u64,
+    pub(crate) faces_split: u64,
+    pub(crate) texel_area_before: u64,
+    pub(crate) densities: Vec<f32>,
+    pub(crate) area: AreaLoss,
+    pub(crate) warnings: Warnings,
+}
+
+/// A surface's triangles: vertices (texel coordinates = texture
+/// coordinates × `texture_size`), per-vertex front directions, indexes.
+/// Patches are tessellated.
+pub(crate) fn surface_triangles(
+    bsp: &Bsp,
+    s: &BspSurface,
+    texture_size: DVec2,
+) -> (Vec<PVert>, Vec<DVec3>, Vec<[u32; 3]>) {
+    let lm_scale = LIGHTMAP_SIZE as f64;
+    let to_pvert = |position: Vec3, st: glam::Vec2, lm: glam::Vec2, rgb: Vec3| PVert {
+        pos: position.as_dvec3(),
+        uv: st.as_dvec2() * texture_size,
+        lm: lm.as_dvec2() * lm_scale,
+        rgb: rgb.as_dvec3(),
+    };
+    match s.surface_type {
+        SurfaceType::Patch => {
+            let control: Vec<PatchVertex> = bsp
+                .surface_vertices(s)
+                .iter()
+                .map(PatchVertex::from)
+                .collect();
+            let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
+            (
+                t.vertices
+                    .iter()
+                    .map(|v| to_pvert(v.position, v.st, v.lightmap, v.color))
+                    .collect(),
+                t.vertices.iter().map(|v| v.normal.as_dvec3()).collect(),
+                t.triangles,
+            )
+        }
+        _ => {
+            let vs = bsp.surface_vertices(s);
+            let idx = bsp.surface_indexes(s);
+            (
+                vs.iter()
+                    .map(|v| {
+                        to_pvert(
+                            v.position,
+                            v.st,
+                            v.lightmap,
+                            Vec3::new(
+                                f32::from(v.color[0]),
+                                f32::from(v.color[1]),
+                                f32::from(v.color[2]),
+                            ),
+                        )
+                    })
+                    .collect(),
+                vs.iter().map(|v| v.normal.as_dvec3()).collect(),
+                idx.chunks_exact(3)
+                    .map(|c| [c[0] as u32, c[1] as u32, c[2] as u32])
+                    .collect(),
+            )
+        }
+    }
+}
+
+/// One surface → its pieces: steps 1 to 4 of the module doc, then a light
+/// lookup per piece (its face's ratio, see [`crate::illumination`]).
+pub(crate) fn surface_pieces(
+    bsp: &Bsp,
+    si: usize,
+    texture: u32,
+    texture_size: DVec2,
+    two_sided: bool,
+    density: DensityMode,
+    max_density: f64,
+) -> SurfaceOut {
+    let s = &bsp.surfaces[si];
+    let lm_scale = LIGHTMAP_SIZE as f64;
+    let (verts, front, tris) = surface_triangles(bsp, s, texture_size);
+    let mut out = SurfaceOut {
+        pieces: Vec::new(),
+        lights: Vec::new(),
+        faces: 0,
+        faces_split: 0,
+        texel_area_before: 0,
+        densities: Vec::new(),
+        area: AreaLoss::default(),
+        warnings: Warnings::default(),
+    };
+    let shader = &bsp.shaders[s.shader as usize].name;
+    let (faces, slivers, bad, remapped) = build_faces(&verts, &front, &tris, &mut out.area);
+    if remapped > 0 {
+        out.warnings.add(Warning::BadTexcoords, || {
+            format!(
+                "surface {si} ({shader}): {remapped} vertices with texture or light-map coordinates out of range; projected on their plane at 1 texel per unit"
+            )
+        });
+    }
+    for _ in 0..slivers {
+        out.warnings.add(Warning::SliverAlone, || {
+            format!(
+                "surface {si} ({shader}): a sliver triangle fits no neighbour; kept with its own mapping"
+            )
+        });
+    }
+    for _ in 0..bad {
+        out.warnings.add(Warning::BadGeometry, || {
+            format!("surface {si} ({shader}): a triangle out of range dropped")
+        });
+    }
+    for mut face in faces {
+        if !control_density(&mut face, density, max_density, &mut out.warnings, || {
+            format!("surface {si} ({shader})")
+        }) {
+            out.area.dropped_faces += polygon_area(&face.verts);
+            continue;
+        }
+        let (u0, v0, u1, v1) = rect_of(&face.verts);
+        out.faces += 1;
+        out.texel_area_before += ((u1 - u0) * (v1 - v0)) as u64;
+        let d = face.map.gu.cross(face.map.gv).length().sqrt() as f32;
+        out.densities.push(d);
+        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+        for v in &face.verts {
+            lo = lo.min(v.lm);
+            hi = hi.max(v.lm);
+        }
+        let (lo, hi) = (
+            lo.floor().max(DVec2::ZERO),
+            hi.ceil().min(DVec2::splat(lm_scale)),
+        );
+        // One light ratio for the whole face, so that its pieces' samples
+        // lie on one grid (vertex-lit light is linear: the coarsest).
+        let ratio = if s.lightmap >= 0 {
+            illumination::face_ratio(&LightLookup::new(&face.verts, lo, hi))
+        } else {
+            illumination::MAX_FACE_RATIO
+        };
+        let split = split_face(&face);
+        if split.len() > 1 {
+            out.faces_split += 1;
+        }
+        let plane = plane_of(&face);
+        let texel_map = face.map.to_texel_map();
+        for g in split {
+            let verts = drop_repeated(g.verts);
+            let lookup = LightLookup::new(&verts, lo, hi).with_ratio(ratio);
+            out.lights.push(if s.lightmap >= 0 {
+                PieceLight::Lightmap {
+                    index: s.lightmap as u32,
+                    lookup,
+                }
+            } else {
+                PieceLight::Vertex { lookup }
+            });
+            let polygon = positions(&verts);
+            out.area.output += area_of(&polygon);
+            out.pieces.push(Piece {
+                texture: TextureId(texture),
+                polygon,
+                texel_map,
+                rect: g.rect,
+                density: d,
+                plane,
+                two_sided,
+                surface: si as u32,
+            });
+        }
+    }
+    out
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -934,7 +1081,7 @@ mod tests {
         control_density(&mut faces[0], DensityMode::Native, 16.0, &mut w, || {
             "t".into()
         });
-        assert_eq!(w.counts.get("broken_mapping"), Some(&1));
+        assert_eq!(w.count(Warning::BrokenMapping), 1);
         assert!((faces[0].map.gu.length() - 16.0).abs() < 1e-9);
     }
 

@@ -16,7 +16,9 @@
 use glam::{Vec2, Vec3};
 use surfcache_texels::{IlluminationMap, Texture};
 
-use crate::bsp::BspVisibility;
+use std::ops::Range;
+
+use crate::bsp::{Bsp, BspVisibility};
 use crate::entities::SpawnPoint;
 use crate::solid::Solid;
 
@@ -319,5 +321,68 @@ impl Scene {
     /// Sum of the pieces' texel areas at mip 0.
     pub fn texel_area(&self) -> u64 {
         self.pieces.iter().map(|p| p.rect.area()).sum()
+    }
+}
+
+impl Visibility {
+    /// The visibility structure of a map: its BSP tree and PVS as stored,
+    /// with each leaf's surfaces replaced by their pieces
+    /// (`surface_pieces[s]`: the pieces of surface `s`); pieces of surfaces
+    /// no leaf names are [`free_pieces`](Visibility::free_pieces).
+    pub(crate) fn from_bsp(bsp: &Bsp, surface_pieces: &[Range<u32>]) -> Visibility {
+        let plane = |i: i32| {
+            let p = &bsp.planes[i as usize];
+            Plane {
+                normal: p.normal,
+                dist: p.dist,
+            }
+        };
+        let child = |c: i32| {
+            if c >= 0 {
+                Child::Node(c as u32)
+            } else {
+                Child::Leaf((-(c as i64 + 1)) as u32)
+            }
+        };
+        let nodes = bsp
+            .nodes
+            .iter()
+            .map(|n| VisNode {
+                plane: plane(n.plane),
+                children: [child(n.children[0]), child(n.children[1])],
+            })
+            .collect();
+        let mut in_leaf = vec![false; bsp.surfaces.len()];
+        let mut leaf_pieces = Vec::new();
+        let mut leafs = Vec::with_capacity(bsp.leafs.len());
+        for l in &bsp.leafs {
+            let first = leaf_pieces.len() as u32;
+            let refs = &bsp.leaf_surfaces[l.first_leaf_surface as usize
+                ..(l.first_leaf_surface + l.num_leaf_surfaces) as usize];
+            for &s in refs {
+                in_leaf[s as usize] = true;
+                leaf_pieces.extend(surface_pieces[s as usize].clone());
+            }
+            leafs.push(VisLeaf {
+                cluster: l.cluster,
+                mins: Vec3::from(l.mins.map(|x| x as f32)),
+                maxs: Vec3::from(l.maxs.map(|x| x as f32)),
+                first_piece: first,
+                num_pieces: leaf_pieces.len() as u32 - first,
+            });
+        }
+        let free_pieces = surface_pieces
+            .iter()
+            .enumerate()
+            .filter(|(s, _)| !in_leaf[*s])
+            .flat_map(|(_, r)| r.clone())
+            .collect();
+        Visibility {
+            nodes,
+            leafs,
+            leaf_pieces,
+            free_pieces,
+            pvs: bsp.visibility.clone(),
+        }
     }
 }

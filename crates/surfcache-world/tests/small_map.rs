@@ -23,7 +23,12 @@ fn small_map_prepares_into_pieces_with_light() {
         .prepare_bsp("small".into(), common::small_bsp(), &LoadOptions::default())
         .unwrap();
     // The missing texture is counted and stands in at 128 x 128.
-    assert_eq!(prepared.warnings.counts.get("missing_texture"), Some(&1));
+    assert_eq!(
+        prepared
+            .warnings
+            .count(surfcache_world::Warning::MissingTexture),
+        1
+    );
     assert_eq!(prepared.textures.len(), 1);
     // Quad A (128 x 128 texels) is one piece; quad B (320 x 32) two; the flat
     // patch merges into one polygon of 64 x 64 texels.

@@ -1,0 +1,131 @@
+//! The built-in scene's visibility: each room and corridor is a leaf (and a
+//! cluster) of a kd tree whose planes separate them; the PVS is found by
+//! casting 48 rays between random points of every pair of cells (a pair is
+//! visible when one ray gets through). This is a sampled PVS, not a proof,
+//! but the grid's lines of sight through doors are wide and are found.
+
+use glam::Vec3;
+use rayon::prelude::*;
+
+use super::hash;
+use super::layout::{Builder, Cell};
+use crate::bsp::BspVisibility;
+use crate::scene::{Child, Plane, VisLeaf, VisNode, Visibility};
+
+pub(super) fn visibility(b: &Builder, piece_cells: &[usize]) -> Visibility {
+    let n = b.cells.len();
+    // kd tree over the cells.
+    let mut nodes: Vec<VisNode> = Vec::new();
+    pub(super) fn split(cells: &[Cell], set: Vec<usize>, nodes: &mut Vec<VisNode>) -> Child {
+        if set.len() == 1 {
+            return Child::Leaf(set[0] as u32);
+        }
+        let mut best: Option<(usize, f32, usize)> = None;
+        for axis in 0..3 {
+            for &c in &set {
+                let x = cells[c].maxs[axis];
+                let front = set.iter().filter(|&&k| cells[k].mins[axis] >= x).count();
+                let back = set.iter().filter(|&&k| cells[k].maxs[axis] <= x).count();
+                if front + back == set.len() && front > 0 && back > 0 {
+                    let balance = front.abs_diff(back);
+                    if best.is_none_or(|(_, _, b)| balance < b) {
+                        best = Some((axis, x, balance));
+                    }
+                }
+            }
+        }
+        let Some((axis, x, _)) = best else {
+            return Child::Leaf(set[0] as u32);
+        };
+        let (front, back): (Vec<usize>, Vec<usize>) =
+            set.iter().partition(|&&k| cells[k].mins[axis] >= x);
+        let index = nodes.len();
+        let mut normal = Vec3::ZERO;
+        normal[axis] = 1.0;
+        nodes.push(VisNode {
+            plane: Plane { normal, dist: x },
+            children: [Child::Leaf(0), Child::Leaf(0)],
+        });
+        let f = split(cells, front, nodes);
+        let bk = split(cells, back, nodes);
+        nodes[index].children = [f, bk];
+        Child::Node(index as u32)
+    }
+    let root = split(&b.cells, (0..n).collect(), &mut nodes);
+    if let Child::Leaf(_) = root {
+        nodes.clear();
+    }
+
+    let mut per_cell: Vec<Vec<u32>> = vec![Vec::new(); n];
+    for (p, &c) in piece_cells.iter().enumerate() {
+        per_cell[c].push(p as u32);
+    }
+    let mut leaf_pieces = Vec::new();
+    let mut leafs = Vec::with_capacity(n);
+    for (c, cell) in b.cells.iter().enumerate() {
+        let first = leaf_pieces.len() as u32;
+        leaf_pieces.extend_from_slice(&per_cell[c]);
+        leafs.push(VisLeaf {
+            cluster: c as i32,
+            mins: cell.mins,
+            maxs: cell.maxs,
+            first_piece: first,
+            num_pieces: per_cell[c].len() as u32,
+        });
+    }
+
+    // Sampled PVS.
+    let bytes = n.div_ceil(8);
+    let rows: Vec<Vec<bool>> = (0..n)
+        .into_par_iter()
+        .map(|a| {
+            (0..n)
+                .map(|c| {
+                    if a == c {
+                        return true;
+                    }
+                    let (ca, cc) = (&b.cells[a], &b.cells[c]);
+                    let (lo, hi) = if a < c { (a, c) } else { (c, a) };
+                    (0..48u32).any(|k| {
+                        let pick = |cell: &Cell, s: u32| {
+                            let t = Vec3::new(hash(k, s, 1), hash(k, s, 2), hash(k, s, 3));
+                            cell.mins + Vec3::ONE + (cell.maxs - cell.mins - Vec3::splat(2.0)) * t
+                        };
+                        let (p, q) = if a == lo {
+                            (
+                                pick(ca, lo as u32 * 977 + hi as u32),
+                                pick(cc, hi as u32 * 131 + lo as u32),
+                            )
+                        } else {
+                            (
+                                pick(ca, lo as u32 * 131 + hi as u32),
+                                pick(cc, hi as u32 * 977 + lo as u32),
+                            )
+                        };
+                        !b.quads.iter().any(|quad| quad.blocks(p, q))
+                    })
+                })
+                .collect()
+        })
+        .collect();
+    let mut bits = vec![0u8; n * bytes];
+    for a in 0..n {
+        for c in 0..n {
+            // Symmetric: visible if either direction found a ray.
+            if rows[a][c] || rows[c][a] {
+                bits[a * bytes + c / 8] |= 1 << (c % 8);
+            }
+        }
+    }
+    Visibility {
+        nodes,
+        leafs,
+        leaf_pieces,
+        free_pieces: Vec::new(),
+        pvs: Some(BspVisibility {
+            num_clusters: n,
+            bytes_per_cluster: bytes,
+            bits,
+        }),
+    }
+}

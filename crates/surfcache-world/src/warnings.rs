@@ -1,0 +1,157 @@
+//! What loading a map counted but did not fail on: [`Warning`] kinds and
+//! their counts ([`Warnings`]).
+//!
+//! Every kind is one variant, so that a report lists the same names as the
+//! code that counts them (`inspect --json`'s `warnings` keys, `run`'s line
+//! after loading): the names are [`Warning::name`], snake case.
+
+use std::collections::BTreeMap;
+use std::fmt;
+
+/// One kind of warning of the preparation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[non_exhaustive]
+pub enum Warning {
+    /// A shader's image was not found (`.tga`, `.jpg`, `.png`): a checker of
+    /// its own colour stands in.
+    MissingTexture,
+    /// An image was found but could not be read or decoded (damaged, over
+    /// the decoder's limits): a checker stands in.
+    BadTexture,
+    /// A sky image was not found: the sky falls back to its clouds, or a
+    /// plain colour.
+    MissingSky,
+    /// Vertices with texture or light-map coordinates out of range: their
+    /// surface is projected on its plane at 1 texel per unit.
+    BadTexcoords,
+    /// A sliver triangle that fits no neighbour's mapping: kept with its
+    /// own.
+    SliverAlone,
+    /// A triangle or face out of the coordinate range: dropped.
+    BadGeometry,
+    /// A face's texel density above the limit (`LoadOptions::max_density`):
+    /// clamped.
+    BrokenMapping,
+    /// A face whose texel rectangle exceeds the limit: scaled down.
+    FaceTooLarge,
+}
+
+impl Warning {
+    /// Every kind, in the order of the enum.
+    pub const ALL: [Warning; 8] = [
+        Warning::MissingTexture,
+        Warning::BadTexture,
+        Warning::MissingSky,
+        Warning::BadTexcoords,
+        Warning::SliverAlone,
+        Warning::BadGeometry,
+        Warning::BrokenMapping,
+        Warning::FaceTooLarge,
+    ];
+
+    /// The name reports use (`missing_texture`, …).
+    pub const fn name(self) -> &'static str {
+        match self {
+            Warning::MissingTexture => "missing_texture",
+            Warning::BadTexture => "bad_texture",
+            Warning::MissingSky => "missing_sky",
+            Warning::BadTexcoords => "bad_texcoords",
+            Warning::SliverAlone => "sliver_alone",
+            Warning::BadGeometry => "bad_geometry",
+            Warning::BrokenMapping => "broken_mapping",
+            Warning::FaceTooLarge => "face_too_large",
+        }
+    }
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+/// Counted warnings, by kind, with the first few messages.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Warnings {
+    /// Count per kind (kinds never counted are absent).
+    pub counts: BTreeMap<Warning, u64>,
+    /// The first few messages, for a person to act on.
+    pub examples: Vec<String>,
+}
+
+impl Warnings {
+    const MAX_EXAMPLES: usize = 20;
+
+    /// Counts one warning of `kind`; keeps its message if few are kept yet
+    /// (`message` is only called then).
+    pub fn add(&mut self, kind: Warning, message: impl FnOnce() -> String) {
+        *self.counts.entry(kind).or_insert(0) += 1;
+        if self.examples.len() < Self::MAX_EXAMPLES {
+            self.examples.push(message());
+        }
+    }
+
+    /// How many of `kind` were counted.
+    pub fn count(&self, kind: Warning) -> u64 {
+        self.counts.get(&kind).copied().unwrap_or(0)
+    }
+
+    /// Total count.
+    pub fn total(&self) -> u64 {
+        self.counts.values().sum()
+    }
+
+    /// The counts by name, as reports print them.
+    pub fn by_name(&self) -> BTreeMap<String, u64> {
+        self.counts
+            .iter()
+            .map(|(k, &v)| (k.name().to_string(), v))
+            .collect()
+    }
+
+    /// Adds another set of warnings.
+    pub fn merge(&mut self, other: Warnings) {
+        for (k, v) in other.counts {
+            *self.counts.entry(k).or_insert(0) += v;
+        }
+        for e in other.examples {
+            if self.examples.len() < Self::MAX_EXAMPLES {
+                self.examples.push(e);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn names_are_distinct_snake_case_and_counts_add_up() {
+        let names: std::collections::BTreeSet<&str> =
+            Warning::ALL.iter().map(|w| w.name()).collect();
+        assert_eq!(names.len(), Warning::ALL.len());
+        assert!(
+            names
+                .iter()
+                .all(|n| n.chars().all(|c| c.is_ascii_lowercase() || c == '_'))
+        );
+        let mut w = Warnings::default();
+        w.add(Warning::BadTexture, || "a".into());
+        let mut other = Warnings::default();
+        other.add(Warning::BadTexture, || "b".into());
+        other.add(Warning::MissingSky, || "c".into());
+        w.merge(other);
+        assert_eq!(
+            (
+                w.count(Warning::BadTexture),
+                w.count(Warning::FaceTooLarge),
+                w.total()
+            ),
+            (2, 0, 3)
+        );
+        assert_eq!(w.by_name().get("missing_sky"), Some(&1));
+        assert_eq!(w.examples, ["a", "b", "c"]);
+        assert_eq!(Warning::SliverAlone.to_string(), "sliver_alone");
+    }
+}
