@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Every picture of README.md, made by the command its caption names.
+# Every picture of README.md, made by the command its caption names: the
+# cache's and `run`'s here, then the viewer's by scripts/view-figures.sh.
 #
 #   scripts/figures.sh                          # remake the committed pictures in docs/images
 #   OUT=/tmp/f SMALL=1 scripts/figures.sh       # CI: the same commands, small, elsewhere
@@ -17,20 +18,12 @@
 # `SURFCACHE_BLESS=1 cargo test -p surfcache-texels --test golden`.
 set -euo pipefail
 
-here=$(cd "$(dirname "$0")/.." && pwd)
-OUT=${OUT:-$here/docs/images}
-if [[ -z ${BIN:-} ]]; then
-  (cd "$here" && cargo build --release -q -p surfcache-cli)
-  BIN=${CARGO_TARGET_DIR:-$here/target}/release/surfcache
-fi
+source "$(dirname "$0")/figures-common.sh"
 if [[ ${SMALL:-} == 1 ]]; then
   size=160x120 frames=61 at=60
 else
   size=640x480 frames=600 at=360
 fi
-mkdir -p "$OUT"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
 
 # The page debugger after the synthetic fly-through in 2 MiB.
 "$BIN" synth --out "$work/synth.csv" 2>/dev/null
@@ -50,7 +43,8 @@ cp "$work/run/debugger.png" "$OUT/run-builtin-debugger.png"
 "$BIN" run oa_dm1 --frames 1 --size "$size" --every 1 --out "$work/oa_dm1" >/dev/null
 cp "$work/oa_dm1/frames/0000.png" "$OUT/run-oa_dm1-frame.png"
 
-for f in debugger-synth-2mb run-builtin-frame run-builtin-debugger run-oa_dm1-frame; do
-  head -c 8 "$OUT/$f.png" | cmp -s - <(printf '\x89PNG\r\n\x1a\n') || { echo "$OUT/$f.png is not a PNG" >&2; exit 1; }
-done
+check_pngs debugger-synth-2mb run-builtin-frame run-builtin-debugger run-oa_dm1-frame
+
+# The viewer's three screenshots, with the same folder, size and binary.
+OUT="$OUT" BIN="$BIN" SMALL="${SMALL:-}" "$here/scripts/view-figures.sh"
 echo "wrote the README's pictures to $OUT" >&2

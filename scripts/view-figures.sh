@@ -3,7 +3,7 @@
 # real window under Xvfb, its pixels read back after the last frame of the
 # tour (`--screenshot`).
 #
-#   scripts/view-figures.sh                          # remake docs/images/view-*.png
+#   scripts/view-figures.sh                          # remake docs/images/view-*.png (figures.sh runs it too)
 #   OUT=/tmp/f SMALL=1 scripts/view-figures.sh       # CI: the same commands, small, elsewhere
 #
 # Environment (defaults in brackets):
@@ -14,12 +14,7 @@
 # Needs xvfb-run (Debian's xvfb) or a DISPLAY.
 set -euo pipefail
 
-here=$(cd "$(dirname "$0")/.." && pwd)
-OUT=${OUT:-$here/docs/images}
-if [[ -z ${BIN:-} ]]; then
-  (cd "$here" && cargo build --release -q -p surfcache-cli)
-  BIN=${CARGO_TARGET_DIR:-$here/target}/release/surfcache
-fi
+source "$(dirname "$0")/figures-common.sh"
 if [[ ${SMALL:-} == 1 ]]; then
   size=320x240 big=320x240 frames=30
 else
@@ -33,9 +28,6 @@ else
   echo "no X server for the viewer's pictures: apt-get install xvfb, or set DISPLAY" >&2
   exit 1
 fi
-mkdir -p "$OUT"
-work=$(mktemp -d)
-trap 'rm -rf "$work"' EXIT
 
 view() { "${x[@]}" "$BIN" view --autopilot --frames "$frames" "$@" >/dev/null; }
 
@@ -54,7 +46,5 @@ key=$(awk -F, -v last=$((frames - 1)) \
 [[ -n $key ]] || { echo "the recording has no request in frame $((frames - 1))" >&2; exit 1; }
 view --size "$big" --debugger full --select "$key" --screenshot "$OUT/view-debugger-full.png"
 
-for f in view-hud view-side view-debugger-full; do
-  head -c 8 "$OUT/$f.png" | cmp -s - <(printf '\x89PNG\r\n\x1a\n') || { echo "$OUT/$f.png is not a PNG" >&2; exit 1; }
-done
+check_pngs view-hud view-side view-debugger-full
 echo "wrote the viewer's pictures to $OUT" >&2
