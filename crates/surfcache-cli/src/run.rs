@@ -19,8 +19,8 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use surfcache_render::{
-    BuildBudget, Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer, Texturing,
-    sizing,
+    BuildBudget, Cache, Camera, Fallback, FlightSummary, Frame, FrameStats, RenderOptions,
+    Renderer, Texturing, sizing,
 };
 use surfcache_texels::Rgb565;
 use surfcache_world::tour::scene_tour;
@@ -384,76 +384,8 @@ pub fn progress(frames: u32, what: &str) -> ProgressBar {
     bar
 }
 
-/// Texels built per frame, summarised.
-#[derive(Serialize, Debug, Clone, Copy)]
-pub struct Percentiles {
-    /// Median.
-    pub p50: u64,
-    /// 99th percentile.
-    pub p99: u64,
-    /// Largest.
-    pub max: u64,
-}
-
-fn percentiles(mut v: Vec<u64>) -> Percentiles {
-    v.sort_unstable();
-    let at = |q: f64| {
-        if v.is_empty() {
-            0
-        } else {
-            v[((v.len() - 1) as f64 * q).round() as usize]
-        }
-    };
-    Percentiles {
-        p50: at(0.5),
-        p99: at(0.99),
-        max: v.last().copied().unwrap_or(0),
-    }
-}
-
-/// Milliseconds per frame, summarised.
-#[derive(Serialize, Debug, Clone, Copy)]
-pub struct PercentilesMs {
-    /// Median.
-    pub p50: f64,
-    /// 99th percentile.
-    pub p99: f64,
-    /// Largest.
-    pub max: f64,
-}
-
-fn percentiles_ms(v: Vec<Duration>) -> PercentilesMs {
-    let ns = percentiles(v.iter().map(|d| d.as_nanos() as u64).collect());
-    let ms = |n: u64| n as f64 / 1e6;
-    PercentilesMs {
-        p50: ms(ns.p50),
-        p99: ms(ns.p99),
-        max: ms(ns.max),
-    }
-}
-
-fn pct(a: u64, b: u64) -> f64 {
-    if b == 0 {
-        0.0
-    } else {
-        100.0 * a as f64 / b as f64
-    }
-}
-
-/// Mean milliseconds per frame of each stage.
-#[derive(Serialize, Debug, Clone, Copy)]
-pub struct StageMs {
-    /// Culling, id and depth pass.
-    pub visibility: f64,
-    /// Mip levels, requests, placement, blending.
-    pub build: f64,
-    /// Texturing.
-    pub raster: f64,
-    /// The whole frame.
-    pub total: f64,
-}
-
-/// `DIR/stats.json`.
+/// `DIR/stats.json`: the flight's numbers ([`FlightSummary`], flattened
+/// into the object) with what was flown and the cache it was flown on.
 #[derive(Serialize, Debug)]
 pub struct RunSummary {
     /// The scene's name.
@@ -468,68 +400,15 @@ pub struct RunSummary {
     pub threads: usize,
     /// Whether surfaces were cached (false with `--no-cache`).
     pub cached: bool,
-    /// Frames rendered.
-    pub frames: u64,
-    /// Frames per second of rendering alone (PNG writing excluded).
-    pub fps: f64,
-    /// Frames per second after the first tenth of the frames (a warm cache).
-    pub fps_warm: f64,
-    /// Requests to the cache.
-    pub requests: u64,
-    /// Requests found.
-    pub hits: u64,
-    /// Requests built.
-    pub misses: u64,
-    /// Requests refused.
-    pub rejects: u64,
-    /// rejects / requests, %.
-    pub reject_pct: f64,
-    /// hits / requests.
-    pub hit_rate: f64,
-    /// Pieces drawn at a level coarser than their exact one (after a
-    /// reject, or deferred by the build budget), summed over frames.
-    pub coarser: u64,
-    /// Their pixels, summed over frames.
-    pub pixels_coarser: u64,
-    /// pixels_coarser / pixels covered, %.
-    pub pixels_coarser_pct: f64,
-    /// Pieces blended uncached.
-    pub direct: u64,
-    /// Surfaces evicted.
-    pub evictions: u64,
-    /// Surfaces the cache moved to join gaps (`--move-budget`).
-    pub moves: u64,
-    /// Pieces drawn from slots stored rotated (`--rotate true`), summed
-    /// over frames.
-    pub rotated: u64,
-    /// Texels blended into the cache per frame.
-    pub texels_built_per_frame: Percentiles,
+    /// What the frames did.
+    #[serde(flatten)]
+    pub flight: FlightSummary,
     /// `--build-budget`: a number, `auto` or `unlimited`.
     pub build_budget: String,
     /// The texels it allows a frame (`null`: no limit); `auto` raises this
     /// base in frames whose waiting surfaces need more to be drawn coarser
     /// for at most 4 frames (each frame's budget is in `frames.csv`).
     pub build_budget_texels: Option<u64>,
-    /// Misses left for a later frame by the budget, summed over frames.
-    pub deferred: u64,
-    /// Their texels at their exact levels, summed over frames.
-    pub texels_deferred: u64,
-    /// The same per frame.
-    pub texels_deferred_per_frame: Percentiles,
-    /// The most consecutive frames a visible piece was drawn coarser than
-    /// its exact level.
-    pub max_deferral_age: u32,
-    /// Milliseconds per frame (rendering alone).
-    pub frame_ms: PercentilesMs,
-    /// Milliseconds per frame of the build stage (requests, placement,
-    /// blending): the part the build budget bounds.
-    pub build_ms: PercentilesMs,
-    /// Texels blended outside the cache, all frames.
-    pub texels_direct: u64,
-    /// Waste as % of the cache's texels, sampled at the end of every frame, averaged.
-    pub mean_waste_pct: f64,
-    /// Free texels as %, averaged the same way.
-    pub mean_free_pct: f64,
     /// The cache's size in MiB (0 with `--no-cache`).
     pub cache_mb: f64,
     /// Whether `--cache-mb auto` chose it.
@@ -541,66 +420,22 @@ pub struct RunSummary {
     pub cache_texels: u64,
     /// Pages in the cache.
     pub pages: u64,
-    /// Mean pieces visible per frame.
-    pub mean_visible: f64,
-    /// Pixels covered by no polygon and no sky, all frames (0 inside a
-    /// closed map).
-    pub holes: u64,
-    /// Frames with at least one hole pixel.
-    pub frames_with_holes: u64,
-    /// Pixels of sky (drawn outside the cache), all frames.
-    pub sky_pixels: u64,
     /// The texel density of the map (`--density`): `native` or `ideal:D`.
     pub texel_density: String,
-    /// Mean stage times.
-    pub ms_per_frame: StageMs,
-    /// Share of frame time spent building surfaces, %.
-    pub build_share_pct: f64,
 }
 
-/// Accumulates per-frame statistics into the summary.
-pub struct Tally {
-    stats: Vec<FrameStats>,
-}
-
-impl Tally {
-    /// Empty.
-    pub fn new() -> Tally {
-        Tally { stats: Vec::new() }
-    }
-
-    /// One more frame.
-    pub fn push(&mut self, s: FrameStats) {
-        self.stats.push(s);
-    }
-
-    /// The summary.
-    pub fn summary(
-        &self,
+impl RunSummary {
+    /// The summary of a flight of `frames` through `scene`.
+    pub fn new(
+        frames: &[FrameStats],
         scene: &Scene,
         args: &FlyArgs,
         threads: usize,
         cache: Option<(&Cache, CacheSize)>,
         budget: BuildBudget,
     ) -> RunSummary {
-        let f = &self.stats;
-        let n = f.len().max(1) as f64;
-        let sum = |g: fn(&FrameStats) -> u64| f.iter().map(g).sum::<u64>();
-        let secs = |d: &[FrameStats]| d.iter().map(|s| s.total.as_secs_f64()).sum::<f64>();
-        let total = secs(f);
-        let warm = &f[f.len() / 10..];
-        let ms = |g: fn(&FrameStats) -> Duration| {
-            f.iter().map(|s| g(s).as_secs_f64()).sum::<f64>() * 1000.0 / n
-        };
-        let requests = sum(|s| s.requests);
-        let hits = sum(|s| s.hits);
-        let build = ms(|s| s.build);
-        let frame_ms = ms(|s| s.total);
         let cs = cache.map(|(c, _)| c.stats());
         let size = cache.map(|(_, s)| s);
-        let rejects = sum(|s| s.rejects);
-        let covered = sum(|s| s.pixels_covered);
-        let pixels_coarser = sum(|s| s.pixels_coarser);
         RunSummary {
             scene: scene.name.clone(),
             pieces: scene.pieces.len(),
@@ -608,70 +443,19 @@ impl Tally {
             height: args.size.height,
             threads,
             cached: cache.is_some(),
-            frames: f.len() as u64,
-            fps: if total > 0.0 {
-                f.len() as f64 / total
-            } else {
-                0.0
-            },
-            fps_warm: {
-                let t = secs(warm);
-                if t > 0.0 { warm.len() as f64 / t } else { 0.0 }
-            },
-            requests,
-            hits,
-            misses: sum(|s| s.misses),
-            rejects,
-            reject_pct: pct(rejects, requests),
-            hit_rate: if requests > 0 {
-                hits as f64 / requests as f64
-            } else {
-                0.0
-            },
-            coarser: sum(|s| s.coarser),
-            pixels_coarser,
-            pixels_coarser_pct: pct(pixels_coarser, covered),
-            direct: sum(|s| s.direct),
-            evictions: sum(|s| s.evictions),
-            moves: sum(|s| s.moves),
-            rotated: sum(|s| s.rotated),
-            texels_built_per_frame: percentiles(f.iter().map(|s| s.texels_built).collect()),
+            flight: FlightSummary::of(frames),
             build_budget: match budget {
                 BuildBudget::Unlimited => "unlimited".into(),
                 BuildBudget::Auto => "auto".into(),
                 BuildBudget::Texels(n) => n.to_string(),
             },
             build_budget_texels: budget.texels(args.size.width, args.size.height),
-            deferred: sum(|s| s.deferred),
-            texels_deferred: sum(|s| s.texels_deferred),
-            texels_deferred_per_frame: percentiles(f.iter().map(|s| s.texels_deferred).collect()),
-            max_deferral_age: f.iter().map(|s| s.deferral_age).max().unwrap_or(0),
-            frame_ms: percentiles_ms(f.iter().map(|s| s.total).collect()),
-            build_ms: percentiles_ms(f.iter().map(|s| s.build).collect()),
-            texels_direct: sum(|s| s.texels_direct),
-            mean_waste_pct: f.iter().map(|s| s.waste_pct).sum::<f64>() / n,
-            mean_free_pct: f.iter().map(|s| s.free_pct).sum::<f64>() / n,
             cache_mb: size.map_or(0.0, |s| s.mb()),
             cache_auto: size.is_some_and(|s| s.auto),
             density: size.and_then(|s| s.density),
             cache_texels: cs.map_or(0, |s| s.cache_texels),
             pages: cs.map_or(0, |s| s.pages),
-            mean_visible: sum(|s| s.visible) as f64 / n,
-            holes: sum(|s| s.holes),
-            frames_with_holes: f.iter().filter(|s| s.holes > 0).count() as u64,
-            sky_pixels: sum(|s| s.sky_pixels),
             texel_density: crate::options::density_flag(args.density),
-            ms_per_frame: StageMs {
-                visibility: ms(|s| s.visibility),
-                build,
-                raster: ms(|s| s.raster),
-                total: frame_ms,
-            },
-            build_share_pct: if frame_ms > 0.0 {
-                100.0 * build / frame_ms
-            } else {
-                0.0
-            },
         }
     }
 }
@@ -767,7 +551,7 @@ pub fn run(args: Args) -> Result<()> {
     };
     let mut renderer = Renderer::new(&flight.scene, options)?;
     let mut frame = Frame::new(args.fly.size.width, args.fly.size.height);
-    let mut tally = Tally::new();
+    let mut frames = Vec::new();
     let bar = progress(args.fly.frames(), &flight.scene.name);
     for i in 0..args.fly.frames() {
         let camera = args.fly.camera(&flight.path, i);
@@ -778,7 +562,7 @@ pub fn run(args: Args) -> Result<()> {
         if args.every > 0 && i % args.every == 0 {
             write_png(&frames_dir.join(format!("{i:04}.png")), &frame)?;
         }
-        tally.push(stats);
+        frames.push(stats);
         if i % 8 == 0 {
             bar.set_message(format!(
                 "{:.1} ms/frame",
@@ -793,7 +577,8 @@ pub fn run(args: Args) -> Result<()> {
     if let (Some(c), Some(out)) = (&cache, debugger) {
         write_debugger(&debugger_path, out, c.pages(), c.class_stats())?;
     }
-    let summary = tally.summary(
+    let summary = RunSummary::new(
+        &frames,
         &flight.scene,
         &args.fly,
         threads,
@@ -843,27 +628,28 @@ fn remove_old_frames(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-fn print_table(out: &mut impl Write, s: &RunSummary, dir: &Path) -> std::io::Result<()> {
+fn print_table(out: &mut impl Write, summary: &RunSummary, dir: &Path) -> std::io::Result<()> {
+    let (r, s) = (summary, &summary.flight);
     let t = &s.texels_built_per_frame;
     writeln!(
         out,
         "scene              {} ({} pieces), {}x{}, {} threads{}",
-        s.scene,
-        s.pieces,
-        s.width,
-        s.height,
-        s.threads,
-        if s.cached { "" } else { ", no cache" }
+        r.scene,
+        r.pieces,
+        r.width,
+        r.height,
+        r.threads,
+        if r.cached { "" } else { ", no cache" }
     )?;
     writeln!(out, "frames             {}", s.frames)?;
-    if s.cached {
-        match s.density {
-            Some(d) if s.cache_auto => writeln!(
+    if r.cached {
+        match r.density {
+            Some(d) if r.cache_auto => writeln!(
                 out,
                 "cache              {:.2} MiB (auto: {d:.2} texels per pixel)",
-                s.cache_mb
+                r.cache_mb
             )?,
-            _ => writeln!(out, "cache              {:.2} MiB", s.cache_mb)?,
+            _ => writeln!(out, "cache              {:.2} MiB", r.cache_mb)?,
         }
     }
     writeln!(
@@ -900,13 +686,13 @@ fn print_table(out: &mut impl Write, s: &RunSummary, dir: &Path) -> std::io::Res
         "holes              {} pixels in {} frames (sky {} pixels)",
         s.holes, s.frames_with_holes, s.sky_pixels
     )?;
-    if s.cached {
+    if r.cached {
         let d = &s.texels_deferred_per_frame;
-        match s.build_budget_texels {
+        match r.build_budget_texels {
             Some(b) => writeln!(
                 out,
                 "build budget       {b} texels/frame ({}): {} deferred, texels deferred/frame p99 {}, max {}; longest coarse run {} frames",
-                s.build_budget, s.deferred, d.p99, d.max, s.max_deferral_age
+                r.build_budget, s.deferred, d.p99, d.max, s.max_deferral_age
             )?,
             None => writeln!(out, "build budget       unlimited")?,
         }

@@ -33,6 +33,7 @@ use plotters::prelude::*;
 use serde::Serialize;
 use surfcache_peers::AllocatorKind;
 use surfcache_render::Fallback;
+use surfcache_render::summary::percent;
 use surfcache_replay::{Request, Summary, SynthParams, synth};
 use surfcache_world::Assets;
 
@@ -185,8 +186,8 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
             .map(|p| Run {
                 name: p.kind.to_string(),
                 cache_mb: mib(p.budget_bytes),
-                miss_pct: pct(p.summary.misses + p.summary.rejects, p.summary.requests),
-                built_pct: pct(p.summary.texels_built, texels_requested),
+                miss_pct: percent(p.summary.misses + p.summary.rejects, p.summary.requests),
+                built_pct: percent(p.summary.texels_built, texels_requested),
                 summary: p.summary,
             })
             .collect();
@@ -228,14 +229,6 @@ fn with_size(base: &CacheArgs, mb: f64) -> CacheArgs {
     CacheArgs {
         cache_mb: Some(crate::options::CacheMb::MiB(mb)),
         ..base.clone()
-    }
-}
-
-fn pct(a: u64, b: u64) -> f64 {
-    if b == 0 {
-        0.0
-    } else {
-        100.0 * a as f64 / b as f64
     }
 }
 

@@ -17,7 +17,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use surfcache::Stats;
-use surfcache_render::{BuildBudget, Fallback, Frame, Renderer};
+use surfcache_render::{BuildBudget, Fallback, Frame, Recorder, Renderer};
 use surfcache_replay::{Request, write_trace};
 
 use surfcache_world::Assets;
@@ -78,20 +78,15 @@ pub fn record(
         fly.render_options(fallback, BuildBudget::Unlimited),
     )?;
     let mut frame = Frame::new(fly.size.width, fly.size.height);
-    let mut requests = Vec::new();
+    let mut recorder = Recorder::new();
     let bar = progress(fly.frames(), &flight.scene.name);
     for i in 0..fly.frames() {
         let camera = fly.camera(&flight.path, i);
         renderer.set_time(fly.time(i));
-        pool.install(|| renderer.render(Some(&mut cache), &camera, &mut frame))?;
-        requests.extend(renderer.requests().iter().map(|r| Request {
-            frame: u64::from(i),
-            key: r.key.to_u64(),
-            width: r.width,
-            height: r.height,
-        }));
+        let stats = pool.install(|| renderer.render(Some(&mut cache), &camera, &mut frame))?;
+        recorder.push(&renderer, stats);
         bar.inc(1);
     }
     bar.finish_and_clear();
-    Ok((requests, cache.stats()))
+    Ok((recorder.into_parts().0, cache.stats()))
 }

@@ -8,10 +8,10 @@
 //! [MAP…]]` (defaults: 640x480, 2 and 8 MiB, 300 frames, builtin and
 //! oa_dm1); prints Markdown.
 
-use std::time::Duration;
-
 use surfcache::CacheConfig;
-use surfcache_render::{Cache, Camera, Frame, FrameStats, RenderOptions, Renderer, Texturing};
+use surfcache_render::{
+    Cache, Camera, FlightSummary, Frame, FrameStats, RenderOptions, Renderer, Texturing,
+};
 use surfcache_world::tour::scene_tour;
 use surfcache_world::{
     Assets, BuiltinOptions, CameraPose, LoadOptions, Scene, builtin_scene, default_base,
@@ -54,28 +54,19 @@ fn measure(
         };
         go(&mut cache); // warm-up lap: the cache fills, buffers grow
         let s = go(&mut cache);
-        let n = s.len() as f64;
-        let secs =
-            |f: fn(&FrameStats) -> Duration| s.iter().map(|x| f(x).as_secs_f64()).sum::<f64>();
-        let total = secs(|x| x.total);
-        let requests: u64 = s.iter().map(|x| x.requests).sum();
-        let hits: u64 = s.iter().map(|x| x.hits).sum();
+        let f = FlightSummary::of(&s);
         Run {
-            fps: n / total,
-            vis: secs(|x| x.visibility) * 1e3 / n,
-            build: secs(|x| x.build) * 1e3 / n,
-            raster: secs(|x| x.raster) * 1e3 / n,
-            hit_rate: if requests > 0 {
-                hits as f64 / requests as f64
-            } else {
-                0.0
-            },
-            rejects: s.iter().map(|x| x.rejects).sum(),
+            fps: f.fps,
+            vis: f.ms_per_frame.visibility,
+            build: f.ms_per_frame.build,
+            raster: f.ms_per_frame.raster,
+            hit_rate: f.hit_rate,
+            rejects: f.rejects,
             built: s
                 .iter()
                 .map(|x| (x.texels_built + x.texels_direct) as f64)
                 .sum::<f64>()
-                / n,
+                / s.len() as f64,
         }
     })
 }

@@ -29,6 +29,9 @@
 //! - [`sizing`]: a cache that fits the frame, from its pixels and the
 //!   scene's density ([`Renderer::working_set`]).
 //! - [`Renderer`]: a frame, stage by stage, with its [`FrameStats`].
+//! - [`summary`]: a flight's frames summed up ([`FlightSummary`], the
+//!   numbers of `surfcache run`'s summary, with [`Percentiles`]).
+//! - [`record`]: a fly-through's requests as trace rows ([`Recorder`]).
 //!
 //! ```no_run
 //! use surfcache::CacheConfig;
@@ -52,14 +55,18 @@ pub mod camera;
 mod clip;
 pub mod key;
 pub mod raster;
+pub mod record;
 mod renderer;
 pub mod sizing;
 pub mod sky;
+pub mod summary;
 pub mod surfaces;
 
 pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};
 pub use camera::{Camera, CameraError, View};
 pub use key::{SurfaceKey, SurfaceRect};
 pub use raster::Texturing;
+pub use record::{Recorder, trace_rows};
 pub use renderer::{Cache, Frame, FrameStats, RenderError, RenderOptions, Renderer, WorkingSet};
+pub use summary::{FlightSummary, Percentiles, PercentilesMs, StageMs};
 pub use surfaces::{Fallback, LevelRect, SurfaceRequest, UvBounds, rect_at_mip, visible_part};

@@ -6,7 +6,9 @@ use std::path::PathBuf;
 use std::sync::OnceLock;
 
 use surfcache::CacheConfig;
-use surfcache_render::{Cache, Camera, Fallback, Frame, FrameStats, RenderOptions, Renderer};
+use surfcache_render::{
+    Cache, Camera, Fallback, Frame, FrameStats, Recorder, RenderOptions, Renderer,
+};
 use surfcache_replay::{Kage, Request, replay};
 use surfcache_world::tour::scene_tour;
 use surfcache_world::{Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene};
@@ -32,21 +34,16 @@ fn fly_through(
     frames: usize,
 ) -> (Vec<Frame>, Vec<FrameStats>, Vec<Request>) {
     let mut r = Renderer::new(scene, options).unwrap();
-    let (mut out, mut stats, mut trace) = (Vec::new(), Vec::new(), Vec::new());
-    for (i, pose) in path.frames(10.0, frames).into_iter().enumerate() {
+    let (mut out, mut recorder) = (Vec::new(), Recorder::new());
+    for pose in path.frames(10.0, frames) {
         let mut frame = Frame::new(W, H);
-        stats.push(
-            r.render(cache.as_deref_mut(), &Camera::new(pose, W, H), &mut frame)
-                .unwrap(),
-        );
-        trace.extend(r.requests().iter().map(|q| Request {
-            frame: i as u64,
-            key: q.key.to_u64(),
-            width: q.width,
-            height: q.height,
-        }));
+        let stats = r
+            .render(cache.as_deref_mut(), &Camera::new(pose, W, H), &mut frame)
+            .unwrap();
+        recorder.push(&r, stats);
         out.push(frame);
     }
+    let (trace, stats) = recorder.into_parts();
     (out, stats, trace)
 }
 
