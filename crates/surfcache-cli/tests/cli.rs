@@ -2,7 +2,7 @@
 
 mod common;
 
-use common::{ok, scratch, surfcache};
+use common::{failed, ok, replay_one_request, scratch, surfcache};
 
 #[test]
 fn replay_logs_are_consistent_with_pages_and_summary() {
@@ -78,8 +78,7 @@ fn replay_logs_are_consistent_with_pages_and_summary() {
                 wrong["mean_waste_pct"] = (v["mean_waste_pct"].as_f64().unwrap() + 0.01).into();
                 std::fs::write(&json, wrong.to_string()).unwrap();
                 let out = surfcache(&check);
-                assert_eq!(out.status.code(), Some(1));
-                let err = String::from_utf8_lossy(&out.stderr);
+                let err = failed(&out, 1);
                 assert!(err.contains("field `mean_waste_pct`"), "{err}");
             }
             // Every request answered once, in order.
@@ -95,34 +94,31 @@ fn replay_logs_are_consistent_with_pages_and_summary() {
     }
 }
 
+/// `surfcache check` of a trace, one page of 16 rows and a log it must
+/// refuse: the stderr (exit 1).
+fn check_refuses(name: &str, trace: &str, log: &str) -> String {
+    let dir = scratch(name);
+    let files = [
+        ("t.csv", trace),
+        ("p.csv", "page,y,height,width\n0,0,16,256\n"),
+        ("l.csv", log),
+    ];
+    for (file, body) in files {
+        std::fs::write(dir.join(file), body).unwrap();
+    }
+    let path = |f: &str| dir.join(f).to_str().unwrap().to_string();
+    let (t, p, l) = (path("t.csv"), path("p.csv"), path("l.csv"));
+    failed(&surfcache(&["check", &t, "--pages", &p, "--log", &l]), 1)
+}
+
 #[test]
 fn a_tampered_log_fails_the_check() {
-    let dir = scratch("tampered");
-    let trace = dir.join("t.csv");
-    std::fs::write(
-        &trace,
-        "frame,key,width,height\n0,1,200,16\n0,2,200,16\n1,1,200,16\n",
-    )
-    .unwrap();
-    let pages = dir.join("p.csv");
-    std::fs::write(&pages, "page,y,height,width\n0,0,16,256\n").unwrap();
-    let log = dir.join("l.csv");
     // Key 2 overlaps key 1 in the only page.
-    std::fs::write(
-        &log,
+    let err = check_refuses(
+        "tampered",
+        "frame,key,width,height\n0,1,200,16\n0,2,200,16\n1,1,200,16\n",
         "event,frame,key,page,x,y,width,height\ninsert,0,1,0,0,0,200,16\ninsert,0,2,0,50,0,200,16\nhit,1,1,0,0,0,200,16\n",
-    )
-    .unwrap();
-    let out = surfcache(&[
-        "check",
-        trace.to_str().unwrap(),
-        "--pages",
-        pages.to_str().unwrap(),
-        "--log",
-        log.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
+    );
     assert!(
         err.contains("l.csv: line 3") && err.contains("overlaps"),
         "{err}"
@@ -131,28 +127,12 @@ fn a_tampered_log_fails_the_check() {
 
 #[test]
 fn a_division_over_a_live_surface_fails_the_check() {
-    let dir = scratch("division");
-    let trace = dir.join("t.csv");
-    std::fs::write(&trace, "frame,key,width,height\n0,1,8,4\n1,2,8,8\n").unwrap();
-    let pages = dir.join("p.csv");
-    std::fs::write(&pages, "page,y,height,width\n0,0,16,256\n").unwrap();
-    let log = dir.join("l.csv");
-    std::fs::write(
-        &log,
+    let err = check_refuses(
+        "division",
+        "frame,key,width,height\n0,1,8,4\n1,2,8,8\n",
         "event,frame,key,page,x,y,width,height\ndivide,0,,0,0,0,256,4\ninsert,0,1,0,0,0,8,4\n\
          divide,1,,0,0,0,256,8\ninsert,1,2,0,0,0,8,8\n",
-    )
-    .unwrap();
-    let out = surfcache(&[
-        "check",
-        trace.to_str().unwrap(),
-        "--pages",
-        pages.to_str().unwrap(),
-        "--log",
-        log.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
+    );
     assert!(
         err.contains("l.csv: line 4") && err.contains("where key 1 is live"),
         "{err}"
@@ -185,8 +165,7 @@ fn bad_trace_rows_name_line_and_field() {
         let trace = dir.join("t.csv");
         std::fs::write(&trace, body).unwrap();
         let out = surfcache(&["replay", trace.to_str().unwrap()]);
-        assert_eq!(out.status.code(), Some(1), "{body:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = failed(&out, 1);
         assert!(err.contains(expect), "{body:?}: {err}");
         assert!(!err.contains("panicked"), "{err}");
     }
@@ -205,22 +184,11 @@ fn bad_flags_exit_2_naming_the_flag() {
         ("--height-step", "0"),
     ] {
         let out = surfcache(&["replay", "t.csv", flag, value]);
-        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = failed(&out, 2);
         assert!(err.contains(flag), "{flag} {value}: {err}");
     }
     // A layout the budget cannot hold is a clear error too.
-    let dir = scratch("bad_layout");
-    let trace = dir.join("t.csv");
-    std::fs::write(&trace, "frame,key,width,height\n0,1,4,4\n").unwrap();
-    let out = surfcache(&[
-        "replay",
-        trace.to_str().unwrap(),
-        "--layout",
-        "explicit:256x100",
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failed(&replay_one_request("bad_layout", "explicit:256x100").0, 2);
     assert!(
         err.contains("--cache-mb 2 --layout explicit:256x100") && err.contains("layout needs"),
         "{err}"

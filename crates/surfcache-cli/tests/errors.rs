@@ -6,13 +6,9 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
-use common::{ok, scratch, surfcache};
-
-fn stderr(out: &Output) -> String {
-    String::from_utf8_lossy(&out.stderr).into_owned()
-}
+use common::{failed, ok, replay_one_request, scratch, stderr, surfcache, tiny_trace};
 
 /// Exit code 2 and an `error:` line naming `flags`, no panic.
 fn usage_error(args: &[&str], flags: &str) -> String {
@@ -99,11 +95,9 @@ fn a_cache_the_machine_cannot_hold_is_an_error_naming_the_flag() {
             .unwrap()
     };
     ok(&run("2"));
-    let out = run("1024");
-    let err = stderr(&out);
-    assert_eq!(out.status.code(), Some(1), "{err}");
+    let err = failed(&run("1024"), 1);
     assert!(
-        err.starts_with("error: --cache-mb 1024: out of memory") && !err.contains("panicked"),
+        err.starts_with("error: --cache-mb 1024: out of memory"),
         "{err}"
     );
 }
@@ -189,15 +183,7 @@ fn outputs_are_made_before_the_work_the_same_way_everywhere() {
         "--debugger",
         &d("d/d.png"),
     ]));
-    ok(&surfcache(&[
-        "trace",
-        "--frames",
-        "2",
-        "--size",
-        "64x48",
-        "--out",
-        &d("e/t.csv"),
-    ]));
+    tiny_trace(&d("e/t.csv"));
     for f in ["b/p.csv", "c/l.csv", "d/d.png", "e/t.csv"] {
         assert!(dir.join(f).is_file(), "{f}");
     }
@@ -285,15 +271,7 @@ fn sweep_refuses_what_it_cannot_sweep_and_says_what_it_takes() {
 
 #[test]
 fn an_explicit_layout_that_leaves_the_budget_unused_says_so() {
-    let dir = scratch("explicit_layout");
-    let trace = dir.join("t.csv");
-    std::fs::write(&trace, "frame,key,width,height\n0,1,4,4\n").unwrap();
-    let out = surfcache(&[
-        "replay",
-        trace.to_str().unwrap(),
-        "--layout",
-        "explicit:1x1",
-    ]);
+    let (out, trace) = replay_one_request("explicit_layout", "explicit:1x1");
     ok(&out);
     let err = stderr(&out);
     assert!(

@@ -4,13 +4,7 @@
 
 mod common;
 
-use common::{ok, scratch, surfcache};
-
-fn field(json: &serde_json::Value, name: &str) -> u64 {
-    json[name]
-        .as_u64()
-        .unwrap_or_else(|| panic!("no `{name}` in {json}"))
-}
+use common::{assert_trace_replays_to, failed, field, ok, scratch, surfcache, tiny_trace};
 
 #[test]
 fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
@@ -103,27 +97,7 @@ fn run_writes_its_outputs_and_trace_replays_to_the_same_counts() {
 
     // With run's fallback, the trace holds run's requests, coarser retries
     // included.
-    let trace = dir.join("trace.csv");
-    let mut args = vec![
-        "trace",
-        "--out",
-        trace.to_str().unwrap(),
-        "--fallback",
-        "coarser",
-    ];
-    args.extend(common);
-    ok(&surfcache(&args));
-    let replayed: serde_json::Value = serde_json::from_str(&ok(&surfcache(&[
-        "replay",
-        trace.to_str().unwrap(),
-        "--cache-mb",
-        "0.5",
-        "--json",
-    ])))
-    .unwrap();
-    for f in ["requests", "hits", "misses", "rejects"] {
-        assert_eq!(field(&replayed, f), field(&run, f), "{f}");
-    }
+    assert_trace_replays_to(&dir, &common, &["--cache-mb", "0.5"], &run);
 }
 
 #[test]
@@ -225,19 +199,10 @@ fn run_defaults_to_a_cache_and_a_budget_that_fit_the_frame() {
 
     // A command without frames has nothing to size a cache from.
     let trace = dir.join("trace.csv");
-    ok(&surfcache(&[
-        "trace",
-        "--frames",
-        "2",
-        "--size",
-        "64x48",
-        "--out",
-        trace.to_str().unwrap(),
-    ]));
+    tiny_trace(trace.to_str().unwrap());
     // A usage error (exit 2), found before the trace is read.
     let out = surfcache(&["replay", trace.to_str().unwrap(), "--cache-mb", "auto"]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failed(&out, 2);
     assert!(err.contains("--cache-mb auto"), "{err}");
 }
 
@@ -255,8 +220,7 @@ fn bad_run_flags_are_usage_errors() {
         ("--cache-mb", "automatic"),
     ] {
         let out = surfcache(&["run", flag, value, "--out", "/nonexistent/never"]);
-        assert_eq!(out.status.code(), Some(2), "{flag} {value}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = failed(&out, 2);
         assert!(err.contains(flag), "{flag} {value}: {err}");
     }
     let out = surfcache(&["trace", "--frames", "3"]);
@@ -274,8 +238,7 @@ fn a_missing_map_is_an_error_not_a_panic() {
         "--out",
         dir.join("o").to_str().unwrap(),
     ]);
-    assert_eq!(out.status.code(), Some(1));
-    assert!(!String::from_utf8_lossy(&out.stderr).contains("panicked"));
+    failed(&out, 1);
 }
 
 #[test]
@@ -312,20 +275,9 @@ fn rotate_and_move_budget_reach_the_renderer_and_its_trace() {
         "--move-budget moves surfaces: {on}"
     );
     // Trace with the same flags, replayed with them: run's counts.
-    let trace = dir.join("trace.csv");
-    let mut args = vec![
-        "trace",
-        "--out",
-        trace.to_str().unwrap(),
-        "--fallback",
-        "coarser",
-    ];
-    args.extend(common);
-    args.extend(["--rotate", "true"]);
-    ok(&surfcache(&args));
-    let replayed: serde_json::Value = serde_json::from_str(&ok(&surfcache(&[
-        "replay",
-        trace.to_str().unwrap(),
+    let mut flags = common.to_vec();
+    flags.extend(["--rotate", "true"]);
+    let replay = [
         "--cache-mb",
         "0.375",
         "--redivide",
@@ -334,11 +286,6 @@ fn rotate_and_move_budget_reach_the_renderer_and_its_trace() {
         "1000000",
         "--rotate",
         "true",
-        "--json",
-    ])))
-    .unwrap();
-    for f in ["requests", "hits", "misses", "rejects"] {
-        assert_eq!(field(&replayed, f), field(&on, f), "{f}");
-    }
-    assert_eq!(field(&replayed, "moves"), field(&on, "moves"));
+    ];
+    assert_trace_replays_to(&dir, &flags, &replay, &on);
 }

@@ -12,7 +12,7 @@ mod common;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use common::{ok, scratch, surfcache};
+use common::{failed, ok, scratch, surfcache};
 
 /// The command prefix that gives a command an X server, if one can be had.
 fn x_server() -> Option<Vec<String>> {
@@ -244,8 +244,7 @@ fn without_a_display_the_viewer_says_what_to_do() {
         .env_remove("WAYLAND_SOCKET")
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(1));
-    let err = String::from_utf8_lossy(&out.stderr);
+    let err = failed(&out, 1);
     assert!(err.contains("cannot open a window"), "{err}");
     assert!(
         err.contains("xvfb-run") && err.contains("apt-get install"),
@@ -263,8 +262,7 @@ fn bad_view_flags_are_usage_errors() {
         (vec!["view", "--frames", "2", "--click", "3"], "X,Y"),
     ] {
         let out = surfcache(&args);
-        assert_eq!(out.status.code(), Some(2), "{args:?}");
-        let err = String::from_utf8_lossy(&out.stderr);
+        let err = failed(&out, 2);
         assert!(err.contains(what), "{args:?}: {err}");
     }
 }

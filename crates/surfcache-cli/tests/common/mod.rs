@@ -57,3 +57,66 @@ pub fn with_closed_pipe(dir: &Path, args: &[&str], stderr_too: bool) -> (Option<
         String::from_utf8_lossy(&out.stderr).into_owned(),
     )
 }
+
+/// What a run wrote to stderr.
+pub fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+/// The stderr of a run that must have exited with `code` without a panic.
+pub fn failed(out: &Output, code: i32) -> String {
+    let err = stderr(out);
+    assert_eq!(out.status.code(), Some(code), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+/// The JSON a run that must have succeeded printed.
+pub fn json(out: &Output) -> serde_json::Value {
+    serde_json::from_str(&ok(out)).expect("the command prints JSON")
+}
+
+/// A whole number of a JSON object.
+pub fn field(json: &serde_json::Value, name: &str) -> u64 {
+    json[name]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no `{name}` in {json}"))
+}
+
+/// Writes a two-frame trace of the built-in scene at 64×48 to `out`.
+pub fn tiny_trace(out: &str) {
+    ok(&surfcache(&[
+        "trace", "--frames", "2", "--size", "64x48", "--out", out,
+    ]));
+}
+
+/// Records a trace with `flags` and run's fallback, replays it with
+/// `replay_flags`, and checks that the replay counts what `run` (its
+/// `--json`) did.
+pub fn assert_trace_replays_to(
+    dir: &Path,
+    flags: &[&str],
+    replay_flags: &[&str],
+    run: &serde_json::Value,
+) {
+    let trace = dir.join("trace.csv");
+    let t = trace.to_str().unwrap();
+    let mut args = vec!["trace", "--out", t, "--fallback", "coarser"];
+    args.extend(flags);
+    ok(&surfcache(&args));
+    let mut args = vec!["replay", t, "--json"];
+    args.extend(replay_flags);
+    let replayed = json(&surfcache(&args));
+    for f in ["requests", "hits", "misses", "rejects", "moves"] {
+        assert_eq!(field(&replayed, f), field(run, f), "{f}");
+    }
+}
+
+/// `surfcache replay` of a one-request trace (written in a fresh
+/// directory `name`) with `--layout layout`; and the trace.
+pub fn replay_one_request(name: &str, layout: &str) -> (Output, PathBuf) {
+    let trace = scratch(name).join("t.csv");
+    std::fs::write(&trace, "frame,key,width,height\n0,1,4,4\n").unwrap();
+    let out = surfcache(&["replay", trace.to_str().unwrap(), "--layout", layout]);
+    (out, trace)
+}
