@@ -16,8 +16,9 @@ mod enabled {
     use std::path::PathBuf;
 
     use anyhow::{Context, Result};
-    use surfcache_render::{BuildBudget, Cache, Fallback, Renderer, sizing};
-    use surfcache_replay::{Request, TraceWriter};
+    use surfcache_render::summary::percent;
+    use surfcache_render::{BuildBudget, Cache, Fallback, Renderer, sizing, trace_rows};
+    use surfcache_replay::TraceWriter;
     use surfcache_view::{CacheSource, DebuggerMode, FrameRecord, ViewOptions};
 
     use crate::output;
@@ -126,14 +127,8 @@ mod enabled {
         };
         let mut record = |f: &FrameRecord<'_>| -> Result<(), String> {
             if let Some(t) = trace.as_mut() {
-                for r in f.requests {
-                    t.push(&Request {
-                        frame: f.index,
-                        key: r.key.to_u64(),
-                        width: r.width,
-                        height: r.height,
-                    })
-                    .map_err(|e| format!("--record: {e}"))?;
+                for r in trace_rows(f.index, f.requests) {
+                    t.push(&r).map_err(|e| format!("--record: {e}"))?;
                 }
             }
             if let Some(w) = cameras.as_mut() {
@@ -170,16 +165,10 @@ mod enabled {
             w.flush().context("--camera-out")?;
         }
         let n = summary.frames.max(1) as f64;
-        let pct = |a: u64, b: u64| {
-            if b > 0 {
-                100.0 * a as f64 / b as f64
-            } else {
-                0.0
-            }
-        };
         println!(
-            "{} frames of {}x{} in {:.2} s: {:.1} fps (render {:.2} ms, conversion, HUD and \
-             present {:.2} ms a frame); hits {:.1} % of {} requests, {} rejects",
+            "{} frames of {}x{} in {:.2} s: {:.1} fps (render {:.2} ms a frame; conversion, HUD \
+             and present {:.2} ms, beside the render unless the debugger is shown); hits {:.1} % \
+             of {} requests, {} rejects",
             summary.frames,
             summary.width,
             summary.height,
@@ -187,7 +176,7 @@ mod enabled {
             summary.fps(),
             summary.render_seconds * 1000.0 / n,
             summary.present_seconds * 1000.0 / n,
-            pct(summary.hits, summary.requests),
+            percent(summary.hits, summary.requests),
             summary.requests,
             summary.rejects
         );

@@ -11,16 +11,33 @@
 //! ─► present (and, after the last frame of a scripted run, a screenshot)
 //! ```
 //!
+//! With the debugger hidden the loop is a pipeline of two frames: while
+//! the pool renders frame N + 1 into one frame buffer, this thread
+//! converts frame N from the other into the window's pixels (on this
+//! thread, not the pool's) and presents it, so that where rendering
+//! leaves a core idle (its serial parts) the conversion, the present and
+//! the X server's copy can run there. On a machine whose cores are busy
+//! with other work there is no idle core and the pipeline gains nothing
+//! (`BENCHMARKS.md`, "The viewer against `run`"). The picture is one frame
+//! behind the camera, a millisecond or two. The debugger reads the cache
+//! that rendering changes, so with it shown a frame is rendered, then
+//! composed.
+//!
+//! The window's size is the last one winit reported (`Resized`), not asked
+//! of the X server each frame: that question is a round trip, which waits
+//! behind the server's copy of the previous frame.
+//!
 //! A run with a frame count (`ViewOptions::frames`) is scripted: the tour's
 //! clock steps `1 / fps` a frame, as `surfcache run`'s does, so its frames
-//! are `run`'s frames; without one, the tour follows the wall clock.
+//! are `run`'s frames; without one, the tour follows the wall clock. Its
+//! last frame is composed after it is rendered, before the screenshot.
 
 use std::num::NonZeroU32;
 use std::path::Path;
 use std::rc::Rc;
 use std::time::Instant;
 
-use softbuffer::{Context, Surface};
+use softbuffer::{Context, SoftBufferError, Surface};
 use surfcache_debugger::{Canvas, Rect, colors};
 use surfcache_render::{Cache, Camera, Frame, FrameStats, Renderer, SurfaceKey};
 use surfcache_world::CameraPose;
@@ -81,6 +98,79 @@ pub fn layout(
 
 type Follow<'h> = Box<dyn FnMut(u32, u32) -> Result<Cache, String> + 'h>;
 
+type WindowSurface = Surface<Rc<Window>, Rc<Window>>;
+
+/// What is drawn over the frame: the HUD (its numbers taken before the
+/// next frame changes them), the key help.
+#[derive(Clone, Copy)]
+struct Overlay {
+    hud: Option<HudData>,
+    help: bool,
+}
+
+/// Draws `frame` into the view of the window's buffer (`size`), with the
+/// overlay (the HUD's graph from `history`) and, where the panel is,
+/// whatever `draw_panel` draws there, and presents it. With a `pool`, the
+/// rows are converted in bands on it; without, on this thread (while the
+/// pool renders the next frame).
+#[allow(clippy::too_many_arguments)]
+fn draw_window(
+    surface: &mut WindowSurface,
+    palette: &Palette,
+    frame: &Frame,
+    size: (u32, u32),
+    view: Option<Rect>,
+    (overlay, history): (Overlay, &History),
+    pool: Option<&rayon::ThreadPool>,
+    draw_panel: impl FnOnce(&mut Canvas<'_>),
+) -> Result<(), ViewError> {
+    let (w, h) = size;
+    let (Some(nw), Some(nh)) = (NonZeroU32::new(w), NonZeroU32::new(h)) else {
+        return Ok(());
+    };
+    let err = |what: &str, e: SoftBufferError| ViewError::Window(format!("{what}: {e}"));
+    surface
+        .resize(nw, nh)
+        .map_err(|e| err("sizing the window's buffer", e))?;
+    let mut buffer = surface
+        .buffer_mut()
+        .map_err(|e| err("getting the window's buffer", e))?;
+    let mut canvas = Canvas::new(&mut buffer, w, h)
+        .ok_or_else(|| ViewError::Window("the window's buffer has another size".into()))?;
+    if let Some(v) = view {
+        let (fw, fh) = (frame.width, frame.height);
+        if fw <= w && fh <= h {
+            let pixels = canvas.pixels_mut();
+            match pool {
+                Some(pool) => pool.install(|| palette.convert(frame, pixels, w as usize, true)),
+                None => palette.convert(frame, pixels, w as usize, false),
+            }
+            // The frame fills the view except for a frame or two after a
+            // resize; the rest is background.
+            let (vw, vh) = (v.w.min(w), v.h.min(h));
+            if fw < vw {
+                canvas.fill(Rect::new(fw as i32, 0, vw - fw, vh), colors::BACKGROUND);
+            }
+            if fh < vh {
+                canvas.fill(
+                    Rect::new(0, fh as i32, fw.min(vw), vh - fh),
+                    colors::BACKGROUND,
+                );
+            }
+        } else {
+            canvas.fill(v, colors::BACKGROUND);
+        }
+        if let Some(data) = &overlay.hud {
+            draw_hud(&mut canvas, v, data, history);
+        }
+    }
+    draw_panel(&mut canvas);
+    if overlay.help {
+        draw_help(&mut canvas, Rect::new(0, 0, w, h));
+    }
+    buffer.present().map_err(|e| err("presenting the frame", e))
+}
+
 /// Everything that happens to the hooks of one frame.
 pub(crate) struct Hooks<'h> {
     pub tour: &'h dyn Fn(f32) -> CameraPose,
@@ -96,9 +186,17 @@ pub(crate) struct App<'s, 'h> {
     hooks: Hooks<'h>,
     options: ViewOptions,
     window: Option<Rc<Window>>,
-    surface: Option<Surface<Rc<Window>, Rc<Window>>>,
+    surface: Option<WindowSurface>,
+    /// The window's inner size, as winit last reported it.
+    size: (u32, u32),
     palette: Palette,
+    /// The last frame rendered, and whether it has been presented.
     frame: Frame,
+    shown: bool,
+    /// The frame the next render draws into (the pipeline's other half).
+    back: Frame,
+    /// The size the renderer draws at (the cache's, when it follows).
+    render_size: (u32, u32),
     mode: DebuggerMode,
     hud: bool,
     help_until: Option<f64>,
@@ -146,6 +244,10 @@ impl<'s, 'h> App<'s, 'h> {
             follow,
             hooks,
             frame: Frame::new(w, h),
+            shown: true,
+            back: Frame::new(w, h),
+            render_size: (w, h),
+            size: (w, h),
             mode: options.debugger,
             hud: options.hud,
             help_until: (!scripted).then_some(HELP_SECONDS),
@@ -220,6 +322,8 @@ impl<'s, 'h> App<'s, 'h> {
             .map_err(|e| ViewError::Window(format!("connecting softbuffer to the display: {e}")))?;
         let surface = Surface::new(&context, window.clone())
             .map_err(|e| ViewError::Window(format!("creating the window's pixel buffer: {e}")))?;
+        let size = window.inner_size();
+        self.size = (size.width, size.height);
         self.window = Some(window);
         self.surface = Some(surface);
         Ok(())
@@ -242,10 +346,7 @@ impl<'s, 'h> App<'s, 'h> {
     }
 
     fn window_size(&self) -> (u32, u32) {
-        self.window.as_ref().map_or(self.options.size, |w| {
-            let s = w.inner_size();
-            (s.width, s.height)
-        })
+        self.size
     }
 
     fn key(&mut self, event_loop: &ActiveEventLoop, k: Key, down: bool, repeat: bool) {
@@ -279,7 +380,7 @@ impl<'s, 'h> App<'s, 'h> {
             }
             Key::Debugger => {
                 let (w, h) = self.window_size();
-                let last = (self.frame.width, self.frame.height);
+                let last = self.render_size;
                 let next = match self.mode {
                     DebuggerMode::Off => DebuggerMode::Side,
                     DebuggerMode::Side => DebuggerMode::Full,
@@ -305,8 +406,7 @@ impl<'s, 'h> App<'s, 'h> {
 
     fn click(&mut self, x: f64, y: f64) {
         let (w, h) = self.window_size();
-        let last = (self.frame.width, self.frame.height);
-        let (view, panel, _) = layout(w, h, self.mode, last);
+        let (view, panel, _) = layout(w, h, self.mode, self.render_size);
         let (x, y) = (x as i32, y as i32);
         if let Some(p) = panel.filter(|p| p.contains(x, y)) {
             self.debugger.click(&self.cache, p, x, y);
@@ -315,21 +415,25 @@ impl<'s, 'h> App<'s, 'h> {
         }
     }
 
-    /// Renders the next frame.
-    fn render(&mut self, dt: f64) -> Result<(), ViewError> {
+    /// The camera of the next frame, with the frame buffer (and, when it
+    /// follows the size, the cache) for its render size; `None` while the
+    /// window is minimised.
+    fn prepare(&mut self, dt: f64) -> Result<Option<Camera>, ViewError> {
         let (w, h) = self.window_size();
-        let last = (self.frame.width, self.frame.height);
-        let (_, _, (rw, rh)) = layout(w, h, self.mode, last);
+        let (_, _, (rw, rh)) = layout(w, h, self.mode, self.render_size);
         if rw == 0 || rh == 0 {
-            return Ok(()); // minimised
+            return Ok(None); // minimised
         }
-        if (rw, rh) != last {
-            self.frame = Frame::new(rw, rh);
+        if (rw, rh) != self.render_size {
+            self.render_size = (rw, rh);
             if let Some(follow) = self.follow.as_mut() {
                 self.cache = follow(rw, rh).map_err(ViewError::Cache)?;
                 self.cache_frame = 0;
                 self.debugger.reset();
             }
+        }
+        if (self.back.width, self.back.height) != (rw, rh) {
+            self.back = Frame::new(rw, rh);
         }
         if self.autopilot {
             let t = if self.scripted() {
@@ -346,16 +450,98 @@ impl<'s, 'h> App<'s, 'h> {
         // The scene's clock (the sky's clouds), as `run`'s: frames over fps
         // when scripted, else the wall clock.
         self.renderer.set_time(self.clock());
-        let camera = Camera::new(self.pose, rw, rh);
-        let (renderer, cache, frame) = (&mut self.renderer, &mut self.cache, &mut self.frame);
-        let stats = self
-            .hooks
-            .pool
-            .install(|| renderer.render(Some(cache), &camera, frame))
-            .map_err(ViewError::Render)?;
+        Ok(Some(Camera::new(self.pose, rw, rh)))
+    }
+
+    /// The overlay of the frame last rendered.
+    fn overlay(&self) -> Overlay {
+        let hud = self.hud.then(|| {
+            let st = self.cache.stats();
+            HudData {
+                fps: self.history.fps(),
+                frame_ms: self.frame_ms,
+                render_ms: self.stats.total.as_secs_f64() * 1000.0,
+                requests: self.stats.requests,
+                hits: self.stats.hits,
+                requests_total: self.summary.requests,
+                hits_total: self.summary.hits,
+                texels_built: self.stats.texels_built,
+                texels_deferred: self.stats.texels_deferred,
+                rejects: self.stats.rejects,
+                rejects_total: self.summary.rejects,
+                waste_pct: self.stats.waste_pct,
+                free_pct: self.stats.free_pct,
+                cache_texels: st.cache_texels,
+                texel_bytes: 2,
+                pages: st.pages,
+                size: (self.frame.width, self.frame.height),
+                autopilot: self.autopilot,
+            }
+        });
+        Overlay {
+            hud,
+            help: self.help_until.is_some_and(|t| self.clock() < t),
+        }
+    }
+
+    /// Renders the next frame; with the debugger hidden, presents the
+    /// last one meanwhile, else presents the new one after.
+    fn step(&mut self, dt: f64) -> Result<(), ViewError> {
+        let Some(camera) = self.prepare(dt)? else {
+            return Ok(());
+        };
+        let (w, h) = self.window_size();
+        let (view, panel, _) = layout(w, h, self.mode, self.render_size);
+        let pipelined = panel.is_none();
+        let pool = self.hooks.pool;
+        let stats = if pipelined {
+            let overlay = self.overlay();
+            let Self {
+                renderer,
+                cache,
+                back,
+                surface,
+                palette,
+                frame,
+                shown,
+                summary,
+                history,
+                ..
+            } = self;
+            let mut rendered = None;
+            let mut drawn = Ok(());
+            pool.in_place_scope(|scope| {
+                scope.spawn(|_| rendered = Some(renderer.render(Some(cache), &camera, back)));
+                if !*shown && let Some(surface) = surface.as_mut() {
+                    let t = Instant::now();
+                    let drawing = (overlay, &*history);
+                    drawn =
+                        draw_window(surface, palette, frame, (w, h), view, drawing, None, |_| {});
+                    summary.present_seconds += t.elapsed().as_secs_f64();
+                }
+            });
+            drawn?;
+            rendered.expect("the scope waits for its task")
+        } else {
+            let (renderer, cache, back) = (&mut self.renderer, &mut self.cache, &mut self.back);
+            pool.install(|| renderer.render(Some(cache), &camera, back))
+        }
+        .map_err(ViewError::Render)?;
+        std::mem::swap(&mut self.frame, &mut self.back);
+        self.shown = false;
+        self.rendered(&camera, stats)?;
+        if !pipelined {
+            self.compose()?;
+        }
+        Ok(())
+    }
+
+    /// The bookkeeping of a frame just rendered: the recorder, the
+    /// debugger's record of what it used and built, the summary.
+    fn rendered(&mut self, camera: &Camera, stats: FrameStats) -> Result<(), ViewError> {
         (self.hooks.sink)(&FrameRecord {
             index: self.index,
-            camera: &camera,
+            camera,
             stats: &stats,
             requests: self.renderer.requests(),
             autopilot: self.autopilot,
@@ -375,77 +561,39 @@ impl<'s, 'h> App<'s, 'h> {
         s.rejects += stats.rejects;
         s.texels_built += stats.texels_built;
         s.render_seconds += stats.total.as_secs_f64();
-        (s.width, s.height) = (rw, rh);
+        (s.width, s.height) = self.render_size;
         self.stats = stats;
         Ok(())
     }
 
     /// Draws the window's pixels from the last frame and presents them.
     fn compose(&mut self) -> Result<(), ViewError> {
+        let start = Instant::now();
         let (w, h) = self.window_size();
-        let last = (self.frame.width, self.frame.height);
-        let (view, panel, _) = layout(w, h, self.mode, last);
+        let (view, panel, _) = layout(w, h, self.mode, self.render_size);
         let clock = self.clock();
-        let (Some(nw), Some(nh)) = (NonZeroU32::new(w), NonZeroU32::new(h)) else {
-            return Ok(());
-        };
+        let overlay = self.overlay();
         let Some(surface) = self.surface.as_mut() else {
             return Ok(());
         };
-        let err =
-            |what: &str, e: softbuffer::SoftBufferError| ViewError::Window(format!("{what}: {e}"));
-        surface
-            .resize(nw, nh)
-            .map_err(|e| err("sizing the window's buffer", e))?;
-        let mut buffer = surface
-            .buffer_mut()
-            .map_err(|e| err("getting the window's buffer", e))?;
-        let mut canvas = Canvas::new(&mut buffer, w, h)
-            .ok_or_else(|| ViewError::Window("the window's buffer has another size".into()))?;
-        if let Some(v) = view {
-            // The frame fills the view except for a frame or two after a
-            // resize; the rest is background.
-            canvas.fill(v, colors::BACKGROUND);
-            if self.frame.width <= w && self.frame.height <= h {
-                self.palette
-                    .convert(&self.frame, canvas.pixels_mut(), w as usize);
-            }
-            if self.hud {
-                let st = self.cache.stats();
-                let data = HudData {
-                    fps: self.history.fps(),
-                    frame_ms: self.frame_ms,
-                    render_ms: self.stats.total.as_secs_f64() * 1000.0,
-                    requests: self.stats.requests,
-                    hits: self.stats.hits,
-                    requests_total: self.summary.requests,
-                    hits_total: self.summary.hits,
-                    texels_built: self.stats.texels_built,
-                    texels_deferred: self.stats.texels_deferred,
-                    rejects: self.stats.rejects,
-                    rejects_total: self.summary.rejects,
-                    waste_pct: self.stats.waste_pct,
-                    free_pct: self.stats.free_pct,
-                    cache_texels: st.cache_texels,
-                    texel_bytes: 2,
-                    pages: st.pages,
-                    size: last,
-                    autopilot: self.autopilot,
-                };
-                draw_hud(&mut canvas, v, &data, &self.history);
-            }
-        }
-        if let Some(p) = panel {
-            let frame = self.cache_frame.saturating_sub(1);
-            self.debugger
-                .draw(&mut canvas, p, &self.cache, frame, clock);
-        }
-        if self.help_until.is_some_and(|t| clock < t) {
-            draw_help(&mut canvas, Rect::new(0, 0, w, h));
-        }
-        buffer
-            .present()
-            .map_err(|e| err("presenting the frame", e))?;
+        let (debugger, cache) = (&self.debugger, &self.cache);
+        let frame = self.cache_frame.saturating_sub(1);
+        draw_window(
+            surface,
+            &self.palette,
+            &self.frame,
+            (w, h),
+            view,
+            (overlay, &self.history),
+            Some(self.hooks.pool),
+            |canvas| {
+                if let Some(p) = panel {
+                    debugger.draw(canvas, p, cache, frame, clock);
+                }
+            },
+        )?;
+        self.shown = true;
+        self.summary.present_seconds += start.elapsed().as_secs_f64();
         Ok(())
     }
 
@@ -471,13 +619,11 @@ impl<'s, 'h> App<'s, 'h> {
             .last_frame
             .map_or(0.0, |t| (start - t).as_secs_f64().min(0.1));
         self.first_frame.get_or_insert(start);
-        if let Err(e) = self.render(dt).and_then(|()| self.compose()) {
+        if let Err(e) = self.step(dt) {
             return self.fail(event_loop, e);
         }
         let end = Instant::now();
         self.frame_ms = (end - start).as_secs_f64() * 1000.0;
-        self.summary.present_seconds +=
-            (end - start).as_secs_f64() - self.stats.total.as_secs_f64();
         self.summary.seconds = (end - self.first_frame.unwrap_or(start)).as_secs_f64();
         self.history.push(Sample {
             at: (end - self.started).as_secs_f64(),
@@ -494,9 +640,13 @@ impl<'s, 'h> App<'s, 'h> {
         }
     }
 
-    /// The end of a scripted run: the click, a last composition, the screenshot.
+    /// The end of a scripted run: the last frame shown, the click (and a
+    /// composition after it), the screenshot.
     fn finish(&mut self, event_loop: &ActiveEventLoop) {
         let result = (|| {
+            if !self.shown {
+                self.compose()?;
+            }
             if let Some((x, y)) = self.options.click {
                 self.click(f64::from(x), f64::from(y));
                 self.compose()?;
@@ -534,6 +684,7 @@ impl ApplicationHandler for App<'_, '_> {
                 self.done = true;
                 event_loop.exit();
             }
+            WindowEvent::Resized(size) => self.size = (size.width, size.height),
             WindowEvent::RedrawRequested => self.redraw(event_loop),
             WindowEvent::Focused(false) => {
                 self.held.clear();

@@ -11,6 +11,7 @@ use std::collections::VecDeque;
 
 use surfcache_debugger::text::{LINE, text, text_width};
 use surfcache_debugger::{Canvas, Color, Rect};
+use surfcache_render::summary::percent;
 
 use crate::flight::HELP;
 
@@ -118,14 +119,6 @@ pub struct HudData {
     pub autopilot: bool,
 }
 
-fn pct(part: u64, whole: u64) -> f64 {
-    if whole == 0 {
-        0.0
-    } else {
-        100.0 * part as f64 / whole as f64
-    }
-}
-
 /// A count with thin spaces every three digits (`1 234 567`).
 pub fn grouped(n: u64) -> String {
     let s = n.to_string();
@@ -150,8 +143,8 @@ impl HudData {
             ),
             format!(
                 "hits {:.1} % this frame, {:.1} % overall",
-                pct(self.hits, self.requests),
-                pct(self.hits_total, self.requests_total)
+                percent(self.hits, self.requests),
+                percent(self.hits_total, self.requests_total)
             ),
             format!(
                 "built {} texels, deferred {}",

@@ -9,7 +9,9 @@
 //! - [`hud`]: the HUD, its graph, the key help;
 //! - [`panel`]: the live debugger, with what each frame used and built;
 //! - [`present`]: the frame's RGB565 into the window's pixels;
-//! - `app`: the window (winit) and its pixels (softbuffer), the frame loop.
+//! - `app`: the window (winit) and its pixels (softbuffer), the frame loop
+//!   (with the debugger hidden, a pipeline: frame N presented while frame
+//!   N + 1 renders).
 //!
 //! The window is X11 only, and every system library (libX11, libxcb,
 //! libxkbcommon, libXcursor, …) is opened when the window is, so the crate
@@ -180,7 +182,10 @@ pub struct ViewSummary {
     pub seconds: f64,
     /// Of those, the renderer's.
     pub render_seconds: f64,
-    /// Of those, converting, drawing the HUD and debugger, presenting.
+    /// The window thread's seconds converting, drawing the HUD and
+    /// debugger, and presenting. With the debugger hidden they run beside
+    /// the rendering of the next frame, so the two may add up to more than
+    /// `seconds`.
     pub present_seconds: f64,
     /// Requests to the cache.
     pub requests: u64,
