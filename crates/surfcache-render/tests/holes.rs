@@ -13,14 +13,18 @@
 //! current tours); they are listed in the output.
 //!
 //! A frame may have at most [`HAIRLINE`] hole pixels: hairline gaps that the
-//! map itself leaves between faces (3 frames of czest2ctf and oa_koth1, 1–2
-//! pixels each); they are listed in the output. Anything more fails.
+//! map itself leaves between faces (4 frames of czest2ctf, oa_koth1 and
+//! oa_minia, 1–4 pixels each); they are listed in the output. Anything more
+//! fails. Measured causes: on czest2ctf the ray through each hole pixel
+//! passes 0.01–0.09 units outside two adjacent brush faces whose planes
+//! disagree slightly (one tilted by 0.0006), a crack in the file's geometry;
+//! on oa_minia it falls exactly on the edge between two pieces of one split
+//! face; on oa_koth1 through a gap of about 2 units between faces.
 //!
-//! A frame with more holes that has none (beyond a hairline) when every
-//! cluster is visible is listed too: the PVS of the camera's cluster left
-//! out a face that is in view (one frame of ctf_gate1's tour), a culling
-//! question apart from the preparation and the rasterizer that this test
-//! holds.
+//! A hole that the PVS alone makes is no longer tolerated: ctf_gate1's lift
+//! floor, a brush model the file lists in a dummy leaf of cluster 0, was
+//! culled until brush models' pieces became free pieces (the world crate's
+//! `Visibility::from_bsp`).
 //!
 //! Skipped with a message when the OpenArena data is absent;
 //! `SURFCACHE_REQUIRE_DATA=1` makes that a failure.
@@ -35,8 +39,9 @@ use surfcache_world::{Assets, LoadOptions};
 const W: u32 = 128;
 const H: u32 = 96;
 const FRAMES: usize = 24;
-/// Hole pixels a frame may have (0.1 % of the frame).
-const HAIRLINE: u64 = (W * H / 1000) as u64;
+/// Hole pixels a frame may have: the largest hairline measured (4, on
+/// czest2ctf), 0.03 % of the frame.
+const HAIRLINE: u64 = 4;
 
 #[test]
 fn no_hole_on_any_tour_of_the_fifty_maps() {
@@ -61,7 +66,6 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
         ..LoadOptions::default()
     };
     let (mut failures, mut hairlines, mut outside) = (Vec::new(), Vec::new(), Vec::new());
-    let mut by_pvs = Vec::new();
     let (mut checked, mut in_solid, mut sky_maps) = (0, 0, 0);
     for name in &names {
         let (scene, _) = assets
@@ -101,20 +105,7 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
             if s.holes * 10 > u64::from(W * H) {
                 outside.push(line);
             } else if s.holes > HAIRLINE {
-                // With every cluster visible: a hole that the PVS alone
-                // makes is listed apart (a culling question, not a missing
-                // face or a crack).
-                let mut all = scene.clone();
-                all.visibility.pvs = None;
-                let mut r2 = Renderer::new(&all, RenderOptions::default()).unwrap();
-                let s2 = r2
-                    .render(None, &Camera::new(pose, W, H), &mut frame)
-                    .unwrap();
-                if s2.holes <= HAIRLINE {
-                    by_pvs.push(line);
-                } else {
-                    failures.push(line);
-                }
+                failures.push(line);
             } else if s.holes > 0 {
                 hairlines.push(line);
             }
@@ -129,9 +120,6 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
     }
     for h in &outside {
         println!("camera outside the map: {h}");
-    }
-    for h in &by_pvs {
-        println!("culled by the PVS (none with every cluster visible): {h}");
     }
     assert!(checked > names.len() * FRAMES / 2, "too few frames checked");
     assert!(failures.is_empty(), "holes:\n{}", failures.join("\n"));

@@ -328,7 +328,8 @@ impl Visibility {
     /// The visibility structure of a map: its BSP tree and PVS as stored,
     /// with each leaf's surfaces replaced by their pieces
     /// (`surface_pieces[s]`: the pieces of surface `s`); pieces of surfaces
-    /// no leaf names are [`free_pieces`](Visibility::free_pieces).
+    /// no leaf of the tree names (brush models' surfaces among them) are
+    /// [`free_pieces`](Visibility::free_pieces).
     pub(crate) fn from_bsp(bsp: &Bsp, surface_pieces: &[Range<u32>]) -> Visibility {
         let plane = |i: i32| {
             let p = &bsp.planes[i as usize];
@@ -352,13 +353,33 @@ impl Visibility {
                 children: [child(n.children[0]), child(n.children[1])],
             })
             .collect();
+        // Only leaves of the tree place surfaces. A Quake 3 file also holds
+        // a leaf per brush model (doors, lifts, platforms: models 1..), out
+        // of the tree, with zero bounds and cluster 0; the engine draws
+        // those models as entities, whatever the world's PVS says, so their
+        // surfaces are free pieces here (ctf_gate1's lift floor was culled
+        // as cluster 0, a hole of 1.5 % of a frame).
+        let mut in_tree = vec![bsp.nodes.is_empty(); bsp.leafs.len()];
+        for n in &bsp.nodes {
+            for &c in &n.children {
+                if c < 0
+                    && let Some(t) = in_tree.get_mut((-(i64::from(c) + 1)) as usize)
+                {
+                    *t = true;
+                }
+            }
+        }
         let mut in_leaf = vec![false; bsp.surfaces.len()];
         let mut leaf_pieces = Vec::new();
         let mut leafs = Vec::with_capacity(bsp.leafs.len());
-        for l in &bsp.leafs {
+        for (li, l) in bsp.leafs.iter().enumerate() {
             let first = leaf_pieces.len() as u32;
-            let refs = &bsp.leaf_surfaces[l.first_leaf_surface as usize
-                ..(l.first_leaf_surface + l.num_leaf_surfaces) as usize];
+            let refs = if in_tree[li] {
+                &bsp.leaf_surfaces[l.first_leaf_surface as usize
+                    ..(l.first_leaf_surface + l.num_leaf_surfaces) as usize]
+            } else {
+                &[]
+            };
             for &s in refs {
                 in_leaf[s as usize] = true;
                 leaf_pieces.extend(surface_pieces[s as usize].clone());

@@ -34,6 +34,7 @@ fn all_fifty_maps_of_pak1() {
     };
     let mut total_pieces = 0;
     let mut worst_loss = 0.0f64;
+    let mut model_pieces = 0;
     for name in &names {
         let m = assets
             .prepare(name, &options)
@@ -68,9 +69,28 @@ fn all_fifty_maps_of_pak1() {
             "{name}: polygon area {a:?}, lost {}",
             r.polygon_area_lost
         );
+        // Brush models (doors, lifts: models 1..) are drawn whatever the
+        // world's PVS says: their pieces are free, not in the dummy leaves
+        // (cluster 0, out of the tree) the file lists them in.
+        let free: std::collections::HashSet<u32> =
+            m.visibility.free_pieces.iter().copied().collect();
+        for model in m.bsp.models.iter().skip(1) {
+            let surfaces =
+                model.first_surface as u32..(model.first_surface + model.num_surfaces) as u32;
+            for (i, p) in m.pieces.iter().enumerate() {
+                if surfaces.contains(&p.surface) {
+                    assert!(
+                        free.contains(&(i as u32)),
+                        "{name}: piece {i} of a brush model culled by the PVS"
+                    );
+                    model_pieces += 1;
+                }
+            }
+        }
         worst_loss = worst_loss.max(r.polygon_area_lost.abs() / a.input);
         total_pieces += r.pieces;
     }
+    assert!(model_pieces > 0, "no brush model on any map");
     println!("worst relative area change over the maps: {worst_loss:.2e}");
     println!(
         "{} maps, {total_pieces} pieces in {:.1} s",
