@@ -8,28 +8,24 @@
 //! illumination maps.
 
 use std::collections::HashMap;
-use std::io::Cursor;
 use std::ops::Range;
 use std::path::Path;
 use std::sync::{Arc, Mutex};
 
-use glam::{DVec2, DVec3, Vec3};
+use glam::{DVec2, Vec3};
 use rayon::prelude::*;
-use surfcache_texels::Texture;
+use surfcache_texels::{Texture, decode};
 
-use crate::bsp::{Bsp, LIGHTMAP_SIZE, SURF_NODRAW, SURF_NOLIGHTMAP, SURF_SKY, SurfaceType};
+use crate::bsp::{Bsp, SURF_NODRAW, SURF_NOLIGHTMAP, SURF_SKY, SurfaceType};
 use crate::entities::{SpawnPoint, parse_entities, spawn_points};
-use crate::error::WorldError;
+use crate::error::{ImageError, WorldError};
 use crate::files::{ReadLimits, SearchPath, read_file_capped};
-use crate::illumination::{self, LightLookup};
-use crate::patch::{PatchVertex, tessellate};
-use crate::prepare::{self, AreaLoss, DensityMode, PVert, Warnings};
-use crate::scene::{
-    Child, Piece, Plane, Scene, SceneTexture, Sky, SkyClouds, TextureId, VisLeaf, VisNode,
-    Visibility,
-};
+use crate::illumination::PieceLight;
+use crate::prepare::{self, AreaLoss, DensityMode};
+use crate::scene::{Piece, Scene, SceneTexture, Sky, SkyClouds, Visibility};
 use crate::shader::{ShaderInfo, ShaderTable, SkyInfo};
 use crate::solid::Solid;
+use crate::warnings::{Warning, Warnings};
 
 /// The default base folder: where Debian's OpenArena packages put their
 /// pk3 files.
@@ -164,7 +160,7 @@ pub struct PreparedMap {
     pub name: String,
     /// The file as read.
     pub bsp: Bsp,
-    /// Textures, by [`TextureId`].
+    /// Textures, by [`TextureId`](crate::scene::TextureId).
     pub textures: Vec<TextureInfo>,
     /// Pieces.
     pub pieces: Vec<Piece>,
@@ -198,13 +194,6 @@ pub struct PreparedSky {
 /// OpenArena maps (oa_ctf2, cbctf1) are lit this way almost entirely; their
 /// pieces get illumination maps interpolated from the vertex colours.
 pub const LIGHTMAP_BY_VERTEX: i32 = -3;
-
-/// How a piece is lit.
-#[derive(Clone, Debug)]
-enum PieceLight {
-    Lightmap { index: u32, lookup: LightLookup },
-    Vertex { lookup: LightLookup },
-}
 
 #[derive(Clone, Debug)]
 struct CachedTexture {
@@ -328,12 +317,7 @@ impl Assets {
             if !self.search.contains(&file) {
                 continue;
             }
-            match self
-                .search
-                .read(&file)
-                .map_err(|e| e.to_string())
-                .and_then(|b| image_size(&b, ext))
-            {
+            match self.image_size(&file) {
                 Ok((w, h)) => {
                     found = CachedTexture {
                         file: Some(file),
@@ -342,7 +326,7 @@ impl Assets {
                     };
                     break;
                 }
-                Err(e) => warnings.add("bad_texture", || format!("{file}: {e}")),
+                Err(e) => warnings.add(Warning::BadTexture, || e.to_string()),
             }
         }
         self.sizes
@@ -352,7 +336,17 @@ impl Assets {
         found
     }
 
-    fn decode(&self, file: &str) -> Result<Arc<Texture>, String> {
+    /// The size an image file declares (its header only).
+    fn image_size(&self, file: &str) -> Result<(u32, u32), ImageError> {
+        let format = image_format(file)?;
+        let bytes = self.search.read(file)?;
+        decode::image_size(&bytes, Some(format)).map_err(|error| ImageError::Decode {
+            file: file.to_string(),
+            error,
+        })
+    }
+
+    fn decode(&self, file: &str) -> Result<Arc<Texture>, ImageError> {
         if let Some(t) = self
             .decoded
             .lock()
@@ -361,10 +355,15 @@ impl Assets {
         {
             return Ok(t.clone());
         }
-        let bytes = self.search.read(file).map_err(|e| e.to_string())?;
-        let ext = file.rsplit('.').next().unwrap_or("");
-        let (w, h, rgb) = decode_rgb8(&bytes, ext)?;
-        let t = Arc::new(Texture::from_rgb8(w, h, &rgb).map_err(|e| e.to_string())?);
+        let format = image_format(file)?;
+        let bytes = self.search.read(file)?;
+        let t =
+            Arc::new(
+                Texture::decode_as(&bytes, format).map_err(|error| ImageError::Decode {
+                    file: file.to_string(),
+                    error,
+                })?,
+            );
         self.decoded
             .lock()
             .unwrap_or_else(|e| e.into_inner())
@@ -457,7 +456,7 @@ impl Assets {
                         let image = u.info.image.clone().unwrap_or_else(|| shader_name.clone());
                         let c = self.texture_size(&image, &mut warnings);
                         if c.file.is_none() {
-                            warnings.add("missing_texture", || {
+                            warnings.add(Warning::MissingTexture, || {
                                 format!("{shader_name}: no image {image} (.tga/.jpg/.png); a checker stands in")
                             });
                         }
@@ -483,7 +482,7 @@ impl Assets {
 
         // Surfaces → pieces, in parallel, in surface order.
         let max_density = f64::from(options.max_density);
-        let per_surface: Vec<(usize, SurfaceOut)> = kept
+        let per_surface: Vec<(usize, prepare::SurfaceOut)> = kept
             .par_iter()
             .map(|&si| {
                 let s = &bsp.surfaces[si];
@@ -496,7 +495,7 @@ impl Assets {
                 );
                 (
                     si,
-                    surface_pieces(
+                    prepare::surface_pieces(
                         &bsp,
                         si,
                         tex,
@@ -531,7 +530,7 @@ impl Assets {
                 ..SkyInfo::default()
             })
         });
-        let visibility = build_visibility(&bsp, &surface_pieces_range);
+        let visibility = Visibility::from_bsp(&bsp, &surface_pieces_range);
         let spawn_points = spawn_points(&parse_entities(&bsp.entities));
         Ok(PreparedMap {
             name,
@@ -582,7 +581,7 @@ impl Assets {
                         Err(e) => (
                             checker(&t.name, t.width, t.height),
                             false,
-                            Some(format!("{f}: {e}")),
+                            Some(e.to_string()),
                         ),
                     },
                     None => (checker(&t.name, t.width, t.height), false, None),
@@ -600,7 +599,7 @@ impl Assets {
         let mut scene_textures = Vec::with_capacity(decoded.len());
         for (t, err) in decoded {
             if let Some(e) = err {
-                warnings.add("bad_texture", || e);
+                warnings.add(Warning::BadTexture, || e);
             }
             scene_textures.push(t);
         }
@@ -608,14 +607,7 @@ impl Assets {
             pieces
                 .par_iter()
                 .zip(lights.par_iter())
-                .map(|(p, l)| match l {
-                    PieceLight::Lightmap { index, lookup } => {
-                        illumination::from_lightmap(p.rect, lookup, &bsp.lightmaps[*index as usize])
-                    }
-                    PieceLight::Vertex { lookup } => {
-                        illumination::from_vertex_colors(p.rect, lookup)
-                    }
-                })
+                .map(|(p, l)| l.illumination(p.rect, &bsp.lightmaps))
                 .collect()
         } else {
             Vec::new()
@@ -646,7 +638,7 @@ impl Assets {
         let mut load = |image: &str| -> Option<Texture> {
             let c = self.texture_size(image, warnings);
             let Some(file) = c.file else {
-                warnings.add("missing_sky", || {
+                warnings.add(Warning::MissingSky, || {
                     format!("{}: no sky image {image}", sky.shader)
                 });
                 return None;
@@ -654,7 +646,7 @@ impl Assets {
             match self.decode(&file) {
                 Ok(t) => Some((*t).clone()),
                 Err(e) => {
-                    warnings.add("bad_texture", || format!("{file}: {e}"));
+                    warnings.add(Warning::BadTexture, || e.to_string());
                     None
                 }
             }
@@ -701,7 +693,7 @@ fn prepare_sky(
     let mut polygons = Vec::new();
     for &si in surfaces {
         let s = &bsp.surfaces[si];
-        let (verts, front, tris) = surface_triangles(bsp, s, DVec2::ONE);
+        let (verts, front, tris) = prepare::surface_triangles(bsp, s, DVec2::ONE);
         let mut area = AreaLoss::default();
         let (faces, ..) = prepare::build_faces(&verts, &front, &tris, &mut area);
         polygons.extend(faces.iter().map(|f| prepare::positions(&f.verts)));
@@ -751,265 +743,69 @@ pub fn checker(name: &str, width: u32, height: u32) -> Texture {
     .expect("placeholder size within the texture limits")
 }
 
-fn image_format(ext: &str) -> Result<image::ImageFormat, String> {
-    image::ImageFormat::from_extension(ext).ok_or_else(|| format!("unknown image type .{ext}"))
-}
-
-fn image_limits() -> image::Limits {
-    let mut l = image::Limits::default();
-    l.max_image_width = Some(surfcache_texels::MAX_TEXTURE_SIZE);
-    l.max_image_height = Some(surfcache_texels::MAX_TEXTURE_SIZE);
-    l.max_alloc = Some(256 << 20);
-    l
-}
-
-/// Width and height of an image file, reading only its header.
-fn image_size(bytes: &[u8], ext: &str) -> Result<(u32, u32), String> {
-    let mut r = image::ImageReader::with_format(Cursor::new(bytes), image_format(ext)?);
-    r.limits(image_limits());
-    let (w, h) = r.into_dimensions().map_err(|e| e.to_string())?;
-    surfcache_texels::texture::check_texture_size(w, h).map_err(|e| e.to_string())?;
-    Ok((w, h))
-}
-
-/// Decodes an image file to 8-bit RGB.
-fn decode_rgb8(bytes: &[u8], ext: &str) -> Result<(u32, u32, Vec<u8>), String> {
-    let mut r = image::ImageReader::with_format(Cursor::new(bytes), image_format(ext)?);
-    r.limits(image_limits());
-    let img = r.decode().map_err(|e| e.to_string())?.into_rgb8();
-    Ok((img.width(), img.height(), img.into_raw()))
-}
-
-struct SurfaceOut {
-    pieces: Vec<Piece>,
-    lights: Vec<PieceLight>,
-    faces: u64,
-    faces_split: u64,
-    texel_area_before: u64,
-    densities: Vec<f32>,
-    area: AreaLoss,
-    warnings: Warnings,
-}
-
-/// A surface's triangles: vertices (texel coordinates = texture
-/// coordinates × `texture_size`), per-vertex front directions, indexes.
-/// Patches are tessellated.
-fn surface_triangles(
-    bsp: &Bsp,
-    s: &crate::bsp::BspSurface,
-    texture_size: DVec2,
-) -> (Vec<PVert>, Vec<DVec3>, Vec<[u32; 3]>) {
-    let lm_scale = LIGHTMAP_SIZE as f64;
-    let to_pvert = |position: Vec3, st: glam::Vec2, lm: glam::Vec2, rgb: Vec3| PVert {
-        pos: position.as_dvec3(),
-        uv: st.as_dvec2() * texture_size,
-        lm: lm.as_dvec2() * lm_scale,
-        rgb: rgb.as_dvec3(),
-    };
-    match s.surface_type {
-        SurfaceType::Patch => {
-            let control: Vec<PatchVertex> = bsp
-                .surface_vertices(s)
-                .iter()
-                .map(PatchVertex::from)
-                .collect();
-            let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
-            (
-                t.vertices
-                    .iter()
-                    .map(|v| to_pvert(v.position, v.st, v.lightmap, v.color))
-                    .collect(),
-                t.vertices.iter().map(|v| v.normal.as_dvec3()).collect(),
-                t.triangles,
-            )
-        }
-        _ => {
-            let vs = bsp.surface_vertices(s);
-            let idx = bsp.surface_indexes(s);
-            (
-                vs.iter()
-                    .map(|v| {
-                        to_pvert(
-                            v.position,
-                            v.st,
-                            v.lightmap,
-                            Vec3::new(
-                                f32::from(v.color[0]),
-                                f32::from(v.color[1]),
-                                f32::from(v.color[2]),
-                            ),
-                        )
-                    })
-                    .collect(),
-                vs.iter().map(|v| v.normal.as_dvec3()).collect(),
-                idx.chunks_exact(3)
-                    .map(|c| [c[0] as u32, c[1] as u32, c[2] as u32])
-                    .collect(),
-            )
-        }
-    }
-}
-
-/// One surface → its pieces.
-fn surface_pieces(
-    bsp: &Bsp,
-    si: usize,
-    texture: u32,
-    texture_size: DVec2,
-    two_sided: bool,
-    density: DensityMode,
-    max_density: f64,
-) -> SurfaceOut {
-    let s = &bsp.surfaces[si];
-    let lm_scale = LIGHTMAP_SIZE as f64;
-    let (verts, front, tris) = surface_triangles(bsp, s, texture_size);
-    let mut out = SurfaceOut {
-        pieces: Vec::new(),
-        lights: Vec::new(),
-        faces: 0,
-        faces_split: 0,
-        texel_area_before: 0,
-        densities: Vec::new(),
-        area: AreaLoss::default(),
-        warnings: Warnings::default(),
-    };
-    let shader = &bsp.shaders[s.shader as usize].name;
-    let (faces, slivers, bad, remapped) =
-        prepare::build_faces(&verts, &front, &tris, &mut out.area);
-    if remapped > 0 {
-        out.warnings.add("bad_texcoords", || {
-            format!(
-                "surface {si} ({shader}): {remapped} vertices with texture or light-map coordinates out of range; projected on their plane at 1 texel per unit"
-            )
-        });
-    }
-    for _ in 0..slivers {
-        out.warnings.add("sliver_alone", || {
-            format!(
-                "surface {si} ({shader}): a sliver triangle fits no neighbour; kept with its own mapping"
-            )
-        });
-    }
-    for _ in 0..bad {
-        out.warnings.add("bad_geometry", || {
-            format!("surface {si} ({shader}): a triangle out of range dropped")
-        });
-    }
-    for mut face in faces {
-        if !prepare::control_density(&mut face, density, max_density, &mut out.warnings, || {
-            format!("surface {si} ({shader})")
-        }) {
-            out.area.dropped_faces += prepare::polygon_area(&face.verts);
-            continue;
-        }
-        let (u0, v0, u1, v1) = prepare::rect_of(&face.verts);
-        out.faces += 1;
-        out.texel_area_before += ((u1 - u0) * (v1 - v0)) as u64;
-        let d = face.map.gu.cross(face.map.gv).length().sqrt() as f32;
-        out.densities.push(d);
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for v in &face.verts {
-            lo = lo.min(v.lm);
-            hi = hi.max(v.lm);
-        }
-        let (lo, hi) = (
-            lo.floor().max(DVec2::ZERO),
-            hi.ceil().min(DVec2::splat(lm_scale)),
-        );
-        // One light ratio for the whole face, so that its pieces' samples
-        // lie on one grid (vertex-lit light is linear: the coarsest).
-        let ratio = if s.lightmap >= 0 {
-            illumination::face_ratio(&LightLookup::new(&face.verts, lo, hi))
-        } else {
-            illumination::MAX_FACE_RATIO
-        };
-        let split = prepare::split_face(&face);
-        if split.len() > 1 {
-            out.faces_split += 1;
-        }
-        let plane = prepare::plane_of(&face);
-        let texel_map = face.map.to_texel_map();
-        for g in split {
-            let verts = prepare::drop_repeated(g.verts);
-            let lookup = LightLookup::new(&verts, lo, hi).with_ratio(ratio);
-            out.lights.push(if s.lightmap >= 0 {
-                PieceLight::Lightmap {
-                    index: s.lightmap as u32,
-                    lookup,
-                }
-            } else {
-                PieceLight::Vertex { lookup }
-            });
-            let polygon = prepare::positions(&verts);
-            out.area.output += prepare::area_of(&polygon);
-            out.pieces.push(Piece {
-                texture: TextureId(texture),
-                polygon,
-                texel_map,
-                rect: g.rect,
-                density: d,
-                plane,
-                two_sided,
-                surface: si as u32,
-            });
-        }
-    }
-    out
-}
-
-fn build_visibility(bsp: &Bsp, surface_pieces: &[Range<u32>]) -> Visibility {
-    let plane = |i: i32| {
-        let p = &bsp.planes[i as usize];
-        Plane {
-            normal: p.normal,
-            dist: p.dist,
-        }
-    };
-    let child = |c: i32| {
-        if c >= 0 {
-            Child::Node(c as u32)
-        } else {
-            Child::Leaf((-(c as i64 + 1)) as u32)
-        }
-    };
-    let nodes = bsp
-        .nodes
-        .iter()
-        .map(|n| VisNode {
-            plane: plane(n.plane),
-            children: [child(n.children[0]), child(n.children[1])],
+/// The decoder's format for a file name's extension.
+fn image_format(file: &str) -> Result<decode::ImageFormat, ImageError> {
+    file.rsplit_once('.')
+        .and_then(|(_, ext)| decode::ImageFormat::from_extension(ext))
+        .ok_or_else(|| ImageError::UnknownType {
+            file: file.to_string(),
         })
-        .collect();
-    let mut in_leaf = vec![false; bsp.surfaces.len()];
-    let mut leaf_pieces = Vec::new();
-    let mut leafs = Vec::with_capacity(bsp.leafs.len());
-    for l in &bsp.leafs {
-        let first = leaf_pieces.len() as u32;
-        let refs = &bsp.leaf_surfaces
-            [l.first_leaf_surface as usize..(l.first_leaf_surface + l.num_leaf_surfaces) as usize];
-        for &s in refs {
-            in_leaf[s as usize] = true;
-            leaf_pieces.extend(surface_pieces[s as usize].clone());
-        }
-        leafs.push(VisLeaf {
-            cluster: l.cluster,
-            mins: Vec3::from(l.mins.map(|x| x as f32)),
-            maxs: Vec3::from(l.maxs.map(|x| x as f32)),
-            first_piece: first,
-            num_pieces: leaf_pieces.len() as u32 - first,
-        });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::error::FileError;
+
+    /// An uncompressed true-colour TGA, top-left origin.
+    fn tga(w: u16, h: u16) -> Vec<u8> {
+        let mut out = vec![0u8, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+        out.extend_from_slice(&w.to_le_bytes());
+        out.extend_from_slice(&h.to_le_bytes());
+        out.extend_from_slice(&[24, 0x20]);
+        out.extend(std::iter::repeat_n([0u8, 0, 255], usize::from(w * h)).flatten());
+        out
     }
-    let free_pieces = surface_pieces
-        .iter()
-        .enumerate()
-        .filter(|(s, _)| !in_leaf[*s])
-        .flat_map(|(_, r)| r.clone())
-        .collect();
-    Visibility {
-        nodes,
-        leafs,
-        leaf_pieces,
-        free_pieces,
-        pvs: bsp.visibility.clone(),
+
+    #[test]
+    fn textures_are_sized_and_decoded_by_the_texels_decoder_with_typed_errors() {
+        let dir = std::env::temp_dir().join(format!("surfcache-load-{}", std::process::id()));
+        let textures = dir.join("textures");
+        std::fs::create_dir_all(&textures).unwrap();
+        std::fs::write(textures.join("good.tga"), tga(2, 1)).unwrap();
+        std::fs::write(textures.join("short.tga"), &tga(2, 1)[..10]).unwrap();
+        std::fs::write(textures.join("huge.tga"), &tga(5000, 1)[..18]).unwrap();
+        let assets = Assets::open(&dir).unwrap();
+        let mut warnings = Warnings::default();
+
+        let good = assets.texture_size("textures/good", &mut warnings);
+        assert_eq!(
+            (good.file.as_deref(), good.width, good.height),
+            (Some("textures/good.tga"), 2, 1)
+        );
+        let t = assets.decode("textures/good.tga").unwrap();
+        assert_eq!(
+            t.level(0).unwrap().texels()[0],
+            surfcache_texels::Rgb565(0xF800)
+        );
+        assert_eq!(warnings.total(), 0);
+
+        // A damaged file and one over the size limit: placeholders, warned.
+        for name in ["textures/short", "textures/huge"] {
+            let c = assets.texture_size(name, &mut warnings);
+            assert_eq!((c.file, c.width), (None, PLACEHOLDER_SIZE), "{name}");
+        }
+        assert_eq!(warnings.count(Warning::BadTexture), 2);
+        let e = assets.decode("textures/short.tga").unwrap_err();
+        assert!(matches!(e, ImageError::Decode { .. }), "{e:?}");
+        assert!(e.to_string().starts_with("textures/short.tga: "), "{e}");
+        let e = assets.decode("textures/missing.tga").unwrap_err();
+        assert!(
+            matches!(e, ImageError::File(FileError::NotFound { .. })),
+            "{e:?}"
+        );
+        let e = assets.decode("textures/good.bmp").unwrap_err();
+        assert!(matches!(e, ImageError::UnknownType { .. }), "{e:?}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
