@@ -139,8 +139,8 @@ fn run_kernel(
     Ok(())
 }
 
-/// A compiled variant of the fast blend: the same safe Rust, compiled for a
-/// set of CPU features so that the compiler vectorises it with wider
+/// A compiled variant of the fast blend: the same Rust source, compiled for
+/// a set of CPU features so that the compiler vectorises it with wider
 /// registers. Every variant gives the same texels.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[non_exhaustive]
