@@ -80,11 +80,18 @@ pub struct CacheConfig {
     /// reader. Default value: `false` (see `BENCHMARKS.md` for the measured
     /// effect).
     pub rotate: bool,
-    /// Texels that in-page compaction may move in one frame (0: none).
-    /// A page whose gaps are each too narrow for a new surface but add up to
-    /// enough has its surfaces shifted left instead of evicting; pages used
-    /// in the current frame are never compacted. Default value: 0 (see
-    /// `BENCHMARKS.md` for the measured effect).
+    /// Texels that compaction may move in one frame (0: none). Two kinds of
+    /// move, both instead of evicting, and never of a page used in the
+    /// current frame:
+    /// - with [`redivide`](Self::redivide), when the free rows of the cache
+    ///   add up to a new page but no run of them is tall enough, whole pages
+    ///   move to free rows elsewhere so that their rows join;
+    /// - a page whose gaps are each too narrow for a new surface but add up
+    ///   to enough has its surfaces shifted left.
+    ///
+    /// A move copies texels, far cheaper than blending them again. Default
+    /// value: 65 536 (one slab of 256 × 256 a frame; see `BENCHMARKS.md` for
+    /// the measured effect).
     pub move_budget: u64,
 }
 
@@ -103,7 +110,7 @@ impl Default for CacheConfig {
             search_pages: 8,
             redivide: true,
             rotate: false,
-            move_budget: 0,
+            move_budget: 65_536,
         }
     }
 }

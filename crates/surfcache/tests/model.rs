@@ -362,6 +362,62 @@ fn rotation_stores_slivers_across_and_reads_them_back() {
 }
 
 #[test]
+fn scattered_free_rows_join_by_moving_pages() {
+    // Two slabs of 256 rows, each divided into two pages 128 tall.
+    let config = CacheConfig {
+        budget_bytes: 2 * 256 * 256 * 2,
+        layout: Layout::Uniform,
+        ..CacheConfig::default()
+    };
+    let mut cache: SurfaceCache<u16> = SurfaceCache::new(config).unwrap();
+    cache.begin_frame();
+    for k in 0..4u16 {
+        cache.insert(k, 200, 128).unwrap().fill(k);
+    }
+    // One page of each slab empties: 256 free rows in all, 128 in a run.
+    let slab_of = |cache: &SurfaceCache<u16>, k: u16| cache.peek(&k).unwrap().placement.y / 256;
+    let first = slab_of(&cache, 0);
+    let other = (0..4u16).find(|&k| slab_of(&cache, k) != first).unwrap();
+    let kept = (0..4u16)
+        .find(|&k| k != 0 && slab_of(&cache, k) == first)
+        .unwrap();
+    let moving_slab_mate = (0..4u16)
+        .find(|&k| k != other && slab_of(&cache, k) != first)
+        .unwrap();
+    cache.remove(&0);
+    cache.remove(&moving_slab_mate);
+    cache.begin_frame();
+    // A surface 256 tall needs a whole slab: a page moves instead of
+    // anything being evicted.
+    let placed = cache.place(100, 256, 256).unwrap();
+    assert_eq!(cache.last_evicted(), &[] as &[u16], "moved, not evicted");
+    let changes = cache.last_changes().to_vec();
+    let moved: Vec<u16> = changes
+        .iter()
+        .filter_map(|c| match c {
+            Change::Moved { key, .. } => Some(*key),
+            _ => None,
+        })
+        .collect();
+    assert_eq!(moved.len(), 1, "{changes:?}");
+    assert!(moved[0] == kept || moved[0] == other);
+    // The moved page's division comes before its move, the new page's last.
+    assert!(matches!(changes.first(), Some(Change::Divided(d)) if d.height == 128));
+    assert!(matches!(changes.last(), Some(Change::Divided(d)) if d.height == 256));
+    assert_eq!(placed.y % 256, 0);
+    for k in [kept, other] {
+        let s = cache.peek(&k).unwrap();
+        assert!(
+            s.texels.iter().step_by(256).all(|&t| t == k),
+            "{k} kept its texels"
+        );
+    }
+    let st = cache.stats();
+    assert_eq!((st.moves, st.moved_texels), (1, 200 * 128));
+    cache.check_invariants().unwrap();
+}
+
+#[test]
 fn compaction_joins_gaps_and_keeps_texels() {
     let config = CacheConfig {
         layout: Layout::Explicit(vec![(8, 1)]),

@@ -1,6 +1,12 @@
-//! In-page compaction (the article's "garbage collection" of gaps).
+//! Compaction: moves instead of evictions (the article's "garbage
+//! collection" of gaps, and its pages "combined to form a larger page").
 //!
-//! A page whose gaps are each too narrow for a new surface but add up to
+//! Across slabs: pages come and go, so the free rows of the cache end up
+//! scattered in runs too short for a tall class, while their sum would hold
+//! it. Whole pages then move to free rows of other slabs, so that the rows
+//! around them join into one run ([`Packer::relocate_for`]).
+//!
+//! In a page: a page whose gaps are each too narrow for a new surface but add up to
 //! enough has its surfaces shifted left, so that its free columns join in
 //! one gap at its right end. A move copies texels (a
 //! [`SurfaceCache`](crate::SurfaceCache) does it in its arena; an
@@ -15,9 +21,9 @@
 
 use std::hash::Hash;
 
-use super::ids::{ClassId, PageId};
+use super::ids::{ClassId, PageId, SlabId};
 use super::order::Order;
-use super::{Change, Packer, Placement};
+use super::{Change, Division, Packer, Placement};
 
 impl<K: Hash + Eq + Clone> Packer<K> {
     /// Compacts a page of `class` to make a gap `width` wide, if one can be
@@ -79,5 +85,193 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.refresh_gap(page);
         let pos = self.pages[page.index()].entries.len();
         Some((page, pos, x))
+    }
+}
+
+/// A window of a slab's pages to move out of the way: pages `first..last`
+/// (exclusive), freeing rows from `start`, at a cost of `texels` moved.
+struct Window {
+    slab: SlabId,
+    first: usize,
+    last: usize,
+    start: u32,
+    texels: u64,
+}
+
+impl<K: Hash + Eq + Clone> Packer<K> {
+    /// Free rows for a page `rows` tall, made by moving whole pages out of
+    /// the way when the cache's free rows add up to enough but no run of
+    /// them is that tall (they are scattered over slabs as pages come and
+    /// go). In the slabs with the tallest free runs, the window of
+    /// neighbouring pages whose removal frees `rows` rows and whose
+    /// surfaces are the fewest texels is chosen; none of its pages may be in
+    /// use this frame, and each must fit in free rows of another slab. Its
+    /// pages move there whole (a `divide` and a `move` per surface), within
+    /// the frame's move budget. Returns the freed rows: `(slab, first row)`.
+    ///
+    /// Cost: O(slabs) to check that the moves fit, O(pages²) per candidate
+    /// slab (a slab holds at most 256 / 8 pages).
+    pub(crate) fn relocate_for(&mut self, rows: u32) -> Option<(SlabId, u32)> {
+        if !self.lazy || self.move_budget == 0 {
+            return None;
+        }
+        if self.free_row_texels < u64::from(rows) * u64::from(self.width) {
+            return None;
+        }
+        let budget = self.move_budget.saturating_sub(self.moved_this_frame);
+        let take = self.candidate_slabs();
+        let mut best: Option<Window> = None;
+        for slab in self.free_rows.largest_first().take(take) {
+            let Some(w) = self.cheapest_window(slab, rows, budget) else {
+                continue;
+            };
+            if best.as_ref().is_none_or(|b| w.texels < b.texels) && self.moves_fit(&w) {
+                best = Some(w);
+            }
+        }
+        let w = best?;
+        // Keep the moves out of the slab being cleared.
+        self.free_rows.update(&mut self.slabs, w.slab, 0);
+        let mut movers: Vec<PageId> = self.slabs[w.slab.index()].pages[w.first..w.last].to_vec();
+        movers.sort_by_key(|p| std::cmp::Reverse(self.pages[p.index()].height));
+        for page in movers {
+            let height = u32::from(self.pages[page.index()].height);
+            let Some((slab, y)) = self.free_rows_for(height) else {
+                debug_assert!(false, "moves_fit promised room for every page");
+                self.refresh_free_rows(w.slab);
+                return None;
+            };
+            self.move_page(page, slab, y);
+        }
+        self.refresh_free_rows(w.slab);
+        Some((w.slab, w.start))
+    }
+
+    /// The cheapest window of `slab`'s pages that frees `rows` rows, within
+    /// `budget` texels and with no page in use this frame.
+    fn cheapest_window(&self, slab: SlabId, rows: u32, budget: u64) -> Option<Window> {
+        let s = &self.slabs[slab.index()];
+        let ids = &s.pages;
+        let page = |i: usize| &self.pages[ids[i].index()];
+        let left_of = |i: usize| {
+            if i == 0 {
+                s.y
+            } else {
+                let p = page(i - 1);
+                p.y + u32::from(p.height)
+            }
+        };
+        let right_of = |j: usize| {
+            if j < ids.len() {
+                page(j).y
+            } else {
+                s.y + s.rows
+            }
+        };
+        let mut best: Option<Window> = None;
+        for first in 0..ids.len() {
+            let mut texels = 0u64;
+            for last in first..ids.len() {
+                let p = page(last);
+                if p.last > self.frame_start {
+                    break;
+                }
+                texels += p
+                    .entries
+                    .iter()
+                    .map(|e| {
+                        let s = self.slot(e.slot);
+                        u64::from(s.width) * u64::from(s.height)
+                    })
+                    .sum::<u64>();
+                if texels > budget || best.as_ref().is_some_and(|b| texels >= b.texels) {
+                    break;
+                }
+                if right_of(last + 1) - left_of(first) >= rows {
+                    best = Some(Window {
+                        slab,
+                        first,
+                        last: last + 1,
+                        start: left_of(first),
+                        texels,
+                    });
+                    break;
+                }
+            }
+        }
+        best
+    }
+
+    /// Whether every page of `w` fits in free rows of other slabs, placed
+    /// tallest first as [`relocate_for`](Self::relocate_for) places them.
+    /// Each other slab is modelled by its largest free run alone; the real
+    /// placement takes the smallest run that fits in the same slab, so it
+    /// leaves at least as much room, and succeeds where this does.
+    fn moves_fit(&self, w: &Window) -> bool {
+        let mut room: Vec<u32> = self
+            .slabs
+            .iter()
+            .enumerate()
+            .filter(|&(i, s)| i != w.slab.index() && s.max_free > 0)
+            .map(|(_, s)| s.max_free)
+            .collect();
+        room.sort_unstable();
+        let mut heights: Vec<u32> = self.slabs[w.slab.index()].pages[w.first..w.last]
+            .iter()
+            .map(|p| u32::from(self.pages[p.index()].height))
+            .collect();
+        heights.sort_unstable_by(|a, b| b.cmp(a));
+        for h in heights {
+            let at = room.partition_point(|&r| r < h);
+            if at == room.len() {
+                return false;
+            }
+            room[at] -= h;
+            room.sort_unstable();
+        }
+        true
+    }
+
+    /// Moves `page` whole to free rows `y ..` of `slab`: a division there,
+    /// then a move per surface (same columns, new rows).
+    fn move_page(&mut self, page: PageId, slab: SlabId, y: u32) {
+        let (old_slab, old_y, height) = {
+            let p = &self.pages[page.index()];
+            (p.slab, p.y, p.height)
+        };
+        let old = &mut self.slabs[old_slab.index()].pages;
+        let at = old
+            .iter()
+            .position(|&p| p == page)
+            .expect("a page is in its slab");
+        old.remove(at);
+        let pages = &self.pages;
+        let new = &self.slabs[slab.index()].pages;
+        let at = new.partition_point(|p| pages[p.index()].y < y);
+        self.slabs[slab.index()].pages.insert(at, page);
+        self.pages[page.index()].slab = slab;
+        self.pages[page.index()].y = y;
+        self.counters.divisions += 1;
+        self.changes.push(Change::Divided(Division {
+            slab: slab.0,
+            y,
+            height,
+        }));
+        for i in 0..self.pages[page.index()].entries.len() {
+            let e = self.pages[page.index()].entries[i];
+            let s = self.slot(e.slot);
+            let from = s.placement(old_y);
+            let area = u64::from(s.width) * u64::from(s.height);
+            let key = s.key.clone();
+            self.counters.moves += 1;
+            self.counters.moved_texels += area;
+            self.moved_this_frame += area;
+            self.changes.push(Change::Moved {
+                key,
+                from,
+                to: Placement { y, ..from },
+            });
+        }
+        self.refresh_free_rows(slab);
     }
 }

@@ -228,8 +228,8 @@ pub(crate) fn best_run(
 /// What a miss evicts.
 #[derive(Clone, Copy, Debug)]
 pub(crate) enum Victim {
-    /// A run of surfaces in a page of the class.
-    Run { page: PageId, run: Run },
+    /// A run of surfaces in a page of the class, and its newest stamp.
+    Run { page: PageId, run: Run, newest: u64 },
     /// A run of pages in a slab, taken back for a new page.
     Rows { slab: SlabId, run: Run },
 }
@@ -290,13 +290,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// touched least recently, by the newest stamp it holds, which must be
     /// below `bound`.
     pub(crate) fn find_rows(&mut self, rows: u32, bound: u64) -> Option<(SlabId, Run)> {
-        let take = match self.search_depth {
-            None => usize::MAX,
-            // One slab, the oldest that could win: on seven traces at 2 to
-            // 32 MiB, 2 % fewer misses + rejects than the slabs of the
-            // `search_pages` oldest pages, and a quarter of the scan.
-            Some(depth) => 1 + depth,
-        };
+        let take = self.candidate_slabs();
         // The slabs of the oldest pages that could be in a winning run (a
         // page as young as `bound` cannot), from a bounded walk of the order.
         let mut slabs = std::mem::take(&mut self.slab_candidates);
@@ -362,7 +356,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             (Some((_, _, newest)), Some((slab, rows))) if rows.cost < u128::from(newest) => {
                 Some(Victim::Rows { slab, run: rows })
             }
-            (Some((page, run, _)), _) => Some(Victim::Run { page, run }),
+            (Some((page, run, newest)), _) => Some(Victim::Run { page, run, newest }),
             (None, Some((slab, run))) => Some(Victim::Rows { slab, run }),
             (None, None) => None,
         }

@@ -37,14 +37,20 @@
 //! 1. a gap of width `≥ w` in a page of the class;
 //! 2. free rows: a slab's free rows become a new page of the class (a
 //!    *division*), [`slabs`];
-//! 3. compaction: a page of the class whose gaps add up to `w` has its
-//!    surfaces shifted left, within the per-frame move budget, [`compact`];
-//! 4. eviction: the class's best run of surfaces, or rows of a slab taken
-//!    back if everything they hold is older, [`evict`];
-//! 5. a gap, then a run, in the next taller classes;
+//! 3. free rows made by moving pages: when the cache's free rows add up to
+//!    a page of the class but are scattered, whole pages not used this frame
+//!    move to free rows of other slabs so that a run joins, within the
+//!    per-frame move budget, [`compact`];
+//! 4. in-page compaction: a page of the class whose gaps add up to `w` has
+//!    its surfaces shifted left, within the same budget, [`compact`];
+//! 5. eviction: the class's best run of surfaces, or rows of a slab taken
+//!    back if everything they hold is older, [`evict`]; but where the run
+//!    holds a surface the previous frame used, a gap in a class up to twice
+//!    as tall is taken first (it wastes rows but evicts nothing);
+//! 6. a gap, then a run, in the next taller classes;
 //!
 //! and otherwise [`InsertError::NoRoom`]. With fixed pages
-//! ([`CacheConfig::redivide`] off) steps 2 and the rows of 4 do not exist:
+//! ([`CacheConfig::redivide`] off) steps 2, 3 and the rows of 5 do not exist:
 //! the pages are the layout's, for the cache's life, as in the article.
 //!
 //! Costs: a hit is one hash probe and O(1) writes (the slot's stamp, the
@@ -241,6 +247,8 @@ pub(crate) struct Packer<K> {
     /// never calls `begin_frame` pins nothing and is a plain LRU cache.
     frame_start: u64,
     frame: u64,
+    /// `frame_start` of the frame before (0 before the second frame).
+    prev_frame_start: u64,
     rows: u32,
     counters: Stats,
     /// Texels of slab rows in no page.
@@ -303,6 +311,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             access_count: 0,
             frame_start: u64::MAX,
             frame: 0,
+            prev_frame_start: 0,
             rows: 0,
             counters: Stats::default(),
             free_row_texels: 0,
@@ -381,6 +390,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
     }
 
+    /// How many slabs a search for rows to take back (or to clear by moving
+    /// pages) looks at: four per candidate page. Rows are scattered over
+    /// slabs where a class's pages are packed together, so the slabs need
+    /// the wider net: on the 52 traces at 2 to 32 MiB, 32 slabs instead of
+    /// one cut misses + rejects by 2 to 15 % (BENCHMARKS.md).
+    fn candidate_slabs(&self) -> usize {
+        self.candidate_pages().saturating_mul(4)
+    }
+
     /// Where `key` is, without stamping it.
     pub(crate) fn peek(&self, key: &K) -> Option<Placement> {
         self.lookup.get(key).map(|&s| self.placement_of(s))
@@ -412,6 +430,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     // ----- frames and access ----------------------------------------------
 
     pub(crate) fn begin_frame(&mut self) {
+        self.prev_frame_start = if self.frame_start == u64::MAX {
+            0
+        } else {
+            self.frame_start
+        };
         self.frame_start = self.access_count;
         self.frame += 1;
         self.moved_this_frame = 0;
@@ -575,11 +598,27 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let page = self.carve(slab, y, first);
             return Some((page, 0, 0));
         }
+        if let Some((slab, y)) = self.relocate_for(height) {
+            let page = self.carve(slab, y, first);
+            return Some((page, 0, 0));
+        }
         if let Some(spot) = self.compact_for(first, w) {
             return Some(spot);
         }
-        match self.choose_victim(first, w) {
-            Some(Victim::Run { page, run }) => {
+        let victim = self.choose_victim(first, w);
+        if let Some(Victim::Run { newest, .. }) = victim
+            && newest > self.prev_frame_start
+        {
+            // The run holds a surface the last frame used, so the next
+            // frames will likely ask for it again: a gap in a page up to
+            // twice as tall wastes rows, but evicts nothing.
+            let limit = 2 * u32::from(self.classes[first.index()].height);
+            if let Some(spot) = self.taller_gap(first, w, limit) {
+                return Some(spot);
+            }
+        }
+        match victim {
+            Some(Victim::Run { page, run, .. }) => {
                 self.evict_run(page, &run);
                 return Some((page, run.first, run.start as u16));
             }
@@ -590,19 +629,25 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
             None => {}
         }
-        let taller = first.index() + 1..self.classes.len();
-        for class in taller.clone().map(ClassId::new) {
-            if let Some(spot) = self.find_gap(class, w) {
-                return Some(spot);
-            }
+        if let Some(spot) = self.taller_gap(first, w, u32::MAX) {
+            return Some(spot);
         }
-        for class in taller.map(ClassId::new) {
+        for class in (first.index() + 1..self.classes.len()).map(ClassId::new) {
             if let Some((page, run, _)) = self.find_run(class, w) {
                 self.evict_run(page, &run);
                 return Some((page, run.first, run.start as u16));
             }
         }
         None
+    }
+
+    /// A gap `width` wide in the lowest class taller than `first` that has
+    /// one, among the classes at most `limit` rows tall.
+    fn taller_gap(&self, first: ClassId, width: u16, limit: u32) -> Option<(PageId, usize, u16)> {
+        (first.index() + 1..self.classes.len())
+            .map(ClassId::new)
+            .take_while(|c| u32::from(self.classes[c.index()].height) <= limit)
+            .find_map(|c| self.find_gap(c, width))
     }
 
     fn find_gap(&self, class: ClassId, width: u16) -> Option<(PageId, usize, u16)> {

@@ -81,7 +81,7 @@ impl FreeRows {
         }
     }
 
-    fn update(&mut self, slabs: &mut [SlabState], slab: SlabId, new: u32) {
+    pub(crate) fn update(&mut self, slabs: &mut [SlabState], slab: SlabId, new: u32) {
         let old = slabs[slab.index()].max_free;
         if old == new {
             return;
@@ -111,6 +111,14 @@ impl FreeRows {
     fn find(&self, rows: u32) -> Option<SlabId> {
         let b = lowest_bit_at_least(&self.bits, rows as usize)?;
         self.buckets[b].last().copied()
+    }
+
+    /// Slabs with free rows, the tallest largest run first.
+    pub(crate) fn largest_first(&self) -> impl Iterator<Item = SlabId> + '_ {
+        self.buckets
+            .iter()
+            .rev()
+            .flat_map(|b| b.iter().rev().copied())
     }
 
     /// Whether `slab` is where the index says.
@@ -252,7 +260,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
     }
 
-    fn refresh_free_rows(&mut self, slab: SlabId) {
+    pub(crate) fn refresh_free_rows(&mut self, slab: SlabId) {
         if !self.lazy {
             return;
         }
