@@ -77,8 +77,8 @@ pub struct CacheConfig {
     /// less that way (the article's rotated slivers): a 200×3 surface goes
     /// to a 200-tall page as 3×200 instead of wasting five rows of an 8-tall
     /// page. [`Placement::rotated`](crate::Placement::rotated) tells the
-    /// reader. Default value: `false` (see `BENCHMARKS.md` for the measured
-    /// effect).
+    /// reader. Default value: `true` (on the 52 traces of `BENCHMARKS.md`,
+    /// fewer misses + rejects at every size, and the article's waste).
     pub rotate: bool,
     /// Texels that compaction may move in one frame (0: none). Two kinds of
     /// move, both instead of evicting, and never of a page used in the
@@ -109,7 +109,7 @@ impl Default for CacheConfig {
             search_depth: Some(0),
             search_pages: 8,
             redivide: true,
-            rotate: false,
+            rotate: true,
             move_budget: 65_536,
         }
     }

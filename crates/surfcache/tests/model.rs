@@ -317,7 +317,11 @@ impl Reader {
 
 #[test]
 fn a_key_asked_for_at_another_size_is_a_changed_surface() {
-    let mut cache: SurfaceCache<u32> = SurfaceCache::new(CacheConfig::default()).unwrap();
+    let config = CacheConfig {
+        rotate: false,
+        ..CacheConfig::default()
+    };
+    let mut cache: SurfaceCache<u32> = SurfaceCache::new(config).unwrap();
     cache.begin_frame();
     let (_, hit) = cache.get_or_insert_with(7, 10, 4, |s| s.fill(1)).unwrap();
     assert!(!hit);
@@ -490,10 +494,12 @@ fn sizes_are_checked() {
 
 #[test]
 fn a_pinned_frame_rejects_instead_of_evicting() {
-    // One page per class: the 256 class holds one full-size surface.
+    // One page per class: the 256 class holds one full-size surface (and
+    // unrotated, the next one finds no gap beside it).
     let config = CacheConfig {
         layout: Layout::Explicit(vec![(256, 1)]),
         redivide: false,
+        rotate: false,
         ..CacheConfig::default()
     };
     let mut cache: SurfaceCache<u32> = SurfaceCache::new(config).unwrap();
@@ -549,6 +555,7 @@ fn without_frames_nothing_is_pinned() {
     let config = CacheConfig {
         layout: Layout::Explicit(vec![(256, 1)]),
         redivide: false,
+        rotate: false,
         ..CacheConfig::default()
     };
     let mut atlas: Atlas<u32> = Atlas::new(config, 2).unwrap();

@@ -205,8 +205,10 @@ fn soak(
     assert_eq!(cache.len(), model.len());
     for (&k, &(w, h)) in &model {
         let s = cache.peek(&k).expect("model key cached");
-        assert_eq!((s.placement.width, s.placement.height), (w, h));
-        for v in 0..h {
+        // Stored with u and v swapped where the cache rotated it.
+        let stored = if s.placement.rotated { (h, w) } else { (w, h) };
+        assert_eq!((s.placement.width, s.placement.height), stored);
+        for v in 0..stored.1 {
             assert!(
                 s.row(v).iter().all(|&t| t == k),
                 "{name}: texels of {k} overwritten"
