@@ -21,9 +21,12 @@
 //!   its rows back, and the coldest rows of the whole cache are taken back
 //!   for a class when everything they hold is older than what the class
 //!   would evict: one LRU decision across classes ([`CacheConfig::redivide`]);
-//! - **in-page compaction** and **rotated storage** of slivers, the
-//!   article's other future work ([`CacheConfig::move_budget`],
-//!   [`CacheConfig::rotate`]), reported as [`Change`]s;
+//! - **compaction** and **rotated storage** of slivers, the article's other
+//!   future work: whole pages move so that scattered free rows join into a
+//!   taller page, gaps of a page join, within a per-frame budget of texels
+//!   moved ([`CacheConfig::move_budget`]); a surface is stored with `u` and
+//!   `v` swapped where that wastes less ([`CacheConfig::rotate`]); both on
+//!   by default and reported as [`Change`]s;
 //! - the article's **waste** measure, kept incrementally ([`Stats`]);
 //! - a **rectangles-only** [`Atlas`] with the same placement and eviction
 //!   for GPU atlases.
