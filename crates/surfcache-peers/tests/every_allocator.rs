@@ -7,8 +7,8 @@ use surfcache_peers::AllocatorKind;
 use surfcache_replay::{ReplayAllocator, Request, SynthParams, check_log, replay, synth};
 
 /// Every allocator at its defaults, ours with fixed pages (every slab one
-/// page, never divided) and with rotation, with the names the assertions
-/// use.
+/// page, never divided) and with neither rotation nor moves, with the names
+/// the assertions use.
 fn cases() -> Vec<(String, AllocatorKind, CacheConfig)> {
     let mut v: Vec<_> = AllocatorKind::ALL
         .into_iter()
@@ -22,12 +22,13 @@ fn cases() -> Vec<(String, AllocatorKind, CacheConfig)> {
             ..CacheConfig::default()
         },
     ));
-    // Rotated slivers, whatever the default.
+    // Nothing rotated and no moves, whatever the defaults.
     v.push((
-        "kage-rotate".into(),
+        "kage-plain".into(),
         AllocatorKind::Kage,
         CacheConfig {
-            rotate: true,
+            rotate: false,
+            move_budget: 0,
             ..CacheConfig::default()
         },
     ));
@@ -63,7 +64,7 @@ fn every_log_passes_the_check_and_matches_its_summary() {
                 budget_bytes: budget,
                 ..config.clone()
             };
-            let mut alloc = kind.build(config, &trace).unwrap();
+            let mut alloc = kind.build(config.clone(), &trace).unwrap();
             let r = replay(alloc.as_mut(), &trace, true);
             let pages = alloc.pages();
             let rc = check_log(&trace, &pages, &r.events, kind.geometry())
@@ -104,10 +105,15 @@ fn every_log_passes_the_check_and_matches_its_summary() {
                 "kage-fixed" => assert_eq!(s.divisions, 0, "{at}: fixed pages"),
                 _ => {}
             }
-            if name == "kage-rotate" {
+            // Slivers are stored rotated where the configuration allows it;
+            // the peers and pow2's rounded sizes never are.
+            if config.rotate && name.starts_with("kage") {
                 assert!(rc.rotated > 0, "{at}: slivers stored rotated");
-            } else {
+            } else if !config.rotate || kind.is_peer() {
                 assert_eq!(rc.rotated, 0, "{at}: nothing rotated");
+            }
+            if config.move_budget == 0 {
+                assert_eq!(s.moves, 0, "{at}: no moves without a budget");
             }
             assert_eq!(s.texels_built, rc.texels_built, "{at}");
             assert_eq!(s.hits + s.misses + s.rejects, s.requests, "{at}");

@@ -23,7 +23,10 @@ use crate::packer::{Packer, Placement};
 /// let glyph = atlas.insert('a', 12, 17).unwrap();
 /// assert!(glyph.evicted.is_empty());
 /// let rect = glyph.placement;
-/// assert_eq!((rect.width, rect.height), (12, 17));
+/// // As asked or, where a page wastes less that way, rotated: the glyph's
+/// // (u, v) is then at (v, u) of the rectangle (`CacheConfig::rotate`).
+/// let stored = if rect.rotated { (17, 12) } else { (12, 17) };
+/// assert_eq!((rect.width, rect.height), stored);
 /// // Upload the glyph's pixels at (rect.x, rect.y) ...
 /// assert_eq!(atlas.get(&'a'), Some(rect));
 /// ```
