@@ -45,18 +45,20 @@ pub mod shader;
 pub mod solid;
 pub mod test_data;
 pub mod tour;
+pub mod warnings;
 
 pub use glam;
 
 pub use builtin::{BuiltinOptions, builtin_scene};
 pub use camera::{CameraPath, CameraPose, PathOptions};
-pub use error::{BspError, FileError, WorldError};
+pub use error::{BspError, FileError, ImageError, WorldError};
 pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PreparedMap, default_base};
-pub use prepare::{AreaLoss, DensityMode, Warnings};
+pub use prepare::{AreaLoss, DensityMode};
 pub use scene::{
     Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, Sky, SkyClouds, TexelMap,
     TexelRect, TextureId, VisLeaf, VisNode, Visibility,
 };
 pub use solid::Solid;
 pub use tour::{Tour, TourError, TourOptions};
+pub use warnings::{Warning, Warnings};
