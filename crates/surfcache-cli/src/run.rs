@@ -13,11 +13,11 @@
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
 
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
+use surfcache_render::record::{FRAMES_CSV_HEADER, frames_csv_row};
 use surfcache_render::{
     BuildBudget, Cache, Camera, Fallback, FlightSummary, Frame, FrameStats, RenderOptions,
     Renderer, Texturing, sizing,
@@ -460,56 +460,6 @@ impl RunSummary {
     }
 }
 
-/// The header of `frames.csv`.
-pub const CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,sky_pixels,holes,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget,moves,rotated,cam_x,cam_y,cam_z,yaw,pitch";
-
-/// One row of `frames.csv`: the frame's statistics, then where the camera
-/// stood (world units) and looked (yaw counter-clockwise from +x, pitch
-/// above the horizon, degrees).
-pub fn csv_row(w: &mut impl Write, i: u32, s: &FrameStats, camera: &Camera) -> std::io::Result<()> {
-    let ms = |d: Duration| d.as_secs_f64() * 1000.0;
-    let p = camera.position;
-    writeln!(
-        w,
-        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{},{},{:.2},{:.2},{:.2},{:.3},{:.3}",
-        s.candidates,
-        s.back_faces,
-        s.outside,
-        s.drawn,
-        s.visible,
-        s.pixels_covered,
-        s.sky_pixels,
-        s.holes,
-        s.requests,
-        s.hits,
-        s.misses,
-        s.rejects,
-        s.coarser,
-        s.direct,
-        s.evictions,
-        s.texels_built,
-        s.texels_direct,
-        s.waste_pct,
-        s.free_pct,
-        ms(s.visibility),
-        ms(s.build),
-        ms(s.raster),
-        ms(s.total),
-        s.pixels_coarser,
-        s.deferred,
-        s.texels_deferred,
-        s.deferral_age,
-        s.build_budget.map_or(String::new(), |b| b.to_string()),
-        s.moves,
-        s.rotated,
-        p.x,
-        p.y,
-        p.z,
-        camera.yaw.to_degrees(),
-        camera.pitch.to_degrees()
-    )
-}
-
 /// Writes a frame as an RGB PNG.
 pub fn write_png(path: &Path, frame: &Frame) -> Result<()> {
     let img = image::RgbImage::from_raw(frame.width, frame.height, frame.to_rgb8())
@@ -543,7 +493,7 @@ pub fn run(args: Args) -> Result<()> {
         let (c, size) = args.fly.new_cache(&flight)?;
         (Some(c), Some(size))
     };
-    writeln!(csv, "{CSV_HEADER}")?;
+    writeln!(csv, "{FRAMES_CSV_HEADER}")?;
     let [r, g, b] = args.background;
     let options = RenderOptions {
         background: Rgb565::from_rgb8(r, g, b),
@@ -557,7 +507,7 @@ pub fn run(args: Args) -> Result<()> {
         let camera = args.fly.camera(&flight.path, i);
         renderer.set_time(args.fly.time(i));
         let stats = pool.install(|| renderer.render(cache.as_mut(), &camera, &mut frame))?;
-        csv_row(&mut csv, i, &stats, &camera)
+        frames_csv_row(&mut csv, i, &stats, &camera)
             .with_context(|| format!("writing {}", csv_path.display()))?;
         if args.every > 0 && i % args.every == 0 {
             write_png(&frames_dir.join(format!("{i:04}.png")), &frame)?;

@@ -16,13 +16,14 @@ mod enabled {
     use std::path::PathBuf;
 
     use anyhow::{Context, Result};
+    use surfcache_render::record::{FRAMES_CSV_HEADER, frames_csv_row};
     use surfcache_render::summary::percent;
     use surfcache_render::{BuildBudget, Cache, Fallback, Renderer, sizing, trace_rows};
     use surfcache_replay::TraceWriter;
     use surfcache_view::{CacheSource, DebuggerMode, FrameRecord, ViewOptions};
 
     use crate::output;
-    use crate::run::{CSV_HEADER, FlyArgs, csv_row, parse_fallback};
+    use crate::run::{FlyArgs, parse_fallback};
 
     /// Flags of `surfcache view`.
     #[derive(clap::Args, Debug)]
@@ -102,7 +103,7 @@ mod enabled {
         let mut cameras = match &args.camera_out {
             Some(p) => {
                 let mut w = output::create(p)?;
-                writeln!(w, "{CSV_HEADER}")?;
+                writeln!(w, "{FRAMES_CSV_HEADER}")?;
                 Some(w)
             }
             None => None,
@@ -133,7 +134,8 @@ mod enabled {
             }
             if let Some(w) = cameras.as_mut() {
                 let i = u32::try_from(f.index).unwrap_or(u32::MAX);
-                csv_row(w, i, f.stats, f.camera).map_err(|e| format!("--camera-out: {e}"))?;
+                frames_csv_row(w, i, f.stats, f.camera)
+                    .map_err(|e| format!("--camera-out: {e}"))?;
             }
             Ok(())
         };

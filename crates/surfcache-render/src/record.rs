@@ -3,12 +3,16 @@
 //! format of `FORMATS.md`), in the order the renderer made them. What
 //! `surfcache trace` writes, `surfcache view --record` writes of a flight
 //! flown by hand, and the tests replay to check that a replay counts what
-//! the render did.
+//! the render did. And the rows of `frames.csv`: a frame's statistics and
+//! its camera.
+
+use std::io::Write;
+use std::time::Duration;
 
 use surfcache_replay::Request;
 
 use crate::summary::FlightSummary;
-use crate::{FrameStats, Renderer, SurfaceRequest};
+use crate::{Camera, FrameStats, Renderer, SurfaceRequest};
 
 /// The trace rows of one frame's requests.
 pub fn trace_rows(frame: u64, requests: &[SurfaceRequest]) -> impl Iterator<Item = Request> + '_ {
@@ -58,5 +62,91 @@ impl Recorder {
     /// The requests and the frames' statistics.
     pub fn into_parts(self) -> (Vec<Request>, Vec<FrameStats>) {
         (self.requests, self.frames)
+    }
+}
+
+/// The header of `frames.csv` (`surfcache run`'s, and `surfcache view
+/// --camera-out`'s).
+pub const FRAMES_CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,sky_pixels,holes,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget,moves,rotated,cam_x,cam_y,cam_z,yaw,pitch";
+
+/// One row of `frames.csv`: the frame's statistics, then where the camera
+/// stood (world units) and looked (yaw counter-clockwise from +x, pitch
+/// above the horizon, degrees).
+pub fn frames_csv_row(
+    w: &mut impl Write,
+    i: u32,
+    s: &FrameStats,
+    camera: &Camera,
+) -> std::io::Result<()> {
+    let ms = |d: Duration| d.as_secs_f64() * 1000.0;
+    let p = camera.position;
+    writeln!(
+        w,
+        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{},{},{:.2},{:.2},{:.2},{:.3},{:.3}",
+        s.candidates,
+        s.back_faces,
+        s.outside,
+        s.drawn,
+        s.visible,
+        s.pixels_covered,
+        s.sky_pixels,
+        s.holes,
+        s.requests,
+        s.hits,
+        s.misses,
+        s.rejects,
+        s.coarser,
+        s.direct,
+        s.evictions,
+        s.texels_built,
+        s.texels_direct,
+        s.waste_pct,
+        s.free_pct,
+        ms(s.visibility),
+        ms(s.build),
+        ms(s.raster),
+        ms(s.total),
+        s.pixels_coarser,
+        s.deferred,
+        s.texels_deferred,
+        s.deferral_age,
+        s.build_budget.map_or(String::new(), |b| b.to_string()),
+        s.moves,
+        s.rotated,
+        p.x,
+        p.y,
+        p.z,
+        camera.yaw.to_degrees(),
+        camera.pitch.to_degrees()
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use surfcache_world::CameraPose;
+
+    #[test]
+    fn a_frames_csv_row_has_a_field_for_every_column() {
+        let pose = CameraPose {
+            position: [1.0, 2.0, 3.0].into(),
+            yaw: 0.5,
+            pitch: -0.25,
+        };
+        let stats = FrameStats {
+            build_budget: Some(4096),
+            ..FrameStats::default()
+        };
+        let mut row = Vec::new();
+        frames_csv_row(&mut row, 7, &stats, &Camera::new(pose, 64, 48)).unwrap();
+        let row = String::from_utf8(row).unwrap();
+        let fields: Vec<&str> = row.trim_end().split(',').collect();
+        let columns: Vec<&str> = FRAMES_CSV_HEADER.split(',').collect();
+        assert_eq!(fields.len(), columns.len(), "{row}");
+        let at = |c: &str| fields[columns.iter().position(|&h| h == c).unwrap()];
+        assert_eq!(
+            (at("frame"), at("build_budget"), at("cam_z")),
+            ("7", "4096", "3.00")
+        );
     }
 }
