@@ -77,14 +77,21 @@ pub struct CacheConfig {
     /// less that way (the article's rotated slivers): a 200×3 surface goes
     /// to a 200-tall page as 3×200 instead of wasting five rows of an 8-tall
     /// page. [`Placement::rotated`](crate::Placement::rotated) tells the
-    /// reader. Default value: `false` (see `BENCHMARKS.md` for the measured
-    /// effect).
+    /// reader. Default value: `true` (on the 52 traces of `BENCHMARKS.md`,
+    /// fewer misses + rejects at every size, and the article's waste).
     pub rotate: bool,
-    /// Texels that in-page compaction may move in one frame (0: none).
-    /// A page whose gaps are each too narrow for a new surface but add up to
-    /// enough has its surfaces shifted left instead of evicting; pages used
-    /// in the current frame are never compacted. Default value: 0 (see
-    /// `BENCHMARKS.md` for the measured effect).
+    /// Texels that compaction may move in one frame (0: none). Two kinds of
+    /// move, both instead of evicting, and never of a page used in the
+    /// current frame:
+    /// - with [`redivide`](Self::redivide), when the free rows of the cache
+    ///   add up to a new page but no run of them is tall enough, whole pages
+    ///   move to free rows elsewhere so that their rows join;
+    /// - a page whose gaps are each too narrow for a new surface but add up
+    ///   to enough has its surfaces shifted left.
+    ///
+    /// A move copies texels, far cheaper than blending them again. Default
+    /// value: 65 536 (one slab of 256 × 256 a frame; see `BENCHMARKS.md` for
+    /// the measured effect).
     pub move_budget: u64,
 }
 
@@ -102,8 +109,8 @@ impl Default for CacheConfig {
             search_depth: Some(0),
             search_pages: 8,
             redivide: true,
-            rotate: false,
-            move_budget: 0,
+            rotate: true,
+            move_budget: 65_536,
         }
     }
 }
