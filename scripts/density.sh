@@ -17,28 +17,12 @@
 #   BIN        the surfcache binary [built into $CARGO_TARGET_DIR or /tmp/target-eval]
 set -euo pipefail
 
-here=$(cd "$(dirname "$0")/.." && pwd)
 OUT=${OUT:-/tmp/surfcache-density}
 FRAMES=${FRAMES:-60}
 DENSITIES=${DENSITIES:-0.5 1 2 4}
-BASE=${BASE:-/usr/share/games/openarena/baseoa}
-target=${CARGO_TARGET_DIR:-/tmp/target-eval}
-BIN=${BIN:-$target/release/surfcache}
-
-if [[ -z ${BIN_PREBUILT:-} ]]; then
-  (cd "$here" && CARGO_TARGET_DIR=$target cargo build --release -q -p surfcache-cli)
-fi
-if [[ -z ${MAPS:-} ]]; then
-  MAPS=$(unzip -Z1 "$BASE/pak1-maps.pk3" | sed -n 's#^maps/\([^/]*\)\.bsp$#\1#p' | sort)
-fi
+source "$(dirname "$0")/maps-common.sh"
 mkdir -p "$OUT"/{traces,stats}
-{
-  echo "commit=$(git -C "$here" rev-parse --short HEAD)"
-  echo "frames=$FRAMES"
-  echo "date=$(date -u +%FT%TZ)"
-  echo "machine=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores"
-  echo "load_at_start=$(cut -d' ' -f1-3 /proc/loadavg)"
-} > "$OUT/meta.txt"
+write_meta "frames=$FRAMES"
 for map in $MAPS; do
   for d in native $DENSITIES; do
     if [[ $d == native ]]; then density=native; else density=ideal:$d; fi

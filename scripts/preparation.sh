@@ -16,26 +16,10 @@
 #   DENSITY --density of the preparation [native]
 set -euo pipefail
 
-here=$(cd "$(dirname "$0")/.." && pwd)
 OUT=${OUT:-/tmp/surfcache-prep}
-BASE=${BASE:-/usr/share/games/openarena/baseoa}
 DENSITY=${DENSITY:-native}
-target=${CARGO_TARGET_DIR:-/tmp/target-eval}
-BIN=${BIN:-$target/release/surfcache}
-
-if [[ -z ${BIN_PREBUILT:-} ]]; then
-  (cd "$here" && CARGO_TARGET_DIR=$target cargo build --release -q -p surfcache-cli)
-fi
-if [[ -z ${MAPS:-} ]]; then
-  MAPS=$(unzip -Z1 "$BASE/pak1-maps.pk3" | sed -n 's#^maps/\([^/]*\)\.bsp$#\1#p' | sort)
-fi
-mkdir -p "$OUT"
-{
-  echo "commit=$(git -C "$here" rev-parse --short HEAD)"
-  echo "date=$(date -u +%FT%TZ)"
-  echo "machine=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores"
-  echo "load_at_start=$(cut -d' ' -f1-3 /proc/loadavg)"
-} > "$OUT/meta.txt"
+source "$(dirname "$0")/maps-common.sh"
+write_meta
 for map in $MAPS; do
   "$BIN" inspect "$map" --base "$BASE" --density "$DENSITY" --scene --json > "$OUT/$map.json"
 done
