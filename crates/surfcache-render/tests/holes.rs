@@ -12,14 +12,15 @@
 //! camera that sees the map from outside or from under a floor (none on the
 //! current tours); they are listed in the output.
 //!
-//! A frame may have at most [`HAIRLINE`] hole pixels: hairline gaps that the
-//! map itself leaves between faces (4 frames of czest2ctf, oa_koth1 and
-//! oa_minia, 1–4 pixels each); they are listed in the output. Anything more
-//! fails. Measured causes: on czest2ctf the ray through each hole pixel
-//! passes 0.01–0.09 units outside two adjacent brush faces whose planes
-//! disagree slightly (one tilted by 0.0006), a crack in the file's geometry;
-//! on oa_minia it falls exactly on the edge between two pieces of one split
-//! face; on oa_koth1 through a gap of about 2 units between faces.
+//! A frame may have at most [`HAIRLINE`] hole pixels: hairlines (4 frames
+//! of czest2ctf, oa_koth1 and oa_minia, 1–4 pixels each), listed in the
+//! output. Anything more fails. Measured causes: on czest2ctf the ray
+//! through each hole pixel passes 0.01–0.09 units outside two adjacent brush
+//! faces whose planes disagree slightly (one tilted by 0.0006), a crack in
+//! the file's geometry; on oa_koth1 it passes through a gap of about 2 units
+//! between faces; on oa_minia it falls exactly on the edge that two pieces
+//! of one face share (the same two vertices in both, bit for bit: the
+//! rasterizer's rule for a shared edge, seen edge-on).
 //!
 //! A hole that the PVS alone makes is no longer tolerated: ctf_gate1's lift
 //! floor, a brush model the file lists in a dummy leaf of cluster 0, was
