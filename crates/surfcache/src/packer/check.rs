@@ -63,6 +63,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                             s.mru, p.last, self.access_count
                         ));
                     }
+                    if s.mru < p.oldest {
+                        return Err(format!(
+                            "page {pi} entry {ei}: stamp {} older than the page's bound {}",
+                            s.mru, p.oldest
+                        ));
+                    }
                     let st = &mut recount[p.class.index()];
                     st.live_surfaces += 1;
                     st.used_texels += u64::from(s.width) * u64::from(s.height);

@@ -121,14 +121,16 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let budget = self.move_budget.saturating_sub(self.moved_this_frame);
         let take = self.candidate_slabs();
         let mut best: Option<Window> = None;
+        let mut texels = std::mem::take(&mut self.page_texels);
         for slab in self.free_rows.largest_first().take(take) {
-            let Some(w) = self.cheapest_window(slab, rows, budget) else {
+            let Some(w) = self.cheapest_window(slab, rows, budget, &mut texels) else {
                 continue;
             };
             if best.as_ref().is_none_or(|b| w.texels < b.texels) && self.moves_fit(&w) {
                 best = Some(w);
             }
         }
+        self.page_texels = texels;
         let w = best?;
         // Keep the moves out of the slab being cleared.
         self.free_rows.update(&mut self.slabs, w.slab, 0);
@@ -148,11 +150,41 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     /// The cheapest window of `slab`'s pages that frees `rows` rows, within
-    /// `budget` texels and with no page in use this frame.
-    fn cheapest_window(&self, slab: SlabId, rows: u32, budget: u64) -> Option<Window> {
+    /// `budget` texels and with no page in use this frame. `texels` is
+    /// scratch.
+    fn cheapest_window(
+        &self,
+        slab: SlabId,
+        rows: u32,
+        budget: u64,
+        texels: &mut Vec<u64>,
+    ) -> Option<Window> {
         let s = &self.slabs[slab.index()];
         let ids = &s.pages;
         let page = |i: usize| &self.pages[ids[i].index()];
+        // The texels a move of each page copies (`IN_USE`: it may not
+        // move), counted the first time a window reaches the page.
+        const UNKNOWN: u64 = u64::MAX - 1;
+        const IN_USE: u64 = u64::MAX;
+        texels.clear();
+        texels.resize(ids.len(), UNKNOWN);
+        let mut cost = |i: usize| {
+            if texels[i] == UNKNOWN {
+                let p = page(i);
+                texels[i] = if p.last > self.frame_start {
+                    IN_USE
+                } else {
+                    p.entries
+                        .iter()
+                        .map(|e| {
+                            let s = self.slot(e.slot);
+                            u64::from(s.width) * u64::from(s.height)
+                        })
+                        .sum()
+                };
+            }
+            texels[i]
+        };
         let left_of = |i: usize| {
             if i == 0 {
                 s.y
@@ -170,21 +202,14 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         };
         let mut best: Option<Window> = None;
         for first in 0..ids.len() {
-            let mut texels = 0u64;
+            let mut sum = 0u64;
             for last in first..ids.len() {
-                let p = page(last);
-                if p.last > self.frame_start {
+                let t = cost(last);
+                if t == IN_USE {
                     break;
                 }
-                texels += p
-                    .entries
-                    .iter()
-                    .map(|e| {
-                        let s = self.slot(e.slot);
-                        u64::from(s.width) * u64::from(s.height)
-                    })
-                    .sum::<u64>();
-                if texels > budget || best.as_ref().is_some_and(|b| texels >= b.texels) {
+                sum += t;
+                if sum > budget || best.as_ref().is_some_and(|b| sum >= b.texels) {
                     break;
                 }
                 if right_of(last + 1) - left_of(first) >= rows {
@@ -193,7 +218,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                         first,
                         last: last + 1,
                         start: left_of(first),
-                        texels,
+                        texels: sum,
                     });
                     break;
                 }

@@ -247,17 +247,25 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let mut queue = std::mem::take(&mut self.queue);
         let mut items = std::mem::take(&mut self.items);
         for &page in &candidates {
+            // Nothing in the page is old enough to be evicted or to win.
+            let oldest = self.pages[page.index()].oldest;
+            let bound = match (self.policy, best) {
+                (Policy::Newest, Some((_, b))) => b.cost as u64,
+                _ => u64::MAX,
+            };
+            if oldest > self.frame_start || oldest >= bound {
+                continue;
+            }
             surfaces_of(&self.pages[page.index()].entries, &self.slots, &mut items);
+            self.pages[page.index()].oldest =
+                items.iter().map(|i| i.stamp).min().unwrap_or(u64::MAX);
             let axis = Axis {
                 items: &items,
                 origin: 0,
                 limit: u32::from(self.width),
             };
-            // Under `Newest` a run elsewhere must be older than the best so far.
-            let bound = match (self.policy, best) {
-                (Policy::Newest, Some((_, b))) => b.cost as u64,
-                _ => u64::MAX,
-            };
+            // Under `Newest` a run elsewhere must be older than the best so
+            // far (`bound`, above).
             let found = best_run(
                 &axis,
                 u32::from(width),
@@ -295,15 +303,18 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         // page as young as `bound` cannot), from a bounded walk of the order.
         let mut slabs = std::mem::take(&mut self.slab_candidates);
         slabs.clear();
+        self.searches += 1;
         for page in self
             .all_pages
             .iter(&self.pages, Order::All)
             .take(take.saturating_mul(4))
         {
             let p = &self.pages[page.index()];
-            if p.last >= bound || p.last > self.frame_start || slabs.contains(&p.slab) {
+            let seen = &mut self.slabs[p.slab.index()].seen;
+            if p.last >= bound || p.last > self.frame_start || *seen == self.searches {
                 continue;
             }
+            *seen = self.searches;
             slabs.push(p.slab);
             if slabs.len() >= take {
                 break;

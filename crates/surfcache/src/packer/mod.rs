@@ -197,6 +197,13 @@ pub(crate) struct Page {
     /// The newest stamp of its surfaces (an upper bound once the newest is
     /// gone): whether it is pinned, and its age when rows are taken back.
     last: u64,
+    /// At most the oldest stamp of its surfaces: set exactly when the
+    /// eviction search reads the page, lowered by a placement, never touched
+    /// by a hit (a hit only raises a stamp, so the bound stays true). A page
+    /// whose bound is as young as the best run found elsewhere, or younger
+    /// than the frame's start, holds no run that can win, and is skipped
+    /// unread.
+    oldest: u64,
     /// The frame of its last move in the page orders.
     frame: u64,
     /// Its places in its class's order and in the order of all pages.
@@ -259,6 +266,11 @@ pub(crate) struct Packer<K> {
     queue: Vec<usize>,
     items: Vec<evict::Item>,
     slab_candidates: Vec<SlabId>,
+    /// Searches for rows so far: a slab whose `seen` equals it is already a
+    /// candidate of the current one.
+    searches: u64,
+    /// Scratch of the page-move search: texels of each page of a slab.
+    page_texels: Vec<u64>,
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -321,6 +333,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             queue: Vec::new(),
             items: Vec::new(),
             slab_candidates: Vec::new(),
+            searches: 0,
+            page_texels: Vec::new(),
         };
         if config.redivide {
             // Slabs as tall as the tallest class, all rows free.
@@ -723,6 +737,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             },
         );
         p.last = now;
+        p.oldest = p.oldest.min(now);
         let class = p.class;
         let page_height = p.height;
         if p.frame != self.frame || self.frame_start == u64::MAX {

@@ -36,6 +36,8 @@ pub(crate) struct SlabState {
     /// Its largest run of free rows.
     pub(crate) max_free: u32,
     pub(crate) bucket_pos: u32,
+    /// The search that last took it as a candidate (see `Packer::searches`).
+    pub(crate) seen: u64,
 }
 
 impl SlabState {
@@ -143,6 +145,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             pages: Vec::new(),
             max_free: 0,
             bucket_pos: u32::MAX,
+            seen: 0,
         });
         self.slab_list.push(self.slabs[id.index()].view(id));
         self.rows += rows;
@@ -179,6 +182,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             max_gap: 0,
             bucket_pos: 0,
             last: self.access_count,
+            oldest: u64::MAX,
             frame: self.frame,
             links: [Link::default(); 2],
             alive: true,
