@@ -31,7 +31,7 @@
 use glam::{DVec2, DVec3};
 use surfcache_texels::{IlluminationMap, LightSample, light_grid_size};
 
-use crate::bsp::{LIGHTMAP_SIZE, Lightmap};
+use crate::bsp::{LIGHTMAP_BYTES, LIGHTMAP_SIZE, Lightmap};
 use crate::prepare::PVert;
 use crate::scene::TexelRect;
 
@@ -184,19 +184,20 @@ impl PieceLight {
     }
 }
 
-fn bilinear(map: &Lightmap, p: DVec2) -> [f32; 3] {
-    let max = (LIGHTMAP_SIZE - 1) as f64;
-    let x = (p.x - 0.5).clamp(0.0, max);
-    let y = (p.y - 0.5).clamp(0.0, max);
+fn bilinear(rgb: &[u8; LIGHTMAP_BYTES], p: DVec2) -> [f32; 3] {
+    const LAST: usize = LIGHTMAP_SIZE - 1;
+    let x = (p.x - 0.5).clamp(0.0, LAST as f64);
+    let y = (p.y - 0.5).clamp(0.0, LAST as f64);
     // Non-negative after the clamp: truncation is the floor (and is inlined,
-    // where `floor` is a libm call on the baseline x86-64 target).
-    let (x0, y0) = (x as usize, y as usize);
-    let (x1, y1) = (
-        (x0 + 1).min(LIGHTMAP_SIZE - 1),
-        (y0 + 1).min(LIGHTMAP_SIZE - 1),
-    );
+    // where `floor` is a libm call on the baseline x86-64 target). The
+    // `min`s change no value; they let the compiler drop the bounds checks.
+    let (x0, y0) = ((x as usize).min(LAST), (y as usize).min(LAST));
+    let (x1, y1) = ((x0 + 1).min(LAST), (y0 + 1).min(LAST));
     let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
-    let t = |x, y| map.texel(x, y).map(f32::from);
+    let t = |x: usize, y: usize| {
+        let i = (y * LIGHTMAP_SIZE + x) * 3;
+        [rgb[i], rgb[i + 1], rgb[i + 2]].map(f32::from)
+    };
     let (a, b, c, d) = (t(x0, y0), t(x1, y0), t(x0, y1), t(x1, y1));
     std::array::from_fn(|k| {
         let top = a[k] + (b[k] - a[k]) * fx;
@@ -211,6 +212,11 @@ pub(crate) fn from_lightmap(
     lookup: &LightLookup,
     map: &Lightmap,
 ) -> IlluminationMap {
+    let rgb: &[u8; LIGHTMAP_BYTES] = map
+        .rgb
+        .as_slice()
+        .try_into()
+        .expect("a light map holds LIGHTMAP_BYTES bytes (the reader's record size)");
     let r = lookup.ratio;
     let (w, h) = light_grid_size(rect.width, rect.height, r);
     let mut samples = Vec::with_capacity(w as usize * h as usize);
@@ -220,7 +226,7 @@ pub(crate) fn from_lightmap(
                 f64::from(rect.u0) + f64::from(i * r),
                 f64::from(rect.v0) + f64::from(j * r),
             );
-            let [r, g, b] = overbright(bilinear(map, lookup.at(uv)));
+            let [r, g, b] = overbright(bilinear(rgb, lookup.at(uv)));
             samples.push(LightSample::from_rgb_f32(r, g, b));
         }
     }
