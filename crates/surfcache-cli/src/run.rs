@@ -55,15 +55,15 @@ pub struct FlyArgs {
     pub fps: f32,
     /// Added to log2(texels per pixel) before choosing the mip level:
     /// positive is blurrier and cheaper.
-    #[arg(long, default_value = "0", allow_hyphen_values = true, value_parser = parse_bias)]
+    #[arg(long, default_value_t = RenderOptions::default().mip_bias, allow_hyphen_values = true, value_parser = parse_bias)]
     pub mip_bias: f32,
     /// Cache only the part of each piece inside the view frustum, widened to
     /// blocks of this many texels (0: whole pieces).
-    #[arg(long, default_value = "0", value_parser = clap::value_parser!(u16).range(0..=256))]
+    #[arg(long, default_value_t = RenderOptions::default().visible_block, value_parser = clap::value_parser!(u16).range(0..=256))]
     pub visible_block: u16,
     /// Perspective correction: `affine16` (exact every 16 pixels, as Quake)
     /// or `per-pixel`.
-    #[arg(long, default_value = "affine16", value_parser = parse_texturing)]
+    #[arg(long, default_value_t = RenderOptions::default().texturing)]
     pub texturing: Texturing,
     /// Texel density: `native` (the map's own mapping) or `ideal:D` (every
     /// face re-mapped to square texels at D texels per world unit, the
@@ -78,7 +78,7 @@ pub struct FlyArgs {
     /// (trace's default: only then do the requests replay to run's counts).
     /// Surfaces past it are drawn coarser and built in later frames, those
     /// covering most pixels first.
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_budget)]
+    #[arg(long, allow_hyphen_values = true)]
     pub build_budget: Option<BuildBudget>,
     #[command(flatten)]
     pub cache: CacheArgs,
@@ -92,7 +92,7 @@ pub struct Args {
     /// When the cache refuses a surface: `coarser[:LEVELS]` tries up to
     /// LEVELS (default 2) coarser mip levels, then blends it uncached;
     /// `direct` blends it uncached at once.
-    #[arg(long, default_value = "coarser", value_parser = parse_fallback)]
+    #[arg(long, default_value_t = RenderOptions::default().fallback)]
     pub fallback: Fallback,
     /// The folder for frames, the debugger picture, the CSV and the JSON
     /// (created if missing; frames of an earlier run in it are removed).
@@ -166,39 +166,6 @@ fn parse_bias(s: &str) -> Result<f32, String> {
     match s.parse::<f32>() {
         Ok(v) if v.is_finite() && (-8.0..=8.0).contains(&v) => Ok(v),
         _ => Err(format!("`{s}` is not a bias in -8..=8")),
-    }
-}
-
-/// `--fallback`: `coarser[:LEVELS]` or `direct`.
-pub fn parse_fallback(s: &str) -> Result<Fallback, String> {
-    match s.split_once(':') {
-        None if s == "coarser" => Ok(Fallback::default()),
-        None if s == "direct" => Ok(Fallback::Direct),
-        Some(("coarser", n)) => match n.parse::<u32>() {
-            Ok(n) if n <= 15 => Ok(Fallback::Coarser(n)),
-            _ => Err(format!("`{n}` is not a number of levels in 0..=15")),
-        },
-        _ => Err(format!(
-            "`{s}` is not a fallback: coarser[:LEVELS] or direct"
-        )),
-    }
-}
-
-fn parse_budget(s: &str) -> Result<BuildBudget, String> {
-    match s {
-        "auto" => Ok(BuildBudget::Auto),
-        "unlimited" => Ok(BuildBudget::Unlimited),
-        _ => s.parse::<u64>().map(BuildBudget::Texels).map_err(|_| {
-            format!("`{s}` is not a build budget: a number of texels, auto or unlimited")
-        }),
-    }
-}
-
-fn parse_texturing(s: &str) -> Result<Texturing, String> {
-    match s {
-        "affine16" => Ok(Texturing::Affine16),
-        "per-pixel" => Ok(Texturing::PerPixel),
-        _ => Err(format!("`{s}` is not a texturing: affine16 or per-pixel")),
     }
 }
 
@@ -444,11 +411,7 @@ impl RunSummary {
             threads,
             cached: cache.is_some(),
             flight: FlightSummary::of(frames),
-            build_budget: match budget {
-                BuildBudget::Unlimited => "unlimited".into(),
-                BuildBudget::Auto => "auto".into(),
-                BuildBudget::Texels(n) => n.to_string(),
-            },
+            build_budget: budget.to_string(),
             build_budget_texels: budget.texels(args.size.width, args.size.height),
             cache_mb: size.map_or(0.0, |s| s.mb()),
             cache_auto: size.is_some_and(|s| s.auto),

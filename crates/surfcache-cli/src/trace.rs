@@ -24,7 +24,7 @@ use surfcache_world::Assets;
 
 use crate::map::MapArg;
 use crate::output::Output;
-use crate::run::{FlyArgs, parse_fallback, progress};
+use crate::run::{FlyArgs, progress};
 
 /// Flags of `surfcache trace`.
 #[derive(clap::Args, Debug)]
@@ -35,7 +35,7 @@ pub struct Args {
     /// unlike `run`) blends it uncached, so the trace is what the renderer
     /// asks for whatever the cache; `coarser[:LEVELS]` also records the
     /// requests for up to LEVELS coarser mip levels, as `run` makes them.
-    #[arg(long, default_value = "direct", value_parser = parse_fallback)]
+    #[arg(long, default_value_t = Fallback::Direct)]
     pub fallback: Fallback,
     /// The trace file to write (CSV `frame,key,width,height`; `-`: stdout).
     #[arg(long)]

@@ -18,12 +18,14 @@ mod enabled {
     use anyhow::{Context, Result};
     use surfcache_render::record::{FRAMES_CSV_HEADER, frames_csv_row};
     use surfcache_render::summary::percent;
-    use surfcache_render::{BuildBudget, Cache, Fallback, Renderer, sizing, trace_rows};
+    use surfcache_render::{
+        BuildBudget, Cache, Fallback, RenderOptions, Renderer, sizing, trace_rows,
+    };
     use surfcache_replay::TraceWriter;
     use surfcache_view::{CacheSource, DebuggerMode, FrameRecord, ViewOptions};
 
     use crate::output;
-    use crate::run::{FlyArgs, parse_fallback};
+    use crate::run::FlyArgs;
 
     /// Flags of `surfcache view`.
     #[derive(clap::Args, Debug)]
@@ -31,7 +33,7 @@ mod enabled {
         #[command(flatten)]
         pub fly: FlyArgs,
         /// When the cache refuses a surface, as `surfcache run`'s.
-        #[arg(long, default_value = "coarser", value_parser = parse_fallback)]
+        #[arg(long, default_value_t = RenderOptions::default().fallback)]
         pub fallback: Fallback,
         /// Start on the tour of `surfcache run` (P toggles it).
         #[arg(long)]

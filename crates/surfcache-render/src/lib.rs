@@ -32,6 +32,7 @@
 //! - [`summary`]: a flight's frames summed up ([`FlightSummary`], the
 //!   numbers of `surfcache run`'s summary, with [`Percentiles`]).
 //! - [`record`]: a fly-through's requests as trace rows ([`Recorder`]).
+//! - [`names`]: the options' words (`Display` and `FromStr`).
 //!
 //! ```no_run
 //! use surfcache::CacheConfig;
@@ -54,6 +55,7 @@ pub mod budget;
 pub mod camera;
 mod clip;
 pub mod key;
+pub mod names;
 pub mod raster;
 pub mod record;
 mod renderer;
