@@ -23,8 +23,8 @@
 
 use rayon::prelude::*;
 use surfcache_texels::Rgb565;
-use surfcache_world::Sky;
 use surfcache_world::glam::DVec3;
+use surfcache_world::{Sky, SkyClouds};
 
 use crate::camera::View;
 use crate::raster::{NONE, Runs};
@@ -113,15 +113,65 @@ pub(crate) fn sky_pass(
                     }
                     let x0 = usize::from(run.x0);
                     let pixels = &mut row[x0..usize::from(run.x1)];
-                    for (k, c) in pixels.iter_mut().enumerate() {
+                    let ray = |k: usize| {
                         let xc = (x0 + k) as f64 + 0.5;
-                        let d = view.forward + view.right * ((xc - view.cx) / view.fx)
-                            - view.up * ((yc - view.cy) / view.fy);
-                        *c = sky_colour(sky, d, time);
+                        view.forward + view.right * ((xc - view.cx) / view.fx)
+                            - view.up * ((yc - view.cy) / view.fy)
+                    };
+                    match (&sky.far_box, &sky.clouds) {
+                        (None, Some(clouds)) => cloud_run(sky, clouds, time, pixels, ray),
+                        _ => {
+                            for (k, c) in pixels.iter_mut().enumerate() {
+                                *c = sky_colour(sky, ray(k), time);
+                            }
+                        }
                     }
                 }
             }
         });
+}
+
+/// Pixels between two exactly computed cloud coordinates along a run.
+const CLOUD_STEP: usize = 8;
+
+/// A run of cloud-sky pixels: the dome's coordinates (two square roots and
+/// two arc cosines a ray, some 100 ns) are computed exactly every
+/// [`CLOUD_STEP`] pixels and at the run's last pixel, and interpolated
+/// linearly between; scale, scroll and the texel are per pixel. On a
+/// 640×480 frame the dome moves by well under a texel between anchors.
+fn cloud_run(
+    sky: &Sky,
+    clouds: &SkyClouds,
+    time: f64,
+    pixels: &mut [Rgb565],
+    ray: impl Fn(usize) -> DVec3,
+) {
+    let height = f64::from(sky.cloud_height);
+    let level = &clouds.texture.levels()[0];
+    let (w, h) = (f64::from(level.width()), f64::from(level.height()));
+    let (scale, scroll) = (clouds.scale.map(f64::from), clouds.scroll.map(f64::from));
+    let n = pixels.len();
+    let mut k = 0;
+    while k < n {
+        let end = (k + CLOUD_STEP).min(n - 1);
+        let (s0, t0) = cloud_coords(ray(k), height);
+        let (s1, t1) = if end > k {
+            cloud_coords(ray(end), height)
+        } else {
+            (s0, t0)
+        };
+        let span = (end - k).max(1) as f64;
+        let last = if end == n - 1 { end } else { end - 1 };
+        for (i, c) in pixels[k..=last].iter_mut().enumerate() {
+            let f = i as f64 / span;
+            let s = (s0 + (s1 - s0) * f) * scale[0] + scroll[0] * time;
+            let t = (t0 + (t1 - t0) * f) * scale[1] + scroll[1] * time;
+            let x = (s.rem_euclid(1.0) * w) as i64;
+            let y = (t.rem_euclid(1.0) * h) as i64;
+            *c = level.texel_wrapped(x, y);
+        }
+        k = last + 1;
+    }
 }
 
 /// The sky's colour along direction `d` at `time` seconds.
