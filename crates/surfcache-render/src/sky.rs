@@ -229,6 +229,46 @@ mod tests {
     }
 
     #[test]
+    fn interpolated_cloud_runs_match_the_exact_sky() {
+        let texture = surfcache_texels::Texture::from_fn(64, 64, |x, y| {
+            [(x * 4) as u8, (y * 4) as u8, ((x ^ y) * 4) as u8]
+        })
+        .unwrap();
+        let sky = Sky {
+            shader: "test".into(),
+            polygons: Vec::new(),
+            far_box: None,
+            clouds: Some(SkyClouds {
+                texture,
+                scale: [3.0, 2.0],
+                scroll: [0.1, 0.05],
+            }),
+            cloud_height: 512.0,
+        };
+        let clouds = sky.clouds.as_ref().unwrap();
+        let time = 1.25;
+        // A row of a 640-wide view looking up at the dome, runs of every
+        // length from 1 to 40 pixels.
+        let ray = |x: usize| DVec3::new(1.0, (x as f64 - 320.0) / 400.0, 0.6);
+        let (mut differ, mut total) = (0, 0);
+        let mut x0 = 0;
+        for len in 1..=40 {
+            let mut got = vec![Rgb565(0); len];
+            cloud_run(&sky, clouds, time, &mut got, |k| ray(x0 + k));
+            for (k, &c) in got.iter().enumerate() {
+                let exact = sky_colour(&sky, ray(x0 + k), time);
+                if k % CLOUD_STEP == 0 || k == len - 1 {
+                    assert_eq!(c, exact, "anchor {k} of a run of {len}");
+                }
+                differ += usize::from(c != exact);
+                total += 1;
+            }
+            x0 += len;
+        }
+        assert!(differ * 50 <= total, "{differ} of {total} pixels differ");
+    }
+
+    #[test]
     fn clouds_straight_up_are_the_dome_top_and_move_away_from_it() {
         let (s, t) = cloud_coords(DVec3::Z, 512.0);
         let half_pi = std::f64::consts::FRAC_PI_2;
