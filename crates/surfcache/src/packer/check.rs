@@ -71,7 +71,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     }
                     let st = &mut recount[p.class.index()];
                     st.live_surfaces += 1;
-                    st.used_texels += u64::from(s.width) * u64::from(s.height);
+                    st.used_texels += s.area();
                     st.waste_texels += u64::from(p.height - s.height) * u64::from(s.width);
                     live += 1;
                 }

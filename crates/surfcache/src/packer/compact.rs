@@ -49,7 +49,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             for e in &p.entries {
                 if u32::from(e.x) != used {
                     let s = self.slot(e.slot);
-                    cost += u64::from(s.width) * u64::from(s.height);
+                    cost += s.area();
                 }
                 used += u32::from(e.width);
             }
@@ -174,13 +174,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 texels[i] = if p.last > self.frame_start {
                     IN_USE
                 } else {
-                    p.entries
-                        .iter()
-                        .map(|e| {
-                            let s = self.slot(e.slot);
-                            u64::from(s.width) * u64::from(s.height)
-                        })
-                        .sum()
+                    p.entries.iter().map(|e| self.slot(e.slot).area()).sum()
                 };
             }
             texels[i]
@@ -264,16 +258,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let p = &self.pages[page.index()];
             (p.slab, p.y, p.height)
         };
-        let old = &mut self.slabs[old_slab.index()].pages;
-        let at = old
-            .iter()
-            .position(|&p| p == page)
-            .expect("a page is in its slab");
-        old.remove(at);
-        let pages = &self.pages;
-        let new = &self.slabs[slab.index()].pages;
-        let at = new.partition_point(|p| pages[p.index()].y < y);
-        self.slabs[slab.index()].pages.insert(at, page);
+        self.unlink_from_slab(old_slab, page);
+        self.link_into_slab(slab, page, y);
         self.pages[page.index()].slab = slab;
         self.pages[page.index()].y = y;
         self.counters.divisions += 1;
@@ -286,7 +272,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let e = self.pages[page.index()].entries[i];
             let s = self.slot(e.slot);
             let from = s.placement(old_y);
-            let area = u64::from(s.width) * u64::from(s.height);
+            let area = s.area();
             let key = s.key.clone();
             self.counters.moves += 1;
             self.counters.moved_texels += area;

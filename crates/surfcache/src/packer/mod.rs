@@ -159,6 +159,11 @@ pub(crate) struct Slot<K> {
 }
 
 impl<K> Slot<K> {
+    /// Its texels as stored (what a move copies).
+    fn area(&self) -> u64 {
+        u64::from(self.width) * u64::from(self.height)
+    }
+
     /// Where it is, in a page whose first arena row is `y`.
     fn placement(&self, y: u32) -> Placement {
         Placement {
@@ -788,7 +793,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let p = &self.pages[s.page.index()];
         let st = &mut self.classes[p.class.index()].stats;
         st.live_surfaces -= 1;
-        st.used_texels -= u64::from(s.width) * u64::from(s.height);
+        st.used_texels -= s.area();
         st.waste_texels -= u64::from(p.height - s.height) * u64::from(s.width);
         st.free_texels += u64::from(p.height) * u64::from(s.width);
         s.key

@@ -197,10 +197,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 PageId::new(self.pages.len() - 1)
             }
         };
-        let s = &mut self.slabs[slab.index()];
-        let pages = &self.pages;
-        let at = s.pages.partition_point(|p| pages[p.index()].y < y);
-        s.pages.insert(at, id);
+        self.link_into_slab(slab, id, y);
         let c = &mut self.classes[class.index()];
         c.pages.push_back(&mut self.pages, id, Order::Class);
         self.all_pages.push_back(&mut self.pages, id, Order::All);
@@ -220,6 +217,24 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         id
     }
 
+    /// Puts `page`, starting at row `y`, in `slab`'s list of pages by row.
+    pub(crate) fn link_into_slab(&mut self, slab: SlabId, page: PageId, y: u32) {
+        let pages = &self.pages;
+        let list = &mut self.slabs[slab.index()].pages;
+        let at = list.partition_point(|p| pages[p.index()].y < y);
+        list.insert(at, page);
+    }
+
+    /// Takes `page` out of `slab`'s list of pages.
+    pub(crate) fn unlink_from_slab(&mut self, slab: SlabId, page: PageId) {
+        let list = &mut self.slabs[slab.index()].pages;
+        let at = list
+            .iter()
+            .position(|&p| p == page)
+            .expect("a page is in its slab");
+        list.remove(at);
+    }
+
     /// Gives the rows of an empty `page` back to its slab.
     pub(crate) fn release(&mut self, page: PageId) {
         let p = &self.pages[page.index()];
@@ -234,13 +249,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         c.stats.cache_texels -= area;
         c.stats.free_texels -= area;
         self.free_row_texels += area;
-        let s = &mut self.slabs[slab.index()];
-        let at = s
-            .pages
-            .iter()
-            .position(|&p| p == page)
-            .expect("a page is in its slab");
-        s.pages.remove(at);
+        self.unlink_from_slab(slab, page);
         self.pages[page.index()].alive = false;
         self.free_pages.push(page);
         self.refresh_free_rows(slab);
