@@ -147,9 +147,6 @@ fn cloud_run(
     ray: impl Fn(usize) -> DVec3,
 ) {
     let height = f64::from(sky.cloud_height);
-    let level = &clouds.texture.levels()[0];
-    let (w, h) = (f64::from(level.width()), f64::from(level.height()));
-    let (scale, scroll) = (clouds.scale.map(f64::from), clouds.scroll.map(f64::from));
     let n = pixels.len();
     let mut k = 0;
     while k < n {
@@ -164,14 +161,21 @@ fn cloud_run(
         let last = if end == n - 1 { end } else { end - 1 };
         for (i, c) in pixels[k..=last].iter_mut().enumerate() {
             let f = i as f64 / span;
-            let s = (s0 + (s1 - s0) * f) * scale[0] + scroll[0] * time;
-            let t = (t0 + (t1 - t0) * f) * scale[1] + scroll[1] * time;
-            let x = (s.rem_euclid(1.0) * w) as i64;
-            let y = (t.rem_euclid(1.0) * h) as i64;
-            *c = level.texel_wrapped(x, y);
+            *c = cloud_texel(clouds, s0 + (s1 - s0) * f, t0 + (t1 - t0) * f, time);
         }
         k = last + 1;
     }
+}
+
+/// The cloud texel at dome coordinates `(s, t)` (of [`cloud_coords`]), with
+/// the layer's scale and its scroll at `time` seconds.
+fn cloud_texel(c: &SkyClouds, s: f64, t: f64, time: f64) -> Rgb565 {
+    let s = s * f64::from(c.scale[0]) + f64::from(c.scroll[0]) * time;
+    let t = t * f64::from(c.scale[1]) + f64::from(c.scroll[1]) * time;
+    let level = &c.texture.levels()[0];
+    let x = (s.rem_euclid(1.0) * f64::from(level.width())) as i64;
+    let y = (t.rem_euclid(1.0) * f64::from(level.height())) as i64;
+    level.texel_wrapped(x, y)
 }
 
 /// The sky's colour along direction `d` at `time` seconds.
@@ -186,12 +190,7 @@ pub fn sky_colour(sky: &Sky, d: DVec3, time: f64) -> Rgb565 {
     }
     if let Some(c) = &sky.clouds {
         let (s, t) = cloud_coords(d, f64::from(sky.cloud_height));
-        let s = s * f64::from(c.scale[0]) + f64::from(c.scroll[0]) * time;
-        let t = t * f64::from(c.scale[1]) + f64::from(c.scroll[1]) * time;
-        let level = &c.texture.levels()[0];
-        let x = (s.rem_euclid(1.0) * f64::from(level.width())) as i64;
-        let y = (t.rem_euclid(1.0) * f64::from(level.height())) as i64;
-        return level.texel_wrapped(x, y);
+        return cloud_texel(c, s, t, time);
     }
     SKY_COLOUR
 }
