@@ -124,61 +124,144 @@ pub(crate) fn best_run(
     policy: Policy,
     queue: &mut Vec<usize>,
 ) -> Option<Run> {
+    match policy {
+        Policy::Newest => newest_run(axis, need, frame_start, bound, queue),
+        Policy::SumOfAges | Policy::AreaWeighted => {
+            summed_run(axis, need, frame_start, bound, now, policy)
+        }
+    }
+}
+
+/// Where the run `first..=last` of `axis` starts and how far it reaches:
+/// from the end of the item before it to the start of the one after it.
+fn reach(axis: &Axis<'_>, first: usize, last: usize) -> (u32, u32) {
+    let items = axis.items;
+    let left = if first == 0 {
+        axis.origin
+    } else {
+        items[first - 1].end
+    };
+    let right = items.get(last + 1).map_or(axis.limit, |r| r.start);
+    (left, right)
+}
+
+/// Keeps `run` in `best` if it is better (the first found wins a tie).
+fn keep_better(best: &mut Option<Run>, run: Run) {
+    if best.is_none_or(|b| run.better_than(&b)) {
+        *best = Some(run);
+    }
+}
+
+/// [`best_run`] under [`Policy::Newest`], the default and the hot path of
+/// a miss: a window costs its newest stamp, kept by a queue of falling
+/// stamps (`queue[head..tail]`, indices of `items`) that lives in one
+/// slice sized once, so the inner loop neither grows nor shrinks a vector.
+fn newest_run(
+    axis: &Axis<'_>,
+    need: u32,
+    frame_start: u64,
+    bound: u64,
+    queue: &mut Vec<usize>,
+) -> Option<Run> {
+    let items = axis.items;
+    let n = items.len();
+    // An item stamped after `young` is pinned or too young to win.
+    let young = frame_start.min(bound.checked_sub(1)?);
+    queue.clear();
+    queue.resize(n, 0);
+    let (mut head, mut tail) = (0usize, 0usize);
+    let (mut i, mut j) = (0usize, 0usize);
+    let mut best: Option<Run> = None;
+    while i < n {
+        if items[i].stamp > young {
+            i += 1;
+            j = i;
+            (head, tail) = (0, 0);
+            continue;
+        }
+        let (left, _) = reach(axis, i, i);
+        while j < n
+            && items[j].stamp <= young
+            && (j == i || reach(axis, i, j - 1).1 - left < need)
+        {
+            let stamp = items[j].stamp;
+            while tail > head && items[queue[tail - 1]].stamp <= stamp {
+                tail -= 1;
+            }
+            queue[tail] = j;
+            tail += 1;
+            j += 1;
+        }
+        let right = if j > i { reach(axis, i, j - 1).1 } else { left };
+        if j == i || right - left < need {
+            if j == n {
+                break; // later starts only narrow the runs
+            }
+            // j is pinned: no run starting before it reaches far enough.
+            i = j + 1;
+            j = i;
+            (head, tail) = (0, 0);
+            continue;
+        }
+        let cost = u128::from(items[queue[head]].stamp);
+        // Most windows lose on cost alone: build a run only for the rest.
+        if best.is_none_or(|b| cost <= b.cost) {
+            let run = Run {
+                first: i,
+                last: j - 1,
+                start: left,
+                span: right - left,
+                cost,
+            };
+            keep_better(&mut best, run);
+        }
+        if queue[head] == i {
+            head += 1;
+        }
+        i += 1;
+    }
+    best
+}
+
+/// [`best_run`] under the policies that sum over the window:
+/// [`Policy::SumOfAges`] and [`Policy::AreaWeighted`].
+fn summed_run(
+    axis: &Axis<'_>,
+    need: u32,
+    frame_start: u64,
+    bound: u64,
+    now: u64,
+    policy: Policy,
+) -> Option<Run> {
     let items = axis.items;
     let n = items.len();
     let now = u128::from(now);
     let pinned = |i: usize| items[i].stamp > frame_start || items[i].stamp >= bound;
-    let left_of = |i: usize| {
-        if i == 0 {
-            axis.origin
-        } else {
-            items[i - 1].end
-        }
-    };
-    let right_of = |j: usize| {
-        if j + 1 < n {
-            items[j + 1].start
-        } else {
-            axis.limit
-        }
-    };
     let weighted = matches!(policy, Policy::AreaWeighted);
-    let summed = !matches!(policy, Policy::Newest);
     // Window members are i..j (j exclusive).
     let (mut i, mut j) = (0usize, 0usize);
     let (mut sum_age, mut sum_weighted, mut sum_area) = (0u128, 0u128, 0u128);
-    queue.clear();
-    let mut head = 0usize;
     let mut best: Option<Run> = None;
     while i < n {
         if pinned(i) {
             i += 1;
             j = i;
             (sum_age, sum_weighted, sum_area) = (0, 0, 0);
-            queue.clear();
-            head = 0;
             continue;
         }
-        let left = left_of(i);
-        while (j == i || right_of(j - 1) - left < need) && j < n && !pinned(j) {
-            if summed {
-                let age = now - u128::from(items[j].stamp);
-                sum_age += age;
-                if weighted {
-                    let a = u128::from(items[j].area);
-                    sum_weighted += age * a;
-                    sum_area += a;
-                }
-            } else {
-                // The newest stamp of the window: a queue of falling stamps.
-                while queue.len() > head && items[queue[queue.len() - 1]].stamp <= items[j].stamp {
-                    queue.pop();
-                }
-                queue.push(j);
+        let (left, _) = reach(axis, i, i);
+        while j < n && !pinned(j) && (j == i || reach(axis, i, j - 1).1 - left < need) {
+            let age = now - u128::from(items[j].stamp);
+            sum_age += age;
+            if weighted {
+                let a = u128::from(items[j].area);
+                sum_weighted += age * a;
+                sum_area += a;
             }
             j += 1;
         }
-        if j == i || right_of(j - 1) - left < need {
+        let right = if j > i { reach(axis, i, j - 1).1 } else { left };
+        if j == i || right - left < need {
             if j == n {
                 break; // later starts only narrow the runs
             }
@@ -186,39 +269,28 @@ pub(crate) fn best_run(
             i = j + 1;
             j = i;
             (sum_age, sum_weighted, sum_area) = (0, 0, 0);
-            queue.clear();
-            head = 0;
             continue;
         }
-        let cost = match policy {
-            Policy::Newest => u128::from(items[queue[head]].stamp),
-            Policy::SumOfAges => u128::MAX - sum_age,
-            Policy::AreaWeighted => u128::MAX - sum_weighted / sum_area.max(1),
+        let cost = if weighted {
+            u128::MAX - sum_weighted / sum_area.max(1)
+        } else {
+            u128::MAX - sum_age
         };
-        // Most windows lose on cost alone: build a run only for the rest.
-        if best.is_none_or(|b| cost <= b.cost) {
-            let run = Run {
-                first: i,
-                last: j - 1,
-                start: left,
-                span: right_of(j - 1) - left,
-                cost,
-            };
-            if best.is_none_or(|b| run.better_than(&b)) {
-                best = Some(run);
-            }
-        }
+        let run = Run {
+            first: i,
+            last: j - 1,
+            start: left,
+            span: right - left,
+            cost,
+        };
+        keep_better(&mut best, run);
         // Drop i from the window.
-        if summed {
-            let age = now - u128::from(items[i].stamp);
-            sum_age -= age;
-            if weighted {
-                let a = u128::from(items[i].area);
-                sum_weighted -= age * a;
-                sum_area -= a;
-            }
-        } else if queue.get(head) == Some(&i) {
-            head += 1;
+        let age = now - u128::from(items[i].stamp);
+        sum_age -= age;
+        if weighted {
+            let a = u128::from(items[i].area);
+            sum_weighted -= age * a;
+            sum_area -= a;
         }
         i += 1;
     }
