@@ -17,10 +17,9 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
-use surfcache_render::record::{FRAMES_CSV_HEADER, frames_csv_row};
 use surfcache_render::{
-    BuildBudget, Cache, Camera, Fallback, FlightSummary, Frame, FrameStats, RenderOptions,
-    Renderer, Texturing, sizing,
+    BuildBudget, Cache, Camera, Fallback, FlightLog, FlightSummary, Frame, FrameRecord, FrameStats,
+    RenderOptions, Renderer, Texturing, TourClock, sizing,
 };
 use surfcache_texels::Rgb565;
 use surfcache_world::tour::scene_tour;
@@ -80,6 +79,13 @@ pub struct FlyArgs {
     /// covering most pixels first.
     #[arg(long, allow_hyphen_values = true)]
     pub build_budget: Option<BuildBudget>,
+    /// When the cache refuses a surface: `coarser[:LEVELS]` (the default
+    /// of `run` and `view`) tries up to LEVELS (default 2) coarser mip
+    /// levels, then blends it uncached; `direct` (the default of `trace`)
+    /// blends it uncached at once, so that a trace is what the renderer
+    /// asks for whatever the cache.
+    #[arg(long, default_value_t = RenderOptions::default().fallback)]
+    pub fallback: Fallback,
     #[command(flatten)]
     pub cache: CacheArgs,
 }
@@ -89,11 +95,6 @@ pub struct FlyArgs {
 pub struct Args {
     #[command(flatten)]
     pub fly: FlyArgs,
-    /// When the cache refuses a surface: `coarser[:LEVELS]` tries up to
-    /// LEVELS (default 2) coarser mip levels, then blends it uncached;
-    /// `direct` blends it uncached at once.
-    #[arg(long, default_value_t = RenderOptions::default().fallback)]
-    pub fallback: Fallback,
     /// The folder for frames, the debugger picture, the CSV and the JSON
     /// (created if missing; frames of an earlier run in it are removed).
     #[arg(long, default_value = "surfcache-run")]
@@ -245,32 +246,57 @@ impl FlyArgs {
         Ok(Flight { scene, path })
     }
 
-    /// The renderer's options these flags describe, with `fallback` (whose
-    /// default differs between `run` and `trace`); `budget` is the build
-    /// budget without `--build-budget`.
-    pub fn render_options(&self, fallback: Fallback, budget: BuildBudget) -> RenderOptions {
+    /// The renderer's options these flags describe; `budget` is the
+    /// command's build budget without `--build-budget` (`run`'s and
+    /// `trace`'s differ).
+    pub fn render_options(&self, budget: BuildBudget) -> RenderOptions {
         RenderOptions {
             texturing: self.texturing,
             mip_bias: self.mip_bias,
             visible_block: self.visible_block,
-            fallback,
+            fallback: self.fallback,
             build_budget: self.build_budget.unwrap_or(budget),
             ..RenderOptions::default()
         }
     }
 
-    /// The time of frame `i`, seconds.
-    pub fn time(&self, i: u32) -> f64 {
-        f64::from(i) / f64::from(self.fps)
+    /// The tour's clock (`--fps`).
+    pub fn clock(&self) -> TourClock {
+        TourClock { fps: self.fps }
     }
 
-    /// The camera of frame `i`.
-    pub fn camera(&self, path: &CameraPath, i: u32) -> Camera {
-        Camera::new(
-            path.sample(i as f32 / self.fps),
-            self.size.width,
-            self.size.height,
-        )
+    /// A frame of `--size`.
+    pub fn frame(&self) -> Frame {
+        Frame::new(self.size.width, self.size.height)
+    }
+
+    /// Flies `--frames` frames of `flight`'s tour with `renderer` on
+    /// `cache` in `pool`, handing each to `record`, with a progress bar.
+    pub fn fly(
+        &self,
+        flight: &Flight,
+        renderer: &mut Renderer<'_>,
+        cache: Option<&mut Cache>,
+        pool: &rayon::ThreadPool,
+        mut record: impl FnMut(&FrameRecord<'_>) -> Result<()>,
+    ) -> Result<()> {
+        let bar = progress(self.frames(), &flight.scene.name);
+        let mut frame = self.frame();
+        let tour = (&flight.path, self.clock());
+        let frames = u64::from(self.frames());
+        surfcache_render::fly(renderer, cache, tour, frames, &mut frame, pool, |f| {
+            record(f)?;
+            if f.index % 8 == 0 {
+                bar.set_message(format!(
+                    "{:.1} ms/frame",
+                    f.stats.total.as_secs_f64() * 1000.0
+                ));
+            }
+            bar.inc(1);
+            Ok::<(), anyhow::Error>(())
+        })?;
+        bar.finish_and_clear();
+        Ok(())
     }
 
     /// A thread pool of `--threads` threads.
@@ -292,14 +318,13 @@ impl FlyArgs {
                 density: None,
             },
             None | Some(CacheMb::Auto) => {
-                let mut probe = Renderer::new(
-                    &flight.scene,
-                    self.render_options(Fallback::default(), BuildBudget::Unlimited),
-                )?;
+                let mut probe =
+                    Renderer::new(&flight.scene, self.render_options(BuildBudget::Unlimited))?;
                 let step = (self.frames() / DENSITY_SAMPLES).max(1);
-                let cameras: Vec<Camera> = (0..self.frames())
+                let (clock, Size { width, height }) = (self.clock(), self.size);
+                let cameras: Vec<Camera> = (0..u64::from(self.frames()))
                     .step_by(step as usize)
-                    .map(|i| self.camera(&flight.path, i))
+                    .map(|i| clock.camera(&flight.path, i, width, height))
                     .collect();
                 let density = self
                     .pool()?
@@ -440,7 +465,8 @@ pub fn run(args: Args) -> Result<()> {
     output::create_dir(&frames_dir)?;
     remove_old_frames(&frames_dir)?;
     let csv_path = args.out.join("frames.csv");
-    let mut csv = output::create(&csv_path)?;
+    let csv_name = format!("writing {}", csv_path.display());
+    let csv = output::create(&csv_path)?;
     let debugger_path = args.out.join("debugger.png");
     let debugger = (!args.no_cache)
         .then(|| output::create(&debugger_path))
@@ -456,37 +482,22 @@ pub fn run(args: Args) -> Result<()> {
         let (c, size) = args.fly.new_cache(&flight)?;
         (Some(c), Some(size))
     };
-    writeln!(csv, "{FRAMES_CSV_HEADER}")?;
+    let mut log = FlightLog::new().with_frames_csv(&csv_name, csv)?;
     let [r, g, b] = args.background;
     let options = RenderOptions {
         background: Rgb565::from_rgb8(r, g, b),
-        ..args.fly.render_options(args.fallback, BuildBudget::Auto)
+        ..args.fly.render_options(BuildBudget::Auto)
     };
     let mut renderer = Renderer::new(&flight.scene, options)?;
-    let mut frame = Frame::new(args.fly.size.width, args.fly.size.height);
-    let mut frames = Vec::new();
-    let bar = progress(args.fly.frames(), &flight.scene.name);
-    for i in 0..args.fly.frames() {
-        let camera = args.fly.camera(&flight.path, i);
-        renderer.set_time(args.fly.time(i));
-        let stats = pool.install(|| renderer.render(cache.as_mut(), &camera, &mut frame))?;
-        frames_csv_row(&mut csv, i, &stats, &camera)
-            .with_context(|| format!("writing {}", csv_path.display()))?;
-        if args.every > 0 && i % args.every == 0 {
-            write_png(&frames_dir.join(format!("{i:04}.png")), &frame)?;
-        }
-        frames.push(stats);
-        if i % 8 == 0 {
-            bar.set_message(format!(
-                "{:.1} ms/frame",
-                stats.total.as_secs_f64() * 1000.0
-            ));
-        }
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
-    csv.flush()
-        .with_context(|| format!("writing {}", csv_path.display()))?;
+    args.fly
+        .fly(&flight, &mut renderer, cache.as_mut(), &pool, |f| {
+            log.push(f)?;
+            if args.every > 0 && f.index % u64::from(args.every) == 0 {
+                write_png(&frames_dir.join(format!("{:04}.png", f.index)), f.frame)?;
+            }
+            Ok(())
+        })?;
+    let frames = log.finish()?;
     if let (Some(c), Some(out)) = (&cache, debugger) {
         write_debugger(&debugger_path, out, c.pages(), c.class_stats())?;
     }

@@ -32,7 +32,6 @@ use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
 use serde::Serialize;
 use surfcache_peers::AllocatorKind;
-use surfcache_render::Fallback;
 use surfcache_render::summary::percent;
 use surfcache_replay::{Request, Summary, SynthParams, synth};
 use surfcache_world::Assets;
@@ -287,10 +286,18 @@ fn map_trace(
 ) -> Result<Vec<Request>> {
     let name = map.as_ref().map(|(m, _)| m.as_loader_arg());
     let density = crate::options::density_flag(density);
-    let mut argv = vec!["trace", "--frames", "300", "--density", &density];
+    let mut argv = vec![
+        "trace",
+        "--frames",
+        "300",
+        "--fallback",
+        "direct",
+        "--density",
+        &density,
+    ];
     argv.extend(name.as_deref());
     let fly = Fly::try_parse_from(argv).map_err(|e| anyhow!("{e}"))?.fly;
-    let (trace, _) = crate::trace::record(&fly, map, Fallback::Direct).with_context(|| {
+    let (trace, _) = crate::trace::record(&fly, map).with_context(|| {
         format!(
             "flying through {}",
             name.as_deref().unwrap_or("the built-in scene")

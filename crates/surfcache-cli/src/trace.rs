@@ -17,26 +17,21 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use surfcache::Stats;
-use surfcache_render::{BuildBudget, Fallback, Frame, Recorder, Renderer};
+use surfcache_render::{BuildBudget, Recorder, Renderer};
 use surfcache_replay::{Request, write_trace};
 
 use surfcache_world::Assets;
 
 use crate::map::MapArg;
 use crate::output::Output;
-use crate::run::{FlyArgs, progress};
+use crate::run::FlyArgs;
 
-/// Flags of `surfcache trace`.
+/// Flags of `surfcache trace`: `run`'s, but `--fallback direct` by default.
 #[derive(clap::Args, Debug)]
+#[command(mut_arg("fallback", |a| a.default_value("direct")))]
 pub struct Args {
     #[command(flatten)]
     pub fly: FlyArgs,
-    /// When the cache refuses a surface: `direct` (the default for a trace,
-    /// unlike `run`) blends it uncached, so the trace is what the renderer
-    /// asks for whatever the cache; `coarser[:LEVELS]` also records the
-    /// requests for up to LEVELS coarser mip levels, as `run` makes them.
-    #[arg(long, default_value_t = Fallback::Direct)]
-    pub fallback: Fallback,
     /// The trace file to write (CSV `frame,key,width,height`; `-`: stdout).
     #[arg(long)]
     pub out: PathBuf,
@@ -47,7 +42,7 @@ pub fn run(args: Args) -> Result<()> {
     let opened = args.fly.open()?;
     let mut w = Output::open(&args.out)?;
     let shown = Output::describe(&args.out);
-    let (requests, s) = record(&args.fly, opened, args.fallback)?;
+    let (requests, s) = record(&args.fly, opened)?;
     write_trace(&mut w, &requests)
         .and_then(|()| w.flush())
         .with_context(|| format!("writing {shown}"))?;
@@ -65,28 +60,15 @@ pub fn run(args: Args) -> Result<()> {
 /// Flies `fly`'s path through the scene [`FlyArgs::open`] found and returns
 /// every request the renderer made, in order, with the statistics of the
 /// cache it used.
-pub fn record(
-    fly: &FlyArgs,
-    opened: Option<(MapArg, Assets)>,
-    fallback: Fallback,
-) -> Result<(Vec<Request>, Stats)> {
+pub fn record(fly: &FlyArgs, opened: Option<(MapArg, Assets)>) -> Result<(Vec<Request>, Stats)> {
     let flight = fly.load(opened)?;
     let pool = fly.pool()?;
     let (mut cache, _) = fly.new_cache(&flight)?;
-    let mut renderer = Renderer::new(
-        &flight.scene,
-        fly.render_options(fallback, BuildBudget::Unlimited),
-    )?;
-    let mut frame = Frame::new(fly.size.width, fly.size.height);
+    let mut renderer = Renderer::new(&flight.scene, fly.render_options(BuildBudget::Unlimited))?;
     let mut recorder = Recorder::new();
-    let bar = progress(fly.frames(), &flight.scene.name);
-    for i in 0..fly.frames() {
-        let camera = fly.camera(&flight.path, i);
-        renderer.set_time(fly.time(i));
-        let stats = pool.install(|| renderer.render(Some(&mut cache), &camera, &mut frame))?;
-        recorder.push(&renderer, stats);
-        bar.inc(1);
-    }
-    bar.finish_and_clear();
+    fly.fly(&flight, &mut renderer, Some(&mut cache), &pool, |f| {
+        recorder.record(f);
+        Ok(())
+    })?;
     Ok((recorder.into_parts().0, cache.stats()))
 }

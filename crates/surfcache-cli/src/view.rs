@@ -12,16 +12,11 @@ pub use disabled::{Args, run};
 
 #[cfg(feature = "view")]
 mod enabled {
-    use std::io::Write;
     use std::path::PathBuf;
 
-    use anyhow::{Context, Result};
-    use surfcache_render::record::{FRAMES_CSV_HEADER, frames_csv_row};
+    use anyhow::Result;
     use surfcache_render::summary::percent;
-    use surfcache_render::{
-        BuildBudget, Cache, Fallback, RenderOptions, Renderer, sizing, trace_rows,
-    };
-    use surfcache_replay::TraceWriter;
+    use surfcache_render::{BuildBudget, Cache, FlightLog, Renderer, sizing};
     use surfcache_view::{CacheSource, DebuggerMode, FrameRecord, ViewOptions};
 
     use crate::output;
@@ -32,9 +27,6 @@ mod enabled {
     pub struct Args {
         #[command(flatten)]
         pub fly: FlyArgs,
-        /// When the cache refuses a surface, as `surfcache run`'s.
-        #[arg(long, default_value_t = RenderOptions::default().fallback)]
-        pub fallback: Fallback,
         /// Start on the tour of `surfcache run` (P toggles it).
         #[arg(long)]
         pub autopilot: bool,
@@ -96,27 +88,17 @@ mod enabled {
     pub fn run(args: Args) -> Result<()> {
         // Flags and map, then outputs, then the work, as `run`.
         let opened = args.fly.open()?;
-        let mut trace = match &args.record {
-            Some(p) => Some(
-                TraceWriter::new(output::create(p)?).with_context(|| p.display().to_string())?,
-            ),
-            None => None,
-        };
-        let mut cameras = match &args.camera_out {
-            Some(p) => {
-                let mut w = output::create(p)?;
-                writeln!(w, "{FRAMES_CSV_HEADER}")?;
-                Some(w)
-            }
-            None => None,
-        };
+        let mut log = FlightLog::new();
+        if let Some(p) = &args.record {
+            log = log.with_trace("--record", output::create(p)?)?;
+        }
+        if let Some(p) = &args.camera_out {
+            log = log.with_frames_csv("--camera-out", output::create(p)?)?;
+        }
         let flight = args.fly.load(opened)?;
         let pool = args.fly.pool()?;
         let (cache, size) = args.fly.new_cache(&flight)?;
-        let renderer = Renderer::new(
-            &flight.scene,
-            args.fly.render_options(args.fallback, BuildBudget::Auto),
-        )?;
+        let renderer = Renderer::new(&flight.scene, args.fly.render_options(BuildBudget::Auto))?;
         // `--cache-mb auto` follows the window: the size for each new render
         // size by the same rule, with the scene's density measured once.
         let flags = &args.fly.cache;
@@ -128,19 +110,7 @@ mod enabled {
             })),
             _ => CacheSource::Keep(Box::new(cache)),
         };
-        let mut record = |f: &FrameRecord<'_>| -> Result<(), String> {
-            if let Some(t) = trace.as_mut() {
-                for r in trace_rows(f.index, f.requests) {
-                    t.push(&r).map_err(|e| format!("--record: {e}"))?;
-                }
-            }
-            if let Some(w) = cameras.as_mut() {
-                let i = u32::try_from(f.index).unwrap_or(u32::MAX);
-                frames_csv_row(w, i, f.stats, f.camera)
-                    .map_err(|e| format!("--camera-out: {e}"))?;
-            }
-            Ok(())
-        };
+        let mut record = |f: &FrameRecord<'_>| log.push(f).map_err(|e| e.to_string());
         let options = ViewOptions {
             size: (args.fly.size.width, args.fly.size.height),
             fps: args.fly.fps,
@@ -162,12 +132,7 @@ mod enabled {
             &mut record,
             options,
         )?;
-        if let Some(t) = trace {
-            t.finish().context("--record")?;
-        }
-        if let Some(mut w) = cameras {
-            w.flush().context("--camera-out")?;
-        }
+        log.finish()?;
         let n = summary.frames.max(1) as f64;
         println!(
             "{} frames of {}x{} in {:.2} s: {:.1} fps (render {:.2} ms a frame; conversion, HUD \

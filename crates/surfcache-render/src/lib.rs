@@ -31,7 +31,11 @@
 //! - [`Renderer`]: a frame, stage by stage, with its [`FrameStats`].
 //! - [`summary`]: a flight's frames summed up ([`FlightSummary`], the
 //!   numbers of `surfcache run`'s summary, with [`Percentiles`]).
-//! - [`record`]: a fly-through's requests as trace rows ([`Recorder`]).
+//! - [`flight`]: a tour frame by frame ([`TourClock`], [`fly`], each
+//!   frame a [`FrameRecord`]).
+//! - [`record`]: a fly-through's requests as trace rows ([`Recorder`]),
+//!   and what a flight writes as it goes ([`FlightLog`]: `frames.csv`, a
+//!   trace).
 //! - [`names`]: the options' words (`Display` and `FromStr`).
 //!
 //! ```no_run
@@ -54,6 +58,7 @@
 pub mod budget;
 pub mod camera;
 mod clip;
+pub mod flight;
 pub mod key;
 pub mod names;
 pub mod raster;
@@ -66,9 +71,10 @@ pub mod surfaces;
 
 pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};
 pub use camera::{Camera, CameraError, View};
+pub use flight::{FrameRecord, TourClock, fly};
 pub use key::{SurfaceKey, SurfaceRect};
 pub use raster::Texturing;
-pub use record::{Recorder, trace_rows};
+pub use record::{FlightLog, LogError, Recorder, trace_rows};
 pub use renderer::{Cache, Frame, FrameStats, RenderError, RenderOptions, Renderer, WorkingSet};
 pub use summary::{FlightSummary, Percentiles, PercentilesMs, StageMs};
 pub use surfaces::{Fallback, LevelRect, SurfaceRequest, UvBounds, rect_at_mip, visible_part};

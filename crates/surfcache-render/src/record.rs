@@ -4,13 +4,16 @@
 //! `surfcache trace` writes, `surfcache view --record` writes of a flight
 //! flown by hand, and the tests replay to check that a replay counts what
 //! the render did. And the rows of `frames.csv`: a frame's statistics and
-//! its camera.
+//! its camera. [`FlightLog`] writes both as a flight goes, for `surfcache
+//! run` and `surfcache view` alike.
 
-use std::io::Write;
+use std::fmt;
+use std::io::{self, Write};
 use std::time::Duration;
 
-use surfcache_replay::Request;
+use surfcache_replay::{Request, TraceWriter};
 
+use crate::flight::FrameRecord;
 use crate::summary::FlightSummary;
 use crate::{Camera, FrameStats, Renderer, SurfaceRequest};
 
@@ -39,8 +42,18 @@ impl Recorder {
 
     /// The frame `renderer` has just rendered, with the `stats` it returned.
     pub fn push(&mut self, renderer: &Renderer<'_>, stats: FrameStats) {
+        self.add(renderer.requests(), stats);
+    }
+
+    /// The frame `f` of a flight (numbered by the recorder, as
+    /// [`push`](Self::push)).
+    pub fn record(&mut self, f: &FrameRecord<'_>) {
+        self.add(f.requests, *f.stats);
+    }
+
+    fn add(&mut self, requests: &[SurfaceRequest], stats: FrameStats) {
         let frame = self.frames.len() as u64;
-        self.requests.extend(trace_rows(frame, renderer.requests()));
+        self.requests.extend(trace_rows(frame, requests));
         self.frames.push(stats);
     }
 
@@ -74,7 +87,7 @@ pub const FRAMES_CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,v
 /// above the horizon, degrees).
 pub fn frames_csv_row(
     w: &mut impl Write,
-    i: u32,
+    i: u64,
     s: &FrameStats,
     camera: &Camera,
 ) -> std::io::Result<()> {
@@ -119,6 +132,111 @@ pub fn frames_csv_row(
         camera.yaw.to_degrees(),
         camera.pitch.to_degrees()
     )
+}
+
+/// A writer of a [`FlightLog`], named for its errors.
+struct Named<W> {
+    name: String,
+    w: W,
+}
+
+type Sink<'w> = Box<dyn Write + 'w>;
+
+/// What a flight writes as it goes, each frame in turn: the rows of
+/// `frames.csv` (header first) and of a trace, each where asked for, and
+/// every frame's statistics, kept for the summary.
+#[derive(Default)]
+pub struct FlightLog<'w> {
+    csv: Option<Named<Sink<'w>>>,
+    trace: Option<Named<TraceWriter<Sink<'w>>>>,
+    frames: Vec<FrameStats>,
+}
+
+/// A write of a [`FlightLog`] failed.
+#[derive(Debug)]
+pub struct LogError {
+    /// The output's name, as given to the log.
+    pub output: String,
+    /// Why.
+    pub error: io::Error,
+}
+
+impl fmt::Display for LogError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}: {}", self.output, self.error)
+    }
+}
+
+impl std::error::Error for LogError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        Some(&self.error)
+    }
+}
+
+fn named<W>(name: &str, w: W) -> Named<W> {
+    Named {
+        name: name.to_string(),
+        w,
+    }
+}
+
+fn fail(name: &str) -> impl FnOnce(io::Error) -> LogError + '_ {
+    move |error| LogError {
+        output: name.to_string(),
+        error,
+    }
+}
+
+impl<'w> FlightLog<'w> {
+    /// Writes nothing, keeps the frames' statistics.
+    pub fn new() -> FlightLog<'w> {
+        FlightLog::default()
+    }
+
+    /// Also writes `frames.csv` to `w` (its header now), `name` naming it
+    /// in errors.
+    pub fn with_frames_csv(mut self, name: &str, mut w: impl Write + 'w) -> Result<Self, LogError> {
+        writeln!(w, "{FRAMES_CSV_HEADER}").map_err(fail(name))?;
+        self.csv = Some(named(name, Box::new(w)));
+        Ok(self)
+    }
+
+    /// Also writes the requests as a trace to `w` (its header now).
+    pub fn with_trace(mut self, name: &str, w: impl Write + 'w) -> Result<Self, LogError> {
+        let t = TraceWriter::new(Box::new(w) as Sink<'w>).map_err(fail(name))?;
+        self.trace = Some(named(name, t));
+        Ok(self)
+    }
+
+    /// The frame `f`.
+    pub fn push(&mut self, f: &FrameRecord<'_>) -> Result<(), LogError> {
+        if let Some(Named { name, w }) = &mut self.csv {
+            frames_csv_row(w, f.index, f.stats, f.camera).map_err(fail(name))?;
+        }
+        if let Some(Named { name, w }) = &mut self.trace {
+            for r in trace_rows(f.index, f.requests) {
+                w.push(&r).map_err(fail(name))?;
+            }
+        }
+        self.frames.push(*f.stats);
+        Ok(())
+    }
+
+    /// Every frame's statistics so far.
+    pub fn frames(&self) -> &[FrameStats] {
+        &self.frames
+    }
+
+    /// Flushes what it writes; returns every frame's statistics.
+    pub fn finish(self) -> Result<Vec<FrameStats>, LogError> {
+        if let Some(Named { name, mut w }) = self.csv {
+            w.flush().map_err(fail(&name))?;
+        }
+        if let Some(Named { name, w }) = self.trace {
+            w.finish().map_err(fail(&name))?;
+        }
+        Ok(self.frames)
+    }
 }
 
 #[cfg(test)]

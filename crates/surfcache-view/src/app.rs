@@ -39,7 +39,7 @@ use std::time::Instant;
 
 use softbuffer::{Context, SoftBufferError, Surface};
 use surfcache_debugger::{Canvas, Rect, colors};
-use surfcache_render::{Cache, Camera, Frame, FrameStats, Renderer, SurfaceKey};
+use surfcache_render::{Cache, Camera, Frame, FrameStats, Renderer, SurfaceKey, TourClock};
 use surfcache_world::CameraPose;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -285,11 +285,18 @@ impl<'s, 'h> App<'s, 'h> {
         self.options.frames.is_some()
     }
 
+    /// The tour's clock when scripted: `run`'s.
+    fn tour_clock(&self) -> TourClock {
+        TourClock {
+            fps: self.options.fps,
+        }
+    }
+
     /// The flight's clock, seconds: frames over fps when scripted (so that
     /// flashes last the same frames in every run), else the wall clock.
     fn clock(&self) -> f64 {
         if self.scripted() {
-            self.index as f64 / f64::from(self.options.fps)
+            self.tour_clock().time(self.index)
         } else {
             self.started.elapsed().as_secs_f64()
         }
@@ -436,14 +443,14 @@ impl<'s, 'h> App<'s, 'h> {
             self.back = Frame::new(rw, rh);
         }
         if self.autopilot {
-            let t = if self.scripted() {
-                self.tour_step as f32 / self.options.fps
+            self.pose = if self.scripted() {
+                let clock = self.tour_clock();
+                (self.hooks.tour)(clock.tour_time(self.tour_step))
             } else {
                 self.tour_clock += dt;
-                self.tour_clock as f32
+                (self.hooks.tour)(self.tour_clock as f32)
             };
             self.tour_step += 1;
-            self.pose = (self.hooks.tour)(t);
         } else {
             self.pose = fly(self.pose, self.held, dt as f32);
         }
@@ -544,6 +551,7 @@ impl<'s, 'h> App<'s, 'h> {
             camera,
             stats: &stats,
             requests: self.renderer.requests(),
+            frame: &self.frame,
             autopilot: self.autopilot,
         })
         .map_err(ViewError::Record)?;

@@ -50,7 +50,7 @@ use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
 
-use surfcache_render::{Cache, Camera, FrameStats, RenderError, Renderer, SurfaceRequest};
+use surfcache_render::{Cache, RenderError, Renderer};
 use surfcache_world::CameraPose;
 use winit::event_loop::EventLoop;
 use winit::platform::x11::EventLoopBuilderExtX11;
@@ -62,6 +62,9 @@ pub mod panel;
 pub mod present;
 
 pub use app::{layout, side_width};
+/// One frame, as the recorder of [`view`] sees it (the render crate's, as
+/// `surfcache run`'s frames are).
+pub use surfcache_render::FrameRecord;
 
 /// Where the live debugger is.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -156,21 +159,6 @@ pub enum CacheSource<'a> {
     /// A new cache for each render size (`width`, `height`): a cache that
     /// follows the size of the window. An `Err` is a message.
     FollowSize(Box<dyn FnMut(u32, u32) -> Result<Cache, String> + 'a>),
-}
-
-/// One frame, as a recorder sees it.
-#[derive(Clone, Copy, Debug)]
-pub struct FrameRecord<'a> {
-    /// Frames before it.
-    pub index: u64,
-    /// Its camera.
-    pub camera: &'a Camera,
-    /// What it did.
-    pub stats: &'a FrameStats,
-    /// Its requests to the cache, in order (what a trace records).
-    pub requests: &'a [SurfaceRequest],
-    /// Whether the tour flew it.
-    pub autopilot: bool,
 }
 
 /// What a flight did.
