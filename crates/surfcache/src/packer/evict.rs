@@ -315,6 +315,14 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let list = self.classes[class.index()].pages;
         let take = self.candidate_pages();
         candidates.extend(list.iter(&self.pages, Order::Class).take(take));
+        if self.policy == Policy::Newest {
+            // Oldest first: the first pages read hold the oldest runs, and
+            // the bound they set skips the rest unread. The choice is the
+            // same in any order (stamps are unique, and a tie of equal runs
+            // goes to the lower page).
+            let pages = &self.pages;
+            candidates.sort_unstable_by_key(|p| (pages[p.index()].oldest, p.index()));
+        }
         let mut best: Option<(PageId, Run)> = None;
         let mut queue = std::mem::take(&mut self.queue);
         let mut items = std::mem::take(&mut self.items);
