@@ -257,6 +257,13 @@ pub(crate) struct Edge {
     /// How far a span crossing this edge is widened, in pixels along `x`:
     /// [`CRACK_GUARD`] measured across the edge.
     widen: f32,
+    /// The edge's own extent along `x`, widened by [`CRACK_GUARD`]: a
+    /// widened crossing never reaches past it. (Across a nearly horizontal
+    /// edge the guard is many pixels along `x`; a row centre within the
+    /// guard of such an edge's end would otherwise take pixels up to that
+    /// far beyond the polygon's corner.)
+    x_min: f32,
+    x_max: f32,
 }
 
 /// Spans are widened by this many pixels across each edge (1/512).
@@ -296,6 +303,8 @@ pub(crate) fn edges(verts: &[[f32; 2]]) -> Vec<Edge> {
                 x_top: p[0],
                 slope,
                 widen: CRACK_GUARD * (1.0 + slope * slope).sqrt(),
+                x_min: p[0].min(q[0]) - CRACK_GUARD,
+                x_max: p[0].max(q[0]) + CRACK_GUARD,
             })
         })
         .collect()
@@ -314,8 +323,8 @@ pub(crate) fn span(edges: &[Edge], y: u32, width: u32) -> (u32, u32) {
     for e in edges {
         if e.y_from <= yc && yc < e.y_to {
             let x = e.x_top + (yc - e.y_top) * e.slope;
-            xl = xl.min(x - e.widen);
-            xr = xr.max(x + e.widen);
+            xl = xl.min((x - e.widen).max(e.x_min));
+            xr = xr.max((x + e.widen).min(e.x_max));
         }
     }
     if xl >= xr {
@@ -372,6 +381,105 @@ mod tests {
                 assert_eq!(c, expected, "pixel {x},{y}");
             }
         }
+    }
+
+    /// Signed distance of `p` from the line `a → b`, in pixels (positive on
+    /// its left as the screen shows it, `y` down).
+    fn side(a: [f64; 2], b: [f64; 2], p: [f64; 2]) -> f64 {
+        let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+        ((p[0] - a[0]) * dy - (p[1] - a[1]) * dx) / dx.hypot(dy)
+    }
+
+    #[test]
+    fn a_shared_edge_covers_every_pixel_at_any_angle() {
+        // Two triangles `a b c` and `b a d` on the two sides of their shared
+        // edge `a b`, at many angles and sub-pixel offsets. Half of the
+        // edges start at a pixel centre and step by whole pixels, so that
+        // centres lie exactly on them: each must still be covered. Every
+        // centre inside the union is covered at least once, exactly once
+        // beyond the crack guard of the shared edge, never more than twice,
+        // and none outside the union beyond the guard.
+        let mut seed = 0x2545_F491_4F6C_DD1Du64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed % 1_000_000) as f64 / 1e6
+        };
+        let (w, h) = (64u32, 48u32);
+        let guard = 2.0 * f64::from(CRACK_GUARD);
+        let mut on_edge = 0;
+        for case in 0..2000 {
+            let angle = next() * std::f64::consts::TAU;
+            let (a, b) = if case % 2 == 0 {
+                let a = [
+                    (8.0 + (next() * 40.0).floor()) + 0.5,
+                    (8.0 + (next() * 30.0).floor()) + 0.5,
+                ];
+                let step = [(angle.cos() * 4.0).round(), (angle.sin() * 4.0).round()];
+                if step == [0.0, 0.0] {
+                    continue;
+                }
+                let k = 1.0 + (next() * 5.0).floor();
+                (a, [a[0] + step[0] * k, a[1] + step[1] * k])
+            } else {
+                let a = [8.0 + next() * 48.0, 8.0 + next() * 32.0];
+                let len = 3.0 + next() * 40.0;
+                (a, [a[0] + angle.cos() * len, a[1] + angle.sin() * len])
+            };
+            // Apexes on either side of the edge, anywhere along it.
+            let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+            let apex = |t: f64, off: f64| [a[0] + dx * t - dy * off, a[1] + dy * t + dx * off];
+            let c = apex(next() * 1.4 - 0.2, 0.05 + next());
+            let d = apex(next() * 1.4 - 0.2, -(0.05 + next()));
+            let f = |p: [f64; 2]| [p[0] as f32, p[1] as f32];
+            let one = edges(&[f(a), f(b), f(c)]);
+            let two = edges(&[f(b), f(a), f(d)]);
+            // Distance inside the triangle (negative: outside, at least
+            // that far).
+            let inside = |t: [[f64; 2]; 3], p: [f64; 2]| {
+                let o = side(t[0], t[1], t[2]).signum();
+                (0..3)
+                    .map(|k| o * side(t[k], t[(k + 1) % 3], p))
+                    .fold(f64::INFINITY, f64::min)
+            };
+            for y in 0..h {
+                let mut covered = vec![0u8; w as usize];
+                for e in [&one, &two] {
+                    let (x0, x1) = span(e, y, w);
+                    for x in x0..x1 {
+                        covered[x as usize] += 1;
+                    }
+                }
+                for (x, &n) in covered.iter().enumerate() {
+                    let p = [x as f64 + 0.5, f64::from(y) + 0.5];
+                    let (ia, ib) = (inside([a, b, c], p), inside([b, a, d], p));
+                    let shared = side(a, b, p).abs();
+                    // Between a and b along the edge (with a margin).
+                    let t = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy);
+                    let along = t > 1e-3 && t < 1.0 - 1e-3;
+                    let at = || format!("case {case} pixel {x},{y}: {a:?} {b:?} {c:?} {d:?}");
+                    assert!(n <= 2, "{}: covered {n} times", at());
+                    if shared == 0.0 && along {
+                        on_edge += 1;
+                        assert!(n >= 1, "{}: a centre on the shared edge is missed", at());
+                    }
+                    if ia > guard || ib > guard {
+                        assert!(n >= 1, "{}: a centre inside is missed", at());
+                    }
+                    if (ia > guard || ib > guard) && shared > guard {
+                        assert_eq!(n, 1, "{}: covered {n} times", at());
+                    }
+                    if ia < -guard && ib < -guard {
+                        assert_eq!(n, 0, "{}: a centre outside is covered", at());
+                    }
+                }
+            }
+        }
+        assert!(
+            on_edge > 1000,
+            "only {on_edge} centres fell on shared edges"
+        );
     }
 
     #[test]

@@ -190,7 +190,10 @@ fn tri_normal(p: [DVec3; 3]) -> DVec3 {
 /// Merges triangles into convex polygons that share a plane and affine
 /// mappings (see the module doc). `front` gives, per vertex, a direction the
 /// front of the surface faces (vertex normals); triangles are wound
-/// counter-clockwise about it.
+/// counter-clockwise about it. A sliver standing across its vertex normals
+/// (more than 60° off) is wound instead as the surface's well-shaped
+/// triangles are wound about theirs, and is never merged (see the comment
+/// in the body).
 ///
 /// Slivers (a triangle whose height is under 1/1000 of its longest edge:
 /// tessellated patches with collapsed control rows and T-junction fixes
@@ -283,6 +286,8 @@ pub(crate) fn build_faces(
         lm: Affine,
         alive: bool,
         sliver: bool,
+        /// A sliver whose normal is more than 60° off its vertex normals.
+        across: bool,
     }
     let mut polys: Vec<Poly> = Vec::with_capacity(tris.len());
     let mut bad = 0u64;
@@ -296,6 +301,9 @@ pub(crate) fn build_faces(
             && v.uv.abs().max_element() <= MAX_COORD
             && v.lm.abs().max_element() <= MAX_COORD
     };
+    // How the surface winds its triangles seen from the front, told by its
+    // well-shaped ones: Quake 3's files wind clockwise.
+    let (mut clockwise, mut counter_clockwise) = (0u64, 0u64);
     for t in tris {
         let mut t = [
             remap[t[0] as usize],
@@ -329,10 +337,22 @@ pub(crate) fn build_faces(
             .max((p[2] - p[1]).length_squared())
             .max((p[0] - p[2]).length_squared());
         let sliver = len < 1e-3 * longest;
+        // A sliver standing across its vertex normals is oriented below,
+        // by the surface's winding; the well-shaped triangles tell that
+        // winding.
         let hint: DVec3 = t.iter().map(|&i| front[i as usize]).sum();
-        if n.dot(hint) < 0.0 {
+        let across = sliver && n.dot(hint).abs() < 0.5 * len * hint.length();
+        let flip = !across && n.dot(hint) < 0.0;
+        if flip {
             t.swap(1, 2);
             n = -n;
+        }
+        if !sliver {
+            *if flip {
+                &mut clockwise
+            } else {
+                &mut counter_clockwise
+            } += 1;
         }
         let p = t.map(|i| verts[i as usize].pos);
         let n = n / len;
@@ -352,7 +372,26 @@ pub(crate) fn build_faces(
             lm,
             alive: true,
             sliver,
+            across,
         });
+    }
+
+    // A sliver's own normal is rounding noise. Lying in its surface, it is
+    // still oriented by the vertex normals as any triangle; standing across
+    // them (q3map2's T-junction fixes add such slivers on a face's edge, up
+    // to a neighbour's vertex a fraction of a unit off the plane) they
+    // cannot say which side is its front: its winding can, and that is what
+    // the engine culls by. Oriented by the normals, such a sliver came out
+    // facing away from the room or towards it at random, and where it was
+    // away, the crack it closes showed (oa_minia: a floor's edge up to 1/8
+    // unit below the wall above it). A surface of slivers alone is taken as
+    // wound as Quake 3 winds, clockwise.
+    if clockwise >= counter_clockwise {
+        for p in polys.iter_mut().filter(|p| p.across) {
+            p.idx.swap(1, 2);
+            p.normal = -p.normal;
+            p.dist = -p.dist;
+        }
     }
 
     let mut edges: HashMap<(u32, u32), usize> = HashMap::with_capacity(polys.len() * 3);
@@ -393,8 +432,11 @@ pub(crate) fn build_faces(
                     continue;
                 }
                 let (p, q) = (&polys[pi], &polys[qi]);
-                // A sliver's own normal is noise: its vertices decide.
+                // A sliver's own normal is noise: its vertices decide. One
+                // standing across the surface stays a face of its own: its
+                // area is across the plane it would be merged into.
                 if p.sliver
+                    || q.across
                     || (!q.sliver && p.normal.dot(q.normal) < 0.9999)
                     || !q.idx.iter().all(|&i| fits(p, &verts[i as usize]))
                 {
