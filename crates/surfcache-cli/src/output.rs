@@ -8,6 +8,7 @@ use std::io::{self, BufWriter, Write};
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use surfcache_replay::{Request, write_trace};
 
 /// Creates `dir` and its parents if missing.
 pub fn create_dir(dir: &Path) -> Result<()> {
@@ -50,6 +51,14 @@ impl Output {
         } else {
             path.display().to_string()
         }
+    }
+
+    /// Writes `requests` as a trace and flushes; an error names the
+    /// output as [`describe`](Self::describe) does (`shown`).
+    pub fn write_trace(mut self, shown: &str, requests: &[Request]) -> Result<()> {
+        write_trace(&mut self, requests)
+            .and_then(|()| self.flush())
+            .with_context(|| format!("writing {shown}"))
     }
 }
 

@@ -1,10 +1,9 @@
 //! `surfcache synth`: a synthetic fly-through trace.
 
-use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
-use surfcache_replay::{SynthParams, synth, write_trace};
+use anyhow::Result;
+use surfcache_replay::{SynthParams, synth};
 
 use crate::output::Output;
 
@@ -26,16 +25,14 @@ pub struct Args {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    let mut out = Output::open(&args.out)?;
+    let out = Output::open(&args.out)?;
     let shown = Output::describe(&args.out);
     let trace = synth(&SynthParams {
         seed: args.seed,
         frames: args.frames,
         surfaces: args.surfaces,
     });
-    write_trace(&mut out, &trace)
-        .and_then(|()| out.flush())
-        .with_context(|| format!("writing {shown}"))?;
+    out.write_trace(&shown, &trace)?;
     note!(
         "wrote {} requests in {} frames to {shown}",
         trace.len(),

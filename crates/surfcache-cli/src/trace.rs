@@ -12,13 +12,12 @@
 //! the order the renderer made them, and `surfcache replay TRACE` with the
 //! same cache flags reproduces the run's hits, misses and rejects.
 
-use std::io::Write;
 use std::path::PathBuf;
 
-use anyhow::{Context, Result};
+use anyhow::Result;
 use surfcache::Stats;
 use surfcache_render::{BuildBudget, Recorder, Renderer};
-use surfcache_replay::{Request, write_trace};
+use surfcache_replay::Request;
 
 use surfcache_world::Assets;
 
@@ -40,12 +39,10 @@ pub struct Args {
 /// Runs `surfcache trace`.
 pub fn run(args: Args) -> Result<()> {
     let opened = args.fly.open()?;
-    let mut w = Output::open(&args.out)?;
+    let w = Output::open(&args.out)?;
     let shown = Output::describe(&args.out);
     let (requests, s) = record(&args.fly, opened)?;
-    write_trace(&mut w, &requests)
-        .and_then(|()| w.flush())
-        .with_context(|| format!("writing {shown}"))?;
+    w.write_trace(&shown, &requests)?;
     note!(
         "{} requests over {} frames ({} hits, {} misses, {} rejects) written to {shown}",
         requests.len(),

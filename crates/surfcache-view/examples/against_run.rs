@@ -13,7 +13,11 @@
 //! the end of one recorder call to the start of the next: rendering,
 //! conversion, present and the window's event loop, everything but the
 //! measuring itself. `run`'s is the renderer's own time of its frame
-//! (`FrameStats::total`, what `run`'s `fps` counts).
+//! (`FrameStats::total`, what `run`'s `fps` counts); its loop's is that
+//! render with the hand-off to the pool and back (`pool.install`), which
+//! `run` pays as well but does not count.
+
+mod common;
 
 use std::cell::RefCell;
 use std::time::{Duration, Instant};
@@ -30,13 +34,7 @@ const WARM: u64 = 30;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut args = std::env::args().skip(1);
     let frames: u32 = args.next().map_or(Ok(600), |a| a.parse())?;
-    let (w, h) = match args.next() {
-        Some(s) => {
-            let (w, h) = s.split_once('x').ok_or("size as WxH")?;
-            (w.parse()?, h.parse()?)
-        }
-        None => (640, 480),
-    };
+    let (w, h) = common::size_arg(args.next())?;
     let (scene, path) = builtin_scene(&BuiltinOptions::default());
     let options = RenderOptions {
         build_budget: BuildBudget::Auto,
@@ -52,21 +50,25 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut offscreen_frame = Frame::new(w, h);
     let last_end = RefCell::new(None::<Instant>);
     let (mut view_time, mut run_time) = (Duration::ZERO, Duration::ZERO);
+    let mut run_loop_time = Duration::ZERO;
     let mut measured = 0u64;
     let mut record = |f: &FrameRecord<'_>| -> Result<(), String> {
         let start = Instant::now();
         let between = last_end.borrow().map(|end| start - end);
         offscreen.set_time(f.index as f64 / 30.0);
+        let handed = Instant::now();
         let stats = pool
             .install(|| {
                 offscreen.render(Some(&mut offscreen_cache), f.camera, &mut offscreen_frame)
             })
             .map_err(|e| e.to_string())?;
+        let back = handed.elapsed();
         if f.index > WARM
             && let Some(between) = between
         {
             view_time += between;
             run_time += stats.total;
+            run_loop_time += back;
             measured += 1;
         }
         *last_end.borrow_mut() = Some(Instant::now());
@@ -89,6 +91,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let n = measured.max(1) as f64;
     let view_ms = view_time.as_secs_f64() * 1000.0 / n;
     let run_ms = run_time.as_secs_f64() * 1000.0 / n;
+    let run_loop_ms = run_loop_time.as_secs_f64() * 1000.0 / n;
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
         "{measured} frames of {w}x{h}, {} threads, load average {}",
@@ -106,6 +109,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         summary.present_seconds * 1000.0 / summary.frames.max(1) as f64,
         1000.0 / run_ms,
         100.0 * run_ms / view_ms
+    );
+    println!(
+        "run's loop (the render handed to the pool and back, as `run` does it) {run_loop_ms:.3} ms \
+         ({:.0} fps): view at {:.1} % of its rate",
+        1000.0 / run_loop_ms,
+        100.0 * run_loop_ms / view_ms
     );
     Ok(())
 }
