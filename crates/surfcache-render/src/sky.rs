@@ -173,9 +173,25 @@ fn cloud_texel(c: &SkyClouds, s: f64, t: f64, time: f64) -> Rgb565 {
     let s = s * f64::from(c.scale[0]) + f64::from(c.scroll[0]) * time;
     let t = t * f64::from(c.scale[1]) + f64::from(c.scroll[1]) * time;
     let level = &c.texture.levels()[0];
-    let x = (s.rem_euclid(1.0) * f64::from(level.width())) as i64;
-    let y = (t.rem_euclid(1.0) * f64::from(level.height())) as i64;
+    let x = (unit_fraction(s) * f64::from(level.width())) as i64;
+    let y = (unit_fraction(t) * f64::from(level.height())) as i64;
     level.texel_wrapped(x, y)
+}
+
+/// `v.rem_euclid(1.0)`, bit for bit, without its `fmod` call (a loop in
+/// software, a fifth of a cloud-sky frame's instructions): below 2^52 the
+/// integer part comes from a truncating conversion, and `v` minus it is
+/// exact, as `fmod`'s result is; a negative one is then lifted by 1 as in
+/// `rem_euclid`. Larger, infinite or NaN values take `rem_euclid` itself.
+#[inline]
+fn unit_fraction(v: f64) -> f64 {
+    if v.abs() < 4_503_599_627_370_496.0 {
+        // `fmod`'s result, whose sign (also of a zero) is `v`'s.
+        let r = (v - (v as i64) as f64).copysign(v);
+        if r < 0.0 { r + 1.0 } else { r }
+    } else {
+        v.rem_euclid(1.0)
+    }
 }
 
 /// The sky's colour along direction `d` at `time` seconds.
@@ -265,6 +281,49 @@ mod tests {
             x0 += len;
         }
         assert!(differ * 50 <= total, "{differ} of {total} pixels differ");
+    }
+
+    #[test]
+    fn unit_fraction_is_rem_euclid_bit_for_bit() {
+        let mut v = vec![
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            0.5,
+            -0.5,
+            -1e-300,
+            1e-300,
+            -3.0,
+            2.999_999_999_999_999_6,
+            -2.999_999_999_999_999_6,
+            4_503_599_627_370_495.5,
+            -4_503_599_627_370_495.5,
+            4_503_599_627_370_496.0,
+            1e20,
+            -1e20,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NAN,
+            f64::MIN_POSITIVE,
+            -f64::MIN_POSITIVE,
+        ];
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        for _ in 0..100_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            // Every exponent, both signs, and the dome's own range.
+            v.push(f64::from_bits(x));
+            v.push((x % 2_000_001) as f64 / 1000.0 - 1000.0);
+        }
+        for v in v {
+            let (a, b) = (unit_fraction(v), v.rem_euclid(1.0));
+            assert!(
+                a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()),
+                "{v:e}: {a:e} against {b:e}"
+            );
+        }
     }
 
     #[test]

@@ -139,9 +139,21 @@ impl<T: Texel> MipLevel<T> {
     /// The texel at `(x, y)`, wrapping both coordinates (a texture repeats).
     #[inline]
     pub fn texel_wrapped(&self, x: i64, y: i64) -> T {
-        let x = x.rem_euclid(i64::from(self.width)) as usize;
-        let y = y.rem_euclid(i64::from(self.height)) as usize;
+        let x = wrap(x, self.width);
+        let y = wrap(y, self.height);
         self.texels[y * self.width as usize + x]
+    }
+}
+
+/// `v.rem_euclid(n)`: a mask where `n` is a power of two (most textures,
+/// and a 64-bit division is some 40 cycles on the sky's path, which wraps
+/// two coordinates a pixel).
+#[inline]
+fn wrap(v: i64, n: u32) -> usize {
+    if n.is_power_of_two() {
+        (v & (i64::from(n) - 1)) as usize
+    } else {
+        v.rem_euclid(i64::from(n)) as usize
     }
 }
 
@@ -364,5 +376,29 @@ mod tests {
         assert_eq!(l.texel_wrapped(-1, 0), l.texel_wrapped(2, 0));
         assert_eq!(l.texel_wrapped(3, 5), l.texel_wrapped(0, 1));
         assert_eq!(l.texel_wrapped(-7, -3), l.texel_wrapped(2, 1));
+        // The mask of a power of two is the Euclidean remainder.
+        for n in [1u32, 2, 3, 4, 5, 64, 100, 256, 1 << 20] {
+            for v in [
+                -1i64 << 40,
+                -257,
+                -256,
+                -65,
+                -64,
+                -1,
+                0,
+                1,
+                63,
+                64,
+                255,
+                256,
+                1 << 40,
+            ] {
+                assert_eq!(
+                    wrap(v, n),
+                    v.rem_euclid(i64::from(n)) as usize,
+                    "{v} wrapped by {n}"
+                );
+            }
+        }
     }
 }
