@@ -423,6 +423,7 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
     // The surface's texels: its first to its last.
     let span = (d.height as usize - 1) * d.stride + d.width as usize;
     let surface = texels.get(d.offset..d.offset + span).unwrap_or(&[]);
+    let window = Window::of(d, texels, span);
     let (w, h) = (d.width as i32, d.height as i32);
     let (mut s0, mut t0) = exact(d, x0 as f32 + 0.5, y);
     for (c, chunk) in run.chunks_mut(STEP).enumerate() {
@@ -445,9 +446,10 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
             |v: i32, e: i32, max: i32| v >= 0 && e >= 0 && (v >> 16) < max && (e >> 16) < max;
         let small = ds.unsigned_abs() < 1 << 24 && dt.unsigned_abs() < 1 << 24;
         if small && inside(s, se, w) && inside(t, te, h) && !surface.is_empty() {
-            match <&mut [Rgb565; STEP]>::try_from(&mut *chunk) {
-                Ok(full) => sample_inside(full, surface, d.stride, s, t, ds, dt),
-                Err(_) => sample_inside(chunk, surface, d.stride, s, t, ds, dt),
+            match (window, <&mut [Rgb565; STEP]>::try_from(&mut *chunk)) {
+                (Some(win), _) => win.sample(chunk, s, t, ds, dt),
+                (None, Ok(full)) => sample_inside(full, surface, d.stride, s, t, ds, dt),
+                (None, Err(_)) => sample_inside(chunk, surface, d.stride, s, t, ds, dt),
             }
         } else if !surface.is_empty() {
             // Clamped to the surface, so at most its last texel (the `min`
@@ -468,6 +470,49 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
             }
         }
         (s0, t0) = (s1, t1);
+    }
+}
+
+/// Texels of one surface seen through a window of 2^16 texels from its
+/// first, for the texturing loop's fast path: where the surface fits in the
+/// window (`(height − 1) · stride + width ≤ 2^16`, every cache slot of a
+/// 256-wide page) and its rows are a power of two apart (every cache slot),
+/// a texel's index is `(t << k) + s` in 16 bits, which SSE2 computes four
+/// pixels at a time (it has shifts but no 32-bit multiply), and a 16-bit
+/// index into a 2^16 array needs no bounds check. The window may reach past
+/// the surface into its neighbours in the arena; the caller's test that
+/// both ends of the stretch are inside the surface keeps every index on it.
+#[derive(Clone, Copy)]
+struct Window<'a> {
+    texels: &'a [Rgb565; 1 << 16],
+    /// `log2` of the stride.
+    shift: u32,
+}
+
+impl<'a> Window<'a> {
+    /// `None` where the fast path does not apply: no SSE2, a stride that
+    /// is not a power of two (an uncached surface's own width), a surface
+    /// larger than the window, or less than a window left in `texels`.
+    #[inline]
+    fn of(d: &Draw, texels: &'a [Rgb565], span: usize) -> Option<Window<'a>> {
+        if !isa::HAS_WINDOW || !d.stride.is_power_of_two() || span > 1 << 16 {
+            return None;
+        }
+        let texels = texels
+            .get(d.offset..d.offset + (1 << 16))?
+            .try_into()
+            .ok()?;
+        Some(Window {
+            texels,
+            shift: d.stride.trailing_zeros(),
+        })
+    }
+
+    /// [`sample_inside`] for `out.len() <= STEP` pixels that the caller
+    /// checked are inside the surface.
+    #[inline(always)]
+    fn sample(self, out: &mut [Rgb565], s: i32, t: i32, ds: i32, dt: i32) {
+        isa::sample_window(self.texels, self.shift, out, s, t, ds, dt);
     }
 }
 
@@ -549,7 +594,7 @@ impl Isa {
 mod isa {
     #![allow(unsafe_code)]
 
-    use super::{Isa, ScreenPolygon};
+    use super::{Isa, Rgb565, ScreenPolygon};
 
     /// Whether the CPU has AVX2.
     pub(super) fn has_avx2() -> bool {
@@ -600,6 +645,82 @@ mod isa {
                 }
             }
         };
+    }
+
+    /// Whether [`sample_window`] is built (SSE2, the x86-64 baseline).
+    pub(super) const HAS_WINDOW: bool = cfg!(all(target_arch = "x86_64", target_feature = "sse2"));
+
+    /// Samples `out` (at most 16 pixels) from `texels` at `(s, t)` stepped
+    /// by `(ds, dt)` (16.16 fixed point), texel `(s, t)` being
+    /// `texels[(t << shift) + s]` in 16 bits, four pixels at a time. The
+    /// caller checked that every pixel's texel is inside the surface.
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    #[inline(always)]
+    pub(super) fn sample_window(
+        texels: &[Rgb565; 1 << 16],
+        shift: u32,
+        out: &mut [Rgb565],
+        s: i32,
+        t: i32,
+        ds: i32,
+        dt: i32,
+    ) {
+        use std::arch::x86_64::{
+            _mm_add_epi32, _mm_cvtsi32_si128, _mm_extract_epi16, _mm_set1_epi32, _mm_setr_epi32,
+            _mm_sll_epi32, _mm_srai_epi32,
+        };
+        // SAFETY: these intrinsics need SSE2, which this function is only
+        // built with (`cfg(target_feature = "sse2")`, the x86-64
+        // baseline); they touch no memory.
+        unsafe {
+            // Lane k holds pixel k of a group of four. Wrapping sums are the
+            // same however they are grouped, so these are the coordinates
+            // of stepping pixel by pixel.
+            let lanes = |v: i32, dv: i32| {
+                _mm_setr_epi32(
+                    v,
+                    v.wrapping_add(dv),
+                    v.wrapping_add(dv.wrapping_mul(2)),
+                    v.wrapping_add(dv.wrapping_mul(3)),
+                )
+            };
+            let (mut sv, mut tv) = (lanes(s, ds), lanes(t, dt));
+            let (s4, t4) = (
+                _mm_set1_epi32(ds.wrapping_mul(4)),
+                _mm_set1_epi32(dt.wrapping_mul(4)),
+            );
+            let shift = _mm_cvtsi32_si128(shift as i32);
+            for quad in out.chunks_mut(4) {
+                let row = _mm_sll_epi32(_mm_srai_epi32::<16>(tv), shift);
+                let at = _mm_add_epi32(row, _mm_srai_epi32::<16>(sv));
+                // The low 16 bits of each lane: the index, below 2^16.
+                let index = [
+                    _mm_extract_epi16::<0>(at),
+                    _mm_extract_epi16::<2>(at),
+                    _mm_extract_epi16::<4>(at),
+                    _mm_extract_epi16::<6>(at),
+                ];
+                for (px, &i) in quad.iter_mut().zip(&index) {
+                    *px = texels[usize::from(i as u16)];
+                }
+                sv = _mm_add_epi32(sv, s4);
+                tv = _mm_add_epi32(tv, t4);
+            }
+        }
+    }
+
+    /// Never called: [`HAS_WINDOW`] is false here.
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+    pub(super) fn sample_window(
+        _: &[Rgb565; 1 << 16],
+        _: u32,
+        _: &mut [Rgb565],
+        _: i32,
+        _: i32,
+        _: i32,
+        _: i32,
+    ) {
+        unreachable!("no SSE2 texturing window on this target");
     }
 
     band_fn!(id_band, id_band, id_band_avx2, super::id_band,
@@ -789,7 +910,9 @@ mod tests {
                             s_z: [rng.f(-1.0, 1.0), rng.f(-1.0, 1.0), rng.f(-50.0, 300.0)],
                             t_z: [rng.f(-1.0, 1.0), rng.f(-1.0, 1.0), rng.f(-50.0, 300.0)],
                             source: Source::Arena,
-                            offset: (rng.next() % 2000) as usize,
+                            // Near the end of the texels, a slot has less than
+                            // the texturing window after it (the other path).
+                            offset: (rng.next() % 20_000) as usize,
                             stride: 256,
                             width: w,
                             height: h,

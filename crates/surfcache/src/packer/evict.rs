@@ -180,9 +180,7 @@ fn newest_run(
             continue;
         }
         let (left, _) = reach(axis, i, i);
-        while j < n
-            && items[j].stamp <= young
-            && (j == i || reach(axis, i, j - 1).1 - left < need)
+        while j < n && items[j].stamp <= young && (j == i || reach(axis, i, j - 1).1 - left < need)
         {
             let stamp = items[j].stamp;
             while tail > head && items[queue[tail - 1]].stamp <= stamp {
