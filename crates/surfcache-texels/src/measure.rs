@@ -7,10 +7,12 @@
 //!
 //! A 128×128 procedural texture (the article's typical size) and an
 //! illumination map of varied, partly over-bright light at the article's
-//! ratio of 4. Each case blends one `width × height` surface at one mip level
+//! ratio of 4 (and, in three cases each, at 8 and 16: the coarser light of
+//! faces whose light-map texels are further apart, one sample every 8 or 16
+//! texels). Each case blends one `width × height` surface at one mip level
 //! into a slot of a 256-texel-wide page, with a texture origin that is not
 //! aligned (so rows wrap as they do in a real scene). The illumination map is
-//! sized for the case (`ceil(width · 2^mip / 4) + 1` samples across), so a
+//! sized for the case (`ceil(width · 2^mip / ratio) + 1` samples across), so a
 //! 256×256 request at mip 2 reads real samples all the way.
 //!
 //! Timing: each variant (fast, reference, copy) runs in batches for at least
@@ -22,7 +24,7 @@ use std::time::{Duration, Instant};
 
 use crate::blend::{BlendRequest, blend, blend_reference};
 use crate::format::Rgb565;
-use crate::light::{IlluminationMap, LightSample, light_grid_size};
+use crate::light::{DEFAULT_LIGHT_RATIO, IlluminationMap, LightSample, light_grid_size};
 use crate::texture::Texture;
 
 /// One measured case.
@@ -36,6 +38,8 @@ pub struct BlendCase {
     pub height: u32,
     /// Mip level.
     pub mip: u32,
+    /// Texels per light sample at mip 0.
+    pub light_ratio: u32,
     /// Texels blended per second by the fast path.
     pub texels_per_s: f64,
     /// Time of the fast path over the time of copying the same bytes
@@ -56,18 +60,46 @@ pub struct CaseSpec {
     pub height: u32,
     /// Mip level of the 128×128 texture, 0..=7.
     pub mip: u32,
+    /// Texels per light sample at mip 0: 4 (the article's), 8 or 16.
+    pub light_ratio: u32,
 }
 
 /// The cases of issue 3: 256×256, 64×64, 16×16, 1×256 and 256×1, at mip 0
-/// and mip 2.
+/// and mip 2, light at ratio 4; then 256×256 at mip 0 and 2 and 64×64 at
+/// mip 0 with light at ratios 8 and 16 (issue 13).
 pub fn standard_cases() -> Vec<CaseSpec> {
     let mut cases = Vec::new();
     for mip in [0, 2] {
         for (width, height) in [(256, 256), (64, 64), (16, 16), (1, 256), (256, 1)] {
-            cases.push(CaseSpec { width, height, mip });
+            cases.push(CaseSpec {
+                width,
+                height,
+                mip,
+                light_ratio: DEFAULT_LIGHT_RATIO,
+            });
+        }
+    }
+    for light_ratio in [8, 16] {
+        for (width, height, mip) in [(256, 256, 0), (64, 64, 0), (256, 256, 2)] {
+            cases.push(CaseSpec {
+                width,
+                height,
+                mip,
+                light_ratio,
+            });
         }
     }
     cases
+}
+
+/// A case's name: `"256x256 mip 0"`, with `" light 8"` after it where the
+/// light ratio is not 4.
+pub fn case_name(width: u32, height: u32, mip: u32, light_ratio: u32) -> String {
+    if light_ratio == DEFAULT_LIGHT_RATIO {
+        format!("{width}x{height} mip {mip}")
+    } else {
+        format!("{width}x{height} mip {mip} light {light_ratio}")
+    }
 }
 
 /// How long to measure.
@@ -104,9 +136,19 @@ pub fn workload_texture() -> Texture<Rgb565> {
 }
 
 /// The workload's light for a surface of `width × height` texels at mip 0:
-/// a warm spot light with over-bright up to about 2.0, and a cool fill.
+/// a warm spot light with over-bright up to about 2.0, and a cool fill, one
+/// sample every 4 texels.
 pub fn workload_light(width: u32, height: u32) -> IlluminationMap {
-    let (gw, gh) = light_grid_size(width, height, 4);
+    workload_light_at(width, height, DEFAULT_LIGHT_RATIO)
+}
+
+/// [`workload_light`] with one sample every `ratio` texels (a power of two,
+/// 1..=16).
+///
+/// # Panics
+/// If `ratio` is not one (a bug in the caller).
+pub fn workload_light_at(width: u32, height: u32, ratio: u32) -> IlluminationMap {
+    let (gw, gh) = light_grid_size(width, height, ratio);
     let mut samples = Vec::with_capacity(gw as usize * gh as usize);
     let (cx, cy) = (gw as f32 * 0.35, gh as f32 * 0.4);
     let radius = (gw.max(gh) as f32) * 0.5;
@@ -120,7 +162,8 @@ pub fn workload_light(width: u32, height: u32) -> IlluminationMap {
             samples.push(LightSample::from_rgb_f32(r, g, b));
         }
     }
-    IlluminationMap::new(gw, gh, samples).expect("grid sized by light_grid_size")
+    IlluminationMap::with_ratio(ratio, gw, gh, samples)
+        .expect("a valid ratio, and the grid sized by light_grid_size")
 }
 
 /// Measures `cases` (see the [module doc](self) for the workload).
@@ -131,7 +174,7 @@ pub fn run_blend_cases(cases: &[CaseSpec], options: &MeasureOptions) -> Vec<Blen
     for case in cases {
         let mip = case.mip.min(texture.level_count() as u32 - 1);
         let (w, h) = (case.width.clamp(1, 256), case.height.clamp(1, 256));
-        let light = workload_light(w << mip, h << mip);
+        let light = workload_light_at(w << mip, h << mip, case.light_ratio);
         let request = BlendRequest::whole(&texture, &light, mip, 37, 11, w, h);
         let stride = 256usize;
         let mut dst = vec![Rgb565(0); (h as usize - 1) * stride + w as usize];
@@ -151,10 +194,11 @@ pub fn run_blend_cases(cases: &[CaseSpec], options: &MeasureOptions) -> Vec<Blen
         });
 
         out.push(BlendCase {
-            name: format!("{w}x{h} mip {mip}"),
+            name: case_name(w, h, mip, case.light_ratio),
             width: w,
             height: h,
             mip,
+            light_ratio: case.light_ratio,
             texels_per_s: texels / fast,
             ratio_to_memcpy: fast / copy,
             speedup_over_reference: reference / fast,
@@ -227,19 +271,29 @@ mod tests {
 
     #[test]
     fn a_quick_run() {
-        let cases = [CaseSpec {
-            width: 16,
-            height: 16,
-            mip: 2,
-        }];
+        let cases = [
+            CaseSpec {
+                width: 16,
+                height: 16,
+                mip: 2,
+                light_ratio: 4,
+            },
+            CaseSpec {
+                width: 16,
+                height: 16,
+                mip: 0,
+                light_ratio: 16,
+            },
+        ];
         let r = run_blend_cases(
             &cases,
             &MeasureOptions {
                 min_time: Duration::from_millis(5),
             },
         );
-        assert_eq!(r.len(), 1);
+        assert_eq!(r.len(), 2);
         assert_eq!(r[0].name, "16x16 mip 2");
+        assert_eq!(r[1].name, "16x16 mip 0 light 16");
         assert!(r[0].texels_per_s > 0.0 && r[0].ratio_to_memcpy > 0.0);
     }
 }
