@@ -14,7 +14,7 @@ pub use disabled::{Args, run};
 mod enabled {
     use std::path::PathBuf;
 
-    use anyhow::Result;
+    use anyhow::{Context, Result};
     use surfcache_render::summary::percent;
     use surfcache_render::{BuildBudget, Cache, FlightLog, Renderer, sizing};
     use surfcache_view::{CacheSource, DebuggerMode, FrameRecord, ViewOptions};
@@ -96,7 +96,8 @@ mod enabled {
             log = log.with_frames_csv("--camera-out", output::create(p)?)?;
         }
         let flight = args.fly.load(opened)?;
-        let pool = args.fly.pool()?;
+        let pool = surfcache_view::pool(usize::from(args.fly.threads))
+            .context("starting the thread pool")?;
         let (cache, size) = args.fly.new_cache(&flight)?;
         let renderer = Renderer::new(&flight.scene, args.fly.render_options(BuildBudget::Auto))?;
         // `--cache-mb auto` follows the window: the size for each new render

@@ -1,7 +1,7 @@
 //! The viewer's frame rate against `surfcache run`'s, measured in one run.
 //!
 //! ```sh
-//! xvfb-run -a cargo run --release -p surfcache-view --example against_run [-- FRAMES [WxH]]
+//! xvfb-run -a cargo run --release -p surfcache-view --example against_run [-- FRAMES [WxH [plain]]]
 //! ```
 //!
 //! The viewer flies the built-in scene's tour in a window (HUD off), and
@@ -43,7 +43,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // Both caches hold every surface of the tour at this size (as `run`'s
     // `--cache-mb auto` does), so neither renders with rejects.
     let config = CacheConfig::with_budget(32 << 20);
+    // `run`'s pool for the render off screen, the viewer's for the window.
     let pool = rayon::ThreadPoolBuilder::new().build()?;
+    // `plain` after the size: the viewer on a pool of `run`'s kind (its
+    // window thread outside), to compare.
+    let view_pool = match args.next().as_deref() {
+        Some("plain") => rayon::ThreadPoolBuilder::new().build()?,
+        _ => surfcache_view::pool(0)?,
+    };
 
     let mut offscreen = Renderer::new(&scene, options)?;
     let mut offscreen_cache = Cache::new(config.clone())?;
@@ -78,7 +85,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         Renderer::new(&scene, options)?,
         CacheSource::Keep(Box::new(Cache::new(config)?)),
         &|t| path.sample(t),
-        &pool,
+        &view_pool,
         &mut record,
         ViewOptions {
             size: (w, h),
@@ -94,7 +101,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let run_loop_ms = run_loop_time.as_secs_f64() * 1000.0 / n;
     let load = std::fs::read_to_string("/proc/loadavg").unwrap_or_default();
     println!(
-        "{measured} frames of {w}x{h}, {} threads, load average {}",
+        "{measured} frames of {w}x{h}, {} threads (the viewer: its window thread one more), load average {}",
         pool.current_num_threads(),
         load.split_whitespace()
             .take(3)

@@ -13,10 +13,12 @@
 //!
 //! With the debugger hidden the loop is a pipeline of two frames: while
 //! the pool renders frame N + 1 into one frame buffer, this thread
-//! converts frame N from the other into the window's pixels (on this
-//! thread, not the pool's) and presents it, so that where rendering
-//! leaves a core idle (its serial parts) the conversion, the present and
-//! the X server's copy can run there. On a machine whose cores are busy
+//! converts frame N from the other into the window's pixels and presents
+//! it, then joins the render (with [`crate::pool`] this thread is one of
+//! the pool's, so the render is handed over and taken back without
+//! waiting for another thread to wake), so that where rendering leaves a
+//! core idle (its serial parts) the conversion, the present and the X
+//! server's copy can run there. On a machine whose cores are busy
 //! with other work there is no idle core and the pipeline gains nothing
 //! (`BENCHMARKS.md`, "The viewer against `run`"). The picture is one frame
 //! behind the camera, a millisecond or two. The debugger reads the cache

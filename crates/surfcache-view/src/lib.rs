@@ -29,7 +29,7 @@
 //! let (scene, path) = builtin_scene(&BuiltinOptions::default());
 //! let renderer = Renderer::new(&scene, RenderOptions::default())?;
 //! let cache = Cache::new(CacheConfig::with_budget(2 << 20))?;
-//! let pool = rayon::ThreadPoolBuilder::new().build()?;
+//! let pool = surfcache_view::pool(0)?;
 //! let summary = view(
 //!     renderer,
 //!     CacheSource::Keep(Box::new(cache)),
@@ -269,11 +269,34 @@ fn without_panic<T>(f: impl FnOnce() -> T) -> Result<T, String> {
     })
 }
 
+/// A thread pool for [`view`]: `threads` workers (0: one per core) and,
+/// as one more, the calling thread, which must be the one that calls
+/// [`view`] (the window's) and must not be a thread of another pool.
+///
+/// The window thread, a thread of the pool, hands each frame's render to
+/// the pool on its own queue and takes part in it once its own drawing is
+/// done, instead of waking a worker and sleeping until the render is
+/// over: two waits for the scheduler a frame fewer, which on a machine
+/// whose cores are busy were a large part of the viewer's frame
+/// (`BENCHMARKS.md`, "The viewer against `run`"). The pool is not freed
+/// before the process ends (rayon keeps a pool that a thread of the
+/// caller's joined).
+pub fn pool(threads: usize) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
+    let workers = match threads {
+        0 => std::thread::available_parallelism().map_or(1, |n| n.get()),
+        n => n,
+    };
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(workers + 1)
+        .use_current_thread()
+        .build()
+}
+
 /// Opens the window and flies until it is closed (`Q`, or the window's
 /// close button) or, scripted, until the last frame. `tour(t)` is the
 /// camera of the tour at `t` seconds; `record` sees every frame (its `Err`
 /// stops the flight). The renderer is the one flown; its options are
-/// the caller's.
+/// the caller's. `pool` is best one of [`pool`], made on this thread.
 pub fn view<'s>(
     renderer: Renderer<'s>,
     cache: CacheSource<'_>,
