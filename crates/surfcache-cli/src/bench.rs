@@ -130,13 +130,13 @@ fn blend(json: bool, min_ms: u64) -> anyhow::Result<()> {
     } else {
         writeln!(
             out,
-            "{:<16} {:>12} {:>10} {:>12} {:>13}",
+            "{:<22} {:>12} {:>10} {:>12} {:>13}",
             "case", "Mtexels/s", "x memcpy", "x reference", "cycles/texel"
         )?;
         for c in cases {
             writeln!(
                 out,
-                "{:<16} {:>12.1} {:>10.2} {:>12.1} {:>13}",
+                "{:<22} {:>12.1} {:>10.2} {:>12.1} {:>13}",
                 c.name,
                 c.texels_per_s / 1e6,
                 c.ratio_to_memcpy,

@@ -28,12 +28,12 @@ fn main() {
     );
     println!("\nratios measured in this run (fast path):");
     println!(
-        "{:<16} {:>12} {:>10} {:>12} {:>14}",
+        "{:<22} {:>12} {:>10} {:>12} {:>14}",
         "case", "Mtexels/s", "/memcpy", "x reference", "cycles/texel"
     );
     for r in rows {
         println!(
-            "{:<16} {:>12.1} {:>10.2} {:>12.1} {:>14}",
+            "{:<22} {:>12.1} {:>10.2} {:>12.1} {:>14}",
             r.name,
             r.texels_per_s / 1e6,
             r.ratio_to_memcpy,
