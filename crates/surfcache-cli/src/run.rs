@@ -69,7 +69,8 @@ pub struct FlyArgs {
     /// article's first lever). The built-in scene has one density of its own.
     #[arg(long, default_value = "native", value_parser = crate::options::parse_density)]
     pub density: DensityMode,
-    /// Threads for the parallel stages (0: one per core).
+    /// Threads for the parallel stages (0: one per core; `view` adds its
+    /// window thread to them).
     #[arg(long, default_value = "0", value_parser = clap::value_parser!(u16).range(0..=256))]
     pub threads: u16,
     /// Texels the renderer may blend into the cache per frame: a number,
