@@ -30,32 +30,15 @@
 # scripts/evaluate.py prints the tables of BENCHMARKS.md.
 set -euo pipefail
 
-here=$(cd "$(dirname "$0")/.." && pwd)
 OUT=${OUT:-/tmp/surfcache-eval}
 FRAMES=${FRAMES:-300}
-BASE=${BASE:-/usr/share/games/openarena/baseoa}
 REPEAT=${REPEAT:-3}
-target=${CARGO_TARGET_DIR:-/tmp/target-eval}
-BIN=${BIN:-$target/release/surfcache}
-
-if [[ -z ${BIN_PREBUILT:-} ]]; then
-  (cd "$here" && CARGO_TARGET_DIR=$target cargo build --release -q -p surfcache-cli)
-fi
-if [[ -z ${MAPS:-} ]]; then
-  MAPS=$(unzip -Z1 "$BASE/pak1-maps.pk3" | sed -n 's#^maps/\([^/]*\)\.bsp$#\1#p' | sort)
-fi
+# here, BASE, BIN (built), MAPS, write_meta.
+source "$(dirname "$0")/maps-common.sh"
 
 mkdir -p "$OUT"/{traces,stats,sweep,ladder,variants,runs,prep}
-commit=$(git -C "$here" rev-parse --short HEAD)
 dirty=$(git -C "$here" status --porcelain --untracked-files=no -- crates Cargo.toml Cargo.lock | wc -l)
-{
-  echo "commit=$commit"
-  echo "dirty_files=$dirty"
-  echo "frames=$FRAMES"
-  echo "date=$(date -u +%FT%TZ)"
-  echo "machine=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores"
-  echo "load_at_start=$(cut -d' ' -f1-3 /proc/loadavg)"
-} > "$OUT/meta.txt"
+write_meta "dirty_files=$dirty" "frames=$FRAMES"
 start=$(date +%s)
 
 sizes=2,8,16

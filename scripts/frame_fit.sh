@@ -20,28 +20,16 @@
 #   ARGS    more flags for every run [none], e.g. "--build-budget unlimited"
 set -euo pipefail
 
-here=$(cd "$(dirname "$0")/.." && pwd)
 OUT=${OUT:-/tmp/surfcache-frame-fit}
 FRAMES=${FRAMES:-600}
 SIZES=${SIZES:-640x480 1280x720 1920x1080}
-BASE=${BASE:-/usr/share/games/openarena/baseoa}
-target=${CARGO_TARGET_DIR:-/tmp/target-eval}
-BIN=${BIN:-$target/release/surfcache}
-if [[ -z ${BIN_PREBUILT:-} ]]; then
-  (cd "$here" && CARGO_TARGET_DIR=$target cargo build --release -q -p surfcache-cli)
+maps_given=${MAPS:-}
+# here, BASE, BIN (built), MAPS, write_meta.
+source "$(dirname "$0")/maps-common.sh"
+if [[ -z $maps_given ]]; then
+  MAPS="builtin $(echo "$MAPS" | xargs)"
 fi
-if [[ -z ${MAPS:-} ]]; then
-  MAPS="builtin $(unzip -Z1 "$BASE/pak1-maps.pk3" | sed -n 's#^maps/\([^/]*\)\.bsp$#\1#p' | sort | xargs)"
-fi
-mkdir -p "$OUT"
-{
-  echo "commit=$(git -C "$here" rev-parse --short HEAD)"
-  echo "frames=$FRAMES"
-  echo "args=${ARGS:-}"
-  echo "date=$(date -u +%FT%TZ)"
-  echo "machine=$(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | xargs), $(nproc) cores"
-  echo "load_at_start=$(cut -d' ' -f1-3 /proc/loadavg)"
-} > "$OUT/meta.txt"
+write_meta "frames=$FRAMES" "args=${ARGS:-}"
 for size in $SIZES; do
   mkdir -p "$OUT/$size"
   for map in $MAPS; do

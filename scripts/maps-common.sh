@@ -1,6 +1,6 @@
-# What scripts/preparation.sh and scripts/density.sh share (sourced, not
-# run): the repository's folder, the base folder, the binary, the list of
-# maps and the head of OUT/meta.txt.
+# What scripts/preparation.sh, density.sh, evaluate.sh and frame_fit.sh
+# share (sourced, not run): the repository's folder, the base folder, the
+# binary, the list of maps and the head of OUT/meta.txt.
 #
 # Sets: here (the repository), BASE, BIN, MAPS. Environment: BASE
 # [/usr/share/games/openarena/baseoa], BIN [built into $CARGO_TARGET_DIR or

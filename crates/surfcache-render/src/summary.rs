@@ -12,6 +12,10 @@ use serde::Serialize;
 
 use crate::FrameStats;
 
+/// `100 × part / whole`, 0 for an empty whole: every percentage of a
+/// summary, a HUD or a sweep's table (the core's, re-exported).
+pub use surfcache::percent;
+
 /// A per-frame count, summarised.
 #[derive(Serialize, Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub struct Percentiles {
@@ -152,16 +156,6 @@ pub struct FlightSummary {
     pub ms_per_frame: StageMs,
     /// Share of frame time spent building surfaces, %.
     pub build_share_pct: f64,
-}
-
-/// `100 × part / whole`, 0 for an empty whole: every percentage of a
-/// summary, a HUD or a sweep's table.
-pub fn percent(part: u64, whole: u64) -> f64 {
-    if whole == 0 {
-        0.0
-    } else {
-        100.0 * part as f64 / whole as f64
-    }
 }
 
 /// Frames per second over `frames`, 0 for no time.

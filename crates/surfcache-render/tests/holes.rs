@@ -43,10 +43,9 @@
 use surfcache_render::{Camera, Frame, RenderOptions, Renderer, View};
 use surfcache_texels::Rgb565;
 use surfcache_world::bsp::{Bsp, SurfaceType};
-use surfcache_world::files::SearchPath;
 use surfcache_world::glam::{DVec3, Vec3};
-use surfcache_world::patch::{PatchVertex, tessellate};
-use surfcache_world::test_data::openarena_base;
+use surfcache_world::patch::tessellate_surface;
+use surfcache_world::test_data::{openarena_base, pak1_maps};
 use surfcache_world::tour::scene_tour;
 use surfcache_world::{Assets, LoadOptions};
 
@@ -99,8 +98,7 @@ fn file_triangles(bsp: &Bsp) -> Vec<([DVec3; 3], bool, usize)> {
     for (si, s) in bsp.surfaces.iter().enumerate() {
         let vs = bsp.surface_vertices(s);
         if s.surface_type == SurfaceType::Patch {
-            let control: Vec<PatchVertex> = vs.iter().map(PatchVertex::from).collect();
-            let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
+            let t = tessellate_surface(bsp, s);
             for tri in &t.triangles {
                 let p = tri.map(|i| t.vertices[i as usize].position.as_dvec3());
                 out.push((p, true, si));
@@ -168,17 +166,7 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
     let Some(base) = openarena_base("no_hole_on_any_tour_of_the_fifty_maps") else {
         return;
     };
-    let mut pak1 = SearchPath::empty(Default::default());
-    pak1.add_archive(&base.join("pak1-maps.pk3")).unwrap();
-    let names: Vec<String> = pak1
-        .list("maps/", ".bsp")
-        .iter()
-        .map(|p| {
-            p.trim_start_matches("maps/")
-                .trim_end_matches(".bsp")
-                .to_string()
-        })
-        .collect();
+    let names = pak1_maps(&base);
     assert_eq!(names.len(), 50);
     let assets = Assets::open(&base).unwrap();
     let options = LoadOptions {

@@ -15,7 +15,7 @@
 
 use glam::{Vec2, Vec3};
 
-use crate::bsp::BspVertex;
+use crate::bsp::{Bsp, BspSurface, BspVertex};
 
 /// Quads along each side of one 3 × 3 sub-patch.
 pub const PATCH_LEVEL: usize = 4;
@@ -131,6 +131,17 @@ pub fn tessellate(control: &[PatchVertex], width: usize, height: usize) -> Tesse
         vertices,
         triangles,
     }
+}
+
+/// Tessellates patch surface `s` of `bsp`: its stored control grid (which
+/// [`crate::bsp::Bsp::parse`] checked), through [`tessellate`].
+pub fn tessellate_surface(bsp: &Bsp, s: &BspSurface) -> Tessellation {
+    let control: Vec<PatchVertex> = bsp
+        .surface_vertices(s)
+        .iter()
+        .map(PatchVertex::from)
+        .collect();
+    tessellate(&control, s.patch_width as usize, s.patch_height as usize)
 }
 
 #[cfg(test)]

@@ -31,7 +31,7 @@ use glam::{DVec2, DVec3, Vec3};
 
 use crate::bsp::{Bsp, BspSurface, LIGHTMAP_SIZE, SurfaceType};
 use crate::illumination::{self, LightLookup, PieceLight};
-use crate::patch::{PatchVertex, tessellate};
+use crate::patch::tessellate_surface;
 use crate::scene::{MAX_PIECE_SIZE, Piece, Plane, TexelMap, TexelRect, TextureId};
 use crate::warnings::{Warning, Warnings};
 
@@ -872,12 +872,7 @@ pub(crate) fn surface_triangles(
     };
     match s.surface_type {
         SurfaceType::Patch => {
-            let control: Vec<PatchVertex> = bsp
-                .surface_vertices(s)
-                .iter()
-                .map(PatchVertex::from)
-                .collect();
-            let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
+            let t = tessellate_surface(bsp, s);
             (
                 t.vertices
                     .iter()

@@ -34,7 +34,7 @@ use glam::{Vec2, Vec3};
 
 use crate::bsp::{Bsp, SurfaceType};
 use crate::entities::parse_entities;
-use crate::patch::{PatchVertex, tessellate};
+use crate::patch::tessellate_surface;
 
 /// Content flag: solid to everything (walls, floors).
 pub const CONTENTS_SOLID: i32 = 0x1;
@@ -483,12 +483,7 @@ fn patch_slabs(bsp: &Bsp) -> Vec<([Vec3; 5], [f32; 5], Vec3, Vec3)> {
         if s.surface_type != SurfaceType::Patch || !blocks {
             continue;
         }
-        let control: Vec<PatchVertex> = bsp
-            .surface_vertices(s)
-            .iter()
-            .map(PatchVertex::from)
-            .collect();
-        let t = tessellate(&control, s.patch_width as usize, s.patch_height as usize);
+        let t = tessellate_surface(bsp, s);
         // Every other vertex each way (the drawn grid has an odd count).
         let (cols, rows) = (t.columns.div_ceil(2), t.rows.div_ceil(2));
         let at = |c: usize, r: usize| t.vertices[(2 * r) * t.columns + 2 * c].position;

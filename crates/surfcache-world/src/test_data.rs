@@ -8,6 +8,7 @@
 
 use std::path::PathBuf;
 
+use crate::files::SearchPath;
 use crate::load::default_base;
 
 /// The environment variable that turns a skip for missing data into a
@@ -37,4 +38,23 @@ pub fn openarena_base(test: &str) -> Option<PathBuf> {
          openarena-081-textures openarena-data openarena-081-misc"
     );
     None
+}
+
+/// The names of the maps in `base`'s `pak1-maps.pk3` (as `maps/NAME.bsp`
+/// lists them), in the archive's sorted order.
+///
+/// # Panics
+/// If the archive cannot be read: [`openarena_base`] found it.
+pub fn pak1_maps(base: &std::path::Path) -> Vec<String> {
+    let mut pak1 = SearchPath::empty(Default::default());
+    pak1.add_archive(&base.join("pak1-maps.pk3"))
+        .unwrap_or_else(|e| panic!("pak1-maps.pk3: {e}"));
+    pak1.list("maps/", ".bsp")
+        .iter()
+        .map(|p| {
+            p.trim_start_matches("maps/")
+                .trim_end_matches(".bsp")
+                .to_string()
+        })
+        .collect()
 }

@@ -4,9 +4,8 @@
 
 use std::time::Instant;
 
-use surfcache_world::files::SearchPath;
 use surfcache_world::inspect::InspectReport;
-use surfcache_world::test_data::openarena_base;
+use surfcache_world::test_data::{openarena_base, pak1_maps};
 use surfcache_world::{Assets, LoadOptions};
 
 #[test]
@@ -15,17 +14,7 @@ fn all_fifty_maps_of_pak1() {
         return;
     };
     let t = Instant::now();
-    let mut pak1 = SearchPath::empty(Default::default());
-    pak1.add_archive(&base.join("pak1-maps.pk3")).unwrap();
-    let names: Vec<String> = pak1
-        .list("maps/", ".bsp")
-        .iter()
-        .map(|p| {
-            p.trim_start_matches("maps/")
-                .trim_end_matches(".bsp")
-                .to_string()
-        })
-        .collect();
+    let names = pak1_maps(&base);
     assert_eq!(names.len(), 50, "{names:?}");
     let assets = Assets::open(&base).unwrap();
     let options = LoadOptions {

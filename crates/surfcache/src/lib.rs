@@ -123,4 +123,4 @@ pub use config::{CacheConfig, ConfigError, GapChoice, Layout, ParseError, Policy
 pub use error::InsertError;
 pub use layout::{PagePlan, class_heights, plan_pages};
 pub use packer::{Change, Division, EntryView, PageView, Placement, Slab};
-pub use stats::{ClassStats, Stats};
+pub use stats::{ClassStats, Stats, percent};

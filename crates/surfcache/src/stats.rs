@@ -41,17 +41,17 @@ pub struct Stats {
 impl Stats {
     /// `waste_texels` as a percentage of `cache_texels`.
     pub fn waste_pct(&self) -> f64 {
-        pct(self.waste_texels, self.cache_texels)
+        percent(self.waste_texels, self.cache_texels)
     }
 
     /// `free_texels` as a percentage of `cache_texels`.
     pub fn free_pct(&self) -> f64 {
-        pct(self.free_texels, self.cache_texels)
+        percent(self.free_texels, self.cache_texels)
     }
 
     /// `used_texels` as a percentage of `cache_texels`.
     pub fn used_pct(&self) -> f64 {
-        pct(self.used_texels, self.cache_texels)
+        percent(self.used_texels, self.cache_texels)
     }
 
     /// Hits over hits + misses + rejects (0 before any request).
@@ -93,7 +93,9 @@ pub struct ClassStats {
     pub stats: Stats,
 }
 
-fn pct(part: u64, whole: u64) -> f64 {
+/// `100 × part / whole`, 0 for an empty whole: every percentage of the
+/// statistics (and of the renderer's summaries, which use this one).
+pub fn percent(part: u64, whole: u64) -> f64 {
     if whole == 0 {
         0.0
     } else {

@@ -12,6 +12,20 @@ fn gradient(w: u32, h: u32) -> Texture<Rgb565> {
     .unwrap()
 }
 
+/// `n` light samples that vary from texel to texel, blue stepped by
+/// `blue_step`.
+fn varied_light(n: u32, blue_step: u32) -> Vec<LightSample> {
+    (0..n)
+        .map(|i| {
+            LightSample::from_raw(
+                (i * 7 % 32) as u16,
+                (i * 13 % 64) as u16,
+                (i * blue_step % 32) as u16,
+            )
+        })
+        .collect()
+}
+
 fn both(req: &BlendRequest<'_>, stride: usize) -> Vec<Rgb565> {
     let len = (req.height as usize - 1) * stride + req.width as usize;
     let mut a = vec![Rgb565(0xDEAD); len];
@@ -83,15 +97,7 @@ fn bilinear_light_by_hand() {
 fn sub_rectangles_match_the_whole_surface() {
     let tex = gradient(37, 29);
     let (gw, gh) = light_grid_size(200, 120, 4);
-    let samples = (0..gw * gh)
-        .map(|i| {
-            LightSample::from_raw(
-                (i * 7 % 32) as u16,
-                (i * 13 % 64) as u16,
-                (i * 3 % 32) as u16,
-            )
-        })
-        .collect();
+    let samples = varied_light(gw * gh, 3);
     let light = IlluminationMap::new(gw, gh, samples).unwrap();
     for mip in 0..5u32 {
         let (sw, sh) = (200u32.div_ceil(1 << mip), 120u32.div_ceil(1 << mip));
@@ -228,15 +234,7 @@ fn every_kernel_is_chosen_only_with_all_its_features() {
 fn every_supported_kernel_matches_the_reference() {
     let tex = gradient(37, 29);
     let (gw, gh) = light_grid_size(256, 256, 4);
-    let samples = (0..gw * gh)
-        .map(|i| {
-            LightSample::from_raw(
-                (i * 7 % 32) as u16,
-                (i * 13 % 64) as u16,
-                (i * 3 % 32) as u16,
-            )
-        })
-        .collect();
+    let samples = varied_light(gw * gh, 3);
     let light = IlluminationMap::new(gw, gh, samples).unwrap();
     let mut ran = Vec::new();
     for k in Kernel::ALL {
@@ -298,15 +296,7 @@ fn every_supported_kernel_matches_the_reference_on_slivers_at_every_ratio() {
     for ratio_log2 in 0..=4u32 {
         let ratio = 1 << ratio_log2;
         let (gw, gh) = light_grid_size(300, 300, ratio);
-        let samples = (0..gw * gh)
-            .map(|i| {
-                LightSample::from_raw(
-                    (i * 7 % 32) as u16,
-                    (i * 13 % 64) as u16,
-                    (i * 29 % 32) as u16,
-                )
-            })
-            .collect();
+        let samples = varied_light(gw * gh, 29);
         let light = IlluminationMap::with_ratio(ratio, gw, gh, samples).unwrap();
         for k in Kernel::ALL.into_iter().filter(|k| k.is_supported()) {
             for (t, tex) in textures.iter().enumerate() {

@@ -171,39 +171,17 @@ impl Builder {
         texture: u32,
         cell: usize,
     ) {
+        let mut part = |lo: Vec2, hi: Vec2| self.quad(axis, coord, facing, lo, hi, texture, cell);
         let mut x = a0;
         let mut doors = doors.to_vec();
         doors.sort_by(|a, b| a.0.total_cmp(&b.0));
         for (d0, d1, dh) in doors {
-            self.quad(
-                axis,
-                coord,
-                facing,
-                Vec2::new(x, 0.0),
-                Vec2::new(d0, h),
-                texture,
-                cell,
-            );
-            self.quad(
-                axis,
-                coord,
-                facing,
-                Vec2::new(d0, dh),
-                Vec2::new(d1, h),
-                texture,
-                cell,
-            );
+            // Beside the door, then above it.
+            part(Vec2::new(x, 0.0), Vec2::new(d0, h));
+            part(Vec2::new(d0, dh), Vec2::new(d1, h));
             x = d1;
         }
-        self.quad(
-            axis,
-            coord,
-            facing,
-            Vec2::new(x, 0.0),
-            Vec2::new(a1, h),
-            texture,
-            cell,
-        );
+        part(Vec2::new(x, 0.0), Vec2::new(a1, h));
     }
 }
 
