@@ -332,30 +332,30 @@ pub fn replay(alloc: &mut dyn ReplayAllocator, trace: &[Request], log: bool) -> 
                 events.push(event);
             }
         }
-        match placed {
+        let area = u64::from(r.width) * u64::from(r.height);
+        let event = match placed {
             Some(spot) => {
                 s.misses += 1;
-                s.texels_built += u64::from(r.width) * u64::from(r.height);
-                if log {
-                    events.push(Event::Insert {
-                        frame: r.frame,
-                        key: r.key,
-                        spot,
-                    });
+                s.texels_built += area;
+                Event::Insert {
+                    frame: r.frame,
+                    key: r.key,
+                    spot,
                 }
             }
             None => {
                 s.rejects += 1;
-                s.texels_rejected += u64::from(r.width) * u64::from(r.height);
-                if log {
-                    events.push(Event::Reject {
-                        frame: r.frame,
-                        key: r.key,
-                        width: r.width,
-                        height: r.height,
-                    });
+                s.texels_rejected += area;
+                Event::Reject {
+                    frame: r.frame,
+                    key: r.key,
+                    width: r.width,
+                    height: r.height,
                 }
             }
+        };
+        if log {
+            events.push(event);
         }
     }
     if frame.is_some() {
