@@ -12,6 +12,9 @@ import statistics
 import sys
 
 PEERS = ["pow2", "fluid-lru", "etagere", "etagere-bucketed", "guillotiere", "rows"]
+# The peers of the capacity target (BENCHMARKS.md, "Core cache"): the atlas
+# allocators, not the fluid references.
+ATLAS_PEERS = [p for p in PEERS if not p.startswith("fluid-")]
 SIZES = [2.0, 8.0, 16.0]
 
 
@@ -283,11 +286,13 @@ def section_targets(data, featured):
                 f"({fmt(med(list(rt.values())))} / {fmt(max(rt.values()))})"
             )
             worst_peer[p] = (rm, rt)
+        met_lru = 0
         for m in data:
-            if all(worst_peer[p][0][m] <= 1 for p in PEERS):
+            if all(worst_peer[p][0][m] <= 1 for p in ATLAS_PEERS):
                 met_all += 1
-            if all(worst_peer[p][1][m] <= 1 for p in PEERS):
+            if all(worst_peer[p][1][m] <= 1 for p in ATLAS_PEERS):
                 met_tex_all += 1
+            met_lru += worst_peer["fluid-lru"][0][m] <= 1
         rb = {m: ratio(run(d, "kage", mb)["texels_built"], run(d, "fluid-belady", mb)["texels_built"])
               for m, d in data.items()}
         rbc = {m: ratio(miss(run(d, "kage", mb)), miss(run(d, "fluid-belady", mb)))
@@ -301,13 +306,14 @@ def section_targets(data, featured):
         verdict.append([
             int(mb),
             f"{met_all}/{n}",
+            f"{met_lru}/{n}",
             f"{met_tex_all}/{n}",
             f"{sum(1 for v in rb.values() if v <= 1.10)}/{n} (count: {sum(1 for v in rbc.values() if v <= 1.10)}/{n}, median {fmt(med(list(rbc.values())))})",
             f"{sum(1 for v in rn.values() if v <= 1 / 3)}/{n}",
         ])
     print(table(head, rows))
-    print("\nMaps on which each target is met:\n")
-    print(table(["MiB", "misses + rejects ≤ every peer's", "texels built ≤ every peer's",
+    print("\nMaps on which each target is met (the peers: " + ", ".join(ATLAS_PEERS) + "):\n")
+    print(table(["MiB", "misses + rejects ≤ every peer's", "≤ fluid-lru's", "texels built ≤ every peer's",
                  "texels built ≤ 1.10× fluid-belady", "ns/request ≤ ⅓ etagere's"], verdict))
     print()
     for m in featured:
