@@ -336,13 +336,7 @@ def section_runs(out):
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     import frame_fit
 
-    runs = {}
-    for f in sorted(os.listdir(d)):
-        if f.endswith(".json"):
-            try:
-                runs[f[:-5]] = json.load(open(os.path.join(d, f)))
-            except ValueError as e:
-                print(f"skipping runs/{f}: {e}", file=sys.stderr)
+    runs = frame_fit.load_runs(d, "runs")
     if not runs:
         return
     print("### Frame time at run's defaults (cache and build budget auto, 640x480)\n")

@@ -11,19 +11,26 @@ import statistics
 import sys
 
 
+def load_runs(d, label):
+    """Every MAP.json of folder `d` as {MAP: its JSON}; a file that does not
+    parse is skipped, saying so (`label`/file)."""
+    runs = {}
+    for f in sorted(os.listdir(d)):
+        if f.endswith(".json"):
+            try:
+                runs[f[:-5]] = json.load(open(os.path.join(d, f)))
+            except ValueError as e:
+                print(f"skipping {label}/{f}: {e}", file=sys.stderr)
+    return runs
+
+
 def load(out):
     data = {}
     for size in sorted(os.listdir(out)):
         d = os.path.join(out, size)
         if not os.path.isdir(d) or "x" not in size:
             continue
-        runs = {}
-        for f in sorted(os.listdir(d)):
-            if f.endswith(".json"):
-                try:
-                    runs[f[:-5]] = json.load(open(os.path.join(d, f)))
-                except ValueError as e:
-                    print(f"skipping {size}/{f}: {e}", file=sys.stderr)
+        runs = load_runs(d, size)
         if runs:
             data[size] = runs
     return data

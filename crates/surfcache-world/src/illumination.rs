@@ -217,27 +217,23 @@ pub(crate) fn from_lightmap(
         .as_slice()
         .try_into()
         .expect("a light map holds LIGHTMAP_BYTES bytes (the reader's record size)");
-    let r = lookup.ratio;
-    let (w, h) = light_grid_size(rect.width, rect.height, r);
-    let mut samples = Vec::with_capacity(w as usize * h as usize);
-    for j in 0..h {
-        for i in 0..w {
-            let uv = DVec2::new(
-                f64::from(rect.u0) + f64::from(i * r),
-                f64::from(rect.v0) + f64::from(j * r),
-            );
-            let [r, g, b] = overbright(bilinear(rgb, lookup.at(uv)));
-            samples.push(LightSample::from_rgb_f32(r, g, b));
-        }
-    }
-    IlluminationMap::with_ratio(r, w, h, samples)
-        .expect("grid sized by light_grid_size for a piece of at most 256x256, ratio a power of two up to 16")
+    sampled(rect, lookup, |uv| bilinear(rgb, lookup.at(uv)))
 }
 
 /// The illumination map of a vertex-lit piece (light map index -3): the
 /// vertex colours, interpolated over the piece and brightened like a light
 /// map.
 pub(crate) fn from_vertex_colors(rect: TexelRect, lookup: &LightLookup) -> IlluminationMap {
+    sampled(rect, lookup, |uv| lookup.color_at(uv))
+}
+
+/// The illumination map of a piece whose light at texel `uv` (mip 0) is
+/// `light(uv)`, brightened: one sample every `lookup.ratio` texels.
+fn sampled(
+    rect: TexelRect,
+    lookup: &LightLookup,
+    light: impl Fn(DVec2) -> [f32; 3],
+) -> IlluminationMap {
     let r = lookup.ratio;
     let (w, h) = light_grid_size(rect.width, rect.height, r);
     let mut samples = Vec::with_capacity(w as usize * h as usize);
@@ -247,7 +243,7 @@ pub(crate) fn from_vertex_colors(rect: TexelRect, lookup: &LightLookup) -> Illum
                 f64::from(rect.u0) + f64::from(i * r),
                 f64::from(rect.v0) + f64::from(j * r),
             );
-            let [r, g, b] = overbright(lookup.color_at(uv));
+            let [r, g, b] = overbright(light(uv));
             samples.push(LightSample::from_rgb_f32(r, g, b));
         }
     }

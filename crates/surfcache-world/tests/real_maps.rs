@@ -2,6 +2,8 @@
 //! and every piece is at most 256 × 256. Skipped (with a message) when the
 //! OpenArena packages are not installed, failed where `SURFCACHE_REQUIRE_DATA=1`.
 
+mod common;
+
 use std::time::Instant;
 
 use surfcache_world::inspect::InspectReport;
@@ -97,20 +99,8 @@ fn oa_dm1_scene_with_light() {
     let (scene, warnings) = assets
         .load_scene("oa_dm1", &LoadOptions::default())
         .unwrap();
-    assert_eq!(scene.illumination.len(), scene.pieces.len());
     assert!(scene.textures.iter().all(|t| t.found), "{warnings:?}");
-    for (p, l) in scene.pieces.iter().zip(&scene.illumination) {
-        // One sample every 4 texels (the article's) or coarser, where the
-        // light map is coarser than that (illumination's face_ratio).
-        assert!([4, 8, 16].contains(&l.ratio()), "ratio {}", l.ratio());
-        assert_eq!(
-            (l.width(), l.height()),
-            (
-                p.rect.width.div_ceil(l.ratio()) + 1,
-                p.rect.height.div_ceil(l.ratio()) + 1
-            )
-        );
-    }
+    common::assert_illumination_grids(&scene);
     // Some light, not all black, not all saturated.
     let mean: f32 = scene
         .illumination

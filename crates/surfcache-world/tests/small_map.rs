@@ -53,19 +53,7 @@ fn small_map_prepares_into_pieces_with_light() {
         }
     }
     let (scene, _) = assets.finish(prepared, &LoadOptions::default());
-    assert_eq!(scene.illumination.len(), scene.pieces.len());
-    for (p, l) in scene.pieces.iter().zip(&scene.illumination) {
-        // One sample every 4 texels (the article's) or coarser, where the
-        // light map is coarser than that (illumination's face_ratio).
-        assert!([4, 8, 16].contains(&l.ratio()), "ratio {}", l.ratio());
-        assert_eq!(
-            (l.width(), l.height()),
-            (
-                p.rect.width.div_ceil(l.ratio()) + 1,
-                p.rect.height.div_ceil(l.ratio()) + 1
-            )
-        );
-    }
+    common::assert_illumination_grids(&scene);
     // Light-map texel (x, y) is (x, y, 32): ×4 over-bright, hue kept.
     let first = scene.illumination[0].samples()[0].to_rgb_f32();
     assert!(first[2] > 0.4 && first[2] < 0.6, "{first:?}");

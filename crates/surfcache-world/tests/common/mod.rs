@@ -4,8 +4,26 @@
 
 #![allow(dead_code)]
 
+use surfcache_world::Scene;
 use surfcache_world::bsp::*;
 use surfcache_world::glam::{Vec2, Vec3};
+
+/// Every piece has an illumination map, one sample every 4 texels (the
+/// article's) or coarser, where the light map is coarser than that
+/// (illumination's `face_ratio`), over its whole rectangle.
+pub fn assert_illumination_grids(scene: &Scene) {
+    assert_eq!(scene.illumination.len(), scene.pieces.len());
+    for (p, l) in scene.pieces.iter().zip(&scene.illumination) {
+        assert!([4, 8, 16].contains(&l.ratio()), "ratio {}", l.ratio());
+        assert_eq!(
+            (l.width(), l.height()),
+            (
+                p.rect.width.div_ceil(l.ratio()) + 1,
+                p.rect.height.div_ceil(l.ratio()) + 1
+            )
+        );
+    }
+}
 
 pub fn vertex(p: [f32; 3], st: [f32; 2], lm: [f32; 2]) -> BspVertex {
     BspVertex {
