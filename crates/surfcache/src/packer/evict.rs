@@ -124,172 +124,181 @@ pub(crate) fn best_run(
     policy: Policy,
     queue: &mut Vec<usize>,
 ) -> Option<Run> {
+    // An item stamped after `young` is pinned, or too young to win.
+    let young = frame_start.min(bound.checked_sub(1)?);
     match policy {
-        Policy::Newest => newest_run(axis, need, frame_start, bound, queue),
+        Policy::Newest => {
+            // The default and the hot path of a miss: the queue lives in one
+            // slice sized once, so the loop neither grows nor shrinks it.
+            queue.clear();
+            queue.resize(axis.items.len(), 0);
+            let newest = Newest {
+                queue,
+                head: 0,
+                tail: 0,
+            };
+            scan(axis, need, young, newest)
+        }
         Policy::SumOfAges | Policy::AreaWeighted => {
-            summed_run(axis, need, frame_start, bound, now, policy)
+            let sums = Sums {
+                now: u128::from(now),
+                weighted: policy == Policy::AreaWeighted,
+                age: 0,
+                weighted_age: 0,
+                area: 0,
+            };
+            scan(axis, need, young, sums)
         }
     }
 }
 
-/// Where the run `first..=last` of `axis` starts and how far it reaches:
-/// from the end of the item before it to the start of the one after it.
-fn reach(axis: &Axis<'_>, first: usize, last: usize) -> (u32, u32) {
-    let items = axis.items;
-    let left = if first == 0 {
-        axis.origin
-    } else {
-        items[first - 1].end
-    };
-    let right = items.get(last + 1).map_or(axis.limit, |r| r.start);
-    (left, right)
+/// What a policy keeps of the window `i..j` as members join at its right
+/// and leave at its left, and the cost it makes of them.
+trait Aggregate {
+    fn clear(&mut self);
+    fn push(&mut self, items: &[Item], j: usize);
+    /// Drops `i`, the window's first member.
+    fn pop(&mut self, items: &[Item], i: usize);
+    fn cost(&self, items: &[Item]) -> u128;
 }
 
-/// Keeps `run` in `best` if it is better (the first found wins a tie).
-fn keep_better(best: &mut Option<Run>, run: Run) {
-    if best.is_none_or(|b| run.better_than(&b)) {
-        *best = Some(run);
+/// [`Policy::Newest`]: the window's newest stamp, from a queue of falling
+/// stamps (`queue[head..tail]`, indices of the items).
+struct Newest<'q> {
+    queue: &'q mut [usize],
+    head: usize,
+    tail: usize,
+}
+
+impl Aggregate for Newest<'_> {
+    fn clear(&mut self) {
+        (self.head, self.tail) = (0, 0);
+    }
+
+    fn push(&mut self, items: &[Item], j: usize) {
+        let stamp = items[j].stamp;
+        while self.tail > self.head && items[self.queue[self.tail - 1]].stamp <= stamp {
+            self.tail -= 1;
+        }
+        self.queue[self.tail] = j;
+        self.tail += 1;
+    }
+
+    fn pop(&mut self, _: &[Item], i: usize) {
+        if self.head < self.tail && self.queue[self.head] == i {
+            self.head += 1;
+        }
+    }
+
+    fn cost(&self, items: &[Item]) -> u128 {
+        u128::from(items[self.queue[self.head]].stamp)
     }
 }
 
-/// [`best_run`] under [`Policy::Newest`], the default and the hot path of
-/// a miss: a window costs its newest stamp, kept by a queue of falling
-/// stamps (`queue[head..tail]`, indices of `items`) that lives in one
-/// slice sized once, so the inner loop neither grows nor shrinks a vector.
-fn newest_run(
-    axis: &Axis<'_>,
-    need: u32,
-    frame_start: u64,
-    bound: u64,
-    queue: &mut Vec<usize>,
-) -> Option<Run> {
+/// [`Policy::SumOfAges`] and [`Policy::AreaWeighted`]: running sums of the
+/// members' ages (weighted by area for the latter); older scores lower.
+struct Sums {
+    now: u128,
+    weighted: bool,
+    age: u128,
+    weighted_age: u128,
+    area: u128,
+}
+
+impl Sums {
+    fn add(&mut self, item: &Item, joins: bool) {
+        let age = self.now - u128::from(item.stamp);
+        let area = u128::from(item.area);
+        if joins {
+            self.age += age;
+            if self.weighted {
+                self.weighted_age += age * area;
+                self.area += area;
+            }
+        } else {
+            self.age -= age;
+            if self.weighted {
+                self.weighted_age -= age * area;
+                self.area -= area;
+            }
+        }
+    }
+}
+
+impl Aggregate for Sums {
+    fn clear(&mut self) {
+        (self.age, self.weighted_age, self.area) = (0, 0, 0);
+    }
+
+    fn push(&mut self, items: &[Item], j: usize) {
+        self.add(&items[j], true);
+    }
+
+    fn pop(&mut self, items: &[Item], i: usize) {
+        self.add(&items[i], false);
+    }
+
+    fn cost(&self, _: &[Item]) -> u128 {
+        if self.weighted {
+            u128::MAX - self.weighted_age / self.area.max(1)
+        } else {
+            u128::MAX - self.age
+        }
+    }
+}
+
+/// The two-pointer scan of [`best_run`] for one policy's aggregate.
+fn scan(axis: &Axis<'_>, need: u32, young: u64, mut window: impl Aggregate) -> Option<Run> {
     let items = axis.items;
     let n = items.len();
-    // An item stamped after `young` is pinned or too young to win.
-    let young = frame_start.min(bound.checked_sub(1)?);
-    queue.clear();
-    queue.resize(n, 0);
-    let (mut head, mut tail) = (0usize, 0usize);
+    let left_of = |i: usize| {
+        if i == 0 {
+            axis.origin
+        } else {
+            items[i - 1].end
+        }
+    };
+    let right_of = |j: usize| items.get(j + 1).map_or(axis.limit, |r| r.start);
+    // Window members are i..j (j exclusive).
     let (mut i, mut j) = (0usize, 0usize);
     let mut best: Option<Run> = None;
     while i < n {
         if items[i].stamp > young {
             i += 1;
             j = i;
-            (head, tail) = (0, 0);
+            window.clear();
             continue;
         }
-        let (left, _) = reach(axis, i, i);
-        while j < n && items[j].stamp <= young && (j == i || reach(axis, i, j - 1).1 - left < need)
-        {
-            let stamp = items[j].stamp;
-            while tail > head && items[queue[tail - 1]].stamp <= stamp {
-                tail -= 1;
-            }
-            queue[tail] = j;
-            tail += 1;
+        let left = left_of(i);
+        while j < n && items[j].stamp <= young && (j == i || right_of(j - 1) - left < need) {
+            window.push(items, j);
             j += 1;
         }
-        let right = if j > i { reach(axis, i, j - 1).1 } else { left };
-        if j == i || right - left < need {
+        if j == i || right_of(j - 1) - left < need {
             if j == n {
                 break; // later starts only narrow the runs
             }
             // j is pinned: no run starting before it reaches far enough.
             i = j + 1;
             j = i;
-            (head, tail) = (0, 0);
+            window.clear();
             continue;
         }
-        let cost = u128::from(items[queue[head]].stamp);
+        let cost = window.cost(items);
         // Most windows lose on cost alone: build a run only for the rest.
         if best.is_none_or(|b| cost <= b.cost) {
             let run = Run {
                 first: i,
                 last: j - 1,
                 start: left,
-                span: right - left,
+                span: right_of(j - 1) - left,
                 cost,
             };
-            keep_better(&mut best, run);
-        }
-        if queue[head] == i {
-            head += 1;
-        }
-        i += 1;
-    }
-    best
-}
-
-/// [`best_run`] under the policies that sum over the window:
-/// [`Policy::SumOfAges`] and [`Policy::AreaWeighted`].
-fn summed_run(
-    axis: &Axis<'_>,
-    need: u32,
-    frame_start: u64,
-    bound: u64,
-    now: u64,
-    policy: Policy,
-) -> Option<Run> {
-    let items = axis.items;
-    let n = items.len();
-    let now = u128::from(now);
-    let pinned = |i: usize| items[i].stamp > frame_start || items[i].stamp >= bound;
-    let weighted = matches!(policy, Policy::AreaWeighted);
-    // Window members are i..j (j exclusive).
-    let (mut i, mut j) = (0usize, 0usize);
-    let (mut sum_age, mut sum_weighted, mut sum_area) = (0u128, 0u128, 0u128);
-    let mut best: Option<Run> = None;
-    while i < n {
-        if pinned(i) {
-            i += 1;
-            j = i;
-            (sum_age, sum_weighted, sum_area) = (0, 0, 0);
-            continue;
-        }
-        let (left, _) = reach(axis, i, i);
-        while j < n && !pinned(j) && (j == i || reach(axis, i, j - 1).1 - left < need) {
-            let age = now - u128::from(items[j].stamp);
-            sum_age += age;
-            if weighted {
-                let a = u128::from(items[j].area);
-                sum_weighted += age * a;
-                sum_area += a;
+            if best.is_none_or(|b| run.better_than(&b)) {
+                best = Some(run);
             }
-            j += 1;
         }
-        let right = if j > i { reach(axis, i, j - 1).1 } else { left };
-        if j == i || right - left < need {
-            if j == n {
-                break; // later starts only narrow the runs
-            }
-            // j is pinned: no run starting before it reaches far enough.
-            i = j + 1;
-            j = i;
-            (sum_age, sum_weighted, sum_area) = (0, 0, 0);
-            continue;
-        }
-        let cost = if weighted {
-            u128::MAX - sum_weighted / sum_area.max(1)
-        } else {
-            u128::MAX - sum_age
-        };
-        let run = Run {
-            first: i,
-            last: j - 1,
-            start: left,
-            span: right - left,
-            cost,
-        };
-        keep_better(&mut best, run);
-        // Drop i from the window.
-        let age = now - u128::from(items[i].stamp);
-        sum_age -= age;
-        if weighted {
-            let a = u128::from(items[i].area);
-            sum_weighted -= age * a;
-            sum_area -= a;
-        }
+        window.pop(items, i);
         i += 1;
     }
     best
