@@ -116,6 +116,16 @@ pub(crate) enum Culled {
 
 /// Culls, clips and projects piece `id`.
 pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon, Culled> {
+    setup_with::<true>(id, piece, view)
+}
+
+/// [`setup`], with or without its cull of pieces wholly outside one plane
+/// of the frustum before clipping (the tests compare the two).
+fn setup_with<const PRECULL: bool>(
+    id: u32,
+    piece: &Piece,
+    view: &View,
+) -> Result<ScreenPolygon, Culled> {
     let n = piece.plane.normal.as_dvec3();
     // Signed distance of the eye from the plane; `k = -eye_distance`.
     let eye_distance = n.dot(view.eye) - f64::from(piece.plane.dist);
@@ -124,14 +134,6 @@ pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon
     if !(facing || (piece.two_sided && behind)) {
         return Err(Culled::BackFace);
     }
-    let mut poly: Vec<DVec3> = piece
-        .polygon
-        .iter()
-        .map(|p| view.to_view(p.as_dvec3()))
-        .collect();
-    if poly.len() < 3 || poly.iter().any(|v| !v.is_finite()) {
-        return Err(Culled::Outside);
-    }
     let planes = [
         DVec3::new(0.0, 0.0, 1.0),
         DVec3::new(1.0, 0.0, view.tan_x),
@@ -139,9 +141,43 @@ pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon
         DVec3::new(0.0, 1.0, view.tan_y),
         DVec3::new(0.0, -1.0, view.tan_y),
     ];
+    let offset = |i: usize| if i == 0 { -f64::from(NEAR) } else { 0.0 };
+    // Most of a PVS's front faces are outside the frustum. One whose every
+    // vertex is outside one plane by more than [`OUTSIDE_MARGIN`] clips to
+    // nothing (clipped points are convex combinations of the vertices, so
+    // they stay outside that plane, and their rounding is far below the
+    // margin): culled here, before the clipping's two `Vec`s are made.
+    let mut near_verts = [DVec3::ZERO; 16];
+    let small = piece.polygon.len() <= near_verts.len();
+    if small && PRECULL {
+        for (v, p) in near_verts.iter_mut().zip(&piece.polygon) {
+            *v = view.to_view(p.as_dvec3());
+        }
+        let verts = &near_verts[..piece.polygon.len()];
+        let outside = planes.iter().enumerate().any(|(i, pl)| {
+            verts
+                .iter()
+                .all(|&v| pl.dot(v) + offset(i) < -OUTSIDE_MARGIN)
+        });
+        if outside && verts.len() >= 3 {
+            return Err(Culled::Outside);
+        }
+    }
+    let mut poly: Vec<DVec3> = if small && PRECULL {
+        near_verts[..piece.polygon.len()].to_vec()
+    } else {
+        piece
+            .polygon
+            .iter()
+            .map(|p| view.to_view(p.as_dvec3()))
+            .collect()
+    };
+    if poly.len() < 3 || poly.iter().any(|v| !v.is_finite()) {
+        return Err(Culled::Outside);
+    }
     let mut scratch = Vec::with_capacity(poly.len() + 5);
     for (i, pl) in planes.iter().enumerate() {
-        let offset = if i == 0 { -f64::from(NEAR) } else { 0.0 };
+        let offset = offset(i);
         clip(&poly, &mut scratch, |v| pl.dot(v) + offset);
         std::mem::swap(&mut poly, &mut scratch);
         if poly.len() < 3 {
@@ -209,6 +245,12 @@ pub(crate) fn setup(id: u32, piece: &Piece, view: &View) -> Result<ScreenPolygon
         setup,
     })
 }
+
+/// How far outside one frustum plane (world units, along its unnormalised
+/// normal) every vertex of a piece must be for [`setup`] to cull it
+/// before clipping: far above the rounding of a clipped point's distance
+/// (about 1e-11 on maps some 10^4 units across), far below a pixel.
+const OUTSIDE_MARGIN: f64 = 1e-6;
 
 /// Sutherland–Hodgman: the part of convex `poly` where `dist(v) >= 0`.
 fn clip(poly: &[DVec3], out: &mut Vec<DVec3>, dist: impl Fn(DVec3) -> f64) {
@@ -346,6 +388,113 @@ pub(crate) fn ceil_in(v: f32, max: f32) -> u32 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn culling_before_clipping_changes_nothing() {
+        use surfcache_world::glam::Vec3;
+        use surfcache_world::{CameraPose, Plane, TexelMap, TexelRect, TextureId};
+
+        use crate::camera::Camera;
+
+        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
+        let mut next = move |lo: f32, hi: f32| {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            lo + (hi - lo) * ((seed % 1_000_001) as f32 / 1e6)
+        };
+        let (mut culled, mut kept, mut precull) = (0, 0, 0);
+        for _ in 0..20_000 {
+            // A convex polygon (a regular one, squashed and turned) in a
+            // random plane, somewhere around a random camera; sometimes
+            // tiny or far, sometimes with its plane through the eye.
+            let centre = Vec3::new(
+                next(-900.0, 900.0),
+                next(-900.0, 900.0),
+                next(-300.0, 300.0),
+            );
+            let (u, v) = (
+                Vec3::new(next(-1.0, 1.0), next(-1.0, 1.0), next(-1.0, 1.0)),
+                Vec3::new(next(-1.0, 1.0), next(-1.0, 1.0), next(-1.0, 1.0)),
+            );
+            let Some(normal) = u.cross(v).try_normalize() else {
+                continue;
+            };
+            let u = u.normalize();
+            let v = normal.cross(u);
+            let size = if next(0.0, 1.0) < 0.2 {
+                0.01
+            } else {
+                next(1.0, 600.0)
+            };
+            let n = 3 + (next(0.0, 6.0) as usize);
+            let polygon: Vec<Vec3> = (0..n)
+                .map(|k| {
+                    let a = k as f32 * std::f32::consts::TAU / n as f32;
+                    centre + (u * a.cos() * 1.7 + v * a.sin()) * size
+                })
+                .collect();
+            let piece = Piece {
+                texture: TextureId(0),
+                polygon: polygon.clone(),
+                texel_map: TexelMap {
+                    u_axis: u,
+                    u_offset: 3.0,
+                    v_axis: v,
+                    v_offset: -5.0,
+                },
+                rect: TexelRect {
+                    u0: 0,
+                    v0: 0,
+                    width: 64,
+                    height: 64,
+                },
+                density: 1.0,
+                plane: Plane {
+                    normal,
+                    dist: normal.dot(polygon[0]),
+                },
+                two_sided: next(0.0, 1.0) < 0.5,
+                surface: 0,
+            };
+            let pose = CameraPose {
+                position: Vec3::new(next(-200.0, 200.0), next(-200.0, 200.0), next(-50.0, 50.0)),
+                yaw: next(-3.2, 3.2),
+                pitch: next(-1.4, 1.4),
+            };
+            let view = Camera::new(pose, 320, 200).view();
+            let fast = setup_with::<true>(7, &piece, &view);
+            let slow = setup_with::<false>(7, &piece, &view);
+            match (&fast, &slow) {
+                (Ok(a), Ok(b)) => {
+                    assert_eq!(format!("{a:?}"), format!("{b:?}"));
+                    kept += 1;
+                }
+                (Err(a), Err(b)) => {
+                    assert_eq!(a, b);
+                    culled += 1;
+                }
+                _ => panic!("{fast:?} against {slow:?}"),
+            }
+            // How many the cull before clipping takes (without a second
+            // code path to count them: the pieces outside one plane).
+            let pts: Vec<DVec3> = polygon.iter().map(|p| view.to_view(p.as_dvec3())).collect();
+            let outside_one = [
+                (DVec3::new(0.0, 0.0, 1.0), -f64::from(NEAR)),
+                (DVec3::new(1.0, 0.0, view.tan_x), 0.0),
+                (DVec3::new(-1.0, 0.0, view.tan_x), 0.0),
+                (DVec3::new(0.0, 1.0, view.tan_y), 0.0),
+                (DVec3::new(0.0, -1.0, view.tan_y), 0.0),
+            ]
+            .iter()
+            .any(|&(pl, off)| pts.iter().all(|&p| pl.dot(p) + off < -OUTSIDE_MARGIN));
+            precull += usize::from(outside_one && !matches!(slow, Err(Culled::BackFace)));
+        }
+        assert!(
+            kept > 1000 && culled > 1000 && precull > 1000,
+            "{kept} kept, {culled} culled, {precull} before clipping"
+        );
+    }
 
     #[test]
     fn shared_edge_no_gap_overlap_only_within_the_guard() {
