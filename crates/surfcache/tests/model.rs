@@ -513,6 +513,39 @@ fn a_pinned_frame_rejects_instead_of_evicting() {
 }
 
 #[test]
+fn a_refusal_holds_only_until_room_can_appear() {
+    // A class refused in a frame is refused again for as wide a surface
+    // (without a search); a removal, a narrower surface or a new frame can
+    // find room again.
+    let config = CacheConfig {
+        layout: Layout::Explicit(vec![(64, 2)]),
+        redivide: false,
+        rotate: false,
+        max_width: 256,
+        max_height: 64,
+        ..CacheConfig::default()
+    };
+    let mut cache: SurfaceCache<u32> = SurfaceCache::new(config).unwrap();
+    cache.begin_frame();
+    for key in 0..6 {
+        cache.insert(key, 80, 64).unwrap();
+    }
+    assert_eq!(cache.insert(10, 80, 64).unwrap_err(), InsertError::NoRoom);
+    assert_eq!(cache.insert(11, 96, 64).unwrap_err(), InsertError::NoRoom);
+    // 16 columns are left in each page: a narrower surface still fits.
+    cache.insert(12, 16, 64).unwrap();
+    assert_eq!(cache.insert(13, 80, 64).unwrap_err(), InsertError::NoRoom);
+    assert!(cache.remove(&3));
+    cache.insert(13, 80, 64).unwrap();
+    assert_eq!(cache.insert(14, 80, 64).unwrap_err(), InsertError::NoRoom);
+    assert_eq!(cache.stats().rejects, 4);
+    cache.begin_frame();
+    cache.insert(14, 80, 64).unwrap();
+    assert_eq!(cache.last_evicted().len(), 1);
+    cache.check_invariants().unwrap();
+}
+
+#[test]
 fn gaps_are_used_before_evicting_and_runs_by_age() {
     let config = CacheConfig {
         layout: Layout::Explicit(vec![(16, 1)]),

@@ -276,6 +276,15 @@ pub(crate) struct Packer<K> {
     searches: u64,
     /// Scratch of the page-move search: texels of each page of a slab.
     page_texels: Vec<u64>,
+    /// Counts the changes that can make room: a new frame, a page touched
+    /// (the orders the searches walk), a surface removed, an insertion.
+    epoch: u64,
+    /// Per class, the narrowest width whose search found no room, and the
+    /// epoch it was refused in: until the epoch moves on, a surface at
+    /// least as wide in that class is refused without a search (room only
+    /// shrinks meanwhile, and every step of the search is monotone in the
+    /// width).
+    refused: Vec<(u64, u16)>,
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -340,7 +349,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             slab_candidates: Vec::new(),
             searches: 0,
             page_texels: Vec::new(),
+            epoch: 0,
+            refused: Vec::new(),
         };
+        packer.refused = vec![(u64::MAX, u16::MAX); packer.classes.len()];
         if config.redivide {
             // Slabs as tall as the tallest class, all rows free.
             for _ in 0..plan.budget_rows / slab_rows {
@@ -457,6 +469,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.frame_start = self.access_count;
         self.frame += 1;
         self.moved_this_frame = 0;
+        self.epoch += 1;
     }
 
     /// Looks `key` up and, if present, stamps it as just used: one probe,
@@ -503,6 +516,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     /// Moves `page` to the recent end of both orders.
     fn touch(&mut self, page: PageId, class: ClassId) {
+        self.epoch += 1;
         self.classes[class.index()]
             .pages
             .move_to_back(&mut self.pages, page, Order::Class);
@@ -594,13 +608,33 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             self.counters.rejects += 1;
             return Err(InsertError::NoRoom);
         }
-        let spot = self.make_room(first, w);
+        let (epoch, narrowest) = self.refused[first.index()];
+        let known = epoch == self.epoch && w >= narrowest;
+        let spot = if known {
+            // Debug builds search anyway: a refusal the memo repeats must be
+            // one the search would make (and a failed search changes nothing).
+            debug_assert!(
+                self.make_room(first, w).is_none(),
+                "class {} refused {narrowest} wide in this epoch, yet has room for {w}",
+                first.index()
+            );
+            None
+        } else {
+            self.make_room(first, w)
+        };
         let Some((page, pos, x)) = spot else {
+            let narrowest = if epoch == self.epoch {
+                narrowest.min(w)
+            } else {
+                w
+            };
+            self.refused[first.index()] = (self.epoch, narrowest);
             self.counters.rejects += 1;
             self.classes[first.index()].stats.rejects += 1;
             self.after_mutation();
             return Err(InsertError::NoRoom);
         };
+        self.epoch += 1;
         let slot = self.place(key, page, pos, x, w, h, rotated);
         self.after_mutation();
         Ok(slot)
@@ -766,6 +800,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// Removes a surface entirely, its page entry included; a page left
     /// empty gives its rows back to its slab.
     fn remove_slot(&mut self, slot: SlotId) {
+        self.epoch += 1;
         let (page, x) = {
             let s = self.slot(slot);
             (s.page, s.x)
