@@ -47,7 +47,7 @@ use surfcache_world::glam::{DVec3, Vec3};
 use surfcache_world::patch::tessellate_surface;
 use surfcache_world::test_data::{openarena_base, pak1_maps};
 use surfcache_world::tour::scene_tour;
-use surfcache_world::{Assets, LoadOptions};
+use surfcache_world::{Assets, BuiltinOptions, LoadOptions, builtin_scene};
 
 const W: u32 = 128;
 const H: u32 = 96;
@@ -267,4 +267,28 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
     }
     assert!(checked > names.len() * FRAMES / 2, "too few frames checked");
     assert!(failures.is_empty(), "holes:\n{}", failures.join("\n"));
+}
+
+/// The built-in scene's tour, every frame at 160×90: no hole at all (its
+/// rooms are closed and it has no sky). Its sampled PVS once missed a
+/// corridor seen through a room at an angle (328 hole pixels at this size,
+/// 20 526 at 1280×720, frames 297–299).
+#[test]
+fn no_hole_on_the_builtin_tour() {
+    let (scene, path) = builtin_scene(&BuiltinOptions::default());
+    let mut r = Renderer::new(&scene, RenderOptions::default()).unwrap();
+    let (w, h) = (160, 90);
+    let mut frame = Frame::new(w, h);
+    let holes: Vec<(usize, u64)> = path
+        .frames(30.0, 300)
+        .into_iter()
+        .enumerate()
+        .filter_map(|(i, pose)| {
+            let s = r
+                .render(None, &Camera::new(pose, w, h), &mut frame)
+                .unwrap();
+            (s.holes > 0).then_some((i, s.holes))
+        })
+        .collect();
+    assert!(holes.is_empty(), "(frame, hole pixels): {holes:?}");
 }

@@ -13,10 +13,10 @@
 //! parallel with rayon; the result depends on nothing but the options.
 //!
 //! Visibility: each room and corridor is a leaf (and a cluster) of a kd
-//! tree whose planes separate them; the PVS is found by casting 48 rays
+//! tree whose planes separate them; the PVS is found by casting 256 rays
 //! between random points of every pair of cells (a pair is visible when one
-//! ray gets through). This is a sampled PVS, not a proof, but the grid's
-//! lines of sight through doors are wide and are found.
+//! ray gets through). This is a sampled PVS, not a proof; with 256 rays the
+//! set of visible pairs stops growing (`visibility`).
 //!
 //! One file a stage: `textures` (procedural images), `layout` (rooms,
 //! corridors, quads, cells, lights), `light` (ray-cast illumination maps),

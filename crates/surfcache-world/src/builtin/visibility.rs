@@ -1,8 +1,12 @@
 //! The built-in scene's visibility: each room and corridor is a leaf (and a
 //! cluster) of a kd tree whose planes separate them; the PVS is found by
-//! casting 48 rays between random points of every pair of cells (a pair is
-//! visible when one ray gets through). This is a sampled PVS, not a proof,
-//! but the grid's lines of sight through doors are wide and are found.
+//! casting [`RAYS`] rays between random points of every pair of cells (a
+//! pair is visible when one ray gets through). This is a sampled PVS, not a
+//! proof. 48 rays were too few: a corridor's view through a room into the
+//! corridor across it, at an angle through two doors, was missed, and the
+//! 1280×720 tour showed 20 526 hole pixels in frames 297–299 (the render
+//! crate's holes test now checks the tour). With 256 the set of visible
+//! pairs stops growing: 1024 and 4096 rays find the same pairs.
 
 use glam::Vec3;
 use rayon::prelude::*;
@@ -11,6 +15,9 @@ use super::hash;
 use super::layout::{Builder, Cell};
 use crate::bsp::BspVisibility;
 use crate::scene::{Child, Plane, VisLeaf, VisNode, Visibility};
+
+/// Rays cast between two cells before they are taken as hidden.
+const RAYS: u32 = 256;
 
 pub(super) fn visibility(b: &Builder, piece_cells: &[usize]) -> Visibility {
     let n = b.cells.len();
@@ -86,7 +93,7 @@ pub(super) fn visibility(b: &Builder, piece_cells: &[usize]) -> Visibility {
                     }
                     let (ca, cc) = (&b.cells[a], &b.cells[c]);
                     let (lo, hi) = if a < c { (a, c) } else { (c, a) };
-                    (0..48u32).any(|k| {
+                    (0..RAYS).any(|k| {
                         let pick = |cell: &Cell, s: u32| {
                             let t = Vec3::new(hash(k, s, 1), hash(k, s, 2), hash(k, s, 3));
                             cell.mins + Vec3::ONE + (cell.maxs - cell.mins - Vec3::splat(2.0)) * t
