@@ -227,6 +227,17 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// placement takes the smallest run that fits in the same slab, so it
     /// leaves at least as much room, and succeeds where this does.
     fn moves_fit(&self, w: &Window) -> bool {
+        let pages = &self.slabs[w.slab.index()].pages[w.first..w.last];
+        let tallest = pages
+            .iter()
+            .map(|p| u32::from(self.pages[p.index()].height))
+            .max()
+            .unwrap_or(0);
+        // Most windows fail here, from the index alone: the tallest page
+        // fits in no other slab's largest free run.
+        if !self.free_rows.any_at_least_except(tallest, w.slab) {
+            return false;
+        }
         let mut room: Vec<u32> = self
             .slabs
             .iter()
@@ -235,7 +246,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             .map(|(_, s)| s.max_free)
             .collect();
         room.sort_unstable();
-        let mut heights: Vec<u32> = self.slabs[w.slab.index()].pages[w.first..w.last]
+        let mut heights: Vec<u32> = pages
             .iter()
             .map(|p| u32::from(self.pages[p.index()].height))
             .collect();

@@ -115,6 +115,18 @@ impl FreeRows {
         self.buckets[b].last().copied()
     }
 
+    /// Whether a slab other than `except` has a free run of `rows`.
+    pub(crate) fn any_at_least_except(&self, rows: u32, except: SlabId) -> bool {
+        let mut from = rows as usize;
+        while let Some(b) = lowest_bit_at_least(&self.bits, from) {
+            if self.buckets[b].iter().any(|&s| s != except) {
+                return true;
+            }
+            from = b + 1;
+        }
+        false
+    }
+
     /// Slabs with free rows, the tallest largest run first.
     pub(crate) fn largest_first(&self) -> impl Iterator<Item = SlabId> + '_ {
         self.buckets
