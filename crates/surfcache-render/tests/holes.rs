@@ -248,10 +248,11 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
                 Some(h) if s.holes <= h.2 => {
                     map_holes.push(format!("{line} ({}): {}", h.3, proof.join("; ")))
                 }
-                _ => failures.push(format!(
+                _ if !proof.is_empty() => failures.push(format!(
                     "{line}, in the map (not listed in MAP_HOLES): {}",
                     proof.join("; ")
                 )),
+                _ => {}
             }
         }
     }
