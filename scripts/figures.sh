@@ -33,9 +33,9 @@ if [[ ${SMALL:-} == 1 ]] && ! cmp -s "$OUT/debugger-synth-2mb.png" "$here/docs/i
   exit 1
 fi
 
-# Frame 360 of `surfcache run` and its debugger picture at the end, on the
-# 2 MiB cache of the caption.
-"$BIN" run --cache-mb 2 --frames "$frames" --size "$size" --every "$at" --out "$work/run" >/dev/null
+# Frame 360 of `surfcache run` and its debugger picture at the end, with
+# run's defaults (the cache sized from the frame, the build budget auto).
+"$BIN" run --frames "$frames" --size "$size" --every "$at" --out "$work/run" >/dev/null
 cp "$work/run/frames/$(printf %04d "$at").png" "$OUT/run-builtin-frame.png"
 cp "$work/run/debugger.png" "$OUT/run-builtin-debugger.png"
 

@@ -284,6 +284,31 @@ pub(crate) struct Wanted<'a> {
 /// nothing cached is blended to stand in for it (1/16 of its texels).
 pub const STAND_IN_LEVELS: u32 = 2;
 
+/// One request for `key` (level `mip`, rectangle `r`): counted and traced,
+/// and the cached surface if it is a hit.
+fn look_up(
+    cache: &mut SurfaceCache<SurfaceKey, Rgb565>,
+    key: SurfaceKey,
+    mip: u32,
+    r: LevelRect,
+    trace: &mut Vec<SurfaceRequest>,
+    n: &mut RequestCounts,
+) -> Option<Decision> {
+    n.requests += 1;
+    trace.push(SurfaceRequest {
+        key,
+        width: r.width,
+        height: r.height,
+    });
+    let s = cache.get(&key)?;
+    n.hits += 1;
+    Some(Decision::Cached {
+        mip,
+        rect: r,
+        placement: s.placement,
+    })
+}
+
 /// Asks the cache for every wanted surface within a build budget of
 /// `budget` texels ([`crate::budget`]): all exact lookups first (pinning
 /// the frame's hits), then the misses in [`FrameBudget`]'s order, built
@@ -317,19 +342,8 @@ pub(crate) fn request_within_budget(
             out[i] = Some(direct_job(w.piece, w.rect, &w.seen, block, m, direct, n));
             continue;
         };
-        n.requests += 1;
-        trace.push(SurfaceRequest {
-            key,
-            width: r.width,
-            height: r.height,
-        });
-        if let Some(s) = cache.get(&key) {
-            n.hits += 1;
-            out[i] = Some(Decision::Cached {
-                mip: m,
-                rect: r,
-                placement: s.placement,
-            });
+        if let Some(hit) = look_up(cache, key, m, r, trace, n) {
+            out[i] = Some(hit);
             continue;
         }
         let texels = area(&r);
@@ -454,21 +468,10 @@ pub(crate) fn request(
             break;
         };
         // The caller has asked for the first level already (and missed).
-        if !(looked_up && m == first) {
-            n.requests += 1;
-            trace.push(SurfaceRequest {
-                key,
-                width: r.width,
-                height: r.height,
-            });
-            if let Some(s) = cache.get(&key) {
-                n.hits += 1;
-                return Decision::Cached {
-                    mip: m,
-                    rect: r,
-                    placement: s.placement,
-                };
-            }
+        if !(looked_up && m == first)
+            && let Some(hit) = look_up(cache, key, m, r, trace, n)
+        {
+            return hit;
         }
         match cache.place(key, r.width, r.height) {
             Ok(placement) => {
