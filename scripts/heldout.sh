@@ -33,4 +33,5 @@ if [[ -z ${MAPS:-} ]]; then
   MAPS=$(comm -23 <(bsps $extra) <(bsps "$BASE/pak1-maps.pk3") | xargs)
 fi
 echo "held-out maps: $MAPS" >&2
-OUT="$OUT/targets" BASE="$OUT/base" MAPS="$MAPS" "$here/scripts/targets.sh"
+base="$OUT/base"
+OUT="$OUT/targets" BASE="$base" MAPS="$MAPS" "$here/scripts/targets.sh"
