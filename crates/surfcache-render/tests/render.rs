@@ -11,7 +11,7 @@ use surfcache_render::{
 };
 use surfcache_replay::{Kage, Request, replay};
 use surfcache_world::tour::scene_tour;
-use surfcache_world::{Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene};
+use surfcache_world::{BuiltinOptions, CameraPath, Scene, builtin_scene};
 
 const W: u32 = 160;
 const H: u32 = 120;
@@ -195,13 +195,10 @@ fn bad_cameras_and_frames_are_errors() {
 
 #[test]
 fn oa_dm1_renders() {
-    let Some(base) = surfcache_world::test_data::openarena_base("oa_dm1_renders") else {
+    let Some(scene) = surfcache_world::test_data::openarena_scene("oa_dm1_renders", "oa_dm1")
+    else {
         return;
     };
-    let (scene, _) = Assets::open(base)
-        .unwrap()
-        .load_scene("oa_dm1", &LoadOptions::default())
-        .unwrap();
     let (_, path) = scene_tour(&scene).expect("oa_dm1 has a tour");
     let mut c = cache(2 << 20);
     let (_, stats, _) = fly_through(&scene, &path, Some(&mut c), RenderOptions::default(), 4);

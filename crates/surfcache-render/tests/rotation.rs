@@ -18,7 +18,7 @@ use surfcache_render::{
 };
 use surfcache_texels::{BlendRequest, IlluminationMap, LightSample, Rgb565, blend_reference};
 use surfcache_world::tour::scene_tour;
-use surfcache_world::{Assets, BuiltinOptions, CameraPath, LoadOptions, Scene, builtin_scene};
+use surfcache_world::{BuiltinOptions, CameraPath, Scene, builtin_scene};
 
 const W: u32 = 160;
 const H: u32 = 120;
@@ -234,15 +234,12 @@ fn compaction_moves_surfaces_without_changing_a_pixel() {
 
 #[test]
 fn oa_dm1_rotated_draws_the_same_pixels() {
-    let Some(base) =
-        surfcache_world::test_data::openarena_base("oa_dm1_rotated_draws_the_same_pixels")
-    else {
+    let Some(scene) = surfcache_world::test_data::openarena_scene(
+        "oa_dm1_rotated_draws_the_same_pixels",
+        "oa_dm1",
+    ) else {
         return;
     };
-    let (scene, _) = Assets::open(base)
-        .unwrap()
-        .load_scene("oa_dm1", &LoadOptions::default())
-        .unwrap();
     let (_, path) = scene_tour(&scene).expect("oa_dm1 has a tour");
     let o = direct(Texturing::Affine16);
     let (size, frames) = ((320, 240), 30);

@@ -40,6 +40,20 @@ pub fn openarena_base(test: &str) -> Option<PathBuf> {
     None
 }
 
+/// `map` loaded as a scene with the default options, from
+/// [`openarena_base`] (`None` where that skips).
+///
+/// # Panics
+/// If the map does not load: the data is there.
+pub fn openarena_scene(test: &str, map: &str) -> Option<crate::Scene> {
+    let base = openarena_base(test)?;
+    let assets = crate::Assets::open(base).unwrap_or_else(|e| panic!("{test}: {e}"));
+    let (scene, _) = assets
+        .load_scene(map, &crate::LoadOptions::default())
+        .unwrap_or_else(|e| panic!("{test}: {map}: {e}"));
+    Some(scene)
+}
+
 /// The names of the maps in `base`'s `pak1-maps.pk3` (as `maps/NAME.bsp`
 /// lists them), in the archive's sorted order.
 ///
