@@ -17,21 +17,24 @@ set -euo pipefail
 here=$(cd "$(dirname "$0")/.." && pwd)
 OUT=${OUT:-/tmp/surfcache-heldout}
 BASE=${BASE:-/usr/share/games/openarena/baseoa}
-mkdir -p "$OUT/debs" "$OUT/base"
+base="$OUT/base"
+mkdir -p "$OUT/debs" "$base"
 if ! ls "$OUT"/debs/*.deb > /dev/null 2>&1; then
   (cd "$OUT/debs" && apt-get download openarena-088-data openarena-oacmp1)
 fi
-for deb in "$OUT"/debs/*.deb; do
-  dpkg-deb -x "$deb" "$OUT/debs/unpacked"
-done
-ln -sf "$BASE"/*.pk3 "$OUT/base/"
+if [[ ! -d "$OUT/debs/unpacked" ]]; then
+  for deb in "$OUT"/debs/*.deb; do
+    dpkg-deb -x "$deb" "$OUT/debs/unpacked.tmp"
+  done
+  mv "$OUT/debs/unpacked.tmp" "$OUT/debs/unpacked"
+fi
+ln -sf "$BASE"/*.pk3 "$base/"
 extra=$(find "$OUT/debs/unpacked/usr/share/games/openarena/baseoa" -name '*.pk3')
-ln -sf $extra "$OUT/base/"
+ln -sf $extra "$base/"
 bsps() { for pk3 in "$@"; do unzip -Z1 "$pk3" | sed -n 's#^maps/\([^/]*\)\.bsp$#\1#p'; done | sort -u; }
 if [[ -z ${MAPS:-} ]]; then
   # shellcheck disable=SC2086
   MAPS=$(comm -23 <(bsps $extra) <(bsps "$BASE/pak1-maps.pk3") | xargs)
 fi
 echo "held-out maps: $MAPS" >&2
-base="$OUT/base"
 OUT="$OUT/targets" BASE="$base" MAPS="$MAPS" "$here/scripts/targets.sh"
