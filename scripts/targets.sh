@@ -25,6 +25,7 @@ if [[ -z ${MAPS:-} ]]; then
   MAPS="builtin synth $(unzip -Z1 "$BASE/pak1-maps.pk3" | sed -n 's#^maps/\([^/]*\)\.bsp$#\1#p' | sort)"
 fi
 mkdir -p "$OUT"/{traces,sweep,check}
+: > "$OUT/check/results.txt"  # this run's checks only (traces are kept and reused)
 {
   echo "commit=$(git -C "$here" rev-parse --short HEAD)"
   echo "date=$(date -u +%FT%TZ)"
