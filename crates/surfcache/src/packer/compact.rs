@@ -234,7 +234,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             .max()
             .unwrap_or(0);
         // Most windows fail here, from the index alone: the tallest page
-        // fits in no other slab's largest free run.
+        // fits in no other slab's largest free run (found without the list
+        // of heights below, which this case never needs).
         if !self.free_rows.any_at_least_except(tallest, w.slab) {
             return false;
         }
