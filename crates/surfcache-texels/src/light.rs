@@ -25,6 +25,16 @@
 //!
 //! Blending widens each factor to 16 bits of fixed point before it
 //! interpolates (see [`crate::blend`](mod@crate::blend) for the exact arithmetic).
+//!
+//! # Prepared once: the widened planes
+//!
+//! An [`IlluminationMap`] is the prepared form of a polygon's light: when it
+//! is built it also widens every sample for its ratio, into three planes of
+//! 16-bit values (red, green, blue, each `width × height`, row-major), the
+//! form the fast blend reads. A blend then copies or interpolates those rows
+//! and never widens a sample again, however many surfaces, mip levels and
+//! frames use the map. The planes cost 6 bytes a sample on top of the 2 of
+//! the sample itself ([`IlluminationMap::heap_bytes`]).
 
 use crate::texture::MAX_TEXTURE_SIZE;
 
@@ -150,13 +160,19 @@ pub enum LightError {
 }
 
 /// The light of one polygon (piece): a grid of [`LightSample`]s and the ratio
-/// of surface texels (at mip 0) to samples.
+/// of surface texels (at mip 0) to samples, with the samples also kept
+/// widened for blending (the [module doc](self)'s planes): build it once per
+/// polygon and blend from it as often as needed.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct IlluminationMap {
     width: u32,
     height: u32,
     ratio_log2: u32,
     samples: Vec<LightSample>,
+    /// Red, green and blue widened for the ratio (`widen_rb`, `widen_g`), one
+    /// plane after the other, each `width × height` and row-major. A function
+    /// of `samples` and the ratio, so the derived equality still compares maps.
+    widened: Box<[u16]>,
 }
 
 impl IlluminationMap {
@@ -196,11 +212,14 @@ impl IlluminationMap {
                 actual: samples.len(),
             });
         }
+        let ratio_log2 = ratio.trailing_zeros();
+        let widened = widen_planes(&samples, ratio_log2);
         Ok(IlluminationMap {
             width,
             height,
-            ratio_log2: ratio.trailing_zeros(),
+            ratio_log2,
             samples,
+            widened,
         })
     }
 
@@ -268,6 +287,38 @@ impl IlluminationMap {
         let j = j.clamp(0, i64::from(self.height) - 1) as usize;
         self.samples[j * self.width as usize + i]
     }
+
+    /// The bytes the map holds on the heap: 2 a sample for the samples and 6
+    /// for the widened planes the blend reads.
+    pub fn heap_bytes(&self) -> usize {
+        std::mem::size_of_val(&self.samples[..]) + std::mem::size_of_val(&self.widened[..])
+    }
+
+    /// The widened planes, red, green, blue: `width × height` values each,
+    /// row-major (the [module doc](self)).
+    #[inline]
+    pub(crate) fn widened(&self) -> [&[u16]; 3] {
+        let n = self.samples.len();
+        let (r, gb) = self.widened.split_at(n);
+        let (g, b) = gb.split_at(n);
+        [r, g, b]
+    }
+}
+
+/// The three widened planes of `samples` for a ratio of `2^r`, one after the
+/// other.
+fn widen_planes(samples: &[LightSample], r: u32) -> Box<[u16]> {
+    let n = samples.len();
+    let mut out = vec![0u16; 3 * n].into_boxed_slice();
+    let (pr, gb) = out.split_at_mut(n);
+    let (pg, pb) = gb.split_at_mut(n);
+    let t = &WIDENING[r as usize];
+    for (((s, pr), pg), pb) in samples.iter().zip(pr).zip(pg).zip(pb) {
+        *pr = t.rb[s.r5() as usize];
+        *pg = t.g[s.g6() as usize];
+        *pb = t.rb[s.b5() as usize];
+    }
+    out
 }
 
 /// Fixed-point bits of the interpolated light that blending multiplies by:
@@ -369,6 +420,26 @@ mod tests {
             // The top of the range, fully scaled, still fits 16 bits.
             assert!(u32::from(t.g[63]) << (2 * r) <= u32::from(u16::MAX));
             assert!(u32::from(t.rb[31]) << (2 * r) <= u32::from(u16::MAX));
+        }
+    }
+
+    #[test]
+    fn the_widened_planes_are_the_tables() {
+        for ratio in [1, 2, 4, 8, 16] {
+            let samples: Vec<LightSample> = (0..64u16 * 3)
+                .map(|i| LightSample::from_raw(i % 32, (i * 5) % 64, (i * 7 + 3) % 32))
+                .collect();
+            let m = IlluminationMap::with_ratio(ratio, 8, 24, samples.clone()).unwrap();
+            let t = &WIDENING[m.ratio_log2() as usize];
+            let [r, g, b] = m.widened();
+            for (n, s) in samples.iter().enumerate() {
+                assert_eq!(r[n], t.rb[s.r5() as usize]);
+                assert_eq!(g[n], t.g[s.g6() as usize]);
+                assert_eq!(b[n], t.rb[s.b5() as usize]);
+                assert_eq!(r[n], widen_rb(s.r5(), m.ratio_log2()));
+                assert_eq!(g[n], widen_g(s.g6(), m.ratio_log2()));
+            }
+            assert_eq!(m.heap_bytes(), 8 * samples.len());
         }
     }
 

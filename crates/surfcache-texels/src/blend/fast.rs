@@ -15,11 +15,12 @@
 //!                                  light(fy) = top + fy·step        (add step once per row)
 //! ```
 //!
-//! which is the reference's bilinear sum regrouped. `H_j` is made by widening
-//! the few samples of row `j` that the request touches and upsampling them by
-//! `S` (a loop specialised for each `S`). At levels where a texel is one
-//! sample or less apart (`k = 0`), each row's light is the widened samples
-//! themselves.
+//! which is the reference's bilinear sum regrouped. `H_j` is made by
+//! upsampling the few samples of row `j` that the request touches by `S` (a
+//! loop specialised for each `S`), read straight from the map's widened
+//! planes (widened once, when the map was built). At levels where a texel is
+//! one sample or less apart (`k = 0`), each row's light is the widened
+//! samples themselves, copied and scaled.
 //!
 //! Scratch rows live in a thread-local buffer, so a call neither allocates
 //! nor clears kilobytes of stack for a small surface.
@@ -53,7 +54,9 @@ struct Scratch {
     /// a kernel pass may write two rows); the column path gathers a column
     /// into the first and blends it into the second.
     tex: [[Rgb565; N]; 2],
-    /// Light samples of one column, before widening (the column path).
+    /// Light samples of one column, before widening (the column path: two
+    /// samples a sample row, so widening those is cheaper than three
+    /// strided reads of the widened planes).
     raw: [[LightSample; N]; 2],
     light: Rgb16<NH>,
     step: Rgb16<NH>,
@@ -364,8 +367,8 @@ fn run(
         let shift = 2 * r;
         for v in 0..h {
             let t = i64::from(req.light_v0) + v as i64;
-            let row = sample_row(map, t << p);
-            gather_widened(row, i64::from(req.light_u0), w, p, r, shift, &mut s.light);
+            let row = widened_row(map, t << p);
+            gather_widened(row, i64::from(req.light_u0), w, p, shift, &mut s.light);
             let tex = rows.next_row();
             blend_rows::<1, false>(
                 [&mut dst[v * stride..][..w]],
@@ -389,7 +392,7 @@ fn run(
     let mut fy = t0 & (size - 1);
     let mut v = 0usize;
     let mut top = 0;
-    horizontal(map, j, ls, w, k, r, shift, &mut s.samples, &mut s.h[top]);
+    horizontal(map, j, ls, w, k, shift, &mut s.samples, &mut s.h[top]);
     while v < h {
         horizontal(
             map,
@@ -397,7 +400,6 @@ fn run(
             ls,
             w,
             k,
-            r,
             shift,
             &mut s.samples,
             &mut s.h[1 - top],
@@ -498,7 +500,7 @@ fn run_columns(
             // widened sample at its corner in every row.
             let p = mip - r;
             let raw = &mut s.raw[0][..h];
-            column_samples(map, u << p, t0 << p, 1 << p, raw);
+            column_samples(map, map.samples(), u << p, t0 << p, 1 << p, raw);
             let [lr, lg, lb] = s.light.channels_mut();
             for (((s, lr), lg), lb) in raw
                 .iter()
@@ -518,8 +520,8 @@ fn run_columns(
             let blocks = (fy0 + h).div_ceil(size);
             let [ra, rb] = &mut s.raw;
             let (ra, rb) = (&mut ra[..blocks + 1], &mut rb[..blocks + 1]);
-            column_samples(map, u >> k, t0 >> k, 1, ra);
-            column_samples(map, (u >> k) + 1, t0 >> k, 1, rb);
+            column_samples(map, map.samples(), u >> k, t0 >> k, 1, ra);
+            column_samples(map, map.samples(), (u >> k) + 1, t0 >> k, 1, rb);
             let [cr, cg, cb] = s.samples.channels_mut();
             for ((((a, b), cr), cg), cb) in ra
                 .iter()
@@ -557,20 +559,22 @@ fn run_columns(
     }
 }
 
-/// `out[n] = row (first_row + n)[first]` of the map, both clamped to the
-/// grid, rows `row_step` apart: the samples down one column.
+/// `out[n] = row (first_row + n)[first]` of a plane of the map (`width ×
+/// height`, row-major), both clamped to the grid, rows `row_step` apart: the
+/// samples down one column.
 #[inline(always)]
-fn column_samples(
+fn column_samples<T: Copy>(
     map: &IlluminationMap,
+    plane: &[T],
     first: i64,
     first_row: i64,
     row_step: i64,
-    out: &mut [LightSample],
+    out: &mut [T],
 ) {
     let width = map.width() as usize;
     let i = first.clamp(0, width as i64 - 1) as usize;
     let height = i64::from(map.height());
-    let column = &map.samples()[i..];
+    let column = &plane[i..];
     // Rows above the grid take its first row, rows below its last; the
     // ones in between are `row_step · width` samples apart.
     let above = if first_row >= 0 {
@@ -665,15 +669,8 @@ mod strided {
     }
 }
 
-/// Sample row `j` of the map, clamped.
-#[inline(always)]
-fn sample_row(map: &IlluminationMap, j: i64) -> &[LightSample] {
-    let width = map.width() as usize;
-    let j = j.clamp(0, i64::from(map.height()) - 1) as usize;
-    &map.samples()[j * width..][..width]
-}
-
-/// Widens one sample, shifted up by `shift`.
+/// Widens one sample, shifted up by `shift` (the column path, which widens
+/// the two samples a sample row it reads).
 #[inline(always)]
 fn widen(s: LightSample, r: u32, shift: u32) -> [u16; 3] {
     [
@@ -683,36 +680,45 @@ fn widen(s: LightSample, r: u32, shift: u32) -> [u16; 3] {
     ]
 }
 
-/// `out[c][n] = widened(row[clamp((first + n) << p)])` for `n < count`: the
-/// contiguous, unclamped stretch in a loop the compiler vectorises, the rest
-/// one by one.
+/// Row `j` of the map's widened planes (red, green, blue), clamped.
+#[inline(always)]
+fn widened_row(map: &IlluminationMap, j: i64) -> [&[u16]; 3] {
+    let width = map.width() as usize;
+    let j = j.clamp(0, i64::from(map.height()) - 1) as usize;
+    map.widened().map(|p| &p[j * width..][..width])
+}
+
+/// `out[c][n] = row[c][clamp((first + n) << p)] << shift` for `n < count`:
+/// the contiguous, unclamped stretch in a loop the compiler vectorises, the
+/// rest one by one.
 #[inline(always)]
 fn gather_widened<const M: usize>(
-    row: &[LightSample],
+    row: [&[u16]; 3],
     first: i64,
     count: usize,
     p: u32,
-    r: u32,
     shift: u32,
     out: &mut Rgb16<M>,
 ) {
-    let last = row.len() as i64 - 1;
+    let [yr, yg, yb] = row;
+    let last = yr.len() as i64 - 1;
     let [or, og, ob] = out.channels_mut();
     if p == 0 && first >= 0 && first + count as i64 - 1 <= last {
-        let src = &row[first as usize..][..count];
-        for (((s, r_), g), b) in src
-            .iter()
-            .zip(&mut or[..count])
+        let i = first as usize;
+        let (yr, yg, yb) = (&yr[i..][..count], &yg[i..][..count], &yb[i..][..count]);
+        for (n, ((r, g), b)) in or[..count]
+            .iter_mut()
             .zip(&mut og[..count])
             .zip(&mut ob[..count])
+            .enumerate()
         {
-            [*r_, *g, *b] = widen(*s, r, shift);
+            (*r, *g, *b) = (yr[n] << shift, yg[n] << shift, yb[n] << shift);
         }
         return;
     }
     for n in 0..count {
         let i = ((first + n as i64) << p).clamp(0, last) as usize;
-        [or[n], og[n], ob[n]] = widen(row[i], r, shift);
+        (or[n], og[n], ob[n]) = (yr[i] << shift, yg[i] << shift, yb[i] << shift);
     }
 }
 
@@ -734,7 +740,6 @@ fn horizontal<const M: usize>(
     ls: i64,
     w: usize,
     k: u32,
-    r: u32,
     shift: u32,
     samples: &mut Rgb16<M>,
     out: &mut Rgb16<NH>,
@@ -742,8 +747,11 @@ fn horizontal<const M: usize>(
     let size = 1usize << k;
     let fx0 = (ls & (size as i64 - 1)) as usize;
     let blocks = (fx0 + w).div_ceil(size);
-    let row = sample_row(map, j);
-    gather_widened(row, ls >> k, blocks + 1, 0, r, shift, samples);
+    // The samples are copied (scaled, clamped) into `samples` first, rather
+    // than upsampled straight from the map's planes: from a fixed-size
+    // scratch row the compiler vectorises the upsampling for every length
+    // (callgrind: 64×64 mip 0 read 19 % more instructions from the planes).
+    gather_widened(widened_row(map, j), ls >> k, blocks + 1, 0, shift, samples);
     for c in 0..3 {
         upsample_by(
             k,

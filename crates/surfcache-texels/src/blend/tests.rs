@@ -331,3 +331,43 @@ fn every_supported_kernel_matches_the_reference_on_slivers_at_every_ratio() {
         }
     }
 }
+
+#[test]
+fn every_kernel_reads_every_widened_value_as_the_reference_widens_it() {
+    // The fast path reads the map's widened planes (made once, when the map
+    // is built); the reference widens each raw sample by table. A map that
+    // holds every raw value of every channel, blended at every ratio, at
+    // levels that interpolate (`mip < r`), and at those that take each
+    // sample as it is (`mip ≥ r`), rows and slivers, must come out the same.
+    let tex = Texture::from_fn(16, 16, |x, y| {
+        [
+            (x * 16 + 15) as u8,
+            255 - (y * 16) as u8,
+            ((x ^ y) * 16) as u8,
+        ]
+    })
+    .unwrap();
+    let samples: Vec<LightSample> = (0..64u16 * 64)
+        .map(|i| LightSample::from_raw(i % 32, (i / 64 + i) % 64, (i / 32 + 7 * i) % 32))
+        .collect();
+    for ratio_log2 in 0..=4u32 {
+        let light = IlluminationMap::with_ratio(1 << ratio_log2, 64, 64, samples.clone()).unwrap();
+        for k in Kernel::ALL.into_iter().filter(|k| k.is_supported()) {
+            for mip in 0..5u32 {
+                for (w, h) in [(64, 64), (256, 3), (1, 200), (3, 64)] {
+                    let req = BlendRequest::whole(&tex, &light, mip, 3, -2, w, h);
+                    let len = (h as usize - 1) * 256 + w as usize;
+                    let mut got = vec![Rgb565(0xDEAD); len];
+                    let mut want = got.clone();
+                    blend_with_kernel(k, &req, &mut got, 256).unwrap();
+                    blend_reference(&req, &mut want, 256).unwrap();
+                    assert!(
+                        got == want,
+                        "{k}: ratio {}, mip {mip}, {w}x{h}",
+                        1 << ratio_log2
+                    );
+                }
+            }
+        }
+    }
+}
