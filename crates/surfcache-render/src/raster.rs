@@ -429,23 +429,14 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
     for (c, chunk) in run.chunks_mut(STEP).enumerate() {
         let n = chunk.len();
         let (s1, t1) = exact(d, (x0 + c * STEP + n) as f32 + 0.5, y);
-        // 16.16 fixed point; `as` saturates far outside the surface, where
-        // every texel is clamped anyway.
-        let mut s = (s0 * ONE) as i32;
-        let mut t = (t0 * ONE) as i32;
-        let ds = ((s1 - s0) * (ONE / n as f32)) as i32;
-        let dt = ((t1 - t0) * (ONE / n as f32)) as i32;
-        // The coordinates run linearly from the first pixel's to the last's
-        // (no wrapping at these increments), so when both ends are inside
-        // the surface every pixel is, and the clamps can be skipped.
-        let (se, te) = (
-            s.wrapping_add(ds.wrapping_mul(n as i32 - 1)),
-            t.wrapping_add(dt.wrapping_mul(n as i32 - 1)),
-        );
-        let inside =
-            |v: i32, e: i32, max: i32| v >= 0 && e >= 0 && (v >> 16) < max && (e >> 16) < max;
-        let small = ds.unsigned_abs() < 1 << 24 && dt.unsigned_abs() < 1 << 24;
-        if small && inside(s, se, w) && inside(t, te, h) && !surface.is_empty() {
+        let Stretch {
+            mut s,
+            mut t,
+            ds,
+            dt,
+            inside,
+        } = isa::stretch(s0, t0, s1, t1, n, w, h);
+        if inside && !surface.is_empty() {
             match (window, <&mut [Rgb565; STEP]>::try_from(&mut *chunk)) {
                 (Some(win), _) => win.sample(chunk, s, t, ds, dt),
                 (None, Ok(full)) => sample_inside(full, surface, d.stride, s, t, ds, dt),
@@ -470,6 +461,61 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
             }
         }
         (s0, t0) = (s1, t1);
+    }
+}
+
+/// One stretch of at most [`STEP`] pixels in 16.16 fixed point: the first
+/// pixel's texel coordinates, the step from pixel to pixel, and whether
+/// every pixel's texel is inside the surface (so that no clamp is needed).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Stretch {
+    s: i32,
+    t: i32,
+    ds: i32,
+    dt: i32,
+    inside: bool,
+}
+
+/// `ONE / n` for the `n` pixels of a stretch, `1..=STEP` (the same `f32`
+/// division, done once).
+const STEP_RECIP: [f32; STEP + 1] = {
+    let mut r = [0.0; STEP + 1];
+    let mut n = 1;
+    while n <= STEP {
+        r[n] = ONE / n as f32;
+        n += 1;
+    }
+    r
+};
+
+/// The [`Stretch`] of `n` pixels (`1..=STEP`) from exact texel
+/// coordinates `(s0, t0)` at its first pixel to `(s1, t1)` one past its
+/// last, on a `w × h` surface: the definition, which [`isa::stretch`]
+/// computes four lanes at a time where it can.
+#[inline(always)]
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "sse2"), allow(dead_code))]
+fn stretch_scalar(s0: f32, t0: f32, s1: f32, t1: f32, n: usize, w: i32, h: i32) -> Stretch {
+    // `as` saturates (NaN gives 0) far outside the surface, where every
+    // texel is clamped anyway.
+    let s = (s0 * ONE) as i32;
+    let t = (t0 * ONE) as i32;
+    let ds = ((s1 - s0) * STEP_RECIP[n]) as i32;
+    let dt = ((t1 - t0) * STEP_RECIP[n]) as i32;
+    // The coordinates run linearly from the first pixel's to the last's
+    // (no wrapping at these increments), so when both ends are inside the
+    // surface every pixel is, and the clamps can be skipped.
+    let (se, te) = (
+        s.wrapping_add(ds.wrapping_mul(n as i32 - 1)),
+        t.wrapping_add(dt.wrapping_mul(n as i32 - 1)),
+    );
+    let within = |v: i32, e: i32, max: i32| v >= 0 && e >= 0 && (v >> 16) < max && (e >> 16) < max;
+    let small = ds.unsigned_abs() < 1 << 24 && dt.unsigned_abs() < 1 << 24;
+    Stretch {
+        s,
+        t,
+        ds,
+        dt,
+        inside: small && within(s, se, w) && within(t, te, h),
     }
 }
 
@@ -707,6 +753,95 @@ mod isa {
                 tv = _mm_add_epi32(tv, t4);
             }
         }
+    }
+
+    /// [`super::stretch_scalar`], the same bits, in SSE2 (the x86-64
+    /// baseline): the four fixed-point values in one register and their
+    /// saturating conversions at once, the two ends and both steps tested
+    /// in lanes, one branch for the answer. What the scalar code spends on
+    /// conversions that saturate (a compare and two selects each) and on
+    /// eight compare-and-branch tests is most of a stretch's set-up.
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    #[inline(always)]
+    pub(super) fn stretch(
+        s0: f32,
+        t0: f32,
+        s1: f32,
+        t1: f32,
+        n: usize,
+        w: i32,
+        h: i32,
+    ) -> super::Stretch {
+        use std::arch::x86_64::{
+            _mm_add_epi32, _mm_and_si128, _mm_castps_si128, _mm_cmpge_ps, _mm_cmpgt_epi32,
+            _mm_cmplt_epi32, _mm_cmpord_ps, _mm_cvtsi128_si32, _mm_cvttps_epi32, _mm_movemask_epi8,
+            _mm_mul_epu32, _mm_mul_ps, _mm_or_si128, _mm_set1_epi32, _mm_set1_ps, _mm_setr_epi32,
+            _mm_setr_ps, _mm_shuffle_epi32, _mm_srai_epi32, _mm_sub_ps, _mm_unpacklo_epi64,
+            _mm_xor_si128,
+        };
+        let r = super::STEP_RECIP[n];
+        // SAFETY: these intrinsics need SSE2, which this function is only
+        // built with (`cfg(target_feature = "sse2")`, the x86-64
+        // baseline); they touch no memory.
+        unsafe {
+            // [s0, t0, s1 - s0, t1 - t0] (`x - 0.0` is `x`, signed zeros
+            // and NaN included), scaled: the four products of the scalar
+            // code, rounded the same.
+            let f = _mm_mul_ps(
+                _mm_sub_ps(_mm_setr_ps(s0, t0, s1, t1), _mm_setr_ps(0.0, 0.0, s0, t0)),
+                _mm_setr_ps(super::ONE, super::ONE, r, r),
+            );
+            // `as i32`: truncation gives i32::MIN for NaN and for anything
+            // out of range; at or above 2^31 that becomes i32::MAX (the xor
+            // with all ones), and NaN 0.
+            let big = _mm_castps_si128(_mm_cmpge_ps(f, _mm_set1_ps(2_147_483_648.0)));
+            let num = _mm_castps_si128(_mm_cmpord_ps(f, f));
+            let v = _mm_and_si128(_mm_xor_si128(_mm_cvttps_epi32(f), big), num);
+            // The last pixel's coordinates, s + ds·(n − 1) and t + dt·(n − 1)
+            // wrapping: the low halves of unsigned 32 × 32 products are the
+            // wrapping products (lanes 0 and 2 multiply).
+            let steps = _mm_shuffle_epi32::<0b11_11_11_10>(v);
+            let k = _mm_set1_epi32(n as i32 - 1);
+            let prod = _mm_shuffle_epi32::<0b10_00_10_00>(_mm_mul_epu32(steps, k));
+            let ends = _mm_unpacklo_epi64(v, _mm_add_epi32(v, prod));
+            // [s, t, se, te]: each ≥ 0 and its texel below the size.
+            let size = _mm_setr_epi32(w, h, w, h);
+            let within = _mm_and_si128(
+                _mm_cmpgt_epi32(ends, _mm_set1_epi32(-1)),
+                _mm_cmpgt_epi32(size, _mm_srai_epi32::<16>(ends)),
+            );
+            // |ds|, |dt| < 2^24 (lanes 2 and 3; lanes 0 and 1 pass).
+            let small = _mm_or_si128(
+                _mm_and_si128(
+                    _mm_cmpgt_epi32(v, _mm_set1_epi32(-(1 << 24))),
+                    _mm_cmplt_epi32(v, _mm_set1_epi32(1 << 24)),
+                ),
+                _mm_setr_epi32(-1, -1, 0, 0),
+            );
+            let inside = _mm_movemask_epi8(_mm_and_si128(within, small)) == 0xFFFF;
+            super::Stretch {
+                s: _mm_cvtsi128_si32(v),
+                t: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b01_01_01_01>(v)),
+                ds: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b10_10_10_10>(v)),
+                dt: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b11_11_11_11>(v)),
+                inside,
+            }
+        }
+    }
+
+    /// [`super::stretch_scalar`] where there is no SSE2.
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+    #[inline(always)]
+    pub(super) fn stretch(
+        s0: f32,
+        t0: f32,
+        s1: f32,
+        t1: f32,
+        n: usize,
+        w: i32,
+        h: i32,
+    ) -> super::Stretch {
+        super::stretch_scalar(s0, t0, s1, t1, n, w, h)
     }
 
     /// Never called: [`HAS_WINDOW`] is false here.
@@ -955,6 +1090,61 @@ mod tests {
             width: w,
             height: h,
         }
+    }
+
+    #[test]
+    fn stretch_set_up_equals_its_definition() {
+        // Values near every boundary the set-up decides on: the ends of the
+        // surface, 2^24 steps, i32's range (saturation), and the special
+        // values (NaN gives 0, infinities saturate).
+        let special = [
+            0.0,
+            -0.0,
+            1e-9,
+            -1e-9,
+            0.999_99,
+            1.0,
+            15.999,
+            16.0,
+            255.99998,
+            256.0,
+            -0.5,
+            32_767.0,
+            32_768.0,
+            -32_768.0,
+            -32_769.0,
+            1e9,
+            -1e9,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::MAX,
+            f32::MIN,
+        ];
+        let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+        let value = |rng: &mut Rng| match rng.next() % 4 {
+            0 => special[(rng.next() % special.len() as u64) as usize],
+            1 => rng.f(-4.0, 300.0),
+            2 => rng.f(-40_000.0, 40_000.0),
+            _ => f32::from_bits(rng.next() as u32),
+        };
+        let mut inside = 0;
+        for _ in 0..400_000 {
+            let (s0, t0) = (value(&mut rng), value(&mut rng));
+            // Often a plausible stretch's other end, sometimes anything.
+            let (s1, t1) = if rng.next().is_multiple_of(2) {
+                (s0 + rng.f(-20.0, 20.0), t0 + rng.f(-20.0, 20.0))
+            } else {
+                (value(&mut rng), value(&mut rng))
+            };
+            let n = 1 + (rng.next() % STEP as u64) as usize;
+            let (w, h) = (1 + (rng.next() % 256) as i32, 1 + (rng.next() % 256) as i32);
+            let want = stretch_scalar(s0, t0, s1, t1, n, w, h);
+            let got = isa::stretch(s0, t0, s1, t1, n, w, h);
+            assert_eq!(got, want, "{s0} {t0} {s1} {t1} n {n} {w}x{h}");
+            inside += usize::from(want.inside);
+        }
+        assert!(inside > 10_000, "{inside} stretches inside");
     }
 
     #[test]
