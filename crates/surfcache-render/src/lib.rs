@@ -21,6 +21,9 @@
 //! - `clip`: culling and the screen-space setup of a piece.
 //! - [`raster`]: the id and depth pass, and the texturing pass
 //!   ([`Texturing`]: per pixel, or Quake's affine runs of 16).
+//! - [`pixel`]: what the texturing pass writes ([`FramePixel`]): RGB565
+//!   ([`Renderer::render`]), or a window's `0x00RRGGBB`
+//!   ([`Renderer::render_into`] with `u32`, no conversion pass).
 //! - [`surfaces`]: mip selection (formula there), the rectangle at a level,
 //!   the requests and the [`Fallback`], parallel blending.
 //! - [`budget`]: the per-frame build budget ([`BuildBudget`],
@@ -61,6 +64,7 @@ mod clip;
 pub mod flight;
 pub mod key;
 pub mod names;
+pub mod pixel;
 pub mod raster;
 pub mod record;
 mod renderer;
@@ -73,6 +77,7 @@ pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};
 pub use camera::{Camera, CameraError, View};
 pub use flight::{FrameRecord, TourClock, fly};
 pub use key::{SurfaceKey, SurfaceRect};
+pub use pixel::{FramePixel, xrgb8888};
 pub use raster::Texturing;
 pub use record::{FlightLog, LogError, Recorder, trace_rows};
 pub use renderer::{Cache, Frame, FrameStats, RenderError, RenderOptions, Renderer, WorkingSet};

@@ -31,6 +31,7 @@ use rayon::prelude::*;
 use surfcache_texels::Rgb565;
 
 use crate::clip::{ScreenPolygon, span};
+use crate::pixel::FramePixel;
 
 /// No polygon at this pixel.
 pub(crate) const NONE: u32 = u32::MAX;
@@ -299,9 +300,10 @@ fn gather(polys: usize, w: usize, ids: &[u32], depth: &[f32]) -> BandResult {
 
 /// Textures every pixel of `color` from the id pass's `runs`: runs of one
 /// polygon are drawn from its [`Draw`]; pixels of no polygon get
-/// `background`.
+/// `background`. Each texel goes into `color` as `P` as it is sampled
+/// ([`FramePixel`]: RGB565 itself, or a window's `0x00RRGGBB`).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn texture_pass(
+pub(crate) fn texture_pass<P: FramePixel>(
     runs: &Runs,
     draws: &[Option<Draw>],
     arena: &[Rgb565],
@@ -310,7 +312,7 @@ pub(crate) fn texture_pass(
     band_rows: u32,
     texturing: Texturing,
     background: Rgb565,
-    color: &mut [Rgb565],
+    color: &mut [P],
 ) {
     let w = width as usize;
     let band = band_rows.max(1) as usize * w;
@@ -338,7 +340,7 @@ pub(crate) fn texture_pass(
 // instructions (callgrind, oa_dm1 at 1920×1080).
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn texture_band(
+fn texture_band<P: FramePixel>(
     runs: &Runs,
     draws: &[Option<Draw>],
     arena: &[Rgb565],
@@ -347,7 +349,7 @@ fn texture_band(
     y_start: usize,
     texturing: Texturing,
     background: Rgb565,
-    color: &mut [Rgb565],
+    color: &mut [P],
 ) {
     for (r, out) in color.chunks_mut(w).enumerate() {
         let y = (y_start + r) as f32 + 0.5;
@@ -365,7 +367,7 @@ fn texture_band(
                         Texturing::Affine16 => affine16(&d, texels, x, y, span),
                     }
                 }
-                None => span.fill(background),
+                None => span.fill(P::from_rgb565(background)),
             }
         }
     }
@@ -408,18 +410,18 @@ fn fetch(d: &Draw, texels: &[Rgb565], s: i32, t: i32) -> Rgb565 {
         .unwrap_or(Rgb565::BLACK)
 }
 
-fn per_pixel(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) {
+fn per_pixel<P: FramePixel>(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [P]) {
     for (k, px) in run.iter_mut().enumerate() {
         let (s, t) = exact(d, (x0 + k) as f32 + 0.5, y);
         // `as` saturates (NaN gives 0); the clamp does the rest.
-        *px = fetch(d, texels, s as i32, t as i32);
+        *px = P::from_rgb565(fetch(d, texels, s as i32, t as i32));
     }
 }
 
 const STEP: usize = 16;
 const ONE: f32 = 65536.0;
 
-fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) {
+fn affine16<P: FramePixel>(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [P]) {
     // The surface's texels: its first to its last.
     let span = (d.height as usize - 1) * d.stride + d.width as usize;
     let surface = texels.get(d.offset..d.offset + span).unwrap_or(&[]);
@@ -446,7 +448,7 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
             |v: i32, e: i32, max: i32| v >= 0 && e >= 0 && (v >> 16) < max && (e >> 16) < max;
         let small = ds.unsigned_abs() < 1 << 24 && dt.unsigned_abs() < 1 << 24;
         if small && inside(s, se, w) && inside(t, te, h) && !surface.is_empty() {
-            match (window, <&mut [Rgb565; STEP]>::try_from(&mut *chunk)) {
+            match (window, <&mut [P; STEP]>::try_from(&mut *chunk)) {
                 (Some(win), _) => win.sample(chunk, s, t, ds, dt),
                 (None, Ok(full)) => sample_inside(full, surface, d.stride, s, t, ds, dt),
                 (None, Err(_)) => sample_inside(chunk, surface, d.stride, s, t, ds, dt),
@@ -458,13 +460,13 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
             for px in chunk.iter_mut() {
                 let si = (s >> 16).clamp(0, w - 1) as usize;
                 let ti = (t >> 16).clamp(0, h - 1) as usize;
-                *px = surface[(ti * d.stride + si).min(last)];
+                *px = P::from_rgb565(surface[(ti * d.stride + si).min(last)]);
                 s = s.wrapping_add(ds);
                 t = t.wrapping_add(dt);
             }
         } else {
             for px in chunk.iter_mut() {
-                *px = fetch(d, texels, s >> 16, t >> 16);
+                *px = P::from_rgb565(fetch(d, texels, s >> 16, t >> 16));
                 s = s.wrapping_add(ds);
                 t = t.wrapping_add(dt);
             }
@@ -511,7 +513,7 @@ impl<'a> Window<'a> {
     /// [`sample_inside`] for `out.len() <= STEP` pixels that the caller
     /// checked are inside the surface.
     #[inline(always)]
-    fn sample(self, out: &mut [Rgb565], s: i32, t: i32, ds: i32, dt: i32) {
+    fn sample<P: FramePixel>(self, out: &mut [P], s: i32, t: i32, ds: i32, dt: i32) {
         isa::sample_window(self.texels, self.shift, out, s, t, ds, dt);
     }
 }
@@ -522,7 +524,7 @@ impl<'a> Window<'a> {
 /// store per pixel. The same texels as stepping pixel by pixel (wrapping
 /// sums are the same however they are grouped).
 #[inline(always)]
-fn sample_inside<O: AsMut<[Rgb565]> + ?Sized>(
+fn sample_inside<P: FramePixel, O: AsMut<[P]> + ?Sized>(
     out: &mut O,
     surface: &[Rgb565],
     stride: usize,
@@ -546,7 +548,7 @@ fn sample_inside<O: AsMut<[Rgb565]> + ?Sized>(
         tk = tk.wrapping_add(dt);
     }
     for (px, &i) in out.iter_mut().zip(&index) {
-        *px = surface[(i as usize).min(last)];
+        *px = P::from_rgb565(surface[(i as usize).min(last)]);
     }
 }
 
@@ -594,7 +596,7 @@ impl Isa {
 mod isa {
     #![allow(unsafe_code)]
 
-    use super::{Isa, Rgb565, ScreenPolygon};
+    use super::{FramePixel, Isa, Rgb565, ScreenPolygon};
 
     /// Whether the CPU has AVX2.
     pub(super) fn has_avx2() -> bool {
@@ -656,10 +658,10 @@ mod isa {
     /// caller checked that every pixel's texel is inside the surface.
     #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
     #[inline(always)]
-    pub(super) fn sample_window(
+    pub(super) fn sample_window<P: FramePixel>(
         texels: &[Rgb565; 1 << 16],
         shift: u32,
-        out: &mut [Rgb565],
+        out: &mut [P],
         s: i32,
         t: i32,
         ds: i32,
@@ -701,7 +703,7 @@ mod isa {
                     _mm_extract_epi16::<6>(at),
                 ];
                 for (px, &i) in quad.iter_mut().zip(&index) {
-                    *px = texels[usize::from(i as u16)];
+                    *px = P::from_rgb565(texels[usize::from(i as u16)]);
                 }
                 sv = _mm_add_epi32(sv, s4);
                 tv = _mm_add_epi32(tv, t4);
@@ -711,10 +713,10 @@ mod isa {
 
     /// Never called: [`HAS_WINDOW`] is false here.
     #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
-    pub(super) fn sample_window(
+    pub(super) fn sample_window<P: FramePixel>(
         _: &[Rgb565; 1 << 16],
         _: u32,
-        _: &mut [Rgb565],
+        _: &mut [P],
         _: i32,
         _: i32,
         _: i32,
@@ -938,6 +940,25 @@ mod tests {
                     &mut got,
                 );
                 assert!(got == want, "case {case}: {texturing:?} pixels differ");
+                // The same pass writing a window's 32-bit pixels: exactly
+                // the RGB565 ones through the table.
+                let mut xrgb = vec![7u32; ids.len()];
+                texture_pass(
+                    &runs,
+                    &draws,
+                    &texels,
+                    &[],
+                    width,
+                    band,
+                    texturing,
+                    bg,
+                    &mut xrgb,
+                );
+                let converted: Vec<u32> = got.iter().map(|&c| crate::pixel::xrgb8888(c)).collect();
+                assert!(
+                    xrgb == converted,
+                    "case {case}: {texturing:?} 32-bit pixels differ"
+                );
             }
         }
         assert!(covered > 100_000, "the cases cover {covered} pixels");

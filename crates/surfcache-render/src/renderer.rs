@@ -13,6 +13,7 @@ use crate::budget::{BuildBudget, Deferrals};
 use crate::camera::{Camera, CameraError};
 use crate::clip::{Culled, ScreenPolygon, setup};
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
+use crate::pixel::FramePixel;
 use crate::raster::{Coverage, Draw, Runs, Source, Texturing, id_pass, texture_pass};
 use crate::sky::sky_pass;
 use crate::surfaces::{
@@ -208,6 +209,14 @@ pub enum RenderError {
     },
     /// The scene has more pieces than a key can name.
     TooManyPieces(usize),
+    /// The pixel buffer of [`Renderer::render_into`] is not the camera's
+    /// size.
+    PixelCount {
+        /// The camera's size.
+        camera: (u32, u32),
+        /// The buffer's length.
+        pixels: usize,
+    },
 }
 
 impl fmt::Display for RenderError {
@@ -223,6 +232,9 @@ impl fmt::Display for RenderError {
                 f,
                 "the scene has {n} pieces; a surface key names at most {MAX_PIECES}"
             ),
+            RenderError::PixelCount { camera, pixels } => {
+                write!(f, "{pixels} pixels for a {}x{} camera", camera.0, camera.1)
+            }
         }
     }
 }
@@ -323,18 +335,38 @@ impl<'s> Renderer<'s> {
     /// cache exists to beat).
     pub fn render(
         &mut self,
-        mut cache: Option<&mut Cache>,
+        cache: Option<&mut Cache>,
         camera: &Camera,
         frame: &mut Frame,
     ) -> Result<FrameStats, RenderError> {
-        let started = Instant::now();
-        camera.validate().map_err(RenderError::Camera)?;
-        if (frame.width, frame.height) != (camera.width, camera.height)
-            || frame.pixels.len() != camera.width as usize * camera.height as usize
-        {
+        if (frame.width, frame.height) != (camera.width, camera.height) {
+            camera.validate().map_err(RenderError::Camera)?;
             return Err(RenderError::FrameSize {
                 camera: (camera.width, camera.height),
                 frame: (frame.width, frame.height),
+            });
+        }
+        self.render_into(cache, camera, &mut frame.pixels)
+    }
+
+    /// [`Renderer::render`] into `pixels` (`camera.width × camera.height`,
+    /// row major) of any [`FramePixel`]: the same frame, each pixel written
+    /// by the texturing pass as it samples the texel. With `u32` the
+    /// pixels are `0x00RRGGBB`, exactly [`Rgb565::to_rgb8`] of what
+    /// `render` writes ([`crate::pixel`]): a window's pixels (softbuffer's
+    /// buffer, say) with no conversion pass after the frame.
+    pub fn render_into<P: FramePixel>(
+        &mut self,
+        mut cache: Option<&mut Cache>,
+        camera: &Camera,
+        pixels: &mut [P],
+    ) -> Result<FrameStats, RenderError> {
+        let started = Instant::now();
+        camera.validate().map_err(RenderError::Camera)?;
+        if pixels.len() != camera.width as usize * camera.height as usize {
+            return Err(RenderError::PixelCount {
+                camera: (camera.width, camera.height),
+                pixels: pixels.len(),
             });
         }
         let scene = self.scene;
@@ -537,7 +569,7 @@ impl<'s> Renderer<'s> {
             band,
             self.options.texturing,
             self.options.background,
-            &mut frame.pixels,
+            pixels,
         );
         if let Some(sky) = &scene.sky
             && st.sky_pixels > 0
@@ -549,7 +581,7 @@ impl<'s> Renderer<'s> {
                 &self.runs,
                 first_sky as u32,
                 band,
-                &mut frame.pixels,
+                pixels,
             );
         }
         let done = Instant::now();

@@ -27,6 +27,7 @@ use surfcache_world::glam::DVec3;
 use surfcache_world::{Sky, SkyClouds};
 
 use crate::camera::View;
+use crate::pixel::FramePixel;
 use crate::raster::{NONE, Runs};
 
 /// The radius of the cloud dome, world units (Quake 3's value).
@@ -88,14 +89,14 @@ pub(crate) fn cloud_coords(d: DVec3, cloud_height: f64) -> (f64, f64) {
 
 /// Colours the pixels of `color` whose run's id is in `first_sky..` (and
 /// not [`NONE`]) with the sky seen along their rays.
-pub(crate) fn sky_pass(
+pub(crate) fn sky_pass<P: FramePixel>(
     sky: &Sky,
     view: &View,
     time: f64,
     runs: &Runs,
     first_sky: u32,
     band_rows: u32,
-    color: &mut [Rgb565],
+    color: &mut [P],
 ) {
     let w = view.width as usize;
     let band = band_rows.max(1) as usize * w;
@@ -122,7 +123,7 @@ pub(crate) fn sky_pass(
                         (None, Some(clouds)) => cloud_run(sky, clouds, time, pixels, ray),
                         _ => {
                             for (k, c) in pixels.iter_mut().enumerate() {
-                                *c = sky_colour(sky, ray(k), time);
+                                *c = P::from_rgb565(sky_colour(sky, ray(k), time));
                             }
                         }
                     }
@@ -139,11 +140,11 @@ const CLOUD_STEP: usize = 8;
 /// [`CLOUD_STEP`] pixels and at the run's last pixel, and interpolated
 /// linearly between; scale, scroll and the texel are per pixel. On a
 /// 640×480 frame the dome moves by well under a texel between anchors.
-fn cloud_run(
+fn cloud_run<P: FramePixel>(
     sky: &Sky,
     clouds: &SkyClouds,
     time: f64,
-    pixels: &mut [Rgb565],
+    pixels: &mut [P],
     ray: impl Fn(usize) -> DVec3,
 ) {
     let height = f64::from(sky.cloud_height);
@@ -161,7 +162,12 @@ fn cloud_run(
         let last = if end == n - 1 { end } else { end - 1 };
         for (i, c) in pixels[k..=last].iter_mut().enumerate() {
             let f = i as f64 / span;
-            *c = cloud_texel(clouds, s0 + (s1 - s0) * f, t0 + (t1 - t0) * f, time);
+            *c = P::from_rgb565(cloud_texel(
+                clouds,
+                s0 + (s1 - s0) * f,
+                t0 + (t1 - t0) * f,
+                time,
+            ));
         }
         k = last + 1;
     }

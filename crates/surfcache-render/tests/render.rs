@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 
 use surfcache::CacheConfig;
 use surfcache_render::{
-    Cache, Camera, Fallback, Frame, FrameStats, Recorder, RenderOptions, Renderer,
+    Cache, Camera, Fallback, Frame, FrameStats, Recorder, RenderOptions, Renderer, xrgb8888,
 };
 use surfcache_replay::{Kage, Request, replay};
 use surfcache_world::tour::scene_tour;
@@ -191,6 +191,76 @@ fn bad_cameras_and_frames_are_errors() {
     far.position.z += 1.0e6;
     let s = r.render(None, &far, &mut frame).unwrap();
     assert_eq!(s.visible, 0);
+}
+
+/// `render_into` with `u32` pixels renders `frames` frames of `path`
+/// (1/10 s apart) as `render` does, with a renderer and a cache of its own:
+/// every pixel `render`'s through [`xrgb8888`]. Returns the pixels
+/// compared, and of those the sky's.
+fn window_pixels_match(
+    scene: &Scene,
+    path: &CameraPath,
+    (w, h): (u32, u32),
+    frames: usize,
+) -> (u64, u64) {
+    let options = RenderOptions::default();
+    let (mut a, mut b) = (
+        Renderer::new(scene, options).unwrap(),
+        Renderer::new(scene, options).unwrap(),
+    );
+    let (mut ca, mut cb) = (cache(8 << 20), cache(8 << 20));
+    let mut frame = Frame::new(w, h);
+    let mut window = vec![0xdead_beefu32; (w * h) as usize];
+    let (mut compared, mut sky) = (0, 0);
+    for (i, pose) in path.frames(10.0, frames).into_iter().enumerate() {
+        let camera = Camera::new(pose, w, h);
+        for r in [&mut a, &mut b] {
+            r.set_time(i as f64 / 10.0);
+        }
+        let sa = a.render(Some(&mut ca), &camera, &mut frame).unwrap();
+        let sb = b.render_into(Some(&mut cb), &camera, &mut window).unwrap();
+        assert_eq!((sa.hits, sa.misses), (sb.hits, sb.misses), "frame {i}");
+        let differ = frame
+            .pixels
+            .iter()
+            .zip(&window)
+            .filter(|&(&p, &q)| xrgb8888(p) != q)
+            .count();
+        assert_eq!(differ, 0, "frame {i}: {differ} pixels differ");
+        compared += window.len() as u64;
+        sky += sb.sky_pixels;
+    }
+    (compared, sky)
+}
+
+#[test]
+fn window_pixels_are_the_frames_through_the_table() {
+    let (scene, path) = builtin();
+    let n = window_pixels_match(scene, path, (W, H), 40).0
+        + window_pixels_match(scene, path, (640, 480), 8).0;
+    assert_eq!(n, u64::from(W * H) * 40 + 640 * 480 * 8);
+    // The wrong number of pixels is an error, not a panic.
+    let mut r = Renderer::new(scene, RenderOptions::default()).unwrap();
+    let cam = Camera::new(path.sample(0.0), W, H);
+    let mut short = vec![0u32; (W * H - 1) as usize];
+    assert!(r.render_into(None, &cam, &mut short).is_err());
+}
+
+/// The same on a real map with much sky, which its own pass draws.
+#[test]
+fn window_pixels_of_a_map_with_sky_are_the_frames_through_the_table() {
+    let Some(scene) = surfcache_world::test_data::openarena_scene(
+        "window_pixels_of_a_map_with_sky_are_the_frames_through_the_table",
+        "oa_ctf2",
+    ) else {
+        return;
+    };
+    let (_, path) = scene_tour(&scene).expect("oa_ctf2 has a tour");
+    let (pixels, sky) = window_pixels_match(&scene, &path, (W, H), 40);
+    assert!(
+        sky > pixels / 100,
+        "{sky} sky pixels of {pixels}: the sky pass untested"
+    );
 }
 
 #[test]
