@@ -821,12 +821,14 @@ fn band_start(
 }
 
 /// `R` output rows of a band (one, or two that start at the same texture
-/// column `x0`, so they wrap at the same place) in passes of
-/// [`kernel`]: splits the wrapped texture rows into contiguous pieces, or
-/// gathers them into `scratch` when the texture is narrow.
+/// column `x0`, so they wrap at the same place) in one [`kernel`] pass:
+/// straight from the texture rows when the request does not wrap across
+/// them, else from copies of them unwrapped into `scratch` (a copy is a few
+/// instructions a texel; a pass per wrapped piece paid the kernel's partial
+/// last block once per piece).
 #[inline(always)]
 fn blend_rows<const R: usize, const STEP: bool>(
-    mut dst: [&mut [Rgb565]; R],
+    dst: [&mut [Rgb565]; R],
     tex_rows: [&[Rgb565]; R],
     x0: usize,
     scratch: &mut [[Rgb565; N]],
@@ -836,58 +838,58 @@ fn blend_rows<const R: usize, const STEP: bool>(
     let w = dst[0].len();
     let tw = tex_rows[0].len();
     if x0 + w <= tw {
-        kernel_rows::<R, STEP>(dst, tex_rows.map(|t| &t[x0..x0 + w]), light, step, 0);
+        kernel_rows::<R, STEP>(dst, tex_rows.map(|t| &t[x0..]), light, step, 0);
         return;
     }
-    if tw < 32 {
-        let (scratch, _) = scratch.split_at_mut(R);
-        let mut filled = 0;
-        let mut x = x0;
-        while filled < w {
-            let n = (tw - x).min(w - filled);
-            for (s, t) in scratch.iter_mut().zip(tex_rows) {
-                s[filled..filled + n].copy_from_slice(&t[x..x + n]);
-            }
-            filled += n;
-            x = 0;
-        }
-        let tex = std::array::from_fn(|i| &scratch[i][..w]);
-        kernel_rows::<R, STEP>(dst, tex, light, step, 0);
-        return;
-    }
-    let mut u = 0;
+    let (scratch, _) = scratch.split_at_mut(R);
+    let mut filled = 0;
     let mut x = x0;
-    while u < w {
-        let n = (tw - x).min(w - u);
-        kernel_rows::<R, STEP>(
-            dst.each_mut().map(|d| &mut d[u..u + n]),
-            tex_rows.map(|t| &t[x..x + n]),
-            light,
-            step,
-            u,
-        );
-        u += n;
+    while filled < w {
+        let n = (tw - x).min(w - filled);
+        for (s, t) in scratch.iter_mut().zip(tex_rows) {
+            s[filled..filled + n].copy_from_slice(&t[x..x + n]);
+        }
+        filled += n;
         x = 0;
     }
+    let tex = std::array::from_fn(|i| &scratch[i][..]);
+    kernel_rows::<R, STEP>(dst, tex, light, step, 0);
 }
 
-/// One texel times its light, per channel, rounded and clamped, repacked.
+/// The kernel's block: texels a pass of its loop, a whole number of vector
+/// registers of 16-bit lanes for every kernel (4 SSE2, 2 AVX2, 1 AVX-512).
+const B: usize = 32;
+
+/// `mulhi(a, b)`: the high half of the 32-bit product, one instruction a
+/// vector (`pmulhuw`).
 #[inline(always)]
-fn modulate(t: u16, lr: u16, lg: u16, lb: u16) -> Rgb565 {
-    let r = mul_round(t >> 11, lr).min(31);
-    let g = mul_round((t >> 5) & 63, lg).min(63);
-    let b = mul_round(t & 31, lb).min(31);
-    Rgb565((r << 11) | (g << 5) | b)
+fn mulhi(a: u16, b: u16) -> u16 {
+    ((u32::from(a) * u32::from(b)) >> 16) as u16
 }
 
-/// `(c · light + 2^13) >> 14` with 16-bit lanes: `4c · light` split into its
-/// high half plus the carry of adding 2^15 to its low half.
+/// One texel times its light, per channel, rounded and clamped, repacked:
+/// `min(max, (c · L + 2^13) >> 14)` for each channel `c` (the module doc's
+/// formula), without unpacking the texel.
+///
+/// Each channel is multiplied where it lies, moved to the top bits: red
+/// (bits 15..11) as `t & 0xF800 = r·2^11`, blue as `t << 11 = b·2^11`,
+/// green as `t & 0x07E0 = g·2^5`. The high half of the product is
+/// `floor(r·L / 2^5)` (green: `floor(g·L / 2^11)`), and `floor((floor(x /
+/// 2^a) + 2^(13−a)) / 2^(14−a)) = floor((x + 2^13) / 2^14)`, so adding
+/// `2^8` (green: `2^2`) and dropping 9 (green: 3) more bits rounds exactly.
+/// The clamp is a saturating add: with `0xC000` (green: `0xFE00`) added as
+/// well, a result past 31 (63) overflows and saturates to all ones, which
+/// reads as 31 (63) once the added bits are dropped, and the bits left in
+/// place are the channel already shifted to its field.
 #[inline(always)]
-fn mul_round(c: u16, light: u16) -> u16 {
-    let c4 = c << 2;
-    let hi = ((u32::from(c4) * u32::from(light)) >> 16) as u16;
-    let lo = c4.wrapping_mul(light);
-    hi + (lo >> 15)
+fn modulate(t: u16, lr: u16, lg: u16, lb: u16) -> u16 {
+    let hr = mulhi(t & 0xF800, lr);
+    let hg = mulhi(t & 0x07E0, lg);
+    let hb = mulhi(t << 11, lb);
+    let r = (hr.saturating_add(0xC100) << 2) & 0xF800;
+    let g = (hg.saturating_add(0xFE04) & 0x01F8) << 2;
+    let b = (hb.saturating_add(0xC100) << 2) >> 11;
+    r | g | b
 }
 
 /// [`kernel`] for the rows of an array: the rows as separate arguments,
@@ -919,6 +921,13 @@ fn kernel_rows<const R: usize, const STEP: bool>(
 /// one). With `STEP` the light then moves on by `R` steps, to the row after
 /// the last; without, it is left as it was (`R` is then 1). The light is
 /// loaded and stored once for both rows.
+///
+/// `tex_a` and `tex_b` may be longer than `a`. It runs in whole blocks of
+/// [`B`] texels, then one of `B / 2` if that many are left; a last, partial
+/// block of `B / 2` reads its texels from a copy (unless the texture rows
+/// reach that far) and writes its output to one, and reads and steps the
+/// light past `at + n` (the scratch rows have room, and nothing reads the
+/// light there).
 #[inline(always)]
 fn kernel<const R: usize, const STEP: bool>(
     a: &mut [Rgb565],
@@ -931,33 +940,117 @@ fn kernel<const R: usize, const STEP: bool>(
 ) {
     const { assert!(R == 1 || R == 2) };
     let n = a.len();
+    let full = n - n % B;
     let [lr, lg, lb] = &mut light.c;
-    let (lr, lg, lb) = (
-        &mut lr[at..at + n],
-        &mut lg[at..at + n],
-        &mut lb[at..at + n],
-    );
-    let (sr, sg, sb) = (
-        &step.c[0][at..at + n],
-        &step.c[1][at..at + n],
-        &step.c[2][at..at + n],
-    );
-    let tex_a = &tex_a[..n];
-    let (b, tex_b) = if R == 2 {
-        (&mut b[..n], &tex_b[..n])
-    } else {
-        (&mut b[..0], &tex_b[..0])
-    };
-    for u in 0..n {
+    let (lr, lg, lb) = (&mut lr[at..], &mut lg[at..], &mut lb[at..]);
+    let [sr, sg, sb] = &step.c;
+    let (sr, sg, sb) = (&sr[at..], &sg[at..], &sb[at..]);
+    let b = if R == 2 { &mut b[..n] } else { &mut b[..0] };
+    // Stand-ins for the second row's blocks with one row (never read).
+    let (mut none_b, none_tb) = ([Rgb565(0); B], [Rgb565(0); B]);
+    let mut u = 0;
+    while u < full {
+        let (oa, ta) = (block_mut::<_, B>(a, u), block::<_, B>(tex_a, u));
+        let (ob, tb) = if R == 2 {
+            (block_mut(b, u), block(tex_b, u))
+        } else {
+            (&mut none_b, &none_tb)
+        };
+        kernel_block::<B, R, STEP>(
+            oa,
+            ob,
+            ta,
+            tb,
+            [block_mut(lr, u), block_mut(lg, u), block_mut(lb, u)],
+            [block(sr, u), block(sg, u), block(sb, u)],
+        );
+        u += B;
+    }
+    const H: usize = B / 2;
+    let (none_b, none_tb) = (&mut none_b[..H], &none_tb[..H]);
+    if n - u >= H {
+        let (oa, ta) = (block_mut::<_, H>(a, u), block::<_, H>(tex_a, u));
+        let (ob, tb) = if R == 2 {
+            (block_mut(b, u), block(tex_b, u))
+        } else {
+            (block_mut(none_b, 0), block(none_tb, 0))
+        };
+        kernel_block::<H, R, STEP>(
+            oa,
+            ob,
+            ta,
+            tb,
+            [block_mut(lr, u), block_mut(lg, u), block_mut(lb, u)],
+            [block(sr, u), block(sg, u), block(sb, u)],
+        );
+        u += H;
+    }
+    if u < n {
+        let rest = n - u;
+        let (mut oa, mut ob) = ([Rgb565(0); H], [Rgb565(0); H]);
+        let (mut ta, mut tb) = ([Rgb565(0); H], [Rgb565(0); H]);
+        // The texture rows often reach a block past the request (a scratch
+        // row always does): read them there rather than copy.
+        let (ta, tb) = if tex_a.len() >= u + H && (R == 1 || tex_b.len() >= u + H) {
+            (
+                block::<_, H>(tex_a, u),
+                if R == 2 { block(tex_b, u) } else { &tb },
+            )
+        } else {
+            ta[..rest].copy_from_slice(&tex_a[u..n]);
+            if R == 2 {
+                tb[..rest].copy_from_slice(&tex_b[u..n]);
+            }
+            (&ta, &tb)
+        };
+        kernel_block::<H, R, STEP>(
+            &mut oa,
+            &mut ob,
+            ta,
+            tb,
+            [block_mut(lr, u), block_mut(lg, u), block_mut(lb, u)],
+            [block(sr, u), block(sg, u), block(sb, u)],
+        );
+        a[u..].copy_from_slice(&oa[..rest]);
+        if R == 2 {
+            b[u..].copy_from_slice(&ob[..rest]);
+        }
+    }
+}
+
+/// `s[u..u + L]` as an array.
+#[inline(always)]
+fn block<T, const L: usize>(s: &[T], u: usize) -> &[T; L] {
+    s[u..u + L].try_into().expect("a block is L long")
+}
+
+/// `s[u..u + L]` as an array, mutably.
+#[inline(always)]
+fn block_mut<T, const L: usize>(s: &mut [T], u: usize) -> &mut [T; L] {
+    (&mut s[u..u + L]).try_into().expect("a block is L long")
+}
+
+/// [`kernel`] on one block of `L` texels: fixed-size arrays, so that the
+/// loop is a few whole vectors with nothing left over.
+#[inline(always)]
+fn kernel_block<const L: usize, const R: usize, const STEP: bool>(
+    a: &mut [Rgb565; L],
+    b: &mut [Rgb565; L],
+    tex_a: &[Rgb565; L],
+    tex_b: &[Rgb565; L],
+    [lr, lg, lb]: [&mut [u16; L]; 3],
+    [sr, sg, sb]: [&[u16; L]; 3],
+) {
+    for u in 0..L {
         let (mut r, mut g, mut bl) = (lr[u], lg[u], lb[u]);
-        a[u] = modulate(tex_a[u].0, r, g, bl);
+        a[u] = Rgb565(modulate(tex_a[u].0, r, g, bl));
         if R == 2 {
             (r, g, bl) = (
                 r.wrapping_add(sr[u]),
                 g.wrapping_add(sg[u]),
                 bl.wrapping_add(sb[u]),
             );
-            b[u] = modulate(tex_b[u].0, r, g, bl);
+            b[u] = Rgb565(modulate(tex_b[u].0, r, g, bl));
         }
         if STEP {
             lr[u] = r.wrapping_add(sr[u]);
