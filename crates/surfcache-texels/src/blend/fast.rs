@@ -17,10 +17,12 @@
 //!
 //! which is the reference's bilinear sum regrouped. `H_j` is made by
 //! upsampling the few samples of row `j` that the request touches by `S` (a
-//! loop specialised for each `S`), read straight from the map's widened
-//! planes (widened once, when the map was built). At levels where a texel is
-//! one sample or less apart (`k = 0`), each row's light is the widened
-//! samples themselves, copied and scaled.
+//! loop specialised for each `S`), copied from the map's widened planes
+//! (widened once, when the map was built). The kernel reads `H_j` and
+//! `H_{j+1}` and makes `step` and the light of up to four rows of a band in
+//! registers, a block of texels at a time: no light row is stored. At levels
+//! where a texel is one sample or less apart (`k = 0`), each row's light is
+//! the widened samples themselves, copied and scaled.
 //!
 //! Scratch rows live in a thread-local buffer, so a call neither allocates
 //! nor clears kilobytes of stack for a small surface.
@@ -50,16 +52,15 @@ impl<const M: usize> Rgb16<M> {
 }
 
 struct Scratch {
-    /// Texture rows gathered when the texture is narrower than a row (two:
-    /// a kernel pass may write two rows); the column path gathers a column
+    /// Texture rows unwrapped when a request wraps across the texture (four:
+    /// a kernel pass may write four rows); the column path gathers a column
     /// into the first and blends it into the second.
-    tex: [[Rgb565; N]; 2],
+    tex: [[Rgb565; N]; 4],
     /// Light samples of one column, before widening (the column path: two
     /// samples a sample row, so widening those is cheaper than three
     /// strided reads of the widened planes).
     raw: [[LightSample; N]; 2],
     light: Rgb16<NH>,
-    step: Rgb16<NH>,
     /// `H_j` and `H_{j+1}`, used in turn (swapping indices, not kilobytes).
     h: [Rgb16<NH>; 2],
     samples: Rgb16<{ N + 2 }>,
@@ -68,10 +69,9 @@ struct Scratch {
 impl Scratch {
     fn boxed() -> Box<Scratch> {
         Box::new(Scratch {
-            tex: [[Rgb565(0); N]; 2],
+            tex: [[Rgb565(0); N]; 4],
             raw: [[LightSample(0); N]; 2],
             light: Rgb16::new(),
-            step: Rgb16::new(),
             h: [Rgb16::new(), Rgb16::new()],
             samples: Rgb16::new(),
         })
@@ -375,8 +375,7 @@ fn run(
                 [tex],
                 rows.x0,
                 &mut s.tex,
-                &mut s.light,
-                &s.step,
+                &BandLight::flat(&s.light, 0),
             );
         }
         return;
@@ -404,44 +403,42 @@ fn run(
             &mut s.samples,
             &mut s.h[1 - top],
         );
-        band_start(
-            &s.h[top],
-            &s.h[1 - top],
-            fx0,
-            w,
-            k,
-            fy as u16,
-            &mut s.light,
-            &mut s.step,
-        );
         let band_rows = ((size - fy) as usize).min(h - v);
-        // Two rows a kernel pass: the light is loaded and stored once for
-        // both (the second row's is the first's plus the step).
-        for _ in 0..band_rows / 2 {
-            let tex_a = rows.next_row();
-            let tex_b = rows.next_row();
-            let (a, b) = dst[v * stride..].split_at_mut(stride);
-            blend_rows::<2, true>(
-                [&mut a[..w], &mut b[..w]],
-                [tex_a, tex_b],
-                rows.x0,
-                &mut s.tex,
-                &mut s.light,
-                &s.step,
-            );
-            v += 2;
-        }
-        if band_rows % 2 == 1 {
-            let tex = rows.next_row();
-            blend_rows::<1, true>(
-                [&mut dst[v * stride..][..w]],
-                [tex],
-                rows.x0,
-                &mut s.tex,
-                &mut s.light,
-                &s.step,
-            );
-            v += 1;
+        let mut f = fy as u16;
+        let mut left = band_rows;
+        // Up to four rows a kernel pass, the light of each made in
+        // registers from the two sample rows: nothing is stored but texels.
+        while left > 0 {
+            let n = left.min(4);
+            let light = BandLight {
+                top: s.h[top].c.each_ref().map(|c| &c[fx0..]),
+                bot: s.h[1 - top].c.each_ref().map(|c| &c[fx0..]),
+                k,
+                fy: f,
+            };
+            let d = &mut dst[v * stride..];
+            let x0 = rows.x0;
+            match n {
+                4 => {
+                    let t = [(); 4].map(|_| rows.next_row());
+                    blend_rows::<4, true>(rows_mut(d, stride, w), t, x0, &mut s.tex, &light)
+                }
+                3 => {
+                    let t = [(); 3].map(|_| rows.next_row());
+                    blend_rows::<3, true>(rows_mut(d, stride, w), t, x0, &mut s.tex, &light)
+                }
+                2 => {
+                    let t = [(); 2].map(|_| rows.next_row());
+                    blend_rows::<2, true>(rows_mut(d, stride, w), t, x0, &mut s.tex, &light)
+                }
+                _ => {
+                    let t = [rows.next_row()];
+                    blend_rows::<1, true>(rows_mut(d, stride, w), t, x0, &mut s.tex, &light)
+                }
+            }
+            v += n;
+            left -= n;
+            f += n as u16;
         }
         top = 1 - top;
         j += 1;
@@ -481,7 +478,7 @@ fn run_columns(
     let t0 = i64::from(req.light_v0);
     let start = TextureRows::new(level, req.u0, req.v0);
     let (tw, th) = (level.width() as usize, level.height() as usize);
-    let [column, blended] = &mut s.tex;
+    let [column, blended, ..] = &mut s.tex;
     for c in 0..w {
         // The texels of column `c`, wrapping down the texture.
         let x = (start.x0 + c) % tw;
@@ -546,14 +543,10 @@ fn run_columns(
             }
             fy0
         };
-        kernel::<1, false>(
-            &mut blended[..h],
-            &mut [],
-            &column[..h],
-            &[],
-            &mut s.light,
-            &s.step,
-            at,
+        kernel_rows::<1, false>(
+            [&mut blended[..h]],
+            [&column[..h]],
+            &BandLight::flat(&s.light, at),
         );
         strided::scatter(&blended[..h], &mut dst[c..], stride);
     }
@@ -791,54 +784,66 @@ fn upsample<const S: usize>(a: &[u16], out: &mut [u16]) {
     }
 }
 
-/// Light and step at row `fy` of a band: `S·top + fy·step`, `bot − top`.
-#[allow(clippy::too_many_arguments)]
-#[inline(always)]
-fn band_start(
-    top: &Rgb16<NH>,
-    bot: &Rgb16<NH>,
-    fx0: usize,
-    w: usize,
+/// The light a kernel pass reads: the two upsampled sample rows of a band,
+/// `top = H_j` and `bot = H_{j+1}` (scaled by `S = 2^k`, the texel's
+/// column at index 0), and the band row `fy` of the pass's first row. Row
+/// `fy + i` is lit by `S·top + (fy + i)·(bot − top)`, the module doc's
+/// regrouped bilinear sum. With `INTERP` false (`flat`), the light is `top`
+/// itself, the same for every row.
+struct BandLight<'a> {
+    top: [&'a [u16]; 3],
+    bot: [&'a [u16]; 3],
     k: u32,
     fy: u16,
-    light: &mut Rgb16<NH>,
-    step: &mut Rgb16<NH>,
-) {
-    for c in 0..3 {
-        let t = &top.c[c][fx0..fx0 + w];
-        let b = &bot.c[c][fx0..fx0 + w];
-        for (((l, s), t), b) in light.c[c][..w]
-            .iter_mut()
-            .zip(&mut step.c[c][..w])
-            .zip(t)
-            .zip(b)
-        {
-            let d = b.wrapping_sub(*t);
-            *s = d;
-            *l = (t << k).wrapping_add(d.wrapping_mul(fy));
+}
+
+impl<'a> BandLight<'a> {
+    /// The light of `light`'s rows from column `at` on, as it is.
+    fn flat(light: &'a Rgb16<NH>, at: usize) -> Self {
+        let top = light.c.each_ref().map(|c| &c[at..]);
+        BandLight {
+            top,
+            bot: top,
+            k: 0,
+            fy: 0,
         }
     }
 }
 
-/// `R` output rows of a band (one, or two that start at the same texture
-/// column `x0`, so they wrap at the same place) in one [`kernel`] pass:
+/// `R` consecutive rows of `w` texels of `dst`, `stride` apart.
+#[inline(always)]
+fn rows_mut<const R: usize>(dst: &mut [Rgb565], stride: usize, w: usize) -> [&mut [Rgb565]; R] {
+    let mut rest = dst;
+    std::array::from_fn(|i| {
+        let taken = std::mem::take(&mut rest);
+        if i + 1 < R {
+            let (row, tail) = taken.split_at_mut(stride);
+            rest = tail;
+            &mut row[..w]
+        } else {
+            &mut taken[..w]
+        }
+    })
+}
+
+/// `R` output rows of a band (consecutive, so they start at the same
+/// texture column `x0` and wrap at the same place) in one [`kernel`] pass:
 /// straight from the texture rows when the request does not wrap across
 /// them, else from copies of them unwrapped into `scratch` (a copy is a few
 /// instructions a texel; a pass per wrapped piece paid the kernel's partial
 /// last block once per piece).
 #[inline(always)]
-fn blend_rows<const R: usize, const STEP: bool>(
+fn blend_rows<const R: usize, const INTERP: bool>(
     dst: [&mut [Rgb565]; R],
     tex_rows: [&[Rgb565]; R],
     x0: usize,
     scratch: &mut [[Rgb565; N]],
-    light: &mut Rgb16<NH>,
-    step: &Rgb16<NH>,
+    light: &BandLight<'_>,
 ) {
     let w = dst[0].len();
     let tw = tex_rows[0].len();
     if x0 + w <= tw {
-        kernel_rows::<R, STEP>(dst, tex_rows.map(|t| &t[x0..]), light, step, 0);
+        kernel_rows::<R, INTERP>(dst, tex_rows.map(|t| &t[x0..]), light);
         return;
     }
     let (scratch, _) = scratch.split_at_mut(R);
@@ -853,7 +858,7 @@ fn blend_rows<const R: usize, const STEP: bool>(
         x = 0;
     }
     let tex = std::array::from_fn(|i| &scratch[i][..]);
-    kernel_rows::<R, STEP>(dst, tex, light, step, 0);
+    kernel_rows::<R, INTERP>(dst, tex, light);
 }
 
 /// The kernel's block: texels a pass of its loop, a whole number of vector
@@ -895,126 +900,148 @@ fn modulate(t: u16, lr: u16, lg: u16, lb: u16) -> u16 {
 /// [`kernel`] for the rows of an array: the rows as separate arguments,
 /// which is what lets the compiler take them for distinct slices when it
 /// vectorises the kernel (through an array it cannot; measured: scalar code).
+/// Rows past `R` are empty stand-ins.
 #[inline(always)]
-fn kernel_rows<const R: usize, const STEP: bool>(
+fn kernel_rows<const R: usize, const INTERP: bool>(
     dst: [&mut [Rgb565]; R],
     tex: [&[Rgb565]; R],
-    light: &mut Rgb16<NH>,
-    step: &Rgb16<NH>,
-    at: usize,
+    light: &BandLight<'_>,
 ) {
     let (mut dst, mut tex) = (dst.into_iter(), tex.into_iter());
-    let (a, tex_a) = (
-        dst.next().unwrap_or_default(),
-        tex.next().unwrap_or_default(),
-    );
-    let (b, tex_b) = (
-        dst.next().unwrap_or_default(),
-        tex.next().unwrap_or_default(),
-    );
-    kernel::<R, STEP>(a, b, tex_a, tex_b, light, step, at);
+    let mut next = || {
+        (
+            dst.next().unwrap_or_default(),
+            tex.next().unwrap_or_default(),
+        )
+    };
+    let (a, ta) = next();
+    let (b, tb) = next();
+    let (c, tc) = next();
+    let (d, td) = next();
+    kernel::<R, INTERP>([a, b, c, d], [ta, tb, tc, td], light);
 }
 
-/// The row kernel, for `R` rows of a band at once (1 or 2): `a[u] =
-/// tex_a[u] × light[at + u]` per channel, clamped, and with two rows `b[u]
-/// = tex_b[u] × (light + step)[at + u]` (`b` and `tex_b` are unused with
-/// one). With `STEP` the light then moves on by `R` steps, to the row after
-/// the last; without, it is left as it was (`R` is then 1). The light is
-/// loaded and stored once for both rows.
+/// The row kernel, for `R` rows of a band at once (1 to 4): `dst[i][u] =
+/// tex[i][u] × light(fy + i)[u]` per channel, rounded and clamped, the
+/// [`BandLight`] made once a block for all the rows (the first row's, then
+/// one add of the step a row). Only the first `R` of the rows are used.
 ///
-/// `tex_a` and `tex_b` may be longer than `a`. It runs in whole blocks of
-/// [`B`] texels, then one of `B / 2` if that many are left; a last, partial
-/// block of `B / 2` reads its texels from a copy (unless the texture rows
-/// reach that far) and writes its output to one, and reads and steps the
-/// light past `at + n` (the scratch rows have room, and nothing reads the
-/// light there).
+/// `tex[i]` may be longer than `dst[i]`. It runs in whole blocks of [`B`]
+/// texels, then one of `B / 2` if that many are left; a last, partial block
+/// of `B / 2` reads its texels from a copy (unless the texture rows reach
+/// that far) and writes its output to one, and reads the light past the
+/// row's end (the scratch rows have room).
 #[inline(always)]
-fn kernel<const R: usize, const STEP: bool>(
-    a: &mut [Rgb565],
-    b: &mut [Rgb565],
-    tex_a: &[Rgb565],
-    tex_b: &[Rgb565],
-    light: &mut Rgb16<NH>,
-    step: &Rgb16<NH>,
-    at: usize,
+fn kernel<const R: usize, const INTERP: bool>(
+    [a, b, c, d]: [&mut [Rgb565]; 4],
+    tex: [&[Rgb565]; 4],
+    light: &BandLight<'_>,
 ) {
-    const { assert!(R == 1 || R == 2) };
+    const { assert!(R >= 1 && R <= 4) };
     let n = a.len();
-    let full = n - n % B;
-    let [lr, lg, lb] = &mut light.c;
-    let (lr, lg, lb) = (&mut lr[at..], &mut lg[at..], &mut lb[at..]);
-    let [sr, sg, sb] = &step.c;
-    let (sr, sg, sb) = (&sr[at..], &sg[at..], &sb[at..]);
-    let b = if R == 2 { &mut b[..n] } else { &mut b[..0] };
-    // Stand-ins for the second row's blocks with one row (never read).
-    let (mut none_b, none_tb) = ([Rgb565(0); B], [Rgb565(0); B]);
+    // The rows past `R` as empty slices, so that the compiler knows every
+    // one it writes is distinct (separate bindings, not an array).
+    let (b, c, d) = (
+        if R >= 2 { &mut b[..n] } else { &mut b[..0] },
+        if R >= 3 { &mut c[..n] } else { &mut c[..0] },
+        if R >= 4 { &mut d[..n] } else { &mut d[..0] },
+    );
     let mut u = 0;
-    while u < full {
-        let (oa, ta) = (block_mut::<_, B>(a, u), block::<_, B>(tex_a, u));
-        let (ob, tb) = if R == 2 {
-            (block_mut(b, u), block(tex_b, u))
-        } else {
-            (&mut none_b, &none_tb)
-        };
-        kernel_block::<B, R, STEP>(
-            oa,
-            ob,
-            ta,
-            tb,
-            [block_mut(lr, u), block_mut(lg, u), block_mut(lb, u)],
-            [block(sr, u), block(sg, u), block(sb, u)],
-        );
+    while u + B <= n {
+        pass::<B, R, INTERP>(a, b, c, d, tex, light, u, None);
         u += B;
     }
-    const H: usize = B / 2;
-    let (none_b, none_tb) = (&mut none_b[..H], &none_tb[..H]);
-    if n - u >= H {
-        let (oa, ta) = (block_mut::<_, H>(a, u), block::<_, H>(tex_a, u));
-        let (ob, tb) = if R == 2 {
-            (block_mut(b, u), block(tex_b, u))
-        } else {
-            (block_mut(none_b, 0), block(none_tb, 0))
-        };
-        kernel_block::<H, R, STEP>(
-            oa,
-            ob,
-            ta,
-            tb,
-            [block_mut(lr, u), block_mut(lg, u), block_mut(lb, u)],
-            [block(sr, u), block(sg, u), block(sb, u)],
-        );
-        u += H;
+    if n - u >= B / 2 {
+        pass::<{ B / 2 }, R, INTERP>(a, b, c, d, tex, light, u, None);
+        u += B / 2;
     }
     if u < n {
-        let rest = n - u;
-        let (mut oa, mut ob) = ([Rgb565(0); H], [Rgb565(0); H]);
-        let (mut ta, mut tb) = ([Rgb565(0); H], [Rgb565(0); H]);
-        // The texture rows often reach a block past the request (a scratch
-        // row always does): read them there rather than copy.
-        let (ta, tb) = if tex_a.len() >= u + H && (R == 1 || tex_b.len() >= u + H) {
-            (
-                block::<_, H>(tex_a, u),
-                if R == 2 { block(tex_b, u) } else { &tb },
-            )
+        pass::<{ B / 2 }, R, INTERP>(a, b, c, d, tex, light, u, Some(n - u));
+    }
+}
+
+/// One block of `L` texels at `u` of the [`kernel`]'s rows; with `partial =
+/// Some(rest)`, only `rest < L` texels are left: the texels are read from
+/// copies if the rows are too short for a block, and the output goes to a
+/// copy first.
+#[allow(clippy::too_many_arguments)]
+#[inline(always)]
+fn pass<const L: usize, const R: usize, const INTERP: bool>(
+    a: &mut [Rgb565],
+    b: &mut [Rgb565],
+    c: &mut [Rgb565],
+    d: &mut [Rgb565],
+    tex: [&[Rgb565]; 4],
+    light: &BandLight<'_>,
+    u: usize,
+    partial: Option<usize>,
+) {
+    let top = light.top.map(|c| block::<_, L>(c, u));
+    let bot = light.bot.map(|c| block::<_, L>(c, u));
+    let Some(rest) = partial else {
+        let mut none = [[Rgb565(0); L]; 3];
+        let [nb, nc, nd] = &mut none;
+        let none_t = [Rgb565(0); L];
+        let (ob, tb) = if R >= 2 {
+            (block_mut(b, u), block(tex[1], u))
         } else {
-            ta[..rest].copy_from_slice(&tex_a[u..n]);
-            if R == 2 {
-                tb[..rest].copy_from_slice(&tex_b[u..n]);
-            }
-            (&ta, &tb)
+            (nb, &none_t)
         };
-        kernel_block::<H, R, STEP>(
-            &mut oa,
-            &mut ob,
-            ta,
+        let (oc, tc) = if R >= 3 {
+            (block_mut(c, u), block(tex[2], u))
+        } else {
+            (nc, &none_t)
+        };
+        let (od, td) = if R >= 4 {
+            (block_mut(d, u), block(tex[3], u))
+        } else {
+            (nd, &none_t)
+        };
+        let [tr, tg, tbl] = top;
+        let [br, bg, bbl] = bot;
+        let (k, fy) = (light.k, light.fy);
+        kernel_block::<L, R, INTERP>(
+            block_mut(a, u),
+            ob,
+            oc,
+            od,
+            block(tex[0], u),
             tb,
-            [block_mut(lr, u), block_mut(lg, u), block_mut(lb, u)],
-            [block(sr, u), block(sg, u), block(sb, u)],
+            tc,
+            td,
+            tr,
+            tg,
+            tbl,
+            br,
+            bg,
+            bbl,
+            k,
+            fy,
         );
-        a[u..].copy_from_slice(&oa[..rest]);
-        if R == 2 {
-            b[u..].copy_from_slice(&ob[..rest]);
+        return;
+    };
+    let mut out = [[Rgb565(0); L]; 4];
+    let mut copies = [[Rgb565(0); L]; 4];
+    // The texture rows often reach a block past the request (a scratch row
+    // always does): read them there rather than copy.
+    let t: [&[Rgb565; L]; 4] = if tex[..R].iter().all(|t| t.len() >= u + L) {
+        std::array::from_fn(|i| if i < R { block(tex[i], u) } else { &copies[i] })
+    } else {
+        for (copy, t) in copies.iter_mut().zip(&tex[..R]) {
+            copy[..rest].copy_from_slice(&t[u..u + rest]);
         }
+        copies.each_ref()
+    };
+    let [oa, ob, oc, od] = &mut out;
+    let [ta, tb, tc, td] = t;
+    let [tr, tg, tbl] = top;
+    let [br, bg, bbl] = bot;
+    let (k, fy) = (light.k, light.fy);
+    kernel_block::<L, R, INTERP>(
+        oa, ob, oc, od, ta, tb, tc, td, tr, tg, tbl, br, bg, bbl, k, fy,
+    );
+    for (row, o) in [a, b, c, d].into_iter().zip(&out).take(R) {
+        row[u..].copy_from_slice(&o[..rest]);
     }
 }
 
@@ -1031,31 +1058,79 @@ fn block_mut<T, const L: usize>(s: &mut [T], u: usize) -> &mut [T; L] {
 }
 
 /// [`kernel`] on one block of `L` texels: fixed-size arrays, so that the
-/// loop is a few whole vectors with nothing left over.
+/// loop is a few whole vectors with nothing left over. The light of the
+/// first row is `S·top + fy·step`, `step = bot − top` (or `top` itself
+/// without `INTERP`), and each row after adds the step.
+///
+/// Every row, texture row and light row is its own argument, and the rows
+/// are written to a local block first, then copied out whole: with the rows
+/// written in place, the compiler checked them against each other and the
+/// light for overlaps at run time, every block (195 instructions a block of
+/// four rows, callgrind), separate arguments or not.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn kernel_block<const L: usize, const R: usize, const STEP: bool>(
+fn kernel_block<const L: usize, const R: usize, const INTERP: bool>(
     a: &mut [Rgb565; L],
     b: &mut [Rgb565; L],
-    tex_a: &[Rgb565; L],
-    tex_b: &[Rgb565; L],
-    [lr, lg, lb]: [&mut [u16; L]; 3],
-    [sr, sg, sb]: [&[u16; L]; 3],
+    c: &mut [Rgb565; L],
+    d: &mut [Rgb565; L],
+    ta: &[Rgb565; L],
+    tb: &[Rgb565; L],
+    tc: &[Rgb565; L],
+    td: &[Rgb565; L],
+    tr: &[u16; L],
+    tg: &[u16; L],
+    tbl: &[u16; L],
+    br: &[u16; L],
+    bg: &[u16; L],
+    bbl: &[u16; L],
+    k: u32,
+    fy: u16,
 ) {
+    // The rows are written to a local block first and copied out whole: the
+    // local cannot overlap anything the loop reads, so the compiler needs no
+    // proof about the rows (written in place, it checked them for overlaps
+    // at run time, every block).
+    let mut out = [[Rgb565(0); L]; 4];
+    let [oa, ob, oc, od] = &mut out;
     for u in 0..L {
-        let (mut r, mut g, mut bl) = (lr[u], lg[u], lb[u]);
-        a[u] = Rgb565(modulate(tex_a[u].0, r, g, bl));
-        if R == 2 {
-            (r, g, bl) = (
-                r.wrapping_add(sr[u]),
-                g.wrapping_add(sg[u]),
-                bl.wrapping_add(sb[u]),
+        let (mut lr, mut lg, mut lb) = (tr[u], tg[u], tbl[u]);
+        let (mut sr, mut sg, mut sb) = (0, 0, 0);
+        if INTERP {
+            (sr, sg, sb) = (
+                br[u].wrapping_sub(lr),
+                bg[u].wrapping_sub(lg),
+                bbl[u].wrapping_sub(lb),
             );
-            b[u] = Rgb565(modulate(tex_b[u].0, r, g, bl));
+            lr = (lr << k).wrapping_add(sr.wrapping_mul(fy));
+            lg = (lg << k).wrapping_add(sg.wrapping_mul(fy));
+            lb = (lb << k).wrapping_add(sb.wrapping_mul(fy));
         }
-        if STEP {
-            lr[u] = r.wrapping_add(sr[u]);
-            lg[u] = g.wrapping_add(sg[u]);
-            lb[u] = bl.wrapping_add(sb[u]);
+        let mut row = |out: &mut Rgb565, t: Rgb565| {
+            *out = Rgb565(modulate(t.0, lr, lg, lb));
+            lr = lr.wrapping_add(sr);
+            lg = lg.wrapping_add(sg);
+            lb = lb.wrapping_add(sb);
+        };
+        row(&mut oa[u], ta[u]);
+        if R >= 2 {
+            row(&mut ob[u], tb[u]);
         }
+        if R >= 3 {
+            row(&mut oc[u], tc[u]);
+        }
+        if R >= 4 {
+            row(&mut od[u], td[u]);
+        }
+    }
+    *a = out[0];
+    if R >= 2 {
+        *b = out[1];
+    }
+    if R >= 3 {
+        *c = out[2];
+    }
+    if R >= 4 {
+        *d = out[3];
     }
 }

@@ -55,10 +55,12 @@
 //!
 //! [`blend`] computes the same integers without recomputing the bilinear sum
 //! per texel: it interpolates each sample row along `u` once (by stepping
-//! within each span of `S` texels), steps the light down each band of `S`
-//! rows by adding a per-column increment, and then runs a row kernel (unpack
-//! 565, three 16-bit multiply-high, clamp, repack) that the compiler
-//! vectorises. All light values stay in 16 bits; the true value of every
+//! within each span of `S` texels, from the samples the
+//! [`IlluminationMap`] keeps widened), steps the light down each band of `S`
+//! rows by adding a per-column increment, and modulates up to four rows of a
+//! band a pass (each channel multiplied where it lies in the texel, one
+//! 16-bit multiply-high, rounding and clamp folded into a saturating add) in
+//! a kernel that the compiler vectorises. All light values stay in 16 bits; the true value of every
 //! intermediate fits, so wrapping arithmetic gives exactly the reference's
 //! result. Tests compare the two texel for texel.
 //!
