@@ -18,8 +18,8 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use surfcache_render::{
-    BuildBudget, Cache, Camera, Fallback, FlightLog, FlightSummary, Frame, FrameRecord, FrameStats,
-    RenderOptions, Renderer, Texturing, TourClock, sizing,
+    BuildBudget, Cache, Camera, Fallback, FlightLog, FlightSummary, Frame, FramePixels,
+    FrameRecord, FrameStats, RenderOptions, Renderer, Texturing, TourClock, sizing,
 };
 use surfcache_texels::Rgb565;
 use surfcache_world::tour::scene_tour;
@@ -493,8 +493,11 @@ pub fn run(args: Args) -> Result<()> {
     args.fly
         .fly(&flight, &mut renderer, cache.as_mut(), &pool, |f| {
             log.push(f)?;
-            if args.every > 0 && f.index % u64::from(args.every) == 0 {
-                write_png(&frames_dir.join(format!("{:04}.png", f.index)), f.frame)?;
+            if args.every > 0
+                && f.index % u64::from(args.every) == 0
+                && let FramePixels::Rgb565(frame) = f.pixels
+            {
+                write_png(&frames_dir.join(format!("{:04}.png", f.index)), frame)?;
             }
             Ok(())
         })?;

@@ -136,9 +136,8 @@ mod enabled {
         log.finish()?;
         let n = summary.frames.max(1) as f64;
         println!(
-            "{} frames of {}x{} in {:.2} s: {:.1} fps (render {:.2} ms a frame; conversion, HUD \
-             and present {:.2} ms, beside the render unless the debugger is shown); hits {:.1} % \
-             of {} requests, {} rejects",
+            "{} frames of {}x{} in {:.2} s: {:.1} fps (render {:.2} ms a frame; the window's \
+             buffer, HUD and present {:.2} ms); hits {:.1} % of {} requests, {} rejects",
             summary.frames,
             summary.width,
             summary.height,

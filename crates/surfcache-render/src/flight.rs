@@ -60,9 +60,20 @@ pub struct FrameRecord<'a> {
     /// Its requests to the cache, in order (what a trace records).
     pub requests: &'a [SurfaceRequest],
     /// Its pixels.
-    pub frame: &'a Frame,
+    pub pixels: FramePixels<'a>,
     /// Whether the tour flew it (false: flown by hand).
     pub autopilot: bool,
+}
+
+/// A frame's pixels, as the renderer wrote them.
+#[derive(Clone, Copy, Debug)]
+pub enum FramePixels<'a> {
+    /// RGB565 ([`Renderer::render`]): [`fly`]'s, `surfcache run`'s.
+    Rgb565(&'a Frame),
+    /// `0x00RRGGBB`, row major, the camera's size
+    /// ([`Renderer::render_into`] with `u32`): `surfcache view` draws
+    /// straight into its window's pixels.
+    Xrgb8888(&'a [u32]),
 }
 
 /// Renders frames `0..frames` of the tour on `path` at `clock`, each into
@@ -88,7 +99,7 @@ pub fn fly<E: From<RenderError>>(
             camera: &camera,
             stats: &stats,
             requests: renderer.requests(),
-            frame,
+            pixels: FramePixels::Rgb565(frame),
             autopilot: true,
         })?;
     }

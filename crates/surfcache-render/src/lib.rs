@@ -75,7 +75,7 @@ pub mod surfaces;
 
 pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};
 pub use camera::{Camera, CameraError, View};
-pub use flight::{FrameRecord, TourClock, fly};
+pub use flight::{FramePixels, FrameRecord, TourClock, fly};
 pub use key::{SurfaceKey, SurfaceRect};
 pub use pixel::{FramePixel, xrgb8888};
 pub use raster::Texturing;

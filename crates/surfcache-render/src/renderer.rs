@@ -1,6 +1,7 @@
 //! One frame, stage by stage, and what it measured.
 
 use std::fmt;
+use std::ops::DerefMut;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -166,7 +167,8 @@ pub struct FrameStats {
     pub build: Duration,
     /// Texturing the frame.
     pub raster: Duration,
-    /// The whole frame.
+    /// The whole frame (for [`Renderer::render_into_with`], without the
+    /// wait for its pixels).
     pub total: Duration,
 }
 
@@ -357,18 +359,43 @@ impl<'s> Renderer<'s> {
     /// buffer, say) with no conversion pass after the frame.
     pub fn render_into<P: FramePixel>(
         &mut self,
-        mut cache: Option<&mut Cache>,
+        cache: Option<&mut Cache>,
         camera: &Camera,
         pixels: &mut [P],
     ) -> Result<FrameStats, RenderError> {
-        let started = Instant::now();
-        camera.validate().map_err(RenderError::Camera)?;
         if pixels.len() != camera.width as usize * camera.height as usize {
+            camera.validate().map_err(RenderError::Camera)?;
             return Err(RenderError::PixelCount {
                 camera: (camera.width, camera.height),
                 pixels: pixels.len(),
             });
         }
+        self.render_into_with(cache, camera, || Ok::<_, RenderError>(pixels))
+            .map(|(stats, _)| stats)
+    }
+
+    /// [`Renderer::render_into`], asking `pixels` for the buffer only when
+    /// the texturing pass needs it, after visibility and the surfaces'
+    /// builds; returns the buffer with the frame's statistics. A window
+    /// whose buffer is busy until the display server has copied the last
+    /// frame out of it (softbuffer's shared memory on X11) is then waited
+    /// for while the frame's first stages run. The wait is left out of
+    /// [`FrameStats::raster`] and [`FrameStats::total`]. A buffer of the
+    /// wrong size is [`RenderError::PixelCount`], after the cache has had
+    /// its frame.
+    pub fn render_into_with<P, T, E>(
+        &mut self,
+        mut cache: Option<&mut Cache>,
+        camera: &Camera,
+        pixels: impl FnOnce() -> Result<T, E>,
+    ) -> Result<(FrameStats, T), E>
+    where
+        P: FramePixel,
+        T: DerefMut<Target = [P]>,
+        E: From<RenderError>,
+    {
+        let started = Instant::now();
+        camera.validate().map_err(RenderError::Camera)?;
         let scene = self.scene;
         let mut st = FrameStats::default();
         let (polys, coverage, first_sky) = self.visibility(camera, &mut st);
@@ -559,6 +586,16 @@ impl<'s> Renderer<'s> {
         st.build = t_build - t_vis;
 
         // Texture the frame from the id buffer.
+        let mut target = pixels()?;
+        let t_pixels = Instant::now();
+        let pixels: &mut [P] = &mut target;
+        if pixels.len() != camera.width as usize * camera.height as usize {
+            return Err(RenderError::PixelCount {
+                camera: (camera.width, camera.height),
+                pixels: pixels.len(),
+            }
+            .into());
+        }
         let arena: &[Rgb565] = cache.as_ref().map_or(&[], |c| c.arena());
         texture_pass(
             &self.runs,
@@ -585,8 +622,8 @@ impl<'s> Renderer<'s> {
             );
         }
         let done = Instant::now();
-        st.raster = done - t_build;
-        st.total = done - started;
+        st.raster = done - t_pixels;
+        st.total = st.visibility + st.build + st.raster;
 
         st.requests = n.requests;
         st.hits = n.hits;
@@ -604,7 +641,7 @@ impl<'s> Renderer<'s> {
             st.waste_pct = after.waste_pct();
             st.free_pct = after.free_pct();
         }
-        Ok(st)
+        Ok((st, target))
     }
 
     /// Visibility: PVS, back faces, frustum, then the id and depth pass.

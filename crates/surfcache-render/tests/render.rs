@@ -7,7 +7,8 @@ use std::sync::OnceLock;
 
 use surfcache::CacheConfig;
 use surfcache_render::{
-    Cache, Camera, Fallback, Frame, FrameStats, Recorder, RenderOptions, Renderer, xrgb8888,
+    Cache, Camera, Fallback, Frame, FrameStats, Recorder, RenderError, RenderOptions, Renderer,
+    xrgb8888,
 };
 use surfcache_replay::{Kage, Request, replay};
 use surfcache_world::tour::scene_tour;
@@ -218,7 +219,16 @@ fn window_pixels_match(
             r.set_time(i as f64 / 10.0);
         }
         let sa = a.render(Some(&mut ca), &camera, &mut frame).unwrap();
-        let sb = b.render_into(Some(&mut cb), &camera, &mut window).unwrap();
+        // Every other frame asks for its buffer when texturing starts.
+        let sb = if i % 2 == 0 {
+            b.render_into(Some(&mut cb), &camera, &mut window).unwrap()
+        } else {
+            let pixels = &mut window[..];
+            let buffer = move || Ok::<_, RenderError>(pixels);
+            b.render_into_with(Some(&mut cb), &camera, buffer)
+                .unwrap()
+                .0
+        };
         assert_eq!((sa.hits, sa.misses), (sb.hits, sb.misses), "frame {i}");
         let differ = frame
             .pixels
@@ -244,6 +254,22 @@ fn window_pixels_are_the_frames_through_the_table() {
     let cam = Camera::new(path.sample(0.0), W, H);
     let mut short = vec![0u32; (W * H - 1) as usize];
     assert!(r.render_into(None, &cam, &mut short).is_err());
+    let n = short.len();
+    let late = r.render_into_with(None, &cam, || Ok::<_, RenderError>(&mut short[..]));
+    assert!(matches!(late, Err(RenderError::PixelCount { pixels, .. }) if pixels == n));
+    // The buffer's own error comes back as it is.
+    #[derive(Debug, PartialEq)]
+    enum Window {
+        Busy,
+        Render(RenderError),
+    }
+    impl From<RenderError> for Window {
+        fn from(e: RenderError) -> Window {
+            Window::Render(e)
+        }
+    }
+    let refused = r.render_into_with::<u32, &mut [u32], _>(None, &cam, || Err(Window::Busy));
+    assert_eq!(refused.unwrap_err(), Window::Busy);
 }
 
 /// The same on a real map with much sky, which its own pass draws.

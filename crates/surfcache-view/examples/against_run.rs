@@ -1,8 +1,13 @@
 //! The viewer's frame rate against `surfcache run`'s, measured in one run.
 //!
 //! ```sh
-//! xvfb-run -a cargo run --release -p surfcache-view --example against_run [-- FRAMES [WxH [plain]]]
+//! xvfb-run -a cargo run --release -p surfcache-view --example against_run [-- FRAMES [WxH [plain|WORKERS]]]
 //! ```
+//!
+//! (600 frames at 640×480 without arguments; after the size, `plain` puts
+//! the viewer on a pool of `run`'s kind, its window thread outside, and a
+//! number on [`surfcache_view::pool`] of that many workers instead of one
+//! per core.)
 //!
 //! The viewer flies the built-in scene's tour in a window (HUD off), and
 //! after each of its frames the recorder renders the same camera again
@@ -10,8 +15,9 @@
 //! run` does. The two alternate frame by frame, so that on a machine
 //! shared with other work both see the same load, and the ratio is what
 //! the load does not change. The viewer's time of a frame is the time from
-//! the end of one recorder call to the start of the next: rendering,
-//! conversion, present and the window's event loop, everything but the
+//! the end of one recorder call to the start of the next: rendering
+//! (straight into the window's pixels), the wait for the window's
+//! buffer, present and the window's event loop, everything but the
 //! measuring itself. `run`'s is the renderer's own time of its frame
 //! (`FrameStats::total`, what `run`'s `fps` counts); its loop's is that
 //! render with the hand-off to the pool and back (`pool.install`), which
@@ -45,11 +51,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let config = CacheConfig::with_budget(32 << 20);
     // `run`'s pool for the render off screen, the viewer's for the window.
     let pool = rayon::ThreadPoolBuilder::new().build()?;
-    // `plain` after the size: the viewer on a pool of `run`'s kind (its
-    // window thread outside), to compare.
     let view_pool = match args.next().as_deref() {
         Some("plain") => rayon::ThreadPoolBuilder::new().build()?,
-        _ => surfcache_view::pool(0)?,
+        Some(n) => surfcache_view::pool(n.parse()?)?,
+        None => surfcache_view::pool(0)?,
     };
 
     let mut offscreen = Renderer::new(&scene, options)?;
@@ -109,8 +114,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             .join(" ")
     );
     println!(
-        "view {view_ms:.3} ms a frame ({:.0} fps; its renders {:.3} ms, conversion and present \
-         {:.3} ms beside them), run {run_ms:.3} ms ({:.0} fps): view at {:.1} % of run's rate",
+        "view {view_ms:.3} ms a frame ({:.0} fps; its renders {:.3} ms, the window's buffer and \
+         present {:.3} ms), run {run_ms:.3} ms ({:.0} fps): view at {:.1} % of run's rate",
         1000.0 / view_ms,
         summary.render_seconds * 1000.0 / summary.frames.max(1) as f64,
         summary.present_seconds * 1000.0 / summary.frames.max(1) as f64,

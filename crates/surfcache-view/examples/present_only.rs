@@ -13,8 +13,9 @@
 //! - `none`: nothing (the present and the X server's copy alone);
 //! - `copy`: a prepared frame of window pixels copied in (what a renderer
 //!   that textured straight into 32-bit pixels would leave);
-//! - `convert`: an RGB565 frame converted through the viewer's
-//!   [`Palette`], on this thread (what the viewer does);
+//! - `convert`: an RGB565 frame converted through the table of
+//!   [`surfcache_render::xrgb8888`], on this thread (what the viewer did
+//!   before the renderer wrote the window's pixels itself);
 //! - `arith`: the same conversion by arithmetic (`(c × 527 + 23) >> 6`
 //!   for 5 bits, `(c × 259 + 33) >> 6` for 6, checked against the table
 //!   for every colour at start), to compare with the table's loads.
@@ -30,9 +31,8 @@ use std::rc::Rc;
 use std::time::{Duration, Instant};
 
 use softbuffer::{Context, Surface};
-use surfcache_render::Frame;
+use surfcache_render::{Frame, xrgb8888};
 use surfcache_texels::Rgb565;
-use surfcache_view::present::Palette;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
 use winit::event::WindowEvent;
@@ -63,7 +63,6 @@ struct App {
     surface: Option<Surface<Rc<Window>, Rc<Window>>>,
     frame: Frame,
     prepared: Vec<u32>,
-    palette: Palette,
     done: u32,
     started: Option<(Instant, Duration)>,
     result: Option<(Duration, Duration)>,
@@ -97,9 +96,11 @@ impl App {
         match self.mode {
             Mode::None => {}
             Mode::Copy => buffer.copy_from_slice(&self.prepared),
-            Mode::Convert => self
-                .palette
-                .convert(&self.frame, &mut buffer, w as usize, false),
+            Mode::Convert => {
+                for (d, s) in buffer.iter_mut().zip(&self.frame.pixels) {
+                    *d = xrgb8888(*s);
+                }
+            }
             Mode::Arith => {
                 for (d, s) in buffer.iter_mut().zip(&self.frame.pixels) {
                     *d = xrgb(s.0);
@@ -168,11 +169,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (i, p) in frame.pixels.iter_mut().enumerate() {
         *p = Rgb565((i as u32).wrapping_mul(2_654_435_761) as u16);
     }
-    let palette = Palette::new();
     for v in 0..=u16::MAX {
-        assert_eq!(xrgb(v), palette.get(Rgb565(v)));
+        assert_eq!(xrgb(v), xrgb8888(Rgb565(v)));
     }
-    let prepared = frame.pixels.iter().map(|&p| palette.get(p)).collect();
+    let prepared = frame.pixels.iter().map(|&p| xrgb8888(p)).collect();
     let mut app = App {
         mode,
         frames,
@@ -181,7 +181,6 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         surface: None,
         frame,
         prepared,
-        palette,
         done: 0,
         started: None,
         result: None,

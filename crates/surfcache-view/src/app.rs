@@ -3,27 +3,27 @@
 //! One frame, on each redraw:
 //!
 //! ```text
-//! layout (window size, debugger mode) ─► render size (a new frame buffer,
-//!   and with a cache that follows the size, a new cache, when it changes)
+//! layout (window size, debugger mode) ─► render size (with a cache that
+//!   follows the size, a new cache when it changes)
 //! ─► camera: the tour at its clock, or flown by hand
-//! ─► renderer.render on the cache ─► the frame's requests to the recorder
-//! ─► compose: RGB565 → window pixels, HUD, key help, live debugger
-//! ─► present (and, after the last frame of a scripted run, a screenshot)
+//! ─► renderer.render_into_with on the cache, writing 0x00RRGGBB pixels
+//!    ├ debugger hidden: straight into the window's buffer
+//!    └ debugger shown: into a frame of the view's size, then copied in
+//! ─► the frame's requests to the recorder
+//! ─► HUD, key help, live debugger ─► present (and, after the last frame
+//!   of a scripted run, a screenshot)
 //! ```
 //!
-//! With the debugger hidden the loop is a pipeline of two frames: while
-//! the pool renders frame N + 1 into one frame buffer, this thread
-//! converts frame N from the other into the window's pixels and presents
-//! it, then joins the render (with [`crate::pool`] this thread is one of
-//! the pool's, so the render is handed over and taken back without
-//! waiting for another thread to wake), so that where rendering leaves a
-//! core idle (its serial parts) the conversion, the present and the X
-//! server's copy can run there. On a machine whose cores are busy
-//! with other work there is no idle core and the pipeline gains nothing
-//! (`BENCHMARKS.md`, "The viewer against `run`"). The picture is one frame
-//! behind the camera, a millisecond or two. The debugger reads the cache
-//! that rendering changes, so with it shown a frame is rendered, then
-//! composed.
+//! With the debugger hidden the window's buffer is the frame: the
+//! texturing pass writes the window's pixels as it samples the texels
+//! (no conversion pass, no copy), and the buffer is asked for only when
+//! that pass starts, since softbuffer waits there for the X server to
+//! have copied the last frame out of its shared memory: the server copies
+//! while this frame's visibility and builds run. The passes run on this
+//! thread, one of the pool's ([`crate::pool`]), with the pool's workers.
+//! (A pipeline that rendered frame N + 1 off screen while this thread
+//! copied frame N in and presented it measured slower: `BENCHMARKS.md`,
+//! "The viewer against `run`".)
 //!
 //! The window's size is the last one winit reported (`Resized`), not asked
 //! of the X server each frame: that question is a round trip, which waits
@@ -32,16 +32,16 @@
 //! A run with a frame count (`ViewOptions::frames`) is scripted: the tour's
 //! clock steps `1 / fps` a frame, as `surfcache run`'s does, so its frames
 //! are `run`'s frames; without one, the tour follows the wall clock. Its
-//! last frame is composed after it is rendered, before the screenshot.
+//! last frame is presented before the screenshot.
 
 use std::num::NonZeroU32;
 use std::path::Path;
 use std::rc::Rc;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use softbuffer::{Context, SoftBufferError, Surface};
 use surfcache_debugger::{Canvas, Rect, colors};
-use surfcache_render::{Cache, Camera, Frame, FrameStats, Renderer, SurfaceKey, TourClock};
+use surfcache_render::{Cache, Camera, FramePixels, FrameStats, Renderer, SurfaceKey, TourClock};
 use surfcache_world::CameraPose;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -53,7 +53,7 @@ use winit::window::{CursorGrabMode, Window, WindowId};
 use crate::flight::{Held, Key, fly, key, look};
 use crate::hud::{History, HudData, Sample, draw_help, draw_hud};
 use crate::panel::LiveDebugger;
-use crate::present::Palette;
+use crate::present::copy_frame;
 use crate::{CacheSource, DebuggerMode, FrameRecord, ViewError, ViewOptions, ViewSummary};
 
 /// Seconds the key help stays up at start (any key but `H` hides it sooner).
@@ -110,43 +110,33 @@ struct Overlay {
     help: bool,
 }
 
-/// Draws `frame` into the view of the window's buffer (`size`), with the
-/// overlay (the HUD's graph from `history`) and, where the panel is,
-/// whatever `draw_panel` draws there, and presents it. With a `pool`, the
-/// rows are converted in bands on it; without, on this thread (while the
-/// pool renders the next frame).
-#[allow(clippy::too_many_arguments)]
+/// Draws `frame` (its pixels and size) into the view of the window's
+/// buffer (`size`), with the overlay (the HUD's graph from `history`)
+/// and, where the panel is, whatever `draw_panel` draws there, and
+/// presents it.
 fn draw_window(
     surface: &mut WindowSurface,
-    palette: &Palette,
-    frame: &Frame,
+    (frame, (fw, fh)): (&[u32], (u32, u32)),
     size: (u32, u32),
     view: Option<Rect>,
     (overlay, history): (Overlay, &History),
-    pool: Option<&rayon::ThreadPool>,
     draw_panel: impl FnOnce(&mut Canvas<'_>),
 ) -> Result<(), ViewError> {
     let (w, h) = size;
     let (Some(nw), Some(nh)) = (NonZeroU32::new(w), NonZeroU32::new(h)) else {
         return Ok(());
     };
-    let err = |what: &str, e: SoftBufferError| ViewError::Window(format!("{what}: {e}"));
     surface
         .resize(nw, nh)
-        .map_err(|e| err("sizing the window's buffer", e))?;
+        .map_err(|e| window_err("sizing the window's buffer", e))?;
     let mut buffer = surface
         .buffer_mut()
-        .map_err(|e| err("getting the window's buffer", e))?;
+        .map_err(|e| window_err("getting the window's buffer", e))?;
     let mut canvas = Canvas::new(&mut buffer, w, h)
         .ok_or_else(|| ViewError::Window("the window's buffer has another size".into()))?;
     if let Some(v) = view {
-        let (fw, fh) = (frame.width, frame.height);
-        if fw <= w && fh <= h {
-            let pixels = canvas.pixels_mut();
-            match pool {
-                Some(pool) => pool.install(|| palette.convert(frame, pixels, w as usize, true)),
-                None => palette.convert(frame, pixels, w as usize, false),
-            }
+        if fw <= w && fh <= h && frame.len() == fw as usize * fh as usize {
+            copy_frame(frame, fw as usize, canvas.pixels_mut(), w as usize);
             // The frame fills the view except for a frame or two after a
             // resize; the rest is background.
             let (vw, vh) = (v.w.min(w), v.h.min(h));
@@ -170,7 +160,13 @@ fn draw_window(
     if overlay.help {
         draw_help(&mut canvas, Rect::new(0, 0, w, h));
     }
-    buffer.present().map_err(|e| err("presenting the frame", e))
+    buffer
+        .present()
+        .map_err(|e| window_err("presenting the frame", e))
+}
+
+fn window_err(what: &str, e: SoftBufferError) -> ViewError {
+    ViewError::Window(format!("{what}: {e}"))
 }
 
 /// Everything that happens to the hooks of one frame.
@@ -191,12 +187,16 @@ pub(crate) struct App<'s, 'h> {
     surface: Option<WindowSurface>,
     /// The window's inner size, as winit last reported it.
     size: (u32, u32),
-    palette: Palette,
-    /// The last frame rendered, and whether it has been presented.
-    frame: Frame,
+    /// The last frame rendered off the window (beside the debugger), its
+    /// size, and whether it has been presented.
+    frame: Vec<u32>,
+    frame_size: (u32, u32),
     shown: bool,
-    /// The frame the next render draws into (the pipeline's other half).
-    back: Frame,
+    /// The last frame was rendered straight into the window's buffer
+    /// (`frame` does not hold it).
+    direct: bool,
+    /// The frame the next render off the window draws into.
+    back: Vec<u32>,
     /// The size the renderer draws at (the cache's, when it follows).
     render_size: (u32, u32),
     mode: DebuggerMode,
@@ -245,9 +245,11 @@ impl<'s, 'h> App<'s, 'h> {
             cache,
             follow,
             hooks,
-            frame: Frame::new(w, h),
+            frame: Vec::new(),
+            frame_size: (0, 0),
             shown: true,
-            back: Frame::new(w, h),
+            direct: false,
+            back: Vec::new(),
             render_size: (w, h),
             size: (w, h),
             mode: options.debugger,
@@ -276,7 +278,6 @@ impl<'s, 'h> App<'s, 'h> {
             },
             error: None,
             done: false,
-            palette: Palette::new(),
             window: None,
             surface: None,
             options,
@@ -441,9 +442,6 @@ impl<'s, 'h> App<'s, 'h> {
                 self.debugger.reset();
             }
         }
-        if (self.back.width, self.back.height) != (rw, rh) {
-            self.back = Frame::new(rw, rh);
-        }
         if self.autopilot {
             self.pose = if self.scripted() {
                 let clock = self.tour_clock();
@@ -483,7 +481,7 @@ impl<'s, 'h> App<'s, 'h> {
                 cache_texels: st.cache_texels,
                 texel_bytes: 2,
                 pages: st.pages,
-                size: (self.frame.width, self.frame.height),
+                size: (self.summary.width, self.summary.height),
                 autopilot: self.autopilot,
             }
         });
@@ -493,67 +491,121 @@ impl<'s, 'h> App<'s, 'h> {
         }
     }
 
-    /// Renders the next frame; with the debugger hidden, presents the
-    /// last one meanwhile, else presents the new one after.
+    /// Renders the next frame and presents it: with the debugger hidden,
+    /// straight into the window's buffer; beside it, into a frame of its
+    /// own, copied into the window after.
     fn step(&mut self, dt: f64) -> Result<(), ViewError> {
         let Some(camera) = self.prepare(dt)? else {
             return Ok(());
         };
         let (w, h) = self.window_size();
-        let (view, panel, _) = layout(w, h, self.mode, self.render_size);
-        let pipelined = panel.is_none();
-        let pool = self.hooks.pool;
-        let stats = if pipelined {
-            let overlay = self.overlay();
-            let Self {
-                renderer,
-                cache,
-                back,
-                surface,
-                palette,
-                frame,
-                shown,
-                summary,
-                history,
-                ..
-            } = self;
-            let mut rendered = None;
-            let mut drawn = Ok(());
-            pool.in_place_scope(|scope| {
-                scope.spawn(|_| rendered = Some(renderer.render(Some(cache), &camera, back)));
-                if !*shown && let Some(surface) = surface.as_mut() {
-                    let t = Instant::now();
-                    let drawing = (overlay, &*history);
-                    drawn =
-                        draw_window(surface, palette, frame, (w, h), view, drawing, None, |_| {});
-                    summary.present_seconds += t.elapsed().as_secs_f64();
-                }
-            });
-            drawn?;
-            rendered.expect("the scope waits for its task")
-        } else {
-            let (renderer, cache, back) = (&mut self.renderer, &mut self.cache, &mut self.back);
-            pool.install(|| renderer.render(Some(cache), &camera, back))
+        let (_, panel, _) = layout(w, h, self.mode, self.render_size);
+        if panel.is_none()
+            && self.render_size == (w, h)
+            && let Some(mut surface) = self.surface.take()
+        {
+            let drawn = self.draw_direct(&mut surface, &camera);
+            self.surface = Some(surface);
+            return drawn;
         }
-        .map_err(ViewError::Render)?;
+        let (rw, rh) = self.render_size;
+        self.back.resize(rw as usize * rh as usize, 0);
+        let (renderer, cache, back) = (&mut self.renderer, &mut self.cache, &mut self.back);
+        let stats = self
+            .hooks
+            .pool
+            .install(|| renderer.render_into(Some(cache), &camera, back))
+            .map_err(ViewError::Render)?;
         std::mem::swap(&mut self.frame, &mut self.back);
+        self.frame_size = self.render_size;
         self.shown = false;
-        self.rendered(&camera, stats)?;
-        if !pipelined {
-            self.compose()?;
+        self.direct = false;
+        let frame = std::mem::take(&mut self.frame);
+        let recorded = self.rendered(&camera, stats, FramePixels::Xrgb8888(&frame));
+        self.frame = frame;
+        recorded?;
+        self.compose()
+    }
+
+    /// A frame rendered straight into the window's buffer (the window's
+    /// size), then the recorder, the overlay over it, and the present.
+    /// The buffer is asked for only when the texturing pass needs it
+    /// ([`Renderer::render_into_with`]): softbuffer waits there for the X
+    /// server to have copied the last frame out of it, which it does
+    /// while this frame's visibility and builds run.
+    fn draw_direct(
+        &mut self,
+        surface: &mut WindowSurface,
+        camera: &Camera,
+    ) -> Result<(), ViewError> {
+        let (w, h) = self.render_size;
+        let (Some(nw), Some(nh)) = (NonZeroU32::new(w), NonZeroU32::new(h)) else {
+            return Ok(());
+        };
+        surface
+            .resize(nw, nh)
+            .map_err(|e| window_err("sizing the window's buffer", e))?;
+        let mut waited = Duration::ZERO;
+        let wait = &mut waited;
+        let buffer_of = move || {
+            let surface = surface; // moved in: the buffer borrows it
+            let asked = Instant::now();
+            let buffer = surface
+                .buffer_mut()
+                .map_err(|e| window_err("getting the window's buffer", e));
+            *wait = asked.elapsed();
+            buffer
+        };
+        let (renderer, cache) = (&mut self.renderer, &mut self.cache);
+        let (stats, mut buffer) = if self.hooks.pool.current_thread_index().is_some() {
+            // This thread is one of the pool's: the passes run on it.
+            renderer.render_into_with(Some(cache), camera, buffer_of)?
+        } else {
+            // The window's buffer stays on this thread; the render goes to
+            // the pool with the buffer in hand.
+            let mut buffer = buffer_of()?;
+            let pixels: &mut [u32] = &mut buffer;
+            let stats = self
+                .hooks
+                .pool
+                .install(|| renderer.render_into(Some(cache), camera, pixels))?;
+            (stats, buffer)
+        };
+        self.shown = true;
+        self.direct = true;
+        self.rendered(camera, stats, FramePixels::Xrgb8888(&buffer))?;
+        let start = Instant::now();
+        let overlay = self.overlay();
+        let mut canvas = Canvas::new(&mut buffer, w, h)
+            .ok_or_else(|| ViewError::Window("the window's buffer has another size".into()))?;
+        let whole = Rect::new(0, 0, w, h);
+        if let Some(data) = &overlay.hud {
+            draw_hud(&mut canvas, whole, data, &self.history);
         }
+        if overlay.help {
+            draw_help(&mut canvas, whole);
+        }
+        buffer
+            .present()
+            .map_err(|e| window_err("presenting the frame", e))?;
+        self.summary.present_seconds += (waited + start.elapsed()).as_secs_f64();
         Ok(())
     }
 
     /// The bookkeeping of a frame just rendered: the recorder, the
     /// debugger's record of what it used and built, the summary.
-    fn rendered(&mut self, camera: &Camera, stats: FrameStats) -> Result<(), ViewError> {
+    fn rendered(
+        &mut self,
+        camera: &Camera,
+        stats: FrameStats,
+        pixels: FramePixels<'_>,
+    ) -> Result<(), ViewError> {
         (self.hooks.sink)(&FrameRecord {
             index: self.index,
             camera,
             stats: &stats,
             requests: self.renderer.requests(),
-            frame: &self.frame,
+            pixels,
             autopilot: self.autopilot,
         })
         .map_err(ViewError::Record)?;
@@ -576,7 +628,10 @@ impl<'s, 'h> App<'s, 'h> {
         Ok(())
     }
 
-    /// Draws the window's pixels from the last frame and presents them.
+    /// Draws the window's pixels from the last frame rendered off the
+    /// window and presents them. (A frame rendered into the window is
+    /// presented as it is drawn: with the debugger hidden nothing else in
+    /// the window changes until the next frame.)
     fn compose(&mut self) -> Result<(), ViewError> {
         let start = Instant::now();
         let (w, h) = self.window_size();
@@ -588,14 +643,19 @@ impl<'s, 'h> App<'s, 'h> {
         };
         let (debugger, cache) = (&self.debugger, &self.cache);
         let frame = self.cache_frame.saturating_sub(1);
+        // A frame that went to the window is not kept: the view is redrawn
+        // as background until the next.
+        let pixels = if self.direct {
+            &[][..]
+        } else {
+            &self.frame[..]
+        };
         draw_window(
             surface,
-            &self.palette,
-            &self.frame,
+            (pixels, self.frame_size),
             (w, h),
             view,
             (overlay, &self.history),
-            Some(self.hooks.pool),
             |canvas| {
                 if let Some(p) = panel {
                     debugger.draw(canvas, p, cache, frame, clock);
@@ -659,7 +719,11 @@ impl<'s, 'h> App<'s, 'h> {
             }
             if let Some((x, y)) = self.options.click {
                 self.click(f64::from(x), f64::from(y));
-                self.compose()?;
+                // The debugger shows what was clicked; without it the window
+                // stays as the last frame left it.
+                if !self.direct {
+                    self.compose()?;
+                }
             }
             if let Some(path) = self.options.screenshot.clone() {
                 self.screenshot(&path)?;

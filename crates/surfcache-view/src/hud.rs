@@ -29,7 +29,7 @@ const BUILT_BARS: Color = Color::rgb(70, 150, 230);
 pub struct Sample {
     /// When it was shown, seconds since the start.
     pub at: f64,
-    /// Its whole time (render, conversion, present), milliseconds.
+    /// Its whole time (render, present), milliseconds.
     pub frame_ms: f32,
     /// Texels built into the cache.
     pub texels_built: u64,

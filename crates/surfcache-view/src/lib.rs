@@ -8,10 +8,10 @@
 //! - [`flight`]: the keys and the camera they fly;
 //! - [`hud`]: the HUD, its graph, the key help;
 //! - [`panel`]: the live debugger, with what each frame used and built;
-//! - [`present`]: the frame's RGB565 into the window's pixels;
+//! - [`present`]: a frame beside the debugger into the window's pixels;
 //! - `app`: the window (winit) and its pixels (softbuffer), the frame loop
-//!   (with the debugger hidden, a pipeline: frame N presented while frame
-//!   N + 1 renders).
+//!   (with the debugger hidden, the renderer textures straight into the
+//!   window's buffer: [`surfcache_render::Renderer::render_into_with`]).
 //!
 //! The window is X11 only, and every system library (libX11, libxcb,
 //! libxkbcommon, libXcursor, …) is opened when the window is, so the crate
@@ -170,10 +170,11 @@ pub struct ViewSummary {
     pub seconds: f64,
     /// Of those, the renderer's.
     pub render_seconds: f64,
-    /// The window thread's seconds converting, drawing the HUD and
-    /// debugger, and presenting. With the debugger hidden they run beside
-    /// the rendering of the next frame, so the two may add up to more than
-    /// `seconds`.
+    /// The window's seconds beside the renderer's: waiting for the
+    /// window's buffer (for the X server to have copied the last frame
+    /// out; with the debugger hidden, while the frame's first stages run,
+    /// so the two may add up to more than `seconds`), copying the frame in
+    /// beside the debugger, drawing the HUD and debugger, and presenting.
     pub present_seconds: f64,
     /// Requests to the cache.
     pub requests: u64,
@@ -252,6 +253,12 @@ impl fmt::Display for ViewError {
 
 impl std::error::Error for ViewError {}
 
+impl From<RenderError> for ViewError {
+    fn from(e: RenderError) -> ViewError {
+        ViewError::Render(e)
+    }
+}
+
 /// Runs `f`, turning a panic into `Err` with its message and keeping the
 /// panic hook quiet meanwhile: winit panics where a system library it
 /// opens at run time is missing (libxkbcommon-x11), and the viewer
@@ -273,12 +280,15 @@ fn without_panic<T>(f: impl FnOnce() -> T) -> Result<T, String> {
 /// as one more, the calling thread, which must be the one that calls
 /// [`view`] (the window's) and must not be a thread of another pool.
 ///
-/// The window thread, a thread of the pool, hands each frame's render to
-/// the pool on its own queue and takes part in it once its own drawing is
-/// done, instead of waking a worker and sleeping until the render is
-/// over: two waits for the scheduler a frame fewer, which on a machine
-/// whose cores are busy were a large part of the viewer's frame
-/// (`BENCHMARKS.md`, "The viewer against `run`"). The pool is not freed
+/// The window thread, a thread of the pool, runs each frame's passes
+/// itself with the workers, instead of handing the render to a worker
+/// and sleeping until it is over: two waits for the scheduler a frame
+/// fewer, which on a machine whose cores are busy were a large part of
+/// the viewer's frame (`BENCHMARKS.md`, "The viewer against `run`"); and
+/// the window's buffer, which cannot leave its thread, is asked for by
+/// the renderer when texturing starts. (With another pool the buffer is
+/// taken before the render, which then waits for the X server's copy of
+/// the last frame.) The pool is not freed
 /// before the process ends (rayon keeps a pool that a thread of the
 /// caller's joined).
 pub fn pool(threads: usize) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
