@@ -114,6 +114,12 @@ pub struct Args {
     /// (0..=255 each): a garish one makes holes easy to see.
     #[arg(long, default_value = "20,24,40", value_parser = parse_rgb)]
     pub background: [u8; 3],
+    /// Fill the map's own gaps (pixels where the map file has no face)
+    /// from the nearest covered pixel of their row or column (`true`), or
+    /// draw them in the background colour (`false`, to see them). Filled,
+    /// they are `gap_pixels` in `frames.csv`; drawn, they are `holes`.
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub fill_gaps: bool,
 }
 
 fn parse_rgb(s: &str) -> Result<[u8; 3], String> {
@@ -487,6 +493,7 @@ pub fn run(args: Args) -> Result<()> {
     let [r, g, b] = args.background;
     let options = RenderOptions {
         background: Rgb565::from_rgb8(r, g, b),
+        fill_gaps: args.fill_gaps,
         ..args.fly.render_options(BuildBudget::Auto)
     };
     let mut renderer = Renderer::new(&flight.scene, options)?;
@@ -608,8 +615,8 @@ fn print_table(out: &mut impl Write, summary: &RunSummary, dir: &Path) -> std::i
     )?;
     writeln!(
         out,
-        "holes              {} pixels in {} frames (sky {} pixels)",
-        s.holes, s.frames_with_holes, s.sky_pixels
+        "holes              {} pixels in {} frames; the map's gaps: {} pixels in {} frames, filled (sky {} pixels)",
+        s.holes, s.frames_with_holes, s.gap_pixels, s.frames_with_gaps, s.sky_pixels
     )?;
     if r.cached {
         let d = &s.texels_deferred_per_frame;

@@ -59,6 +59,7 @@ pub mod budget;
 pub mod camera;
 mod clip;
 pub mod flight;
+mod gaps;
 pub mod key;
 pub mod names;
 pub mod raster;

@@ -112,6 +112,12 @@ impl Runs {
     pub fn height(&self) -> usize {
         self.rows.len().saturating_sub(1)
     }
+
+    /// Runs from their parts (`rows` as in the field), for tests.
+    #[cfg(test)]
+    pub fn from_parts(runs: Vec<Run>, rows: Vec<usize>) -> Runs {
+        Runs { runs, rows }
+    }
 }
 
 /// A band's id and depth buffers: scratch that each thread keeps from band

@@ -12,6 +12,7 @@ use surfcache_world::{Piece, Plane, Scene, TexelMap, TexelRect, TextureId};
 use crate::budget::{BuildBudget, Deferrals};
 use crate::camera::{Camera, CameraError};
 use crate::clip::{Culled, ScreenPolygon, setup};
+use crate::gaps::fill_gaps;
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
 use crate::raster::{Coverage, Draw, Runs, Source, Texturing, id_pass, texture_pass};
 use crate::sky::sky_pass;
@@ -51,6 +52,13 @@ pub struct RenderOptions {
     pub build_budget: BuildBudget,
     /// Colour of pixels no piece covers. Default value: a dark blue.
     pub background: Rgb565,
+    /// Fill the map's own gaps (pixels no piece and no sky covers: where
+    /// the map file has no face, a crack between faces or a face its
+    /// compiler left out) from the nearest covered pixel of their row or
+    /// column, counted in [`FrameStats::gap_pixels`]; `false` draws them
+    /// in `background`, counted as [`FrameStats::holes`]. Default value:
+    /// `true`.
+    pub fill_gaps: bool,
 }
 
 impl Default for RenderOptions {
@@ -63,6 +71,7 @@ impl Default for RenderOptions {
             fallback: Fallback::default(),
             build_budget: BuildBudget::default(),
             background: Rgb565::from_rgb8(20, 24, 40),
+            fill_gaps: true,
         }
     }
 }
@@ -112,8 +121,13 @@ pub struct FrameStats {
     pub pixels_covered: u64,
     /// Pixels covered by the sky (drawn outside the cache).
     pub sky_pixels: u64,
-    /// Pixels covered by no piece and no sky: holes in the world, drawn in
-    /// [`RenderOptions::background`]. 0 for a camera inside a closed map.
+    /// Pixels covered by no piece and no sky, where the map's file has no
+    /// face (a gap between its faces), filled from the nearest covered
+    /// pixel ([`RenderOptions::fill_gaps`]).
+    pub gap_pixels: u64,
+    /// Pixels covered by nothing and not filled: drawn in
+    /// [`RenderOptions::background`]. 0 for a camera inside a closed map
+    /// with the gaps filled.
     pub holes: u64,
     /// Requests made to the cache (a fallback to a coarser level is one more).
     pub requests: u64,
@@ -551,6 +565,11 @@ impl<'s> Renderer<'s> {
                 band,
                 &mut frame.pixels,
             );
+        }
+        if self.options.fill_gaps && st.holes > 0 {
+            let f = fill_gaps(&self.runs, camera.width as usize, &mut frame.pixels);
+            st.gap_pixels = f.gaps;
+            st.holes = f.holes;
         }
         let done = Instant::now();
         st.raster = done - t_build;

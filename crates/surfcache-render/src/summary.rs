@@ -150,6 +150,11 @@ pub struct FlightSummary {
     pub holes: u64,
     /// Frames with at least one hole pixel.
     pub frames_with_holes: u64,
+    /// Pixels of the map's own gaps, filled from their neighbours
+    /// ([`crate::FrameStats::gap_pixels`]), all frames.
+    pub gap_pixels: u64,
+    /// Frames with at least one gap pixel.
+    pub frames_with_gaps: u64,
     /// Pixels of sky (drawn outside the cache), all frames.
     pub sky_pixels: u64,
     /// Mean stage times.
@@ -215,6 +220,8 @@ impl FlightSummary {
             mean_visible: sum(|s| s.visible) as f64 / n,
             holes: sum(|s| s.holes),
             frames_with_holes: f.iter().filter(|s| s.holes > 0).count() as u64,
+            gap_pixels: sum(|s| s.gap_pixels),
+            frames_with_gaps: f.iter().filter(|s| s.gap_pixels > 0).count() as u64,
             sky_pixels: sum(|s| s.sky_pixels),
             ms_per_frame: StageMs {
                 visibility: ms(|s| s.visibility),

@@ -1,40 +1,44 @@
 //! No holes on the 50 maps of OpenArena's `pak1-maps.pk3`: along every
-//! map's default tour, every pixel is covered by a piece or by the sky.
+//! map's default tour (the 600 frames of `surfcache run`), every pixel is
+//! covered by a piece, by the sky, or by the fill of a gap in the map's own
+//! geometry (the render crate's `gaps` module).
 //!
 //! Each map is loaded once (without illumination maps: light changes no
-//! coverage) and its tour is sampled at a few frames, small. Frames whose
-//! camera stands in or next to solid (a point 8 units around the eye in a
-//! leaf with no cluster: it sees the map from outside, or from under a
-//! floor) are counted apart and reported, not checked: the camera tour's own
-//! test keeps the camera out of solid (none of the 1200 frames is). So are
-//! frames where more than a tenth of the pixels are holes: no face loses
-//! area in the preparation (the world crate's test), so such a frame is a
-//! camera that sees the map from outside or from under a floor (none on the
-//! current tours); they are listed in the output.
+//! coverage) and every frame of its tour is rendered small. No frame may
+//! leave a hole (a pixel that nothing covers and the fill could not reach).
 //!
-//! No hole pixel is tolerated that the renderer could have covered. A
-//! frame with holes is re-rendered on another background to find them, and
-//! the ray through each one is cast against every triangle of the map file
-//! (every surface and shader, patches as tessellated): a hole whose ray
-//! crosses a triangle facing it (by its winding, as the engine culls) is
-//! the renderer's and fails. A hole whose ray passes more than
-//! [`MAP_CRACK`] outside every such triangle is a hole in the map itself,
-//! which Quake 3 shows too (it draws the file's triangles as stored); such
-//! frames must be listed in [`MAP_HOLES`], with the measured proof, and
-//! the test prints the nearest triangles for each of their pixels.
+//! The fill must never hide a face the renderer lost. Every frame with gap
+//! pixels is rendered again with the fill off, on two backgrounds, to find
+//! them, and the ray through each one is cast against every triangle of the
+//! map file (every surface and shader, patches as tessellated): a gap whose
+//! ray crosses a triangle facing it (by its winding, as the engine culls)
+//! is the renderer's and fails. A ray that passes more than [`MAP_CRACK`]
+//! outside every such triangle is a gap in the map itself, which Quake 3
+//! shows too (it draws the file's triangles as stored); the test prints,
+//! per map, how many gap pixels it proved, and the nearest triangles of
+//! one of them. Frames whose camera stands next to solid (a point 8 units
+//! around the eye in a leaf with no cluster) and frames where more than a
+//! tenth of the pixels are gaps (the map seen from outside) would fill
+//! what is not a crack; they fail too.
 //!
-//! Fixed causes: oa_minia's frame 4 missed a pixel where a floor's edge
-//! lies up to 1/8 unit below the wall above it; the floor's vertical
-//! T-junction sliver that closes the crack was oriented by its vertex
-//! normals (lying in its plane, they could not tell) and came out facing
-//! away; slivers standing across their normals now take their front from
-//! the winding (the world crate's `build_faces`). The rasterizer's crack
-//! guard took up to `guard × slope` pixels past the corner of a nearly
-//! horizontal edge (clip.rs: now held to the edge's own extent).
+//! The gaps found so far, all in the maps' files: pul1ctf's quarter-disc
+//! floor patches stop 16 units short of the curved walls around them, the
+//! ray passing into the floor's solid with no face; czest2ctf's arch faces
+//! of surfaces 5271 and 5318 (blocks11b) do not meet, a wedge crack 0 to
+//! 0.125 units wide; oa_koth1's ramp of surface 1877 (blocks18d) has no
+//! face on its west side in front of the wall y = −1600.
 //!
-//! A hole that the PVS alone makes is no longer tolerated: ctf_gate1's lift
-//! floor, a brush model the file lists in a dummy leaf of cluster 0, was
-//! culled until brush models' pieces became free pieces (the world crate's
+//! Fixed causes of holes of the renderer's own: oa_minia's frame 4 missed a
+//! pixel where a floor's edge lies up to 1/8 unit below the wall above it;
+//! the floor's vertical T-junction sliver that closes the crack was
+//! oriented by its vertex normals (lying in its plane, they could not tell)
+//! and came out facing away; slivers standing across their normals now take
+//! their front from the winding (the world crate's `build_faces`). The
+//! rasterizer's crack guard took up to `guard × slope` pixels past the
+//! corner of a nearly horizontal edge (clip.rs: now held to the edge's own
+//! extent). A hole that the PVS alone made: ctf_gate1's lift floor, a brush
+//! model the file lists in a dummy leaf of cluster 0, was culled until
+//! brush models' pieces became free pieces (the world crate's
 //! `Visibility::from_bsp`).
 //!
 //! Skipped with a message when the OpenArena data is absent;
@@ -51,45 +55,15 @@ use surfcache_world::{Assets, BuiltinOptions, LoadOptions, builtin_scene};
 
 const W: u32 = 128;
 const H: u32 = 96;
-const FRAMES: usize = 24;
+/// `surfcache run`'s default tour: 600 frames at 30 per second.
+const FRAMES: usize = 600;
+const FPS: f32 = 30.0;
+/// Gap pixels proved per frame at most (evenly spread over the frame's).
+const PROOFS_PER_FRAME: usize = 24;
 /// A hole's ray passing this far (world units) outside every triangle of
 /// the file facing it is a hole in the map; nearer, it is the renderer's:
 /// twice the spacing of `f32` positions below 16384 (1/1024 of a unit).
 const MAP_CRACK: f64 = 0.002;
-
-/// The frames with holes in the map itself, as measured: map, frame, hole
-/// pixels, and why.
-const MAP_HOLES: [(&str, usize, u64, &str); 3] = [
-    (
-        "czest2ctf",
-        19,
-        1,
-        "the arch's sloped faces of surfaces 5271 and 5318 (blocks11b) do not \
-         meet: 5271's top edge runs at z 99.75 along y 9494.25, 5318's bottom \
-         edge from (128, 9494.25, 99.75) to (272, 9494.25, 99.875) (a plane \
-         tilted by 0.0006): a wedge crack 0 to 0.125 units wide; the ray \
-         crosses it at x = 267, 0.069 and 0.054 outside the two",
-    ),
-    (
-        "czest2ctf",
-        22,
-        4,
-        "the same arch on the map's other half: surface 6565's edges lie \
-         0.056 to 0.111 units off those of 6183 (at z 118.25) and 6182 (at \
-         z 99.75); the four rays pass 0.005 to 0.09 outside both sides",
-    ),
-    (
-        "oa_koth1",
-        2,
-        1,
-        "the ramp of surface 1877 (blocks18d, x -64..-48, rising from \
-         (y -1584, z -192) to (y -1648, z -128)) has no face on its west \
-         side x = -64 in front of the wall y = -1600: the ray crosses that \
-         plane at (-64, -1591, -188.8), under the ramp, 1.88 units beside \
-         its edge, and meets solid at (-43.3, -1628.2, -192) with no \
-         triangle of the file in between",
-    ),
-];
 
 /// The file's triangles: positions, and whether either side counts as
 /// its front (patches: our tessellation's winding is not the engine's).
@@ -114,9 +88,9 @@ fn file_triangles(bsp: &Bsp) -> Vec<([DVec3; 3], bool, usize)> {
 }
 
 /// How far outside triangle `p` (in its plane, world units) the ray from
-/// the eye along `dir` crosses it; `None` if it does not reach its plane
+/// the eye along `dir` crosses it, and where; `None` if it does not reach its plane
 /// or the triangle faces away (Quake 3 winds clockwise seen from the front).
-fn crossing(view: &View, dir: DVec3, p: [DVec3; 3], both_sides: bool) -> Option<f64> {
+fn crossing(view: &View, dir: DVec3, p: [DVec3; 3], both_sides: bool) -> Option<(f64, DVec3)> {
     let n = (p[1] - p[0]).cross(p[2] - p[0]).try_normalize()?;
     let denom = n.dot(dir);
     // The counter-clockwise normal points away from the front.
@@ -128,23 +102,23 @@ fn crossing(view: &View, dir: DVec3, p: [DVec3; 3], both_sides: bool) -> Option<
         return None;
     }
     let hit = view.eye + dir * t;
-    Some(
-        (0..3)
-            .map(|k| {
-                let e = (p[(k + 1) % 3] - p[k]).normalize();
-                (hit - p[k]).dot(e.cross(n))
-            })
-            .fold(f64::NEG_INFINITY, f64::max),
-    )
+    let outside = (0..3)
+        .map(|k| {
+            let e = (p[(k + 1) % 3] - p[k]).normalize();
+            (hit - p[k]).dot(e.cross(n))
+        })
+        .fold(f64::NEG_INFINITY, f64::max);
+    Some((outside, hit))
 }
 
-/// The pixels that no piece and no sky covers, found by rendering again on
-/// two backgrounds.
-fn hole_pixels(r: &mut Renderer, camera: &Camera) -> Vec<(u32, u32)> {
+/// The pixels that no piece and no sky covers, found by rendering again
+/// with the fill off on two backgrounds.
+fn gap_pixels(r: &mut Renderer, camera: &Camera) -> Vec<(u32, u32)> {
     let frames = [Rgb565(0xF81F), Rgb565(0x07E0)].map(|background| {
         let mut f = Frame::new(camera.width, camera.height);
         r.set_options(RenderOptions {
             background,
+            fill_gaps: false,
             ..RenderOptions::default()
         });
         r.render(None, camera, &mut f).unwrap();
@@ -173,9 +147,8 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
         illumination: false,
         ..LoadOptions::default()
     };
-    let (mut failures, mut map_holes, mut outside) = (Vec::new(), Vec::new(), Vec::new());
-    let bsp_of = |name: &str| assets.read_bsp(name).unwrap().1;
-    let (mut checked, mut in_solid, mut sky_maps) = (0, 0, 0);
+    let mut failures = Vec::new();
+    let (mut frames, mut sky_maps, mut gap_frames) = (0, 0, 0);
     for name in &names {
         let (scene, _) = assets
             .load_scene(name, &options)
@@ -184,9 +157,24 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
         sky_maps += usize::from(scene.sky.is_some());
         let mut r = Renderer::new(&scene, RenderOptions::default()).unwrap();
         let mut frame = Frame::new(W, H);
-        let step = path.duration() / FRAMES as f32;
-        for i in 0..FRAMES {
-            let pose = path.sample(i as f32 * step);
+        let mut tris = None;
+        let (mut proved, mut example) = (0, None);
+        for (i, pose) in path.frames(FPS, FRAMES).into_iter().enumerate() {
+            let camera = Camera::new(pose, W, H);
+            let s = r.render(None, &camera, &mut frame).unwrap();
+            frames += 1;
+            assert_eq!(
+                s.pixels_covered + s.sky_pixels + s.gap_pixels + s.holes,
+                u64::from(W * H)
+            );
+            let line = format!("{name} frame {i} at {:?}", pose.position);
+            if s.holes > 0 {
+                failures.push(format!("{line}: {} hole pixels", s.holes));
+            }
+            if s.gap_pixels == 0 {
+                continue;
+            }
+            gap_frames += 1;
             let vis = &scene.visibility;
             let open = |p: Vec3| vis.leaf_at(p).is_some_and(|l| vis.leafs[l].cluster >= 0);
             let around = [
@@ -199,37 +187,38 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
                 Vec3::Z * -8.0,
             ];
             if !around.iter().all(|&d| open(pose.position + d)) {
-                in_solid += 1;
+                failures.push(format!("{line}: the camera is next to solid and sees gaps"));
                 continue;
             }
-            let s = r
-                .render(None, &Camera::new(pose, W, H), &mut frame)
-                .unwrap();
-            checked += 1;
-            assert_eq!(s.pixels_covered + s.sky_pixels + s.holes, u64::from(W * H));
-            let line = format!(
-                "{name} frame {i} at {:?}: {} hole pixels",
-                pose.position, s.holes
-            );
-            if s.holes * 10 > u64::from(W * H) {
-                outside.push(line);
+            if s.gap_pixels * 10 > u64::from(W * H) {
+                failures.push(format!(
+                    "{line}: {} gap pixels, the map seen from outside",
+                    s.gap_pixels
+                ));
                 continue;
             }
-            if s.holes == 0 {
-                continue;
-            }
-            // Each hole is the map's or the renderer's.
-            let camera = Camera::new(pose, W, H);
+            // Each gap is the map's, or the renderer's hole filled over.
             let view = camera.view();
-            let tris = file_triangles(&bsp_of(name));
-            let mut proof = Vec::new();
-            for (x, y) in hole_pixels(&mut r, &camera) {
+            let tris =
+                tris.get_or_insert_with(|| file_triangles(&assets.read_bsp(name).unwrap().1));
+            let gaps = gap_pixels(&mut r, &camera);
+            assert_eq!(gaps.len() as u64, s.gap_pixels, "{line}");
+            for &(x, y) in gaps.iter().step_by(gaps.len().div_ceil(PROOFS_PER_FRAME)) {
                 let sx = (f64::from(x) + 0.5 - view.cx) / view.fx;
                 let sy = -(f64::from(y) + 0.5 - view.cy) / view.fy;
                 let dir = view.right * sx + view.up * sy + view.forward;
+                // A triangle behind solid (a face of the far side of a
+                // wall the gap opens into) is hidden, as in the game.
+                let seen = |hit: DVec3| {
+                    let back = hit - dir.normalize() * 0.25;
+                    scene.solid.segment_sees(view.eye.as_vec3(), back.as_vec3())
+                };
                 let mut near: Vec<(f64, usize)> = tris
                     .iter()
-                    .filter_map(|&(p, both, si)| Some((crossing(&view, dir, p, both)?, si)))
+                    .filter_map(|&(p, both, si)| {
+                        let (d, hit) = crossing(&view, dir, p, both)?;
+                        (d > MAP_CRACK || seen(hit)).then_some((d, si))
+                    })
                     .collect();
                 near.sort_by(|a, b| a.0.total_cmp(&b.0));
                 let nearest: Vec<String> = near
@@ -237,36 +226,23 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
                     .take(2)
                     .map(|(d, si)| format!("{d:.4} outside surface {si}"))
                     .collect();
-                let pixel = format!("pixel {x},{y}: {}", nearest.join(", "));
+                let pixel = format!("{line}, pixel {x},{y}: {}", nearest.join(", "));
                 if near.first().is_some_and(|n| n.0 <= MAP_CRACK) {
-                    failures.push(format!("{line}: the file covers {pixel}"));
+                    failures.push(format!("the file covers {pixel}"));
                 } else {
-                    proof.push(pixel);
+                    proved += 1;
+                    example.get_or_insert(pixel);
                 }
             }
-            match MAP_HOLES.iter().find(|h| (h.0, h.1) == (name.as_str(), i)) {
-                Some(h) if s.holes <= h.2 => {
-                    map_holes.push(format!("{line} ({}): {}", h.3, proof.join("; ")))
-                }
-                _ if !proof.is_empty() => failures.push(format!(
-                    "{line}, in the map (not listed in MAP_HOLES): {}",
-                    proof.join("; ")
-                )),
-                _ => {}
-            }
+        }
+        if let Some(e) = example {
+            println!("{name}: {proved} gap pixels proved in the map, e.g. {e}");
         }
     }
     println!(
-        "{checked} frames checked on {} maps ({sky_maps} with sky), {in_solid} with the camera in solid not checked",
+        "{frames} frames of {} maps ({sky_maps} with sky), {gap_frames} with gaps in the map filled",
         names.len()
     );
-    for h in &map_holes {
-        println!("hole in the map: {h}");
-    }
-    for h in &outside {
-        println!("camera outside the map: {h}");
-    }
-    assert!(checked > names.len() * FRAMES / 2, "too few frames checked");
     assert!(failures.is_empty(), "holes:\n{}", failures.join("\n"));
 }
 

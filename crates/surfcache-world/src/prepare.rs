@@ -190,8 +190,8 @@ fn tri_normal(p: [DVec3; 3]) -> DVec3 {
 /// Merges triangles into convex polygons that share a plane and affine
 /// mappings (see the module doc). `front` gives, per vertex, a direction the
 /// front of the surface faces (vertex normals); triangles are wound
-/// counter-clockwise about it. A sliver standing across its vertex normals
-/// (more than 60° off) is wound instead as the surface's well-shaped
+/// counter-clockwise about it. A triangle standing across its vertex
+/// normals (more than 60° off) is wound instead as the surface's other
 /// triangles are wound about theirs, and is never merged (see the comment
 /// in the body).
 ///
@@ -286,7 +286,7 @@ pub(crate) fn build_faces(
         lm: Affine,
         alive: bool,
         sliver: bool,
-        /// A sliver whose normal is more than 60° off its vertex normals.
+        /// A triangle whose normal is more than 60° off its vertex normals.
         across: bool,
     }
     let mut polys: Vec<Poly> = Vec::with_capacity(tris.len());
@@ -337,17 +337,17 @@ pub(crate) fn build_faces(
             .max((p[2] - p[1]).length_squared())
             .max((p[0] - p[2]).length_squared());
         let sliver = len < 1e-3 * longest;
-        // A sliver standing across its vertex normals is oriented below,
-        // by the surface's winding; the well-shaped triangles tell that
-        // winding.
+        // A triangle standing across its vertex normals is oriented below,
+        // by the surface's winding; the triangles that lie in their
+        // surface tell that winding.
         let hint: DVec3 = t.iter().map(|&i| front[i as usize]).sum();
-        let across = sliver && n.dot(hint).abs() < 0.5 * len * hint.length();
+        let across = n.dot(hint).abs() < 0.5 * len * hint.length();
         let flip = !across && n.dot(hint) < 0.0;
         if flip {
             t.swap(1, 2);
             n = -n;
         }
-        if !sliver {
+        if !sliver && !across {
             *if flip {
                 &mut clockwise
             } else {
@@ -376,16 +376,18 @@ pub(crate) fn build_faces(
         });
     }
 
-    // A sliver's own normal is rounding noise. Lying in its surface, it is
-    // still oriented by the vertex normals as any triangle; standing across
-    // them (q3map2's T-junction fixes add such slivers on a face's edge, up
-    // to a neighbour's vertex a fraction of a unit off the plane) they
-    // cannot say which side is its front: its winding can, and that is what
-    // the engine culls by. Oriented by the normals, such a sliver came out
-    // facing away from the room or towards it at random, and where it was
-    // away, the crack it closes showed (oa_minia: a floor's edge up to 1/8
-    // unit below the wall above it). A surface of slivers alone is taken as
-    // wound as Quake 3 winds, clockwise.
+    // A triangle lying in its surface is oriented by the vertex normals.
+    // One standing across them (q3map2's T-junction fixes add such
+    // triangles on a face's edge, up to a neighbour's vertex a fraction of
+    // a unit off the plane) cannot be told its front by them: its winding
+    // can, and that is what the engine culls by. Oriented by the normals,
+    // such a triangle came out facing away from the room or towards it at
+    // random, and where it was away, the crack it closes showed (oa_minia:
+    // a floor's edge up to 1/8 unit below the wall above it; czest2ctf: a
+    // wall's bottom edge zigzagging 1/8 unit off its plane, whose
+    // triangles there are 1/8 unit high, too tall to be slivers). A
+    // surface of such triangles alone is taken as wound as Quake 3 winds,
+    // clockwise.
     if clockwise >= counter_clockwise {
         for p in polys.iter_mut().filter(|p| p.across) {
             p.idx.swap(1, 2);

@@ -382,6 +382,24 @@ impl Solid {
         })
     }
 
+    /// Whether the eye sees along the segment `a → b`: every leaf it
+    /// passes through has a cluster, and it enters no brush that is solid
+    /// to the eye (`CONTENTS_SOLID`, the curved patches' slabs included;
+    /// player clip and liquids hide nothing). What lies beyond solid is
+    /// hidden from a camera at `a` whatever the depth buffer would say.
+    pub fn segment_sees(&self, a: Vec3, b: Vec3) -> bool {
+        if !a.is_finite() || !b.is_finite() || !self.segment_in_map(a, b) {
+            return false;
+        }
+        let (lo, hi) = (a.min(b), a.max(b));
+        !self.for_brushes_near(lo.truncate(), hi.truncate(), |br| {
+            br.contents & CONTENTS_SOLID != 0
+                && hi.cmpge(br.mins).all()
+                && lo.cmple(br.maxs).all()
+                && segment_hits(self.sides(br), a, b, 0.0)
+        })
+    }
+
     /// Whether every leaf the segment passes through has a cluster.
     fn segment_in_map(&self, a: Vec3, b: Vec3) -> bool {
         if self.nodes.is_empty() {
