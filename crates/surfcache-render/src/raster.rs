@@ -351,22 +351,46 @@ fn texture_band<P: FramePixel>(
     background: Rgb565,
     color: &mut [P],
 ) {
+    let texels_of = |d: &Draw| match d.source {
+        Source::Arena => arena,
+        Source::Direct => direct,
+    };
+    // Affine rows in two passes: first every stretch's set-up, with a
+    // prefetch of the texel line it starts on, then the pixels. A stretch's
+    // first texel is a fresh line of the arena almost every time; issued a
+    // row ahead, those loads overlap instead of each stalling its stretch.
+    let mut plans: Vec<Stretch> = Vec::new();
     for (r, out) in color.chunks_mut(w).enumerate() {
         let y = (y_start + r) as f32 + 0.5;
-        for run in runs.row(y_start + r) {
+        let row = runs.row(y_start + r);
+        if texturing == Texturing::Affine16 {
+            plans.clear();
+            for run in row {
+                if let Some(d) = draws.get(run.id as usize).copied().flatten() {
+                    let window = Window::of(&d, texels_of(&d));
+                    let (x0, x1) = (usize::from(run.x0), usize::from(run.x1));
+                    plan(&d, x0, x1 - x0, y, |st| {
+                        if let (true, Some(win)) = (st.inside, window) {
+                            win.prefetch(st.s, st.t);
+                        }
+                        plans.push(st);
+                    });
+                }
+            }
+        }
+        let mut planned = plans.as_slice();
+        for run in row {
             let x = usize::from(run.x0);
             let span = &mut out[x..usize::from(run.x1)];
             match draws.get(run.id as usize).copied().flatten() {
-                Some(d) => {
-                    let texels = match d.source {
-                        Source::Arena => arena,
-                        Source::Direct => direct,
-                    };
-                    match texturing {
-                        Texturing::PerPixel => per_pixel(&d, texels, x, y, span),
-                        Texturing::Affine16 => affine16(&d, texels, x, y, span),
+                Some(d) => match texturing {
+                    Texturing::PerPixel => per_pixel(&d, texels_of(&d), x, y, span),
+                    Texturing::Affine16 => {
+                        let (these, rest) = planned.split_at(span.len().div_ceil(STEP));
+                        draw_stretches(&d, texels_of(&d), these, span);
+                        planned = rest;
                     }
-                }
+                },
                 None => span.fill(P::from_rgb565(background)),
             }
         }
@@ -421,23 +445,53 @@ fn per_pixel<P: FramePixel>(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run:
 const STEP: usize = 16;
 const ONE: f32 = 65536.0;
 
+/// Affine runs of [`STEP`] pixels along `run` (from column `x0` of row
+/// `y`): [`plan`], then [`draw_stretches`].
+#[cfg(test)]
 fn affine16<P: FramePixel>(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [P]) {
-    // The surface's texels: its first to its last.
-    let span = (d.height as usize - 1) * d.stride + d.width as usize;
-    let surface = texels.get(d.offset..d.offset + span).unwrap_or(&[]);
-    let window = Window::of(d, texels, span);
+    let mut stretches = Vec::new();
+    plan(d, x0, run.len(), y, |st| stretches.push(st));
+    draw_stretches(d, texels, &stretches, run);
+}
+
+/// Calls `each` with the [`Stretch`] of every [`STEP`] pixels (the last
+/// one shorter) of a run of `len` pixels from column `x0` of row `y`,
+/// left to right: exact at both ends of each, affine in between.
+#[inline(always)]
+fn plan(d: &Draw, x0: usize, len: usize, y: f32, mut each: impl FnMut(Stretch)) {
     let (w, h) = (d.width as i32, d.height as i32);
     let (mut s0, mut t0) = exact(d, x0 as f32 + 0.5, y);
-    for (c, chunk) in run.chunks_mut(STEP).enumerate() {
-        let n = chunk.len();
-        let (s1, t1) = exact(d, (x0 + c * STEP + n) as f32 + 0.5, y);
+    let mut c = 0;
+    while c < len {
+        let n = (len - c).min(STEP);
+        // Columns are below 2^16, so `u32` gives the same `f32` as `usize`
+        // with a cheaper conversion.
+        let (s1, t1) = exact(d, (x0 + c + n) as u32 as f32 + 0.5, y);
+        each(isa::stretch(s0, t0, s1, t1, n, w, h));
+        (s0, t0) = (s1, t1);
+        c += n;
+    }
+}
+
+/// Draws `run` from `stretches`, its [`plan`]: one per [`STEP`] pixels.
+#[inline(always)]
+fn draw_stretches<P: FramePixel>(
+    d: &Draw,
+    texels: &[Rgb565],
+    stretches: &[Stretch],
+    run: &mut [P],
+) {
+    let surface = surface(d, texels);
+    let window = Window::of(d, texels);
+    let (w, h) = (d.width as i32, d.height as i32);
+    for (chunk, st) in run.chunks_mut(STEP).zip(stretches) {
         let Stretch {
             mut s,
             mut t,
             ds,
             dt,
             inside,
-        } = isa::stretch(s0, t0, s1, t1, n, w, h);
+        } = *st;
         if inside && !surface.is_empty() {
             match (window, <&mut [P; STEP]>::try_from(&mut *chunk)) {
                 (Some(win), _) => win.sample(chunk, s, t, ds, dt),
@@ -462,8 +516,22 @@ fn affine16<P: FramePixel>(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: 
                 t = t.wrapping_add(dt);
             }
         }
-        (s0, t0) = (s1, t1);
     }
+}
+
+/// The surface's texels, its first to its last (empty if they are not all
+/// in `texels`).
+#[inline(always)]
+fn surface<'a>(d: &Draw, texels: &'a [Rgb565]) -> &'a [Rgb565] {
+    texels
+        .get(d.offset..d.offset + surface_len(d))
+        .unwrap_or(&[])
+}
+
+/// Texels from a surface's first to its last.
+#[inline(always)]
+fn surface_len(d: &Draw) -> usize {
+    (d.height as usize - 1) * d.stride + d.width as usize
 }
 
 /// One stretch of at most [`STEP`] pixels in 16.16 fixed point: the first
@@ -542,8 +610,8 @@ impl<'a> Window<'a> {
     /// is not a power of two (an uncached surface's own width), a surface
     /// larger than the window, or less than a window left in `texels`.
     #[inline]
-    fn of(d: &Draw, texels: &'a [Rgb565], span: usize) -> Option<Window<'a>> {
-        if !isa::HAS_WINDOW || !d.stride.is_power_of_two() || span > 1 << 16 {
+    fn of(d: &Draw, texels: &'a [Rgb565]) -> Option<Window<'a>> {
+        if !isa::HAS_WINDOW || !d.stride.is_power_of_two() || surface_len(d) > 1 << 16 {
             return None;
         }
         let texels = texels
@@ -561,6 +629,15 @@ impl<'a> Window<'a> {
     #[inline(always)]
     fn sample<P: FramePixel>(self, out: &mut [P], s: i32, t: i32, ds: i32, dt: i32) {
         isa::sample_window(self.texels, self.shift, out, s, t, ds, dt);
+    }
+
+    /// Asks for the cache line of texel `(s >> 16, t >> 16)`, which must be
+    /// inside the surface, ahead of its load (a hint: no effect on what is
+    /// read).
+    #[inline(always)]
+    fn prefetch(self, s: i32, t: i32) {
+        let at = (((t >> 16) as u32) << self.shift).wrapping_add((s >> 16) as u32);
+        isa::prefetch(&self.texels[usize::from(at as u16)]);
     }
 }
 
@@ -714,8 +791,8 @@ mod isa {
         dt: i32,
     ) {
         use std::arch::x86_64::{
-            _mm_add_epi32, _mm_cvtsi32_si128, _mm_extract_epi16, _mm_set1_epi32, _mm_setr_epi32,
-            _mm_sll_epi32, _mm_srai_epi32,
+            __m128i, _mm_add_epi32, _mm_cvtsi32_si128, _mm_extract_epi16, _mm_setr_epi32,
+            _mm_shuffle_epi32, _mm_sll_epi32, _mm_slli_epi32, _mm_slli_si128, _mm_srai_epi32,
         };
         // SAFETY: these intrinsics need SSE2, which this function is only
         // built with (`cfg(target_feature = "sse2")`, the x86-64
@@ -724,19 +801,25 @@ mod isa {
             // Lane k holds pixel k of a group of four. Wrapping sums are the
             // same however they are grouped, so these are the coordinates
             // of stepping pixel by pixel.
-            let lanes = |v: i32, dv: i32| {
-                _mm_setr_epi32(
-                    v,
-                    v.wrapping_add(dv),
-                    v.wrapping_add(dv.wrapping_mul(2)),
-                    v.wrapping_add(dv.wrapping_mul(3)),
-                )
+            // From [s, t, ds, dt] in one register: a coordinate's four
+            // lanes are its value plus [0, d, 2d, 3d], the prefix sums of
+            // [0, d, d, d].
+            let v = _mm_setr_epi32(s, t, ds, dt);
+            let lanes = |v: __m128i, d: __m128i| {
+                let y = _mm_slli_si128::<4>(d);
+                let ramp = _mm_add_epi32(
+                    _mm_add_epi32(y, _mm_slli_si128::<4>(y)),
+                    _mm_slli_si128::<8>(y),
+                );
+                _mm_add_epi32(v, ramp)
             };
-            let (mut sv, mut tv) = (lanes(s, ds), lanes(t, dt));
-            let (s4, t4) = (
-                _mm_set1_epi32(ds.wrapping_mul(4)),
-                _mm_set1_epi32(dt.wrapping_mul(4)),
+            let (dsv, dtv) = (
+                _mm_shuffle_epi32::<0b10_10_10_10>(v),
+                _mm_shuffle_epi32::<0b11_11_11_11>(v),
             );
+            let mut sv = lanes(_mm_shuffle_epi32::<0>(v), dsv);
+            let mut tv = lanes(_mm_shuffle_epi32::<0b01_01_01_01>(v), dtv);
+            let (s4, t4) = (_mm_slli_epi32::<2>(dsv), _mm_slli_epi32::<2>(dtv));
             let shift = _mm_cvtsi32_si128(shift as i32);
             for quad in out.chunks_mut(4) {
                 let row = _mm_sll_epi32(_mm_srai_epi32::<16>(tv), shift);
@@ -844,6 +927,22 @@ mod isa {
         h: i32,
     ) -> super::Stretch {
         super::stretch_scalar(s0, t0, s1, t1, n, w, h)
+    }
+
+    /// Asks for the cache line of `texel` ahead of its use (SSE's
+    /// prefetch; nothing elsewhere).
+    #[inline(always)]
+    pub(super) fn prefetch(texel: &Rgb565) {
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse"))]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            // SAFETY: SSE is enabled (cfg); a prefetch reads nothing into the
+            // program and cannot fault, and the pointer comes from a
+            // reference anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(std::ptr::from_ref(texel).cast::<i8>()) };
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "sse")))]
+        let _ = texel;
     }
 
     /// Never called: [`HAS_WINDOW`] is false here.
