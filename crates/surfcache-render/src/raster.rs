@@ -31,6 +31,7 @@ use rayon::prelude::*;
 use surfcache_texels::Rgb565;
 
 use crate::clip::{ScreenPolygon, span};
+use crate::pixel::FramePixel;
 
 /// No polygon at this pixel.
 pub(crate) const NONE: u32 = u32::MAX;
@@ -305,9 +306,10 @@ fn gather(polys: usize, w: usize, ids: &[u32], depth: &[f32]) -> BandResult {
 
 /// Textures every pixel of `color` from the id pass's `runs`: runs of one
 /// polygon are drawn from its [`Draw`]; pixels of no polygon get
-/// `background`.
+/// `background`. Each texel goes into `color` as `P` as it is sampled
+/// ([`FramePixel`]: RGB565 itself, or a window's `0x00RRGGBB`).
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn texture_pass(
+pub(crate) fn texture_pass<P: FramePixel>(
     runs: &Runs,
     draws: &[Option<Draw>],
     arena: &[Rgb565],
@@ -316,7 +318,7 @@ pub(crate) fn texture_pass(
     band_rows: u32,
     texturing: Texturing,
     background: Rgb565,
-    color: &mut [Rgb565],
+    color: &mut [P],
 ) {
     let w = width as usize;
     let band = band_rows.max(1) as usize * w;
@@ -344,7 +346,7 @@ pub(crate) fn texture_pass(
 // instructions (callgrind, oa_dm1 at 1920×1080).
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn texture_band(
+fn texture_band<P: FramePixel>(
     runs: &Runs,
     draws: &[Option<Draw>],
     arena: &[Rgb565],
@@ -353,25 +355,49 @@ fn texture_band(
     y_start: usize,
     texturing: Texturing,
     background: Rgb565,
-    color: &mut [Rgb565],
+    color: &mut [P],
 ) {
+    let texels_of = |d: &Draw| match d.source {
+        Source::Arena => arena,
+        Source::Direct => direct,
+    };
+    // Affine rows in two passes: first every stretch's set-up, with a
+    // prefetch of the texel line it starts on, then the pixels. A stretch's
+    // first texel is a fresh line of the arena almost every time; issued a
+    // row ahead, those loads overlap instead of each stalling its stretch.
+    let mut plans: Vec<Stretch> = Vec::new();
     for (r, out) in color.chunks_mut(w).enumerate() {
         let y = (y_start + r) as f32 + 0.5;
-        for run in runs.row(y_start + r) {
+        let row = runs.row(y_start + r);
+        if texturing == Texturing::Affine16 {
+            plans.clear();
+            for run in row {
+                if let Some(d) = draws.get(run.id as usize).copied().flatten() {
+                    let window = Window::of(&d, texels_of(&d));
+                    let (x0, x1) = (usize::from(run.x0), usize::from(run.x1));
+                    plan(&d, x0, x1 - x0, y, |st| {
+                        if let (true, Some(win)) = (st.inside, window) {
+                            win.prefetch(st.s, st.t);
+                        }
+                        plans.push(st);
+                    });
+                }
+            }
+        }
+        let mut planned = plans.as_slice();
+        for run in row {
             let x = usize::from(run.x0);
             let span = &mut out[x..usize::from(run.x1)];
             match draws.get(run.id as usize).copied().flatten() {
-                Some(d) => {
-                    let texels = match d.source {
-                        Source::Arena => arena,
-                        Source::Direct => direct,
-                    };
-                    match texturing {
-                        Texturing::PerPixel => per_pixel(&d, texels, x, y, span),
-                        Texturing::Affine16 => affine16(&d, texels, x, y, span),
+                Some(d) => match texturing {
+                    Texturing::PerPixel => per_pixel(&d, texels_of(&d), x, y, span),
+                    Texturing::Affine16 => {
+                        let (these, rest) = planned.split_at(span.len().div_ceil(STEP));
+                        draw_stretches(&d, texels_of(&d), these, span);
+                        planned = rest;
                     }
-                }
-                None => span.fill(background),
+                },
+                None => span.fill(P::from_rgb565(background)),
             }
         }
     }
@@ -414,45 +440,66 @@ fn fetch(d: &Draw, texels: &[Rgb565], s: i32, t: i32) -> Rgb565 {
         .unwrap_or(Rgb565::BLACK)
 }
 
-fn per_pixel(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) {
+fn per_pixel<P: FramePixel>(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [P]) {
     for (k, px) in run.iter_mut().enumerate() {
         let (s, t) = exact(d, (x0 + k) as f32 + 0.5, y);
         // `as` saturates (NaN gives 0); the clamp does the rest.
-        *px = fetch(d, texels, s as i32, t as i32);
+        *px = P::from_rgb565(fetch(d, texels, s as i32, t as i32));
     }
 }
 
 const STEP: usize = 16;
 const ONE: f32 = 65536.0;
 
-fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) {
-    // The surface's texels: its first to its last.
-    let span = (d.height as usize - 1) * d.stride + d.width as usize;
-    let surface = texels.get(d.offset..d.offset + span).unwrap_or(&[]);
-    let window = Window::of(d, texels, span);
+/// Affine runs of [`STEP`] pixels along `run` (from column `x0` of row
+/// `y`): [`plan`], then [`draw_stretches`].
+#[cfg(test)]
+fn affine16<P: FramePixel>(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [P]) {
+    let mut stretches = Vec::new();
+    plan(d, x0, run.len(), y, |st| stretches.push(st));
+    draw_stretches(d, texels, &stretches, run);
+}
+
+/// Calls `each` with the [`Stretch`] of every [`STEP`] pixels (the last
+/// one shorter) of a run of `len` pixels from column `x0` of row `y`,
+/// left to right: exact at both ends of each, affine in between.
+#[inline(always)]
+fn plan(d: &Draw, x0: usize, len: usize, y: f32, mut each: impl FnMut(Stretch)) {
     let (w, h) = (d.width as i32, d.height as i32);
     let (mut s0, mut t0) = exact(d, x0 as f32 + 0.5, y);
-    for (c, chunk) in run.chunks_mut(STEP).enumerate() {
-        let n = chunk.len();
-        let (s1, t1) = exact(d, (x0 + c * STEP + n) as f32 + 0.5, y);
-        // 16.16 fixed point; `as` saturates far outside the surface, where
-        // every texel is clamped anyway.
-        let mut s = (s0 * ONE) as i32;
-        let mut t = (t0 * ONE) as i32;
-        let ds = ((s1 - s0) * (ONE / n as f32)) as i32;
-        let dt = ((t1 - t0) * (ONE / n as f32)) as i32;
-        // The coordinates run linearly from the first pixel's to the last's
-        // (no wrapping at these increments), so when both ends are inside
-        // the surface every pixel is, and the clamps can be skipped.
-        let (se, te) = (
-            s.wrapping_add(ds.wrapping_mul(n as i32 - 1)),
-            t.wrapping_add(dt.wrapping_mul(n as i32 - 1)),
-        );
-        let inside =
-            |v: i32, e: i32, max: i32| v >= 0 && e >= 0 && (v >> 16) < max && (e >> 16) < max;
-        let small = ds.unsigned_abs() < 1 << 24 && dt.unsigned_abs() < 1 << 24;
-        if small && inside(s, se, w) && inside(t, te, h) && !surface.is_empty() {
-            match (window, <&mut [Rgb565; STEP]>::try_from(&mut *chunk)) {
+    let mut c = 0;
+    while c < len {
+        let n = (len - c).min(STEP);
+        // Columns are below 2^16, so `u32` gives the same `f32` as `usize`
+        // with a cheaper conversion.
+        let (s1, t1) = exact(d, (x0 + c + n) as u32 as f32 + 0.5, y);
+        each(isa::stretch(s0, t0, s1, t1, n, w, h));
+        (s0, t0) = (s1, t1);
+        c += n;
+    }
+}
+
+/// Draws `run` from `stretches`, its [`plan`]: one per [`STEP`] pixels.
+#[inline(always)]
+fn draw_stretches<P: FramePixel>(
+    d: &Draw,
+    texels: &[Rgb565],
+    stretches: &[Stretch],
+    run: &mut [P],
+) {
+    let surface = surface(d, texels);
+    let window = Window::of(d, texels);
+    let (w, h) = (d.width as i32, d.height as i32);
+    for (chunk, st) in run.chunks_mut(STEP).zip(stretches) {
+        let Stretch {
+            mut s,
+            mut t,
+            ds,
+            dt,
+            inside,
+        } = *st;
+        if inside && !surface.is_empty() {
+            match (window, <&mut [P; STEP]>::try_from(&mut *chunk)) {
                 (Some(win), _) => win.sample(chunk, s, t, ds, dt),
                 (None, Ok(full)) => sample_inside(full, surface, d.stride, s, t, ds, dt),
                 (None, Err(_)) => sample_inside(chunk, surface, d.stride, s, t, ds, dt),
@@ -464,18 +511,87 @@ fn affine16(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [Rgb565]) 
             for px in chunk.iter_mut() {
                 let si = (s >> 16).clamp(0, w - 1) as usize;
                 let ti = (t >> 16).clamp(0, h - 1) as usize;
-                *px = surface[(ti * d.stride + si).min(last)];
+                *px = P::from_rgb565(surface[(ti * d.stride + si).min(last)]);
                 s = s.wrapping_add(ds);
                 t = t.wrapping_add(dt);
             }
         } else {
             for px in chunk.iter_mut() {
-                *px = fetch(d, texels, s >> 16, t >> 16);
+                *px = P::from_rgb565(fetch(d, texels, s >> 16, t >> 16));
                 s = s.wrapping_add(ds);
                 t = t.wrapping_add(dt);
             }
         }
-        (s0, t0) = (s1, t1);
+    }
+}
+
+/// The surface's texels, its first to its last (empty if they are not all
+/// in `texels`).
+#[inline(always)]
+fn surface<'a>(d: &Draw, texels: &'a [Rgb565]) -> &'a [Rgb565] {
+    texels
+        .get(d.offset..d.offset + surface_len(d))
+        .unwrap_or(&[])
+}
+
+/// Texels from a surface's first to its last.
+#[inline(always)]
+fn surface_len(d: &Draw) -> usize {
+    (d.height as usize - 1) * d.stride + d.width as usize
+}
+
+/// One stretch of at most [`STEP`] pixels in 16.16 fixed point: the first
+/// pixel's texel coordinates, the step from pixel to pixel, and whether
+/// every pixel's texel is inside the surface (so that no clamp is needed).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Stretch {
+    s: i32,
+    t: i32,
+    ds: i32,
+    dt: i32,
+    inside: bool,
+}
+
+/// `ONE / n` for the `n` pixels of a stretch, `1..=STEP` (the same `f32`
+/// division, done once).
+const STEP_RECIP: [f32; STEP + 1] = {
+    let mut r = [0.0; STEP + 1];
+    let mut n = 1;
+    while n <= STEP {
+        r[n] = ONE / n as f32;
+        n += 1;
+    }
+    r
+};
+
+/// The [`Stretch`] of `n` pixels (`1..=STEP`) from exact texel
+/// coordinates `(s0, t0)` at its first pixel to `(s1, t1)` one past its
+/// last, on a `w × h` surface: the definition, which [`isa::stretch`]
+/// computes four lanes at a time where it can.
+#[inline(always)]
+#[cfg_attr(all(target_arch = "x86_64", target_feature = "sse2"), allow(dead_code))]
+fn stretch_scalar(s0: f32, t0: f32, s1: f32, t1: f32, n: usize, w: i32, h: i32) -> Stretch {
+    // `as` saturates (NaN gives 0) far outside the surface, where every
+    // texel is clamped anyway.
+    let s = (s0 * ONE) as i32;
+    let t = (t0 * ONE) as i32;
+    let ds = ((s1 - s0) * STEP_RECIP[n]) as i32;
+    let dt = ((t1 - t0) * STEP_RECIP[n]) as i32;
+    // The coordinates run linearly from the first pixel's to the last's
+    // (no wrapping at these increments), so when both ends are inside the
+    // surface every pixel is, and the clamps can be skipped.
+    let (se, te) = (
+        s.wrapping_add(ds.wrapping_mul(n as i32 - 1)),
+        t.wrapping_add(dt.wrapping_mul(n as i32 - 1)),
+    );
+    let within = |v: i32, e: i32, max: i32| v >= 0 && e >= 0 && (v >> 16) < max && (e >> 16) < max;
+    let small = ds.unsigned_abs() < 1 << 24 && dt.unsigned_abs() < 1 << 24;
+    Stretch {
+        s,
+        t,
+        ds,
+        dt,
+        inside: small && within(s, se, w) && within(t, te, h),
     }
 }
 
@@ -500,8 +616,8 @@ impl<'a> Window<'a> {
     /// is not a power of two (an uncached surface's own width), a surface
     /// larger than the window, or less than a window left in `texels`.
     #[inline]
-    fn of(d: &Draw, texels: &'a [Rgb565], span: usize) -> Option<Window<'a>> {
-        if !isa::HAS_WINDOW || !d.stride.is_power_of_two() || span > 1 << 16 {
+    fn of(d: &Draw, texels: &'a [Rgb565]) -> Option<Window<'a>> {
+        if !isa::HAS_WINDOW || !d.stride.is_power_of_two() || surface_len(d) > 1 << 16 {
             return None;
         }
         let texels = texels
@@ -517,8 +633,17 @@ impl<'a> Window<'a> {
     /// [`sample_inside`] for `out.len() <= STEP` pixels that the caller
     /// checked are inside the surface.
     #[inline(always)]
-    fn sample(self, out: &mut [Rgb565], s: i32, t: i32, ds: i32, dt: i32) {
+    fn sample<P: FramePixel>(self, out: &mut [P], s: i32, t: i32, ds: i32, dt: i32) {
         isa::sample_window(self.texels, self.shift, out, s, t, ds, dt);
+    }
+
+    /// Asks for the cache line of texel `(s >> 16, t >> 16)`, which must be
+    /// inside the surface, ahead of its load (a hint: no effect on what is
+    /// read).
+    #[inline(always)]
+    fn prefetch(self, s: i32, t: i32) {
+        let at = (((t >> 16) as u32) << self.shift).wrapping_add((s >> 16) as u32);
+        isa::prefetch(&self.texels[usize::from(at as u16)]);
     }
 }
 
@@ -528,7 +653,7 @@ impl<'a> Window<'a> {
 /// store per pixel. The same texels as stepping pixel by pixel (wrapping
 /// sums are the same however they are grouped).
 #[inline(always)]
-fn sample_inside<O: AsMut<[Rgb565]> + ?Sized>(
+fn sample_inside<P: FramePixel, O: AsMut<[P]> + ?Sized>(
     out: &mut O,
     surface: &[Rgb565],
     stride: usize,
@@ -552,7 +677,7 @@ fn sample_inside<O: AsMut<[Rgb565]> + ?Sized>(
         tk = tk.wrapping_add(dt);
     }
     for (px, &i) in out.iter_mut().zip(&index) {
-        *px = surface[(i as usize).min(last)];
+        *px = P::from_rgb565(surface[(i as usize).min(last)]);
     }
 }
 
@@ -600,7 +725,7 @@ impl Isa {
 mod isa {
     #![allow(unsafe_code)]
 
-    use super::{Isa, Rgb565, ScreenPolygon};
+    use super::{FramePixel, Isa, Rgb565, ScreenPolygon};
 
     /// Whether the CPU has AVX2.
     pub(super) fn has_avx2() -> bool {
@@ -662,18 +787,18 @@ mod isa {
     /// caller checked that every pixel's texel is inside the surface.
     #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
     #[inline(always)]
-    pub(super) fn sample_window(
+    pub(super) fn sample_window<P: FramePixel>(
         texels: &[Rgb565; 1 << 16],
         shift: u32,
-        out: &mut [Rgb565],
+        out: &mut [P],
         s: i32,
         t: i32,
         ds: i32,
         dt: i32,
     ) {
         use std::arch::x86_64::{
-            _mm_add_epi32, _mm_cvtsi32_si128, _mm_extract_epi16, _mm_set1_epi32, _mm_setr_epi32,
-            _mm_sll_epi32, _mm_srai_epi32,
+            __m128i, _mm_add_epi32, _mm_cvtsi32_si128, _mm_extract_epi16, _mm_setr_epi32,
+            _mm_shuffle_epi32, _mm_sll_epi32, _mm_slli_epi32, _mm_slli_si128, _mm_srai_epi32,
         };
         // SAFETY: these intrinsics need SSE2, which this function is only
         // built with (`cfg(target_feature = "sse2")`, the x86-64
@@ -682,19 +807,25 @@ mod isa {
             // Lane k holds pixel k of a group of four. Wrapping sums are the
             // same however they are grouped, so these are the coordinates
             // of stepping pixel by pixel.
-            let lanes = |v: i32, dv: i32| {
-                _mm_setr_epi32(
-                    v,
-                    v.wrapping_add(dv),
-                    v.wrapping_add(dv.wrapping_mul(2)),
-                    v.wrapping_add(dv.wrapping_mul(3)),
-                )
+            // From [s, t, ds, dt] in one register: a coordinate's four
+            // lanes are its value plus [0, d, 2d, 3d], the prefix sums of
+            // [0, d, d, d].
+            let v = _mm_setr_epi32(s, t, ds, dt);
+            let lanes = |v: __m128i, d: __m128i| {
+                let y = _mm_slli_si128::<4>(d);
+                let ramp = _mm_add_epi32(
+                    _mm_add_epi32(y, _mm_slli_si128::<4>(y)),
+                    _mm_slli_si128::<8>(y),
+                );
+                _mm_add_epi32(v, ramp)
             };
-            let (mut sv, mut tv) = (lanes(s, ds), lanes(t, dt));
-            let (s4, t4) = (
-                _mm_set1_epi32(ds.wrapping_mul(4)),
-                _mm_set1_epi32(dt.wrapping_mul(4)),
+            let (dsv, dtv) = (
+                _mm_shuffle_epi32::<0b10_10_10_10>(v),
+                _mm_shuffle_epi32::<0b11_11_11_11>(v),
             );
+            let mut sv = lanes(_mm_shuffle_epi32::<0>(v), dsv);
+            let mut tv = lanes(_mm_shuffle_epi32::<0b01_01_01_01>(v), dtv);
+            let (s4, t4) = (_mm_slli_epi32::<2>(dsv), _mm_slli_epi32::<2>(dtv));
             let shift = _mm_cvtsi32_si128(shift as i32);
             for quad in out.chunks_mut(4) {
                 let row = _mm_sll_epi32(_mm_srai_epi32::<16>(tv), shift);
@@ -707,7 +838,7 @@ mod isa {
                     _mm_extract_epi16::<6>(at),
                 ];
                 for (px, &i) in quad.iter_mut().zip(&index) {
-                    *px = texels[usize::from(i as u16)];
+                    *px = P::from_rgb565(texels[usize::from(i as u16)]);
                 }
                 sv = _mm_add_epi32(sv, s4);
                 tv = _mm_add_epi32(tv, t4);
@@ -715,12 +846,117 @@ mod isa {
         }
     }
 
+    /// [`super::stretch_scalar`], the same bits, in SSE2 (the x86-64
+    /// baseline): the four fixed-point values in one register and their
+    /// saturating conversions at once, the two ends and both steps tested
+    /// in lanes, one branch for the answer. What the scalar code spends on
+    /// conversions that saturate (a compare and two selects each) and on
+    /// eight compare-and-branch tests is most of a stretch's set-up.
+    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    #[inline(always)]
+    pub(super) fn stretch(
+        s0: f32,
+        t0: f32,
+        s1: f32,
+        t1: f32,
+        n: usize,
+        w: i32,
+        h: i32,
+    ) -> super::Stretch {
+        use std::arch::x86_64::{
+            _mm_add_epi32, _mm_and_si128, _mm_castps_si128, _mm_cmpge_ps, _mm_cmpgt_epi32,
+            _mm_cmplt_epi32, _mm_cmpord_ps, _mm_cvtsi128_si32, _mm_cvttps_epi32, _mm_movemask_epi8,
+            _mm_mul_epu32, _mm_mul_ps, _mm_or_si128, _mm_set1_epi32, _mm_set1_ps, _mm_setr_epi32,
+            _mm_setr_ps, _mm_shuffle_epi32, _mm_srai_epi32, _mm_sub_ps, _mm_unpacklo_epi64,
+            _mm_xor_si128,
+        };
+        let r = super::STEP_RECIP[n];
+        // SAFETY: these intrinsics need SSE2, which this function is only
+        // built with (`cfg(target_feature = "sse2")`, the x86-64
+        // baseline); they touch no memory.
+        unsafe {
+            // [s0, t0, s1 - s0, t1 - t0] (`x - 0.0` is `x`, signed zeros
+            // and NaN included), scaled: the four products of the scalar
+            // code, rounded the same.
+            let f = _mm_mul_ps(
+                _mm_sub_ps(_mm_setr_ps(s0, t0, s1, t1), _mm_setr_ps(0.0, 0.0, s0, t0)),
+                _mm_setr_ps(super::ONE, super::ONE, r, r),
+            );
+            // `as i32`: truncation gives i32::MIN for NaN and for anything
+            // out of range; at or above 2^31 that becomes i32::MAX (the xor
+            // with all ones), and NaN 0.
+            let big = _mm_castps_si128(_mm_cmpge_ps(f, _mm_set1_ps(2_147_483_648.0)));
+            let num = _mm_castps_si128(_mm_cmpord_ps(f, f));
+            let v = _mm_and_si128(_mm_xor_si128(_mm_cvttps_epi32(f), big), num);
+            // The last pixel's coordinates, s + ds·(n − 1) and t + dt·(n − 1)
+            // wrapping: the low halves of unsigned 32 × 32 products are the
+            // wrapping products (lanes 0 and 2 multiply).
+            let steps = _mm_shuffle_epi32::<0b11_11_11_10>(v);
+            let k = _mm_set1_epi32(n as i32 - 1);
+            let prod = _mm_shuffle_epi32::<0b10_00_10_00>(_mm_mul_epu32(steps, k));
+            let ends = _mm_unpacklo_epi64(v, _mm_add_epi32(v, prod));
+            // [s, t, se, te]: each ≥ 0 and its texel below the size.
+            let size = _mm_setr_epi32(w, h, w, h);
+            let within = _mm_and_si128(
+                _mm_cmpgt_epi32(ends, _mm_set1_epi32(-1)),
+                _mm_cmpgt_epi32(size, _mm_srai_epi32::<16>(ends)),
+            );
+            // |ds|, |dt| < 2^24 (lanes 2 and 3; lanes 0 and 1 pass).
+            let small = _mm_or_si128(
+                _mm_and_si128(
+                    _mm_cmpgt_epi32(v, _mm_set1_epi32(-(1 << 24))),
+                    _mm_cmplt_epi32(v, _mm_set1_epi32(1 << 24)),
+                ),
+                _mm_setr_epi32(-1, -1, 0, 0),
+            );
+            let inside = _mm_movemask_epi8(_mm_and_si128(within, small)) == 0xFFFF;
+            super::Stretch {
+                s: _mm_cvtsi128_si32(v),
+                t: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b01_01_01_01>(v)),
+                ds: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b10_10_10_10>(v)),
+                dt: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b11_11_11_11>(v)),
+                inside,
+            }
+        }
+    }
+
+    /// [`super::stretch_scalar`] where there is no SSE2.
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
+    #[inline(always)]
+    pub(super) fn stretch(
+        s0: f32,
+        t0: f32,
+        s1: f32,
+        t1: f32,
+        n: usize,
+        w: i32,
+        h: i32,
+    ) -> super::Stretch {
+        super::stretch_scalar(s0, t0, s1, t1, n, w, h)
+    }
+
+    /// Asks for the cache line of `texel` ahead of its use (SSE's
+    /// prefetch; nothing elsewhere).
+    #[inline(always)]
+    pub(super) fn prefetch(texel: &Rgb565) {
+        #[cfg(all(target_arch = "x86_64", target_feature = "sse"))]
+        {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            // SAFETY: SSE is enabled (cfg); a prefetch reads nothing into the
+            // program and cannot fault, and the pointer comes from a
+            // reference anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(std::ptr::from_ref(texel).cast::<i8>()) };
+        }
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "sse")))]
+        let _ = texel;
+    }
+
     /// Never called: [`HAS_WINDOW`] is false here.
     #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
-    pub(super) fn sample_window(
+    pub(super) fn sample_window<P: FramePixel>(
         _: &[Rgb565; 1 << 16],
         _: u32,
-        _: &mut [Rgb565],
+        _: &mut [P],
         _: i32,
         _: i32,
         _: i32,
@@ -944,6 +1180,25 @@ mod tests {
                     &mut got,
                 );
                 assert!(got == want, "case {case}: {texturing:?} pixels differ");
+                // The same pass writing a window's 32-bit pixels: exactly
+                // the RGB565 ones through the table.
+                let mut xrgb = vec![7u32; ids.len()];
+                texture_pass(
+                    &runs,
+                    &draws,
+                    &texels,
+                    &[],
+                    width,
+                    band,
+                    texturing,
+                    bg,
+                    &mut xrgb,
+                );
+                let converted: Vec<u32> = got.iter().map(|&c| crate::pixel::xrgb8888(c)).collect();
+                assert!(
+                    xrgb == converted,
+                    "case {case}: {texturing:?} 32-bit pixels differ"
+                );
             }
         }
         assert!(covered > 100_000, "the cases cover {covered} pixels");
@@ -961,6 +1216,61 @@ mod tests {
             width: w,
             height: h,
         }
+    }
+
+    #[test]
+    fn stretch_set_up_equals_its_definition() {
+        // Values near every boundary the set-up decides on: the ends of the
+        // surface, 2^24 steps, i32's range (saturation), and the special
+        // values (NaN gives 0, infinities saturate).
+        let special = [
+            0.0,
+            -0.0,
+            1e-9,
+            -1e-9,
+            0.999_99,
+            1.0,
+            15.999,
+            16.0,
+            255.99998,
+            256.0,
+            -0.5,
+            32_767.0,
+            32_768.0,
+            -32_768.0,
+            -32_769.0,
+            1e9,
+            -1e9,
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::NAN,
+            f32::MAX,
+            f32::MIN,
+        ];
+        let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+        let value = |rng: &mut Rng| match rng.next() % 4 {
+            0 => special[(rng.next() % special.len() as u64) as usize],
+            1 => rng.f(-4.0, 300.0),
+            2 => rng.f(-40_000.0, 40_000.0),
+            _ => f32::from_bits(rng.next() as u32),
+        };
+        let mut inside = 0;
+        for _ in 0..400_000 {
+            let (s0, t0) = (value(&mut rng), value(&mut rng));
+            // Often a plausible stretch's other end, sometimes anything.
+            let (s1, t1) = if rng.next().is_multiple_of(2) {
+                (s0 + rng.f(-20.0, 20.0), t0 + rng.f(-20.0, 20.0))
+            } else {
+                (value(&mut rng), value(&mut rng))
+            };
+            let n = 1 + (rng.next() % STEP as u64) as usize;
+            let (w, h) = (1 + (rng.next() % 256) as i32, 1 + (rng.next() % 256) as i32);
+            let want = stretch_scalar(s0, t0, s1, t1, n, w, h);
+            let got = isa::stretch(s0, t0, s1, t1, n, w, h);
+            assert_eq!(got, want, "{s0} {t0} {s1} {t1} n {n} {w}x{h}");
+            inside += usize::from(want.inside);
+        }
+        assert!(inside > 10_000, "{inside} stretches inside");
     }
 
     #[test]
