@@ -599,7 +599,7 @@ impl<'s> Renderer<'s> {
             );
         }
         if self.options.fill_gaps && st.holes > 0 {
-            let f = fill_gaps(&self.runs, camera.width as usize, &mut frame.pixels);
+            let f = fill_gaps(&self.runs, camera.width as usize, pixels);
             st.gap_pixels = f.gaps;
             st.holes = f.holes;
         }
