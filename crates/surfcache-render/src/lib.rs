@@ -62,6 +62,7 @@ pub mod budget;
 pub mod camera;
 mod clip;
 pub mod flight;
+mod gaps;
 pub mod key;
 pub mod names;
 pub mod pixel;
@@ -75,7 +76,7 @@ pub mod surfaces;
 
 pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};
 pub use camera::{Camera, CameraError, View};
-pub use flight::{FrameRecord, TourClock, fly};
+pub use flight::{FramePixels, FrameRecord, TourClock, fly};
 pub use key::{SurfaceKey, SurfaceRect};
 pub use pixel::{FramePixel, xrgb8888};
 pub use raster::Texturing;
