@@ -16,11 +16,13 @@
 //!
 //! With the debugger hidden the window's buffer is the frame: the
 //! texturing pass writes the window's pixels as it samples the texels
-//! (no conversion pass, no copy), and the buffer is asked for only when
-//! that pass starts, since softbuffer waits there for the X server to
-//! have copied the last frame out of its shared memory: the server copies
-//! while this frame's visibility and builds run. The passes run on this
-//! thread, one of the pool's ([`crate::pool`]), with the pool's workers.
+//! (no conversion pass, no copy). softbuffer waits in `buffer_mut` for
+//! the X server to have copied a surface's last frame out of its shared
+//! memory, so the window has two surfaces, presented in turn (a frame is
+//! drawn into one while the server copies the last out of the other),
+//! and the buffer is asked for only when texturing starts. The passes run
+//! on this thread, one of the pool's ([`crate::pool`]), with the pool's
+//! workers.
 //! (A pipeline that rendered frame N + 1 off screen while this thread
 //! copied frame N in and presented it measured slower: `BENCHMARKS.md`,
 //! "The viewer against `run`".)
@@ -184,7 +186,11 @@ pub(crate) struct App<'s, 'h> {
     hooks: Hooks<'h>,
     options: ViewOptions,
     window: Option<Rc<Window>>,
+    /// The window's pixel buffer the next frame is drawn into, and the
+    /// other one: two softbuffer surfaces on the one window, presented in
+    /// turn ([`App::turn`]).
     surface: Option<WindowSurface>,
+    spare: Option<WindowSurface>,
     /// The window's inner size, as winit last reported it.
     size: (u32, u32),
     /// The last frame rendered off the window (beside the debugger), its
@@ -280,6 +286,7 @@ impl<'s, 'h> App<'s, 'h> {
             done: false,
             window: None,
             surface: None,
+            spare: None,
             options,
         })
     }
@@ -330,13 +337,28 @@ impl<'s, 'h> App<'s, 'h> {
         );
         let context = Context::new(window.clone())
             .map_err(|e| ViewError::Window(format!("connecting softbuffer to the display: {e}")))?;
-        let surface = Surface::new(&context, window.clone())
-            .map_err(|e| ViewError::Window(format!("creating the window's pixel buffer: {e}")))?;
+        let surface = || {
+            Surface::new(&context, window.clone())
+                .map_err(|e| ViewError::Window(format!("creating the window's pixel buffer: {e}")))
+        };
+        self.surface = Some(surface()?);
+        self.spare = Some(surface()?);
         let size = window.inner_size();
         self.size = (size.width, size.height);
         self.window = Some(window);
-        self.surface = Some(surface);
         Ok(())
+    }
+
+    /// After a present, the other surface for the next frame. softbuffer
+    /// keeps one shared-memory segment a surface and, in `buffer_mut`,
+    /// waits for the X server to have copied that surface's last frame out
+    /// of it; with two in turn, a frame is drawn into one while the server
+    /// copies the last frame out of the other, and the wait is for the
+    /// frame before (long done).
+    fn turn(&mut self) {
+        if self.spare.is_some() {
+            std::mem::swap(&mut self.surface, &mut self.spare);
+        }
     }
 
     fn capture(&mut self, on: bool) {
@@ -506,7 +528,9 @@ impl<'s, 'h> App<'s, 'h> {
         {
             let drawn = self.draw_direct(&mut surface, &camera);
             self.surface = Some(surface);
-            return drawn;
+            drawn?;
+            self.turn();
+            return Ok(());
         }
         let (rw, rh) = self.render_size;
         self.back.resize(rw as usize * rh as usize, 0);
@@ -531,8 +555,8 @@ impl<'s, 'h> App<'s, 'h> {
     /// size), then the recorder, the overlay over it, and the present.
     /// The buffer is asked for only when the texturing pass needs it
     /// ([`Renderer::render_into_with`]): softbuffer waits there for the X
-    /// server to have copied the last frame out of it, which it does
-    /// while this frame's visibility and builds run.
+    /// server to have copied this surface's last frame (the one before
+    /// last, [`App::turn`]) out of it.
     fn draw_direct(
         &mut self,
         surface: &mut WindowSurface,
@@ -663,6 +687,7 @@ impl<'s, 'h> App<'s, 'h> {
             },
         )?;
         self.shown = true;
+        self.turn();
         self.summary.present_seconds += start.elapsed().as_secs_f64();
         Ok(())
     }

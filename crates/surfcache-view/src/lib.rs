@@ -287,8 +287,7 @@ fn without_panic<T>(f: impl FnOnce() -> T) -> Result<T, String> {
 /// the viewer's frame (`BENCHMARKS.md`, "The viewer against `run`"); and
 /// the window's buffer, which cannot leave its thread, is asked for by
 /// the renderer when texturing starts. (With another pool the buffer is
-/// taken before the render, which then waits for the X server's copy of
-/// the last frame.) The pool is not freed
+/// taken before the render.) The pool is not freed
 /// before the process ends (rayon keeps a pool that a thread of the
 /// caller's joined).
 pub fn pool(threads: usize) -> Result<rayon::ThreadPool, rayon::ThreadPoolBuildError> {
