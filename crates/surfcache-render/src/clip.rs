@@ -146,7 +146,7 @@ fn setup_with<const PRECULL: bool>(
     // vertex is outside one plane by more than [`OUTSIDE_MARGIN`] clips to
     // nothing (clipped points are convex combinations of the vertices, so
     // they stay outside that plane, and their rounding is far below the
-    // margin): culled here, before the clipping's two `Vec`s are made.
+    // margin): culled here, before clipping.
     let mut near_verts = [DVec3::ZERO; 16];
     let small = piece.polygon.len() <= near_verts.len();
     if small && PRECULL {
@@ -163,34 +163,79 @@ fn setup_with<const PRECULL: bool>(
             return Err(Culled::Outside);
         }
     }
-    let mut poly: Vec<DVec3> = if small && PRECULL {
-        near_verts[..piece.polygon.len()].to_vec()
-    } else {
-        piece
-            .polygon
-            .iter()
-            .map(|p| view.to_view(p.as_dvec3()))
-            .collect()
+    let near = (small && PRECULL).then(|| &near_verts[..piece.polygon.len()]);
+    SCRATCH.with(|s| match s.try_borrow_mut() {
+        Ok(mut s) => clip_and_project(id, piece, view, eye_distance, &planes, near, &mut s),
+        // Only if a setup ran inside a setup on one thread.
+        Err(_) => clip_and_project(
+            id,
+            piece,
+            view,
+            eye_distance,
+            &planes,
+            near,
+            &mut Scratch::default(),
+        ),
+    })
+}
+
+/// The clipping's buffers, which each thread keeps from piece to piece (and
+/// frame to frame) instead of allocating three `Vec`s a piece.
+#[derive(Default)]
+struct Scratch {
+    poly: Vec<DVec3>,
+    clipped: Vec<DVec3>,
+    verts: Vec<[f32; 2]>,
+}
+
+thread_local! {
+    static SCRATCH: std::cell::RefCell<Scratch> = const {
+        std::cell::RefCell::new(Scratch {
+            poly: Vec::new(),
+            clipped: Vec::new(),
+            verts: Vec::new(),
+        })
     };
+}
+
+/// The rest of [`setup_with`] for a piece that faces the eye: clipped
+/// against the frustum's `planes` (the near plane first), projected, and
+/// its screen forms. `near` is its vertices in view space when the cull
+/// before clipping computed them.
+fn clip_and_project(
+    id: u32,
+    piece: &Piece,
+    view: &View,
+    eye_distance: f64,
+    planes: &[DVec3; 5],
+    near: Option<&[DVec3]>,
+    s: &mut Scratch,
+) -> Result<ScreenPolygon, Culled> {
+    let n = piece.plane.normal.as_dvec3();
+    let offset = |i: usize| if i == 0 { -f64::from(NEAR) } else { 0.0 };
+    let (mut poly, mut scratch) = (&mut s.poly, &mut s.clipped);
+    poly.clear();
+    match near {
+        Some(near) => poly.extend_from_slice(near),
+        None => poly.extend(piece.polygon.iter().map(|p| view.to_view(p.as_dvec3()))),
+    }
     if poly.len() < 3 || poly.iter().any(|v| !v.is_finite()) {
         return Err(Culled::Outside);
     }
-    let mut scratch = Vec::with_capacity(poly.len() + 5);
     for (i, pl) in planes.iter().enumerate() {
         let offset = offset(i);
-        clip(&poly, &mut scratch, |v| pl.dot(v) + offset);
+        clip(poly, scratch, |v| pl.dot(v) + offset);
         std::mem::swap(&mut poly, &mut scratch);
         if poly.len() < 3 {
             return Err(Culled::Outside);
         }
     }
-    let verts: Vec<[f32; 2]> = poly
-        .iter()
-        .map(|&v| {
-            let (x, y) = view.project(v);
-            [x as f32, y as f32]
-        })
-        .collect();
+    let verts = &mut s.verts;
+    verts.clear();
+    verts.extend(poly.iter().map(|&v| {
+        let (x, y) = view.project(v);
+        [x as f32, y as f32]
+    }));
     let (ymin, ymax) = verts
         .iter()
         .fold((f32::INFINITY, f32::NEG_INFINITY), |(lo, hi), v| {
@@ -224,7 +269,7 @@ fn setup_with<const PRECULL: bool>(
         u1: f64::NEG_INFINITY,
         v1: f64::NEG_INFINITY,
     };
-    for v in &poly {
+    for v in poly.iter() {
         let world = view.eye + view.right * v.x + view.up * v.y + view.forward * v.z;
         let (u, t) = (
             ua.dot(world) + f64::from(tm.u_offset),
@@ -238,7 +283,7 @@ fn setup_with<const PRECULL: bool>(
     Ok(ScreenPolygon {
         piece: id,
         seen,
-        edges: edges(&verts),
+        edges: edges(verts),
         y0,
         y1,
         inv_z: [inv_z[0] as f32, inv_z[1] as f32, inv_z[2] as f32],
@@ -326,30 +371,32 @@ pub(crate) const CRACK_GUARD: f32 = 1.0 / 512.0;
 /// (so that an edge shared with a neighbour gives the same numbers).
 pub(crate) fn edges(verts: &[[f32; 2]]) -> Vec<Edge> {
     let n = verts.len();
-    (0..n)
-        .filter_map(|i| {
-            let a = verts[i];
-            let b = verts[(i + 1) % n];
-            let (p, q) = if a[1] < b[1] {
-                (a, b)
-            } else if b[1] < a[1] {
-                (b, a)
-            } else {
-                return None;
-            };
-            let slope = (q[0] - p[0]) / (q[1] - p[1]);
-            Some(Edge {
-                y_top: p[1],
-                y_from: p[1] - CRACK_GUARD,
-                y_to: q[1] + CRACK_GUARD,
-                x_top: p[0],
-                slope,
-                widen: CRACK_GUARD * (1.0 + slope * slope).sqrt(),
-                x_min: p[0].min(q[0]) - CRACK_GUARD,
-                x_max: p[0].max(q[0]) + CRACK_GUARD,
-            })
+    // At most one edge a vertex: allocated once (a filtered iterator's
+    // `collect` would start small and grow).
+    let mut out = Vec::with_capacity(n);
+    out.extend((0..n).filter_map(|i| {
+        let a = verts[i];
+        let b = verts[(i + 1) % n];
+        let (p, q) = if a[1] < b[1] {
+            (a, b)
+        } else if b[1] < a[1] {
+            (b, a)
+        } else {
+            return None;
+        };
+        let slope = (q[0] - p[0]) / (q[1] - p[1]);
+        Some(Edge {
+            y_top: p[1],
+            y_from: p[1] - CRACK_GUARD,
+            y_to: q[1] + CRACK_GUARD,
+            x_top: p[0],
+            slope,
+            widen: CRACK_GUARD * (1.0 + slope * slope).sqrt(),
+            x_min: p[0].min(q[0]) - CRACK_GUARD,
+            x_max: p[0].max(q[0]) + CRACK_GUARD,
         })
-        .collect()
+    }));
+    out
 }
 
 /// The pixels of row `y` whose centres are inside the convex polygon of
