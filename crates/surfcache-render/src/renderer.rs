@@ -1,6 +1,7 @@
 //! One frame, stage by stage, and what it measured.
 
 use std::fmt;
+use std::ops::DerefMut;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
@@ -12,6 +13,7 @@ use surfcache_world::{Piece, Plane, Scene, TexelMap, TexelRect, TextureId};
 use crate::budget::{BuildBudget, Deferrals};
 use crate::camera::{Camera, CameraError};
 use crate::clip::{Culled, ScreenPolygon, setup};
+use crate::gaps::fill_gaps;
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
 use crate::pixel::FramePixel;
 use crate::raster::{Coverage, Draw, Runs, Source, Texturing, id_pass, texture_pass};
@@ -52,6 +54,13 @@ pub struct RenderOptions {
     pub build_budget: BuildBudget,
     /// Colour of pixels no piece covers. Default value: a dark blue.
     pub background: Rgb565,
+    /// Fill the map's own gaps (pixels no piece and no sky covers: where
+    /// the map file has no face, a crack between faces or a face its
+    /// compiler left out) from the nearest covered pixel of their row or
+    /// column, counted in [`FrameStats::gap_pixels`]; `false` draws them
+    /// in `background`, counted as [`FrameStats::holes`]. Default value:
+    /// `true`.
+    pub fill_gaps: bool,
 }
 
 impl Default for RenderOptions {
@@ -64,6 +73,7 @@ impl Default for RenderOptions {
             fallback: Fallback::default(),
             build_budget: BuildBudget::default(),
             background: Rgb565::from_rgb8(20, 24, 40),
+            fill_gaps: true,
         }
     }
 }
@@ -113,8 +123,13 @@ pub struct FrameStats {
     pub pixels_covered: u64,
     /// Pixels covered by the sky (drawn outside the cache).
     pub sky_pixels: u64,
-    /// Pixels covered by no piece and no sky: holes in the world, drawn in
-    /// [`RenderOptions::background`]. 0 for a camera inside a closed map.
+    /// Pixels covered by no piece and no sky, where the map's file has no
+    /// face (a gap between its faces), filled from the nearest covered
+    /// pixel ([`RenderOptions::fill_gaps`]).
+    pub gap_pixels: u64,
+    /// Pixels covered by nothing and not filled: drawn in
+    /// [`RenderOptions::background`]. 0 for a camera inside a closed map
+    /// with the gaps filled.
     pub holes: u64,
     /// Requests made to the cache (a fallback to a coarser level is one more).
     pub requests: u64,
@@ -166,7 +181,8 @@ pub struct FrameStats {
     pub build: Duration,
     /// Texturing the frame.
     pub raster: Duration,
-    /// The whole frame.
+    /// The whole frame (for [`Renderer::render_into_with`], without the
+    /// wait for its pixels).
     pub total: Duration,
 }
 
@@ -357,18 +373,43 @@ impl<'s> Renderer<'s> {
     /// buffer, say) with no conversion pass after the frame.
     pub fn render_into<P: FramePixel>(
         &mut self,
-        mut cache: Option<&mut Cache>,
+        cache: Option<&mut Cache>,
         camera: &Camera,
         pixels: &mut [P],
     ) -> Result<FrameStats, RenderError> {
-        let started = Instant::now();
-        camera.validate().map_err(RenderError::Camera)?;
         if pixels.len() != camera.width as usize * camera.height as usize {
+            camera.validate().map_err(RenderError::Camera)?;
             return Err(RenderError::PixelCount {
                 camera: (camera.width, camera.height),
                 pixels: pixels.len(),
             });
         }
+        self.render_into_with(cache, camera, || Ok::<_, RenderError>(pixels))
+            .map(|(stats, _)| stats)
+    }
+
+    /// [`Renderer::render_into`], asking `pixels` for the buffer only when
+    /// the texturing pass needs it, after visibility and the surfaces'
+    /// builds; returns the buffer with the frame's statistics. A window
+    /// whose buffer is busy until the display server has copied the last
+    /// frame out of it (softbuffer's shared memory on X11) is then waited
+    /// for while the frame's first stages run. The wait is left out of
+    /// [`FrameStats::raster`] and [`FrameStats::total`]. A buffer of the
+    /// wrong size is [`RenderError::PixelCount`], after the cache has had
+    /// its frame.
+    pub fn render_into_with<P, T, E>(
+        &mut self,
+        mut cache: Option<&mut Cache>,
+        camera: &Camera,
+        pixels: impl FnOnce() -> Result<T, E>,
+    ) -> Result<(FrameStats, T), E>
+    where
+        P: FramePixel,
+        T: DerefMut<Target = [P]>,
+        E: From<RenderError>,
+    {
+        let started = Instant::now();
+        camera.validate().map_err(RenderError::Camera)?;
         let scene = self.scene;
         let mut st = FrameStats::default();
         let (polys, coverage, first_sky) = self.visibility(camera, &mut st);
@@ -559,6 +600,16 @@ impl<'s> Renderer<'s> {
         st.build = t_build - t_vis;
 
         // Texture the frame from the id buffer.
+        let mut target = pixels()?;
+        let t_pixels = Instant::now();
+        let pixels: &mut [P] = &mut target;
+        if pixels.len() != camera.width as usize * camera.height as usize {
+            return Err(RenderError::PixelCount {
+                camera: (camera.width, camera.height),
+                pixels: pixels.len(),
+            }
+            .into());
+        }
         let arena: &[Rgb565] = cache.as_ref().map_or(&[], |c| c.arena());
         texture_pass(
             &self.runs,
@@ -584,9 +635,14 @@ impl<'s> Renderer<'s> {
                 pixels,
             );
         }
+        if self.options.fill_gaps && st.holes > 0 {
+            let f = fill_gaps(&self.runs, camera.width as usize, pixels);
+            st.gap_pixels = f.gaps;
+            st.holes = f.holes;
+        }
         let done = Instant::now();
-        st.raster = done - t_build;
-        st.total = done - started;
+        st.raster = done - t_pixels;
+        st.total = st.visibility + st.build + st.raster;
 
         st.requests = n.requests;
         st.hits = n.hits;
@@ -604,7 +660,7 @@ impl<'s> Renderer<'s> {
             st.waste_pct = after.waste_pct();
             st.free_pct = after.free_pct();
         }
-        Ok(st)
+        Ok((st, target))
     }
 
     /// Visibility: PVS, back faces, frustum, then the id and depth pass.
