@@ -42,7 +42,9 @@
 //! `Visibility::from_bsp`).
 //!
 //! Skipped with a message when the OpenArena data is absent;
-//! `SURFCACHE_REQUIRE_DATA=1` makes that a failure.
+//! `SURFCACHE_REQUIRE_DATA=1` makes that a failure. `SURFCACHE_HOLES_MAPS`
+//! checks other maps instead, `SURFCACHE_HOLES_SIZE` a larger frame (see
+//! the test).
 
 use surfcache_render::{Camera, Frame, RenderOptions, Renderer, View};
 use surfcache_texels::Rgb565;
@@ -140,9 +142,24 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
     let Some(base) = openarena_base("no_hole_on_any_tour_of_the_fifty_maps") else {
         return;
     };
-    let names = pak1_maps(&base);
-    assert_eq!(names.len(), 50);
+    // Other maps (the held-out ones of `scripts/heldout.sh`, say) with
+    // `SURFCACHE_BASE=DIR SURFCACHE_HOLES_MAPS=a,b,…` (or `all`: every map
+    // of the base folder).
     let assets = Assets::open(&base).unwrap();
+    // A larger frame with `SURFCACHE_HOLES_SIZE=WxH` (CI keeps it small).
+    let (w, h) = std::env::var("SURFCACHE_HOLES_SIZE").map_or((W, H), |s| {
+        let (a, b) = s.split_once('x').expect("SURFCACHE_HOLES_SIZE is WxH");
+        (a.parse().unwrap(), b.parse().unwrap())
+    });
+    let names = match std::env::var("SURFCACHE_HOLES_MAPS") {
+        Ok(list) if list == "all" => assets.map_names(),
+        Ok(list) => list.split(',').map(str::to_string).collect(),
+        Err(_) => {
+            let names = pak1_maps(&base);
+            assert_eq!(names.len(), 50);
+            names
+        }
+    };
     let options = LoadOptions {
         illumination: false,
         ..LoadOptions::default()
@@ -156,16 +173,16 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
         let (_, path) = scene_tour(&scene).unwrap_or_else(|e| panic!("{name}: {e}"));
         sky_maps += usize::from(scene.sky.is_some());
         let mut r = Renderer::new(&scene, RenderOptions::default()).unwrap();
-        let mut frame = Frame::new(W, H);
+        let mut frame = Frame::new(w, h);
         let mut tris = None;
         let (mut proved, mut example) = (0, None);
         for (i, pose) in path.frames(FPS, FRAMES).into_iter().enumerate() {
-            let camera = Camera::new(pose, W, H);
+            let camera = Camera::new(pose, w, h);
             let s = r.render(None, &camera, &mut frame).unwrap();
             frames += 1;
             assert_eq!(
                 s.pixels_covered + s.sky_pixels + s.gap_pixels + s.holes,
-                u64::from(W * H)
+                u64::from(w * h)
             );
             let line = format!("{name} frame {i} at {:?}", pose.position);
             if s.holes > 0 {
@@ -190,7 +207,7 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
                 failures.push(format!("{line}: the camera is next to solid and sees gaps"));
                 continue;
             }
-            if s.gap_pixels * 10 > u64::from(W * H) {
+            if s.gap_pixels * 10 > u64::from(w * h) {
                 failures.push(format!(
                     "{line}: {} gap pixels, the map seen from outside",
                     s.gap_pixels
