@@ -52,6 +52,8 @@ def row(name, r):
         f"{r['texels_deferred'] / max(r['frames'], 1):.0f}",
         str(r["max_deferral_age"]),
         f"{r['pixels_coarser_pct']:.2f}",
+        str(r.get("holes", "")),
+        str(r.get("gap_pixels", "")),
     ]
 
 
@@ -68,6 +70,8 @@ HEAD = [
     "deferred texels/frame",
     "max coarse frames",
     "coarser px %",
+    "holes",
+    "map gap px",
 ]
 
 
@@ -90,6 +94,7 @@ def summary(size, runs):
         ("p99 <= 2x p50 (wall clock)", ratio, lambda v: v <= 2.0, "{:.2f}x"),
         ("1 + build p99 / p50 <= 2", build, lambda v: v <= 2.0, "{:.2f}x"),
         ("coarse <= 4 frames", lambda r: r["max_deferral_age"], lambda v: v <= 4, "{}"),
+        ("no hole pixel", lambda r: r.get("holes", 0), lambda v: v == 0, "{}"),
     ]
     rows = []
     for name, f, ok, fmt in checks:
@@ -104,6 +109,10 @@ def summary(size, runs):
             ", ".join(fails[:8]) + (" …" if len(fails) > 8 else ""),
         ])
     out.append(table(["target", "met", "median", "worst", "missed on"], rows))
+    gaps = {k: v.get("gap_pixels", 0) for k, v in runs.items() if v.get("gap_pixels", 0) > 0}
+    if gaps:
+        out.append("The maps' own gaps, filled (pixels over all frames): "
+                   + ", ".join(f"{k} {v}" for k, v in sorted(gaps.items())) + ".")
     return "\n\n".join(out)
 
 
