@@ -595,8 +595,34 @@ fn convex_hull(points: &[PVert], normal: DVec3) -> Vec<PVert> {
         }
         hull.pop();
     }
+    // The points the hull passed over on its edges (within the planes'
+    // tolerance, in the plane) go back in, in order along each edge: a
+    // vertex there is a neighbour's too (a face's edge shared with another
+    // surface, its vertex a fraction of a unit off this plane), and an
+    // edge drawn straight past it opens a crack the width of that fraction
+    // between the two (fan: 0.03 units, a pixel at 640×480).
+    let mut out: Vec<(DVec2, PVert)> = Vec::with_capacity(hull.len());
+    for k in 0..hull.len() {
+        let (a, b) = (hull[k].0, hull[(k + 1) % hull.len()].0);
+        let (d, len2) = (b - a, (b - a).length_squared());
+        out.push(hull[k]);
+        if len2 <= 0.0 {
+            continue;
+        }
+        let len = len2.sqrt();
+        let mut on: Vec<(f64, (DVec2, PVert))> = pts
+            .iter()
+            .filter_map(|p| {
+                let t = (p.0 - a).dot(d) / len2;
+                let off = d.perp_dot(p.0 - a).abs() / len;
+                (t * len > 1e-6 && (1.0 - t) * len > 1e-6 && off <= PLANE_EPS).then_some((t, *p))
+            })
+            .collect();
+        on.sort_by(|x, y| x.0.total_cmp(&y.0));
+        out.extend(on.into_iter().map(|(_, p)| p));
+    }
     // e1 × e2 = normal, so counter-clockwise in (e1, e2) is counter-clockwise about normal.
-    hull.into_iter().map(|(_, v)| v).collect()
+    out.into_iter().map(|(_, v)| v).collect()
 }
 
 /// Fits an affine map to a polygon's attribute from its largest fan
