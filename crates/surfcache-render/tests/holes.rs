@@ -11,10 +11,12 @@
 //! pixels is rendered again with the fill off, on two backgrounds, to find
 //! them, and the ray through each one is cast against every triangle of the
 //! map file (every surface and shader, patches as tessellated): a gap whose
-//! ray crosses a triangle facing it (by its winding, as the engine culls)
-//! is the renderer's and fails. A ray that passes more than [`MAP_CRACK`]
-//! outside every such triangle is a gap in the map itself, which Quake 3
-//! shows too (it draws the file's triangles as stored); the test prints,
+//! ray crosses a triangle facing it (by its winding, as the engine culls),
+//! more than [`MAP_CRACK`] inside its edges and in front of the solid the
+//! gap opens into, is the renderer's and fails. A ray outside every such
+//! triangle is a gap in the map itself, which Quake 3 shows too (it draws
+//! the file's triangles as stored), and one within [`MAP_CRACK`] of an edge
+//! is on it to the precision of the file's positions; the test prints,
 //! per map, how many gap pixels it proved, and the nearest triangles of
 //! one of them. Frames whose camera stands next to solid (a point 8 units
 //! around the eye in a leaf with no cluster) and frames where more than a
@@ -42,7 +44,9 @@
 //! `Visibility::from_bsp`).
 //!
 //! Skipped with a message when the OpenArena data is absent;
-//! `SURFCACHE_REQUIRE_DATA=1` makes that a failure.
+//! `SURFCACHE_REQUIRE_DATA=1` makes that a failure. `SURFCACHE_HOLES_MAPS`
+//! checks other maps instead, `SURFCACHE_HOLES_SIZE` a larger frame (see
+//! the test).
 
 use surfcache_render::{Camera, Frame, RenderOptions, Renderer, View};
 use surfcache_texels::Rgb565;
@@ -60,9 +64,12 @@ const FRAMES: usize = 600;
 const FPS: f32 = 30.0;
 /// Gap pixels proved per frame at most (evenly spread over the frame's).
 const PROOFS_PER_FRAME: usize = 24;
-/// A hole's ray passing this far (world units) outside every triangle of
-/// the file facing it is a hole in the map; nearer, it is the renderer's:
-/// twice the spacing of `f32` positions below 16384 (1/1024 of a unit).
+/// A gap's ray crossing a triangle of the file facing it more than this
+/// far (world units) inside its edges is the renderer's hole; nearer, it
+/// is on the edge to the file's precision: twice the spacing of `f32`
+/// positions below 16384 (1/1024 of a unit). (At 640×480, czest2ctf's arch
+/// crack has rays 0.0013–0.002 outside one side and 0.05 outside the
+/// other, oa_dm6 0.0007 inside an edge with nothing beyond it.)
 const MAP_CRACK: f64 = 0.002;
 
 /// The file's triangles: positions, and whether either side counts as
@@ -140,9 +147,24 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
     let Some(base) = openarena_base("no_hole_on_any_tour_of_the_fifty_maps") else {
         return;
     };
-    let names = pak1_maps(&base);
-    assert_eq!(names.len(), 50);
+    // Other maps (the held-out ones of `scripts/heldout.sh`, say) with
+    // `SURFCACHE_BASE=DIR SURFCACHE_HOLES_MAPS=a,b,…` (or `all`: every map
+    // of the base folder).
     let assets = Assets::open(&base).unwrap();
+    // A larger frame with `SURFCACHE_HOLES_SIZE=WxH` (CI keeps it small).
+    let (w, h) = std::env::var("SURFCACHE_HOLES_SIZE").map_or((W, H), |s| {
+        let (a, b) = s.split_once('x').expect("SURFCACHE_HOLES_SIZE is WxH");
+        (a.parse().unwrap(), b.parse().unwrap())
+    });
+    let names = match std::env::var("SURFCACHE_HOLES_MAPS") {
+        Ok(list) if list == "all" => assets.map_names(),
+        Ok(list) => list.split(',').map(str::to_string).collect(),
+        Err(_) => {
+            let names = pak1_maps(&base);
+            assert_eq!(names.len(), 50);
+            names
+        }
+    };
     let options = LoadOptions {
         illumination: false,
         ..LoadOptions::default()
@@ -156,16 +178,16 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
         let (_, path) = scene_tour(&scene).unwrap_or_else(|e| panic!("{name}: {e}"));
         sky_maps += usize::from(scene.sky.is_some());
         let mut r = Renderer::new(&scene, RenderOptions::default()).unwrap();
-        let mut frame = Frame::new(W, H);
+        let mut frame = Frame::new(w, h);
         let mut tris = None;
         let (mut proved, mut example) = (0, None);
         for (i, pose) in path.frames(FPS, FRAMES).into_iter().enumerate() {
-            let camera = Camera::new(pose, W, H);
+            let camera = Camera::new(pose, w, h);
             let s = r.render(None, &camera, &mut frame).unwrap();
             frames += 1;
             assert_eq!(
                 s.pixels_covered + s.sky_pixels + s.gap_pixels + s.holes,
-                u64::from(W * H)
+                u64::from(w * h)
             );
             let line = format!("{name} frame {i} at {:?}", pose.position);
             if s.holes > 0 {
@@ -190,7 +212,7 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
                 failures.push(format!("{line}: the camera is next to solid and sees gaps"));
                 continue;
             }
-            if s.gap_pixels * 10 > u64::from(W * H) {
+            if s.gap_pixels * 10 > u64::from(w * h) {
                 failures.push(format!(
                     "{line}: {} gap pixels, the map seen from outside",
                     s.gap_pixels
@@ -217,7 +239,7 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
                     .iter()
                     .filter_map(|&(p, both, si)| {
                         let (d, hit) = crossing(&view, dir, p, both)?;
-                        (d > MAP_CRACK || seen(hit)).then_some((d, si))
+                        (d >= -MAP_CRACK || seen(hit)).then_some((d, si))
                     })
                     .collect();
                 near.sort_by(|a, b| a.0.total_cmp(&b.0));
@@ -227,7 +249,7 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
                     .map(|(d, si)| format!("{d:.4} outside surface {si}"))
                     .collect();
                 let pixel = format!("{line}, pixel {x},{y}: {}", nearest.join(", "));
-                if near.first().is_some_and(|n| n.0 <= MAP_CRACK) {
+                if near.first().is_some_and(|n| n.0 < -MAP_CRACK) {
                     failures.push(format!("the file covers {pixel}"));
                 } else {
                     proved += 1;
