@@ -243,8 +243,12 @@ mod dispatch {
     use super::{BlendRequest, Kernel, MipLevel, Rgb565, Scratch};
 
     /// A variant compiled with `features`: the function and its list.
+    /// The column path ([`super::run_columns`]) is a function of its own in
+    /// each variant, out of line: inlined beside the row path, a change to
+    /// it changed the row path's code as well (callgrind: 16×16 mip 2 read
+    /// 2 % more instructions for a change to the columns only).
     macro_rules! kernel {
-        ($name:ident, $list:ident = [$($feature:literal),+]) => {
+        ($name:ident, $columns:ident, $list:ident = [$($feature:literal),+]) => {
             pub(super) const $list: &[&str] = &[$($feature),+];
 
             #[cfg(target_arch = "x86_64")]
@@ -256,16 +260,60 @@ mod dispatch {
                 stride: usize,
                 s: &mut Scratch,
             ) {
-                super::run(req, level, dst, stride, s)
+                if super::by_columns(req) {
+                    $columns(req, level, dst, stride, s)
+                } else {
+                    super::run(req, level, dst, stride, s)
+                }
+            }
+
+            #[cfg(target_arch = "x86_64")]
+            $(#[target_feature(enable = $feature)])+
+            #[inline(never)]
+            fn $columns(
+                req: &BlendRequest<'_>,
+                level: &MipLevel<Rgb565>,
+                dst: &mut [Rgb565],
+                stride: usize,
+                s: &mut Scratch,
+            ) {
+                super::run_columns(req, level, dst, stride, s)
             }
         };
     }
 
-    kernel!(run_avx2, AVX2 = ["avx2"]);
+    kernel!(run_avx2, columns_avx2, AVX2 = ["avx2"]);
     kernel!(
         run_avx512,
+        columns_avx512,
         AVX512 = ["avx2", "avx512f", "avx512bw", "avx512vl"]
     );
+
+    /// The baseline variant, split the same way.
+    fn run_portable(
+        req: &BlendRequest<'_>,
+        level: &MipLevel<Rgb565>,
+        dst: &mut [Rgb565],
+        stride: usize,
+        s: &mut Scratch,
+    ) {
+        if super::by_columns(req) {
+            columns_portable(req, level, dst, stride, s)
+        } else {
+            super::run(req, level, dst, stride, s)
+        }
+    }
+
+    #[inline(never)]
+    fn columns_portable(
+        req: &BlendRequest<'_>,
+        level: &MipLevel<Rgb565>,
+        dst: &mut [Rgb565],
+        stride: usize,
+        s: &mut Scratch,
+    ) {
+        super::run_columns(req, level, dst, stride, s)
+    }
 
     /// The features `detected` knows (and every one it knows).
     #[cfg(test)]
@@ -310,7 +358,7 @@ mod dispatch {
             #[cfg(target_arch = "x86_64")]
             // SAFETY: as above, with `AVX512` and `run_avx512`.
             Kernel::Avx512 => unsafe { run_avx512(req, level, dst, stride, s) },
-            _ => super::run(req, level, dst, stride, s),
+            _ => run_portable(req, level, dst, stride, s),
         }
     }
 }
@@ -353,9 +401,7 @@ fn run(
 ) {
     let w = req.width as usize;
     let h = req.height as usize;
-    if w <= MAX_COLUMNS_WIDTH && h > w {
-        return run_columns(req, level, dst, stride, s);
-    }
+    debug_assert!(!by_columns(req), "a sliver goes to run_columns");
     let map = req.light;
     let r = map.ratio_log2();
     let mip = req.mip;
@@ -450,6 +496,14 @@ fn run(
 /// column ([`run_columns`]): a row of one texel costs a whole row's set-up.
 const MAX_COLUMNS_WIDTH: usize = 4;
 
+/// Whether `req` is blended column by column ([`run_columns`]) rather than
+/// row by row ([`run`]).
+#[inline(always)]
+fn by_columns(req: &BlendRequest<'_>) -> bool {
+    let (w, h) = (req.width as usize, req.height as usize);
+    w <= MAX_COLUMNS_WIDTH && h > w
+}
+
 /// The transposed path for slivers (`1×N`): each column of the request is
 /// blended as if it were a row. The light down a column is the same
 /// two-stage interpolation as across a row, in the other order: first the
@@ -483,13 +537,21 @@ fn run_columns(
         // The texels of column `c`, wrapping down the texture.
         let x = (start.x0 + c) % tw;
         let texels = level.texels();
+        // A column taller than the texture repeats itself every `th` rows:
+        // those are gathered once (strided loads, a line each) and copied.
+        let once = h.min(th);
         let mut y = start.y as usize;
         let mut filled = 0;
-        while filled < h {
-            let n = (th - y).min(h - filled);
+        while filled < once {
+            let n = (th - y).min(once - filled);
             strided::gather(&texels[y * tw + x..], tw, &mut column[filled..filled + n]);
             filled += n;
             y = 0;
+        }
+        while filled < h {
+            let n = once.min(h - filled);
+            column.copy_within(..n, filled);
+            filled += n;
         }
         let u = i64::from(req.light_u0) + c as i64;
         let at = if mip >= r {
