@@ -30,7 +30,7 @@
 use rayon::prelude::*;
 use surfcache_texels::Rgb565;
 
-use crate::clip::{ScreenPolygon, span};
+use crate::clip::{ScreenPolygon, spans4};
 use crate::pixel::FramePixel;
 
 /// No polygon at this pixel.
@@ -231,8 +231,14 @@ fn id_band(
         }
         let [a, b, c] = p.inv_z;
         let i = i as u32;
+        // Spans four rows at a time (`spans4`: the same as `span` row by row).
+        let mut spans = [(0, 0); 4];
         for y in r0..r1 {
-            let (x0, x1) = span(&p.edges, y, width);
+            let k = ((y - r0) % 4) as usize;
+            if k == 0 {
+                spans = spans4(&p.edges, y, width);
+            }
+            let (x0, x1) = spans[k];
             if x0 >= x1 {
                 continue;
             }
@@ -975,6 +981,7 @@ mod isa {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::clip::span;
 
     /// The id pass by its definition, pixel by pixel over a frame-sized
     /// buffer: every polygon in order, a pixel taken when its `1/z` is
