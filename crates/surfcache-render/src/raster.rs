@@ -211,8 +211,10 @@ fn id_pass_with(
     coverage
 }
 
+/// `AVX2`: built into the AVX2 entry only, where the depth test runs on
+/// [`isa::depth_avx2`].
 #[inline(always)]
-fn id_band(
+fn id_band<const AVX2: bool>(
     polys: &[ScreenPolygon],
     width: u32,
     y_start: u32,
@@ -252,6 +254,16 @@ fn id_band(
             // counts in `i32` (exact in `f32` below 2^24, as `usize` is):
             // packed 32-bit conversion exists in SSE2, 64-bit does not.
             let x0 = x0 as i32;
+            #[cfg(target_arch = "x86_64")]
+            if AVX2 {
+                // SAFETY: `AVX2` is true only in `id_band_avx2`, which runs
+                // only where the CPU has AVX2 (see `band_fn!`).
+                #[allow(unsafe_code)]
+                unsafe {
+                    isa::depth_avx2(ids, depth, a, x0, c_row, i)
+                };
+                continue;
+            }
             for (k, (id, d)) in (0i32..).zip(ids.iter_mut().zip(depth.iter_mut())) {
                 let iz = a * ((x0 + k) as f32 + 0.5) + c_row;
                 let m = 0u32.wrapping_sub(u32::from(iz > *d));
@@ -748,7 +760,7 @@ mod isa {
     /// Defines `$name` (baseline) and `$avx2` (AVX2) around `$body`, and
     /// the [`Isa`] method `$method` that runs the one asked for.
     macro_rules! band_fn {
-        ($method:ident, $name:ident, $avx2:ident, $body:path,
+        ($method:ident, $name:ident, $avx2:ident, $body:path, $avx2_body:path,
          ($($arg:ident: $ty:ty),*) $(-> $ret:ty)?) => {
             #[inline(never)]
             #[allow(clippy::too_many_arguments)]
@@ -761,7 +773,7 @@ mod isa {
             #[inline(never)]
             #[allow(clippy::too_many_arguments)]
             fn $avx2($($arg: $ty),*) $(-> $ret)? {
-                $body($($arg),*)
+                $avx2_body($($arg),*)
             }
 
             impl Isa {
@@ -782,6 +794,66 @@ mod isa {
                 }
             }
         };
+    }
+
+    /// The depth test of one span in AVX2: eight pixels at a time, each the
+    /// scalar loop's `a · (x + 0.5) + c_row` and `>`, blended and stored
+    /// whole (the scratch is the thread's own; a masked store, which the
+    /// compiler makes of the scalar loop, cannot forward to the next
+    /// polygon's load of the same pixels), then the last pixels one by one.
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx2")]
+    pub(super) fn depth_avx2(
+        ids: &mut [u32],
+        depth: &mut [f32],
+        a: f32,
+        x0: i32,
+        c_row: f32,
+        id: u32,
+    ) {
+        use std::arch::x86_64::{
+            _CMP_GT_OQ, _mm256_add_epi32, _mm256_add_ps, _mm256_blendv_ps, _mm256_castsi256_ps,
+            _mm256_cmp_ps, _mm256_cvtepi32_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_epi32,
+            _mm256_set1_ps, _mm256_setr_epi32, _mm256_storeu_ps,
+        };
+        let full = ids.len() / 8 * 8;
+        let (ids8, ids_rest) = ids.split_at_mut(full);
+        let (depth8, depth_rest) = depth.split_at_mut(full);
+        let (av, cv, half) = (
+            _mm256_set1_ps(a),
+            _mm256_set1_ps(c_row),
+            _mm256_set1_ps(0.5),
+        );
+        let idv = _mm256_castsi256_ps(_mm256_set1_epi32(id as i32));
+        let mut x = _mm256_add_epi32(
+            _mm256_set1_epi32(x0),
+            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+        );
+        let eight = _mm256_set1_epi32(8);
+        for (ic, dc) in ids8.chunks_exact_mut(8).zip(depth8.chunks_exact_mut(8)) {
+            // SAFETY: each chunk is 8 elements of 4 bytes, read and written
+            // unaligned (`loadu`/`storeu`); `u32` and `f32` share the bits.
+            unsafe {
+                let iz = _mm256_add_ps(
+                    _mm256_mul_ps(av, _mm256_add_ps(_mm256_cvtepi32_ps(x), half)),
+                    cv,
+                );
+                let d = _mm256_loadu_ps(dc.as_ptr());
+                let m = _mm256_cmp_ps::<_CMP_GT_OQ>(iz, d);
+                _mm256_storeu_ps(dc.as_mut_ptr(), _mm256_blendv_ps(d, iz, m));
+                let old = _mm256_loadu_ps(ic.as_ptr().cast::<f32>());
+                _mm256_storeu_ps(ic.as_mut_ptr().cast::<f32>(), _mm256_blendv_ps(old, idv, m));
+            }
+            x = _mm256_add_epi32(x, eight);
+        }
+        let x0 = x0 + full as i32;
+        for (k, (i, d)) in (0i32..).zip(ids_rest.iter_mut().zip(depth_rest.iter_mut())) {
+            let iz = a * ((x0 + k) as f32 + 0.5) + c_row;
+            if iz > *d {
+                *d = iz;
+                *i = id;
+            }
+        }
     }
 
     /// Whether [`sample_window`] is built (SSE2, the x86-64 baseline).
@@ -971,10 +1043,10 @@ mod isa {
         unreachable!("no SSE2 texturing window on this target");
     }
 
-    band_fn!(id_band, id_band, id_band_avx2, super::id_band,
+    band_fn!(id_band, id_band, id_band_avx2, super::id_band::<false>, super::id_band::<true>,
         (polys: &[ScreenPolygon], width: u32, y_start: u32, rows: u32,
          ids: &mut [u32], depth: &mut [f32]));
-    band_fn!(gather, gather, gather_avx2, super::gather,
+    band_fn!(gather, gather, gather_avx2, super::gather, super::gather,
         (polys: usize, w: usize, ids: &[u32], depth: &[f32]) -> super::BandResult);
 }
 
