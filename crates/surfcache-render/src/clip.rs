@@ -531,13 +531,8 @@ mod tests {
 
     #[test]
     fn four_spans_at_once_equal_span_row_by_row() {
-        let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = move |lo: f32, hi: f32| {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            lo + (hi - lo) * ((seed % 1_000_001) as f32 / 1e6)
-        };
+        let mut rng = crate::test_rng::Rng(0x2545_F491_4F6C_DD1Du64);
+        let mut next = |lo: f32, hi: f32| rng.f(lo, hi);
         let mut filled = 0;
         for case in 0..3_000 {
             let width = 1 + next(0.0, 1999.0) as u32;
@@ -583,13 +578,8 @@ mod tests {
 
         use crate::camera::Camera;
 
-        let mut seed = 0x9E37_79B9_7F4A_7C15u64;
-        let mut next = move |lo: f32, hi: f32| {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            lo + (hi - lo) * ((seed % 1_000_001) as f32 / 1e6)
-        };
+        let mut rng = crate::test_rng::Rng(0x9E37_79B9_7F4A_7C15u64);
+        let mut next = |lo: f32, hi: f32| rng.f(lo, hi);
         let (mut culled, mut kept, mut precull) = (0, 0, 0);
         for _ in 0..20_000 {
             // A convex polygon (a regular one, squashed and turned) in a
@@ -735,13 +725,8 @@ mod tests {
         // centre inside the union is covered at least once, exactly once
         // beyond the crack guard of the shared edge, never more than twice,
         // and none outside the union beyond the guard.
-        let mut seed = 0x2545_F491_4F6C_DD1Du64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            (seed % 1_000_000) as f64 / 1e6
-        };
+        let mut rng = crate::test_rng::Rng(0x2545_F491_4F6C_DD1D);
+        let mut next = || rng.unit();
         let (w, h) = (64u32, 48u32);
         let guard = 2.0 * f64::from(CRACK_GUARD);
         let mut on_edge = 0;

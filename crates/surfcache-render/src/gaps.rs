@@ -255,13 +255,8 @@ mod tests {
 
     #[test]
     fn against_the_reference_on_random_maps() {
-        let mut seed = 0x2545_f491_u32;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 17;
-            seed ^= seed << 5;
-            seed
-        };
+        let mut rng = crate::test_rng::Rng(0x2545_F491_4F6C_DD1D);
+        let mut next = || rng.next();
         for _ in 0..400 {
             let (w, h) = (1 + next() as usize % 9, 1 + next() as usize % 7);
             let holes = next() % 100;

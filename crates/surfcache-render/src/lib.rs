@@ -73,6 +73,8 @@ pub mod sizing;
 pub mod sky;
 pub mod summary;
 pub mod surfaces;
+#[cfg(test)]
+mod test_rng;
 
 pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};
 pub use camera::{Camera, CameraError, View};

@@ -1145,19 +1145,7 @@ mod tests {
         }
     }
 
-    /// A small deterministic generator (xorshift).
-    struct Rng(u64);
-    impl Rng {
-        fn next(&mut self) -> u64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            self.0
-        }
-        fn f(&mut self, lo: f32, hi: f32) -> f32 {
-            lo + (hi - lo) * (self.next() % 1_000_001) as f32 / 1e6
-        }
-    }
+    use crate::test_rng::Rng;
 
     #[test]
     fn banded_passes_equal_the_reference() {
