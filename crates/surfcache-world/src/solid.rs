@@ -370,16 +370,8 @@ impl Solid {
     /// Whether every point of the segment `a → b` is in the map and at least
     /// `margin` from every blocking brush.
     pub fn segment_clear(&self, a: Vec3, b: Vec3, margin: f32) -> bool {
-        if !a.is_finite() || !b.is_finite() || !self.segment_in_map(a, b) {
-            return false;
-        }
-        let m = Vec3::splat(margin);
-        let (lo, hi) = (a.min(b) - m, a.max(b) + m);
-        !self.for_brushes_near(lo.truncate(), hi.truncate(), |br| {
-            hi.cmpge(br.mins).all()
-                && lo.cmple(br.maxs).all()
-                && segment_hits(self.sides(br), a, b, margin)
-        })
+        // Every brush kept blocks (`from_bsp`).
+        self.segment_open(a, b, margin, BLOCKING)
     }
 
     /// Whether the eye sees along the segment `a → b`: every leaf it
@@ -388,15 +380,22 @@ impl Solid {
     /// player clip and liquids hide nothing). What lies beyond solid is
     /// hidden from a camera at `a` whatever the depth buffer would say.
     pub fn segment_sees(&self, a: Vec3, b: Vec3) -> bool {
+        self.segment_open(a, b, 0.0, CONTENTS_SOLID)
+    }
+
+    /// Whether every point of `a → b` is in the map and at least `margin`
+    /// from every brush with a content flag of `contents`.
+    fn segment_open(&self, a: Vec3, b: Vec3, margin: f32, contents: i32) -> bool {
         if !a.is_finite() || !b.is_finite() || !self.segment_in_map(a, b) {
             return false;
         }
-        let (lo, hi) = (a.min(b), a.max(b));
+        let m = Vec3::splat(margin);
+        let (lo, hi) = (a.min(b) - m, a.max(b) + m);
         !self.for_brushes_near(lo.truncate(), hi.truncate(), |br| {
-            br.contents & CONTENTS_SOLID != 0
+            br.contents & contents != 0
                 && hi.cmpge(br.mins).all()
                 && lo.cmple(br.maxs).all()
-                && segment_hits(self.sides(br), a, b, 0.0)
+                && segment_hits(self.sides(br), a, b, margin)
         })
     }
 
