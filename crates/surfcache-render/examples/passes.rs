@@ -5,7 +5,10 @@
 //!
 //! `cargo run --release -p surfcache-render --example passes -- [MAP|builtin]
 //! [--size WxH] [--frames N] [--cache-mb MB|none] [--threads T]
-//! [--rotate] [--move-budget TEXELS] [--laps L]`
+//! [--rotate] [--move-budget TEXELS] [--laps L] [--frame F]`
+//!
+//! With `--frame F` only frame `F` of the `N`-frame tour is rendered, every
+//! lap: a heavy frame, found in `surfcache run`'s `frames.csv`, profiled alone.
 //!
 //! With `--laps L` the timed lap is flown `L` times and each frame's stages
 //! count at their fastest of the `L`: on a machine shared with other jobs
@@ -22,6 +25,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut map = "builtin".to_string();
     let (mut w, mut h, mut frames, mut cache_mb, mut threads) = (1920, 1080, 100, Some(32), 0);
     let (mut rotate, mut move_budget, mut laps) = (false, 0, 1usize);
+    let mut only: Option<usize> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
         let mut value = || args.next().ok_or(format!("{a} needs a value"));
@@ -40,6 +44,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--rotate" => rotate = true,
             "--move-budget" => move_budget = value()?.parse()?,
             "--laps" => laps = value()?.parse::<usize>()?.max(1),
+            "--frame" => only = Some(value()?.parse()?),
             _ if a.starts_with("--") => return Err(format!("unknown flag {a}").into()),
             _ => map = a,
         }
@@ -52,7 +57,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let (_, path) = scene_tour(&scene)?;
         (scene, path)
     };
-    let poses = path.frames(30.0, frames);
+    let mut poses = path.frames(30.0, frames);
+    if let Some(f) = only {
+        let pose = *poses
+            .get(f)
+            .ok_or(format!("--frame {f}: the tour has {frames} frames"))?;
+        poses = vec![pose];
+    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .build()?;

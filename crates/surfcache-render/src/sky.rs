@@ -17,12 +17,14 @@
 //!   `tcMod scroll` × time;
 //! - else (the images are missing) a plain [`SKY_COLOUR`].
 //!
-//! The sky is point-sampled from mip 0 and costs a few arithmetic
-//! operations and two `acos` per sky pixel; it reads no cache slot and
-//! makes no request, so it does not enter the cache's statistics.
+//! The sky is point-sampled from mip 0. A far box costs a few arithmetic
+//! operations and a division a pixel; a cloud layer finds the dome exactly
+//! every few pixels and steps between (`cloud_run`). The sky reads no cache
+//! slot and makes no request, so it does not enter the cache's statistics.
 
 use rayon::prelude::*;
 use surfcache_texels::Rgb565;
+use surfcache_texels::texture::wrap;
 use surfcache_world::glam::DVec3;
 use surfcache_world::{Sky, SkyClouds};
 
@@ -100,6 +102,7 @@ pub(crate) fn sky_pass<P: FramePixel>(
 ) {
     let w = view.width as usize;
     let band = band_rows.max(1) as usize * w;
+    let step = cloud_step(view.fx);
     color
         .par_chunks_mut(band)
         .enumerate()
@@ -120,7 +123,7 @@ pub(crate) fn sky_pass<P: FramePixel>(
                             - view.up * ((yc - view.cy) / view.fy)
                     };
                     match (&sky.far_box, &sky.clouds) {
-                        (None, Some(clouds)) => cloud_run(sky, clouds, time, pixels, ray),
+                        (None, Some(clouds)) => cloud_run(sky, clouds, time, step, pixels, ray),
                         _ => {
                             for (k, c) in pixels.iter_mut().enumerate() {
                                 *c = P::from_rgb565(sky_colour(sky, ray(k), time));
@@ -132,45 +135,89 @@ pub(crate) fn sky_pass<P: FramePixel>(
         });
 }
 
-/// Pixels between two exactly computed cloud coordinates along a run.
+/// Pixels between two exactly computed cloud coordinates along a run, on a
+/// view whose focal length is [`CLOUD_STEP_FOCAL`] pixels (640 wide at 90°).
 const CLOUD_STEP: usize = 8;
 
-/// A run of cloud-sky pixels: the dome's coordinates (two square roots and
-/// two arc cosines a ray, some 100 ns) are computed exactly every
-/// [`CLOUD_STEP`] pixels and at the run's last pixel, and interpolated
-/// linearly between; scale, scroll and the texel are per pixel. On a
-/// 640×480 frame the dome moves by well under a texel between anchors.
+/// The focal length at which anchors are [`CLOUD_STEP`] pixels apart; a
+/// longer one spaces them by as many more pixels, so that they stay the same
+/// angle apart (1/40 radian at the view's centre) whatever the frame size.
+const CLOUD_STEP_FOCAL: f64 = 320.0;
+
+/// The anchor spacing of [`cloud_run`] for a view of focal length `fx`.
+fn cloud_step(fx: f64) -> usize {
+    ((CLOUD_STEP as f64 * fx / CLOUD_STEP_FOCAL) as usize).clamp(CLOUD_STEP, 64)
+}
+
+/// Fraction bits of the texel coordinates stepped along a cloud run.
+const CLOUD_FRACTION: u32 = 16;
+
+/// A run of cloud-sky pixels. The dome's coordinates (two square roots and
+/// two arc cosines a ray, some 100 ns) are computed exactly every `step`
+/// pixels and at the run's last pixel, whose texels are exactly
+/// [`sky_colour`]'s. Between anchors the texel coordinates, scale and
+/// scroll applied, step linearly in 16.16 fixed point: two adds, two masks
+/// and a load a pixel. Anchors 1/40 radian apart keep the interpolation well
+/// under a texel from the exact dome.
 fn cloud_run<P: FramePixel>(
     sky: &Sky,
     clouds: &SkyClouds,
     time: f64,
+    step: usize,
     pixels: &mut [P],
     ray: impl Fn(usize) -> DVec3,
 ) {
     let height = f64::from(sky.cloud_height);
+    let level = &clouds.texture.levels()[0];
+    let (w, h) = (level.width(), level.height());
+    let texels = level.texels();
+    // Scale and scroll: texture coordinates (in turns) of dome coordinates.
+    let turns = |(s, t): (f64, f64)| {
+        (
+            s * f64::from(clouds.scale[0]) + f64::from(clouds.scroll[0]) * time,
+            t * f64::from(clouds.scale[1]) + f64::from(clouds.scroll[1]) * time,
+        )
+    };
+    let one = f64::from(1u32 << CLOUD_FRACTION);
     let n = pixels.len();
     let mut k = 0;
+    let mut a = turns(cloud_coords(ray(0), height));
     while k < n {
-        let end = (k + CLOUD_STEP).min(n - 1);
-        let (s0, t0) = cloud_coords(ray(k), height);
-        let (s1, t1) = if end > k {
-            cloud_coords(ray(end), height)
+        let end = (k + step).min(n - 1);
+        let b = if end > k {
+            turns(cloud_coords(ray(end), height))
         } else {
-            (s0, t0)
+            a
         };
-        let span = (end - k).max(1) as f64;
         let last = if end == n - 1 { end } else { end - 1 };
-        for (i, c) in pixels[k..=last].iter_mut().enumerate() {
-            let f = i as f64 / span;
-            *c = P::from_rgb565(cloud_texel(
-                clouds,
-                s0 + (s1 - s0) * f,
-                t0 + (t1 - t0) * f,
-                time,
-            ));
+        // The anchor's texel exactly as `cloud_texel` finds it (the fixed
+        // point's integer part of `fraction × size` is its truncation).
+        let mut u = (unit_fraction(a.0) * f64::from(w) * one) as i64;
+        let mut v = (unit_fraction(a.1) * f64::from(h) * one) as i64;
+        let span = (end - k).max(1) as f64;
+        let du = ((b.0 - a.0) * f64::from(w) * one / span) as i64;
+        let dv = ((b.1 - a.1) * f64::from(h) * one / span) as i64;
+        for c in &mut pixels[k..=last] {
+            let x = wrap(u >> CLOUD_FRACTION, w);
+            let y = wrap(v >> CLOUD_FRACTION, h);
+            *c = P::from_rgb565(texels[y * w as usize + x]);
+            u += du;
+            v += dv;
+        }
+        if last == n - 1 && last > k {
+            // The run's last pixel is an anchor: exactly `b`'s texel.
+            pixels[last] = P::from_rgb565(turns_texel(level, b));
         }
         k = last + 1;
+        a = b;
     }
+}
+
+/// The texel of mip level `level` at texture coordinates `(s, t)` in turns.
+fn turns_texel(level: &surfcache_texels::MipLevel<Rgb565>, (s, t): (f64, f64)) -> Rgb565 {
+    let x = (unit_fraction(s) * f64::from(level.width())) as i64;
+    let y = (unit_fraction(t) * f64::from(level.height())) as i64;
+    level.texel_wrapped(x, y)
 }
 
 /// The cloud texel at dome coordinates `(s, t)` (of [`cloud_coords`]), with
@@ -178,10 +225,7 @@ fn cloud_run<P: FramePixel>(
 fn cloud_texel(c: &SkyClouds, s: f64, t: f64, time: f64) -> Rgb565 {
     let s = s * f64::from(c.scale[0]) + f64::from(c.scroll[0]) * time;
     let t = t * f64::from(c.scale[1]) + f64::from(c.scroll[1]) * time;
-    let level = &c.texture.levels()[0];
-    let x = (unit_fraction(s) * f64::from(level.width())) as i64;
-    let y = (unit_fraction(t) * f64::from(level.height())) as i64;
-    level.texel_wrapped(x, y)
+    turns_texel(&c.texture.levels()[0], (s, t))
 }
 
 /// `v.rem_euclid(1.0)`, bit for bit, without its `fmod` call (a loop in
@@ -268,25 +312,33 @@ mod tests {
         };
         let clouds = sky.clouds.as_ref().unwrap();
         let time = 1.25;
-        // A row of a 640-wide view looking up at the dome, runs of every
-        // length from 1 to 40 pixels.
-        let ray = |x: usize| DVec3::new(1.0, (x as f64 - 320.0) / 400.0, 0.6);
-        let (mut differ, mut total) = (0, 0);
-        let mut x0 = 0;
-        for len in 1..=40 {
-            let mut got = vec![Rgb565(0); len];
-            cloud_run(&sky, clouds, time, &mut got, |k| ray(x0 + k));
-            for (k, &c) in got.iter().enumerate() {
-                let exact = sky_colour(&sky, ray(x0 + k), time);
-                if k % CLOUD_STEP == 0 || k == len - 1 {
-                    assert_eq!(c, exact, "anchor {k} of a run of {len}");
+        // A row of a view looking up at the dome, 640 wide at 90° and 1920
+        // wide (anchors 24 pixels apart, the same angle), runs of every
+        // length from 1 to 80 pixels.
+        for (width, fx) in [(640.0, 320.0), (1920.0, 960.0)] {
+            let step = cloud_step(fx);
+            assert_eq!(step, CLOUD_STEP * fx as usize / 320);
+            let ray = |x: usize| DVec3::new(1.0, (x as f64 - width / 2.0) / (fx * 1.25), 0.6);
+            let (mut differ, mut total) = (0, 0);
+            let mut x0 = 0;
+            for len in 1..=80 {
+                let mut got = vec![Rgb565(0); len];
+                cloud_run(&sky, clouds, time, step, &mut got, |k| ray(x0 + k));
+                for (k, &c) in got.iter().enumerate() {
+                    let exact = sky_colour(&sky, ray(x0 + k), time);
+                    if k % step == 0 || k == len - 1 {
+                        assert_eq!(c, exact, "anchor {k} of a run of {len} ({width} wide)");
+                    }
+                    differ += usize::from(c != exact);
+                    total += 1;
                 }
-                differ += usize::from(c != exact);
-                total += 1;
+                x0 = (x0 + len) % (width as usize - 80);
             }
-            x0 += len;
+            assert!(
+                differ * 200 <= total,
+                "{width} wide: {differ} of {total} pixels differ"
+            );
         }
-        assert!(differ * 50 <= total, "{differ} of {total} pixels differ");
     }
 
     #[test]

@@ -147,9 +147,10 @@ impl<T: Texel> MipLevel<T> {
 
 /// `v.rem_euclid(n)`: a mask where `n` is a power of two (most textures,
 /// and a 64-bit division is some 40 cycles on the sky's path, which wraps
-/// two coordinates a pixel).
+/// two coordinates a pixel). A texel coordinate wrapped into a texture
+/// `n` texels across.
 #[inline]
-fn wrap(v: i64, n: u32) -> usize {
+pub fn wrap(v: i64, n: u32) -> usize {
     if n.is_power_of_two() {
         (v & (i64::from(n) - 1)) as usize
     } else {
