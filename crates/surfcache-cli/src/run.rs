@@ -417,6 +417,11 @@ pub struct RunSummary {
     pub density: Option<f64>,
     /// Texels in the cache.
     pub cache_texels: u64,
+    /// Bytes of the cache's arena: its page rows and their padding
+    /// (`CacheConfig::row_padding`), beyond the budget; printed, not
+    /// written to `summary.json`.
+    #[serde(skip)]
+    pub arena_bytes: usize,
     /// Pages in the cache.
     pub pages: u64,
     /// The texel density of the map (`--density`): `native` or `ideal:D`.
@@ -449,6 +454,7 @@ impl RunSummary {
             cache_auto: size.is_some_and(|s| s.auto),
             density: size.and_then(|s| s.density),
             cache_texels: cs.map_or(0, |s| s.cache_texels),
+            arena_bytes: cache.map_or(0, |(c, _)| c.arena_bytes()),
             pages: cs.map_or(0, |s| s.pages),
             texel_density: crate::options::density_flag(args.density),
         }
@@ -578,13 +584,18 @@ fn print_table(out: &mut impl Write, summary: &RunSummary, dir: &Path) -> std::i
     )?;
     writeln!(out, "frames             {}", s.frames)?;
     if r.cached {
+        let arena = r.arena_bytes as f64 / f64::from(1u32 << 20);
         match r.density {
             Some(d) if r.cache_auto => writeln!(
                 out,
-                "cache              {:.2} MiB (auto: {d:.2} texels per pixel)",
+                "cache              {:.2} MiB (auto: {d:.2} texels per pixel; arena {arena:.2} MiB with the rows' padding)",
                 r.cache_mb
             )?,
-            _ => writeln!(out, "cache              {:.2} MiB", r.cache_mb)?,
+            _ => writeln!(
+                out,
+                "cache              {:.2} MiB (arena {arena:.2} MiB with the rows' padding)",
+                r.cache_mb
+            )?,
         }
     }
     writeln!(

@@ -6,10 +6,14 @@ use crate::config::{CacheConfig, ConfigError};
 use crate::error::InsertError;
 use crate::packer::{Change, Packer, Placement};
 
-/// A cache of lit surfaces in one arena of `T` texels, `page_width` wide.
+/// A cache of lit surfaces in one arena of `T` texels: rows of
+/// `page_width` texels, each followed by
+/// [`row_padding`](CacheConfig::row_padding) texels that no surface holds.
 ///
 /// Texel `(u, v)` of a surface placed at `(x, y)` is
-/// `arena[(y + v) * stride + x + u]` with `stride == page_width`.
+/// `arena[(y + v) * stride + x + u]` with `stride == page_width +
+/// row_padding` ([`SurfaceCache::stride`]). Nothing the cache does writes
+/// the padding: only a caller writing past a surface's row can.
 /// See the [crate documentation](crate) for the algorithm and an example.
 pub struct SurfaceCache<K, T = u16> {
     packer: Packer<K>,
@@ -53,9 +57,10 @@ pub struct PageMut<'a, T> {
     pub y: u32,
     /// Rows in the page.
     pub height: u16,
-    /// The page's rows, `stride` texels each.
+    /// The page's rows, `stride` texels each (the last `stride −
+    /// page_width` of a row are padding).
     pub texels: &'a mut [T],
-    /// Width of a row.
+    /// Texels from a row to the next.
     pub stride: usize,
 }
 
@@ -123,11 +128,12 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
     crate::packer::delegate_to_packer!();
 
     /// A cache shaped by `config`; the arena of `budget_bytes / size_of::<T>()`
-    /// texels (rounded down to whole page rows) is allocated here, and
+    /// texels (rounded down to whole page rows), and the rows' padding, is
+    /// allocated here ([`SurfaceCache::arena_bytes`]), and
     /// [`ConfigError::OutOfMemory`] returned if the allocator refuses it.
     pub fn new(config: CacheConfig) -> Result<Self, ConfigError> {
         let packer = Packer::new(&config, size_of::<T>())?;
-        let texels = packer.rows() as usize * usize::from(packer.page_width());
+        let texels = (packer.rows() as usize).saturating_mul(config.stride());
         // A budget the machine cannot hold is an error, not an abort.
         let mut arena = Vec::new();
         arena
@@ -148,12 +154,18 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
         &self.config
     }
 
-    /// Texels between vertically neighbouring texels (the page width).
+    /// Texels between vertically neighbouring texels: the page width and
+    /// the row padding ([`CacheConfig::stride`]).
     pub fn stride(&self) -> usize {
-        usize::from(self.packer.page_width())
+        self.config.stride()
     }
 
-    /// The whole arena, `stride` texels per row.
+    /// Bytes of the arena: the budget's page rows and their padding.
+    pub fn arena_bytes(&self) -> usize {
+        self.arena.len() * size_of::<T>()
+    }
+
+    /// The whole arena, `stride` texels per row (padding included).
     pub fn arena(&self) -> &[T] {
         &self.arena
     }

@@ -21,9 +21,20 @@ use crate::layout::{PagePlan, plan_pages};
 /// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct CacheConfig {
-    /// Width of every page in texels, and so the stride of the arena.
-    /// A power of two in 1..=32768. Default value: 256.
+    /// Width of every page in texels. A power of two in 1..=32768.
+    /// Default value: 256.
     pub page_width: u16,
+    /// Texels of padding after every row of the arena, which no surface
+    /// ever holds: the arena's rows are `page_width + row_padding` texels
+    /// apart ([`SurfaceCache::stride`](crate::SurfaceCache::stride)), so
+    /// that the rows of a column (a sliver stored rotated) do not all fall
+    /// in the same few sets of the CPU's L1 data cache, as they do when rows
+    /// are 512 bytes apart. In 0..=`page_width`. The budget counts page
+    /// texels only: the padding is arena memory beyond it (3.1 % at the
+    /// default), and placement is the same at any padding. An
+    /// [`Atlas`](crate::Atlas) has no texels and ignores it. Default value:
+    /// [`CacheConfig::DEFAULT_ROW_PADDING`].
+    pub row_padding: u16,
     /// Widest surface accepted, 1..=`page_width`. Default value: 256.
     pub max_width: u16,
     /// Tallest surface accepted, 1..=32768. Default value: 256.
@@ -99,6 +110,7 @@ impl Default for CacheConfig {
     fn default() -> Self {
         CacheConfig {
             page_width: 256,
+            row_padding: Self::DEFAULT_ROW_PADDING,
             max_width: 256,
             max_height: 256,
             budget_bytes: 2 << 20,
@@ -341,6 +353,13 @@ pub enum ConfigError {
     ZeroBudget,
     /// `page_width` is zero, not a power of two, or above 32768.
     PageWidth(u16),
+    /// `row_padding` is wider than a page.
+    RowPadding {
+        /// The configured padding.
+        row_padding: u16,
+        /// The page width.
+        page_width: u16,
+    },
     /// `max_width` is zero or wider than a page.
     MaxWidth {
         /// The configured largest width.
@@ -379,7 +398,8 @@ pub enum ConfigError {
         budget_rows: u64,
     },
     /// The memory for the arena could not be had: the allocator refused
-    /// `bytes` (the budget, rounded down to whole page rows).
+    /// `bytes` (the budget, rounded down to whole page rows, and the rows'
+    /// padding).
     OutOfMemory {
         /// Bytes asked for.
         bytes: usize,
@@ -393,6 +413,13 @@ impl fmt::Display for ConfigError {
             ConfigError::PageWidth(w) => write!(
                 f,
                 "page width {w} is not a power of two between 1 and 32768"
+            ),
+            ConfigError::RowPadding {
+                row_padding,
+                page_width,
+            } => write!(
+                f,
+                "row padding {row_padding} must be between 0 and the page width {page_width}"
             ),
             ConfigError::MaxWidth {
                 max_width,
@@ -439,6 +466,20 @@ impl fmt::Display for ConfigError {
 impl std::error::Error for ConfigError {}
 
 impl CacheConfig {
+    /// The default [`row_padding`](Self::row_padding): 8 texels, so that
+    /// rows of 2-byte texels are 528 bytes apart and the 256 rows of a
+    /// column fall in all 64 sets of a 48 KiB, 12-way L1 data cache instead
+    /// of 8 of them; a sliver's blend (a column) then stores at about a
+    /// cycle a texel instead of five (`BENCHMARKS.md`, "The sliver and the
+    /// page's rows").
+    pub const DEFAULT_ROW_PADDING: u16 = 8;
+
+    /// Texels between vertically neighbouring texels of the arena:
+    /// `page_width + row_padding`.
+    pub fn stride(&self) -> usize {
+        usize::from(self.page_width) + usize::from(self.row_padding)
+    }
+
     /// A default configuration with the given budget in bytes.
     pub fn with_budget(budget_bytes: usize) -> Self {
         CacheConfig {
@@ -455,6 +496,12 @@ impl CacheConfig {
         }
         if self.page_width == 0 || !self.page_width.is_power_of_two() || self.page_width > 32768 {
             return Err(ConfigError::PageWidth(self.page_width));
+        }
+        if self.row_padding > self.page_width {
+            return Err(ConfigError::RowPadding {
+                row_padding: self.row_padding,
+                page_width: self.page_width,
+            });
         }
         if self.max_width == 0 || self.max_width > self.page_width {
             return Err(ConfigError::MaxWidth {
@@ -522,5 +569,35 @@ mod tests {
         }
         assert!("random".parse::<Policy>().is_err());
         assert!("last".parse::<GapChoice>().is_err());
+    }
+
+    #[test]
+    fn row_padding_is_checked_and_adds_to_the_stride_only() {
+        let config = CacheConfig::default();
+        assert_eq!(config.stride(), 256 + 8);
+        let plan = config.validate(2).unwrap();
+        let unpadded = CacheConfig {
+            row_padding: 0,
+            ..CacheConfig::default()
+        };
+        assert_eq!(unpadded.stride(), 256);
+        assert_eq!(
+            unpadded.validate(2).unwrap(),
+            plan,
+            "the budget counts page texels only"
+        );
+        let wide = CacheConfig {
+            row_padding: 257,
+            ..CacheConfig::default()
+        };
+        let e = wide.validate(2).unwrap_err();
+        assert_eq!(
+            e,
+            ConfigError::RowPadding {
+                row_padding: 257,
+                page_width: 256
+            }
+        );
+        assert!(e.to_string().contains("row padding 257"), "{e}");
     }
 }

@@ -10,6 +10,9 @@
 //!   only the texels a polygon covers at its mip level are cached;
 //! - **pages** 256 texels wide and of varied heights, surfaces side by side
 //!   in a page, so that every surface is addressed with one fixed stride;
+//!   the arena's rows are padded to 264 texels
+//!   ([`CacheConfig::row_padding`]) so that a column's texels (a sliver
+//!   stored rotated) spread over the CPU's L1 cache sets;
 //! - **height classes** in steps of 8, their page counts laid out along a
 //!   perspective curve ([`Layout`]);
 //! - **hash lookup**, **LRU by access count**, **best-fit insertion** that
@@ -54,7 +57,7 @@
 //! ```
 //! use surfcache::{CacheConfig, SurfaceCache};
 //!
-//! // 2 MiB of 16-bit texels in pages 256 wide.
+//! // 2 MiB of 16-bit texels in pages 256 wide, rows 264 apart.
 //! let mut cache: SurfaceCache<(u32, u8)> = SurfaceCache::new(CacheConfig::default()).unwrap();
 //!
 //! cache.begin_frame();
@@ -70,7 +73,7 @@
 //! assert!(!hit);
 //! // The rasterizer reads texel (u, v) at texels[v * stride + u].
 //! assert_eq!(surface.texels[3 * surface.stride + 5], 0x7bef);
-//! assert_eq!(surface.stride, 256);
+//! assert_eq!(surface.stride, 256 + 8); // page width + row padding
 //!
 //! // Next frame: a hit, no blending.
 //! cache.begin_frame();

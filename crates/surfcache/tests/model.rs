@@ -47,6 +47,7 @@ fn config() -> impl Strategy<Value = CacheConfig> {
         any::<bool>(),
         any::<bool>(),
         prop_oneof![Just(0u64), Just(600), Just(1 << 20)],
+        prop_oneof![Just(CacheConfig::DEFAULT_ROW_PADDING), Just(0u16), Just(3)],
     )
         .prop_map(
             |(
@@ -59,6 +60,7 @@ fn config() -> impl Strategy<Value = CacheConfig> {
                 redivide,
                 rotate,
                 move_budget,
+                row_padding,
             )| {
                 CacheConfig {
                     budget_bytes: 2 * 256 * 1400,
@@ -75,6 +77,7 @@ fn config() -> impl Strategy<Value = CacheConfig> {
                     redivide,
                     rotate,
                     move_budget,
+                    row_padding,
                     ..CacheConfig::default()
                 }
             },
@@ -86,8 +89,86 @@ fn texel(key: u16, u: u16, v: u16) -> u16 {
     key.wrapping_mul(31) ^ u.wrapping_mul(7) ^ v.wrapping_mul(13)
 }
 
+/// A texel whose default, the arena's initial value, is a sentinel that no
+/// surface is ever filled with: padding that still holds it was never
+/// written.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+struct Tx(u16);
+
+const SENTINEL: Tx = Tx(0xDEAD);
+
+impl Default for Tx {
+    fn default() -> Self {
+        SENTINEL
+    }
+}
+
+/// Every padding texel of the arena (the last `stride - page_width` of each
+/// row) still holds the sentinel.
+fn padding_untouched(cache: &SurfaceCache<u16, Tx>) -> Result<(), String> {
+    let (stride, width) = (cache.stride(), usize::from(cache.config().page_width));
+    for (row, texels) in cache.arena().chunks(stride).enumerate() {
+        if let Some(x) = texels[width..].iter().position(|&t| t != SENTINEL) {
+            return Err(format!("padding texel {x} of row {row} was written"));
+        }
+    }
+    Ok(())
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(64))]
+
+    #[test]
+    fn padding_is_never_written(config in config(), ops in prop::collection::vec(op(), 1..300)) {
+        let mut cache: SurfaceCache<u16, Tx> = SurfaceCache::new(config).unwrap();
+        let (stride, width) = (cache.stride(), usize::from(cache.config().page_width));
+        prop_assert_eq!(stride, width + usize::from(cache.config().row_padding));
+        prop_assert_eq!(cache.arena().len() % stride, 0);
+        let mut placed = Vec::new();
+        for (i, op) in ops.into_iter().enumerate() {
+            match op {
+                Op::Frame => {
+                    // Fill the frame's placements the renderer's way, page
+                    // by page, then begin the next frame.
+                    let mut pages = cache.pages_mut();
+                    for (key, p) in placed.drain(..) {
+                        let p: Placement = p;
+                        if let Some(page) = pages.iter_mut().find(|g| g.index == p.page) {
+                            page.surface(&p).fill(Tx(key));
+                        }
+                    }
+                    drop(pages);
+                    cache.begin_frame();
+                }
+                Op::Remove { key } => {
+                    cache.remove(&key);
+                }
+                // Every other miss is filled at once, the rest at the frame's end.
+                Op::Request { key, width, height } => {
+                    if cache.get(&key).is_none() {
+                        if i % 2 == 0 {
+                            if let Ok(mut s) = cache.insert(key, width, height) {
+                                s.fill(Tx(key));
+                            }
+                        } else if let Ok(p) = cache.place(key, width, height) {
+                            placed.retain(|&(k, _)| k != key);
+                            placed.push((key, p));
+                        }
+                        // A placement's moves may have shifted pending ones.
+                        for (k, p) in &mut placed {
+                            if let Some(s) = cache.peek(k) {
+                                *p = s.placement;
+                            }
+                        }
+                        placed.retain(|(k, _)| cache.contains(k));
+                    }
+                }
+            }
+            if let Err(e) = padding_untouched(&cache) {
+                prop_assert!(false, "{}", e);
+            }
+        }
+    }
 
     #[test]
     fn cache_agrees_with_the_model(config in config(), ops in prop::collection::vec(op(), 1..400)) {
@@ -411,8 +492,9 @@ fn scattered_free_rows_join_by_moving_pages() {
     assert_eq!(placed.y % 256, 0);
     for k in [kept, other] {
         let s = cache.peek(&k).unwrap();
+        let p = s.placement;
         assert!(
-            s.texels.iter().step_by(256).all(|&t| t == k),
+            (0..p.height).all(|v| s.row(v).iter().all(|&t| t == k)),
             "{k} kept its texels"
         );
     }
@@ -459,8 +541,9 @@ fn compaction_joins_gaps_and_keeps_texels() {
     assert_eq!(placed.x, 128);
     for k in [1u16, 3, 5, 7] {
         let s = cache.peek(&k).unwrap();
+        let p = s.placement;
         assert!(
-            s.texels.iter().step_by(256).all(|&t| t == k),
+            (0..p.height).all(|v| s.row(v).iter().all(|&t| t == k)),
             "{k} kept its texels"
         );
     }
