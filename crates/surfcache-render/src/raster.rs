@@ -7,7 +7,8 @@
 //!    the largest `1/z` among its pixels (gathered per band, then merged).
 //! 2. **Texturing** (`texture_pass`): each row of the id buffer is cut into
 //!    runs of one polygon, and each run is textured from its surface: a slot
-//!    of the cache (stride 256) or an uncached buffer. Point sampling, with
+//!    of the cache (its rows the cache's stride apart, 264 texels by
+//!    default) or an uncached buffer. Point sampling, with
 //!    the texel coordinates clamped to the surface (a pixel centre on the
 //!    polygon's edge can map a hair outside its rectangle).
 //!
@@ -341,21 +342,16 @@ pub(crate) fn texture_pass<P: FramePixel>(
     let w = width as usize;
     let band = band_rows.max(1) as usize * w;
     assert_eq!(runs.height() * w, color.len(), "runs of another frame size");
+    // Each surface's texels and window, once a frame rather than once a run.
+    let views: Vec<Option<View<'_>>> = draws
+        .iter()
+        .map(|d| d.map(|d| View::of(d, texels_of(&d, arena, direct))))
+        .collect();
     color
         .par_chunks_mut(band)
         .enumerate()
         .for_each(|(b, color)| {
-            texture_band(
-                runs,
-                draws,
-                arena,
-                direct,
-                w,
-                b * band / w,
-                texturing,
-                background,
-                color,
-            )
+            texture_band(runs, &views, w, b * band / w, texturing, background, color)
         });
 }
 
@@ -363,22 +359,15 @@ pub(crate) fn texture_pass<P: FramePixel>(
 // baseline only: with AVX2 (as the id pass, [`Isa`]) it executed 7 % more
 // instructions (callgrind, oa_dm1 at 1920×1080).
 #[inline(never)]
-#[allow(clippy::too_many_arguments)]
 fn texture_band<P: FramePixel>(
     runs: &Runs,
-    draws: &[Option<Draw>],
-    arena: &[Rgb565],
-    direct: &[Rgb565],
+    views: &[Option<View<'_>>],
     w: usize,
     y_start: usize,
     texturing: Texturing,
     background: Rgb565,
     color: &mut [P],
 ) {
-    let texels_of = |d: &Draw| match d.source {
-        Source::Arena => arena,
-        Source::Direct => direct,
-    };
     // Affine rows in two passes: first every stretch's set-up, with a
     // prefetch of the texel line it starts on, then the pixels. A stretch's
     // first texel is a fresh line of the arena almost every time; issued a
@@ -390,10 +379,10 @@ fn texture_band<P: FramePixel>(
         if texturing == Texturing::Affine16 {
             plans.clear();
             for run in row {
-                if let Some(d) = draws.get(run.id as usize).copied().flatten() {
-                    let window = Window::of(&d, texels_of(&d));
+                if let Some(Some(v)) = views.get(run.id as usize) {
                     let (x0, x1) = (usize::from(run.x0), usize::from(run.x1));
-                    plan(&d, x0, x1 - x0, y, |st| {
+                    let window = v.window;
+                    plan(&v.draw, x0, x1 - x0, y, |st| {
                         if let (true, Some(win)) = (st.inside, window) {
                             win.prefetch(st.s, st.t);
                         }
@@ -406,18 +395,27 @@ fn texture_band<P: FramePixel>(
         for run in row {
             let x = usize::from(run.x0);
             let span = &mut out[x..usize::from(run.x1)];
-            match draws.get(run.id as usize).copied().flatten() {
-                Some(d) => match texturing {
-                    Texturing::PerPixel => per_pixel(&d, texels_of(&d), x, y, span),
+            match views.get(run.id as usize) {
+                Some(Some(v)) => match texturing {
+                    Texturing::PerPixel => per_pixel(&v.draw, v.texels, x, y, span),
                     Texturing::Affine16 => {
                         let (these, rest) = planned.split_at(span.len().div_ceil(STEP));
-                        draw_stretches(&d, texels_of(&d), these, span);
+                        draw_stretches(v, these, span);
                         planned = rest;
                     }
                 },
-                None => span.fill(P::from_rgb565(background)),
+                _ => span.fill(P::from_rgb565(background)),
             }
         }
+    }
+}
+
+/// The texel buffer `d` draws from.
+#[inline(always)]
+fn texels_of<'a>(d: &Draw, arena: &'a [Rgb565], direct: &'a [Rgb565]) -> &'a [Rgb565] {
+    match d.source {
+        Source::Arena => arena,
+        Source::Direct => direct,
     }
 }
 
@@ -475,7 +473,7 @@ const ONE: f32 = 65536.0;
 fn affine16<P: FramePixel>(d: &Draw, texels: &[Rgb565], x0: usize, y: f32, run: &mut [P]) {
     let mut stretches = Vec::new();
     plan(d, x0, run.len(), y, |st| stretches.push(st));
-    draw_stretches(d, texels, &stretches, run);
+    draw_stretches(&View::of(*d, texels), &stretches, run);
 }
 
 /// Calls `each` with the [`Stretch`] of every [`STEP`] pixels (the last
@@ -497,16 +495,17 @@ fn plan(d: &Draw, x0: usize, len: usize, y: f32, mut each: impl FnMut(Stretch)) 
     }
 }
 
-/// Draws `run` from `stretches`, its [`plan`]: one per [`STEP`] pixels.
+/// Draws `run` from `stretches`, its [`plan`]: one per [`STEP`] pixels,
+/// from `view`, the [`View`] of its surface.
 #[inline(always)]
-fn draw_stretches<P: FramePixel>(
-    d: &Draw,
-    texels: &[Rgb565],
-    stretches: &[Stretch],
-    run: &mut [P],
-) {
-    let surface = surface(d, texels);
-    let window = Window::of(d, texels);
+fn draw_stretches<P: FramePixel>(view: &View<'_>, stretches: &[Stretch], run: &mut [P]) {
+    let View {
+        ref draw,
+        texels,
+        surface,
+        window,
+    } = *view;
+    let d = draw;
     let (w, h) = (d.width as i32, d.height as i32);
     for (chunk, st) in run.chunks_mut(STEP).zip(stretches) {
         let Stretch {
@@ -539,6 +538,30 @@ fn draw_stretches<P: FramePixel>(
                 s = s.wrapping_add(ds);
                 t = t.wrapping_add(dt);
             }
+        }
+    }
+}
+
+/// A polygon's [`Draw`] and what the texturing loop reads its surface
+/// through, found once a frame.
+#[derive(Clone, Copy)]
+struct View<'a> {
+    draw: Draw,
+    /// The texel buffer it is in.
+    texels: &'a [Rgb565],
+    /// [`surface`].
+    surface: &'a [Rgb565],
+    /// [`Window::of`].
+    window: Option<Window<'a>>,
+}
+
+impl<'a> View<'a> {
+    fn of(draw: Draw, texels: &'a [Rgb565]) -> View<'a> {
+        View {
+            surface: surface(&draw, texels),
+            window: Window::of(&draw, texels),
+            draw,
+            texels,
         }
     }
 }
@@ -613,38 +636,67 @@ fn stretch_scalar(s0: f32, t0: f32, s1: f32, t1: f32, n: usize, w: i32, h: i32) 
     }
 }
 
-/// Texels of one surface seen through a window of 2^16 texels from its
-/// first, for the texturing loop's fast path: where the surface fits in the
-/// window (`(height − 1) · stride + width ≤ 2^16`, every cache slot of a
-/// 256-wide page) and its rows are a power of two apart (every cache slot),
-/// a texel's index is `(t << k) + s` in 16 bits, which SSE2 computes four
-/// pixels at a time (it has shifts but no 32-bit multiply), and a 16-bit
-/// index into a 2^16 array needs no bounds check. The window may reach past
-/// the surface into its neighbours in the arena; the caller's test that
-/// both ends of the stretch are inside the surface keeps every index on it.
+/// Texels in a [`Window`]: more than the largest cache slot spans at the
+/// default row pitch ((256 − 1) · 264 + 256 = 67 576).
+const WINDOW: usize = 1 << 17;
+
+/// Texels of one surface seen through a window of 2^17 texels from its
+/// first, for the texturing loop's fast path. Where the surface fits in
+/// the window (`(height − 1) · stride + width ≤ 2^17`: every cache slot)
+/// and its rows are less than 2^15 texels apart, a texel's index is
+/// `t · stride + s`, which SSE2 computes four pixels at a time with one
+/// `pmaddwd` of the interleaved 16-bit `(s, t)` by `(1, stride)` (it has no
+/// 32-bit multiply), and an index below the window's size needs no bounds
+/// check:
+///
+/// - *narrow*: a stretch whose every index is below 2^16 (every stretch of
+///   a surface of up to 248 rows at the default pitch, and those of the
+///   first 248 rows of a taller one) gets its indices out of the register
+///   one `pextrw` each, as 16-bit numbers;
+/// - *wide*: any other (the last rows of a surface taller than 248 rows)
+///   takes them out as 32-bit lanes masked to 17 bits, twice the
+///   instructions.
+///
+/// The window may reach past the surface into its neighbours in the arena;
+/// the caller's test that both ends of the stretch are inside the surface
+/// keeps every index on it. (A window that could also end at the end of
+/// the texels, for the slots in the arena's last 2^17 texels, took 2.5 %
+/// more instructions in the texturing loop for its offsets.)
 #[derive(Clone, Copy)]
 struct Window<'a> {
-    texels: &'a [Rgb565; 1 << 16],
-    /// `log2` of the stride.
-    shift: u32,
+    texels: &'a [Rgb565; WINDOW],
+    /// The words `(1, stride)` of a `pmaddwd` lane, `stride < 2^15`.
+    factors: i32,
+    /// The largest `t` (16.16) of a narrow stretch: `i32::MAX` where every
+    /// stretch is.
+    narrow_t: i32,
 }
 
 impl<'a> Window<'a> {
-    /// `None` where the fast path does not apply: no SSE2, a stride that
-    /// is not a power of two (an uncached surface's own width), a surface
-    /// larger than the window, or less than a window left in `texels`.
+    /// `None` where the fast path does not apply: no SSE2, a stride of
+    /// 2^15 or more, a surface larger than the window, or less than a
+    /// window left in `texels`.
     #[inline]
     fn of(d: &Draw, texels: &'a [Rgb565]) -> Option<Window<'a>> {
-        if !isa::HAS_WINDOW || !d.stride.is_power_of_two() || surface_len(d) > 1 << 16 {
+        let span = surface_len(d);
+        if !isa::HAS_WINDOW || d.stride >= 1 << 15 || span > WINDOW {
             return None;
         }
-        let texels = texels
-            .get(d.offset..d.offset + (1 << 16))?
-            .try_into()
-            .ok()?;
+        let texels = texels.get(d.offset..d.offset + WINDOW)?.try_into().ok()?;
+        let stride = d.stride as u32;
+        let narrow_t = if span <= 1 << 16 {
+            i32::MAX
+        } else {
+            // The last row whose every texel is below 2^16: t · stride +
+            // width − 1 < 2^16 (a division only for a surface this tall,
+            // whose stride is then above 2^16 / 256).
+            let last = ((1 << 16) - d.width) / stride;
+            (((last + 1) << 16) - 1) as i32
+        };
         Some(Window {
             texels,
-            shift: d.stride.trailing_zeros(),
+            factors: ((stride << 16) | 1) as i32,
+            narrow_t,
         })
     }
 
@@ -652,7 +704,17 @@ impl<'a> Window<'a> {
     /// checked are inside the surface.
     #[inline(always)]
     fn sample<P: FramePixel>(self, out: &mut [P], s: i32, t: i32, ds: i32, dt: i32) {
-        isa::sample_window(self.texels, self.shift, out, s, t, ds, dt);
+        // The largest t of the stretch is at one of its ends (t only grows
+        // or only falls along it).
+        let narrow = self.narrow_t == i32::MAX || {
+            let end = t.wrapping_add(dt.wrapping_mul(out.len() as i32 - 1));
+            t.max(end) <= self.narrow_t
+        };
+        if narrow {
+            isa::sample_window::<P, false>(self.texels, self.factors, out, s, t, ds, dt);
+        } else {
+            isa::sample_window::<P, true>(self.texels, self.factors, out, s, t, ds, dt);
+        }
     }
 
     /// Asks for the cache line of texel `(s >> 16, t >> 16)`, which must be
@@ -660,8 +722,10 @@ impl<'a> Window<'a> {
     /// read).
     #[inline(always)]
     fn prefetch(self, s: i32, t: i32) {
-        let at = (((t >> 16) as u32) << self.shift).wrapping_add((s >> 16) as u32);
-        isa::prefetch(&self.texels[usize::from(at as u16)]);
+        let at = ((t >> 16) as u32)
+            .wrapping_mul((self.factors >> 16) as u32)
+            .wrapping_add((s >> 16) as u32);
+        isa::prefetch(&self.texels[at as usize & (WINDOW - 1)]);
     }
 }
 
@@ -861,13 +925,18 @@ mod isa {
 
     /// Samples `out` (at most 16 pixels) from `texels` at `(s, t)` stepped
     /// by `(ds, dt)` (16.16 fixed point), texel `(s, t)` being
-    /// `texels[(t << shift) + s]` in 16 bits, four pixels at a time. The
-    /// caller checked that every pixel's texel is inside the surface.
+    /// `texels[t · stride + s]`, four pixels at a time; `factors` holds the
+    /// 16-bit words `(1, stride)`. The caller checked that every pixel's
+    /// texel is in the window and that the integer parts of `s` and `t`
+    /// and `stride` are below 2^15 (positive 16-bit words);
+    /// and, unless `WIDE`, that every index is below 2^16: then each is
+    /// one `pextrw` (17-bit indices take twice the instructions to get out
+    /// of the register and mask).
     #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
     #[inline(always)]
-    pub(super) fn sample_window<P: FramePixel>(
-        texels: &[Rgb565; 1 << 16],
-        shift: u32,
+    pub(super) fn sample_window<P: FramePixel, const WIDE: bool>(
+        texels: &[Rgb565; super::WINDOW],
+        factors: i32,
         out: &mut [P],
         s: i32,
         t: i32,
@@ -875,8 +944,9 @@ mod isa {
         dt: i32,
     ) {
         use std::arch::x86_64::{
-            __m128i, _mm_add_epi32, _mm_cvtsi32_si128, _mm_extract_epi16, _mm_setr_epi32,
-            _mm_shuffle_epi32, _mm_sll_epi32, _mm_slli_epi32, _mm_slli_si128, _mm_srai_epi32,
+            __m128i, _mm_add_epi32, _mm_and_si128, _mm_cvtsi128_si64, _mm_extract_epi16,
+            _mm_madd_epi16, _mm_or_si128, _mm_set1_epi32, _mm_setr_epi32, _mm_shuffle_epi32,
+            _mm_slli_epi32, _mm_slli_si128, _mm_srli_epi32, _mm_unpackhi_epi64,
         };
         // SAFETY: these intrinsics need SSE2, which this function is only
         // built with (`cfg(target_feature = "sse2")`, the x86-64
@@ -904,22 +974,58 @@ mod isa {
             let mut sv = lanes(_mm_shuffle_epi32::<0>(v), dsv);
             let mut tv = lanes(_mm_shuffle_epi32::<0b01_01_01_01>(v), dtv);
             let (s4, t4) = (_mm_slli_epi32::<2>(dsv), _mm_slli_epi32::<2>(dtv));
-            let shift = _mm_cvtsi32_si128(shift as i32);
-            for quad in out.chunks_mut(4) {
-                let row = _mm_sll_epi32(_mm_srai_epi32::<16>(tv), shift);
-                let at = _mm_add_epi32(row, _mm_srai_epi32::<16>(sv));
-                // The low 16 bits of each lane: the index, below 2^16.
-                let index = [
-                    _mm_extract_epi16::<0>(at),
-                    _mm_extract_epi16::<2>(at),
-                    _mm_extract_epi16::<4>(at),
-                    _mm_extract_epi16::<6>(at),
-                ];
-                for (px, &i) in quad.iter_mut().zip(&index) {
-                    *px = P::from_rgb565(texels[usize::from(i as u16)]);
+            // The words of each lane: (1, stride).
+            let factors = _mm_set1_epi32(factors);
+            let high = _mm_set1_epi32(0xFFFF_0000_u32 as i32);
+            // Each lane's words: the integer parts of s (low) and t (high),
+            // so that `pmaddwd` gives s + t · stride.
+            let index = |sv: __m128i, tv: __m128i| {
+                _mm_madd_epi16(
+                    _mm_or_si128(_mm_srli_epi32::<16>(sv), _mm_and_si128(tv, high)),
+                    factors,
+                )
+            };
+            if WIDE {
+                // The four lanes as two 64-bit halves, each index masked to
+                // the window (below 2^17 already: the mask only tells the
+                // compiler so).
+                let wide = |at: __m128i| {
+                    let lo = _mm_cvtsi128_si64(at) as u64;
+                    let hi = _mm_cvtsi128_si64(_mm_unpackhi_epi64(at, at)) as u64;
+                    [lo, lo >> 32, hi, hi >> 32].map(|i| i as usize & (super::WINDOW - 1))
+                };
+                let mut quads = out.chunks_exact_mut(4);
+                for quad in &mut quads {
+                    let [a, b, c, d] = wide(index(sv, tv));
+                    quad[0] = P::from_rgb565(texels[a]);
+                    quad[1] = P::from_rgb565(texels[b]);
+                    quad[2] = P::from_rgb565(texels[c]);
+                    quad[3] = P::from_rgb565(texels[d]);
+                    sv = _mm_add_epi32(sv, s4);
+                    tv = _mm_add_epi32(tv, t4);
                 }
-                sv = _mm_add_epi32(sv, s4);
-                tv = _mm_add_epi32(tv, t4);
+                let rest = quads.into_remainder();
+                if !rest.is_empty() {
+                    for (px, i) in rest.iter_mut().zip(wide(index(sv, tv))) {
+                        *px = P::from_rgb565(texels[i]);
+                    }
+                }
+            } else {
+                for quad in out.chunks_mut(4) {
+                    let at = index(sv, tv);
+                    // The low 16 bits of each lane: the index, below 2^16.
+                    let index = [
+                        _mm_extract_epi16::<0>(at),
+                        _mm_extract_epi16::<2>(at),
+                        _mm_extract_epi16::<4>(at),
+                        _mm_extract_epi16::<6>(at),
+                    ];
+                    for (px, &i) in quad.iter_mut().zip(&index) {
+                        *px = P::from_rgb565(texels[usize::from(i as u16)]);
+                    }
+                    sv = _mm_add_epi32(sv, s4);
+                    tv = _mm_add_epi32(tv, t4);
+                }
             }
         }
     }
@@ -1031,8 +1137,8 @@ mod isa {
 
     /// Never called: [`HAS_WINDOW`] is false here.
     #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
-    pub(super) fn sample_window<P: FramePixel>(
-        _: &[Rgb565; 1 << 16],
+    pub(super) fn sample_window<P: FramePixel, const WIDE: bool>(
+        _: &[Rgb565; super::WINDOW],
         _: u32,
         _: &mut [P],
         _: i32,
@@ -1150,7 +1256,9 @@ mod tests {
     #[test]
     fn banded_passes_equal_the_reference() {
         let mut rng = Rng(0x9E37_79B9_7F4A_7C15);
-        let texels: Vec<Rgb565> = (0..256 * 300)
+        // More than a texturing window, so that slots near the end are
+        // drawn through a window that ends at the end of the texels.
+        let texels: Vec<Rgb565> = (0..264 * 560)
             .map(|i| Rgb565((i * 7919 % 65536) as u16))
             .collect();
         let mut covered = 0;
@@ -1214,15 +1322,19 @@ mod tests {
                 .map(|_| {
                     (!rng.next().is_multiple_of(5)).then(|| {
                         let (w, h) = (1 + (rng.next() % 256) as u32, 1 + (rng.next() % 256) as u32);
+                        // The cache's strides (unpadded, the default pitch)
+                        // and an uncached surface's own width.
+                        let stride = [256, 264, 300, w as usize][(rng.next() % 4) as usize];
+                        let span = (h as usize - 1) * stride + w as usize;
                         Draw {
                             inv_z: [rng.f(-0.01, 0.01), rng.f(-0.01, 0.01), rng.f(0.1, 2.0)],
                             s_z: [rng.f(-1.0, 1.0), rng.f(-1.0, 1.0), rng.f(-50.0, 300.0)],
                             t_z: [rng.f(-1.0, 1.0), rng.f(-1.0, 1.0), rng.f(-50.0, 300.0)],
                             source: Source::Arena,
-                            // Near the end of the texels, a slot has less than
-                            // the texturing window after it (the other path).
-                            offset: (rng.next() % 20_000) as usize,
-                            stride: 256,
+                            // Anywhere, a few slots running past the end of
+                            // the texels (the clamped path).
+                            offset: (rng.next() % (texels.len() - span + 2_000) as u64) as usize,
+                            stride,
                             width: w,
                             height: h,
                         }
@@ -1376,5 +1488,64 @@ mod tests {
         per_pixel(&d, &texels, 0, 0.5, &mut run);
         affine16(&d, &texels, 0, 0.5, &mut run);
         assert!(run.iter().all(|&p| p == Rgb565::WHITE));
+    }
+
+    #[test]
+    fn the_window_samples_what_plain_indexing_does() {
+        if !isa::HAS_WINDOW {
+            return;
+        }
+        let mut rng = Rng(0x2545_F491_4F6C_DD1D);
+        let texels: Vec<Rgb565> = (0..300_000u32)
+            .map(|i| Rgb565((i.wrapping_mul(40_503) >> 3) as u16))
+            .collect();
+        let mut tall = 0;
+        for case in 0..4_000 {
+            let (w, h) = (1 + (rng.next() % 256) as u32, 1 + (rng.next() % 256) as u32);
+            // The default pitch, no padding, and any stride a surface has.
+            let stride = [264, 256, w as usize, 255 + (rng.next() % 700) as usize]
+                [(rng.next() % 4) as usize];
+            let span = (h as usize - 1) * stride + w as usize;
+            // Every eighth slot near the end of the texels.
+            let offset = if case % 8 == 0 {
+                texels.len() - span - (rng.next() % 1_000) as usize
+            } else {
+                (rng.next() % (texels.len() - span) as u64) as usize
+            };
+            let d = Draw {
+                offset,
+                stride,
+                width: w,
+                height: h,
+                ..draw(w, h)
+            };
+            let Some(win) = Window::of(&d, &texels) else {
+                assert!(
+                    span > WINDOW || offset + WINDOW > texels.len(),
+                    "case {case}: no window for {w}x{h} at stride {stride}"
+                );
+                continue;
+            };
+            tall += usize::from(win.narrow_t != i32::MAX);
+            // A stretch from one texel inside the surface to another: on
+            // a surface of more than 2^16 texels, some of them in its last
+            // rows (the wide indices).
+            let n = 1 + (rng.next() % STEP as u64) as usize;
+            let pick = |rng: &mut Rng, max: u32| (rng.next() % (u64::from(max) << 16)) as i32;
+            let (s0, t0) = (pick(&mut rng, w), pick(&mut rng, h));
+            let (s1, t1) = (pick(&mut rng, w), pick(&mut rng, h));
+            let steps = (n as i32 - 1).max(1);
+            let (ds, dt) = ((s1 - s0) / steps, (t1 - t0) / steps);
+            let mut want = [Rgb565::BLACK; STEP];
+            sample_inside(&mut want[..n], surface(&d, &texels), stride, s0, t0, ds, dt);
+            let mut got = [Rgb565::WHITE; STEP];
+            win.sample(&mut got[..n], s0, t0, ds, dt);
+            assert_eq!(
+                got[..n],
+                want[..n],
+                "case {case}: {w}x{h} at stride {stride}, offset {offset}"
+            );
+        }
+        assert!(tall > 100, "{tall} surfaces of more than 2^16 texels");
     }
 }

@@ -530,7 +530,9 @@ impl<'s> Renderer<'s> {
         }
         let (offsets, errors) = blend_direct(&direct_jobs, &mut self.direct, &sources);
         st.blend_errors += errors;
-        let stride = cache.as_ref().map_or(256, |c| c.stride());
+        // Only a cached decision reads the arena, and there is one only
+        // with a cache.
+        let arena_stride = cache.as_ref().map(|c| c.stride());
         st.rotated = decisions
             .iter()
             .filter(|d| matches!(d, Some(Decision::Cached { placement, .. }) if placement.rotated))
@@ -549,8 +551,8 @@ impl<'s> Renderer<'s> {
                         mip,
                         rect,
                         Source::Arena,
-                        placement.y as usize * stride + usize::from(placement.x),
-                        stride,
+                        placement.y as usize * arena_stride? + usize::from(placement.x),
+                        arena_stride?,
                         placement.rotated,
                     ),
                     Decision::Direct { mip, rect, index } => (
