@@ -1,5 +1,6 @@
 //! Blending throughput under divan: fast path, reference and a copy of the
-//! same output bytes, for the cases of issue 3. After divan's table, the
+//! same output bytes, for the cases of issue 3, into a slot whose rows are
+//! the cache's default pitch apart (`measure::SLOT_STRIDE`). After divan's table, the
 //! ratios measured in this same run are printed (see `surfcache_texels::measure`).
 //!
 //! `cargo bench -p surfcache-texels --bench blend` (with `BLEND_RATIOS_ONLY=1`
@@ -9,7 +10,7 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use divan::Bencher;
-use surfcache_texels::measure::{self, MeasureOptions};
+use surfcache_texels::measure::{self, MeasureOptions, SLOT_STRIDE};
 use surfcache_texels::{BlendRequest, Rgb565, blend, blend_reference};
 
 const SIZES: [(u32, u32); 5] = [(256, 256), (64, 64), (16, 16), (1, 256), (256, 1)];
@@ -56,7 +57,7 @@ fn setup(w: u32, h: u32, mip: u32) -> Setup {
     Setup {
         texture: measure::workload_texture(),
         light: measure::workload_light(w << mip, h << mip),
-        dst: vec![Rgb565(0); (h as usize - 1) * 256 + w as usize],
+        dst: vec![Rgb565(0); (h as usize - 1) * SLOT_STRIDE + w as usize],
         w,
         h,
         mip,
@@ -73,7 +74,7 @@ fn fast(bencher: Bencher, case: &Case) {
     let req = BlendRequest::whole(&s.texture, &s.light, s.mip, 37, 11, s.w, s.h);
     bencher
         .counter(divan::counter::ItemsCount::new(s.w as usize * s.h as usize))
-        .bench_local(|| blend(black_box(&req), black_box(&mut s.dst), 256).unwrap());
+        .bench_local(|| blend(black_box(&req), black_box(&mut s.dst), SLOT_STRIDE).unwrap());
 }
 
 #[divan::bench(args = cases())]
@@ -82,7 +83,9 @@ fn reference(bencher: Bencher, case: &Case) {
     let req = BlendRequest::whole(&s.texture, &s.light, s.mip, 37, 11, s.w, s.h);
     bencher
         .counter(divan::counter::ItemsCount::new(s.w as usize * s.h as usize))
-        .bench_local(|| blend_reference(black_box(&req), black_box(&mut s.dst), 256).unwrap());
+        .bench_local(|| {
+            blend_reference(black_box(&req), black_box(&mut s.dst), SLOT_STRIDE).unwrap()
+        });
 }
 
 #[divan::bench(args = cases())]

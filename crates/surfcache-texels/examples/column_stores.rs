@@ -1,12 +1,13 @@
-//! What the page's layout costs a sliver: times, in one process, the blend
-//! of `256×1` and `1×256` at mip 0 into a 256-texel-wide page (as the
-//! benchmark does) against `1×256` blended into a page 8 texels wider, and
-//! against the stores alone of a `1×256` column (256 texels copied a page
-//! row apart, no blending) into either page. `column_stores [ROUNDS]`; each figure is
+//! What the page's row pitch costs a sliver: times, in one process, the
+//! blend of `256×1` and `1×256` at mip 0 into a page whose rows are 256
+//! texels apart (no padding) against `1×256` blended into rows the cache's
+//! default pitch apart ([`SLOT_STRIDE`], 264: the benchmark's), and the
+//! stores alone of a `1×256` column (256 texels copied a row apart, no
+//! blending) at either pitch. `column_stores [ROUNDS]`; each figure is
 //! the best of its batches over all rounds, the rounds alternated, in cycles
 //! a texel at the nominal clock (2.6 GHz if `/proc/cpuinfo` does not say).
 //!
-//! The rows of a 256-texel page are 512 bytes apart, so the 256 lines a
+//! Rows 256 texels apart are 512 bytes apart, so the 256 lines a
 //! column touches fall in 8 of the 64 sets of a 48 KiB, 12-way L1: at most 96
 //! of them stay, and each store of the column misses. Eight texels wider
 //! (rows 528 bytes apart), the same 256 lines spread over every set and stay
@@ -15,7 +16,7 @@
 use std::hint::black_box;
 use std::time::Instant;
 
-use surfcache_texels::measure::{nominal_cpu_hz, workload_light_at, workload_texture};
+use surfcache_texels::measure::{SLOT_STRIDE, nominal_cpu_hz, workload_light_at, workload_texture};
 use surfcache_texels::{BlendRequest, Rgb565, blend};
 
 /// Seconds a call of `f`: the best of `batches` batches of `calls` calls.
@@ -49,16 +50,17 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let column = BlendRequest::whole(&texture, &column_light, 0, 37, 11, 1, 256);
     let mut row_page = vec![Rgb565(0); 256];
     let mut page = vec![Rgb565(0); 255 * 256 + 1];
-    let mut wide_page = vec![Rgb565(0); 255 * 264 + 1];
+    let mut wide_page = vec![Rgb565(0); 255 * SLOT_STRIDE + 1];
     let src = vec![Rgb565(0x1234); 256];
 
     let names = [
         "blend 256x1 mip 0",
-        "blend 1x256 mip 0",
-        "blend 1x256 mip 0, page 264 wide",
-        "column stores, page 256 wide",
-        "column stores, page 264 wide",
+        "blend 1x256 mip 0, rows 256 apart",
+        "blend 1x256 mip 0, rows 264 apart",
+        "column stores, rows 256 apart",
+        "column stores, rows 264 apart",
     ];
+    const _: () = assert!(SLOT_STRIDE == 264, "rename the rows above");
     let mut seconds = [f64::INFINITY; 5];
     for _ in 0..rounds {
         let t = [
@@ -69,13 +71,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 blend(black_box(&column), black_box(&mut page), 256).expect("valid request");
             }),
             best(20, 5_000, || {
-                blend(black_box(&column), black_box(&mut wide_page), 264).expect("valid request");
+                blend(black_box(&column), black_box(&mut wide_page), SLOT_STRIDE)
+                    .expect("valid request");
             }),
             best(20, 5_000, || {
                 store_column(black_box(&src), black_box(&mut page), 256);
             }),
             best(20, 5_000, || {
-                store_column(black_box(&src), black_box(&mut wide_page), 264);
+                store_column(black_box(&src), black_box(&mut wide_page), SLOT_STRIDE);
             }),
         ];
         for (s, t) in seconds.iter_mut().zip(t) {

@@ -10,8 +10,9 @@
 //! ratio of 4 (and, in three cases each, at 8 and 16: the coarser light of
 //! faces whose light-map texels are further apart, one sample every 8 or 16
 //! texels). Each case blends one `width × height` surface at one mip level
-//! into a slot of a 256-texel-wide page, with a texture origin that is not
-//! aligned (so rows wrap as they do in a real scene). The illumination map is
+//! into a slot of a 256-texel-wide page whose rows are [`SLOT_STRIDE`]
+//! texels apart (the surface cache's default pitch), with a texture origin
+//! that is not aligned (so rows wrap as they do in a real scene). The illumination map is
 //! sized for the case (`ceil(width · 2^mip / ratio) + 1` samples across), so a
 //! 256×256 request at mip 2 reads real samples all the way.
 //!
@@ -26,6 +27,14 @@ use crate::blend::{BlendRequest, blend, blend_reference};
 use crate::format::Rgb565;
 use crate::light::{DEFAULT_LIGHT_RATIO, IlluminationMap, LightSample, light_grid_size};
 use crate::texture::Texture;
+
+/// Texels from a row of the destination slot to the next: the surface
+/// cache's default row pitch, a page of 256 texels and 8 of padding
+/// (`surfcache::CacheConfig::default().stride()`, which a test of this
+/// crate checks it equals; this crate does not depend on the cache's).
+/// Rows 512 bytes apart would put a 1×256 column's 256 lines in 8 of the
+/// 64 sets of this machine's L1 data cache (`examples/column_stores.rs`).
+pub const SLOT_STRIDE: usize = 264;
 
 /// One measured case.
 #[derive(Debug, Clone, PartialEq)]
@@ -176,7 +185,7 @@ pub fn run_blend_cases(cases: &[CaseSpec], options: &MeasureOptions) -> Vec<Blen
         let (w, h) = (case.width.clamp(1, 256), case.height.clamp(1, 256));
         let light = workload_light_at(w << mip, h << mip, case.light_ratio);
         let request = BlendRequest::whole(&texture, &light, mip, 37, 11, w, h);
-        let stride = 256usize;
+        let stride = SLOT_STRIDE;
         let mut dst = vec![Rgb565(0); (h as usize - 1) * stride + w as usize];
         let texels = f64::from(w) * f64::from(h);
 
