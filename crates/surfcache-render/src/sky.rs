@@ -23,8 +23,8 @@
 //! slot and makes no request, so it does not enter the cache's statistics.
 
 use rayon::prelude::*;
-use surfcache_texels::Rgb565;
 use surfcache_texels::texture::wrap;
+use surfcache_texels::{MipLevel, Rgb565, Texture};
 use surfcache_world::glam::DVec3;
 use surfcache_world::{Sky, SkyClouds};
 
@@ -102,7 +102,7 @@ pub(crate) fn sky_pass<P: FramePixel>(
 ) {
     let w = view.width as usize;
     let band = band_rows.max(1) as usize * w;
-    let step = cloud_step(view.fx);
+    let step = anchor_step(view.fx);
     color
         .par_chunks_mut(band)
         .enumerate()
@@ -123,34 +123,119 @@ pub(crate) fn sky_pass<P: FramePixel>(
                             - view.up * ((yc - view.cy) / view.fy)
                     };
                     match (&sky.far_box, &sky.clouds) {
+                        (Some(faces), _) => far_box_run(faces, step, pixels, ray),
                         (None, Some(clouds)) => cloud_run(sky, clouds, time, step, pixels, ray),
-                        _ => {
-                            for (k, c) in pixels.iter_mut().enumerate() {
-                                *c = P::from_rgb565(sky_colour(sky, ray(k), time));
-                            }
-                        }
+                        (None, None) => pixels.fill(P::from_rgb565(SKY_COLOUR)),
                     }
                 }
             }
         });
 }
 
-/// Pixels between two exactly computed cloud coordinates along a run, on a
-/// view whose focal length is [`CLOUD_STEP_FOCAL`] pixels (640 wide at 90°).
-const CLOUD_STEP: usize = 8;
+/// Pixels between two exactly computed sky texels along a run, on a view
+/// whose focal length is [`ANCHOR_STEP_FOCAL`] pixels (640 wide at 90°).
+const ANCHOR_STEP: usize = 8;
 
-/// The focal length at which anchors are [`CLOUD_STEP`] pixels apart; a
+/// The focal length at which anchors are [`ANCHOR_STEP`] pixels apart; a
 /// longer one spaces them by as many more pixels, so that they stay the same
 /// angle apart (1/40 radian at the view's centre) whatever the frame size.
-const CLOUD_STEP_FOCAL: f64 = 320.0;
+const ANCHOR_STEP_FOCAL: f64 = 320.0;
 
-/// The anchor spacing of [`cloud_run`] for a view of focal length `fx`.
-fn cloud_step(fx: f64) -> usize {
-    ((CLOUD_STEP as f64 * fx / CLOUD_STEP_FOCAL) as usize).clamp(CLOUD_STEP, 64)
+/// The anchor spacing of [`cloud_run`] and [`far_box_run`] for a view of
+/// focal length `fx`.
+fn anchor_step(fx: f64) -> usize {
+    ((ANCHOR_STEP as f64 * fx / ANCHOR_STEP_FOCAL) as usize).clamp(ANCHOR_STEP, 64)
 }
 
-/// Fraction bits of the texel coordinates stepped along a cloud run.
-const CLOUD_FRACTION: u32 = 16;
+/// Fraction bits of the texel coordinates stepped between anchors.
+const FRACTION: u32 = 16;
+
+/// `1 << FRACTION`, as a float.
+const ONE: f64 = (1u32 << FRACTION) as f64;
+
+/// Texel coordinates stepped linearly along `out` in 16.16 fixed point from
+/// `(u, v)` by `(du, dv)` a pixel, each placed in its image by `fit` (a wrap
+/// or a clamp): two adds, two fits and a load a pixel.
+#[inline(always)]
+fn step_texels<P: FramePixel>(
+    out: &mut [P],
+    level: &MipLevel<Rgb565>,
+    (mut u, mut v): (i64, i64),
+    (du, dv): (i64, i64),
+    fit: impl Fn(i64, u32) -> usize,
+) {
+    let (w, h) = (level.width(), level.height());
+    let texels = level.texels();
+    for c in out {
+        let (x, y) = (fit(u >> FRACTION, w), fit(v >> FRACTION, h));
+        *c = P::from_rgb565(texels[y * w as usize + x]);
+        u += du;
+        v += dv;
+    }
+}
+
+/// The anchors of a run of `n` pixels from pixel `k`: the next anchor, the
+/// last pixel stepped from the anchor at `k` (the one before the next
+/// anchor, or the run's last), and the pixels between the two anchors.
+#[inline]
+fn next_anchor(k: usize, n: usize, step: usize) -> (usize, usize, f64) {
+    let end = (k + step).min(n - 1);
+    let last = if end == n - 1 { end } else { end - 1 };
+    (end, last, (end - k).max(1) as f64)
+}
+
+/// A run of far-box pixels: the texel is computed exactly (as
+/// [`sky_colour`]) every `step` pixels and at the run's last pixel, and
+/// stepped linearly between two anchors on the same side (the rays between
+/// them stay on it: a side is a convex cone). Between anchors on two sides,
+/// every pixel is exact. Like a software renderer's 16-pixel perspective
+/// spans, the linear steps follow the face's perspective within a fraction
+/// of a texel.
+fn far_box_run<P: FramePixel>(
+    faces: &[Texture; 6],
+    step: usize,
+    pixels: &mut [P],
+    ray: impl Fn(usize) -> DVec3,
+) {
+    let n = pixels.len();
+    let exact = |d: DVec3| far_box_colour(faces, far_box_texel(d));
+    let mut k = 0;
+    let mut a = far_box_texel(ray(0));
+    while k < n {
+        let (end, last, span) = next_anchor(k, n, step);
+        let b = if end > k { far_box_texel(ray(end)) } else { a };
+        if a.0 == b.0 {
+            let level = &faces[a.0].levels()[0];
+            let (w, h) = (f64::from(level.width()), f64::from(level.height()));
+            // The anchor's texel exactly as `far_box_colour` finds it.
+            let start = ((a.1 * w * ONE) as i64, (a.2 * h * ONE) as i64);
+            let slope = (
+                ((b.1 - a.1) * w * ONE / span) as i64,
+                ((b.2 - a.2) * h * ONE / span) as i64,
+            );
+            let clamp = |c: i64, size: u32| (c.max(0) as usize).min(size as usize - 1);
+            step_texels(&mut pixels[k..=last], level, start, slope, clamp);
+        } else {
+            for (i, c) in pixels[k..=last].iter_mut().enumerate() {
+                *c = P::from_rgb565(exact(ray(k + i)));
+            }
+        }
+        if last == n - 1 && last > k {
+            pixels[last] = P::from_rgb565(far_box_colour(faces, b));
+        }
+        k = last + 1;
+        a = b;
+    }
+}
+
+/// The far box's texel at [`far_box_texel`]'s `(image, u, v)`.
+fn far_box_colour(faces: &[Texture; 6], (i, u, v): (usize, f64, f64)) -> Rgb565 {
+    let level = &faces[i].levels()[0];
+    let (w, h) = (f64::from(level.width()), f64::from(level.height()));
+    let x = ((u * w) as i64).min(level.width() as i64 - 1);
+    let y = ((v * h) as i64).min(level.height() as i64 - 1);
+    level.texel_wrapped(x, y)
+}
 
 /// A run of cloud-sky pixels. The dome's coordinates (two square roots and
 /// two arc cosines a ray, some 100 ns) are computed exactly every `step`
@@ -169,8 +254,7 @@ fn cloud_run<P: FramePixel>(
 ) {
     let height = f64::from(sky.cloud_height);
     let level = &clouds.texture.levels()[0];
-    let (w, h) = (level.width(), level.height());
-    let texels = level.texels();
+    let (w, h) = (f64::from(level.width()), f64::from(level.height()));
     // Scale and scroll: texture coordinates (in turns) of dome coordinates.
     let turns = |(s, t): (f64, f64)| {
         (
@@ -178,32 +262,27 @@ fn cloud_run<P: FramePixel>(
             t * f64::from(clouds.scale[1]) + f64::from(clouds.scroll[1]) * time,
         )
     };
-    let one = f64::from(1u32 << CLOUD_FRACTION);
     let n = pixels.len();
     let mut k = 0;
     let mut a = turns(cloud_coords(ray(0), height));
     while k < n {
-        let end = (k + step).min(n - 1);
+        let (end, last, span) = next_anchor(k, n, step);
         let b = if end > k {
             turns(cloud_coords(ray(end), height))
         } else {
             a
         };
-        let last = if end == n - 1 { end } else { end - 1 };
-        // The anchor's texel exactly as `cloud_texel` finds it (the fixed
+        // The anchor's texel exactly as `turns_texel` finds it (the fixed
         // point's integer part of `fraction × size` is its truncation).
-        let mut u = (unit_fraction(a.0) * f64::from(w) * one) as i64;
-        let mut v = (unit_fraction(a.1) * f64::from(h) * one) as i64;
-        let span = (end - k).max(1) as f64;
-        let du = ((b.0 - a.0) * f64::from(w) * one / span) as i64;
-        let dv = ((b.1 - a.1) * f64::from(h) * one / span) as i64;
-        for c in &mut pixels[k..=last] {
-            let x = wrap(u >> CLOUD_FRACTION, w);
-            let y = wrap(v >> CLOUD_FRACTION, h);
-            *c = P::from_rgb565(texels[y * w as usize + x]);
-            u += du;
-            v += dv;
-        }
+        let start = (
+            (unit_fraction(a.0) * w * ONE) as i64,
+            (unit_fraction(a.1) * h * ONE) as i64,
+        );
+        let slope = (
+            ((b.0 - a.0) * w * ONE / span) as i64,
+            ((b.1 - a.1) * h * ONE / span) as i64,
+        );
+        step_texels(&mut pixels[k..=last], level, start, slope, wrap);
         if last == n - 1 && last > k {
             // The run's last pixel is an anchor: exactly `b`'s texel.
             pixels[last] = P::from_rgb565(turns_texel(level, b));
@@ -214,7 +293,7 @@ fn cloud_run<P: FramePixel>(
 }
 
 /// The texel of mip level `level` at texture coordinates `(s, t)` in turns.
-fn turns_texel(level: &surfcache_texels::MipLevel<Rgb565>, (s, t): (f64, f64)) -> Rgb565 {
+fn turns_texel(level: &MipLevel<Rgb565>, (s, t): (f64, f64)) -> Rgb565 {
     let x = (unit_fraction(s) * f64::from(level.width())) as i64;
     let y = (unit_fraction(t) * f64::from(level.height())) as i64;
     level.texel_wrapped(x, y)
@@ -247,12 +326,7 @@ fn unit_fraction(v: f64) -> f64 {
 /// The sky's colour along direction `d` at `time` seconds.
 pub fn sky_colour(sky: &Sky, d: DVec3, time: f64) -> Rgb565 {
     if let Some(faces) = &sky.far_box {
-        let (i, u, v) = far_box_texel(d);
-        let level = &faces[i].levels()[0];
-        let (w, h) = (f64::from(level.width()), f64::from(level.height()));
-        let x = ((u * w) as i64).min(level.width() as i64 - 1);
-        let y = ((v * h) as i64).min(level.height() as i64 - 1);
-        return level.texel_wrapped(x, y);
+        return far_box_colour(faces, far_box_texel(d));
     }
     if let Some(c) = &sky.clouds {
         let (s, t) = cloud_coords(d, f64::from(sky.cloud_height));
@@ -316,8 +390,8 @@ mod tests {
         // wide (anchors 24 pixels apart, the same angle), runs of every
         // length from 1 to 80 pixels.
         for (width, fx) in [(640.0, 320.0), (1920.0, 960.0)] {
-            let step = cloud_step(fx);
-            assert_eq!(step, CLOUD_STEP * fx as usize / 320);
+            let step = anchor_step(fx);
+            assert_eq!(step, ANCHOR_STEP * fx as usize / 320);
             let ray = |x: usize| DVec3::new(1.0, (x as f64 - width / 2.0) / (fx * 1.25), 0.6);
             let (mut differ, mut total) = (0, 0);
             let mut x0 = 0;
@@ -336,6 +410,63 @@ mod tests {
             }
             assert!(
                 differ * 200 <= total,
+                "{width} wide: {differ} of {total} pixels differ"
+            );
+        }
+    }
+
+    #[test]
+    fn stepped_far_box_runs_match_the_exact_sky() {
+        // Six 128×128 faces whose every texel differs from its neighbours,
+        // so that a texel off by one shows.
+        let faces: [Texture; 6] = std::array::from_fn(|i| {
+            Texture::from_fn(128, 128, |x, y| {
+                let v = (x * 7 + y * 13 + i as u32 * 101) as u8;
+                [v, v.wrapping_mul(3), (x ^ y) as u8]
+            })
+            .unwrap()
+        });
+        let sky = Sky {
+            shader: "test".into(),
+            polygons: Vec::new(),
+            far_box: Some(Box::new(faces.clone())),
+            clouds: None,
+            cloud_height: 512.0,
+        };
+        let mut rng = crate::test_rng::Rng(0x9e37_79b9_7f4a_7c15);
+        for (width, fx) in [(640usize, 320.0), (1920, 960.0)] {
+            let step = anchor_step(fx);
+            let (mut differ, mut total) = (0, 0);
+            for _ in 0..200 {
+                // A row of a view looking anywhere, tilted up or down.
+                let yaw = rng.unit() * std::f64::consts::TAU;
+                let pitch = (rng.unit() - 0.5) * 3.0;
+                let forward = DVec3::new(
+                    yaw.cos() * pitch.cos(),
+                    yaw.sin() * pitch.cos(),
+                    pitch.sin(),
+                );
+                let right = DVec3::new(yaw.sin(), -yaw.cos(), 0.0);
+                let row_up = (rng.unit() - 0.5) * 1.5;
+                let up = right.cross(forward);
+                let ray = |x: usize| {
+                    forward + right * ((x as f64 + 0.5 - width as f64 / 2.0) / fx) + up * row_up
+                };
+                let x0 = (rng.next() % (width as u64 - 200)) as usize;
+                let len = 1 + (rng.next() % 200) as usize;
+                let mut got = vec![Rgb565(0); len];
+                far_box_run(&faces, step, &mut got, |k| ray(x0 + k));
+                for (k, &c) in got.iter().enumerate() {
+                    let exact = sky_colour(&sky, ray(x0 + k), 0.0);
+                    if k % step == 0 || k == len - 1 {
+                        assert_eq!(c, exact, "anchor {k} of a run of {len} ({width} wide)");
+                    }
+                    differ += usize::from(c != exact);
+                    total += 1;
+                }
+            }
+            assert!(
+                differ * 100 <= total,
                 "{width} wide: {differ} of {total} pixels differ"
             );
         }
