@@ -85,8 +85,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     let s = r
                         .render(cache.as_mut(), &Camera::new(p, w, h), &mut frame)
                         .expect("valid camera");
-                    for px in &frame.pixels {
-                        *hash = (*hash ^ u64::from(px.0)).wrapping_mul(0x100_0000_01b3);
+                    // Four pixels a multiply, to keep the hash's share of a
+                    // profile small.
+                    for px in frame.pixels.chunks(4) {
+                        let word = px.iter().fold(0u64, |w, p| w << 16 | u64::from(p.0));
+                        *hash = (*hash ^ word).wrapping_mul(0x100_0000_01b3);
                     }
                     s
                 })
@@ -109,6 +112,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let ms = |f: fn(&FrameStats) -> Duration| {
             s.iter().map(|x| f(x).as_secs_f64()).sum::<f64>() * 1e3 / n
         };
+        let mut totals: Vec<f64> = s.iter().map(|x| x.total.as_secs_f64() * 1e3).collect();
+        totals.sort_by(f64::total_cmp);
+        let at = |q: f64| totals[((totals.len() - 1) as f64 * q).round() as usize];
+        let mut order: Vec<usize> = (0..s.len()).collect();
+        order.sort_by_key(|&i| std::cmp::Reverse(s[i].total));
+        let slowest = order.first().map_or(0, |&i| only.unwrap_or(i));
+        if std::env::var_os("PASSES_SLOWEST").is_some() {
+            for &i in order.iter().take(5) {
+                let x = &s[i];
+                println!(
+                    "  frame {i}: {:.3} ms (visibility {:.3}, build {:.3}, raster {:.3}), drawn {}, visible {}, texels built {}",
+                    x.total.as_secs_f64() * 1e3,
+                    x.visibility.as_secs_f64() * 1e3,
+                    x.build.as_secs_f64() * 1e3,
+                    x.raster.as_secs_f64() * 1e3,
+                    x.drawn,
+                    x.visible,
+                    x.texels_built,
+                );
+            }
+        }
+        println!(
+            "frame ms p50 {:.3}, p99 {:.3} ({:.2}x), the slowest frame {}",
+            at(0.5),
+            at(0.99),
+            at(0.99) / at(0.5),
+            slowest,
+        );
         println!(
             "{map} {w}x{h} {frames} frames, cache {}: {:.1} fps, ms/frame {:.2} (visibility {:.2}, build {:.2}, raster {:.2}), pieces drawn rotated {rotated}, moves {moves}, pixel hash {hash:016x}",
             cache_mb.map_or("none".into(), |mb| format!("{mb} MiB")),

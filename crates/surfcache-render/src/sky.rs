@@ -86,7 +86,28 @@ pub(crate) fn cloud_coords(d: DVec3, cloud_height: f64) -> (f64, f64) {
     let b = below * d.z;
     let t = -b + (b * b + DOME_RADIUS * DOME_RADIUS - below * below).sqrt();
     let p = (d * t + DVec3::Z * below) / DOME_RADIUS;
-    (p.x.clamp(-1.0, 1.0).acos(), p.y.clamp(-1.0, 1.0).acos())
+    (dome_acos(p.x), dome_acos(p.y))
+}
+
+/// `x.acos()` for `x` clamped to `-1..=1`, within 3·10⁻⁸ radian: the
+/// polynomial of Abramowitz and Stegun (4.4.46) times `√(1 − |x|)`, and
+/// `π −` that for a negative `x`. A third of libm's cost; on a 1920-wide
+/// cloud dome (some 200 texels a radian) the error is 10⁻⁵ texel.
+fn dome_acos(x: f64) -> f64 {
+    const A: [f64; 8] = [
+        1.570_796_305_0,
+        -0.214_598_801_6,
+        0.088_978_987_4,
+        -0.050_174_304_6,
+        0.030_891_881_0,
+        -0.017_088_125_6,
+        0.006_670_090_1,
+        -0.001_262_491_1,
+    ];
+    let a = x.abs().min(1.0);
+    let poly = A.iter().rev().fold(0.0, |acc, &c| acc * a + c);
+    let r = (1.0 - a).sqrt() * poly;
+    if x < 0.0 { std::f64::consts::PI - r } else { r }
 }
 
 /// Colours the pixels of `color` whose run's id is in `first_sky..` (and
@@ -124,7 +145,7 @@ pub(crate) fn sky_pass<P: FramePixel>(
                     };
                     match (&sky.far_box, &sky.clouds) {
                         (Some(faces), _) => far_box_run(faces, step, pixels, ray),
-                        (None, Some(clouds)) => cloud_run(sky, clouds, time, step, pixels, ray),
+                        (None, Some(clouds)) => cloud_run(sky, clouds, time, 2 * step, pixels, ray),
                         (None, None) => pixels.fill(P::from_rgb565(SKY_COLOUR)),
                     }
                 }
@@ -242,8 +263,9 @@ fn far_box_colour(faces: &[Texture; 6], (i, u, v): (usize, f64, f64)) -> Rgb565 
 /// pixels and at the run's last pixel, whose texels are exactly
 /// [`sky_colour`]'s. Between anchors the texel coordinates, scale and
 /// scroll applied, step linearly in 16.16 fixed point: two adds, two masks
-/// and a load a pixel. Anchors 1/40 radian apart keep the interpolation well
-/// under a texel from the exact dome.
+/// and a load a pixel. Anchors 1/20 radian apart (`2 × step` of a far
+/// box's, whose anchors cost a fifth and whose mapping bends more) keep the
+/// interpolation well under a texel from the exact dome.
 fn cloud_run<P: FramePixel>(
     sky: &Sky,
     clouds: &SkyClouds,
@@ -390,8 +412,8 @@ mod tests {
         // wide (anchors 24 pixels apart, the same angle), runs of every
         // length from 1 to 80 pixels.
         for (width, fx) in [(640.0, 320.0), (1920.0, 960.0)] {
-            let step = anchor_step(fx);
-            assert_eq!(step, ANCHOR_STEP * fx as usize / 320);
+            let step = 2 * anchor_step(fx);
+            assert_eq!(step, 2 * ANCHOR_STEP * fx as usize / 320);
             let ray = |x: usize| DVec3::new(1.0, (x as f64 - width / 2.0) / (fx * 1.25), 0.6);
             let (mut differ, mut total) = (0, 0);
             let mut x0 = 0;
@@ -473,6 +495,18 @@ mod tests {
     }
 
     #[test]
+    fn dome_acos_is_within_3e8_of_acos() {
+        let mut worst = 0.0f64;
+        for i in -200_000..=200_000 {
+            let x = f64::from(i) / 200_000.0;
+            worst = worst.max((dome_acos(x) - x.acos()).abs());
+        }
+        assert!(worst < 3e-8, "{worst:e}");
+        assert_eq!(dome_acos(1.5), 0.0);
+        assert!((dome_acos(-1.5) - std::f64::consts::PI).abs() < 3e-8);
+    }
+
+    #[test]
     fn unit_fraction_is_rem_euclid_bit_for_bit() {
         let mut v = vec![
             0.0,
@@ -519,7 +553,8 @@ mod tests {
     fn clouds_straight_up_are_the_dome_top_and_move_away_from_it() {
         let (s, t) = cloud_coords(DVec3::Z, 512.0);
         let half_pi = std::f64::consts::FRAC_PI_2;
-        assert!((s - half_pi).abs() < 1e-9 && (t - half_pi).abs() < 1e-9);
+        // Within `dome_acos`'s error.
+        assert!((s - half_pi).abs() < 3e-8 && (t - half_pi).abs() < 3e-8);
         let (s2, _) = cloud_coords(DVec3::new(1.0, 0.0, 1.0), 512.0);
         let (s3, _) = cloud_coords(DVec3::new(1.0, 0.0, 0.2), 512.0);
         assert!(s3 < s2 && s2 < s, "{s3} {s2} {s}");

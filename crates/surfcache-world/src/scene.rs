@@ -238,14 +238,31 @@ impl Visibility {
     /// outside the tree, every piece of every leaf is returned.
     pub fn visible_pieces(&self, eye: Vec3) -> Vec<u32> {
         let cluster = self.leaf_at(eye).map_or(-1, |l| self.leafs[l].cluster);
-        let mut out: Vec<u32> = self.free_pieces.clone();
+        let mut listed: Vec<u32> = self.free_pieces.clone();
         for (i, leaf) in self.leafs.iter().enumerate() {
             if cluster < 0 || self.cluster_visible(cluster, leaf.cluster) {
-                out.extend_from_slice(self.pieces_of_leaf(i));
+                listed.extend_from_slice(self.pieces_of_leaf(i));
             }
         }
-        out.sort_unstable();
-        out.dedup();
+        // A piece is listed by every leaf it touches: several times over
+        // (some 4× on real maps). A bit per piece id, read back in order,
+        // sorts and deduplicates in two linear passes, where sorting the
+        // list took milliseconds on the frames that enter a new cluster.
+        let Some(&max) = listed.iter().max() else {
+            return listed;
+        };
+        let mut seen = vec![0u64; max as usize / 64 + 1];
+        for &p in &listed {
+            seen[p as usize / 64] |= 1 << (p % 64);
+        }
+        let mut out = Vec::with_capacity(listed.len().min(max as usize + 1));
+        for (w, &bits) in seen.iter().enumerate() {
+            let mut bits = bits;
+            while bits != 0 {
+                out.push(w as u32 * 64 + bits.trailing_zeros());
+                bits &= bits - 1;
+            }
+        }
         out
     }
 }
@@ -404,6 +421,66 @@ impl Visibility {
             leaf_pieces,
             free_pieces,
             pvs: bsp.visibility.clone(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `visible_pieces` against the plain definition: every piece of every
+    /// leaf whose cluster the eye's cluster sees, plus the free pieces,
+    /// sorted, without duplicates.
+    #[test]
+    fn visible_pieces_are_the_sorted_union_of_the_seen_leafs() {
+        let mut x = 0x2545_f491_4f6c_dd1du64;
+        let mut next = |n: u64| {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            x % n
+        };
+        for case in 0..200 {
+            let clusters = 1 + next(12) as usize;
+            let bytes = clusters.div_ceil(8);
+            let bits: Vec<u8> = (0..clusters * bytes).map(|_| next(256) as u8).collect();
+            let pieces = 1 + next(300);
+            let (mut leafs, mut leaf_pieces) = (Vec::new(), Vec::new());
+            for _ in 0..1 + next(40) {
+                let first = leaf_pieces.len() as u32;
+                let n = next(20) as u32;
+                leaf_pieces.extend((0..n).map(|_| next(pieces) as u32));
+                leafs.push(VisLeaf {
+                    cluster: next(clusters as u64 + 1) as i32 - 1,
+                    mins: Vec3::splat(-1.0),
+                    maxs: Vec3::splat(1.0),
+                    first_piece: first,
+                    num_pieces: n,
+                });
+            }
+            // No nodes: the eye is in leaf 0, whatever its position.
+            let v = Visibility {
+                nodes: Vec::new(),
+                leafs,
+                leaf_pieces,
+                free_pieces: (0..next(4)).map(|_| next(pieces) as u32).collect(),
+                pvs: Some(BspVisibility {
+                    num_clusters: clusters,
+                    bytes_per_cluster: bytes,
+                    bits,
+                }),
+            };
+            let cluster = v.leafs[0].cluster;
+            let mut want = v.free_pieces.clone();
+            for (i, leaf) in v.leafs.iter().enumerate() {
+                if cluster < 0 || v.cluster_visible(cluster, leaf.cluster) {
+                    want.extend_from_slice(v.pieces_of_leaf(i));
+                }
+            }
+            want.sort_unstable();
+            want.dedup();
+            assert_eq!(v.visible_pieces(Vec3::ZERO), want, "case {case}");
         }
     }
 }
