@@ -39,6 +39,8 @@ def load(out):
 def row(name, r):
     ms = r["frame_ms"]
     ratio = ms["p99"] / ms["p50"] if ms["p50"] > 0 else float("nan")
+    cpu = r.get("frame_cpu_ms")
+    cpu_ratio = f"{cpu['p99'] / cpu['p50']:.2f}" if cpu and cpu["p50"] > 0 else ""
     return [
         name,
         f"{r['cache_mb']:.1f}",
@@ -47,6 +49,7 @@ def row(name, r):
         f"{ms['p50']:.2f}",
         f"{ms['p99']:.2f}",
         f"{ratio:.2f}",
+        cpu_ratio,
         f"{r['build_ms']['p99']:.2f}",
         f"{r['build_ms']['max']:.2f}",
         f"{r['texels_deferred'] / max(r['frames'], 1):.0f}",
@@ -65,6 +68,7 @@ HEAD = [
     "p50 ms",
     "p99 ms",
     "p99/p50",
+    "CPU p99/p50",
     "build p99 ms",
     "build max ms",
     "deferred texels/frame",
@@ -89,9 +93,16 @@ def summary(size, runs):
     # of a frame-time spike the budget decides (the wall-clock p99 also holds
     # every stall of a shared machine).
     build = lambda r: 1 + r["build_ms"]["p99"] / max(r["frame_ms"]["p50"], 1e-9)
+    # The same ratio of the frames' CPU time (every thread's): the work,
+    # without the time the machine gave other processes. Runs from before
+    # `frame_cpu_ms` existed count as the wall clock.
+    def cpu_ratio(r):
+        c = r.get("frame_cpu_ms", r["frame_ms"])
+        return c["p99"] / max(c["p50"], 1e-9)
     checks = [
         ("rejects < 1 %", lambda r: r["reject_pct"], lambda v: v < 1.0, "{:.2f} %"),
         ("p99 <= 2x p50 (wall clock)", ratio, lambda v: v <= 2.0, "{:.2f}x"),
+        ("p99 <= 2x p50 (CPU time: the work)", cpu_ratio, lambda v: v <= 2.0, "{:.2f}x"),
         ("1 + build p99 / p50 <= 2", build, lambda v: v <= 2.0, "{:.2f}x"),
         ("coarse <= 4 frames", lambda r: r["max_deferral_age"], lambda v: v <= 4, "{}"),
         ("no hole pixel", lambda r: r.get("holes", 0), lambda v: v == 0, "{}"),

@@ -613,6 +613,11 @@ fn print_table(out: &mut impl Write, summary: &RunSummary, dir: &Path) -> std::i
     )?;
     writeln!(
         out,
+        "frame CPU time     median {:.2} ms, p99 {:.2} ms (every thread's: the work alone)",
+        s.frame_cpu_ms.p50, s.frame_cpu_ms.p99
+    )?;
+    writeln!(
+        out,
         "texels built/frame median {}, p99 {}, max {}",
         t.p50, t.p99, t.max
     )?;

@@ -166,7 +166,7 @@ fn the_viewer_shows_runs_frames_and_records_traces_frames() {
         .filter(|(_, c)| c.ends_with("_ms"))
         .map(|(i, _)| i)
         .collect();
-    assert_eq!(timed.len(), 4, "{}", run_lines[0]);
+    assert_eq!(timed.len(), 5, "{}", run_lines[0]);
     let timeless = |l: &str| {
         (l.split(',').enumerate())
             .filter(|(i, _)| !timed.contains(i))

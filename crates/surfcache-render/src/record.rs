@@ -80,7 +80,7 @@ impl Recorder {
 
 /// The header of `frames.csv` (`surfcache run`'s, and `surfcache view
 /// --camera-out`'s).
-pub const FRAMES_CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,sky_pixels,holes,gap_pixels,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget,moves,rotated,cam_x,cam_y,cam_z,yaw,pitch";
+pub const FRAMES_CSV_HEADER: &str = "frame,candidates,back_faces,outside,drawn,visible,pixels_covered,sky_pixels,holes,gap_pixels,requests,hits,misses,rejects,coarser,direct,evictions,texels_built,texels_direct,waste_pct,free_pct,visibility_ms,build_ms,raster_ms,total_ms,cpu_ms,pixels_coarser,deferred,texels_deferred,deferral_age,build_budget,moves,rotated,cam_x,cam_y,cam_z,yaw,pitch";
 
 /// One row of `frames.csv`: the frame's statistics, then where the camera
 /// stood (world units) and looked (yaw counter-clockwise from +x, pitch
@@ -95,7 +95,7 @@ pub fn frames_csv_row(
     let p = camera.position;
     writeln!(
         w,
-        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{},{},{:.2},{:.2},{:.2},{:.3},{:.3}",
+        "{i},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{},{},{},{},{},{},{},{:.2},{:.2},{:.2},{:.3},{:.3}",
         s.candidates,
         s.back_faces,
         s.outside,
@@ -120,6 +120,7 @@ pub fn frames_csv_row(
         ms(s.build),
         ms(s.raster),
         ms(s.total),
+        ms(s.cpu),
         s.pixels_coarser,
         s.deferred,
         s.texels_deferred,

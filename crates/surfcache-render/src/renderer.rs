@@ -184,6 +184,11 @@ pub struct FrameStats {
     /// The whole frame (for [`Renderer::render_into_with`], without the
     /// wait for its pixels).
     pub total: Duration,
+    /// The process's CPU time over the same span, every thread's: the work
+    /// the frame did, without the time the machine gave other processes
+    /// (a frame whose `total` is far above its `cpu` / threads waited for
+    /// a core). Zero where the system cannot tell.
+    pub cpu: Duration,
 }
 
 /// The surfaces one frame asks for at their exact levels
@@ -409,6 +414,7 @@ impl<'s> Renderer<'s> {
         E: From<RenderError>,
     {
         let started = Instant::now();
+        let cpu_started = cpu_time::ProcessTime::try_now().ok();
         camera.validate().map_err(RenderError::Camera)?;
         let scene = self.scene;
         let mut st = FrameStats::default();
@@ -643,6 +649,9 @@ impl<'s> Renderer<'s> {
         let done = Instant::now();
         st.raster = done - t_pixels;
         st.total = st.visibility + st.build + st.raster;
+        st.cpu = cpu_started
+            .and_then(|t| t.try_elapsed().ok())
+            .unwrap_or_default();
 
         st.requests = n.requests;
         st.hits = n.hits;

@@ -133,6 +133,10 @@ pub struct FlightSummary {
     pub max_deferral_age: u32,
     /// Milliseconds per frame (rendering alone).
     pub frame_ms: PercentilesMs,
+    /// Milliseconds of the process's CPU time per frame, every thread's
+    /// ([`FrameStats::cpu`]): the frames' work, which other processes on
+    /// the machine do not inflate as they do `frame_ms`.
+    pub frame_cpu_ms: PercentilesMs,
     /// Milliseconds per frame of the build stage (requests, placement,
     /// blending): the part the build budget bounds.
     pub build_ms: PercentilesMs,
@@ -213,6 +217,7 @@ impl FlightSummary {
             ),
             max_deferral_age: f.iter().map(|s| s.deferral_age).max().unwrap_or(0),
             frame_ms: PercentilesMs::of(f.iter().map(|s| s.total)),
+            frame_cpu_ms: PercentilesMs::of(f.iter().map(|s| s.cpu)),
             build_ms: PercentilesMs::of(f.iter().map(|s| s.build)),
             texels_direct: sum(|s| s.texels_direct),
             mean_waste_pct: f.iter().map(|s| s.waste_pct).sum::<f64>() / n,
