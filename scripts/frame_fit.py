@@ -5,6 +5,7 @@ the worst and median map for each target, then one row per map.
 Usage: frame_fit.py OUT_DIR [--maps]   (--maps: the per-map rows too)
 """
 
+import csv
 import json
 import os
 import statistics
@@ -13,7 +14,8 @@ import sys
 
 def load_runs(d, label):
     """Every MAP.json of folder `d` as {MAP: its JSON}; a file that does not
-    parse is skipped, saying so (`label`/file)."""
+    parse is skipped, saying so (`label`/file). Where MAP.frames.csv is
+    there too, its per-frame CPU times are added as `cpu_per_frame`."""
     runs = {}
     for f in sorted(os.listdir(d)):
         if f.endswith(".json"):
@@ -21,7 +23,25 @@ def load_runs(d, label):
                 runs[f[:-5]] = json.load(open(os.path.join(d, f)))
             except ValueError as e:
                 print(f"skipping {label}/{f}: {e}", file=sys.stderr)
+                continue
+            frames = os.path.join(d, f[:-5] + ".frames.csv")
+            if os.path.exists(frames):
+                with open(frames) as fh:
+                    rows = list(csv.DictReader(fh))
+                if rows and "cpu_ms" in rows[0]:
+                    runs[f[:-5]]["cpu_per_frame"] = [float(r["cpu_ms"]) for r in rows]
     return runs
+
+
+def p99_over_p50(values):
+    """p99 / p50 of `values`, each the nearest rank (as `run`'s summary)."""
+    v = sorted(values)
+    at = lambda q: v[min(len(v) - 1, round((len(v) - 1) * q))]
+    return at(0.99) / max(at(0.5), 1e-9)
+
+
+# The tour's first frames: the cache is empty and the CPU's caches cold.
+COLD_FRAMES = 10
 
 
 def load(out):
@@ -36,9 +56,18 @@ def load(out):
     return data
 
 
+def slowest(cpu, n=3):
+    """The `n` frames of most CPU time, slowest first."""
+    if not cpu:
+        return ""
+    return " ".join(str(i) for i in sorted(range(len(cpu)), key=lambda i: -cpu[i])[:n])
+
+
 def row(name, r):
     ms = r["frame_ms"]
     ratio = ms["p99"] / ms["p50"] if ms["p50"] > 0 else float("nan")
+    per = lambda k: (f"{r[k]['p99'] / r[k]['p50']:.1f}"
+                     if k in r and r[k]["p50"] > 0 else "")
     cpu = r.get("frame_cpu_ms")
     cpu_ratio = f"{cpu['p99'] / cpu['p50']:.2f}" if cpu and cpu["p50"] > 0 else ""
     return [
@@ -50,6 +79,9 @@ def row(name, r):
         f"{ms['p99']:.2f}",
         f"{ratio:.2f}",
         cpu_ratio,
+        per("drawn_per_frame"),
+        per("visible_per_frame"),
+        slowest(r.get("cpu_per_frame")),
         f"{r['build_ms']['p99']:.2f}",
         f"{r['build_ms']['max']:.2f}",
         f"{r['texels_deferred'] / max(r['frames'], 1):.0f}",
@@ -69,6 +101,9 @@ HEAD = [
     "p99 ms",
     "p99/p50",
     "CPU p99/p50",
+    "drawn p99/p50",
+    "visible p99/p50",
+    "slowest CPU frames",
     "build p99 ms",
     "build max ms",
     "deferred texels/frame",
@@ -96,6 +131,10 @@ def summary(size, runs):
     # The same ratio of the frames' CPU time (every thread's): the work,
     # without the time the machine gave other processes. Runs from before
     # `frame_cpu_ms` existed count as the wall clock.
+    def cpu_warm(r):
+        c = r.get("cpu_per_frame")
+        return p99_over_p50(c[COLD_FRAMES:]) if c and len(c) > COLD_FRAMES else cpu_ratio(r)
+
     def cpu_ratio(r):
         c = r.get("frame_cpu_ms", r["frame_ms"])
         return c["p99"] / max(c["p50"], 1e-9)
@@ -103,6 +142,8 @@ def summary(size, runs):
         ("rejects < 1 %", lambda r: r["reject_pct"], lambda v: v < 1.0, "{:.2f} %"),
         ("p99 <= 2x p50 (wall clock)", ratio, lambda v: v <= 2.0, "{:.2f}x"),
         ("p99 <= 2x p50 (CPU time: the work)", cpu_ratio, lambda v: v <= 2.0, "{:.2f}x"),
+        (f"p99 <= 2x p50 (CPU time, after the first {COLD_FRAMES} frames)", cpu_warm,
+         lambda v: v <= 2.0, "{:.2f}x"),
         ("1 + build p99 / p50 <= 2", build, lambda v: v <= 2.0, "{:.2f}x"),
         ("coarse <= 4 frames", lambda r: r["max_deferral_age"], lambda v: v <= 4, "{}"),
         ("no hole pixel", lambda r: r.get("holes", 0), lambda v: v == 0, "{}"),

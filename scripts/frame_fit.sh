@@ -11,7 +11,8 @@
 #   MAPS="builtin oa_dm1" SIZES=640x480 scripts/frame_fit.sh
 #
 # Environment (defaults in brackets):
-#   OUT     output folder [/tmp/surfcache-frame-fit]: OUT/SIZE/MAP.json
+#   OUT     output folder [/tmp/surfcache-frame-fit]: OUT/SIZE/MAP.json (run's
+#           --json) and OUT/SIZE/MAP.frames.csv
 #   FRAMES  frames per tour [600, run's default]
 #   SIZES   frame sizes [640x480 1280x720 1920x1080]
 #   MAPS    maps [builtin and every .bsp in pak1-maps.pk3]
@@ -41,6 +42,7 @@ for size in $SIZES; do
     # shellcheck disable=SC2086
     "$BIN" run "${m[@]}" --size "$size" --frames "$FRAMES" --every 0 --json \
       --out "$OUT/run" ${ARGS:-} > "$j.tmp" 2>>"$OUT/log.txt" && mv "$j.tmp" "$j"
+    cp "$OUT/run/frames.csv" "$OUT/$size/$map.frames.csv"
   done
 done
 echo "load_at_end=$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/meta.txt"

@@ -122,6 +122,12 @@ pub struct FlightSummary {
     pub rotated: u64,
     /// Texels blended into the cache per frame.
     pub texels_built_per_frame: Percentiles,
+    /// Pieces rasterized by the id and depth pass per frame
+    /// ([`FrameStats::drawn`]): with [`Self::visible_per_frame`], what makes
+    /// a frame heavier than the median one.
+    pub drawn_per_frame: Percentiles,
+    /// Pieces owning a pixel per frame ([`FrameStats::visible`]).
+    pub visible_per_frame: Percentiles,
     /// Misses left for a later frame by the budget, summed over frames.
     pub deferred: u64,
     /// Their texels at their exact levels, summed over frames.
@@ -210,6 +216,8 @@ impl FlightSummary {
             moves: sum(|s| s.moves),
             rotated: sum(|s| s.rotated),
             texels_built_per_frame: Percentiles::of(f.iter().map(|s| s.texels_built).collect()),
+            drawn_per_frame: Percentiles::of(f.iter().map(|s| s.drawn).collect()),
+            visible_per_frame: Percentiles::of(f.iter().map(|s| s.visible).collect()),
             deferred: sum(|s| s.deferred),
             texels_deferred: sum(|s| s.texels_deferred),
             texels_deferred_per_frame: Percentiles::of(
