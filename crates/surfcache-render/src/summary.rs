@@ -122,6 +122,12 @@ pub struct FlightSummary {
     pub rotated: u64,
     /// Texels blended into the cache per frame.
     pub texels_built_per_frame: Percentiles,
+    /// Pieces rasterized by the id and depth pass per frame
+    /// ([`FrameStats::drawn`]): with [`Self::visible_per_frame`], what makes
+    /// a frame heavier than the median one.
+    pub drawn_per_frame: Percentiles,
+    /// Pieces owning a pixel per frame ([`FrameStats::visible`]).
+    pub visible_per_frame: Percentiles,
     /// Misses left for a later frame by the budget, summed over frames.
     pub deferred: u64,
     /// Their texels at their exact levels, summed over frames.
@@ -133,6 +139,10 @@ pub struct FlightSummary {
     pub max_deferral_age: u32,
     /// Milliseconds per frame (rendering alone).
     pub frame_ms: PercentilesMs,
+    /// Milliseconds of the process's CPU time per frame, every thread's
+    /// ([`FrameStats::cpu`]): the frames' work, which other processes on
+    /// the machine do not inflate as they do `frame_ms`.
+    pub frame_cpu_ms: PercentilesMs,
     /// Milliseconds per frame of the build stage (requests, placement,
     /// blending): the part the build budget bounds.
     pub build_ms: PercentilesMs,
@@ -206,6 +216,8 @@ impl FlightSummary {
             moves: sum(|s| s.moves),
             rotated: sum(|s| s.rotated),
             texels_built_per_frame: Percentiles::of(f.iter().map(|s| s.texels_built).collect()),
+            drawn_per_frame: Percentiles::of(f.iter().map(|s| s.drawn).collect()),
+            visible_per_frame: Percentiles::of(f.iter().map(|s| s.visible).collect()),
             deferred: sum(|s| s.deferred),
             texels_deferred: sum(|s| s.texels_deferred),
             texels_deferred_per_frame: Percentiles::of(
@@ -213,6 +225,7 @@ impl FlightSummary {
             ),
             max_deferral_age: f.iter().map(|s| s.deferral_age).max().unwrap_or(0),
             frame_ms: PercentilesMs::of(f.iter().map(|s| s.total)),
+            frame_cpu_ms: PercentilesMs::of(f.iter().map(|s| s.cpu)),
             build_ms: PercentilesMs::of(f.iter().map(|s| s.build)),
             texels_direct: sum(|s| s.texels_direct),
             mean_waste_pct: f.iter().map(|s| s.waste_pct).sum::<f64>() / n,
