@@ -12,7 +12,7 @@
 //!             ─► cache: hit │ miss: place all │ reject: coarser, or uncached
 //!             ─► blend the misses, one parallel task per cache page
 //!        ─► raster (texture pass): the id pass's runs textured from the
-//!             slots (stride 256), perspective-correct, in parallel bands
+//!             slots (stride 264), perspective-correct, in parallel bands
 //! ```
 //!
 //! - [`camera`]: the pose, field of view, resolution and projection.
