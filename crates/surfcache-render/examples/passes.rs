@@ -5,7 +5,8 @@
 //!
 //! `cargo run --release -p surfcache-render --example passes -- [MAP|builtin]
 //! [--size WxH] [--frames N] [--cache-mb MB|none] [--threads T]
-//! [--rotate] [--move-budget TEXELS] [--laps L] [--frame F]`
+//! [--rotate] [--move-budget TEXELS] [--row-padding TEXELS] [--laps L]
+//! [--frame F]`
 //!
 //! With `--frame F` only frame `F` of the `N`-frame tour is rendered, every
 //! lap: a heavy frame, found in `surfcache run`'s `frames.csv`, profiled alone.
@@ -25,6 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut map = "builtin".to_string();
     let (mut w, mut h, mut frames, mut cache_mb, mut threads) = (1920, 1080, 100, Some(32), 0);
     let (mut rotate, mut move_budget, mut laps) = (false, 0, 1usize);
+    let mut row_padding = CacheConfig::default().row_padding;
     let mut only: Option<usize> = None;
     let mut args = std::env::args().skip(1);
     while let Some(a) = args.next() {
@@ -43,6 +45,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             "--threads" => threads = value()?.parse()?,
             "--rotate" => rotate = true,
             "--move-budget" => move_budget = value()?.parse()?,
+            "--row-padding" => row_padding = value()?.parse()?,
             "--laps" => laps = value()?.parse::<usize>()?.max(1),
             "--frame" => only = Some(value()?.parse()?),
             _ if a.starts_with("--") => return Err(format!("unknown flag {a}").into()),
@@ -72,6 +75,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             Some(mb) => Some(Cache::new(CacheConfig {
                 rotate,
                 move_budget,
+                row_padding,
                 ..CacheConfig::with_budget(mb << 20)
             })?),
             None => None,
