@@ -128,11 +128,18 @@ impl Runs {
 struct BandScratch {
     ids: Vec<u32>,
     depth: Vec<f32>,
+    /// A coverage entry per polygon of the frame, all zero between bands
+    /// (a band clears the entries it touched).
+    table: Vec<Coverage>,
 }
 
 thread_local! {
     static BAND: std::cell::RefCell<BandScratch> = const {
-        std::cell::RefCell::new(BandScratch { ids: Vec::new(), depth: Vec::new() })
+        std::cell::RefCell::new(BandScratch {
+            ids: Vec::new(),
+            depth: Vec::new(),
+            table: Vec::new(),
+        })
     };
 }
 
@@ -169,6 +176,7 @@ fn id_pass_with(
 ) -> Vec<Coverage> {
     let band_rows = band_rows.max(1);
     let bands = height.div_ceil(band_rows);
+    let bins = Bins::of(polys, height, band_rows);
     let per_band: Vec<BandResult> = (0..bands)
         .into_par_iter()
         .map(|b| {
@@ -179,8 +187,8 @@ fn id_pass_with(
                 s.ids.resize(n, NONE);
                 s.depth.resize(n, 0.0);
                 let (ids, depth) = (&mut s.ids[..n], &mut s.depth[..n]);
-                isa.id_band(polys, width, y_start, rows, ids, depth);
-                isa.gather(polys.len(), width as usize, ids, depth)
+                isa.id_band(polys, bins.band(b), width, y_start, rows, ids, depth);
+                isa.gather(polys.len(), width as usize, ids, depth, &mut s.table)
             };
             BAND.with(|s| match s.try_borrow_mut() {
                 Ok(mut s) => run(&mut s),
@@ -188,6 +196,7 @@ fn id_pass_with(
                 Err(_) => run(&mut BandScratch {
                     ids: Vec::new(),
                     depth: Vec::new(),
+                    table: Vec::new(),
                 }),
             })
         })
@@ -212,11 +221,55 @@ fn id_pass_with(
     coverage
 }
 
+/// The polygons that may cover each band's rows, in the polygons' order: a
+/// band visits these instead of every polygon of the frame (a heavy frame's
+/// polygons, some 170 bytes each, are megabytes that every band read to
+/// find the few that reach it).
+struct Bins {
+    /// `list[starts[b]..starts[b + 1]]` are band `b`'s.
+    starts: Vec<usize>,
+    list: Vec<u32>,
+}
+
+impl Bins {
+    fn of(polys: &[ScreenPolygon], height: u32, band_rows: u32) -> Bins {
+        let bands = height.div_ceil(band_rows) as usize;
+        let reach = |p: &ScreenPolygon| {
+            let (y0, y1) = (p.y0.min(height), p.y1.min(height));
+            (y0 < y1).then(|| (y0 / band_rows) as usize..((y1 - 1) / band_rows) as usize + 1)
+        };
+        let mut starts = vec![0usize; bands + 1];
+        for p in polys {
+            for b in reach(p).into_iter().flatten() {
+                starts[b + 1] += 1;
+            }
+        }
+        for b in 0..bands {
+            starts[b + 1] += starts[b];
+        }
+        let mut at = starts.clone();
+        let mut list = vec![0u32; starts[bands]];
+        for (i, p) in polys.iter().enumerate() {
+            for b in reach(p).into_iter().flatten() {
+                list[at[b]] = i as u32;
+                at[b] += 1;
+            }
+        }
+        Bins { starts, list }
+    }
+
+    fn band(&self, b: u32) -> &[u32] {
+        &self.list[self.starts[b as usize]..self.starts[b as usize + 1]]
+    }
+}
+
 /// `AVX2`: built into the AVX2 entry only, where the depth test runs on
-/// [`isa::depth_avx2`].
+/// [`isa::depth_avx2`]. `order`: the polygons that may reach the band, in
+/// increasing index (their ids).
 #[inline(always)]
 fn id_band<const AVX2: bool>(
     polys: &[ScreenPolygon],
+    order: &[u32],
     width: u32,
     y_start: u32,
     rows: u32,
@@ -227,13 +280,13 @@ fn id_band<const AVX2: bool>(
     depth.fill(0.0);
     let w = width as usize;
     let y_end = y_start + rows;
-    for (i, p) in polys.iter().enumerate() {
+    for &i in order {
+        let p = &polys[i as usize];
         let (r0, r1) = (p.y0.max(y_start), p.y1.min(y_end));
         if r0 >= r1 {
             continue;
         }
         let [a, b, c] = p.inv_z;
-        let i = i as u32;
         // Spans four rows at a time (`spans4`: the same as `span` row by row).
         let mut spans = [(0, 0); 4];
         for y in r0..r1 {
@@ -283,9 +336,22 @@ fn id_band<const AVX2: bool>(
 /// `fl(fl(a · fl(x + 0.5)) + c)`, and each of those roundings is monotonic
 /// in `x`, so the largest value is at the first or the last pixel. This is
 /// exactly the maximum over every pixel of the run (tested against it).
+///
+/// `table` holds a zero entry per polygon (grown to `polys` here) and is
+/// left so: only the entries of the polygons the band touched are written,
+/// and they are cleared again, where a fresh table a band was a frame's
+/// polygons times the bands of memory to clear.
 #[inline(always)]
-fn gather(polys: usize, w: usize, ids: &[u32], depth: &[f32]) -> BandResult {
-    let mut table = vec![Coverage::default(); polys];
+fn gather(
+    polys: usize,
+    w: usize,
+    ids: &[u32],
+    depth: &[f32],
+    table: &mut Vec<Coverage>,
+) -> BandResult {
+    if table.len() < polys {
+        table.resize(polys, Coverage::default());
+    }
     let mut touched = Vec::new();
     let mut runs = Vec::new();
     let mut row_runs = Vec::with_capacity(ids.len() / w);
@@ -316,7 +382,7 @@ fn gather(polys: usize, w: usize, ids: &[u32], depth: &[f32]) -> BandResult {
     BandResult {
         coverage: touched
             .into_iter()
-            .map(|i| (i, table[i as usize]))
+            .map(|i| (i, std::mem::take(&mut table[i as usize])))
             .collect(),
         runs,
         row_runs,
@@ -1150,10 +1216,11 @@ mod isa {
     }
 
     band_fn!(id_band, id_band, id_band_avx2, super::id_band::<false>, super::id_band::<true>,
-        (polys: &[ScreenPolygon], width: u32, y_start: u32, rows: u32,
+        (polys: &[ScreenPolygon], order: &[u32], width: u32, y_start: u32, rows: u32,
          ids: &mut [u32], depth: &mut [f32]));
     band_fn!(gather, gather, gather_avx2, super::gather, super::gather,
-        (polys: usize, w: usize, ids: &[u32], depth: &[f32]) -> super::BandResult);
+        (polys: usize, w: usize, ids: &[u32], depth: &[f32],
+         table: &mut Vec<super::Coverage>) -> super::BandResult);
 }
 
 #[cfg(test)]
