@@ -15,6 +15,8 @@ fuzz_target!(|data: &[u8]| {
     let config = CacheConfig {
         budget_bytes: (64 + usize::from(head[0]) * 8) << 10,
         page_width: [32, 64, 128, 256][usize::from(head[1] & 3)],
+        // Rows padded or not: placement must not depend on it.
+        row_padding: [0, 3, 8, 17][usize::from(head[0] >> 6)],
         max_width: [32, 64, 128, 256][usize::from(head[1] & 3)],
         max_height: [16, 64, 128, 256][usize::from(head[1] >> 2 & 3)],
         height_step: 1 + u16::from(head[2] & 15),
