@@ -178,12 +178,24 @@ impl Kernel {
     /// once, then cached by std). Always false for the x86 variants on other
     /// architectures.
     pub fn is_supported(self) -> bool {
-        self.supported_by(dispatch::detected)
+        let i = Kernel::ALL.iter().position(|&k| k == self).unwrap_or(0);
+        Kernel::detected()[i]
     }
 
     /// The first of [`Kernel::ALL`] this CPU supports: what [`blend`] runs.
     pub fn best() -> Kernel {
-        Kernel::best_by(dispatch::detected)
+        let supported = Kernel::detected();
+        (Kernel::ALL.into_iter().zip(supported))
+            .find_map(|(k, ok)| ok.then_some(k))
+            .unwrap_or(Kernel::Portable)
+    }
+
+    /// Whether this CPU supports each of [`Kernel::ALL`]: found once a
+    /// process, then kept (matching the features by name on every call was
+    /// a few percent of a sliver's blend).
+    fn detected() -> [bool; 3] {
+        static SUPPORTED: std::sync::OnceLock<[bool; 3]> = std::sync::OnceLock::new();
+        *SUPPORTED.get_or_init(|| Kernel::ALL.map(|k| k.supported_by(dispatch::detected)))
     }
 
     /// Its name: `portable`, `avx2`, `avx512`.
@@ -203,6 +215,7 @@ impl Kernel {
         arch_ok && self.features().iter().all(|f| has(f))
     }
 
+    #[cfg(test)]
     fn best_by(has: impl Fn(&str) -> bool) -> Kernel {
         Kernel::ALL
             .into_iter()
@@ -215,6 +228,14 @@ impl Kernel {
 #[cfg(test)]
 pub(super) fn best_by(has: impl Fn(&str) -> bool) -> Kernel {
     Kernel::best_by(has)
+}
+
+/// [`Kernel::best`] and [`Kernel::is_supported`], found anew from the CPU's
+/// features rather than kept (for tests).
+#[cfg(test)]
+pub(super) fn detected_now() -> (Kernel, Vec<bool>) {
+    let supported = Kernel::ALL.map(|k| k.supported_by(dispatch::detected));
+    (Kernel::best_by(dispatch::detected), supported.to_vec())
 }
 
 /// The features detection knows (for tests).

@@ -223,6 +223,11 @@ fn every_kernel_is_chosen_only_with_all_its_features() {
         let avx2_only = |f: &str| f == "avx2";
         assert_eq!(fast::best_by(avx2_only), Kernel::Avx2);
     }
+    // The kept answers are the CPU's.
+    let (best_now, supported_now) = fast::detected_now();
+    assert_eq!(Kernel::best(), best_now);
+    let supported: Vec<bool> = Kernel::ALL.iter().map(|k| k.is_supported()).collect();
+    assert_eq!(supported, supported_now);
     // What this CPU gets is supported, and nothing wider is.
     let best = Kernel::best();
     assert!(best.is_supported());
