@@ -195,14 +195,32 @@ fn step_texels<P: FramePixel>(
     }
 }
 
-/// The anchors of a run of `n` pixels from pixel `k`: the next anchor, the
-/// last pixel stepped from the anchor at `k` (the one before the next
-/// anchor, or the run's last), and the pixels between the two anchors.
-#[inline]
-fn next_anchor(k: usize, n: usize, step: usize) -> (usize, usize, f64) {
-    let end = (k + step).min(n - 1);
-    let last = if end == n - 1 { end } else { end - 1 };
-    (end, last, (end - k).max(1) as f64)
+/// Fills a run of `pixels` from anchors every `step` pixels and at the
+/// run's last pixel: `anchor(k)` is what pixel `k`'s ray sees, `segment`
+/// fills the pixels from one anchor up to the next (`(a, b)` the two
+/// anchors, `span` the pixels between them), and the run's last pixel gets
+/// its anchor's `exact` colour.
+fn anchored_run<P: FramePixel, A: Copy>(
+    pixels: &mut [P],
+    step: usize,
+    anchor: impl Fn(usize) -> A,
+    mut segment: impl FnMut(&mut [P], usize, A, A, f64),
+    exact: impl Fn(A) -> Rgb565,
+) {
+    let n = pixels.len();
+    let mut k = 0;
+    let mut a = anchor(0);
+    while k < n {
+        let end = (k + step).min(n - 1);
+        let last = if end == n - 1 { end } else { end - 1 };
+        let b = if end > k { anchor(end) } else { a };
+        segment(&mut pixels[k..=last], k, a, b, (end - k).max(1) as f64);
+        if last == n - 1 && last > k {
+            pixels[last] = P::from_rgb565(exact(b));
+        }
+        k = last + 1;
+        a = b;
+    }
 }
 
 /// A run of far-box pixels: the texel is computed exactly (as
@@ -218,35 +236,31 @@ fn far_box_run<P: FramePixel>(
     pixels: &mut [P],
     ray: impl Fn(usize) -> DVec3,
 ) {
-    let n = pixels.len();
-    let exact = |d: DVec3| far_box_colour(faces, far_box_texel(d));
-    let mut k = 0;
-    let mut a = far_box_texel(ray(0));
-    while k < n {
-        let (end, last, span) = next_anchor(k, n, step);
-        let b = if end > k { far_box_texel(ray(end)) } else { a };
-        if a.0 == b.0 {
-            let level = &faces[a.0].levels()[0];
-            let (w, h) = (f64::from(level.width()), f64::from(level.height()));
-            // The anchor's texel exactly as `far_box_colour` finds it.
-            let start = ((a.1 * w * ONE) as i64, (a.2 * h * ONE) as i64);
-            let slope = (
-                ((b.1 - a.1) * w * ONE / span) as i64,
-                ((b.2 - a.2) * h * ONE / span) as i64,
-            );
-            let clamp = |c: i64, size: u32| (c.max(0) as usize).min(size as usize - 1);
-            step_texels(&mut pixels[k..=last], level, start, slope, clamp);
-        } else {
-            for (i, c) in pixels[k..=last].iter_mut().enumerate() {
-                *c = P::from_rgb565(exact(ray(k + i)));
+    let segment = |out: &mut [P], k: usize, a: (usize, f64, f64), b: (usize, f64, f64), span| {
+        if a.0 != b.0 {
+            for (i, c) in out.iter_mut().enumerate() {
+                *c = P::from_rgb565(far_box_colour(faces, far_box_texel(ray(k + i))));
             }
+            return;
         }
-        if last == n - 1 && last > k {
-            pixels[last] = P::from_rgb565(far_box_colour(faces, b));
-        }
-        k = last + 1;
-        a = b;
-    }
+        let level = &faces[a.0].levels()[0];
+        let (w, h) = (f64::from(level.width()), f64::from(level.height()));
+        // The anchor's texel exactly as `far_box_colour` finds it.
+        let start = ((a.1 * w * ONE) as i64, (a.2 * h * ONE) as i64);
+        let slope = (
+            ((b.1 - a.1) * w * ONE / span) as i64,
+            ((b.2 - a.2) * h * ONE / span) as i64,
+        );
+        let clamp = |c: i64, size: u32| (c.max(0) as usize).min(size as usize - 1);
+        step_texels(out, level, start, slope, clamp);
+    };
+    anchored_run(
+        pixels,
+        step,
+        |k| far_box_texel(ray(k)),
+        segment,
+        |b| far_box_colour(faces, b),
+    );
 }
 
 /// The far box's texel at [`far_box_texel`]'s `(image, u, v)`.
@@ -277,23 +291,7 @@ fn cloud_run<P: FramePixel>(
     let height = f64::from(sky.cloud_height);
     let level = &clouds.texture.levels()[0];
     let (w, h) = (f64::from(level.width()), f64::from(level.height()));
-    // Scale and scroll: texture coordinates (in turns) of dome coordinates.
-    let turns = |(s, t): (f64, f64)| {
-        (
-            s * f64::from(clouds.scale[0]) + f64::from(clouds.scroll[0]) * time,
-            t * f64::from(clouds.scale[1]) + f64::from(clouds.scroll[1]) * time,
-        )
-    };
-    let n = pixels.len();
-    let mut k = 0;
-    let mut a = turns(cloud_coords(ray(0), height));
-    while k < n {
-        let (end, last, span) = next_anchor(k, n, step);
-        let b = if end > k {
-            turns(cloud_coords(ray(end), height))
-        } else {
-            a
-        };
+    let segment = |out: &mut [P], _, a: (f64, f64), b: (f64, f64), span| {
         // The anchor's texel exactly as `turns_texel` finds it (the fixed
         // point's integer part of `fraction × size` is its truncation).
         let start = (
@@ -304,14 +302,24 @@ fn cloud_run<P: FramePixel>(
             ((b.0 - a.0) * w * ONE / span) as i64,
             ((b.1 - a.1) * h * ONE / span) as i64,
         );
-        step_texels(&mut pixels[k..=last], level, start, slope, wrap);
-        if last == n - 1 && last > k {
-            // The run's last pixel is an anchor: exactly `b`'s texel.
-            pixels[last] = P::from_rgb565(turns_texel(level, b));
-        }
-        k = last + 1;
-        a = b;
-    }
+        step_texels(out, level, start, slope, wrap);
+    };
+    anchored_run(
+        pixels,
+        step,
+        |k| cloud_turns(clouds, time, cloud_coords(ray(k), height)),
+        segment,
+        |b| turns_texel(level, b),
+    );
+}
+
+/// Texture coordinates, in turns, of dome coordinates `(s, t)` (of
+/// [`cloud_coords`]): the layer's scale, and its scroll at `time` seconds.
+fn cloud_turns(c: &SkyClouds, time: f64, (s, t): (f64, f64)) -> (f64, f64) {
+    (
+        s * f64::from(c.scale[0]) + f64::from(c.scroll[0]) * time,
+        t * f64::from(c.scale[1]) + f64::from(c.scroll[1]) * time,
+    )
 }
 
 /// The texel of mip level `level` at texture coordinates `(s, t)` in turns.
@@ -324,9 +332,7 @@ fn turns_texel(level: &MipLevel<Rgb565>, (s, t): (f64, f64)) -> Rgb565 {
 /// The cloud texel at dome coordinates `(s, t)` (of [`cloud_coords`]), with
 /// the layer's scale and its scroll at `time` seconds.
 fn cloud_texel(c: &SkyClouds, s: f64, t: f64, time: f64) -> Rgb565 {
-    let s = s * f64::from(c.scale[0]) + f64::from(c.scroll[0]) * time;
-    let t = t * f64::from(c.scale[1]) + f64::from(c.scroll[1]) * time;
-    turns_texel(&c.texture.levels()[0], (s, t))
+    turns_texel(&c.texture.levels()[0], cloud_turns(c, time, (s, t)))
 }
 
 /// `v.rem_euclid(1.0)`, bit for bit, without its `fmod` call (a loop in
