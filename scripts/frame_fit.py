@@ -33,11 +33,18 @@ def load_runs(d, label):
     return runs
 
 
+def spread(p):
+    """p99 / p50 of a `{"p50", "p99", …}` summary (a zero median counts as
+    1e-9)."""
+    return p["p99"] / max(p["p50"], 1e-9)
+
+
 def p99_over_p50(values):
-    """p99 / p50 of `values`, each the nearest rank (as `run`'s summary)."""
+    """`spread` of `values`, each percentile the nearest rank (as `run`'s
+    summary)."""
     v = sorted(values)
     at = lambda q: v[min(len(v) - 1, round((len(v) - 1) * q))]
-    return at(0.99) / max(at(0.5), 1e-9)
+    return spread({"p50": at(0.5), "p99": at(0.99)})
 
 
 # The tour's first frames: the cache is empty and the CPU's caches cold.
@@ -65,11 +72,10 @@ def slowest(cpu, n=3):
 
 def row(name, r):
     ms = r["frame_ms"]
-    ratio = ms["p99"] / ms["p50"] if ms["p50"] > 0 else float("nan")
-    per = lambda k: (f"{r[k]['p99'] / r[k]['p50']:.1f}"
-                     if k in r and r[k]["p50"] > 0 else "")
-    cpu = r.get("frame_cpu_ms")
-    cpu_ratio = f"{cpu['p99'] / cpu['p50']:.2f}" if cpu and cpu["p50"] > 0 else ""
+    ratio = spread(ms) if ms["p50"] > 0 else float("nan")
+    # `spread` of the summary `k`, to `d` decimals; empty where it is not
+    # there (runs of older binaries) or its median is 0.
+    per = lambda k, d: f"{spread(r[k]):.{d}f}" if k in r and r[k]["p50"] > 0 else ""
     return [
         name,
         f"{r['cache_mb']:.1f}",
@@ -78,9 +84,9 @@ def row(name, r):
         f"{ms['p50']:.2f}",
         f"{ms['p99']:.2f}",
         f"{ratio:.2f}",
-        cpu_ratio,
-        per("drawn_per_frame"),
-        per("visible_per_frame"),
+        per("frame_cpu_ms", 2),
+        per("drawn_per_frame", 1),
+        per("visible_per_frame", 1),
         slowest(r.get("cpu_per_frame")),
         f"{r['build_ms']['p99']:.2f}",
         f"{r['build_ms']['max']:.2f}",
@@ -123,7 +129,7 @@ def table(head, rows):
 def summary(size, runs):
     maps = {k: v for k, v in runs.items() if k != "builtin"}
     out = [f"### {size}: {len(maps)} maps" + (" and the built-in scene" if "builtin" in runs else "")]
-    ratio = lambda r: r["frame_ms"]["p99"] / max(r["frame_ms"]["p50"], 1e-9)
+    ratio = lambda r: spread(r["frame_ms"])
     # What the build stage alone adds at its p99 to a median frame: the part
     # of a frame-time spike the budget decides (the wall-clock p99 also holds
     # every stall of a shared machine).
@@ -136,8 +142,7 @@ def summary(size, runs):
         return p99_over_p50(c[COLD_FRAMES:]) if c and len(c) > COLD_FRAMES else cpu_ratio(r)
 
     def cpu_ratio(r):
-        c = r.get("frame_cpu_ms", r["frame_ms"])
-        return c["p99"] / max(c["p50"], 1e-9)
+        return spread(r.get("frame_cpu_ms", r["frame_ms"]))
     checks = [
         ("rejects < 1 %", lambda r: r["reject_pct"], lambda v: v < 1.0, "{:.2f} %"),
         ("p99 <= 2x p50 (wall clock)", ratio, lambda v: v <= 2.0, "{:.2f}x"),

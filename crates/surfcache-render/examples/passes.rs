@@ -18,7 +18,7 @@
 use std::time::Duration;
 
 use surfcache::CacheConfig;
-use surfcache_render::{Cache, Camera, Frame, FrameStats, RenderOptions, Renderer};
+use surfcache_render::{Cache, Camera, Frame, FrameStats, PercentilesMs, RenderOptions, Renderer};
 use surfcache_world::tour::scene_tour;
 use surfcache_world::{Assets, BuiltinOptions, LoadOptions, builtin_scene, default_base};
 
@@ -116,9 +116,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let ms = |f: fn(&FrameStats) -> Duration| {
             s.iter().map(|x| f(x).as_secs_f64()).sum::<f64>() * 1e3 / n
         };
-        let mut totals: Vec<f64> = s.iter().map(|x| x.total.as_secs_f64() * 1e3).collect();
-        totals.sort_by(f64::total_cmp);
-        let at = |q: f64| totals[((totals.len() - 1) as f64 * q).round() as usize];
+        let frame_ms = PercentilesMs::of(s.iter().map(|x| x.total));
         let mut order: Vec<usize> = (0..s.len()).collect();
         order.sort_by_key(|&i| std::cmp::Reverse(s[i].total));
         let slowest = order.first().map_or(0, |&i| only.unwrap_or(i));
@@ -139,9 +137,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
         println!(
             "frame ms p50 {:.3}, p99 {:.3} ({:.2}x), the slowest frame {}",
-            at(0.5),
-            at(0.99),
-            at(0.99) / at(0.5),
+            frame_ms.p50,
+            frame_ms.p99,
+            frame_ms.p99 / frame_ms.p50,
             slowest,
         );
         println!(
