@@ -40,10 +40,10 @@ def spread(p):
 
 
 def p99_over_p50(values):
-    """`spread` of `values`, each percentile the nearest rank (as `run`'s
-    summary)."""
+    """`spread` of `values`, each percentile the nearest rank, rounded half
+    up as `run`'s summary rounds it (`Percentiles::of`)."""
     v = sorted(values)
-    at = lambda q: v[min(len(v) - 1, round((len(v) - 1) * q))]
+    at = lambda q: v[min(len(v) - 1, int((len(v) - 1) * q + 0.5))]
     return spread({"p50": at(0.5), "p99": at(0.99)})
 
 
