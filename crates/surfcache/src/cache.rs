@@ -37,13 +37,39 @@ pub struct Surface<'a, T> {
 }
 
 /// A surface just placed (or looked up for writing), its texels writable.
+///
+/// A surface may be stored rotated ([`Placement::rotated`], on by default
+/// through [`CacheConfig::rotate`]): [`SurfaceMut::texel_mut`],
+/// [`SurfaceMut::write_row`] and [`SurfaceMut::fill_with`] take surface
+/// coordinates and write wherever the texel is stored, so a writer need not
+/// transpose; [`SurfaceMut::row_mut`] hands out a stored row, for a writer
+/// that handles rotation itself.
+///
+/// ```
+/// use surfcache::{CacheConfig, SurfaceCache};
+///
+/// let mut cache: SurfaceCache<u32> = SurfaceCache::new(CacheConfig::default()).unwrap();
+/// cache.begin_frame();
+/// // A sliver: stored rotated where that wastes less.
+/// let mut s = cache.insert(7, 200, 3).unwrap();
+/// assert_eq!(s.size(), (200, 3));
+/// s.fill_with(|u, v| u * 10 + v);
+/// *s.texel_mut(199, 2) = 1;
+/// s.write_row(0, &[5; 200]);
+/// let s = cache.peek(&7).unwrap();
+/// assert_eq!((*s.texel(4, 1), *s.texel(199, 2), *s.texel(9, 0)), (41, 1, 5));
+/// ```
+///
+/// [`CacheConfig::rotate`]: crate::CacheConfig::rotate
 #[derive(Debug)]
 pub struct SurfaceMut<'a, T> {
     /// Where it is.
     pub placement: Placement,
-    /// Distance in texels between vertically neighbouring texels.
+    /// Distance in texels between vertically neighbouring stored texels.
     pub stride: usize,
-    /// Texel `(u, v)` is `texels[v * stride + u]`.
+    /// The stored texels from the first to the last, row by row: texel
+    /// `(u, v)` is `texels[v * stride + u]`, or `texels[u * stride + v]`
+    /// where the surface is stored rotated.
     pub texels: &'a mut [T],
 }
 
@@ -82,6 +108,12 @@ impl<'a, T> PageMut<'a, T> {
 }
 
 impl<T> Surface<'_, T> {
+    /// The surface's width and height as it was asked for (surface
+    /// coordinates), whether or not it is stored rotated.
+    pub fn size(&self) -> (u16, u16) {
+        surface_size(&self.placement)
+    }
+
     /// Texel `(u, v)` of the surface, rotated or not.
     pub fn texel(&self, u: u16, v: u16) -> &T {
         let (col, row) = if self.placement.rotated {
@@ -101,7 +133,9 @@ impl<T> Surface<'_, T> {
 }
 
 impl<T: Copy> SurfaceMut<'_, T> {
-    /// Row `v`, `width` texels, writable.
+    /// Stored row `v`, `placement.width` texels, writable: row `v` of the
+    /// surface, or its column `v` where it is stored rotated (see
+    /// [`SurfaceMut::write_row`] for a row in surface coordinates).
     pub fn row_mut(&mut self, v: u16) -> &mut [T] {
         let start = usize::from(v) * self.stride;
         &mut self.texels[start..start + usize::from(self.placement.width)]
@@ -112,6 +146,120 @@ impl<T: Copy> SurfaceMut<'_, T> {
         for v in 0..self.placement.height {
             self.row_mut(v).fill(value);
         }
+    }
+
+    /// The surface's width and height as it was asked for (surface
+    /// coordinates), whether or not it is stored rotated.
+    pub fn size(&self) -> (u16, u16) {
+        surface_size(&self.placement)
+    }
+
+    /// Texel `(u, v)` of the surface (surface coordinates), writable,
+    /// wherever it is stored: at stored column `v`, row `u` where the
+    /// surface is rotated.
+    ///
+    /// # Panics
+    /// If `(u, v)` is outside the surface's [`size`](SurfaceMut::size).
+    pub fn texel_mut(&mut self, u: u16, v: u16) -> &mut T {
+        let (w, h) = self.size();
+        assert!(
+            u < w && v < h,
+            "texel ({u}, {v}) is outside the {w}x{h} surface"
+        );
+        let (col, row) = if self.placement.rotated {
+            (v, u)
+        } else {
+            (u, v)
+        };
+        &mut self.texels[usize::from(row) * self.stride + usize::from(col)]
+    }
+
+    /// Writes row `v` of the surface (surface coordinates), `src` being its
+    /// texels from `u = 0`: one stored row, or one stored column where the
+    /// surface is rotated.
+    ///
+    /// # Panics
+    /// If `v` is not a row of the surface or `src` is not as long as the
+    /// surface is wide.
+    pub fn write_row(&mut self, v: u16, src: &[T]) {
+        let (w, h) = self.size();
+        assert!(v < h, "row {v} is outside the {w}x{h} surface");
+        assert_eq!(
+            src.len(),
+            usize::from(w),
+            "a row of the {w}x{h} surface is {w} texels"
+        );
+        if self.placement.rotated {
+            let column = self.texels[usize::from(v)..]
+                .iter_mut()
+                .step_by(self.stride);
+            for (out, &t) in column.zip(src) {
+                *out = t;
+            }
+        } else {
+            self.row_mut(v).copy_from_slice(src);
+        }
+    }
+
+    /// Sets every texel `(u, v)` of the surface (surface coordinates) to
+    /// `f(u, v)`, visiting them in the order they are stored.
+    pub fn fill_with(&mut self, mut f: impl FnMut(u16, u16) -> T) {
+        let (width, height, rotated) = (
+            self.placement.width,
+            self.placement.height,
+            self.placement.rotated,
+        );
+        for row in 0..height {
+            let start = usize::from(row) * self.stride;
+            let stored = &mut self.texels[start..start + usize::from(width)];
+            for (col, out) in (0..width).zip(stored) {
+                *out = if rotated { f(row, col) } else { f(col, row) };
+            }
+        }
+    }
+}
+
+/// A placement's size in surface coordinates.
+fn surface_size(p: &Placement) -> (u16, u16) {
+    if p.rotated {
+        (p.height, p.width)
+    } else {
+        (p.width, p.height)
+    }
+}
+
+/// Every page's texels, writable and disjoint, reached by page index
+/// ([`Placement::page`]): what [`SurfaceCache::pages_by_index_mut`] returns.
+/// [`PagesMut::take`] moves a page out, so that each page can go to a
+/// thread of its own.
+#[derive(Debug)]
+pub struct PagesMut<'a, T> {
+    /// Slot `i` holds page `i`, unless it is not a live page or was taken.
+    pages: Vec<Option<PageMut<'a, T>>>,
+}
+
+impl<'a, T> PagesMut<'a, T> {
+    /// Page `page`, writable; `None` if there is no such page or it was
+    /// taken.
+    pub fn get_mut(&mut self, page: u32) -> Option<&mut PageMut<'a, T>> {
+        self.pages.get_mut(page as usize)?.as_mut()
+    }
+
+    /// Moves page `page` out (to hand it to another thread); `None` if
+    /// there is no such page or it was taken before.
+    pub fn take(&mut self, page: u32) -> Option<PageMut<'a, T>> {
+        self.pages.get_mut(page as usize)?.take()
+    }
+
+    /// The texels of the surface at `placement`, writable; `None` if its
+    /// page was taken.
+    pub fn surface(&mut self, placement: &Placement) -> Option<SurfaceMut<'_, T>> {
+        Some(self.get_mut(placement.page)?.surface(placement))
+    }
+
+    /// The pages not taken, by index.
+    pub fn into_pages(self) -> impl Iterator<Item = PageMut<'a, T>> {
+        self.pages.into_iter().flatten()
     }
 }
 
@@ -247,8 +395,10 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
         Ok((self.view(p), false))
     }
 
-    /// Every page's texels, writable and disjoint, top to bottom: fill the
-    /// surfaces of different pages in parallel with no `unsafe`.
+    /// Every page's texels, writable and disjoint, top to bottom (in row
+    /// order, not by page index: see [`SurfaceCache::pages_by_index_mut`]
+    /// to reach a placement's page): fill the surfaces of different pages
+    /// in parallel with no `unsafe`.
     pub fn pages_mut(&mut self) -> Vec<PageMut<'_, T>> {
         let stride = self.stride();
         // Row order (pages() gives it), skipping rows no page holds.
@@ -275,6 +425,46 @@ impl<K: Hash + Eq + Clone, T: Copy + Default> SurfaceCache<K, T> {
             });
         }
         out
+    }
+
+    /// Every page's texels, writable and disjoint, by page index: the page
+    /// of a [`Placement`] is `pages.get_mut(placement.page)`, or
+    /// [`PagesMut::take`] to move it to another thread. The crate
+    /// documentation shows a frame's misses placed and then filled in
+    /// parallel this way.
+    pub fn pages_by_index_mut(&mut self) -> PagesMut<'_, T> {
+        let pages = self.pages_mut();
+        let n = pages
+            .iter()
+            .map(|p| p.index as usize + 1)
+            .max()
+            .unwrap_or(0);
+        let mut slots: Vec<Option<PageMut<'_, T>>> = (0..n).map(|_| None).collect();
+        for p in pages {
+            let i = p.index as usize;
+            slots[i] = Some(p);
+        }
+        PagesMut { pages: slots }
+    }
+
+    /// The texels of page `page`, writable; `None` if there is no such
+    /// live page. O(pages): for one page now and then; a frame's fill takes
+    /// [`SurfaceCache::pages_by_index_mut`] once.
+    pub fn page_mut(&mut self, page: u32) -> Option<PageMut<'_, T>> {
+        let (y, height) = self
+            .packer
+            .pages()
+            .find(|p| p.index() == page)
+            .map(|p| (p.y(), p.height()))?;
+        let stride = self.stride();
+        let start = y as usize * stride;
+        Some(PageMut {
+            index: page,
+            y,
+            height,
+            texels: &mut self.arena[start..start + usize::from(height) * stride],
+            stride,
+        })
     }
 
     fn view(&self, p: Placement) -> Surface<'_, T> {

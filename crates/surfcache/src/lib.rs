@@ -83,10 +83,56 @@
 //!
 //! ## Filling a frame's misses in parallel
 //!
-//! [`SurfaceCache::place`] places without writing; [`SurfaceCache::pages_mut`]
-//! then hands out every page's rows as disjoint `&mut` slices, so the
+//! [`SurfaceCache::place`] places without writing (what a frame places
+//! stays where it is for the rest of the frame: nothing used in the frame
+//! is evicted or moved); [`SurfaceCache::pages_by_index_mut`] then hands
+//! out every page's rows as disjoint `&mut` slices, by page index, so the
 //! surfaces of different pages can be blended on different threads with no
-//! `unsafe` in the caller.
+//! `unsafe` in the caller ([`SurfaceCache::pages_mut`] gives the same pages
+//! in row order). Writing through [`SurfaceMut::texel_mut`] or
+//! [`SurfaceMut::write_row`], in surface coordinates, a writer need not
+//! care whether a surface is stored rotated.
+//!
+//! ```
+//! use surfcache::{CacheConfig, Placement, SurfaceCache};
+//!
+//! let mut cache: SurfaceCache<u32> = SurfaceCache::new(CacheConfig::default()).unwrap();
+//! cache.begin_frame();
+//! // 1. Place the frame's misses; nothing is written yet.
+//! let mut placed: Vec<(u32, Placement)> = (0..100u32)
+//!     .map(|key| {
+//!         let (w, h) = (4 + (key % 13) as u16 * 19, 1 + (key % 7) as u16 * 11);
+//!         (key, cache.place(key, w, h).unwrap())
+//!     })
+//!     .collect();
+//! // 2. One task per page: the surfaces of a page share its rows.
+//! placed.sort_by_key(|(_, p)| (p.page, p.x));
+//! let mut pages = cache.pages_by_index_mut();
+//! std::thread::scope(|scope| {
+//!     for group in placed.chunk_by(|a, b| a.1.page == b.1.page) {
+//!         let mut page = pages.take(group[0].1.page).unwrap();
+//!         scope.spawn(move || {
+//!             for (key, placement) in group {
+//!                 let mut surface = page.surface(placement);
+//!                 // "Blend" in surface coordinates, rotated or not.
+//!                 let (w, _) = surface.size();
+//!                 surface.fill_with(|u, v| ((*key as u16) << 8) | ((u ^ v) & 0xff));
+//!                 surface.write_row(0, &vec![*key as u16; usize::from(w)]);
+//!             }
+//!         });
+//!     }
+//! });
+//! // 3. The rasterizer reads them.
+//! for (key, _) in &placed {
+//!     let s = cache.peek(key).unwrap();
+//!     let (w, h) = s.size();
+//!     assert_eq!(*s.texel(w - 1, 0), *key as u16);
+//!     if h > 1 {
+//!         let expected = ((*key as u16) << 8) | (((w - 1) ^ (h - 1)) & 0xff);
+//!         assert_eq!(*s.texel(w - 1, h - 1), expected);
+//!     }
+//! }
+//! ```
 //!
 //! ## Rectangles only
 //!
@@ -121,7 +167,7 @@ mod packer;
 mod stats;
 
 pub use atlas::{Allocation, Atlas};
-pub use cache::{PageMut, Surface, SurfaceCache, SurfaceMut};
+pub use cache::{PageMut, PagesMut, Surface, SurfaceCache, SurfaceMut};
 pub use config::{CacheConfig, ConfigError, GapChoice, Layout, ParseError, Policy};
 pub use error::InsertError;
 pub use layout::{PagePlan, class_heights, plan_pages};
