@@ -24,6 +24,7 @@ use clap::{Parser, Subcommand};
 mod bench;
 mod check;
 mod debugger;
+mod glyphs;
 mod inspect;
 mod map;
 mod options;
@@ -57,6 +58,8 @@ enum Command {
     Inspect(inspect::Args),
     /// Write a synthetic fly-through trace.
     Synth(synth::Args),
+    /// Write a glyph-atlas trace: a document viewer scrolling and zooming through real text in real fonts.
+    Glyphs(glyphs::Args),
     /// Check a replay's event log against its trace and pages.
     Check(check::Args),
     /// Measure blending speed (texels per second, against memcpy and the reference).
@@ -85,6 +88,7 @@ fn main() -> ExitCode {
         Command::Replay(args) => replay::run(args),
         Command::Inspect(args) => inspect::run(args),
         Command::Synth(args) => synth::run(args),
+        Command::Glyphs(args) => glyphs::run(args),
         Command::Check(args) => check::run(args),
         Command::Bench(args) => bench::run(args),
         Command::Sweep(args) => sweep::run(args),

@@ -1,7 +1,8 @@
 //! Traces of surface requests and what is done with them: the trace format,
 //! the replay loop every allocator runs behind ([`ReplayAllocator`]), the
 //! event log and pages files, the consistency check of a log, a synthetic
-//! fly-through, and the references with no geometry (fluid LRU and Belady).
+//! fly-through, a glyph-atlas workload (module `glyphs`, with the
+//! `glyphs` feature), and the references with no geometry (fluid LRU and Belady).
 //!
 //! The file formats are contracts that other tools read; `FORMATS.md` at the
 //! root of the repository specifies them, with the rules [`check_log`]
@@ -9,6 +10,8 @@
 
 mod allocators;
 mod check;
+#[cfg(feature = "glyphs")]
+pub mod glyphs;
 pub mod measure;
 mod replay;
 mod synth;

@@ -50,11 +50,11 @@ impl Rng {
     }
 
     /// Uniform in `[0, 1)`.
-    fn unit(&mut self) -> f64 {
+    pub(crate) fn unit(&mut self) -> f64 {
         (self.next() >> 11) as f64 / (1u64 << 53) as f64
     }
 
-    fn range(&mut self, lo: u32, hi: u32) -> u16 {
+    pub(crate) fn range(&mut self, lo: u32, hi: u32) -> u16 {
         (lo + (self.next() % u64::from(hi - lo + 1)) as u32) as u16
     }
 
