@@ -3,6 +3,8 @@
 outputs of scripts/evaluate.sh (stdlib only).
 
 Usage: evaluate.py OUT_DIR [FEATURED_MAP ...]   (default: oa_dm1 oa_dm4 ps37ctf)
+       evaluate.py --glyphs OUT_DIR              (only "Glyph atlases", OUT_DIR/glyphs
+                                                  of scripts/glyphs.sh)
 """
 
 import json
@@ -365,7 +367,82 @@ def section_preparation(out):
     print()
 
 
+GLYPH_SIZES = [0.25, 0.5, 1.0, 2.0, 4.0]
+
+
+def section_glyphs(out):
+    """The glyph-atlas workload (OUT/glyphs, scripts/glyphs.sh): every
+    allocator at 0.25-4 MiB, and the outside check of every log."""
+    g = os.path.join(out, "glyphs")
+    if not os.path.exists(os.path.join(g, "sweep.json")):
+        return
+    meta = open(os.path.join(g, "meta.txt")).read().strip().replace("\n", ", ")
+    sweep = json.load(open(os.path.join(g, "sweep.json")))["traces"][0]
+    stats = json.load(open(os.path.join(g, "stats.json")))
+    print(f"### Glyph atlases\n\n<!-- {meta} -->\n")
+    print(
+        f"`surfcache glyphs` at its defaults: {sweep['requests']} requests in {sweep['frames']} "
+        f"frames, {stats['requests_per_frame_p50']} glyphs a frame at the median; a frame's "
+        f"glyphs hold {fmt(stats['working_set_mib_p50'])} MiB at the median and "
+        f"{fmt(stats['working_set_mib_max'])} MiB at most, all the session's "
+        f"{fmt(stats['distinct_mib'])} MiB (in 16-bit texels, the unit of every size here).\n"
+    )
+    names = []
+    for r in sweep["runs"]:
+        if r["name"] not in names:
+            names.append(r["name"])
+    sizes = [mb for mb in GLYPH_SIZES if any(abs(r["cache_mb"] - mb) < 1e-9 for r in sweep["runs"])]
+
+    def at(name, mb):
+        for r in sweep["runs"]:
+            if r["name"] == name and abs(r["cache_mb"] - mb) < 1e-9:
+                return r
+        return None
+
+    print("Misses + rejects (rejects in brackets), and ns per request (fastest of the sweep's "
+          "repeats):\n")
+    head = ["allocator"] + [f"{fmt(mb)} MiB" for mb in sizes] + [f"ns, {fmt(mb)} MiB" for mb in sizes]
+    rows = []
+    for n in names:
+        cells = [n]
+        for mb in sizes:
+            r = at(n, mb)
+            cells.append("–" if r is None else f"{miss(r)} ({r['rejects']})")
+        for mb in sizes:
+            r = at(n, mb)
+            cells.append("–" if r is None or n.startswith("fluid-") else fmt(r["ns_per_request"], 0))
+        rows.append(cells)
+    print(table(head, rows))
+    print()
+    peers = [n for n in names if n in ATLAS_PEERS]
+    if "kage" in names and peers:
+        print("kage against the peers (" + ", ".join(peers) + "):\n")
+        head = ["MiB", "misses + rejects / best peer's", "best peer", "ns / etagere's", "ns / rows'",
+                "texels built / fluid-belady's"]
+        rows = []
+        for mb in sizes:
+            k = at("kage", mb)
+            best = min(peers, key=lambda p: miss(at(p, mb)))
+            cells = [fmt(mb), fmt(ratio(miss(k), miss(at(best, mb)))), best]
+            for p in ["etagere", "rows"]:
+                q = at(p, mb)
+                cells.append("–" if q is None else fmt(ratio(k["ns_per_request"], q["ns_per_request"])))
+            b = at("fluid-belady", mb)
+            cells.append("–" if b is None else fmt(ratio(k["texels_built"], b["texels_built"])))
+            rows.append(cells)
+        print(table(head, rows))
+        print()
+    check = os.path.join(g, "check.txt")
+    if os.path.exists(check):
+        lines = [line for line in open(check) if line.strip()]
+        good = sum(1 for line in lines if line.split(" ", 2)[2].startswith("ok:"))
+        print(f"`surfcache check` on every allocator's log at every size: {good} of {len(lines)} ok.\n")
+
+
 def main():
+    if sys.argv[1] == "--glyphs":
+        section_glyphs(sys.argv[2])
+        return
     out = sys.argv[1]
     featured = sys.argv[2:] or ["oa_dm1", "oa_dm4", "ps37ctf"]
     data = load(out)
@@ -387,6 +464,7 @@ def main():
         lambda n: " ".join(n.split()[1:]),
     )
     section_targets(data, featured)
+    section_glyphs(out)
     section_runs(out)
     section_preparation(out)
     rj = os.path.join(out, "rejects.jsonl")

@@ -26,7 +26,9 @@
 # trace itself (scripts/demand_layout.py). Each map's preparation is timed and its
 # peak RSS measured (`inspect --scene`, OUT/prep). Each map is also run as `surfcache run`
 # has it by default (cache and build budget auto, 640x480): frame time p50 and
-# p99 and the texels deferred per map (OUT/runs). At the end,
+# p99 and the texels deferred per map (OUT/runs). Beside the maps, the
+# glyph-atlas workload (scripts/glyphs.sh, OUT/glyphs): every allocator at
+# 0.25 to 4 MiB and every log through `surfcache check`. At the end,
 # scripts/evaluate.py prints the tables of BENCHMARKS.md.
 set -euo pipefail
 
@@ -113,6 +115,12 @@ for map in $FEATURED; do
 done
 rm -f "$OUT/p.csv" "$OUT/l.csv"
 rm -rf "$OUT/run-tmp"
+
+# 7. The glyph-atlas workload beside the maps: its trace, every allocator at
+# 0.25 to 4 MiB, every log through `surfcache check` (a failed check stops
+# the script).
+echo "== glyphs" >&2
+BIN_PREBUILT=1 BIN="$BIN" OUT="$OUT" REPEAT="$REPEAT" "$here/scripts/glyphs.sh" > /dev/null
 
 echo "seconds=$(( $(date +%s) - start ))" >> "$OUT/meta.txt"
 echo "load_at_end=$(cut -d' ' -f1-3 /proc/loadavg)" >> "$OUT/meta.txt"
