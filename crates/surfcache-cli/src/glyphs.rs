@@ -15,7 +15,7 @@ use surfcache_replay::glyphs::{Face, GlyphError, GlyphFonts, GlyphMode, GlyphPar
 use crate::options::UsageError;
 use crate::output::Output;
 
-/// Debian's fonts (package `fonts-dejavu-core`).
+/// Debian's fonts (package `fonts-dejavu-core`), where the defaults are.
 const FONTS: &str = "/usr/share/fonts/truetype/dejavu";
 
 /// Flags of `surfcache glyphs`.
@@ -32,14 +32,23 @@ pub struct Args {
     #[arg(long, default_value_t = GlyphMode::default())]
     pub mode: GlyphMode,
     /// The body text's font.
-    #[arg(long, default_value_t = format!("{FONTS}/DejaVuSans.ttf"))]
-    pub font: String,
+    #[arg(
+        long,
+        default_value = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf"
+    )]
+    pub font: PathBuf,
     /// The headings' font.
-    #[arg(long, default_value_t = format!("{FONTS}/DejaVuSans-Bold.ttf"))]
-    pub bold_font: String,
+    #[arg(
+        long,
+        default_value = "/usr/share/fonts/truetype/dejavu/DejaVuSans-Bold.ttf"
+    )]
+    pub bold_font: PathBuf,
     /// The code's font.
-    #[arg(long, default_value_t = format!("{FONTS}/DejaVuSansMono.ttf"))]
-    pub mono_font: String,
+    #[arg(
+        long,
+        default_value = "/usr/share/fonts/truetype/dejavu/DejaVuSansMono.ttf"
+    )]
+    pub mono_font: PathBuf,
     /// Frames of the session (60 a second).
     #[arg(long, default_value_t = GlyphParams::default().frames, value_parser = clap::value_parser!(u32).range(1..=1_000_000))]
     pub frames: u32,
@@ -87,7 +96,7 @@ pub fn run(args: Args) -> Result<()> {
     let text = String::from_utf8(text)
         .map_err(|e| anyhow::anyhow!("{} is not UTF-8 text: {e}", args.text.display()))?;
     let fonts = [&args.font, &args.bold_font, &args.mono_font]
-        .map(|f| read(Path::new(f), "font"))
+        .map(|f| read(f, "font"))
         .into_iter()
         .collect::<Result<Vec<_>>>()?;
     let out = Output::open(&args.out)?;
@@ -115,7 +124,11 @@ pub fn run(args: Args) -> Result<()> {
                 Face::Bold => &args.bold_font,
                 Face::Mono => &args.mono_font,
             };
-            bail!("{file} (the {} font) is not a font: {why}", face.name())
+            bail!(
+                "{} (the {} font) is not a font: {why}",
+                file.display(),
+                face.name()
+            )
         }
         Err(GlyphError::Empty) => bail!(
             "{} has no character to draw (it is empty or only spaces)",

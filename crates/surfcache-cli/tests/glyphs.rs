@@ -7,7 +7,7 @@ mod common;
 use std::collections::HashMap;
 use std::path::Path;
 
-use common::{failed, field, json, ok, scratch, surfcache};
+use common::{failed, field, json, ok, scratch, surfcache, with_closed_pipe};
 use surfcache_world::test_data::REQUIRE_DATA_ENV;
 
 const FILES: [&str; 4] = [
@@ -179,6 +179,9 @@ fn glyphs_as_an_editor_and_bad_input() {
         trace.iter().all(|r| r.1 >> 56 == 2),
         "every glyph monospace"
     );
+    // A closed pipe ends it quietly.
+    let (code, err) = with_closed_pipe(&dir, &["glyphs", "--out", "-", "--frames", "30"], false);
+    assert_eq!((code, err.as_str()), (Some(0), ""));
     // Bad input: named, no panic.
     let missing = dir.join("missing.txt");
     let err = failed(
