@@ -10,9 +10,12 @@
 //! (everything it could evict is drawn in this frame) is drawn without the
 //! atlas this once.
 //!
-//! The glyphs' sizes are made up here from the character and the pixel
-//! size, so that the example needs no font; a real renderer asks its
-//! rasterizer (`surfcache glyphs` lays out real text in real fonts).
+//! The glyphs' sizes and pixels are made up here from the character and
+//! the pixel size, so that the example needs no font; a real renderer asks
+//! its rasterizer (`surfcache glyphs` lays out real text in real fonts).
+//! The GPU texture is a `Vec<u8>` here, written as a renderer would write
+//! the texture: `Upload` and `Copy` are where `queue.write_texture` and
+//! `copy_texture_to_texture` go.
 //!
 //! ```text
 //! cargo run -p surfcache --example glyph_atlas [FRAMES]
@@ -63,12 +66,15 @@ pub struct Frame {
 }
 
 /// A glyph cache on an [`Atlas`]: the atlas decides where glyphs go and
-/// which are thrown out; the renderer keeps the rectangles it draws from.
+/// which are thrown out; the renderer keeps the rectangles it draws from
+/// and the texture.
 pub struct GlyphCache {
     atlas: Atlas<GlyphKey>,
     /// The rectangle of every glyph the renderer may draw from the atlas
     /// (its texture coordinates), kept by the atlas's reports alone.
     rects: HashMap<GlyphKey, Placement>,
+    /// The atlas texture.
+    texture: Texture,
 }
 
 impl GlyphCache {
@@ -76,10 +82,23 @@ impl GlyphCache {
     pub fn new(budget_bytes: usize) -> GlyphCache {
         let atlas = Atlas::new(CacheConfig::with_budget(budget_bytes), 1)
             .expect("a budget of whole page rows");
+        let atlas_width = atlas.width();
+        let texels = usize::from(atlas_width) * atlas.height() as usize;
         GlyphCache {
             atlas,
             rects: HashMap::new(),
+            texture: Texture {
+                width: atlas_width,
+                texels: vec![0; texels],
+            },
         }
+    }
+
+    /// Texel `(u, v)` of the glyph at `rect` in the texture (what a shader
+    /// samples: at `(v, u)` of the rectangle where it is stored rotated).
+    pub fn texel(&self, rect: &Placement, u: u16, v: u16) -> u8 {
+        let (col, row) = if rect.rotated { (v, u) } else { (u, v) };
+        self.texture.texels[self.texture.index(rect.x + col, rect.y + u32::from(row))]
     }
 
     /// The atlas.
@@ -116,6 +135,7 @@ impl GlyphCache {
                         out.ops.push(GpuOp::Forget(gone));
                     }
                     Change::Moved { key, from, to } => {
+                        self.texture.copy(&from, &to);
                         self.rects.insert(key, to);
                         out.ops.push(GpuOp::Copy { key, from, to });
                     }
@@ -123,10 +143,53 @@ impl GlyphCache {
                     Change::Divided(_) => {}
                 }
             }
-            self.rects.insert(key, allocation.placement);
-            out.ops.push(GpuOp::Upload(key, allocation.placement));
+            let rect = allocation.placement;
+            self.texture.upload(&rect, &rasterize(key), width);
+            self.rects.insert(key, rect);
+            out.ops.push(GpuOp::Upload(key, rect));
         }
         out
+    }
+}
+
+/// The atlas texture, one byte of coverage a texel, row by row.
+struct Texture {
+    width: u16,
+    texels: Vec<u8>,
+}
+
+impl Texture {
+    fn index(&self, x: u16, y: u32) -> usize {
+        y as usize * usize::from(self.width) + usize::from(x)
+    }
+
+    /// Writes a rasterized glyph (`width × height` coverage, row by row)
+    /// to its rectangle, transposed where the atlas stored it rotated.
+    fn upload(&mut self, rect: &Placement, pixels: &[u8], width: u16) {
+        for (i, &p) in pixels.iter().enumerate() {
+            let (u, v) = (
+                (i % usize::from(width)) as u16,
+                (i / usize::from(width)) as u16,
+            );
+            let (col, row) = if rect.rotated { (v, u) } else { (u, v) };
+            let at = self.index(rect.x + col, rect.y + u32::from(row));
+            self.texels[at] = p;
+        }
+    }
+
+    /// Copies a moved rectangle's texels (through a staging copy, as a GPU
+    /// copy between overlapping regions needs).
+    fn copy(&mut self, from: &Placement, to: &Placement) {
+        let w = usize::from(from.width);
+        let mut staging = Vec::with_capacity(w * usize::from(from.height));
+        for row in 0..u32::from(from.height) {
+            let at = self.index(from.x, from.y + row);
+            staging.extend_from_slice(&self.texels[at..at + w]);
+        }
+        for (row, line) in (0..u32::from(to.height)).zip(staging.chunks(w)) {
+            let at = self.index(to.x, to.y + row);
+            self.texels[at..at + w].copy_from_slice(line);
+        }
     }
 }
 
@@ -152,6 +215,16 @@ pub fn glyph_size(g: GlyphKey) -> (u16, u16) {
     let bleed = u16::from(g.bin != 0);
     let side = |v: f32| (v.ceil() as u16).clamp(1, 254);
     (side(width) + bleed + 2, side(height) + 2)
+}
+
+/// A made-up rasterized glyph: `glyph_size(g)` coverage values, row by
+/// row, different for every glyph, texel and row.
+pub fn rasterize(g: GlyphKey) -> Vec<u8> {
+    let (w, h) = glyph_size(g);
+    let seed = u32::from(g.ch) * 31 + u32::from(g.px) * 7 + u32::from(g.bin);
+    (0..u32::from(h))
+        .flat_map(|v| (0..u32::from(w)).map(move |u| (seed + u * 3 + v * 101) as u8 | 1))
+        .collect()
 }
 
 /// The glyphs of a document scrolled and zoomed over `frames` frames: each

@@ -1,6 +1,7 @@
 //! The glyph-atlas example's loop, checked against what it reports: a model
-//! of the GPU texture kept from the example's operations alone must agree
-//! with the atlas after every frame.
+//! of the GPU texture's rectangles kept from the example's operations alone
+//! must agree with the atlas after every frame, and the example's texture
+//! must hold every live glyph's pixels where the atlas has it.
 
 #[allow(dead_code)]
 #[path = "../examples/glyph_atlas.rs"]
@@ -8,7 +9,7 @@ mod glyph_atlas;
 
 use std::collections::HashMap;
 
-use glyph_atlas::{GlyphCache, GlyphKey, GpuOp, glyph_size, session};
+use glyph_atlas::{GlyphCache, GlyphKey, GpuOp, glyph_size, rasterize, session};
 use surfcache::Placement;
 
 /// The rectangles a GPU texture holds, from the operations alone.
@@ -91,6 +92,22 @@ fn the_example_reports_every_change_of_the_atlas() {
         }
         assert_eq!(atlas.len(), texture.live.len());
         assert_eq!(cache.rects(), &texture.live);
+        // The texture holds every live glyph's pixels where the atlas has
+        // it: uploads transposed where rotated, moves copied in order.
+        for (&key, rect) in &texture.live {
+            let (w, h) = glyph_size(key);
+            let pixels = rasterize(key);
+            for v in 0..h {
+                for u in 0..w {
+                    let want = pixels[usize::from(v) * usize::from(w) + usize::from(u)];
+                    assert_eq!(
+                        cache.texel(rect, u, v),
+                        want,
+                        "{key:?} ({u}, {v}) at {rect:?}"
+                    );
+                }
+            }
+        }
         // Every glyph of the frame is drawn: from the atlas or uncached.
         let uncached = frame
             .ops
@@ -103,6 +120,11 @@ fn the_example_reports_every_change_of_the_atlas() {
     }
     // The session is one that evicts, and the atlas is mostly hit.
     assert!(texture.forgotten > 1000, "{} forgotten", texture.forgotten);
+    assert!(texture.copied > 100, "{} copied", texture.copied);
+    assert!(
+        texture.live.values().any(|r| r.rotated),
+        "some glyphs stored rotated"
+    );
     assert!(
         hits as u64 > 4 * texture.uploaded,
         "{hits} hits, {} uploads",
