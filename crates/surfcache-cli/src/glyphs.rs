@@ -92,6 +92,9 @@ impl std::fmt::Display for Window {
 const MAX_FILE: u64 = 64 << 20;
 
 pub fn run(args: Args) -> Result<()> {
+    // The output first, as every command opens it before the work.
+    let out = Output::open(&args.out)?;
+    let shown = Output::describe(&args.out);
     let text = read(&args.text, "text")?;
     let text = String::from_utf8(text)
         .map_err(|e| anyhow::anyhow!("{} is not UTF-8 text: {e}", args.text.display()))?;
@@ -99,8 +102,6 @@ pub fn run(args: Args) -> Result<()> {
         .map(|f| read(f, "font"))
         .into_iter()
         .collect::<Result<Vec<_>>>()?;
-    let out = Output::open(&args.out)?;
-    let shown = Output::describe(&args.out);
     let p = GlyphParams {
         seed: args.seed,
         frames: args.frames,
