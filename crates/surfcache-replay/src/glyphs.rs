@@ -37,11 +37,11 @@
 //! The size is the glyph's rasterized box at that offset (its pixel bounds:
 //! every pixel the outline touches) plus `padding` texels on every side. A
 //! glyph with no outline (a space) is drawn by nobody and never requested;
-//! a glyph whose padded box is over 256 texels on a side (only with a body
-//! size of about 150 pixels or more) is not requested either, as a
-//! renderer would draw it outside the atlas, and is counted in
-//! [`GlyphStats::too_large`]. A key therefore always has one size, and
-//! every size is `1..=256`.
+//! a glyph whose padded box is over 256 texels on a side (only at body
+//! sizes far beyond the defaults' largest zoom) is not requested either,
+//! as a renderer would draw it outside the atlas (a path, or split), and is
+//! counted in [`GlyphStats::too_large`]. A key therefore always has one
+//! size, and every size is `1..=256`.
 //!
 //! ## The session
 //!
