@@ -32,6 +32,8 @@ peers=" etagere etagere-bucketed guillotiere rows "
 
 # shellcheck disable=SC2086
 "$BIN" glyphs --out "$g/trace.csv" ${GLYPH_FLAGS:-} 2> "$g/glyphs.log"
+# The trace is the same for the same flags, fonts and text (debug or release).
+echo "trace_sha256=$(sha256sum "$g/trace.csv" | cut -d' ' -f1)" >> "$g/meta.txt"
 python3 "$here/scripts/trace_stats.py" "$g/trace.csv" > "$g/stats.json"
 "$BIN" sweep "$g/trace.csv" --cache-mb $sizes --repeat "$REPEAT" --out "$g/sweep" --json \
   > "$g/sweep.json" 2>/dev/null
