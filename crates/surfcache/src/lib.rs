@@ -83,8 +83,9 @@
 //!
 //! ## Filling a frame's misses in parallel
 //!
-//! [`SurfaceCache::place`] places without writing (what a frame places
-//! stays where it is for the rest of the frame: nothing used in the frame
+//! [`SurfaceCache::place`] places without writing (once a frame has
+//! begun, what it places stays where it is until the next
+//! [`begin_frame`](SurfaceCache::begin_frame): nothing used in the frame
 //! is evicted or moved); [`SurfaceCache::pages_by_index_mut`] then hands
 //! out every page's rows as disjoint `&mut` slices, by page index, so the
 //! surfaces of different pages can be blended on different threads with no
