@@ -1,8 +1,11 @@
 //! Every file of the bad-input corpus (`tests/bad-input/` at the repository
 //! root, written by the world crate's `bad_input_corpus_is_current` test)
 //! through the `surfcache` binary: each must end in a clear error — exit
-//! code 1, a message starting `error:`, no panic — within a time limit and
-//! under a cap on the memory the process may take.
+//! code 1, a message starting `error:`, no panic — or load with its damage
+//! counted, within a time limit and under a cap on the memory the process
+//! may take. Every map goes through the whole preparation too (`inspect
+//! --scene`: textures, illumination maps, the solid grid, the tour) and the
+//! first frames of `run`.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
@@ -26,11 +29,20 @@ fn files(dir: &str) -> Vec<PathBuf> {
     v
 }
 
+/// Address space allowed to the whole preparation and a frame (KiB): the
+/// issue's bound (`ulimit -v 4000000`), room for the render threads.
+const SCENE_MEMORY_KIB: u64 = 4_000_000;
+
 /// Runs `surfcache ARGS` under the memory cap and time limit; returns the
 /// exit code and stderr.
 fn run_capped(args: &[&str]) -> (Option<i32>, String) {
+    run_capped_at(MEMORY_KIB, args)
+}
+
+/// [`run_capped`] with a cap of `kib`.
+fn run_capped_at(kib: u64, args: &[&str]) -> (Option<i32>, String) {
     let bin = env!("CARGO_BIN_EXE_surfcache");
-    let script = format!("ulimit -v {MEMORY_KIB}; exec \"$0\" \"$@\"");
+    let script = format!("ulimit -v {kib}; exec \"$0\" \"$@\"");
     let mut child = Command::new("sh")
         .arg("-c")
         .arg(script)
@@ -62,6 +74,21 @@ fn run_capped(args: &[&str]) -> (Option<i32>, String) {
     }
 }
 
+/// Whether a corpus map is one the reader accepts (its README line says
+/// it loads): broken texture coordinates, absurd but readable geometry.
+fn loads(name: &str) -> bool {
+    [
+        "texcoords-",
+        "patch-vertex-",
+        "patch-across-",
+        "patch-3x",
+        "face-",
+        "spawn-",
+    ]
+    .iter()
+    .any(|p| name.starts_with(p))
+}
+
 fn assert_clean_error(args: &[&str]) -> String {
     let (code, err) = run_capped(args);
     assert_eq!(code, Some(1), "surfcache {args:?}: exit {code:?}\n{err}");
@@ -78,8 +105,12 @@ fn corrupt_maps_are_clear_errors() {
         let name = map.file_name().unwrap().to_string_lossy().to_string();
         let (code, err) = run_capped(&["inspect", map.to_str().unwrap(), "--json"]);
         // Broken texture coordinates are clamped or re-projected with a
-        // warning: the map loads. Everything else is refused, naming what is
-        // wrong.
+        // warning, absurd geometry is left out or scaled down: the map
+        // loads. Everything else is refused, naming what is wrong.
+        if loads(&name) && !name.starts_with("texcoords-") {
+            assert_eq!(code, Some(0), "{name}: {err}");
+            continue;
+        }
         if name.starts_with("texcoords-") {
             assert_eq!(code, Some(0), "{name}: {err}");
             let out = Command::new(env!("CARGO_BIN_EXE_surfcache"))
@@ -106,6 +137,60 @@ fn corrupt_maps_are_clear_errors() {
             "{name}: the error should name the file: {err}"
         );
     }
+}
+
+/// The whole preparation to a rendered frame on every map of the corpus:
+/// `inspect --scene` and a two-frame `run` at 64×48, each under
+/// [`SCENE_MEMORY_KIB`]. Either the map is refused with a message naming
+/// it (exit 1) or it loads and draws (exit 0); an abort (134), a panic
+/// (101) or a kill by the cap fails.
+#[test]
+fn every_map_prepares_to_a_frame_or_a_clear_error() {
+    let out = std::env::temp_dir().join(format!("surfcache-bad-input-run-{}", std::process::id()));
+    let mut loaded = 0;
+    for map in files("maps") {
+        let name = map.file_name().unwrap().to_string_lossy().to_string();
+        let stem = name.trim_end_matches(".bsp");
+        let path = map.to_str().unwrap();
+        let runs: [&[&str]; 2] = [
+            &["inspect", path, "--scene"],
+            &[
+                "run",
+                path,
+                "--size",
+                "64x48",
+                "--frames",
+                "2",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        ];
+        for args in runs {
+            let (code, err) = run_capped_at(SCENE_MEMORY_KIB, args);
+            assert!(!err.contains("panicked"), "{name} {}: {err}", args[0]);
+            match code {
+                Some(0) => loaded += 1,
+                // `run` may have printed its progress before the error.
+                Some(1) => assert!(
+                    err.lines()
+                        .any(|l| l.starts_with("error:") && l.contains(stem)),
+                    "{name} {}: the error should name the map: {err}",
+                    args[0]
+                ),
+                other => panic!("{name} {}: exit {other:?}\n{err}", args[0]),
+            }
+        }
+        // Patches as wide as the world (and a hundred of them) load and
+        // fly: the solid grid stays small. (The far patch's slabs are left
+        // out of it, which leaves the small map nothing to walk on: a clear
+        // error, checked above.)
+        if stem.starts_with("patch-across-") || stem.starts_with("patch-3x") {
+            let (code, err) = run_capped_at(SCENE_MEMORY_KIB, runs[0]);
+            assert_eq!(code, Some(0), "{name}: {err}");
+        }
+    }
+    let _ = std::fs::remove_dir_all(&out);
+    assert!(loaded >= 10, "only {loaded} of the runs loaded");
 }
 
 #[test]

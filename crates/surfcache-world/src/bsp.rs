@@ -784,6 +784,14 @@ impl Bsp {
                 check_index(L::Fogs, i, "brush", f.brush, self.brushes.len())?;
             }
         }
+        // What the surfaces may use together (see `BspError::Overshared`):
+        // every vertex about twice, and as many indexes as six for each
+        // vertex (a mesh's triangles, about twice its vertices) plus those
+        // stored. Compiled maps use each vertex once and at most three
+        // indexes a vertex.
+        let vertex_limit = 2 * self.vertices.len() as u64;
+        let index_limit = 6 * self.vertices.len() as u64 + self.indexes.len() as u64;
+        let (mut vertices_used, mut indexes_used) = (0u64, 0u64);
         for (i, s) in self.surfaces.iter().enumerate() {
             check_index(L::Surfaces, i, "shader", s.shader, self.shaders.len())?;
             // The fog index is not checked: real maps (aggressor) store fog 0
@@ -804,6 +812,22 @@ impl Bsp {
                 s.num_indexes,
                 self.indexes.len(),
             )?;
+            vertices_used += s.num_vertices as u64;
+            indexes_used += s.num_indexes as u64;
+            for (what, used, limit, stored) in [
+                ("vertices", vertices_used, vertex_limit, self.vertices.len()),
+                ("indexes", indexes_used, index_limit, self.indexes.len()),
+            ] {
+                if used > limit {
+                    return Err(BspError::Overshared {
+                        record: i,
+                        what,
+                        used,
+                        limit,
+                        stored,
+                    });
+                }
+            }
             if s.lightmap >= 0 {
                 check_index(
                     L::Surfaces,

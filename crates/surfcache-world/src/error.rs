@@ -139,6 +139,26 @@ pub enum BspError {
         /// Vertices of the surface.
         vertices: i32,
     },
+    /// The surfaces together use more vertices or indexes than the lumps
+    /// hold allow: each would be turned into triangles again, so a file
+    /// whose surfaces share one range many times asks for work and memory
+    /// its size does not justify. (Compiled maps give each surface vertices
+    /// of its own, and share index lists a few times over.)
+    #[error(
+        "lump surfaces, record {record}: the surfaces so far use {used} {what}, more than the {limit} allowed for the {stored} stored"
+    )]
+    Overshared {
+        /// The surface at which the sum passed the limit.
+        record: usize,
+        /// `"vertices"` or `"indexes"`.
+        what: &'static str,
+        /// Their sum over the surfaces up to `record`.
+        used: u64,
+        /// The limit.
+        limit: u64,
+        /// How many the lump holds.
+        stored: usize,
+    },
     /// The visibility lump is inconsistent.
     #[error("lump visibility: {reason}")]
     BadVisibility {

@@ -22,9 +22,15 @@
 //! the target it throws a player at) and teleporters ([`Teleporter`]),
 //! which join floors no walk joins.
 //!
-//! Brushes are found through a grid of 128-unit cells over `xy`, each
+//! Brushes are found through grids of square cells over `xy`, each cell
 //! listing the brushes whose bounds overlap it, so a query looks at the few
-//! brushes near it, not the thousands of the map. The blocking contents are
+//! brushes near it, not the thousands of the map. The grids are levels of
+//! 128-unit cells, 512, 2048 and so on by fours: a brush goes to the finest
+//! level whose cells are at least half as wide as it is, so it lists in at
+//! most 3 × 3 cells and the lists take at most nine entries a brush, however
+//! large the brushes a file declares. Brushes and the patches' slabs beyond
+//! the world limit (±65536) are left out, so no grid is wider than the
+//! world. The blocking contents are
 //! [`BLOCKING`]: what is solid to the eye, what is solid to a player
 //! (player clip keeps the camera in the space a player can reach), and the
 //! liquids that kill. Curved patches collide in the game through their own
@@ -55,7 +61,13 @@ pub const BLOCKING: i32 = CONTENTS_SOLID | CONTENTS_PLAYERCLIP | CONTENTS_LAVA |
 /// lava is no floor).
 pub const STANDABLE: i32 = CONTENTS_SOLID | CONTENTS_PLAYERCLIP;
 
+/// The cell of the finest grid level, world units.
 const CELL: f32 = 128.0;
+/// Each grid level's cells are this many times wider than the level below.
+const LEVEL_RATIO: f32 = 4.0;
+/// Grid levels: the coarsest (128 · 4⁵ = 131 072 units a cell) holds a
+/// brush as wide as the world.
+const LEVELS: usize = 6;
 /// Coordinates beyond this are not geometry (Quake 3's world is ±65536).
 const WORLD_LIMIT: f32 = 65536.0;
 
@@ -143,11 +155,9 @@ pub struct Solid {
     brushes: Vec<Brush>,
     nodes: Vec<Node>,
     leaf_clusters: Vec<i32>,
-    origin: Vec2,
-    dims: [usize; 2],
-    /// Per cell, a range of `cell_brushes`.
-    cells: Vec<(u32, u32)>,
-    cell_brushes: Vec<u32>,
+    /// The grid levels that hold a brush, finest first (empty: every query
+    /// looks at every brush, the reference the tests compare against).
+    levels: Vec<Grid>,
     jump_pads: Vec<JumpPad>,
     teleporters: Vec<Teleporter>,
 }
@@ -232,58 +242,44 @@ impl Solid {
     }
 
     fn build_grid(&mut self) {
-        if self.brushes.is_empty() {
-            return;
-        }
-        let (lo, hi) = self.bounds();
-        self.origin = lo.truncate();
-        let dims = [
-            (((hi.x - lo.x) / CELL).ceil() as usize).max(1),
-            (((hi.y - lo.y) / CELL).ceil() as usize).max(1),
-        ];
-        self.dims = dims;
-        let mut lists: Vec<Vec<u32>> = vec![Vec::new(); dims[0] * dims[1]];
+        let mut members: Vec<Vec<u32>> = vec![Vec::new(); LEVELS];
         for (i, b) in self.brushes.iter().enumerate() {
-            let (x0, y0) = self.cell_of(b.mins.truncate());
-            let (x1, y1) = self.cell_of(b.maxs.truncate());
-            for y in y0..=y1 {
-                for x in x0..=x1 {
-                    lists[y * dims[0] + x].push(i as u32);
-                }
+            let extent = (b.maxs - b.mins).truncate().max_element();
+            let mut level = 0;
+            let mut cell = CELL;
+            while level + 1 < LEVELS && extent > 2.0 * cell {
+                level += 1;
+                cell *= LEVEL_RATIO;
             }
+            members[level].push(i as u32);
         }
-        let mut cells = Vec::with_capacity(lists.len());
-        let mut flat = Vec::new();
-        for l in lists {
-            cells.push((flat.len() as u32, l.len() as u32));
-            flat.extend(l);
+        let mut cell = CELL;
+        self.levels.clear();
+        for list in members {
+            if !list.is_empty() {
+                self.levels.push(Grid::new(&self.brushes, list, cell));
+            }
+            cell *= LEVEL_RATIO;
         }
-        self.cells = cells;
-        self.cell_brushes = flat;
-    }
-
-    fn cell_of(&self, p: Vec2) -> (usize, usize) {
-        let c = ((p - self.origin) / CELL).floor();
-        (
-            (c.x.max(0.0) as usize).min(self.dims[0] - 1),
-            (c.y.max(0.0) as usize).min(self.dims[1] - 1),
-        )
     }
 
     /// Calls `f` with every brush whose cell overlaps the `xy` box (a brush
-    /// may come more than once).
+    /// may come more than once) until `f` returns true; whether it did.
     fn for_brushes_near(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(&Brush) -> bool) -> bool {
-        if self.brushes.is_empty() {
-            return false;
+        if self.levels.is_empty() {
+            return self.brushes.iter().any(f);
         }
-        let (x0, y0) = self.cell_of(lo);
-        let (x1, y1) = self.cell_of(hi);
-        for y in y0..=y1 {
-            for x in x0..=x1 {
-                let (first, count) = self.cells[y * self.dims[0] + x];
-                for &b in &self.cell_brushes[first as usize..(first + count) as usize] {
-                    if f(&self.brushes[b as usize]) {
-                        return true;
+        for grid in &self.levels {
+            let (x0, y0) = grid.cell_of(lo);
+            let (x1, y1) = grid.cell_of(hi);
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    let c = y * grid.dims[0] + x;
+                    let list = &grid.brushes[grid.starts[c] as usize..grid.starts[c + 1] as usize];
+                    for &b in list {
+                        if f(&self.brushes[b as usize]) {
+                            return true;
+                        }
                     }
                 }
             }
@@ -482,6 +478,79 @@ impl Solid {
     }
 }
 
+/// One level of the brush grid: square cells of one size over the bounds
+/// of the brushes it holds, each listing those whose `xy` bounds overlap it.
+#[derive(Clone, Debug, Default, PartialEq)]
+struct Grid {
+    origin: Vec2,
+    cell: f32,
+    dims: [usize; 2],
+    /// Per cell, where its list starts in `brushes`; one more than the cells.
+    starts: Vec<u32>,
+    brushes: Vec<u32>,
+}
+
+impl Grid {
+    /// The grid of `cell`-unit cells over the brushes `members` of `all`,
+    /// each at most `2 × cell` wide (so in at most 3 × 3 cells) and within
+    /// the world limit (so the grid is at most as wide as the world).
+    fn new(all: &[Brush], members: Vec<u32>, cell: f32) -> Grid {
+        let (lo, hi) = members.iter().fold(
+            (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY)),
+            |(lo, hi), &b| {
+                let b = &all[b as usize];
+                (lo.min(b.mins.truncate()), hi.max(b.maxs.truncate()))
+            },
+        );
+        let mut grid = Grid {
+            origin: lo,
+            cell,
+            dims: [
+                (((hi.x - lo.x) / cell).ceil() as usize).max(1),
+                (((hi.y - lo.y) / cell).ceil() as usize).max(1),
+            ],
+            ..Grid::default()
+        };
+        // Counted first, then filled: no list of its own per cell.
+        let cells = grid.dims[0] * grid.dims[1];
+        let mut counts = vec![0u32; cells + 1];
+        let each = |grid: &Grid, b: &Brush, f: &mut dyn FnMut(usize)| {
+            let (x0, y0) = grid.cell_of(b.mins.truncate());
+            let (x1, y1) = grid.cell_of(b.maxs.truncate());
+            for y in y0..=y1 {
+                for x in x0..=x1 {
+                    f(y * grid.dims[0] + x);
+                }
+            }
+        };
+        for &b in &members {
+            each(&grid, &all[b as usize], &mut |c| counts[c + 1] += 1);
+        }
+        for c in 0..cells {
+            counts[c + 1] += counts[c];
+        }
+        let mut next = counts.clone();
+        let mut brushes = vec![0u32; counts[cells] as usize];
+        for &b in &members {
+            each(&grid, &all[b as usize], &mut |c| {
+                brushes[next[c] as usize] = b;
+                next[c] += 1;
+            });
+        }
+        grid.starts = counts;
+        grid.brushes = brushes;
+        grid
+    }
+
+    fn cell_of(&self, p: Vec2) -> (usize, usize) {
+        let c = ((p - self.origin) / self.cell).floor();
+        (
+            (c.x.max(0.0) as usize).min(self.dims[0] - 1),
+            (c.y.max(0.0) as usize).min(self.dims[1] - 1),
+        )
+    }
+}
+
 /// Half the thickness of the slab that stands for a patch's triangle.
 const PATCH_HALF_THICKNESS: f32 = 2.0;
 
@@ -508,7 +577,10 @@ fn patch_slabs(bsp: &Bsp) -> Vec<([Vec3; 5], [f32; 5], Vec3, Vec3)> {
             for c in 0..cols - 1 {
                 let (a, b, cc, d) = (at(c, r), at(c + 1, r), at(c + 1, r + 1), at(c, r + 1));
                 for tri in [[a, b, cc], [a, cc, d]] {
-                    out.extend(slab(tri));
+                    // Beyond the world limit is not geometry (as for brushes).
+                    out.extend(slab(tri).filter(|&(_, _, lo, hi)| {
+                        lo.abs().max(hi.abs()).max_element() <= WORLD_LIMIT
+                    }));
                 }
             }
         }
@@ -737,6 +809,63 @@ pub(crate) mod tests {
         assert_eq!(c.len(), 1);
         assert_eq!((c[0].bottom, c[0].top), (0.0, 10.0));
         assert!(s.column(150.0, 50.0).is_empty());
+    }
+
+    /// The grid levels answer every query as looking at every brush does,
+    /// on boxes from a few units to the width of the world.
+    #[test]
+    fn the_grid_levels_answer_as_every_brush_does() {
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = |scale: f32| {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            ((state >> 40) as f32 / (1u64 << 24) as f32 * 2.0 - 1.0) * scale
+        };
+        let mut list = Vec::new();
+        for i in 0..300 {
+            // Mostly small boxes, some as wide as a level's cells, a few
+            // across the world.
+            let size = [40.0, 300.0, 3000.0, 60000.0][[0, 0, 0, 1, 1, 2, 3][i % 7]];
+            let c = Vec3::new(
+                next(WORLD_LIMIT / 2.0),
+                next(WORLD_LIMIT / 2.0),
+                next(500.0),
+            );
+            let h = Vec3::new(next(size).abs(), next(size).abs(), next(200.0).abs()) + 1.0;
+            list.push((c - h, c + h));
+        }
+        let grid = boxes(&list);
+        assert!(grid.levels.len() > 2, "{} levels", grid.levels.len());
+        assert!(grid.levels.iter().map(|g| g.brushes.len()).sum::<usize>() <= 9 * list.len());
+        let reference = Solid {
+            levels: Vec::new(),
+            ..grid.clone()
+        };
+        let mut differ = 0;
+        for _ in 0..3000 {
+            let a = Vec3::new(
+                next(WORLD_LIMIT / 2.0),
+                next(WORLD_LIMIT / 2.0),
+                next(600.0),
+            );
+            let reach = [10.0, 500.0, 20000.0][(next(1.0).abs() * 2.99) as usize];
+            let b = a + Vec3::new(next(reach), next(reach), next(100.0));
+            let margin = next(20.0).abs();
+            assert_eq!(
+                grid.point_clear(a, margin),
+                reference.point_clear(a, margin)
+            );
+            assert_eq!(
+                grid.segment_clear(a, b, margin),
+                reference.segment_clear(a, b, margin)
+            );
+            assert_eq!(grid.segment_sees(a, b), reference.segment_sees(a, b));
+            assert_eq!(grid.column(a.x, a.y), reference.column(a.x, a.y));
+            differ += usize::from(grid.point_clear(a, margin) != grid.point_clear(b, margin));
+        }
+        // The queries meet brushes, not only empty space.
+        assert!(differ > 100, "{differ}");
     }
 
     #[test]

@@ -431,8 +431,14 @@ pub fn plan(
     }
     // The places on the lattice lines within `r` lines of `p`.
     let around = |p: Vec3, r: isize| -> Vec<u32> {
-        let ci = ((p.x - lo.x) / spacing - 0.5).floor() as isize;
-        let cj = ((p.y - lo.y) / spacing - 0.5).floor() as isize;
+        // Clamped to just outside the lattice, so that a place far off it
+        // (a spawn point at 10³⁰) finds nothing rather than overflows.
+        let line_of = |x: f32, n: usize| {
+            x.floor()
+                .clamp(-(r as f32) - 2.0, (n as isize + r + 1) as f32) as isize
+        };
+        let ci = line_of((p.x - lo.x) / spacing - 0.5, nx);
+        let cj = line_of((p.y - lo.y) / spacing - 0.5, ny);
         let mut out = Vec::new();
         for j in cj - r..=cj + 1 + r {
             for i in ci - r..=ci + 1 + r {
@@ -852,8 +858,10 @@ impl Tour {
         const W: usize = 16;
         let pitch: Vec<f32> = (0..m)
             .map(|i| {
+                // `i + k − W` modulo `m`, which may be below `W`: a tour
+                // of a few points.
                 (0..=2 * W)
-                    .map(|k| raw_pitch[(i + m * 2 + k - W) % m])
+                    .map(|k| raw_pitch[(i + k + W * (m - 1)) % m])
                     .sum::<f32>()
                     / (2 * W + 1) as f32
             })
