@@ -25,10 +25,12 @@
 //! Brushes are found through grids of square cells over `xy`, each cell
 //! listing the brushes whose bounds overlap it, so a query looks at the few
 //! brushes near it, not the thousands of the map. The grids are levels of
-//! 128-unit cells, 512, 2048 and so on by fours: a brush goes to the finest
-//! level whose cells are at least half as wide as it is, so it lists in at
-//! most 3 × 3 cells and the lists take at most nine entries a brush, however
-//! large the brushes a file declares. Brushes and the patches' slabs beyond
+//! 128-unit cells, 1024, 8192 and 65 536: a brush goes to the finest level
+//! whose cells are at least an eighth as wide as it is, so it lists in at
+//! most 9 × 9 cells and the lists take at most 81 entries a brush, however
+//! large the brushes a file declares. (Most brushes of a real map are in
+//! the finest level, the few wide floors and walls in the next, so a query
+//! looks at two levels or three.) Brushes and the patches' slabs beyond
 //! the world limit (±65536) are left out, so no grid is wider than the
 //! world. The blocking contents are
 //! [`BLOCKING`]: what is solid to the eye, what is solid to a player
@@ -64,10 +66,12 @@ pub const STANDABLE: i32 = CONTENTS_SOLID | CONTENTS_PLAYERCLIP;
 /// The cell of the finest grid level, world units.
 const CELL: f32 = 128.0;
 /// Each grid level's cells are this many times wider than the level below.
-const LEVEL_RATIO: f32 = 4.0;
-/// Grid levels: the coarsest (128 · 4⁵ = 131 072 units a cell) holds a
-/// brush as wide as the world.
-const LEVELS: usize = 6;
+const LEVEL_RATIO: f32 = 8.0;
+/// The widest brush a level holds, in its cells.
+const LEVEL_SPAN: f32 = 8.0;
+/// Grid levels: the coarsest (65 536 units a cell) holds a brush as wide
+/// as the world.
+const LEVELS: usize = 4;
 /// Coordinates beyond this are not geometry (Quake 3's world is ±65536).
 const WORLD_LIMIT: f32 = 65536.0;
 
@@ -155,8 +159,7 @@ pub struct Solid {
     brushes: Vec<Brush>,
     nodes: Vec<Node>,
     leaf_clusters: Vec<i32>,
-    /// The grid levels that hold a brush, finest first (empty: every query
-    /// looks at every brush, the reference the tests compare against).
+    /// The grid levels that hold a brush, finest first.
     levels: Vec<Grid>,
     jump_pads: Vec<JumpPad>,
     teleporters: Vec<Teleporter>,
@@ -247,7 +250,7 @@ impl Solid {
             let extent = (b.maxs - b.mins).truncate().max_element();
             let mut level = 0;
             let mut cell = CELL;
-            while level + 1 < LEVELS && extent > 2.0 * cell {
+            while level + 1 < LEVELS && extent > LEVEL_SPAN * cell {
                 level += 1;
                 cell *= LEVEL_RATIO;
             }
@@ -265,10 +268,8 @@ impl Solid {
 
     /// Calls `f` with every brush whose cell overlaps the `xy` box (a brush
     /// may come more than once) until `f` returns true; whether it did.
+    #[inline]
     fn for_brushes_near(&self, lo: Vec2, hi: Vec2, mut f: impl FnMut(&Brush) -> bool) -> bool {
-        if self.levels.is_empty() {
-            return self.brushes.iter().any(f);
-        }
         for grid in &self.levels {
             let (x0, y0) = grid.cell_of(lo);
             let (x1, y1) = grid.cell_of(hi);
@@ -492,7 +493,7 @@ struct Grid {
 
 impl Grid {
     /// The grid of `cell`-unit cells over the brushes `members` of `all`,
-    /// each at most `2 × cell` wide (so in at most 3 × 3 cells) and within
+    /// each at most [`LEVEL_SPAN`] cells wide (so in at most 9 × 9) and within
     /// the world limit (so the grid is at most as wide as the world).
     fn new(all: &[Brush], members: Vec<u32>, cell: f32) -> Grid {
         let (lo, hi) = members.iter().fold(
@@ -543,7 +544,8 @@ impl Grid {
     }
 
     fn cell_of(&self, p: Vec2) -> (usize, usize) {
-        let c = ((p - self.origin) / self.cell).floor();
+        // Truncation is the floor here: below 0 is clamped to 0 either way.
+        let c = (p - self.origin) / self.cell;
         (
             (c.x.max(0.0) as usize).min(self.dims[0] - 1),
             (c.y.max(0.0) as usize).min(self.dims[1] - 1),
@@ -837,11 +839,17 @@ pub(crate) mod tests {
         }
         let grid = boxes(&list);
         assert!(grid.levels.len() > 2, "{} levels", grid.levels.len());
-        assert!(grid.levels.iter().map(|g| g.brushes.len()).sum::<usize>() <= 9 * list.len());
+        assert!(grid.levels.iter().map(|g| g.brushes.len()).sum::<usize>() <= 81 * list.len());
+        // One level of one cell: every query looks at every brush.
         let reference = Solid {
-            levels: Vec::new(),
+            levels: vec![Grid::new(
+                &grid.brushes,
+                (0..grid.brushes.len() as u32).collect(),
+                f32::INFINITY,
+            )],
             ..grid.clone()
         };
+        assert_eq!(reference.levels[0].dims, [1, 1]);
         let mut differ = 0;
         for _ in 0..3000 {
             let a = Vec3::new(
