@@ -183,6 +183,19 @@ pub enum WorldError {
         /// What is wrong with it.
         error: BspError,
     },
+    /// A map whose surfaces make more pieces or light samples than a map
+    /// may have ([`crate::PrepareLimits`]).
+    #[error("map `{map}`: its surfaces make {count} {what}, more than the {limit} a map may have")]
+    TooLarge {
+        /// The map's name.
+        map: String,
+        /// `"pieces"` or `"light samples"`.
+        what: &'static str,
+        /// How many it makes (pieces: at least this many).
+        count: u64,
+        /// The limit.
+        limit: u64,
+    },
     /// An option is out of its documented range.
     #[error("invalid option: {0}")]
     Option(String),

@@ -173,6 +173,14 @@ pub(crate) enum PieceLight {
 }
 
 impl PieceLight {
+    /// The samples of the illumination map of the piece of rectangle
+    /// `rect` (what [`illumination`](Self::illumination) allocates).
+    pub(crate) fn samples(&self, rect: TexelRect) -> u64 {
+        let (PieceLight::Lightmap { lookup, .. } | PieceLight::Vertex { lookup }) = self;
+        let (w, h) = light_grid_size(rect.width, rect.height, lookup.ratio);
+        u64::from(w) * u64::from(h)
+    }
+
     /// The illumination map of the piece of rectangle `rect`.
     pub(crate) fn illumination(&self, rect: TexelRect, lightmaps: &[Lightmap]) -> IlluminationMap {
         match self {

@@ -53,7 +53,7 @@ pub use builtin::{BuiltinOptions, builtin_scene};
 pub use camera::{CameraPath, CameraPose, PathOptions};
 pub use error::{BspError, FileError, ImageError, WorldError};
 pub use files::{ReadLimits, SearchPath};
-pub use load::{Assets, LoadOptions, PreparedMap, default_base};
+pub use load::{Assets, LoadOptions, PrepareLimits, PreparedMap, default_base};
 pub use prepare::{AreaLoss, DensityMode};
 pub use scene::{
     Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, Sky, SkyClouds, TexelMap,

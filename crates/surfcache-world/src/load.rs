@@ -37,6 +37,23 @@ pub const BASE_ENV: &str = "SURFCACHE_BASE";
 /// The size of the checker that stands in for a missing texture.
 pub const PLACEHOLDER_SIZE: u32 = 128;
 
+/// The texels at mip 0 a map's textures may have together, by the sizes
+/// their headers declare (a damaged image's checker is as large as its
+/// header says). Past it a texture is a [`PLACEHOLDER_SIZE`] checker, with
+/// a `bad_texture` warning: a few bytes of header declaring the largest
+/// size each must not add up to more memory than a process has. Far above
+/// the largest maps' textures, room for four of the largest images.
+pub const MAX_TEXTURE_TEXELS: u64 = 1 << 26;
+
+/// The pieces a map may prepare into. Each face's texel rectangle is
+/// bounded ([`crate::prepare::MAX_FACE_TEXELS`]), but not the number of
+/// faces a file of a given size declares; far above what real maps make.
+pub const MAX_PIECES: usize = 1 << 20;
+
+/// The light samples a map's illumination maps may have together (when
+/// they are built): far above what real maps need, a fraction of memory.
+pub const MAX_LIGHT_SAMPLES: u64 = 1 << 27;
+
 /// The base folder to use: `explicit` if given, else `$SURFCACHE_BASE`,
 /// else [`DEFAULT_BASE`] if it exists.
 pub fn default_base(explicit: Option<&Path>) -> Option<std::path::PathBuf> {
@@ -79,6 +96,38 @@ pub struct LoadOptions {
     /// Default value: true (false: the article's strict rule, no light map,
     /// no cached surface).
     pub vertex_lit: bool,
+    /// What a map's file may make the preparation allocate.
+    ///
+    /// Default value: [`PrepareLimits::default`].
+    pub limits: PrepareLimits,
+}
+
+/// Bounds on what the preparation allocates for one map, from sizes the
+/// file declares: its textures' headers, the number of its faces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PrepareLimits {
+    /// Texels at mip 0 of the map's textures together.
+    ///
+    /// Default value: [`MAX_TEXTURE_TEXELS`].
+    pub texture_texels: u64,
+    /// Pieces of the map.
+    ///
+    /// Default value: [`MAX_PIECES`].
+    pub pieces: usize,
+    /// Light samples of the map's illumination maps together.
+    ///
+    /// Default value: [`MAX_LIGHT_SAMPLES`].
+    pub light_samples: u64,
+}
+
+impl Default for PrepareLimits {
+    fn default() -> Self {
+        PrepareLimits {
+            texture_texels: MAX_TEXTURE_TEXELS,
+            pieces: MAX_PIECES,
+            light_samples: MAX_LIGHT_SAMPLES,
+        }
+    }
 }
 
 impl Default for LoadOptions {
@@ -88,6 +137,7 @@ impl Default for LoadOptions {
             max_density: 16.0,
             illumination: true,
             vertex_lit: true,
+            limits: PrepareLimits::default(),
         }
     }
 }
@@ -426,6 +476,7 @@ impl Assets {
         let mut kept: Vec<usize> = Vec::new();
         let mut sky_surfaces: Vec<usize> = Vec::new();
         let vertex_lit = options.vertex_lit || bsp.lightmaps.is_empty();
+        let mut texture_texels = 0u64;
         for (si, s) in bsp.surfaces.iter().enumerate() {
             let u = &uses[s.shader as usize];
             match s.surface_type {
@@ -454,7 +505,23 @@ impl Assets {
                     if texture_of_shader[sh].is_none() {
                         let shader_name = &bsp.shaders[sh].name;
                         let image = u.info.image.clone().unwrap_or_else(|| shader_name.clone());
-                        let c = self.texture_size(&image, &mut warnings);
+                        let mut c = self.texture_size(&image, &mut warnings);
+                        let texels = u64::from(c.width) * u64::from(c.height);
+                        let limit = options.limits.texture_texels;
+                        if texture_texels + texels > limit {
+                            warnings.add(Warning::BadTexture, || {
+                                format!(
+                                    "{shader_name}: {image} ({}x{}) passes the map's {limit} texels of textures; a checker stands in",
+                                    c.width, c.height
+                                )
+                            });
+                            c = CachedTexture {
+                                file: None,
+                                width: PLACEHOLDER_SIZE,
+                                height: PLACEHOLDER_SIZE,
+                            };
+                        }
+                        texture_texels += u64::from(c.width) * u64::from(c.height);
                         if c.file.is_none() {
                             warnings.add(Warning::MissingTexture, || {
                                 format!("{shader_name}: no image {image} (.tga/.jpg/.png); a checker stands in")
@@ -482,9 +549,16 @@ impl Assets {
 
         // Surfaces → pieces, in parallel, in surface order.
         let max_density = f64::from(options.max_density);
-        let per_surface: Vec<(usize, prepare::SurfaceOut)> = kept
+        // Pieces made so far: once past the limit, the surfaces left are
+        // not prepared (and the map is refused below).
+        let made = std::sync::atomic::AtomicUsize::new(0);
+        let per_surface: Vec<(usize, Option<prepare::SurfaceOut>)> = kept
             .par_iter()
             .map(|&si| {
+                use std::sync::atomic::Ordering::Relaxed;
+                if made.load(Relaxed) > options.limits.pieces {
+                    return (si, None);
+                }
                 let s = &bsp.surfaces[si];
                 let tex = texture_of_shader[s.shader as usize].expect("texture assigned above");
                 let t = &textures[tex as usize];
@@ -493,25 +567,34 @@ impl Assets {
                     f64::from(t.width) * f64::from(scale[0]),
                     f64::from(t.height) * f64::from(scale[1]),
                 );
-                (
+                let out = prepare::surface_pieces(
+                    &bsp,
                     si,
-                    prepare::surface_pieces(
-                        &bsp,
-                        si,
-                        tex,
-                        size,
-                        uses[s.shader as usize].info.two_sided,
-                        options.density,
-                        max_density,
-                    ),
-                )
+                    tex,
+                    size,
+                    uses[s.shader as usize].info.two_sided,
+                    options.density,
+                    max_density,
+                );
+                made.fetch_add(out.pieces.len(), Relaxed);
+                (si, Some(out))
             })
             .collect();
+        let made = made.into_inner();
+        if made > options.limits.pieces {
+            return Err(WorldError::TooLarge {
+                map: name,
+                what: "pieces",
+                count: made as u64,
+                limit: options.limits.pieces as u64,
+            });
+        }
 
         let mut pieces = Vec::new();
         let mut lights = Vec::new();
         let mut surface_pieces_range: Vec<Range<u32>> = vec![0..0; bsp.surfaces.len()];
         for (si, out) in per_surface {
+            let out = out.expect("every surface prepared within the limit");
             let start = pieces.len() as u32;
             stats.faces += out.faces;
             stats.faces_split += out.faces_split;
@@ -522,6 +605,22 @@ impl Assets {
             pieces.extend(out.pieces);
             lights.extend(out.lights);
             surface_pieces_range[si] = start..pieces.len() as u32;
+        }
+
+        if options.illumination {
+            let samples: u64 = pieces
+                .iter()
+                .zip(&lights)
+                .map(|(p, l)| l.samples(p.rect))
+                .sum();
+            if samples > options.limits.light_samples {
+                return Err(WorldError::TooLarge {
+                    map: name,
+                    what: "light samples",
+                    count: samples,
+                    limit: options.limits.light_samples,
+                });
+            }
         }
 
         let sky = prepare_sky(&bsp, &sky_surfaces, |sh| {

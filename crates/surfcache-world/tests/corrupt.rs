@@ -8,7 +8,10 @@ use std::io::Write;
 use surfcache_world::bsp::{Bsp, Lump, SurfaceType};
 use surfcache_world::glam::Vec3;
 use surfcache_world::tour::scene_tour;
-use surfcache_world::{Assets, BspError, FileError, LoadOptions, ReadLimits, Scene, SearchPath};
+use surfcache_world::{
+    Assets, BspError, FileError, LoadOptions, PrepareLimits, ReadLimits, Scene, SearchPath,
+    Warning, WorldError,
+};
 
 fn set_i32(b: &mut [u8], at: usize, v: i32) {
     b[at..at + 4].copy_from_slice(&v.to_le_bytes());
@@ -244,6 +247,134 @@ fn shared_ranges_are_bounded() {
             ..
         })
     ));
+}
+
+/// Images whose 18-byte headers each declare the largest size: the map's
+/// textures stay within their budget of texels (the rest are checkers of
+/// the placeholder size, warned), and so does what `finish` decodes or
+/// puts in their place.
+#[test]
+fn texture_headers_declaring_the_largest_size_stay_within_the_budget() {
+    use surfcache_world::bsp::BspShader;
+    use surfcache_world::load::{MAX_TEXTURE_TEXELS, PLACEHOLDER_SIZE};
+    let d = temp_dir("texture-budget");
+    std::fs::create_dir_all(d.join("textures/huge")).unwrap();
+    let mut b = common::small_bsp();
+    for i in 0..20 {
+        let mut tga = vec![0u8, 0, 2, 0, 0, 0, 0, 0, 0, 0, 0, 0];
+        tga.extend_from_slice(&4096u16.to_le_bytes());
+        tga.extend_from_slice(&4096u16.to_le_bytes());
+        tga.extend_from_slice(&[24, 0x20]);
+        std::fs::write(d.join(format!("textures/huge/{i}.tga")), tga).unwrap();
+        b.shaders.push(BspShader {
+            name: format!("textures/huge/{i}"),
+            surface_flags: 0,
+            content_flags: 1,
+        });
+        let mut s = b.surfaces[0];
+        s.shader = i + 1;
+        s.first_vertex = b.vertices.len() as i32;
+        b.vertices.extend(b.vertices[..4].to_vec());
+        b.surfaces.push(s);
+    }
+    let assets = Assets::open(&d).unwrap();
+    let options = LoadOptions::default();
+    let prepared = assets
+        .prepare_bsp("huge".into(), Bsp::parse(&b.to_bytes()).unwrap(), &options)
+        .unwrap();
+    let area = |w: u32, h: u32| u64::from(w) * u64::from(h);
+    let declared: u64 = prepared
+        .textures
+        .iter()
+        .map(|t| area(t.width, t.height))
+        .sum();
+    assert!(declared <= MAX_TEXTURE_TEXELS, "{declared}");
+    let full = prepared.textures.iter().filter(|t| t.width == 4096).count();
+    // The small map's own texture (a placeholder) and three of the largest.
+    assert_eq!(full, 3);
+    assert_eq!(
+        prepared
+            .textures
+            .iter()
+            .filter(|t| t.width == PLACEHOLDER_SIZE)
+            .count(),
+        18
+    );
+    assert_eq!(prepared.warnings.count(Warning::BadTexture), 17);
+    let (scene, _) = assets.finish(prepared, &options);
+    let decoded: u64 = scene
+        .textures
+        .iter()
+        .map(|t| area(t.texture.width(), t.texture.height()))
+        .sum();
+    assert!(decoded <= MAX_TEXTURE_TEXELS, "{decoded}");
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// More pieces or light samples than a map may have is an error naming
+/// the map, before any illumination map is built.
+#[test]
+fn too_many_pieces_or_light_samples_is_an_error_naming_the_map() {
+    // Faces 60 000 units square at 1000 repeats: each is scaled down to
+    // the face limit, about a thousand pieces.
+    let mut b = common::small_bsp();
+    for (i, v) in b.vertices[..4].iter_mut().enumerate() {
+        let corner = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)][i];
+        v.position = Vec3::new(corner.0 * 60000.0, corner.1 * 60000.0, 0.0);
+        v.st = [corner.0 * 1000.0, corner.1 * 1000.0].into();
+    }
+    let (copy, corners) = (b.surfaces[0], b.vertices[..4].to_vec());
+    for k in 0..10 {
+        let mut s = copy;
+        s.first_vertex = b.vertices.len() as i32;
+        b.vertices.extend(corners.iter().map(|v| {
+            let mut v = *v;
+            v.position.z += k as f32 * 64.0;
+            v
+        }));
+        b.surfaces.push(s);
+    }
+    let assets = Assets::none();
+    let prepare = |limits: PrepareLimits| {
+        let options = LoadOptions {
+            limits,
+            ..LoadOptions::default()
+        };
+        assets.prepare_bsp("many".into(), Bsp::parse(&b.to_bytes()).unwrap(), &options)
+    };
+    let all = prepare(PrepareLimits::default()).expect("within the default limits");
+    let pieces = all.pieces.len();
+    assert!(pieces > 10_000, "{pieces}");
+    prepare(PrepareLimits {
+        pieces,
+        ..PrepareLimits::default()
+    })
+    .expect("at the limit");
+    for (what, limits) in [
+        (
+            "pieces",
+            PrepareLimits {
+                pieces: pieces / 2,
+                ..PrepareLimits::default()
+            },
+        ),
+        (
+            "light samples",
+            PrepareLimits {
+                light_samples: 1000,
+                ..PrepareLimits::default()
+            },
+        ),
+    ] {
+        match prepare(limits) {
+            Err(e @ WorldError::TooLarge { what: w, .. }) => {
+                assert_eq!(w, what);
+                assert!(e.to_string().starts_with("map `many`: "), "{e}")
+            }
+            Err(e) => panic!("{e}"),
+            Ok(p) => panic!("{what}: {} pieces prepared", p.pieces.len()),
+        }
+    }
 }
 
 fn temp_dir(name: &str) -> std::path::PathBuf {
