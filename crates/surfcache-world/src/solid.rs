@@ -28,9 +28,8 @@
 //! 128-unit cells, 1024, 8192 and 65 536: a brush goes to the finest level
 //! whose cells are at least an eighth as wide as it is, so it lists in at
 //! most 9 × 9 cells and the lists take at most 81 entries a brush, however
-//! large the brushes a file declares. (Most brushes of a real map are in
-//! the finest level, the few wide floors and walls in the next, so a query
-//! looks at two levels or three.) Brushes and the patches' slabs beyond
+//! large the brushes a file declares; a query looks at each level that
+//! holds a brush. Brushes and the patches' slabs beyond
 //! the world limit (±65536) are left out, so no grid is wider than the
 //! world. The blocking contents are
 //! [`BLOCKING`]: what is solid to the eye, what is solid to a player
