@@ -52,7 +52,7 @@ pub const MAX_PIECES: usize = 1 << 20;
 
 /// The light samples a map's illumination maps may have together (when
 /// they are built): far above what real maps need, a fraction of memory.
-pub const MAX_LIGHT_SAMPLES: u64 = 1 << 27;
+pub const MAX_LIGHT_SAMPLES: u64 = 1 << 28;
 
 /// The base folder to use: `explicit` if given, else `$SURFCACHE_BASE`,
 /// else [`DEFAULT_BASE`] if it exists.
