@@ -139,6 +139,26 @@ pub enum BspError {
         /// Vertices of the surface.
         vertices: i32,
     },
+    /// The surfaces together use more vertices or indexes than the lumps
+    /// hold allow: each would be turned into triangles again, so a file
+    /// whose surfaces share one range many times asks for work and memory
+    /// its size does not justify. (Compiled maps give each surface vertices
+    /// of its own, and share index lists a few times over.)
+    #[error(
+        "lump surfaces, record {record}: the surfaces so far use {used} {what}, more than the {limit} allowed for the {stored} stored"
+    )]
+    Overshared {
+        /// The surface at which the sum passed the limit.
+        record: usize,
+        /// `"vertices"` or `"indexes"`.
+        what: &'static str,
+        /// Their sum over the surfaces up to `record`.
+        used: u64,
+        /// The limit.
+        limit: u64,
+        /// How many the lump holds.
+        stored: usize,
+    },
     /// The visibility lump is inconsistent.
     #[error("lump visibility: {reason}")]
     BadVisibility {
@@ -162,6 +182,19 @@ pub enum WorldError {
         map: String,
         /// What is wrong with it.
         error: BspError,
+    },
+    /// A map whose surfaces make more pieces or light samples than a map
+    /// may have ([`crate::PrepareLimits`]).
+    #[error("map `{map}`: its surfaces make {count} {what}, more than the {limit} a map may have")]
+    TooLarge {
+        /// The map's name.
+        map: String,
+        /// `"pieces"` or `"light samples"`.
+        what: &'static str,
+        /// How many it makes (pieces: at least this many).
+        count: u64,
+        /// The limit.
+        limit: u64,
     },
     /// An option is out of its documented range.
     #[error("invalid option: {0}")]
