@@ -57,10 +57,19 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     if self.lookup.get(&s.key) != Some(&e.slot) {
                         return Err(format!("page {pi} entry {ei}: lookup does not find it"));
                     }
-                    if s.mru > self.access_count || s.mru > p.last {
+                    // A stamp of the current frame reaches its page's when
+                    // the frame ends (`touched` holds its slot, below).
+                    let settled = s.mru <= self.frame_start;
+                    if s.mru > self.access_count || (settled && s.mru > p.last) {
                         return Err(format!(
                             "page {pi} entry {ei}: stamp {} after the page's {} or the count {}",
                             s.mru, p.last, self.access_count
+                        ));
+                    }
+                    if s.y != p.y {
+                        return Err(format!(
+                            "page {pi} entry {ei}: its slot says row {}, the page {}",
+                            s.y, p.y
                         ));
                     }
                     if s.mru < p.oldest {
@@ -103,6 +112,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 self.free_slots.len()
             ));
         }
+        self.check_touches()?;
         for p in &self.free_pages {
             if self.pages[p.index()].alive {
                 return Err(format!("free page {} is alive", p.index()));
@@ -138,6 +148,58 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 ));
             }
             self.check_order(Some(ClassId::new(ci)), r.pages as usize)?;
+        }
+        Ok(())
+    }
+
+    /// The notes of the frame's touched slots: every surface stamped in
+    /// the current frame is noted, and the pages of the settled notes are
+    /// up to date (moved in the orders this frame, stamped in it).
+    fn check_touches(&self) -> Result<(), String> {
+        if self.settled > self.touched.len() {
+            return Err(format!(
+                "{} touched slots settled of {}",
+                self.settled,
+                self.touched.len()
+            ));
+        }
+        if self.frame_start == u64::MAX {
+            return match self.touched.is_empty() {
+                true => Ok(()),
+                false => Err("touches noted before the first frame".into()),
+            };
+        }
+        let mut noted = vec![false; self.slots.len()];
+        for (i, slot) in self.touched.iter().enumerate() {
+            let Some(s) = self.slots.get(slot.index()) else {
+                return Err(format!("touched slot {} does not exist", slot.index()));
+            };
+            noted[slot.index()] = true;
+            match s {
+                Some(s) if i < self.settled => {
+                    let p = &self.pages[s.page.index()];
+                    if p.frame != self.frame || p.last <= self.frame_start {
+                        return Err(format!(
+                            "page {} of settled slot {} is not up to date",
+                            s.page.index(),
+                            slot.index()
+                        ));
+                    }
+                }
+                Some(_) => {}
+                None if i >= self.settled => {
+                    return Err(format!("unsettled touched slot {} is free", slot.index()));
+                }
+                None => {}
+            }
+        }
+        for (i, s) in self.slots.iter().enumerate() {
+            if let Some(s) = s
+                && s.mru > self.frame_start
+                && !noted[i]
+            {
+                return Err(format!("slot {i} was stamped this frame but is not noted"));
+            }
         }
         Ok(())
     }

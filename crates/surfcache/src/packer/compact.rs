@@ -61,7 +61,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let (page, cost) = chosen?;
         self.moved_this_frame += cost;
         self.counters.moved_texels += cost;
-        let y = self.pages[page.index()].y;
         let mut x = 0u16;
         for i in 0..self.pages[page.index()].entries.len() {
             let e = self.pages[page.index()].entries[i];
@@ -69,7 +68,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 let s = self.slots[e.slot.index()]
                     .as_mut()
                     .expect("entries name live slots");
-                let from = s.placement(y);
+                let from = s.placement();
                 s.x = x;
                 let key = s.key.clone();
                 self.pages[page.index()].entries[i].x = x;
@@ -266,9 +265,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// Moves `page` whole to free rows `y ..` of `slab`: a division there,
     /// then a move per surface (same columns, new rows).
     fn move_page(&mut self, page: PageId, slab: SlabId, y: u32) {
-        let (old_slab, old_y, height) = {
+        let (old_slab, height) = {
             let p = &self.pages[page.index()];
-            (p.slab, p.y, p.height)
+            (p.slab, p.height)
         };
         self.unlink_from_slab(old_slab, page);
         self.link_into_slab(slab, page, y);
@@ -282,8 +281,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }));
         for i in 0..self.pages[page.index()].entries.len() {
             let e = self.pages[page.index()].entries[i];
-            let s = self.slot(e.slot);
-            let from = s.placement(old_y);
+            let s = self.slots[e.slot.index()]
+                .as_mut()
+                .expect("entries name live slots");
+            let from = s.placement();
+            s.y = y;
             let area = s.area();
             let key = s.key.clone();
             self.counters.moves += 1;

@@ -150,6 +150,9 @@ pub enum Change<K> {
 pub(crate) struct Slot<K> {
     key: K,
     page: PageId,
+    /// First arena row of its page, kept here so that a hit builds its
+    /// placement from the slot alone.
+    y: u32,
     x: u16,
     width: u16,
     height: u16,
@@ -164,12 +167,12 @@ impl<K> Slot<K> {
         u64::from(self.width) * u64::from(self.height)
     }
 
-    /// Where it is, in a page whose first arena row is `y`.
-    fn placement(&self, y: u32) -> Placement {
+    /// Where it is.
+    fn placement(&self) -> Placement {
         Placement {
             page: self.page.0,
             x: self.x,
-            y,
+            y: self.y,
             width: self.width,
             height: self.height,
             rotated: self.rotated,
@@ -265,6 +268,11 @@ pub(crate) struct Packer<K> {
     counters: Stats,
     /// Texels of slab rows in no page.
     free_row_texels: u64,
+    /// Slots first touched (hit or placed) in the current frame, in order;
+    /// the first `settled` of them have their pages up to date
+    /// ([`Packer::settle_touches`]).
+    touched: Vec<SlotId>,
+    settled: usize,
     evicted: Vec<K>,
     changes: Vec<Change<K>>,
     candidates: Vec<PageId>,
@@ -341,6 +349,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             rows: 0,
             counters: Stats::default(),
             free_row_texels: 0,
+            touched: Vec::new(),
+            settled: 0,
             evicted: Vec::new(),
             changes: Vec::new(),
             candidates: Vec::new(),
@@ -408,8 +418,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     pub(crate) fn placement_of(&self, slot: SlotId) -> Placement {
-        let s = self.slot(slot);
-        s.placement(self.pages[s.page.index()].y)
+        self.slot(slot).placement()
     }
 
     /// How many of a class's pages, least recently touched first, a search
@@ -461,6 +470,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     // ----- frames and access ----------------------------------------------
 
     pub(crate) fn begin_frame(&mut self) {
+        self.end_touches();
         self.prev_frame_start = if self.frame_start == u64::MAX {
             0
         } else {
@@ -482,6 +492,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     /// [`Packer::get`], but only if the surface is `size` (unrotated) when
     /// a size is given: a key held at another size is no hit.
+    ///
+    /// Within frames the hit reads and writes its slot only: the slot's
+    /// first touch in the frame is noted in `touched`, and its page's stamp
+    /// and places in the page orders are brought up to date from there
+    /// before anything reads them ([`Packer::settle_touches`]).
     #[inline]
     pub(crate) fn get_sized(&mut self, key: &K, size: Option<(u16, u16)>) -> Option<Placement> {
         let &slot = self.lookup.get(key)?;
@@ -500,18 +515,75 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
         self.access_count += 1;
         let now = self.access_count;
+        let first_touch = s.mru <= self.frame_start;
         s.mru = now;
-        let page = s.page;
-        let p = &mut self.pages[page.index()];
-        let placement = s.placement(p.y);
-        p.last = now;
-        if p.frame != self.frame || self.frame_start == u64::MAX {
-            p.frame = self.frame;
+        let placement = s.placement();
+        self.counters.hits += 1;
+        if self.frame_start == u64::MAX {
+            // No frames: every hit moves its page, at once.
+            let page = s.page;
+            let p = &mut self.pages[page.index()];
+            p.last = now;
             let class = p.class;
             self.touch(page, class);
+        } else if first_touch {
+            self.touched.push(slot);
         }
-        self.counters.hits += 1;
         Some(placement)
+    }
+
+    /// Brings the pages of the slots touched since the last call up to
+    /// date, in the order of the touches: each page's stamp, and on its
+    /// first touch in the frame one relink in each page order, exactly what
+    /// the hits would have done at once. Called before anything reads the
+    /// orders or the pages' stamps: an insertion, a removal, a new frame.
+    /// O(slots first touched since the last call).
+    fn settle_touches(&mut self) {
+        while self.settled < self.touched.len() {
+            let slot = self.touched[self.settled];
+            self.settled += 1;
+            // Removals settle first, so a slot noted here is still live.
+            let s = self.slots[slot.index()]
+                .as_ref()
+                .expect("touched slots are live until settled");
+            let (page, mru) = (s.page, s.mru);
+            let p = &mut self.pages[page.index()];
+            p.last = p.last.max(mru);
+            if p.frame != self.frame {
+                p.frame = self.frame;
+                let class = p.class;
+                self.touch(page, class);
+            }
+        }
+    }
+
+    /// Ends the frame's notes of touched slots, in one pass: the pages of
+    /// the unsettled ones are settled as [`Packer::settle_touches`] does,
+    /// and every noted page's stamp becomes the newest of its surfaces'
+    /// (hits after a settling included), as the pages not touched in a
+    /// frame must have it exactly. O(slots touched in the frame): the hits'
+    /// deferred work.
+    fn end_touches(&mut self) {
+        for i in 0..self.touched.len() {
+            let slot = self.touched[i];
+            // A settled slot removed since was folded into its page then;
+            // its id may since hold a surface placed in this frame, whose
+            // page this stamp is right for.
+            let Some(s) = &self.slots[slot.index()] else {
+                debug_assert!(i < self.settled, "touched slots are live until settled");
+                continue;
+            };
+            let (page, mru) = (s.page, s.mru);
+            let p = &mut self.pages[page.index()];
+            p.last = p.last.max(mru);
+            if i >= self.settled && p.frame != self.frame {
+                p.frame = self.frame;
+                let class = p.class;
+                self.touch(page, class);
+            }
+        }
+        self.touched.clear();
+        self.settled = 0;
     }
 
     /// Moves `page` to the recent end of both orders.
@@ -525,6 +597,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     pub(crate) fn remove(&mut self, key: &K) -> bool {
+        self.settle_touches();
         match self.lookup.get(key) {
             Some(&slot) => {
                 self.remove_slot(slot);
@@ -536,6 +609,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     pub(crate) fn clear(&mut self) {
+        self.settle_touches();
         let slots: Vec<SlotId> = self.lookup.values().copied().collect();
         for slot in slots {
             self.remove_slot(slot);
@@ -589,6 +663,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     ) -> Result<SlotId, InsertError> {
         self.evicted.clear();
         self.changes.clear();
+        self.settle_touches();
         if width == 0 || height == 0 {
             return Err(InsertError::ZeroSize { width, height });
         }
@@ -749,6 +824,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let slot = Slot {
             key: key.clone(),
             page,
+            y: self.pages[page.index()].y,
             x,
             width,
             height,
@@ -766,6 +842,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
         };
         self.lookup.insert(key, index);
+        if self.frame_start != u64::MAX {
+            // Its later hits in this frame are folded into the page's stamp
+            // at the frame's end.
+            self.touched.push(index);
+            self.settled = self.touched.len();
+        }
         let p = &mut self.pages[page.index()];
         p.entries.insert(
             pos,
@@ -825,7 +907,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             .expect("slot indices in pages and lookup are live");
         self.free_slots.push(slot);
         self.lookup.remove(&s.key);
-        let p = &self.pages[s.page.index()];
+        let p = &mut self.pages[s.page.index()];
+        // Its stamp stays in the page's (an upper bound of what is left).
+        p.last = p.last.max(s.mru);
         let st = &mut self.classes[p.class.index()].stats;
         st.live_surfaces -= 1;
         st.used_texels -= s.area();
