@@ -13,15 +13,20 @@ use crate::trace::Request;
 ///
 /// The log shows its slabs as the pages file's rows and its pages as the
 /// divisions of those slabs: the cache's [`Change`]s become the log's
-/// `evict`, `move` and `divide` lines, in the order they happened. [`Kage`]
-/// keeps the divisions it has reported, to know each surface's page height
-/// (the `pow2` waste).
+/// `evict`, `move` and `divide` lines, in the order they happened. As
+/// `pow2`, [`Kage`] keeps the divisions it has reported, to know each
+/// surface's page height (its waste).
 pub struct Kage {
     atlas: Atlas<u64>,
     name: String,
     /// Per slab, the pages the log has been told of: first row in the slab
     /// → height. A slab starts as one page of its full height.
     divisions: Vec<BTreeMap<u32, u32>>,
+    /// First row of each slab, to find a placement's slab from its row
+    /// alone (a hit reads nothing of the cache beyond its placement).
+    slab_starts: Vec<u32>,
+    /// The rows of every slab, where they are all as tall.
+    slab_rows: Option<u32>,
     /// Round sizes up to powers of two, with the live surfaces' real sizes.
     pow2: Option<Pow2>,
 }
@@ -99,10 +104,20 @@ impl Kage {
             .iter()
             .map(|s| BTreeMap::from([(0, s.rows)]))
             .collect();
+        let slab_starts: Vec<u32> = atlas.slabs().iter().map(|s| s.y).collect();
+        let first = atlas.slabs().first().map_or(1, |s| s.rows);
+        let slab_rows = atlas
+            .slabs()
+            .iter()
+            .enumerate()
+            .all(|(i, s)| s.rows == first && s.y == i as u32 * first)
+            .then_some(first);
         Ok(Kage {
             atlas,
             name,
             divisions,
+            slab_starts,
+            slab_rows,
             pow2: None,
         })
     }
@@ -126,19 +141,22 @@ impl Kage {
     /// A placement as the log reports it: its slab is the page of the log,
     /// `y` its row inside the slab.
     fn spot_of(&self, p: Placement) -> Spot {
-        let slab = self.atlas.slab_of_page(p.page);
+        let slab = match self.slab_rows {
+            Some(rows) => p.y / rows,
+            None => self.slab_starts.partition_point(|&y| y <= p.y) as u32 - 1,
+        };
         Spot {
-            page: slab.index,
+            page: slab,
             x: u32::from(p.x),
-            y: p.y - slab.y,
+            y: p.y - self.slab_starts[slab as usize],
             width: p.width,
             height: p.height,
         }
     }
 
-    /// Turns the cache's changes into the log's side effects.
-    fn report(&mut self, changes: &[Change<u64>], effects: &mut Vec<SideEffect>) {
-        for change in changes {
+    /// Turns the cache's last changes into the log's side effects.
+    fn report(&mut self, effects: &mut Vec<SideEffect>) {
+        for change in self.atlas.last_changes() {
             match *change {
                 Change::Evicted(k) => {
                     if let Some(p) = &mut self.pow2 {
@@ -161,7 +179,9 @@ impl Kage {
                 Change::Divided(d) => {
                     let slab = self.atlas.slabs()[d.slab as usize];
                     let (y, height) = (d.y - slab.y, u32::from(d.height));
-                    divide(&mut self.divisions[d.slab as usize], y, height);
+                    if self.pow2.is_some() {
+                        divide(&mut self.divisions[d.slab as usize], y, height);
+                    }
                     effects.push(SideEffect::Divide {
                         slab: d.slab,
                         y,
@@ -228,8 +248,7 @@ impl ReplayAllocator for Kage {
         };
         let placed = self.atlas.insert(key, w, h).map(|a| a.placement);
         // What the cache did is reported whether or not it then found room.
-        let changes = self.atlas.last_changes().to_vec();
-        self.report(&changes, effects);
+        self.report(effects);
         let placement = placed.ok()?;
         let mut s = self.spot_of(placement);
         if let Some(p2) = &mut self.pow2 {

@@ -57,10 +57,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     if self.lookup.get(&s.key) != Some(&e.slot) {
                         return Err(format!("page {pi} entry {ei}: lookup does not find it"));
                     }
-                    // A stamp of the current frame reaches its page's when
-                    // the frame ends (`touched` holds its slot, below).
-                    let settled = s.mru <= self.frame_start;
-                    if s.mru > self.access_count || (settled && s.mru > p.last) {
+                    if s.mru > self.access_count || s.mru > p.last {
                         return Err(format!(
                             "page {pi} entry {ei}: stamp {} after the page's {} or the count {}",
                             s.mru, p.last, self.access_count
@@ -152,53 +149,22 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         Ok(())
     }
 
-    /// The notes of the frame's touched slots: every surface stamped in
-    /// the current frame is noted, and the pages of the settled notes are
-    /// up to date (moved in the orders this frame, stamped in it).
+    /// The pages whose relinks wait: live, each once, touched in the
+    /// current frame (without frames a hit relinks at once).
     fn check_touches(&self) -> Result<(), String> {
-        if self.settled > self.touched.len() {
-            return Err(format!(
-                "{} touched slots settled of {}",
-                self.settled,
-                self.touched.len()
-            ));
-        }
-        if self.frame_start == u64::MAX {
-            return match self.touched.is_empty() {
-                true => Ok(()),
-                false => Err("touches noted before the first frame".into()),
+        let mut seen = vec![false; self.pages.len()];
+        for page in &self.touched {
+            let Some(p) = self.pages.get(page.index()) else {
+                return Err(format!("touched page {} does not exist", page.index()));
             };
-        }
-        let mut noted = vec![false; self.slots.len()];
-        for (i, slot) in self.touched.iter().enumerate() {
-            let Some(s) = self.slots.get(slot.index()) else {
-                return Err(format!("touched slot {} does not exist", slot.index()));
-            };
-            noted[slot.index()] = true;
-            match s {
-                Some(s) if i < self.settled => {
-                    let p = &self.pages[s.page.index()];
-                    if p.frame != self.frame || p.last <= self.frame_start {
-                        return Err(format!(
-                            "page {} of settled slot {} is not up to date",
-                            s.page.index(),
-                            slot.index()
-                        ));
-                    }
-                }
-                Some(_) => {}
-                None if i >= self.settled => {
-                    return Err(format!("unsettled touched slot {} is free", slot.index()));
-                }
-                None => {}
+            if !p.alive || p.frame != self.frame || self.frame_start == u64::MAX {
+                return Err(format!(
+                    "touched page {} is not live this frame",
+                    page.index()
+                ));
             }
-        }
-        for (i, s) in self.slots.iter().enumerate() {
-            if let Some(s) = s
-                && s.mru > self.frame_start
-                && !noted[i]
-            {
-                return Err(format!("slot {i} was stamped this frame but is not noted"));
+            if std::mem::replace(&mut seen[page.index()], true) {
+                return Err(format!("page {} is noted twice", page.index()));
             }
         }
         Ok(())
@@ -277,11 +243,23 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         };
         let mut seen = 0usize;
         let mut prev = PageId::NONE;
-        for page in list.iter(&self.pages, order).take(expected + 1) {
+        let mut moved_at = 0u64;
+        for page in list.iter(&self.links, order).take(expected + 1) {
             let p = &self.pages[page.index()];
+            // The walks stop at the first page moved as late as what they
+            // seek: the stamps must rise along the order and bound the page's.
+            if p.moved_at < moved_at || p.moved_at > p.last {
+                return Err(format!(
+                    "{order:?} order of {class:?}: page {} moved at {} after one at {moved_at}, last used {}",
+                    page.index(),
+                    p.moved_at,
+                    p.last
+                ));
+            }
+            moved_at = p.moved_at;
             if !p.alive
                 || class.is_some_and(|c| p.class != c)
-                || p.links[order as usize].prev != prev
+                || self.links[page.index()][order as usize].prev != prev
             {
                 return Err(format!(
                     "{order:?} order of {class:?} is broken at page {}",

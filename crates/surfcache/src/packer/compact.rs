@@ -40,8 +40,14 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let take = self.candidate_pages();
         let list = self.classes[class.index()].pages;
         let mut chosen = None;
-        for page in list.iter(&self.pages, Order::Class).take(take) {
+        for page in list.iter(&self.links, Order::Class).take(take) {
             let p = &self.pages[page.index()];
+            if p.moved_at > self.frame_start {
+                // It and every page after it are in use this frame (the
+                // checker holds `moved_at` to rise along the order and to
+                // bound each page's stamp).
+                break;
+            }
             if p.last > self.frame_start {
                 continue; // something in it is in use this frame
             }

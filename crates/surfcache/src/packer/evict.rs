@@ -321,7 +321,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         candidates.clear();
         let list = self.classes[class.index()].pages;
         let take = self.candidate_pages();
-        candidates.extend(list.iter(&self.pages, Order::Class).take(take));
+        candidates.extend(list.iter(&self.links, Order::Class).take(take));
         if self.policy == Policy::Newest {
             // Oldest first: the first pages read hold the oldest runs, and
             // the bound they set skips the rest unread. The choice is the
@@ -391,12 +391,27 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let mut slabs = std::mem::take(&mut self.slab_candidates);
         slabs.clear();
         self.searches += 1;
-        for page in self
-            .all_pages
-            .iter(&self.pages, Order::All)
-            .take(take.saturating_mul(4))
-        {
+        let walk = take.saturating_mul(4);
+        for (i, page) in self.all_pages.iter(&self.links, Order::All).enumerate() {
+            if i == walk {
+                break;
+            }
             let p = &self.pages[page.index()];
+            if p.moved_at >= bound || p.moved_at > self.frame_start {
+                // Every page from here on was used at or after `moved_at`:
+                // none is old enough (or it is pinned). Debug builds walk
+                // on and check it.
+                debug_assert!(
+                    self.all_pages
+                        .iter(&self.links, Order::All)
+                        .skip(i)
+                        .take(walk - i)
+                        .map(|q| self.pages[q.index()].last)
+                        .all(|last| last >= bound || last > self.frame_start),
+                    "a page after the walk's stop could hold rows to take back"
+                );
+                break;
+            }
             let seen = &mut self.slabs[p.slab.index()].seen;
             if p.last >= bound || p.last > self.frame_start || *seen == self.searches {
                 continue;

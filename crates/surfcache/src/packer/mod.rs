@@ -79,7 +79,7 @@ use crate::stats::{ClassStats, Stats};
 use evict::Victim;
 use gaps::GapIndex;
 pub(crate) use ids::{ClassId, PageId, SlabId, SlotId};
-use order::{Link, Order, PageList};
+use order::{Links, Order, PageList};
 use slabs::{FreeRows, SlabState};
 pub(crate) use views::delegate_to_packer;
 pub use views::{EntryView, PageView};
@@ -214,8 +214,11 @@ pub(crate) struct Page {
     oldest: u64,
     /// The frame of its last move in the page orders.
     frame: u64,
-    /// Its places in its class's order and in the order of all pages.
-    links: [Link; 2],
+    /// When it last moved to the back of the orders ([`Packer::move_stamp`]):
+    /// at most the stamp of any surface used since, and never more than
+    /// that of a page behind it, so a walk of an order can stop at the
+    /// first page this young.
+    moved_at: u64,
     /// False once its rows went back to its slab (its index is reused).
     alive: bool,
 }
@@ -245,6 +248,9 @@ pub(crate) struct Packer<K> {
     slots: Vec<Option<Slot<K>>>,
     free_slots: Vec<SlotId>,
     pages: Vec<Page>,
+    /// Each page's places in its class's order and in the order of all
+    /// pages ([`order`]).
+    links: Vec<Links>,
     free_pages: Vec<PageId>,
     classes: Vec<Class>,
     /// Smallest class whose height is at least `h`, for `h` in 0..=max height.
@@ -268,11 +274,9 @@ pub(crate) struct Packer<K> {
     counters: Stats,
     /// Texels of slab rows in no page.
     free_row_texels: u64,
-    /// Slots first touched (hit or placed) in the current frame, in order;
-    /// the first `settled` of them have their pages up to date
-    /// ([`Packer::settle_touches`]).
-    touched: Vec<SlotId>,
-    settled: usize,
+    /// Pages touched by hits whose relinks in the page orders wait, in the
+    /// order of the touches ([`Packer::settle_touches`]).
+    touched: Vec<PageId>,
     evicted: Vec<K>,
     changes: Vec<Change<K>>,
     candidates: Vec<PageId>,
@@ -334,6 +338,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             slots: Vec::new(),
             free_slots: Vec::new(),
             pages: Vec::new(),
+            links: Vec::new(),
             free_pages: Vec::new(),
             classes,
             class_of_height,
@@ -350,7 +355,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             counters: Stats::default(),
             free_row_texels: 0,
             touched: Vec::new(),
-            settled: 0,
             evicted: Vec::new(),
             changes: Vec::new(),
             candidates: Vec::new(),
@@ -470,7 +474,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     // ----- frames and access ----------------------------------------------
 
     pub(crate) fn begin_frame(&mut self) {
-        self.end_touches();
+        self.settle_touches();
         self.prev_frame_start = if self.frame_start == u64::MAX {
             0
         } else {
@@ -493,10 +497,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// [`Packer::get`], but only if the surface is `size` (unrotated) when
     /// a size is given: a key held at another size is no hit.
     ///
-    /// Within frames the hit reads and writes its slot only: the slot's
-    /// first touch in the frame is noted in `touched`, and its page's stamp
-    /// and places in the page orders are brought up to date from there
-    /// before anything reads them ([`Packer::settle_touches`]).
+    /// Within frames a hit writes its slot's stamp and its page's, and on
+    /// the page's first touch in the frame notes the page in `touched`: its
+    /// relinks in the two page orders wait until something reads the
+    /// orders ([`Packer::settle_touches`]).
     #[inline]
     pub(crate) fn get_sized(&mut self, key: &K, size: Option<(u16, u16)>) -> Option<Placement> {
         let &slot = self.lookup.get(key)?;
@@ -515,85 +519,57 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
         self.access_count += 1;
         let now = self.access_count;
-        let first_touch = s.mru <= self.frame_start;
         s.mru = now;
         let placement = s.placement();
+        let page = s.page;
         self.counters.hits += 1;
+        let p = &mut self.pages[page.index()];
+        p.last = now;
         if self.frame_start == u64::MAX {
             // No frames: every hit moves its page, at once.
-            let page = s.page;
-            let p = &mut self.pages[page.index()];
-            p.last = now;
             let class = p.class;
             self.touch(page, class);
-        } else if first_touch {
-            self.touched.push(slot);
+        } else if p.frame != self.frame {
+            p.frame = self.frame;
+            self.touched.push(page);
         }
         Some(placement)
     }
 
-    /// Brings the pages of the slots touched since the last call up to
-    /// date, in the order of the touches: each page's stamp, and on its
-    /// first touch in the frame one relink in each page order, exactly what
-    /// the hits would have done at once. Called before anything reads the
-    /// orders or the pages' stamps: an insertion, a removal, a new frame.
-    /// O(slots first touched since the last call).
+    /// Moves the pages noted since the last call to the recent end of both
+    /// page orders, in the order of their first touches: exactly what the
+    /// hits would have done at once. Called before anything reads the
+    /// orders: an insertion, a removal, a new frame. O(pages noted).
     fn settle_touches(&mut self) {
-        while self.settled < self.touched.len() {
-            let slot = self.touched[self.settled];
-            self.settled += 1;
-            // Removals settle first, so a slot noted here is still live.
-            let s = self.slots[slot.index()]
-                .as_ref()
-                .expect("touched slots are live until settled");
-            let (page, mru) = (s.page, s.mru);
-            let p = &mut self.pages[page.index()];
-            p.last = p.last.max(mru);
-            if p.frame != self.frame {
-                p.frame = self.frame;
-                let class = p.class;
-                self.touch(page, class);
-            }
-        }
-    }
-
-    /// Ends the frame's notes of touched slots, in one pass: the pages of
-    /// the unsettled ones are settled as [`Packer::settle_touches`] does,
-    /// and every noted page's stamp becomes the newest of its surfaces'
-    /// (hits after a settling included), as the pages not touched in a
-    /// frame must have it exactly. O(slots touched in the frame): the hits'
-    /// deferred work.
-    fn end_touches(&mut self) {
         for i in 0..self.touched.len() {
-            let slot = self.touched[i];
-            // A settled slot removed since was folded into its page then;
-            // its id may since hold a surface placed in this frame, whose
-            // page this stamp is right for.
-            let Some(s) = &self.slots[slot.index()] else {
-                debug_assert!(i < self.settled, "touched slots are live until settled");
-                continue;
-            };
-            let (page, mru) = (s.page, s.mru);
-            let p = &mut self.pages[page.index()];
-            p.last = p.last.max(mru);
-            if i >= self.settled && p.frame != self.frame {
-                p.frame = self.frame;
-                let class = p.class;
-                self.touch(page, class);
-            }
+            let page = self.touched[i];
+            let class = self.pages[page.index()].class;
+            self.touch(page, class);
         }
         self.touched.clear();
-        self.settled = 0;
     }
 
     /// Moves `page` to the recent end of both orders.
     fn touch(&mut self, page: PageId, class: ClassId) {
         self.epoch += 1;
+        self.pages[page.index()].moved_at = self.move_stamp();
         self.classes[class.index()]
             .pages
-            .move_to_back(&mut self.pages, page, Order::Class);
+            .move_to_back(&mut self.links, page, Order::Class);
         self.all_pages
-            .move_to_back(&mut self.pages, page, Order::All);
+            .move_to_back(&mut self.links, page, Order::All);
+    }
+
+    /// The stamp of a page moved to the back of the orders now: the first
+    /// stamp of the current frame (every use in the frame is at least it),
+    /// or without frames the access count. It never decreases, so the
+    /// pages' `moved_at` rise along the orders.
+    fn move_stamp(&self) -> u64 {
+        if self.frame_start == u64::MAX {
+            self.access_count
+        } else {
+            self.frame_start + 1
+        }
     }
 
     pub(crate) fn remove(&mut self, key: &K) -> bool {
@@ -842,12 +818,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
         };
         self.lookup.insert(key, index);
-        if self.frame_start != u64::MAX {
-            // Its later hits in this frame are folded into the page's stamp
-            // at the frame's end.
-            self.touched.push(index);
-            self.settled = self.touched.len();
-        }
         let p = &mut self.pages[page.index()];
         p.entries.insert(
             pos,
@@ -907,9 +877,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             .expect("slot indices in pages and lookup are live");
         self.free_slots.push(slot);
         self.lookup.remove(&s.key);
-        let p = &mut self.pages[s.page.index()];
-        // Its stamp stays in the page's (an upper bound of what is left).
-        p.last = p.last.max(s.mru);
+        let p = &self.pages[s.page.index()];
         let st = &mut self.classes[p.class.index()].stats;
         st.live_surfaces -= 1;
         st.used_texels -= s.area();

@@ -1,6 +1,8 @@
-//! The LRU order of pages: two intrusive doubly linked lists threaded
-//! through the pages themselves (no allocation, no pointers), one per height
-//! class and one over the whole cache, least recently touched first.
+//! The LRU order of pages: two doubly linked lists threaded through an
+//! array of links indexed by page (no allocation, no pointers), one per
+//! height class and one over the whole cache, least recently touched first.
+//! The links are kept apart from the pages, 16 bytes a page, so that a
+//! relink's three neighbours are in few cache lines.
 //!
 //! Invariant: every live page is in its class's list and in the list of all
 //! pages, once; a page's place reflects the last *frame* it was touched in.
@@ -11,8 +13,10 @@
 //! pinned surfaces are, and the eviction scan reads each surface's own MRU
 //! stamp anyway. Cost: O(1) per relink.
 
-use super::Page;
 use super::ids::PageId;
+
+/// A page's places in the two orders, indexed by [`Order`].
+pub(crate) type Links = [Link; 2];
 
 /// Which of a page's two links.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -59,52 +63,66 @@ impl Default for PageList {
 
 impl PageList {
     /// Appends `page` (not in the list) at the back, the most recent end.
-    pub(crate) fn push_back(&mut self, pages: &mut [Page], page: PageId, order: Order) {
+    pub(crate) fn push_back(&mut self, links: &mut [Links], page: PageId, order: Order) {
         let o = order as usize;
-        pages[page.index()].links[o] = Link {
+        links[page.index()][o] = Link {
             prev: self.tail,
             next: PageId::NONE,
         };
         if self.tail.is_none() {
             self.head = page;
         } else {
-            pages[self.tail.index()].links[o].next = page;
+            links[self.tail.index()][o].next = page;
         }
         self.tail = page;
         self.len += 1;
     }
 
     /// Takes `page` (in the list) out.
-    pub(crate) fn unlink(&mut self, pages: &mut [Page], page: PageId, order: Order) {
+    pub(crate) fn unlink(&mut self, links: &mut [Links], page: PageId, order: Order) {
         let o = order as usize;
-        let Link { prev, next } = pages[page.index()].links[o];
+        let Link { prev, next } = links[page.index()][o];
         if prev.is_none() {
             self.head = next;
         } else {
-            pages[prev.index()].links[o].next = next;
+            links[prev.index()][o].next = next;
         }
         if next.is_none() {
             self.tail = prev;
         } else {
-            pages[next.index()].links[o].prev = prev;
+            links[next.index()][o].prev = prev;
         }
-        pages[page.index()].links[o] = Link::default();
+        links[page.index()][o] = Link::default();
         self.len -= 1;
     }
 
-    /// Moves `page` (in the list) to the back.
+    /// Moves `page` (in the list) to the back: an unlink and a push in one,
+    /// knowing that a page other than the tail has a next.
     #[inline]
-    pub(crate) fn move_to_back(&mut self, pages: &mut [Page], page: PageId, order: Order) {
-        if self.tail != page {
-            self.unlink(pages, page, order);
-            self.push_back(pages, page, order);
+    pub(crate) fn move_to_back(&mut self, links: &mut [Links], page: PageId, order: Order) {
+        if self.tail == page {
+            return;
         }
+        let o = order as usize;
+        let Link { prev, next } = links[page.index()][o];
+        if prev.is_none() {
+            self.head = next;
+        } else {
+            links[prev.index()][o].next = next;
+        }
+        links[next.index()][o].prev = prev;
+        links[self.tail.index()][o].next = page;
+        links[page.index()][o] = Link {
+            prev: self.tail,
+            next: PageId::NONE,
+        };
+        self.tail = page;
     }
 
     /// The pages, least recently touched first.
     pub(crate) fn iter<'a>(
         &self,
-        pages: &'a [Page],
+        links: &'a [Links],
         order: Order,
     ) -> impl Iterator<Item = PageId> + 'a {
         let o = order as usize;
@@ -114,7 +132,7 @@ impl PageList {
                 return None;
             }
             let here = at;
-            at = pages[here.index()].links[o].next;
+            at = links[here.index()][o].next;
             Some(here)
         })
     }

@@ -196,23 +196,25 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             last: self.access_count,
             oldest: u64::MAX,
             frame: self.frame,
-            links: [Link::default(); 2],
+            moved_at: self.move_stamp(),
             alive: true,
         };
         let id = match self.free_pages.pop() {
             Some(i) => {
                 self.pages[i.index()] = page;
+                self.links[i.index()] = [Link::default(); 2];
                 i
             }
             None => {
                 self.pages.push(page);
+                self.links.push([Link::default(); 2]);
                 PageId::new(self.pages.len() - 1)
             }
         };
         self.link_into_slab(slab, id, y);
         let c = &mut self.classes[class.index()];
-        c.pages.push_back(&mut self.pages, id, Order::Class);
-        self.all_pages.push_back(&mut self.pages, id, Order::All);
+        c.pages.push_back(&mut self.links, id, Order::Class);
+        self.all_pages.push_back(&mut self.links, id, Order::All);
         c.gaps.update(&mut self.pages, id, 0, self.width);
         let area = u64::from(height) * u64::from(self.width);
         c.stats.pages += 1;
@@ -254,8 +256,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let (class, slab, height, gap) = (p.class, p.slab, p.height, p.max_gap);
         let c = &mut self.classes[class.index()];
         c.gaps.update(&mut self.pages, page, gap, 0);
-        c.pages.unlink(&mut self.pages, page, Order::Class);
-        self.all_pages.unlink(&mut self.pages, page, Order::All);
+        c.pages.unlink(&mut self.links, page, Order::Class);
+        self.all_pages.unlink(&mut self.links, page, Order::All);
         let area = u64::from(height) * u64::from(self.width);
         c.stats.pages -= 1;
         c.stats.cache_texels -= area;
