@@ -25,8 +25,9 @@ pub struct Kage {
     /// First row of each slab, to find a placement's slab from its row
     /// alone (a hit reads nothing of the cache beyond its placement).
     slab_starts: Vec<u32>,
-    /// The rows of every slab, where they are all as tall.
-    slab_rows: Option<u32>,
+    /// log2 of the rows of every slab, where they are all as tall and that
+    /// is a power of two (pages re-divided by demand, by default).
+    slab_shift: Option<u32>,
     /// Round sizes up to powers of two, with the live surfaces' real sizes.
     pow2: Option<Pow2>,
 }
@@ -106,18 +107,20 @@ impl Kage {
             .collect();
         let slab_starts: Vec<u32> = atlas.slabs().iter().map(|s| s.y).collect();
         let first = atlas.slabs().first().map_or(1, |s| s.rows);
-        let slab_rows = atlas
+        let slab_shift = atlas
             .slabs()
             .iter()
             .enumerate()
             .all(|(i, s)| s.rows == first && s.y == i as u32 * first)
-            .then_some(first);
+            .then_some(first)
+            .filter(|rows| rows.is_power_of_two())
+            .map(u32::trailing_zeros);
         Ok(Kage {
             atlas,
             name,
             divisions,
             slab_starts,
-            slab_rows,
+            slab_shift,
             pow2: None,
         })
     }
@@ -141,8 +144,8 @@ impl Kage {
     /// A placement as the log reports it: its slab is the page of the log,
     /// `y` its row inside the slab.
     fn spot_of(&self, p: Placement) -> Spot {
-        let slab = match self.slab_rows {
-            Some(rows) => p.y / rows,
+        let slab = match self.slab_shift {
+            Some(shift) => p.y >> shift,
             None => self.slab_starts.partition_point(|&y| y <= p.y) as u32 - 1,
         };
         Spot {

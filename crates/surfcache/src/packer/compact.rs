@@ -126,22 +126,30 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let budget = self.move_budget.saturating_sub(self.moved_this_frame);
         let take = self.candidate_slabs();
         let mut best: Option<Window> = None;
-        let mut texels = std::mem::take(&mut self.page_texels);
+        let mut texels = std::mem::take(&mut self.scratch.page_texels);
+        let mut room = std::mem::take(&mut self.scratch.room);
+        let mut heights = std::mem::take(&mut self.scratch.heights);
         for slab in self.free_rows.largest_first().take(take) {
             let Some(w) = self.cheapest_window(slab, rows, budget, &mut texels) else {
                 continue;
             };
-            if best.as_ref().is_none_or(|b| w.texels < b.texels) && self.moves_fit(&w) {
+            if best.as_ref().is_none_or(|b| w.texels < b.texels)
+                && self.moves_fit(&w, &mut room, &mut heights)
+            {
                 best = Some(w);
             }
         }
-        self.page_texels = texels;
+        self.scratch.page_texels = texels;
+        self.scratch.room = room;
+        self.scratch.heights = heights;
         let w = best?;
         // Keep the moves out of the slab being cleared.
         self.free_rows.update(&mut self.slabs, w.slab, 0);
-        let mut movers: Vec<PageId> = self.slabs[w.slab.index()].pages[w.first..w.last].to_vec();
+        let mut movers = std::mem::take(&mut self.scratch.pages);
+        movers.clear();
+        movers.extend_from_slice(&self.slabs[w.slab.index()].pages[w.first..w.last]);
         movers.sort_by_key(|p| std::cmp::Reverse(self.pages[p.index()].height));
-        for page in movers {
+        for &page in &movers {
             let height = u32::from(self.pages[page.index()].height);
             let Some((slab, y)) = self.free_rows_for(height) else {
                 debug_assert!(false, "moves_fit promised room for every page");
@@ -150,6 +158,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             };
             self.move_page(page, slab, y);
         }
+        self.scratch.pages = movers;
         self.refresh_free_rows(w.slab);
         Some((w.slab, w.start))
     }
@@ -231,7 +240,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// Each other slab is modelled by its largest free run alone; the real
     /// placement takes the smallest run that fits in the same slab, so it
     /// leaves at least as much room, and succeeds where this does.
-    fn moves_fit(&self, w: &Window) -> bool {
+    /// `room` and `heights` are scratch.
+    fn moves_fit(&self, w: &Window, room: &mut Vec<u32>, heights: &mut Vec<u32>) -> bool {
         let pages = &self.slabs[w.slab.index()].pages[w.first..w.last];
         let tallest = pages
             .iter()
@@ -244,20 +254,23 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         if !self.free_rows.any_at_least_except(tallest, w.slab) {
             return false;
         }
-        let mut room: Vec<u32> = self
-            .slabs
-            .iter()
-            .enumerate()
-            .filter(|&(i, s)| i != w.slab.index() && s.max_free > 0)
-            .map(|(_, s)| s.max_free)
-            .collect();
+        room.clear();
+        room.extend(
+            self.slabs
+                .iter()
+                .enumerate()
+                .filter(|&(i, s)| i != w.slab.index() && s.max_free > 0)
+                .map(|(_, s)| s.max_free),
+        );
         room.sort_unstable();
-        let mut heights: Vec<u32> = pages
-            .iter()
-            .map(|p| u32::from(self.pages[p.index()].height))
-            .collect();
+        heights.clear();
+        heights.extend(
+            pages
+                .iter()
+                .map(|p| u32::from(self.pages[p.index()].height)),
+        );
         heights.sort_unstable_by(|a, b| b.cmp(a));
-        for h in heights {
+        for &h in heights.iter() {
             let at = room.partition_point(|&r| r < h);
             if at == room.len() {
                 return false;

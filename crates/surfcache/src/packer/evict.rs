@@ -317,7 +317,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// The best run for a surface `width` wide among the candidate pages of
     /// `class`, and its newest member's stamp.
     pub(crate) fn find_run(&mut self, class: ClassId, width: u16) -> Option<(PageId, Run, u64)> {
-        let mut candidates = std::mem::take(&mut self.candidates);
+        let mut candidates = std::mem::take(&mut self.scratch.candidates);
         candidates.clear();
         let list = self.classes[class.index()].pages;
         let take = self.candidate_pages();
@@ -331,8 +331,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             candidates.sort_unstable_by_key(|p| (pages[p.index()].oldest, p.index()));
         }
         let mut best: Option<(PageId, Run)> = None;
-        let mut queue = std::mem::take(&mut self.queue);
-        let mut items = std::mem::take(&mut self.items);
+        let mut queue = std::mem::take(&mut self.scratch.queue);
+        let mut items = std::mem::take(&mut self.scratch.items);
         for &page in &candidates {
             // Nothing in the page is old enough to be evicted or to win.
             let oldest = self.pages[page.index()].oldest;
@@ -368,9 +368,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 best = Some((page, run));
             }
         }
-        self.candidates = candidates;
-        self.queue = queue;
-        self.items = items;
+        self.scratch.candidates = candidates;
+        self.scratch.queue = queue;
+        self.scratch.items = items;
         let (page, run) = best?;
         let entries = &self.pages[page.index()].entries;
         let newest = entries[run.first..=run.last]
@@ -388,7 +388,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let take = self.candidate_slabs();
         // The slabs of the oldest pages that could be in a winning run (a
         // page as young as `bound` cannot), from a bounded walk of the order.
-        let mut slabs = std::mem::take(&mut self.slab_candidates);
+        let mut slabs = std::mem::take(&mut self.scratch.slab_candidates);
         slabs.clear();
         self.searches += 1;
         let walk = take.saturating_mul(4);
@@ -422,9 +422,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 break;
             }
         }
-        let mut queue = std::mem::take(&mut self.queue);
+        let mut queue = std::mem::take(&mut self.scratch.queue);
         let mut best: Option<(SlabId, Run)> = None;
-        let mut items = std::mem::take(&mut self.items);
+        let mut items = std::mem::take(&mut self.scratch.items);
         for &slab in &slabs {
             let s = &self.slabs[slab.index()];
             pages_of(&s.pages, &self.pages, &mut items);
@@ -449,9 +449,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 best = Some((slab, run));
             }
         }
-        self.queue = queue;
-        self.items = items;
-        self.slab_candidates = slabs;
+        self.scratch.queue = queue;
+        self.scratch.items = items;
+        self.scratch.slab_candidates = slabs;
         best
     }
 

@@ -169,6 +169,27 @@ pub(crate) fn lowest_bit_at_least(bits: &[u64], from: usize) -> Option<usize> {
     None
 }
 
+/// The highest set bit below `until`.
+pub(crate) fn highest_bit_below(bits: &[u64], until: usize) -> Option<usize> {
+    if until == 0 {
+        return None;
+    }
+    let last = (until - 1).min(bits.len() * 64 - 1);
+    let mut word = last / 64;
+    let mut mask = !0u64 >> (63 - last % 64);
+    loop {
+        let w = bits[word] & mask;
+        if w != 0 {
+            return Some(word * 64 + 63 - w.leading_zeros() as usize);
+        }
+        if word == 0 {
+            return None;
+        }
+        word -= 1;
+        mask = !0;
+    }
+}
+
 /// A max segment tree: finds the leftmost index whose value is at least
 /// `w` in O(log n). Grows on demand (indices are page ids).
 pub(crate) struct MaxTree {
@@ -270,6 +291,11 @@ mod tests {
         assert_eq!(lowest_bit_at_least(&bits, 4), Some(200));
         assert_eq!(lowest_bit_at_least(&bits, 201), None);
         assert_eq!(lowest_bit_at_least(&bits, 1000), None);
+        assert_eq!(highest_bit_below(&bits, 320), Some(200));
+        assert_eq!(highest_bit_below(&bits, 201), Some(200));
+        assert_eq!(highest_bit_below(&bits, 200), Some(3));
+        assert_eq!(highest_bit_below(&bits, 3), None);
+        assert_eq!(highest_bit_below(&bits, 0), None);
         clear_bit(&mut bits, 3);
         assert_eq!(lowest_bit_at_least(&bits, 0), Some(200));
     }

@@ -231,6 +231,28 @@ struct Class {
     stats: Stats,
 }
 
+/// The buffers of the searches (kept apart from the cache's state: what
+/// they hold means nothing between two searches).
+#[derive(Default)]
+struct Scratch {
+    /// The class's candidate pages of the run search.
+    candidates: Vec<PageId>,
+    /// The run scan's queue of falling stamps.
+    queue: Vec<usize>,
+    /// The items of one scan.
+    items: Vec<evict::Item>,
+    /// The candidate slabs of the rows search.
+    slab_candidates: Vec<SlabId>,
+    /// The page-move search: texels of each page of a slab.
+    page_texels: Vec<u64>,
+    /// Pages to move or to take back.
+    pages: Vec<PageId>,
+    /// The page-move search: free runs of the other slabs, and the heights
+    /// of the pages to place in them.
+    room: Vec<u32>,
+    heights: Vec<u32>,
+}
+
 /// The placement engine. See the module documentation.
 pub(crate) struct Packer<K> {
     width: u16,
@@ -279,15 +301,12 @@ pub(crate) struct Packer<K> {
     touched: Vec<PageId>,
     evicted: Vec<K>,
     changes: Vec<Change<K>>,
-    candidates: Vec<PageId>,
-    queue: Vec<usize>,
-    items: Vec<evict::Item>,
-    slab_candidates: Vec<SlabId>,
+    /// Buffers the searches reuse, so that a miss allocates nothing once
+    /// they have grown; nothing in them outlives a search.
+    scratch: Scratch,
     /// Searches for rows so far: a slab whose `seen` equals it is already a
     /// candidate of the current one.
     searches: u64,
-    /// Scratch of the page-move search: texels of each page of a slab.
-    page_texels: Vec<u64>,
     /// Counts the changes that can make room: a new frame, a page touched
     /// (the orders the searches walk), a surface removed, an insertion.
     epoch: u64,
@@ -357,12 +376,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             touched: Vec::new(),
             evicted: Vec::new(),
             changes: Vec::new(),
-            candidates: Vec::new(),
-            queue: Vec::new(),
-            items: Vec::new(),
-            slab_candidates: Vec::new(),
+            scratch: Scratch::default(),
             searches: 0,
-            page_texels: Vec::new(),
             epoch: 0,
             refused: Vec::new(),
         };

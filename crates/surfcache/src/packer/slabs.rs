@@ -22,7 +22,7 @@
 use std::hash::Hash;
 
 use super::evict::Run;
-use super::gaps::{clear_bit, lowest_bit_at_least, set_bit};
+use super::gaps::{clear_bit, highest_bit_below, lowest_bit_at_least, set_bit};
 use super::ids::{ClassId, PageId, SlabId};
 use super::order::{Link, Order};
 use super::{Change, Division, Packer, Page, Slab};
@@ -127,12 +127,16 @@ impl FreeRows {
         false
     }
 
-    /// Slabs with free rows, the tallest largest run first.
+    /// Slabs with free rows, the tallest largest run first (the empty
+    /// buckets skipped by their bits).
     pub(crate) fn largest_first(&self) -> impl Iterator<Item = SlabId> + '_ {
-        self.buckets
-            .iter()
-            .rev()
-            .flat_map(|b| b.iter().rev().copied())
+        let mut below = self.buckets.len();
+        std::iter::from_fn(move || {
+            let b = highest_bit_below(&self.bits, below)?;
+            below = b;
+            Some(self.buckets[b].iter().rev().copied())
+        })
+        .flatten()
     }
 
     /// Whether `slab` is where the index says.
@@ -272,8 +276,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// Evicts everything in the pages of `run` in `slab` and gives their
     /// rows back: the rows `run.start .. run.start + run.span` are then free.
     pub(crate) fn take_rows(&mut self, slab: SlabId, run: &Run) {
-        let victims: Vec<PageId> = self.slabs[slab.index()].pages[run.first..=run.last].to_vec();
-        for page in victims {
+        let mut victims = std::mem::take(&mut self.scratch.pages);
+        victims.clear();
+        victims.extend_from_slice(&self.slabs[slab.index()].pages[run.first..=run.last]);
+        for &page in &victims {
             let entries = std::mem::take(&mut self.pages[page.index()].entries);
             for e in &entries {
                 self.evict_slot(e.slot);
@@ -285,6 +291,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             self.refresh_gap(page);
             self.release(page);
         }
+        self.scratch.pages = victims;
     }
 
     pub(crate) fn refresh_free_rows(&mut self, slab: SlabId) {
