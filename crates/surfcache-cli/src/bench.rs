@@ -182,7 +182,7 @@ fn cache(json: bool, workloads: &[String], sizes: &[u16]) -> anyhow::Result<()> 
     }
     writeln!(
         out,
-        "{:<10} {:>5} {:>8} {:>7} {:>8} {:>8} {:>9} {:>9} {:>11}",
+        "{:<10} {:>5} {:>8} {:>7} {:>8} {:>8} {:>9} {:>9} {:>11} {:>9}",
         "workload",
         "MiB",
         "live",
@@ -191,12 +191,13 @@ fn cache(json: bool, workloads: &[String], sizes: &[u16]) -> anyhow::Result<()> 
         "hit p99",
         "miss p50",
         "miss p99",
-        "requests/s"
+        "requests/s",
+        "probe p50"
     )?;
     for r in rows {
         writeln!(
             out,
-            "{:<10} {:>5} {:>8} {:>7.2} {:>8.0} {:>8.0} {:>9.0} {:>9.0} {:>11.0}",
+            "{:<10} {:>5} {:>8} {:>7.2} {:>8.0} {:>8.0} {:>9.0} {:>9.0} {:>11.0} {:>9.0}",
             r.workload,
             r.cache_mb,
             r.live_surfaces,
@@ -205,12 +206,13 @@ fn cache(json: bool, workloads: &[String], sizes: &[u16]) -> anyhow::Result<()> 
             r.hit_ns_p99,
             r.miss_ns_p50,
             r.miss_ns_p99,
-            r.requests_per_s
+            r.requests_per_s,
+            r.hashmap_ns_p50
         )?;
     }
     writeln!(
         out,
-        "times in ns per request (timer cost subtracted); misses place without writing texels"
+        "times in ns per request (timer cost subtracted); misses place without writing texels; probe: a bare FxHashMap probe of the live keys"
     )?;
     Ok(())
 }

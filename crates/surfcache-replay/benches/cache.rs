@@ -4,7 +4,9 @@
 //! filled by the `small` workload of `surfcache_replay::measure` (random small
 //! surfaces from a pool twice what the cache holds), so at 64 MiB it holds
 //! tens of thousands of surfaces. `hit` looks up live keys in a shuffled
-//! order; `miss` places a never-seen surface each iteration (evicting, with
+//! order; `probe` looks the same keys up in the same order in a bare
+//! `FxHashMap` (the cache's map), the floor a hit is measured against;
+//! `miss` places a never-seen surface each iteration (evicting, with
 //! a new frame every 500 placements); `replay` is one request of the
 //! synthetic fly-through (lookup, and placement on a miss).
 
@@ -35,23 +37,46 @@ fn warm(mb: usize) -> Atlas<u64> {
     atlas
 }
 
-#[divan::bench(args = SIZES)]
-fn hit(bencher: Bencher, mb: usize) {
-    let mut atlas = warm(mb);
+/// The live keys of `atlas` in a fixed shuffle, so that lookups do not
+/// walk memory in page order.
+fn shuffled_keys(atlas: &Atlas<u64>) -> Vec<u64> {
     let mut keys: Vec<u64> = atlas
         .pages()
         .flat_map(|p| p.entries().map(|e| *e.key).collect::<Vec<_>>())
         .collect();
-    // A fixed shuffle, so lookups do not walk memory in page order.
     let n = keys.len();
     for i in (1..n).rev() {
         let j = (i as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) as usize % (i + 1);
         keys.swap(i, j);
     }
+    keys
+}
+
+#[divan::bench(args = SIZES)]
+fn hit(bencher: Bencher, mb: usize) {
+    let mut atlas = warm(mb);
+    let keys = shuffled_keys(&atlas);
+    let n = keys.len();
     let mut i = 0;
     bencher.bench_local(|| {
         i = if i + 1 == n { 0 } else { i + 1 };
         divan::black_box(atlas.get(&keys[i]))
+    });
+}
+
+#[divan::bench(args = SIZES)]
+fn probe(bencher: Bencher, mb: usize) {
+    let keys = shuffled_keys(&warm(mb));
+    let map: rustc_hash::FxHashMap<u64, u32> = keys
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| (k, i as u32))
+        .collect();
+    let n = keys.len();
+    let mut i = 0;
+    bencher.bench_local(|| {
+        i = if i + 1 == n { 0 } else { i + 1 };
+        divan::black_box(map.get(&keys[i]).copied())
     });
 }
 

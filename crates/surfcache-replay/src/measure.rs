@@ -11,7 +11,10 @@
 //! Each request is timed on its own with `Instant` (whose cost, measured
 //! here as the median of an empty interval, is subtracted); hits and misses
 //! are reported separately as median and 99th percentile. Misses count
-//! placement only: no texel is written.
+//! placement only: no texel is written. Beside the hit, the floor it is
+//! measured against: a bare probe of a hash map (the cache's, `FxHashMap`)
+//! holding the cache's live keys at the end, looked up in a shuffled order,
+//! timed the same way.
 
 use std::time::Instant;
 
@@ -43,6 +46,8 @@ pub struct CacheCost {
     pub miss_ns_p99: f64,
     /// Requests per second over the timed run, measured untimed per request.
     pub requests_per_s: f64,
+    /// Median cost of a bare `FxHashMap<u64, u32>` probe of the live keys, ns.
+    pub hashmap_ns_p50: f64,
 }
 
 /// The `small` workload for a cache of `mb` MiB: `n` requests.
@@ -106,11 +111,17 @@ pub fn measure(workload: &str, mb: usize, trace: &[Request]) -> CacheCost {
             }
             hit_count += usize::from(hit);
         }
-        (atlas.len(), hits, misses, hit_count, started.elapsed())
+        let keys: Vec<u64> = atlas
+            .pages()
+            .flat_map(|p| p.entries().map(|e| *e.key).collect::<Vec<_>>())
+            .collect();
+        (keys, hits, misses, hit_count, started.elapsed())
     };
     let (_, mut hits, mut misses, hit_count, _) = run(true);
-    let (live, _, _, _, untimed) = run(false);
+    let (keys, _, _, _, untimed) = run(false);
+    let live = keys.len();
     let overhead = timer_overhead();
+    let mut probes = hashmap_probes(&keys);
     let timed = trace.len() - trace.len() / 3;
     CacheCost {
         workload: workload.to_string(),
@@ -123,7 +134,34 @@ pub fn measure(workload: &str, mb: usize, trace: &[Request]) -> CacheCost {
         miss_ns_p50: percentile(&mut misses, 0.50, overhead),
         miss_ns_p99: percentile(&mut misses, 0.99, overhead),
         requests_per_s: trace.len() as f64 / untimed.as_secs_f64(),
+        hashmap_ns_p50: percentile(&mut probes, 0.50, overhead),
     }
+}
+
+/// Times a probe of each of `keys` (then again, 200 000 at least) in a
+/// bare `FxHashMap` holding them, in a fixed shuffled order so that the
+/// probes do not walk memory in insertion order.
+fn hashmap_probes(keys: &[u64]) -> Vec<f64> {
+    let map: rustc_hash::FxHashMap<u64, u32> = keys
+        .iter()
+        .enumerate()
+        .map(|(i, &k)| (k, i as u32))
+        .collect();
+    let n = keys.len();
+    if n == 0 {
+        return Vec::new();
+    }
+    let rounds = 200_000usize.div_ceil(n).max(2);
+    let mut found = 0u64;
+    let mut samples = Vec::with_capacity(rounds * n);
+    for r in 0..rounds * n {
+        let k = keys[(r as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15) as usize % n];
+        let t0 = Instant::now();
+        found += u64::from(*std::hint::black_box(&map).get(&k).expect("a live key") > 0);
+        samples.push(t0.elapsed().as_nanos() as f64);
+    }
+    std::hint::black_box(found);
+    samples
 }
 
 fn timer_overhead() -> f64 {

@@ -14,7 +14,8 @@ use crate::packer::{Change, Packer, Placement};
 /// `arena[(y + v) * stride + x + u]` with `stride == page_width +
 /// row_padding` ([`SurfaceCache::stride`]). Nothing the cache does writes
 /// the padding: only a caller writing past a surface's row can.
-/// See the [crate documentation](crate) for the algorithm and an example.
+/// [How a request is served](crate#how-a-request-is-served), at what cost,
+/// is in the crate documentation, with an example.
 pub struct SurfaceCache<K, T = u16> {
     packer: Packer<K>,
     arena: Vec<T>,

@@ -65,9 +65,12 @@ pub struct CacheConfig {
     pub search_depth: Option<usize>,
     /// How many of the class's pages touched least recently the eviction
     /// search scans for a run of surfaces (ignored when `search_depth` is
-    /// `None`); rows to take back are sought in one slab, that of the oldest
-    /// page that could hold a winning run. This bounds a miss to scanning
-    /// `search_pages + search_depth` pages and `1 + search_depth` slabs.
+    /// `None`); rows to take back are sought in the slabs of the cache's
+    /// pages touched least recently that could hold a winning run, up to
+    /// four times as many slabs, found in a walk of at most sixteen times as
+    /// many pages. This bounds a miss to scanning `search_pages +
+    /// search_depth` pages of the class and `4 × (search_pages +
+    /// search_depth)` slabs.
     /// Default value: 8 (on six real fly-throughs at 2 to 32 MiB, 8% fewer
     /// misses + rejects than 2, within 1% of 16 and of the exhaustive
     /// search; see `BENCHMARKS.md`).

@@ -47,10 +47,61 @@
 //!
 //! A surface of `w × h` goes to the pages of the smallest height class `H ≥ h`
 //! and wastes `(H − h) · w` texels above it; gaps between surfaces are free,
-//! not waste. The algorithm and its costs are in the documentation of the
-//! placement engine (`packer/`, one module per mechanism); in short, a hit is a hash lookup plus
-//! O(1) list updates, and a miss costs O(surfaces of a few pages), flat in
-//! the size of the cache.
+//! not waste.
+//!
+//! ## How a request is served
+//!
+//! **A hit** ([`SurfaceCache::get`], [`Atlas::get`]) is one hash probe from
+//! the key to its slot, and writes into the slot and its page: the slot's
+//! MRU stamp (the cache's access count, bumped), the page's newest stamp,
+//! and on the page's first touch in a frame a note that it moved to the
+//! recent end of the LRU orders of pages. The relinks themselves wait for
+//! the next insertion, removal or frame, and are made then in the order of
+//! the touches. Nothing is done per frame beyond them: a frame's start is a
+//! stamp, and a surface is pinned when its stamp is after it.
+//!
+//! **A miss** ([`SurfaceCache::insert`], [`SurfaceCache::place`],
+//! [`Atlas::insert`]) stores the surface rotated where that wastes less
+//! ([`CacheConfig::rotate`]), takes the smallest height class at least as
+//! tall, and tries in order, the first that succeeds:
+//!
+//! 1. a gap of width `≥ w` in a page of the class (an index of pages by
+//!    widest gap answers in O(page width / 64) or O(log pages));
+//! 2. free rows: a slab's free rows become a new page of the class (a
+//!    *division*; slabs are indexed by their largest free run);
+//! 3. free rows made by moving pages: when the cache's free rows add up to
+//!    a page of the class but are scattered, whole pages not used this frame
+//!    move to free rows of other slabs so that a run joins, within the
+//!    per-frame move budget ([`CacheConfig::move_budget`]);
+//! 4. in-page compaction: a page of the class whose gaps add up to `w` has
+//!    its surfaces shifted left, within the same budget;
+//! 5. eviction, the article's best fit: in the class's pages touched least
+//!    recently ([`CacheConfig::search_pages`]), the shortest run of
+//!    neighbouring surfaces and gaps at least `w` wide, none used this
+//!    frame, whose newest member is oldest ([`Policy`]); or, with
+//!    [`CacheConfig::redivide`], rows of a slab taken back (a run of whole
+//!    pages none used this frame) if everything they hold is older than that
+//!    run, one LRU decision across classes. Where the run holds a surface
+//!    the previous frame used, a gap in a class up to twice as tall is taken
+//!    first (it wastes rows but evicts nothing);
+//! 6. a gap, then a run, in the next taller classes;
+//!
+//! and otherwise [`InsertError::NoRoom`], a *reject*. A class refused in an
+//! epoch (no frame, touch, removal or insertion since) refuses as wide a
+//! surface again without a search. With fixed pages
+//! ([`CacheConfig::redivide`] off) steps 2, 3 and the rows of 5 do not
+//! exist: the pages are the layout's, for the cache's life, as in the
+//! article.
+//!
+//! **Costs.** A hit: one probe and O(1) writes; its relinks, O(1) each, once
+//! per page per frame. A miss: O(entries of the candidate pages + pages of
+//! the candidate slabs), a number bounded by the configuration
+//! ([`CacheConfig::search_pages`], [`CacheConfig::search_depth`]), flat in
+//! the size of the cache; the searches walk the LRU orders from the oldest
+//! end and stop at the first page too young to matter. The buffers of the
+//! searches are reused, so a miss allocates only when a page's list of
+//! surfaces or the hash table grows. `BENCHMARKS.md` ("The cost of a
+//! request") has the instruction counts.
 //!
 //! ## A renderer's use
 //!

@@ -28,35 +28,14 @@
 //! - `slabs`: per slab its pages sorted by row, and an index of slabs by
 //!   their largest run of free rows ([`slabs`]).
 //!
-//! # Insertion
+//! # Insertion and costs
 //!
-//! For a surface of `w × h` (stored rotated where that wastes less and
-//! [`CacheConfig::rotate`] is on): the potential pages are those of the
-//! smallest class at least `h` tall. In order, the first that succeeds:
-//!
-//! 1. a gap of width `≥ w` in a page of the class;
-//! 2. free rows: a slab's free rows become a new page of the class (a
-//!    *division*), [`slabs`];
-//! 3. free rows made by moving pages: when the cache's free rows add up to
-//!    a page of the class but are scattered, whole pages not used this frame
-//!    move to free rows of other slabs so that a run joins, within the
-//!    per-frame move budget, [`compact`];
-//! 4. in-page compaction: a page of the class whose gaps add up to `w` has
-//!    its surfaces shifted left, within the same budget, [`compact`];
-//! 5. eviction: the class's best run of surfaces, or rows of a slab taken
-//!    back if everything they hold is older, [`evict`]; but where the run
-//!    holds a surface the previous frame used, a gap in a class up to twice
-//!    as tall is taken first (it wastes rows but evicts nothing);
-//! 6. a gap, then a run, in the next taller classes;
-//!
-//! and otherwise [`InsertError::NoRoom`]. With fixed pages
-//! ([`CacheConfig::redivide`] off) steps 2, 3 and the rows of 5 do not exist:
-//! the pages are the layout's, for the cache's life, as in the article.
-//!
-//! Costs: a hit is one hash probe and O(1) writes (the slot's stamp, the
-//! page's stamp, and on a page's first touch in a frame one relink in each
-//! page order). A miss is O(entries of a few pages + pages of a few slabs),
-//! flat in the size of the cache.
+//! The order of the steps of a miss, and what a hit and a miss cost, are in
+//! the [crate documentation](crate#how-a-request-is-served), where
+//! `cargo doc` shows them; each step is one module here: gaps ([`gaps`]),
+//! free rows ([`slabs`]), page moves and compaction ([`compact`]),
+//! eviction ([`evict`]), the LRU orders ([`order`]), and the checker of
+//! every index against a recount ([`check`]).
 
 mod check;
 mod compact;
