@@ -63,6 +63,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                             s.mru, p.last, self.access_count
                         ));
                     }
+                    if s.y != p.y {
+                        return Err(format!(
+                            "page {pi} entry {ei}: its slot says row {}, the page {}",
+                            s.y, p.y
+                        ));
+                    }
                     if s.mru < p.oldest {
                         return Err(format!(
                             "page {pi} entry {ei}: stamp {} older than the page's bound {}",
@@ -103,6 +109,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 self.free_slots.len()
             ));
         }
+        self.check_touches()?;
         for p in &self.free_pages {
             if self.pages[p.index()].alive {
                 return Err(format!("free page {} is alive", p.index()));
@@ -138,6 +145,27 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 ));
             }
             self.check_order(Some(ClassId::new(ci)), r.pages as usize)?;
+        }
+        Ok(())
+    }
+
+    /// The pages whose relinks wait: live, each once, touched in the
+    /// current frame (without frames a hit relinks at once).
+    fn check_touches(&self) -> Result<(), String> {
+        let mut seen = vec![false; self.pages.len()];
+        for page in &self.touched {
+            let Some(p) = self.pages.get(page.index()) else {
+                return Err(format!("touched page {} does not exist", page.index()));
+            };
+            if !p.alive || p.frame != self.frame || self.frame_start == u64::MAX {
+                return Err(format!(
+                    "touched page {} is not live this frame",
+                    page.index()
+                ));
+            }
+            if std::mem::replace(&mut seen[page.index()], true) {
+                return Err(format!("page {} is noted twice", page.index()));
+            }
         }
         Ok(())
     }
@@ -215,11 +243,23 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         };
         let mut seen = 0usize;
         let mut prev = PageId::NONE;
-        for page in list.iter(&self.pages, order).take(expected + 1) {
+        let mut moved_at = 0u64;
+        for page in list.iter(&self.links, order).take(expected + 1) {
             let p = &self.pages[page.index()];
+            // The walks stop at the first page moved as late as what they
+            // seek: the stamps must rise along the order and bound the page's.
+            if p.moved_at < moved_at || p.moved_at > p.last {
+                return Err(format!(
+                    "{order:?} order of {class:?}: page {} moved at {} after one at {moved_at}, last used {}",
+                    page.index(),
+                    p.moved_at,
+                    p.last
+                ));
+            }
+            moved_at = p.moved_at;
             if !p.alive
                 || class.is_some_and(|c| p.class != c)
-                || p.links[order as usize].prev != prev
+                || self.links[page.index()][order as usize].prev != prev
             {
                 return Err(format!(
                     "{order:?} order of {class:?} is broken at page {}",

@@ -28,35 +28,14 @@
 //! - `slabs`: per slab its pages sorted by row, and an index of slabs by
 //!   their largest run of free rows ([`slabs`]).
 //!
-//! # Insertion
+//! # Insertion and costs
 //!
-//! For a surface of `w × h` (stored rotated where that wastes less and
-//! [`CacheConfig::rotate`] is on): the potential pages are those of the
-//! smallest class at least `h` tall. In order, the first that succeeds:
-//!
-//! 1. a gap of width `≥ w` in a page of the class;
-//! 2. free rows: a slab's free rows become a new page of the class (a
-//!    *division*), [`slabs`];
-//! 3. free rows made by moving pages: when the cache's free rows add up to
-//!    a page of the class but are scattered, whole pages not used this frame
-//!    move to free rows of other slabs so that a run joins, within the
-//!    per-frame move budget, [`compact`];
-//! 4. in-page compaction: a page of the class whose gaps add up to `w` has
-//!    its surfaces shifted left, within the same budget, [`compact`];
-//! 5. eviction: the class's best run of surfaces, or rows of a slab taken
-//!    back if everything they hold is older, [`evict`]; but where the run
-//!    holds a surface the previous frame used, a gap in a class up to twice
-//!    as tall is taken first (it wastes rows but evicts nothing);
-//! 6. a gap, then a run, in the next taller classes;
-//!
-//! and otherwise [`InsertError::NoRoom`]. With fixed pages
-//! ([`CacheConfig::redivide`] off) steps 2, 3 and the rows of 5 do not exist:
-//! the pages are the layout's, for the cache's life, as in the article.
-//!
-//! Costs: a hit is one hash probe and O(1) writes (the slot's stamp, the
-//! page's stamp, and on a page's first touch in a frame one relink in each
-//! page order). A miss is O(entries of a few pages + pages of a few slabs),
-//! flat in the size of the cache.
+//! The order of the steps of a miss, and what a hit and a miss cost, are in
+//! the [crate documentation](crate#how-a-request-is-served), where
+//! `cargo doc` shows them; each step is one module here: gaps ([`gaps`]),
+//! free rows ([`slabs`]), page moves and compaction ([`compact`]),
+//! eviction ([`evict`]), the LRU orders ([`order`]), and the checker of
+//! every index against a recount ([`check`]).
 
 mod check;
 mod compact;
@@ -79,7 +58,7 @@ use crate::stats::{ClassStats, Stats};
 use evict::Victim;
 use gaps::GapIndex;
 pub(crate) use ids::{ClassId, PageId, SlabId, SlotId};
-use order::{Link, Order, PageList};
+use order::{Links, Order, PageList};
 use slabs::{FreeRows, SlabState};
 pub(crate) use views::delegate_to_packer;
 pub use views::{EntryView, PageView};
@@ -150,6 +129,9 @@ pub enum Change<K> {
 pub(crate) struct Slot<K> {
     key: K,
     page: PageId,
+    /// First arena row of its page, kept here so that a hit builds its
+    /// placement from the slot alone.
+    y: u32,
     x: u16,
     width: u16,
     height: u16,
@@ -164,12 +146,12 @@ impl<K> Slot<K> {
         u64::from(self.width) * u64::from(self.height)
     }
 
-    /// Where it is, in a page whose first arena row is `y`.
-    fn placement(&self, y: u32) -> Placement {
+    /// Where it is.
+    fn placement(&self) -> Placement {
         Placement {
             page: self.page.0,
             x: self.x,
-            y,
+            y: self.y,
             width: self.width,
             height: self.height,
             rotated: self.rotated,
@@ -211,8 +193,11 @@ pub(crate) struct Page {
     oldest: u64,
     /// The frame of its last move in the page orders.
     frame: u64,
-    /// Its places in its class's order and in the order of all pages.
-    links: [Link; 2],
+    /// When it last moved to the back of the orders ([`Packer::move_stamp`]):
+    /// at most the stamp of any surface used since, and never more than
+    /// that of a page behind it, so a walk of an order can stop at the
+    /// first page this young.
+    moved_at: u64,
     /// False once its rows went back to its slab (its index is reused).
     alive: bool,
 }
@@ -223,6 +208,28 @@ struct Class {
     pages: PageList,
     gaps: GapIndex,
     stats: Stats,
+}
+
+/// The buffers of the searches (kept apart from the cache's state: what
+/// they hold means nothing between two searches).
+#[derive(Default)]
+struct Scratch {
+    /// The class's candidate pages of the run search.
+    candidates: Vec<PageId>,
+    /// The run scan's queue of falling stamps.
+    queue: Vec<usize>,
+    /// The items of one scan.
+    items: Vec<evict::Item>,
+    /// The candidate slabs of the rows search.
+    slab_candidates: Vec<SlabId>,
+    /// The page-move search: texels of each page of a slab.
+    page_texels: Vec<u64>,
+    /// Pages to move or to take back.
+    pages: Vec<PageId>,
+    /// The page-move search: free runs of the other slabs, and the heights
+    /// of the pages to place in them.
+    room: Vec<u32>,
+    heights: Vec<u32>,
 }
 
 /// The placement engine. See the module documentation.
@@ -242,6 +249,9 @@ pub(crate) struct Packer<K> {
     slots: Vec<Option<Slot<K>>>,
     free_slots: Vec<SlotId>,
     pages: Vec<Page>,
+    /// Each page's places in its class's order and in the order of all
+    /// pages ([`order`]).
+    links: Vec<Links>,
     free_pages: Vec<PageId>,
     classes: Vec<Class>,
     /// Smallest class whose height is at least `h`, for `h` in 0..=max height.
@@ -265,17 +275,17 @@ pub(crate) struct Packer<K> {
     counters: Stats,
     /// Texels of slab rows in no page.
     free_row_texels: u64,
+    /// Pages touched by hits whose relinks in the page orders wait, in the
+    /// order of the touches ([`Packer::settle_touches`]).
+    touched: Vec<PageId>,
     evicted: Vec<K>,
     changes: Vec<Change<K>>,
-    candidates: Vec<PageId>,
-    queue: Vec<usize>,
-    items: Vec<evict::Item>,
-    slab_candidates: Vec<SlabId>,
+    /// Buffers the searches reuse, so that a miss allocates nothing once
+    /// they have grown; nothing in them outlives a search.
+    scratch: Scratch,
     /// Searches for rows so far: a slab whose `seen` equals it is already a
     /// candidate of the current one.
     searches: u64,
-    /// Scratch of the page-move search: texels of each page of a slab.
-    page_texels: Vec<u64>,
     /// Counts the changes that can make room: a new frame, a page touched
     /// (the orders the searches walk), a surface removed, an insertion.
     epoch: u64,
@@ -326,6 +336,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             slots: Vec::new(),
             free_slots: Vec::new(),
             pages: Vec::new(),
+            links: Vec::new(),
             free_pages: Vec::new(),
             classes,
             class_of_height,
@@ -341,14 +352,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             rows: 0,
             counters: Stats::default(),
             free_row_texels: 0,
+            touched: Vec::new(),
             evicted: Vec::new(),
             changes: Vec::new(),
-            candidates: Vec::new(),
-            queue: Vec::new(),
-            items: Vec::new(),
-            slab_candidates: Vec::new(),
+            scratch: Scratch::default(),
             searches: 0,
-            page_texels: Vec::new(),
             epoch: 0,
             refused: Vec::new(),
         };
@@ -408,8 +416,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     pub(crate) fn placement_of(&self, slot: SlotId) -> Placement {
-        let s = self.slot(slot);
-        s.placement(self.pages[s.page.index()].y)
+        self.slot(slot).placement()
     }
 
     /// How many of a class's pages, least recently touched first, a search
@@ -461,6 +468,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     // ----- frames and access ----------------------------------------------
 
     pub(crate) fn begin_frame(&mut self) {
+        self.settle_touches();
         self.prev_frame_start = if self.frame_start == u64::MAX {
             0
         } else {
@@ -482,6 +490,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     /// [`Packer::get`], but only if the surface is `size` (unrotated) when
     /// a size is given: a key held at another size is no hit.
+    ///
+    /// Within frames a hit writes its slot's stamp and its page's, and on
+    /// the page's first touch in the frame notes the page in `touched`: its
+    /// relinks in the two page orders wait until something reads the
+    /// orders ([`Packer::settle_touches`]).
     #[inline]
     pub(crate) fn get_sized(&mut self, key: &K, size: Option<(u16, u16)>) -> Option<Placement> {
         let &slot = self.lookup.get(key)?;
@@ -501,30 +514,60 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.access_count += 1;
         let now = self.access_count;
         s.mru = now;
+        let placement = s.placement();
         let page = s.page;
+        self.counters.hits += 1;
         let p = &mut self.pages[page.index()];
-        let placement = s.placement(p.y);
         p.last = now;
-        if p.frame != self.frame || self.frame_start == u64::MAX {
-            p.frame = self.frame;
+        if self.frame_start == u64::MAX {
+            // No frames: every hit moves its page, at once.
             let class = p.class;
             self.touch(page, class);
+        } else if p.frame != self.frame {
+            p.frame = self.frame;
+            self.touched.push(page);
         }
-        self.counters.hits += 1;
         Some(placement)
+    }
+
+    /// Moves the pages noted since the last call to the recent end of both
+    /// page orders, in the order of their first touches: exactly what the
+    /// hits would have done at once. Called before anything reads the
+    /// orders: an insertion, a removal, a new frame. O(pages noted).
+    fn settle_touches(&mut self) {
+        for i in 0..self.touched.len() {
+            let page = self.touched[i];
+            let class = self.pages[page.index()].class;
+            self.touch(page, class);
+        }
+        self.touched.clear();
     }
 
     /// Moves `page` to the recent end of both orders.
     fn touch(&mut self, page: PageId, class: ClassId) {
         self.epoch += 1;
+        self.pages[page.index()].moved_at = self.move_stamp();
         self.classes[class.index()]
             .pages
-            .move_to_back(&mut self.pages, page, Order::Class);
+            .move_to_back(&mut self.links, page, Order::Class);
         self.all_pages
-            .move_to_back(&mut self.pages, page, Order::All);
+            .move_to_back(&mut self.links, page, Order::All);
+    }
+
+    /// The stamp of a page moved to the back of the orders now: the first
+    /// stamp of the current frame (every use in the frame is at least it),
+    /// or without frames the access count. It never decreases, so the
+    /// pages' `moved_at` rise along the orders.
+    fn move_stamp(&self) -> u64 {
+        if self.frame_start == u64::MAX {
+            self.access_count
+        } else {
+            self.frame_start + 1
+        }
     }
 
     pub(crate) fn remove(&mut self, key: &K) -> bool {
+        self.settle_touches();
         match self.lookup.get(key) {
             Some(&slot) => {
                 self.remove_slot(slot);
@@ -536,6 +579,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     pub(crate) fn clear(&mut self) {
+        self.settle_touches();
         let slots: Vec<SlotId> = self.lookup.values().copied().collect();
         for slot in slots {
             self.remove_slot(slot);
@@ -589,6 +633,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     ) -> Result<SlotId, InsertError> {
         self.evicted.clear();
         self.changes.clear();
+        self.settle_touches();
         if width == 0 || height == 0 {
             return Err(InsertError::ZeroSize { width, height });
         }
@@ -749,6 +794,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let slot = Slot {
             key: key.clone(),
             page,
+            y: self.pages[page.index()].y,
             x,
             width,
             height,

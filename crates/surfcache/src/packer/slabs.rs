@@ -22,7 +22,7 @@
 use std::hash::Hash;
 
 use super::evict::Run;
-use super::gaps::{clear_bit, lowest_bit_at_least, set_bit};
+use super::gaps::{clear_bit, highest_bit_below, lowest_bit_at_least, set_bit};
 use super::ids::{ClassId, PageId, SlabId};
 use super::order::{Link, Order};
 use super::{Change, Division, Packer, Page, Slab};
@@ -127,12 +127,16 @@ impl FreeRows {
         false
     }
 
-    /// Slabs with free rows, the tallest largest run first.
+    /// Slabs with free rows, the tallest largest run first (the empty
+    /// buckets skipped by their bits).
     pub(crate) fn largest_first(&self) -> impl Iterator<Item = SlabId> + '_ {
-        self.buckets
-            .iter()
-            .rev()
-            .flat_map(|b| b.iter().rev().copied())
+        let mut below = self.buckets.len();
+        std::iter::from_fn(move || {
+            let b = highest_bit_below(&self.bits, below)?;
+            below = b;
+            Some(self.buckets[b].iter().rev().copied())
+        })
+        .flatten()
     }
 
     /// Whether `slab` is where the index says.
@@ -196,23 +200,25 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             last: self.access_count,
             oldest: u64::MAX,
             frame: self.frame,
-            links: [Link::default(); 2],
+            moved_at: self.move_stamp(),
             alive: true,
         };
         let id = match self.free_pages.pop() {
             Some(i) => {
                 self.pages[i.index()] = page;
+                self.links[i.index()] = [Link::default(); 2];
                 i
             }
             None => {
                 self.pages.push(page);
+                self.links.push([Link::default(); 2]);
                 PageId::new(self.pages.len() - 1)
             }
         };
         self.link_into_slab(slab, id, y);
         let c = &mut self.classes[class.index()];
-        c.pages.push_back(&mut self.pages, id, Order::Class);
-        self.all_pages.push_back(&mut self.pages, id, Order::All);
+        c.pages.push_back(&mut self.links, id, Order::Class);
+        self.all_pages.push_back(&mut self.links, id, Order::All);
         c.gaps.update(&mut self.pages, id, 0, self.width);
         let area = u64::from(height) * u64::from(self.width);
         c.stats.pages += 1;
@@ -254,8 +260,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let (class, slab, height, gap) = (p.class, p.slab, p.height, p.max_gap);
         let c = &mut self.classes[class.index()];
         c.gaps.update(&mut self.pages, page, gap, 0);
-        c.pages.unlink(&mut self.pages, page, Order::Class);
-        self.all_pages.unlink(&mut self.pages, page, Order::All);
+        c.pages.unlink(&mut self.links, page, Order::Class);
+        self.all_pages.unlink(&mut self.links, page, Order::All);
         let area = u64::from(height) * u64::from(self.width);
         c.stats.pages -= 1;
         c.stats.cache_texels -= area;
@@ -270,8 +276,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// Evicts everything in the pages of `run` in `slab` and gives their
     /// rows back: the rows `run.start .. run.start + run.span` are then free.
     pub(crate) fn take_rows(&mut self, slab: SlabId, run: &Run) {
-        let victims: Vec<PageId> = self.slabs[slab.index()].pages[run.first..=run.last].to_vec();
-        for page in victims {
+        let mut victims = std::mem::take(&mut self.scratch.pages);
+        victims.clear();
+        victims.extend_from_slice(&self.slabs[slab.index()].pages[run.first..=run.last]);
+        for &page in &victims {
             let entries = std::mem::take(&mut self.pages[page.index()].entries);
             for e in &entries {
                 self.evict_slot(e.slot);
@@ -283,6 +291,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             self.refresh_gap(page);
             self.release(page);
         }
+        self.scratch.pages = victims;
     }
 
     pub(crate) fn refresh_free_rows(&mut self, slab: SlabId) {
