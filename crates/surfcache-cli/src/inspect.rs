@@ -57,7 +57,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         let name = prepared.name.clone();
         let (scene, _) = assets.finish(prepared, &options);
         let scene_at = start.elapsed();
-        scene_tour(&scene).with_context(|| format!("map `{name}`: no camera tour"))?;
+        let (tour, _) =
+            scene_tour(&scene).with_context(|| format!("map `{name}`: no camera tour"))?;
         let toured_at = start.elapsed();
         let mut cost = PreparationCost {
             seconds: toured_at.as_secs_f64(),
@@ -66,6 +67,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             tour_seconds: (toured_at - scene_at).as_secs_f64(),
             cpu_seconds: PreparationCost::cpu_seconds(),
             peak_rss_mb: PreparationCost::peak_rss_bytes().map(|b| b as f64 / 1e6),
+            tour_made_from: Some(tour.made_from),
+            tour_stops: tour.stops as u64,
             ..PreparationCost::default()
         };
         cost.count_scene(&scene);

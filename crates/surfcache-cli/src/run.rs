@@ -22,7 +22,7 @@ use surfcache_render::{
     FrameRecord, FrameStats, RenderOptions, Renderer, Texturing, TourClock, sizing,
 };
 use surfcache_texels::Rgb565;
-use surfcache_world::tour::scene_tour;
+use surfcache_world::tour::{TourSource, scene_tour};
 use surfcache_world::{
     Assets, BuiltinOptions, CameraPath, DensityMode, LoadOptions, Scene, builtin_scene,
 };
@@ -243,13 +243,24 @@ impl FlyArgs {
         }
         let (tour, path) =
             scene_tour(&scene).with_context(|| format!("map `{name}`: no camera tour"))?;
-        note!(
-            "{name}: the tour visits {} of {} spawn points, {:.0} units a lap ({:.1} s)",
-            scene.spawn_points.len() - tour.left_out.len(),
-            scene.spawn_points.len(),
-            path.length(),
-            path.duration()
-        );
+        match tour.made_from {
+            TourSource::SpawnPoints => note!(
+                "{name}: the tour visits {} of {} spawn points, {:.0} units a lap ({:.1} s)",
+                scene.spawn_points.len() - tour.left_out.len(),
+                scene.spawn_points.len(),
+                path.length(),
+                path.duration()
+            ),
+            from => note!(
+                "{name}: {} of {} spawn points usable: the tour visits {} stops made from {from} ({} spawn points among them), {:.0} units a lap ({:.1} s)",
+                scene.spawn_points.len() - tour.left_out.len(),
+                scene.spawn_points.len(),
+                tour.stops,
+                tour.visits.len(),
+                path.length(),
+                path.duration()
+            ),
+        }
         Ok(Flight { scene, path })
     }
 

@@ -77,6 +77,23 @@ fn corrupt_maps_are_clear_errors() {
     for map in maps {
         let name = map.file_name().unwrap().to_string_lossy().to_string();
         let (code, err) = run_capped(&["inspect", map.to_str().unwrap(), "--json"]);
+        // A light map that is nowhere (not in the lump, no image beside
+        // the map) is lit flat with a warning naming the files looked for.
+        if name == "surface-missing-lightmap.bsp" {
+            assert_eq!(code, Some(0), "{name}: {err}");
+            let out = Command::new(env!("CARGO_BIN_EXE_surfcache"))
+                .args(["inspect", map.to_str().unwrap(), "--json"])
+                .output()
+                .unwrap();
+            let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+            assert_eq!(
+                report["warnings"]["missing_lightmap"], 1,
+                "{name}: {report}"
+            );
+            let examples = report["warning_examples"].to_string();
+            assert!(examples.contains("lm_0007.tga"), "{name}: {examples}");
+            continue;
+        }
         // Broken texture coordinates are clamped or re-projected with a
         // warning: the map loads. Everything else is refused, naming what is
         // wrong.

@@ -21,7 +21,7 @@
 //! | 11 | indexes | 4 | vertex index, relative to a surface's first vertex |
 //! | 12 | fogs | 72 | shader name, brush, visible side |
 //! | 13 | surfaces | 104 | shader, fog, type, vertex and index ranges, light map, patch size |
-//! | 14 | light maps | 49152 | 128 × 128 × RGB8 |
+//! | 14 | light maps | 49152 | 128 × 128 × RGB8 (empty for `-external` maps) |
 //! | 15 | light grid | 8 | ambient and directed RGB, direction |
 //! | 16 | visibility | — | cluster count, bytes per cluster, PVS bits |
 //!
@@ -31,8 +31,10 @@
 //! memory than a small multiple of its own size. After reading it checks
 //! every cross reference (a surface's shader, a node's children, a leaf's
 //! surface range, each index of a surface…) so that the rest of the crate can
-//! index without checks. [`Bsp::to_bytes`] writes the same layout back; the
-//! two round-trip exactly.
+//! index without checks; a surface's light-map index is the exception, as
+//! light maps may live outside the file (`crate::lightmaps` resolves it).
+//! [`Bsp::to_bytes`] writes the same layout back; the two round-trip
+//! exactly.
 
 use glam::{Vec2, Vec3};
 
@@ -246,7 +248,8 @@ pub struct BspVertex {
     pub position: Vec3,
     /// Texture coordinates in repeats of the texture (before `tcMod`).
     pub st: Vec2,
-    /// Light-map coordinates, 0..1 across the 128 × 128 light map.
+    /// Light-map coordinates, 0..1 across the surface's light map (128 ×
+    /// 128 in the lump; an external one has its own size).
     pub lightmap: Vec2,
     /// Normal.
     pub normal: Vec3,
@@ -336,23 +339,56 @@ pub struct BspSurface {
     pub patch_height: i32,
 }
 
-/// A 128 × 128 RGB8 light map.
+/// An RGB8 light map: 128 × 128 in the file's lump, any size when it is an
+/// external image (`maps/NAME/lm_0000.tga`, see [`crate::lightmaps`]).
 #[derive(Clone, PartialEq)]
 pub struct Lightmap {
-    /// `LIGHTMAP_BYTES` bytes, rows top to bottom, RGB per texel.
-    pub rgb: Vec<u8>,
+    width: usize,
+    height: usize,
+    rgb: Vec<u8>,
 }
 
 impl std::fmt::Debug for Lightmap {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "Lightmap({} bytes)", self.rgb.len())
+        write!(f, "Lightmap({}x{})", self.width, self.height)
     }
 }
 
 impl Lightmap {
-    /// The RGB8 texel at (x, y), both `< LIGHTMAP_SIZE`.
+    /// A light map of the lump's size from its `LIGHTMAP_BYTES` bytes (rows
+    /// top to bottom, RGB per texel); `None` for any other length.
+    pub fn from_lump(rgb: Vec<u8>) -> Option<Lightmap> {
+        Self::new(LIGHTMAP_SIZE, LIGHTMAP_SIZE, rgb)
+    }
+
+    /// A `width × height` light map from its RGB8 rows, top to bottom;
+    /// `None` when a side is zero or `rgb` is not `width × height × 3`
+    /// bytes.
+    pub fn new(width: usize, height: usize, rgb: Vec<u8>) -> Option<Lightmap> {
+        let ok = width > 0
+            && height > 0
+            && width.checked_mul(height).and_then(|n| n.checked_mul(3)) == Some(rgb.len());
+        ok.then_some(Lightmap { width, height, rgb })
+    }
+
+    /// Texels across.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Texels down.
+    pub fn height(&self) -> usize {
+        self.height
+    }
+
+    /// The RGB8 rows, top to bottom.
+    pub fn rgb(&self) -> &[u8] {
+        &self.rgb
+    }
+
+    /// The RGB8 texel at (x, y), `x < width`, `y < height`.
     pub fn texel(&self, x: usize, y: usize) -> [u8; 3] {
-        let i = (y * LIGHTMAP_SIZE + x) * 3;
+        let i = (y * self.width + x) * 3;
         [self.rgb[i], self.rgb[i + 1], self.rgb[i + 2]]
     }
 }
@@ -659,7 +695,11 @@ impl Bsp {
         }
         let lightmaps = lumps[Lump::Lightmaps as usize]
             .chunks_exact(LIGHTMAP_BYTES)
-            .map(|c| Lightmap { rgb: c.to_vec() })
+            .map(|c| Lightmap {
+                width: LIGHTMAP_SIZE,
+                height: LIGHTMAP_SIZE,
+                rgb: c.to_vec(),
+            })
             .collect();
         let light_grid = lumps[Lump::LightGrid as usize].to_vec();
         let visibility = parse_visibility(lumps[Lump::Visibility as usize])?;
@@ -804,15 +844,11 @@ impl Bsp {
                 s.num_indexes,
                 self.indexes.len(),
             )?;
-            if s.lightmap >= 0 {
-                check_index(
-                    L::Surfaces,
-                    i,
-                    "light map",
-                    s.lightmap,
-                    self.lightmaps.len(),
-                )?;
-            }
+            // The light-map index is not checked against the lump: a map
+            // compiled with `-external` keeps its light maps in image files
+            // beside it and leaves the lump empty. The loader resolves each
+            // index ([`crate::lightmaps`]) and lights flat, with a warning,
+            // what it cannot find.
             match s.surface_type {
                 SurfaceType::Patch => {
                     let (w, h) = (s.patch_width, s.patch_height);
@@ -977,8 +1013,12 @@ impl Bsp {
             put_i32s(&mut w, &[s.patch_width, s.patch_height]);
         }
         lumps.push(std::mem::take(&mut w));
+        // Only lump-sized light maps fit the lump; others are external
+        // images, not part of the file.
         for l in &self.lightmaps {
-            w.extend_from_slice(&l.rgb);
+            if l.rgb.len() == LIGHTMAP_BYTES {
+                w.extend_from_slice(&l.rgb);
+            }
         }
         lumps.push(std::mem::take(&mut w));
         lumps.push(self.light_grid.clone());

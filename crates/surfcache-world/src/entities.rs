@@ -122,6 +122,28 @@ pub fn spawn_points(entities: &[Entity]) -> Vec<SpawnPoint> {
         .collect()
 }
 
+/// The other places a map names for players and cameras, in file order:
+/// `info_player_intermission` and any other `info_player_*`, and `team_*`
+/// entities with an origin (spawn points of other modes, flags and bases),
+/// leaving out the [`SPAWN_CLASSES`]. A tour stops there when a map has
+/// fewer than two spawn points (a map made for another mode).
+pub fn waypoints(entities: &[Entity]) -> Vec<SpawnPoint> {
+    entities
+        .iter()
+        .filter(|e| {
+            let c = e.classname().to_ascii_lowercase();
+            (c.starts_with("info_player_") || c.starts_with("team_"))
+                && !SPAWN_CLASSES.contains(&c.as_str())
+        })
+        .filter_map(|e| {
+            Some(SpawnPoint {
+                origin: e.origin()?.to_array(),
+                angle: 0.0,
+            })
+        })
+        .collect()
+}
+
 /// The point lights of a list of entities.
 pub fn point_lights(entities: &[Entity]) -> Vec<PointLight> {
     entities

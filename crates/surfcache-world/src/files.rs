@@ -1,11 +1,19 @@
-//! The pk3 search path: a folder of `.pk3` zip archives and loose files.
+//! The pk3 search path: a folder of `.pk3` zip archives, `.pk3dir` folders
+//! and loose files.
 //!
 //! Quake 3 looks a file up by its path (`maps/oa_dm1.bsp`,
-//! `textures/base_wall/concrete.jpg`) in every archive of its base folder.
-//! When two archives hold the same path, the archive whose file name sorts
-//! later wins; that is how patch archives (`pak6-patch085.pk3`) replace older
-//! files. Loose files under the folder win over every archive, as they do in
-//! the game, so that a map can be tried without packing it.
+//! `textures/base_wall/concrete.jpg`) in every archive of its base folder,
+//! whatever the archives are called (`pak0.pk3`, `data.pk3`,
+//! `zzz-textures.pk3`). When two archives hold the same path, the archive
+//! whose file name sorts later wins (names compared as the engine's
+//! `FS_PathCmp` does: case folded, `\` and `:` as `/`); that is how patch
+//! archives (`pak6-patch085.pk3`) replace older files. A folder named
+//! `NAME.pk3dir` is an archive unpacked: its files are read at their paths
+//! inside it, and it takes its place among the archives by its name, as in
+//! ioquake3. Loose files in the base folder's other sub-folders win over
+//! every archive, as they do in the game, so that a map can be tried
+//! without packing it, and a game's data given as a plain folder tree
+//! (`maps/`, `textures/`, `scripts/`) is read as it lies.
 //!
 //! Paths are matched without regard to case and with `\` read as `/`.
 //!
@@ -76,6 +84,17 @@ impl std::fmt::Debug for SearchPath {
     }
 }
 
+/// The key the engine sorts archive names by (`FS_PathCmp`): letters
+/// upper-cased, `\\` and `:` as `/`.
+fn path_order_key(name: &str) -> Vec<u8> {
+    name.bytes()
+        .map(|c| match c {
+            b'\\' | b':' => b'/',
+            c => c.to_ascii_uppercase(),
+        })
+        .collect()
+}
+
 /// A path as the index keys it: lower case, forward slashes, no leading `/`.
 pub fn normalize_path(path: &str) -> String {
     path.replace('\\', "/")
@@ -100,32 +119,40 @@ impl SearchPath {
             path: root.clone(),
             source: e,
         };
-        let mut pk3s = Vec::new();
+        // Archives (`.pk3` files and `.pk3dir` folders) in the engine's
+        // order, then the loose folders.
+        let mut packs: Vec<(Vec<u8>, PathBuf, bool)> = Vec::new();
         let mut loose = Vec::new();
         for entry in std::fs::read_dir(&root).map_err(io)? {
             let entry = entry.map_err(io)?;
             let path = entry.path();
-            let is_pk3 = path
-                .extension()
-                .is_some_and(|e| e.eq_ignore_ascii_case("pk3"));
-            if is_pk3 && path.is_file() {
-                pk3s.push(path);
+            let ext = |x: &str| path.extension().is_some_and(|e| e.eq_ignore_ascii_case(x));
+            let key = || path_order_key(&entry.file_name().to_string_lossy());
+            if ext("pk3") && path.is_file() {
+                packs.push((key(), path, false));
+            } else if ext("pk3dir") && path.is_dir() {
+                packs.push((key(), path, true));
             } else if path.is_dir() {
                 loose.push(path);
             }
         }
-        pk3s.sort();
+        packs.sort();
+        loose.sort();
         let mut search = SearchPath {
             root: root.clone(),
             archives: Vec::new(),
             index: HashMap::new(),
             limits,
         };
-        for path in pk3s {
-            search.add_archive(&path)?;
+        for (_, path, is_dir) in packs {
+            if is_dir {
+                search.add_loose_tree(&path, &path)?;
+            } else {
+                search.add_archive(&path)?;
+            }
         }
         for dir in loose {
-            search.add_loose_dir(&dir)?;
+            search.add_loose_tree(&dir, &root)?;
         }
         Ok(search)
     }
@@ -166,7 +193,8 @@ impl SearchPath {
         Ok(())
     }
 
-    fn add_loose_dir(&mut self, dir: &Path) -> Result<(), FileError> {
+    /// Indexes the files below `dir` at their paths relative to `base`.
+    fn add_loose_tree(&mut self, dir: &Path, base: &Path) -> Result<(), FileError> {
         // Depth-first walk; bounded by the file system, not by input data.
         let mut stack = vec![dir.to_path_buf()];
         while let Some(d) = stack.pop() {
@@ -178,7 +206,7 @@ impl SearchPath {
                 let path = entry.path();
                 if path.is_dir() {
                     stack.push(path);
-                } else if let Ok(rel) = path.strip_prefix(&self.root) {
+                } else if let Ok(rel) = path.strip_prefix(base) {
                     let name = normalize_path(&rel.to_string_lossy());
                     self.index.insert(name, Location::Loose(path));
                 }

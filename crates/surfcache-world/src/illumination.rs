@@ -20,8 +20,9 @@
 //! whose light is linear across the face, take 16.
 //!
 //! For a map's face, each sample's texel position is taken to light-map
-//! coordinates by the face's affine texel→light-map map, and the 128 × 128
-//! light map is read bilinearly there, with the coordinates clamped to the
+//! coordinates by the face's affine texel→light-map map, and the light map
+//! (128 × 128 in the file's lump, any size as an external image) is read
+//! bilinearly there, at its own resolution, with the coordinates clamped to the
 //! face's own light-map rectangle so that its neighbours in the atlas never
 //! bleed in. The colour is then brightened as Quake 3 does it: each channel
 //! shifted left by 2 bits (×4), and a colour whose largest channel passes
@@ -31,7 +32,8 @@
 use glam::{DVec2, DVec3};
 use surfcache_texels::{IlluminationMap, LightSample, light_grid_size};
 
-use crate::bsp::{LIGHTMAP_BYTES, LIGHTMAP_SIZE, Lightmap};
+use crate::bsp::Lightmap;
+use crate::lightmaps::LightmapSet;
 use crate::prepare::PVert;
 use crate::scene::TexelRect;
 
@@ -164,38 +166,61 @@ pub(crate) fn face_ratio(lookup: &LightLookup) -> u32 {
     r
 }
 
-/// How a piece is lit: from its face's light map, or from its vertex
-/// colours (light-map index [`crate::load::LIGHTMAP_BY_VERTEX`]).
+/// Texels at mip 0 per light-map texel along the denser of the face's two
+/// texture axes, as `lookup` maps them (`None` where it maps every texel to
+/// one light-map texel: a degenerate face).
+pub(crate) fn texels_per_luxel(lookup: &LightLookup) -> Option<f32> {
+    let step = lookup.du.length().max(lookup.dv.length());
+    (step > 0.0 && step.is_finite()).then(|| (1.0 / step) as f32)
+}
+
+/// How a piece is lit: from its face's light map, from its vertex colours
+/// (light-map index [`crate::load::LIGHTMAP_BY_VERTEX`]), or flat where its
+/// light map is missing.
 #[derive(Clone, Debug)]
 pub(crate) enum PieceLight {
-    Lightmap { index: u32, lookup: LightLookup },
-    Vertex { lookup: LightLookup },
+    Lightmap {
+        index: u32,
+        lookup: LightLookup,
+    },
+    Vertex {
+        lookup: LightLookup,
+    },
+    /// The light map is missing ([`crate::lightmaps`]): the engine's
+    /// identity light, the texture unchanged.
+    Flat {
+        lookup: LightLookup,
+    },
 }
 
 impl PieceLight {
     /// The illumination map of the piece of rectangle `rect`.
-    pub(crate) fn illumination(&self, rect: TexelRect, lightmaps: &[Lightmap]) -> IlluminationMap {
+    pub(crate) fn illumination(&self, rect: TexelRect, lightmaps: &LightmapSet) -> IlluminationMap {
         match self {
-            PieceLight::Lightmap { index, lookup } => {
-                from_lightmap(rect, lookup, &lightmaps[*index as usize])
-            }
+            PieceLight::Lightmap { index, lookup } => match lightmaps.get(*index as i32) {
+                Some(map) => from_lightmap(rect, lookup, map),
+                None => flat(rect, lookup),
+            },
             PieceLight::Vertex { lookup } => from_vertex_colors(rect, lookup),
+            PieceLight::Flat { lookup } => flat(rect, lookup),
         }
     }
 }
 
-fn bilinear(rgb: &[u8; LIGHTMAP_BYTES], p: DVec2) -> [f32; 3] {
-    const LAST: usize = LIGHTMAP_SIZE - 1;
-    let x = (p.x - 0.5).clamp(0.0, LAST as f64);
-    let y = (p.y - 0.5).clamp(0.0, LAST as f64);
+/// Bilinear RGB at light-map texel position `p` of a `width × height` map
+/// (texel centres at `+0.5`), clamped to its edge texels.
+fn bilinear(rgb: &[u8], width: usize, height: usize, p: DVec2) -> [f32; 3] {
+    let (last_x, last_y) = (width - 1, height - 1);
+    let x = (p.x - 0.5).clamp(0.0, last_x as f64);
+    let y = (p.y - 0.5).clamp(0.0, last_y as f64);
     // Non-negative after the clamp: truncation is the floor (and is inlined,
     // where `floor` is a libm call on the baseline x86-64 target). The
     // `min`s change no value; they let the compiler drop the bounds checks.
-    let (x0, y0) = ((x as usize).min(LAST), (y as usize).min(LAST));
-    let (x1, y1) = ((x0 + 1).min(LAST), (y0 + 1).min(LAST));
+    let (x0, y0) = ((x as usize).min(last_x), (y as usize).min(last_y));
+    let (x1, y1) = ((x0 + 1).min(last_x), (y0 + 1).min(last_y));
     let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
     let t = |x: usize, y: usize| {
-        let i = (y * LIGHTMAP_SIZE + x) * 3;
+        let i = (y * width + x) * 3;
         [rgb[i], rgb[i + 1], rgb[i + 2]].map(f32::from)
     };
     let (a, b, c, d) = (t(x0, y0), t(x1, y0), t(x0, y1), t(x1, y1));
@@ -206,18 +231,23 @@ fn bilinear(rgb: &[u8; LIGHTMAP_BYTES], p: DVec2) -> [f32; 3] {
     })
 }
 
-/// The illumination map of a map piece, from its face's light map.
+/// The illumination map of a map piece, from its face's light map (of any
+/// size: its own resolution, read bilinearly).
 pub(crate) fn from_lightmap(
     rect: TexelRect,
     lookup: &LightLookup,
     map: &Lightmap,
 ) -> IlluminationMap {
-    let rgb: &[u8; LIGHTMAP_BYTES] = map
-        .rgb
-        .as_slice()
-        .try_into()
-        .expect("a light map holds LIGHTMAP_BYTES bytes (the reader's record size)");
-    sampled(rect, lookup, |uv| bilinear(rgb, lookup.at(uv)))
+    let (rgb, w, h) = (map.rgb(), map.width(), map.height());
+    sampled(rect, lookup, |uv| bilinear(rgb, w, h, lookup.at(uv)))
+}
+
+/// The illumination map of a piece whose light map is missing: the
+/// identity light, a factor of 1 (before the over-bright shift: a quarter
+/// of full scale, which the shift brings to 1).
+pub(crate) fn flat(rect: TexelRect, lookup: &LightLookup) -> IlluminationMap {
+    let identity = 255.0 / (1u32 << OVERBRIGHT_SHIFT) as f32;
+    sampled(rect, lookup, |_| [identity; 3])
 }
 
 /// The illumination map of a vertex-lit piece (light map index -3): the
@@ -277,11 +307,11 @@ mod tests {
         // Never finer than the article's 4.
         assert_eq!(face_ratio(&lookup(1.0)), 4);
         // A coarser grid still holds the light map's values at its samples.
-        let mut rgb = vec![0u8; LIGHTMAP_SIZE * LIGHTMAP_SIZE * 3];
+        let mut rgb = vec![0u8; crate::bsp::LIGHTMAP_BYTES];
         for (i, c) in rgb.iter_mut().enumerate() {
             *c = (i * 37 % 64) as u8;
         }
-        let map = Lightmap { rgb };
+        let map = Lightmap::from_lump(rgb).unwrap();
         let rect = TexelRect {
             u0: 0,
             v0: 0,

@@ -6,6 +6,7 @@ use serde::Serialize;
 
 use crate::bsp::SurfaceType;
 use crate::entities::SpawnPoint;
+use crate::lightmaps::LightmapReport;
 use crate::load::PreparedMap;
 
 /// Surface counts by type, as stored in the file.
@@ -76,8 +77,18 @@ pub struct InspectReport {
     pub map: String,
     /// Surfaces by type, as stored.
     pub surfaces: SurfaceCounts,
-    /// Light maps stored.
+    /// Light maps stored in the file's lump.
     pub lightmaps: u64,
+    /// Where the light maps the drawn surfaces use come from
+    /// ([`LightmapReport::source`]).
+    pub lightmap_source: String,
+    /// The light maps in detail: lump and external images, sizes, deluxe
+    /// direction maps skipped, missing ones.
+    pub lightmap_detail: LightmapReport,
+    /// The ratio of light to texels: per light-mapped face, texels at mip 0
+    /// per light-map texel (about 16 for 128² light maps at q3map2's
+    /// defaults, fewer where larger light maps put more light on a face).
+    pub texels_per_luxel: Percentiles,
     /// Visibility clusters (0 without a PVS).
     pub clusters: u64,
     /// Leafs of the BSP tree.
@@ -125,6 +136,9 @@ pub struct InspectReport {
     pub textures: Vec<TextureRow>,
     /// The sky, if the map has sky surfaces (drawn apart from the cache).
     pub sky: Option<SkyRow>,
+    /// Shader keywords parsed and skipped, over the shaders the drawn
+    /// surfaces use: keyword → shaders × uses (see `surfcache_world::shader`).
+    pub shader_keywords_skipped: BTreeMap<String, u64>,
     /// Warning counts by kind.
     pub warnings: BTreeMap<String, u64>,
     /// The first warnings in full.
@@ -160,6 +174,10 @@ pub struct PreparationCost {
     pub light_samples: u64,
     /// Texels of all decoded textures with their mip chains (2 bytes each).
     pub texture_texels: u64,
+    /// What the tour's stops were made from.
+    pub tour_made_from: Option<crate::tour::TourSource>,
+    /// The tour's stops.
+    pub tour_stops: u64,
 }
 
 impl PreparationCost {
@@ -216,6 +234,21 @@ fn percentile(sorted: &[f32], q: f64) -> f32 {
     sorted[i]
 }
 
+impl Percentiles {
+    /// The percentiles of `values` (all 0 when empty).
+    pub fn of(values: &[f32]) -> Percentiles {
+        let mut d = values.to_vec();
+        d.sort_by(f32::total_cmp);
+        Percentiles {
+            p10: percentile(&d, 0.10),
+            p50: percentile(&d, 0.50),
+            p90: percentile(&d, 0.90),
+            p99: percentile(&d, 0.99),
+            max: d.last().copied().unwrap_or(0.0),
+        }
+    }
+}
+
 impl InspectReport {
     /// Builds the report of a prepared map.
     pub fn new(m: &PreparedMap, shaders_scripted: u64) -> InspectReport {
@@ -229,8 +262,6 @@ impl InspectReport {
                 SurfaceType::Bad => {}
             }
         }
-        let mut d = m.stats.densities.clone();
-        d.sort_by(f32::total_cmp);
         let max_piece = m.pieces.iter().fold([0, 0], |[w, h], p| {
             [w.max(p.rect.width), h.max(p.rect.height)]
         });
@@ -246,6 +277,9 @@ impl InspectReport {
             map: m.name.clone(),
             surfaces,
             lightmaps: m.bsp.lightmaps.len() as u64,
+            lightmap_source: m.lightmaps.report.source().to_string(),
+            lightmap_detail: m.lightmaps.report.clone(),
+            texels_per_luxel: Percentiles::of(&m.stats.texels_per_luxel),
             clusters: m
                 .bsp
                 .visibility
@@ -267,13 +301,7 @@ impl InspectReport {
             texel_area_mip0: m.pieces.iter().map(|p| p.rect.area()).sum(),
             polygon_area: m.stats.area,
             polygon_area_lost: m.stats.area.lost(),
-            density: Percentiles {
-                p10: percentile(&d, 0.10),
-                p50: percentile(&d, 0.50),
-                p90: percentile(&d, 0.90),
-                p99: percentile(&d, 0.99),
-                max: d.last().copied().unwrap_or(0.0),
-            },
+            density: Percentiles::of(&m.stats.densities),
             textures_found: m.textures.iter().filter(|t| t.file.is_some()).count() as u64,
             textures_missing: m.textures.iter().filter(|t| t.file.is_none()).count() as u64,
             textures: m.textures.iter().map(row).collect(),
@@ -284,6 +312,7 @@ impl InspectReport {
                 clouds: k.info.clouds.as_ref().map(|c| c.image.clone()),
                 scroll: k.info.clouds.as_ref().map_or([0.0; 2], |c| c.scroll),
             }),
+            shader_keywords_skipped: m.skipped_keywords.clone(),
             warnings: m.warnings.by_name(),
             warning_examples: m.warnings.examples.clone(),
             preparation: None,
@@ -311,6 +340,40 @@ impl InspectReport {
             s,
             "light maps: {}   clusters: {}   leafs: {}",
             self.lightmaps, self.clusters, self.leafs
+        );
+        let l = &self.lightmap_detail;
+        let sizes: Vec<String> = l.sizes.iter().map(|(k, v)| format!("{v} of {k}")).collect();
+        let deluxe = match l.deluxe {
+            Some(crate::lightmaps::Deluxe::WorldspawnKey) => format!(
+                "; deluxe (worldspawn deluxeMaps): {} direction maps skipped",
+                l.direction_maps
+            ),
+            Some(crate::lightmaps::Deluxe::Pattern) => format!(
+                "; deluxe (even indices only): {} direction maps skipped",
+                l.direction_maps
+            ),
+            None => String::new(),
+        };
+        let _ = writeln!(
+            s,
+            "light maps used: {} from {} ({} in the lump, {} external images found, {} read; {}), {} missing{deluxe}",
+            l.used,
+            self.lightmap_source,
+            l.lump,
+            l.external_files,
+            l.external_read,
+            if sizes.is_empty() {
+                "no sizes".to_string()
+            } else {
+                sizes.join(", ")
+            },
+            l.missing
+        );
+        let t = &self.texels_per_luxel;
+        let _ = writeln!(
+            s,
+            "light to texels (texels per light-map texel): p10 {:.2}  p50 {:.2}  p90 {:.2}",
+            t.p10, t.p50, t.p90
         );
         let _ = writeln!(
             s,
@@ -386,6 +449,14 @@ impl InspectReport {
                 let _ = writeln!(s, "sky: none");
             }
         }
+        if !self.shader_keywords_skipped.is_empty() {
+            let list: Vec<String> = self
+                .shader_keywords_skipped
+                .iter()
+                .map(|(k, v)| format!("{k} {v}"))
+                .collect();
+            let _ = writeln!(s, "shader keywords skipped: {}", list.join(", "));
+        }
         if let Some(c) = &self.preparation {
             let _ = writeln!(
                 s,
@@ -401,6 +472,9 @@ impl InspectReport {
                 c.light_samples as f64 / 1e6,
                 c.texture_texels as f64 / 1e6
             );
+            if let Some(from) = c.tour_made_from {
+                let _ = writeln!(s, "tour: {} stops made from {from}", c.tour_stops);
+            }
         }
         if self.warnings.is_empty() {
             let _ = writeln!(s, "warnings: none");

@@ -11,7 +11,8 @@
 //! The pipeline, one module a stage:
 //!
 //! ```text
-//! files (pk3 search path) ─► bsp (IBSP v46) ─► shader (scripts) ─► patch (Bézier)
+//! files (pk3 search path) ─► bsp (IBSP v46) ─► lightmaps (lump or beside the map)
+//!   ─► shader (scripts) ─► patch (Bézier)
 //!   ─► prepare (polygons in texel space, density, splitting) ─► illumination
 //!   ─► scene (pieces, visibility) ◄─ builtin (procedural rooms, ray-cast light)
 //!   ─► camera (Catmull–Rom paths, timed poses)   inspect (the report of one map)
@@ -37,6 +38,7 @@ pub mod error;
 pub mod files;
 pub mod illumination;
 pub mod inspect;
+pub mod lightmaps;
 pub mod load;
 pub mod patch;
 pub mod prepare;

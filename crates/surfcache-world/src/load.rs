@@ -9,19 +9,20 @@
 
 use std::collections::HashMap;
 use std::ops::Range;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 
 use glam::{DVec2, Vec3};
 use rayon::prelude::*;
 use surfcache_texels::{Texture, decode};
 
-use crate::bsp::{Bsp, SURF_NODRAW, SURF_NOLIGHTMAP, SURF_SKY, SurfaceType};
+use crate::bsp::{Bsp, LIGHTMAP_SIZE, SURF_NODRAW, SURF_NOLIGHTMAP, SURF_SKY, SurfaceType};
 use crate::entities::{SpawnPoint, parse_entities, spawn_points};
 use crate::error::{ImageError, WorldError};
 use crate::files::{ReadLimits, SearchPath, read_file_capped};
 use crate::illumination::PieceLight;
-use crate::prepare::{self, AreaLoss, DensityMode};
+use crate::lightmaps::{LightmapPlace, LightmapSet, deluxe_key};
+use crate::prepare::{self, AreaLoss, DensityMode, SurfaceLight};
 use crate::scene::{Piece, Scene, SceneTexture, Sky, SkyClouds, Visibility};
 use crate::shader::{ShaderInfo, ShaderTable, SkyInfo};
 use crate::solid::Solid;
@@ -149,6 +150,10 @@ pub struct PrepareStats {
     pub texel_area_before: u64,
     /// Per face, its density (texels per world unit), in face order.
     pub densities: Vec<f32>,
+    /// Per light-mapped face, texels at mip 0 per light-map texel (the
+    /// ratio of light to texels: about 16 with OpenArena's 128² light maps,
+    /// less with larger ones), in face order.
+    pub texels_per_luxel: Vec<f32>,
     /// World-space polygon area before and after the preparation.
     pub area: AreaLoss,
 }
@@ -168,12 +173,21 @@ pub struct PreparedMap {
     pub visibility: Visibility,
     /// Spawn points.
     pub spawn_points: Vec<SpawnPoint>,
+    /// Other places for a tour's stops ([`crate::entities::waypoints`]).
+    pub waypoints: Vec<SpawnPoint>,
     /// Counts.
     pub stats: PrepareStats,
     /// Warnings.
     pub warnings: Warnings,
     /// The sky: its shader and polygons (`None`: no sky surface).
     pub sky: Option<PreparedSky>,
+    /// The light maps the drawn surfaces use, from the lump or from images
+    /// beside the map ([`crate::lightmaps`]).
+    pub lightmaps: LightmapSet,
+    /// Shader keywords that were parsed and skipped (engine extensions,
+    /// compiler and editor keywords, unknown `surfaceparm` values), over
+    /// the shaders the drawn surfaces use: keyword → count.
+    pub skipped_keywords: std::collections::BTreeMap<String, u64>,
     lights: Vec<PieceLight>,
 }
 
@@ -273,8 +287,19 @@ impl Assets {
     /// Reads a map: a path to a `.bsp` file on disk, or a name looked up as
     /// `maps/NAME.bsp` in the search path. Returns its name and contents.
     pub fn read_bsp(&self, map: &str) -> Result<(String, Bsp), WorldError> {
+        self.read_bsp_at(map).map(|(name, bsp, _)| (name, bsp))
+    }
+
+    /// [`Assets::read_bsp`], and for a file on disk the folder it lies in.
+    fn read_bsp_at(&self, map: &str) -> Result<(String, Bsp, Option<PathBuf>), WorldError> {
         let path = Path::new(map);
-        let (name, bytes, shown) = if map.to_ascii_lowercase().ends_with(".bsp") && path.is_file() {
+        let is_file = map.to_ascii_lowercase().ends_with(".bsp") && path.is_file();
+        let beside = is_file.then(|| {
+            path.parent()
+                .filter(|p| !p.as_os_str().is_empty())
+                .map_or_else(|| PathBuf::from("."), Path::to_path_buf)
+        });
+        let (name, bytes, shown) = if is_file {
             let name = path
                 .file_stem()
                 .map_or(map.to_string(), |s| s.to_string_lossy().into_owned());
@@ -290,7 +315,7 @@ impl Assets {
             (name, bytes, file)
         };
         let bsp = Bsp::parse(&bytes).map_err(|error| WorldError::Bsp { map: shown, error })?;
-        Ok((name, bsp))
+        Ok((name, bsp, beside))
     }
 
     fn texture_size(&self, image: &str, warnings: &mut Warnings) -> CachedTexture {
@@ -373,15 +398,26 @@ impl Assets {
 
     /// The preparation step on one map (no image decoded, no light built).
     pub fn prepare(&self, map: &str, options: &LoadOptions) -> Result<PreparedMap, WorldError> {
-        let (name, bsp) = self.read_bsp(map)?;
-        self.prepare_bsp(name, bsp, options)
+        let (name, bsp, beside) = self.read_bsp_at(map)?;
+        self.prepare_read(name, bsp, beside.as_deref(), options)
     }
 
-    /// [`Assets::prepare`] for a map already read.
+    /// [`Assets::prepare`] for a map already read (its external light maps,
+    /// if any, are looked up in the search path).
     pub fn prepare_bsp(
         &self,
         name: String,
         bsp: Bsp,
+        options: &LoadOptions,
+    ) -> Result<PreparedMap, WorldError> {
+        self.prepare_read(name, bsp, None, options)
+    }
+
+    fn prepare_read(
+        &self,
+        name: String,
+        bsp: Bsp,
+        beside: Option<&Path>,
         options: &LoadOptions,
     ) -> Result<PreparedMap, WorldError> {
         options.check()?;
@@ -421,11 +457,39 @@ impl Assets {
             })
             .collect();
 
+        // The light maps of the surfaces that may be drawn: from the lump or
+        // from images beside the map.
+        let entities = parse_entities(&bsp.entities);
+        let used: std::collections::BTreeSet<u32> = bsp
+            .surfaces
+            .iter()
+            .filter(|s| {
+                matches!(
+                    s.surface_type,
+                    SurfaceType::Planar | SurfaceType::Patch | SurfaceType::TriangleSoup
+                ) && uses[s.shader as usize].skip.is_none()
+            })
+            .filter_map(|s| u32::try_from(s.lightmap).ok())
+            .collect();
+        let lightmaps = crate::lightmaps::resolve(
+            &bsp,
+            &used,
+            deluxe_key(&entities),
+            LightmapPlace {
+                name: &name,
+                search: &self.search,
+                beside,
+            },
+            &mut warnings,
+        );
+
         let mut texture_of_shader: Vec<Option<u32>> = vec![None; bsp.shaders.len()];
         let mut textures: Vec<TextureInfo> = Vec::new();
         let mut kept: Vec<usize> = Vec::new();
         let mut sky_surfaces: Vec<usize> = Vec::new();
-        let vertex_lit = options.vertex_lit || bsp.lightmaps.is_empty();
+        // A map with no light map at all (none in the lump, none found
+        // beside it) keeps its vertex-lit surfaces whatever the options say.
+        let vertex_lit = options.vertex_lit || (bsp.lightmaps.is_empty() && !lightmaps.any());
         for (si, s) in bsp.surfaces.iter().enumerate() {
             let u = &uses[s.shader as usize];
             match s.surface_type {
@@ -493,6 +557,16 @@ impl Assets {
                     f64::from(t.width) * f64::from(scale[0]),
                     f64::from(t.height) * f64::from(scale[1]),
                 );
+                let light = if s.lightmap < 0 {
+                    SurfaceLight::Vertex
+                } else {
+                    match lightmaps.get(s.lightmap) {
+                        Some(m) => {
+                            SurfaceLight::Lightmap(DVec2::new(m.width() as f64, m.height() as f64))
+                        }
+                        None => SurfaceLight::Missing,
+                    }
+                };
                 (
                     si,
                     prepare::surface_pieces(
@@ -500,6 +574,7 @@ impl Assets {
                         si,
                         tex,
                         size,
+                        light,
                         uses[s.shader as usize].info.two_sided,
                         options.density,
                         max_density,
@@ -517,6 +592,7 @@ impl Assets {
             stats.faces_split += out.faces_split;
             stats.texel_area_before += out.texel_area_before;
             stats.densities.extend(out.densities);
+            stats.texels_per_luxel.extend(out.texels_per_luxel);
             stats.area.merge(&out.area);
             warnings.merge(out.warnings);
             pieces.extend(out.pieces);
@@ -531,7 +607,16 @@ impl Assets {
             })
         });
         let visibility = Visibility::from_bsp(&bsp, &surface_pieces_range);
-        let spawn_points = spawn_points(&parse_entities(&bsp.entities));
+        let spawn_points = spawn_points(&entities);
+        let waypoints = crate::entities::waypoints(&entities);
+        let mut skipped_keywords = std::collections::BTreeMap::new();
+        for (sh, u) in uses.iter().enumerate() {
+            if texture_of_shader[sh].is_some() {
+                for k in &u.info.skipped {
+                    *skipped_keywords.entry(k.clone()).or_insert(0) += 1;
+                }
+            }
+        }
         Ok(PreparedMap {
             name,
             bsp,
@@ -539,10 +624,13 @@ impl Assets {
             pieces,
             visibility,
             spawn_points,
+            waypoints,
             stats,
             warnings,
             lights,
             sky,
+            lightmaps,
+            skipped_keywords,
         })
     }
 
@@ -566,9 +654,11 @@ impl Assets {
             pieces,
             visibility,
             spawn_points,
+            waypoints,
             mut warnings,
             lights,
             sky,
+            lightmaps,
             ..
         } = prepared;
         let sky = sky.map(|sky| self.sky_of(sky, &mut warnings));
@@ -607,7 +697,7 @@ impl Assets {
             pieces
                 .par_iter()
                 .zip(lights.par_iter())
-                .map(|(p, l)| l.illumination(p.rect, &bsp.lightmaps))
+                .map(|(p, l)| l.illumination(p.rect, &lightmaps))
                 .collect()
         } else {
             Vec::new()
@@ -621,6 +711,7 @@ impl Assets {
                 illumination,
                 visibility,
                 spawn_points,
+                waypoints,
                 sky,
                 solid: Solid::from_bsp(&bsp),
                 mins,
@@ -693,7 +784,8 @@ fn prepare_sky(
     let mut polygons = Vec::new();
     for &si in surfaces {
         let s = &bsp.surfaces[si];
-        let (verts, front, tris) = prepare::surface_triangles(bsp, s, DVec2::ONE);
+        let (verts, front, tris) =
+            prepare::surface_triangles(bsp, s, DVec2::ONE, DVec2::splat(LIGHTMAP_SIZE as f64));
         let mut area = AreaLoss::default();
         let (faces, ..) = prepare::build_faces(&verts, &front, &tris, &mut area);
         polygons.extend(faces.iter().map(|f| prepare::positions(&f.verts)));

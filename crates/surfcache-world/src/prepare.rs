@@ -879,19 +879,22 @@ pub(crate) struct SurfaceOut {
     pub(crate) faces_split: u64,
     pub(crate) texel_area_before: u64,
     pub(crate) densities: Vec<f32>,
+    /// Per light-mapped face, texels at mip 0 per light-map texel.
+    pub(crate) texels_per_luxel: Vec<f32>,
     pub(crate) area: AreaLoss,
     pub(crate) warnings: Warnings,
 }
 
 /// A surface's triangles: vertices (texel coordinates = texture
-/// coordinates × `texture_size`), per-vertex front directions, indexes.
-/// Patches are tessellated.
+/// coordinates × `texture_size`, light-map texels = light-map coordinates ×
+/// `lm_scale`, the size of its light map), per-vertex front directions,
+/// indexes. Patches are tessellated.
 pub(crate) fn surface_triangles(
     bsp: &Bsp,
     s: &BspSurface,
     texture_size: DVec2,
+    lm_scale: DVec2,
 ) -> (Vec<PVert>, Vec<DVec3>, Vec<[u32; 3]>) {
-    let lm_scale = LIGHTMAP_SIZE as f64;
     let to_pvert = |position: Vec3, st: glam::Vec2, lm: glam::Vec2, rgb: Vec3| PVert {
         pos: position.as_dvec3(),
         uv: st.as_dvec2() * texture_size,
@@ -937,20 +940,36 @@ pub(crate) fn surface_triangles(
     }
 }
 
+/// How a surface is lit, as the preparation needs to know it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum SurfaceLight {
+    /// From its light map, of this size in texels.
+    Lightmap(DVec2),
+    /// Its light map is missing: flat.
+    Missing,
+    /// From its vertex colours.
+    Vertex,
+}
+
 /// One surface → its pieces: steps 1 to 4 of the module doc, then a light
 /// lookup per piece (its face's ratio, see [`crate::illumination`]).
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn surface_pieces(
     bsp: &Bsp,
     si: usize,
     texture: u32,
     texture_size: DVec2,
+    light: SurfaceLight,
     two_sided: bool,
     density: DensityMode,
     max_density: f64,
 ) -> SurfaceOut {
     let s = &bsp.surfaces[si];
-    let lm_scale = LIGHTMAP_SIZE as f64;
-    let (verts, front, tris) = surface_triangles(bsp, s, texture_size);
+    let lm_scale = match light {
+        SurfaceLight::Lightmap(size) => size,
+        _ => DVec2::splat(LIGHTMAP_SIZE as f64),
+    };
+    let (verts, front, tris) = surface_triangles(bsp, s, texture_size, lm_scale);
     let mut out = SurfaceOut {
         pieces: Vec::new(),
         lights: Vec::new(),
@@ -958,6 +977,7 @@ pub(crate) fn surface_pieces(
         faces_split: 0,
         texel_area_before: 0,
         densities: Vec::new(),
+        texels_per_luxel: Vec::new(),
         area: AreaLoss::default(),
         warnings: Warnings::default(),
     };
@@ -999,14 +1019,15 @@ pub(crate) fn surface_pieces(
             lo = lo.min(v.lm);
             hi = hi.max(v.lm);
         }
-        let (lo, hi) = (
-            lo.floor().max(DVec2::ZERO),
-            hi.ceil().min(DVec2::splat(lm_scale)),
-        );
+        let (lo, hi) = (lo.floor().max(DVec2::ZERO), hi.ceil().min(lm_scale));
         // One light ratio for the whole face, so that its pieces' samples
-        // lie on one grid (vertex-lit light is linear: the coarsest).
-        let ratio = if s.lightmap >= 0 {
-            illumination::face_ratio(&LightLookup::new(&face.verts, lo, hi))
+        // lie on one grid (vertex-lit and flat light is linear: the
+        // coarsest).
+        let ratio = if let SurfaceLight::Lightmap(_) = light {
+            let lookup = LightLookup::new(&face.verts, lo, hi);
+            out.texels_per_luxel
+                .extend(illumination::texels_per_luxel(&lookup));
+            illumination::face_ratio(&lookup)
         } else {
             illumination::MAX_FACE_RATIO
         };
@@ -1019,13 +1040,13 @@ pub(crate) fn surface_pieces(
         for g in split {
             let verts = drop_repeated(g.verts);
             let lookup = LightLookup::new(&verts, lo, hi).with_ratio(ratio);
-            out.lights.push(if s.lightmap >= 0 {
-                PieceLight::Lightmap {
+            out.lights.push(match light {
+                SurfaceLight::Lightmap(_) => PieceLight::Lightmap {
                     index: s.lightmap as u32,
                     lookup,
-                }
-            } else {
-                PieceLight::Vertex { lookup }
+                },
+                SurfaceLight::Missing => PieceLight::Flat { lookup },
+                SurfaceLight::Vertex => PieceLight::Vertex { lookup },
             });
             let polygon = positions(&verts);
             out.area.output += area_of(&polygon);

@@ -318,6 +318,11 @@ pub struct Scene {
     pub visibility: Visibility,
     /// Where players start (camera paths go through them).
     pub spawn_points: Vec<SpawnPoint>,
+    /// Other places the map names for players and cameras (intermission
+    /// points, `info_player_*` and `team_*` entities that are not spawn
+    /// points): a tour's stops where the spawn points are too few
+    /// ([`crate::entities::waypoints`]).
+    pub waypoints: Vec<SpawnPoint>,
     /// The sky, if the scene has sky surfaces.
     pub sky: Option<Sky>,
     /// The solid space a camera keeps out of (empty for the built-in scene,

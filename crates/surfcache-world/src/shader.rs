@@ -40,9 +40,19 @@
 //! replaces an earlier script's, a second definition in the same script is
 //! ignored.
 //!
+//! A stage whose image lies under `maps/` and whose texture coordinates
+//! are `tcGen lightmap` is a light map q3map2 wrote beside the map (its
+//! light-style stages, or `-external` light maps referenced from generated
+//! shaders), not the surface's texture: it is passed over like `$lightmap`.
+//!
 //! Everything else (waves, deforms, colour generators) is beyond what a
-//! surface cache of diffuse × light needs and is ignored. When a shader
-//! name has no script, the name itself is the image, as in the game.
+//! surface cache of diffuse × light needs and is ignored. Keywords that
+//! Quake 3's renderer does not read at all — the compiler's `q3map_*`, the
+//! editor's `qer_*`, other engines' extensions (`dp*`, `material`, …),
+//! `surfaceparm` values Quake 3 does not define — are skipped to the end
+//! of their line and listed in [`ShaderInfo::skipped`], which `inspect`
+//! counts, never an error. When a shader name has no script, the name
+//! itself is the image, as in the game.
 
 use std::collections::HashMap;
 use std::fmt;
@@ -164,6 +174,86 @@ pub struct ShaderInfo {
     /// The script that holds the definition used (empty for
     /// [`ShaderTable::add_script`] without a name).
     pub script: String,
+    /// Keywords parsed and skipped (see the module doc), lower case, in
+    /// script order; an unknown `surfaceparm` value as `surfaceparm VALUE`.
+    pub skipped: Vec<String>,
+}
+
+/// The keywords of a shader's body that Quake 3's renderer reads (or skips
+/// knowingly: `light`, a keyword of its time that does nothing).
+const Q3_SHADER_KEYWORDS: [&str; 14] = [
+    "surfaceparm",
+    "skyparms",
+    "cull",
+    "deformvertexes",
+    "tesssize",
+    "clamptime",
+    "portal",
+    "sort",
+    "nopicmip",
+    "nomipmaps",
+    "polygonoffset",
+    "entitymergable",
+    "fogparms",
+    "light",
+];
+
+/// The keywords of a stage that Quake 3's renderer reads.
+const Q3_STAGE_KEYWORDS: [&str; 14] = [
+    "map",
+    "clampmap",
+    "animmap",
+    "videomap",
+    "alphafunc",
+    "depthfunc",
+    "detail",
+    "blendfunc",
+    "rgbgen",
+    "alphagen",
+    "texgen",
+    "tcgen",
+    "tcmod",
+    "depthwrite",
+];
+
+/// The `surfaceparm` values Quake 3's tools and game define.
+const Q3_SURFACEPARMS: [&str; 31] = [
+    "water",
+    "slime",
+    "lava",
+    "playerclip",
+    "monsterclip",
+    "nodrop",
+    "nonsolid",
+    "origin",
+    "trans",
+    "detail",
+    "structural",
+    "areaportal",
+    "clusterportal",
+    "donotenter",
+    "fog",
+    "sky",
+    "lightfilter",
+    "alphashadow",
+    "hint",
+    "slick",
+    "noimpact",
+    "nomarks",
+    "ladder",
+    "nodamage",
+    "metalsteps",
+    "flesh",
+    "nosteps",
+    "nodraw",
+    "pointlight",
+    "nolightmap",
+    "nodlight",
+];
+
+/// Whether a body keyword (lower case) is one Quake 3 does not read.
+fn skipped_keyword(k: &str, known: &[&str]) -> bool {
+    !known.contains(&k)
 }
 
 impl ShaderInfo {
@@ -268,11 +358,27 @@ struct Stage {
     anim_map: bool,
     lightmap: bool,
     white: bool,
+    /// `tcGen lightmap` (with an image under `maps/`: a light map).
+    tcgen_lightmap: bool,
     environment: bool,
     detail: bool,
     filter: bool,
     scale: [f32; 2],
     scroll: [f32; 2],
+    skipped: Vec<String>,
+}
+
+impl Stage {
+    /// A light map q3map2 wrote beside the map, drawn as this stage.
+    fn map_lightmap(&self) -> bool {
+        self.tcgen_lightmap
+            && self.image.as_deref().is_some_and(|i| {
+                i.replace('\\', "/")
+                    .trim_start_matches('/')
+                    .to_ascii_lowercase()
+                    .starts_with("maps/")
+            })
+    }
 }
 
 fn parse_body(t: &mut Tokenizer) -> ShaderInfo {
@@ -283,12 +389,19 @@ fn parse_body(t: &mut Tokenizer) -> ShaderInfo {
     while let Some(tok) = t.next() {
         match tok.to_ascii_lowercase().as_str() {
             "}" => break,
-            "{" => stages.push(parse_stage(t)),
+            "{" => {
+                let mut stage = parse_stage(t);
+                info.skipped.append(&mut stage.skipped);
+                stages.push(stage);
+            }
             "surfaceparm" => match t.rest_of_line().first().map(|s| s.to_ascii_lowercase()) {
                 Some(p) if p == "sky" => sky_parm = true,
                 Some(p) if p == "nodraw" => info.nodraw = true,
                 Some(p) if p == "nolightmap" => info.nolightmap = true,
                 Some(p) if p == "fog" => info.fog = true,
+                Some(p) if !Q3_SURFACEPARMS.contains(&p.as_str()) => {
+                    info.skipped.push(format!("surfaceparm {p}"))
+                }
                 _ => {}
             },
             "skyparms" => {
@@ -310,7 +423,10 @@ fn parse_body(t: &mut Tokenizer) -> ShaderInfo {
                     info.two_sided = v == "none" || v == "disable" || v == "twosided";
                 }
             }
-            _ => {
+            other => {
+                if skipped_keyword(other, &Q3_SHADER_KEYWORDS) {
+                    info.skipped.push(other.to_string());
+                }
                 t.rest_of_line();
             }
         }
@@ -340,11 +456,15 @@ fn choose_base(stages: &[Stage], info: &mut ShaderInfo) {
     let mut skipped = Vec::new();
     let mut first: Option<usize> = None;
     let mut filter: Option<usize> = None;
-    let lightmap_first = stages.first().is_some_and(|s| s.lightmap);
+    let lightmap_first = stages
+        .first()
+        .is_some_and(|s| s.lightmap || s.map_lightmap());
     for (i, s) in stages.iter().enumerate() {
         let n = i as u32 + 1;
         let why = if s.lightmap {
             Some("$lightmap")
+        } else if s.map_lightmap() {
+            Some("tcGen lightmap: a light map beside the map")
         } else if s.white {
             Some("$whiteimage")
         } else if s.image.is_none() {
@@ -441,11 +561,9 @@ fn parse_stage(t: &mut Tokenizer) -> Stage {
             }
             "tcgen" | "texgen" => {
                 let args = t.rest_of_line();
-                if args
-                    .first()
-                    .is_some_and(|a| a.eq_ignore_ascii_case("environment"))
-                {
-                    st.environment = true;
+                if let Some(a) = args.first() {
+                    st.environment |= a.eq_ignore_ascii_case("environment");
+                    st.tcgen_lightmap |= a.eq_ignore_ascii_case("lightmap");
                 }
             }
             "detail" => {
@@ -480,7 +598,10 @@ fn parse_stage(t: &mut Tokenizer) -> Stage {
                     _ => {}
                 }
             }
-            _ => {
+            other => {
+                if skipped_keyword(other, &Q3_STAGE_KEYWORDS) {
+                    st.skipped.push(other.to_string());
+                }
                 t.rest_of_line();
             }
         }

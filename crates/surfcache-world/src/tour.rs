@@ -141,6 +141,34 @@ impl Default for TourOptions {
     }
 }
 
+/// What a tour's stops were taken from: the first of these that gives two
+/// or more stops in clear space (see [`plan_any`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TourSource {
+    /// The map's spawn points (two or more usable).
+    SpawnPoints,
+    /// The spawn points and the other places the map names for players
+    /// and cameras: intermission points, other `info_player_*` and `team_*`
+    /// entities, teleporter destinations.
+    Entities,
+    /// Places spread over the largest connected open space (the usable
+    /// spawn point first, if the map has one).
+    OpenSpace,
+}
+
+impl std::fmt::Display for TourSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            TourSource::SpawnPoints => "spawn points",
+            TourSource::Entities => {
+                "spawn points, intermission and team points, teleporter destinations"
+            }
+            TourSource::OpenSpace => "places spread over the largest open space",
+        })
+    }
+}
+
 /// Why no tour could be planned.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum TourError {
@@ -151,6 +179,9 @@ pub enum TourError {
     /// The map has no brushes to find floors on.
     #[error("no blocking brushes: no floors to walk on")]
     NoBrushes,
+    /// No two standing places join: nowhere to fly.
+    #[error("no open space: {0} standing places, no two of them joined by a walk")]
+    NoOpenSpace(usize),
     /// An option is out of its range.
     #[error("invalid tour option: {0}")]
     Option(String),
@@ -169,6 +200,10 @@ pub struct Tour {
     pub visits: Vec<usize>,
     /// Spawn points left out: those not standing in clear space.
     pub left_out: Vec<usize>,
+    /// What the stops were taken from.
+    pub made_from: TourSource,
+    /// Stops the route passes through, spawn points included.
+    pub stops: usize,
     /// Standing places on the lattice.
     pub standing_places: usize,
     /// Per corner of `route`, whether it is a spawn point (its arc is kept
@@ -332,22 +367,56 @@ fn spawn_eye(solid: &Solid, origin: Vec3, o: &TourOptions) -> Option<Vec3> {
     solid.point_clear(eye, o.clearance * 0.5).then_some(eye)
 }
 
-/// The default tour of a scene: its spawn points through its solid space
-/// with [`TourOptions::default`], and the camera's motion along it.
+/// The default tour of a scene ([`plan_any`]: its spawn points, else its
+/// other named places, else its open space) through its solid space with
+/// [`TourOptions::default`], and the camera's motion along it.
 pub fn scene_tour(scene: &Scene) -> Result<(Tour, CameraPath), TourError> {
-    let tour = plan(&scene.solid, &scene.spawn_points, &TourOptions::default())?;
+    let tour = plan_any(
+        &scene.solid,
+        &scene.spawn_points,
+        &scene.waypoints,
+        &TourOptions::default(),
+    )?;
     let path = tour.camera_path(&scene.solid);
     Ok((tour, path))
 }
 
-/// Plans a tour of `spawns` through `solid` (see the [module doc](self)).
+/// Plans a tour of `spawns` through `solid` (see the [module doc](self)):
+/// an error unless two or more of them stand in clear space.
 pub fn plan(
     solid: &Solid,
     spawns: &[SpawnPoint],
     options: &TourOptions,
 ) -> Result<Tour, TourError> {
+    plan_stops(solid, spawns, None, options)
+}
+
+/// Plans a tour for any map with room to walk. Where fewer than two of
+/// `spawns` stand in clear space (a map with one spawn point, or none, or
+/// only those of a mode the map was not made for), the stops are, in
+/// turn: the spawn points and `waypoints` (the other places the map names,
+/// [`crate::entities::waypoints`]) and the teleporters' destinations; else
+/// places spread over the largest connected open space, chosen farthest
+/// first (from the usable spawn point if there is one), up to
+/// [`TourOptions::min_spawns`]. [`Tour::made_from`] says which. With two or
+/// more usable spawn points this is [`plan`], stop for stop.
+pub fn plan_any(
+    solid: &Solid,
+    spawns: &[SpawnPoint],
+    waypoints: &[SpawnPoint],
+    options: &TourOptions,
+) -> Result<Tour, TourError> {
+    plan_stops(solid, spawns, Some(waypoints), options)
+}
+
+fn plan_stops(
+    solid: &Solid,
+    spawns: &[SpawnPoint],
+    waypoints: Option<&[SpawnPoint]>,
+    options: &TourOptions,
+) -> Result<Tour, TourError> {
     options.check()?;
-    if spawns.len() < 2 {
+    if spawns.len() < 2 && waypoints.is_none() {
         return Err(TourError::TooFewSpawnPoints(spawns.len()));
     }
     if solid.is_empty() {
@@ -480,20 +549,59 @@ pub fn plan(
         spawn_node
             .push(spawn_eye(solid, Vec3::from(s.origin), o).map(|eye| attach(&mut graph, eye)));
     }
+    // The stops: the spawn points first; where fewer than two are usable
+    // (and a fallback is asked for), the map's other places, then places
+    // over its open space.
+    let mut origins: Vec<Vec3> = spawns.iter().map(|s| Vec3::from(s.origin)).collect();
+    let distinct_usable = |origins: &[Vec3], nodes: &[Option<u32>]| -> Vec<usize> {
+        (0..origins.len())
+            .filter(|&i| {
+                nodes[i].is_some() && !(0..i).any(|j| origins[j].distance(origins[i]) < 1.0)
+            })
+            .collect()
+    };
+    let mut made_from = TourSource::SpawnPoints;
+    if let Some(waypoints) = waypoints
+        && distinct_usable(&origins, &spawn_node).len() < 2
+    {
+        made_from = TourSource::Entities;
+        let extra = waypoints
+            .iter()
+            .map(|w| Vec3::from(w.origin))
+            .chain(solid.teleporters().iter().map(|t| t.destination));
+        for origin in extra {
+            spawn_node.push(spawn_eye(solid, origin, o).map(|eye| attach(&mut graph, eye)));
+            origins.push(origin);
+        }
+        if distinct_usable(&origins, &spawn_node).len() < 2 {
+            made_from = TourSource::OpenSpace;
+            let first = distinct_usable(&origins, &spawn_node)
+                .first()
+                .and_then(|&i| spawn_node[i]);
+            let min_gap = 2.0 * std::f32::consts::SQRT_2 * spacing;
+            for node in open_space_stops(&graph, standing, first, o.min_spawns.max(2), min_gap) {
+                if Some(node) != first {
+                    spawn_node.push(Some(node));
+                    origins.push(graph.points[node as usize]);
+                }
+            }
+            if distinct_usable(&origins, &spawn_node).len() < 2 {
+                return Err(TourError::NoOpenSpace(standing));
+            }
+        }
+    }
 
-    // Distances between spawn points; regions of spawn points that reach
-    // each other. Spawn points at one place (a deathmatch and a team spawn
-    // point, say) are one stop.
-    let same_as: Vec<usize> = (0..spawns.len())
+    // Distances between stops; regions of stops that reach each other.
+    // Spawn points at one place (a deathmatch and a team spawn point, say)
+    // are one stop.
+    let same_as: Vec<usize> = (0..origins.len())
         .map(|i| {
             (0..i)
-                .find(|&j| {
-                    Vec3::from(spawns[j].origin).distance(Vec3::from(spawns[i].origin)) < 1.0
-                })
+                .find(|&j| origins[j].distance(origins[i]) < 1.0)
                 .unwrap_or(i)
         })
         .collect();
-    let usable: Vec<usize> = (0..spawns.len())
+    let usable: Vec<usize> = (0..origins.len())
         .filter(|&i| spawn_node[i].is_some() && same_as[i] == i)
         .collect();
     // Per spawn point, its shortest-walk tree: the distances to the other
@@ -593,19 +701,96 @@ pub fn plan(
             }
         }
     }
-    let visits: Vec<usize> = order.iter().map(|&a| usable[a]).collect();
+    let stops: Vec<usize> = order.iter().map(|&a| usable[a]).collect();
     let left_out = (0..spawns.len())
-        .filter(|&i| !visits.contains(&same_as[i]))
+        .filter(|&i| !stops.contains(&same_as[i]))
+        .collect();
+    let visits = stops
+        .iter()
+        .copied()
+        .filter(|&i| i < spawns.len())
         .collect();
     Ok(Tour {
         route,
         visits,
         left_out,
+        made_from,
+        stops: stops.len(),
         standing_places: standing,
         pinned,
         cut_after,
         options: *o,
     })
+}
+
+/// Up to `count` standing places (indexes of `graph`, among its first
+/// `standing`: the lattice's) spread over the largest connected open
+/// space: from `first` if given, else from a place of the largest set of
+/// places joined by steps (either way), each next stop the place whose
+/// walk from the stops so far is longest. Fewer where the space runs out
+/// (no place farther than `min_gap` from a stop).
+fn open_space_stops(
+    graph: &Graph,
+    standing: usize,
+    first: Option<u32>,
+    count: usize,
+    min_gap: f32,
+) -> Vec<u32> {
+    let start = match first {
+        Some(f) => f,
+        None => {
+            // Union-find over the steps, taken both ways.
+            let n = graph.points.len();
+            let mut parent: Vec<u32> = (0..n as u32).collect();
+            fn root(parent: &mut [u32], mut x: u32) -> u32 {
+                while parent[x as usize] != x {
+                    parent[x as usize] = parent[parent[x as usize] as usize];
+                    x = parent[x as usize];
+                }
+                x
+            }
+            for (a, edges) in graph.edges.iter().enumerate() {
+                for &(b, _) in edges {
+                    let (ra, rb) = (root(&mut parent, a as u32), root(&mut parent, b));
+                    if ra != rb {
+                        parent[ra.max(rb) as usize] = ra.min(rb);
+                    }
+                }
+            }
+            let mut size = vec![0u32; n];
+            for x in 0..standing as u32 {
+                let r = root(&mut parent, x);
+                size[r as usize] += 1;
+            }
+            let Some(best) = (0..n).max_by_key(|&r| (size[r], Reverse(r))) else {
+                return Vec::new();
+            };
+            if size[best] < 2 {
+                return Vec::new();
+            }
+            match (0..standing as u32).find(|&x| root(&mut parent, x) == best as u32) {
+                Some(x) => x,
+                None => return Vec::new(),
+            }
+        }
+    };
+    let mut stops = vec![start];
+    let (mut nearest, _) = graph.dijkstra(start);
+    while stops.len() < count {
+        let far = (0..standing)
+            .filter(|&n| nearest[n].is_finite())
+            .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]).then(b.cmp(&a)));
+        let Some(far) = far else { break };
+        if nearest[far] <= min_gap {
+            break;
+        }
+        stops.push(far as u32);
+        let (d, _) = graph.dijkstra(far as u32);
+        for (m, dn) in nearest.iter_mut().zip(d) {
+            *m = m.min(dn);
+        }
+    }
+    stops
 }
 
 /// A closed visiting order of `members` (indexes into the distance

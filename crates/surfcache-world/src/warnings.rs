@@ -34,11 +34,19 @@ pub enum Warning {
     BrokenMapping,
     /// A face whose texel rectangle exceeds the limit: scaled down.
     FaceTooLarge,
+    /// A surface's light map is neither in the file's lump nor an image
+    /// beside the map (`maps/NAME/lm_NNNN.tga`, `.png`, `.jpg`): its pieces
+    /// are lit flat, at the engine's identity light (the texture
+    /// unchanged). One warning per light map missing.
+    MissingLightmap,
+    /// An external light-map image was found but could not be read or
+    /// decoded (damaged, over the limits): lit flat as if missing.
+    BadLightmap,
 }
 
 impl Warning {
     /// Every kind, in the order of the enum.
-    pub const ALL: [Warning; 8] = [
+    pub const ALL: [Warning; 10] = [
         Warning::MissingTexture,
         Warning::BadTexture,
         Warning::MissingSky,
@@ -47,6 +55,8 @@ impl Warning {
         Warning::BadGeometry,
         Warning::BrokenMapping,
         Warning::FaceTooLarge,
+        Warning::MissingLightmap,
+        Warning::BadLightmap,
     ];
 
     /// The name reports use (`missing_texture`, …).
@@ -60,6 +70,8 @@ impl Warning {
             Warning::BadGeometry => "bad_geometry",
             Warning::BrokenMapping => "broken_mapping",
             Warning::FaceTooLarge => "face_too_large",
+            Warning::MissingLightmap => "missing_lightmap",
+            Warning::BadLightmap => "bad_lightmap",
         }
     }
 }

@@ -108,7 +108,6 @@ fn negative_and_out_of_range_indices_name_lump_and_record() {
         (surfaces + 104, 99, Lump::Surfaces),         // shader of record 1
         (surfaces + 12, -5, Lump::Surfaces),          // first vertex
         (surfaces + 16, i32::MAX, Lump::Surfaces),    // vertex count
-        (surfaces + 28, 7, Lump::Surfaces),           // light map
         (surfaces + 104 * 2 + 96, 4, Lump::Surfaces), // patch width
         (nodes, -1, Lump::Nodes),                     // plane
         (nodes + 4, i32::MIN, Lump::Nodes),           // child leaf

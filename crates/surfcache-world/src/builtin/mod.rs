@@ -185,6 +185,7 @@ pub fn builtin_scene(options: &BuiltinOptions) -> (Scene, CameraPath) {
             illumination,
             visibility,
             spawn_points,
+            waypoints: Vec::new(),
             sky: None,
             solid: Solid::default(),
             mins,

@@ -153,7 +153,7 @@ pub fn small_bsp() -> Bsp {
             surface(SurfaceType::Planar, 4, 4, 6, 6),
             patch,
         ],
-        lightmaps: vec![Lightmap { rgb: lm }],
+        lightmaps: vec![Lightmap::from_lump(lm).unwrap()],
         light_grid: vec![1, 2, 3, 4, 5, 6, 7, 8],
         visibility: Some(BspVisibility {
             num_clusters: 3,
