@@ -36,6 +36,7 @@ pub mod camera;
 pub mod entities;
 pub mod error;
 pub mod files;
+pub mod fixtures;
 pub mod illumination;
 pub mod inspect;
 pub mod lightmaps;

@@ -318,6 +318,13 @@ impl Assets {
         Ok((name, bsp, beside))
     }
 
+    /// The file an image name finds (its extension not trusted: `.tga`,
+    /// `.jpg`, `.png` are tried in turn, as for a shader's image), if any
+    /// is found and readable.
+    pub fn image_file(&self, image: &str) -> Option<String> {
+        self.texture_size(image, &mut Warnings::default()).file
+    }
+
     fn texture_size(&self, image: &str, warnings: &mut Warnings) -> CachedTexture {
         let stem = match image.rfind('.') {
             Some(dot) if !image[dot..].contains('/') => &image[..dot],

@@ -152,8 +152,10 @@ pub enum TourSource {
     /// and cameras: intermission points, other `info_player_*` and `team_*`
     /// entities, teleporter destinations.
     Entities,
-    /// Places spread over the largest connected open space (the usable
-    /// spawn point first, if the map has one).
+    /// The spawn points and named places that are usable (fewer than
+    /// [`TourOptions::min_spawns`]: one, or none) and places spread over
+    /// the open space they stand in (else over the largest connected open
+    /// space), farthest first.
     OpenSpace,
 }
 
@@ -164,7 +166,9 @@ impl std::fmt::Display for TourSource {
             TourSource::Entities => {
                 "spawn points, intermission and team points, teleporter destinations"
             }
-            TourSource::OpenSpace => "places spread over the largest open space",
+            TourSource::OpenSpace => {
+                "the usable spawn and named points, and places spread over the open space"
+            }
         })
     }
 }
@@ -393,13 +397,16 @@ pub fn plan(
 
 /// Plans a tour for any map with room to walk. Where fewer than two of
 /// `spawns` stand in clear space (a map with one spawn point, or none, or
-/// only those of a mode the map was not made for), the stops are, in
-/// turn: the spawn points and `waypoints` (the other places the map names,
-/// [`crate::entities::waypoints`]) and the teleporters' destinations; else
-/// places spread over the largest connected open space, chosen farthest
-/// first (from the usable spawn point if there is one), up to
-/// [`TourOptions::min_spawns`]. [`Tour::made_from`] says which. With two or
-/// more usable spawn points this is [`plan`], stop for stop.
+/// only those of a mode the map was not made for), the stops are the
+/// spawn points, `waypoints` (the other places the map names,
+/// [`crate::entities::waypoints`]) and the teleporters' destinations that
+/// stand in clear space; where those are fewer than
+/// [`TourOptions::min_spawns`], places spread over the open space they
+/// stand in (over the largest connected open space where there are none)
+/// join them, farthest first. [`Tour::made_from`] says which. With two or
+/// more usable spawn points this is [`plan`], stop for stop; it fails only
+/// where no two standing places are joined ([`TourError::NoOpenSpace`]) or
+/// the map has no brushes.
 pub fn plan_any(
     solid: &Solid,
     spawns: &[SpawnPoint],
@@ -573,21 +580,25 @@ fn plan_stops(
             spawn_node.push(spawn_eye(solid, origin, o).map(|eye| attach(&mut graph, eye)));
             origins.push(origin);
         }
-        if distinct_usable(&origins, &spawn_node).len() < 2 {
-            made_from = TourSource::OpenSpace;
-            let first = distinct_usable(&origins, &spawn_node)
-                .first()
-                .and_then(|&i| spawn_node[i]);
+        // Too few named places for a tour of `min_spawns`: places over the
+        // open space join them, farthest first.
+        let seeds: Vec<u32> = distinct_usable(&origins, &spawn_node)
+            .iter()
+            .filter_map(|&i| spawn_node[i])
+            .collect();
+        if seeds.len() < o.min_spawns.max(2) {
             let min_gap = 2.0 * std::f32::consts::SQRT_2 * spacing;
-            for node in open_space_stops(&graph, standing, first, o.min_spawns.max(2), min_gap) {
-                if Some(node) != first {
-                    spawn_node.push(Some(node));
-                    origins.push(graph.points[node as usize]);
-                }
+            let more = open_space_stops(&graph, standing, &seeds, o.min_spawns.max(2), min_gap);
+            if !more.is_empty() {
+                made_from = TourSource::OpenSpace;
             }
-            if distinct_usable(&origins, &spawn_node).len() < 2 {
-                return Err(TourError::NoOpenSpace(standing));
+            for node in more {
+                spawn_node.push(Some(node));
+                origins.push(graph.points[node as usize]);
             }
+        }
+        if distinct_usable(&origins, &spawn_node).len() < 2 {
+            return Err(TourError::NoOpenSpace(standing));
         }
     }
 
@@ -723,21 +734,23 @@ fn plan_stops(
     })
 }
 
-/// Up to `count` standing places (indexes of `graph`, among its first
-/// `standing`: the lattice's) spread over the largest connected open
-/// space: from `first` if given, else from a place of the largest set of
-/// places joined by steps (either way), each next stop the place whose
-/// walk from the stops so far is longest. Fewer where the space runs out
-/// (no place farther than `min_gap` from a stop).
+/// Standing places (indexes of `graph`, among its first `standing`: the
+/// lattice's) spread over the open space that `seeds` (stops already
+/// chosen) stand in, or where there are none over the largest set of
+/// places joined by steps (either way), until there are `count` stops with
+/// the seeds: each next the place whose walk from the stops so far is
+/// longest. Fewer where the space runs out (no place farther than
+/// `min_gap` from a stop).
 fn open_space_stops(
     graph: &Graph,
     standing: usize,
-    first: Option<u32>,
+    seeds: &[u32],
     count: usize,
     min_gap: f32,
 ) -> Vec<u32> {
-    let start = match first {
-        Some(f) => f,
+    let mut stops: Vec<u32> = Vec::new();
+    let start = match seeds.first() {
+        Some(&f) => f,
         None => {
             // Union-find over the steps, taken both ways.
             let n = graph.points.len();
@@ -769,14 +782,22 @@ fn open_space_stops(
                 return Vec::new();
             }
             match (0..standing as u32).find(|&x| root(&mut parent, x) == best as u32) {
-                Some(x) => x,
+                Some(x) => {
+                    stops.push(x);
+                    x
+                }
                 None => return Vec::new(),
             }
         }
     };
-    let mut stops = vec![start];
     let (mut nearest, _) = graph.dijkstra(start);
-    while stops.len() < count {
+    for &s in seeds.iter().skip(1) {
+        let (d, _) = graph.dijkstra(s);
+        for (m, dn) in nearest.iter_mut().zip(d) {
+            *m = m.min(dn);
+        }
+    }
+    while seeds.len() + stops.len() < count {
         let far = (0..standing)
             .filter(|&n| nearest[n].is_finite())
             .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]).then(b.cmp(&a)));
@@ -1335,6 +1356,65 @@ mod tests {
         assert!(matches!(
             plan(&Solid::default(), &[s, s], &bad),
             Err(TourError::Option(_))
+        ));
+    }
+
+    #[test]
+    fn one_spawn_point_named_places_or_none_still_give_a_tour() {
+        // The room of the test above: one spawn point, then none, then an
+        // intermission point and a flag instead.
+        let solid = crate::solid::tests::boxes(&[
+            (Vec3::new(0.0, 0.0, -16.0), Vec3::new(1024.0, 512.0, 0.0)),
+            (Vec3::new(496.0, 0.0, 0.0), Vec3::new(528.0, 400.0, 256.0)),
+        ]);
+        let at = |x: f32, y: f32| SpawnPoint {
+            origin: [x, y, 24.0],
+            angle: 0.0,
+        };
+        let o = TourOptions::default();
+        assert_eq!(
+            plan(&solid, &[at(256.0, 100.0)], &o),
+            Err(TourError::TooFewSpawnPoints(1))
+        );
+        for (spawns, named, from, visits) in [
+            (vec![at(256.0, 100.0)], vec![], TourSource::OpenSpace, 1),
+            (vec![], vec![], TourSource::OpenSpace, 0),
+            (
+                vec![at(256.0, 100.0)],
+                vec![at(768.0, 100.0)],
+                TourSource::OpenSpace,
+                1,
+            ),
+            (
+                vec![],
+                (0..6)
+                    .map(|k| at(100.0 + 160.0 * k as f32, 460.0))
+                    .collect(),
+                TourSource::Entities,
+                0,
+            ),
+        ] {
+            let tour = plan_any(&solid, &spawns, &named, &o).unwrap();
+            assert_eq!(tour.made_from, from, "{spawns:?} {named:?}");
+            assert_eq!(tour.visits.len(), visits);
+            assert!(tour.stops >= 2 && tour.stops <= o.min_spawns.max(named.len()));
+            // Stops on both sides of the wall, every leg walked.
+            let lap = &tour.camera_path(&solid).pieces()[0];
+            assert!(lap.iter().any(|p| p.x < 496.0) && lap.iter().any(|p| p.x > 528.0));
+            assert_eq!(tour.cuts(), 0);
+        }
+        // With two spawn points, plan_any is plan.
+        let two = [at(256.0, 100.0), at(768.0, 100.0)];
+        assert_eq!(
+            plan_any(&solid, &two, &[at(100.0, 460.0)], &o),
+            plan(&solid, &two, &o)
+        );
+        // A floor too small to stand on: an error, not a panic.
+        let tiny =
+            crate::solid::tests::boxes(&[(Vec3::new(0.0, 0.0, -16.0), Vec3::new(8.0, 8.0, 0.0))]);
+        assert!(matches!(
+            plan_any(&tiny, &[], &[], &o),
+            Err(TourError::NoOpenSpace(_))
         ));
     }
 
