@@ -172,3 +172,46 @@ fn a_map_with_one_spawn_point_runs_and_says_what_its_tour_is_made_from() {
     assert_eq!(report["spawn_points"], 1);
     assert_eq!(report["preparation"]["tour_made_from"], "open_space");
 }
+
+/// Address space allowed to one run of a bad light map (KiB): far above
+/// what the small map justifies, far below what trusting a header takes.
+const MEMORY_KIB: u64 = 2 * 1024 * 1024;
+
+#[test]
+fn bad_light_map_files_are_warnings_under_a_memory_cap_never_panics() {
+    let corpus = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad-input/lightmaps");
+    let empty = scratch("layouts-empty-base");
+    let mut cases: Vec<PathBuf> = std::fs::read_dir(&corpus)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    cases.sort();
+    assert!(cases.len() >= 5, "{cases:?}");
+    for case in cases {
+        let bsp = case.join("maps/small.bsp");
+        let script = format!("ulimit -v {MEMORY_KIB}; exec \"$0\" \"$@\"");
+        let out = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(script)
+            .arg(env!("CARGO_BIN_EXE_surfcache"))
+            .args(["inspect", bsp.to_str().unwrap(), "--json", "--base"])
+            .arg(&empty)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(out.status.success(), "{}: {err}", case.display());
+        assert!(!err.contains("panicked"), "{}: {err}", case.display());
+        let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+        assert_eq!(
+            report["warnings"]["bad_lightmap"],
+            1,
+            "{}: {report}",
+            case.display()
+        );
+        assert!(
+            report["warning_examples"].to_string().contains("lm_0000"),
+            "{}: {report}",
+            case.display()
+        );
+    }
+}
