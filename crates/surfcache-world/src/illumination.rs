@@ -179,8 +179,9 @@ pub(crate) fn texels_per_luxel(lookup: &LightLookup) -> Option<f32> {
 /// light map is missing.
 #[derive(Clone, Debug)]
 pub(crate) enum PieceLight {
+    /// From the light map of this key ([`LightmapSet::get_key`]).
     Lightmap {
-        index: u32,
+        key: u32,
         lookup: LightLookup,
     },
     Vertex {
@@ -197,7 +198,7 @@ impl PieceLight {
     /// The illumination map of the piece of rectangle `rect`.
     pub(crate) fn illumination(&self, rect: TexelRect, lightmaps: &LightmapSet) -> IlluminationMap {
         match self {
-            PieceLight::Lightmap { index, lookup } => match lightmaps.get(*index as i32) {
+            PieceLight::Lightmap { key, lookup } => match lightmaps.get_key(*key) {
                 Some(map) => from_lightmap(rect, lookup, map),
                 None => flat(rect, lookup),
             },

@@ -19,6 +19,14 @@
 //!    compressed ([`MAX_EXPANSION`]), is [`Warning::BadLightmap`] and lit
 //!    the same way.
 //!
+//! Quake 3 itself draws an external light map through a shader: q3map2
+//! writes a shader for such a surface whose light stage is
+//! `map maps/NAME/lm_NNNN.tga` with `tcGen lightmap` in place of `map
+//! $lightmap` (the surface's index then says vertex light). Such a shader's
+//! light map ([`crate::shader::ShaderInfo::lightmap_image`]) is looked up
+//! the same way, by its file name, its extension not trusted, and lights
+//! the surface ([`resolve_named`]).
+//!
 //! An external image may have any size, square or not: each is read at its
 //! own, since the vertices' light-map coordinates run 0..1 across it. That
 //! is also how a shader's `q3map_lightmapSize` and the worldspawn's
@@ -49,6 +57,10 @@ use crate::entities::Entity;
 use crate::error::ImageError;
 use crate::files::{SearchPath, read_file_capped};
 use crate::warnings::{Warning, Warnings};
+
+/// The first key of the light maps that shaders name: above every index a
+/// file can hold (a non-negative `i32`).
+pub const NAMED_KEYS: u32 = 1 << 31;
 
 /// The extensions an external light map is looked up with, in order.
 pub const EXTENSIONS: [&str; 3] = ["tga", "png", "jpg"];
@@ -107,9 +119,12 @@ impl LightmapReport {
 /// The light maps of one map, by a surface's light-map index.
 #[derive(Clone, Debug, Default)]
 pub struct LightmapSet {
-    /// Found light maps by index (a map, not a vector: indices come from
-    /// the file and may be far apart).
+    /// Found light maps by key: a surface's index (a map, not a vector:
+    /// indices come from the file and may be far apart), or for those a
+    /// shader names, [`NAMED_KEYS`] and up.
     maps: BTreeMap<u32, Lightmap>,
+    /// Light maps a shader names: file name as written → key.
+    named: BTreeMap<String, u32>,
     /// What was found.
     pub report: LightmapReport,
 }
@@ -119,6 +134,17 @@ impl LightmapSet {
     /// no drawn surface uses).
     pub fn get(&self, i: i32) -> Option<&Lightmap> {
         u32::try_from(i).ok().and_then(|i| self.maps.get(&i))
+    }
+
+    /// The light map of key `key` (an index, or a shader's light map's key,
+    /// [`LightmapSet::named_key`]), if found.
+    pub fn get_key(&self, key: u32) -> Option<&Lightmap> {
+        self.maps.get(&key)
+    }
+
+    /// The key of the light map a shader names, if it was found.
+    pub fn named_key(&self, image: &str) -> Option<u32> {
+        self.named.get(image).copied()
     }
 
     /// Whether any light map was found.
@@ -177,11 +203,25 @@ impl LightmapPlace<'_> {
             .collect()
     }
 
-    /// Reads the first candidate of index `i` that exists: its name as
-    /// shown and its bytes; `Ok(None)` when none exists.
-    fn read(&self, i: u32) -> Result<Option<(String, Vec<u8>)>, ImageError> {
+    /// The file names looked up for an image a shader names (its extension
+    /// not trusted), in order.
+    fn named_candidates(image: &str) -> Vec<String> {
+        let image = image.replace('\\', "/");
+        let stem = match image.rfind('.') {
+            Some(dot) if !image[dot..].contains('/') => &image[..dot],
+            _ => &image,
+        };
+        EXTENSIONS
+            .iter()
+            .map(|ext| format!("{stem}.{ext}"))
+            .collect()
+    }
+
+    /// Reads the first of `candidates` that exists: its name as shown and
+    /// its bytes; `Ok(None)` when none exists.
+    fn read(&self, candidates: &[String]) -> Result<Option<(String, Vec<u8>)>, ImageError> {
         let cap = self.search.limits().max_file_bytes;
-        for file in self.candidates(i) {
+        for file in candidates {
             if let Some(dir) = self.beside {
                 let rel = file.strip_prefix("maps/").unwrap_or(&file);
                 let path: PathBuf = dir.join(rel);
@@ -190,8 +230,8 @@ impl LightmapPlace<'_> {
                     return Ok(Some((path.display().to_string(), bytes)));
                 }
             }
-            if self.search.contains(&file) {
-                return Ok(Some((file.clone(), self.search.read(&file)?)));
+            if self.search.contains(file) {
+                return Ok(Some((file.clone(), self.search.read(file)?)));
             }
         }
         Ok(None)
@@ -279,7 +319,7 @@ pub fn resolve(
         if (i as usize) < lump {
             slot = Some(bsp.lightmaps[i as usize].clone());
         } else {
-            match place.read(i) {
+            match place.read(&place.candidates(i)) {
                 Ok(Some((file, bytes))) => match decode_lightmap(&file, &bytes) {
                     Ok(map) => {
                         report.external_read += 1;
@@ -311,7 +351,65 @@ pub fn resolve(
             None => report.missing += 1,
         }
     }
-    LightmapSet { maps, report }
+    LightmapSet {
+        maps,
+        named: BTreeMap::new(),
+        report,
+    }
+}
+
+/// Adds to `set` the light maps that the shaders of drawn surfaces name
+/// (`images`, as written; see the module doc), each under a key from
+/// [`NAMED_KEYS`] up, counting what is missing in `warnings`.
+pub fn resolve_named(
+    set: &mut LightmapSet,
+    images: &BTreeSet<String>,
+    place: LightmapPlace<'_>,
+    warnings: &mut Warnings,
+) {
+    for (k, image) in images.iter().enumerate() {
+        let key = NAMED_KEYS + k as u32;
+        let candidates = LightmapPlace::named_candidates(image);
+        let found = match place.read(&candidates) {
+            Ok(Some((file, bytes))) => match decode_lightmap(&file, &bytes) {
+                Ok(map) => Some(map),
+                Err(e) => {
+                    warnings.add(Warning::BadLightmap, || {
+                        format!("light map {image}: {e}; its surfaces are lit flat")
+                    });
+                    None
+                }
+            },
+            Ok(None) => {
+                warnings.add(Warning::MissingLightmap, || {
+                    format!(
+                        "light map {image} of a shader: not found as {}; its surfaces are lit flat",
+                        candidates.join(", ")
+                    )
+                });
+                None
+            }
+            Err(e) => {
+                warnings.add(Warning::BadLightmap, || {
+                    format!("light map {image}: {e}; its surfaces are lit flat")
+                });
+                None
+            }
+        };
+        set.report.used += 1;
+        match found {
+            Some(m) => {
+                set.report.external_read += 1;
+                *set.report
+                    .sizes
+                    .entry(format!("{}x{}", m.width(), m.height()))
+                    .or_insert(0) += 1;
+                set.maps.insert(key, m);
+                set.named.insert(image.clone(), key);
+            }
+            None => set.report.missing += 1,
+        }
+    }
 }
 
 #[cfg(test)]

@@ -478,17 +478,28 @@ impl Assets {
             })
             .filter_map(|s| u32::try_from(s.lightmap).ok())
             .collect();
-        let lightmaps = crate::lightmaps::resolve(
-            &bsp,
-            &used,
-            deluxe_key(&entities),
-            LightmapPlace {
-                name: &name,
-                search: &self.search,
-                beside,
-            },
-            &mut warnings,
-        );
+        let place = LightmapPlace {
+            name: &name,
+            search: &self.search,
+            beside,
+        };
+        let mut lightmaps =
+            crate::lightmaps::resolve(&bsp, &used, deluxe_key(&entities), place, &mut warnings);
+        // Light maps that shaders draw in place of `$lightmap`.
+        let named: std::collections::BTreeSet<String> = bsp
+            .surfaces
+            .iter()
+            .filter(|s| {
+                s.lightmap < 0
+                    && matches!(
+                        s.surface_type,
+                        SurfaceType::Planar | SurfaceType::Patch | SurfaceType::TriangleSoup
+                    )
+                    && uses[s.shader as usize].skip.is_none()
+            })
+            .filter_map(|s| uses[s.shader as usize].info.lightmap_image.clone())
+            .collect();
+        crate::lightmaps::resolve_named(&mut lightmaps, &named, place, &mut warnings);
 
         let mut texture_of_shader: Vec<Option<u32>> = vec![None; bsp.shaders.len()];
         let mut textures: Vec<TextureInfo> = Vec::new();
@@ -515,6 +526,7 @@ impl Assets {
                 Some("fog") => stats.skipped_other += 1,
                 Some(_) => stats.skipped_unlit += 1,
                 None if s.lightmap < 0
+                    && u.info.lightmap_image.is_none()
                     && !(vertex_lit
                         && (options.vertex_lit || s.lightmap == LIGHTMAP_BY_VERTEX)) =>
                 {
@@ -564,15 +576,21 @@ impl Assets {
                     f64::from(t.width) * f64::from(scale[0]),
                     f64::from(t.height) * f64::from(scale[1]),
                 );
-                let light = if s.lightmap < 0 {
-                    SurfaceLight::Vertex
-                } else {
-                    match lightmaps.get(s.lightmap) {
-                        Some(m) => {
-                            SurfaceLight::Lightmap(DVec2::new(m.width() as f64, m.height() as f64))
-                        }
+                let named = uses[s.shader as usize].info.lightmap_image.as_deref();
+                let key = match (s.lightmap, named) {
+                    (i, _) if i >= 0 => Some(Some(i as u32)),
+                    (_, Some(image)) => Some(lightmaps.named_key(image)),
+                    _ => None,
+                };
+                let light = match key {
+                    None => SurfaceLight::Vertex,
+                    Some(key) => match key.and_then(|k| lightmaps.get_key(k).map(|m| (k, m))) {
+                        Some((key, m)) => SurfaceLight::Lightmap {
+                            key,
+                            size: DVec2::new(m.width() as f64, m.height() as f64),
+                        },
                         None => SurfaceLight::Missing,
-                    }
+                    },
                 };
                 (
                     si,

@@ -943,8 +943,10 @@ pub(crate) fn surface_triangles(
 /// How a surface is lit, as the preparation needs to know it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) enum SurfaceLight {
-    /// From its light map, of this size in texels.
-    Lightmap(DVec2),
+    /// From its light map: its key in the map's
+    /// [`LightmapSet`](crate::lightmaps::LightmapSet) and its size in
+    /// texels.
+    Lightmap { key: u32, size: DVec2 },
     /// Its light map is missing: flat.
     Missing,
     /// From its vertex colours.
@@ -966,7 +968,7 @@ pub(crate) fn surface_pieces(
 ) -> SurfaceOut {
     let s = &bsp.surfaces[si];
     let lm_scale = match light {
-        SurfaceLight::Lightmap(size) => size,
+        SurfaceLight::Lightmap { size, .. } => size,
         _ => DVec2::splat(LIGHTMAP_SIZE as f64),
     };
     let (verts, front, tris) = surface_triangles(bsp, s, texture_size, lm_scale);
@@ -1023,7 +1025,7 @@ pub(crate) fn surface_pieces(
         // One light ratio for the whole face, so that its pieces' samples
         // lie on one grid (vertex-lit and flat light is linear: the
         // coarsest).
-        let ratio = if let SurfaceLight::Lightmap(_) = light {
+        let ratio = if let SurfaceLight::Lightmap { .. } = light {
             let lookup = LightLookup::new(&face.verts, lo, hi);
             out.texels_per_luxel
                 .extend(illumination::texels_per_luxel(&lookup));
@@ -1041,10 +1043,7 @@ pub(crate) fn surface_pieces(
             let verts = drop_repeated(g.verts);
             let lookup = LightLookup::new(&verts, lo, hi).with_ratio(ratio);
             out.lights.push(match light {
-                SurfaceLight::Lightmap(_) => PieceLight::Lightmap {
-                    index: s.lightmap as u32,
-                    lookup,
-                },
+                SurfaceLight::Lightmap { key, .. } => PieceLight::Lightmap { key, lookup },
                 SurfaceLight::Missing => PieceLight::Flat { lookup },
                 SurfaceLight::Vertex => PieceLight::Vertex { lookup },
             });

@@ -177,6 +177,11 @@ pub struct ShaderInfo {
     /// Keywords parsed and skipped (see the module doc), lower case, in
     /// script order; an unknown `surfaceparm` value as `surfaceparm VALUE`.
     pub skipped: Vec<String>,
+    /// The light map this shader draws in place of `$lightmap`: the image
+    /// of its first stage with `tcGen lightmap` and an image under `maps/`,
+    /// in a shader with no `$lightmap` stage (q3map2's shaders for external
+    /// light maps; [`crate::lightmaps`]).
+    pub lightmap_image: Option<String>,
 }
 
 /// The keywords of a shader's body that Quake 3's renderer reads (or skips
@@ -446,6 +451,12 @@ fn parse_body(t: &mut Tokenizer) -> ShaderInfo {
             cloud_height,
             clouds,
         });
+    }
+    if !stages.iter().any(|s| s.lightmap) {
+        info.lightmap_image = stages
+            .iter()
+            .find(|s| s.map_lightmap())
+            .and_then(|s| s.image.clone());
     }
     choose_base(&stages, &mut info);
     info

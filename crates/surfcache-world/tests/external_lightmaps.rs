@@ -128,3 +128,58 @@ fn light_maps_beside_a_bsp_file_of_any_size_and_bad_ones_lit_flat() {
         );
     }
 }
+
+#[test]
+fn a_shader_that_draws_a_light_map_file_lights_its_surfaces_from_it() {
+    // q3map2's shaders for external light maps in Quake 3: the light stage
+    // is the file with tcGen lightmap, the surface's index says vertex.
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("shader-lightmaps");
+    let _ = std::fs::remove_dir_all(&dir);
+    for d in ["maps/small", "scripts", "textures/test"] {
+        std::fs::create_dir_all(dir.join(d)).unwrap();
+    }
+    let options = LoadOptions::default();
+    let reference = common::small_bsp();
+    let (lit, _) = Assets::none()
+        .prepare_bsp("small".into(), reference.clone(), &options)
+        .map(|m| Assets::none().finish(m, &options))
+        .unwrap();
+    let mut bsp = reference;
+    let lump = bsp.lightmaps[0].clone();
+    bsp.lightmaps.clear();
+    for s in &mut bsp.surfaces {
+        s.lightmap = -3;
+    }
+    std::fs::write(dir.join("maps/small.bsp"), bsp.to_bytes()).unwrap();
+    std::fs::write(dir.join("maps/small/lm_0000.tga"), tga(&lump)).unwrap();
+    std::fs::write(
+        dir.join("textures/test/base.tga"),
+        // The placeholder's size, so that the pieces are the reference's.
+        tga(&Lightmap::new(128, 128, vec![77; 128 * 128 * 3]).unwrap()),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("scripts/q3map2_small.shader"),
+        "textures/test/floor\n{\n\tdpReflectCube env/x\n\t{\n\t\tmap maps/small/lm_0000.tga\n\t\ttcGen lightmap\n\t\trgbGen identity\n\t}\n\t{\n\t\tmap textures/test/base.tga\n\t\tblendFunc GL_DST_COLOR GL_ZERO\n\t}\n}\n",
+    )
+    .unwrap();
+    let assets = Assets::open(&dir).unwrap();
+    let info = assets.shaders().get("textures/test/floor").unwrap();
+    assert_eq!(
+        info.lightmap_image.as_deref(),
+        Some("maps/small/lm_0000.tga")
+    );
+    assert_eq!(info.image.as_deref(), Some("textures/test/base.tga"));
+    assert_eq!(info.skipped, ["dpreflectcube"]);
+    let m = assets.prepare("small", &options).unwrap();
+    assert_eq!(
+        m.textures[0].file.as_deref(),
+        Some("textures/test/base.tga")
+    );
+    assert_eq!(m.skipped_keywords.get("dpreflectcube"), Some(&1));
+    assert_eq!(m.lightmaps.report.external_read, 1);
+    let (scene, warnings) = assets.finish(m, &options);
+    assert_eq!(warnings.total(), 0, "{warnings:?}");
+    assert_eq!(scene.pieces, lit.pieces);
+    assert!(scene.illumination == lit.illumination, "the lump's light");
+}
