@@ -223,7 +223,7 @@ impl LightmapPlace<'_> {
         let cap = self.search.limits().max_file_bytes;
         for file in candidates {
             if let Some(dir) = self.beside {
-                let rel = file.strip_prefix("maps/").unwrap_or(&file);
+                let rel = file.strip_prefix("maps/").unwrap_or(file);
                 let path: PathBuf = dir.join(rel);
                 if path.is_file() {
                     let bytes = read_file_capped(&path, cap)?;
