@@ -183,3 +183,65 @@ fn a_shader_that_draws_a_light_map_file_lights_its_surfaces_from_it() {
     assert_eq!(scene.pieces, lit.pieces);
     assert!(scene.illumination == lit.illumination, "the lump's light");
 }
+
+/// A zip archive of stored (uncompressed) files.
+fn pk3(files: &[(&str, &[u8])]) -> Vec<u8> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    let mut zip = zip::ZipWriter::new(&mut out);
+    let options =
+        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    for (name, data) in files {
+        zip.start_file(*name, options).unwrap();
+        std::io::Write::write_all(&mut zip, data).unwrap();
+    }
+    zip.finish().unwrap();
+    out.into_inner()
+}
+
+#[test]
+fn archives_of_any_name_and_pk3dir_folders_override_in_engine_order() {
+    use surfcache_world::SearchPath;
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join("search-order");
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(dir.join("Mid.pk3dir/textures")).unwrap();
+    std::fs::create_dir_all(dir.join("textures")).unwrap();
+    // data.pk3 < Mid.pk3dir < textures.pk3 < ZZZ-patch.pk3 (case folded),
+    // then the loose folders over all.
+    std::fs::write(
+        dir.join("data.pk3"),
+        pk3(&[
+            ("textures/a.tga", b"data"),
+            ("textures/b.tga", b"data"),
+            ("textures/c.tga", b"data"),
+            ("textures/d.tga", b"data"),
+            ("textures/e.tga", b"data"),
+        ]),
+    )
+    .unwrap();
+    std::fs::write(dir.join("Mid.pk3dir/textures/b.tga"), b"mid").unwrap();
+    std::fs::write(dir.join("Mid.pk3dir/textures/c.tga"), b"mid").unwrap();
+    std::fs::write(
+        dir.join("textures.pk3"),
+        pk3(&[
+            ("textures/c.tga", b"textures"),
+            ("textures/d.tga", b"textures"),
+        ]),
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("ZZZ-patch.pk3"),
+        pk3(&[("textures/d.tga", b"zzz"), ("textures/e.tga", b"zzz")]),
+    )
+    .unwrap();
+    std::fs::write(dir.join("textures/e.tga"), b"loose").unwrap();
+    let search = SearchPath::open(&dir).unwrap();
+    let read = |f: &str| String::from_utf8(search.read(f).unwrap()).unwrap();
+    assert_eq!(read("textures/a.tga"), "data");
+    assert_eq!(read("textures/b.tga"), "mid");
+    assert_eq!(read("textures/c.tga"), "textures");
+    assert_eq!(read("TEXTURES\\D.tga"), "zzz");
+    assert_eq!(read("textures/e.tga"), "loose");
+    // A .pk3dir's files are at their paths inside it, not under its name.
+    assert!(!search.contains("mid.pk3dir/textures/b.tga"));
+    assert_eq!(search.archives().count(), 3);
+}
