@@ -183,6 +183,9 @@ pub struct Flight {
     pub scene: Scene,
     /// The fly-through.
     pub path: CameraPath,
+    /// What the tour was made from, where not from two or more spawn
+    /// points (a map with one, or none): for the summary.
+    pub tour_from: Option<String>,
 }
 
 /// Frames of a fly-through without `--frames`.
@@ -219,7 +222,11 @@ impl FlyArgs {
     pub fn load(&self, opened: Option<(MapArg, Assets)>) -> Result<Flight> {
         let Some((map, assets)) = opened else {
             let (scene, path) = builtin_scene(&BuiltinOptions::default());
-            return Ok(Flight { scene, path });
+            return Ok(Flight {
+                scene,
+                path,
+                tour_from: None,
+            });
         };
         let name = map.as_loader_arg();
         let options = LoadOptions {
@@ -261,7 +268,13 @@ impl FlyArgs {
                 path.duration()
             ),
         }
-        Ok(Flight { scene, path })
+        let tour_from = (tour.made_from != TourSource::SpawnPoints)
+            .then(|| format!("{} stops made from {}", tour.stops, tour.made_from));
+        Ok(Flight {
+            scene,
+            path,
+            tour_from,
+        })
     }
 
     /// The renderer's options these flags describe; `budget` is the
@@ -437,6 +450,10 @@ pub struct RunSummary {
     pub pages: u64,
     /// The texel density of the map (`--density`): `native` or `ideal:D`.
     pub texel_density: String,
+    /// What the tour was made from where not from the map's spawn points
+    /// (absent for those, and for the built-in scene's own path).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tour: Option<String>,
 }
 
 impl RunSummary {
@@ -468,6 +485,7 @@ impl RunSummary {
             arena_bytes: cache.map_or(0, |(c, _)| c.arena_bytes()),
             pages: cs.map_or(0, |s| s.pages),
             texel_density: crate::options::density_flag(args.density),
+            tour: None,
         }
     }
 }
@@ -529,7 +547,7 @@ pub fn run(args: Args) -> Result<()> {
     if let (Some(c), Some(out)) = (&cache, debugger) {
         write_debugger(&debugger_path, out, c.pages(), c.class_stats())?;
     }
-    let summary = RunSummary::new(
+    let mut summary = RunSummary::new(
         &frames,
         &flight.scene,
         &args.fly,
@@ -537,6 +555,7 @@ pub fn run(args: Args) -> Result<()> {
         cache.as_ref().zip(size),
         renderer.options().build_budget,
     );
+    summary.tour = flight.tour_from.clone();
     serde_json::to_writer_pretty(&mut json, &summary)
         .map_err(std::io::Error::from)
         .and_then(|()| writeln!(json))
@@ -593,6 +612,9 @@ fn print_table(out: &mut impl Write, summary: &RunSummary, dir: &Path) -> std::i
         r.threads,
         if r.cached { "" } else { ", no cache" }
     )?;
+    if let Some(tour) = &r.tour {
+        writeln!(out, "tour               {tour}")?;
+    }
     writeln!(out, "frames             {}", s.frames)?;
     if r.cached {
         let arena = r.arena_bytes as f64 / f64::from(1u32 << 20);

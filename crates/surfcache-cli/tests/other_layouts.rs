@@ -155,7 +155,17 @@ fn a_map_with_one_spawn_point_runs_and_says_what_its_tour_is_made_from() {
         "--out",
         out.to_str().unwrap(),
     ]);
-    ok(&run);
+    let table = ok(&run);
+    assert!(
+        table.contains("tour               ") && table.contains("stops made from"),
+        "{table}"
+    );
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("stats.json")).unwrap()).unwrap();
+    assert!(
+        stats["tour"].as_str().unwrap().contains("made from"),
+        "{stats}"
+    );
     let err = String::from_utf8_lossy(&run.stderr);
     assert!(
         err.contains("1 of 1 spawn points usable") && err.contains("made from"),
