@@ -870,6 +870,32 @@ mod tests {
     }
 
     #[test]
+    fn keywords_quake_3_does_not_read_are_skipped_and_listed() {
+        let s = one(
+            "textures/x/y\n{\n qer_editorimage textures/x/y.tga\n q3map_lightmapSize 512 512\n surfaceparm nolightmap\n surfaceparm grasssteps\n dpOffsetMapping - 2\n nopicmip\n {\n  map textures/x/y.tga\n  stage diffuseMap\n  rgbGen identity\n }\n}\n",
+        );
+        assert_eq!(
+            s.skipped,
+            [
+                "qer_editorimage",
+                "q3map_lightmapsize",
+                "surfaceparm grasssteps",
+                "dpoffsetmapping",
+                "stage"
+            ]
+        );
+        assert!(s.nolightmap);
+        assert_eq!(s.image.as_deref(), Some("textures/x/y.tga"));
+        // A light-style stage of q3map2 (after $lightmap) is neither the
+        // base nor the shader's light map.
+        let s = one(
+            "void3/5D65\n{\n {\n  map $lightmap\n }\n {\n  map maps/void3/lm_0000.tga\n  blendFunc GL_SRC_ALPHA GL_ONE\n  tcGen lightmap\n }\n {\n  map textures/a/b.tga\n  blendFunc filter\n }\n}\n",
+        );
+        assert_eq!(s.lightmap_image, None);
+        assert_eq!(s.image.as_deref(), Some("textures/a/b.tga"));
+    }
+
+    #[test]
     fn garbage_does_not_panic() {
         let mut t = ShaderTable::new();
         t.add_script("{ { } } name { map \"unterminated");

@@ -33,7 +33,12 @@
 //!    leads from one spawn point to the next (doors are drawn shut, lifts
 //!    are not taken), the camera walks to the farthest place it can reach
 //!    and the tour cuts to the next spawn point, as a teleporter would; the
-//!    order keeps such cuts as few as it can.
+//!    order keeps such cuts as few as it can. A map with fewer than two
+//!    spawn points in clear space (one, none, or only another mode's) is
+//!    toured by [`plan_any`] through its other named places (intermission
+//!    and team points, teleporter destinations) and places spread over its
+//!    open space, each the farthest walk from the stops so far
+//!    ([`TourSource`]).
 //! 4. **Straightening.** Each leg's zig-zag over the lattice is pulled
 //!    taut: from each point the walk jumps to the farthest later point that
 //!    a clear straight segment reaches without leaving the floor's height
@@ -749,49 +754,19 @@ fn open_space_stops(
     min_gap: f32,
 ) -> Vec<u32> {
     let mut stops: Vec<u32> = Vec::new();
-    let start = match seeds.first() {
-        Some(&f) => f,
-        None => {
-            // Union-find over the steps, taken both ways.
-            let n = graph.points.len();
-            let mut parent: Vec<u32> = (0..n as u32).collect();
-            fn root(parent: &mut [u32], mut x: u32) -> u32 {
-                while parent[x as usize] != x {
-                    parent[x as usize] = parent[parent[x as usize] as usize];
-                    x = parent[x as usize];
-                }
-                x
+    let mut from: Vec<u32> = seeds.to_vec();
+    if from.is_empty() {
+        match largest_space(graph, standing) {
+            Some(x) => {
+                stops.push(x);
+                from.push(x);
             }
-            for (a, edges) in graph.edges.iter().enumerate() {
-                for &(b, _) in edges {
-                    let (ra, rb) = (root(&mut parent, a as u32), root(&mut parent, b));
-                    if ra != rb {
-                        parent[ra.max(rb) as usize] = ra.min(rb);
-                    }
-                }
-            }
-            let mut size = vec![0u32; n];
-            for x in 0..standing as u32 {
-                let r = root(&mut parent, x);
-                size[r as usize] += 1;
-            }
-            let Some(best) = (0..n).max_by_key(|&r| (size[r], Reverse(r))) else {
-                return Vec::new();
-            };
-            if size[best] < 2 {
-                return Vec::new();
-            }
-            match (0..standing as u32).find(|&x| root(&mut parent, x) == best as u32) {
-                Some(x) => {
-                    stops.push(x);
-                    x
-                }
-                None => return Vec::new(),
-            }
+            None => return stops,
         }
-    };
-    let (mut nearest, _) = graph.dijkstra(start);
-    for &s in seeds.iter().skip(1) {
+    }
+    // The walk from the nearest stop so far, per place.
+    let mut nearest = vec![f32::INFINITY; graph.points.len()];
+    for &s in &from {
         let (d, _) = graph.dijkstra(s);
         for (m, dn) in nearest.iter_mut().zip(d) {
             *m = m.min(dn);
@@ -811,7 +786,51 @@ fn open_space_stops(
             *m = m.min(dn);
         }
     }
+    // Seeds shut in a space too small for a second stop (a teleporter's
+    // destination in a closet): the largest space as well, which the tour
+    // cuts to.
+    if !seeds.is_empty() && seeds.len() + stops.len() < 2 {
+        let rest = count.saturating_sub(seeds.len()).max(1);
+        stops.extend(
+            open_space_stops(graph, standing, &[], rest, min_gap)
+                .into_iter()
+                .filter(|s| !seeds.contains(s)),
+        );
+    }
     stops
+}
+
+/// A place (among the first `standing` of `graph`) of the largest set of
+/// places joined by steps, taken either way; `None` where no two places
+/// are joined.
+fn largest_space(graph: &Graph, standing: usize) -> Option<u32> {
+    let n = graph.points.len();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn root(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            parent[x as usize] = parent[parent[x as usize] as usize];
+            x = parent[x as usize];
+        }
+        x
+    }
+    for (a, edges) in graph.edges.iter().enumerate() {
+        for &(b, _) in edges {
+            let (ra, rb) = (root(&mut parent, a as u32), root(&mut parent, b));
+            if ra != rb {
+                parent[ra.max(rb) as usize] = ra.min(rb);
+            }
+        }
+    }
+    let mut size = vec![0u32; n];
+    for x in 0..standing as u32 {
+        let r = root(&mut parent, x);
+        size[r as usize] += 1;
+    }
+    let best = (0..n).max_by_key(|&r| (size[r], Reverse(r)))?;
+    if size[best] < 2 {
+        return None;
+    }
+    (0..standing as u32).find(|&x| root(&mut parent, x) == best as u32)
 }
 
 /// A closed visiting order of `members` (indexes into the distance
