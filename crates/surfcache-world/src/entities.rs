@@ -123,16 +123,20 @@ pub fn spawn_points(entities: &[Entity]) -> Vec<SpawnPoint> {
 }
 
 /// The other places a map names for players and cameras, in file order:
-/// `info_player_intermission` and any other `info_player_*`, and `team_*`
-/// entities with an origin (spawn points of other modes, flags and bases),
-/// leaving out the [`SPAWN_CLASSES`]. A tour stops there when a map has
+/// `info_player_intermission` and any other `info_player_*`, other
+/// intermission points (`*_intermission`), `team_*` entities (spawn points
+/// of other modes, flags and bases) and any other class with `spawn` in its
+/// name, with an origin, leaving out the [`SPAWN_CLASSES`]. A tour stops there when a map has
 /// fewer than two spawn points (a map made for another mode).
 pub fn waypoints(entities: &[Entity]) -> Vec<SpawnPoint> {
     entities
         .iter()
         .filter(|e| {
             let c = e.classname().to_ascii_lowercase();
-            (c.starts_with("info_player_") || c.starts_with("team_"))
+            (c.starts_with("info_player_")
+                || c.starts_with("team_")
+                || c.ends_with("_intermission")
+                || c.contains("spawn"))
                 && !SPAWN_CLASSES.contains(&c.as_str())
         })
         .filter_map(|e| {
@@ -228,6 +232,21 @@ mod tests {
         assert_eq!(l.len(), 1);
         assert_eq!(l[0].intensity, 200.0);
         assert_eq!(l[0].color, Vec3::new(1.0, 0.5, 0.0));
+    }
+
+    #[test]
+    fn waypoints_are_the_other_named_places() {
+        let e = parse_entities(
+            r#"{ "classname" "info_player_deathmatch" "origin" "1 1 1" }
+{ "classname" "info_player_intermission" "origin" "2 2 2" }
+{ "classname" "team_CTF_redflag" "origin" "3 3 3" }
+{ "classname" "info_alien_intermission" "origin" "4 4 4" }
+{ "classname" "team_human_spawn" "origin" "5 5 5" }
+{ "classname" "weapon_rocketlauncher" "origin" "6 6 6" }
+{ "classname" "info_player_start" }"#,
+        );
+        let w: Vec<f32> = waypoints(&e).iter().map(|p| p.origin[0]).collect();
+        assert_eq!(w, [2.0, 3.0, 4.0, 5.0]);
     }
 
     #[test]
