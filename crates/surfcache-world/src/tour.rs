@@ -33,7 +33,12 @@
 //!    leads from one spawn point to the next (doors are drawn shut, lifts
 //!    are not taken), the camera walks to the farthest place it can reach
 //!    and the tour cuts to the next spawn point, as a teleporter would; the
-//!    order keeps such cuts as few as it can.
+//!    order keeps such cuts as few as it can. A map with fewer than two
+//!    spawn points in clear space (one, none, or only another mode's) is
+//!    toured by [`plan_any`] through its other named places (intermission
+//!    and team points, teleporter destinations) and places spread over its
+//!    open space, each the farthest walk from the stops so far
+//!    ([`TourSource`]).
 //! 4. **Straightening.** Each leg's zig-zag over the lattice is pulled
 //!    taut: from each point the walk jumps to the farthest later point that
 //!    a clear straight segment reaches without leaving the floor's height
@@ -141,6 +146,38 @@ impl Default for TourOptions {
     }
 }
 
+/// What a tour's stops were taken from: the first of these that gives two
+/// or more stops in clear space (see [`plan_any`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum TourSource {
+    /// The map's spawn points (two or more usable).
+    SpawnPoints,
+    /// The spawn points and the other places the map names for players
+    /// and cameras: intermission points, other `info_player_*` and `team_*`
+    /// entities, teleporter destinations.
+    Entities,
+    /// The spawn points and named places that are usable (fewer than
+    /// [`TourOptions::min_spawns`]: one, or none) and places spread over
+    /// the open space they stand in (else over the largest connected open
+    /// space), farthest first.
+    OpenSpace,
+}
+
+impl std::fmt::Display for TourSource {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            TourSource::SpawnPoints => "spawn points",
+            TourSource::Entities => {
+                "spawn points, intermission and team points, teleporter destinations"
+            }
+            TourSource::OpenSpace => {
+                "the usable spawn and named points, and places spread over the open space"
+            }
+        })
+    }
+}
+
 /// Why no tour could be planned.
 #[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
 pub enum TourError {
@@ -151,6 +188,9 @@ pub enum TourError {
     /// The map has no brushes to find floors on.
     #[error("no blocking brushes: no floors to walk on")]
     NoBrushes,
+    /// No two standing places join: nowhere to fly.
+    #[error("no open space: {0} standing places, no two of them joined by a walk")]
+    NoOpenSpace(usize),
     /// An option is out of its range.
     #[error("invalid tour option: {0}")]
     Option(String),
@@ -169,6 +209,10 @@ pub struct Tour {
     pub visits: Vec<usize>,
     /// Spawn points left out: those not standing in clear space.
     pub left_out: Vec<usize>,
+    /// What the stops were taken from.
+    pub made_from: TourSource,
+    /// Stops the route passes through, spawn points included.
+    pub stops: usize,
     /// Standing places on the lattice.
     pub standing_places: usize,
     /// Per corner of `route`, whether it is a spawn point (its arc is kept
@@ -332,22 +376,59 @@ fn spawn_eye(solid: &Solid, origin: Vec3, o: &TourOptions) -> Option<Vec3> {
     solid.point_clear(eye, o.clearance * 0.5).then_some(eye)
 }
 
-/// The default tour of a scene: its spawn points through its solid space
-/// with [`TourOptions::default`], and the camera's motion along it.
+/// The default tour of a scene ([`plan_any`]: its spawn points, else its
+/// other named places, else its open space) through its solid space with
+/// [`TourOptions::default`], and the camera's motion along it.
 pub fn scene_tour(scene: &Scene) -> Result<(Tour, CameraPath), TourError> {
-    let tour = plan(&scene.solid, &scene.spawn_points, &TourOptions::default())?;
+    let tour = plan_any(
+        &scene.solid,
+        &scene.spawn_points,
+        &scene.waypoints,
+        &TourOptions::default(),
+    )?;
     let path = tour.camera_path(&scene.solid);
     Ok((tour, path))
 }
 
-/// Plans a tour of `spawns` through `solid` (see the [module doc](self)).
+/// Plans a tour of `spawns` through `solid` (see the [module doc](self)):
+/// an error unless two or more of them stand in clear space.
 pub fn plan(
     solid: &Solid,
     spawns: &[SpawnPoint],
     options: &TourOptions,
 ) -> Result<Tour, TourError> {
+    plan_stops(solid, spawns, None, options)
+}
+
+/// Plans a tour for any map with room to walk. Where fewer than two of
+/// `spawns` stand in clear space (a map with one spawn point, or none, or
+/// only those of a mode the map was not made for), the stops are the
+/// spawn points, `waypoints` (the other places the map names,
+/// [`crate::entities::waypoints`]) and the teleporters' destinations that
+/// stand in clear space; where those are fewer than
+/// [`TourOptions::min_spawns`], places spread over the open space they
+/// stand in (over the largest connected open space where there are none)
+/// join them, farthest first. [`Tour::made_from`] says which. With two or
+/// more usable spawn points this is [`plan`], stop for stop; it fails only
+/// where no two standing places are joined ([`TourError::NoOpenSpace`]) or
+/// the map has no brushes.
+pub fn plan_any(
+    solid: &Solid,
+    spawns: &[SpawnPoint],
+    waypoints: &[SpawnPoint],
+    options: &TourOptions,
+) -> Result<Tour, TourError> {
+    plan_stops(solid, spawns, Some(waypoints), options)
+}
+
+fn plan_stops(
+    solid: &Solid,
+    spawns: &[SpawnPoint],
+    waypoints: Option<&[SpawnPoint]>,
+    options: &TourOptions,
+) -> Result<Tour, TourError> {
     options.check()?;
-    if spawns.len() < 2 {
+    if spawns.len() < 2 && waypoints.is_none() {
         return Err(TourError::TooFewSpawnPoints(spawns.len()));
     }
     if solid.is_empty() {
@@ -486,20 +567,63 @@ pub fn plan(
         spawn_node
             .push(spawn_eye(solid, Vec3::from(s.origin), o).map(|eye| attach(&mut graph, eye)));
     }
+    // The stops: the spawn points first; where fewer than two are usable
+    // (and a fallback is asked for), the map's other places, then places
+    // over its open space.
+    let mut origins: Vec<Vec3> = spawns.iter().map(|s| Vec3::from(s.origin)).collect();
+    let distinct_usable = |origins: &[Vec3], nodes: &[Option<u32>]| -> Vec<usize> {
+        (0..origins.len())
+            .filter(|&i| {
+                nodes[i].is_some() && !(0..i).any(|j| origins[j].distance(origins[i]) < 1.0)
+            })
+            .collect()
+    };
+    let mut made_from = TourSource::SpawnPoints;
+    if let Some(waypoints) = waypoints
+        && distinct_usable(&origins, &spawn_node).len() < 2
+    {
+        made_from = TourSource::Entities;
+        let extra = waypoints
+            .iter()
+            .map(|w| Vec3::from(w.origin))
+            .chain(solid.teleporters().iter().map(|t| t.destination));
+        for origin in extra {
+            spawn_node.push(spawn_eye(solid, origin, o).map(|eye| attach(&mut graph, eye)));
+            origins.push(origin);
+        }
+        // Too few named places for a tour of `min_spawns`: places over the
+        // open space join them, farthest first.
+        let seeds: Vec<u32> = distinct_usable(&origins, &spawn_node)
+            .iter()
+            .filter_map(|&i| spawn_node[i])
+            .collect();
+        if seeds.len() < o.min_spawns.max(2) {
+            let min_gap = 2.0 * std::f32::consts::SQRT_2 * spacing;
+            let more = open_space_stops(&graph, standing, &seeds, o.min_spawns.max(2), min_gap);
+            if !more.is_empty() {
+                made_from = TourSource::OpenSpace;
+            }
+            for node in more {
+                spawn_node.push(Some(node));
+                origins.push(graph.points[node as usize]);
+            }
+        }
+        if distinct_usable(&origins, &spawn_node).len() < 2 {
+            return Err(TourError::NoOpenSpace(standing));
+        }
+    }
 
-    // Distances between spawn points; regions of spawn points that reach
-    // each other. Spawn points at one place (a deathmatch and a team spawn
-    // point, say) are one stop.
-    let same_as: Vec<usize> = (0..spawns.len())
+    // Distances between stops; regions of stops that reach each other.
+    // Spawn points at one place (a deathmatch and a team spawn point, say)
+    // are one stop.
+    let same_as: Vec<usize> = (0..origins.len())
         .map(|i| {
             (0..i)
-                .find(|&j| {
-                    Vec3::from(spawns[j].origin).distance(Vec3::from(spawns[i].origin)) < 1.0
-                })
+                .find(|&j| origins[j].distance(origins[i]) < 1.0)
                 .unwrap_or(i)
         })
         .collect();
-    let usable: Vec<usize> = (0..spawns.len())
+    let usable: Vec<usize> = (0..origins.len())
         .filter(|&i| spawn_node[i].is_some() && same_as[i] == i)
         .collect();
     // Per spawn point, its shortest-walk tree: the distances to the other
@@ -599,19 +723,120 @@ pub fn plan(
             }
         }
     }
-    let visits: Vec<usize> = order.iter().map(|&a| usable[a]).collect();
+    let stops: Vec<usize> = order.iter().map(|&a| usable[a]).collect();
     let left_out = (0..spawns.len())
-        .filter(|&i| !visits.contains(&same_as[i]))
+        .filter(|&i| !stops.contains(&same_as[i]))
+        .collect();
+    let visits = stops
+        .iter()
+        .copied()
+        .filter(|&i| i < spawns.len())
         .collect();
     Ok(Tour {
         route,
         visits,
         left_out,
+        made_from,
+        stops: stops.len(),
         standing_places: standing,
         pinned,
         cut_after,
         options: *o,
     })
+}
+
+/// Standing places (indexes of `graph`, among its first `standing`: the
+/// lattice's) spread over the open space that `seeds` (stops already
+/// chosen) stand in, or where there are none over the largest set of
+/// places joined by steps (either way), until there are `count` stops with
+/// the seeds: each next the place whose walk from the stops so far is
+/// longest. Fewer where the space runs out (no place farther than
+/// `min_gap` from a stop).
+fn open_space_stops(
+    graph: &Graph,
+    standing: usize,
+    seeds: &[u32],
+    count: usize,
+    min_gap: f32,
+) -> Vec<u32> {
+    let mut stops: Vec<u32> = Vec::new();
+    let mut from: Vec<u32> = seeds.to_vec();
+    if from.is_empty() {
+        match largest_space(graph, standing) {
+            Some(x) => {
+                stops.push(x);
+                from.push(x);
+            }
+            None => return stops,
+        }
+    }
+    // The walk from the nearest stop so far, per place.
+    let mut nearest = vec![f32::INFINITY; graph.points.len()];
+    for &s in &from {
+        let (d, _) = graph.dijkstra(s);
+        for (m, dn) in nearest.iter_mut().zip(d) {
+            *m = m.min(dn);
+        }
+    }
+    while seeds.len() + stops.len() < count {
+        let far = (0..standing)
+            .filter(|&n| nearest[n].is_finite())
+            .max_by(|&a, &b| nearest[a].total_cmp(&nearest[b]).then(b.cmp(&a)));
+        let Some(far) = far else { break };
+        if nearest[far] <= min_gap {
+            break;
+        }
+        stops.push(far as u32);
+        let (d, _) = graph.dijkstra(far as u32);
+        for (m, dn) in nearest.iter_mut().zip(d) {
+            *m = m.min(dn);
+        }
+    }
+    // Seeds shut in a space too small for a second stop (a teleporter's
+    // destination in a closet): the largest space as well, which the tour
+    // cuts to.
+    if !seeds.is_empty() && seeds.len() + stops.len() < 2 {
+        let rest = count.saturating_sub(seeds.len()).max(1);
+        stops.extend(
+            open_space_stops(graph, standing, &[], rest, min_gap)
+                .into_iter()
+                .filter(|s| !seeds.contains(s)),
+        );
+    }
+    stops
+}
+
+/// A place (among the first `standing` of `graph`) of the largest set of
+/// places joined by steps, taken either way; `None` where no two places
+/// are joined.
+fn largest_space(graph: &Graph, standing: usize) -> Option<u32> {
+    let n = graph.points.len();
+    let mut parent: Vec<u32> = (0..n as u32).collect();
+    fn root(parent: &mut [u32], mut x: u32) -> u32 {
+        while parent[x as usize] != x {
+            parent[x as usize] = parent[parent[x as usize] as usize];
+            x = parent[x as usize];
+        }
+        x
+    }
+    for (a, edges) in graph.edges.iter().enumerate() {
+        for &(b, _) in edges {
+            let (ra, rb) = (root(&mut parent, a as u32), root(&mut parent, b));
+            if ra != rb {
+                parent[ra.max(rb) as usize] = ra.min(rb);
+            }
+        }
+    }
+    let mut size = vec![0u32; n];
+    for x in 0..standing as u32 {
+        let r = root(&mut parent, x);
+        size[r as usize] += 1;
+    }
+    let best = (0..n).max_by_key(|&r| (size[r], Reverse(r)))?;
+    if size[best] < 2 {
+        return None;
+    }
+    (0..standing as u32).find(|&x| root(&mut parent, x) == best as u32)
 }
 
 /// A closed visiting order of `members` (indexes into the distance
@@ -1158,6 +1383,65 @@ mod tests {
         assert!(matches!(
             plan(&Solid::default(), &[s, s], &bad),
             Err(TourError::Option(_))
+        ));
+    }
+
+    #[test]
+    fn one_spawn_point_named_places_or_none_still_give_a_tour() {
+        // The room of the test above: one spawn point, then none, then an
+        // intermission point and a flag instead.
+        let solid = crate::solid::tests::boxes(&[
+            (Vec3::new(0.0, 0.0, -16.0), Vec3::new(1024.0, 512.0, 0.0)),
+            (Vec3::new(496.0, 0.0, 0.0), Vec3::new(528.0, 400.0, 256.0)),
+        ]);
+        let at = |x: f32, y: f32| SpawnPoint {
+            origin: [x, y, 24.0],
+            angle: 0.0,
+        };
+        let o = TourOptions::default();
+        assert_eq!(
+            plan(&solid, &[at(256.0, 100.0)], &o),
+            Err(TourError::TooFewSpawnPoints(1))
+        );
+        for (spawns, named, from, visits) in [
+            (vec![at(256.0, 100.0)], vec![], TourSource::OpenSpace, 1),
+            (vec![], vec![], TourSource::OpenSpace, 0),
+            (
+                vec![at(256.0, 100.0)],
+                vec![at(768.0, 100.0)],
+                TourSource::OpenSpace,
+                1,
+            ),
+            (
+                vec![],
+                (0..6)
+                    .map(|k| at(100.0 + 160.0 * k as f32, 460.0))
+                    .collect(),
+                TourSource::Entities,
+                0,
+            ),
+        ] {
+            let tour = plan_any(&solid, &spawns, &named, &o).unwrap();
+            assert_eq!(tour.made_from, from, "{spawns:?} {named:?}");
+            assert_eq!(tour.visits.len(), visits);
+            assert!(tour.stops >= 2 && tour.stops <= o.min_spawns.max(named.len()));
+            // Stops on both sides of the wall, every leg walked.
+            let lap = &tour.camera_path(&solid).pieces()[0];
+            assert!(lap.iter().any(|p| p.x < 496.0) && lap.iter().any(|p| p.x > 528.0));
+            assert_eq!(tour.cuts(), 0);
+        }
+        // With two spawn points, plan_any is plan.
+        let two = [at(256.0, 100.0), at(768.0, 100.0)];
+        assert_eq!(
+            plan_any(&solid, &two, &[at(100.0, 460.0)], &o),
+            plan(&solid, &two, &o)
+        );
+        // A floor too small to stand on: an error, not a panic.
+        let tiny =
+            crate::solid::tests::boxes(&[(Vec3::new(0.0, 0.0, -16.0), Vec3::new(8.0, 8.0, 0.0))]);
+        assert!(matches!(
+            plan_any(&tiny, &[], &[], &o),
+            Err(TourError::NoOpenSpace(_))
         ));
     }
 
