@@ -1,6 +1,7 @@
 //! `surfcache bench blend [--json] [--min-ms MS]`: blending throughput, the
 //! ratio to a copy of the same bytes and the speed-up over the reference,
-//! measured in one run by `surfcache_texels::measure`.
+//! and every kernel this CPU runs side by side, measured in one run by
+//! `surfcache_texels::measure`.
 
 use std::io::Write;
 use std::time::Duration;
@@ -50,6 +51,17 @@ struct Case {
     texels_per_s: f64,
     ratio_to_memcpy: f64,
     speedup_over_reference: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    cycles_per_texel: Option<f64>,
+    /// Every kernel this CPU runs, widest first (the first is the fast path).
+    kernels: Vec<KernelCase>,
+}
+
+#[derive(serde::Serialize)]
+struct KernelCase {
+    kernel: &'static str,
+    texels_per_s: f64,
+    ratio_to_memcpy: f64,
     #[serde(skip_serializing_if = "Option::is_none")]
     cycles_per_texel: Option<f64>,
 }
@@ -122,32 +134,62 @@ fn blend(json: bool, min_ms: u64) -> anyhow::Result<()> {
                     ratio_to_memcpy: c.ratio_to_memcpy,
                     speedup_over_reference: c.speedup_over_reference,
                     cycles_per_texel: c.cycles_per_texel,
+                    kernels: c
+                        .kernels
+                        .iter()
+                        .map(|k| KernelCase {
+                            kernel: k.kernel.name(),
+                            texels_per_s: k.texels_per_s,
+                            ratio_to_memcpy: k.ratio_to_memcpy,
+                            cycles_per_texel: k.cycles_per_texel,
+                        })
+                        .collect(),
                 })
                 .collect(),
         };
         serde_json::to_writer(&mut out, &report).context("writing JSON")?;
         writeln!(out)?;
     } else {
-        writeln!(
+        let kernels: Vec<&str> = cases
+            .first()
+            .map(|c| c.kernels.iter().map(|k| k.kernel.name()).collect())
+            .unwrap_or_default();
+        write!(
             out,
             "{:<22} {:>12} {:>10} {:>12} {:>13}",
             "case", "Mtexels/s", "x memcpy", "x reference", "cycles/texel"
         )?;
+        for (i, k) in kernels.iter().enumerate() {
+            write!(out, " {:>13}", format!("{k} c/t"))?;
+            if i > 0 {
+                write!(out, " {:>15}", format!("{k}/{}", kernels[0]))?;
+            }
+        }
+        writeln!(out)?;
+        let cycles = |c: Option<f64>| c.map_or_else(|| "-".to_string(), |x| format!("{x:.2}"));
         for c in cases {
-            writeln!(
+            write!(
                 out,
                 "{:<22} {:>12.1} {:>10.2} {:>12.1} {:>13}",
                 c.name,
                 c.texels_per_s / 1e6,
                 c.ratio_to_memcpy,
                 c.speedup_over_reference,
-                c.cycles_per_texel
-                    .map_or_else(|| "-".to_string(), |x| format!("{x:.2}"))
+                cycles(c.cycles_per_texel)
             )?;
+            for (i, k) in c.kernels.iter().enumerate() {
+                write!(out, " {:>13}", cycles(k.cycles_per_texel))?;
+                if i > 0 {
+                    write!(out, " {:>15.2}", c.texels_per_s / k.texels_per_s)?;
+                }
+            }
+            writeln!(out)?;
         }
         writeln!(
             out,
-            "x memcpy: fast-path time over copy_from_slice of the same bytes; x reference: reference time over fast-path time"
+            "fast path: the {} kernel; x memcpy: fast-path time over copy_from_slice of the same bytes; x reference: reference time over fast-path time; K c/t: kernel K's cycles a texel; K/{}: K's time over the fast path's",
+            kernels.first().unwrap_or(&"-"),
+            kernels.first().unwrap_or(&"-"),
         )?;
     }
     Ok(())

@@ -2,20 +2,18 @@
 //! (pages in columns labelled with their heights, surfaces outlined in
 //! green, waste red, free gaps purple, use per height class on the right).
 
-use std::fs::File;
 use std::hash::Hash;
-use std::io::{BufWriter, Write};
-use std::path::Path;
 
 use anyhow::{Context, Result};
 use surfcache::{ClassStats, PageView};
 
-/// Draws the pages and the per-class graph as a PNG into `out` (the file at
-/// `path`, opened before the work by [`crate::output::create`]).
+use crate::output::Pending;
+
+/// Draws the pages and the per-class graph as a PNG into `out` (opened
+/// before the work) and gives it its name.
 /// Returns how many pages were drawn (the rest did not fit).
 pub fn write_debugger<'a, K: Hash + Eq + Clone + 'a>(
-    path: &Path,
-    mut out: BufWriter<File>,
+    mut out: Pending,
     pages: impl Iterator<Item = PageView<'a, K>>,
     classes: impl Iterator<Item = ClassStats>,
 ) -> Result<usize> {
@@ -25,7 +23,7 @@ pub fn write_debugger<'a, K: Hash + Eq + Clone + 'a>(
     image::RgbImage::from_raw(fig.width, fig.height, fig.to_rgb8())
         .context("debugger picture size")?
         .write_to(&mut out, image::ImageFormat::Png)
-        .and_then(|()| out.flush().map_err(image::ImageError::IoError))
-        .with_context(|| format!("writing {}", path.display()))?;
+        .with_context(|| format!("writing {}", out.path().display()))?;
+    out.commit()?;
     Ok(fig.drawn)
 }

@@ -13,7 +13,7 @@ use surfcache_replay::{
 };
 
 use crate::options::{CacheArgs, DEFAULT_MB, UsageError};
-use crate::output;
+use crate::output::Pending;
 
 /// Flags of `surfcache replay`.
 #[derive(clap::Args, Debug)]
@@ -87,9 +87,9 @@ pub fn run(args: Args) -> Result<()> {
         )
         .into());
     }
-    let debugger = args.debugger.as_deref().map(output::create).transpose()?;
-    let pages_out = args.pages.as_deref().map(output::create).transpose()?;
-    let log_out = args.log.as_deref().map(output::create).transpose()?;
+    let debugger = args.debugger.as_deref().map(Pending::create).transpose()?;
+    let pages_out = args.pages.as_deref().map(Pending::create).transpose()?;
+    let log_out = args.log.as_deref().map(Pending::create).transpose()?;
     let trace = load_trace(&args.trace)?;
     let mut alloc = allocator(args.allocator, &args.cache, &trace)?;
     let result = replay(alloc.as_mut(), &trace, args.log.is_some());
@@ -104,18 +104,22 @@ pub fn run(args: Args) -> Result<()> {
             .map_err(|e| args.cache.build_error(e, budget))?;
         replay(&mut kage, &trace, false);
         let atlas = kage.atlas();
-        let drawn = crate::debugger::write_debugger(path, out, atlas.pages(), atlas.class_stats())?;
+        let drawn = crate::debugger::write_debugger(out, atlas.pages(), atlas.class_stats())?;
         note!(
             "drew {drawn} of {} pages to {}",
             atlas.pages().len(),
             path.display()
         );
     }
-    if let (Some(path), Some(out)) = (&args.pages, pages_out) {
-        write_pages(out, &alloc.pages()).with_context(|| format!("writing {}", path.display()))?;
+    if let (Some(path), Some(mut out)) = (&args.pages, pages_out) {
+        write_pages(&mut out, &alloc.pages())
+            .with_context(|| format!("writing {}", path.display()))?;
+        out.commit()?;
     }
-    if let (Some(path), Some(out)) = (&args.log, log_out) {
-        write_log(out, &result.events).with_context(|| format!("writing {}", path.display()))?;
+    if let (Some(path), Some(mut out)) = (&args.log, log_out) {
+        write_log(&mut out, &result.events)
+            .with_context(|| format!("writing {}", path.display()))?;
+        out.commit()?;
     }
     let mut out = std::io::stdout().lock();
     if args.json {

@@ -30,7 +30,7 @@ use surfcache_world::{
 use crate::debugger::write_debugger;
 use crate::map::MapArg;
 use crate::options::{CacheArgs, CacheMb, mb_to_bytes};
-use crate::output;
+use crate::output::{self, Pending};
 
 /// What to fly through and how: shared by `run` and `trace`.
 #[derive(clap::Args, Debug, Clone)]
@@ -461,12 +461,11 @@ impl RunSummary {
     }
 }
 
-/// Writes a frame as an RGB PNG.
+/// Writes a frame as an RGB PNG, whole or not at all.
 pub fn write_png(path: &Path, frame: &Frame) -> Result<()> {
     let img = image::RgbImage::from_raw(frame.width, frame.height, frame.to_rgb8())
         .context("frame buffer size")?;
-    img.save(path)
-        .with_context(|| format!("writing {}", path.display()))
+    output::write_png(path, &img)
 }
 
 /// Runs `surfcache run`.
@@ -477,15 +476,21 @@ pub fn run(args: Args) -> Result<()> {
     let frames_dir = args.out.join("frames");
     output::create_dir(&frames_dir)?;
     remove_old_frames(&frames_dir)?;
+    // Each output under its `.partial` name until complete, and none of
+    // an earlier run's left beside them: an interrupted run leaves nothing
+    // that looks finished.
     let csv_path = args.out.join("frames.csv");
     let csv_name = format!("writing {}", csv_path.display());
-    let csv = output::create(&csv_path)?;
+    let mut csv = Pending::create(&csv_path)?;
     let debugger_path = args.out.join("debugger.png");
     let debugger = (!args.no_cache)
-        .then(|| output::create(&debugger_path))
+        .then(|| Pending::create(&debugger_path))
         .transpose()?;
     let json_path = args.out.join("stats.json");
-    let mut json = output::create(&json_path)?;
+    let mut json = Pending::create(&json_path)?;
+    for p in [&csv_path, &debugger_path, &json_path] {
+        output::remove_stale(p)?;
+    }
     let flight = args.fly.load(opened)?;
     let pool = args.fly.pool()?;
     let threads = pool.current_num_threads();
@@ -495,7 +500,7 @@ pub fn run(args: Args) -> Result<()> {
         let (c, size) = args.fly.new_cache(&flight)?;
         (Some(c), Some(size))
     };
-    let mut log = FlightLog::new().with_frames_csv(&csv_name, csv)?;
+    let mut log = FlightLog::new().with_frames_csv(&csv_name, &mut csv)?;
     let [r, g, b] = args.background;
     let options = RenderOptions {
         background: Rgb565::from_rgb8(r, g, b),
@@ -515,8 +520,9 @@ pub fn run(args: Args) -> Result<()> {
             Ok(())
         })?;
     let frames = log.finish()?;
+    csv.commit()?;
     if let (Some(c), Some(out)) = (&cache, debugger) {
-        write_debugger(&debugger_path, out, c.pages(), c.class_stats())?;
+        write_debugger(out, c.pages(), c.class_stats())?;
     }
     let summary = RunSummary::new(
         &frames,
@@ -529,8 +535,8 @@ pub fn run(args: Args) -> Result<()> {
     serde_json::to_writer_pretty(&mut json, &summary)
         .map_err(std::io::Error::from)
         .and_then(|()| writeln!(json))
-        .and_then(|()| json.flush())
         .with_context(|| format!("writing {}", json_path.display()))?;
+    json.commit()?;
     let mut out = std::io::stdout().lock();
     if args.json {
         serde_json::to_writer_pretty(&mut out, &summary)?;

@@ -201,8 +201,10 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
             runs,
         };
         let csv = args.out.join(format!("sweep-{}.csv", w.name));
-        write_table(output::create(&csv)?, &result, ',')
+        let mut table = output::Pending::create(&csv)?;
+        write_table(&mut table, &result, ',')
             .with_context(|| format!("writing {}", csv.display()))?;
+        table.commit()?;
         let png = args.out.join(format!("sweep-{}.png", w.name));
         plot(&png, &result, &labels)?;
         if !args.json {
@@ -523,8 +525,7 @@ fn plot(path: &Path, r: &TraceResult, names: &[String]) -> Result<()> {
     let mut buf = vec![255u8; (w * h * 3) as usize];
     draw(&mut buf, r, names).map_err(|e| anyhow!("drawing {}: {e}", path.display()))?;
     let img = image::RgbImage::from_raw(w, h, buf).context("plot buffer size")?;
-    img.save(path)
-        .with_context(|| format!("writing {}", path.display()))
+    output::write_png(path, &img)
 }
 
 type DrawResult = std::result::Result<(), Box<dyn std::error::Error + Send + Sync>>;

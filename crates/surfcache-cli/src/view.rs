@@ -12,6 +12,7 @@ pub use disabled::{Args, run};
 
 #[cfg(feature = "view")]
 mod enabled {
+    use std::io::Write;
     use std::path::PathBuf;
 
     use anyhow::{Context, Result};
@@ -19,7 +20,7 @@ mod enabled {
     use surfcache_render::{BuildBudget, Cache, FlightLog, Renderer, sizing};
     use surfcache_view::{CacheSource, DebuggerMode, FrameRecord, ViewOptions};
 
-    use crate::output;
+    use crate::output::Pending;
     use crate::run::FlyArgs;
 
     /// Flags of `surfcache view`.
@@ -88,12 +89,15 @@ mod enabled {
     pub fn run(args: Args) -> Result<()> {
         // Flags and map, then outputs, then the work, as `run`.
         let opened = args.fly.open()?;
+        // Each written under its `.partial` name until the flight ends.
+        let mut record_out = args.record.as_deref().map(Pending::create).transpose()?;
+        let mut camera_out = args.camera_out.as_deref().map(Pending::create).transpose()?;
         let mut log = FlightLog::new();
-        if let Some(p) = &args.record {
-            log = log.with_trace("--record", output::create(p)?)?;
+        if let Some(w) = &mut record_out {
+            log = log.with_trace("--record", w)?;
         }
-        if let Some(p) = &args.camera_out {
-            log = log.with_frames_csv("--camera-out", output::create(p)?)?;
+        if let Some(w) = &mut camera_out {
+            log = log.with_frames_csv("--camera-out", w)?;
         }
         let flight = args.fly.load(opened)?;
         let pool = surfcache_view::pool(usize::from(args.fly.threads))
@@ -134,8 +138,13 @@ mod enabled {
             options,
         )?;
         log.finish()?;
+        for w in [record_out, camera_out].into_iter().flatten() {
+            w.commit()?;
+        }
         let n = summary.frames.max(1) as f64;
-        println!(
+        let mut out = std::io::stdout().lock();
+        writeln!(
+            out,
             "{} frames of {}x{} in {:.2} s: {:.1} fps (render {:.2} ms a frame; the window's \
              buffer, HUD and present {:.2} ms); hits {:.1} % of {} requests, {} rejects",
             summary.frames,
@@ -148,10 +157,11 @@ mod enabled {
             percent(summary.hits, summary.requests),
             summary.requests,
             summary.rejects
-        );
+        )?;
         if let Some(p) = &args.screenshot {
-            println!("screenshot written to {}", p.display());
+            writeln!(out, "screenshot written to {}", p.display())?;
         }
+        out.flush()?;
         Ok(())
     }
 }

@@ -406,10 +406,7 @@ pub(crate) fn edges(verts: &[[f32; 2]]) -> Vec<Edge> {
 /// bottom edge outside, each edge widened by [`CRACK_GUARD`] (so pieces
 /// sharing an edge may both claim a centre on it; the depth test keeps one).
 #[inline]
-#[cfg_attr(
-    all(target_arch = "x86_64", target_feature = "sse2", not(test)),
-    allow(dead_code)
-)]
+#[cfg_attr(not(test), allow(dead_code))] // where `SIMD`, only tests call it
 pub(crate) fn span(edges: &[Edge], y: u32, width: u32) -> (u32, u32) {
     let yc = y as f32 + 0.5;
     let (mut xl, mut xr) = (f32::INFINITY, f32::NEG_INFINITY);
@@ -436,83 +433,86 @@ pub(crate) fn spans4(edges: &[Edge], y: u32, width: u32) -> [(u32, u32); 4] {
     spans4_impl::spans4(edges, y, width)
 }
 
-#[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
-mod spans4_impl {
-    #![allow(unsafe_code)]
+surfcache_texels::simd! {
+    mod spans4_impl {
+        #![allow(unsafe_code)]
 
-    use super::Edge;
+        use super::Edge;
 
-    /// SSE2 (the x86-64 baseline). Where `span` takes `f32::max` and
-    /// `min` with an edge's `x_min` and `x_max`, `maxps` and `minps` give
-    /// the same value: those bounds are never NaN (a vertex's `x` is finite
-    /// or infinite), and both return the bound for a NaN first operand; they
-    /// may differ only in a zero's sign, which neither the emptiness test
-    /// nor the ceiling sees. The running `min` and `max` take operands that
-    /// are never NaN, so `minps`/`maxps` are theirs too. The ceiling clamps
-    /// to `0..=width` (below 2^16) before truncating, as `ceil_in` does.
-    #[inline(always)]
-    pub(super) fn spans4(edges: &[Edge], y: u32, width: u32) -> [(u32, u32); 4] {
-        use std::arch::x86_64::{
-            _mm_add_ps, _mm_and_ps, _mm_andnot_ps, _mm_andnot_si128, _mm_castps_si128,
-            _mm_cmpge_ps, _mm_cmple_ps, _mm_cmplt_ps, _mm_cvtepi32_ps, _mm_cvttps_epi32,
-            _mm_max_ps, _mm_min_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_ps, _mm_setr_ps,
-            _mm_storeu_si128, _mm_sub_epi32, _mm_sub_ps,
-        };
-        let row = |k: u32| y.wrapping_add(k) as f32 + 0.5;
-        let (mut x0, mut x1) = ([0i32; 4], [0i32; 4]);
-        // SAFETY: these intrinsics need SSE2, which this module is only
-        // built with (`cfg(target_feature = "sse2")`); the two stores write
-        // the local arrays of four `i32`s, unaligned stores of 16 bytes.
-        unsafe {
-            let yc = _mm_setr_ps(row(0), row(1), row(2), row(3));
-            let (inf, neg_inf) = (_mm_set1_ps(f32::INFINITY), _mm_set1_ps(f32::NEG_INFINITY));
-            let (mut xl, mut xr) = (inf, neg_inf);
-            for e in edges {
-                let bounds = _mm_and_ps(
-                    _mm_cmple_ps(_mm_set1_ps(e.y_from), yc),
-                    _mm_cmplt_ps(yc, _mm_set1_ps(e.y_to)),
-                );
-                let x = _mm_add_ps(
-                    _mm_set1_ps(e.x_top),
-                    _mm_mul_ps(_mm_sub_ps(yc, _mm_set1_ps(e.y_top)), _mm_set1_ps(e.slope)),
-                );
-                let widen = _mm_set1_ps(e.widen);
-                let l = _mm_max_ps(_mm_sub_ps(x, widen), _mm_set1_ps(e.x_min));
-                let r = _mm_min_ps(_mm_add_ps(x, widen), _mm_set1_ps(e.x_max));
-                // A row the edge does not bound: the identity of min / max.
-                let l = _mm_or_ps(_mm_and_ps(bounds, l), _mm_andnot_ps(bounds, inf));
-                let r = _mm_or_ps(_mm_and_ps(bounds, r), _mm_andnot_ps(bounds, neg_inf));
-                xl = _mm_min_ps(l, xl);
-                xr = _mm_max_ps(r, xr);
-            }
-            let empty = _mm_castps_si128(_mm_cmpge_ps(xl, xr));
-            let (half, zero, w) = (
-                _mm_set1_ps(0.5),
-                _mm_set1_ps(0.0),
-                _mm_set1_ps(width as f32),
-            );
-            let ceil = |v| {
-                let v = _mm_min_ps(_mm_max_ps(_mm_sub_ps(v, half), zero), w);
-                let i = _mm_cvttps_epi32(v);
-                // i + 1 where i < v (the compare's all ones is −1).
-                let up = _mm_castps_si128(_mm_cmplt_ps(_mm_cvtepi32_ps(i), v));
-                _mm_andnot_si128(empty, _mm_sub_epi32(i, up))
+        /// SSE2 (the x86-64 baseline, outside the `portable` build). Where
+        /// `span` takes `f32::max` and `min` with an edge's `x_min` and
+        /// `x_max`, `maxps` and `minps` give
+        /// the same value: those bounds are never NaN (a vertex's `x` is finite
+        /// or infinite), and both return the bound for a NaN first operand; they
+        /// may differ only in a zero's sign, which neither the emptiness test
+        /// nor the ceiling sees. The running `min` and `max` take operands that
+        /// are never NaN, so `minps`/`maxps` are theirs too. The ceiling clamps
+        /// to `0..=width` (below 2^16) before truncating, as `ceil_in` does.
+        #[inline(always)]
+        pub(super) fn spans4(edges: &[Edge], y: u32, width: u32) -> [(u32, u32); 4] {
+            use std::arch::x86_64::{
+                _mm_add_ps, _mm_and_ps, _mm_andnot_ps, _mm_andnot_si128, _mm_castps_si128,
+                _mm_cmpge_ps, _mm_cmple_ps, _mm_cmplt_ps, _mm_cvtepi32_ps, _mm_cvttps_epi32,
+                _mm_max_ps, _mm_min_ps, _mm_mul_ps, _mm_or_ps, _mm_set1_ps, _mm_setr_ps,
+                _mm_storeu_si128, _mm_sub_epi32, _mm_sub_ps,
             };
-            _mm_storeu_si128(x0.as_mut_ptr().cast(), ceil(xl));
-            _mm_storeu_si128(x1.as_mut_ptr().cast(), ceil(xr));
+            let row = |k: u32| y.wrapping_add(k) as f32 + 0.5;
+            let (mut x0, mut x1) = ([0i32; 4], [0i32; 4]);
+            // SAFETY: these intrinsics need SSE2, which this module is only
+            // built with (`simd!`: x86-64 with SSE2); the two stores write
+            // the local arrays of four `i32`s, unaligned stores of 16 bytes.
+            unsafe {
+                let yc = _mm_setr_ps(row(0), row(1), row(2), row(3));
+                let (inf, neg_inf) = (_mm_set1_ps(f32::INFINITY), _mm_set1_ps(f32::NEG_INFINITY));
+                let (mut xl, mut xr) = (inf, neg_inf);
+                for e in edges {
+                    let bounds = _mm_and_ps(
+                        _mm_cmple_ps(_mm_set1_ps(e.y_from), yc),
+                        _mm_cmplt_ps(yc, _mm_set1_ps(e.y_to)),
+                    );
+                    let x = _mm_add_ps(
+                        _mm_set1_ps(e.x_top),
+                        _mm_mul_ps(_mm_sub_ps(yc, _mm_set1_ps(e.y_top)), _mm_set1_ps(e.slope)),
+                    );
+                    let widen = _mm_set1_ps(e.widen);
+                    let l = _mm_max_ps(_mm_sub_ps(x, widen), _mm_set1_ps(e.x_min));
+                    let r = _mm_min_ps(_mm_add_ps(x, widen), _mm_set1_ps(e.x_max));
+                    // A row the edge does not bound: the identity of min / max.
+                    let l = _mm_or_ps(_mm_and_ps(bounds, l), _mm_andnot_ps(bounds, inf));
+                    let r = _mm_or_ps(_mm_and_ps(bounds, r), _mm_andnot_ps(bounds, neg_inf));
+                    xl = _mm_min_ps(l, xl);
+                    xr = _mm_max_ps(r, xr);
+                }
+                let empty = _mm_castps_si128(_mm_cmpge_ps(xl, xr));
+                let (half, zero, w) = (
+                    _mm_set1_ps(0.5),
+                    _mm_set1_ps(0.0),
+                    _mm_set1_ps(width as f32),
+                );
+                let ceil = |v| {
+                    let v = _mm_min_ps(_mm_max_ps(_mm_sub_ps(v, half), zero), w);
+                    let i = _mm_cvttps_epi32(v);
+                    // i + 1 where i < v (the compare's all ones is −1).
+                    let up = _mm_castps_si128(_mm_cmplt_ps(_mm_cvtepi32_ps(i), v));
+                    _mm_andnot_si128(empty, _mm_sub_epi32(i, up))
+                };
+                _mm_storeu_si128(x0.as_mut_ptr().cast(), ceil(xl));
+                _mm_storeu_si128(x1.as_mut_ptr().cast(), ceil(xr));
+            }
+            std::array::from_fn(|k| (x0[k] as u32, x1[k] as u32))
         }
-        std::array::from_fn(|k| (x0[k] as u32, x1[k] as u32))
     }
 }
 
-#[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
-mod spans4_impl {
-    use super::{Edge, span};
+surfcache_texels::portable! {
+    mod spans4_impl {
+        use super::{Edge, span};
 
-    /// Row by row where there is no SSE2.
-    #[inline(always)]
-    pub(super) fn spans4(edges: &[Edge], y: u32, width: u32) -> [(u32, u32); 4] {
-        std::array::from_fn(|k| span(edges, y.wrapping_add(k as u32), width))
+        /// Row by row where there is no SSE2 (or in the `portable` build).
+        #[inline(always)]
+        pub(super) fn spans4(edges: &[Edge], y: u32, width: u32) -> [(u32, u32); 4] {
+            std::array::from_fn(|k| span(edges, y.wrapping_add(k as u32), width))
+        }
     }
 }
 

@@ -30,6 +30,7 @@
 
 use rayon::prelude::*;
 use surfcache_texels::Rgb565;
+use surfcache_texels::cpu::Isa;
 
 use crate::clip::{ScreenPolygon, spans4};
 use crate::pixel::FramePixel;
@@ -161,7 +162,7 @@ pub(crate) fn id_pass(
     band_rows: u32,
     out: &mut Runs,
 ) -> Vec<Coverage> {
-    id_pass_with(Isa::best(), polys, width, height, band_rows, out)
+    id_pass_with(Isa::best_of(&BAND_ISAS), polys, width, height, band_rows, out)
 }
 
 /// [`id_pass`] with the band code compiled for `isa`, which this CPU must
@@ -187,8 +188,8 @@ fn id_pass_with(
                 s.ids.resize(n, NONE);
                 s.depth.resize(n, 0.0);
                 let (ids, depth) = (&mut s.ids[..n], &mut s.depth[..n]);
-                isa.id_band(polys, bins.band(b), width, y_start, rows, ids, depth);
-                isa.gather(polys.len(), width as usize, ids, depth, &mut s.table)
+                isa::id_band(isa, polys, bins.band(b), width, y_start, rows, ids, depth);
+                isa::gather(isa, polys.len(), width as usize, ids, depth, &mut s.table)
             };
             BAND.with(|s| match s.try_borrow_mut() {
                 Ok(mut s) => run(&mut s),
@@ -308,15 +309,16 @@ fn id_band<const AVX2: bool>(
             // counts in `i32` (exact in `f32` below 2^24, as `usize` is):
             // packed 32-bit conversion exists in SSE2, 64-bit does not.
             let x0 = x0 as i32;
-            #[cfg(target_arch = "x86_64")]
-            if AVX2 {
-                // SAFETY: `AVX2` is true only in `id_band_avx2`, which runs
-                // only where the CPU has AVX2 (see `band_fn!`).
-                #[allow(unsafe_code)]
-                unsafe {
-                    isa::depth_avx2(ids, depth, a, x0, c_row, i)
-                };
-                continue;
+            surfcache_texels::simd! {
+                if AVX2 {
+                    // SAFETY: `AVX2` is true only in `id_band_avx2`, which
+                    // runs only where the CPU has AVX2 (`multiversion!`).
+                    #[allow(unsafe_code)]
+                    unsafe {
+                        isa::depth_avx2(ids, depth, a, x0, c_row, i)
+                    };
+                    continue;
+                }
             }
             for (k, (id, d)) in (0i32..).zip(ids.iter_mut().zip(depth.iter_mut())) {
                 let iz = a * ((x0 + k) as f32 + 0.5) + c_row;
@@ -676,7 +678,7 @@ const STEP_RECIP: [f32; STEP + 1] = {
 /// last, on a `w × h` surface: the definition, which [`isa::stretch`]
 /// computes four lanes at a time where it can.
 #[inline(always)]
-#[cfg_attr(all(target_arch = "x86_64", target_feature = "sse2"), allow(dead_code))]
+#[cfg_attr(not(test), allow(dead_code))] // where `SIMD`, only tests call it
 fn stretch_scalar(s0: f32, t0: f32, s1: f32, t1: f32, n: usize, w: i32, h: i32) -> Stretch {
     // `as` saturates (NaN gives 0) far outside the surface, where every
     // texel is clamped anyway.
@@ -739,13 +741,23 @@ struct Window<'a> {
 }
 
 impl<'a> Window<'a> {
-    /// `None` where the fast path does not apply: no SSE2, a stride of
-    /// 2^15 or more, a surface larger than the window, or less than a
-    /// window left in `texels`.
+    /// `None` where the fast path does not apply: no SSE2 (or the
+    /// `portable` build), or where [`Window::fit`] finds none.
     #[inline]
     fn of(d: &Draw, texels: &'a [Rgb565]) -> Option<Window<'a>> {
+        if !isa::HAS_WINDOW {
+            return None;
+        }
+        Window::fit(d, texels)
+    }
+
+    /// The window of a surface, in any build: `None` for a stride of 2^15
+    /// or more, a surface larger than the window, or less than a window
+    /// left in `texels`.
+    #[inline]
+    fn fit(d: &Draw, texels: &'a [Rgb565]) -> Option<Window<'a>> {
         let span = surface_len(d);
-        if !isa::HAS_WINDOW || d.stride >= 1 << 15 || span > WINDOW {
+        if d.stride >= 1 << 15 || span > WINDOW {
             return None;
         }
         let texels = texels.get(d.offset..d.offset + WINDOW)?.try_into().ok()?;
@@ -829,178 +841,332 @@ fn sample_inside<P: FramePixel, O: AsMut<[P]> + ?Sized>(
     }
 }
 
-/// The instruction set the id pass's band functions are compiled for: the
-/// same code, which the compiler vectorises 4 lanes wide for the x86-64
-/// baseline (SSE2) and 8 wide with AVX2 (the depth test, the run search).
-/// Every variant gives the same ids and depths: the same IEEE operations in
-/// wider registers (Rust never fuses a multiply and an add on its own).
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub(crate) enum Isa {
-    /// The target's baseline.
-    Baseline,
-    /// x86-64 with AVX2.
-    Avx2,
-}
+/// The instruction sets the id pass's band functions are compiled for
+/// (widest first): the same code, which the compiler vectorises 4 lanes
+/// wide for the x86-64 baseline (SSE2) and 8 wide with AVX2 (the depth
+/// test, the run search). Every variant gives the same ids and depths: the
+/// same IEEE operations in wider registers (Rust never fuses a multiply and
+/// an add on its own).
+const BAND_ISAS: [Isa; 2] = [Isa::Avx2, Isa::Portable];
 
-impl Isa {
-    /// Every variant, widest first.
-    #[cfg(test)]
-    const ALL: [Isa; 2] = [Isa::Avx2, Isa::Baseline];
-
-    /// Whether this CPU runs it (detected once, then cached by std).
-    fn is_supported(self) -> bool {
-        match self {
-            Isa::Baseline => true,
-            Isa::Avx2 => isa::has_avx2(),
-        }
-    }
-
-    /// The widest variant this CPU runs.
-    fn best() -> Isa {
-        if Isa::Avx2.is_supported() {
-            Isa::Avx2
-        } else {
-            Isa::Baseline
-        }
-    }
-}
-
-/// The band functions once per [`Isa`], each a thin entry (not inlined, so
-/// that bands show up by name in profiles) around the same inlined body.
-///
-/// The rule that keeps this sound: an AVX2 entry runs only where
-/// `is_x86_feature_detected!("avx2")` said yes, and enables nothing else.
+/// The band functions once per instruction set of [`BAND_ISAS`], each a
+/// thin entry (not inlined, so that bands show up by name in profiles)
+/// around the same inlined body, written by `surfcache_texels`'
+/// `multiversion!` (which keeps them sound: a variant runs only where the
+/// CPU has every feature it is compiled with); and the SSE2 helpers of the
+/// texturing loop beside the plain code that stands in for them where
+/// there is no SSE2 or in the `portable` build (`simd!`, `portable!`).
 mod isa {
     #![allow(unsafe_code)]
 
-    use super::{FramePixel, Isa, Rgb565, ScreenPolygon};
+    use super::{FramePixel, Rgb565, ScreenPolygon};
 
-    /// Whether the CPU has AVX2.
-    pub(super) fn has_avx2() -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            std::arch::is_x86_feature_detected!("avx2")
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            false
+    surfcache_texels::simd! {
+        /// The depth test of one span in AVX2: eight pixels at a time, each the
+        /// scalar loop's `a · (x + 0.5) + c_row` and `>`, blended and stored
+        /// whole (the scratch is the thread's own; a masked store, which the
+        /// compiler makes of the scalar loop, cannot forward to the next
+        /// polygon's load of the same pixels), then the last pixels one by one.
+        #[target_feature(enable = "avx2")]
+        pub(super) fn depth_avx2(
+            ids: &mut [u32],
+            depth: &mut [f32],
+            a: f32,
+            x0: i32,
+            c_row: f32,
+            id: u32,
+        ) {
+            use std::arch::x86_64::{
+                _CMP_GT_OQ, _mm256_add_epi32, _mm256_add_ps, _mm256_blendv_ps,
+                _mm256_castsi256_ps, _mm256_cmp_ps, _mm256_cvtepi32_ps, _mm256_loadu_ps,
+                _mm256_mul_ps, _mm256_set1_epi32, _mm256_set1_ps, _mm256_setr_epi32,
+                _mm256_storeu_ps,
+            };
+            let full = ids.len() / 8 * 8;
+            let (ids8, ids_rest) = ids.split_at_mut(full);
+            let (depth8, depth_rest) = depth.split_at_mut(full);
+            let (av, cv, half) = (
+                _mm256_set1_ps(a),
+                _mm256_set1_ps(c_row),
+                _mm256_set1_ps(0.5),
+            );
+            let idv = _mm256_castsi256_ps(_mm256_set1_epi32(id as i32));
+            let mut x = _mm256_add_epi32(
+                _mm256_set1_epi32(x0),
+                _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+            );
+            let eight = _mm256_set1_epi32(8);
+            for (ic, dc) in ids8.chunks_exact_mut(8).zip(depth8.chunks_exact_mut(8)) {
+                // SAFETY: each chunk is 8 elements of 4 bytes, read and written
+                // unaligned (`loadu`/`storeu`); `u32` and `f32` share the bits.
+                unsafe {
+                    let iz = _mm256_add_ps(
+                        _mm256_mul_ps(av, _mm256_add_ps(_mm256_cvtepi32_ps(x), half)),
+                        cv,
+                    );
+                    let d = _mm256_loadu_ps(dc.as_ptr());
+                    let m = _mm256_cmp_ps::<_CMP_GT_OQ>(iz, d);
+                    _mm256_storeu_ps(dc.as_mut_ptr(), _mm256_blendv_ps(d, iz, m));
+                    let old = _mm256_loadu_ps(ic.as_ptr().cast::<f32>());
+                    _mm256_storeu_ps(ic.as_mut_ptr().cast::<f32>(), _mm256_blendv_ps(old, idv, m));
+                }
+                x = _mm256_add_epi32(x, eight);
+            }
+            let x0 = x0 + full as i32;
+            for (k, (i, d)) in (0i32..).zip(ids_rest.iter_mut().zip(depth_rest.iter_mut())) {
+                let iz = a * ((x0 + k) as f32 + 0.5) + c_row;
+                if iz > *d {
+                    *d = iz;
+                    *i = id;
+                }
+            }
         }
     }
 
-    /// Defines `$name` (baseline) and `$avx2` (AVX2) around `$body`, and
-    /// the [`Isa`] method `$method` that runs the one asked for.
-    macro_rules! band_fn {
-        ($method:ident, $name:ident, $avx2:ident, $body:path, $avx2_body:path,
-         ($($arg:ident: $ty:ty),*) $(-> $ret:ty)?) => {
-            #[inline(never)]
-            #[allow(clippy::too_many_arguments)]
-            fn $name($($arg: $ty),*) $(-> $ret)? {
-                $body($($arg),*)
-            }
+    /// Whether the texturing loop takes its windows (with SSE2, the x86-64
+    /// baseline, outside the `portable` build).
+    pub(super) const HAS_WINDOW: bool = surfcache_texels::cpu::SIMD;
 
-            #[cfg(target_arch = "x86_64")]
-            #[target_feature(enable = "avx2")]
-            #[inline(never)]
-            #[allow(clippy::too_many_arguments)]
-            fn $avx2($($arg: $ty),*) $(-> $ret)? {
-                $avx2_body($($arg),*)
-            }
-
-            impl Isa {
-                /// The band function for this instruction set, which the
-                /// CPU must support (checked in debug builds).
-                #[allow(clippy::too_many_arguments)]
-                pub(super) fn $method(self, $($arg: $ty),*) $(-> $ret)? {
-                    debug_assert!(self.is_supported(), "{self:?} is not supported here");
-                    match self {
-                        #[cfg(target_arch = "x86_64")]
-                        // SAFETY: `Avx2` is only ever chosen (by
-                        // `Isa::best`, or by tests through
-                        // `Isa::is_supported`) where `has_avx2()` is true,
-                        // and `avx2` is the one feature this entry enables.
-                        Isa::Avx2 => unsafe { $avx2($($arg),*) },
-                        _ => $name($($arg),*),
+    surfcache_texels::simd! {
+        /// Samples `out` (at most 16 pixels) from `texels` at `(s, t)` stepped
+        /// by `(ds, dt)` (16.16 fixed point), texel `(s, t)` being
+        /// `texels[t · stride + s]`, four pixels at a time; `factors` holds the
+        /// 16-bit words `(1, stride)`. The caller checked that every pixel's
+        /// texel is in the window and that the integer parts of `s` and `t`
+        /// and `stride` are below 2^15 (positive 16-bit words);
+        /// and, unless `WIDE`, that every index is below 2^16: then each is
+        /// one `pextrw` (17-bit indices take twice the instructions to get out
+        /// of the register and mask).
+        #[inline(always)]
+        pub(super) fn sample_window<P: FramePixel, const WIDE: bool>(
+            texels: &[Rgb565; super::WINDOW],
+            factors: i32,
+            out: &mut [P],
+            s: i32,
+            t: i32,
+            ds: i32,
+            dt: i32,
+        ) {
+            use std::arch::x86_64::{
+                __m128i, _mm_add_epi32, _mm_and_si128, _mm_cvtsi128_si64, _mm_extract_epi16,
+                _mm_madd_epi16, _mm_or_si128, _mm_set1_epi32, _mm_setr_epi32, _mm_shuffle_epi32,
+                _mm_slli_epi32, _mm_slli_si128, _mm_srli_epi32, _mm_unpackhi_epi64,
+            };
+            // SAFETY: these intrinsics need SSE2, which this function is only
+            // built with (`simd!`: x86-64 with SSE2, its baseline); they
+            // touch no memory.
+            unsafe {
+                // Lane k holds pixel k of a group of four. Wrapping sums are the
+                // same however they are grouped, so these are the coordinates
+                // of stepping pixel by pixel.
+                // From [s, t, ds, dt] in one register: a coordinate's four
+                // lanes are its value plus [0, d, 2d, 3d], the prefix sums of
+                // [0, d, d, d].
+                let v = _mm_setr_epi32(s, t, ds, dt);
+                let lanes = |v: __m128i, d: __m128i| {
+                    let y = _mm_slli_si128::<4>(d);
+                    let ramp = _mm_add_epi32(
+                        _mm_add_epi32(y, _mm_slli_si128::<4>(y)),
+                        _mm_slli_si128::<8>(y),
+                    );
+                    _mm_add_epi32(v, ramp)
+                };
+                let (dsv, dtv) = (
+                    _mm_shuffle_epi32::<0b10_10_10_10>(v),
+                    _mm_shuffle_epi32::<0b11_11_11_11>(v),
+                );
+                let mut sv = lanes(_mm_shuffle_epi32::<0>(v), dsv);
+                let mut tv = lanes(_mm_shuffle_epi32::<0b01_01_01_01>(v), dtv);
+                let (s4, t4) = (_mm_slli_epi32::<2>(dsv), _mm_slli_epi32::<2>(dtv));
+                // The words of each lane: (1, stride).
+                let factors = _mm_set1_epi32(factors);
+                let high = _mm_set1_epi32(0xFFFF_0000_u32 as i32);
+                // Each lane's words: the integer parts of s (low) and t (high),
+                // so that `pmaddwd` gives s + t · stride.
+                let index = |sv: __m128i, tv: __m128i| {
+                    _mm_madd_epi16(
+                        _mm_or_si128(_mm_srli_epi32::<16>(sv), _mm_and_si128(tv, high)),
+                        factors,
+                    )
+                };
+                if WIDE {
+                    // The four lanes as two 64-bit halves, each index masked to
+                    // the window (below 2^17 already: the mask only tells the
+                    // compiler so).
+                    let wide = |at: __m128i| {
+                        let lo = _mm_cvtsi128_si64(at) as u64;
+                        let hi = _mm_cvtsi128_si64(_mm_unpackhi_epi64(at, at)) as u64;
+                        [lo, lo >> 32, hi, hi >> 32].map(|i| i as usize & (super::WINDOW - 1))
+                    };
+                    let mut quads = out.chunks_exact_mut(4);
+                    for quad in &mut quads {
+                        let [a, b, c, d] = wide(index(sv, tv));
+                        quad[0] = P::from_rgb565(texels[a]);
+                        quad[1] = P::from_rgb565(texels[b]);
+                        quad[2] = P::from_rgb565(texels[c]);
+                        quad[3] = P::from_rgb565(texels[d]);
+                        sv = _mm_add_epi32(sv, s4);
+                        tv = _mm_add_epi32(tv, t4);
+                    }
+                    let rest = quads.into_remainder();
+                    if !rest.is_empty() {
+                        for (px, i) in rest.iter_mut().zip(wide(index(sv, tv))) {
+                            *px = P::from_rgb565(texels[i]);
+                        }
+                    }
+                } else {
+                    for quad in out.chunks_mut(4) {
+                        let at = index(sv, tv);
+                        // The low 16 bits of each lane: the index, below 2^16.
+                        let index = [
+                            _mm_extract_epi16::<0>(at),
+                            _mm_extract_epi16::<2>(at),
+                            _mm_extract_epi16::<4>(at),
+                            _mm_extract_epi16::<6>(at),
+                        ];
+                        for (px, &i) in quad.iter_mut().zip(&index) {
+                            *px = P::from_rgb565(texels[usize::from(i as u16)]);
+                        }
+                        sv = _mm_add_epi32(sv, s4);
+                        tv = _mm_add_epi32(tv, t4);
                     }
                 }
             }
-        };
+        }
     }
 
-    /// The depth test of one span in AVX2: eight pixels at a time, each the
-    /// scalar loop's `a · (x + 0.5) + c_row` and `>`, blended and stored
-    /// whole (the scratch is the thread's own; a masked store, which the
-    /// compiler makes of the scalar loop, cannot forward to the next
-    /// polygon's load of the same pixels), then the last pixels one by one.
-    #[cfg(target_arch = "x86_64")]
-    #[target_feature(enable = "avx2")]
-    pub(super) fn depth_avx2(
-        ids: &mut [u32],
-        depth: &mut [f32],
-        a: f32,
-        x0: i32,
-        c_row: f32,
-        id: u32,
-    ) {
-        use std::arch::x86_64::{
-            _CMP_GT_OQ, _mm256_add_epi32, _mm256_add_ps, _mm256_blendv_ps, _mm256_castsi256_ps,
-            _mm256_cmp_ps, _mm256_cvtepi32_ps, _mm256_loadu_ps, _mm256_mul_ps, _mm256_set1_epi32,
-            _mm256_set1_ps, _mm256_setr_epi32, _mm256_storeu_ps,
-        };
-        let full = ids.len() / 8 * 8;
-        let (ids8, ids_rest) = ids.split_at_mut(full);
-        let (depth8, depth_rest) = depth.split_at_mut(full);
-        let (av, cv, half) = (
-            _mm256_set1_ps(a),
-            _mm256_set1_ps(c_row),
-            _mm256_set1_ps(0.5),
-        );
-        let idv = _mm256_castsi256_ps(_mm256_set1_epi32(id as i32));
-        let mut x = _mm256_add_epi32(
-            _mm256_set1_epi32(x0),
-            _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
-        );
-        let eight = _mm256_set1_epi32(8);
-        for (ic, dc) in ids8.chunks_exact_mut(8).zip(depth8.chunks_exact_mut(8)) {
-            // SAFETY: each chunk is 8 elements of 4 bytes, read and written
-            // unaligned (`loadu`/`storeu`); `u32` and `f32` share the bits.
+    surfcache_texels::simd! {
+        /// [`super::stretch_scalar`], the same bits, in SSE2 (the x86-64
+        /// baseline): the four fixed-point values in one register and their
+        /// saturating conversions at once, the two ends and both steps tested
+        /// in lanes, one branch for the answer. What the scalar code spends on
+        /// conversions that saturate (a compare and two selects each) and on
+        /// eight compare-and-branch tests is most of a stretch's set-up.
+        #[inline(always)]
+        pub(super) fn stretch(
+            s0: f32,
+            t0: f32,
+            s1: f32,
+            t1: f32,
+            n: usize,
+            w: i32,
+            h: i32,
+        ) -> super::Stretch {
+            use std::arch::x86_64::{
+                _mm_add_epi32, _mm_and_si128, _mm_castps_si128, _mm_cmpge_ps,
+                _mm_cmpgt_epi32, _mm_cmplt_epi32, _mm_cmpord_ps, _mm_cvtsi128_si32,
+                _mm_cvttps_epi32, _mm_movemask_epi8, _mm_mul_epu32, _mm_mul_ps, _mm_or_si128,
+                _mm_set1_epi32, _mm_set1_ps, _mm_setr_epi32, _mm_setr_ps, _mm_shuffle_epi32,
+                _mm_srai_epi32, _mm_sub_ps, _mm_unpacklo_epi64, _mm_xor_si128,
+            };
+            let r = super::STEP_RECIP[n];
+            // SAFETY: these intrinsics need SSE2, which this function is only
+            // built with (`simd!`: x86-64 with SSE2, its baseline); they
+            // touch no memory.
             unsafe {
-                let iz = _mm256_add_ps(
-                    _mm256_mul_ps(av, _mm256_add_ps(_mm256_cvtepi32_ps(x), half)),
-                    cv,
+                // [s0, t0, s1 - s0, t1 - t0] (`x - 0.0` is `x`, signed zeros
+                // and NaN included), scaled: the four products of the scalar
+                // code, rounded the same.
+                let f = _mm_mul_ps(
+                    _mm_sub_ps(_mm_setr_ps(s0, t0, s1, t1), _mm_setr_ps(0.0, 0.0, s0, t0)),
+                    _mm_setr_ps(super::ONE, super::ONE, r, r),
                 );
-                let d = _mm256_loadu_ps(dc.as_ptr());
-                let m = _mm256_cmp_ps::<_CMP_GT_OQ>(iz, d);
-                _mm256_storeu_ps(dc.as_mut_ptr(), _mm256_blendv_ps(d, iz, m));
-                let old = _mm256_loadu_ps(ic.as_ptr().cast::<f32>());
-                _mm256_storeu_ps(ic.as_mut_ptr().cast::<f32>(), _mm256_blendv_ps(old, idv, m));
-            }
-            x = _mm256_add_epi32(x, eight);
-        }
-        let x0 = x0 + full as i32;
-        for (k, (i, d)) in (0i32..).zip(ids_rest.iter_mut().zip(depth_rest.iter_mut())) {
-            let iz = a * ((x0 + k) as f32 + 0.5) + c_row;
-            if iz > *d {
-                *d = iz;
-                *i = id;
+                // `as i32`: truncation gives i32::MIN for NaN and for anything
+                // out of range; at or above 2^31 that becomes i32::MAX (the xor
+                // with all ones), and NaN 0.
+                let big = _mm_castps_si128(_mm_cmpge_ps(f, _mm_set1_ps(2_147_483_648.0)));
+                let num = _mm_castps_si128(_mm_cmpord_ps(f, f));
+                let v = _mm_and_si128(_mm_xor_si128(_mm_cvttps_epi32(f), big), num);
+                // The last pixel's coordinates, s + ds·(n − 1) and t + dt·(n − 1)
+                // wrapping: the low halves of unsigned 32 × 32 products are the
+                // wrapping products (lanes 0 and 2 multiply).
+                let steps = _mm_shuffle_epi32::<0b11_11_11_10>(v);
+                let k = _mm_set1_epi32(n as i32 - 1);
+                let prod = _mm_shuffle_epi32::<0b10_00_10_00>(_mm_mul_epu32(steps, k));
+                let ends = _mm_unpacklo_epi64(v, _mm_add_epi32(v, prod));
+                // [s, t, se, te]: each ≥ 0 and its texel below the size.
+                let size = _mm_setr_epi32(w, h, w, h);
+                let within = _mm_and_si128(
+                    _mm_cmpgt_epi32(ends, _mm_set1_epi32(-1)),
+                    _mm_cmpgt_epi32(size, _mm_srai_epi32::<16>(ends)),
+                );
+                // |ds|, |dt| < 2^24 (lanes 2 and 3; lanes 0 and 1 pass).
+                let small = _mm_or_si128(
+                    _mm_and_si128(
+                        _mm_cmpgt_epi32(v, _mm_set1_epi32(-(1 << 24))),
+                        _mm_cmplt_epi32(v, _mm_set1_epi32(1 << 24)),
+                    ),
+                    _mm_setr_epi32(-1, -1, 0, 0),
+                );
+                let inside = _mm_movemask_epi8(_mm_and_si128(within, small)) == 0xFFFF;
+                super::Stretch {
+                    s: _mm_cvtsi128_si32(v),
+                    t: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b01_01_01_01>(v)),
+                    ds: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b10_10_10_10>(v)),
+                    dt: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b11_11_11_11>(v)),
+                    inside,
+                }
             }
         }
     }
 
-    /// Whether [`sample_window`] is built (SSE2, the x86-64 baseline).
-    pub(super) const HAS_WINDOW: bool = cfg!(all(target_arch = "x86_64", target_feature = "sse2"));
+    surfcache_texels::portable! {
+        /// [`super::stretch_scalar`] where there is no SSE2.
+        #[inline(always)]
+        pub(super) fn stretch(
+            s0: f32,
+            t0: f32,
+            s1: f32,
+            t1: f32,
+            n: usize,
+            w: i32,
+            h: i32,
+        ) -> super::Stretch {
+            super::stretch_scalar(s0, t0, s1, t1, n, w, h)
+        }
+    }
 
-    /// Samples `out` (at most 16 pixels) from `texels` at `(s, t)` stepped
-    /// by `(ds, dt)` (16.16 fixed point), texel `(s, t)` being
-    /// `texels[t · stride + s]`, four pixels at a time; `factors` holds the
-    /// 16-bit words `(1, stride)`. The caller checked that every pixel's
-    /// texel is in the window and that the integer parts of `s` and `t`
-    /// and `stride` are below 2^15 (positive 16-bit words);
-    /// and, unless `WIDE`, that every index is below 2^16: then each is
-    /// one `pextrw` (17-bit indices take twice the instructions to get out
-    /// of the register and mask).
-    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
+    surfcache_texels::simd! {
+        /// Asks for the cache line of `texel` ahead of its use (SSE's
+        /// prefetch).
+        #[inline(always)]
+        pub(super) fn prefetch(texel: &Rgb565) {
+            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
+            // SAFETY: SSE is enabled (the x86-64 baseline, which `simd!`
+            // requires); a prefetch reads nothing into the program and cannot
+            // fault, and the pointer comes from a reference anyway.
+            unsafe { _mm_prefetch::<_MM_HINT_T0>(std::ptr::from_ref(texel).cast::<i8>()) };
+        }
+    }
+
+    surfcache_texels::portable! {
+        /// Nothing where there is no SSE: a prefetch is only a hint.
+        #[inline(always)]
+        pub(super) fn prefetch(texel: &Rgb565) {
+            let _ = texel;
+        }
+
+        /// [`sample_window_scalar`] where there is no SSE2.
+        #[inline(always)]
+        pub(super) fn sample_window<P: FramePixel, const WIDE: bool>(
+            texels: &[Rgb565; super::WINDOW],
+            factors: i32,
+            out: &mut [P],
+            s: i32,
+            t: i32,
+            ds: i32,
+            dt: i32,
+        ) {
+            sample_window_scalar(texels, factors, out, s, t, ds, dt)
+        }
+    }
+
+    /// `sample_window`'s texels, one pixel at a time in plain integers: the
+    /// same index `t · stride + s` of the integer parts, masked to the
+    /// window (the caller checked that it is inside).
     #[inline(always)]
-    pub(super) fn sample_window<P: FramePixel, const WIDE: bool>(
+    #[cfg_attr(not(test), allow(dead_code))] // where `SIMD`, only tests call it
+    pub(super) fn sample_window_scalar<P: FramePixel>(
         texels: &[Rgb565; super::WINDOW],
         factors: i32,
         out: &mut [P],
@@ -1009,218 +1175,43 @@ mod isa {
         ds: i32,
         dt: i32,
     ) {
-        use std::arch::x86_64::{
-            __m128i, _mm_add_epi32, _mm_and_si128, _mm_cvtsi128_si64, _mm_extract_epi16,
-            _mm_madd_epi16, _mm_or_si128, _mm_set1_epi32, _mm_setr_epi32, _mm_shuffle_epi32,
-            _mm_slli_epi32, _mm_slli_si128, _mm_srli_epi32, _mm_unpackhi_epi64,
-        };
-        // SAFETY: these intrinsics need SSE2, which this function is only
-        // built with (`cfg(target_feature = "sse2")`, the x86-64
-        // baseline); they touch no memory.
-        unsafe {
-            // Lane k holds pixel k of a group of four. Wrapping sums are the
-            // same however they are grouped, so these are the coordinates
-            // of stepping pixel by pixel.
-            // From [s, t, ds, dt] in one register: a coordinate's four
-            // lanes are its value plus [0, d, 2d, 3d], the prefix sums of
-            // [0, d, d, d].
-            let v = _mm_setr_epi32(s, t, ds, dt);
-            let lanes = |v: __m128i, d: __m128i| {
-                let y = _mm_slli_si128::<4>(d);
-                let ramp = _mm_add_epi32(
-                    _mm_add_epi32(y, _mm_slli_si128::<4>(y)),
-                    _mm_slli_si128::<8>(y),
-                );
-                _mm_add_epi32(v, ramp)
-            };
-            let (dsv, dtv) = (
-                _mm_shuffle_epi32::<0b10_10_10_10>(v),
-                _mm_shuffle_epi32::<0b11_11_11_11>(v),
-            );
-            let mut sv = lanes(_mm_shuffle_epi32::<0>(v), dsv);
-            let mut tv = lanes(_mm_shuffle_epi32::<0b01_01_01_01>(v), dtv);
-            let (s4, t4) = (_mm_slli_epi32::<2>(dsv), _mm_slli_epi32::<2>(dtv));
-            // The words of each lane: (1, stride).
-            let factors = _mm_set1_epi32(factors);
-            let high = _mm_set1_epi32(0xFFFF_0000_u32 as i32);
-            // Each lane's words: the integer parts of s (low) and t (high),
-            // so that `pmaddwd` gives s + t · stride.
-            let index = |sv: __m128i, tv: __m128i| {
-                _mm_madd_epi16(
-                    _mm_or_si128(_mm_srli_epi32::<16>(sv), _mm_and_si128(tv, high)),
-                    factors,
-                )
-            };
-            if WIDE {
-                // The four lanes as two 64-bit halves, each index masked to
-                // the window (below 2^17 already: the mask only tells the
-                // compiler so).
-                let wide = |at: __m128i| {
-                    let lo = _mm_cvtsi128_si64(at) as u64;
-                    let hi = _mm_cvtsi128_si64(_mm_unpackhi_epi64(at, at)) as u64;
-                    [lo, lo >> 32, hi, hi >> 32].map(|i| i as usize & (super::WINDOW - 1))
-                };
-                let mut quads = out.chunks_exact_mut(4);
-                for quad in &mut quads {
-                    let [a, b, c, d] = wide(index(sv, tv));
-                    quad[0] = P::from_rgb565(texels[a]);
-                    quad[1] = P::from_rgb565(texels[b]);
-                    quad[2] = P::from_rgb565(texels[c]);
-                    quad[3] = P::from_rgb565(texels[d]);
-                    sv = _mm_add_epi32(sv, s4);
-                    tv = _mm_add_epi32(tv, t4);
-                }
-                let rest = quads.into_remainder();
-                if !rest.is_empty() {
-                    for (px, i) in rest.iter_mut().zip(wide(index(sv, tv))) {
-                        *px = P::from_rgb565(texels[i]);
-                    }
-                }
-            } else {
-                for quad in out.chunks_mut(4) {
-                    let at = index(sv, tv);
-                    // The low 16 bits of each lane: the index, below 2^16.
-                    let index = [
-                        _mm_extract_epi16::<0>(at),
-                        _mm_extract_epi16::<2>(at),
-                        _mm_extract_epi16::<4>(at),
-                        _mm_extract_epi16::<6>(at),
-                    ];
-                    for (px, &i) in quad.iter_mut().zip(&index) {
-                        *px = P::from_rgb565(texels[usize::from(i as u16)]);
-                    }
-                    sv = _mm_add_epi32(sv, s4);
-                    tv = _mm_add_epi32(tv, t4);
-                }
-            }
+        let stride = (factors >> 16) as u32;
+        let (mut s, mut t) = (s, t);
+        for px in out {
+            let at = ((t >> 16) as u32)
+                .wrapping_mul(stride)
+                .wrapping_add((s >> 16) as u32);
+            *px = P::from_rgb565(texels[at as usize & (super::WINDOW - 1)]);
+            s = s.wrapping_add(ds);
+            t = t.wrapping_add(dt);
         }
     }
 
-    /// [`super::stretch_scalar`], the same bits, in SSE2 (the x86-64
-    /// baseline): the four fixed-point values in one register and their
-    /// saturating conversions at once, the two ends and both steps tested
-    /// in lanes, one branch for the answer. What the scalar code spends on
-    /// conversions that saturate (a compare and two selects each) and on
-    /// eight compare-and-branch tests is most of a stretch's set-up.
-    #[cfg(all(target_arch = "x86_64", target_feature = "sse2"))]
-    #[inline(always)]
-    pub(super) fn stretch(
-        s0: f32,
-        t0: f32,
-        s1: f32,
-        t1: f32,
-        n: usize,
-        w: i32,
-        h: i32,
-    ) -> super::Stretch {
-        use std::arch::x86_64::{
-            _mm_add_epi32, _mm_and_si128, _mm_castps_si128, _mm_cmpge_ps, _mm_cmpgt_epi32,
-            _mm_cmplt_epi32, _mm_cmpord_ps, _mm_cvtsi128_si32, _mm_cvttps_epi32, _mm_movemask_epi8,
-            _mm_mul_epu32, _mm_mul_ps, _mm_or_si128, _mm_set1_epi32, _mm_set1_ps, _mm_setr_epi32,
-            _mm_setr_ps, _mm_shuffle_epi32, _mm_srai_epi32, _mm_sub_ps, _mm_unpacklo_epi64,
-            _mm_xor_si128,
-        };
-        let r = super::STEP_RECIP[n];
-        // SAFETY: these intrinsics need SSE2, which this function is only
-        // built with (`cfg(target_feature = "sse2")`, the x86-64
-        // baseline); they touch no memory.
-        unsafe {
-            // [s0, t0, s1 - s0, t1 - t0] (`x - 0.0` is `x`, signed zeros
-            // and NaN included), scaled: the four products of the scalar
-            // code, rounded the same.
-            let f = _mm_mul_ps(
-                _mm_sub_ps(_mm_setr_ps(s0, t0, s1, t1), _mm_setr_ps(0.0, 0.0, s0, t0)),
-                _mm_setr_ps(super::ONE, super::ONE, r, r),
-            );
-            // `as i32`: truncation gives i32::MIN for NaN and for anything
-            // out of range; at or above 2^31 that becomes i32::MAX (the xor
-            // with all ones), and NaN 0.
-            let big = _mm_castps_si128(_mm_cmpge_ps(f, _mm_set1_ps(2_147_483_648.0)));
-            let num = _mm_castps_si128(_mm_cmpord_ps(f, f));
-            let v = _mm_and_si128(_mm_xor_si128(_mm_cvttps_epi32(f), big), num);
-            // The last pixel's coordinates, s + ds·(n − 1) and t + dt·(n − 1)
-            // wrapping: the low halves of unsigned 32 × 32 products are the
-            // wrapping products (lanes 0 and 2 multiply).
-            let steps = _mm_shuffle_epi32::<0b11_11_11_10>(v);
-            let k = _mm_set1_epi32(n as i32 - 1);
-            let prod = _mm_shuffle_epi32::<0b10_00_10_00>(_mm_mul_epu32(steps, k));
-            let ends = _mm_unpacklo_epi64(v, _mm_add_epi32(v, prod));
-            // [s, t, se, te]: each ≥ 0 and its texel below the size.
-            let size = _mm_setr_epi32(w, h, w, h);
-            let within = _mm_and_si128(
-                _mm_cmpgt_epi32(ends, _mm_set1_epi32(-1)),
-                _mm_cmpgt_epi32(size, _mm_srai_epi32::<16>(ends)),
-            );
-            // |ds|, |dt| < 2^24 (lanes 2 and 3; lanes 0 and 1 pass).
-            let small = _mm_or_si128(
-                _mm_and_si128(
-                    _mm_cmpgt_epi32(v, _mm_set1_epi32(-(1 << 24))),
-                    _mm_cmplt_epi32(v, _mm_set1_epi32(1 << 24)),
-                ),
-                _mm_setr_epi32(-1, -1, 0, 0),
-            );
-            let inside = _mm_movemask_epi8(_mm_and_si128(within, small)) == 0xFFFF;
-            super::Stretch {
-                s: _mm_cvtsi128_si32(v),
-                t: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b01_01_01_01>(v)),
-                ds: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b10_10_10_10>(v)),
-                dt: _mm_cvtsi128_si32(_mm_shuffle_epi32::<0b11_11_11_11>(v)),
-                inside,
-            }
-        }
+    surfcache_texels::multiversion! {
+        /// [`super::id_band`] compiled for `isa`.
+        pub(super) fn id_band(
+            polys: &[ScreenPolygon],
+            order: &[u32],
+            width: u32,
+            y_start: u32,
+            rows: u32,
+            ids: &mut [u32],
+            depth: &mut [f32],
+        ) = super::id_band::<false>;
+        Avx2: id_band_avx2 = super::id_band::<true>,
     }
 
-    /// [`super::stretch_scalar`] where there is no SSE2.
-    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
-    #[inline(always)]
-    pub(super) fn stretch(
-        s0: f32,
-        t0: f32,
-        s1: f32,
-        t1: f32,
-        n: usize,
-        w: i32,
-        h: i32,
-    ) -> super::Stretch {
-        super::stretch_scalar(s0, t0, s1, t1, n, w, h)
+    surfcache_texels::multiversion! {
+        /// [`super::gather`] compiled for `isa`.
+        pub(super) fn gather(
+            polys: usize,
+            w: usize,
+            ids: &[u32],
+            depth: &[f32],
+            table: &mut Vec<super::Coverage>,
+        ) -> super::BandResult = super::gather;
+        Avx2: gather_avx2 = super::gather,
     }
-
-    /// Asks for the cache line of `texel` ahead of its use (SSE's
-    /// prefetch; nothing elsewhere).
-    #[inline(always)]
-    pub(super) fn prefetch(texel: &Rgb565) {
-        #[cfg(all(target_arch = "x86_64", target_feature = "sse"))]
-        {
-            use std::arch::x86_64::{_MM_HINT_T0, _mm_prefetch};
-            // SAFETY: SSE is enabled (cfg); a prefetch reads nothing into the
-            // program and cannot fault, and the pointer comes from a
-            // reference anyway.
-            unsafe { _mm_prefetch::<_MM_HINT_T0>(std::ptr::from_ref(texel).cast::<i8>()) };
-        }
-        #[cfg(not(all(target_arch = "x86_64", target_feature = "sse")))]
-        let _ = texel;
-    }
-
-    /// Never called: [`HAS_WINDOW`] is false here.
-    #[cfg(not(all(target_arch = "x86_64", target_feature = "sse2")))]
-    pub(super) fn sample_window<P: FramePixel, const WIDE: bool>(
-        _: &[Rgb565; super::WINDOW],
-        _: u32,
-        _: &mut [P],
-        _: i32,
-        _: i32,
-        _: i32,
-        _: i32,
-    ) {
-        unreachable!("no SSE2 texturing window on this target");
-    }
-
-    band_fn!(id_band, id_band, id_band_avx2, super::id_band::<false>, super::id_band::<true>,
-        (polys: &[ScreenPolygon], order: &[u32], width: u32, y_start: u32, rows: u32,
-         ids: &mut [u32], depth: &mut [f32]));
-    band_fn!(gather, gather, gather_avx2, super::gather, super::gather,
-        (polys: usize, w: usize, ids: &[u32], depth: &[f32],
-         table: &mut Vec<super::Coverage>) -> super::BandResult);
 }
 
 #[cfg(test)]
@@ -1353,7 +1344,7 @@ mod tests {
             let band = 1 + (rng.next() % 20) as u32;
             // Every instruction set this CPU runs gives the same runs and
             // coverage; the best one's are checked against the reference.
-            let isas: Vec<Isa> = Isa::ALL.into_iter().filter(|i| i.is_supported()).collect();
+            let isas = Isa::testable(&BAND_ISAS);
             let mut runs = Runs::default();
             let cov = id_pass(&polys, width, height, band, &mut runs);
             for &isa in &isas {
@@ -1521,12 +1512,12 @@ mod tests {
 
     #[test]
     fn the_best_instruction_set_is_supported() {
-        assert!(Isa::best().is_supported());
-        assert!(Isa::Baseline.is_supported());
+        let best = Isa::best_of(&BAND_ISAS);
+        assert!(best.is_supported());
+        assert_eq!(Isa::testable(&BAND_ISAS)[0], best);
         if Isa::Avx2.is_supported() {
-            assert_eq!(Isa::best(), Isa::Avx2);
+            assert_eq!(best, Isa::Avx2);
         }
-        eprintln!("passes run with {:?}", Isa::best());
     }
 
     #[test]
@@ -1559,9 +1550,8 @@ mod tests {
 
     #[test]
     fn the_window_samples_what_plain_indexing_does() {
-        if !isa::HAS_WINDOW {
-            return;
-        }
+        // Windows are made here in any build (`fit`), so that the portable
+        // build's plain sampling is checked too.
         let mut rng = Rng(0x2545_F491_4F6C_DD1D);
         let texels: Vec<Rgb565> = (0..300_000u32)
             .map(|i| Rgb565((i.wrapping_mul(40_503) >> 3) as u16))
@@ -1586,7 +1576,7 @@ mod tests {
                 height: h,
                 ..draw(w, h)
             };
-            let Some(win) = Window::of(&d, &texels) else {
+            let Some(win) = Window::fit(&d, &texels) else {
                 assert!(
                     span > WINDOW || offset + WINDOW > texels.len(),
                     "case {case}: no window for {w}x{h} at stride {stride}"
@@ -1612,6 +1602,9 @@ mod tests {
                 want[..n],
                 "case {case}: {w}x{h} at stride {stride}, offset {offset}"
             );
+            let mut plain = [Rgb565::WHITE; STEP];
+            isa::sample_window_scalar(win.texels, win.factors, &mut plain[..n], s0, t0, ds, dt);
+            assert_eq!(plain[..n], want[..n], "case {case}: plain window");
         }
         assert!(tall > 100, "{tall} surfaces of more than 2^16 texels");
     }

@@ -10,6 +10,8 @@
 //!   over-bright, one per polygon, at a quarter of the surface resolution;
 //! - [`blend`](mod@blend): [`blend()`] (fast) and [`blend_reference`] (the
 //!   specification) write `texture × bilinear light` into a slot with a stride;
+//! - [`cpu`]: the instruction sets code is compiled for, chosen at run
+//!   time ([`multiversion!`]), and the `portable` build without them;
 //! - [`mip`]: [`select_mip`], the exact mip level for a polygon;
 //! - [`measure`]: the blending benchmark behind `surfcache bench blend`;
 //! - `decode` (cargo feature `decode`): textures from PNG, JPEG and TGA bytes.
@@ -29,6 +31,7 @@
 #![deny(unsafe_code)]
 
 pub mod blend;
+pub mod cpu;
 #[cfg(feature = "decode")]
 pub mod decode;
 pub mod format;

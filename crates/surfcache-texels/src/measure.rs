@@ -1,5 +1,6 @@
 //! Measuring the blend: throughput, the ratio to a plain copy, the speed-up
-//! over the reference, all in one run. This is what `surfcache bench blend`
+//! over the reference, of every [`Kernel`] this CPU runs side by side, all
+//! in one run. This is what `surfcache bench blend`
 //! prints and what `BENCHMARKS.md` records; `benches/blend.rs` times the same
 //! workload under divan.
 //!
@@ -16,14 +17,14 @@
 //! sized for the case (`ceil(width · 2^mip / ratio) + 1` samples across), so a
 //! 256×256 request at mip 2 reads real samples all the way.
 //!
-//! Timing: each variant (fast, reference, copy) runs in batches for at least
+//! Timing: each variant (each kernel, reference, copy) runs in batches for at least
 //! [`MeasureOptions::min_time`]; the best batch (least time per surface) is
 //! kept, which filters out interruptions by other processes.
 
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
-use crate::blend::{BlendRequest, blend, blend_reference};
+use crate::blend::{BlendRequest, Kernel, blend_reference, blend_with_kernel};
 use crate::format::Rgb565;
 use crate::light::{DEFAULT_LIGHT_RATIO, IlluminationMap, LightSample, light_grid_size};
 use crate::texture::Texture;
@@ -49,13 +50,30 @@ pub struct BlendCase {
     pub mip: u32,
     /// Texels per light sample at mip 0.
     pub light_ratio: u32,
-    /// Texels blended per second by the fast path.
+    /// Texels blended per second by the fast path ([`Kernel::best`], what
+    /// [`blend`](crate::blend()) runs).
     pub texels_per_s: f64,
     /// Time of the fast path over the time of copying the same bytes
     /// (`copy_from_slice` of `width × height` 16-bit texels).
     pub ratio_to_memcpy: f64,
     /// Time of the reference over the time of the fast path.
     pub speedup_over_reference: f64,
+    /// CPU cycles per texel at the CPU's nominal frequency, where known.
+    pub cycles_per_texel: Option<f64>,
+    /// Every kernel this CPU runs, widest first (the first is the fast
+    /// path above), timed in the same run.
+    pub kernels: Vec<KernelSpeed>,
+}
+
+/// One kernel's speed on a case.
+#[derive(Debug, Clone, PartialEq)]
+pub struct KernelSpeed {
+    /// The kernel.
+    pub kernel: Kernel,
+    /// Texels blended per second.
+    pub texels_per_s: f64,
+    /// Its time over the time of copying the same bytes.
+    pub ratio_to_memcpy: f64,
     /// CPU cycles per texel at the CPU's nominal frequency, where known.
     pub cycles_per_texel: Option<f64>,
 }
@@ -189,9 +207,18 @@ pub fn run_blend_cases(cases: &[CaseSpec], options: &MeasureOptions) -> Vec<Blen
         let mut dst = vec![Rgb565(0); (h as usize - 1) * stride + w as usize];
         let texels = f64::from(w) * f64::from(h);
 
-        let fast = time_per_call(options.min_time, || {
-            blend(black_box(&request), black_box(&mut dst), stride).expect("valid request");
-        });
+        let kernels: Vec<(Kernel, f64)> = Kernel::ALL
+            .into_iter()
+            .filter(|k| k.is_supported())
+            .map(|k| {
+                let t = time_per_call(options.min_time, || {
+                    blend_with_kernel(k, black_box(&request), black_box(&mut dst), stride)
+                        .expect("valid request, supported kernel");
+                });
+                (k, t)
+            })
+            .collect();
+        let fast = kernels[0].1;
         let reference = time_per_call(options.min_time, || {
             blend_reference(black_box(&request), black_box(&mut dst), stride)
                 .expect("valid request");
@@ -212,6 +239,15 @@ pub fn run_blend_cases(cases: &[CaseSpec], options: &MeasureOptions) -> Vec<Blen
             ratio_to_memcpy: fast / copy,
             speedup_over_reference: reference / fast,
             cycles_per_texel: hz.map(|hz| fast * hz / texels),
+            kernels: kernels
+                .into_iter()
+                .map(|(kernel, t)| KernelSpeed {
+                    kernel,
+                    texels_per_s: texels / t,
+                    ratio_to_memcpy: t / copy,
+                    cycles_per_texel: hz.map(|hz| t * hz / texels),
+                })
+                .collect(),
         });
     }
     out
@@ -304,5 +340,12 @@ mod tests {
         assert_eq!(r[0].name, "16x16 mip 2");
         assert_eq!(r[1].name, "16x16 mip 0 light 16");
         assert!(r[0].texels_per_s > 0.0 && r[0].ratio_to_memcpy > 0.0);
+        // Every kernel this CPU runs, the best first, the portable last.
+        let ran: Vec<Kernel> = r[0].kernels.iter().map(|k| k.kernel).collect();
+        let supported: Vec<Kernel> = Kernel::ALL.into_iter().filter(|k| k.is_supported()).collect();
+        assert_eq!(ran, supported);
+        assert_eq!(ran[0], Kernel::best());
+        assert_eq!(ran.last(), Some(&Kernel::Portable));
+        assert_eq!(r[0].kernels[0].texels_per_s, r[0].texels_per_s);
     }
 }

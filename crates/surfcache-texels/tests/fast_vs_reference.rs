@@ -57,7 +57,7 @@ fn check(req: &BlendRequest<'_>, stride: usize) -> Result<(), TestCaseError> {
     let mut fast = vec![Rgb565(0x5A5A); len];
     blend(req, &mut fast, stride).unwrap();
     compare("blend", &fast, &reference, stride)?;
-    for kernel in Kernel::ALL.into_iter().filter(|k| k.is_supported()) {
+    for kernel in Kernel::testable(&Kernel::ALL) {
         let mut out = vec![Rgb565(0x5A5A); len];
         blend_with_kernel(kernel, req, &mut out, stride).unwrap();
         compare(kernel.name(), &out, &reference, stride)?;

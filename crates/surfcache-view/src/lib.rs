@@ -44,8 +44,6 @@
 #![forbid(unsafe_code)]
 
 use std::fmt;
-use std::fs::File;
-use std::io::BufWriter;
 use std::panic::AssertUnwindSafe;
 use std::path::{Path, PathBuf};
 use std::str::FromStr;
@@ -351,7 +349,9 @@ fn os_message(s: &str) -> String {
     msg.trim_end_matches('.').to_string()
 }
 
-/// Writes `0x00RRGGBB` pixels (the top byte is ignored) as an RGB PNG.
+/// Writes `0x00RRGGBB` pixels (the top byte is ignored) as an RGB PNG,
+/// whole or not at all: to `NAME.partial` beside it, renamed when complete
+/// (as the command line's other outputs).
 pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[u32]) -> std::io::Result<()> {
     if pixels.len() as u64 != u64::from(width) * u64::from(height) {
         return Err(std::io::Error::other(format!(
@@ -359,8 +359,11 @@ pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[u32]) -> std::i
             pixels.len()
         )));
     }
-    let file = File::create(path)?;
-    let mut enc = png::Encoder::new(BufWriter::new(file), width, height);
+    let mut partial = path.file_name().unwrap_or_default().to_os_string();
+    partial.push(".partial");
+    let partial = path.with_file_name(partial);
+    let mut bytes = Vec::new();
+    let mut enc = png::Encoder::new(&mut bytes, width, height);
     enc.set_color(png::ColorType::Rgb);
     enc.set_depth(png::BitDepth::Eight);
     let mut w = enc.write_header().map_err(std::io::Error::other)?;
@@ -369,7 +372,12 @@ pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[u32]) -> std::i
         .flat_map(|&p| [(p >> 16) as u8, (p >> 8) as u8, p as u8])
         .collect();
     w.write_image_data(&rgb).map_err(std::io::Error::other)?;
-    w.finish().map_err(std::io::Error::other)
+    w.finish().map_err(std::io::Error::other)?;
+    let written = std::fs::write(&partial, &bytes).and_then(|()| std::fs::rename(&partial, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&partial);
+    }
+    written
 }
 
 #[cfg(test)]
@@ -412,7 +420,7 @@ mod tests {
         let path = dir.join("t.png");
         let px = [0xff12_3456u32, 0x0000_00ff, 0x00ff_0000, 0x0000_ff00];
         write_png(&path, 2, 2, &px).unwrap();
-        let dec = png::Decoder::new(std::io::BufReader::new(File::open(&path).unwrap()));
+        let dec = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(&path).unwrap()));
         let mut r = dec.read_info().unwrap();
         let mut buf = vec![0; r.output_buffer_size().unwrap()];
         let info = r.next_frame(&mut buf).unwrap();

@@ -135,253 +135,65 @@ fn run_kernel(
 ) -> Result<(), BlendError> {
     let level = validate(request, dst.len(), stride)?;
     SCRATCH.with(|s| match s.try_borrow_mut() {
-        Ok(mut scratch) => dispatch::run(kernel, request, level, dst, stride, &mut scratch),
+        Ok(mut scratch) => dispatch(kernel, request, level, dst, stride, &mut scratch),
         // Only reachable if a blend runs inside a blend on one thread.
-        Err(_) => dispatch::run(kernel, request, level, dst, stride, &mut Scratch::boxed()),
+        Err(_) => dispatch(kernel, request, level, dst, stride, &mut Scratch::boxed()),
     });
     Ok(())
 }
 
-/// A compiled variant of the fast blend: the same Rust source, compiled for
-/// a set of CPU features so that the compiler vectorises it with wider
-/// registers. Every variant gives the same texels.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
-#[non_exhaustive]
-pub enum Kernel {
-    /// The target's baseline (SSE2 on x86-64, 8 lanes of 16 bits): runs
-    /// everywhere.
-    Portable,
-    /// x86-64 with AVX2 (16 lanes of 16 bits): Intel since Haswell, AMD
-    /// since Zen.
-    Avx2,
-    /// x86-64 with AVX2 and AVX-512 F, BW and VL (32 lanes of 16 bits).
-    Avx512,
-}
+/// A compiled variant of the fast blend, named by the instruction set it is
+/// compiled for ([`Isa`](crate::cpu::Isa)): the same Rust source, compiled
+/// with more CPU features so that the compiler vectorises it with wider
+/// registers (the baseline, SSE2 on x86-64, has 8 lanes of 16 bits, AVX2
+/// 16, AVX-512 32). Every variant gives the same texels; [`blend`] runs
+/// [`Kernel::best`].
+pub type Kernel = crate::cpu::Isa;
 
-impl Kernel {
-    /// Every variant, from the most preferred (widest) to the baseline.
-    pub const ALL: [Kernel; 3] = [Kernel::Avx512, Kernel::Avx2, Kernel::Portable];
-
-    /// The CPU features its code is compiled with: exactly those the CPU
-    /// must have for [`Kernel::is_supported`]. The same list is what the
-    /// variant's `#[target_feature]` enables (both are written from one
-    /// list, in `dispatch`).
-    pub fn features(self) -> &'static [&'static str] {
-        match self {
-            Kernel::Portable => &[],
-            Kernel::Avx2 => dispatch::AVX2,
-            Kernel::Avx512 => dispatch::AVX512,
-        }
-    }
-
-    /// Whether this CPU has every feature of [`Kernel::features`] (detected
-    /// once, then cached by std). Always false for the x86 variants on other
-    /// architectures.
-    pub fn is_supported(self) -> bool {
-        let i = Kernel::ALL.iter().position(|&k| k == self).unwrap_or(0);
-        Kernel::detected()[i]
-    }
-
-    /// The first of [`Kernel::ALL`] this CPU supports: what [`blend`] runs.
-    pub fn best() -> Kernel {
-        let supported = Kernel::detected();
-        (Kernel::ALL.into_iter().zip(supported))
-            .find_map(|(k, ok)| ok.then_some(k))
-            .unwrap_or(Kernel::Portable)
-    }
-
-    /// Whether this CPU supports each of [`Kernel::ALL`]: found once a
-    /// process, then kept (matching the features by name on every call was
-    /// a few percent of a sliver's blend).
-    fn detected() -> [bool; 3] {
-        static SUPPORTED: std::sync::OnceLock<[bool; 3]> = std::sync::OnceLock::new();
-        *SUPPORTED.get_or_init(|| Kernel::ALL.map(|k| k.supported_by(dispatch::detected)))
-    }
-
-    /// Its name: `portable`, `avx2`, `avx512`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Kernel::Portable => "portable",
-            Kernel::Avx2 => "avx2",
-            Kernel::Avx512 => "avx512",
-        }
-    }
-
-    fn supported_by(self, has: impl Fn(&str) -> bool) -> bool {
-        let arch_ok = match self {
-            Kernel::Portable => true,
-            Kernel::Avx2 | Kernel::Avx512 => cfg!(target_arch = "x86_64"),
-        };
-        arch_ok && self.features().iter().all(|f| has(f))
-    }
-
-    #[cfg(test)]
-    fn best_by(has: impl Fn(&str) -> bool) -> Kernel {
-        Kernel::ALL
-            .into_iter()
-            .find(|k| k.supported_by(&has))
-            .unwrap_or(Kernel::Portable)
+/// Runs the row path or, for a sliver, the column path, compiled for
+/// `kernel`, which the caller made sure this CPU supports.
+#[inline]
+fn dispatch(
+    kernel: Kernel,
+    req: &BlendRequest<'_>,
+    level: &MipLevel<Rgb565>,
+    dst: &mut [Rgb565],
+    stride: usize,
+    s: &mut Scratch,
+) {
+    if by_columns(req) {
+        columns_with(kernel, req, level, dst, stride, s)
+    } else {
+        rows_with(kernel, req, level, dst, stride, s)
     }
 }
 
-/// [`Kernel::best`] for a CPU whose features `has` reports (for tests).
-#[cfg(test)]
-pub(super) fn best_by(has: impl Fn(&str) -> bool) -> Kernel {
-    Kernel::best_by(has)
-}
-
-/// [`Kernel::best`] and [`Kernel::is_supported`], found anew from the CPU's
-/// features rather than kept (for tests).
-#[cfg(test)]
-pub(super) fn detected_now() -> (Kernel, Vec<bool>) {
-    let supported = Kernel::ALL.map(|k| k.supported_by(dispatch::detected));
-    (Kernel::best_by(dispatch::detected), supported.to_vec())
-}
-
-/// The features detection knows (for tests).
-#[cfg(test)]
-pub(super) fn dispatch_detectable() -> &'static [&'static str] {
-    dispatch::DETECTABLE
-}
-
-impl std::fmt::Display for Kernel {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(self.name())
-    }
-}
-
-/// Choosing the instruction set at run time.
-///
-/// The rule that keeps this sound: a variant runs only on a CPU that has
-/// every feature its code was compiled with. Each variant's feature list is
-/// written once, in `kernel!`, which makes from it both the
-/// `#[target_feature(enable = ..)]` attributes of the function and the list
-/// [`Kernel::features`] that detection checks; `detected` knows each
-/// feature by name and says no to a name it does not know.
-mod dispatch {
-    #![allow(unsafe_code)]
-
-    use super::{BlendRequest, Kernel, MipLevel, Rgb565, Scratch};
-
-    /// A variant compiled with `features`: the function and its list.
-    /// The column path ([`super::run_columns`]) is a function of its own in
-    /// each variant, out of line: inlined beside the row path, a change to
-    /// it changed the row path's code as well (callgrind: 16×16 mip 2 read
-    /// 2 % more instructions for a change to the columns only).
-    macro_rules! kernel {
-        ($name:ident, $columns:ident, $list:ident = [$($feature:literal),+]) => {
-            pub(super) const $list: &[&str] = &[$($feature),+];
-
-            #[cfg(target_arch = "x86_64")]
-            $(#[target_feature(enable = $feature)])+
-            fn $name(
-                req: &BlendRequest<'_>,
-                level: &MipLevel<Rgb565>,
-                dst: &mut [Rgb565],
-                stride: usize,
-                s: &mut Scratch,
-            ) {
-                if super::by_columns(req) {
-                    $columns(req, level, dst, stride, s)
-                } else {
-                    super::run(req, level, dst, stride, s)
-                }
-            }
-
-            #[cfg(target_arch = "x86_64")]
-            $(#[target_feature(enable = $feature)])+
-            #[inline(never)]
-            fn $columns(
-                req: &BlendRequest<'_>,
-                level: &MipLevel<Rgb565>,
-                dst: &mut [Rgb565],
-                stride: usize,
-                s: &mut Scratch,
-            ) {
-                super::run_columns(req, level, dst, stride, s)
-            }
-        };
-    }
-
-    kernel!(run_avx2, columns_avx2, AVX2 = ["avx2"]);
-    kernel!(
-        run_avx512,
-        columns_avx512,
-        AVX512 = ["avx2", "avx512f", "avx512bw", "avx512vl"]
-    );
-
-    /// The baseline variant, split the same way.
-    fn run_portable(
+crate::multiversion! {
+    /// [`run`] (the row path) compiled for `isa`.
+    fn rows_with(
         req: &BlendRequest<'_>,
         level: &MipLevel<Rgb565>,
         dst: &mut [Rgb565],
         stride: usize,
         s: &mut Scratch,
-    ) {
-        if super::by_columns(req) {
-            columns_portable(req, level, dst, stride, s)
-        } else {
-            super::run(req, level, dst, stride, s)
-        }
-    }
+    ) = run;
+    Avx2: rows_avx2 = run,
+    Avx512: rows_avx512 = run,
+}
 
-    #[inline(never)]
-    fn columns_portable(
+crate::multiversion! {
+    /// [`run_columns`] compiled for `isa`: a function of its own in each
+    /// variant, out of line (inlined beside the row path, a change to it
+    /// changed the row path's code as well).
+    fn columns_with(
         req: &BlendRequest<'_>,
         level: &MipLevel<Rgb565>,
         dst: &mut [Rgb565],
         stride: usize,
         s: &mut Scratch,
-    ) {
-        super::run_columns(req, level, dst, stride, s)
-    }
-
-    /// The features `detected` knows (and every one it knows).
-    #[cfg(test)]
-    pub(super) const DETECTABLE: &[&str] = &["avx2", "avx512f", "avx512bw", "avx512vl"];
-
-    /// Whether the CPU has `feature`; false for a name not listed here.
-    pub(super) fn detected(feature: &str) -> bool {
-        #[cfg(target_arch = "x86_64")]
-        {
-            match feature {
-                "avx2" => std::arch::is_x86_feature_detected!("avx2"),
-                "avx512f" => std::arch::is_x86_feature_detected!("avx512f"),
-                "avx512bw" => std::arch::is_x86_feature_detected!("avx512bw"),
-                "avx512vl" => std::arch::is_x86_feature_detected!("avx512vl"),
-                _ => false,
-            }
-        }
-        #[cfg(not(target_arch = "x86_64"))]
-        {
-            let _ = feature;
-            false
-        }
-    }
-
-    /// Runs `kernel`, which the caller made sure this CPU supports.
-    #[inline]
-    pub(super) fn run(
-        kernel: Kernel,
-        req: &BlendRequest<'_>,
-        level: &MipLevel<Rgb565>,
-        dst: &mut [Rgb565],
-        stride: usize,
-        s: &mut Scratch,
-    ) {
-        debug_assert!(kernel.is_supported(), "{kernel} is not supported here");
-        match kernel {
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: callers run only a kernel that `is_supported()`: the
-            // CPU has every feature in `AVX2`, which are exactly the features
-            // `run_avx2` is compiled with (both come from one `kernel!` list).
-            Kernel::Avx2 => unsafe { run_avx2(req, level, dst, stride, s) },
-            #[cfg(target_arch = "x86_64")]
-            // SAFETY: as above, with `AVX512` and `run_avx512`.
-            Kernel::Avx512 => unsafe { run_avx512(req, level, dst, stride, s) },
-            _ => run_portable(req, level, dst, stride, s),
-        }
-    }
+    ) = run_columns;
+    Avx2: columns_avx2 = run_columns,
+    Avx512: columns_avx512 = run_columns,
 }
 
 /// Walks the texture rows of a request, wrapping without a division per row.

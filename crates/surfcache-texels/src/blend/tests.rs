@@ -182,57 +182,44 @@ fn bad_requests_are_typed_errors() {
 
 #[test]
 fn every_kernel_is_chosen_only_with_all_its_features() {
-    // Detection and the compiled features come from one list per kernel;
-    // every name in it must be one that detection knows (an unknown name
-    // would make the kernel unreachable, never unsound, but is a mistake).
-    for k in Kernel::ALL {
-        for f in k.features() {
-            assert!(
-                fast::dispatch_detectable().contains(f),
-                "{k} needs {f}, which detection does not know"
-            );
-        }
-    }
-    assert!(Kernel::Portable.features().is_empty());
-    assert_eq!(Kernel::Avx2.features(), ["avx2"]);
-    assert_eq!(
-        Kernel::Avx512.features(),
-        ["avx2", "avx512f", "avx512bw", "avx512vl"]
-    );
-    // A CPU with every feature runs the widest kernel.
+    // A CPU with every feature runs the widest kernel (where this build has
+    // the x86 kernels at all).
     let all = |_: &str| true;
-    let widest = if cfg!(target_arch = "x86_64") {
+    let widest = if crate::cpu::SIMD {
         Kernel::Avx512
     } else {
         Kernel::Portable
     };
-    assert_eq!(fast::best_by(all), widest);
-    assert_eq!(fast::best_by(|_: &str| false), Kernel::Portable);
+    assert_eq!(best_by(all), widest);
+    assert_eq!(best_by(|_: &str| false), Kernel::Portable);
     // Take away any one feature a kernel was compiled with: that kernel is
     // never chosen (the AVX2-only CPU gets AVX2 code, not AVX-512).
     for k in Kernel::ALL {
         for missing in k.features() {
-            let chosen = fast::best_by(|f: &str| f != *missing);
+            let chosen = best_by(|f: &str| f != *missing);
             assert_ne!(chosen, k, "{k} chosen without {missing}");
             for f in chosen.features() {
                 assert_ne!(f, missing, "{chosen} chosen without {missing}");
             }
         }
     }
-    if cfg!(target_arch = "x86_64") {
+    if crate::cpu::SIMD {
         let avx2_only = |f: &str| f == "avx2";
-        assert_eq!(fast::best_by(avx2_only), Kernel::Avx2);
+        assert_eq!(best_by(avx2_only), Kernel::Avx2);
     }
-    // The kept answers are the CPU's.
-    let (best_now, supported_now) = fast::detected_now();
-    assert_eq!(Kernel::best(), best_now);
-    let supported: Vec<bool> = Kernel::ALL.iter().map(|k| k.is_supported()).collect();
-    assert_eq!(supported, supported_now);
     // What this CPU gets is supported, and nothing wider is.
     let best = Kernel::best();
     assert!(best.is_supported());
     let at = Kernel::ALL.iter().position(|&k| k == best).unwrap();
     assert!(Kernel::ALL[..at].iter().all(|k| !k.is_supported()));
+}
+
+/// [`Kernel::best`] for a CPU whose features `has` reports.
+fn best_by(has: impl Fn(&str) -> bool) -> Kernel {
+    Kernel::ALL
+        .into_iter()
+        .find(|&k| crate::cpu::supported_by(k, &has))
+        .unwrap_or(Kernel::Portable)
 }
 
 #[test]
@@ -241,10 +228,11 @@ fn every_supported_kernel_matches_the_reference() {
     let (gw, gh) = light_grid_size(256, 256, 4);
     let samples = varied_light(gw * gh, 3);
     let light = IlluminationMap::new(gw, gh, samples).unwrap();
+    let testable = Kernel::testable(&Kernel::ALL);
     let mut ran = Vec::new();
     for k in Kernel::ALL {
         let mut dst = vec![Rgb565(0); 256 * 256];
-        if !k.is_supported() {
+        if !testable.contains(&k) {
             let req = BlendRequest::whole(&tex, &light, 0, 0, 0, 4, 4);
             assert_eq!(
                 blend_with_kernel(k, &req, &mut dst, 256),
@@ -303,7 +291,7 @@ fn every_supported_kernel_matches_the_reference_on_slivers_at_every_ratio() {
         let (gw, gh) = light_grid_size(300, 300, ratio);
         let samples = varied_light(gw * gh, 29);
         let light = IlluminationMap::with_ratio(ratio, gw, gh, samples).unwrap();
-        for k in Kernel::ALL.into_iter().filter(|k| k.is_supported()) {
+        for k in Kernel::testable(&Kernel::ALL) {
             for (t, tex) in textures.iter().enumerate() {
                 for mip in 0..tex.level_count() as u32 {
                     for (w, h) in sizes {
@@ -357,7 +345,7 @@ fn every_kernel_reads_every_widened_value_as_the_reference_widens_it() {
         .collect();
     for ratio_log2 in 0..=4u32 {
         let light = IlluminationMap::with_ratio(1 << ratio_log2, 64, 64, samples.clone()).unwrap();
-        for k in Kernel::ALL.into_iter().filter(|k| k.is_supported()) {
+        for k in Kernel::testable(&Kernel::ALL) {
             for mip in 0..5u32 {
                 for (w, h) in [(64, 64), (256, 3), (1, 200), (3, 64)] {
                     let req = BlendRequest::whole(&tex, &light, mip, 3, -2, w, h);
