@@ -119,7 +119,7 @@ fn blend(json: bool, min_ms: u64) -> anyhow::Result<()> {
         bar.inc(1);
     }
     bar.finish_and_clear();
-    let mut out = std::io::stdout().lock();
+    let mut out = crate::output::stdout();
     if json {
         let report = Report {
             cases: cases
@@ -216,7 +216,7 @@ fn cache(json: bool, workloads: &[String], sizes: &[u16]) -> anyhow::Result<()> 
         }
     }
     bar.finish_and_clear();
-    let mut out = std::io::stdout().lock();
+    let mut out = crate::output::stdout();
     if json {
         serde_json::to_writer(&mut out, &serde_json::json!({ "caches": rows }))?;
         writeln!(out)?;

@@ -134,7 +134,7 @@ pub fn run(args: Args) -> Result<()> {
         }
     }
     writeln!(
-        std::io::stdout().lock(),
+        crate::output::stdout(),
         "ok: {} requests, {} hits, {} misses, {} rejects, {} evictions, {} moves \
          ({} texels), {} divisions, {} texels built, {} stored rotated, {} live",
         trace.len(),

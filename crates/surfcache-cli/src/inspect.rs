@@ -72,7 +72,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         report.preparation = Some(cost);
     }
     use std::io::Write;
-    let mut out = std::io::stdout().lock();
+    let mut out = crate::output::stdout();
     if args.json {
         serde_json::to_writer_pretty(&mut out, &report)?;
         writeln!(out)?;

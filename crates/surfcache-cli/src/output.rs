@@ -131,6 +131,35 @@ pub fn write_png(path: &Path, img: &image::RgbImage) -> Result<()> {
     out.commit()
 }
 
+/// Stdout, locked, whose errors say that they are stdout's (`writing
+/// stdout: No space left on device`) and keep their kind, so that a closed
+/// pipe is still told apart (`main`'s `is_broken_pipe`). Every command
+/// prints through it: nothing prints with `println!`, which panics.
+pub fn stdout() -> Stdout {
+    Stdout(io::stdout().lock())
+}
+
+/// See [`stdout`].
+pub struct Stdout(io::StdoutLock<'static>);
+
+fn named(e: io::Error) -> io::Error {
+    io::Error::new(e.kind(), format!("writing stdout: {e}"))
+}
+
+impl Write for Stdout {
+    fn write(&mut self, buf: &[u8]) -> io::Result<usize> {
+        self.0.write(buf).map_err(named)
+    }
+
+    fn write_all(&mut self, buf: &[u8]) -> io::Result<()> {
+        self.0.write_all(buf).map_err(named)
+    }
+
+    fn flush(&mut self) -> io::Result<()> {
+        self.0.flush().map_err(named)
+    }
+}
+
 /// Where a command's one text output goes: a file, or stdout for `-`.
 pub enum Output {
     /// `-`.
@@ -193,7 +222,8 @@ mod tests {
     use super::*;
 
     fn scratch(name: &str) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!("surfcache-output-{name}-{}", std::process::id()));
+        let dir =
+            std::env::temp_dir().join(format!("surfcache-output-{name}-{}", std::process::id()));
         let _ = fs::remove_dir_all(&dir);
         fs::create_dir_all(&dir).unwrap();
         dir

@@ -537,7 +537,7 @@ pub fn run(args: Args) -> Result<()> {
         .and_then(|()| writeln!(json))
         .with_context(|| format!("writing {}", json_path.display()))?;
     json.commit()?;
-    let mut out = std::io::stdout().lock();
+    let mut out = crate::output::stdout();
     if args.json {
         serde_json::to_writer_pretty(&mut out, &summary)?;
         writeln!(out)?;
@@ -548,19 +548,20 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Removes the frames (`NNNN.png`) an earlier run left in `dir`, so that a
-/// reused `--out` holds this run's frames only; other files are left alone.
+/// Removes the frames (`NNNN.png`, and `NNNN.png.partial` of a killed run)
+/// an earlier run left in `dir`, so that a reused `--out` holds this run's
+/// frames only; other files are left alone.
 fn remove_old_frames(dir: &Path) -> Result<()> {
     let mut removed = 0;
     for entry in fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
         let path = entry
             .with_context(|| format!("reading {}", dir.display()))?
             .path();
-        let is_frame = path.extension().is_some_and(|e| e == "png")
-            && path.file_stem().is_some_and(|s| {
-                let s = s.to_string_lossy();
-                s.len() >= 4 && s.bytes().all(|b| b.is_ascii_digit())
-            });
+        let name = path.file_name().unwrap_or_default().to_string_lossy();
+        let name = name.strip_suffix(".partial").unwrap_or(&name);
+        let is_frame = name
+            .strip_suffix(".png")
+            .is_some_and(|s| s.len() >= 4 && s.bytes().all(|b| b.is_ascii_digit()));
         if is_frame && path.is_file() {
             fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
             removed += 1;

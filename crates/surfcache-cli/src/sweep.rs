@@ -120,7 +120,7 @@ struct SweepJson<'a> {
 }
 
 pub fn run(args: Args) -> Result<()> {
-    sweep(args, &mut std::io::stdout().lock())
+    sweep(args, &mut crate::output::stdout())
 }
 
 /// The sweep, with the tables or the JSON written to `out`.

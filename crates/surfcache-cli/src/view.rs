@@ -91,7 +91,11 @@ mod enabled {
         let opened = args.fly.open()?;
         // Each written under its `.partial` name until the flight ends.
         let mut record_out = args.record.as_deref().map(Pending::create).transpose()?;
-        let mut camera_out = args.camera_out.as_deref().map(Pending::create).transpose()?;
+        let mut camera_out = args
+            .camera_out
+            .as_deref()
+            .map(Pending::create)
+            .transpose()?;
         let mut log = FlightLog::new();
         if let Some(w) = &mut record_out {
             log = log.with_trace("--record", w)?;
@@ -142,7 +146,7 @@ mod enabled {
             w.commit()?;
         }
         let n = summary.frames.max(1) as f64;
-        let mut out = std::io::stdout().lock();
+        let mut out = crate::output::stdout();
         writeln!(
             out,
             "{} frames of {}x{} in {:.2} s: {:.1} fps (render {:.2} ms a frame; the window's \

@@ -289,3 +289,71 @@ fn rotate_and_move_budget_reach_the_renderer_and_its_trace() {
     ];
     assert_trace_replays_to(&dir, &flags, &replay, &on);
 }
+
+/// Whether the file at `path` is a whole PNG (decodes to the end).
+fn whole_png(path: &std::path::Path) -> bool {
+    image::open(path).is_ok()
+}
+
+#[test]
+fn a_run_killed_midway_leaves_no_partial_file_under_a_final_name() {
+    let dir = scratch("run_killed");
+    let out = dir.join("r");
+    // An earlier, finished run's outputs in the same folder.
+    let small = ["--frames", "3", "--size", "64x48", "--every", "1"];
+    let mut args = vec!["run", "--out", out.to_str().unwrap()];
+    args.extend(small);
+    ok(&surfcache(&args));
+    for f in [
+        "stats.json",
+        "frames.csv",
+        "debugger.png",
+        "frames/0002.png",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    // A long run into it, killed once it has written a few frames.
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_surfcache"))
+        .args(["run", "--out", out.to_str().unwrap()])
+        .args(["--frames", "100000", "--size", "64x48", "--every", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let started = std::time::Instant::now();
+    while !out.join("frames/0003.png").exists() {
+        assert!(
+            started.elapsed().as_secs() < 120,
+            "no fourth frame after 2 minutes"
+        );
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    // None of the earlier run's outputs is left beside this run's, and none
+    // of this run's is under its final name before it is whole: only its
+    // `.partial` files say it did not finish.
+    for f in ["stats.json", "frames.csv", "debugger.png"] {
+        assert!(!out.join(f).exists(), "{f} is left after a killed run");
+    }
+    assert!(out.join("frames.csv.partial").is_file());
+    assert!(out.join("stats.json.partial").is_file());
+    let mut frames = 0;
+    for e in std::fs::read_dir(out.join("frames")).unwrap() {
+        let path = e.unwrap().path();
+        let name = path.file_name().unwrap().to_string_lossy().into_owned();
+        if name.ends_with(".partial") {
+            continue;
+        }
+        assert!(whole_png(&path), "{name} is not a whole PNG");
+        frames += 1;
+    }
+    assert!(frames >= 4, "{frames} frames");
+    // A run that finishes there replaces the partial files with whole ones.
+    ok(&surfcache(&args));
+    for f in ["stats.json", "frames.csv", "debugger.png"] {
+        assert!(out.join(f).is_file(), "{f} missing");
+        assert!(!out.join(format!("{f}.partial")).exists());
+    }
+}

@@ -12,36 +12,7 @@ mod common;
 use std::path::Path;
 use std::process::{Command, Output};
 
-use common::{failed, ok, scratch, surfcache};
-
-/// The command prefix that gives a command an X server, if one can be had.
-fn x_server() -> Option<Vec<String>> {
-    let has_xvfb = Command::new("xvfb-run")
-        .arg("--help")
-        .output()
-        .is_ok_and(|o| o.status.success());
-    if has_xvfb {
-        let args = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24"];
-        return Some(args.iter().map(|s| s.to_string()).collect());
-    }
-    std::env::var("DISPLAY")
-        .ok()
-        .filter(|d| !d.is_empty())
-        .map(|_| Vec::new())
-}
-
-fn x_or_skip(test: &str) -> Option<Vec<String>> {
-    let x = x_server();
-    if x.is_none() {
-        assert!(
-            std::env::var_os("SURFCACHE_REQUIRE_X").is_none(),
-            "{test}: SURFCACHE_REQUIRE_X is set but there is no xvfb-run and no DISPLAY \
-             (apt-get install xvfb)"
-        );
-        eprintln!("{test}: skipped, no X server (install xvfb, or set DISPLAY)");
-    }
-    x
-}
+use common::{failed, ok, scratch, surfcache, x_or_skip};
 
 /// Runs `surfcache view ARGS` under the X server.
 fn view(x: &[String], args: &[&str]) -> Output {

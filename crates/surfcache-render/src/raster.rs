@@ -162,7 +162,14 @@ pub(crate) fn id_pass(
     band_rows: u32,
     out: &mut Runs,
 ) -> Vec<Coverage> {
-    id_pass_with(Isa::best_of(&BAND_ISAS), polys, width, height, band_rows, out)
+    id_pass_with(
+        Isa::best_of(&BAND_ISAS),
+        polys,
+        width,
+        height,
+        band_rows,
+        out,
+    )
 }
 
 /// [`id_pass`] with the band code compiled for `isa`, which this CPU must

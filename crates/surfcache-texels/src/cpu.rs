@@ -82,7 +82,11 @@ macro_rules! __isa_features {
 /// Items compiled only where [`SIMD`] is true: intrinsic code, kept out of
 /// the `portable` build and of other targets. [`portable!`](crate::portable)
 /// holds what stands in for them.
-#[cfg(all(target_arch = "x86_64", target_feature = "sse2", not(feature = "portable")))]
+#[cfg(all(
+    target_arch = "x86_64",
+    target_feature = "sse2",
+    not(feature = "portable")
+))]
 #[macro_export]
 macro_rules! simd {
     ($($item:tt)*) => { $($item)* };
@@ -91,7 +95,11 @@ macro_rules! simd {
 /// Items compiled only where [`SIMD`] is true: intrinsic code, kept out of
 /// the `portable` build and of other targets. [`portable!`](crate::portable)
 /// holds what stands in for them.
-#[cfg(not(all(target_arch = "x86_64", target_feature = "sse2", not(feature = "portable"))))]
+#[cfg(not(all(
+    target_arch = "x86_64",
+    target_feature = "sse2",
+    not(feature = "portable")
+)))]
 #[macro_export]
 macro_rules! simd {
     ($($item:tt)*) => {};
@@ -99,7 +107,11 @@ macro_rules! simd {
 
 /// Items compiled only where [`SIMD`] is false: the plain code that stands
 /// in for what [`simd!`](crate::simd) holds.
-#[cfg(all(target_arch = "x86_64", target_feature = "sse2", not(feature = "portable")))]
+#[cfg(all(
+    target_arch = "x86_64",
+    target_feature = "sse2",
+    not(feature = "portable")
+))]
 #[macro_export]
 macro_rules! portable {
     ($($item:tt)*) => {};
@@ -107,7 +119,11 @@ macro_rules! portable {
 
 /// Items compiled only where [`SIMD`] is false: the plain code that stands
 /// in for what [`simd!`](crate::simd) holds.
-#[cfg(not(all(target_arch = "x86_64", target_feature = "sse2", not(feature = "portable"))))]
+#[cfg(not(all(
+    target_arch = "x86_64",
+    target_feature = "sse2",
+    not(feature = "portable")
+)))]
 #[macro_export]
 macro_rules! portable {
     ($($item:tt)*) => { $($item)* };
@@ -436,7 +452,10 @@ mod tests {
         for i in Isa::ALL {
             assert_eq!(Isa::ALL[2 - i as usize], i, "ALL is widest first");
             for f in i.features() {
-                assert!(DETECTABLE.contains(f), "{i} needs {f}, unknown to detection");
+                assert!(
+                    DETECTABLE.contains(f),
+                    "{i} needs {f}, unknown to detection"
+                );
             }
         }
     }
@@ -456,7 +475,8 @@ mod tests {
     fn every_variant_of_a_multiversioned_function_computes_the_same() {
         #[inline(always)]
         fn sum(x: &[u16]) -> u16 {
-            x.iter().fold(0u16, |a, &b| a.wrapping_add(b.wrapping_mul(3)))
+            x.iter()
+                .fold(0u16, |a, &b| a.wrapping_add(b.wrapping_mul(3)))
         }
         crate::multiversion! {
             fn sum_with(x: &[u16]) -> u16 = sum;

@@ -342,7 +342,10 @@ mod tests {
         assert!(r[0].texels_per_s > 0.0 && r[0].ratio_to_memcpy > 0.0);
         // Every kernel this CPU runs, the best first, the portable last.
         let ran: Vec<Kernel> = r[0].kernels.iter().map(|k| k.kernel).collect();
-        let supported: Vec<Kernel> = Kernel::ALL.into_iter().filter(|k| k.is_supported()).collect();
+        let supported: Vec<Kernel> = Kernel::ALL
+            .into_iter()
+            .filter(|k| k.is_supported())
+            .collect();
         assert_eq!(ran, supported);
         assert_eq!(ran[0], Kernel::best());
         assert_eq!(ran.last(), Some(&Kernel::Portable));

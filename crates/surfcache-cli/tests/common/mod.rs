@@ -33,23 +33,55 @@ pub fn ok(out: &Output) -> String {
     String::from_utf8(out.stdout.clone()).unwrap()
 }
 
-/// Runs `surfcache ARGS` in `dir` with stdout on a pipe whose reader is
-/// gone before the command starts (`surfcache … | head` after head quit);
-/// with `stderr_too`, stderr is that pipe as well (`2>&1 | head`). Returns
+/// Where [`with_stdout`] points a command's stdout.
+#[derive(Clone, Copy, Debug)]
+pub enum Stdout {
+    /// A pipe whose reader is gone before the command starts (`surfcache …
+    /// | head` after head quit); with `stderr_too`, stderr is that pipe as
+    /// well (`2>&1 | head`).
+    ClosedPipe { stderr_too: bool },
+    /// `/dev/full`: every write fails, the disk is full.
+    Full,
+}
+
+/// Runs `surfcache ARGS` in `dir` with stdout as `to` says, after `prefix`
+/// (a command that runs it, such as `xvfb-run -a`; empty: none). Returns
 /// the exit code and, where stderr is not the pipe, what it said.
-pub fn with_closed_pipe(dir: &Path, args: &[&str], stderr_too: bool) -> (Option<i32>, String) {
-    let (reader, writer) = std::io::pipe().expect("a pipe");
-    drop(reader);
-    let mut cmd = Command::new(env!("CARGO_BIN_EXE_surfcache"));
+pub fn with_stdout(
+    prefix: &[String],
+    dir: &Path,
+    args: &[&str],
+    to: Stdout,
+) -> (Option<i32>, String) {
+    let bin = env!("CARGO_BIN_EXE_surfcache");
+    let mut cmd = match prefix.split_first() {
+        Some((first, rest)) => {
+            let mut c = Command::new(first);
+            c.args(rest).arg(bin);
+            c
+        }
+        None => Command::new(bin),
+    };
     cmd.args(args)
         .current_dir(dir)
         .stdin(std::process::Stdio::null())
-        .stdout(writer.try_clone().expect("a second handle"));
-    if stderr_too {
-        cmd.stderr(writer);
-    } else {
-        drop(writer);
-        cmd.stderr(std::process::Stdio::piped());
+        .stderr(std::process::Stdio::piped());
+    match to {
+        Stdout::ClosedPipe { stderr_too } => {
+            let (reader, writer) = std::io::pipe().expect("a pipe");
+            drop(reader);
+            cmd.stdout(writer.try_clone().expect("a second handle"));
+            if stderr_too {
+                cmd.stderr(writer);
+            }
+        }
+        Stdout::Full => {
+            let full = std::fs::OpenOptions::new()
+                .write(true)
+                .open("/dev/full")
+                .expect("/dev/full opens");
+            cmd.stdout(full);
+        }
     }
     let out = cmd.output().expect("the surfcache binary runs");
     (
@@ -119,4 +151,33 @@ pub fn replay_one_request(name: &str, layout: &str) -> (Output, PathBuf) {
     std::fs::write(&trace, "frame,key,width,height\n0,1,4,4\n").unwrap();
     let out = surfcache(&["replay", trace.to_str().unwrap(), "--layout", layout]);
     (out, trace)
+}
+
+/// The command prefix that gives a command an X server, if one can be had.
+pub fn x_server() -> Option<Vec<String>> {
+    let has_xvfb = Command::new("xvfb-run")
+        .arg("--help")
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if has_xvfb {
+        let args = ["xvfb-run", "-a", "-s", "-screen 0 1280x1024x24"];
+        return Some(args.iter().map(|s| s.to_string()).collect());
+    }
+    std::env::var("DISPLAY")
+        .ok()
+        .filter(|d| !d.is_empty())
+        .map(|_| Vec::new())
+}
+
+pub fn x_or_skip(test: &str) -> Option<Vec<String>> {
+    let x = x_server();
+    if x.is_none() {
+        assert!(
+            std::env::var_os("SURFCACHE_REQUIRE_X").is_none(),
+            "{test}: SURFCACHE_REQUIRE_X is set but there is no xvfb-run and no DISPLAY \
+             (apt-get install xvfb)"
+        );
+        eprintln!("{test}: skipped, no X server (install xvfb, or set DISPLAY)");
+    }
+    x
 }
