@@ -17,11 +17,27 @@
 //! triangle is a gap in the map itself, which Quake 3 shows too (it draws
 //! the file's triangles as stored), and one within [`MAP_CRACK`] of an edge
 //! is on it to the precision of the file's positions; the test prints,
-//! per map, how many gap pixels it proved, and the nearest triangles of
-//! one of them. Frames whose camera stands next to solid (a point 8 units
+//! per map, how many gap pixels it proved of how many it found, and the
+//! nearest triangles of one of them. Frames whose camera stands next to solid (a point 8 units
 //! around the eye in a leaf with no cluster) and frames where more than a
 //! tenth of the pixels are gaps (the map seen from outside) would fill
 //! what is not a crack; they fail too.
+//!
+//! How many gap pixels it proves: not every one. Every gap pixel of every
+//! frame is found and counted, but at most [`PROOFS_PER_FRAME`] a frame
+//! are cast against the file (each is a ray against every triangle of the
+//! map), taken every `ceil(gaps / 24)`-th in scan order;
+//! `SURFCACHE_HOLES_PROVE_ALL=1` casts every one (slow). Why that is enough
+//! for what it guards, a face the renderer lost and the fill painted over:
+//! a lost face leaves a region of gap pixels, and one with a run of
+//! `ceil(gaps / 24)` of them in a row has a sample in it; that is at most
+//! 52 pixels at 128×96, since a frame with more than a tenth of its pixels
+//! in gaps fails on its own. A smaller lost face can pass in one frame; the
+//! tour shows each place over many frames from moving eyes, each sampled
+//! anew. Two limits remain: a face lost in a frame where it is smaller than
+//! that run in every frame would pass, and the excuse "behind solid" (a
+//! triangle the ray reaches only through a wall) trusts the world crate's
+//! own `Solid::segment_sees`.
 //!
 //! The gaps found so far, all in the maps' files: pul1ctf's quarter-disc
 //! floor patches stop 16 units short of the curved walls around them, the
@@ -46,7 +62,7 @@
 //! Skipped with a message when the OpenArena data is absent;
 //! `SURFCACHE_REQUIRE_DATA=1` makes that a failure. `SURFCACHE_HOLES_MAPS`
 //! checks other maps instead, `SURFCACHE_HOLES_SIZE` a larger frame (see
-//! the test).
+//! the test), `SURFCACHE_HOLES_PROVE_ALL` every gap pixel.
 
 use surfcache_render::{Camera, Frame, RenderOptions, Renderer, View};
 use surfcache_texels::Rgb565;
@@ -62,7 +78,9 @@ const H: u32 = 96;
 /// `surfcache run`'s default tour: 600 frames at 30 per second.
 const FRAMES: usize = 600;
 const FPS: f32 = 30.0;
-/// Gap pixels proved per frame at most (evenly spread over the frame's).
+/// Gap pixels proved per frame at most (evenly spread over the frame's in
+/// scan order; see the module doc for why that is enough, and
+/// `SURFCACHE_HOLES_PROVE_ALL` to prove every one).
 const PROOFS_PER_FRAME: usize = 24;
 /// A gap's ray crossing a triangle of the file facing it more than this
 /// far (world units) inside its edges is the renderer's hole; nearer, it
@@ -169,6 +187,7 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
         illumination: false,
         ..LoadOptions::default()
     };
+    let prove_all = std::env::var_os("SURFCACHE_HOLES_PROVE_ALL").is_some();
     let mut failures = Vec::new();
     let (mut frames, mut sky_maps, mut gap_frames) = (0, 0, 0);
     for name in &names {
@@ -180,7 +199,7 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
         let mut r = Renderer::new(&scene, RenderOptions::default()).unwrap();
         let mut frame = Frame::new(w, h);
         let mut tris = None;
-        let (mut proved, mut example) = (0, None);
+        let (mut proved, mut found, mut example) = (0, 0, None);
         for (i, pose) in path.frames(FPS, FRAMES).into_iter().enumerate() {
             let camera = Camera::new(pose, w, h);
             let s = r.render(None, &camera, &mut frame).unwrap();
@@ -225,7 +244,13 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
                 tris.get_or_insert_with(|| file_triangles(&assets.read_bsp(name).unwrap().1));
             let gaps = gap_pixels(&mut r, &camera);
             assert_eq!(gaps.len() as u64, s.gap_pixels, "{line}");
-            for &(x, y) in gaps.iter().step_by(gaps.len().div_ceil(PROOFS_PER_FRAME)) {
+            found += gaps.len();
+            let step = if prove_all {
+                1
+            } else {
+                gaps.len().div_ceil(PROOFS_PER_FRAME)
+            };
+            for &(x, y) in gaps.iter().step_by(step) {
                 let sx = (f64::from(x) + 0.5 - view.cx) / view.fx;
                 let sy = -(f64::from(y) + 0.5 - view.cy) / view.fy;
                 let dir = view.right * sx + view.up * sy + view.forward;
@@ -258,7 +283,7 @@ fn no_hole_on_any_tour_of_the_fifty_maps() {
             }
         }
         if let Some(e) = example {
-            println!("{name}: {proved} gap pixels proved in the map, e.g. {e}");
+            println!("{name}: {proved} of {found} gap pixels proved in the map, e.g. {e}");
         }
     }
     println!(

@@ -4,6 +4,7 @@
 //!
 //! To regenerate after an intended change: `SURFCACHE_BLESS=1 cargo test -p
 //! surfcache-texels --test golden`, then look at the image before committing.
+//! Without `SURFCACHE_BLESS` a missing picture fails the test.
 
 use std::path::PathBuf;
 
@@ -104,11 +105,18 @@ fn read_png(path: &PathBuf) -> (u32, u32, Vec<u8>) {
 fn golden_image() {
     let rgb = to_rgb8(&render());
     let path = path();
-    if std::env::var_os("SURFCACHE_BLESS").is_some() || !path.exists() {
+    // Only an explicit bless writes the picture: a missing one fails, so
+    // that a lost file cannot make the test compare the code with itself.
+    if std::env::var_os("SURFCACHE_BLESS").is_some() {
         std::fs::create_dir_all(path.parent().unwrap()).unwrap();
         write_png(&path, &rgb);
         eprintln!("wrote {}: look at it, then commit it", path.display());
     }
+    assert!(
+        path.is_file(),
+        "{} is missing: run with SURFCACHE_BLESS=1 to write it, look at it, commit it",
+        path.display()
+    );
     let (w, h, want) = read_png(&path);
     assert_eq!((w as usize, h as usize), (PAGE_W, PAGE_H));
     let bad = rgb.chunks(3).zip(want.chunks(3)).position(|(a, b)| a != b);
