@@ -30,7 +30,7 @@ use surfcache_world::{
 use crate::debugger::write_debugger;
 use crate::map::MapArg;
 use crate::options::{CacheArgs, CacheMb, mb_to_bytes};
-use crate::output;
+use crate::output::{self, Pending};
 
 /// What to fly through and how: shared by `run` and `trace`.
 #[derive(clap::Args, Debug, Clone)]
@@ -490,12 +490,11 @@ impl RunSummary {
     }
 }
 
-/// Writes a frame as an RGB PNG.
+/// Writes a frame as an RGB PNG, whole or not at all.
 pub fn write_png(path: &Path, frame: &Frame) -> Result<()> {
     let img = image::RgbImage::from_raw(frame.width, frame.height, frame.to_rgb8())
         .context("frame buffer size")?;
-    img.save(path)
-        .with_context(|| format!("writing {}", path.display()))
+    output::write_png(path, &img)
 }
 
 /// Runs `surfcache run`.
@@ -506,15 +505,21 @@ pub fn run(args: Args) -> Result<()> {
     let frames_dir = args.out.join("frames");
     output::create_dir(&frames_dir)?;
     remove_old_frames(&frames_dir)?;
+    // Each output under its `.partial` name until complete, and none of
+    // an earlier run's left beside them: an interrupted run leaves nothing
+    // that looks finished.
     let csv_path = args.out.join("frames.csv");
     let csv_name = format!("writing {}", csv_path.display());
-    let csv = output::create(&csv_path)?;
+    let mut csv = Pending::create(&csv_path)?;
     let debugger_path = args.out.join("debugger.png");
     let debugger = (!args.no_cache)
-        .then(|| output::create(&debugger_path))
+        .then(|| Pending::create(&debugger_path))
         .transpose()?;
     let json_path = args.out.join("stats.json");
-    let mut json = output::create(&json_path)?;
+    let mut json = Pending::create(&json_path)?;
+    for p in [&csv_path, &debugger_path, &json_path] {
+        output::remove_stale(p)?;
+    }
     let flight = args.fly.load(opened)?;
     let pool = args.fly.pool()?;
     let threads = pool.current_num_threads();
@@ -524,7 +529,7 @@ pub fn run(args: Args) -> Result<()> {
         let (c, size) = args.fly.new_cache(&flight)?;
         (Some(c), Some(size))
     };
-    let mut log = FlightLog::new().with_frames_csv(&csv_name, csv)?;
+    let mut log = FlightLog::new().with_frames_csv(&csv_name, &mut csv)?;
     let [r, g, b] = args.background;
     let options = RenderOptions {
         background: Rgb565::from_rgb8(r, g, b),
@@ -544,8 +549,9 @@ pub fn run(args: Args) -> Result<()> {
             Ok(())
         })?;
     let frames = log.finish()?;
+    csv.commit()?;
     if let (Some(c), Some(out)) = (&cache, debugger) {
-        write_debugger(&debugger_path, out, c.pages(), c.class_stats())?;
+        write_debugger(out, c.pages(), c.class_stats())?;
     }
     let mut summary = RunSummary::new(
         &frames,
@@ -559,9 +565,9 @@ pub fn run(args: Args) -> Result<()> {
     serde_json::to_writer_pretty(&mut json, &summary)
         .map_err(std::io::Error::from)
         .and_then(|()| writeln!(json))
-        .and_then(|()| json.flush())
         .with_context(|| format!("writing {}", json_path.display()))?;
-    let mut out = std::io::stdout().lock();
+    json.commit()?;
+    let mut out = crate::output::stdout();
     if args.json {
         serde_json::to_writer_pretty(&mut out, &summary)?;
         writeln!(out)?;
@@ -572,19 +578,20 @@ pub fn run(args: Args) -> Result<()> {
     Ok(())
 }
 
-/// Removes the frames (`NNNN.png`) an earlier run left in `dir`, so that a
-/// reused `--out` holds this run's frames only; other files are left alone.
+/// Removes the frames (`NNNN.png`, and `NNNN.png.partial` of a killed run)
+/// an earlier run left in `dir`, so that a reused `--out` holds this run's
+/// frames only; other files are left alone.
 fn remove_old_frames(dir: &Path) -> Result<()> {
     let mut removed = 0;
     for entry in fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))? {
         let path = entry
             .with_context(|| format!("reading {}", dir.display()))?
             .path();
-        let is_frame = path.extension().is_some_and(|e| e == "png")
-            && path.file_stem().is_some_and(|s| {
-                let s = s.to_string_lossy();
-                s.len() >= 4 && s.bytes().all(|b| b.is_ascii_digit())
-            });
+        let name = path.file_name().unwrap_or_default().to_string_lossy();
+        let name = name.strip_suffix(".partial").unwrap_or(&name);
+        let is_frame = name
+            .strip_suffix(".png")
+            .is_some_and(|s| s.len() >= 4 && s.bytes().all(|b| b.is_ascii_digit()));
         if is_frame && path.is_file() {
             fs::remove_file(&path).with_context(|| format!("removing {}", path.display()))?;
             removed += 1;
