@@ -7,7 +7,7 @@ mod common;
 use std::collections::HashMap;
 use std::path::Path;
 
-use common::{failed, field, json, ok, scratch, surfcache, with_closed_pipe};
+use common::{Stdout, failed, field, json, ok, scratch, surfcache, with_stdout};
 use surfcache_world::test_data::REQUIRE_DATA_ENV;
 
 const FILES: [&str; 4] = [
@@ -180,7 +180,12 @@ fn glyphs_as_an_editor_and_bad_input() {
         "every glyph monospace"
     );
     // A closed pipe ends it quietly.
-    let (code, err) = with_closed_pipe(&dir, &["glyphs", "--out", "-", "--frames", "30"], false);
+    let (code, err) = with_stdout(
+        &[],
+        &dir,
+        &["glyphs", "--out", "-", "--frames", "30"],
+        Stdout::ClosedPipe { stderr_too: false },
+    );
     assert_eq!((code, err.as_str()), (Some(0), ""));
     // Bad input: named, no panic.
     let missing = dir.join("missing.txt");
