@@ -18,8 +18,8 @@ use anyhow::{Context, Result};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 use surfcache_render::{
-    BuildBudget, Cache, Camera, Fallback, FlightLog, FlightSummary, Frame, FramePixels,
-    FrameRecord, FrameStats, RenderOptions, Renderer, Texturing, TourClock, sizing,
+    BuildBudget, Cache, Camera, DynamicLight, Fallback, FlightLog, FlightSummary, Frame,
+    FramePixels, FrameRecord, FrameStats, RenderOptions, Renderer, Texturing, TourClock, sizing,
 };
 use surfcache_texels::Rgb565;
 use surfcache_world::tour::{TourSource, scene_tour};
@@ -87,8 +87,39 @@ pub struct FlyArgs {
     /// asks for whatever the cache.
     #[arg(long, default_value_t = RenderOptions::default().fallback)]
     pub fallback: Fallback,
+    /// Animate what the maps' shaders animate (`true` or `false`): the
+    /// frames of `animMap` textures, each its own surface in the cache, and
+    /// the `tcMod scroll` of lit surfaces, at the tour's time (frame / fps);
+    /// `false` draws every surface still, the requests of before.
+    #[arg(long, default_value_t = RenderOptions::default().animate, action = clap::ArgAction::Set)]
+    pub animate: bool,
+    /// A point light the camera carries, `R,G,B,RADIUS` (colour 0..=255 a
+    /// channel, radius in world units): the surfaces it reaches are lit and
+    /// rebuilt while it moves on them, plain cached surfaces again when it
+    /// has gone.
+    #[arg(long, value_parser = parse_dlight)]
+    pub dlight: Option<DynamicLight>,
     #[command(flatten)]
     pub cache: CacheArgs,
+}
+
+/// `--dlight R,G,B,RADIUS`.
+pub fn parse_dlight(s: &str) -> Result<DynamicLight, String> {
+    let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+    if parts.len() != 4 {
+        return Err(format!(
+            "`{s}` is not R,G,B,RADIUS (colour 0..=255 a channel, radius in world units, e.g. 255,220,180,300)"
+        ));
+    }
+    let mut v = [0f32; 4];
+    for (v, p) in v.iter_mut().zip(&parts) {
+        *v = p
+            .parse::<f32>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| format!("`{p}` in `{s}` is not a number"))?;
+    }
+    DynamicLight::new([v[0], v[1], v[2]], v[3]).map_err(|e| format!("`{s}`: {e}"))
 }
 
 /// Flags of `surfcache run`.
@@ -287,6 +318,8 @@ impl FlyArgs {
             visible_block: self.visible_block,
             fallback: self.fallback,
             build_budget: self.build_budget.unwrap_or(budget),
+            animate: self.animate,
+            dlight: self.dlight,
             ..RenderOptions::default()
         }
     }
@@ -672,6 +705,18 @@ fn print_table(out: &mut impl Write, summary: &RunSummary, dir: &Path) -> std::i
         "texels built/frame median {}, p99 {}, max {}",
         t.p50, t.p99, t.max
     )?;
+    if s.moving_per_frame.max > 0 || s.misses_changed > 0 {
+        writeln!(
+            out,
+            "changing surfaces  {} misses rebuilt because they changed, {} new; pieces changing/frame median {}, max {} (lit by the carried light: median {}, max {})",
+            s.misses_changed,
+            s.misses_new,
+            s.moving_per_frame.p50,
+            s.moving_per_frame.max,
+            s.lit_per_frame.p50,
+            s.lit_per_frame.max
+        )?;
+    }
     writeln!(
         out,
         "holes              {} pixels in {} frames; the map's gaps: {} pixels in {} frames, filled (sky {} pixels)",

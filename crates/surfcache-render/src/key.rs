@@ -2,10 +2,16 @@
 //!
 //! A cached surface's texels are `texture × light` over a rectangle of the
 //! piece's texel space at one mip level. The texture, the illumination map
-//! and the piece's texel origin all follow from the piece (lights are baked
-//! and textures do not animate), so the key names
+//! and the piece's texel origin follow from the piece; what changes with
+//! time (the frame of an animated texture, a scrolled stage's phase, a
+//! dynamic light on it) is its **variant** ([`crate::change`]). So the key
+//! names
 //!
-//! - the **piece** (28 bits: 268 million pieces; a scene with more is
+//! - the **variant** (8 bits): 0 for the still surface, the same key as
+//!   before variants existed, so a scene without anything that changes
+//!   makes the same keys and the same trace;
+//! - the **piece** (20 bits: 1 048 576 pieces, the preparation's own
+//!   limit, [`surfcache_world::PrepareLimits`]; a scene with more is
 //!   refused by the renderer),
 //! - the **mip level** (4 bits: textures have at most 13 levels),
 //! - the **rectangle** inside the piece's rectangle at that level: its
@@ -15,10 +21,10 @@
 //! packed without loss into one `u64`, which is also the trace's key:
 //!
 //! ```text
-//!  63        36 35  32 31    24 23    16 15     8 7      0
-//!  ┌──────────┬──────┬────────┬────────┬────────┬────────┐
-//!  │  piece   │ mip  │   x    │   y    │ w − 1  │ h − 1  │
-//!  └──────────┴──────┴────────┴────────┴────────┴────────┘
+//!  63     56 55      36 35  32 31    24 23    16 15     8 7      0
+//!  ┌────────┬──────────┬──────┬────────┬────────┬────────┬────────┐
+//!  │variant │  piece   │ mip  │   x    │   y    │ w − 1  │ h − 1  │
+//!  └────────┴──────────┴──────┴────────┴────────┴────────┴────────┘
 //! ```
 //!
 //! The renderer requests the whole rectangle a piece covers at its level
@@ -29,7 +35,10 @@
 use std::fmt;
 
 /// Pieces a key can name: `0..MAX_PIECES`.
-pub const MAX_PIECES: u32 = 1 << 28;
+pub const MAX_PIECES: u32 = 1 << 20;
+
+/// Variants of a surface a key can name: `0..MAX_VARIANTS` (0: still).
+pub const MAX_VARIANTS: u32 = 1 << 8;
 
 /// Mip levels a key can name: `0..MAX_MIPS`.
 pub const MAX_MIPS: u32 = 16;
@@ -57,9 +66,20 @@ pub struct SurfaceRect {
 pub struct SurfaceKey(u64);
 
 impl SurfaceKey {
-    /// The key of `rect` of `piece` at `mip`, or `None` if a field is out of
-    /// range.
+    /// The key of `rect` of `piece` at `mip`, still (variant 0), or `None`
+    /// if a field is out of range.
     pub fn new(piece: u32, mip: u32, rect: SurfaceRect) -> Option<SurfaceKey> {
+        SurfaceKey::with_variant(piece, mip, rect, 0)
+    }
+
+    /// The key of `rect` of `piece` at `mip` in `variant` ([`crate::change`]),
+    /// or `None` if a field is out of range.
+    pub fn with_variant(
+        piece: u32,
+        mip: u32,
+        rect: SurfaceRect,
+        variant: u8,
+    ) -> Option<SurfaceKey> {
         let ok = piece < MAX_PIECES
             && mip < MAX_MIPS
             && rect.x <= 255
@@ -68,7 +88,8 @@ impl SurfaceKey {
             && (1..=256).contains(&rect.height);
         ok.then(|| {
             SurfaceKey(
-                (u64::from(piece) << 36)
+                (u64::from(variant) << 56)
+                    | (u64::from(piece) << 36)
                     | (u64::from(mip) << 32)
                     | (u64::from(rect.x) << 24)
                     | (u64::from(rect.y) << 16)
@@ -90,7 +111,17 @@ impl SurfaceKey {
 
     /// The piece.
     pub const fn piece(self) -> u32 {
-        (self.0 >> 36) as u32
+        ((self.0 >> 36) & (MAX_PIECES as u64 - 1)) as u32
+    }
+
+    /// The variant (0: the still surface).
+    pub const fn variant(self) -> u8 {
+        (self.0 >> 56) as u8
+    }
+
+    /// The same surface, still (variant 0).
+    pub const fn still(self) -> SurfaceKey {
+        SurfaceKey(self.0 & ((1 << 56) - 1))
     }
 
     /// The mip level.
@@ -114,8 +145,9 @@ impl fmt::Debug for SurfaceKey {
         let r = self.rect();
         write!(
             f,
-            "SurfaceKey(piece {}, mip {}, {}x{} at {},{})",
+            "SurfaceKey(piece {}, variant {}, mip {}, {}x{} at {},{})",
             self.piece(),
+            self.variant(),
             self.mip(),
             r.width,
             r.height,
@@ -143,6 +175,17 @@ mod tests {
         assert_eq!(k.mip(), 15);
         assert_eq!(k.rect(), rect);
         assert_eq!(SurfaceKey::from_u64(k.to_u64()), k);
+        assert_eq!(k.variant(), 0);
+        let v = SurfaceKey::with_variant(MAX_PIECES - 1, 15, rect, 255).unwrap();
+        assert_eq!(
+            (v.piece(), v.mip(), v.rect(), v.variant()),
+            (MAX_PIECES - 1, 15, rect, 255)
+        );
+        assert_eq!(v.still(), k);
+        // Variant 0 is the key of before variants: piece at bit 36.
+        let old =
+            (u64::from(MAX_PIECES - 1) << 36) | (15 << 32) | (255 << 24) | (7 << 16) | (255 << 8);
+        assert_eq!(k.to_u64(), old);
         assert!(SurfaceKey::new(MAX_PIECES, 0, rect).is_none());
         assert!(SurfaceKey::new(0, 16, rect).is_none());
         assert!(SurfaceKey::new(0, 0, SurfaceRect { width: 0, ..rect }).is_none());

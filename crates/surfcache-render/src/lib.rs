@@ -18,6 +18,8 @@
 //! - [`camera`]: the pose, field of view, resolution and projection.
 //! - [`key`]: [`SurfaceKey`], which names everything that decides a
 //!   surface's texels and packs into the trace's `u64`.
+//! - [`change`]: surfaces that change (animated textures, scrolled stages,
+//!   a [`DynamicLight`] the camera carries) as variants of their keys.
 //! - `clip`: culling and the screen-space setup of a piece.
 //! - [`raster`]: the id and depth pass, and the texturing pass
 //!   ([`Texturing`]: per pixel, or Quake's affine runs of 16).
@@ -60,6 +62,7 @@
 
 pub mod budget;
 pub mod camera;
+pub mod change;
 mod clip;
 pub mod flight;
 mod gaps;
@@ -78,6 +81,7 @@ mod test_rng;
 
 pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};
 pub use camera::{Camera, CameraError, View};
+pub use change::DynamicLight;
 pub use flight::{FramePixels, FrameRecord, TourClock, fly};
 pub use key::{SurfaceKey, SurfaceRect};
 pub use pixel::{FramePixel, xrgb8888};

@@ -12,6 +12,7 @@ use surfcache_world::{Piece, Plane, Scene, TexelMap, TexelRect, TextureId};
 
 use crate::budget::{BuildBudget, Deferrals};
 use crate::camera::{Camera, CameraError};
+use crate::change::{DynamicLight, Motion, PlacedLight, Variants, motion_of};
 use crate::clip::{Culled, ScreenPolygon, setup};
 use crate::gaps::fill_gaps;
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
@@ -19,7 +20,7 @@ use crate::pixel::FramePixel;
 use crate::raster::{Coverage, Draw, Runs, Source, Texturing, id_pass, texture_pass};
 use crate::sky::sky_pass;
 use crate::surfaces::{
-    Decision, Fallback, Job, RequestCounts, Sources, SurfaceRequest, Wanted, blend_direct,
+    Decision, Fallback, Job, Keys, RequestCounts, Sources, SurfaceRequest, Wanted, blend_direct,
     blend_misses, direct_job, request, request_within_budget, visible_part,
 };
 
@@ -61,6 +62,15 @@ pub struct RenderOptions {
     /// in `background`, counted as [`FrameStats::holes`]. Default value:
     /// `true`.
     pub fill_gaps: bool,
+    /// Animate what the scene's shaders animate ([`crate::change`]): the
+    /// frames of `animMap` textures and the `tcMod scroll` of base stages,
+    /// at the renderer's time ([`Renderer::set_time`]); `false` draws every
+    /// surface still, as before they were animated (the same requests).
+    /// Default value: `true`.
+    pub animate: bool,
+    /// A point light the camera carries ([`DynamicLight`]): the surfaces it
+    /// reaches are lit by it and rebuilt as it moves. Default value: `None`.
+    pub dlight: Option<DynamicLight>,
 }
 
 impl Default for RenderOptions {
@@ -74,6 +84,8 @@ impl Default for RenderOptions {
             build_budget: BuildBudget::default(),
             background: Rgb565::from_rgb8(20, 24, 40),
             fill_gaps: true,
+            animate: true,
+            dlight: None,
         }
     }
 }
@@ -156,6 +168,15 @@ pub struct FrameStats {
     pub rotated: u64,
     /// Texels blended into the cache (the misses' areas).
     pub texels_built: u64,
+    /// Of the misses, surfaces rebuilt because they changed: built before
+    /// in another state (an animation's other frame, another scroll
+    /// phase, with or without the dynamic light), not new surfaces.
+    pub changed: u64,
+    /// Visible pieces that changed this frame: drawn in a state other than
+    /// still (animated, scrolled or lit).
+    pub moving: u64,
+    /// Of those, pieces the dynamic light reached.
+    pub lit: u64,
     /// Texels blended outside the cache.
     pub texels_direct: u64,
     /// The build budget of the frame in texels (`None`: no limit); with
@@ -286,6 +307,12 @@ pub struct Renderer<'s> {
     time: f64,
     /// Pieces drawn coarser than their exact level, and for how long.
     deferrals: Deferrals<u32>,
+    /// The variants of the pieces that change ([`crate::change`]).
+    variants: Variants,
+    /// The dynamic light of the last frame and its number: the number
+    /// changes with the light, so that no surface lit by one is taken for
+    /// one lit by another.
+    light: (Option<DynamicLight>, u32),
 }
 
 impl<'s> Renderer<'s> {
@@ -325,11 +352,14 @@ impl<'s> Renderer<'s> {
             sky_pieces,
             time: 0.0,
             deferrals: Deferrals::new(),
+            variants: Variants::default(),
+            light: (None, 0),
         })
     }
 
     /// Sets the time of the next frames, in seconds (the sky's clouds
-    /// scroll with it). Default value: 0.
+    /// scroll with it, animated textures and scrolled stages change with
+    /// it, [`RenderOptions::animate`]). Default value: 0.
     pub fn set_time(&mut self, seconds: f64) {
         self.time = seconds;
     }
@@ -440,6 +470,8 @@ impl<'s> Renderer<'s> {
             .texels(camera.width, camera.height);
         st.build_budget = budget;
         let mut wanted = Vec::new();
+        let dlight = self.place_light(camera);
+        let animate = self.options.animate;
         for (i, (p, c)) in polys[..first_sky].iter().zip(&coverage).enumerate() {
             if c.pixels == 0 {
                 continue;
@@ -448,11 +480,23 @@ impl<'s> Renderer<'s> {
             let levels = self.levels[p.piece as usize];
             let mip = self.mip_of(piece.density, c, camera, levels);
             exact[i] = mip.min(levels.clamp(1, MAX_MIPS) - 1);
+            let motion = if animate || dlight.is_some() {
+                motion_of(scene, p.piece, self.time, animate, dlight.as_ref())
+            } else {
+                Motion::still(piece)
+            };
+            st.moving += u64::from(!motion.is_still());
+            st.lit += u64::from(motion.light.is_some());
+            let mut keys = Keys {
+                scene,
+                variants: &mut self.variants,
+            };
             match (cache.as_deref_mut(), budget) {
                 (Some(_), Some(_)) => wanted.push((
                     i,
                     Wanted {
                         piece: p.piece,
+                        motion,
                         rect: &piece.rect,
                         seen: p.seen,
                         mip,
@@ -464,12 +508,14 @@ impl<'s> Renderer<'s> {
                     decisions[i] = Some(request(
                         cache,
                         p.piece,
+                        &motion,
                         &piece.rect,
                         &p.seen,
                         self.options.visible_block,
                         mip,
                         levels,
                         self.options.fallback,
+                        &mut keys,
                         &mut jobs,
                         &mut direct_jobs,
                         &mut self.requests,
@@ -478,12 +524,14 @@ impl<'s> Renderer<'s> {
                     ))
                 }
                 (None, _) => {
+                    let state = keys.state(&motion, mip.min(levels.clamp(1, MAX_MIPS) - 1));
                     decisions[i] = Some(direct_job(
                         p.piece,
                         &piece.rect,
                         &p.seen,
                         self.options.visible_block,
                         mip,
+                        state,
                         &mut direct_jobs,
                         &mut n,
                     ))
@@ -501,6 +549,10 @@ impl<'s> Renderer<'s> {
                 &self.deferrals,
                 self.options.visible_block,
                 self.options.fallback,
+                &mut Keys {
+                    scene,
+                    variants: &mut self.variants,
+                },
                 &mut jobs,
                 &mut direct_jobs,
                 &mut self.requests,
@@ -530,6 +582,7 @@ impl<'s> Renderer<'s> {
         let sources = Sources {
             scene,
             unlit: &self.unlit,
+            dlight,
         };
         if let Some(c) = cache.as_deref_mut() {
             st.blend_errors += blend_misses(c, &mut jobs, &sources);
@@ -663,6 +716,7 @@ impl<'s> Renderer<'s> {
         st.texels_deferred = n.texels_deferred;
         st.direct = n.direct;
         st.texels_built = n.texels_built;
+        st.changed = n.changed;
         st.texels_direct = n.texels_direct;
         if let (Some(c), Some(before)) = (cache.as_ref(), before) {
             let after = c.stats();
@@ -670,6 +724,7 @@ impl<'s> Renderer<'s> {
             st.moves = after.moves - before.moves;
             st.waste_pct = after.waste_pct();
             st.free_pct = after.free_pct();
+            self.variants.end_frame(c);
         }
         Ok((st, target))
     }
@@ -748,6 +803,16 @@ impl<'s> Renderer<'s> {
             ws.texels += u64::from(r.width) * u64::from(r.height);
         }
         Ok(ws)
+    }
+
+    /// The dynamic light of this frame, at the camera (its number moves on
+    /// when the light is another than the last frame's).
+    fn place_light(&mut self, camera: &Camera) -> Option<PlacedLight> {
+        let light = self.options.dlight?;
+        if self.light.0 != Some(light) {
+            self.light = (Some(light), self.light.1.wrapping_add(1));
+        }
+        Some(PlacedLight::of(light, self.light.1, camera.position))
     }
 
     fn mip_of(&self, density: f32, c: &Coverage, camera: &Camera, levels: u32) -> u32 {

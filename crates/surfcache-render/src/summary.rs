@@ -101,6 +101,18 @@ pub struct FlightSummary {
     pub misses: u64,
     /// Requests refused.
     pub rejects: u64,
+    /// Of the misses, surfaces rebuilt because they changed (built before
+    /// in another state: an animation's other frame, another scroll phase,
+    /// with or without the dynamic light; [`FrameStats::changed`]).
+    pub misses_changed: u64,
+    /// The other misses: surfaces built for the first time in their state,
+    /// or again after the cache let them go.
+    pub misses_new: u64,
+    /// Visible pieces drawn in a changing state (animated, scrolled, lit)
+    /// per frame ([`FrameStats::moving`]).
+    pub moving_per_frame: Percentiles,
+    /// Visible pieces the dynamic light reached per frame ([`FrameStats::lit`]).
+    pub lit_per_frame: Percentiles,
     /// rejects / requests, %.
     pub reject_pct: f64,
     /// hits / requests.
@@ -195,6 +207,8 @@ impl FlightSummary {
         let requests = sum(|s| s.requests);
         let hits = sum(|s| s.hits);
         let rejects = sum(|s| s.rejects);
+        let misses = sum(|s| s.misses);
+        let changed = sum(|s| s.changed);
         let pixels_coarser = sum(|s| s.pixels_coarser);
         let build = ms(|s| s.build);
         let total = ms(|s| s.total);
@@ -204,8 +218,12 @@ impl FlightSummary {
             fps_warm: rate(&f[f.len() / 10..]),
             requests,
             hits,
-            misses: sum(|s| s.misses),
+            misses,
             rejects,
+            misses_changed: changed,
+            misses_new: misses - changed.min(misses),
+            moving_per_frame: Percentiles::of(f.iter().map(|s| s.moving).collect()),
+            lit_per_frame: Percentiles::of(f.iter().map(|s| s.lit).collect()),
             reject_pct: percent(rejects, requests),
             hit_rate: percent(hits, requests) / 100.0,
             coarser: sum(|s| s.coarser),

@@ -82,6 +82,7 @@ use surfcache_texels::{BlendRequest, IlluminationMap, Rgb565, blend};
 use surfcache_world::{Scene, TexelRect};
 
 use crate::budget::{Deferrals, FrameBudget, Miss};
+use crate::change::{Motion, PlacedLight, SurfaceState, Variants, lit_map};
 use crate::key::{MAX_MIPS, SurfaceKey};
 
 /// What a renderer does when the cache refuses a surface.
@@ -202,6 +203,9 @@ pub(crate) struct Job {
     pub piece: u32,
     pub mip: u32,
     pub rect: LevelRect,
+    /// What its texels are made from: the texture (an animation's frame),
+    /// the scroll's phase, the dynamic light ([`crate::change`]).
+    pub state: SurfaceState,
     /// Cache placement (for a miss), unused for a direct surface.
     pub placement: Placement,
 }
@@ -244,6 +248,9 @@ pub(crate) struct RequestCounts {
     pub texels_direct: u64,
     pub deferred: u64,
     pub texels_deferred: u64,
+    /// Misses of surfaces built before in another state: rebuilt because
+    /// they changed.
+    pub changed: u64,
 }
 
 /// Texels of a level rectangle.
@@ -251,25 +258,56 @@ fn area(r: &LevelRect) -> u64 {
     u64::from(r.width) * u64::from(r.height)
 }
 
-/// The key of piece `piece`'s surface `r` at level `mip` (`None` past the
-/// levels a key can name).
-fn key_of(piece: u32, mip: u32, r: &LevelRect) -> Option<SurfaceKey> {
-    SurfaceKey::new(
-        piece,
-        mip,
-        crate::key::SurfaceRect {
+/// How a frame names its surfaces: each piece's [`Motion`] at a level is a
+/// state, and each state of a piece that changes a variant of its key
+/// ([`crate::change`]).
+pub(crate) struct Keys<'a> {
+    pub scene: &'a Scene,
+    pub variants: &'a mut Variants,
+}
+
+impl Keys<'_> {
+    /// The state of a piece moving as `motion` at level `mip`.
+    pub fn state(&self, motion: &Motion, mip: u32) -> SurfaceState {
+        match self.scene.textures.get(motion.texture.0 as usize) {
+            Some(t) => motion.state(mip, &t.texture),
+            None => SurfaceState {
+                texture: motion.texture.0,
+                ..SurfaceState::default()
+            },
+        }
+    }
+
+    /// The key of piece `piece`'s surface `r` at level `mip`, moving as
+    /// `motion`, and its state (`None` past what a key can name).
+    fn key_of(
+        &mut self,
+        cache: &SurfaceCache<SurfaceKey, Rgb565>,
+        piece: u32,
+        motion: &Motion,
+        mip: u32,
+        r: &LevelRect,
+    ) -> Option<(SurfaceKey, SurfaceState)> {
+        let state = self.state(motion, mip);
+        let rect = crate::key::SurfaceRect {
             x: r.x,
             y: r.y,
             width: r.width,
             height: r.height,
-        },
-    )
+        };
+        let key = self
+            .variants
+            .key(cache, piece, mip, rect, state, motion.is_still())?;
+        Some((key, state))
+    }
 }
 
 /// A visible piece's wish for this frame: its surface at its exact level.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Wanted<'a> {
     pub piece: u32,
+    /// What changes it this frame.
+    pub motion: Motion,
     pub rect: &'a TexelRect,
     pub seen: UvBounds,
     /// The exact level.
@@ -326,6 +364,7 @@ pub(crate) fn request_within_budget(
     ages: &Deferrals<u32>,
     block: u16,
     fallback: Fallback,
+    keys: &mut Keys<'_>,
     jobs: &mut Vec<Job>,
     direct: &mut Vec<Job>,
     trace: &mut Vec<SurfaceRequest>,
@@ -338,8 +377,11 @@ pub(crate) fn request_within_budget(
         let levels = w.levels.clamp(1, MAX_MIPS);
         let m = w.mip.min(levels - 1);
         let r = visible_part(w.rect, m, &w.seen, block);
-        let Some(key) = key_of(w.piece, m, &r) else {
-            out[i] = Some(direct_job(w.piece, w.rect, &w.seen, block, m, direct, n));
+        let Some((key, _)) = keys.key_of(cache, w.piece, &w.motion, m, &r) else {
+            let state = keys.state(&w.motion, m);
+            out[i] = Some(direct_job(
+                w.piece, w.rect, &w.seen, block, m, state, direct, n,
+            ));
             continue;
         };
         if let Some(hit) = look_up(cache, key, m, r, trace, n) {
@@ -348,8 +390,9 @@ pub(crate) fn request_within_budget(
         }
         let texels = area(&r);
         let coarser = (m + 1..levels).find(|&c| {
-            key_of(w.piece, c, &visible_part(w.rect, c, &w.seen, block))
-                .is_some_and(|k| cache.peek(&k).is_some())
+            let r = visible_part(w.rect, c, &w.seen, block);
+            keys.key_of(cache, w.piece, &w.motion, c, &r)
+                .is_some_and(|(k, _)| cache.peek(&k).is_some())
         });
         let fallback = match coarser {
             Some(_) => 0,
@@ -379,8 +422,8 @@ pub(crate) fn request_within_budget(
         let before = n.texels_built + n.texels_direct;
         if spend.admits(m) {
             out[i] = Some(request(
-                cache, w.piece, w.rect, &w.seen, block, w.mip, w.levels, fallback, jobs, direct,
-                trace, n, true,
+                cache, w.piece, &w.motion, w.rect, &w.seen, block, w.mip, w.levels, fallback, keys,
+                jobs, direct, trace, n, true,
             ));
             spend.spend(m, n.texels_built + n.texels_direct - before);
             continue;
@@ -393,7 +436,7 @@ pub(crate) fn request_within_budget(
         let first = cached_coarser[i].unwrap_or(levels);
         let cached = (first..levels).find_map(|c| {
             let r = visible_part(w.rect, c, &w.seen, block);
-            let key = key_of(w.piece, c, &r)?;
+            let (key, _) = keys.key_of(cache, w.piece, &w.motion, c, &r)?;
             let placement = cache.get(&key)?.placement;
             Some((c, r, key, placement))
         });
@@ -415,12 +458,14 @@ pub(crate) fn request_within_budget(
             None => request(
                 cache,
                 w.piece,
+                &w.motion,
                 w.rect,
                 &w.seen,
                 block,
                 (w.mip + STAND_IN_LEVELS).min(levels - 1),
                 w.levels,
                 fallback,
+                keys,
                 jobs,
                 direct,
                 trace,
@@ -443,12 +488,14 @@ pub(crate) fn request_within_budget(
 pub(crate) fn request(
     cache: &mut SurfaceCache<SurfaceKey, Rgb565>,
     piece: u32,
+    motion: &Motion,
     rect: &TexelRect,
     seen: &UvBounds,
     block: u16,
     mip: u32,
     levels: u32,
     fallback: Fallback,
+    keys: &mut Keys<'_>,
     jobs: &mut Vec<Job>,
     direct: &mut Vec<Job>,
     trace: &mut Vec<SurfaceRequest>,
@@ -464,7 +511,7 @@ pub(crate) fn request(
     let last = first.saturating_add(extra).min(levels - 1);
     for m in first..=last {
         let r = visible_part(rect, m, seen, block);
-        let Some(key) = key_of(piece, m, &r) else {
+        let Some((key, state)) = keys.key_of(cache, piece, motion, m, &r) else {
             break;
         };
         // The caller has asked for the first level already (and missed).
@@ -473,14 +520,20 @@ pub(crate) fn request(
         {
             return hit;
         }
+        let changed = keys.variants.changed(cache, key, state, motion.is_still());
         match cache.place(key, r.width, r.height) {
             Ok(placement) => {
                 n.misses += 1;
                 n.texels_built += area(&r);
+                if changed {
+                    n.changed += 1;
+                }
+                keys.variants.built(key, state, motion.is_still());
                 jobs.push(Job {
                     piece,
                     mip: m,
                     rect: r,
+                    state,
                     placement,
                 });
                 return Decision::Cached {
@@ -492,16 +545,20 @@ pub(crate) fn request(
             Err(_) => n.rejects += 1,
         }
     }
-    direct_job(piece, rect, seen, block, first, direct, n)
+    let state = keys.state(motion, first);
+    direct_job(piece, rect, seen, block, first, state, direct, n)
 }
 
-/// Schedules piece `piece` for blending outside the cache at `mip`.
+/// Schedules piece `piece` for blending outside the cache at `mip`, in
+/// `state`.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn direct_job(
     piece: u32,
     rect: &TexelRect,
     seen: &UvBounds,
     block: u16,
     mip: u32,
+    state: SurfaceState,
     direct: &mut Vec<Job>,
     n: &mut RequestCounts,
 ) -> Decision {
@@ -512,6 +569,7 @@ pub(crate) fn direct_job(
         piece,
         mip,
         rect: r,
+        state,
         placement: Placement {
             page: 0,
             x: 0,
@@ -534,18 +592,30 @@ pub(crate) struct Sources<'a> {
     pub scene: &'a Scene,
     /// The light of pieces without an illumination map.
     pub unlit: &'a IlluminationMap,
+    /// The frame's dynamic light, for the surfaces it lights.
+    pub dlight: Option<PlacedLight>,
 }
 
 impl Sources<'_> {
-    fn request(&self, job: &Job) -> BlendRequest<'_> {
+    /// The blend of `job`, with `lit` its illumination map with the
+    /// dynamic light added (for a lit job).
+    fn request<'s>(&'s self, job: &Job, lit: Option<&'s IlluminationMap>) -> BlendRequest<'s> {
         let p = job.piece as usize;
-        let texture = self.scene.texture_of(&self.scene.pieces[p]);
-        let light = self.scene.illumination.get(p).unwrap_or(self.unlit);
+        let texture = match self.scene.textures.get(job.state.texture as usize) {
+            Some(t) => &t.texture,
+            None => self.scene.texture_of(&self.scene.pieces[p]),
+        };
+        let light = lit.unwrap_or_else(|| self.scene.illumination.get(p).unwrap_or(self.unlit));
+        // A scrolled stage: the texture moved under the fixed light.
+        let (du, dv) = job.state.scroll;
         BlendRequest::sub_rect(
             texture,
             light,
             job.mip,
-            (job.rect.su, job.rect.sv),
+            (
+                job.rect.su.wrapping_add(i32::from(du)),
+                job.rect.sv.wrapping_add(i32::from(dv)),
+            ),
             (i32::from(job.rect.x), i32::from(job.rect.y)),
             u32::from(job.rect.width),
             u32::from(job.rect.height),
@@ -555,7 +625,14 @@ impl Sources<'_> {
     /// Blends into `dst`; a refused blend (which valid pieces never cause)
     /// leaves a flat grey surface and counts one error.
     fn blend_into(&self, job: &Job, dst: &mut [Rgb565], stride: usize) -> u64 {
-        match blend(&self.request(job), dst, stride) {
+        let lit = match (job.state.light, &self.dlight) {
+            (Some(_), Some(l)) => {
+                let p = job.piece as usize;
+                lit_map(&self.scene.pieces[p], self.scene.illumination.get(p), l)
+            }
+            _ => None,
+        };
+        match blend(&self.request(job, lit.as_ref()), dst, stride) {
             Ok(()) => 0,
             Err(_) => {
                 for v in 0..usize::from(job.rect.height) {

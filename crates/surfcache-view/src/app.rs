@@ -180,6 +180,8 @@ pub(crate) struct Hooks<'h> {
 
 pub(crate) struct App<'s, 'h> {
     renderer: Renderer<'s>,
+    /// The light `L` turns on and off.
+    carried: surfcache_render::DynamicLight,
     cache: Cache,
     /// Makes the cache for a new render size, when the cache follows it.
     follow: Option<Follow<'h>>,
@@ -247,6 +249,10 @@ impl<'s, 'h> App<'s, 'h> {
         debugger.select(options.select.map(SurfaceKey::from_u64));
         let scripted = options.frames.is_some();
         Ok(App {
+            carried: renderer
+                .options()
+                .dlight
+                .unwrap_or(crate::flight::CARRIED_LIGHT),
             renderer,
             cache,
             follow,
@@ -399,6 +405,14 @@ impl<'s, 'h> App<'s, 'h> {
             Key::Move(_) => {}
             Key::Autopilot => self.autopilot = !self.autopilot,
             Key::Hud => self.hud = !self.hud,
+            Key::Light => {
+                let mut o = *self.renderer.options();
+                o.dlight = match o.dlight {
+                    Some(_) => None,
+                    None => Some(self.carried),
+                };
+                self.renderer.set_options(o);
+            }
             Key::Help => {
                 self.help_until = match self.help_until {
                     Some(_) => None,

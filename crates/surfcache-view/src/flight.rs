@@ -51,6 +51,9 @@ pub enum Key {
     Debugger,
     /// Show or hide the key help.
     Help,
+    /// Toggle the light the camera carries (`--dlight`, or
+    /// [`CARRIED_LIGHT`] without one).
+    Light,
     /// Release the mouse.
     Release,
     /// Quit.
@@ -73,11 +76,19 @@ pub fn key(code: KeyCode) -> Option<Key> {
         K::F1 => Key::Hud,
         K::Tab => Key::Debugger,
         K::KeyH => Key::Help,
+        K::KeyL => Key::Light,
         K::Escape => Key::Release,
         K::KeyQ => Key::Quit,
         _ => return None,
     })
 }
+
+/// The light `L` turns on where `--dlight` gave none: warm white, 300
+/// world units across (a player's height is 56).
+pub const CARRIED_LIGHT: surfcache_render::DynamicLight = surfcache_render::DynamicLight {
+    color: [255.0, 220.0, 180.0],
+    radius: 300.0,
+};
 
 /// The key help: what to press, what it does. Shown at start and by `H`,
 /// and printed by the README; [`key`] is the binding it describes.
@@ -88,6 +99,7 @@ pub const HELP: &[(&str, &str)] = &[
     ("Space / C", "up / down"),
     ("P", "autopilot: the tour of `run`"),
     ("F1", "HUD"),
+    ("L", "the light the camera carries, on and off"),
     ("Tab", "debugger: beside, full window, off"),
     ("click a surface", "in the debugger: key, size, mip, age"),
     ("H", "this help"),
@@ -239,6 +251,7 @@ mod tests {
             K::F1,
             K::Tab,
             K::KeyH,
+            K::KeyL,
             K::Escape,
             K::KeyQ,
         ];
@@ -257,6 +270,7 @@ mod tests {
                 K::F1 => "F1",
                 K::Tab => "Tab",
                 K::KeyH => "H",
+                K::KeyL => "L",
                 K::Escape => "Esc",
                 K::KeyQ => "Q",
                 _ => unreachable!(),

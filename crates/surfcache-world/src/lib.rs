@@ -59,8 +59,8 @@ pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PrepareLimits, PreparedMap, default_base};
 pub use prepare::{AreaLoss, DensityMode};
 pub use scene::{
-    Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, Sky, SkyClouds, TexelMap,
-    TexelRect, TextureId, VisLeaf, VisNode, Visibility,
+    Animation, Child, MAX_PIECE_SIZE, Piece, PieceId, Plane, Scene, SceneTexture, Sky, SkyClouds,
+    TexelMap, TexelRect, TextureId, VisLeaf, VisNode, Visibility,
 };
 pub use solid::Solid;
 pub use tour::{Tour, TourError, TourOptions};

@@ -23,7 +23,7 @@ use crate::files::{ReadLimits, SearchPath, read_file_capped};
 use crate::illumination::PieceLight;
 use crate::lightmaps::{LightmapPlace, LightmapSet, deluxe_key};
 use crate::prepare::{self, AreaLoss, DensityMode, SurfaceLight};
-use crate::scene::{Piece, Scene, SceneTexture, Sky, SkyClouds, Visibility};
+use crate::scene::{Piece, Scene, SceneTexture, Sky, SkyClouds, TextureId, Visibility};
 use crate::shader::{ShaderInfo, ShaderTable, SkyInfo};
 use crate::solid::Solid;
 use crate::warnings::{Warning, Warnings};
@@ -179,6 +179,20 @@ pub struct TextureInfo {
     pub width: u32,
     /// Height at mip 0.
     pub height: u32,
+    /// The image files of an `animMap` base stage's frames after the first
+    /// ([`crate::shader::AnimMap`]), each found and of the first frame's
+    /// size; empty for a still texture. They are decoded with the scene
+    /// ([`SceneTexture::animation`](crate::scene::SceneTexture::animation))
+    /// and count in [`PrepareLimits::texture_texels`] after every base
+    /// image, so that they never change a still texture.
+    pub frames: Vec<String>,
+    /// Frames of the `animMap` left out: missing, of another size than
+    /// the first, or past the limit of texture texels.
+    pub frames_left_out: u32,
+    /// The `animMap`'s frames a second (0 for a still texture).
+    pub frequency: f32,
+    /// The base stage's `tcMod scroll`, texture repeats a second.
+    pub scroll: [f32; 2],
 }
 
 /// What the preparation counted.
@@ -559,6 +573,8 @@ impl Assets {
         // beside it) keeps its vertex-lit surfaces whatever the options say.
         let vertex_lit = options.vertex_lit || (bsp.lightmaps.is_empty() && !lightmaps.any());
         let mut texture_texels = 0u64;
+        // Textures with their shaders, for the animation frames after them.
+        let mut animated: Vec<(usize, usize)> = Vec::new();
         for (si, s) in bsp.surfaces.iter().enumerate() {
             let u = &uses[s.shader as usize];
             match s.surface_type {
@@ -623,10 +639,44 @@ impl Assets {
                             tc_scale: u.info.tc_scale,
                             width: c.width,
                             height: c.height,
+                            frames: Vec::new(),
+                            frames_left_out: 0,
+                            frequency: 0.0,
+                            scroll: u.info.scroll,
                         });
+                        animated.push((textures.len() - 1, sh));
                     }
                     kept.push(si);
                 }
+            }
+        }
+
+        // The frames of animated textures, after every base image: they
+        // take what the limit leaves and never change a still texture.
+        for (t, sh) in animated {
+            let Some(anim) = &uses[sh].info.animation else {
+                continue;
+            };
+            let t = &mut textures[t];
+            if t.file.is_none() {
+                continue;
+            }
+            for image in &anim.images[1..] {
+                let c = self.texture_size(image, &mut Warnings::default());
+                let texels = u64::from(c.width) * u64::from(c.height);
+                match c.file {
+                    Some(f)
+                        if (c.width, c.height) == (t.width, t.height)
+                            && texture_texels + texels <= options.limits.texture_texels =>
+                    {
+                        texture_texels += texels;
+                        t.frames.push(f);
+                    }
+                    _ => t.frames_left_out += 1,
+                }
+            }
+            if !t.frames.is_empty() {
+                t.frequency = anim.frequency;
             }
         }
 
@@ -802,9 +852,8 @@ impl Assets {
                 };
                 (
                     SceneTexture {
-                        name: t.name.clone(),
-                        texture,
-                        found,
+                        scroll: t.scroll,
+                        ..SceneTexture::still(t.name.clone(), texture, found)
                     },
                     err,
                 )
@@ -817,6 +866,7 @@ impl Assets {
             }
             scene_textures.push(t);
         }
+        add_animation_frames(self, &textures, &mut scene_textures);
         let illumination = if options.illumination {
             pieces
                 .par_iter()
@@ -919,6 +969,49 @@ fn prepare_sky(
         info: info(shader),
         polygons,
     })
+}
+
+/// Decodes the other frames of every animated texture and appends them to
+/// `scene` (the scene's textures, one per entry of `textures` so far),
+/// setting the animated ones' [`SceneTexture::animation`]. A frame that
+/// does not decode, or decodes to another size than its first frame, is
+/// left out; an animation left with one frame is a still texture.
+fn add_animation_frames(assets: &Assets, textures: &[TextureInfo], scene: &mut Vec<SceneTexture>) {
+    let decoded: Vec<(usize, Vec<Texture>)> = textures
+        .par_iter()
+        .enumerate()
+        .filter(|(i, t)| !t.frames.is_empty() && scene[*i].found)
+        .map(|(i, t)| {
+            let size = (scene[i].texture.width(), scene[i].texture.height());
+            let frames = t
+                .frames
+                .iter()
+                .filter_map(|f| assets.decode(f).ok())
+                .filter(|f| (f.width(), f.height()) == size)
+                .map(|f| (*f).clone())
+                .collect();
+            (i, frames)
+        })
+        .collect();
+    for (i, frames) in decoded {
+        if frames.is_empty() {
+            continue;
+        }
+        let mut ids = vec![TextureId(i as u32)];
+        for (k, texture) in frames.into_iter().enumerate() {
+            ids.push(TextureId(scene.len() as u32));
+            let name = format!("{} (frame {})", scene[i].name, k + 2);
+            let scroll = scene[i].scroll;
+            scene.push(SceneTexture {
+                scroll,
+                ..SceneTexture::still(name, texture, true)
+            });
+        }
+        scene[i].animation = Some(crate::scene::Animation {
+            frequency: textures[i].frequency,
+            frames: ids,
+        });
+    }
 }
 
 pub(crate) fn bounds(pieces: &[Piece]) -> (Vec3, Vec3) {

@@ -137,6 +137,51 @@ pub struct SceneTexture {
     pub texture: Texture,
     /// Whether the image was found and decoded.
     pub found: bool,
+    /// An `animMap` base stage: the frames, this texture first, each a
+    /// texture of the scene of this one's size ([`Animation`]). `None`: a
+    /// still image (and always for the frames themselves).
+    pub animation: Option<Animation>,
+    /// The base stage's `tcMod scroll`, texture repeats a second along `u`
+    /// and `v` (0, 0: still).
+    pub scroll: [f32; 2],
+}
+
+impl SceneTexture {
+    /// A still texture: no animation, no scroll.
+    pub fn still(name: impl Into<String>, texture: Texture, found: bool) -> SceneTexture {
+        SceneTexture {
+            name: name.into(),
+            texture,
+            found,
+            animation: None,
+            scroll: [0.0, 0.0],
+        }
+    }
+}
+
+/// The frames of an animated texture (Quake 3's `animMap`): at time `t`
+/// seconds it shows frame `⌊t · frequency⌋ mod frames.len()`, as the engine
+/// does.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Animation {
+    /// Frames a second (finite, positive).
+    pub frequency: f32,
+    /// The frames' textures, the animated texture itself first; at least two.
+    pub frames: Vec<TextureId>,
+}
+
+impl Animation {
+    /// The index in [`frames`](Self::frames) shown at `seconds` (negative
+    /// or non-finite times show the first).
+    pub fn frame_at(&self, seconds: f64) -> usize {
+        let n = self.frames.len().max(1);
+        let k = (seconds * f64::from(self.frequency)).floor();
+        if k.is_finite() && k >= 0.0 {
+            (k % n as f64) as usize
+        } else {
+            0
+        }
+    }
 }
 
 /// A child of a BSP node.

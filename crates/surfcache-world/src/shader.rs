@@ -26,8 +26,11 @@
 //! `GL_DST_COLOR GL_ZERO`, or `GL_ZERO GL_SRC_COLOR`); if no stage is
 //! blended that way, the first texturing stage. The base stage's
 //! `tcMod scale` multiplies its texture coordinates (so a scale of 2 draws
-//! the texture twice as dense), and an `animMap` stage gives its first
-//! frame. [`BaseStage`] says which rule chose the image, for `inspect`.
+//! the texture twice as dense). An `animMap FREQ img1 img2 …` stage's
+//! first frame is the base image, and its frames and frequency are kept
+//! ([`ShaderInfo::animation`]); the base stage's `tcMod scroll` is kept too
+//! ([`ShaderInfo::scroll`]), for a renderer that animates its surfaces.
+//! [`BaseStage`] says which rule chose the image, for `inspect`.
 //!
 //! # Shaders defined more than once
 //!
@@ -45,8 +48,9 @@
 //! light-style stages, or `-external` light maps referenced from generated
 //! shaders), not the surface's texture: it is passed over like `$lightmap`.
 //!
-//! Everything else (waves, deforms, colour generators) is beyond what a
-//! surface cache of diffuse × light needs and is ignored. Keywords that
+//! Everything else (`tcMod rotate`, `stretch`, `turb`, waves, deforms,
+//! colour generators) is beyond what this surface cache of diffuse × light
+//! draws and is ignored. Keywords that
 //! Quake 3's renderer does not read at all — the compiler's `q3map_*`, the
 //! editor's `qer_*`, other engines' extensions (`dp*`, `material`, …),
 //! `surfaceparm` values Quake 3 does not define — are skipped to the end
@@ -182,7 +186,26 @@ pub struct ShaderInfo {
     /// in a shader with no `$lightmap` stage (q3map2's shaders for external
     /// light maps; [`crate::lightmaps`]).
     pub lightmap_image: Option<String>,
+    /// The base stage's `animMap`: its frequency and every frame's image
+    /// (the first is [`image`](Self::image)); `None` for a still image.
+    pub animation: Option<AnimMap>,
+    /// The base stage's `tcMod scroll`, summed, in texture repeats per
+    /// second along `s` and `t` (0, 0 when absent).
+    pub scroll: [f32; 2],
 }
+
+/// An `animMap` stage: `animMap FREQUENCY image1 image2 …`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AnimMap {
+    /// Frames a second (finite, positive).
+    pub frequency: f32,
+    /// The frames' images as written, in order (Quake 3 reads at most 8).
+    pub images: Vec<String>,
+}
+
+/// The most frames an `animMap` has in Quake 3 (`MAX_IMAGE_ANIMATIONS`);
+/// images past it are ignored, as the engine does.
+pub const MAX_ANIM_FRAMES: usize = 8;
 
 /// The keywords of a shader's body that Quake 3's renderer reads (or skips
 /// knowingly: `light`, a keyword of its time that does nothing).
@@ -361,6 +384,8 @@ struct Stage {
     /// `map`/`clampMap` image, or the first frame of `animMap`.
     image: Option<String>,
     anim_map: bool,
+    /// `animMap`'s frequency and frames (the first is `image`).
+    animation: Option<AnimMap>,
     lightmap: bool,
     white: bool,
     /// `tcGen lightmap` (with an image under `maps/`: a light map).
@@ -515,6 +540,8 @@ fn choose_base(stages: &[Stage], info: &mut ShaderInfo) {
     skipped.retain(|(k, _)| *k < n);
     info.image = s.image.clone();
     info.tc_scale = s.scale;
+    info.animation = s.animation.clone();
+    info.scroll = s.scroll;
     info.base = if by_filter {
         BaseStage::Filter {
             stage: n,
@@ -568,6 +595,12 @@ fn parse_stage(t: &mut Tokenizer) -> Stage {
                 if let Some(a) = args.get(1) {
                     st.image = Some(a.clone());
                     st.anim_map = true;
+                    let images: Vec<String> =
+                        args[1..].iter().take(MAX_ANIM_FRAMES).cloned().collect();
+                    st.animation = num(args.first())
+                        .filter(|f| *f > 0.0)
+                        .filter(|_| images.len() > 1)
+                        .map(|frequency| AnimMap { frequency, images });
                 }
             }
             "tcgen" | "texgen" => {
@@ -801,6 +834,29 @@ mod tests {
         assert_eq!(s.image.as_deref(), Some("textures/a.tga"));
         assert_eq!(s.tc_scale, [4.0, 1.5]);
         assert!(s.two_sided);
+        assert_eq!(
+            s.animation,
+            Some(AnimMap {
+                frequency: 5.0,
+                images: vec!["textures/a.tga".into(), "textures/b.tga".into()]
+            })
+        );
+        assert_eq!(s.scroll, [0.0, 0.0]);
+        // A frequency that is no number, zero or one frame: a still image.
+        for bad in [
+            "animMap x a.tga b.tga",
+            "animMap 0 a.tga b.tga",
+            "animMap 2 a.tga",
+        ] {
+            let s = one(&format!("g {{ {{ {bad} }} }}"));
+            assert_eq!(
+                (s.image.as_deref(), s.animation),
+                (Some("a.tga"), None),
+                "{bad}"
+            );
+        }
+        let s = one("h { { map h.tga\n tcMod scroll 0.5 -1\n tcMod scroll 0.25 0 } }");
+        assert_eq!(s.scroll, [0.75, -1.0]);
         assert!(matches!(
             s.base,
             BaseStage::First {

@@ -171,11 +171,7 @@ pub fn builtin_scene(options: &BuiltinOptions) -> (Scene, CameraPath) {
 
     let textures = textures::textures()
         .into_iter()
-        .map(|(name, texture)| SceneTexture {
-            name,
-            texture,
-            found: true,
-        })
+        .map(|(name, texture)| SceneTexture::still(name, texture, true))
         .collect();
     (
         Scene {

@@ -1,0 +1,695 @@
+//! Surfaces that change: animated textures, scrolled stages and a light the
+//! camera carries, each a **variant** of a piece's surface with a key of its
+//! own ([`crate::key`]), so that the cache keeps or drops each as it keeps
+//! or drops any surface.
+//!
+//! # What changes a surface
+//!
+//! A piece's texels at a level are `texture × light` over its rectangle.
+//! Three things of a frame change them ([`SurfaceState`]):
+//!
+//! - **the frame of an animated texture** (`animMap`): frame
+//!   `⌊t · frequency⌋ mod n` at the tour's time `t`
+//!   ([`surfcache_world::Animation::frame_at`]);
+//! - **the phase of a scrolled base stage** (`tcMod scroll`): the texture
+//!   moves under the fixed light map by `scroll · t` repeats;
+//! - **a dynamic light** ([`DynamicLight`]) at the camera, added to the
+//!   piece's illumination map where it reaches.
+//!
+//! The tour's time is the frame number over the run's fps
+//! ([`crate::TourClock`]), never the wall clock: a run, its trace and the
+//! viewer's autopilot make the same requests.
+//!
+//! # Scrolled stages: quantized, not keyed every frame
+//!
+//! A scrolled stage's phase is quantized to whole texels of the surface's
+//! own level, modulo the level's size: a surface at level `m` of a texture
+//! `W` texels wide scrolling at `s` repeats a second takes a new key every
+//! `1 / (s · W / 2^m)` seconds, and a whole cycle is at most `W / 2^m` keys.
+//! The choice against keying the phase every frame: a rebuild a frame costs
+//! every visible scrolled texel every frame, while the quantized phase
+//! costs a rebuild only when the phase crosses a texel, which at the maps'
+//! slow scrolls (0.01–0.5 repeats a second) and the levels a frame draws
+//! them at is a fraction of the frames, and the picture is the exact
+//! texture moved by whole texels of the level drawn (at most one texel of
+//! that level behind the unquantized position). Drawing them outside the
+//! cache (as Quake drew turbulent water) would blend them every frame too.
+//!
+//! # Variants
+//!
+//! A surface's state is not in its key: 8 bits cannot hold a texel phase,
+//! a frame and a light. Each piece instead gives its states small numbers,
+//! 1 to 255, as they come ([`Variants`]); the still state is always 0, so
+//! a still surface's key is the key of before variants existed, and a scene
+//! with nothing that changes (or `--animate false` without a light) makes
+//! exactly the requests, and the trace, it made before.
+//!
+//! A variant number is reused once a piece has had more states than 255 (a
+//! light that moves every frame gives every frame a new state), so a key
+//! may come back for another state while the cache still holds the texels
+//! of the old one. That must never be a hit. [`Variants`] remembers, for
+//! every key it has handed out, the state it was for (`issued`), and holds
+//! this invariant: *a key that is in the cache holds the texels of the
+//! state recorded for it*. A key is handed out for state `S` only if it is
+//! recorded for `S`, or if the cache does not hold it ([`surfcache::SurfaceCache::peek`],
+//! which changes nothing); otherwise the state takes another number and
+//! the check is made again (and after a few tries the surface is drawn
+//! uncached). So no wrap of the numbers, however fast, can turn a stale
+//! version into a hit; the stale versions age out of the cache by LRU as
+//! any surface does. Records of keys the cache no longer holds are
+//! dropped now and then.
+//!
+//! Each piece keeps at most 255 states; the least recently used gives its
+//! number up to a new state, so that a returning animation frame finds its
+//! number, and its cached surface, again.
+//!
+//! # The dynamic light
+//!
+//! A point light at the camera, of colour `(R, G, B)` (0..=255) and radius
+//! `r` world units: at an illumination sample `d` units away it adds
+//! `colour / 255 · (1 − d / r)` to the sample's light factor (nothing
+//! beyond `r`), and the sum is clamped the way Quake 3 brightens its light
+//! maps ([`surfcache_world::illumination::overbright`]): a colour whose
+//! largest channel passes the top is scaled down as a whole, keeping its
+//! hue (the top is 1, or the sample's own factor where a map was brighter
+//! than 1 already). A piece is **lit** when one of its samples is nearer
+//! than `r` (its bounds are tested first).
+//!
+//! The light's position is quantized to a grid of [`LIGHT_STEP`] world
+//! units, and a lit piece's state holds the grid cell (and which light, if
+//! the light itself is changed): equal states give equal texels, so a lit
+//! surface is rebuilt when the camera carries the light into another cell,
+//! and hit while it stays in one or comes back to it. When the light
+//! leaves, the piece is still again, and its ordinary key hits if the cache
+//! has kept it.
+
+use std::collections::HashMap;
+
+use surfcache::SurfaceCache;
+use surfcache_texels::{IlluminationMap, LightSample, Rgb565, Texture, light_grid_size};
+use surfcache_world::glam::{DMat3, DVec3, Vec3};
+use surfcache_world::{Piece, Scene, TextureId};
+
+use crate::key::{SurfaceKey, SurfaceRect};
+
+/// A point light the camera carries (`--dlight R,G,B,RADIUS`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct DynamicLight {
+    /// Colour, each channel 0..=255 (255: a factor of 1 added at the light).
+    pub color: [f32; 3],
+    /// Radius in world units (positive): nothing is lit beyond it.
+    pub radius: f32,
+}
+
+impl DynamicLight {
+    /// The light, or why not: channels in 0..=255, a radius positive and
+    /// finite.
+    pub fn new(color: [f32; 3], radius: f32) -> Result<DynamicLight, String> {
+        if !color.iter().all(|c| (0.0..=255.0).contains(c)) {
+            return Err(format!(
+                "colour {},{},{}: each channel must be in 0..=255",
+                color[0], color[1], color[2]
+            ));
+        }
+        if !(radius.is_finite() && radius > 0.0) {
+            return Err(format!(
+                "radius {radius}: must be a positive number of world units"
+            ));
+        }
+        Ok(DynamicLight { color, radius })
+    }
+}
+
+/// World units of the grid the dynamic light's position is quantized to
+/// (the tour moves about 7 units a frame at 30 fps).
+pub const LIGHT_STEP: f32 = 8.0;
+
+/// Which light lights a surface: its cell of the grid of [`LIGHT_STEP`]
+/// and the light's own number ([`PlacedLight::of`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) struct LightCell {
+    pub cell: [i32; 3],
+    pub light: u32,
+}
+
+/// A dynamic light placed for one frame, at the centre of its cell.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct PlacedLight {
+    pub light: DynamicLight,
+    pub position: Vec3,
+    pub cell: LightCell,
+}
+
+impl PlacedLight {
+    /// `light` (the renderer's light number `number`) carried by a camera at `eye`.
+    pub fn of(light: DynamicLight, number: u32, eye: Vec3) -> PlacedLight {
+        let cell = (eye / LIGHT_STEP).floor();
+        let c = |x: f32| x.clamp(-1e9, 1e9) as i32;
+        PlacedLight {
+            light,
+            position: (cell + 0.5) * LIGHT_STEP,
+            cell: LightCell {
+                cell: [c(cell.x), c(cell.y), c(cell.z)],
+                light: number,
+            },
+        }
+    }
+}
+
+/// What decides a surface's texels at one level, beyond its piece and
+/// rectangle (see the [module doc](self)).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub(crate) struct SurfaceState {
+    /// The texture drawn: an animation's frame (the piece's own texture
+    /// when still).
+    pub texture: u32,
+    /// The scroll's phase: texels of the level, `0..width`, `0..height`.
+    pub scroll: (u16, u16),
+    /// The dynamic light on it (`None`: not lit).
+    pub light: Option<LightCell>,
+}
+
+/// What changes a piece in one frame, whatever its level.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct Motion {
+    /// The texture drawn (an animation's frame).
+    pub texture: TextureId,
+    /// Whether `texture` is not the piece's own.
+    pub animated: bool,
+    /// The scroll's offset in texels of level 0 (`None`: not scrolled).
+    pub scroll: Option<(f64, f64)>,
+    /// The dynamic light where it reaches the piece.
+    pub light: Option<LightCell>,
+}
+
+impl Motion {
+    /// A piece that does not change.
+    pub fn still(piece: &Piece) -> Motion {
+        Motion {
+            texture: piece.texture,
+            animated: false,
+            scroll: None,
+            light: None,
+        }
+    }
+
+    /// Whether nothing changes the piece: its state is still at every level.
+    pub fn is_still(&self) -> bool {
+        !self.animated && self.scroll.is_none() && self.light.is_none()
+    }
+
+    /// The state at `mip` (quantized scroll: whole texels of the level,
+    /// modulo its size), `texture` being [`Motion::texture`]'s.
+    pub fn state(&self, mip: u32, texture: &Texture) -> SurfaceState {
+        let scroll = match (self.scroll, texture.level(mip as usize)) {
+            (Some((u, v)), Some(level)) => {
+                let k = (-f64::from(mip.min(30))).exp2();
+                let q = |x: f64, n: u32| -> u16 {
+                    let t = (x * k).floor();
+                    if t.is_finite() {
+                        t.rem_euclid(f64::from(n)) as u16
+                    } else {
+                        0
+                    }
+                };
+                (q(u, level.width()), q(v, level.height()))
+            }
+            _ => (0, 0),
+        };
+        SurfaceState {
+            texture: self.texture.0,
+            scroll,
+            light: self.light,
+        }
+    }
+}
+
+/// What changes a piece in the frame at `seconds`, with `animate` (the
+/// animations and scrolls) and the dynamic light `light`.
+pub(crate) fn motion_of(
+    scene: &Scene,
+    id: u32,
+    seconds: f64,
+    animate: bool,
+    light: Option<&PlacedLight>,
+) -> Motion {
+    let piece = &scene.pieces[id as usize];
+    let mut m = Motion::still(piece);
+    if animate && let Some(t) = scene.textures.get(piece.texture.0 as usize) {
+        if let Some(a) = &t.animation
+            && let Some(&f) = a.frames.get(a.frame_at(seconds))
+        {
+            m.texture = f;
+            m.animated = f != piece.texture;
+        }
+        if t.scroll != [0.0, 0.0] {
+            let (w, h) = (t.texture.width(), t.texture.height());
+            m.scroll = Some((
+                f64::from(t.scroll[0]) * seconds * f64::from(w),
+                f64::from(t.scroll[1]) * seconds * f64::from(h),
+            ));
+        }
+    }
+    if let Some(l) = light
+        && reaches(piece, scene.illumination.get(id as usize), l)
+    {
+        m.light = Some(l.cell);
+    }
+    m
+}
+
+/// World positions of a piece's texel space: `p(u, v) = origin + u·du + v·dv`
+/// on its plane (`None` for a degenerate mapping).
+#[derive(Clone, Copy, Debug)]
+struct TexelToWorld {
+    origin: DVec3,
+    du: DVec3,
+    dv: DVec3,
+}
+
+impl TexelToWorld {
+    fn of(piece: &Piece) -> Option<TexelToWorld> {
+        let d = |v: Vec3| v.as_dvec3();
+        let t = &piece.texel_map;
+        let rows = DMat3::from_cols(d(t.u_axis), d(t.v_axis), d(piece.plane.normal)).transpose();
+        if !(rows.determinant().abs() > 1e-12) {
+            return None;
+        }
+        let inv = rows.inverse();
+        Some(TexelToWorld {
+            origin: inv
+                * DVec3::new(
+                    -f64::from(t.u_offset),
+                    -f64::from(t.v_offset),
+                    f64::from(piece.plane.dist),
+                ),
+            du: inv * DVec3::X,
+            dv: inv * DVec3::Y,
+        })
+    }
+
+    fn at(&self, u: f64, v: f64) -> DVec3 {
+        self.origin + self.du * u + self.dv * v
+    }
+}
+
+/// The grid of a piece's illumination samples: `(width, height, ratio)`.
+fn grid(piece: &Piece, base: Option<&IlluminationMap>) -> (u32, u32, u32) {
+    match base {
+        Some(m) => (m.width(), m.height(), m.ratio()),
+        None => {
+            let r = surfcache_texels::light::DEFAULT_LIGHT_RATIO;
+            let (w, h) = light_grid_size(piece.rect.width, piece.rect.height, r);
+            (w, h, r)
+        }
+    }
+}
+
+/// Calls `f(i, j, d)` for each illumination sample of `piece`, `d` its
+/// distance to `light`, until `f` returns `false`.
+fn each_sample(
+    piece: &Piece,
+    base: Option<&IlluminationMap>,
+    light: &PlacedLight,
+    mut f: impl FnMut(u32, u32, f64) -> bool,
+) {
+    let Some(world) = TexelToWorld::of(piece) else {
+        return;
+    };
+    let (w, h, r) = grid(piece, base);
+    let at = light.position.as_dvec3();
+    for j in 0..h {
+        for i in 0..w {
+            let u = f64::from(piece.rect.u0) + f64::from(i * r);
+            let v = f64::from(piece.rect.v0) + f64::from(j * r);
+            if !f(i, j, world.at(u, v).distance(at)) {
+                return;
+            }
+        }
+    }
+}
+
+/// Whether `light` reaches `piece`: one of its illumination samples is
+/// nearer than the radius (the polygon's bounds are tested first).
+pub(crate) fn reaches(piece: &Piece, base: Option<&IlluminationMap>, light: &PlacedLight) -> bool {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for &p in &piece.polygon {
+        lo = lo.min(p);
+        hi = hi.max(p);
+    }
+    let nearest = light.position.clamp(lo, hi);
+    // The samples lie on the piece's rectangle, a texel or so beyond the
+    // polygon: the bounds are widened by a margin before they rule out.
+    let margin = 4.0 * surfcache_texels::light::MAX_LIGHT_RATIO as f32 / piece.density.max(1e-3);
+    if nearest.distance(light.position) > light.light.radius + margin {
+        return false;
+    }
+    let radius = f64::from(light.light.radius);
+    let mut lit = false;
+    each_sample(piece, base, light, |_, _, d| {
+        lit = d < radius;
+        !lit
+    });
+    lit
+}
+
+/// The over-bright clamp of a light factor (see the [module doc](self)):
+/// `c` scaled down as a whole where its largest channel passes `top`.
+pub(crate) fn clamp_keeping_hue(c: [f32; 3], top: f32) -> [f32; 3] {
+    let max = c[0].max(c[1]).max(c[2]);
+    if max > top {
+        let k = top / max;
+        c.map(|x| x * k)
+    } else {
+        c
+    }
+}
+
+/// `piece`'s illumination map (`base`, or the identity light without one)
+/// with `light` added (see the [module doc](self)).
+pub(crate) fn lit_map(
+    piece: &Piece,
+    base: Option<&IlluminationMap>,
+    light: &PlacedLight,
+) -> Option<IlluminationMap> {
+    let (w, h, ratio) = grid(piece, base);
+    let mut samples: Vec<LightSample> = match base {
+        Some(m) => m.samples().to_vec(),
+        None => vec![LightSample::ONE; w as usize * h as usize],
+    };
+    let (radius, color) = (f64::from(light.light.radius), light.light.color);
+    each_sample(piece, base, light, |i, j, d| {
+        if d < radius {
+            let s = &mut samples[(j * w + i) as usize];
+            let f = s.to_rgb_f32();
+            let k = (1.0 - d / radius) as f32;
+            let sum = std::array::from_fn(|c| f[c] + color[c] / 255.0 * k);
+            let top = f[0].max(f[1]).max(f[2]).max(1.0);
+            let [r, g, b] = clamp_keeping_hue(sum, top);
+            *s = LightSample::from_rgb_f32(r, g, b);
+        }
+        true
+    });
+    IlluminationMap::with_ratio(ratio, w, h, samples).ok()
+}
+
+/// Frames between two sweeps of the records of keys the cache let go.
+const SWEEP_FRAMES: u64 = 64;
+
+/// States a piece keeps a number for before it has not used one for this
+/// many frames.
+const FORGET_FRAMES: u64 = 4096;
+
+/// One piece's numbered states.
+#[derive(Clone, Debug, Default)]
+struct PieceStates {
+    /// `(state, variant, frame last used)`, at most 255.
+    slots: Vec<(SurfaceState, u8, u64)>,
+    /// The next number to try.
+    next: u8,
+}
+
+impl PieceStates {
+    /// The number of `state`, given one if it has none.
+    fn variant(&mut self, state: SurfaceState, now: u64) -> u8 {
+        if let Some(s) = self.slots.iter_mut().find(|s| s.0 == state) {
+            s.2 = now;
+            return s.1;
+        }
+        let v = self.fresh(state);
+        self.slots.push((state, v, now));
+        v
+    }
+
+    /// The first number from `next` on that `ok` takes, preferring one no
+    /// other state holds; a state that held it loses it (it is given
+    /// another when it comes back).
+    fn find(&mut self, ok: impl Fn(u8) -> bool) -> Option<u8> {
+        let mut held = [false; 256];
+        for s in &self.slots {
+            held[usize::from(s.1)] = true;
+        }
+        let start = u16::from(self.next.max(1)) - 1;
+        let order = || (0..255u16).map(|k| ((start + k) % 255 + 1) as u8);
+        let v = order()
+            .find(|&v| !held[usize::from(v)] && ok(v))
+            .or_else(|| order().find(|&v| ok(v)))?;
+        self.slots.retain(|s| s.1 != v);
+        self.next = v % 255 + 1;
+        Some(v)
+    }
+
+    /// A number no state holds, from `next` on; with every number held,
+    /// the least recently used state's (never `keep`'s: it has none here).
+    fn fresh(&mut self, keep: SurfaceState) -> u8 {
+        let mut held = [false; 256];
+        for s in &self.slots {
+            held[usize::from(s.1)] = true;
+        }
+        for k in 0..255u16 {
+            let v = ((u16::from(self.next.max(1)) - 1 + k) % 255 + 1) as u8;
+            if !held[usize::from(v)] {
+                self.next = v % 255 + 1;
+                return v;
+            }
+        }
+        let (i, _) = self
+            .slots
+            .iter()
+            .enumerate()
+            .filter(|(_, s)| s.0 != keep)
+            .min_by_key(|(_, s)| s.2)
+            .expect("255 numbers held by other states");
+        self.slots.swap_remove(i).1
+    }
+}
+
+/// The variants of the pieces that change (see the [module doc](self)),
+/// and what each key handed out stands for.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Variants {
+    pieces: HashMap<u32, PieceStates>,
+    /// The state each key handed out (variant ≠ 0) was for.
+    issued: HashMap<SurfaceKey, SurfaceState>,
+    /// The state each surface (its still key) was last built in, for the
+    /// surfaces that have changed at least once.
+    built: HashMap<SurfaceKey, SurfaceState>,
+    frame: u64,
+}
+
+impl Variants {
+    /// The key of `rect` of `piece` at `mip` in `state` (`still`: the
+    /// piece's still state), or `None` where no key can name it (out of a
+    /// key's range, or no number free of a stale version in `cache`).
+    pub fn key(
+        &mut self,
+        cache: &SurfaceCache<SurfaceKey, Rgb565>,
+        piece: u32,
+        mip: u32,
+        rect: SurfaceRect,
+        state: SurfaceState,
+        still: bool,
+    ) -> Option<SurfaceKey> {
+        if still {
+            return SurfaceKey::new(piece, mip, rect);
+        }
+        let now = self.frame;
+        let states = self.pieces.entry(piece).or_default();
+        let (issued, held) = (&self.issued, |k: &SurfaceKey| cache.peek(k).is_some());
+        // A key may be handed out for `state` if it stands for it, or if
+        // the cache holds no version of it (the invariant of the module doc).
+        let free = |v: u8| -> Option<SurfaceKey> {
+            let k = SurfaceKey::with_variant(piece, mip, rect, v)?;
+            match issued.get(&k) {
+                Some(s) if *s != state && held(&k) => None,
+                _ => Some(k),
+            }
+        };
+        let v = states.variant(state, now);
+        let k = match free(v) {
+            Some(k) => k,
+            // Its number is taken in the cache by another state's texels:
+            // another number, one that is free.
+            None => {
+                states.slots.retain(|s| s.0 != state);
+                let v = states.find(|v| free(v).is_some())?;
+                states.slots.push((state, v, now));
+                free(v)?
+            }
+        };
+        self.issued.insert(k, state);
+        Some(k)
+    }
+
+    /// Whether a miss of `key` in `state` is a surface rebuilt because it
+    /// changed: the same piece, level and rectangle was cached before in
+    /// another state (it is, still, in `cache`; or it was built last in
+    /// another state), not a new surface.
+    pub fn changed(
+        &self,
+        cache: &SurfaceCache<SurfaceKey, Rgb565>,
+        key: SurfaceKey,
+        state: SurfaceState,
+        still: bool,
+    ) -> bool {
+        let base = key.still();
+        match self.built.get(&base) {
+            Some(s) => *s != state,
+            None => !still && cache.peek(&base).is_some(),
+        }
+    }
+
+    /// A miss of `key` in `state` was placed: remembers the state it is
+    /// built in (for the surfaces that change; a still surface only once
+    /// it has changed).
+    pub fn built(&mut self, key: SurfaceKey, state: SurfaceState, still: bool) {
+        let base = key.still();
+        if !still {
+            self.built.insert(base, state);
+        } else if let Some(s) = self.built.get_mut(&base) {
+            *s = state;
+        }
+    }
+
+    /// The end of a frame: now and then, forgets the keys `cache` no
+    /// longer holds and the states not used for long.
+    pub fn end_frame(&mut self, cache: &SurfaceCache<SurfaceKey, Rgb565>) {
+        self.frame += 1;
+        if self.frame % SWEEP_FRAMES == 0 {
+            self.issued.retain(|k, _| cache.peek(k).is_some());
+            let now = self.frame;
+            self.pieces.retain(|_, p| {
+                p.slots.retain(|s| now - s.2 < FORGET_FRAMES);
+                !p.slots.is_empty()
+            });
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use surfcache::CacheConfig;
+
+    fn state(texture: u32) -> SurfaceState {
+        SurfaceState {
+            texture,
+            ..SurfaceState::default()
+        }
+    }
+
+    const RECT: SurfaceRect = SurfaceRect {
+        x: 0,
+        y: 0,
+        width: 8,
+        height: 8,
+    };
+
+    #[test]
+    fn a_state_keeps_its_number_and_a_still_key_is_the_old_key() {
+        let _ = LIGHT_STEP;
+        let cache =
+            SurfaceCache::<SurfaceKey, Rgb565>::new(CacheConfig::with_budget(1 << 20)).unwrap();
+        let mut v = Variants::default();
+        let still = v.key(&cache, 3, 1, RECT, state(0), true).unwrap();
+        assert_eq!(still, SurfaceKey::new(3, 1, RECT).unwrap());
+        let a = v.key(&cache, 3, 1, RECT, state(7), false).unwrap();
+        let b = v.key(&cache, 3, 1, RECT, state(8), false).unwrap();
+        assert_ne!(a, b);
+        assert_ne!(a.variant(), 0);
+        assert_eq!(v.key(&cache, 3, 1, RECT, state(7), false), Some(a));
+        assert_eq!(a.still(), still);
+    }
+
+    /// 255 numbers and a thousand states: a key handed out for a state is
+    /// never one the cache holds for another.
+    #[test]
+    fn a_reused_number_never_hits_a_stale_version() {
+        let mut cache =
+            SurfaceCache::<SurfaceKey, Rgb565>::new(CacheConfig::with_budget(8 << 20)).unwrap();
+        let mut v = Variants::default();
+        let mut holds: HashMap<SurfaceKey, SurfaceState> = HashMap::new();
+        let (mut hits, mut uncached) = (0, 0);
+        for frame in 0..1000i32 {
+            cache.begin_frame();
+            // A light that moves every frame, and comes back now and then.
+            let s = SurfaceState {
+                light: Some(LightCell {
+                    cell: [frame % 300 - (frame / 300) * 7, 0, 0],
+                    light: 0,
+                }),
+                ..state(0)
+            };
+            let Some(k) = v.key(&cache, 0, 0, RECT, s, false) else {
+                // Every number is held by a stale version: drawn uncached.
+                uncached += 1;
+                continue;
+            };
+            if cache.get(&k).is_some() {
+                assert_eq!(holds[&k], s, "frame {frame}: a stale version was hit");
+                hits += 1;
+            } else {
+                cache.place(k, 8, 8).unwrap();
+                holds.insert(k, s);
+            }
+            v.end_frame(&cache);
+        }
+        assert!(
+            uncached > 0,
+            "the numbers ran out in a cache that evicts nothing"
+        );
+        let _ = hits;
+    }
+
+    #[test]
+    fn builds_of_a_changed_surface_are_told_from_new_ones() {
+        let mut cache =
+            SurfaceCache::<SurfaceKey, Rgb565>::new(CacheConfig::with_budget(1 << 20)).unwrap();
+        let mut v = Variants::default();
+        let k = SurfaceKey::new(1, 0, RECT).unwrap();
+        let a = SurfaceKey::with_variant(1, 0, RECT, 1).unwrap();
+        let mut build = |v: &mut Variants, c: &mut SurfaceCache<_, _>, k, s, still| {
+            let changed = v.changed(c, k, s, still);
+            c.place(k, 8, 8).unwrap();
+            v.built(k, s, still);
+            changed
+        };
+        assert!(
+            !v.changed(&cache, a, state(5), false),
+            "nothing cached yet: new"
+        );
+        assert!(
+            !build(&mut v, &mut cache, k, state(0), true),
+            "a new surface"
+        );
+        assert!(
+            build(&mut v, &mut cache, a, state(5), false),
+            "the still one is cached"
+        );
+        let b = SurfaceKey::with_variant(1, 0, RECT, 2).unwrap();
+        assert!(
+            build(&mut v, &mut cache, b, state(6), false),
+            "built again in another state"
+        );
+        let other = SurfaceKey::new(2, 0, RECT).unwrap();
+        assert!(
+            !build(&mut v, &mut cache, other, state(0), true),
+            "another surface"
+        );
+        assert!(
+            v.changed(&cache, k, state(0), true),
+            "the still one again, after a change"
+        );
+    }
+
+    #[test]
+    fn light_is_clamped_keeping_its_hue() {
+        assert_eq!(clamp_keeping_hue([0.5, 0.25, 0.0], 1.0), [0.5, 0.25, 0.0]);
+        let c = clamp_keeping_hue([2.0, 1.0, 0.5], 1.0);
+        assert_eq!(c, [1.0, 0.5, 0.25]);
+        assert!(DynamicLight::new([255.0, 0.0, 0.0], -1.0).is_err());
+        assert!(DynamicLight::new([256.0, 0.0, 0.0], 1.0).is_err());
+        assert!(DynamicLight::new([255.0, 0.0, 0.0], f32::NAN).is_err());
+        assert!(DynamicLight::new([255.0, 10.0, 0.0], 100.0).is_ok());
+    }
+}
