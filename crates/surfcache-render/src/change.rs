@@ -68,11 +68,15 @@
 //! A point light at the camera, of colour `(R, G, B)` (0..=255) and radius
 //! `r` world units: at an illumination sample `d` units away it adds
 //! `colour / 255 · (1 − d / r)` to the sample's light factor (nothing
-//! beyond `r`), and the sum is clamped the way Quake 3 brightens its light
-//! maps ([`surfcache_world::illumination::overbright`]): a colour whose
-//! largest channel passes the top is scaled down as a whole, keeping its
-//! hue (the top is 1, or the sample's own factor where a map was brighter
-//! than 1 already). A piece is **lit** when one of its samples is nearer
+//! beyond `r`), before the blend. The sum is kept in the illumination map's
+//! over-bright range, up to a factor of 2 ([`LightSample::TWO`]), and the
+//! blend then clamps each channel of `texel × light` as it does for every
+//! light map (the article's over-bright clamp). A light map's factors are at
+//! most 1 (Quake 3's brightening, [`surfcache_world::illumination::overbright`],
+//! scales a colour down as a whole, keeping its hue, where a channel passes
+//! the top), so the sum of a map and a light of at most 255 stays in range;
+//! where it would not (a map brighter than 1 already), it is scaled down as
+//! a whole the same way, keeping its hue. A piece is **lit** when one of its samples is nearer
 //! than `r` (its bounds are tested first).
 //!
 //! The light's position is quantized to a grid of [`LIGHT_STEP`] world
@@ -353,6 +357,10 @@ pub(crate) fn reaches(piece: &Piece, base: Option<&IlluminationMap>, light: &Pla
     lit
 }
 
+/// The largest factor the carried light brings a sample to (the article's
+/// over-bright range: twice the texture's brightness).
+const OVERBRIGHT_TOP: f32 = 2.0;
+
 /// The over-bright clamp of a light factor (see the [module doc](self)):
 /// `c` scaled down as a whole where its largest channel passes `top`.
 pub(crate) fn clamp_keeping_hue(c: [f32; 3], top: f32) -> [f32; 3] {
@@ -384,7 +392,7 @@ pub(crate) fn lit_map(
             let f = s.to_rgb_f32();
             let k = (1.0 - d / radius) as f32;
             let sum = std::array::from_fn(|c| f[c] + color[c] / 255.0 * k);
-            let top = f[0].max(f[1]).max(f[2]).max(1.0);
+            let top = f[0].max(f[1]).max(f[2]).max(OVERBRIGHT_TOP);
             let [r, g, b] = clamp_keeping_hue(sum, top);
             *s = LightSample::from_rgb_f32(r, g, b);
         }
@@ -648,7 +656,7 @@ mod tests {
         let mut v = Variants::default();
         let k = SurfaceKey::new(1, 0, RECT).unwrap();
         let a = SurfaceKey::with_variant(1, 0, RECT, 1).unwrap();
-        let mut build = |v: &mut Variants, c: &mut SurfaceCache<_, _>, k, s, still| {
+        let build = |v: &mut Variants, c: &mut SurfaceCache<_, _>, k, s, still| {
             let changed = v.changed(c, k, s, still);
             c.place(k, 8, 8).unwrap();
             v.built(k, s, still);
