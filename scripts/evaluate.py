@@ -367,6 +367,56 @@ def section_preparation(out):
     print()
 
 
+def section_changing(out):
+    """Still, animated, animated with the carried light (OUT/runs, OUT/changing)."""
+    d = os.path.join(out, "changing")
+    if not os.path.isdir(d):
+        return
+    rows, ok_fps, ok_p99, rejects = [], 0, {"still": 0, "light": 0}, 0
+    maps = sorted(f[: -len("-light.json")] for f in os.listdir(d) if f.endswith("-light.json"))
+    for m in maps:
+        try:
+            still = json.load(open(os.path.join(out, "runs", m + ".json")))
+            anim = json.load(open(os.path.join(d, m + "-anim.json")))
+            light = json.load(open(os.path.join(d, m + "-light.json")))
+        except (OSError, ValueError):
+            continue
+        fps = ratio(light["fps_warm"], still["fps_warm"])
+        ok_fps += fps >= 0.8
+        for k, r in (("still", still), ("light", light)):
+            c = r["frame_cpu_ms"]
+            ok_p99[k] += c["p99"] <= 2 * c["p50"]
+        rejects += light["rejects"]
+        row = [m]
+        for r in (still, anim, light):
+            t = r["texels_built_per_frame"]
+            row += [f"{t['p50']} / {t['p99']}", fmt(100 * r["hit_rate"], 1)]
+        row += [light["misses_changed"], fmt(fps)]
+        sw = os.path.join(d, m + "-sweep.json")
+        if os.path.exists(sw):
+            runs = json.load(open(sw))["traces"][0]["runs"]
+            kage = sorted((r for r in runs if r["name"] == "kage"), key=lambda r: r["cache_mb"])
+            row.append(" / ".join(fmt(100 * r["hit_rate"], 1) for r in kage) or "–")
+        else:
+            row.append("–")
+        rows.append(row)
+    if not rows:
+        return
+    n = len(rows)
+    print("### Surfaces that change: still, animated, animated with the carried light\n")
+    print(f"{n} maps at run's defaults (640x480); the light is `--dlight` at the camera. "
+          f"Rejects with the light: {rejects}. Warm frame rate with the light at least 0.8x "
+          f"the still run's on {ok_fps} of {n}; p99 frame CPU time at most 2x the median on "
+          f"{ok_p99['light']} of {n} with the light ({ok_p99['still']} still).\n")
+    print(table(
+        ["map", "still texels/frame p50 / p99", "hit %", "animated texels/frame", "hit %",
+         "with light texels/frame", "hit %", "rebuilt (changed)", "fps light / still",
+         "kage hit % at 2 / 8 / 16 MiB (light trace)"],
+        rows,
+    ))
+    print()
+
+
 GLYPH_SIZES = [0.25, 0.5, 1.0, 2.0, 4.0]
 
 
@@ -466,6 +516,7 @@ def main():
     section_targets(data, featured)
     section_glyphs(out)
     section_runs(out)
+    section_changing(out)
     section_preparation(out)
     rj = os.path.join(out, "rejects.jsonl")
     if os.path.exists(rj):

@@ -28,8 +28,13 @@
 # has it by default (cache and build budget auto, 640x480): frame time p50 and
 # p99 and the texels deferred per map (OUT/runs). Beside the maps, the
 # glyph-atlas workload (scripts/glyphs.sh, OUT/glyphs): every allocator at
-# 0.25 to 4 MiB and every log through `surfcache check`. At the end,
-# scripts/evaluate.py prints the tables of BENCHMARKS.md.
+# 0.25 to 4 MiB and every log through `surfcache check`. Every trace and
+# run above is still (`--animate false`: the maps' animations and scrolls
+# off, the requests of before they were animated); beside them each map is
+# run animated, and animated with a light the camera carries (`--dlight`),
+# at run's defaults (OUT/changing), and the carried light's trace is swept
+# (OUT/changing/MAP-sweep.json). At the end, scripts/evaluate.py prints the
+# tables of BENCHMARKS.md.
 set -euo pipefail
 
 OUT=${OUT:-/tmp/surfcache-eval}
@@ -38,7 +43,9 @@ REPEAT=${REPEAT:-3}
 # here, BASE, BIN (built), MAPS, write_meta.
 source "$(dirname "$0")/maps-common.sh"
 
-mkdir -p "$OUT"/{traces,stats,sweep,ladder,variants,runs,prep}
+mkdir -p "$OUT"/{traces,stats,sweep,ladder,variants,runs,prep,changing}
+# The carried light of the animated rows (warm white, 300 units across).
+DLIGHT=${DLIGHT:-255,220,180,300}
 dirty=$(git -C "$here" status --porcelain --untracked-files=no -- crates Cargo.toml Cargo.lock | wc -l)
 write_meta "dirty_files=$dirty" "frames=$FRAMES"
 start=$(date +%s)
@@ -53,13 +60,29 @@ for map in $MAPS; do
   echo "== $map" >&2
   # 1. The traces (the cache size only changes how fast the renderer runs).
   [[ -s $t ]] || "$BIN" trace "$map" --base "$BASE" --out "$t" --frames "$FRAMES" \
-    --size 640x480 --fallback direct --cache-mb 64 --threads 1 2>>"$OUT/trace.log"
+    --size 640x480 --fallback direct --cache-mb 64 --threads 1 --animate false 2>>"$OUT/trace.log"
   [[ -s $t0 ]] || "$BIN" trace "$map" --base "$BASE" --out "$t0" --frames "$FRAMES" \
-    --size 640x480 --fallback direct --cache-mb 64 --threads 1 --mip-bias -8 2>>"$OUT/trace.log"
+    --size 640x480 --fallback direct --cache-mb 64 --threads 1 --mip-bias -8 --animate false \
+    2>>"$OUT/trace.log"
   # 1b. The renderer as `surfcache run` has it by default (cache sized from
   # the frame, build budget auto): frame time p50/p99, deferred texels.
   [[ -s "$OUT/runs/$map.json" ]] || "$BIN" run "$map" --base "$BASE" --frames "$FRAMES" \
-    --size 640x480 --every 0 --json --out "$OUT/run-tmp" > "$OUT/runs/$map.json" 2>>"$OUT/trace.log"
+    --size 640x480 --every 0 --json --out "$OUT/run-tmp" --animate false \
+    > "$OUT/runs/$map.json" 2>>"$OUT/trace.log"
+  # 1d. The same run animated, and animated with the carried light; the
+  # carried light's trace, swept at 2, 8, 16 MiB.
+  c="$OUT/changing/$map"
+  [[ -s $c-anim.json ]] || "$BIN" run "$map" --base "$BASE" --frames "$FRAMES" \
+    --size 640x480 --every 0 --json --out "$OUT/run-tmp" --animate true \
+    > "$c-anim.json" 2>>"$OUT/trace.log"
+  [[ -s $c-light.json ]] || "$BIN" run "$map" --base "$BASE" --frames "$FRAMES" \
+    --size 640x480 --every 0 --json --out "$OUT/run-tmp" --animate true --dlight "$DLIGHT" \
+    > "$c-light.json" 2>>"$OUT/trace.log"
+  [[ -s $c-light.csv ]] || "$BIN" trace "$map" --base "$BASE" --out "$c-light.csv" --frames "$FRAMES" \
+    --size 640x480 --fallback direct --cache-mb 64 --threads 1 --animate true --dlight "$DLIGHT" \
+    2>>"$OUT/trace.log"
+  [[ -s $c-sweep.json ]] || "$BIN" sweep "$c-light.csv" --cache-mb $sizes --repeat 1 \
+    --out "$OUT/changing-sweep" --json > "$c-sweep.json" 2>/dev/null
   # 1c. What preparing the map costs (seconds, CPU seconds, peak RSS of a
   # process that only prepares it: scripts/preparation.py's table).
   [[ -s "$OUT/prep/$map.json" ]] || "$BIN" inspect "$map" --base "$BASE" --scene --json \

@@ -43,7 +43,13 @@ cp "$work/run/debugger.png" "$OUT/run-builtin-debugger.png"
 "$BIN" run oa_dm1 --frames 1 --size "$size" --every 1 --out "$work/oa_dm1" >/dev/null
 cp "$work/oa_dm1/frames/0000.png" "$OUT/run-oa_dm1-frame.png"
 
-check_pngs debugger-synth-2mb run-builtin-frame run-builtin-debugger run-oa_dm1-frame
+# Frame 150 of `surfcache run oa_dm1` with the light the camera carries
+# (--dlight), at run's defaults otherwise (the maps' animations on).
+"$BIN" run oa_dm1 --frames 151 --size "$size" --every 150 --dlight 255,220,180,300 \
+  --out "$work/oa_dm1-light" >/dev/null
+cp "$work/oa_dm1-light/frames/0150.png" "$OUT/run-oa_dm1-light.png"
+
+check_pngs debugger-synth-2mb run-builtin-frame run-builtin-debugger run-oa_dm1-frame run-oa_dm1-light
 
 # The viewer's three screenshots, with the same folder, size and binary.
 OUT="$OUT" BIN="$BIN" SMALL="${SMALL:-}" "$here/scripts/view-figures.sh"

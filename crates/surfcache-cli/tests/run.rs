@@ -218,6 +218,13 @@ fn bad_run_flags_are_usage_errors() {
         ("--build-budget", "lots"),
         ("--build-budget", "-5"),
         ("--cache-mb", "automatic"),
+        ("--dlight", "255,220,180,-300"),
+        ("--dlight", "255,220,180,NaN"),
+        ("--dlight", "255,220,180"),
+        ("--dlight", "255,220,180,300,1"),
+        ("--dlight", "256,0,0,300"),
+        ("--dlight", "red,0,0,300"),
+        ("--animate", "maybe"),
     ] {
         let out = surfcache(&["run", flag, value, "--out", "/nonexistent/never"]);
         let err = failed(&out, 2);
@@ -355,5 +362,96 @@ fn a_run_killed_midway_leaves_no_partial_file_under_a_final_name() {
     for f in ["stats.json", "frames.csv", "debugger.png"] {
         assert!(out.join(f).is_file(), "{f} missing");
         assert!(!out.join(format!("{f}.partial")).exists());
+    }
+}
+
+#[test]
+fn the_carried_light_reaches_the_summary_and_the_trace_replays_to_runs_counts() {
+    let dir = scratch("run_dlight");
+    let common = [
+        "--frames",
+        "40",
+        "--size",
+        "160x120",
+        "--fps",
+        "10",
+        "--cache-mb",
+        "1",
+        "--build-budget",
+        "unlimited",
+        "--dlight",
+        "255,220,180,200",
+    ];
+    let out = dir.join("run");
+    let mut args = vec![
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        "--every",
+        "0",
+        "--json",
+    ];
+    args.extend(common);
+    let run: serde_json::Value = serde_json::from_str(&ok(&surfcache(&args))).unwrap();
+    assert!(run["lit_per_frame"]["max"].as_u64().unwrap() > 0, "{run}");
+    let (changed, new) = (field(&run, "misses_changed"), field(&run, "misses_new"));
+    assert!(changed > 0, "lit surfaces are rebuilt: {run}");
+    assert_eq!(changed + new, field(&run, "misses"));
+    // The lit surfaces' keys are ordinary requests of the trace.
+    assert_trace_replays_to(&dir, &common, &["--cache-mb", "1"], &run);
+    // Without the light, nothing of the built-in scene changes.
+    let mut args = vec![
+        "run",
+        "--out",
+        out.to_str().unwrap(),
+        "--every",
+        "0",
+        "--json",
+    ];
+    args.extend(&common[..common.len() - 2]);
+    let still: serde_json::Value = serde_json::from_str(&ok(&surfcache(&args))).unwrap();
+    assert_eq!(field(&still, "misses_changed"), 0);
+    assert_eq!(still["moving_per_frame"]["max"], 0);
+}
+
+#[test]
+fn animate_false_traces_a_real_map_as_before_animation() {
+    let Some(base) = surfcache_world::test_data::openarena_base("animate_false") else {
+        return;
+    };
+    let dir = scratch("animate_false");
+    let trace = |name: &str, extra: &[&str]| -> Vec<(u64, u64, u64, u64)> {
+        let t = dir.join(name);
+        let mut args = vec![
+            "trace",
+            "oa_dm1",
+            "--base",
+            base.to_str().unwrap(),
+            "--frames",
+            "30",
+            "--out",
+            t.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        ok(&surfcache(&args));
+        std::fs::read_to_string(&t)
+            .unwrap()
+            .lines()
+            .skip(1)
+            .map(|l| {
+                let v: Vec<u64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+                (v[0], v[1], v[2], v[3])
+            })
+            .collect()
+    };
+    let still = trace("still.csv", &["--animate", "false"]);
+    let animated = trace("animated.csv", &[]);
+    // Still: every key of variant 0 (the keys of before animation).
+    assert!(still.iter().all(|r| r.1 >> 56 == 0));
+    // Animated: the same requests, some of them of another variant.
+    assert!(animated.iter().any(|r| r.1 >> 56 != 0), "oa_dm1 animates");
+    assert_eq!(still.len(), animated.len());
+    for (a, b) in still.iter().zip(&animated) {
+        assert_eq!((a.0, a.1, a.2, a.3), (b.0, b.1 & ((1 << 56) - 1), b.2, b.3));
     }
 }

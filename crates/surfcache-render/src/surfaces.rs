@@ -295,9 +295,11 @@ impl Keys<'_> {
             width: r.width,
             height: r.height,
         };
-        let key = self
-            .variants
-            .key(cache, piece, mip, rect, state, motion.is_still())?;
+        // A moving piece's state may be its still one at a level (a scroll
+        // at a whole turn, or below a texel of a coarse level): its texels
+        // are the still surface's, and so is its key.
+        let still = !motion.animated && state.scroll == (0, 0) && state.light.is_none();
+        let key = self.variants.key(cache, piece, mip, rect, state, still)?;
         Some((key, state))
     }
 }
@@ -520,7 +522,8 @@ pub(crate) fn request(
         {
             return hit;
         }
-        let changed = keys.variants.changed(cache, key, state, motion.is_still());
+        let still = key.variant() == 0;
+        let changed = keys.variants.changed(cache, key, state, still);
         match cache.place(key, r.width, r.height) {
             Ok(placement) => {
                 n.misses += 1;
@@ -528,7 +531,7 @@ pub(crate) fn request(
                 if changed {
                     n.changed += 1;
                 }
-                keys.variants.built(key, state, motion.is_still());
+                keys.variants.built(key, state, still);
                 jobs.push(Job {
                     piece,
                     mip: m,

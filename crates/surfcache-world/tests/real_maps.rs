@@ -122,3 +122,44 @@ fn oa_dm1_scene_with_light() {
         assert!(!visible.is_empty() && visible.len() < scene.pieces.len());
     }
 }
+
+/// oa_dm1's torches are `animMap` flames: every frame is loaded, of the
+/// first frame's size, and the frames are different images.
+#[test]
+fn animated_textures_load_every_frame() {
+    let Some(scene) = surfcache_world::test_data::openarena_scene("animated_textures", "oa_dm1")
+    else {
+        return;
+    };
+    let flame = scene
+        .textures
+        .iter()
+        .find(|t| t.name.eq_ignore_ascii_case("textures/sfx/flame2"))
+        .expect("oa_dm1 has the flame shader");
+    let a = flame.animation.as_ref().expect("flame2 is an animMap");
+    // animMap FREQ flame1 … (the winning definition of the shader): four
+    // to eight frames.
+    assert!(
+        a.frequency > 0.0 && (4..=8).contains(&a.frames.len()),
+        "{a:?}"
+    );
+    let first = scene.textures[a.frames[0].0 as usize]
+        .texture
+        .level(0)
+        .unwrap();
+    for f in &a.frames[1..] {
+        let t = &scene.textures[f.0 as usize];
+        assert!(t.found && t.animation.is_none(), "{}", t.name);
+        let l = t.texture.level(0).unwrap();
+        assert_eq!((l.width(), l.height()), (first.width(), first.height()));
+        assert_ne!(l.texels(), first.texels(), "{}: another image", t.name);
+    }
+    let period = 1.0 / f64::from(a.frequency);
+    assert_eq!(a.frame_at(0.0), 0);
+    assert_eq!(a.frame_at(1.5 * period), 1);
+    assert_eq!(
+        a.frame_at((a.frames.len() as f64 + 0.5) * period),
+        0,
+        "a cycle"
+    );
+}
