@@ -276,7 +276,9 @@ impl TexelToWorld {
         let d = |v: Vec3| v.as_dvec3();
         let t = &piece.texel_map;
         let rows = DMat3::from_cols(d(t.u_axis), d(t.v_axis), d(piece.plane.normal)).transpose();
-        if !(rows.determinant().abs() > 1e-12) {
+        let det = rows.determinant();
+        // NaN included: a mapping that is not finite has no inverse either.
+        if det.is_nan() || det.abs() <= 1e-12 {
             return None;
         }
         let inv = rows.inverse();
@@ -563,7 +565,7 @@ impl Variants {
     /// longer holds and the states not used for long.
     pub fn end_frame(&mut self, cache: &SurfaceCache<SurfaceKey, Rgb565>) {
         self.frame += 1;
-        if self.frame % SWEEP_FRAMES == 0 {
+        if self.frame.is_multiple_of(SWEEP_FRAMES) {
             self.issued.retain(|k, _| cache.peek(k).is_some());
             let now = self.frame;
             self.pieces.retain(|_, p| {
