@@ -842,6 +842,14 @@ mod tests {
             })
         );
         assert_eq!(s.scroll, [0.0, 0.0]);
+        assert!(matches!(
+            s.base,
+            BaseStage::First {
+                stage: 1,
+                anim_map: true,
+                ..
+            }
+        ));
         // A frequency that is no number, zero or one frame: a still image.
         for bad in [
             "animMap x a.tga b.tga",
@@ -857,14 +865,6 @@ mod tests {
         }
         let s = one("h { { map h.tga\n tcMod scroll 0.5 -1\n tcMod scroll 0.25 0 } }");
         assert_eq!(s.scroll, [0.75, -1.0]);
-        assert!(matches!(
-            s.base,
-            BaseStage::First {
-                stage: 1,
-                anim_map: true,
-                ..
-            }
-        ));
     }
 
     #[test]
