@@ -237,3 +237,50 @@ fn bad_view_flags_are_usage_errors() {
         assert!(err.contains(what), "{args:?}: {err}");
     }
 }
+
+/// `view` reads oa_dm1 rewritten as another game ships it (external light
+/// maps with deluxe maps between them, textures as loose files in a
+/// `.pk3dir`) and shows what it shows of the original, pixel for pixel.
+#[test]
+fn the_viewer_shows_a_rewritten_map_as_the_original() {
+    let test = "the_viewer_shows_a_rewritten_map_as_the_original";
+    let Some(base) = surfcache_world::test_data::openarena_base(test) else {
+        return;
+    };
+    let Some(x) = x_or_skip(test) else {
+        return;
+    };
+    let dir = scratch("view_rewritten");
+    let assets = surfcache_world::Assets::open(&base).unwrap();
+    let rewritten = surfcache_world::fixtures::rewrite_map(
+        &assets,
+        "oa_dm1",
+        &dir.join("base"),
+        surfcache_world::fixtures::Layout::Deluxe { key: false },
+        surfcache_world::fixtures::Spawns::All,
+    )
+    .unwrap();
+    let shot = |b: &Path, name: &str| {
+        let path = dir.join(name);
+        let args = [
+            "oa_dm1",
+            "--base",
+            b.to_str().unwrap(),
+            "--autopilot",
+            "--hud",
+            "off",
+            "--frames",
+            "3",
+            "--size",
+            "160x120",
+            "--screenshot",
+            path.to_str().unwrap(),
+        ];
+        ok(&view(&x, &args));
+        Picture::open(&path)
+    };
+    let original = shot(&base, "original.png");
+    let other = shot(&rewritten.base, "rewritten.png");
+    assert_eq!((other.width, other.height), (160, 120));
+    assert_eq!(other.differences(0, 0, &original), 0);
+}
