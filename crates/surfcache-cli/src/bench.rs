@@ -1,7 +1,12 @@
-//! `surfcache bench blend [--json] [--min-ms MS]`: blending throughput, the
-//! ratio to a copy of the same bytes and the speed-up over the reference,
-//! and every kernel this CPU runs side by side, measured in one run by
-//! `surfcache_texels::measure`.
+//! `surfcache bench`, two measurements that need no harness:
+//!
+//! - `bench blend [--json] [--min-ms MS]`: blending throughput, the ratio to
+//!   a copy of the same bytes and the speed-up over the reference, and every
+//!   kernel this CPU runs side by side, measured in one run by
+//!   `surfcache_texels::measure`;
+//! - `bench cache [--json] [--workload W] [--cache-mb MB,…]`: the time of a
+//!   hit and of a miss's placement against cache size
+//!   (`surfcache_replay::measure`).
 
 use std::io::Write;
 use std::time::Duration;

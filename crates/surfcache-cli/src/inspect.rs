@@ -14,7 +14,8 @@ use crate::map::MapArg;
 #[derive(clap::Args, Debug)]
 pub struct Args {
     /// A `.bsp` file, or a map name (`oa_dm1`) looked up as `maps/NAME.bsp`
-    /// in the base folder.
+    /// in the base folder (`surfcache maps` lists them); `builtin`, the
+    /// built-in scene, has no map file to report on.
     pub map: String,
     /// The folder of `.pk3` files (default: `$SURFCACHE_BASE`, else
     /// Debian's OpenArena folder if it exists).
@@ -38,6 +39,12 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let start = Instant::now();
     let map = MapArg::parse(&args.map)?;
+    if map == MapArg::Builtin {
+        anyhow::bail!(
+            "`builtin` is the built-in scene, made in code: it has no map file whose \
+             preparation inspect could report (`surfcache run builtin` flies through it)"
+        );
+    }
     let assets = map.open_assets(args.base.as_deref())?;
     let options = LoadOptions {
         density: args.density,

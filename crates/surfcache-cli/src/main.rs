@@ -4,10 +4,12 @@
 //! command line and maps errors to exit codes (1 for a failed job, 2 for a bad
 //! command line, 0 and silence for a closed pipe).
 //!
-//! Nothing here prints with `println!` or `eprintln!`, which panic when the
-//! stream is closed: results go through a locked writer whose errors are
-//! returned (a closed stdout ends the command quietly), and notes on stderr
-//! go through `note!`, which drops a write to a closed stderr.
+//! No subcommand (`view` included) prints with `println!` or `eprintln!`,
+//! which panic when the stream is closed: results go through
+//! `output::stdout()`, a locked writer whose errors are returned (a closed
+//! stdout ends the command quietly), and notes on stderr go through
+//! `note!`, which drops a write to a closed stderr. An error is printed once
+//! as `error: ` and its causes, each said once ([`describe`]).
 
 /// A line on stderr; a closed stderr is not an error (nor a panic).
 macro_rules! note {
@@ -27,6 +29,7 @@ mod debugger;
 mod glyphs;
 mod inspect;
 mod map;
+mod maps;
 mod options;
 mod output;
 mod replay;
@@ -56,13 +59,15 @@ enum Command {
     Replay(replay::Args),
     /// Report what the preparation step makes of a map: surfaces, faces, pieces, texels, textures.
     Inspect(inspect::Args),
+    /// List the map names the base folder holds, one a line.
+    Maps(maps::Args),
     /// Write a synthetic fly-through trace.
     Synth(synth::Args),
     /// Write a glyph-atlas trace: a document viewer scrolling and zooming through real text in real fonts.
     Glyphs(glyphs::Args),
     /// Check a replay's event log against its trace and pages.
     Check(check::Args),
-    /// Measure blending speed (texels per second, against memcpy and the reference).
+    /// Measure the blend (`bench blend`: texels per second, against memcpy and the reference) or the cache (`bench cache`: a hit's and a miss's cost against cache size).
     Bench(bench::Args),
     /// Replay traces through every allocator at several cache sizes: a table and a plot per trace.
     Sweep(sweep::Args),
@@ -87,6 +92,7 @@ fn main() -> ExitCode {
         Command::Trace(args) => trace::run(args),
         Command::Replay(args) => replay::run(args),
         Command::Inspect(args) => inspect::run(args),
+        Command::Maps(args) => maps::run(args),
         Command::Synth(args) => synth::run(args),
         Command::Glyphs(args) => glyphs::run(args),
         Command::Check(args) => check::run(args),
@@ -97,7 +103,7 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
-            note!("error: {e:#}");
+            note!("error: {}", describe(&e));
             if e.downcast_ref::<options::UsageError>().is_some() {
                 ExitCode::from(2)
             } else {
@@ -105,6 +111,27 @@ fn main() -> ExitCode {
             }
         }
     }
+}
+
+/// The error and its causes, `context: cause: cause`, each said once: a
+/// cause whose text the link before it already holds is left out (an error
+/// that writes its source into its own message and also returns it from
+/// `source()`, as many do, would otherwise print it twice).
+fn describe(e: &anyhow::Error) -> String {
+    let mut text = String::new();
+    let mut last = String::new();
+    for cause in e.chain() {
+        let message = cause.to_string();
+        if message.is_empty() || (!last.is_empty() && last.contains(&message)) {
+            continue;
+        }
+        if !text.is_empty() {
+            text.push_str(": ");
+        }
+        text.push_str(&message);
+        last = message;
+    }
+    text
 }
 
 /// A reader that closed our stdout early (`surfcache … | head`) is not an
@@ -120,4 +147,35 @@ fn is_broken_pipe(e: &anyhow::Error) -> bool {
             });
         kind == Some(std::io::ErrorKind::BrokenPipe)
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::describe;
+
+    /// An error that writes its source into its message and returns it.
+    #[derive(Debug)]
+    struct Repeats(std::io::Error);
+
+    impl std::fmt::Display for Repeats {
+        fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            write!(f, "reading the trace: {}", self.0)
+        }
+    }
+
+    impl std::error::Error for Repeats {
+        fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+            Some(&self.0)
+        }
+    }
+
+    #[test]
+    fn each_cause_is_said_once() {
+        let io = std::io::Error::other("Is a directory");
+        let e = anyhow::Error::new(Repeats(io)).context("in t.csv");
+        assert_eq!(describe(&e), "in t.csv: reading the trace: Is a directory");
+        // Causes that say something new are all kept, as `{:#}` has them.
+        let e = anyhow::anyhow!("disk full").context("writing a.csv");
+        assert_eq!(describe(&e), format!("{e:#}"));
+    }
 }

@@ -121,18 +121,46 @@ pub fn run(args: Args) -> Result<()> {
             .with_context(|| format!("writing {}", path.display()))?;
         out.commit()?;
     }
+    // The size is not in the JSON summary (a fixed format): with `--json`,
+    // a size nobody asked for is said on stderr.
+    let size = CacheSizeUsed {
+        mb: args.cache.fixed_mb()?,
+        defaulted: args.cache.cache_mb.is_none(),
+    };
     let mut out = crate::output::stdout();
     if args.json {
+        if size.defaulted {
+            note!("replay: a cache of {size}");
+        }
         serde_json::to_writer(&mut out, &result.summary)?;
         writeln!(out)?;
     } else {
-        print_summary(&mut out, &result.summary)?;
+        print_summary(&mut out, &result.summary, size)?;
     }
     out.flush()?;
     Ok(())
 }
 
-fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
+/// The cache size a replay used, as the summary says it.
+#[derive(Clone, Copy)]
+struct CacheSizeUsed {
+    /// MiB.
+    mb: f64,
+    /// No `--cache-mb`: the default.
+    defaulted: bool,
+}
+
+impl std::fmt::Display for CacheSizeUsed {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        if self.defaulted {
+            write!(f, "{} MiB, the default (--cache-mb MB sets it)", self.mb)
+        } else {
+            write!(f, "{} MiB (--cache-mb)", self.mb)
+        }
+    }
+}
+
+fn print_summary(out: &mut impl Write, s: &Summary, size: CacheSizeUsed) -> std::io::Result<()> {
     writeln!(out, "allocator        {}", s.allocator)?;
     writeln!(out, "frames           {}", s.frames)?;
     writeln!(out, "requests         {}", s.requests)?;
@@ -157,6 +185,7 @@ fn print_summary(out: &mut impl Write, s: &Summary) -> std::io::Result<()> {
     if s.mean_rounding_pct > 0.0 {
         writeln!(out, "mean rounding    {:.2} %", s.mean_rounding_pct)?;
     }
+    writeln!(out, "cache size       {size}")?;
     writeln!(
         out,
         "cache            {} texels in {} pages",

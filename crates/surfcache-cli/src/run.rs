@@ -35,8 +35,9 @@ use crate::output::{self, Pending};
 /// What to fly through and how: shared by `run` and `trace`.
 #[derive(clap::Args, Debug, Clone)]
 pub struct FlyArgs {
-    /// A map name (`oa_dm1`) looked up as `maps/NAME.bsp` in the base folder,
-    /// or a `.bsp` file; without one, the built-in scene.
+    /// A map name (`oa_dm1`) looked up as `maps/NAME.bsp` in the base folder
+    /// (`surfcache maps` lists them), a `.bsp` file, or `builtin`; without
+    /// one, the built-in scene.
     pub map: Option<String>,
     /// The folder of `.pk3` files (default: `$SURFCACHE_BASE`, else Debian's
     /// OpenArena folder if it exists).
@@ -239,9 +240,11 @@ impl FlyArgs {
     /// [`check`](Self::check), then opens what the map needs (its base
     /// folder, which must hold a named map): the last step before work, so
     /// that a map that is not there fails before any output is touched.
+    /// `None` is the built-in scene (no map, or `builtin`).
     pub fn open(&self) -> Result<Option<(MapArg, Assets)>> {
         self.check()?;
-        let Some(map) = self.map.as_deref().map(MapArg::parse).transpose()? else {
+        let map = self.map.as_deref().map(MapArg::parse).transpose()?;
+        let Some(map) = map.filter(|m| *m != MapArg::Builtin) else {
             return Ok(None);
         };
         let assets = map.open_assets(self.base.as_deref())?;
@@ -269,14 +272,9 @@ impl FlyArgs {
             .with_context(|| format!("loading map `{name}`"))?;
         if warnings.total() > 0 {
             note!(
-                "{name}: {} warnings while loading ({})",
+                "{name}: {} warnings while loading: {}",
                 warnings.total(),
-                warnings
-                    .counts
-                    .iter()
-                    .map(|(k, v)| format!("{k} {v}"))
-                    .collect::<Vec<_>>()
-                    .join(", ")
+                warnings.explained()
             );
         }
         let (tour, path) =
@@ -476,7 +474,7 @@ pub struct RunSummary {
     pub cache_texels: u64,
     /// Bytes of the cache's arena: its page rows and their padding
     /// (`CacheConfig::row_padding`), beyond the budget; printed, not
-    /// written to `summary.json`.
+    /// written to `stats.json`.
     #[serde(skip)]
     pub arena_bytes: usize,
     /// Pages in the cache.

@@ -10,9 +10,13 @@
 //! flags of `surfcache replay` (layout, policy, gap rule, height step, search
 //! depth); only the size changes.
 //!
-//! Columns, per allocator and size:
-//! - **miss %**: misses plus rejects, as a share of requests (a reject has to
-//!   be drawn uncached, so it costs what a miss costs or more);
+//! Columns of the table printed, per allocator and size:
+//! - **miss %**, **reject %**: misses, and rejects, each as a share of
+//!   requests, apart: a reject is drawn uncached (it costs what a miss costs
+//!   or more), and only some allocators reject, so a sum would rank an
+//!   allocator that rejects above the offline limit (`fluid-belady`, which
+//!   never does). The CSV's `miss_pct`, the JSON's `miss_pct` and the plot
+//!   are of misses plus rejects, as they always were;
 //! - **built %**: texels built into the cache (areas of the inserts), as a
 //!   share of the texels requested (rejected surfaces are not built, so
 //!   compare this with the rejects column);
@@ -247,7 +251,7 @@ impl Source {
     /// map, any other file is a trace.
     fn of(path: &Path) -> Result<Source> {
         let given = path.to_string_lossy();
-        if given == "builtin" {
+        if given == crate::map::BUILTIN {
             return Ok(Source::Map(None));
         }
         let is_bsp = path
@@ -385,6 +389,7 @@ fn write_table(mut w: impl Write, r: &TraceResult, sep: char) -> std::io::Result
         "MiB",
         "allocator",
         "miss %",
+        "reject %",
         "misses",
         "rejects",
         "built %",
@@ -393,7 +398,7 @@ fn write_table(mut w: impl Write, r: &TraceResult, sep: char) -> std::io::Result
         "free %",
         "ns/req",
     ];
-    let widths = [6, 17, 7, 9, 8, 7, 13, 7, 6, 7];
+    let widths = [6, 17, 7, 8, 9, 8, 7, 13, 7, 6, 7];
     if sep == ' ' {
         writeln!(
             w,
@@ -439,21 +444,28 @@ fn write_table(mut w: impl Write, r: &TraceResult, sep: char) -> std::io::Result
     line(&mut w, &names)?;
     for run in &r.runs {
         let s = &run.summary;
-        line(
-            &mut w,
-            &[
-                format!("{}", run.cache_mb),
-                run.name.clone(),
-                format!("{:.3}", run.miss_pct),
-                s.misses.to_string(),
-                s.rejects.to_string(),
-                format!("{:.3}", run.built_pct),
-                s.texels_built.to_string(),
-                format!("{:.2}", s.held_waste_pct()),
-                format!("{:.2}", s.mean_free_pct),
-                format!("{:.1}", s.ns_per_request),
-            ],
-        )?;
+        // The table for people has misses and rejects apart; the CSV keeps
+        // its columns (misses plus rejects in `miss_pct`).
+        let shares = if sep == ' ' {
+            vec![
+                format!("{:.3}", percent(s.misses, s.requests)),
+                format!("{:.3}", percent(s.rejects, s.requests)),
+            ]
+        } else {
+            vec![format!("{:.3}", run.miss_pct)]
+        };
+        let mut cells = vec![format!("{}", run.cache_mb), run.name.clone()];
+        cells.extend(shares);
+        cells.extend([
+            s.misses.to_string(),
+            s.rejects.to_string(),
+            format!("{:.3}", run.built_pct),
+            s.texels_built.to_string(),
+            format!("{:.2}", s.held_waste_pct()),
+            format!("{:.2}", s.mean_free_pct),
+            format!("{:.1}", s.ns_per_request),
+        ]);
+        line(&mut w, &cells)?;
     }
     w.flush()
 }

@@ -394,14 +394,15 @@ impl InspectReport {
         let a = &self.polygon_area;
         let _ = writeln!(
             s,
-            "polygon area: {:.0} before, {:.0} after (lost {:.3}: {:.3} out of range, {:.3} degenerate, {:.3} unmapped, {:.3} in dropped faces)",
+            "polygon area, square world units: {:.0} before, {:.0} after; lost {:.3} ({:.3} out of range, {:.3} degenerate, {:.3} unmapped, {:.3} in dropped faces){}",
             a.input,
             a.output,
-            self.polygon_area_lost,
+            a.accounted(),
             a.bad,
             a.degenerate,
             a.unmapped,
-            a.dropped_faces
+            a.dropped_faces,
+            a.remainder_clause()
         );
         let d = &self.density;
         let _ = writeln!(
@@ -479,12 +480,10 @@ impl InspectReport {
         if self.warnings.is_empty() {
             let _ = writeln!(s, "warnings: none");
         } else {
-            let list: Vec<String> = self
-                .warnings
-                .iter()
-                .map(|(k, v)| format!("{v} {k}"))
-                .collect();
-            let _ = writeln!(s, "warnings: {}", list.join(", "));
+            let list = crate::warnings::explain_counts(
+                self.warnings.iter().map(|(k, &v)| (k.as_str(), v)),
+            );
+            let _ = writeln!(s, "warnings: {list}");
             for w in &self.warning_examples {
                 let _ = writeln!(s, "  {w}");
             }

@@ -64,4 +64,4 @@ pub use scene::{
 };
 pub use solid::Solid;
 pub use tour::{Tour, TourError, TourOptions};
-pub use warnings::{Warning, Warnings};
+pub use warnings::{Warning, Warnings, explain_counts};

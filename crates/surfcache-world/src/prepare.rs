@@ -178,6 +178,38 @@ impl AreaLoss {
     pub fn lost(&self) -> f64 {
         self.input - self.output
     }
+
+    /// The area lost in what was dropped, by the causes counted: out of
+    /// range, degenerate, unmapped, in dropped faces (never negative).
+    pub fn accounted(&self) -> f64 {
+        self.bad + self.degenerate + self.unmapped + self.dropped_faces
+    }
+
+    /// How [`lost`](Self::lost) differs from [`accounted`](Self::accounted),
+    /// in words for a report (empty when by less than 0.0005): the pieces'
+    /// vertices are stored as `f32`, which moves their area a little either
+    /// way, up to a millionth of the total; a larger difference is said to
+    /// be unaccounted for.
+    pub fn remainder_clause(&self) -> String {
+        let rest = self.lost() - self.accounted();
+        if rest.abs() < 0.0005 {
+            return String::new();
+        }
+        let rounding = rest.abs() <= 1e-6 * self.input.abs();
+        match (rounding, rest > 0.0) {
+            (true, true) => {
+                format!(
+                    "; the pieces hold {rest:.3} less besides, from their f32 vertices' rounding"
+                )
+            }
+            (true, false) => format!(
+                "; the pieces hold {:.3} more, from their f32 vertices' rounding",
+                -rest
+            ),
+            (false, true) => format!("; {rest:.3} more lost, unaccounted for"),
+            (false, false) => format!("; the pieces hold {:.3} more, unaccounted for", -rest),
+        }
+    }
 }
 
 const PLANE_EPS: f64 = 0.05;
@@ -1150,6 +1182,33 @@ mod tests {
             pieces
                 .iter()
                 .all(|p| p.rect.width <= 256 && p.rect.height <= 256)
+        );
+    }
+
+    #[test]
+    fn an_area_difference_of_rounding_is_said_as_such_never_as_a_negative_loss() {
+        let a = |input: f64, dropped: f64, output: f64| AreaLoss {
+            input,
+            dropped_faces: dropped,
+            output,
+            ..AreaLoss::default()
+        };
+        // Exact: nothing more to say.
+        assert_eq!(a(1e6, 2.0, 1e6 - 2.0).remainder_clause(), "");
+        // The pieces' f32 vertices hold a hundredth more than came in.
+        let more = a(1e6, 0.0, 1e6 + 0.01);
+        assert_eq!(more.accounted(), 0.0);
+        let clause = more.remainder_clause();
+        assert!(
+            clause.contains("0.010 more") && clause.contains("rounding"),
+            "{clause}"
+        );
+        assert!(!clause.contains('-'), "{clause}");
+        // Beyond a millionth of the area it is not rounding.
+        assert!(
+            a(1e3, 0.0, 1e3 - 0.5)
+                .remainder_clause()
+                .contains("unaccounted")
         );
     }
 

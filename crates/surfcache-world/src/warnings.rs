@@ -2,8 +2,10 @@
 //! their counts ([`Warnings`]).
 //!
 //! Every kind is one variant, so that a report lists the same names as the
-//! code that counts them (`inspect --json`'s `warnings` keys, `run`'s line
-//! after loading): the names are [`Warning::name`], snake case.
+//! code that counts them: [`Warning::name`], snake case, is the key of
+//! `inspect --json`'s `warnings`; what people read (`run`'s line after
+//! loading, `inspect`'s text) is [`Warning::label`] and
+//! [`Warning::meaning`], what happened and what was done about it.
 
 use std::collections::BTreeMap;
 use std::fmt;
@@ -74,6 +76,63 @@ impl Warning {
             Warning::BadLightmap => "bad_lightmap",
         }
     }
+
+    /// The kind whose [`name`](Warning::name) is `name`.
+    pub fn from_name(name: &str) -> Option<Warning> {
+        Warning::ALL.into_iter().find(|w| w.name() == name)
+    }
+
+    /// The kind in words, for people.
+    pub const fn label(self) -> &'static str {
+        match self {
+            Warning::MissingTexture => "textures not found",
+            Warning::BadTexture => "textures unreadable",
+            Warning::MissingSky => "sky images not found",
+            Warning::BadTexcoords => "surfaces with texture coordinates out of range",
+            Warning::SliverAlone => "lone slivers",
+            Warning::BadGeometry => "geometry out of range",
+            Warning::BrokenMapping => "densities clamped",
+            Warning::FaceTooLarge => "faces scaled down",
+            Warning::MissingLightmap => "light maps not found",
+            Warning::BadLightmap => "light maps unreadable",
+        }
+    }
+
+    /// What one warning of the kind means and what the loader did, in a
+    /// short clause.
+    pub const fn meaning(self) -> &'static str {
+        match self {
+            Warning::MissingTexture => "a checker stands in for each",
+            Warning::BadTexture => "found but not decoded; a checker stands in",
+            Warning::MissingSky => "the sky falls back to its clouds or a plain colour",
+            Warning::BadTexcoords => "projected on their plane at 1 texel per unit instead",
+            Warning::SliverAlone => {
+                "thin triangles no neighbour's mapping fits, kept with their own"
+            }
+            Warning::BadGeometry => "triangles or faces beyond the coordinate range, dropped",
+            Warning::BrokenMapping => {
+                "faces mapped finer than the density limit, 16 texels per unit by \
+                 default, drawn at the limit: less detail, nothing broken"
+            }
+            Warning::FaceTooLarge => "faces over the largest texel rectangle, made coarser",
+            Warning::MissingLightmap => "their pieces are lit flat",
+            Warning::BadLightmap => "found but not decoded; lit flat",
+        }
+    }
+}
+
+/// Counts by kind name (as [`Warnings::by_name`] gives them), for people:
+/// `label COUNT (meaning)`, joined by `; ` (a name of no kind is written as
+/// it is).
+pub fn explain_counts<'a>(counts: impl IntoIterator<Item = (&'a str, u64)>) -> String {
+    counts
+        .into_iter()
+        .map(|(name, n)| match Warning::from_name(name) {
+            Some(w) => format!("{} {n} ({})", w.label(), w.meaning()),
+            None => format!("{name} {n}"),
+        })
+        .collect::<Vec<_>>()
+        .join("; ")
 }
 
 impl fmt::Display for Warning {
@@ -121,6 +180,11 @@ impl Warnings {
             .collect()
     }
 
+    /// The counts for people: [`explain_counts`] of these.
+    pub fn explained(&self) -> String {
+        explain_counts(self.counts.iter().map(|(k, &v)| (k.name(), v)))
+    }
+
     /// Adds another set of warnings.
     pub fn merge(&mut self, other: Warnings) {
         for (k, v) in other.counts {
@@ -165,5 +229,16 @@ mod tests {
         assert_eq!(w.by_name().get("missing_sky"), Some(&1));
         assert_eq!(w.examples, ["a", "b", "c"]);
         assert_eq!(Warning::SliverAlone.to_string(), "sliver_alone");
+        // BrokenMapping's meaning names the default limit.
+        assert_eq!(crate::LoadOptions::default().max_density, 16.0);
+        for kind in Warning::ALL {
+            assert_eq!(Warning::from_name(kind.name()), Some(kind));
+            assert!(!kind.label().contains('_') && !kind.meaning().is_empty());
+        }
+        assert_eq!(
+            w.explained(),
+            "textures unreadable 2 (found but not decoded; a checker stands in); sky images \
+             not found 1 (the sky falls back to its clouds or a plain colour)"
+        );
     }
 }
