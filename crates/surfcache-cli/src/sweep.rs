@@ -12,11 +12,12 @@
 //!
 //! Columns of the table printed, per allocator and size:
 //! - **miss %**, **reject %**: misses, and rejects, each as a share of
-//!   requests, apart: a reject is drawn uncached (it costs what a miss costs
-//!   or more), and only some allocators reject, so a sum would rank an
-//!   allocator that rejects above the offline limit (`fluid-belady`, which
-//!   never does). The CSV's `miss_pct`, the JSON's `miss_pct` and the plot
-//!   are of misses plus rejects, as they always were;
+//!   requests, in columns of their own: a reject is drawn uncached (it costs
+//!   what a miss costs or more) but is not a miss, and allocators reject in
+//!   different measure, so one sum would let an allocator that rejects much
+//!   and misses little read above the offline limit (`fluid-belady`) on
+//!   misses. The CSV's `miss_pct`, the JSON's `miss_pct` and the plot are
+//!   misses plus rejects, as they always were;
 //! - **built %**: texels built into the cache (areas of the inserts), as a
 //!   share of the texels requested (rejected surfaces are not built, so
 //!   compare this with the rejects column);

@@ -101,7 +101,9 @@ fn replay_check_synth_and_trace_survive_a_closed_pipe_and_a_full_disk() {
     ]));
     prints(&dir, &["synth", "--out", "-", "--frames", "100"], &[]);
     prints(&dir, &["replay", "t.csv"], &[]);
-    prints(&dir, &["replay", "t.csv", "--json"], &[]);
+    // The JSON has no field for the cache's size: a default one is said on
+    // stderr.
+    prints(&dir, &["replay", "t.csv", "--json"], &["a cache of 2 MiB"]);
     ok(&surfcache(&[
         "replay",
         dir.join("t.csv").to_str().unwrap(),
@@ -125,7 +127,7 @@ fn replay_check_synth_and_trace_survive_a_closed_pipe_and_a_full_disk() {
 }
 
 #[test]
-fn run_inspect_sweep_and_bench_survive_a_closed_pipe_and_a_full_disk() {
+fn run_inspect_maps_sweep_and_bench_survive_a_closed_pipe_and_a_full_disk() {
     let dir = scratch("pipes_run");
     for json in [&["--json"][..], &[]] {
         let mut args = vec!["run", "--frames", "2", "--size", "64x48", "--out", "r"];
@@ -159,6 +161,13 @@ fn run_inspect_sweep_and_bench_survive_a_closed_pipe_and_a_full_disk() {
         args.extend(json);
         prints(&dir, &args, &["wrote "]);
     }
+    let maps = dir.join("base/maps");
+    std::fs::create_dir_all(&maps).unwrap();
+    for name in ["a", "b"] {
+        std::fs::write(maps.join(format!("{name}.bsp")), "IBSP").unwrap();
+    }
+    prints(&dir, &["maps", "--base", "base"], &[]);
+    prints(&dir, &["maps", "--base", "base", "--json"], &[]);
     prints(&dir, &["bench", "blend", "--min-ms", "1"], &[]);
     prints(&dir, &["bench", "blend", "--min-ms", "1", "--json"], &[]);
     prints(
