@@ -14,10 +14,10 @@
 //! - **miss %**, **reject %**: misses, and rejects, each as a share of
 //!   requests, in columns of their own: a reject is drawn uncached (it costs
 //!   what a miss costs or more) but is not a miss, and allocators reject in
-//!   different measure, so one sum would let an allocator that rejects much
-//!   and misses little read above the offline limit (`fluid-belady`) on
-//!   misses. The CSV's `miss_pct`, the JSON's `miss_pct` and the plot are
-//!   misses plus rejects, as they always were;
+//!   different measure: one sum can put the offline limit (`fluid-belady`)
+//!   above an allocator that misses more than it, when it rejects more. The
+//!   CSV's `miss_pct`, the JSON's `miss_pct` and the plot are misses plus
+//!   rejects, as they always were;
 //! - **built %**: texels built into the cache (areas of the inserts), as a
 //!   share of the texels requested (rejected surfaces are not built, so
 //!   compare this with the rejects column);
