@@ -19,7 +19,7 @@ fn inspect_scene_reports_the_preparation_cost() {
     let parts = ["prepare_seconds", "scene_seconds", "tour_seconds"]
         .map(|k| c[k].as_f64().unwrap_or_else(|| panic!("{k} in {c}")));
     assert!(parts.iter().all(|&p| p >= 0.0) && parts.iter().sum::<f64>() <= seconds + 1e-6);
-    // The issue-12 bounds (5 s, 600 MB) with room for a loaded machine: a
+    // The preparation bounds (5 s, 600 MB) with room for a loaded machine: a
     // regression to the old cost (seconds and hundreds of MB on the large
     // maps) shows as memory first, which load does not change.
     assert!(seconds < 20.0, "{c}");

@@ -1,4 +1,4 @@
-//! What a newcomer trips on (issue 25): one name for the built-in scene
+//! What a newcomer trips on: one name for the built-in scene
 //! everywhere, the closest map name and `surfcache maps`, the cache size a
 //! replay used, warnings that say what they mean, an error's cause said
 //! once, the polygon area with its unit, misses and rejects apart in the

@@ -1,5 +1,5 @@
 //! Blending throughput under divan: fast path, reference and a copy of the
-//! same output bytes, for the cases of issue 3, into a slot whose rows are
+//! same output bytes, for the standard cases (`measure::standard_cases`), into a slot whose rows are
 //! the cache's default pitch apart (`measure::SLOT_STRIDE`). After divan's table, the
 //! ratios measured in this same run are printed (see `surfcache_texels::measure`).
 //!

@@ -91,9 +91,10 @@ pub struct CaseSpec {
     pub light_ratio: u32,
 }
 
-/// The cases of issue 3: 256×256, 64×64, 16×16, 1×256 and 256×1, at mip 0
+/// The standard cases: 256×256, 64×64, 16×16, 1×256 and 256×1, at mip 0
 /// and mip 2, light at ratio 4; then 256×256 at mip 0 and 2 and 64×64 at
-/// mip 0 with light at ratios 8 and 16 (issue 13).
+/// mip 0 with light at ratios 8 and 16 (coarser light: 8 and 16
+/// texels a sample).
 pub fn standard_cases() -> Vec<CaseSpec> {
     let mut cases = Vec::new();
     for mip in [0, 2] {

@@ -854,7 +854,7 @@ pub(crate) fn polygon_area(p: &[PVert]) -> f64 {
 /// map compiler put them there to avoid T-junctions), and a shared edge
 /// is drawn without a crack only when both faces have the same vertices on
 /// it. (Dropping them also dropped both copies of a repeated vertex, and
-/// with them a triangle of the face: the holes of issue 12.)
+/// with them a triangle of the face: a hole in the frame.)
 pub(crate) fn drop_repeated(verts: Vec<PVert>) -> Vec<PVert> {
     const EPS2: f64 = 1e-8;
     let mut out: Vec<PVert> = Vec::with_capacity(verts.len());
