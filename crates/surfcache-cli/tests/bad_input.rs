@@ -14,7 +14,15 @@ use std::time::{Duration, Instant};
 /// Address space allowed to one run (KiB): far above what these tiny inputs
 /// justify, far below what trusting a header's claim would take.
 const MEMORY_KIB: u64 = 2 * 1024 * 1024;
-const TIME_LIMIT: Duration = Duration::from_secs(20);
+/// CPU seconds allowed to one run (`ulimit -t`: the kernel ends it with
+/// SIGXCPU, an exit with no code): a hang or a runaway loop is caught by
+/// the work it does, whatever else the machine runs. The slowest input
+/// takes about 5 s of CPU in a debug build.
+const CPU_SECONDS: u64 = 30;
+/// Wall-clock time before the test gives up on a run that does not end
+/// and takes no CPU either (blocked): long, since on a loaded machine the
+/// CPU limit comes first.
+const TIME_LIMIT: Duration = Duration::from_secs(300);
 
 fn corpus() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/bad-input")
@@ -33,8 +41,9 @@ fn files(dir: &str) -> Vec<PathBuf> {
 /// issue's bound (`ulimit -v 4000000`), room for the render threads.
 const SCENE_MEMORY_KIB: u64 = 4_000_000;
 
-/// Runs `surfcache ARGS` under the memory cap and time limit; returns the
-/// exit code and stderr.
+/// Runs `surfcache ARGS` under the memory cap and the CPU and time limits;
+/// returns the exit code (`None`: killed, by a limit among others) and
+/// stderr.
 fn run_capped(args: &[&str]) -> (Option<i32>, String) {
     run_capped_at(MEMORY_KIB, args)
 }
@@ -42,7 +51,7 @@ fn run_capped(args: &[&str]) -> (Option<i32>, String) {
 /// [`run_capped`] with a cap of `kib`.
 fn run_capped_at(kib: u64, args: &[&str]) -> (Option<i32>, String) {
     let bin = env!("CARGO_BIN_EXE_surfcache");
-    let script = format!("ulimit -v {kib}; exec \"$0\" \"$@\"");
+    let script = format!("ulimit -v {kib}; ulimit -t {CPU_SECONDS}; exec \"$0\" \"$@\"");
     let mut child = Command::new("sh")
         .arg("-c")
         .arg(script)
