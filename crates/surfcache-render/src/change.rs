@@ -89,6 +89,11 @@
 
 use std::collections::HashMap;
 
+mod warp;
+
+pub use warp::{ENGINE_STEPS, MAX_STRETCH, TINT_STEPS};
+pub(crate) use warp::{MAX_PHASES, Warp, built_apart, stage_texels};
+
 use surfcache::SurfaceCache;
 use surfcache_texels::{IlluminationMap, LightSample, Rgb565, Texture, light_grid_size};
 use surfcache_world::glam::{DMat3, DVec3, Vec3};
@@ -171,6 +176,22 @@ pub(crate) struct SurfaceState {
     pub scroll: (u16, u16),
     /// The dynamic light on it (`None`: not lit).
     pub light: Option<LightCell>,
+    /// A warping stage's quantized phases, each a number of its steps
+    /// ([`Warp`]); `None`: no warp.
+    pub warp: Option<[i32; MAX_PHASES]>,
+    /// An `rgbGen wave`'s value in 32nds, `0..=32` (`None`: white).
+    pub tint: Option<u8>,
+}
+
+impl SurfaceState {
+    /// Whether its texels are the piece's still surface's.
+    pub fn is_still(&self, animated: bool) -> bool {
+        !animated
+            && self.scroll == (0, 0)
+            && self.light.is_none()
+            && self.warp.is_none()
+            && self.tint.is_none()
+    }
 }
 
 /// What changes a piece in one frame, whatever its level.
@@ -184,6 +205,10 @@ pub(crate) struct Motion {
     pub scroll: Option<(f64, f64)>,
     /// The dynamic light where it reaches the piece.
     pub light: Option<LightCell>,
+    /// A warping stage's phases, unquantized (`None`: no warp).
+    pub warp: Option<[f64; MAX_PHASES]>,
+    /// An `rgbGen wave`'s value, 0..=1 (`None`: white).
+    pub tint: Option<f64>,
 }
 
 impl Motion {
@@ -194,12 +219,35 @@ impl Motion {
             animated: false,
             scroll: None,
             light: None,
+            warp: None,
+            tint: None,
         }
     }
 
     /// Whether nothing changes the piece: its state is still at every level.
     pub fn is_still(&self) -> bool {
-        !self.animated && self.scroll.is_none() && self.light.is_none()
+        !self.animated
+            && self.scroll.is_none()
+            && self.light.is_none()
+            && self.warp.is_none()
+            && self.tint.is_none()
+    }
+
+    /// The state of piece `piece` moving so at `mip` in `scene`: its
+    /// phases quantized (see the [module doc](self)).
+    pub fn state_in(&self, scene: &Scene, piece: u32, mip: u32) -> SurfaceState {
+        let Some(t) = scene.textures.get(self.texture.0 as usize) else {
+            return SurfaceState {
+                texture: self.texture.0,
+                ..SurfaceState::default()
+            };
+        };
+        let mut s = self.state(mip, &t.texture);
+        s.warp = self
+            .warp
+            .and_then(|phases| Some(Warp::of(scene, piece, mip)?.quantize(&phases)));
+        s.tint = self.tint.map(warp::quantize_tint);
+        s
     }
 
     /// The state at `mip` (quantized scroll: whole texels of the level,
@@ -224,6 +272,7 @@ impl Motion {
             texture: self.texture.0,
             scroll,
             light: self.light,
+            ..SurfaceState::default()
         }
     }
 }
@@ -246,12 +295,18 @@ pub(crate) fn motion_of(
             m.texture = f;
             m.animated = f != piece.texture;
         }
-        if t.scroll != [0.0, 0.0] {
+        if !t.tc_mods.is_empty() {
+            // A warping chain holds its scrolls among its phases.
+            m.warp = Some(warp::phases_at(&t.tc_mods, seconds));
+        } else if t.scroll != [0.0, 0.0] {
             let (w, h) = (t.texture.width(), t.texture.height());
             m.scroll = Some((
                 f64::from(t.scroll[0]) * seconds * f64::from(w),
                 f64::from(t.scroll[1]) * seconds * f64::from(h),
             ));
+        }
+        if let Some(w) = &t.rgb_wave {
+            m.tint = Some(warp::tint_at(w, seconds));
         }
     }
     if let Some(l) = light

@@ -524,7 +524,8 @@ impl<'s> Renderer<'s> {
                     ))
                 }
                 (None, _) => {
-                    let state = keys.state(&motion, mip.min(levels.clamp(1, MAX_MIPS) - 1));
+                    let state =
+                        keys.state(p.piece, &motion, mip.min(levels.clamp(1, MAX_MIPS) - 1));
                     decisions[i] = Some(direct_job(
                         p.piece,
                         &piece.rect,

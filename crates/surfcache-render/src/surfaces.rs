@@ -78,11 +78,13 @@
 
 use rayon::prelude::*;
 use surfcache::{Placement, SurfaceCache};
-use surfcache_texels::{BlendRequest, IlluminationMap, Rgb565, blend};
+use surfcache_texels::{BlendRequest, IlluminationMap, Rgb565, blend, blend_texels};
 use surfcache_world::{Scene, TexelRect};
 
 use crate::budget::{Deferrals, FrameBudget, Miss};
-use crate::change::{Motion, PlacedLight, SurfaceState, Variants, lit_map};
+use crate::change::{
+    Motion, PlacedLight, SurfaceState, Variants, built_apart, lit_map, stage_texels,
+};
 use crate::key::{MAX_MIPS, SurfaceKey};
 
 /// What a renderer does when the cache refuses a surface.
@@ -267,15 +269,9 @@ pub(crate) struct Keys<'a> {
 }
 
 impl Keys<'_> {
-    /// The state of a piece moving as `motion` at level `mip`.
-    pub fn state(&self, motion: &Motion, mip: u32) -> SurfaceState {
-        match self.scene.textures.get(motion.texture.0 as usize) {
-            Some(t) => motion.state(mip, &t.texture),
-            None => SurfaceState {
-                texture: motion.texture.0,
-                ..SurfaceState::default()
-            },
-        }
+    /// The state of piece `piece` moving as `motion` at level `mip`.
+    pub fn state(&self, piece: u32, motion: &Motion, mip: u32) -> SurfaceState {
+        motion.state_in(self.scene, piece, mip)
     }
 
     /// The key of piece `piece`'s surface `r` at level `mip`, moving as
@@ -288,7 +284,7 @@ impl Keys<'_> {
         mip: u32,
         r: &LevelRect,
     ) -> Option<(SurfaceKey, SurfaceState)> {
-        let state = self.state(motion, mip);
+        let state = self.state(piece, motion, mip);
         let rect = crate::key::SurfaceRect {
             x: r.x,
             y: r.y,
@@ -298,7 +294,7 @@ impl Keys<'_> {
         // A moving piece's state may be its still one at a level (a scroll
         // at a whole turn, or below a texel of a coarse level): its texels
         // are the still surface's, and so is its key.
-        let still = !motion.animated && state.scroll == (0, 0) && state.light.is_none();
+        let still = state.is_still(motion.animated);
         let key = self.variants.key(cache, piece, mip, rect, state, still)?;
         Some((key, state))
     }
@@ -380,7 +376,7 @@ pub(crate) fn request_within_budget(
         let m = w.mip.min(levels - 1);
         let r = visible_part(w.rect, m, &w.seen, block);
         let Some((key, _)) = keys.key_of(cache, w.piece, &w.motion, m, &r) else {
-            let state = keys.state(&w.motion, m);
+            let state = keys.state(w.piece, &w.motion, m);
             out[i] = Some(direct_job(
                 w.piece, w.rect, &w.seen, block, m, state, direct, n,
             ));
@@ -548,7 +544,7 @@ pub(crate) fn request(
             Err(_) => n.rejects += 1,
         }
     }
-    let state = keys.state(motion, first);
+    let state = keys.state(piece, motion, first);
     direct_job(piece, rect, seen, block, first, state, direct, n)
 }
 
@@ -635,7 +631,24 @@ impl Sources<'_> {
             }
             _ => None,
         };
-        match blend(&self.request(job, lit.as_ref()), dst, stride) {
+        let req = self.request(job, lit.as_ref());
+        let done = if built_apart(&job.state) {
+            // A warped or tinted stage: its texels built apart, then lit.
+            match stage_texels(self.scene, job.piece, job.mip, &job.rect, &job.state) {
+                Some(texels) => {
+                    let req = BlendRequest {
+                        u0: 0,
+                        v0: 0,
+                        ..req
+                    };
+                    blend_texels(&req, &texels, dst, stride).map_err(|_| ())
+                }
+                None => Err(()),
+            }
+        } else {
+            blend(&req, dst, stride).map_err(|_| ())
+        };
+        match done {
             Ok(()) => 0,
             Err(_) => {
                 for v in 0..usize::from(job.rect.height) {

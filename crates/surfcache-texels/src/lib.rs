@@ -42,7 +42,7 @@ pub mod texture;
 
 pub use blend::{
     BlendError, BlendRequest, Kernel, MAX_SURFACE_SIZE, blend, blend_portable, blend_reference,
-    blend_with_kernel,
+    blend_texels, blend_texels_reference, blend_with_kernel,
 };
 pub use format::{Rgb565, Texel};
 pub use light::{DEFAULT_LIGHT_RATIO, IlluminationMap, LightError, LightSample, light_grid_size};

@@ -108,6 +108,20 @@ pub struct MipLevel<T = Rgb565> {
 }
 
 impl<T: Texel> MipLevel<T> {
+    /// A level of `width × height` texels, row-major, standing alone (a
+    /// surface's texels built apart, [`crate::blend::blend_texels`]);
+    /// `None` unless both sides are in `1..=`[`MAX_TEXTURE_SIZE`] and there
+    /// are `width * height` texels.
+    pub fn from_texels(width: u32, height: u32, texels: Vec<T>) -> Option<Self> {
+        (check_texture_size(width, height).is_ok()
+            && texels.len() == width as usize * height as usize)
+            .then_some(MipLevel {
+                width,
+                height,
+                texels,
+            })
+    }
+
     /// Width in texels (at least 1).
     #[inline]
     pub fn width(&self) -> u32 {

@@ -193,6 +193,11 @@ pub struct TextureInfo {
     pub frequency: f32,
     /// The base stage's `tcMod scroll`, texture repeats a second.
     pub scroll: [f32; 2],
+    /// The base stage's `tcMod`s when they warp the texture
+    /// ([`SceneTexture::tc_mods`](crate::scene::SceneTexture::tc_mods)).
+    pub tc_mods: Vec<crate::shader::TcMod>,
+    /// The base stage's `rgbGen wave`.
+    pub rgb_wave: Option<crate::shader::Wave>,
 }
 
 /// What the preparation counted.
@@ -643,6 +648,8 @@ impl Assets {
                             frames_left_out: 0,
                             frequency: 0.0,
                             scroll: u.info.scroll,
+                            tc_mods: crate::scene::warping_tc_mods(&u.info.tc_mods),
+                            rgb_wave: u.info.rgb_wave,
                         });
                         animated.push((textures.len() - 1, sh));
                     }
@@ -853,6 +860,8 @@ impl Assets {
                 (
                     SceneTexture {
                         scroll: t.scroll,
+                        tc_mods: t.tc_mods.clone(),
+                        rgb_wave: t.rgb_wave,
                         ..SceneTexture::still(t.name.clone(), texture, found)
                     },
                     err,
@@ -1001,9 +1010,12 @@ fn add_animation_frames(assets: &Assets, textures: &[TextureInfo], scene: &mut V
         for (k, texture) in frames.into_iter().enumerate() {
             ids.push(TextureId(scene.len() as u32));
             let name = format!("{} (frame {})", scene[i].name, k + 2);
-            let scroll = scene[i].scroll;
+            let (scroll, tc_mods, rgb_wave) =
+                (scene[i].scroll, scene[i].tc_mods.clone(), scene[i].rgb_wave);
             scene.push(SceneTexture {
                 scroll,
+                tc_mods,
+                rgb_wave,
                 ..SceneTexture::still(name, texture, true)
             });
         }

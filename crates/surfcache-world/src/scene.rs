@@ -20,6 +20,7 @@ use std::ops::Range;
 
 use crate::bsp::{Bsp, BspVisibility};
 use crate::entities::SpawnPoint;
+use crate::shader::{TcMod, Wave};
 use crate::solid::Solid;
 
 /// Index of a texture in [`Scene::textures`].
@@ -144,6 +145,29 @@ pub struct SceneTexture {
     /// The base stage's `tcMod scroll`, texture repeats a second along `u`
     /// and `v` (0, 0: still).
     pub scroll: [f32; 2],
+    /// The base stage's `tcMod`s in stage order, when one of them rotates,
+    /// stretches or turbulates the texture ([`TcMod::warps`]) and there
+    /// are at most [`MAX_TC_MODS`]; empty otherwise (a scroll alone is
+    /// [`scroll`](Self::scroll)). The texel map already holds their
+    /// `scale`s' product, as it does for every texture.
+    pub tc_mods: Vec<TcMod>,
+    /// The base stage's `rgbGen wave`: its colour, clamped to 0..1, scales
+    /// the texture before the light (`None`: white).
+    pub rgb_wave: Option<Wave>,
+}
+
+/// The most `tcMod`s a stage applies in Quake 3 (`TR_MAX_TEXMODS`); a
+/// base stage with more that warps is drawn as if it had none of its
+/// rotations, stretches and turbulences.
+pub const MAX_TC_MODS: usize = 4;
+
+/// The `tcMod`s [`SceneTexture::tc_mods`] keeps of a base stage's `mods`.
+pub fn warping_tc_mods(mods: &[TcMod]) -> Vec<TcMod> {
+    if mods.len() <= MAX_TC_MODS && mods.iter().any(TcMod::warps) {
+        mods.to_vec()
+    } else {
+        Vec::new()
+    }
 }
 
 impl SceneTexture {
@@ -155,6 +179,8 @@ impl SceneTexture {
             found,
             animation: None,
             scroll: [0.0, 0.0],
+            tc_mods: Vec::new(),
+            rgb_wave: None,
         }
     }
 }

@@ -29,7 +29,12 @@
 //! the texture twice as dense). An `animMap FREQ img1 img2 …` stage's
 //! first frame is the base image, and its frames and frequency are kept
 //! ([`ShaderInfo::animation`]); the base stage's `tcMod scroll` is kept too
-//! ([`ShaderInfo::scroll`]), for a renderer that animates its surfaces.
+//! ([`ShaderInfo::scroll`]), for a renderer that animates its surfaces,
+//! and so is the list of all its `tcMod`s in stage order
+//! ([`ShaderInfo::tc_mods`]: `scale`, `scroll`, `rotate`, `stretch`,
+//! `turb`, [`TcMod`]) and its `rgbGen wave` ([`ShaderInfo::rgb_wave`],
+//! [`Wave`]). A `tcMod` or `rgbGen wave` whose arguments are not numbers
+//! (or whose function is `noise` or unknown) is passed over.
 //! [`BaseStage`] says which rule chose the image, for `inspect`.
 //!
 //! # Shaders defined more than once
@@ -48,9 +53,9 @@
 //! light-style stages, or `-external` light maps referenced from generated
 //! shaders), not the surface's texture: it is passed over like `$lightmap`.
 //!
-//! Everything else (`tcMod rotate`, `stretch`, `turb`, waves, deforms,
-//! colour generators) is beyond what this surface cache of diffuse × light
-//! draws and is ignored. Keywords that
+//! Everything else (`tcMod transform`, deforms, other colour and alpha
+//! generators) is beyond what this surface cache of diffuse × light draws
+//! and is ignored. Keywords that
 //! Quake 3's renderer does not read at all — the compiler's `q3map_*`, the
 //! editor's `qer_*`, other engines' extensions (`dp*`, `material`, …),
 //! `surfaceparm` values Quake 3 does not define — are skipped to the end
@@ -192,6 +197,171 @@ pub struct ShaderInfo {
     /// The base stage's `tcMod scroll`, summed, in texture repeats per
     /// second along `s` and `t` (0, 0 when absent).
     pub scroll: [f32; 2],
+    /// Every well-formed `tcMod` of the base stage (`scale`, `scroll`,
+    /// `rotate`, `stretch`, `turb`), in the order of the stage, which is
+    /// the order Quake 3 applies them in ([`TcMod`]). A `tcMod` of another
+    /// kind, or whose arguments are not numbers, is not listed.
+    pub tc_mods: Vec<TcMod>,
+    /// The base stage's `rgbGen wave` (`None`: another colour, or none).
+    pub rgb_wave: Option<Wave>,
+}
+
+/// A periodic function of a shader's waves, over one period `[0, 1)`
+/// (Quake 3's function tables, here evaluated exactly).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum WaveFunc {
+    /// `sin(2πx)`.
+    Sin,
+    /// 0 → 1 over the first quarter, down to −1 at three quarters, back to 0.
+    Triangle,
+    /// 1 over the first half, −1 over the second.
+    Square,
+    /// `x`: 0 rising to 1.
+    Sawtooth,
+    /// `1 − x`: 1 falling to 0.
+    InverseSawtooth,
+}
+
+impl WaveFunc {
+    /// The function named `name` (any case); `noise` and others are not.
+    pub fn named(name: &str) -> Option<WaveFunc> {
+        Some(match name.to_ascii_lowercase().as_str() {
+            "sin" => WaveFunc::Sin,
+            "triangle" => WaveFunc::Triangle,
+            "square" => WaveFunc::Square,
+            "sawtooth" => WaveFunc::Sawtooth,
+            "inversesawtooth" => WaveFunc::InverseSawtooth,
+            _ => return None,
+        })
+    }
+
+    /// The value at `x` periods (the function repeats every period).
+    pub fn at(self, x: f64) -> f64 {
+        let f = x - x.floor();
+        match self {
+            WaveFunc::Sin => (std::f64::consts::TAU * f).sin(),
+            WaveFunc::Triangle if f < 0.25 => 4.0 * f,
+            WaveFunc::Triangle if f < 0.75 => 2.0 - 4.0 * f,
+            WaveFunc::Triangle => 4.0 * f - 4.0,
+            WaveFunc::Square if f < 0.5 => 1.0,
+            WaveFunc::Square => -1.0,
+            WaveFunc::Sawtooth => f,
+            WaveFunc::InverseSawtooth => 1.0 - f,
+        }
+    }
+}
+
+/// A wave, `FUNC BASE AMPLITUDE PHASE FREQUENCY`: at `t` seconds,
+/// `base + amplitude · func(phase + t · frequency)`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Wave {
+    /// The periodic function.
+    pub func: WaveFunc,
+    /// The value the wave swings about.
+    pub base: f32,
+    /// How far it swings.
+    pub amplitude: f32,
+    /// Where in its period it starts, in periods.
+    pub phase: f32,
+    /// Periods a second.
+    pub frequency: f32,
+}
+
+impl Wave {
+    /// `FUNC BASE AMPLITUDE PHASE FREQUENCY`, the numbers finite; `None`
+    /// for anything else (extra words after them are ignored).
+    pub fn parse(args: &[String]) -> Option<Wave> {
+        let func = WaveFunc::named(args.first()?)?;
+        let [base, amplitude, phase, frequency] = numbers::<4>(args.get(1..)?)?;
+        Some(Wave {
+            func,
+            base,
+            amplitude,
+            phase,
+            frequency,
+        })
+    }
+
+    /// The wave's value at `seconds`.
+    pub fn at(&self, seconds: f64) -> f64 {
+        let x = f64::from(self.phase) + seconds * f64::from(self.frequency);
+        f64::from(self.base) + f64::from(self.amplitude) * self.func.at(x)
+    }
+
+    /// The least and greatest values the wave takes.
+    pub fn range(&self) -> (f64, f64) {
+        let (b, a) = (f64::from(self.base), f64::from(self.amplitude));
+        let (lo, hi) = match self.func {
+            WaveFunc::Sawtooth | WaveFunc::InverseSawtooth => (b, b + a),
+            _ => (b - a, b + a),
+        };
+        (lo.min(hi), lo.max(hi))
+    }
+}
+
+/// The first `N` of `args` as finite numbers.
+fn numbers<const N: usize>(args: &[String]) -> Option<[f32; N]> {
+    let mut out = [0.0; N];
+    for (o, a) in out.iter_mut().zip(args) {
+        *o = a.parse::<f32>().ok().filter(|x| x.is_finite())?;
+    }
+    (args.len() >= N).then_some(out)
+}
+
+/// One `tcMod` of a stage: a change of its texture coordinates `(s, t)`,
+/// where the texture spans `[0, 1)` in each (Quake 3's semantics; `c` is
+/// the texture's centre `(0.5, 0.5)`, `t` below the time in seconds).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum TcMod {
+    /// `tcMod scale S T`: `(s·S, t·T)` (neither zero).
+    Scale([f32; 2]),
+    /// `tcMod scroll S T`: `(s + S·t, t + T·t)`, repeats a second.
+    Scroll([f32; 2]),
+    /// `tcMod rotate DEGREES_PER_SECOND`: turned about `c` by
+    /// `−DEGREES_PER_SECOND · t` degrees (the sign Quake 3 gives it).
+    Rotate(f32),
+    /// `tcMod stretch FUNC BASE AMP PHASE FREQ`: scaled about `c` by
+    /// `1 / wave(t)`.
+    Stretch(Wave),
+    /// `tcMod turb BASE AMP PHASE FREQ`: `s` moved by
+    /// `AMP · sin(2π((x + z) / 1024 + PHASE + t · FREQ))` and `t` by the
+    /// same of `y`, `(x, y, z)` the world position (BASE is unused, as in
+    /// Quake 3). Kept as a [`Wave`] of [`WaveFunc::Sin`].
+    Turb(Wave),
+}
+
+impl TcMod {
+    /// A `tcMod` line's words after `tcMod`; `None` for another kind or
+    /// arguments that are not finite numbers.
+    pub fn parse(args: &[String]) -> Option<TcMod> {
+        let rest = args.get(1..)?;
+        Some(match args.first()?.to_ascii_lowercase().as_str() {
+            "scale" => {
+                let s = numbers::<2>(rest)?;
+                (s[0] != 0.0 && s[1] != 0.0).then_some(TcMod::Scale(s))?
+            }
+            "scroll" => TcMod::Scroll(numbers::<2>(rest)?),
+            "rotate" => TcMod::Rotate(numbers::<1>(rest)?[0]),
+            "stretch" => TcMod::Stretch(Wave::parse(rest)?),
+            "turb" => {
+                let [base, amplitude, phase, frequency] = numbers::<4>(rest)?;
+                TcMod::Turb(Wave {
+                    func: WaveFunc::Sin,
+                    base,
+                    amplitude,
+                    phase,
+                    frequency,
+                })
+            }
+            _ => return None,
+        })
+    }
+
+    /// Whether it changes with time in a way a whole-texel shift cannot
+    /// draw: a rotation, a stretch or turbulence.
+    pub fn warps(&self) -> bool {
+        matches!(self, TcMod::Rotate(_) | TcMod::Stretch(_) | TcMod::Turb(_))
+    }
 }
 
 /// An `animMap` stage: `animMap FREQUENCY image1 image2 …`.
@@ -395,6 +565,10 @@ struct Stage {
     filter: bool,
     scale: [f32; 2],
     scroll: [f32; 2],
+    /// Every well-formed `tcMod` of the stage, in order.
+    tc_mods: Vec<TcMod>,
+    /// `rgbGen wave`.
+    rgb_wave: Option<Wave>,
     skipped: Vec<String>,
 }
 
@@ -542,6 +716,8 @@ fn choose_base(stages: &[Stage], info: &mut ShaderInfo) {
     info.tc_scale = s.scale;
     info.animation = s.animation.clone();
     info.scroll = s.scroll;
+    info.tc_mods = s.tc_mods.clone();
+    info.rgb_wave = s.rgb_wave;
     info.base = if by_filter {
         BaseStage::Filter {
             stage: n,
@@ -640,6 +816,15 @@ fn parse_stage(t: &mut Tokenizer) -> Stage {
                         st.scroll = [st.scroll[0] + s, st.scroll[1] + u];
                     }
                     _ => {}
+                }
+                if let Some(m) = TcMod::parse(&args) {
+                    st.tc_mods.push(m);
+                }
+            }
+            "rgbgen" => {
+                let args = t.rest_of_line();
+                if args.first().is_some_and(|a| a.eq_ignore_ascii_case("wave")) {
+                    st.rgb_wave = Wave::parse(&args[1..]);
                 }
             }
             other => {
@@ -868,6 +1053,108 @@ mod tests {
     }
 
     #[test]
+    fn tcmods_are_kept_in_stage_order_with_rgbgen_wave() {
+        let s = one(
+            "j\n{\n { map $lightmap }\n { map textures/pad.tga\n blendFunc filter\n rgbGen wave triangle 0.5 0.25 0.1 2\n\
+             tcMod scale 2 2\n tcMod rotate -45\n tcMod stretch sin 1 0.1 0 0.5\n tcMod turb 0 0.05 0.25 1\n tcMod scroll 0.5 0 } }",
+        );
+        let sin = |base, amplitude, phase, frequency| Wave {
+            func: WaveFunc::Sin,
+            base,
+            amplitude,
+            phase,
+            frequency,
+        };
+        assert_eq!(
+            s.tc_mods,
+            [
+                TcMod::Scale([2.0, 2.0]),
+                TcMod::Rotate(-45.0),
+                TcMod::Stretch(sin(1.0, 0.1, 0.0, 0.5)),
+                TcMod::Turb(sin(0.0, 0.05, 0.25, 1.0)),
+                TcMod::Scroll([0.5, 0.0]),
+            ]
+        );
+        assert!(!s.tc_mods[0].warps() && s.tc_mods[1].warps() && !s.tc_mods[4].warps());
+        assert_eq!((s.tc_scale, s.scroll), ([2.0, 2.0], [0.5, 0.0]));
+        assert_eq!(
+            s.rgb_wave,
+            Some(Wave {
+                func: WaveFunc::Triangle,
+                ..sin(0.5, 0.25, 0.1, 2.0)
+            })
+        );
+        // Another stage's mods and colour are not the base stage's.
+        let s = one(
+            "k { { map k.tga } { map glow.tga\n blendFunc add\n tcMod rotate 30\n rgbGen wave sin 0 1 0 1 } }",
+        );
+        assert_eq!((s.tc_mods.as_slice(), s.rgb_wave), (&[][..], None));
+    }
+
+    #[test]
+    fn malformed_tcmods_and_waves_are_passed_over() {
+        for bad in [
+            "tcMod rotate",
+            "tcMod rotate fast",
+            "tcMod rotate nan",
+            "tcMod rotate inf",
+            "tcMod stretch sin 1 0.1 0",
+            "tcMod stretch noise 1 0.1 0 1",
+            "tcMod stretch wobble 1 0.1 0 1",
+            "tcMod stretch 1 0.1 0 1",
+            "tcMod stretch sin 1 x 0 1",
+            "tcMod turb 0 0.1 0",
+            "tcMod turb sin 0 0.1 0 1",
+            "tcMod scale 0 1",
+            "tcMod scroll 1",
+            "tcMod transform 1 0 0 1 0 0",
+            "tcMod",
+            "rgbGen wave",
+            "rgbGen wave sin 0 1 0",
+            "rgbGen wave noise 0 1 0 1",
+            "rgbGen wave sin 0 1 0 1e999",
+            "rgbGen identity",
+        ] {
+            let s = one(&format!(
+                "m {{ {{ map m.tga\n {bad}\n tcMod rotate 10 }} }}"
+            ));
+            assert_eq!(s.image.as_deref(), Some("m.tga"), "{bad}");
+            assert_eq!(s.tc_mods, [TcMod::Rotate(10.0)], "{bad}");
+            assert_eq!(s.rgb_wave, None, "{bad}");
+        }
+        // Extra words after a wave's numbers are ignored, as the engine does.
+        let s = one("n { { map n.tga\n rgbGen wave square 0.5 0.5 0 1 extra } }");
+        assert_eq!(s.rgb_wave.map(|w| w.func), Some(WaveFunc::Square));
+    }
+
+    #[test]
+    fn waves_follow_quake_3s_tables() {
+        let w = |func| Wave {
+            func,
+            base: 1.0,
+            amplitude: 2.0,
+            phase: 0.25,
+            frequency: 0.5,
+        };
+        // At t = 0.5 s the phase is 0.5 periods; at 1 s, 0.75.
+        let at = |f, t| w(f).at(t);
+        assert!((at(WaveFunc::Sin, 0.0) - 3.0).abs() < 1e-12);
+        assert!((at(WaveFunc::Sin, 0.5) - 1.0).abs() < 1e-12);
+        assert_eq!(at(WaveFunc::Triangle, 0.0), 3.0);
+        assert_eq!(at(WaveFunc::Triangle, 0.5), 1.0);
+        assert_eq!(at(WaveFunc::Triangle, 1.0), -1.0);
+        assert_eq!(at(WaveFunc::Square, 0.0), 3.0);
+        assert_eq!(at(WaveFunc::Square, 0.5), -1.0);
+        assert_eq!(at(WaveFunc::Sawtooth, 0.5), 2.0);
+        assert_eq!(at(WaveFunc::InverseSawtooth, 0.5), 2.0);
+        assert_eq!(at(WaveFunc::InverseSawtooth, 1.0), 1.5);
+        assert_eq!(w(WaveFunc::Sin).range(), (-1.0, 3.0));
+        assert_eq!(w(WaveFunc::Sawtooth).range(), (1.0, 3.0));
+        // Negative times wrap into the period: -0.25 periods is 0.75.
+        assert_eq!(at(WaveFunc::Sawtooth, -1.0), 2.5);
+    }
+
+    #[test]
     fn whiteimage_and_no_stage() {
         let s = one("w\n{\n { map $whiteimage } }");
         assert_eq!(s.image, None);
@@ -958,5 +1245,6 @@ mod tests {
         t.add_script("/* never closed");
         t.add_script("a { { tcMod scale x } ");
         t.add_script("b { skyparms\n { blendfunc } { tcmod scroll } }");
+        t.add_script("c { { tcmod rotate } { tcmod stretch } { rgbgen wave sin } { tcmod turb");
     }
 }

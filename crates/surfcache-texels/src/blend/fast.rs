@@ -125,6 +125,24 @@ pub fn blend_with_kernel(
     run_kernel(kernel, request, dst, stride)
 }
 
+/// [`blend`] with the texture texels taken from `texels` in place of
+/// `request.texture`'s level `request.mip`, which is not read: output
+/// texel `(u, v)` is `texels`' texel `(u0 + u, v0 + v)` (wrapping) times the
+/// light at `(light_u0 + u, light_v0 + v)` of level `mip`, as in every
+/// blend. For a surface whose texels are no rectangle of its texture (a
+/// rotated or tinted stage), built apart first. Texel for texel the same as
+/// [`blend_texels_reference`](super::blend_texels_reference).
+pub fn blend_texels(
+    request: &BlendRequest<'_>,
+    texels: &MipLevel<Rgb565>,
+    dst: &mut [Rgb565],
+    stride: usize,
+) -> Result<(), BlendError> {
+    super::validate_texels(request, dst.len(), stride)?;
+    run_level(Kernel::best(), request, texels, dst, stride);
+    Ok(())
+}
+
 /// `kernel` must be supported: every caller checked, or got it from
 /// [`Kernel::best`].
 fn run_kernel(
@@ -134,12 +152,23 @@ fn run_kernel(
     stride: usize,
 ) -> Result<(), BlendError> {
     let level = validate(request, dst.len(), stride)?;
+    run_level(kernel, request, level, dst, stride);
+    Ok(())
+}
+
+/// Runs `kernel` on a validated request reading `level`.
+fn run_level(
+    kernel: Kernel,
+    request: &BlendRequest<'_>,
+    level: &MipLevel<Rgb565>,
+    dst: &mut [Rgb565],
+    stride: usize,
+) {
     SCRATCH.with(|s| match s.try_borrow_mut() {
         Ok(mut scratch) => dispatch(kernel, request, level, dst, stride, &mut scratch),
         // Only reachable if a blend runs inside a blend on one thread.
         Err(_) => dispatch(kernel, request, level, dst, stride, &mut Scratch::boxed()),
     });
-    Ok(())
 }
 
 /// A compiled variant of the fast blend, named by the instruction set it is

@@ -76,8 +76,8 @@ use crate::format::Rgb565;
 use crate::light::IlluminationMap;
 use crate::texture::{MipLevel, Texture};
 
-pub use fast::{Kernel, blend, blend_portable, blend_with_kernel};
-pub use reference::blend_reference;
+pub use fast::{Kernel, blend, blend_portable, blend_texels, blend_with_kernel};
+pub use reference::{blend_reference, blend_texels_reference};
 
 /// The largest width or height of a blended surface (the article's 256).
 pub const MAX_SURFACE_SIZE: u32 = 256;
@@ -200,13 +200,7 @@ fn validate<'a>(
     dst_len: usize,
     stride: usize,
 ) -> Result<&'a MipLevel<Rgb565>, BlendError> {
-    let (w, h) = (req.width, req.height);
-    if !(1..=MAX_SURFACE_SIZE).contains(&w) || !(1..=MAX_SURFACE_SIZE).contains(&h) {
-        return Err(BlendError::BadSize {
-            width: w,
-            height: h,
-        });
-    }
+    check_size(req)?;
     let level = req
         .texture
         .level(req.mip as usize)
@@ -214,6 +208,37 @@ fn validate<'a>(
             mip: req.mip,
             levels: req.texture.level_count(),
         })?;
+    check_dst(req, dst_len, stride)?;
+    Ok(level)
+}
+
+/// Checks a request whose texels come from a level of their own
+/// ([`blend_texels`]): its size and destination (its texture's levels are
+/// not read).
+fn validate_texels(
+    req: &BlendRequest<'_>,
+    dst_len: usize,
+    stride: usize,
+) -> Result<(), BlendError> {
+    check_size(req)?;
+    check_dst(req, dst_len, stride)
+}
+
+/// The request's size is a surface's.
+fn check_size(req: &BlendRequest<'_>) -> Result<(), BlendError> {
+    let (w, h) = (req.width, req.height);
+    if !(1..=MAX_SURFACE_SIZE).contains(&w) || !(1..=MAX_SURFACE_SIZE).contains(&h) {
+        return Err(BlendError::BadSize {
+            width: w,
+            height: h,
+        });
+    }
+    Ok(())
+}
+
+/// The destination holds the request.
+fn check_dst(req: &BlendRequest<'_>, dst_len: usize, stride: usize) -> Result<(), BlendError> {
+    let (w, h) = (req.width, req.height);
     if stride < w as usize {
         return Err(BlendError::StrideTooSmall { stride, width: w });
     }
@@ -224,7 +249,7 @@ fn validate<'a>(
             actual: dst_len,
         });
     }
-    Ok(level)
+    Ok(())
 }
 
 /// One channel of a texel times a light with 14 fractional bits, rounded and

@@ -2,9 +2,10 @@
 //! a time, with nothing precomputed. Slow and plain on purpose; the fast path
 //! is tested against it.
 
-use super::{BlendError, BlendRequest, modulate_channel, validate};
+use super::{BlendError, BlendRequest, modulate_channel, validate, validate_texels};
 use crate::format::Rgb565;
 use crate::light::{IlluminationMap, LightSample, WIDENING};
+use crate::texture::MipLevel;
 
 /// Blends `request` into `dst` the slow, obvious way: output texel `(u, v)`
 /// goes to `dst[v * stride + u]`.
@@ -16,6 +17,31 @@ pub fn blend_reference(
     stride: usize,
 ) -> Result<(), BlendError> {
     let level = validate(request, dst.len(), stride)?;
+    reference_from(request, level, dst, stride);
+    Ok(())
+}
+
+/// [`blend_reference`] with the texture texels taken from `texels` in
+/// place of `request.texture`'s level `request.mip` (not read), the slow
+/// way: what [`blend_texels`](super::blend_texels) gives.
+pub fn blend_texels_reference(
+    request: &BlendRequest<'_>,
+    texels: &MipLevel<Rgb565>,
+    dst: &mut [Rgb565],
+    stride: usize,
+) -> Result<(), BlendError> {
+    validate_texels(request, dst.len(), stride)?;
+    reference_from(request, texels, dst, stride);
+    Ok(())
+}
+
+/// The reference's loop over a validated request reading `level`.
+fn reference_from(
+    request: &BlendRequest<'_>,
+    level: &MipLevel<Rgb565>,
+    dst: &mut [Rgb565],
+    stride: usize,
+) {
     for v in 0..request.height {
         for u in 0..request.width {
             let texel = level.texel_wrapped(
@@ -35,7 +61,6 @@ pub fn blend_reference(
             );
         }
     }
-    Ok(())
 }
 
 /// The light at texel `(s, t)` of level `mip`, measured from the map's

@@ -364,3 +364,41 @@ fn every_kernel_reads_every_widened_value_as_the_reference_widens_it() {
         }
     }
 }
+
+/// Texels of a level of their own blend as the texture's own would: the
+/// level itself given apart gives every surface's texels, and the fast and
+/// reference blends of texels apart agree.
+#[test]
+fn texels_given_apart_blend_as_the_texture_level() {
+    let tex = gradient(37, 29);
+    let (gw, gh) = light_grid_size(200, 120, 4);
+    let light = IlluminationMap::new(gw, gh, varied_light(gw * gh, 5)).unwrap();
+    for mip in 0..5u32 {
+        let level = tex.level(mip as usize).unwrap();
+        let apart =
+            MipLevel::from_texels(level.width(), level.height(), level.texels().to_vec()).unwrap();
+        let (sw, sh) = (200u32.div_ceil(1 << mip), 120u32.div_ceil(1 << mip));
+        let req = BlendRequest::sub_rect(&tex, &light, mip, (11, -3), (3, 2), sw - 3, sh - 2);
+        let want = both(&req, 256);
+        let len = want.len();
+        let (mut a, mut b) = (vec![Rgb565(0xDEAD); len], vec![Rgb565(0xDEAD); len]);
+        blend_texels(&req, &apart, &mut a, 256).unwrap();
+        blend_texels_reference(&req, &apart, &mut b, 256).unwrap();
+        assert_eq!(a, want, "mip {mip}: fast, texels apart");
+        assert_eq!(b, want, "mip {mip}: reference, texels apart");
+    }
+    // Sizes are checked, the texture's levels are not read.
+    let one = MipLevel::from_texels(1, 1, vec![Rgb565(0xFFFF)]).unwrap();
+    let req = BlendRequest::whole(&tex, &light, 40, 0, 0, 4, 4);
+    let mut out = vec![Rgb565::BLACK; 4 * 4];
+    blend_texels(&req, &one, &mut out, 4).unwrap();
+    assert_eq!(
+        blend_texels(&req, &one, &mut out[..3], 4),
+        Err(BlendError::DstTooShort {
+            needed: 16,
+            actual: 3
+        })
+    );
+    assert!(MipLevel::from_texels(2, 2, vec![Rgb565::BLACK; 3]).is_none());
+    assert!(MipLevel::<Rgb565>::from_texels(0, 1, Vec::new()).is_none());
+}
