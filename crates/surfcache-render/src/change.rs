@@ -91,8 +91,8 @@ use std::collections::HashMap;
 
 mod warp;
 
-pub use warp::{ENGINE_STEPS, MAX_STRETCH, TINT_STEPS};
 pub(crate) use warp::{MAX_PHASES, Warp, built_apart, stage_texels};
+pub use warp::{MAX_STEPS, MAX_STRETCH, TINT_STEPS};
 
 use surfcache::SurfaceCache;
 use surfcache_texels::{IlluminationMap, LightSample, Rgb565, Texture, light_grid_size};

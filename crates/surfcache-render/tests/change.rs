@@ -13,11 +13,14 @@ use surfcache_render::{
     Cache, Camera, DynamicLight, Frame, FrameStats, RenderOptions, Renderer, SurfaceKey,
     SurfaceRequest, rect_at_mip,
 };
-use surfcache_texels::{BlendRequest, IlluminationMap, Rgb565, Texture, blend_reference};
+use surfcache_texels::{
+    BlendRequest, IlluminationMap, MipLevel, Rgb565, Texture, blend_reference,
+    blend_texels_reference,
+};
 use surfcache_world::glam::{DMat3, DVec3, Vec3};
 use surfcache_world::{
-    Animation, BuiltinOptions, CameraPath, CameraPose, Scene, SceneTexture, TextureId,
-    builtin_scene,
+    Animation, BuiltinOptions, CameraPath, CameraPose, Scene, SceneTexture, TcMod, TextureId, Wave,
+    WaveFunc, builtin_scene,
 };
 
 const W: u32 = 200;
@@ -337,4 +340,371 @@ fn the_carried_light_brightens_exactly_what_it_reaches_then_they_hit_again() {
     let (stats, after) = frame(&mut r, &mut c, 0.0);
     assert_eq!(after, still);
     assert_eq!((stats.misses, stats.hits), (0, stats.requests));
+}
+
+/// The reference texel of `piece`'s surface at level `m`: texel
+/// `(sx, sy)` of the texture's level (wrapping) under the light at `(i, j)`
+/// of the surface.
+fn texel_under_light(
+    scene: &Scene,
+    piece: u32,
+    texture: &Texture,
+    m: u32,
+    (sx, sy): (i64, i64),
+    (i, j): (u32, u32),
+) -> Rgb565 {
+    let level = texture.level(m as usize).unwrap();
+    let req = BlendRequest {
+        texture,
+        light: &scene.illumination[piece as usize],
+        mip: m,
+        u0: sx.rem_euclid(i64::from(level.width())) as i32,
+        v0: sy.rem_euclid(i64::from(level.height())) as i32,
+        width: 1,
+        height: 1,
+        light_u0: i as i32,
+        light_v0: j as i32,
+    };
+    let mut out = [Rgb565::BLACK];
+    blend_reference(&req, &mut out, 1).unwrap();
+    out[0]
+}
+
+/// What a check of moved surfaces found.
+#[derive(Debug, Default)]
+struct Moved {
+    /// Texels checked.
+    texels: u64,
+    /// Texels equal to the reference at the exact motion's source texel.
+    exact: u64,
+    /// Texels whose exact source shows another texel than the still one.
+    moved: u64,
+    /// Surfaces checked.
+    surfaces: u64,
+}
+
+/// Renders `scene` at each of `times` and checks every cached surface of
+/// texture `t` against the reference of its texture moved exactly:
+/// `exact(seconds, piece, (s, t))` gives where the texture coordinates
+/// `(s, t)` (the texture spanning `[0, 1)`) of a texel's centre show the
+/// texture from. A texel that is not the reference there must be the
+/// reference at a source texel at most `slack` texels away on each axis.
+fn check_moved(
+    scene: &Scene,
+    t: TextureId,
+    times: &[f64],
+    slack: i64,
+    exact: impl Fn(f64, u32, (f64, f64)) -> (f64, f64),
+) -> Moved {
+    let texture = scene.textures[t.0 as usize].texture.clone();
+    let mut c = cache();
+    let mut r = Renderer::new(scene, RenderOptions::default()).unwrap();
+    let mut found = Moved::default();
+    for &seconds in times {
+        let (_, requests) = frame(&mut r, &mut c, seconds);
+        for q in requests
+            .iter()
+            .filter(|q| scene.pieces[q.key.piece() as usize].texture == t)
+        {
+            assert_ne!(q.key.variant(), 0, "a moving stage is a variant");
+            let (p, m) = (q.key.piece(), q.key.mip());
+            let level = texture.level(m as usize).unwrap();
+            let (lw, lh) = (f64::from(level.width()), f64::from(level.height()));
+            let rect = rect_at_mip(&scene.pieces[p as usize].rect, m);
+            assert_eq!((q.width, q.height), (rect.width, rect.height));
+            let texels = cached(&c, q.key);
+            found.surfaces += 1;
+            for j in 0..u32::from(rect.height) {
+                for i in 0..u32::from(rect.width) {
+                    let (x, y) = (
+                        i64::from(rect.su) + i64::from(i),
+                        i64::from(rect.sv) + i64::from(j),
+                    );
+                    let st = ((x as f64 + 0.5) / lw, (y as f64 + 0.5) / lh);
+                    let (s1, t1) = exact(seconds, p, st);
+                    let src = ((s1 * lw).floor() as i64, (t1 * lh).floor() as i64);
+                    let got = texels[(j * u32::from(rect.width) + i) as usize];
+                    let at = |d: (i64, i64)| {
+                        texel_under_light(scene, p, &texture, m, (src.0 + d.0, src.1 + d.1), (i, j))
+                    };
+                    found.texels += 1;
+                    found.moved += u64::from(src != (x, y));
+                    if got == at((0, 0)) {
+                        found.exact += 1;
+                        continue;
+                    }
+                    let near = (-slack..=slack)
+                        .flat_map(|dy| (-slack..=slack).map(move |dx| (dx, dy)))
+                        .any(|d| got == at(d));
+                    assert!(
+                        near,
+                        "{seconds} s: {:?} texel ({i}, {j}) is no texel within {slack} of {src:?}",
+                        q.key
+                    );
+                }
+            }
+        }
+    }
+    assert!(found.surfaces > 0, "the moving texture is seen");
+    found
+}
+
+/// `scene` with texture `t`'s base stage given the `tcMod`s `mods`.
+fn with_mods(t: TextureId, mods: Vec<TcMod>) -> Scene {
+    let mut scene = builtin().0.clone();
+    scene.textures[t.0 as usize].tc_mods = mods;
+    scene
+}
+
+/// `(s, t)` turned by `degrees` about the texture's centre, as Quake 3's
+/// `tcMod rotate` turns texture coordinates.
+fn turned((s, t): (f64, f64), degrees: f64) -> (f64, f64) {
+    let (sin, cos) = degrees.to_radians().sin_cos();
+    let (ds, dt) = (s - 0.5, t - 0.5);
+    (0.5 + cos * ds - sin * dt, 0.5 + sin * ds + cos * dt)
+}
+
+#[test]
+fn a_rotated_stage_is_its_texture_turned_about_its_centre() {
+    let t = most_seen_texture(&builtin().0);
+    // 90 degrees a second: Quake 3 turns the coordinates by -90 t degrees.
+    let scene = with_mods(t, vec![TcMod::Rotate(90.0)]);
+    let exact = |seconds: f64, _, st| turned(st, -90.0 * seconds);
+    // Whole quarter turns are steps of every rotation's quantization:
+    // exactly the turned texture.
+    let quarter = check_moved(&scene, t, &[0.0, 1.0, 2.0, 3.0, 5.0], 0, exact);
+    assert_eq!(quarter.exact, quarter.texels);
+    assert!(quarter.moved * 2 > quarter.texels, "{quarter:?}");
+    // Between: at most about a texel off the exact turn.
+    let between = check_moved(&scene, t, &[0.3, 1.37, 2.9], 1, exact);
+    assert!(between.moved * 2 > between.texels, "{between:?}");
+    assert!(between.exact * 4 >= between.texels * 3, "{between:?}");
+}
+
+#[test]
+fn a_stretched_stage_is_its_texture_scaled_about_its_centre() {
+    let t = most_seen_texture(&builtin().0);
+    // A square wave of 2 then 1: the coordinates scaled by 1/2, then by 1.
+    let square = Wave {
+        func: WaveFunc::Square,
+        base: 1.5,
+        amplitude: 0.5,
+        phase: 0.0,
+        frequency: 1.0,
+    };
+    let scene = with_mods(t, vec![TcMod::Stretch(square)]);
+    let exact = |seconds: f64, _, (s, t): (f64, f64)| {
+        let p = 1.0 / square.at(seconds);
+        (0.5 + p * (s - 0.5), 0.5 + p * (t - 0.5))
+    };
+    let halves = check_moved(&scene, t, &[0.25, 0.75, 1.1, 1.6], 0, exact);
+    assert_eq!(halves.exact, halves.texels);
+    assert!(halves.moved > 0);
+    // A sine: the factor quantized, about a texel off at most.
+    let sine = Wave {
+        func: WaveFunc::Sin,
+        base: 1.0,
+        amplitude: 0.2,
+        ..square
+    };
+    let scene = with_mods(t, vec![TcMod::Scale([2.0, 2.0]), TcMod::Stretch(sine)]);
+    let exact = |seconds: f64, _, (s, t): (f64, f64)| {
+        // The texel map holds the scale already (the chain starts from
+        // the surface's coordinates over it): after the scale, they are
+        // the surface's own.
+        let p = 1.0 / sine.at(seconds);
+        (0.5 + p * (s - 0.5), 0.5 + p * (t - 0.5))
+    };
+    let sin = check_moved(&scene, t, &[0.1, 0.4, 0.9], 1, exact);
+    assert!(
+        sin.moved * 2 > sin.texels && sin.exact * 4 >= sin.texels * 3,
+        "{sin:?}"
+    );
+}
+
+#[test]
+fn a_turbulent_stage_is_its_texture_waved_by_world_position() {
+    let (base, _) = builtin();
+    let t = most_seen_texture(base);
+    let turb = Wave {
+        func: WaveFunc::Sin,
+        base: 0.0,
+        amplitude: 0.05,
+        phase: 0.125,
+        frequency: 0.5,
+    };
+    let scene = with_mods(t, vec![TcMod::Turb(turb)]);
+    let size = {
+        let x = &scene.textures[t.0 as usize].texture;
+        (f64::from(x.width()), f64::from(x.height()))
+    };
+    let exact = |seconds: f64, piece: u32, (s, t): (f64, f64)| {
+        // The texel's centre in the world (texel space at mip 0).
+        let w = world_of(&scene, piece, s * size.0, t * size.1);
+        let now = 0.125 + 0.5 * seconds;
+        let wave = |x: f64| 0.05 * (std::f64::consts::TAU * (x / 1024.0 + now)).sin();
+        (s + wave(w.x + w.z), t + wave(w.y))
+    };
+    let found = check_moved(&scene, t, &[0.0, 0.5, 1.3], 1, exact);
+    assert!(found.moved * 2 > found.texels, "{found:?}");
+    assert!(found.exact * 4 >= found.texels * 3, "{found:?}");
+}
+
+#[test]
+fn a_wave_coloured_stage_scales_its_texture_before_the_light() {
+    let (base, _) = builtin();
+    let t = most_seen_texture(base);
+    let mut scene = base.clone();
+    // A sawtooth from 0 to 1 a second: 8/32 at 0.25 s, 0.8 → 26/32 at 0.8 s.
+    scene.textures[t.0 as usize].rgb_wave = Some(Wave {
+        func: WaveFunc::Sawtooth,
+        base: 0.0,
+        amplitude: 1.0,
+        phase: 0.0,
+        frequency: 1.0,
+    });
+    let texture = scene.textures[t.0 as usize].texture.clone();
+    let mut c = cache();
+    let mut r = Renderer::new(&scene, RenderOptions::default()).unwrap();
+    let mut keys: BTreeSet<SurfaceKey> = BTreeSet::new();
+    for (seconds, k) in [(0.25, 8u16), (0.8, 26), (1.25, 8), (1.999, 32)] {
+        let (_, requests) = frame(&mut r, &mut c, seconds);
+        let mut seen = 0;
+        for q in requests
+            .iter()
+            .filter(|q| scene.pieces[q.key.piece() as usize].texture == t)
+        {
+            seen += 1;
+            assert_ne!(q.key.variant(), 0);
+            let m = q.key.mip();
+            let level = texture.level(m as usize).unwrap();
+            let piece = &scene.pieces[q.key.piece() as usize];
+            let rect = rect_at_mip(&piece.rect, m);
+            let (w, h) = (u32::from(rect.width), u32::from(rect.height));
+            let scaled = |c: u16| (c * k + 16) >> 5;
+            let tinted: Vec<Rgb565> = (0..i64::from(h))
+                .flat_map(|y| (0..i64::from(w)).map(move |x| (x, y)))
+                .map(|(x, y)| {
+                    let c = level.texel_wrapped(i64::from(rect.su) + x, i64::from(rect.sv) + y);
+                    Rgb565::from_channels(scaled(c.r5()), scaled(c.g6()), scaled(c.b5()))
+                })
+                .collect();
+            let apart = MipLevel::from_texels(w, h, tinted).unwrap();
+            let light = &scene.illumination[q.key.piece() as usize];
+            let req = BlendRequest {
+                u0: 0,
+                v0: 0,
+                ..BlendRequest::whole(&texture, light, m, 0, 0, w, h)
+            };
+            let mut want = vec![Rgb565::BLACK; (w * h) as usize];
+            blend_texels_reference(&req, &apart, &mut want, w as usize).unwrap();
+            assert_eq!(
+                cached(&c, q.key),
+                want,
+                "{seconds} s: {:?} at {k}/32",
+                q.key
+            );
+            if k < 32 {
+                assert_ne!(want, reference(&scene, q.key, &texture, light, (0, 0)));
+            }
+            keys.insert(q.key);
+        }
+        assert!(seen > 0);
+    }
+    // 0.25 s and 1.25 s are one state: the second cycle finds its keys.
+    let (stats, _) = frame(&mut r, &mut c, 2.25);
+    assert_eq!((stats.misses, stats.hits), (0, stats.requests));
+}
+
+/// A rotation's cycle is a bounded set of keys: frames at the same times of
+/// two turns make the same requests, the second turn all hits.
+#[test]
+fn a_rotation_cycle_is_a_bounded_set_of_keys_that_comes_back() {
+    let t = most_seen_texture(&builtin().0);
+    // A turn in 8 s, looked at 40 times a turn.
+    let scene = with_mods(t, vec![TcMod::Rotate(45.0), TcMod::Scroll([0.0, 0.25])]);
+    let mut c = cache();
+    let mut r = Renderer::new(&scene, RenderOptions::default()).unwrap();
+    let times: Vec<f64> = (0..40).map(|k| f64::from(k) * 0.2).collect();
+    let mut first = Vec::new();
+    let mut keys: BTreeMap<u32, BTreeSet<SurfaceKey>> = BTreeMap::new();
+    for &s in &times {
+        let (_, q) = frame(&mut r, &mut c, s);
+        for q in &q {
+            keys.entry(q.key.piece()).or_default().insert(q.key);
+        }
+        first.push(q);
+    }
+    for (k, &s) in times.iter().enumerate() {
+        let (stats, q) = frame(&mut r, &mut c, s + 8.0);
+        assert_eq!(q, first[k], "{s} s and a turn later");
+        assert_eq!((stats.misses, stats.hits), (0, stats.requests), "{s} s");
+    }
+    let moving = keys
+        .iter()
+        .filter(|(p, _)| scene.pieces[**p as usize].texture == t)
+        .map(|(_, k)| k.len())
+        .max()
+        .unwrap();
+    assert!(
+        (2..=40).contains(&moving),
+        "{moving} keys a piece in a turn"
+    );
+}
+
+/// `--animate false`: every request is the still scene's, whatever the
+/// stages do.
+#[test]
+fn not_animated_every_stage_is_still() {
+    let (base, _) = builtin();
+    let t = most_seen_texture(base);
+    let mut scene = with_mods(
+        t,
+        vec![
+            TcMod::Rotate(30.0),
+            TcMod::Stretch(Wave {
+                func: WaveFunc::Sin,
+                base: 1.0,
+                amplitude: 0.1,
+                phase: 0.0,
+                frequency: 1.0,
+            }),
+            TcMod::Turb(Wave {
+                func: WaveFunc::Sin,
+                base: 0.0,
+                amplitude: 0.1,
+                phase: 0.0,
+                frequency: 1.0,
+            }),
+        ],
+    );
+    for tex in &mut scene.textures {
+        tex.rgb_wave = Some(Wave {
+            func: WaveFunc::Triangle,
+            base: 0.5,
+            amplitude: 0.5,
+            phase: 0.0,
+            frequency: 1.0,
+        });
+    }
+    let still = RenderOptions {
+        animate: false,
+        ..RenderOptions::default()
+    };
+    let mut a = Renderer::new(base, still.clone()).unwrap();
+    let mut b = Renderer::new(&scene, still).unwrap();
+    let (mut ca, mut cb) = (cache(), cache());
+    for s in [0.0, 0.4, 1.7] {
+        let (_, qa) = frame(&mut a, &mut ca, s);
+        let (_, qb) = frame(&mut b, &mut cb, s);
+        assert_eq!(qa, qb, "{s} s");
+        assert!(qb.iter().all(|q| q.key.variant() == 0));
+        for q in &qb {
+            assert_eq!(cached(&ca, q.key), cached(&cb, q.key));
+        }
+    }
+    // Animated, every piece changes (every texture's colour waves).
+    let mut r = Renderer::new(&scene, RenderOptions::default()).unwrap();
+    let (_, q) = frame(&mut r, &mut cache(), 0.4);
+    assert!(q.iter().all(|q| q.key.variant() != 0));
 }

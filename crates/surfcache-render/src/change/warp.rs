@@ -13,11 +13,10 @@ use crate::surfaces::{LevelRect, rect_at_mip};
 /// Phases a chain of [`MAX_TC_MODS`] `tcMod`s can have: two a scroll.
 pub(crate) const MAX_PHASES: usize = 2 * MAX_TC_MODS;
 
-/// Quake 3's function tables hold 1024 values a period
-/// (`FUNCTABLE_SIZE`): the engine turns a `tcMod rotate` in 1024 steps a
-/// turn and reads a turbulence at 1024 phases a period. Those phases are
-/// never quantized finer here.
-pub const ENGINE_STEPS: u32 = 1024;
+/// The most steps a phase is quantized to a cycle: a bound against
+/// overflow only (a surface would have to lie some 2^17 texels of its
+/// level from the texture's centre to need more).
+pub const MAX_STEPS: u32 = 1 << 24;
 
 /// The largest stretch drawn, `|1 / wave|` (a wave through 0 would
 /// stretch without bound).
@@ -26,9 +25,6 @@ pub const MAX_STRETCH: f64 = 16.0;
 /// Steps of an `rgbGen wave`'s value from 0 to 1: Rgb565's 5 bits of red
 /// and blue.
 pub const TINT_STEPS: u8 = 32;
-
-/// The most steps a scroll inside a warping chain is quantized to a repeat.
-const MAX_SCROLL_STEPS: u32 = 1 << 20;
 
 /// The texture's centre in texture coordinates, about which `rotate` turns
 /// and `stretch` scales.
@@ -204,28 +200,24 @@ impl Warp {
                 }
                 TcMod::Scroll(_) => {
                     radius += SQRT_2;
-                    let n = |size: f64| steps_for(size * g * SQRT_2 / error, 1, MAX_SCROLL_STEPS);
+                    let n = |size: f64| steps_for(size * g * SQRT_2 / error, 1, MAX_STEPS);
                     Planned::Scroll([n(size.0), n(size.1)])
                 }
                 TcMod::Rotate(_) => {
-                    Planned::Rotate(steps_for(TAU * radius * reach / error, 4, ENGINE_STEPS))
+                    Planned::Rotate(steps_for(TAU * radius * reach / error, 4, MAX_STEPS))
                 }
                 TcMod::Stretch(w) => {
-                    let bound = stretch_bound(&w);
-                    let (lo, hi) = w.range();
-                    let (a, b) = (stretch_factor(lo), stretch_factor(hi));
-                    // Fine enough to move at most `error` texels, never
-                    // finer than ENGINE_STEPS steps over the factors taken.
+                    // Fine enough to move the picture at most `error`
+                    // texels from the rectangle's corner farthest out.
                     let fine = error / (radius * reach).max(1e-9);
-                    let coarse = (a - b).abs() / f64::from(ENGINE_STEPS);
-                    let step = fine.max(coarse).clamp(1.0 / f64::from(1u32 << 24), 1.0);
-                    radius *= bound;
+                    let step = fine.clamp(1.0 / f64::from(MAX_STEPS), 1.0);
+                    radius *= stretch_bound(&w);
                     Planned::Stretch(step.log2().floor().exp2())
                 }
                 TcMod::Turb(w) => {
                     let a = f64::from(w.amplitude).abs();
                     radius += a * SQRT_2;
-                    let steps = steps_for(TAU * SQRT_2 * a * reach / error, 1, ENGINE_STEPS);
+                    let steps = steps_for(TAU * SQRT_2 * a * reach / error, 1, MAX_STEPS);
                     Planned::Turb {
                         amplitude: f64::from(w.amplitude),
                         steps,
