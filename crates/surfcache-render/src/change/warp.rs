@@ -409,3 +409,103 @@ pub(crate) fn tinted(c: Rgb565, k: u16) -> Rgb565 {
     let s = |x: u16| (x * k + 16) >> 5;
     Rgb565::from_channels(s(c.r5()), s(c.g6()), s(c.b5()))
 }
+
+#[cfg(test)]
+mod tests {
+    use std::collections::HashSet;
+
+    use super::*;
+    use surfcache_world::{BuiltinOptions, WaveFunc, builtin_scene};
+
+    fn wave(func: WaveFunc, base: f32, amplitude: f32, frequency: f32) -> Wave {
+        Wave {
+            func,
+            base,
+            amplitude,
+            phase: 0.0,
+            frequency,
+        }
+    }
+
+    /// A cycle of each warp, sampled finely, takes no more states than its
+    /// plan's steps, and comes back to its first state a period later.
+    #[test]
+    fn a_cycle_takes_a_bounded_set_of_states() {
+        let (base, _) = builtin_scene(&BuiltinOptions::default());
+        let chains: [(Vec<TcMod>, f64); 4] = [
+            (vec![TcMod::Rotate(90.0)], 4.0),
+            (
+                vec![TcMod::Stretch(wave(WaveFunc::Sin, 1.0, 0.2, 0.5))],
+                2.0,
+            ),
+            (vec![TcMod::Turb(wave(WaveFunc::Sin, 0.0, 0.05, 0.25))], 4.0),
+            (
+                vec![
+                    TcMod::Scale([2.0, 2.0]),
+                    TcMod::Rotate(-45.0),
+                    TcMod::Scroll([0.5, 0.0]),
+                ],
+                8.0,
+            ),
+        ];
+        for (mods, period) in chains {
+            let mut scene = base.clone();
+            let t = scene.pieces[0].texture;
+            scene.textures[t.0 as usize].tc_mods = mods.clone();
+            let levels = scene.textures[t.0 as usize].texture.level_count() as u32;
+            for (id, _) in scene
+                .pieces
+                .iter()
+                .enumerate()
+                .filter(|(_, p)| p.texture == t)
+            {
+                for mip in 0..levels {
+                    let plan = Warp::of(&scene, id as u32, mip).unwrap();
+                    let bound: u64 = plan.steps_per_cycle().iter().product();
+                    let mut seen = HashSet::new();
+                    for k in 0..1000 {
+                        let s = period * f64::from(k) / 1000.0;
+                        seen.insert(plan.quantize(&phases_at(&mods, s)));
+                    }
+                    assert!(
+                        (seen.len() as u64) <= bound,
+                        "{mods:?}, piece {id} mip {mip}: {} states, {bound} steps",
+                        seen.len()
+                    );
+                    let at = |s| plan.quantize(&phases_at(&mods, s));
+                    assert_eq!(at(0.3), at(0.3 + period), "{mods:?}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn phases_wrap_and_bound() {
+        let mods = [
+            TcMod::Scroll([0.25, -0.5]),
+            TcMod::Rotate(90.0),
+            TcMod::Stretch(wave(WaveFunc::Square, 0.0, 0.0, 1.0)),
+            TcMod::Turb(wave(WaveFunc::Sin, 0.0, 0.1, 0.5)),
+        ];
+        let p = phases_at(&mods, 3.0);
+        // 0.75 and -1.5 repeats, -270 degrees (0.25 of a turn), a wave of 0
+        // (the largest stretch), 1.5 periods.
+        assert_eq!(p, [0.75, 0.5, 0.25, MAX_STRETCH, 0.5, 0.0, 0.0, 0.0]);
+        assert_eq!(phases_at(&mods, f64::NAN)[..2], [0.0, 0.0]);
+        assert_eq!(stretch_factor(-0.01), -MAX_STRETCH);
+        assert_eq!(stretch_factor(0.5), 2.0);
+        assert_eq!(stretch_bound(&wave(WaveFunc::Sin, 1.0, 0.5, 1.0)), 2.0);
+        assert_eq!(
+            stretch_bound(&wave(WaveFunc::Sin, 0.5, 1.0, 1.0)),
+            MAX_STRETCH
+        );
+        assert_eq!(
+            (quantize_tint(0.8), quantize_tint(2.0), quantize_tint(-1.0)),
+            (26, 32, 0)
+        );
+        let c = Rgb565::from_channels(31, 63, 1);
+        assert_eq!(tinted(c, 32), c);
+        assert_eq!(tinted(c, 16), Rgb565::from_channels(16, 32, 1));
+        assert_eq!(tinted(c, 0), Rgb565::BLACK);
+    }
+}
