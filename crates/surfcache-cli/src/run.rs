@@ -88,9 +88,11 @@ pub struct FlyArgs {
     #[arg(long, default_value_t = RenderOptions::default().fallback)]
     pub fallback: Fallback,
     /// Animate what the maps' shaders animate (`true` or `false`): the
-    /// frames of `animMap` textures, each its own surface in the cache, and
-    /// the `tcMod scroll` of lit surfaces, at the tour's time (frame / fps);
-    /// `false` draws every surface still, the requests of before.
+    /// frames of `animMap` textures, each its own surface in the cache, the
+    /// `tcMod scroll`, `rotate`, `stretch` and `turb` and the `rgbGen wave`
+    /// of lit surfaces' base stages, their phases quantized into variants,
+    /// at the tour's time (frame / fps); `false` draws every surface still,
+    /// the requests of before.
     #[arg(long, default_value_t = RenderOptions::default().animate, action = clap::ArgAction::Set)]
     pub animate: bool,
     /// A point light the camera carries, `R,G,B,RADIUS` (colour 0..=255 a

@@ -13,6 +13,11 @@
 //!   ([`surfcache_world::Animation::frame_at`]);
 //! - **the phase of a scrolled base stage** (`tcMod scroll`): the texture
 //!   moves under the fixed light map by `scroll · t` repeats;
+//! - **the phases of a warped base stage** (`tcMod rotate`, `stretch`,
+//!   `turb`, with the stage's `scale`s and `scroll`s in their order): the
+//!   texture turned, scaled or waved under the light map;
+//! - **the value of an `rgbGen wave`** on the base stage: the texture
+//!   darkened by it before the light;
 //! - **a dynamic light** ([`DynamicLight`]) at the camera, added to the
 //!   piece's illumination map where it reaches.
 //!
@@ -34,6 +39,83 @@
 //! texture moved by whole texels of the level drawn (at most one texel of
 //! that level behind the unquantized position). Drawing them outside the
 //! cache (as Quake drew turbulent water) would blend them every frame too.
+//!
+//! # Warped stages: the chain, quantized
+//!
+//! Where a base stage has a `rotate`, `stretch` or `turb` (at most four
+//! `tcMod`s, as in Quake 3, [`surfcache_world::SceneTexture::tc_mods`]),
+//! each texel of a surface at level `m` is drawn from the texture texel its
+//! centre's texture coordinates reach through the stage's `tcMod`s in
+//! order, Quake 3's semantics: `scale` multiplies, `scroll` adds
+//! `speed · t` (a fraction of a repeat), `rotate` turns about the
+//! texture's centre `(0.5, 0.5)` by `−speed · t` degrees, `stretch` scales
+//! about it by `1 / wave(t)`, `turb` adds `amp · sin(2π(p / 1024 + phase +
+//! t · freq))` to `s` and `t`, `p` being `x + z` and `y` of the texel's
+//! world position. The texels are built apart so ([`warp`]'s
+//! `stage_texels`) and lit by the ordinary blend
+//! ([`surfcache_texels::blend_texels`]).
+//!
+//! The state holds each changing `tcMod`'s phase quantized
+//! ([`SurfaceState::warp`]), to steps fixed by the piece, its level and the
+//! chain (`Warp::of`), so that equal states are equal texels. The steps
+//! are chosen so that each of the `n` changing `tcMod`s puts the picture
+//! at most `1/n` texel of the level from where the exact phase would: from
+//! a bound `R` on how far the piece's texture coordinates lie from the
+//! centre and `g`, how much the `tcMod`s after it magnify, with `L` texels
+//! of the level to a repeat,
+//!
+//! - **rotate**: `N` steps a turn, the power of two at least
+//!   `2π · R · g · L · n` (at least 4, so quarter turns are exact);
+//! - **stretch**: the factor `1 / wave` (bounded to ±[`MAX_STRETCH`]) in
+//!   steps of the power of two at most `1 / (R · g · L · n)`;
+//! - **turb**: the phase in `N` steps a period, `N` the power of two at
+//!   least `2π · √2 · amp · g · L · n`;
+//! - **scroll** (inside such a chain): `1 / N` of a repeat, `N` at least
+//!   `√2 · g · L · n`.
+//!
+//! So a cycle is a finite set of keys: `N` for a rotation, however long
+//! the tour. A surface far out from the texture's centre (a floor many
+//! repeats wide) needs many steps a turn, and is then rebuilt in most
+//! frames it is seen while it turns: more steps than Quake 3's own 1024
+//! a turn (its function tables), which puts such a picture several texels
+//! off.
+//!
+//! Quake 3 moves a `turb` at the vertices and interpolates between them;
+//! here every texel is moved by its own world position (the limit of a
+//! finely divided surface). Its wave functions are 1024-entry tables;
+//! here they are evaluated exactly. `tcMod transform` and `entityTranslate`
+//! are not drawn.
+//!
+//! # Stages coloured by a wave
+//!
+//! An `rgbGen wave` on the base stage scales the texture by its value,
+//! clamped to 0..=1, before the blend with the light. The value is
+//! quantized to [`TINT_STEPS`] (32) steps, the 5 bits of Rgb565's red and
+//! blue ([`SurfaceState::tint`]), and each channel `c` becomes
+//! `(c · k + 16) / 32` for the value `k / 32`. A shader with such a wave is
+//! a changing surface at every value, 1 included: a state of its own.
+//!
+//! # Why quantized, not rebuilt every frame nor drawn apart
+//!
+//! Rebuilding a changing surface every frame costs each of its visible
+//! texels every frame (and a warp costs more than a blend a texel: the
+//! chain, and a sine a texel for `turb`); drawing it outside the cache (as
+//! Quake drew its turbulent water) costs the same and never hits. The
+//! quantized phase costs a rebuild only when the picture would move by
+//! about a texel of the level drawn, and a state that comes back (a wave's
+//! value, a turn) finds its surface again while the cache keeps it. A
+//! motion fast for its surface (a state a frame) costs what rebuilding
+//! every frame would, never more. Measured with `surfcache run MAP` (600
+//! frames, 30 fps), misses rebuilt because a surface changed, before these
+//! motions were drawn and after: oa_dm1 414 → 784 (its torches' flames,
+//! an `animMap` with an `rgbGen wave` at 8 Hz: a new value most frames),
+//! czest2ctf 143 → 500 (the same flames); oa_dm5 3341 → 3340 and oa_koth1
+//! 182 → 186, whose warped stages also scroll fast and so were rebuilt in
+//! every frame they were seen already. The plans' steps
+//! (`warp_plans_of_real_maps`, an ignored test) go from 256 a cycle (a
+//! `turb` of amplitude 0.4 at level 2) to 16 384 a turn (aggressor's
+//! teleporter, `rotate 545`, at level 0: a turn in 0.66 s, a state a
+//! frame).
 //!
 //! # Variants
 //!

@@ -509,3 +509,50 @@ mod tests {
         assert_eq!(tinted(c, 0), Rgb565::BLACK);
     }
 }
+
+/// The plans of a real map's warping and tinted stages: `cargo test -p
+/// surfcache-render --lib warp_plans_of_real_maps -- --ignored --nocapture`.
+#[cfg(test)]
+mod measure {
+    use super::*;
+
+    #[test]
+    #[ignore = "a measurement: prints the steps of some maps' warped stages"]
+    fn warp_plans_of_real_maps() {
+        for map in ["oa_dm1", "oa_dm5", "oa_koth1", "aggressor", "czest2ctf"] {
+            plans_of(map);
+        }
+    }
+
+    fn plans_of(map: &str) {
+        let Some(scene) = surfcache_world::test_data::openarena_scene("warp_plans", map) else {
+            return;
+        };
+        println!("{map}:");
+        for (i, t) in scene.textures.iter().enumerate() {
+            if (t.tc_mods.is_empty() && t.rgb_wave.is_none()) || t.name.contains("(frame") {
+                continue;
+            }
+            let pieces: Vec<u32> = (0..scene.pieces.len() as u32)
+                .filter(|&p| scene.pieces[p as usize].texture.0 as usize == i)
+                .collect();
+            println!(
+                "{}: {:?} {:?}, {} pieces",
+                t.name,
+                t.tc_mods,
+                t.rgb_wave,
+                pieces.len()
+            );
+            for mip in 0..3 {
+                let steps: Vec<Vec<u64>> = pieces
+                    .iter()
+                    .filter_map(|&p| Warp::of(&scene, p, mip))
+                    .map(|w| w.steps_per_cycle())
+                    .collect();
+                let most = steps.iter().flatten().max();
+                let least = steps.iter().flatten().min();
+                println!("  mip {mip}: steps a cycle {least:?}..={most:?}");
+            }
+        }
+    }
+}
