@@ -691,7 +691,7 @@ fn not_animated_every_stage_is_still() {
         animate: false,
         ..RenderOptions::default()
     };
-    let mut a = Renderer::new(base, still.clone()).unwrap();
+    let mut a = Renderer::new(base, still).unwrap();
     let mut b = Renderer::new(&scene, still).unwrap();
     let (mut ca, mut cb) = (cache(), cache());
     for s in [0.0, 0.4, 1.7] {

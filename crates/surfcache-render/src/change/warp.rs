@@ -270,7 +270,8 @@ impl Warp {
 
     /// How many states a whole cycle of each changing mod can take, in
     /// chain order (a scroll's along `s` times along `t`; a stretch's over
-    /// the factors it takes).
+    /// the factors it takes). For tests and measurements.
+    #[cfg(test)]
     pub fn steps_per_cycle(&self) -> Vec<u64> {
         self.mods
             .iter()
