@@ -13,6 +13,11 @@
 //!   ([`surfcache_world::Animation::frame_at`]);
 //! - **the phase of a scrolled base stage** (`tcMod scroll`): the texture
 //!   moves under the fixed light map by `scroll · t` repeats;
+//! - **the phases of a warped base stage** (`tcMod rotate`, `stretch`,
+//!   `turb`, with the stage's `scale`s and `scroll`s in their order): the
+//!   texture turned, scaled or waved under the light map;
+//! - **the value of an `rgbGen wave`** on the base stage: the texture
+//!   darkened by it before the light;
 //! - **a dynamic light** ([`DynamicLight`]) at the camera, added to the
 //!   piece's illumination map where it reaches.
 //!
@@ -34,6 +39,83 @@
 //! texture moved by whole texels of the level drawn (at most one texel of
 //! that level behind the unquantized position). Drawing them outside the
 //! cache (as Quake drew turbulent water) would blend them every frame too.
+//!
+//! # Warped stages: the chain, quantized
+//!
+//! Where a base stage has a `rotate`, `stretch` or `turb` (at most four
+//! `tcMod`s, as in Quake 3, [`surfcache_world::SceneTexture::tc_mods`]),
+//! each texel of a surface at level `m` is drawn from the texture texel its
+//! centre's texture coordinates reach through the stage's `tcMod`s in
+//! order, Quake 3's semantics: `scale` multiplies, `scroll` adds
+//! `speed · t` (a fraction of a repeat), `rotate` turns about the
+//! texture's centre `(0.5, 0.5)` by `−speed · t` degrees, `stretch` scales
+//! about it by `1 / wave(t)`, `turb` adds `amp · sin(2π(p / 1024 + phase +
+//! t · freq))` to `s` and `t`, `p` being `x + z` and `y` of the texel's
+//! world position. The texels are built apart so ([`warp`]'s
+//! `stage_texels`) and lit by the ordinary blend
+//! ([`surfcache_texels::blend_texels`]).
+//!
+//! The state holds each changing `tcMod`'s phase quantized
+//! ([`SurfaceState::warp`]), to steps fixed by the piece, its level and the
+//! chain (`Warp::of`), so that equal states are equal texels. The steps
+//! are chosen so that each of the `n` changing `tcMod`s puts the picture
+//! at most `1/n` texel of the level from where the exact phase would: from
+//! a bound `R` on how far the piece's texture coordinates lie from the
+//! centre and `g`, how much the `tcMod`s after it magnify, with `L` texels
+//! of the level to a repeat,
+//!
+//! - **rotate**: `N` steps a turn, the power of two at least
+//!   `2π · R · g · L · n` (at least 4, so quarter turns are exact);
+//! - **stretch**: the factor `1 / wave` (bounded to ±[`MAX_STRETCH`]) in
+//!   steps of the power of two at most `1 / (R · g · L · n)`;
+//! - **turb**: the phase in `N` steps a period, `N` the power of two at
+//!   least `2π · √2 · amp · g · L · n`;
+//! - **scroll** (inside such a chain): `1 / N` of a repeat, `N` at least
+//!   `√2 · g · L · n`.
+//!
+//! So a cycle is a finite set of keys: `N` for a rotation, however long
+//! the tour. A surface far out from the texture's centre (a floor many
+//! repeats wide) needs many steps a turn, and is then rebuilt in most
+//! frames it is seen while it turns: more steps than Quake 3's own 1024
+//! a turn (its function tables), which puts such a picture several texels
+//! off.
+//!
+//! Quake 3 moves a `turb` at the vertices and interpolates between them;
+//! here every texel is moved by its own world position (the limit of a
+//! finely divided surface). Its wave functions are 1024-entry tables;
+//! here they are evaluated exactly. `tcMod transform` and `entityTranslate`
+//! are not drawn.
+//!
+//! # Stages coloured by a wave
+//!
+//! An `rgbGen wave` on the base stage scales the texture by its value,
+//! clamped to 0..=1, before the blend with the light. The value is
+//! quantized to [`TINT_STEPS`] (32) steps, the 5 bits of Rgb565's red and
+//! blue ([`SurfaceState::tint`]), and each channel `c` becomes
+//! `(c · k + 16) / 32` for the value `k / 32`. A shader with such a wave is
+//! a changing surface at every value, 1 included: a state of its own.
+//!
+//! # Why quantized, not rebuilt every frame nor drawn apart
+//!
+//! Rebuilding a changing surface every frame costs each of its visible
+//! texels every frame (and a warp costs more than a blend a texel: the
+//! chain, and a sine a texel for `turb`); drawing it outside the cache (as
+//! Quake drew its turbulent water) costs the same and never hits. The
+//! quantized phase costs a rebuild only when the picture would move by
+//! about a texel of the level drawn, and a state that comes back (a wave's
+//! value, a turn) finds its surface again while the cache keeps it. A
+//! motion fast for its surface (a state a frame) costs what rebuilding
+//! every frame would, never more. Measured with `surfcache run MAP` (600
+//! frames, 30 fps), misses rebuilt because a surface changed, before these
+//! motions were drawn and after: oa_dm1 414 → 784 (its torches' flames,
+//! an `animMap` with an `rgbGen wave` at 8 Hz: a new value most frames),
+//! czest2ctf 143 → 500 (the same flames); oa_dm5 3341 → 3340 and oa_koth1
+//! 182 → 186, whose warped stages also scroll fast and so were rebuilt in
+//! every frame they were seen already. The plans' steps
+//! (`warp_plans_of_real_maps`, an ignored test) go from 256 a cycle (a
+//! `turb` of amplitude 0.4 at level 2) to 16 384 a turn (aggressor's
+//! teleporter, `rotate 545`, at level 0: a turn in 0.66 s, a state a
+//! frame).
 //!
 //! # Variants
 //!
@@ -88,6 +170,11 @@
 //! has kept it.
 
 use std::collections::HashMap;
+
+mod warp;
+
+pub(crate) use warp::{MAX_PHASES, Warp, built_apart, stage_texels};
+pub use warp::{MAX_STEPS, MAX_STRETCH, TINT_STEPS};
 
 use surfcache::SurfaceCache;
 use surfcache_texels::{IlluminationMap, LightSample, Rgb565, Texture, light_grid_size};
@@ -171,6 +258,22 @@ pub(crate) struct SurfaceState {
     pub scroll: (u16, u16),
     /// The dynamic light on it (`None`: not lit).
     pub light: Option<LightCell>,
+    /// A warping stage's quantized phases, each a number of its steps
+    /// ([`Warp`]); `None`: no warp.
+    pub warp: Option<[i32; MAX_PHASES]>,
+    /// An `rgbGen wave`'s value in 32nds, `0..=32` (`None`: white).
+    pub tint: Option<u8>,
+}
+
+impl SurfaceState {
+    /// Whether its texels are the piece's still surface's.
+    pub fn is_still(&self, animated: bool) -> bool {
+        !animated
+            && self.scroll == (0, 0)
+            && self.light.is_none()
+            && self.warp.is_none()
+            && self.tint.is_none()
+    }
 }
 
 /// What changes a piece in one frame, whatever its level.
@@ -184,6 +287,10 @@ pub(crate) struct Motion {
     pub scroll: Option<(f64, f64)>,
     /// The dynamic light where it reaches the piece.
     pub light: Option<LightCell>,
+    /// A warping stage's phases, unquantized (`None`: no warp).
+    pub warp: Option<[f64; MAX_PHASES]>,
+    /// An `rgbGen wave`'s value, 0..=1 (`None`: white).
+    pub tint: Option<f64>,
 }
 
 impl Motion {
@@ -194,12 +301,35 @@ impl Motion {
             animated: false,
             scroll: None,
             light: None,
+            warp: None,
+            tint: None,
         }
     }
 
     /// Whether nothing changes the piece: its state is still at every level.
     pub fn is_still(&self) -> bool {
-        !self.animated && self.scroll.is_none() && self.light.is_none()
+        !self.animated
+            && self.scroll.is_none()
+            && self.light.is_none()
+            && self.warp.is_none()
+            && self.tint.is_none()
+    }
+
+    /// The state of piece `piece` moving so at `mip` in `scene`: its
+    /// phases quantized (see the [module doc](self)).
+    pub fn state_in(&self, scene: &Scene, piece: u32, mip: u32) -> SurfaceState {
+        let Some(t) = scene.textures.get(self.texture.0 as usize) else {
+            return SurfaceState {
+                texture: self.texture.0,
+                ..SurfaceState::default()
+            };
+        };
+        let mut s = self.state(mip, &t.texture);
+        s.warp = self
+            .warp
+            .and_then(|phases| Some(Warp::of(scene, piece, mip)?.quantize(&phases)));
+        s.tint = self.tint.map(warp::quantize_tint);
+        s
     }
 
     /// The state at `mip` (quantized scroll: whole texels of the level,
@@ -224,6 +354,7 @@ impl Motion {
             texture: self.texture.0,
             scroll,
             light: self.light,
+            ..SurfaceState::default()
         }
     }
 }
@@ -246,12 +377,18 @@ pub(crate) fn motion_of(
             m.texture = f;
             m.animated = f != piece.texture;
         }
-        if t.scroll != [0.0, 0.0] {
+        if !t.tc_mods.is_empty() {
+            // A warping chain holds its scrolls among its phases.
+            m.warp = Some(warp::phases_at(&t.tc_mods, seconds));
+        } else if t.scroll != [0.0, 0.0] {
             let (w, h) = (t.texture.width(), t.texture.height());
             m.scroll = Some((
                 f64::from(t.scroll[0]) * seconds * f64::from(w),
                 f64::from(t.scroll[1]) * seconds * f64::from(h),
             ));
+        }
+        if let Some(w) = &t.rgb_wave {
+            m.tint = Some(warp::tint_at(w, seconds));
         }
     }
     if let Some(l) = light
