@@ -493,6 +493,11 @@ def main():
     if sys.argv[1] == "--glyphs":
         section_glyphs(sys.argv[2])
         return
+    if sys.argv[1] == "--changing":
+        meta = open(os.path.join(sys.argv[2], "meta.txt")).read().strip().replace("\n", ", ")
+        print(f"<!-- {meta} -->\n")
+        section_changing(sys.argv[2])
+        return
     out = sys.argv[1]
     featured = sys.argv[2:] or ["oa_dm1", "oa_dm4", "ps37ctf"]
     data = load(out)

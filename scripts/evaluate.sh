@@ -45,7 +45,7 @@ source "$(dirname "$0")/maps-common.sh"
 
 mkdir -p "$OUT"/{traces,stats,sweep,ladder,variants,runs,prep,changing}
 # The carried light of the animated rows (warm white, 300 units across).
-DLIGHT=${DLIGHT:-255,220,180,300}
+export DLIGHT=${DLIGHT:-255,220,180,300}
 dirty=$(git -C "$here" status --porcelain --untracked-files=no -- crates Cargo.toml Cargo.lock | wc -l)
 write_meta "dirty_files=$dirty" "frames=$FRAMES"
 start=$(date +%s)
@@ -70,19 +70,8 @@ for map in $MAPS; do
     --size 640x480 --every 0 --json --out "$OUT/run-tmp" --animate false \
     > "$OUT/runs/$map.json" 2>>"$OUT/trace.log"
   # 1d. The same run animated, and animated with the carried light; the
-  # carried light's trace, swept at 2, 8, 16 MiB.
-  c="$OUT/changing/$map"
-  [[ -s $c-anim.json ]] || "$BIN" run "$map" --base "$BASE" --frames "$FRAMES" \
-    --size 640x480 --every 0 --json --out "$OUT/run-tmp" --animate true \
-    > "$c-anim.json" 2>>"$OUT/trace.log"
-  [[ -s $c-light.json ]] || "$BIN" run "$map" --base "$BASE" --frames "$FRAMES" \
-    --size 640x480 --every 0 --json --out "$OUT/run-tmp" --animate true --dlight "$DLIGHT" \
-    > "$c-light.json" 2>>"$OUT/trace.log"
-  [[ -s $c-light.csv ]] || "$BIN" trace "$map" --base "$BASE" --out "$c-light.csv" --frames "$FRAMES" \
-    --size 640x480 --fallback direct --cache-mb 64 --threads 1 --animate true --dlight "$DLIGHT" \
-    2>>"$OUT/trace.log"
-  [[ -s $c-sweep.json ]] || "$BIN" sweep "$c-light.csv" --cache-mb $sizes --repeat 1 \
-    --out "$OUT/changing-sweep" --json > "$c-sweep.json" 2>/dev/null
+  # carried light's trace, swept at 2, 8, 16 MiB (scripts/changing-steps.sh).
+  BIN="$BIN" BASE="$BASE" "$here/scripts/changing-steps.sh" "$OUT" "$FRAMES" "$map"
   # 1c. What preparing the map costs (seconds, CPU seconds, peak RSS of a
   # process that only prepares it: scripts/preparation.py's table).
   [[ -s "$OUT/prep/$map.json" ]] || "$BIN" inspect "$map" --base "$BASE" --scene --json \
