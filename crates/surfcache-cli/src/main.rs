@@ -67,7 +67,7 @@ enum Command {
     Glyphs(glyphs::Args),
     /// Check a replay's event log against its trace and pages.
     Check(check::Args),
-    /// Measure the blend (`bench blend`: texels per second, against memcpy and the reference) or the cache (`bench cache`: a hit's and a miss's cost against cache size).
+    /// Measure the blend (`bench blend`) or a cache hit's and miss's cost (`bench cache`).
     Bench(bench::Args),
     /// Replay traces through every allocator at several cache sizes: a table and a plot per trace.
     Sweep(sweep::Args),

@@ -214,10 +214,14 @@ pub fn rewrite_map(
         &rewritten.to_bytes(),
     )?;
 
-    // The images it draws and every script, as loose files.
+    // The images it draws (every frame of an animation) and every script,
+    // as loose files.
     let search = assets.search_path();
     let mut copy: Vec<String> = search.list("scripts/", ".shader");
     copy.extend(prepared.textures.iter().filter_map(|t| t.file.clone()));
+    // An animation's other frames, so that the copy animates as the
+    // original does.
+    copy.extend(prepared.textures.iter().flat_map(|t| t.frames.iter().cloned()));
     if let Some(sky) = &prepared.sky {
         let mut images: Vec<String> = Vec::new();
         if let Some(base) = &sky.info.far_box {
