@@ -961,7 +961,7 @@ fn prepare_sky(
         let (verts, front, tris) =
             prepare::surface_triangles(bsp, s, DVec2::ONE, DVec2::splat(LIGHTMAP_SIZE as f64));
         let mut area = AreaLoss::default();
-        let (faces, ..) = prepare::build_faces(&verts, &front, &tris, &mut area);
+        let faces = prepare::build_faces(&verts, &front, &tris, &mut area).faces;
         polygons.extend(faces.iter().map(|f| prepare::positions(&f.verts)));
     }
     Some(PreparedSky {

@@ -219,13 +219,28 @@ fn tri_normal(p: [DVec3; 3]) -> DVec3 {
     (p[1] - p[0]).cross(p[2] - p[0])
 }
 
+/// What [`build_faces`] gives: the convex faces, and what it counted on
+/// the way (each count is said as a warning by the caller).
+pub(crate) struct BuiltFaces {
+    /// The convex polygons, each with its plane and texture mapping.
+    pub faces: Vec<Face>,
+    /// Slivers that fit no neighbour and stay faces of their own.
+    pub slivers_alone: u64,
+    /// Triangles dropped because a vertex's position is out of
+    /// [`MAX_COORD`] (or not finite).
+    pub bad_triangles: u64,
+    /// Vertices whose texture or light-map coordinates were out of
+    /// [`MAX_COORD`] (or not finite), given new ones.
+    pub remapped_vertices: u64,
+}
+
 /// Merges triangles into convex polygons that share a plane and affine
 /// mappings (see the module doc). `front` gives, per vertex, a direction the
 /// front of the surface faces (vertex normals); triangles are wound
 /// counter-clockwise about it. A triangle standing across its vertex
 /// normals (more than 60° off) is wound instead as the surface's other
-/// triangles are wound about theirs, and is never merged (see the comment
-/// in the body).
+/// triangles are wound about theirs, and is never merged (see
+/// [`orient_across`]).
 ///
 /// Slivers (a triangle whose height is under 1/1000 of its longest edge:
 /// tessellated patches with collapsed control rows and T-junction fixes
@@ -234,66 +249,110 @@ fn tri_normal(p: [DVec3; 3]) -> DVec3 {
 /// sliver is merged into a neighbour whose plane and mapping its vertices
 /// fit (the neighbour's mapping is then used), and only a sliver with no
 /// such neighbour stays a face of its own, its mapping clamped by the
-/// density control. The second value counts those.
+/// density control ([`BuiltFaces::slivers_alone`] counts those).
 ///
 /// A vertex whose texture or light-map coordinates are out of
-/// [`MAX_COORD`] (or not finite) keeps its place: its texel coordinates
-/// become its position projected on the two world axes across its normal's
-/// largest component (one texel per unit), its light-map coordinates are
-/// clamped to the light map; the fourth value counts such vertices. Only
-/// triangles with a position out of range (or not finite) are dropped,
-/// counted in the third value.
+/// [`MAX_COORD`] (or not finite) keeps its place ([`fix_coords`];
+/// [`BuiltFaces::remapped_vertices`] counts such vertices). Only triangles
+/// with a position out of range (or not finite) are dropped, counted in
+/// [`BuiltFaces::bad_triangles`].
+///
+/// The stages: coordinates fixed, vertices welded, triangles measured and
+/// oriented ([`triangles`], [`orient_across`]), merged greedily over
+/// shared edges ([`merge_by_edges`]), then by convex hulls
+/// ([`merge_by_hulls`]), and each polygon's mapping fitted
+/// ([`into_faces`]).
 pub(crate) fn build_faces(
     verts: &[PVert],
     front: &[DVec3],
     tris: &[[u32; 3]],
     lost: &mut AreaLoss,
-) -> (Vec<Face>, u64, u64, u64) {
-    let pos_ok = |v: &PVert| v.pos.is_finite() && v.pos.abs().max_element() <= MAX_COORD;
-    let coord_ok = |c: DVec2| c.is_finite() && c.abs().max_element() <= MAX_COORD;
-    let mut remapped = 0u64;
-    let fixed: Vec<PVert>;
-    let verts = if verts
-        .iter()
-        .all(|v| !pos_ok(v) || (coord_ok(v.uv) && coord_ok(v.lm) && v.rgb.is_finite()))
-    {
-        verts
-    } else {
-        fixed = verts
-            .iter()
-            .zip(front)
-            .map(|(v, n)| {
-                let mut v = *v;
-                if !pos_ok(&v) || (coord_ok(v.uv) && coord_ok(v.lm) && v.rgb.is_finite()) {
-                    return v;
-                }
-                remapped += 1;
-                if !coord_ok(v.uv) {
-                    let a = n.abs();
-                    v.uv = if a.z >= a.x && a.z >= a.y {
-                        DVec2::new(v.pos.x, v.pos.y)
-                    } else if a.y >= a.x {
-                        DVec2::new(v.pos.x, v.pos.z)
-                    } else {
-                        DVec2::new(v.pos.y, v.pos.z)
-                    };
-                }
-                if !coord_ok(v.lm) {
-                    v.lm = if v.lm.is_finite() {
-                        v.lm.clamp(DVec2::ZERO, DVec2::splat(crate::bsp::LIGHTMAP_SIZE as f64))
-                    } else {
-                        DVec2::ZERO
-                    };
-                }
-                if !v.rgb.is_finite() {
-                    v.rgb = DVec3::ZERO;
-                }
-                v
-            })
-            .collect();
-        &fixed
+) -> BuiltFaces {
+    let fixed = fix_coords(verts, front);
+    let (verts, remapped_vertices) = match &fixed {
+        Some((fixed, remapped)) => (fixed.as_slice(), *remapped),
+        None => (verts, 0),
     };
-    // Weld identical vertices so that adjacency is found through indexes.
+    let remap = weld(verts);
+    let (mut polys, bad_triangles) = triangles(verts, front, tris, &remap, lost);
+    merge_by_edges(&mut polys, verts);
+    let hulls = merge_by_hulls(&mut polys, verts);
+    let slivers_alone = polys.iter().filter(|p| p.alive && p.sliver).count() as u64;
+    let faces = into_faces(polys, hulls, verts);
+    lost.faces += faces.iter().map(|f| polygon_area(&f.verts)).sum::<f64>();
+    BuiltFaces {
+        faces,
+        slivers_alone,
+        bad_triangles,
+        remapped_vertices,
+    }
+}
+
+/// Whether a position is finite and within [`MAX_COORD`].
+fn pos_ok(v: &PVert) -> bool {
+    v.pos.is_finite() && v.pos.abs().max_element() <= MAX_COORD
+}
+
+/// Whether texture or light-map coordinates are finite and within
+/// [`MAX_COORD`].
+fn coord_ok(c: DVec2) -> bool {
+    c.is_finite() && c.abs().max_element() <= MAX_COORD
+}
+
+/// The first stage of [`build_faces`]: takes the vertices and their front
+/// directions; gives `None` where every vertex with its position in range
+/// has its coordinates in range too, else the vertices with those
+/// coordinates replaced and how many vertices that was. Texel
+/// coordinates become the position projected on the two world axes
+/// across its normal's largest component (one texel per unit), light-map
+/// coordinates are clamped to the light map, a colour that is not finite
+/// becomes black.
+fn fix_coords(verts: &[PVert], front: &[DVec3]) -> Option<(Vec<PVert>, u64)> {
+    let in_range =
+        |v: &PVert| !pos_ok(v) || (coord_ok(v.uv) && coord_ok(v.lm) && v.rgb.is_finite());
+    if verts.iter().all(in_range) {
+        return None;
+    }
+    let mut remapped = 0u64;
+    let fixed = verts
+        .iter()
+        .zip(front)
+        .map(|(v, n)| {
+            let mut v = *v;
+            if in_range(&v) {
+                return v;
+            }
+            remapped += 1;
+            if !coord_ok(v.uv) {
+                let a = n.abs();
+                v.uv = if a.z >= a.x && a.z >= a.y {
+                    DVec2::new(v.pos.x, v.pos.y)
+                } else if a.y >= a.x {
+                    DVec2::new(v.pos.x, v.pos.z)
+                } else {
+                    DVec2::new(v.pos.y, v.pos.z)
+                };
+            }
+            if !coord_ok(v.lm) {
+                v.lm = if v.lm.is_finite() {
+                    v.lm.clamp(DVec2::ZERO, DVec2::splat(crate::bsp::LIGHTMAP_SIZE as f64))
+                } else {
+                    DVec2::ZERO
+                };
+            }
+            if !v.rgb.is_finite() {
+                v.rgb = DVec3::ZERO;
+            }
+            v
+        })
+        .collect();
+    Some((fixed, remapped))
+}
+
+/// Welds identical vertices so that adjacency is found through indexes:
+/// per vertex, the index of the first one with its position and
+/// coordinates.
+fn weld(verts: &[PVert]) -> Vec<u32> {
     let mut weld: HashMap<[u64; 7], u32> = HashMap::new();
     let mut remap = Vec::with_capacity(verts.len());
     for v in verts {
@@ -309,18 +368,54 @@ pub(crate) fn build_faces(
         let next = remap.len() as u32;
         remap.push(*weld.entry(key).or_insert(next));
     }
+    remap
+}
 
-    struct Poly {
-        idx: Vec<u32>,
-        normal: DVec3,
-        dist: f64,
-        map: Affine,
-        lm: Affine,
-        alive: bool,
-        sliver: bool,
-        /// A triangle whose normal is more than 60° off its vertex normals.
-        across: bool,
-    }
+/// A polygon being merged: welded vertex indexes, counter-clockwise about
+/// its normal, and its mappings.
+struct Poly {
+    idx: Vec<u32>,
+    normal: DVec3,
+    dist: f64,
+    map: Affine,
+    lm: Affine,
+    alive: bool,
+    sliver: bool,
+    /// A triangle whose normal is more than 60° off its vertex normals.
+    across: bool,
+}
+
+/// Whether a vertex lies in a polygon's plane and fits its mappings.
+fn fits(p: &Poly, v: &PVert) -> bool {
+    (p.normal.dot(v.pos) - p.dist).abs() < PLANE_EPS
+        && (p.map.apply(v.pos) - v.uv).abs().max_element() < MAP_EPS
+        && (p.lm.apply(v.pos) - v.lm).abs().max_element() < MAP_EPS
+}
+
+/// Whether the polygon `idx` (of `verts`) is convex about `n`.
+fn convex(verts: &[PVert], idx: &[u32], n: DVec3) -> bool {
+    let m = idx.len();
+    (0..m).all(|k| {
+        let a = verts[idx[k] as usize].pos;
+        let b = verts[idx[(k + 1) % m] as usize].pos;
+        let c = verts[idx[(k + 2) % m] as usize].pos;
+        let (e1, e2) = (b - a, c - b);
+        e1.cross(e2).dot(n) >= -1e-6 * e1.length() * e2.length()
+    })
+}
+
+/// The triangles stage of [`build_faces`]: takes the (fixed) vertices,
+/// their front directions, the triangles and the welding; gives a polygon
+/// per triangle kept, oriented ([`orient_across`] included), and how many
+/// were dropped for a vertex out of range. Adds the triangles' area to
+/// `lost`, and the area of those dropped to its causes.
+fn triangles(
+    verts: &[PVert],
+    front: &[DVec3],
+    tris: &[[u32; 3]],
+    remap: &[u32],
+    lost: &mut AreaLoss,
+) -> (Vec<Poly>, u64) {
     let mut polys: Vec<Poly> = Vec::with_capacity(tris.len());
     let mut bad = 0u64;
     // `max_element` passes over NaN, so finiteness is checked on its own.
@@ -407,50 +502,48 @@ pub(crate) fn build_faces(
             across,
         });
     }
+    orient_across(&mut polys, clockwise >= counter_clockwise);
+    (polys, bad)
+}
 
-    // A triangle lying in its surface is oriented by the vertex normals.
-    // One standing across them (q3map2's T-junction fixes add such
-    // triangles on a face's edge, up to a neighbour's vertex a fraction of
-    // a unit off the plane) cannot be told its front by them: its winding
-    // can, and that is what the engine culls by. Oriented by the normals,
-    // such a triangle came out facing away from the room or towards it at
-    // random, and where it was away, the crack it closes showed (oa_minia:
-    // a floor's edge up to 1/8 unit below the wall above it; czest2ctf: a
-    // wall's bottom edge zigzagging 1/8 unit off its plane, whose
-    // triangles there are 1/8 unit high, too tall to be slivers). A
-    // surface of such triangles alone is taken as wound as Quake 3 winds,
-    // clockwise.
-    if clockwise >= counter_clockwise {
+/// Orients the triangles standing across their vertex normals: turned
+/// over where the surface's other triangles are wound `clockwise` (seen
+/// from their front, as told by the most of them).
+///
+/// A triangle lying in its surface is oriented by the vertex normals.
+/// One standing across them (q3map2's T-junction fixes add such
+/// triangles on a face's edge, up to a neighbour's vertex a fraction of
+/// a unit off the plane) cannot be told its front by them: its winding
+/// can, and that is what the engine culls by. Oriented by the normals,
+/// such a triangle came out facing away from the room or towards it at
+/// random, and where it was away, the crack it closes showed (oa_minia:
+/// a floor's edge up to 1/8 unit below the wall above it; czest2ctf: a
+/// wall's bottom edge zigzagging 1/8 unit off its plane, whose
+/// triangles there are 1/8 unit high, too tall to be slivers). A
+/// surface of such triangles alone is taken as wound as Quake 3 winds,
+/// clockwise.
+fn orient_across(polys: &mut [Poly], clockwise: bool) {
+    if clockwise {
         for p in polys.iter_mut().filter(|p| p.across) {
             p.idx.swap(1, 2);
             p.normal = -p.normal;
             p.dist = -p.dist;
         }
     }
+}
 
+/// The greedy merging stage of [`build_faces`]: each live polygon in
+/// turn takes in the neighbours across its edges whose vertices fit its
+/// plane and mappings, while the union stays convex. A sliver takes in
+/// nothing (its own normal is noise: its vertices decide), and a triangle
+/// standing across the surface is taken in by nothing.
+fn merge_by_edges(polys: &mut [Poly], verts: &[PVert]) {
     let mut edges: HashMap<(u32, u32), usize> = HashMap::with_capacity(polys.len() * 3);
     for (pi, p) in polys.iter().enumerate() {
         for k in 0..3 {
             edges.insert((p.idx[k], p.idx[(k + 1) % 3]), pi);
         }
     }
-
-    let fits = |p: &Poly, v: &PVert| {
-        (p.normal.dot(v.pos) - p.dist).abs() < PLANE_EPS
-            && (p.map.apply(v.pos) - v.uv).abs().max_element() < MAP_EPS
-            && (p.lm.apply(v.pos) - v.lm).abs().max_element() < MAP_EPS
-    };
-    let convex = |idx: &[u32], n: DVec3| {
-        let m = idx.len();
-        (0..m).all(|k| {
-            let a = verts[idx[k] as usize].pos;
-            let b = verts[idx[(k + 1) % m] as usize].pos;
-            let c = verts[idx[(k + 2) % m] as usize].pos;
-            let (e1, e2) = (b - a, c - b);
-            e1.cross(e2).dot(n) >= -1e-6 * e1.length() * e2.length()
-        })
-    };
-
     for pi in 0..polys.len() {
         if !polys[pi].alive {
             continue;
@@ -485,7 +578,7 @@ pub(crate) fn build_faces(
                 let mut sorted = merged.clone();
                 sorted.sort_unstable();
                 sorted.dedup();
-                if sorted.len() != merged.len() || !convex(&merged, p.normal) {
+                if sorted.len() != merged.len() || !convex(verts, &merged, p.normal) {
                     continue;
                 }
                 for j in 0..qm {
@@ -505,10 +598,14 @@ pub(crate) fn build_faces(
             break;
         }
     }
+}
 
-    // Second pass: polygons of one plane and mapping whose union is convex
-    // (a flat patch, a face cut by T-junctions) become that convex hull.
-    // Greedy merging cannot join them when they share a chain of edges.
+/// The hull stage of [`build_faces`]: polygons of one plane and mapping
+/// whose union is convex (a flat patch, a face cut by T-junctions) become
+/// that convex hull; greedy merging cannot join them when they share a
+/// chain of edges. Gives the hulls as faces (with the mapping of the
+/// polygon they were grouped by) and marks the polygons taken in dead.
+fn merge_by_hulls(polys: &mut [Poly], verts: &[PVert]) -> Vec<Face> {
     let mut buckets: HashMap<(i64, i64, i64, i64), Vec<usize>> = HashMap::new();
     for (i, p) in polys
         .iter()
@@ -526,7 +623,7 @@ pub(crate) fn build_faces(
     }
     let mut bucket_list: Vec<Vec<usize>> = buckets.into_values().filter(|b| b.len() > 1).collect();
     bucket_list.sort_unstable();
-    let mut hulls: Vec<(Vec<PVert>, DVec3, f64, Affine)> = Vec::new();
+    let mut hulls: Vec<Face> = Vec::new();
     for bucket in bucket_list {
         let mut left: Vec<usize> = bucket;
         while let Some(&first) = left.first() {
@@ -558,40 +655,40 @@ pub(crate) fn build_faces(
                 .collect();
             let hull = convex_hull(&points, p.normal);
             if hull.len() >= 3 && (polygon_area(&hull) - area).abs() <= 1e-6 * area.max(1.0) {
-                hulls.push((hull, p.normal, p.dist, p.map));
+                hulls.push(Face {
+                    verts: hull,
+                    normal: p.normal,
+                    dist: p.dist,
+                    map: p.map,
+                });
                 for &j in &group {
                     polys[j].alive = false;
                 }
             }
         }
     }
+    hulls
+}
 
-    let slivers = polys.iter().filter(|p| p.alive && p.sliver).count() as u64;
-    let faces = polys
+/// The last stage of [`build_faces`]: the live polygons, then the hulls,
+/// as faces, each with its texture mapping fitted anew from its largest
+/// fan triangle ([`fit_polygon`]; the mapping it had where that fails).
+fn into_faces(polys: Vec<Poly>, hulls: Vec<Face>, verts: &[PVert]) -> Vec<Face> {
+    polys
         .into_iter()
         .filter(|p| p.alive)
-        .map(|p| {
-            let fverts: Vec<PVert> = p.idx.iter().map(|&i| verts[i as usize]).collect();
-            let map = fit_polygon(&fverts, |v| v.uv).unwrap_or(p.map);
-            Face {
-                verts: fverts,
-                normal: p.normal,
-                dist: p.dist,
-                map,
-            }
+        .map(|p| Face {
+            verts: p.idx.iter().map(|&i| verts[i as usize]).collect(),
+            normal: p.normal,
+            dist: p.dist,
+            map: p.map,
         })
-        .chain(hulls.into_iter().map(|(hull, normal, dist, map)| {
-            let map = fit_polygon(&hull, |v| v.uv).unwrap_or(map);
-            Face {
-                verts: hull,
-                normal,
-                dist,
-                map,
-            }
-        }))
-        .collect::<Vec<Face>>();
-    lost.faces += faces.iter().map(|f| polygon_area(&f.verts)).sum::<f64>();
-    (faces, slivers, bad, remapped)
+        .chain(hulls)
+        .map(|mut face| {
+            face.map = fit_polygon(&face.verts, |v| v.uv).unwrap_or(face.map);
+            face
+        })
+        .collect()
 }
 
 /// The convex hull of points on a plane, counter-clockwise about `normal`,
@@ -1016,22 +1113,27 @@ pub(crate) fn surface_pieces(
         warnings: Warnings::default(),
     };
     let shader = &bsp.shaders[s.shader as usize].name;
-    let (faces, slivers, bad, remapped) = build_faces(&verts, &front, &tris, &mut out.area);
-    if remapped > 0 {
+    let BuiltFaces {
+        faces,
+        slivers_alone,
+        bad_triangles,
+        remapped_vertices,
+    } = build_faces(&verts, &front, &tris, &mut out.area);
+    if remapped_vertices > 0 {
         out.warnings.add(Warning::BadTexcoords, || {
             format!(
-                "surface {si} ({shader}): {remapped} vertices with texture or light-map coordinates out of range; projected on their plane at 1 texel per unit"
+                "surface {si} ({shader}): {remapped_vertices} vertices with texture or light-map coordinates out of range; projected on their plane at 1 texel per unit"
             )
         });
     }
-    for _ in 0..slivers {
+    for _ in 0..slivers_alone {
         out.warnings.add(Warning::SliverAlone, || {
             format!(
                 "surface {si} ({shader}): a sliver triangle fits no neighbour; kept with its own mapping"
             )
         });
     }
-    for _ in 0..bad {
+    for _ in 0..bad_triangles {
         out.warnings.add(Warning::BadGeometry, || {
             format!("surface {si} ({shader}): a triangle out of range dropped")
         });
@@ -1118,7 +1220,7 @@ mod tests {
             pv(0.0, 50.0, 1.0),
         ];
         let front = [DVec3::Z; 4];
-        let (faces, _, _, _) = build_faces(
+        let BuiltFaces { faces, .. } = build_faces(
             &v,
             &front,
             &[[0, 1, 2], [0, 2, 3]],
@@ -1154,7 +1256,8 @@ mod tests {
             [3, 4, 7],
             [3, 7, 6],
         ];
-        let (faces, _, _, _) = build_faces(&v, &[DVec3::Z; 8], &tris, &mut AreaLoss::default());
+        let BuiltFaces { faces, .. } =
+            build_faces(&v, &[DVec3::Z; 8], &tris, &mut AreaLoss::default());
         assert!(faces.len() >= 2 && faces.len() <= 3);
         let total: f64 = faces.iter().map(|f| polygon_area(&f.verts)).sum();
         assert!((total - 300.0).abs() < 1e-6);
@@ -1168,7 +1271,7 @@ mod tests {
             pv(600.0, 300.0, 1.0),
             pv(0.0, 300.0, 1.0),
         ];
-        let (faces, _, _, _) = build_faces(
+        let BuiltFaces { faces, .. } = build_faces(
             &v,
             &[DVec3::Z; 4],
             &[[0, 1, 2], [0, 2, 3]],
@@ -1219,7 +1322,7 @@ mod tests {
             pv(10.0, 0.0, 1000.0),
             pv(10.0, 10.0, 1000.0),
         ];
-        let (mut faces, _, _, _) =
+        let BuiltFaces { mut faces, .. } =
             build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]], &mut AreaLoss::default());
         let mut w = Warnings::default();
         control_density(&mut faces[0], DensityMode::Native, 16.0, &mut w, || {
@@ -1232,7 +1335,7 @@ mod tests {
     #[test]
     fn ideal_density_gives_square_texels() {
         let v = [pv(0.0, 0.0, 3.0), pv(10.0, 0.0, 3.0), pv(10.0, 10.0, 3.0)];
-        let (mut faces, _, _, _) =
+        let BuiltFaces { mut faces, .. } =
             build_faces(&v, &[DVec3::Z; 3], &[[0, 1, 2]], &mut AreaLoss::default());
         let mut w = Warnings::default();
         control_density(&mut faces[0], DensityMode::Ideal(2.0), 16.0, &mut w, || {

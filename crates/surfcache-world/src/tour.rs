@@ -79,13 +79,14 @@
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::f32::consts::{PI, TAU};
+use std::ops::Range;
 
 use glam::{Vec2, Vec3};
 
 use crate::camera::{CameraKey, CameraPath};
 use crate::entities::SpawnPoint;
 use crate::scene::Scene;
-use crate::solid::{STANDABLE, Solid, Span};
+use crate::solid::{JumpPad, STANDABLE, Solid, Span};
 
 /// How a tour is planned and travelled.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -434,267 +435,532 @@ fn plan_stops(
     if solid.is_empty() {
         return Err(TourError::NoBrushes);
     }
-    let o = options;
-    let (lo, hi) = solid.bounds();
-    // The lattice: at most 2^18 lines (a map wider than 16 000 units gets
-    // wider spacing).
-    let mut spacing = o.spacing;
-    while ((hi.x - lo.x) / spacing + 1.0) * ((hi.y - lo.y) / spacing + 1.0) > (1 << 18) as f32 {
-        spacing *= 2.0;
-    }
-    let nx = ((hi.x - lo.x) / spacing) as usize + 1;
-    let ny = ((hi.y - lo.y) / spacing) as usize + 1;
-    let line = |i: usize, j: usize| {
+    let mut planner = Planner::floors(solid, options);
+    planner.walking_steps();
+    planner.jump_pads();
+    planner.teleporters();
+    let candidates = planner.candidates(spawns, waypoints)?;
+    let order = planner.order(&candidates)?;
+    let route = planner.straighten(&candidates, &order);
+
+    let stops: Vec<usize> = order.sequence.iter().map(|&a| order.usable[a]).collect();
+    let left_out = (0..spawns.len())
+        .filter(|&i| !stops.contains(&order.same_as[i]))
+        .collect();
+    let visits = stops
+        .iter()
+        .copied()
+        .filter(|&i| i < spawns.len())
+        .collect();
+    Ok(Tour {
+        route: route.corners,
+        visits,
+        left_out,
+        made_from: candidates.made_from,
+        stops: stops.len(),
+        standing_places: planner.standing,
+        pinned: route.pinned,
+        cut_after: route.cut_after,
+        options: *options,
+    })
+}
+
+/// The lattice of vertical lines the floors are found on (step 1), and per
+/// line where its standing places are among the graph's nodes.
+struct Lattice {
+    /// The solid space's lower corner.
+    lo: Vec3,
+    /// Distance between lines: [`TourOptions::spacing`], doubled until
+    /// there are at most 2^18 lines (a map wider than 16 000 units gets
+    /// wider spacing).
+    spacing: f32,
+    nx: usize,
+    ny: usize,
+    /// Per line, row by row: the first of its standing places in
+    /// [`Graph::points`] and how many it has.
+    lines: Vec<(u32, u32)>,
+}
+
+impl Lattice {
+    /// The `(x, y)` of the line in column `i`, row `j`.
+    fn line(&self, i: usize, j: usize) -> Vec2 {
         Vec2::new(
-            lo.x + (i as f32 + 0.5) * spacing,
-            lo.y + (j as f32 + 0.5) * spacing,
+            self.lo.x + (i as f32 + 0.5) * self.spacing,
+            self.lo.y + (j as f32 + 0.5) * self.spacing,
         )
-    };
-    let mut graph = Graph {
-        points: Vec::new(),
-        cramped: Vec::new(),
-        cuts: Vec::new(),
-        edges: Vec::new(),
-    };
-    // Per line, the range of its standing places in `graph.points`.
-    let mut lines: Vec<(u32, u32)> = Vec::with_capacity(nx * ny);
-    for j in 0..ny {
-        for i in 0..nx {
-            let p = line(i, j);
-            let first = graph.points.len() as u32;
-            for eye in standing_places(solid, p.x, p.y, o) {
-                graph.add(eye, !solid.point_clear(eye, ROOMY * o.clearance));
-            }
-            lines.push((first, graph.points.len() as u32 - first));
-        }
     }
-    let standing = graph.points.len();
-    let mut drops: Vec<(u32, u32)> = Vec::new();
-    let places = |i: usize, j: usize| {
-        let (first, count) = lines[j * nx + i];
+
+    /// The standing places of the line in column `i`, row `j`.
+    fn places(&self, i: usize, j: usize) -> Range<u32> {
+        let (first, count) = self.lines[j * self.nx + i];
         first..first + count
-    };
-    for j in 0..ny {
-        for i in 0..nx {
-            for (di, dj) in [(1isize, 0isize), (0, 1), (1, 1), (-1, 1)] {
-                let (ni, nj) = (i as isize + di, j as isize + dj);
-                if ni < 0 || ni >= nx as isize || nj >= ny as isize {
-                    continue;
-                }
-                for a in places(i, j) {
-                    for b in places(ni as usize, nj as usize) {
-                        let (pa, pb) = (graph.points[a as usize], graph.points[b as usize]);
-                        let h = pa.truncate().distance(pb.truncate());
-                        if (pa.z - pb.z).abs() <= o.max_rise(h) {
-                            if solid.segment_clear(pa, pb, o.clearance) {
-                                graph.join(a, b);
-                            }
-                        } else if (pa.z - pb.z).abs() <= MAX_DROP {
-                            // Off a ledge: forward at the upper eye's
-                            // height, then down.
-                            let (hi_, lo_) = if pa.z > pb.z { (a, b) } else { (b, a) };
-                            drops.push((hi_, lo_));
-                        }
-                    }
-                }
-            }
-        }
     }
-    for (hi_, lo_) in drops {
-        let (ph, pl) = (graph.points[hi_ as usize], graph.points[lo_ as usize]);
-        let over = Vec3::new(pl.x, pl.y, ph.z);
-        if solid.segment_clear(ph, over, o.clearance) && solid.segment_clear(over, pl, o.clearance)
-        {
-            let w = graph.add(over, false);
-            graph.link(hi_, w);
-            graph.link(w, lo_);
-        }
-    }
-    // The places on the lattice lines within `r` lines of `p`.
-    let around = |p: Vec3, r: isize| -> Vec<u32> {
+
+    /// The places on the lattice lines within `r` lines of `p`.
+    fn around(&self, p: Vec3, r: isize) -> Vec<u32> {
+        let (nx, ny) = (self.nx, self.ny);
         // Clamped to just outside the lattice, so that a place far off it
         // (a spawn point at 10³⁰) finds nothing rather than overflows.
         let line_of = |x: f32, n: usize| {
             x.floor()
                 .clamp(-(r as f32) - 2.0, (n as isize + r + 1) as f32) as isize
         };
-        let ci = line_of((p.x - lo.x) / spacing - 0.5, nx);
-        let cj = line_of((p.y - lo.y) / spacing - 0.5, ny);
+        let ci = line_of((p.x - self.lo.x) / self.spacing - 0.5, nx);
+        let cj = line_of((p.y - self.lo.y) / self.spacing - 0.5, ny);
         let mut out = Vec::new();
         for j in cj - r..=cj + 1 + r {
             for i in ci - r..=ci + 1 + r {
                 if i >= 0 && j >= 0 && i < nx as isize && j < ny as isize {
-                    let (first, count) = lines[j as usize * nx + i as usize];
-                    out.extend(first..first + count);
+                    out.extend(self.places(i as usize, j as usize));
                 }
             }
         }
         out
-    };
-    // A standing place off the lattice, joined both ways to those around.
-    let attach = |graph: &mut Graph, eye: Vec3| -> u32 {
-        let node = graph.add(eye, false);
-        for b in around(eye, 1) {
+    }
+}
+
+/// What the planning steps share: the solid space and the options, the
+/// lattice, and the walkable graph built on it.
+struct Planner<'a> {
+    solid: &'a Solid,
+    o: &'a TourOptions,
+    lattice: Lattice,
+    graph: Graph,
+    /// How many of the graph's first nodes are the lattice's standing
+    /// places (the nodes added later are drops, arcs and places off the
+    /// lattice).
+    standing: usize,
+}
+
+/// The places a tour may stop at, one per candidate: the spawn points
+/// first, then (where a fallback is asked for and needed) the map's other
+/// named places, the teleporters' destinations and places over its open
+/// space.
+struct Candidates {
+    /// Where each candidate is (a spawn point's origin, not its eye).
+    origins: Vec<Vec3>,
+    /// Each candidate's node in the graph; `None` where it does not stand
+    /// in clear space.
+    nodes: Vec<Option<u32>>,
+    /// What the candidates beyond the spawn points were taken from.
+    made_from: TourSource,
+}
+
+/// A stop's shortest-walk tree: the distances to the other stops, the
+/// farthest place it reaches, the predecessors (4 bytes a node, kept for
+/// every stop).
+struct Tree {
+    to_spawn: Vec<f32>,
+    farthest: u32,
+    pred: Vec<u32>,
+}
+
+/// What step 3 gives: the stops, the walks between them, and the order
+/// they are visited in.
+struct Order {
+    /// Per candidate, the first candidate at its place (itself if it is
+    /// the first): spawn points at one place (a deathmatch and a team
+    /// spawn point, say) are one stop.
+    same_as: Vec<usize>,
+    /// The candidates that are stops: in clear space, the first at their
+    /// place.
+    usable: Vec<usize>,
+    /// Per stop (index into `usable`), its shortest-walk tree.
+    trees: Vec<Tree>,
+    /// Indexes into `usable` in the order visited, a closed loop.
+    sequence: Vec<usize>,
+}
+
+impl Order {
+    /// The walk from stop `a` to stop `b` (indexes into `usable`);
+    /// infinite where none leads there.
+    fn reach(&self, a: usize, b: usize) -> f32 {
+        self.trees[a].to_spawn[b]
+    }
+}
+
+/// What step 4 gives, per corner of the route: its eye position, whether
+/// it is a stop (pinned), whether the tour cuts from it to the next.
+#[derive(Default)]
+struct Route {
+    corners: Vec<Vec3>,
+    pinned: Vec<bool>,
+    cut_after: Vec<bool>,
+}
+
+impl Route {
+    fn push(&mut self, p: Vec3, pinned: bool, cut_after: bool) {
+        self.corners.push(p);
+        self.pinned.push(pinned);
+        self.cut_after.push(cut_after);
+    }
+}
+
+/// Which of the candidates (`origins` with their `nodes`) stand in clear
+/// space, of those at one place only the first.
+fn distinct_usable(origins: &[Vec3], nodes: &[Option<u32>]) -> Vec<usize> {
+    (0..origins.len())
+        .filter(|&i| nodes[i].is_some() && !(0..i).any(|j| origins[j].distance(origins[i]) < 1.0))
+        .collect()
+}
+
+impl<'a> Planner<'a> {
+    /// Step 1, floors: takes the solid space and the options; gives the
+    /// lattice and a graph of its standing places, with no steps yet.
+    fn floors(solid: &'a Solid, o: &'a TourOptions) -> Planner<'a> {
+        let (lo, hi) = solid.bounds();
+        // The lattice: at most 2^18 lines.
+        let mut spacing = o.spacing;
+        while ((hi.x - lo.x) / spacing + 1.0) * ((hi.y - lo.y) / spacing + 1.0) > (1 << 18) as f32 {
+            spacing *= 2.0;
+        }
+        let nx = ((hi.x - lo.x) / spacing) as usize + 1;
+        let ny = ((hi.y - lo.y) / spacing) as usize + 1;
+        let mut lattice = Lattice {
+            lo,
+            spacing,
+            nx,
+            ny,
+            lines: Vec::with_capacity(nx * ny),
+        };
+        let mut graph = Graph {
+            points: Vec::new(),
+            cramped: Vec::new(),
+            cuts: Vec::new(),
+            edges: Vec::new(),
+        };
+        for j in 0..ny {
+            for i in 0..nx {
+                let p = lattice.line(i, j);
+                let first = graph.points.len() as u32;
+                for eye in standing_places(solid, p.x, p.y, o) {
+                    graph.add(eye, !solid.point_clear(eye, ROOMY * o.clearance));
+                }
+                lattice
+                    .lines
+                    .push((first, graph.points.len() as u32 - first));
+            }
+        }
+        let standing = graph.points.len();
+        Planner {
+            solid,
+            o,
+            lattice,
+            graph,
+            standing,
+        }
+    }
+
+    /// Step 2, steps on the lattice: joins the standing places of
+    /// neighbouring lines both ways where a player walks between them, and
+    /// one way, through a node over the lower one, where the lower one is a
+    /// drop off a ledge.
+    fn walking_steps(&mut self) {
+        let (solid, o) = (self.solid, self.o);
+        let (nx, ny) = (self.lattice.nx, self.lattice.ny);
+        let graph = &mut self.graph;
+        let mut drops: Vec<(u32, u32)> = Vec::new();
+        for j in 0..ny {
+            for i in 0..nx {
+                for (di, dj) in [(1isize, 0isize), (0, 1), (1, 1), (-1, 1)] {
+                    let (ni, nj) = (i as isize + di, j as isize + dj);
+                    if ni < 0 || ni >= nx as isize || nj >= ny as isize {
+                        continue;
+                    }
+                    for a in self.lattice.places(i, j) {
+                        for b in self.lattice.places(ni as usize, nj as usize) {
+                            let (pa, pb) = (graph.points[a as usize], graph.points[b as usize]);
+                            let h = pa.truncate().distance(pb.truncate());
+                            if (pa.z - pb.z).abs() <= o.max_rise(h) {
+                                if solid.segment_clear(pa, pb, o.clearance) {
+                                    graph.join(a, b);
+                                }
+                            } else if (pa.z - pb.z).abs() <= MAX_DROP {
+                                // Off a ledge: forward at the upper eye's
+                                // height, then down.
+                                let (hi_, lo_) = if pa.z > pb.z { (a, b) } else { (b, a) };
+                                drops.push((hi_, lo_));
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        for (hi_, lo_) in drops {
+            let (ph, pl) = (graph.points[hi_ as usize], graph.points[lo_ as usize]);
+            let over = Vec3::new(pl.x, pl.y, ph.z);
+            if solid.segment_clear(ph, over, o.clearance)
+                && solid.segment_clear(over, pl, o.clearance)
+            {
+                let w = graph.add(over, false);
+                graph.link(hi_, w);
+                graph.link(w, lo_);
+            }
+        }
+    }
+
+    /// Step 2, jump pads: from the places around each pad, along the
+    /// throw's arc, to the places where it lands ([`Planner::throw`]).
+    fn jump_pads(&mut self) {
+        let solid = self.solid;
+        for pad in solid.jump_pads() {
+            self.throw(pad);
+        }
+    }
+
+    /// Adds a jump pad's arc to the graph: the places around the pad lead
+    /// to the arc's start, the arc's points lead one to the next while both
+    /// the eye and the feet stay clear, and its last point leads to the
+    /// places where it comes down.
+    fn throw(&mut self, pad: &JumpPad) {
+        let (solid, o) = (self.solid, self.o);
+        let eye_above_origin = o.eye_height - 24.0;
+        let feet = |p: Vec3| p - Vec3::Z * (o.eye_height - 6.0);
+        let mut arc: Vec<Vec3> = Vec::new();
+        let mut t = 0.0f32;
+        while t < 4.0 {
+            let Some(p) = pad.at(t) else { return };
+            let eye = p + Vec3::Z * eye_above_origin;
+            if let Some(&prev) = arc.last() {
+                if !(solid.segment_clear(prev, eye, o.clearance * 0.5)
+                    && solid.segment_clear(feet(prev), feet(eye), 2.0))
+                {
+                    break;
+                }
+            } else if !solid.point_clear(eye, o.clearance * 0.5) {
+                return;
+            }
+            arc.push(eye);
+            t += THROW_STEP;
+        }
+        if arc.len() < 3 {
+            return;
+        }
+        let graph = &mut self.graph;
+        let nodes: Vec<u32> = arc.iter().map(|&p| graph.add(p, false)).collect();
+        for w in nodes.windows(2) {
+            graph.link(w[0], w[1]);
+        }
+        let start = arc[0];
+        for b in self.lattice.around(start, 1) {
             let pb = graph.points[b as usize];
+            if (pb.z - start.z).abs() <= o.max_rise(pb.truncate().distance(start.truncate()))
+                && solid.segment_clear(pb, start, o.clearance * 0.5)
+            {
+                graph.link(b, nodes[0]);
+            }
+        }
+        let end = *arc.last().expect("three or more");
+        for b in self.lattice.around(end, 1) {
+            let pb = graph.points[b as usize];
+            if pb.z <= end.z + 24.0
+                && end.z - pb.z <= MAX_DROP
+                && solid.segment_clear(end, pb, o.clearance * 0.5)
+            {
+                graph.link(*nodes.last().expect("three or more"), b);
+            }
+        }
+    }
+
+    /// Step 2, teleporters: from the place in each trigger to the place at
+    /// its destination, a cut (where both stand in clear space).
+    fn teleporters(&mut self) {
+        let (solid, o) = (self.solid, self.o);
+        for t in solid.teleporters() {
+            if let (Some(from), Some(to)) = (
+                spawn_eye(solid, t.origin, o),
+                spawn_eye(solid, t.destination, o),
+            ) {
+                let (a, b) = (self.attach(from), self.attach(to));
+                self.graph.edges[a as usize].push((b, TELEPORT_COST));
+                self.graph.cuts.push((a, b));
+            }
+        }
+    }
+
+    /// A standing place off the lattice, joined both ways to those around
+    /// it: its node.
+    fn attach(&mut self, eye: Vec3) -> u32 {
+        let (solid, o) = (self.solid, self.o);
+        let node = self.graph.add(eye, false);
+        for b in self.lattice.around(eye, 1) {
+            let pb = self.graph.points[b as usize];
             let h = eye.truncate().distance(pb.truncate());
             if (eye.z - pb.z).abs() <= o.max_rise(h)
                 && solid.segment_clear(eye, pb, o.clearance * 0.5)
             {
-                graph.join(node, b);
+                self.graph.join(node, b);
             }
         }
         node
-    };
-    // Jump pads: from the places around the pad, along the throw's arc, to
-    // the places where it lands.
-    for pad in solid.jump_pads() {
-        throw(solid, &mut graph, pad, o, &around);
     }
-    // Teleporters: from the trigger to the destination, a cut.
-    for t in solid.teleporters() {
-        if let (Some(from), Some(to)) = (
-            spawn_eye(solid, t.origin, o),
-            spawn_eye(solid, t.destination, o),
-        ) {
-            let (a, b) = (attach(&mut graph, from), attach(&mut graph, to));
-            graph.edges[a as usize].push((b, TELEPORT_COST));
-            graph.cuts.push((a, b));
+
+    /// The node of a player put at `origin` ([`spawn_eye`], [`attach`](Self::attach)),
+    /// `None` where it does not stand in clear space.
+    fn place(&mut self, origin: Vec3) -> Option<u32> {
+        spawn_eye(self.solid, origin, self.o).map(|eye| self.attach(eye))
+    }
+
+    /// Step 2, spawn points, and step 3's fallback: takes the spawn points
+    /// and, where a fallback is asked for, the map's other named places;
+    /// gives the candidate stops, each joined to the places around it.
+    /// The spawn points come first; where fewer than two are usable and a
+    /// fallback is asked for, [`Planner::fallback`] adds more.
+    fn candidates(
+        &mut self,
+        spawns: &[SpawnPoint],
+        waypoints: Option<&[SpawnPoint]>,
+    ) -> Result<Candidates, TourError> {
+        let mut nodes: Vec<Option<u32>> = Vec::with_capacity(spawns.len());
+        for s in spawns {
+            nodes.push(self.place(Vec3::from(s.origin)));
         }
+        let mut c = Candidates {
+            origins: spawns.iter().map(|s| Vec3::from(s.origin)).collect(),
+            nodes,
+            made_from: TourSource::SpawnPoints,
+        };
+        if let Some(waypoints) = waypoints
+            && distinct_usable(&c.origins, &c.nodes).len() < 2
+        {
+            self.fallback(waypoints, &mut c)?;
+        }
+        Ok(c)
     }
-    // Spawn points, joined to the standing places around them.
-    let mut spawn_node: Vec<Option<u32>> = Vec::with_capacity(spawns.len());
-    for s in spawns {
-        spawn_node
-            .push(spawn_eye(solid, Vec3::from(s.origin), o).map(|eye| attach(&mut graph, eye)));
-    }
-    // The stops: the spawn points first; where fewer than two are usable
-    // (and a fallback is asked for), the map's other places, then places
-    // over its open space.
-    let mut origins: Vec<Vec3> = spawns.iter().map(|s| Vec3::from(s.origin)).collect();
-    let distinct_usable = |origins: &[Vec3], nodes: &[Option<u32>]| -> Vec<usize> {
-        (0..origins.len())
-            .filter(|&i| {
-                nodes[i].is_some() && !(0..i).any(|j| origins[j].distance(origins[i]) < 1.0)
-            })
-            .collect()
-    };
-    let mut made_from = TourSource::SpawnPoints;
-    if let Some(waypoints) = waypoints
-        && distinct_usable(&origins, &spawn_node).len() < 2
-    {
-        made_from = TourSource::Entities;
+
+    /// Step 3's fallback, for fewer than two usable spawn points: adds to
+    /// `c` the map's other places (`waypoints`, the teleporters'
+    /// destinations), then, where those are too few for a tour of
+    /// [`TourOptions::min_spawns`], places over the open space, farthest
+    /// first. An error where still fewer than two are usable.
+    fn fallback(&mut self, waypoints: &[SpawnPoint], c: &mut Candidates) -> Result<(), TourError> {
+        let (solid, o) = (self.solid, self.o);
+        c.made_from = TourSource::Entities;
         let extra = waypoints
             .iter()
             .map(|w| Vec3::from(w.origin))
             .chain(solid.teleporters().iter().map(|t| t.destination));
         for origin in extra {
-            spawn_node.push(spawn_eye(solid, origin, o).map(|eye| attach(&mut graph, eye)));
-            origins.push(origin);
+            c.nodes.push(self.place(origin));
+            c.origins.push(origin);
         }
-        // Too few named places for a tour of `min_spawns`: places over the
-        // open space join them, farthest first.
-        let seeds: Vec<u32> = distinct_usable(&origins, &spawn_node)
+        let seeds: Vec<u32> = distinct_usable(&c.origins, &c.nodes)
             .iter()
-            .filter_map(|&i| spawn_node[i])
+            .filter_map(|&i| c.nodes[i])
             .collect();
         if seeds.len() < o.min_spawns.max(2) {
-            let min_gap = 2.0 * std::f32::consts::SQRT_2 * spacing;
-            let more = open_space_stops(&graph, standing, &seeds, o.min_spawns.max(2), min_gap);
+            let min_gap = 2.0 * std::f32::consts::SQRT_2 * self.lattice.spacing;
+            let more = open_space_stops(
+                &self.graph,
+                self.standing,
+                &seeds,
+                o.min_spawns.max(2),
+                min_gap,
+            );
             if !more.is_empty() {
-                made_from = TourSource::OpenSpace;
+                c.made_from = TourSource::OpenSpace;
             }
             for node in more {
-                spawn_node.push(Some(node));
-                origins.push(graph.points[node as usize]);
+                c.nodes.push(Some(node));
+                c.origins.push(self.graph.points[node as usize]);
             }
         }
-        if distinct_usable(&origins, &spawn_node).len() < 2 {
-            return Err(TourError::NoOpenSpace(standing));
+        if distinct_usable(&c.origins, &c.nodes).len() < 2 {
+            return Err(TourError::NoOpenSpace(self.standing));
         }
+        Ok(())
     }
 
-    // Distances between stops; regions of stops that reach each other.
-    // Spawn points at one place (a deathmatch and a team spawn point, say)
-    // are one stop.
-    let same_as: Vec<usize> = (0..origins.len())
-        .map(|i| {
-            (0..i)
-                .find(|&j| origins[j].distance(origins[i]) < 1.0)
-                .unwrap_or(i)
-        })
-        .collect();
-    let usable: Vec<usize> = (0..origins.len())
-        .filter(|&i| spawn_node[i].is_some() && same_as[i] == i)
-        .collect();
-    // Per spawn point, its shortest-walk tree: the distances to the other
-    // spawn points, the farthest place it reaches, the predecessors (4
-    // bytes a node, kept for every spawn point).
-    struct Tree {
-        to_spawn: Vec<f32>,
-        farthest: u32,
-        pred: Vec<u32>,
-    }
-    let mut trees: Vec<Tree> = Vec::with_capacity(usable.len());
-    for &i in &usable {
-        let start = spawn_node[i].expect("usable");
-        let (dist, pred) = graph.dijkstra(start);
-        let farthest = (0..dist.len())
-            .filter(|&n| dist[n].is_finite())
-            .max_by(|&x, &y| dist[x].total_cmp(&dist[y]))
-            .map_or(start, |n| n as u32);
-        let to_spawn = usable
-            .iter()
-            .map(|&j| dist[spawn_node[j].expect("usable") as usize])
+    /// Step 3, order: takes the candidates; gives the stops among them,
+    /// the shortest walks (Dijkstra) from each, and a closed visiting
+    /// order. Where no walk leads from one stop to the next, the tour cuts
+    /// (as a teleporter would); the order keeps cuts few. An error where
+    /// fewer than two candidates are usable.
+    fn order(&self, c: &Candidates) -> Result<Order, TourError> {
+        let origins = &c.origins;
+        let same_as: Vec<usize> = (0..origins.len())
+            .map(|i| {
+                (0..i)
+                    .find(|&j| origins[j].distance(origins[i]) < 1.0)
+                    .unwrap_or(i)
+            })
             .collect();
-        trees.push(Tree {
-            to_spawn,
-            farthest,
-            pred,
-        });
-    }
-    let reach = |a: usize, b: usize| trees[a].to_spawn[b];
-    if usable.len() < 2 {
-        return Err(TourError::TooFewSpawnPoints(usable.len()));
-    }
-    // Where no walk leads from one spawn point to the next, the tour cuts
-    // (as a teleporter would); the order keeps cuts few.
-    let cost = |a: usize, b: usize| {
-        let d = reach(a, b);
-        if d.is_finite() { d } else { CUT_COST }
-    };
-    let all: Vec<usize> = (0..usable.len()).collect();
-    let order = closed_order(&all, &cost);
-
-    // Legs along the lattice, each pulled taut.
-    let mut route: Vec<Vec3> = Vec::new();
-    let mut pinned: Vec<bool> = Vec::new();
-    let mut cut_after: Vec<bool> = Vec::new();
-    for k in 0..order.len() {
-        let (a, b) = (order[k], order[(k + 1) % order.len()]);
-        let pred = &trees[a].pred;
-        let start = spawn_node[usable[a]].expect("usable");
-        let cut = !reach(a, b).is_finite();
-        // Before a cut, the camera walks to the farthest place it can reach
-        // (so that a spawn point shut in by doors is still walked from).
-        let end = if cut {
-            trees[a].farthest
-        } else {
-            spawn_node[usable[b]].expect("usable")
+        let usable: Vec<usize> = (0..origins.len())
+            .filter(|&i| c.nodes[i].is_some() && same_as[i] == i)
+            .collect();
+        let mut trees: Vec<Tree> = Vec::with_capacity(usable.len());
+        for &i in &usable {
+            let start = c.nodes[i].expect("usable");
+            let (dist, pred) = self.graph.dijkstra(start);
+            let farthest = (0..dist.len())
+                .filter(|&n| dist[n].is_finite())
+                .max_by(|&x, &y| dist[x].total_cmp(&dist[y]))
+                .map_or(start, |n| n as u32);
+            let to_spawn = usable
+                .iter()
+                .map(|&j| dist[c.nodes[j].expect("usable") as usize])
+                .collect();
+            trees.push(Tree {
+                to_spawn,
+                farthest,
+                pred,
+            });
+        }
+        if usable.len() < 2 {
+            return Err(TourError::TooFewSpawnPoints(usable.len()));
+        }
+        let cost = |a: usize, b: usize| {
+            let d = trees[a].to_spawn[b];
+            if d.is_finite() { d } else { CUT_COST }
         };
-        if end == start {
-            route.push(graph.points[start as usize]);
-            pinned.push(true);
-            cut_after.push(true);
-            continue;
+        let all: Vec<usize> = (0..usable.len()).collect();
+        let sequence = closed_order(&all, &cost);
+        Ok(Order {
+            same_as,
+            usable,
+            trees,
+            sequence,
+        })
+    }
+
+    /// Step 4, straightening: takes the candidates and the order; gives
+    /// the route, each leg's walk along the lattice pulled taut
+    /// ([`Planner::leg`]). Before a cut, the camera walks to the farthest
+    /// place it can reach (so that a spawn point shut in by doors is still
+    /// walked from).
+    fn straighten(&self, c: &Candidates, order: &Order) -> Route {
+        let mut route = Route::default();
+        let n = order.sequence.len();
+        for k in 0..n {
+            let (a, b) = (order.sequence[k], order.sequence[(k + 1) % n]);
+            let pred = &order.trees[a].pred;
+            let start = c.nodes[order.usable[a]].expect("usable");
+            let cut = !order.reach(a, b).is_finite();
+            let end = if cut {
+                order.trees[a].farthest
+            } else {
+                c.nodes[order.usable[b]].expect("usable")
+            };
+            if end == start {
+                route.push(self.graph.points[start as usize], true, true);
+                continue;
+            }
+            let mut walk = vec![end];
+            while *walk.last().expect("non-empty") != start {
+                walk.push(pred[*walk.last().expect("non-empty") as usize]);
+            }
+            walk.reverse();
+            self.leg(&walk, cut, &mut route);
         }
-        let mut walk = vec![end];
-        while *walk.last().expect("non-empty") != start {
-            walk.push(pred[*walk.last().expect("non-empty") as usize]);
-        }
-        walk.reverse();
-        // The walk in pieces split at teleporters, each pulled taut; the
-        // last point of the last piece is the next leg's first (unless the
-        // leg ends in a cut).
+        route
+    }
+
+    /// One leg of step 4: `walk` (nodes from a stop) in pieces split at
+    /// teleporters, each pulled taut, added to `route`. The last point of
+    /// the last piece is the next leg's first, so it is left out unless
+    /// the leg ends in a cut.
+    fn leg(&self, walk: &[u32], cut: bool, route: &mut Route) {
+        let graph = &self.graph;
         let mut pieces: Vec<Vec<Vec3>> = vec![Vec::new()];
         for (i, &n) in walk.iter().enumerate() {
             pieces
@@ -711,38 +977,20 @@ fn plan_stops(
         let count = pieces.len();
         for (pi, piece) in pieces.iter().enumerate() {
             let last_piece = pi + 1 == count;
-            let taut = pull_taut(solid, piece, &[ROOMY * o.clearance, o.clearance]);
+            let taut = pull_taut(
+                self.solid,
+                piece,
+                &[ROOMY * self.o.clearance, self.o.clearance],
+            );
             for (qi, &p) in taut.iter().enumerate() {
                 let last_point = qi + 1 == taut.len();
                 if last_piece && last_point && !cut {
                     break;
                 }
-                route.push(p);
-                pinned.push(pi == 0 && qi == 0);
-                cut_after.push(last_point && (!last_piece || cut));
+                route.push(p, pi == 0 && qi == 0, last_point && (!last_piece || cut));
             }
         }
     }
-    let stops: Vec<usize> = order.iter().map(|&a| usable[a]).collect();
-    let left_out = (0..spawns.len())
-        .filter(|&i| !stops.contains(&same_as[i]))
-        .collect();
-    let visits = stops
-        .iter()
-        .copied()
-        .filter(|&i| i < spawns.len())
-        .collect();
-    Ok(Tour {
-        route,
-        visits,
-        left_out,
-        made_from,
-        stops: stops.len(),
-        standing_places: standing,
-        pinned,
-        cut_after,
-        options: *o,
-    })
 }
 
 /// Standing places (indexes of `graph`, among its first `standing`: the
@@ -956,51 +1204,81 @@ impl Tour {
     /// doc](self)). `solid` must be the one the tour was planned on: the
     /// rounded corners are checked against it.
     pub fn camera_path(&self, solid: &Solid) -> CameraPath {
-        let o = &self.options;
-        let q = &self.route;
+        let corners: Vec<Corner> = (0..self.route.len())
+            .map(|k| self.corner(solid, k))
+            .collect();
+        let pts = self.dense_points(&corners);
+        let views = Views::along(&pts, &self.options);
+        let speeds = views.speeds(&pts, &self.options);
+        let keys = views.keys(&pts, &speeds, &self.options);
+        let length = views.len.iter().sum();
+        CameraPath::from_keys(keys, self.route.clone(), length)
+    }
+
+    /// Step 5, corners: takes corner `k` of the route; gives where its arc
+    /// starts and ends (the largest radius whose arc is clear, halved from
+    /// [`TourOptions::corner_radius`]), or a stop where it is a cut, too
+    /// sharp, or has no clear arc.
+    fn corner(&self, solid: &Solid, k: usize) -> Corner {
+        let (o, q, cut) = (&self.options, &self.route, &self.cut_after);
         let n = q.len();
-        let cut = &self.cut_after;
-        // Each corner: where its arc starts and ends, or a stop.
-        let corner = |k: usize| -> (Vec3, Vec3, bool) {
-            let km = (k + n - 1) % n;
-            let (a, c, b) = (q[km], q[k], q[(k + 1) % n]);
-            if cut[k] || cut[km] {
-                return (c, c, true);
-            }
-            let (din, dout) = ((c - a).normalize_or_zero(), (b - c).normalize_or_zero());
-            let angle = din.dot(dout).clamp(-1.0, 1.0).acos();
-            if angle < 1e-3 {
-                return (c, c, false);
-            }
-            if angle > 2.4 {
-                return (c, c, true);
-            }
-            let mut r = o
-                .corner_radius
-                .min(0.45 * c.distance(a))
-                .min(0.45 * c.distance(b));
-            if self.pinned[k] {
-                // The arc passes within r/2 of its corner.
-                r = r.min(PINNED_RADIUS);
-            }
-            while r >= 4.0 {
-                let (p0, p2) = (c - din * r, c + dout * r);
-                let arc: Vec<Vec3> = (0..=ARC_STEPS).map(|s| bezier(p0, c, p2, s)).collect();
-                if arc
-                    .windows(2)
-                    .all(|w| solid.segment_clear(w[0], w[1], o.clearance * 0.5))
-                {
-                    return (p0, p2, false);
-                }
-                r *= 0.5;
-            }
-            (c, c, true)
+        let km = (k + n - 1) % n;
+        let (a, c, b) = (q[km], q[k], q[(k + 1) % n]);
+        let at_corner = |stop| Corner {
+            start: c,
+            end: c,
+            stop,
         };
-        let corners: Vec<(Vec3, Vec3, bool)> = (0..n).map(corner).collect();
-        // Dense points along the rounded route, at most 4 units apart.
+        if cut[k] || cut[km] {
+            return at_corner(true);
+        }
+        let (din, dout) = ((c - a).normalize_or_zero(), (b - c).normalize_or_zero());
+        let angle = din.dot(dout).clamp(-1.0, 1.0).acos();
+        if angle < 1e-3 {
+            return at_corner(false);
+        }
+        if angle > 2.4 {
+            return at_corner(true);
+        }
+        let mut r = o
+            .corner_radius
+            .min(0.45 * c.distance(a))
+            .min(0.45 * c.distance(b));
+        if self.pinned[k] {
+            // The arc passes within r/2 of its corner.
+            r = r.min(PINNED_RADIUS);
+        }
+        while r >= 4.0 {
+            let (p0, p2) = (c - din * r, c + dout * r);
+            let arc: Vec<Vec3> = (0..=ARC_STEPS).map(|s| bezier(p0, c, p2, s)).collect();
+            if arc
+                .windows(2)
+                .all(|w| solid.segment_clear(w[0], w[1], o.clearance * 0.5))
+            {
+                return Corner {
+                    start: p0,
+                    end: p2,
+                    stop: false,
+                };
+            }
+            r *= 0.5;
+        }
+        at_corner(true)
+    }
+
+    /// Step 5, the dense path: takes the corners; gives points along the
+    /// rounded route, at most 4 units apart, each marked a stop or the
+    /// start of a cut, without repeated points.
+    fn dense_points(&self, corners: &[Corner]) -> Vec<Pt> {
+        let (q, cut) = (&self.route, &self.cut_after);
+        let n = q.len();
         let mut pts: Vec<Pt> = Vec::new();
         for k in 0..n {
-            let (p0, p2, stop) = corners[k];
+            let Corner {
+                start: p0,
+                end: p2,
+                stop,
+            } = corners[k];
             if stop || p0 == p2 {
                 pts.push(Pt {
                     p: q[k],
@@ -1021,7 +1299,7 @@ impl Tour {
             }
             // The straight part to the next corner's start.
             let from = if stop || p0 == p2 { q[k] } else { p2 };
-            let to = corners[(k + 1) % n].0;
+            let to = corners[(k + 1) % n].start;
             let steps = (from.distance(to) / 4.0).ceil() as usize;
             for s in 1..steps {
                 pts.push(Pt {
@@ -1039,9 +1317,39 @@ impl Tour {
             }
             same
         });
+        pts
+    }
+}
+
+/// A rounded corner of the route: where its arc starts and ends (both the
+/// corner itself where it has no arc), or a stop.
+#[derive(Clone, Copy, Debug)]
+struct Corner {
+    start: Vec3,
+    end: Vec3,
+    /// The camera stops at the corner and turns in place.
+    stop: bool,
+}
+
+/// Per point of the dense path: the chord leaving it and the view along
+/// it.
+struct Views {
+    /// Length of the chord leaving each point (0 for a cut).
+    len: Vec<f32>,
+    /// The yaw of the path's direction, unwrapped along the path.
+    yaw: Vec<f32>,
+    /// The pitch of the path's slope, clamped and smoothed.
+    pitch: Vec<f32>,
+}
+
+impl Views {
+    /// Step 5, the view: takes the dense path; gives its chords and the
+    /// view along each. The view looks along the chord leaving a point;
+    /// across a cut, and up or down a vertical chord, the last direction
+    /// is kept. The pitch is smoothed over ±16 points (±64 units).
+    fn along(pts: &[Pt], o: &TourOptions) -> Views {
         let m = pts.len();
         let next = |i: usize| (i + 1) % m;
-        // Length of the chord leaving each point (0 for a cut).
         let len: Vec<f32> = (0..m)
             .map(|i| {
                 if pts[i].cut {
@@ -1051,8 +1359,6 @@ impl Tour {
                 }
             })
             .collect();
-        // View direction per point: along the chord leaving it; across a
-        // cut, and up or down a vertical chord, the last direction is kept.
         let mut dir_yaw: Vec<Option<f32>> = vec![None; m];
         let mut raw_pitch = vec![0.0f32; m];
         for i in 0..m {
@@ -1079,7 +1385,6 @@ impl Tour {
         for i in 1..m {
             yaw[i] = yaw[i - 1] + wrap(yaw[i] - yaw[i - 1]);
         }
-        // Pitch smoothed over ±16 points (±64 units).
         const W: usize = 16;
         let pitch: Vec<f32> = (0..m)
             .map(|i| {
@@ -1091,8 +1396,16 @@ impl Tour {
                     / (2 * W + 1) as f32
             })
             .collect();
-        // Speeds at the points: capped by the turn rate over the chords on
-        // either side, zero at stops, then limited by the acceleration.
+        Views { len, yaw, pitch }
+    }
+
+    /// Step 5, speeds: takes the dense path and its views; gives the
+    /// speed at each point: capped by the turn rate over the chords on
+    /// either side, zero at stops, then limited by the acceleration.
+    fn speeds(&self, pts: &[Pt], o: &TourOptions) -> Vec<f32> {
+        let Views { len, yaw, pitch } = self;
+        let m = pts.len();
+        let next = |i: usize| (i + 1) % m;
         let turn = |i: usize| -> f32 {
             let j = next(i);
             if pts[j].stop {
@@ -1131,8 +1444,15 @@ impl Tour {
                 v[i] = v[i].min((v[j] * v[j] + a2 * len[i]).sqrt());
             }
         }
-        // Keys: a point's pose; a stop holds its position while it turns; a
-        // cut is two keys at one time.
+        v
+    }
+
+    /// Step 5, keys: takes the dense path, its views and speeds; gives the
+    /// camera's keys: a point's pose; a stop holds its position while it
+    /// turns; a cut is two keys at one time.
+    fn keys(&self, pts: &[Pt], v: &[f32], o: &TourOptions) -> Vec<CameraKey> {
+        let Views { len, yaw, pitch } = self;
+        let m = pts.len();
         let mut keys: Vec<CameraKey> = Vec::with_capacity(m + 8);
         let mut t = 0.0f32;
         let mut last_yaw = yaw[0];
@@ -1170,8 +1490,7 @@ impl Tour {
             last_yaw = y;
             last_pitch = pitch[k];
         }
-        let length = len.iter().sum();
-        CameraPath::from_keys(keys, q.clone(), length)
+        keys
     }
 }
 
@@ -1201,64 +1520,6 @@ const MAX_DROP: f32 = 512.0;
 /// Time step along a jump pad's arc, seconds.
 const THROW_STEP: f32 = 0.05;
 
-/// Adds a jump pad's arc to the graph: the places around the pad lead to
-/// the arc's start, the arc's points lead one to the next while both the
-/// eye and the feet stay clear, and its last point leads to the places
-/// where it comes down. `around(p, r)` lists the places on the lines within
-/// `r` of `p`.
-fn throw(
-    solid: &Solid,
-    graph: &mut Graph,
-    pad: &crate::solid::JumpPad,
-    o: &TourOptions,
-    around: &dyn Fn(Vec3, isize) -> Vec<u32>,
-) {
-    let eye_above_origin = o.eye_height - 24.0;
-    let feet = |p: Vec3| p - Vec3::Z * (o.eye_height - 6.0);
-    let mut arc: Vec<Vec3> = Vec::new();
-    let mut t = 0.0f32;
-    while t < 4.0 {
-        let Some(p) = pad.at(t) else { return };
-        let eye = p + Vec3::Z * eye_above_origin;
-        if let Some(&prev) = arc.last() {
-            if !(solid.segment_clear(prev, eye, o.clearance * 0.5)
-                && solid.segment_clear(feet(prev), feet(eye), 2.0))
-            {
-                break;
-            }
-        } else if !solid.point_clear(eye, o.clearance * 0.5) {
-            return;
-        }
-        arc.push(eye);
-        t += THROW_STEP;
-    }
-    if arc.len() < 3 {
-        return;
-    }
-    let nodes: Vec<u32> = arc.iter().map(|&p| graph.add(p, false)).collect();
-    for w in nodes.windows(2) {
-        graph.link(w[0], w[1]);
-    }
-    let start = arc[0];
-    for b in around(start, 1) {
-        let pb = graph.points[b as usize];
-        if (pb.z - start.z).abs() <= o.max_rise(pb.truncate().distance(start.truncate()))
-            && solid.segment_clear(pb, start, o.clearance * 0.5)
-        {
-            graph.link(b, nodes[0]);
-        }
-    }
-    let end = *arc.last().expect("three or more");
-    for b in around(end, 1) {
-        let pb = graph.points[b as usize];
-        if pb.z <= end.z + 24.0
-            && end.z - pb.z <= MAX_DROP
-            && solid.segment_clear(end, pb, o.clearance * 0.5)
-        {
-            graph.link(*nodes.last().expect("three or more"), b);
-        }
-    }
-}
 /// The largest corner radius at a spawn point.
 const PINNED_RADIUS: f32 = 16.0;
 
