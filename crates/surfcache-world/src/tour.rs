@@ -422,6 +422,10 @@ pub fn plan_any(
     plan_stops(solid, spawns, Some(waypoints), options)
 }
 
+/// [`plan`] and [`plan_any`] (`waypoints` given: the fallback asked for):
+/// steps 1 to 4 of the [module doc](self), one [`Planner`] method each
+/// (step 2 in four: walking steps, jump pads, teleporters, the stops'
+/// places), then the route and what it visits as a [`Tour`].
 fn plan_stops(
     solid: &Solid,
     spawns: &[SpawnPoint],
