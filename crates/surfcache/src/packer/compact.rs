@@ -65,6 +65,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
         }
         let (page, cost) = chosen?;
+        self.moves_epoch += 1;
         self.moved_this_frame += cost;
         self.counters.moved_texels += cost;
         let mut x = 0u16;

@@ -295,6 +295,21 @@ pub(crate) struct Packer<K> {
     /// shrinks meanwhile, and every step of the search is monotone in the
     /// width).
     refused: Vec<(u64, u16)>,
+    /// Counts the changes that can change the page-move search's answer
+    /// ([`Packer::relocate_for`]): a new frame (the pinned pages and the
+    /// move budget), a division, release or move (the slabs' pages and free
+    /// rows), a page's first touch in the frame (it becomes pinned) if its
+    /// slab has free rows (the search reads no other slab's pages; a slab
+    /// gains free rows by a release, which counts), a surface removed (its
+    /// page's texels). An eviction is always followed
+    /// by a placement in the same page (its first touch, unless it was
+    /// pinned already) or by the page's release; compaction only spends
+    /// budget, which can only turn a window down.
+    moves_epoch: u64,
+    /// Per class, the `moves_epoch` in which the page-move search for its
+    /// height found nothing (`u64::MAX`: none): until the epoch moves on,
+    /// the search is skipped.
+    moves_refused: Vec<u64>,
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -359,8 +374,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             searches: 0,
             epoch: 0,
             refused: Vec::new(),
+            moves_epoch: 0,
+            moves_refused: Vec::new(),
         };
         packer.refused = vec![(u64::MAX, u16::MAX); packer.classes.len()];
+        packer.moves_refused = vec![u64::MAX; packer.classes.len()];
         if config.redivide {
             // Slabs as tall as the tallest class, all rows free.
             for _ in 0..plan.budget_rows / slab_rows {
@@ -478,6 +496,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.frame += 1;
         self.moved_this_frame = 0;
         self.epoch += 1;
+        self.moves_epoch += 1;
     }
 
     /// Looks `key` up and, if present, stamps it as just used: one probe,
@@ -546,7 +565,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// Moves `page` to the recent end of both orders.
     fn touch(&mut self, page: PageId, class: ClassId) {
         self.epoch += 1;
-        self.pages[page.index()].moved_at = self.move_stamp();
+        let stamp = self.move_stamp();
+        let p = &mut self.pages[page.index()];
+        p.moved_at = stamp;
+        if self.slabs[p.slab.index()].max_free > 0 {
+            // The page may be in a window of the page-move search, which
+            // only looks at slabs with free rows: pinned now (or, without
+            // frames, holding other texels), it can change the answer.
+            self.moves_epoch += 1;
+        }
         self.classes[class.index()]
             .pages
             .move_to_back(&mut self.links, page, Order::Class);
@@ -696,7 +723,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let page = self.carve(slab, y, first);
             return Some((page, 0, 0));
         }
-        if let Some((slab, y)) = self.relocate_for(height) {
+        if let Some((slab, y)) = self.relocate_unless_refused(first, height) {
             let page = self.carve(slab, y, first);
             return Some((page, 0, 0));
         }
@@ -737,6 +764,26 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
         }
         None
+    }
+
+    /// [`Packer::relocate_for`] for the height of `class`, unless it found
+    /// nothing since the last change that can change its answer (see
+    /// `moves_epoch`).
+    fn relocate_unless_refused(&mut self, class: ClassId, height: u32) -> Option<(SlabId, u32)> {
+        if self.moves_refused[class.index()] == self.moves_epoch {
+            // Debug builds search anyway: the memo must repeat the search's
+            // answer (and a search that finds nothing changes nothing).
+            debug_assert!(
+                self.relocate_for(height).is_none(),
+                "the page-move search refused {height} rows in this epoch, yet finds them"
+            );
+            return None;
+        }
+        let found = self.relocate_for(height);
+        if found.is_none() {
+            self.moves_refused[class.index()] = self.moves_epoch;
+        }
+        found
     }
 
     /// A gap `width` wide in the lowest class taller than `first` that has
@@ -847,6 +894,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// empty gives its rows back to its slab.
     fn remove_slot(&mut self, slot: SlotId) {
         self.epoch += 1;
+        self.moves_epoch += 1;
         let (page, x) = {
             let s = self.slot(slot);
             (s.page, s.x)

@@ -166,6 +166,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.slab_list.push(self.slabs[id.index()].view(id));
         self.rows += rows;
         self.free_row_texels += u64::from(rows) * u64::from(self.width);
+        self.moves_epoch += 1;
         if self.lazy {
             self.free_rows.update(&mut self.slabs, id, rows);
         }
@@ -294,7 +295,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.scratch.pages = victims;
     }
 
+    /// Brings the index of free rows up to date with `slab`'s pages. Every
+    /// division, release and page move ends here, so this is also where the
+    /// page-move search's memo of refusals is cleared.
     pub(crate) fn refresh_free_rows(&mut self, slab: SlabId) {
+        self.moves_epoch += 1;
         if !self.lazy {
             return;
         }
