@@ -45,7 +45,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     let Some(s) = self.slots.get(e.slot.index()).and_then(Option::as_ref) else {
                         return Err(format!("page {pi} entry {ei} names a free slot"));
                     };
-                    if s.page != page || s.x != e.x || s.width != e.width {
+                    if s.page != page
+                        || s.x != e.x
+                        || s.width != e.width
+                        || s.height != e.height
+                        || usize::from(s.pos) != ei
+                    {
                         return Err(format!("page {pi} entry {ei} disagrees with its slot"));
                     }
                     if s.height == 0 || s.height > p.height {
@@ -57,10 +62,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                     if self.lookup.get(&s.key) != Some(&e.slot) {
                         return Err(format!("page {pi} entry {ei}: lookup does not find it"));
                     }
-                    if s.mru > self.access_count || s.mru > p.last {
+                    if e.mru > self.access_count || e.mru > p.last {
                         return Err(format!(
                             "page {pi} entry {ei}: stamp {} after the page's {} or the count {}",
-                            s.mru, p.last, self.access_count
+                            e.mru, p.last, self.access_count
                         ));
                     }
                     if s.y != p.y {
@@ -69,10 +74,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                             s.y, p.y
                         ));
                     }
-                    if s.mru < p.oldest {
+                    if e.mru < p.oldest {
                         return Err(format!(
                             "page {pi} entry {ei}: stamp {} older than the page's bound {}",
-                            s.mru, p.oldest
+                            e.mru, p.oldest
                         ));
                     }
                     let st = &mut recount[p.class.index()];

@@ -54,8 +54,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let (mut used, mut cost) = (0u32, 0u64);
             for e in &p.entries {
                 if u32::from(e.x) != used {
-                    let s = self.slot(e.slot);
-                    cost += s.area();
+                    cost += e.area();
                 }
                 used += u32::from(e.width);
             }
@@ -189,7 +188,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 texels[i] = if p.last > self.frame_start {
                     IN_USE
                 } else {
-                    p.entries.iter().map(|e| self.slot(e.slot).area()).sum()
+                    p.entries.iter().map(|e| e.area()).sum()
                 };
             }
             texels[i]

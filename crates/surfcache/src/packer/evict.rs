@@ -28,7 +28,7 @@ use std::hash::Hash;
 
 use super::ids::{ClassId, PageId, SlabId};
 use super::order::Order;
-use super::{Entry, Packer, Page, Slot};
+use super::{Entry, Packer, Page};
 use crate::config::Policy;
 
 /// One item of a scan: a surface along `x` in a page, or a page along `y`
@@ -56,18 +56,13 @@ pub(crate) struct Axis<'a> {
 }
 
 /// Copies the surfaces of a page into `out`.
-fn surfaces_of<K>(entries: &[Entry], slots: &[Option<Slot<K>>], out: &mut Vec<Item>) {
+fn surfaces_of(entries: &[Entry], out: &mut Vec<Item>) {
     out.clear();
-    out.extend(entries.iter().map(|e| {
-        let s = slots[e.slot.index()]
-            .as_ref()
-            .expect("page entries name live slots");
-        Item {
-            start: u32::from(e.x),
-            end: e.end(),
-            stamp: s.mru,
-            area: u32::from(s.width) * u32::from(s.height),
-        }
+    out.extend(entries.iter().map(|e| Item {
+        start: u32::from(e.x),
+        end: e.end(),
+        stamp: e.mru,
+        area: u32::from(e.width) * u32::from(e.height),
     }));
 }
 
@@ -343,7 +338,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             if oldest > self.frame_start || oldest >= bound {
                 continue;
             }
-            surfaces_of(&self.pages[page.index()].entries, &self.slots, &mut items);
+            surfaces_of(&self.pages[page.index()].entries, &mut items);
             self.pages[page.index()].oldest =
                 items.iter().map(|i| i.stamp).min().unwrap_or(u64::MAX);
             let axis = Axis {
@@ -375,7 +370,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let entries = &self.pages[page.index()].entries;
         let newest = entries[run.first..=run.last]
             .iter()
-            .map(|e| self.slot(e.slot).mru)
+            .map(|e| e.mru)
             .max()
             .unwrap_or(0);
         Some((page, run, newest))

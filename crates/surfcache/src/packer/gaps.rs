@@ -266,7 +266,9 @@ mod tests {
         Entry {
             x,
             width,
+            height: 1,
             slot: SlotId(0),
+            mru: 0,
         }
     }
 

@@ -18,9 +18,11 @@
 //! └───────────────────────┘
 //! ```
 //!
-//! - `slots`: one record per live surface (key, page, x, size, MRU stamp),
-//!   recycled through a free list; `lookup` maps a key to its slot.
-//! - `pages`: per page its entries `(x, width, slot)` sorted by `x`, its
+//! - `slots`: one record per live surface (key, page, x, size, its place
+//!   among its page's entries), recycled through a free list; `lookup` maps
+//!   a key to its slot.
+//! - `pages`: per page its entries `(x, width, height, slot, MRU stamp)`
+//!   sorted by `x` (the eviction scan reads one array per page), its
 //!   widest gap, the newest stamp of its surfaces and two places in the LRU
 //!   order of pages ([`order`]).
 //! - `classes`: per height class its pages in LRU order, its gap index
@@ -136,8 +138,9 @@ pub(crate) struct Slot<K> {
     width: u16,
     height: u16,
     rotated: bool,
-    /// The access count of its last use.
-    mru: u64,
+    /// Its index in its page's entries, where its stamp is: kept when
+    /// entries are inserted or removed before it.
+    pos: u16,
 }
 
 impl<K> Slot<K> {
@@ -159,17 +162,26 @@ impl<K> Slot<K> {
     }
 }
 
-/// A surface in its page.
+/// A surface in its page: where, how large (as stored), its slot, and its
+/// stamp, so that the searches read a page's surfaces from one array.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Entry {
     x: u16,
     width: u16,
+    height: u16,
     slot: SlotId,
+    /// The access count of its last use.
+    mru: u64,
 }
 
 impl Entry {
     fn end(&self) -> u32 {
         u32::from(self.x) + u32::from(self.width)
+    }
+
+    /// Its texels as stored (what a move copies).
+    fn area(&self) -> u64 {
+        u64::from(self.width) * u64::from(self.height)
     }
 }
 
@@ -518,7 +530,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     pub(crate) fn get_sized(&mut self, key: &K, size: Option<(u16, u16)>) -> Option<Placement> {
         let &slot = self.lookup.get(key)?;
         let s = self.slots[slot.index()]
-            .as_mut()
+            .as_ref()
             .expect("lookup names live slots");
         if let Some(size) = size {
             let held = if s.rotated {
@@ -532,11 +544,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
         self.access_count += 1;
         let now = self.access_count;
-        s.mru = now;
         let placement = s.placement();
-        let page = s.page;
+        let (page, pos) = (s.page, s.pos);
         self.counters.hits += 1;
         let p = &mut self.pages[page.index()];
+        p.entries[usize::from(pos)].mru = now;
         p.last = now;
         if self.frame_start == u64::MAX {
             // No frames: every hit moves its page, at once.
@@ -805,7 +817,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     /// Evicts the surfaces of `run` in `page`; the caller places the new
-    /// surface in the room and so refreshes the page's gap.
+    /// surface in the room and so refreshes the page's gap and the places
+    /// of the entries after it.
     fn evict_run(&mut self, page: PageId, run: &evict::Run) {
         for pos in run.first..=run.last {
             let slot = self.pages[page.index()].entries[pos].slot;
@@ -846,7 +859,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             width,
             height,
             rotated,
-            mru: now,
+            pos: pos as u16,
         };
         let index = match self.free_slots.pop() {
             Some(i) => {
@@ -865,9 +878,13 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             Entry {
                 x,
                 width,
+                height,
                 slot: index,
+                mru: now,
             },
         );
+        self.renumber(page, pos + 1);
+        let p = &mut self.pages[page.index()];
         p.last = now;
         p.oldest = p.oldest.min(now);
         let class = p.class;
@@ -895,19 +912,30 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     fn remove_slot(&mut self, slot: SlotId) {
         self.epoch += 1;
         self.moves_epoch += 1;
-        let (page, x) = {
+        let (page, pos) = {
             let s = self.slot(slot);
-            (s.page, s.x)
+            (s.page, usize::from(s.pos))
         };
         self.unlink_slot(slot);
         let entries = &mut self.pages[page.index()].entries;
-        let pos = entries
-            .binary_search_by_key(&x, |e| e.x)
-            .expect("a live surface has its entry");
+        debug_assert_eq!(entries[pos].slot, slot, "a slot knows its entry");
         entries.remove(pos);
+        self.renumber(page, pos);
         self.refresh_gap(page);
         if self.lazy && self.pages[page.index()].entries.is_empty() {
             self.release(page);
+        }
+    }
+
+    /// Tells the surfaces of `page`'s entries from `from` on where their
+    /// entries now are (after an insertion or removal before them).
+    fn renumber(&mut self, page: PageId, from: usize) {
+        let entries = &self.pages[page.index()].entries;
+        for (i, e) in entries.iter().enumerate().skip(from) {
+            self.slots[e.slot.index()]
+                .as_mut()
+                .expect("entries name live slots")
+                .pos = i as u16;
         }
     }
 

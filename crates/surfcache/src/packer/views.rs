@@ -195,10 +195,10 @@ impl<'a, K: Hash + Eq + Clone> PageView<'a, K> {
                 key: &s.key,
                 x: e.x,
                 width: e.width,
-                height: s.height,
+                height: e.height,
                 rotated: s.rotated,
-                mru: s.mru,
-                pinned: s.mru > packer.frame_start,
+                mru: e.mru,
+                pinned: e.mru > packer.frame_start,
             }
         })
     }
