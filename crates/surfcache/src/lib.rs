@@ -52,8 +52,9 @@
 //! ## How a request is served
 //!
 //! **A hit** ([`SurfaceCache::get`], [`Atlas::get`]) is one hash probe from
-//! the key to its slot, and writes into the slot and its page: the slot's
-//! MRU stamp (the cache's access count, bumped), the page's newest stamp,
+//! the key to its slot, and writes into its page: the surface's MRU stamp
+//! (the cache's access count, bumped) in its entry there, which the slot
+//! names, and the page's newest stamp,
 //! and on the page's first touch in a frame a note that it moved to the
 //! recent end of the LRU orders of pages. The relinks themselves wait for
 //! the next insertion, removal or frame, and are made then in the order of

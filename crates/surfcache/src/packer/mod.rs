@@ -512,8 +512,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     /// Looks `key` up and, if present, stamps it as just used: one probe,
-    /// the slot's and the page's stamps, and at most one relink of the page
-    /// a frame (every time when frames are not used).
+    /// the slot, the stamps of its entry and of its page, and at most one
+    /// relink of the page a frame (every time when frames are not used).
     #[inline]
     pub(crate) fn get(&mut self, key: &K) -> Option<Placement> {
         self.get_sized(key, None)
@@ -522,7 +522,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// [`Packer::get`], but only if the surface is `size` (unrotated) when
     /// a size is given: a key held at another size is no hit.
     ///
-    /// Within frames a hit writes its slot's stamp and its page's, and on
+    /// Within frames a hit writes its entry's stamp and its page's, and on
     /// the page's first touch in the frame notes the page in `touched`: its
     /// relinks in the two page orders wait until something reads the
     /// orders ([`Packer::settle_touches`]).
