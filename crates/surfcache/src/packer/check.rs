@@ -205,14 +205,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 }
                 end = p.y + u32::from(p.height);
                 in_slabs += 1;
-                if p.last < slab.coldest {
-                    return Err(format!(
-                        "slab {si}: page {} last used at {}, before the slab's bound {}",
-                        page.index(),
-                        p.last,
-                        slab.coldest
-                    ));
-                }
             }
             let max = slab
                 .free_runs(&self.pages)

@@ -130,16 +130,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let mut room = std::mem::take(&mut self.scratch.room);
         let mut heights = std::mem::take(&mut self.scratch.heights);
         for slab in self.free_rows.largest_first().take(take) {
-            if self.slabs[slab.index()].coldest > self.frame_start {
-                // Every page of the slab is in use this frame: none may move.
-                debug_assert!(
-                    self.cheapest_window(slab, rows, budget, &mut texels)
-                        .is_none(),
-                    "slab {} was skipped by its bound, yet has a window",
-                    slab.index()
-                );
-                continue;
-            }
             let Some(w) = self.cheapest_window(slab, rows, budget, &mut texels) else {
                 continue;
             };
@@ -302,9 +292,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.link_into_slab(slab, page, y);
         self.pages[page.index()].slab = slab;
         self.pages[page.index()].y = y;
-        let last = self.pages[page.index()].last;
-        let s = &mut self.slabs[slab.index()];
-        s.coldest = s.coldest.min(last);
         self.counters.divisions += 1;
         self.changes.push(Change::Divided(Division {
             slab: slab.0,

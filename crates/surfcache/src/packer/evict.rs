@@ -421,46 +421,14 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let mut best: Option<(SlabId, Run)> = None;
         let mut items = std::mem::take(&mut self.scratch.items);
         for &slab in &slabs {
-            let bound = best.map_or(bound, |(_, b)| b.cost as u64);
             let s = &self.slabs[slab.index()];
-            if s.coldest >= bound {
-                // Every page of the slab is as young as the best run: no run
-                // of them can win. Debug builds read it and check.
-                debug_assert!(
-                    {
-                        pages_of(&s.pages, &self.pages, &mut items);
-                        let axis = Axis {
-                            items: &items,
-                            origin: s.y,
-                            limit: s.y + s.rows,
-                        };
-                        best_run(
-                            &axis,
-                            rows,
-                            self.frame_start,
-                            bound,
-                            self.access_count,
-                            Policy::Newest,
-                            &mut queue,
-                        )
-                        .is_none()
-                    },
-                    "slab {} was skipped by its bound {} yet holds a run below {bound}",
-                    slab.index(),
-                    s.coldest
-                );
-                continue;
-            }
             pages_of(&s.pages, &self.pages, &mut items);
-            let coldest = items.iter().map(|i| i.stamp).min().unwrap_or(u64::MAX);
-            let s = &mut self.slabs[slab.index()];
-            s.coldest = coldest;
-            let s = &self.slabs[slab.index()];
             let axis = Axis {
                 items: &items,
                 origin: s.y,
                 limit: s.y + s.rows,
             };
+            let bound = best.map_or(bound, |(_, b)| b.cost as u64);
             let found = best_run(
                 &axis,
                 rows,

@@ -38,14 +38,6 @@ pub(crate) struct SlabState {
     pub(crate) bucket_pos: u32,
     /// The search that last took it as a candidate (see `Packer::searches`).
     pub(crate) seen: u64,
-    /// At most the oldest `last` of its pages: set exactly when the rows
-    /// search reads the slab, lowered when a page is carved in it or moves
-    /// in, never touched by a hit (a hit only raises a page's `last`). A
-    /// slab whose bound is as young as the best run found elsewhere holds no
-    /// run of pages that can win, and is skipped unread. A new slab starts
-    /// at 0 (never skipped before it is read), so the bound needs no care
-    /// for the pages to come.
-    pub(crate) coldest: u64,
 }
 
 impl SlabState {
@@ -170,7 +162,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             max_free: 0,
             bucket_pos: u32::MAX,
             seen: 0,
-            coldest: 0,
         });
         self.slab_list.push(self.slabs[id.index()].view(id));
         self.rows += rows;
@@ -226,8 +217,6 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
         };
         self.link_into_slab(slab, id, y);
-        let s = &mut self.slabs[slab.index()];
-        s.coldest = s.coldest.min(self.access_count);
         let c = &mut self.classes[class.index()];
         c.pages.push_back(&mut self.links, id, Order::Class);
         self.all_pages.push_back(&mut self.links, id, Order::All);
