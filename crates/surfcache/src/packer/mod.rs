@@ -18,9 +18,11 @@
 //! └───────────────────────┘
 //! ```
 //!
-//! - `slots`: one record per live surface (key, page, x, size, MRU stamp),
-//!   recycled through a free list; `lookup` maps a key to its slot.
-//! - `pages`: per page its entries `(x, width, slot)` sorted by `x`, its
+//! - `slots`: one record per live surface (key, page, x, size, its place
+//!   among its page's entries), recycled through a free list; `lookup` maps
+//!   a key to its slot.
+//! - `pages`: per page its entries `(x, width, height, slot, MRU stamp)`
+//!   sorted by `x` (the eviction scan reads one array per page), its
 //!   widest gap, the newest stamp of its surfaces and two places in the LRU
 //!   order of pages ([`order`]).
 //! - `classes`: per height class its pages in LRU order, its gap index
@@ -136,8 +138,9 @@ pub(crate) struct Slot<K> {
     width: u16,
     height: u16,
     rotated: bool,
-    /// The access count of its last use.
-    mru: u64,
+    /// Its index in its page's entries, where its stamp is: kept when
+    /// entries are inserted or removed before it.
+    pos: u16,
 }
 
 impl<K> Slot<K> {
@@ -159,17 +162,26 @@ impl<K> Slot<K> {
     }
 }
 
-/// A surface in its page.
+/// A surface in its page: where, how large (as stored), its slot, and its
+/// stamp, so that the searches read a page's surfaces from one array.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Entry {
     x: u16,
     width: u16,
+    height: u16,
     slot: SlotId,
+    /// The access count of its last use.
+    mru: u64,
 }
 
 impl Entry {
     fn end(&self) -> u32 {
         u32::from(self.x) + u32::from(self.width)
+    }
+
+    /// Its texels as stored (what a move copies).
+    fn area(&self) -> u64 {
+        u64::from(self.width) * u64::from(self.height)
     }
 }
 
@@ -295,6 +307,21 @@ pub(crate) struct Packer<K> {
     /// shrinks meanwhile, and every step of the search is monotone in the
     /// width).
     refused: Vec<(u64, u16)>,
+    /// Counts the changes that can change the page-move search's answer
+    /// ([`Packer::relocate_for`]): a new frame (the pinned pages and the
+    /// move budget), a division, release or move (the slabs' pages and free
+    /// rows), a page's first touch in the frame (it becomes pinned) if its
+    /// slab has free rows (the search reads no other slab's pages; a slab
+    /// gains free rows by a release, which counts), a surface removed (its
+    /// page's texels). An eviction is always followed
+    /// by a placement in the same page (its first touch, unless it was
+    /// pinned already) or by the page's release; compaction only spends
+    /// budget, which can only turn a window down.
+    moves_epoch: u64,
+    /// Per class, the `moves_epoch` in which the page-move search for its
+    /// height found nothing (`u64::MAX`: none): until the epoch moves on,
+    /// the search is skipped.
+    moves_refused: Vec<u64>,
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -359,8 +386,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             searches: 0,
             epoch: 0,
             refused: Vec::new(),
+            moves_epoch: 0,
+            moves_refused: Vec::new(),
         };
         packer.refused = vec![(u64::MAX, u16::MAX); packer.classes.len()];
+        packer.moves_refused = vec![u64::MAX; packer.classes.len()];
         if config.redivide {
             // Slabs as tall as the tallest class, all rows free.
             for _ in 0..plan.budget_rows / slab_rows {
@@ -478,11 +508,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.frame += 1;
         self.moved_this_frame = 0;
         self.epoch += 1;
+        self.moves_epoch += 1;
     }
 
     /// Looks `key` up and, if present, stamps it as just used: one probe,
-    /// the slot's and the page's stamps, and at most one relink of the page
-    /// a frame (every time when frames are not used).
+    /// the slot, the stamps of its entry and of its page, and at most one
+    /// relink of the page a frame (every time when frames are not used).
     #[inline]
     pub(crate) fn get(&mut self, key: &K) -> Option<Placement> {
         self.get_sized(key, None)
@@ -491,7 +522,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// [`Packer::get`], but only if the surface is `size` (unrotated) when
     /// a size is given: a key held at another size is no hit.
     ///
-    /// Within frames a hit writes its slot's stamp and its page's, and on
+    /// Within frames a hit writes its entry's stamp and its page's, and on
     /// the page's first touch in the frame notes the page in `touched`: its
     /// relinks in the two page orders wait until something reads the
     /// orders ([`Packer::settle_touches`]).
@@ -499,7 +530,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     pub(crate) fn get_sized(&mut self, key: &K, size: Option<(u16, u16)>) -> Option<Placement> {
         let &slot = self.lookup.get(key)?;
         let s = self.slots[slot.index()]
-            .as_mut()
+            .as_ref()
             .expect("lookup names live slots");
         if let Some(size) = size {
             let held = if s.rotated {
@@ -513,11 +544,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
         self.access_count += 1;
         let now = self.access_count;
-        s.mru = now;
         let placement = s.placement();
-        let page = s.page;
+        let (page, pos) = (s.page, s.pos);
         self.counters.hits += 1;
         let p = &mut self.pages[page.index()];
+        p.entries[usize::from(pos)].mru = now;
         p.last = now;
         if self.frame_start == u64::MAX {
             // No frames: every hit moves its page, at once.
@@ -546,7 +577,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// Moves `page` to the recent end of both orders.
     fn touch(&mut self, page: PageId, class: ClassId) {
         self.epoch += 1;
-        self.pages[page.index()].moved_at = self.move_stamp();
+        let stamp = self.move_stamp();
+        let p = &mut self.pages[page.index()];
+        p.moved_at = stamp;
+        if self.slabs[p.slab.index()].max_free > 0 {
+            // The page may be in a window of the page-move search, which
+            // only looks at slabs with free rows: pinned now (or, without
+            // frames, holding other texels), it can change the answer.
+            self.moves_epoch += 1;
+        }
         self.classes[class.index()]
             .pages
             .move_to_back(&mut self.links, page, Order::Class);
@@ -696,7 +735,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let page = self.carve(slab, y, first);
             return Some((page, 0, 0));
         }
-        if let Some((slab, y)) = self.relocate_for(height) {
+        if let Some((slab, y)) = self.relocate_unless_refused(first, height) {
             let page = self.carve(slab, y, first);
             return Some((page, 0, 0));
         }
@@ -739,6 +778,26 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         None
     }
 
+    /// [`Packer::relocate_for`] for the height of `class`, unless it found
+    /// nothing since the last change that can change its answer (see
+    /// `moves_epoch`).
+    fn relocate_unless_refused(&mut self, class: ClassId, height: u32) -> Option<(SlabId, u32)> {
+        if self.moves_refused[class.index()] == self.moves_epoch {
+            // Debug builds search anyway: the memo must repeat the search's
+            // answer (and a search that finds nothing changes nothing).
+            debug_assert!(
+                self.relocate_for(height).is_none(),
+                "the page-move search refused {height} rows in this epoch, yet finds them"
+            );
+            return None;
+        }
+        let found = self.relocate_for(height);
+        if found.is_none() {
+            self.moves_refused[class.index()] = self.moves_epoch;
+        }
+        found
+    }
+
     /// A gap `width` wide in the lowest class taller than `first` that has
     /// one, among the classes at most `limit` rows tall.
     fn taller_gap(&self, first: ClassId, width: u16, limit: u32) -> Option<(PageId, usize, u16)> {
@@ -758,7 +817,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     /// Evicts the surfaces of `run` in `page`; the caller places the new
-    /// surface in the room and so refreshes the page's gap.
+    /// surface in the room and so refreshes the page's gap and the places
+    /// of the entries after it.
     fn evict_run(&mut self, page: PageId, run: &evict::Run) {
         for pos in run.first..=run.last {
             let slot = self.pages[page.index()].entries[pos].slot;
@@ -799,7 +859,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             width,
             height,
             rotated,
-            mru: now,
+            pos: pos as u16,
         };
         let index = match self.free_slots.pop() {
             Some(i) => {
@@ -818,9 +878,13 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             Entry {
                 x,
                 width,
+                height,
                 slot: index,
+                mru: now,
             },
         );
+        self.renumber(page, pos + 1);
+        let p = &mut self.pages[page.index()];
         p.last = now;
         p.oldest = p.oldest.min(now);
         let class = p.class;
@@ -847,19 +911,31 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// empty gives its rows back to its slab.
     fn remove_slot(&mut self, slot: SlotId) {
         self.epoch += 1;
-        let (page, x) = {
+        self.moves_epoch += 1;
+        let (page, pos) = {
             let s = self.slot(slot);
-            (s.page, s.x)
+            (s.page, usize::from(s.pos))
         };
         self.unlink_slot(slot);
         let entries = &mut self.pages[page.index()].entries;
-        let pos = entries
-            .binary_search_by_key(&x, |e| e.x)
-            .expect("a live surface has its entry");
+        debug_assert_eq!(entries[pos].slot, slot, "a slot knows its entry");
         entries.remove(pos);
+        self.renumber(page, pos);
         self.refresh_gap(page);
         if self.lazy && self.pages[page.index()].entries.is_empty() {
             self.release(page);
+        }
+    }
+
+    /// Tells the surfaces of `page`'s entries from `from` on where their
+    /// entries now are (after an insertion or removal before them).
+    fn renumber(&mut self, page: PageId, from: usize) {
+        let entries = &self.pages[page.index()].entries;
+        for (i, e) in entries.iter().enumerate().skip(from) {
+            self.slots[e.slot.index()]
+                .as_mut()
+                .expect("entries name live slots")
+                .pos = i as u16;
         }
     }
 
