@@ -26,9 +26,11 @@ def main():
     print("| map | frames | RSS at 10 s | RSS at end | rejects/frame first → last tenth "
           "| evictions/frame first → last tenth | hit rate | check |")
     print("|---|---:|---:|---:|---:|---:|---:|---|")
+    unfinished = []
     for d in sorted(p for p in out.iterdir() if p.is_dir()):
         frames_csv = d / "run" / "frames.csv"
-        if not frames_csv.exists():
+        if not frames_csv.exists() or not (d / "check.result").exists():
+            unfinished.append(d.name)
             continue
         with open(frames_csv) as f:
             rows = list(csv.DictReader(f))
@@ -44,6 +46,8 @@ def main():
         print(f"| {d.name} | {len(rows)} | {early / 1024:.1f} MiB | {end / 1024:.1f} MiB "
               f"| {rj[0]:.2f} → {rj[1]:.2f} | {ev[0]:.2f} → {ev[1]:.2f} | {100 * hit:.1f} % | {check} |")
     print()
+    if unfinished:
+        print(f"Not finished (running or stopped): {', '.join(unfinished)}.\n")
     print("; ".join(meta))
 
 

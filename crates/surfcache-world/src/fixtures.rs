@@ -221,7 +221,12 @@ pub fn rewrite_map(
     copy.extend(prepared.textures.iter().filter_map(|t| t.file.clone()));
     // An animation's other frames, so that the copy animates as the
     // original does.
-    copy.extend(prepared.textures.iter().flat_map(|t| t.frames.iter().cloned()));
+    copy.extend(
+        prepared
+            .textures
+            .iter()
+            .flat_map(|t| t.frames.iter().cloned()),
+    );
     if let Some(sky) = &prepared.sky {
         let mut images: Vec<String> = Vec::new();
         if let Some(base) = &sky.info.far_box {

@@ -234,7 +234,7 @@ pub struct PreparedMap {
     pub name: String,
     /// The file as read.
     pub bsp: Bsp,
-    /// Textures, by [`TextureId`](crate::scene::TextureId).
+    /// Textures, by [`TextureId`].
     pub textures: Vec<TextureInfo>,
     /// Pieces.
     pub pieces: Vec<Piece>,
