@@ -6,7 +6,7 @@
 //! # What changes a surface
 //!
 //! A piece's texels at a level are `texture × light` over its rectangle.
-//! Three things of a frame change them ([`SurfaceState`]):
+//! Three things of a frame change them (`SurfaceState`):
 //!
 //! - **the frame of an animated texture** (`animMap`): frame
 //!   `⌊t · frequency⌋ mod n` at the tour's time `t`
@@ -51,12 +51,12 @@
 //! texture's centre `(0.5, 0.5)` by `−speed · t` degrees, `stretch` scales
 //! about it by `1 / wave(t)`, `turb` adds `amp · sin(2π(p / 1024 + phase +
 //! t · freq))` to `s` and `t`, `p` being `x + z` and `y` of the texel's
-//! world position. The texels are built apart so ([`warp`]'s
+//! world position. The texels are built apart so (`warp`'s
 //! `stage_texels`) and lit by the ordinary blend
 //! ([`surfcache_texels::blend_texels`]).
 //!
 //! The state holds each changing `tcMod`'s phase quantized
-//! ([`SurfaceState::warp`]), to steps fixed by the piece, its level and the
+//! (`SurfaceState::warp`), to steps fixed by the piece, its level and the
 //! chain (`Warp::of`), so that equal states are equal texels. The steps
 //! are chosen so that each of the `n` changing `tcMod`s puts the picture
 //! at most `1/n` texel of the level from where the exact phase would: from
@@ -91,7 +91,7 @@
 //! An `rgbGen wave` on the base stage scales the texture by its value,
 //! clamped to 0..=1, before the blend with the light. The value is
 //! quantized to [`TINT_STEPS`] (32) steps, the 5 bits of Rgb565's red and
-//! blue ([`SurfaceState::tint`]), and each channel `c` becomes
+//! blue (`SurfaceState::tint`), and each channel `c` becomes
 //! `(c · k + 16) / 32` for the value `k / 32`. A shader with such a wave is
 //! a changing surface at every value, 1 included: a state of its own.
 //!
@@ -121,7 +121,7 @@
 //!
 //! A surface's state is not in its key: 8 bits cannot hold a texel phase,
 //! a frame and a light. Each piece instead gives its states small numbers,
-//! 1 to 255, as they come ([`Variants`]); the still state is always 0, so
+//! 1 to 255, as they come (`Variants`); the still state is always 0, so
 //! a still surface's key is the key of before variants existed, and a scene
 //! with nothing that changes (or `--animate false` without a light) makes
 //! exactly the requests, and the trace, it made before.
@@ -129,7 +129,7 @@
 //! A variant number is reused once a piece has had more states than 255 (a
 //! light that moves every frame gives every frame a new state), so a key
 //! may come back for another state while the cache still holds the texels
-//! of the old one. That must never be a hit. [`Variants`] remembers, for
+//! of the old one. That must never be a hit. `Variants` remembers, for
 //! every key it has handed out, the state it was for (`issued`), and holds
 //! this invariant: *a key that is in the cache holds the texels of the
 //! state recorded for it*. A key is handed out for state `S` only if it is
