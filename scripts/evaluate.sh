@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The article's claims and the issue-5 targets on real fly-throughs of the 50
+# The article's claims and the cache's targets on real fly-throughs of the 50
 # maps of OpenArena's pak1-maps.pk3 (BENCHMARKS.md, "The article's claims on
 # real maps"). Every figure of that section comes from this script's outputs.
 #
