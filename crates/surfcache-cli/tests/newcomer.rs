@@ -427,7 +427,12 @@ fn help_gitignore_and_readme_say_what_is_there() {
         "{ignore}"
     );
     // `bench` says both of its measurements.
-    let help = ok(&surfcache(&["--help"]));
+    // Wide enough that no description wraps, whatever the terminal.
+    let help = ok(&Command::new(env!("CARGO_BIN_EXE_surfcache"))
+        .arg("--help")
+        .env("COLUMNS", "1000")
+        .output()
+        .unwrap());
     let bench = help
         .lines()
         .find(|l| l.trim_start().starts_with("bench"))
@@ -443,6 +448,9 @@ fn help_gitignore_and_readme_say_what_is_there() {
         .skip_while(|l| !l.starts_with("Commands:"))
         .skip(1)
         .take_while(|l| !l.trim().is_empty())
+        // A command's line is indented by two spaces; a description that
+        // wraps (at the terminal's width) goes on further in.
+        .filter(|l| l.starts_with("  ") && !l[2..].starts_with(' '))
         .filter_map(|l| l.split_whitespace().next())
         .filter(|c| *c != "help")
         .collect();
