@@ -9,7 +9,7 @@ mod common;
 use std::path::Path;
 use std::process::Command;
 
-use common::{failed, json, ok, scratch, stderr, surfcache, tiny_trace, x_or_skip};
+use common::{failed, json, ok, scratch, stderr, surfcache, tiny_trace, view_under_x, x_or_skip};
 
 /// The counts of a run's JSON summary, which do not depend on timing.
 fn counts(run: &serde_json::Value) -> Vec<(String, serde_json::Value)> {
@@ -62,21 +62,10 @@ fn builtin_names_the_built_in_scene_in_every_command() {
     );
     // `view builtin` flies the built-in scene too (where there is an X server).
     if let Some(x) = x_or_skip("builtin_names_the_built_in_scene_in_every_command") {
-        let bin = env!("CARGO_BIN_EXE_surfcache");
-        let mut cmd = match x.split_first() {
-            Some((first, rest)) => {
-                let mut c = Command::new(first);
-                c.args(rest).arg(bin);
-                c
-            }
-            None => Command::new(bin),
-        };
-        let out = cmd
-            .args([
-                "view", "builtin", "--base", b, "--frames", "3", "--size", "320x240",
-            ])
-            .output()
-            .unwrap();
+        let out = view_under_x(
+            &x,
+            &["builtin", "--base", b, "--frames", "3", "--size", "320x240"],
+        );
         let text = ok(&out);
         assert!(text.contains("3 frames of 320x240"), "{text}");
     }

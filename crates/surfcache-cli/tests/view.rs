@@ -10,26 +10,9 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::Command;
 
-use common::{failed, ok, scratch, surfcache, x_or_skip};
-
-/// Runs `surfcache view ARGS` under the X server.
-fn view(x: &[String], args: &[&str]) -> Output {
-    let bin = env!("CARGO_BIN_EXE_surfcache");
-    let mut cmd = match x.split_first() {
-        Some((first, rest)) => {
-            let mut c = Command::new(first);
-            c.args(rest).arg(bin);
-            c
-        }
-        None => Command::new(bin),
-    };
-    cmd.arg("view")
-        .args(args)
-        .output()
-        .expect("the viewer runs")
-}
+use common::{failed, ok, scratch, surfcache, view_under_x, x_or_skip};
 
 struct Picture {
     width: u32,
@@ -105,7 +88,7 @@ fn the_viewer_shows_runs_frames_and_records_traces_frames() {
     let mut args = vec!["--autopilot", "--hud", "off", "--screenshot", &shot];
     args.extend(["--record", &trace, "--camera-out", &cams]);
     args.extend(FLIGHT);
-    let out = ok(&view(&x, &args));
+    let out = ok(&view_under_x(&x, &args));
     assert!(out.contains("12 frames of 320x240"), "{out}");
     let v = Picture::open(Path::new(&shot));
     assert_eq!((v.width, v.height), (320, 240));
@@ -152,7 +135,7 @@ fn the_viewer_shows_runs_frames_and_records_traces_frames() {
     let hud = p("hud.png");
     let mut args = vec!["--autopilot", "--screenshot", &hud];
     args.extend(FLIGHT);
-    ok(&view(&x, &args));
+    ok(&view_under_x(&x, &args));
     let h = Picture::open(Path::new(&hud));
     assert!(h.differences(0, 0, &run_frame) > 500, "the HUD is drawn");
     let below = (180..240)
@@ -174,7 +157,7 @@ fn the_viewer_shows_runs_frames_and_records_traces_frames() {
         &side,
     ];
     args.extend(FLIGHT);
-    ok(&view(&x, &args));
+    ok(&view_under_x(&x, &args));
     let s = Picture::open(Path::new(&side));
     assert_eq!((s.width, s.height), (320 + 400, 240));
     assert_eq!(s.differences(0, 0, &run_frame), 0);
@@ -185,7 +168,7 @@ fn the_viewer_shows_runs_frames_and_records_traces_frames() {
     let full = p("full.png");
     let mut args = vec!["--autopilot", "--debugger", "full", "--screenshot", &full];
     args.extend(FLIGHT);
-    ok(&view(&x, &args));
+    ok(&view_under_x(&x, &args));
     let f = Picture::open(Path::new(&full));
     let used = [40, 96, 56];
     let (cx, cy) = (0..f.height)
@@ -197,7 +180,7 @@ fn the_viewer_shows_runs_frames_and_records_traces_frames() {
     let mut args = vec!["--autopilot", "--debugger", "full", "--click", &at];
     args.extend(["--screenshot", &clicked]);
     args.extend(FLIGHT);
-    ok(&view(&x, &args));
+    ok(&view_under_x(&x, &args));
     let c = Picture::open(Path::new(&clicked));
     let white = [255, 255, 255];
     assert!(
@@ -276,7 +259,7 @@ fn the_viewer_shows_a_rewritten_map_as_the_original() {
             "--screenshot",
             path.to_str().unwrap(),
         ];
-        ok(&view(&x, &args));
+        ok(&view_under_x(&x, &args));
         Picture::open(&path)
     };
     let original = shot(&base, "original.png");

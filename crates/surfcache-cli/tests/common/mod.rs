@@ -181,3 +181,21 @@ pub fn x_or_skip(test: &str) -> Option<Vec<String>> {
     }
     x
 }
+
+/// Runs `surfcache view ARGS` under the X server prefix `x` (from
+/// [`x_or_skip`]; empty where `DISPLAY` is set).
+pub fn view_under_x(x: &[String], args: &[&str]) -> Output {
+    let bin = env!("CARGO_BIN_EXE_surfcache");
+    let mut cmd = match x.split_first() {
+        Some((first, rest)) => {
+            let mut c = Command::new(first);
+            c.args(rest).arg(bin);
+            c
+        }
+        None => Command::new(bin),
+    };
+    cmd.arg("view")
+        .args(args)
+        .output()
+        .expect("the viewer runs")
+}
