@@ -224,43 +224,21 @@ fn load_warnings_say_what_they_mean() {
         }
         line.to_string()
     };
-    let run = |map: &str| {
-        stderr(&surfcache(&[
-            "run",
-            map,
-            "--frames",
-            "1",
-            "--size",
-            "64x48",
-            "--every",
-            "0",
-            "--cache-mb",
-            "2",
-            "--out",
-            dir.to_str().unwrap(),
-        ]))
+    // `run MAP [ARGS]` for one small frame.
+    let run = |map_and_args: &[&str]| {
+        let mut args = vec!["run"];
+        args.extend_from_slice(map_and_args);
+        let out = dir.to_str().unwrap();
+        args.extend(["--frames", "1", "--size", "64x48", "--every", "0"]);
+        args.extend(["--cache-mb", "2", "--out", out]);
+        surfcache(&args)
     };
-    check(&run(map.to_str().unwrap()));
+    check(&stderr(&run(&[map.to_str().unwrap()])));
     let Some(base) = surfcache_world::test_data::openarena_base("warnings_words") else {
         return;
     };
     let b = base.to_str().unwrap();
-    let out = surfcache(&[
-        "run",
-        "oa_dm1",
-        "--base",
-        b,
-        "--frames",
-        "1",
-        "--size",
-        "64x48",
-        "--every",
-        "0",
-        "--cache-mb",
-        "2",
-        "--out",
-        dir.to_str().unwrap(),
-    ]);
+    let out = run(&["oa_dm1", "--base", b]);
     ok(&out);
     let line = check(&stderr(&out));
     assert!(
