@@ -398,30 +398,42 @@ fn gather(
     }
 }
 
-/// Textures every pixel of `color` from the id pass's `runs`: runs of one
-/// polygon are drawn from its [`Draw`]; pixels of no polygon get
-/// `background`. Each texel goes into `color` as `P` as it is sampled
-/// ([`FramePixel`]: RGB565 itself, or a window's `0x00RRGGBB`).
-#[allow(clippy::too_many_arguments)]
+/// What the texturing pass paints a frame with.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Paint<'a> {
+    /// Each polygon's draw (`None`: its pixels get `background`).
+    pub draws: &'a [Option<Draw>],
+    /// The texels of [`Source::Arena`] draws: the cache's.
+    pub arena: &'a [Rgb565],
+    /// The texels of [`Source::Direct`] draws: the frame's uncached surfaces.
+    pub direct: &'a [Rgb565],
+    pub texturing: Texturing,
+    /// The colour of pixels no polygon covers.
+    pub background: Rgb565,
+}
+
+/// Textures every pixel of `color` (`width` a row) from the id pass's
+/// `runs`, in bands of `band_rows` run in parallel: runs of one polygon
+/// are drawn from its [`Draw`]; pixels of no polygon get the background.
+/// Each texel goes into `color` as `P` as it is sampled ([`FramePixel`]:
+/// RGB565 itself, or a window's `0x00RRGGBB`).
 pub(crate) fn texture_pass<P: FramePixel>(
     runs: &Runs,
-    draws: &[Option<Draw>],
-    arena: &[Rgb565],
-    direct: &[Rgb565],
+    paint: &Paint<'_>,
     width: u32,
     band_rows: u32,
-    texturing: Texturing,
-    background: Rgb565,
     color: &mut [P],
 ) {
     let w = width as usize;
     let band = band_rows.max(1) as usize * w;
     assert_eq!(runs.height() * w, color.len(), "runs of another frame size");
     // Each surface's texels and window, once a frame rather than once a run.
-    let views: Vec<Option<View<'_>>> = draws
+    let views: Vec<Option<View<'_>>> = paint
+        .draws
         .iter()
-        .map(|d| d.map(|d| View::of(d, texels_of(&d, arena, direct))))
+        .map(|d| d.map(|d| View::of(d, texels_of(&d, paint.arena, paint.direct))))
         .collect();
+    let (texturing, background) = (paint.texturing, paint.background);
     color
         .par_chunks_mut(band)
         .enumerate()
@@ -1264,7 +1276,6 @@ mod tests {
 
     /// Texturing by its definition: each maximal stretch of one id in a row
     /// of a frame-sized id buffer.
-    #[allow(clippy::too_many_arguments)]
     fn reference_texture(
         ids: &[u32],
         draws: &[Option<Draw>],
@@ -1412,32 +1423,19 @@ mod tests {
                 reference_texture(&want_ids, &draws, &texels, width, texturing, bg, &mut want);
                 let mut got = vec![Rgb565::BLACK; ids.len()];
                 let band = 1 + (rng.next() % 20) as u32;
-                texture_pass(
-                    &runs,
-                    &draws,
-                    &texels,
-                    &[],
-                    width,
-                    band,
+                let paint = Paint {
+                    draws: &draws,
+                    arena: &texels,
+                    direct: &[],
                     texturing,
-                    bg,
-                    &mut got,
-                );
+                    background: bg,
+                };
+                texture_pass(&runs, &paint, width, band, &mut got);
                 assert!(got == want, "case {case}: {texturing:?} pixels differ");
                 // The same pass writing a window's 32-bit pixels: exactly
                 // the RGB565 ones through the table.
                 let mut xrgb = vec![7u32; ids.len()];
-                texture_pass(
-                    &runs,
-                    &draws,
-                    &texels,
-                    &[],
-                    width,
-                    band,
-                    texturing,
-                    bg,
-                    &mut xrgb,
-                );
+                texture_pass(&runs, &paint, width, band, &mut xrgb);
                 let converted: Vec<u32> = got.iter().map(|&c| crate::pixel::xrgb8888(c)).collect();
                 assert!(
                     xrgb == converted,

@@ -5,7 +5,7 @@ use std::ops::DerefMut;
 use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
-use surfcache::SurfaceCache;
+use surfcache::{Stats, SurfaceCache};
 use surfcache_texels::{IlluminationMap, LightSample, MipParams, Rgb565, select_mip};
 use surfcache_world::glam::Vec3;
 use surfcache_world::{Piece, Plane, Scene, TexelMap, TexelRect, TextureId};
@@ -17,11 +17,11 @@ use crate::clip::{Culled, ScreenPolygon, setup};
 use crate::gaps::fill_gaps;
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
 use crate::pixel::FramePixel;
-use crate::raster::{Coverage, Draw, Runs, Source, Texturing, id_pass, texture_pass};
+use crate::raster::{Coverage, Draw, Paint, Runs, Source, Texturing, id_pass, texture_pass};
 use crate::sky::sky_pass;
 use crate::surfaces::{
-    Decision, Fallback, Job, Keys, RequestCounts, Sources, SurfaceRequest, Wanted, blend_direct,
-    blend_misses, direct_job, request, request_within_budget, visible_part,
+    Decision, Fallback, Keys, Requested, Requests, Sources, SurfaceRequest, Wanted, blend_direct,
+    blend_misses, visible_part,
 };
 
 /// The surface cache a renderer textures from: RGB565 texels keyed by
@@ -283,9 +283,29 @@ impl fmt::Display for RenderError {
 
 impl std::error::Error for RenderError {}
 
+/// The lists a frame fills after visibility, kept by the renderer from
+/// frame to frame: cleared, not reallocated.
+#[derive(Default)]
+struct Scratch<'s> {
+    /// The visible pieces' wishes, in polygon order.
+    wanted: Vec<Wanted<'s>>,
+    /// How each polygon of the frame is drawn (`None`: not visible, or sky).
+    decisions: Vec<Option<Decision>>,
+    /// What the requests left: the misses and the uncached surfaces to
+    /// blend, the trace, the counts.
+    requested: Requested,
+    /// Each uncached surface's offset in `direct`.
+    offsets: Vec<usize>,
+    /// The uncached surfaces' texels.
+    direct: Vec<Rgb565>,
+    /// Each polygon's draw (`None`: not drawn from a surface).
+    draws: Vec<Option<Draw>>,
+}
+
 /// A software renderer of one scene.
 ///
-/// Holds the per-frame buffers (the id pass's runs, uncached surfaces) and the
+/// Holds the per-frame buffers (the id pass's runs, the lists of the
+/// surfaces' requests and builds, the uncached surfaces' texels) and the
 /// potentially visible set of the last cluster, so that frames after the
 /// first allocate little.
 pub struct Renderer<'s> {
@@ -299,8 +319,7 @@ pub struct Renderer<'s> {
     pvs_cluster: Option<i32>,
     pvs_list: Vec<u32>,
     runs: Runs,
-    direct: Vec<Rgb565>,
-    requests: Vec<SurfaceRequest>,
+    scratch: Scratch<'s>,
     /// The sky's polygons as pieces (for culling and the id pass).
     sky_pieces: Vec<Piece>,
     /// Seconds since the start, for the sky's scrolling clouds.
@@ -347,8 +366,7 @@ impl<'s> Renderer<'s> {
             pvs_cluster: None,
             pvs_list: Vec::new(),
             runs: Runs::default(),
-            direct: Vec::new(),
-            requests: Vec::new(),
+            scratch: Scratch::default(),
             sky_pieces,
             time: 0.0,
             deferrals: Deferrals::new(),
@@ -377,7 +395,7 @@ impl<'s> Renderer<'s> {
     /// The requests of the last frame, in order: what `surfcache trace`
     /// writes.
     pub fn requests(&self) -> &[SurfaceRequest] {
-        &self.requests
+        &self.scratch.requested.trace
     }
 
     /// Renders one frame into `frame` (sized as the camera). With a cache,
@@ -446,222 +464,23 @@ impl<'s> Renderer<'s> {
         let started = Instant::now();
         let cpu_started = cpu_time::ProcessTime::try_now().ok();
         camera.validate().map_err(RenderError::Camera)?;
-        let scene = self.scene;
         let mut st = FrameStats::default();
         let (polys, coverage, first_sky) = self.visibility(camera, &mut st);
-        let band = self.options.band_rows.clamp(1, camera.height);
         let t_vis = Instant::now();
         st.visibility = t_vis - started;
 
-        // Build: a level per visible piece, requests, placement, blending.
         let before = cache.as_ref().map(|c| c.stats());
-        if let Some(c) = cache.as_deref_mut() {
-            c.begin_frame();
-        }
-        self.requests.clear();
-        let mut n = RequestCounts::default();
-        let mut jobs: Vec<Job> = Vec::new();
-        let mut direct_jobs: Vec<Job> = Vec::new();
-        let mut decisions: Vec<Option<Decision>> = vec![None; polys.len()];
-        let mut exact: Vec<u32> = vec![0; polys.len()];
-        let budget = self
-            .options
-            .build_budget
-            .texels(camera.width, camera.height);
-        st.build_budget = budget;
-        let mut wanted = Vec::new();
-        let dlight = self.place_light(camera);
-        let animate = self.options.animate;
-        for (i, (p, c)) in polys[..first_sky].iter().zip(&coverage).enumerate() {
-            if c.pixels == 0 {
-                continue;
-            }
-            let piece = &scene.pieces[p.piece as usize];
-            let levels = self.levels[p.piece as usize];
-            let mip = self.mip_of(piece.density, c, camera, levels);
-            exact[i] = mip.min(levels.clamp(1, MAX_MIPS) - 1);
-            let motion = if animate || dlight.is_some() {
-                motion_of(scene, p.piece, self.time, animate, dlight.as_ref())
-            } else {
-                Motion::still(piece)
-            };
-            st.moving += u64::from(!motion.is_still());
-            st.lit += u64::from(motion.light.is_some());
-            let mut keys = Keys {
-                scene,
-                variants: &mut self.variants,
-            };
-            match (cache.as_deref_mut(), budget) {
-                (Some(_), Some(_)) => wanted.push((
-                    i,
-                    Wanted {
-                        piece: p.piece,
-                        motion,
-                        rect: &piece.rect,
-                        seen: p.seen,
-                        mip,
-                        levels,
-                        coverage: u64::from(c.pixels),
-                    },
-                )),
-                (Some(cache), None) => {
-                    decisions[i] = Some(request(
-                        cache,
-                        p.piece,
-                        &motion,
-                        &piece.rect,
-                        &p.seen,
-                        self.options.visible_block,
-                        mip,
-                        levels,
-                        self.options.fallback,
-                        &mut keys,
-                        &mut jobs,
-                        &mut direct_jobs,
-                        &mut self.requests,
-                        &mut n,
-                        false,
-                    ))
-                }
-                (None, _) => {
-                    let state =
-                        keys.state(p.piece, &motion, mip.min(levels.clamp(1, MAX_MIPS) - 1));
-                    decisions[i] = Some(direct_job(
-                        p.piece,
-                        &piece.rect,
-                        &p.seen,
-                        self.options.visible_block,
-                        mip,
-                        state,
-                        &mut direct_jobs,
-                        &mut n,
-                    ))
-                }
-            }
-        }
-        if let (Some(c), Some(budget)) = (cache.as_deref_mut(), budget) {
-            let list: Vec<Wanted> = wanted.iter().map(|w| w.1).collect();
-            let (got, frame_budget) = request_within_budget(
-                c,
-                &list,
-                budget,
-                (self.options.build_budget == BuildBudget::Auto)
-                    .then_some(BuildBudget::AUTO_DEADLINE),
-                &self.deferrals,
-                self.options.visible_block,
-                self.options.fallback,
-                &mut Keys {
-                    scene,
-                    variants: &mut self.variants,
-                },
-                &mut jobs,
-                &mut direct_jobs,
-                &mut self.requests,
-                &mut n,
-            );
-            st.build_budget = Some(frame_budget);
-            for ((i, _), d) in wanted.iter().zip(got) {
-                decisions[*i] = Some(d);
-            }
-        }
-        // Pieces drawn coarser than their exact level, for whatever reason
-        // (a reject, or the budget), and for how many frames in a row.
-        for ((p, c), (d, &m)) in polys
-            .iter()
-            .zip(&coverage)
-            .zip(decisions.iter().zip(&exact))
-        {
-            if let Some(d) = d
-                && d.mip() > m
-            {
-                st.coarser += 1;
-                st.pixels_coarser += u64::from(c.pixels);
-                self.deferrals.mark(p.piece);
-            }
-        }
-        st.deferral_age = self.deferrals.end_frame();
-        let sources = Sources {
-            scene,
-            unlit: &self.unlit,
-            dlight,
-        };
-        if let Some(c) = cache.as_deref_mut() {
-            st.blend_errors += blend_misses(c, &mut jobs, &sources);
-        }
-        let (offsets, errors) = blend_direct(&direct_jobs, &mut self.direct, &sources);
-        st.blend_errors += errors;
-        // Only a cached decision reads the arena, and there is one only
-        // with a cache.
-        let arena_stride = cache.as_ref().map(|c| c.stride());
-        st.rotated = decisions
-            .iter()
-            .filter(|d| matches!(d, Some(Decision::Cached { placement, .. }) if placement.rotated))
-            .count() as u64;
-        let draws: Vec<Option<Draw>> = polys
-            .iter()
-            .zip(&decisions)
-            .map(|(p, d)| {
-                let d = (*d)?;
-                let (mip, rect, source, offset, stride, rotated) = match d {
-                    Decision::Cached {
-                        mip,
-                        rect,
-                        placement,
-                    } => (
-                        mip,
-                        rect,
-                        Source::Arena,
-                        placement.y as usize * arena_stride? + usize::from(placement.x),
-                        arena_stride?,
-                        placement.rotated,
-                    ),
-                    Decision::Direct { mip, rect, index } => (
-                        mip,
-                        rect,
-                        Source::Direct,
-                        offsets[index],
-                        usize::from(rect.width),
-                        false,
-                    ),
-                };
-                let (s_z, t_z) = p.setup.surface_forms(
-                    mip,
-                    rect.su + i32::from(rect.x),
-                    rect.sv + i32::from(rect.y),
-                );
-                let (width, height) = (u32::from(rect.width), u32::from(rect.height));
-                // A rotated slot stores texel (s, t) at column t, row s: the
-                // rasterizer samples it with the two forms and the two sizes
-                // swapped, so its loops never ask which kind of slot it reads.
-                Some(if rotated {
-                    Draw {
-                        inv_z: p.inv_z,
-                        s_z: t_z,
-                        t_z: s_z,
-                        source,
-                        offset,
-                        stride,
-                        width: height,
-                        height: width,
-                    }
-                } else {
-                    Draw {
-                        inv_z: p.inv_z,
-                        s_z,
-                        t_z,
-                        source,
-                        offset,
-                        stride,
-                        width,
-                        height,
-                    }
-                })
-            })
-            .collect();
+        self.build(
+            cache.as_deref_mut(),
+            camera,
+            &polys,
+            &coverage,
+            first_sky,
+            &mut st,
+        );
         let t_build = Instant::now();
         st.build = t_build - t_vis;
 
-        // Texture the frame from the id buffer.
         let mut target = pixels()?;
         let t_pixels = Instant::now();
         let pixels: &mut [P] = &mut target;
@@ -672,43 +491,214 @@ impl<'s> Renderer<'s> {
             }
             .into());
         }
-        let arena: &[Rgb565] = cache.as_ref().map_or(&[], |c| c.arena());
-        texture_pass(
-            &self.runs,
-            &draws,
-            arena,
-            &self.direct,
-            camera.width,
-            band,
-            self.options.texturing,
-            self.options.background,
-            pixels,
+        self.texture(cache.as_deref(), camera, pixels);
+        if st.sky_pixels > 0 {
+            self.sky(camera, first_sky, pixels);
+        }
+        if self.options.fill_gaps && st.holes > 0 {
+            self.fill_gaps(camera, &mut st, pixels);
+        }
+        st.raster = Instant::now() - t_pixels;
+        st.total = st.visibility + st.build + st.raster;
+        st.cpu = cpu_started
+            .and_then(|t| t.try_elapsed().ok())
+            .unwrap_or_default();
+
+        self.statistics(cache.as_deref(), before, &mut st);
+        Ok((st, target))
+    }
+
+    /// Requests and building: a level and a request per visible piece of
+    /// `polys` (those before `first_sky`), the pieces drawn coarser than
+    /// their exact level, the misses blended into the cache and the
+    /// uncached surfaces into the frame's buffer, then each polygon's
+    /// [`Draw`] (counts into `st`).
+    fn build(
+        &mut self,
+        mut cache: Option<&mut Cache>,
+        camera: &Camera,
+        polys: &[ScreenPolygon],
+        coverage: &[Coverage],
+        first_sky: usize,
+        st: &mut FrameStats,
+    ) {
+        if let Some(c) = cache.as_deref_mut() {
+            c.begin_frame();
+        }
+        let budget = self
+            .options
+            .build_budget
+            .texels(camera.width, camera.height);
+        let dlight = self.place_light(camera);
+        self.want(camera, &polys[..first_sky], coverage, dlight.as_ref(), st);
+        self.scratch.decisions.clear();
+        self.scratch.decisions.resize(polys.len(), None);
+        st.build_budget = self.decide(cache.as_deref_mut(), budget);
+        self.mark_coarser(st);
+        let sources = Sources {
+            scene: self.scene,
+            unlit: &self.unlit,
+            dlight,
+        };
+        let s = &mut self.scratch;
+        if let Some(c) = cache.as_deref_mut() {
+            st.blend_errors += blend_misses(c, &mut s.requested.jobs, &sources);
+        }
+        st.blend_errors +=
+            blend_direct(&s.requested.direct, &mut s.offsets, &mut s.direct, &sources);
+        st.rotated = s
+            .decisions
+            .iter()
+            .filter(|d| matches!(d, Some(Decision::Cached { placement, .. }) if placement.rotated))
+            .count() as u64;
+        // Only a cached decision reads the arena, and there is one only
+        // with a cache.
+        let arena_stride = cache.as_ref().map(|c| c.stride());
+        s.draws.clear();
+        s.draws.extend(
+            polys
+                .iter()
+                .zip(&s.decisions)
+                .map(|(p, d)| draw_of(p, (*d)?, arena_stride, &s.offsets)),
         );
-        if let Some(sky) = &scene.sky
-            && st.sky_pixels > 0
-        {
+    }
+
+    /// What each visible piece of `pieces` wants this frame: its level, its
+    /// motion (at `dlight`), into the scratch's wanted list in polygon
+    /// order (counts the moving and lit pieces into `st`).
+    fn want(
+        &mut self,
+        camera: &Camera,
+        pieces: &[ScreenPolygon],
+        coverage: &[Coverage],
+        dlight: Option<&PlacedLight>,
+        st: &mut FrameStats,
+    ) {
+        let scene = self.scene;
+        let animate = self.options.animate;
+        self.scratch.wanted.clear();
+        for (i, (p, c)) in pieces.iter().zip(coverage).enumerate() {
+            if c.pixels == 0 {
+                continue;
+            }
+            let piece = &scene.pieces[p.piece as usize];
+            let levels = self.levels[p.piece as usize];
+            let mip = self.mip_of(piece.density, c, camera, levels);
+            let motion = if animate || dlight.is_some() {
+                motion_of(scene, p.piece, self.time, animate, dlight)
+            } else {
+                Motion::still(piece)
+            };
+            st.moving += u64::from(!motion.is_still());
+            st.lit += u64::from(motion.light.is_some());
+            self.scratch.wanted.push(Wanted {
+                at: i,
+                piece: p.piece,
+                motion,
+                rect: &piece.rect,
+                seen: p.seen,
+                mip,
+                levels,
+                coverage: u64::from(c.pixels),
+            });
+        }
+    }
+
+    /// Decides how each wanted surface is drawn: requested from `cache`
+    /// (within `budget` texels of builds, if any), or without a cache
+    /// blended outside one. Returns the frame's build budget.
+    fn decide(&mut self, cache: Option<&mut Cache>, budget: Option<u64>) -> Option<u64> {
+        let s = &mut self.scratch;
+        s.requested.clear();
+        let block = self.options.visible_block;
+        let Some(cache) = cache else {
+            for w in &s.wanted {
+                s.decisions[w.at] = Some(s.requested.direct(self.scene, w, w.exact(), block));
+            }
+            return budget;
+        };
+        let mut requests = Requests {
+            cache,
+            keys: Keys {
+                scene: self.scene,
+                variants: &mut self.variants,
+            },
+            block,
+            fallback: self.options.fallback,
+            out: &mut s.requested,
+        };
+        let Some(budget) = budget else {
+            for w in &s.wanted {
+                s.decisions[w.at] = Some(requests.request(w));
+            }
+            return None;
+        };
+        let deadline =
+            (self.options.build_budget == BuildBudget::Auto).then_some(BuildBudget::AUTO_DEADLINE);
+        Some(requests.within_budget(
+            &s.wanted,
+            budget,
+            deadline,
+            &self.deferrals,
+            &mut s.decisions,
+        ))
+    }
+
+    /// Pieces drawn coarser than their exact level, for whatever reason (a
+    /// reject, or the budget), and for how many frames in a row (counts
+    /// into `st`).
+    fn mark_coarser(&mut self, st: &mut FrameStats) {
+        for w in &self.scratch.wanted {
+            if let Some(d) = self.scratch.decisions[w.at]
+                && d.mip() > w.exact()
+            {
+                st.coarser += 1;
+                st.pixels_coarser += w.coverage;
+                self.deferrals.mark(w.piece);
+            }
+        }
+        st.deferral_age = self.deferrals.end_frame();
+    }
+
+    /// Textures the frame from the id pass's runs and the frame's draws.
+    fn texture<P: FramePixel>(&self, cache: Option<&Cache>, camera: &Camera, pixels: &mut [P]) {
+        let paint = Paint {
+            draws: &self.scratch.draws,
+            arena: cache.map_or(&[], |c| c.arena()),
+            direct: &self.scratch.direct,
+            texturing: self.options.texturing,
+            background: self.options.background,
+        };
+        texture_pass(&self.runs, &paint, camera.width, self.band(camera), pixels);
+    }
+
+    /// Draws the sky over the pixels of the polygons from `first_sky` on.
+    fn sky<P: FramePixel>(&self, camera: &Camera, first_sky: usize, pixels: &mut [P]) {
+        if let Some(sky) = &self.scene.sky {
             sky_pass(
                 sky,
                 &camera.view(),
                 self.time,
                 &self.runs,
                 first_sky as u32,
-                band,
+                self.band(camera),
                 pixels,
             );
         }
-        if self.options.fill_gaps && st.holes > 0 {
-            let f = fill_gaps(&self.runs, camera.width as usize, pixels);
-            st.gap_pixels = f.gaps;
-            st.holes = f.holes;
-        }
-        let done = Instant::now();
-        st.raster = done - t_pixels;
-        st.total = st.visibility + st.build + st.raster;
-        st.cpu = cpu_started
-            .and_then(|t| t.try_elapsed().ok())
-            .unwrap_or_default();
+    }
 
+    /// Fills the map's gaps from the nearest covered pixels (counts the
+    /// gaps, and the holes left, into `st`).
+    fn fill_gaps<P: FramePixel>(&self, camera: &Camera, st: &mut FrameStats, pixels: &mut [P]) {
+        let f = fill_gaps(&self.runs, camera.width as usize, pixels);
+        st.gap_pixels = f.gaps;
+        st.holes = f.holes;
+    }
+
+    /// The frame's statistics from its requests and from the cache's
+    /// counters `before` it; ends the frame of the surfaces' variants.
+    fn statistics(&mut self, cache: Option<&Cache>, before: Option<Stats>, st: &mut FrameStats) {
+        let n = &self.scratch.requested.counts;
         st.requests = n.requests;
         st.hits = n.hits;
         st.misses = n.misses;
@@ -719,7 +709,7 @@ impl<'s> Renderer<'s> {
         st.texels_built = n.texels_built;
         st.changed = n.changed;
         st.texels_direct = n.texels_direct;
-        if let (Some(c), Some(before)) = (cache.as_ref(), before) {
+        if let (Some(c), Some(before)) = (cache, before) {
             let after = c.stats();
             st.evictions = after.evictions - before.evictions;
             st.moves = after.moves - before.moves;
@@ -727,7 +717,11 @@ impl<'s> Renderer<'s> {
             st.free_pct = after.free_pct();
             self.variants.end_frame(c);
         }
-        Ok((st, target))
+    }
+
+    /// Rows per band of the parallel passes, for `camera`'s frame.
+    fn band(&self, camera: &Camera) -> u32 {
+        self.options.band_rows.clamp(1, camera.height)
     }
 
     /// Visibility: PVS, back faces, frustum, then the id and depth pass.
@@ -769,7 +763,7 @@ impl<'s> Renderer<'s> {
                 .filter_map(|p| setup(u32::MAX, p, &view).ok())
                 .collect::<Vec<_>>(),
         );
-        let band = self.options.band_rows.clamp(1, camera.height);
+        let band = self.band(camera);
         let coverage = id_pass(&polys, camera.width, camera.height, band, &mut self.runs);
         let (pieces, sky) = coverage.split_at(first_sky);
         st.visible = pieces.iter().filter(|c| c.pixels > 0).count() as u64;
@@ -844,6 +838,64 @@ impl<'s> Renderer<'s> {
             self.pvs_cluster = Some(cluster);
         }
     }
+}
+
+/// How polygon `p` is drawn from its surface, decided as `d`: the texel
+/// buffer, offset and stride of the surface (a cache slot `arena_stride`
+/// texels a row, or job `index` of the direct surfaces at its `offsets`),
+/// and the texture-coordinate forms at its level.
+fn draw_of(
+    p: &ScreenPolygon,
+    d: Decision,
+    arena_stride: Option<usize>,
+    offsets: &[usize],
+) -> Option<Draw> {
+    let (mip, rect, source, offset, stride, rotated) = match d {
+        Decision::Cached {
+            mip,
+            rect,
+            placement,
+        } => (
+            mip,
+            rect,
+            Source::Arena,
+            placement.y as usize * arena_stride? + usize::from(placement.x),
+            arena_stride?,
+            placement.rotated,
+        ),
+        Decision::Direct { mip, rect, index } => (
+            mip,
+            rect,
+            Source::Direct,
+            offsets[index],
+            usize::from(rect.width),
+            false,
+        ),
+    };
+    let (s_z, t_z) = p.setup.surface_forms(
+        mip,
+        rect.su + i32::from(rect.x),
+        rect.sv + i32::from(rect.y),
+    );
+    let (width, height) = (u32::from(rect.width), u32::from(rect.height));
+    // A rotated slot stores texel (s, t) at column t, row s: the rasterizer
+    // samples it with the two forms and the two sizes swapped, so its loops
+    // never ask which kind of slot it reads.
+    let (s_z, t_z, width, height) = if rotated {
+        (t_z, s_z, height, width)
+    } else {
+        (s_z, t_z, width, height)
+    };
+    Some(Draw {
+        inv_z: p.inv_z,
+        s_z,
+        t_z,
+        source,
+        offset,
+        stride,
+        width,
+        height,
+    })
 }
 
 /// A sky polygon as a piece for culling and the id pass: seen from both

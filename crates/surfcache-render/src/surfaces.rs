@@ -269,11 +269,6 @@ pub(crate) struct Keys<'a> {
 }
 
 impl Keys<'_> {
-    /// The state of piece `piece` moving as `motion` at level `mip`.
-    pub fn state(&self, piece: u32, motion: &Motion, mip: u32) -> SurfaceState {
-        motion.state_in(self.scene, piece, mip)
-    }
-
     /// The key of piece `piece`'s surface `r` at level `mip`, moving as
     /// `motion`, and its state (`None` past what a key can name).
     fn key_of(
@@ -284,7 +279,7 @@ impl Keys<'_> {
         mip: u32,
         r: &LevelRect,
     ) -> Option<(SurfaceKey, SurfaceState)> {
-        let state = self.state(piece, motion, mip);
+        let state = motion.state_in(self.scene, piece, mip);
         let rect = crate::key::SurfaceRect {
             x: r.x,
             y: r.y,
@@ -303,12 +298,14 @@ impl Keys<'_> {
 /// A visible piece's wish for this frame: its surface at its exact level.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Wanted<'a> {
+    /// Its polygon's index in the frame: where its decision goes.
+    pub at: usize,
     pub piece: u32,
     /// What changes it this frame.
     pub motion: Motion,
     pub rect: &'a TexelRect,
     pub seen: UvBounds,
-    /// The exact level.
+    /// The level its pixels ask for.
     pub mip: u32,
     /// Levels of its texture.
     pub levels: u32,
@@ -316,272 +313,362 @@ pub(crate) struct Wanted<'a> {
     pub coverage: u64,
 }
 
+impl Wanted<'_> {
+    /// Its coarsest level: its texture's last, within what a key can name.
+    pub fn last_level(&self) -> u32 {
+        self.levels.clamp(1, MAX_MIPS) - 1
+    }
+
+    /// Its exact level: the one its pixels ask for, within its levels.
+    pub fn exact(&self) -> u32 {
+        self.mip.min(self.last_level())
+    }
+}
+
 /// Levels coarser than the exact one at which a deferred surface with
 /// nothing cached is blended to stand in for it (1/16 of its texels).
 pub const STAND_IN_LEVELS: u32 = 2;
 
-/// One request for `key` (level `mip`, rectangle `r`): counted and traced,
-/// and the cached surface if it is a hit.
-fn look_up(
-    cache: &mut SurfaceCache<SurfaceKey, Rgb565>,
-    key: SurfaceKey,
-    mip: u32,
-    r: LevelRect,
-    trace: &mut Vec<SurfaceRequest>,
-    n: &mut RequestCounts,
-) -> Option<Decision> {
-    n.requests += 1;
-    trace.push(SurfaceRequest {
-        key,
-        width: r.width,
-        height: r.height,
-    });
-    let s = cache.get(&key)?;
-    n.hits += 1;
-    Some(Decision::Cached {
-        mip,
-        rect: r,
-        placement: s.placement,
-    })
+/// What a frame's requests leave behind: the misses to blend into the
+/// cache, the surfaces to blend outside it, the requests in order (what
+/// `surfcache trace` writes) and their counts. The renderer keeps one from
+/// frame to frame, so that its lists are cleared, not reallocated.
+#[derive(Debug, Default)]
+pub(crate) struct Requested {
+    /// Misses placed in the cache, to blend into their slots.
+    pub jobs: Vec<Job>,
+    /// Surfaces to blend outside the cache; a [`Decision::Direct`]'s
+    /// `index` is its place here.
+    pub direct: Vec<Job>,
+    /// The requests, in order.
+    pub trace: Vec<SurfaceRequest>,
+    pub counts: RequestCounts,
+    /// [`Requests::within_budget`]'s misses, in its order.
+    misses: Vec<Miss<usize>>,
+    /// [`Requests::within_budget`]'s finest coarser level cached of each
+    /// wanted surface that missed.
+    coarser: Vec<Option<u32>>,
 }
 
-/// Asks the cache for every wanted surface within a build budget of
-/// `budget` texels ([`crate::budget`]): all exact lookups first (pinning
-/// the frame's hits), then the misses in [`FrameBudget`]'s order, built
-/// while it admits them; the others are drawn from the finest coarser
-/// level cached, or from a stand-in blended [`STAND_IN_LEVELS`] coarser.
-/// With a `deadline`, the budget rises where the misses waiting need it
-/// ([`FrameBudget::with_deadline`]). Returns one decision per wanted
-/// surface, in order, and the frame's budget.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn request_within_budget(
-    cache: &mut SurfaceCache<SurfaceKey, Rgb565>,
-    wanted: &[Wanted<'_>],
-    budget: u64,
-    deadline: Option<u32>,
-    ages: &Deferrals<u32>,
-    block: u16,
-    fallback: Fallback,
-    keys: &mut Keys<'_>,
-    jobs: &mut Vec<Job>,
-    direct: &mut Vec<Job>,
-    trace: &mut Vec<SurfaceRequest>,
-    n: &mut RequestCounts,
-) -> (Vec<Decision>, u64) {
-    let mut out: Vec<Option<Decision>> = vec![None; wanted.len()];
-    let mut cached_coarser: Vec<Option<u32>> = vec![None; wanted.len()];
-    let mut misses = Vec::new();
-    for (i, w) in wanted.iter().enumerate() {
-        let levels = w.levels.clamp(1, MAX_MIPS);
-        let m = w.mip.min(levels - 1);
-        let r = visible_part(w.rect, m, &w.seen, block);
-        let Some((key, _)) = keys.key_of(cache, w.piece, &w.motion, m, &r) else {
-            let state = keys.state(w.piece, &w.motion, m);
-            out[i] = Some(direct_job(
-                w.piece, w.rect, &w.seen, block, m, state, direct, n,
-            ));
-            continue;
+impl Requested {
+    /// Empties the lists (keeping their memory) and the counts, for a new
+    /// frame.
+    pub fn clear(&mut self) {
+        self.jobs.clear();
+        self.direct.clear();
+        self.trace.clear();
+        self.counts = RequestCounts::default();
+        self.misses.clear();
+        self.coarser.clear();
+    }
+
+    /// Schedules `w`'s surface at level `mip` for blending outside the
+    /// cache.
+    pub fn direct(&mut self, scene: &Scene, w: &Wanted<'_>, mip: u32, block: u16) -> Decision {
+        let state = w.motion.state_in(scene, w.piece, mip);
+        let r = visible_part(w.rect, mip, &w.seen, block);
+        self.counts.direct += 1;
+        self.counts.texels_direct += area(&r);
+        self.direct.push(Job {
+            piece: w.piece,
+            mip,
+            rect: r,
+            state,
+            placement: Placement {
+                page: 0,
+                x: 0,
+                y: 0,
+                width: r.width,
+                height: r.height,
+                rotated: false,
+            },
+        });
+        Decision::Direct {
+            mip,
+            rect: r,
+            index: self.direct.len() - 1,
+        }
+    }
+
+    /// One request for `key` (level `mip`, rectangle `r`): counted and
+    /// traced, and the cached surface if it is a hit.
+    fn look_up(
+        &mut self,
+        cache: &mut SurfaceCache<SurfaceKey, Rgb565>,
+        key: SurfaceKey,
+        mip: u32,
+        r: LevelRect,
+    ) -> Option<Decision> {
+        self.count_request(key, &r);
+        let s = cache.get(&key)?;
+        self.counts.hits += 1;
+        Some(Decision::Cached {
+            mip,
+            rect: r,
+            placement: s.placement,
+        })
+    }
+
+    /// Counts and traces one request for `key`, rectangle `r`.
+    fn count_request(&mut self, key: SurfaceKey, r: &LevelRect) {
+        self.counts.requests += 1;
+        self.trace.push(SurfaceRequest {
+            key,
+            width: r.width,
+            height: r.height,
+        });
+    }
+
+    /// Texels blended so far, into the cache and outside it.
+    fn blended(&self) -> u64 {
+        self.counts.texels_built + self.counts.texels_direct
+    }
+}
+
+/// Whether a request's first level is still to be looked up.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum First {
+    /// Look it up, as every level after it.
+    LookUp,
+    /// Looked up already, and missed: placed at once.
+    Missed,
+}
+
+/// What looking a wanted surface up at its exact level found.
+enum Exact {
+    /// How it is drawn: a hit, or (when no key can name it) blended
+    /// outside the cache.
+    Decided(Decision),
+    /// A miss of `texels` texels. `coarser` is its finest coarser level
+    /// cached, `fallback` the texels that drawing it coarser blends.
+    Missed {
+        texels: u64,
+        coarser: Option<u32>,
+        fallback: u64,
+    },
+}
+
+/// A frame's requests to its cache: the cache, how surfaces are named and
+/// cut ([`visible_part`]), what a refused surface falls back to, and where
+/// the requests' results go.
+pub(crate) struct Requests<'f> {
+    pub cache: &'f mut SurfaceCache<SurfaceKey, Rgb565>,
+    pub keys: Keys<'f>,
+    /// Blocks of a surface's visible part ([`crate::RenderOptions::visible_block`]).
+    pub block: u16,
+    pub fallback: Fallback,
+    pub out: &'f mut Requested,
+}
+
+impl Requests<'_> {
+    /// Asks the cache for `w`'s surface at its exact level, falling back as
+    /// `fallback` says; misses go to the jobs, uncached surfaces to the
+    /// direct list.
+    pub fn request(&mut self, w: &Wanted<'_>) -> Decision {
+        self.request_from(w, w.mip, First::LookUp)
+    }
+
+    /// Asks the cache for every wanted surface within a build budget of
+    /// `budget` texels ([`crate::budget`]): all exact lookups first
+    /// (pinning the frame's hits), then the misses in [`FrameBudget`]'s
+    /// order, built while it admits them; the others are drawn from the
+    /// finest coarser level cached, or from a stand-in blended
+    /// [`STAND_IN_LEVELS`] coarser. With a `deadline`, the budget rises
+    /// where the misses waiting need it ([`FrameBudget::with_deadline`]).
+    /// Decides every wanted surface `w` into `decisions[w.at]` and returns
+    /// the frame's budget.
+    pub fn within_budget(
+        &mut self,
+        wanted: &[Wanted<'_>],
+        budget: u64,
+        deadline: Option<u32>,
+        ages: &Deferrals<u32>,
+        decisions: &mut [Option<Decision>],
+    ) -> u64 {
+        self.out.misses.clear();
+        self.out.coarser.clear();
+        for (i, w) in wanted.iter().enumerate() {
+            match self.look_up_exact(w) {
+                Exact::Decided(d) => {
+                    decisions[w.at] = Some(d);
+                    self.out.coarser.push(None);
+                }
+                Exact::Missed {
+                    texels,
+                    coarser,
+                    fallback,
+                } => {
+                    self.out.coarser.push(coarser);
+                    self.out.misses.push(Miss {
+                        tag: i,
+                        texels,
+                        coverage: w.coverage,
+                        age: ages.age(w.piece),
+                        fallback,
+                    });
+                }
+            }
+        }
+        let mut spend = match deadline {
+            Some(d) => FrameBudget::with_deadline(budget, d, &mut self.out.misses),
+            None => FrameBudget::new(budget, &mut self.out.misses),
         };
-        if let Some(hit) = look_up(cache, key, m, r, trace, n) {
-            out[i] = Some(hit);
-            continue;
+        for k in 0..self.out.misses.len() {
+            let m = self.out.misses[k];
+            let w = &wanted[m.tag];
+            let before = self.out.blended();
+            if spend.admits(&m) {
+                decisions[w.at] = Some(self.request_from(w, w.mip, First::Missed));
+                spend.spend(&m, self.out.blended() - before);
+            } else {
+                decisions[w.at] = Some(self.defer(w, m.texels, self.out.coarser[m.tag]));
+                spend.defer(&m, self.out.blended() - before);
+            }
+        }
+        spend.budget()
+    }
+
+    /// The first request of a wanted surface within a budget: at its exact
+    /// level, and on a miss, what the budget weighs.
+    fn look_up_exact(&mut self, w: &Wanted<'_>) -> Exact {
+        let m = w.exact();
+        let Some((r, key, _)) = self.key_of(w, m) else {
+            return Exact::Decided(self.direct(w, m));
+        };
+        if let Some(hit) = self.out.look_up(self.cache, key, m, r) {
+            return Exact::Decided(hit);
         }
         let texels = area(&r);
-        let coarser = (m + 1..levels).find(|&c| {
-            let r = visible_part(w.rect, c, &w.seen, block);
-            keys.key_of(cache, w.piece, &w.motion, c, &r)
-                .is_some_and(|(k, _)| cache.peek(&k).is_some())
+        let last = w.last_level();
+        let coarser = (m + 1..=last).find(|&c| {
+            self.key_of(w, c)
+                .is_some_and(|(_, k, _)| self.cache.peek(&k).is_some())
         });
         let fallback = match coarser {
             Some(_) => 0,
-            None if m + 1 >= levels => texels,
+            None if m >= last => texels,
             None => area(&visible_part(
                 w.rect,
-                (m + STAND_IN_LEVELS).min(levels - 1),
+                (m + STAND_IN_LEVELS).min(last),
                 &w.seen,
-                block,
+                self.block,
             )),
         };
-        cached_coarser[i] = coarser;
-        misses.push(Miss {
-            tag: i,
+        Exact::Missed {
             texels,
-            coverage: w.coverage,
-            age: ages.age(w.piece),
+            coarser,
             fallback,
-        });
-    }
-    let mut spend = match deadline {
-        Some(d) => FrameBudget::with_deadline(budget, d, &mut misses),
-        None => FrameBudget::new(budget, &mut misses),
-    };
-    for m in &misses {
-        let (i, w) = (m.tag, &wanted[m.tag]);
-        let before = n.texels_built + n.texels_direct;
-        if spend.admits(m) {
-            out[i] = Some(request(
-                cache, w.piece, &w.motion, w.rect, &w.seen, block, w.mip, w.levels, fallback, keys,
-                jobs, direct, trace, n, true,
-            ));
-            spend.spend(m, n.texels_built + n.texels_direct - before);
-            continue;
         }
-        n.deferred += 1;
-        n.texels_deferred += m.texels;
-        let levels = w.levels.clamp(1, MAX_MIPS);
-        // The finest coarser level cached (found before, unless a build of
-        // this frame has evicted it since).
-        let first = cached_coarser[i].unwrap_or(levels);
-        let cached = (first..levels).find_map(|c| {
-            let r = visible_part(w.rect, c, &w.seen, block);
-            let (key, _) = keys.key_of(cache, w.piece, &w.motion, c, &r)?;
-            let placement = cache.get(&key)?.placement;
+    }
+
+    /// A miss of `texels` texels the budget leaves for a later frame: drawn
+    /// from the finest coarser level cached (found before as `coarser`,
+    /// unless a build of this frame has evicted it since), or else from a
+    /// stand-in [`STAND_IN_LEVELS`] coarser.
+    fn defer(&mut self, w: &Wanted<'_>, texels: u64, coarser: Option<u32>) -> Decision {
+        self.out.counts.deferred += 1;
+        self.out.counts.texels_deferred += texels;
+        let last = w.last_level();
+        let cached = (coarser.unwrap_or(last + 1)..=last).find_map(|c| {
+            let (r, key, _) = self.key_of(w, c)?;
+            let placement = self.cache.get(&key)?.placement;
             Some((c, r, key, placement))
         });
-        out[i] = Some(match cached {
+        match cached {
             Some((c, r, key, placement)) => {
-                n.requests += 1;
-                n.hits += 1;
-                trace.push(SurfaceRequest {
-                    key,
-                    width: r.width,
-                    height: r.height,
-                });
+                self.out.count_request(key, &r);
+                self.out.counts.hits += 1;
                 Decision::Cached {
                     mip: c,
                     rect: r,
                     placement,
                 }
             }
-            None => request(
-                cache,
-                w.piece,
-                &w.motion,
-                w.rect,
-                &w.seen,
-                block,
-                (w.mip + STAND_IN_LEVELS).min(levels - 1),
-                w.levels,
-                fallback,
-                keys,
-                jobs,
-                direct,
-                trace,
-                n,
-                false,
-            ),
-        });
-        spend.defer(m, n.texels_built + n.texels_direct - before);
+            None => self.request_from(w, (w.mip + STAND_IN_LEVELS).min(last), First::LookUp),
+        }
     }
-    let decisions = out
-        .into_iter()
-        .map(|d| d.expect("every wanted surface is decided"))
-        .collect();
-    (decisions, spend.budget())
-}
 
-/// Asks the cache for piece `piece`'s surface at `mip`, falling back as
-/// `fallback` says; misses go to `jobs`, uncached surfaces to `direct`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn request(
-    cache: &mut SurfaceCache<SurfaceKey, Rgb565>,
-    piece: u32,
-    motion: &Motion,
-    rect: &TexelRect,
-    seen: &UvBounds,
-    block: u16,
-    mip: u32,
-    levels: u32,
-    fallback: Fallback,
-    keys: &mut Keys<'_>,
-    jobs: &mut Vec<Job>,
-    direct: &mut Vec<Job>,
-    trace: &mut Vec<SurfaceRequest>,
-    n: &mut RequestCounts,
-    looked_up: bool,
-) -> Decision {
-    let levels = levels.clamp(1, MAX_MIPS);
-    let extra = match fallback {
-        Fallback::Coarser(k) => k,
-        Fallback::Direct => 0,
-    };
-    let first = mip.min(levels - 1);
-    let last = first.saturating_add(extra).min(levels - 1);
-    for m in first..=last {
-        let r = visible_part(rect, m, seen, block);
-        let Some((key, state)) = keys.key_of(cache, piece, motion, m, &r) else {
-            break;
+    /// Asks the cache for `w`'s surface at `mip`, then at coarser levels
+    /// while `fallback` allows and the cache refuses to place it; blends it
+    /// outside the cache when every level is refused. `first` says whether
+    /// the first level is still to be looked up.
+    fn request_from(&mut self, w: &Wanted<'_>, mip: u32, first: First) -> Decision {
+        let extra = match self.fallback {
+            Fallback::Coarser(k) => k,
+            Fallback::Direct => 0,
         };
-        // The caller has asked for the first level already (and missed).
-        if !(looked_up && m == first)
-            && let Some(hit) = look_up(cache, key, m, r, trace, n)
-        {
-            return hit;
-        }
-        let still = key.variant() == 0;
-        let changed = keys.variants.changed(cache, key, state, still);
-        match cache.place(key, r.width, r.height) {
-            Ok(placement) => {
-                n.misses += 1;
-                n.texels_built += area(&r);
-                if changed {
-                    n.changed += 1;
-                }
-                keys.variants.built(key, state, still);
-                jobs.push(Job {
-                    piece,
-                    mip: m,
-                    rect: r,
-                    state,
-                    placement,
-                });
-                return Decision::Cached {
-                    mip: m,
-                    rect: r,
-                    placement,
-                };
+        let start = mip.min(w.last_level());
+        let last = start.saturating_add(extra).min(w.last_level());
+        for m in start..=last {
+            let Some((r, key, state)) = self.key_of(w, m) else {
+                break;
+            };
+            if !(first == First::Missed && m == start)
+                && let Some(hit) = self.out.look_up(self.cache, key, m, r)
+            {
+                return hit;
             }
-            Err(_) => n.rejects += 1,
+            if let Some(placed) = self.place(w, m, r, key, state) {
+                return placed;
+            }
         }
+        self.direct(w, start)
     }
-    let state = keys.state(piece, motion, first);
-    direct_job(piece, rect, seen, block, first, state, direct, n)
-}
 
-/// Schedules piece `piece` for blending outside the cache at `mip`, in
-/// `state`.
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn direct_job(
-    piece: u32,
-    rect: &TexelRect,
-    seen: &UvBounds,
-    block: u16,
-    mip: u32,
-    state: SurfaceState,
-    direct: &mut Vec<Job>,
-    n: &mut RequestCounts,
-) -> Decision {
-    let r = visible_part(rect, mip, seen, block);
-    n.direct += 1;
-    n.texels_direct += area(&r);
-    direct.push(Job {
-        piece,
-        mip,
-        rect: r,
-        state,
-        placement: Placement {
-            page: 0,
-            x: 0,
-            y: 0,
-            width: r.width,
-            height: r.height,
-            rotated: false,
-        },
-    });
-    Decision::Direct {
-        mip,
-        rect: r,
-        index: direct.len() - 1,
+    /// Places `w`'s surface `r` at level `mip` under `key`, to be built in
+    /// `state` this frame (a miss); `None` if the cache refuses it (a
+    /// reject).
+    fn place(
+        &mut self,
+        w: &Wanted<'_>,
+        mip: u32,
+        r: LevelRect,
+        key: SurfaceKey,
+        state: SurfaceState,
+    ) -> Option<Decision> {
+        let still = key.variant() == 0;
+        let changed = self.keys.variants.changed(self.cache, key, state, still);
+        let Ok(placement) = self.cache.place(key, r.width, r.height) else {
+            self.out.counts.rejects += 1;
+            return None;
+        };
+        let n = &mut self.out.counts;
+        n.misses += 1;
+        n.texels_built += area(&r);
+        if changed {
+            n.changed += 1;
+        }
+        self.keys.variants.built(key, state, still);
+        self.out.jobs.push(Job {
+            piece: w.piece,
+            mip,
+            rect: r,
+            state,
+            placement,
+        });
+        Some(Decision::Cached {
+            mip,
+            rect: r,
+            placement,
+        })
+    }
+
+    /// `w`'s surface at level `mip`, scheduled for blending outside the
+    /// cache.
+    fn direct(&mut self, w: &Wanted<'_>, mip: u32) -> Decision {
+        self.out.direct(self.keys.scene, w, mip, self.block)
+    }
+
+    /// The visible part of `w`'s surface at level `mip`, its key and its
+    /// state (`None` past what a key can name).
+    fn key_of(
+        &mut self,
+        w: &Wanted<'_>,
+        mip: u32,
+    ) -> Option<(LevelRect, SurfaceKey, SurfaceState)> {
+        let r = visible_part(w.rect, mip, &w.seen, self.block);
+        let (key, state) = self.keys.key_of(self.cache, w.piece, &w.motion, mip, &r)?;
+        Some((r, key, state))
     }
 }
 
@@ -750,14 +837,15 @@ pub(crate) fn transpose<T: Copy>(
 }
 
 /// Blends the uncached surfaces into `buffer` (resized), each at its own
-/// offset with its width as stride, in parallel. Returns the offsets and the
-/// number of refused blends.
+/// offset with its width as stride, in parallel. Writes each one's offset
+/// into `offsets` (cleared first) and returns the number of refused blends.
 pub(crate) fn blend_direct(
     jobs: &[Job],
+    offsets: &mut Vec<usize>,
     buffer: &mut Vec<Rgb565>,
     src: &Sources<'_>,
-) -> (Vec<usize>, u64) {
-    let mut offsets = Vec::with_capacity(jobs.len());
+) -> u64 {
+    offsets.clear();
     let mut total = 0usize;
     for j in jobs {
         offsets.push(total);
@@ -773,12 +861,10 @@ pub(crate) fn blend_direct(
         slices.push(mine);
         rest = tail;
     }
-    let errors = jobs
-        .par_iter()
+    jobs.par_iter()
         .zip(slices.into_par_iter())
         .map(|(j, dst)| src.blend_into(j, dst, usize::from(j.rect.width)))
-        .sum();
-    (offsets, errors)
+        .sum()
 }
 
 #[cfg(test)]
