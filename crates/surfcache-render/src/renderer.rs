@@ -496,7 +496,7 @@ impl<'s> Renderer<'s> {
             self.sky(camera, first_sky, pixels);
         }
         if self.options.fill_gaps && st.holes > 0 {
-            self.fill_gaps(camera, &mut st, pixels);
+            self.gaps(camera, &mut st, pixels);
         }
         st.raster = Instant::now() - t_pixels;
         st.total = st.visibility + st.build + st.raster;
@@ -508,11 +508,11 @@ impl<'s> Renderer<'s> {
         Ok((st, target))
     }
 
-    /// Requests and building: a level and a request per visible piece of
-    /// `polys` (those before `first_sky`), the pieces drawn coarser than
-    /// their exact level, the misses blended into the cache and the
-    /// uncached surfaces into the frame's buffer, then each polygon's
-    /// [`Draw`] (counts into `st`).
+    /// Requests and building: a new frame of `cache`, a level and a
+    /// request per visible piece of `polys` (those before `first_sky`),
+    /// the pieces drawn coarser than their exact level, the misses blended
+    /// into the cache and the uncached surfaces into the frame's buffer,
+    /// then each polygon's [`Draw`] (counts into `st`).
     fn build(
         &mut self,
         mut cache: Option<&mut Cache>,
@@ -535,25 +535,32 @@ impl<'s> Renderer<'s> {
         self.scratch.decisions.resize(polys.len(), None);
         st.build_budget = self.decide(cache.as_deref_mut(), budget);
         self.mark_coarser(st);
+        st.blend_errors = self.blend(cache.as_deref_mut(), dlight);
+        // Only a cached decision reads the arena, and there is one only
+        // with a cache.
+        let arena_stride = cache.as_ref().map(|c| c.stride());
+        st.rotated = self.draw(polys, arena_stride);
+    }
+
+    /// Blends the frame's misses into their slots in `cache` and its
+    /// uncached surfaces into the direct buffer, lit by `dlight`. Returns
+    /// the number of refused blends.
+    fn blend(&mut self, cache: Option<&mut Cache>, dlight: Option<PlacedLight>) -> u64 {
         let sources = Sources {
             scene: self.scene,
             unlit: &self.unlit,
             dlight,
         };
         let s = &mut self.scratch;
-        if let Some(c) = cache.as_deref_mut() {
-            st.blend_errors += blend_misses(c, &mut s.requested.jobs, &sources);
-        }
-        st.blend_errors +=
-            blend_direct(&s.requested.direct, &mut s.offsets, &mut s.direct, &sources);
-        st.rotated = s
-            .decisions
-            .iter()
-            .filter(|d| matches!(d, Some(Decision::Cached { placement, .. }) if placement.rotated))
-            .count() as u64;
-        // Only a cached decision reads the arena, and there is one only
-        // with a cache.
-        let arena_stride = cache.as_ref().map(|c| c.stride());
+        let cached = cache.map_or(0, |c| blend_misses(c, &mut s.requested.jobs, &sources));
+        cached + blend_direct(&s.requested.direct, &mut s.offsets, &mut s.direct, &sources)
+    }
+
+    /// Each polygon's [`Draw`] from its decision, cache slots read
+    /// `arena_stride` texels a row. Returns the number drawn from rotated
+    /// slots.
+    fn draw(&mut self, polys: &[ScreenPolygon], arena_stride: Option<usize>) -> u64 {
+        let s = &mut self.scratch;
         s.draws.clear();
         s.draws.extend(
             polys
@@ -561,6 +568,10 @@ impl<'s> Renderer<'s> {
                 .zip(&s.decisions)
                 .map(|(p, d)| draw_of(p, (*d)?, arena_stride, &s.offsets)),
         );
+        s.decisions
+            .iter()
+            .filter(|d| matches!(d, Some(Decision::Cached { placement, .. }) if placement.rotated))
+            .count() as u64
     }
 
     /// What each visible piece of `pieces` wants this frame: its level, its
@@ -689,7 +700,7 @@ impl<'s> Renderer<'s> {
 
     /// Fills the map's gaps from the nearest covered pixels (counts the
     /// gaps, and the holes left, into `st`).
-    fn fill_gaps<P: FramePixel>(&self, camera: &Camera, st: &mut FrameStats, pixels: &mut [P]) {
+    fn gaps<P: FramePixel>(&self, camera: &Camera, st: &mut FrameStats, pixels: &mut [P]) {
         let f = fill_gaps(&self.runs, camera.width as usize, pixels);
         st.gap_pixels = f.gaps;
         st.holes = f.holes;

@@ -346,7 +346,7 @@ pub(crate) struct Requested {
     /// [`Requests::within_budget`]'s misses, in its order.
     misses: Vec<Miss<usize>>,
     /// [`Requests::within_budget`]'s finest coarser level cached of each
-    /// wanted surface that missed.
+    /// wanted surface (`None`: a hit, or a miss with none cached).
     coarser: Vec<Option<u32>>,
 }
 
