@@ -161,13 +161,26 @@
 //! a whole the same way, keeping its hue. A piece is **lit** when one of its samples is nearer
 //! than `r` (its bounds are tested first).
 //!
-//! The light's position is quantized to a grid of [`LIGHT_STEP`] world
-//! units, and a lit piece's state holds the grid cell (and which light, if
-//! the light itself is changed): equal states give equal texels, so a lit
-//! surface is rebuilt when the camera carries the light into another cell,
-//! and hit while it stays in one or comes back to it. When the light
-//! leaves, the piece is still again, and its ordinary key hits if the cache
-//! has kept it.
+//! The light does not stand at the camera in every frame: it is **placed**,
+//! and stays where it was placed while the camera is within the light's
+//! **tolerance** `δ` of it ([`DynamicLight::tolerance`]), the distance
+//! over which moving the light changes any sample's added light by at most
+//! one step of the illumination map's 16-bit colour (1/15 in red and blue,
+//! 1/30 in green): `δ = min over channels of step · r · 255 / colour`, as
+//! the added light falls by `colour / 255 / r` a unit. So every lit sample
+//! is within one step of the light exactly at the camera, and a lit
+//! surface is rebuilt only when the camera has carried the light further
+//! than that, which a brighter or smaller light does sooner. When the
+//! camera leaves the tolerance, the light is placed again: at a place it
+//! stood before, if one is within `δ` of the camera (its surfaces may still
+//! be cached: they hit), else ahead of the camera along its last move, by
+//! [`LEAD`] of `δ`, so that a camera going straight crosses nearly twice
+//! the tolerance before the next placing. Places are whole eighths of a
+//! world unit. A lit piece's state holds the place (and which light, if
+//! the light itself is changed): equal states give equal texels, and every
+//! piece of a frame is lit from the same place, so neighbours meet without
+//! a seam. When the light leaves, the piece is still again, and its
+//! ordinary key hits if the cache has kept it.
 
 use std::collections::HashMap;
 
@@ -209,21 +222,47 @@ impl DynamicLight {
         }
         Ok(DynamicLight { color, radius })
     }
+
+    /// The distance the light may move before some sample's added light
+    /// changes by more than one step of the illumination map's colour, in
+    /// world units (see the [module doc](self)); the radius for a black
+    /// light, which adds nothing.
+    pub fn tolerance(&self) -> f32 {
+        let steps = [1.0 / 15.0, 1.0 / 30.0, 1.0 / 15.0];
+        let d = (0..3)
+            .filter(|&c| self.color[c] > 0.0)
+            .map(|c| steps[c] * self.radius * 255.0 / self.color[c])
+            .fold(f32::INFINITY, f32::min);
+        d.min(self.radius)
+    }
 }
 
-/// World units of the grid the dynamic light's position is quantized to
-/// (the tour moves about 7 units a frame at 30 fps).
-pub const LIGHT_STEP: f32 = 8.0;
+/// How far ahead of the camera, as a share of the light's tolerance, a
+/// light is placed along the camera's last move (see the [module doc](self)).
+pub const LEAD: f32 = 0.9;
 
-/// Which light lights a surface: its cell of the grid of [`LIGHT_STEP`]
-/// and the light's own number ([`PlacedLight::of`]).
+/// Places a carried light keeps, to return to (see the [module doc](self)).
+const PLACES: usize = 64;
+
+/// Eighths of a world unit: the grid of a light's places.
+const PLACE_GRID: f32 = 8.0;
+
+/// Which light lights a surface, and where: its place in eighths of a
+/// world unit and the light's own number ([`LightTrail`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub(crate) struct LightCell {
-    pub cell: [i32; 3],
+    pub at: [i32; 3],
     pub light: u32,
 }
 
-/// A dynamic light placed for one frame, at the centre of its cell.
+impl LightCell {
+    /// The place in world units.
+    fn position(&self) -> Vec3 {
+        Vec3::from_array(self.at.map(|x| x as f32)) / PLACE_GRID
+    }
+}
+
+/// A dynamic light placed for one frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub(crate) struct PlacedLight {
     pub light: DynamicLight,
@@ -231,19 +270,72 @@ pub(crate) struct PlacedLight {
     pub cell: LightCell,
 }
 
-impl PlacedLight {
-    /// `light` (the renderer's light number `number`) carried by a camera at `eye`.
-    pub fn of(light: DynamicLight, number: u32, eye: Vec3) -> PlacedLight {
-        let cell = (eye / LIGHT_STEP).floor();
-        let c = |x: f32| x.clamp(-1e9, 1e9) as i32;
-        PlacedLight {
-            light,
-            position: (cell + 0.5) * LIGHT_STEP,
-            cell: LightCell {
-                cell: [c(cell.x), c(cell.y), c(cell.z)],
-                light: number,
-            },
+/// Where the camera's light stands, frame by frame (see the
+/// [module doc](self)): the light, its number, the places it has stood.
+#[derive(Clone, Debug, Default)]
+pub(crate) struct LightTrail {
+    /// The light of the last frame that had one; its number moves on when
+    /// the light is another, so that no surface lit by one is taken for
+    /// one lit by another.
+    light: Option<DynamicLight>,
+    number: u32,
+    /// The places it has stood, the current one last, at most [`PLACES`].
+    places: Vec<LightCell>,
+    /// The camera's position in the last frame.
+    last_eye: Option<Vec3>,
+}
+
+impl LightTrail {
+    /// Places `light` (none: no light this frame) for a camera at `eye`.
+    pub fn place(&mut self, light: Option<DynamicLight>, eye: Vec3) -> Option<PlacedLight> {
+        let moved = self.last_eye.map(|last| eye - last);
+        self.last_eye = Some(eye);
+        let light = light?;
+        if self.light != Some(light) {
+            self.light = Some(light);
+            self.number = self.number.wrapping_add(1);
+            self.places.clear();
         }
+        let reach = light.tolerance();
+        let near = |c: &LightCell| c.position().distance(eye) <= reach;
+        if !self.places.last().is_some_and(near) {
+            let back = (self.places.iter().enumerate())
+                .filter(|(_, c)| near(c))
+                .min_by(|a, b| {
+                    let d = |c: &LightCell| c.position().distance_squared(eye);
+                    d(a.1).total_cmp(&d(b.1))
+                })
+                .map(|(i, _)| i);
+            let cell = match back {
+                Some(i) => self.places.remove(i),
+                None => {
+                    let ahead = moved
+                        .and_then(|m| m.try_normalize())
+                        .map_or(Vec3::ZERO, |dir| dir * (LEAD * reach));
+                    let snap = |x: f32| (x * PLACE_GRID).round().clamp(-1e9, 1e9) as i32;
+                    let to = eye + ahead;
+                    LightCell {
+                        at: [snap(to.x), snap(to.y), snap(to.z)],
+                        light: self.number,
+                    }
+                }
+            };
+            if self.places.len() == PLACES {
+                self.places.remove(0);
+            }
+            self.places.push(cell);
+        }
+        let cell = *self.places.last()?;
+        Some(PlacedLight {
+            light,
+            position: cell.position(),
+            cell,
+        })
+    }
+
+    /// Where the light stood in the last frame it was on.
+    pub fn position(&self) -> Option<Vec3> {
+        self.places.last().map(LightCell::position)
     }
 }
 
@@ -734,7 +826,6 @@ mod tests {
 
     #[test]
     fn a_state_keeps_its_number_and_a_still_key_is_the_old_key() {
-        let _ = LIGHT_STEP;
         let cache =
             SurfaceCache::<SurfaceKey, Rgb565>::new(CacheConfig::with_budget(1 << 20)).unwrap();
         let mut v = Variants::default();
@@ -762,7 +853,7 @@ mod tests {
             // A light that moves every frame, and comes back now and then.
             let s = SurfaceState {
                 light: Some(LightCell {
-                    cell: [frame % 300 - (frame / 300) * 7, 0, 0],
+                    at: [frame % 300 - (frame / 300) * 7, 0, 0],
                     light: 0,
                 }),
                 ..state(0)
@@ -838,5 +929,103 @@ mod tests {
         assert!(DynamicLight::new([256.0, 0.0, 0.0], 1.0).is_err());
         assert!(DynamicLight::new([255.0, 0.0, 0.0], f32::NAN).is_err());
         assert!(DynamicLight::new([255.0, 10.0, 0.0], 100.0).is_ok());
+    }
+
+    #[test]
+    fn the_tolerance_is_the_move_of_one_light_step() {
+        let warm = DynamicLight::new([255.0, 220.0, 180.0], 300.0).unwrap();
+        // Green's step (1/30) at 220: 300 / 30 · 255 / 220.
+        assert!((warm.tolerance() - 300.0 / 30.0 * 255.0 / 220.0).abs() < 1e-3);
+        let red = DynamicLight::new([255.0, 0.0, 0.0], 300.0).unwrap();
+        assert!((red.tolerance() - 20.0).abs() < 1e-3);
+        let black = DynamicLight::new([0.0, 0.0, 0.0], 50.0).unwrap();
+        assert_eq!(black.tolerance(), 50.0);
+    }
+
+    /// A light placed anywhere within its tolerance of the camera gives
+    /// every sample of every piece it reaches within one step of the light
+    /// exactly at the camera.
+    #[test]
+    fn a_placed_light_is_within_a_step_of_the_exact_one() {
+        let (scene, path) = surfcache_world::builtin_scene(&Default::default());
+        let light = DynamicLight::new([255.0, 220.0, 180.0], 120.0).unwrap();
+        let exact = |at: Vec3| PlacedLight {
+            light,
+            position: at,
+            cell: LightCell {
+                at: [0; 3],
+                light: 0,
+            },
+        };
+        let eye = path.sample(2.0).position;
+        let t = light.tolerance();
+        let (mut compared, mut differ) = (0, 0);
+        for dir in [
+            Vec3::X,
+            Vec3::Y,
+            Vec3::Z,
+            Vec3::new(1.0, -1.0, 1.0).normalize(),
+        ] {
+            let (at, moved) = (exact(eye), exact(eye + dir * t));
+            for (id, piece) in scene.pieces.iter().enumerate() {
+                let base = scene.illumination.get(id);
+                if !reaches(piece, base, &at) && !reaches(piece, base, &moved) {
+                    continue;
+                }
+                let (Some(a), Some(b)) = (lit_map(piece, base, &at), lit_map(piece, base, &moved))
+                else {
+                    continue;
+                };
+                for (x, y) in a.samples().iter().zip(b.samples()) {
+                    let step = |p: u16, q: u16| p.abs_diff(q) <= 1;
+                    assert!(
+                        step(x.r5(), y.r5()) && step(x.g6(), y.g6()) && step(x.b5(), y.b5()),
+                        "piece {id}: {x:?} against {y:?}"
+                    );
+                    compared += 1;
+                    differ += usize::from(x != y);
+                }
+            }
+        }
+        assert!(
+            compared > 1000 && differ > 0,
+            "{compared} samples, {differ} moved"
+        );
+    }
+
+    #[test]
+    fn the_light_stays_until_the_camera_leaves_its_tolerance_and_comes_back() {
+        let light = DynamicLight::new([255.0, 255.0, 255.0], 300.0).unwrap();
+        let t = light.tolerance();
+        let mut trail = LightTrail::default();
+        let first = trail.place(Some(light), Vec3::ZERO).unwrap();
+        assert_eq!(first.position, Vec3::ZERO, "no motion yet: at the camera");
+        let mut eye = Vec3::ZERO;
+        let mut places = vec![first.cell];
+        for _ in 0..100 {
+            eye.x += 1.0;
+            let p = trail.place(Some(light), eye).unwrap();
+            assert!(p.position.distance(eye) <= t, "within the tolerance");
+            if p.cell != *places.last().unwrap() {
+                // Placed again: ahead of the camera along its move.
+                assert!((p.position.x - (eye.x + LEAD * t)).abs() <= 1.0 / PLACE_GRID);
+                places.push(p.cell);
+            }
+        }
+        // 100 units at a place every (1 + LEAD) tolerances or so.
+        let expected = 100.0 / ((1.0 + LEAD) * t);
+        assert!(
+            (places.len() as f32 - expected).abs() <= 2.0,
+            "{} places",
+            places.len()
+        );
+        // Back at the start: the first place again.
+        let back = trail.place(Some(light), Vec3::ZERO).unwrap();
+        assert_eq!(back.cell, first.cell);
+        // Another light: another number, placed anew.
+        let other = DynamicLight::new([255.0, 0.0, 0.0], 300.0).unwrap();
+        let p = trail.place(Some(other), Vec3::ZERO).unwrap();
+        assert_ne!(p.cell.light, first.cell.light);
+        assert_eq!(trail.place(None, Vec3::ZERO), None);
     }
 }

@@ -12,7 +12,7 @@ use surfcache_world::{Piece, Plane, Scene, TexelMap, TexelRect, TextureId};
 
 use crate::budget::{BuildBudget, Deferrals};
 use crate::camera::{Camera, CameraError};
-use crate::change::{DynamicLight, Motion, PlacedLight, Variants, motion_of};
+use crate::change::{DynamicLight, LightTrail, Motion, PlacedLight, Variants, motion_of};
 use crate::clip::{Culled, ScreenPolygon, setup};
 use crate::gaps::fill_gaps;
 use crate::key::{MAX_MIPS, MAX_PIECES, SurfaceKey};
@@ -309,10 +309,8 @@ pub struct Renderer<'s> {
     deferrals: Deferrals<u32>,
     /// The variants of the pieces that change ([`crate::change`]).
     variants: Variants,
-    /// The dynamic light of the last frame and its number: the number
-    /// changes with the light, so that no surface lit by one is taken for
-    /// one lit by another.
-    light: (Option<DynamicLight>, u32),
+    /// Where the dynamic light stands ([`crate::change`]).
+    light: LightTrail,
 }
 
 impl<'s> Renderer<'s> {
@@ -353,7 +351,7 @@ impl<'s> Renderer<'s> {
             time: 0.0,
             deferrals: Deferrals::new(),
             variants: Variants::default(),
-            light: (None, 0),
+            light: LightTrail::default(),
         })
     }
 
@@ -372,6 +370,14 @@ impl<'s> Renderer<'s> {
     /// Changes the options (takes effect from the next frame).
     pub fn set_options(&mut self, options: RenderOptions) {
         self.options = options;
+    }
+
+    /// Where the carried light ([`RenderOptions::dlight`]) stood in the last
+    /// frame: near the camera, within the light's
+    /// [tolerance](DynamicLight::tolerance) of it ([`crate::change`]).
+    /// `None` while the options have no light or before its first frame.
+    pub fn light_position(&self) -> Option<Vec3> {
+        self.options.dlight.and(self.light.position())
     }
 
     /// The requests of the last frame, in order: what `surfcache trace`
@@ -806,14 +812,10 @@ impl<'s> Renderer<'s> {
         Ok(ws)
     }
 
-    /// The dynamic light of this frame, at the camera (its number moves on
-    /// when the light is another than the last frame's).
+    /// The dynamic light of this frame, placed near the camera
+    /// ([`LightTrail::place`]).
     fn place_light(&mut self, camera: &Camera) -> Option<PlacedLight> {
-        let light = self.options.dlight?;
-        if self.light.0 != Some(light) {
-            self.light = (Some(light), self.light.1.wrapping_add(1));
-        }
-        Some(PlacedLight::of(light, self.light.1, camera.position))
+        self.light.place(self.options.dlight, camera.position)
     }
 
     fn mip_of(&self, density: f32, c: &Coverage, camera: &Camera, levels: u32) -> u32 {

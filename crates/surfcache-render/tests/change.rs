@@ -8,7 +8,6 @@ use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::sync::OnceLock;
 
 use surfcache::CacheConfig;
-use surfcache_render::change::LIGHT_STEP;
 use surfcache_render::{
     Cache, Camera, DynamicLight, Frame, FrameStats, RenderOptions, Renderer, SurfaceKey,
     SurfaceRequest, rect_at_mip,
@@ -288,8 +287,9 @@ fn the_carried_light_brightens_exactly_what_it_reaches_then_they_hit_again() {
         ..RenderOptions::default()
     });
     let (stats, lit) = frame(&mut r, &mut c, 0.0);
-    // The light at the centre of the camera's cell of the light's grid.
-    let at = ((pose().position / LIGHT_STEP).floor() + 0.5) * LIGHT_STEP;
+    // The light where it was placed: at the camera, in a first frame.
+    let at = r.light_position().unwrap();
+    assert!(at.distance(pose().position) <= light.tolerance());
     let reached: BTreeSet<u32> = still_keys
         .keys()
         .copied()
@@ -340,6 +340,57 @@ fn the_carried_light_brightens_exactly_what_it_reaches_then_they_hit_again() {
     let (stats, after) = frame(&mut r, &mut c, 0.0);
     assert_eq!(after, still);
     assert_eq!((stats.misses, stats.hits), (0, stats.requests));
+}
+
+#[test]
+fn the_carried_light_rebuilds_only_when_moved_past_its_tolerance() {
+    let (scene, _) = builtin();
+    let light = DynamicLight::new([255.0, 200.0, 120.0], 150.0).unwrap();
+    let mut c = cache();
+    let mut r = Renderer::new(
+        scene,
+        RenderOptions {
+            dlight: Some(light),
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
+    let at = |x: f32| {
+        let mut p = pose();
+        p.position.x += x;
+        p
+    };
+    let mut shot = |r: &mut Renderer<'_>, p: CameraPose| {
+        let mut f = Frame::new(W, H);
+        r.render(Some(&mut c), &Camera::new(p, W, H), &mut f)
+            .unwrap()
+    };
+    let first = shot(&mut r, at(0.0));
+    assert!(first.lit > 0);
+    let start = r.light_position().unwrap();
+    let (mut last, mut placed) = (start, 1);
+    for i in 1..=24 {
+        let p = at(i as f32);
+        let st = shot(&mut r, p);
+        let now = r.light_position().unwrap();
+        assert!(now.distance(p.position) <= light.tolerance());
+        if now == last {
+            assert_eq!(
+                st.changed, 0,
+                "frame {i}: the light stayed, nothing rebuilt"
+            );
+        } else {
+            placed += 1;
+        }
+        last = now;
+    }
+    // 24 units against a tolerance of 6.4 (green: 150 / 30 · 255 / 200),
+    // a place every 12 units or so: a few places, not 24.
+    assert!((2..=4).contains(&placed), "{placed} places");
+    // Back where it started: the first place, and every surface a hit.
+    let back = shot(&mut r, at(0.0));
+    assert_eq!(r.light_position(), Some(start));
+    assert_eq!((back.misses, back.hits), (0, back.requests));
 }
 
 /// The reference texel of `piece`'s surface at level `m`: texel
