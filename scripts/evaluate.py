@@ -372,7 +372,7 @@ def section_changing(out):
     d = os.path.join(out, "changing")
     if not os.path.isdir(d):
         return
-    rows, ok_fps, ok_p99, rejects = [], 0, {"still": 0, "light": 0}, 0
+    rows, ok_fps, ok_cpu, ok_p99, rejects = [], 0, 0, {"still": 0, "light": 0}, 0
     maps = sorted(f[: -len("-light.json")] for f in os.listdir(d) if f.endswith("-light.json"))
     for m in maps:
         try:
@@ -383,6 +383,10 @@ def section_changing(out):
             continue
         fps = ratio(light["fps_warm"], still["fps_warm"])
         ok_fps += fps >= 0.8
+        # The frame rate by CPU time: the median frame's CPU time, still
+        # over lit (the other jobs of a loaded machine do not count).
+        cpu = ratio(still["frame_cpu_ms"]["p50"], light["frame_cpu_ms"]["p50"])
+        ok_cpu += cpu >= 0.8
         for k, r in (("still", still), ("light", light)):
             c = r["frame_cpu_ms"]
             ok_p99[k] += c["p99"] <= 2 * c["p50"]
@@ -391,7 +395,7 @@ def section_changing(out):
         for r in (still, anim, light):
             t = r["texels_built_per_frame"]
             row += [f"{t['p50']} / {t['p99']}", fmt(100 * r["hit_rate"], 1)]
-        row += [light["misses_changed"], fmt(fps)]
+        row += [fmt(light["pixels_coarser_pct"], 1), light["misses_changed"], fmt(fps), fmt(cpu)]
         sw = os.path.join(d, m + "-sweep.json")
         if os.path.exists(sw):
             runs = json.load(open(sw))["traces"][0]["runs"]
@@ -405,12 +409,14 @@ def section_changing(out):
     n = len(rows)
     print("### Surfaces that change: still, animated, animated with the carried light\n")
     print(f"{n} maps at run's defaults (640x480); the light is `--dlight` at the camera. "
-          f"Rejects with the light: {rejects}. Warm frame rate with the light at least 0.8x "
-          f"the still run's on {ok_fps} of {n}; p99 frame CPU time at most 2x the median on "
+          f"Rejects with the light: {rejects}. Frame rate with the light at least 0.8x "
+          f"the still run's on {ok_cpu} of {n} by the median frame's CPU time, {ok_fps} of "
+          f"{n} by the warm frames' wall clock; p99 frame CPU time at most 2x the median on "
           f"{ok_p99['light']} of {n} with the light ({ok_p99['still']} still).\n")
     print(table(
         ["map", "still texels/frame p50 / p99", "hit %", "animated texels/frame", "hit %",
-         "with light texels/frame", "hit %", "rebuilt (changed)", "fps light / still",
+         "with light texels/frame", "hit %", "coarser px %", "rebuilt (changed)",
+         "fps light / still (wall)", "(CPU)",
          "kage hit % at 2 / 8 / 16 MiB (light trace)"],
         rows,
     ))
