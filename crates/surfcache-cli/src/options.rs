@@ -219,7 +219,7 @@ impl CacheArgs {
     /// The flags, with their values, that an error of the cache's
     /// configuration of `budget_bytes` is about.
     pub fn flags_of(&self, e: &ConfigError, budget_bytes: usize) -> String {
-        let given = budget_bytes as f64 / f64::from(1u32 << 20);
+        let given = surfcache::mib(budget_bytes);
         // Without the flag the size is replay's 2 MiB or run's `auto`.
         let mb = match self.cache_mb {
             Some(CacheMb::MiB(mb)) => format!("--cache-mb {mb}"),
@@ -254,7 +254,7 @@ impl CacheArgs {
 
 /// Bytes of `mb` MiB.
 pub fn mb_to_bytes(mb: f64) -> usize {
-    (mb * f64::from(1u32 << 20)) as usize
+    (mb * surfcache::units::MIB as f64) as usize
 }
 
 /// `--cache-mb`: `auto` or [`parse_mb`].

@@ -68,7 +68,7 @@ pub fn allocator(
         BuildError::Size(e) => UsageError::new(
             format!(
                 "--cache-mb {} with --allocator {kind}",
-                budget as f64 / f64::from(1u32 << 20)
+                surfcache::mib(budget)
             ),
             e.to_string(),
         )

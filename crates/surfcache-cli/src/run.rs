@@ -424,7 +424,7 @@ pub struct CacheSize {
 impl CacheSize {
     /// MiB.
     pub fn mb(&self) -> f64 {
-        self.bytes as f64 / f64::from(1u32 << 20)
+        surfcache::mib(self.bytes)
     }
 }
 
@@ -657,7 +657,7 @@ fn print_table(out: &mut impl Write, summary: &RunSummary, dir: &Path) -> std::i
     }
     writeln!(out, "frames             {}", s.frames)?;
     if r.cached {
-        let arena = r.arena_bytes as f64 / f64::from(1u32 << 20);
+        let arena = surfcache::mib(r.arena_bytes);
         match r.density {
             Some(d) if r.cache_auto => writeln!(
                 out,

@@ -36,6 +36,7 @@ use plotters::coord::Shift;
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::prelude::*;
 use serde::Serialize;
+use surfcache::mib;
 use surfcache_peers::AllocatorKind;
 use surfcache_render::summary::percent;
 use surfcache_replay::{Request, Summary, SynthParams, synth};
@@ -224,11 +225,6 @@ fn sweep(args: Args, out: &mut dyn Write) -> Result<()> {
         writeln!(out)?;
     }
     Ok(())
-}
-
-/// Bytes as MiB.
-fn mib(bytes: usize) -> f64 {
-    bytes as f64 / f64::from(1u32 << 20)
 }
 
 fn with_size(base: &CacheArgs, mb: f64) -> CacheArgs {

@@ -366,15 +366,9 @@ fn waste_of(s: &Spot, page_height: u32) -> u64 {
     u64::from(page_height.saturating_sub(u32::from(s.height))) * u64::from(s.width)
 }
 
-/// Checks `events` against `trace` and `pages`, reading the pages as
-/// `geometry` says (no pages: places are not checked, as for the fluid
-/// references).
-pub fn check_log(
-    trace: &[Request],
-    pages: &[PageRow],
-    events: &[Event],
-    geometry: Geometry,
-) -> Result<Recount, CheckError> {
+/// The slabs of the pages file, each one page of its full height; an error
+/// if it lists a page twice or two pages overlap in the arena.
+fn slabs_of(pages: &[PageRow]) -> Result<HashMap<u32, Slab>, CheckError> {
     let slabs: HashMap<u32, Slab> = pages
         .iter()
         .map(|p| {
@@ -421,9 +415,138 @@ pub fn check_log(
             });
         }
     }
+    Ok(slabs)
+}
+
+/// An error unless `e` serves request `next` (0-based), `req`: it has the
+/// request's frame and, if it answers, the request's key.
+fn serves(e: &Event, req: &Request, next: usize) -> Result<(), String> {
+    if e.frame() != req.frame {
+        return Err(format!(
+            "frame {}, but request {} is in frame {}",
+            e.frame(),
+            next + 1,
+            req.frame
+        ));
+    }
+    let answer_key = match *e {
+        Event::Hit { key, .. } | Event::Insert { key, .. } | Event::Reject { key, .. } => {
+            Some(key)
+        }
+        _ => None,
+    };
+    if let Some(key) = answer_key
+        && key != req.key
+    {
+        return Err(format!(
+            "answers key {key}, but request {} asks for key {}",
+            next + 1,
+            req.key
+        ));
+    }
+    Ok(())
+}
+
+impl State {
+    /// Applies log line `line`, `e`, which serves `req`, to the state and
+    /// to `rc`; true when it answers the request.
+    fn apply(
+        &mut self,
+        e: &Event,
+        req: &Request,
+        line: u64,
+        rc: &mut Recount,
+    ) -> Result<bool, String> {
+        match *e {
+            Event::Hit { key, spot, .. } => {
+                let Some(at) = self.live.get(&key) else {
+                    return Err(format!("hit on key {key}, which is not cached"));
+                };
+                if at.spot != spot {
+                    let (s, a) = (spot, at.spot);
+                    return Err(format!(
+                        "hit on key {key} at page {} x {} y {} ({}x{}), but it is at page {} x {} \
+                         y {} ({}x{})",
+                        s.page, s.x, s.y, s.width, s.height, a.page, a.x, a.y, a.width, a.height
+                    ));
+                }
+                self.used.entry(key).or_insert(line);
+                rc.hits += 1;
+                Ok(true)
+            }
+            Event::Insert { key, spot, .. } => {
+                if self.live.contains_key(&key) {
+                    return Err(format!(
+                        "insert of key {key}, which is cached: should be a hit"
+                    ));
+                }
+                self.place(key, spot, (req.width, req.height))?;
+                self.used.entry(key).or_insert(line);
+                if req.width != req.height && spot.width == req.height {
+                    rc.rotated += 1;
+                }
+                rc.misses += 1;
+                rc.texels_built += u64::from(req.width) * u64::from(req.height);
+                Ok(true)
+            }
+            Event::Reject { key, .. } => {
+                if self.live.contains_key(&key) {
+                    return Err(format!(
+                        "reject of key {key}, which is cached: should be a hit"
+                    ));
+                }
+                rc.rejects += 1;
+                Ok(true)
+            }
+            Event::Evict { key, .. } => {
+                if !self.live.contains_key(&key) {
+                    return Err(format!("evict of key {key}, which is not cached"));
+                }
+                self.unused("evict", key)?;
+                self.unplace(key);
+                rc.evictions += 1;
+                Ok(false)
+            }
+            Event::Move { key, spot, .. } => {
+                if !self.live.contains_key(&key) {
+                    return Err(format!("move of key {key}, which is not cached"));
+                }
+                self.unused("move", key)?;
+                let old = self.unplace(key);
+                // A move is no use: nothing reads the surface for it, so
+                // it may be evicted or moved again in the same frame.
+                self.place(key, spot, old.asked)?;
+                rc.moves += 1;
+                rc.moved_texels += u64::from(spot.width) * u64::from(spot.height);
+                Ok(false)
+            }
+            Event::Divide {
+                slab,
+                y,
+                width,
+                height,
+                ..
+            } => {
+                self.divide(slab, y, width, height)?;
+                rc.divisions += 1;
+                Ok(false)
+            }
+        }
+    }
+}
+
+/// Checks `events` against `trace` and `pages`, reading the pages as
+/// `geometry` says (no pages: places are not checked, as for the fluid
+/// references).
+pub fn check_log(
+    trace: &[Request],
+    pages: &[PageRow],
+    events: &[Event],
+    geometry: Geometry,
+) -> Result<Recount, CheckError> {
     let mut st = State {
         geometry: (!pages.is_empty()).then_some(geometry),
-        slabs,
+        slabs: slabs_of(pages)?,
         live: HashMap::new(),
         used: HashMap::new(),
         waste: 0,
@@ -445,100 +568,9 @@ pub fn check_log(
             frame = Some(req.frame);
             st.used.clear();
         }
-        if e.frame() != req.frame {
-            return Err(err(format!(
-                "frame {}, but request {} is in frame {}",
-                e.frame(),
-                next + 1,
-                req.frame
-            )));
-        }
-        let answer_key = match *e {
-            Event::Hit { key, .. } | Event::Insert { key, .. } | Event::Reject { key, .. } => {
-                Some(key)
-            }
-            _ => None,
-        };
-        if let Some(key) = answer_key
-            && key != req.key
-        {
-            return Err(err(format!(
-                "answers key {key}, but request {} asks for key {}",
-                next + 1,
-                req.key
-            )));
-        }
-        match *e {
-            Event::Hit { key, spot, .. } => {
-                let Some(at) = st.live.get(&key) else {
-                    return Err(err(format!("hit on key {key}, which is not cached")));
-                };
-                if at.spot != spot {
-                    let (s, a) = (spot, at.spot);
-                    return Err(err(format!(
-                        "hit on key {key} at page {} x {} y {} ({}x{}), but it is at page {} x {} \
-                         y {} ({}x{})",
-                        s.page, s.x, s.y, s.width, s.height, a.page, a.x, a.y, a.width, a.height
-                    )));
-                }
-                st.used.entry(key).or_insert(line);
-                rc.hits += 1;
-                next += 1;
-            }
-            Event::Insert { key, spot, .. } => {
-                if st.live.contains_key(&key) {
-                    return Err(err(format!(
-                        "insert of key {key}, which is cached: should be a hit"
-                    )));
-                }
-                st.place(key, spot, (req.width, req.height)).map_err(err)?;
-                st.used.entry(key).or_insert(line);
-                if req.width != req.height && spot.width == req.height {
-                    rc.rotated += 1;
-                }
-                rc.misses += 1;
-                rc.texels_built += u64::from(req.width) * u64::from(req.height);
-                next += 1;
-            }
-            Event::Reject { key, .. } => {
-                if st.live.contains_key(&key) {
-                    return Err(err(format!(
-                        "reject of key {key}, which is cached: should be a hit"
-                    )));
-                }
-                rc.rejects += 1;
-                next += 1;
-            }
-            Event::Evict { key, .. } => {
-                if !st.live.contains_key(&key) {
-                    return Err(err(format!("evict of key {key}, which is not cached")));
-                }
-                st.unused("evict", key).map_err(err)?;
-                st.unplace(key);
-                rc.evictions += 1;
-            }
-            Event::Move { key, spot, .. } => {
-                if !st.live.contains_key(&key) {
-                    return Err(err(format!("move of key {key}, which is not cached")));
-                }
-                st.unused("move", key).map_err(err)?;
-                let old = st.unplace(key);
-                // A move is no use: nothing reads the surface for it, so
-                // it may be evicted or moved again in the same frame.
-                st.place(key, spot, old.asked).map_err(err)?;
-                rc.moves += 1;
-                rc.moved_texels += u64::from(spot.width) * u64::from(spot.height);
-            }
-            Event::Divide {
-                slab,
-                y,
-                width,
-                height,
-                ..
-            } => {
-                st.divide(slab, y, width, height).map_err(err)?;
-                rc.divisions += 1;
-            }
+        serves(e, req, next).map_err(err)?;
+        if st.apply(e, req, line, &mut rc).map_err(err)? {
+            next += 1;
         }
     }
     if next != trace.len() {

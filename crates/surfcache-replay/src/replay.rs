@@ -260,22 +260,13 @@ pub fn replay(alloc: &mut dyn ReplayAllocator, trace: &[Request], log: bool) -> 
         ..Summary::default()
     };
     let mut effects = Vec::new();
-    let (mut waste_sum, mut free_sum, mut rounding_sum) = (0f64, 0f64, 0f64);
-    let mut sample = |alloc: &dyn ReplayAllocator, s: &mut Summary| {
-        let o = alloc.occupancy();
-        if o.cache > 0 {
-            waste_sum += waste_pct(o.waste, o.cache);
-            free_sum += 100.0 * o.free as f64 / o.cache as f64;
-            rounding_sum += 100.0 * o.rounding as f64 / o.cache as f64;
-        }
-        s.frames += 1;
-    };
+    let mut sums = FrameSums::default();
     let started = Instant::now();
     let mut frame = None;
     for r in trace {
         if frame != Some(r.frame) {
             if frame.is_some() {
-                sample(alloc, &mut s);
+                sums.sample(alloc, &mut s);
             }
             frame = Some(r.frame);
             alloc.begin_frame(r.frame);
@@ -295,88 +286,124 @@ pub fn replay(alloc: &mut dyn ReplayAllocator, trace: &[Request], log: bool) -> 
         effects.clear();
         let placed = alloc.insert(r.key, r.width, r.height, &mut effects);
         for &e in &effects {
-            let event = match e {
-                SideEffect::Evict(key) => {
-                    s.evictions += 1;
-                    Event::Evict {
-                        frame: r.frame,
-                        key,
-                    }
-                }
-                SideEffect::Move(key, spot) => {
-                    s.moves += 1;
-                    s.moved_texels += u64::from(spot.width) * u64::from(spot.height);
-                    Event::Move {
-                        frame: r.frame,
-                        key,
-                        spot,
-                    }
-                }
-                SideEffect::Divide {
-                    slab,
-                    y,
-                    width,
-                    height,
-                } => {
-                    s.divisions += 1;
-                    Event::Divide {
-                        frame: r.frame,
-                        slab,
-                        y,
-                        width,
-                        height,
-                    }
-                }
-            };
+            let event = effect_event(r.frame, e, &mut s);
             if log {
                 events.push(event);
             }
         }
-        let area = u64::from(r.width) * u64::from(r.height);
-        let event = match placed {
-            Some(spot) => {
-                s.misses += 1;
-                s.texels_built += area;
-                Event::Insert {
-                    frame: r.frame,
-                    key: r.key,
-                    spot,
-                }
-            }
-            None => {
-                s.rejects += 1;
-                s.texels_rejected += area;
-                Event::Reject {
-                    frame: r.frame,
-                    key: r.key,
-                    width: r.width,
-                    height: r.height,
-                }
-            }
-        };
+        let event = answer_event(r, placed, &mut s);
         if log {
             events.push(event);
         }
     }
     if frame.is_some() {
-        sample(alloc, &mut s);
+        sums.sample(alloc, &mut s);
     }
     let elapsed = started.elapsed();
+    finish_summary(&mut s, alloc, &sums, elapsed);
+    Replay { summary: s, events }
+}
+
+/// The occupancy percentages sampled at the end of every frame, summed.
+#[derive(Default)]
+struct FrameSums {
+    waste: f64,
+    free: f64,
+    rounding: f64,
+}
+
+impl FrameSums {
+    /// Samples `alloc` at the end of a frame, counting the frame in `s`.
+    fn sample(&mut self, alloc: &dyn ReplayAllocator, s: &mut Summary) {
+        let o = alloc.occupancy();
+        if o.cache > 0 {
+            self.waste += waste_pct(o.waste, o.cache);
+            self.free += 100.0 * o.free as f64 / o.cache as f64;
+            self.rounding += 100.0 * o.rounding as f64 / o.cache as f64;
+        }
+        s.frames += 1;
+    }
+}
+
+/// The event of one side effect of an insert in `frame`, counted in `s`.
+fn effect_event(frame: u64, e: SideEffect, s: &mut Summary) -> Event {
+    match e {
+        SideEffect::Evict(key) => {
+            s.evictions += 1;
+            Event::Evict { frame, key }
+        }
+        SideEffect::Move(key, spot) => {
+            s.moves += 1;
+            s.moved_texels += u64::from(spot.width) * u64::from(spot.height);
+            Event::Move { frame, key, spot }
+        }
+        SideEffect::Divide {
+            slab,
+            y,
+            width,
+            height,
+        } => {
+            s.divisions += 1;
+            Event::Divide {
+                frame,
+                slab,
+                y,
+                width,
+                height,
+            }
+        }
+    }
+}
+
+/// The answer to a request that missed: an insert where the allocator
+/// placed it, else a reject; counted in `s`.
+fn answer_event(r: &Request, placed: Option<Spot>, s: &mut Summary) -> Event {
+    let area = u64::from(r.width) * u64::from(r.height);
+    match placed {
+        Some(spot) => {
+            s.misses += 1;
+            s.texels_built += area;
+            Event::Insert {
+                frame: r.frame,
+                key: r.key,
+                spot,
+            }
+        }
+        None => {
+            s.rejects += 1;
+            s.texels_rejected += area;
+            Event::Reject {
+                frame: r.frame,
+                key: r.key,
+                width: r.width,
+                height: r.height,
+            }
+        }
+    }
+}
+
+/// The summary's figures over the whole replay: the cache's size, the
+/// rates, the means over frames and the time per request.
+fn finish_summary(
+    s: &mut Summary,
+    alloc: &dyn ReplayAllocator,
+    sums: &FrameSums,
+    elapsed: std::time::Duration,
+) {
     let o = alloc.occupancy();
     s.cache_texels = o.cache;
     s.pages = alloc.pages().len() as u64;
     s.hit_rate = ratio(s.hits, s.requests);
     if s.frames > 0 {
-        s.mean_waste_pct = waste_sum / s.frames as f64;
-        s.mean_free_pct = free_sum / s.frames as f64;
-        s.mean_rounding_pct = rounding_sum / s.frames as f64;
+        s.mean_waste_pct = sums.waste / s.frames as f64;
+        s.mean_free_pct = sums.free / s.frames as f64;
+        s.mean_rounding_pct = sums.rounding / s.frames as f64;
     }
     s.ns_per_request = if s.requests == 0 {
         0.0
     } else {
         elapsed.as_nanos() as f64 / s.requests as f64
     };
-    Replay { summary: s, events }
 }
 
 /// Waste as a percentage of the cache, the one formula the replay and the

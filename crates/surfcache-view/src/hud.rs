@@ -135,7 +135,7 @@ pub fn grouped(n: u64) -> String {
 impl HudData {
     /// The HUD's lines.
     pub fn lines(&self) -> Vec<String> {
-        let mib = (self.cache_texels * self.texel_bytes) as f64 / f64::from(1u32 << 20);
+        let mib = surfcache::mib((self.cache_texels * self.texel_bytes) as usize);
         vec![
             format!(
                 "{:.0} fps  {:.2} ms/frame (render {:.2})",

@@ -176,7 +176,7 @@ impl LiveDebugger {
     pub fn draw(&self, canvas: &mut Canvas<'_>, area: Rect, cache: &Cache, frame: u64, now: f64) {
         canvas.fill(area, colors::BACKGROUND);
         let st = cache.stats();
-        let mib = st.cache_texels as f64 * 2.0 / f64::from(1u32 << 20);
+        let mib = surfcache::mib(st.cache_texels as usize * 2);
         let (x, mut y) = (area.x + 6, area.y + 4);
         text(
             canvas,

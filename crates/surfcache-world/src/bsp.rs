@@ -540,188 +540,394 @@ fn check_index(
     }
 }
 
+/// Reads the header and the lump directory: each lump's bytes, checked to
+/// lie inside the file and to be a whole number of records.
+fn read_directory(data: &[u8]) -> Result<[&[u8]; 17], BspError> {
+    if data.len() < HEADER_BYTES {
+        return Err(BspError::TooShort { len: data.len() });
+    }
+    let mut header = Rec::new(&data[..HEADER_BYTES]);
+    let magic: [u8; 4] = header.bytes();
+    if magic != MAGIC {
+        return Err(BspError::BadMagic { magic });
+    }
+    let version = header.i32();
+    if version != VERSION {
+        return Err(BspError::BadVersion { version });
+    }
+    let mut lumps: [&[u8]; 17] = [&[]; 17];
+    for lump in Lump::ALL {
+        let offset = header.i32() as i64;
+        let length = header.i32() as i64;
+        let end = offset + length;
+        if offset < 0 || length < 0 || end > data.len() as i64 {
+            return Err(BspError::LumpOutOfFile {
+                lump,
+                offset,
+                length,
+                file_len: data.len(),
+            });
+        }
+        let size = lump.record_size();
+        if !(length as usize).is_multiple_of(size) {
+            return Err(BspError::LumpNotWhole {
+                lump,
+                length: length as usize,
+                record_size: size,
+            });
+        }
+        lumps[lump as usize] = &data[offset as usize..end as usize];
+    }
+    Ok(lumps)
+}
+
+/// The records of one lump of the directory, each read by `read`.
+fn read_records<'a, T>(
+    lumps: &[&'a [u8]; 17],
+    lump: Lump,
+    read: impl FnMut(Rec<'a>) -> T,
+) -> Vec<T> {
+    lumps[lump as usize]
+        .chunks_exact(lump.record_size())
+        .map(Rec::new)
+        .map(read)
+        .collect()
+}
+
+/// The entity text: the lump up to its first NUL.
+fn read_entities(raw: &[u8]) -> String {
+    let end = raw.iter().position(|&c| c == 0).unwrap_or(raw.len());
+    String::from_utf8_lossy(&raw[..end]).into_owned()
+}
+
+/// The surfaces lump; a surface type out of range is an error.
+fn read_surfaces(raw: &[u8]) -> Result<Vec<BspSurface>, BspError> {
+    let mut surfaces = Vec::with_capacity(raw.len() / Lump::Surfaces.record_size());
+    for (i, r) in raw
+        .chunks_exact(Lump::Surfaces.record_size())
+        .map(Rec::new)
+        .enumerate()
+    {
+        surfaces.push(BspSurface::read(i, r)?);
+    }
+    Ok(surfaces)
+}
+
+/// The light-map lump: 128 × 128 RGB8 maps.
+fn read_lightmaps(raw: &[u8]) -> Vec<Lightmap> {
+    raw.chunks_exact(LIGHTMAP_BYTES)
+        .map(|c| Lightmap {
+            width: LIGHTMAP_SIZE,
+            height: LIGHTMAP_SIZE,
+            rgb: c.to_vec(),
+        })
+        .collect()
+}
+
+/// One lump written from its records, each by `write`.
+fn write_records<T>(records: &[T], write: impl Fn(&T, &mut Vec<u8>)) -> Vec<u8> {
+    let mut w = Vec::new();
+    for r in records {
+        write(r, &mut w);
+    }
+    w
+}
+
+/// A lump of `i32`s written.
+fn write_i32s(v: &[i32]) -> Vec<u8> {
+    let mut w = Vec::new();
+    put_i32s(&mut w, v);
+    w
+}
+
+/// The entity lump, with the trailing NUL the game expects.
+fn write_entities(entities: &str) -> Vec<u8> {
+    let mut w = entities.as_bytes().to_vec();
+    w.push(0);
+    w
+}
+
+/// The light-map lump. Only lump-sized light maps fit it; others are
+/// external images, not part of the file.
+fn write_lightmaps(lightmaps: &[Lightmap]) -> Vec<u8> {
+    let mut w = Vec::new();
+    for l in lightmaps {
+        if l.rgb.len() == LIGHTMAP_BYTES {
+            w.extend_from_slice(&l.rgb);
+        }
+    }
+    w
+}
+
+/// The visibility lump (empty for a map with no visibility).
+fn write_visibility(visibility: Option<&BspVisibility>) -> Vec<u8> {
+    let mut w = Vec::new();
+    if let Some(v) = visibility {
+        put_i32s(&mut w, &[v.num_clusters as i32, v.bytes_per_cluster as i32]);
+        w.extend_from_slice(&v.bits);
+    }
+    w
+}
+
+/// The whole file from its lumps: header, directory, then the lumps in
+/// directory order, each padded to 4 bytes.
+fn write_file(lumps: &[Vec<u8>; 17]) -> Vec<u8> {
+    let mut out =
+        Vec::with_capacity(HEADER_BYTES + lumps.iter().map(|l| l.len() + 3).sum::<usize>());
+    out.extend_from_slice(&MAGIC);
+    put_i32s(&mut out, &[VERSION]);
+    let mut offset = HEADER_BYTES;
+    for l in lumps {
+        put_i32s(&mut out, &[offset as i32, l.len() as i32]);
+        offset += l.len().next_multiple_of(4);
+    }
+    for l in lumps {
+        out.extend_from_slice(l);
+        out.resize(out.len().next_multiple_of(4), 0);
+    }
+    out
+}
+
+// Each record's layout, read and written in one place (the table at the top
+// of this file gives the sizes).
+
+impl BspShader {
+    fn read(mut r: Rec<'_>) -> Self {
+        BspShader {
+            name: r.name64(),
+            surface_flags: r.i32(),
+            content_flags: r.i32(),
+        }
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_name(w, &self.name);
+        put_i32s(w, &[self.surface_flags, self.content_flags]);
+    }
+}
+
+impl BspPlane {
+    fn read(mut r: Rec<'_>) -> Self {
+        BspPlane {
+            normal: r.vec3(),
+            dist: r.f32(),
+        }
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_vec3(w, self.normal);
+        put_f32(w, self.dist);
+    }
+}
+
+impl BspNode {
+    fn read(mut r: Rec<'_>) -> Self {
+        BspNode {
+            plane: r.i32(),
+            children: [r.i32(), r.i32()],
+            mins: r.ivec3(),
+            maxs: r.ivec3(),
+        }
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_i32s(w, &[self.plane, self.children[0], self.children[1]]);
+        put_i32s(w, &self.mins);
+        put_i32s(w, &self.maxs);
+    }
+}
+
+impl BspLeaf {
+    fn read(mut r: Rec<'_>) -> Self {
+        BspLeaf {
+            cluster: r.i32(),
+            area: r.i32(),
+            mins: r.ivec3(),
+            maxs: r.ivec3(),
+            first_leaf_surface: r.i32(),
+            num_leaf_surfaces: r.i32(),
+            first_leaf_brush: r.i32(),
+            num_leaf_brushes: r.i32(),
+        }
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_i32s(w, &[self.cluster, self.area]);
+        put_i32s(w, &self.mins);
+        put_i32s(w, &self.maxs);
+        put_i32s(
+            w,
+            &[
+                self.first_leaf_surface,
+                self.num_leaf_surfaces,
+                self.first_leaf_brush,
+                self.num_leaf_brushes,
+            ],
+        );
+    }
+}
+
+impl BspModel {
+    fn read(mut r: Rec<'_>) -> Self {
+        BspModel {
+            mins: r.vec3(),
+            maxs: r.vec3(),
+            first_surface: r.i32(),
+            num_surfaces: r.i32(),
+            first_brush: r.i32(),
+            num_brushes: r.i32(),
+        }
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_vec3(w, self.mins);
+        put_vec3(w, self.maxs);
+        put_i32s(
+            w,
+            &[
+                self.first_surface,
+                self.num_surfaces,
+                self.first_brush,
+                self.num_brushes,
+            ],
+        );
+    }
+}
+
+impl BspBrush {
+    fn read(mut r: Rec<'_>) -> Self {
+        BspBrush {
+            first_side: r.i32(),
+            num_sides: r.i32(),
+            shader: r.i32(),
+        }
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_i32s(w, &[self.first_side, self.num_sides, self.shader]);
+    }
+}
+
+impl BspBrushSide {
+    fn read(mut r: Rec<'_>) -> Self {
+        BspBrushSide {
+            plane: r.i32(),
+            shader: r.i32(),
+        }
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_i32s(w, &[self.plane, self.shader]);
+    }
+}
+
+impl BspVertex {
+    fn read(mut r: Rec<'_>) -> Self {
+        BspVertex {
+            position: r.vec3(),
+            st: r.vec2(),
+            lightmap: r.vec2(),
+            normal: r.vec3(),
+            color: r.bytes(),
+        }
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_vec3(w, self.position);
+        put_f32(w, self.st.x);
+        put_f32(w, self.st.y);
+        put_f32(w, self.lightmap.x);
+        put_f32(w, self.lightmap.y);
+        put_vec3(w, self.normal);
+        w.extend_from_slice(&self.color);
+    }
+}
+
+impl BspFog {
+    fn read(mut r: Rec<'_>) -> Self {
+        BspFog {
+            shader: r.name64(),
+            brush: r.i32(),
+            visible_side: r.i32(),
+        }
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_name(w, &self.shader);
+        put_i32s(w, &[self.brush, self.visible_side]);
+    }
+}
+
+impl BspSurface {
+    /// Reads surface `record`; its type must be one of the five.
+    fn read(record: usize, mut r: Rec<'_>) -> Result<Self, BspError> {
+        let shader = r.i32();
+        let fog = r.i32();
+        let ty = r.i32();
+        let surface_type = SurfaceType::from_i32(ty).ok_or(BspError::BadIndex {
+            lump: Lump::Surfaces,
+            record,
+            field: "surface type",
+            value: ty as i64,
+            limit: 5,
+        })?;
+        Ok(BspSurface {
+            shader,
+            fog,
+            surface_type,
+            first_vertex: r.i32(),
+            num_vertices: r.i32(),
+            first_index: r.i32(),
+            num_indexes: r.i32(),
+            lightmap: r.i32(),
+            lightmap_origin_xy: [r.i32(), r.i32()],
+            lightmap_size: [r.i32(), r.i32()],
+            lightmap_origin: r.vec3(),
+            lightmap_vecs: [r.vec3(), r.vec3(), r.vec3()],
+            patch_width: r.i32(),
+            patch_height: r.i32(),
+        })
+    }
+    fn write(&self, w: &mut Vec<u8>) {
+        put_i32s(
+            w,
+            &[
+                self.shader,
+                self.fog,
+                self.surface_type.to_i32(),
+                self.first_vertex,
+                self.num_vertices,
+                self.first_index,
+                self.num_indexes,
+                self.lightmap,
+                self.lightmap_origin_xy[0],
+                self.lightmap_origin_xy[1],
+                self.lightmap_size[0],
+                self.lightmap_size[1],
+            ],
+        );
+        put_vec3(w, self.lightmap_origin);
+        for v in self.lightmap_vecs {
+            put_vec3(w, v);
+        }
+        put_i32s(w, &[self.patch_width, self.patch_height]);
+    }
+}
+
 impl Bsp {
     /// Reads and checks a whole `.bsp` file.
     pub fn parse(data: &[u8]) -> Result<Bsp, BspError> {
-        if data.len() < HEADER_BYTES {
-            return Err(BspError::TooShort { len: data.len() });
-        }
-        let mut header = Rec::new(&data[..HEADER_BYTES]);
-        let magic: [u8; 4] = header.bytes();
-        if magic != MAGIC {
-            return Err(BspError::BadMagic { magic });
-        }
-        let version = header.i32();
-        if version != VERSION {
-            return Err(BspError::BadVersion { version });
-        }
-        let mut lumps: [&[u8]; 17] = [&[]; 17];
-        for lump in Lump::ALL {
-            let offset = header.i32() as i64;
-            let length = header.i32() as i64;
-            let end = offset + length;
-            if offset < 0 || length < 0 || end > data.len() as i64 {
-                return Err(BspError::LumpOutOfFile {
-                    lump,
-                    offset,
-                    length,
-                    file_len: data.len(),
-                });
-            }
-            let size = lump.record_size();
-            if !(length as usize).is_multiple_of(size) {
-                return Err(BspError::LumpNotWhole {
-                    lump,
-                    length: length as usize,
-                    record_size: size,
-                });
-            }
-            lumps[lump as usize] = &data[offset as usize..end as usize];
-        }
-        let records = |lump: Lump| {
-            lumps[lump as usize]
-                .chunks_exact(lump.record_size())
-                .map(Rec::new)
-        };
-
-        let entities = {
-            let raw = lumps[Lump::Entities as usize];
-            let end = raw.iter().position(|&c| c == 0).unwrap_or(raw.len());
-            String::from_utf8_lossy(&raw[..end]).into_owned()
-        };
-        let shaders = records(Lump::Shaders)
-            .map(|mut r| BspShader {
-                name: r.name64(),
-                surface_flags: r.i32(),
-                content_flags: r.i32(),
-            })
-            .collect();
-        let planes = records(Lump::Planes)
-            .map(|mut r| BspPlane {
-                normal: r.vec3(),
-                dist: r.f32(),
-            })
-            .collect();
-        let nodes = records(Lump::Nodes)
-            .map(|mut r| BspNode {
-                plane: r.i32(),
-                children: [r.i32(), r.i32()],
-                mins: r.ivec3(),
-                maxs: r.ivec3(),
-            })
-            .collect();
-        let leafs = records(Lump::Leafs)
-            .map(|mut r| BspLeaf {
-                cluster: r.i32(),
-                area: r.i32(),
-                mins: r.ivec3(),
-                maxs: r.ivec3(),
-                first_leaf_surface: r.i32(),
-                num_leaf_surfaces: r.i32(),
-                first_leaf_brush: r.i32(),
-                num_leaf_brushes: r.i32(),
-            })
-            .collect();
-        let leaf_surfaces = records(Lump::LeafSurfaces).map(|mut r| r.i32()).collect();
-        let leaf_brushes = records(Lump::LeafBrushes).map(|mut r| r.i32()).collect();
-        let models = records(Lump::Models)
-            .map(|mut r| BspModel {
-                mins: r.vec3(),
-                maxs: r.vec3(),
-                first_surface: r.i32(),
-                num_surfaces: r.i32(),
-                first_brush: r.i32(),
-                num_brushes: r.i32(),
-            })
-            .collect();
-        let brushes = records(Lump::Brushes)
-            .map(|mut r| BspBrush {
-                first_side: r.i32(),
-                num_sides: r.i32(),
-                shader: r.i32(),
-            })
-            .collect();
-        let brush_sides = records(Lump::BrushSides)
-            .map(|mut r| BspBrushSide {
-                plane: r.i32(),
-                shader: r.i32(),
-            })
-            .collect();
-        let vertices = records(Lump::Vertices)
-            .map(|mut r| BspVertex {
-                position: r.vec3(),
-                st: r.vec2(),
-                lightmap: r.vec2(),
-                normal: r.vec3(),
-                color: r.bytes(),
-            })
-            .collect();
-        let indexes = records(Lump::Indexes).map(|mut r| r.i32()).collect();
-        let fogs = records(Lump::Fogs)
-            .map(|mut r| BspFog {
-                shader: r.name64(),
-                brush: r.i32(),
-                visible_side: r.i32(),
-            })
-            .collect();
-        let mut surfaces = Vec::with_capacity(lumps[Lump::Surfaces as usize].len() / 104);
-        for (i, mut r) in records(Lump::Surfaces).enumerate() {
-            let shader = r.i32();
-            let fog = r.i32();
-            let ty = r.i32();
-            let surface_type = SurfaceType::from_i32(ty).ok_or(BspError::BadIndex {
-                lump: Lump::Surfaces,
-                record: i,
-                field: "surface type",
-                value: ty as i64,
-                limit: 5,
-            })?;
-            surfaces.push(BspSurface {
-                shader,
-                fog,
-                surface_type,
-                first_vertex: r.i32(),
-                num_vertices: r.i32(),
-                first_index: r.i32(),
-                num_indexes: r.i32(),
-                lightmap: r.i32(),
-                lightmap_origin_xy: [r.i32(), r.i32()],
-                lightmap_size: [r.i32(), r.i32()],
-                lightmap_origin: r.vec3(),
-                lightmap_vecs: [r.vec3(), r.vec3(), r.vec3()],
-                patch_width: r.i32(),
-                patch_height: r.i32(),
-            });
-        }
-        let lightmaps = lumps[Lump::Lightmaps as usize]
-            .chunks_exact(LIGHTMAP_BYTES)
-            .map(|c| Lightmap {
-                width: LIGHTMAP_SIZE,
-                height: LIGHTMAP_SIZE,
-                rgb: c.to_vec(),
-            })
-            .collect();
-        let light_grid = lumps[Lump::LightGrid as usize].to_vec();
-        let visibility = parse_visibility(lumps[Lump::Visibility as usize])?;
-
+        use Lump as L;
+        let lumps = read_directory(data)?;
         let bsp = Bsp {
-            entities,
-            shaders,
-            planes,
-            nodes,
-            leafs,
-            leaf_surfaces,
-            leaf_brushes,
-            models,
-            brushes,
-            brush_sides,
-            vertices,
-            indexes,
-            fogs,
-            surfaces,
-            lightmaps,
-            light_grid,
-            visibility,
+            entities: read_entities(lumps[L::Entities as usize]),
+            shaders: read_records(&lumps, L::Shaders, BspShader::read),
+            planes: read_records(&lumps, L::Planes, BspPlane::read),
+            nodes: read_records(&lumps, L::Nodes, BspNode::read),
+            leafs: read_records(&lumps, L::Leafs, BspLeaf::read),
+            leaf_surfaces: read_records(&lumps, L::LeafSurfaces, |mut r| r.i32()),
+            leaf_brushes: read_records(&lumps, L::LeafBrushes, |mut r| r.i32()),
+            models: read_records(&lumps, L::Models, BspModel::read),
+            brushes: read_records(&lumps, L::Brushes, BspBrush::read),
+            brush_sides: read_records(&lumps, L::BrushSides, BspBrushSide::read),
+            vertices: read_records(&lumps, L::Vertices, BspVertex::read),
+            indexes: read_records(&lumps, L::Indexes, |mut r| r.i32()),
+            fogs: read_records(&lumps, L::Fogs, BspFog::read),
+            surfaces: read_surfaces(lumps[L::Surfaces as usize])?,
+            lightmaps: read_lightmaps(lumps[L::Lightmaps as usize]),
+            light_grid: lumps[L::LightGrid as usize].to_vec(),
+            visibility: parse_visibility(lumps[L::Visibility as usize])?,
         };
         bsp.validate()?;
         Ok(bsp)
@@ -730,6 +936,18 @@ impl Bsp {
     /// Checks every cross reference. [`Bsp::parse`] calls it; call it again
     /// after building or editing a `Bsp` by hand.
     pub fn validate(&self) -> Result<(), BspError> {
+        self.validate_nodes()?;
+        self.validate_leafs()?;
+        self.validate_models_and_brushes()?;
+        self.validate_surfaces()?;
+        if let Some(v) = &self.visibility {
+            check_visibility(v)?;
+        }
+        Ok(())
+    }
+
+    /// Each node's plane and children (a child leaf is `-(child + 1)`).
+    fn validate_nodes(&self) -> Result<(), BspError> {
         use Lump as L;
         for (i, n) in self.nodes.iter().enumerate() {
             check_index(L::Nodes, i, "plane", n.plane, self.planes.len())?;
@@ -751,6 +969,13 @@ impl Bsp {
                 }
             }
         }
+        Ok(())
+    }
+
+    /// Each leaf's cluster and ranges, and the leaf-surface and leaf-brush
+    /// entries they point into.
+    fn validate_leafs(&self) -> Result<(), BspError> {
+        use Lump as L;
         let clusters = self.visibility.as_ref().map(|v| v.num_clusters);
         for (i, l) in self.leafs.iter().enumerate() {
             if l.cluster < -1 || clusters.is_some_and(|n| l.cluster >= 0 && l.cluster as usize >= n)
@@ -786,6 +1011,13 @@ impl Bsp {
         for (i, &b) in self.leaf_brushes.iter().enumerate() {
             check_index(L::LeafBrushes, i, "brush", b, self.brushes.len())?;
         }
+        Ok(())
+    }
+
+    /// The models' ranges, the brushes' sides and shaders, the sides'
+    /// planes and shaders, and the fogs' brushes.
+    fn validate_models_and_brushes(&self) -> Result<(), BspError> {
+        use Lump as L;
         for (i, m) in self.models.iter().enumerate() {
             check_range(
                 L::Models,
@@ -824,6 +1056,13 @@ impl Bsp {
                 check_index(L::Fogs, i, "brush", f.brush, self.brushes.len())?;
             }
         }
+        Ok(())
+    }
+
+    /// Each surface's shader and ranges, what the surfaces use together, and
+    /// each one's shape ([`Bsp::validate_surface_shape`]).
+    fn validate_surfaces(&self) -> Result<(), BspError> {
+        use Lump as L;
         // What the surfaces may use together (see `BspError::Overshared`):
         // every vertex about twice, and as many indexes as six for each
         // vertex (a mesh's triangles, about twice its vertices) plus those
@@ -873,46 +1112,52 @@ impl Bsp {
             // beside it and leaves the lump empty. The loader resolves each
             // index ([`crate::lightmaps`]) and lights flat, with a warning,
             // what it cannot find.
-            match s.surface_type {
-                SurfaceType::Patch => {
-                    let (w, h) = (s.patch_width, s.patch_height);
-                    let grid_ok = w >= 3 && h >= 3 && w % 2 == 1 && h % 2 == 1;
-                    if !grid_ok || (w as i64) * (h as i64) != s.num_vertices as i64 {
-                        return Err(BspError::BadPatch {
-                            record: i,
-                            width: w,
-                            height: h,
-                            vertices: s.num_vertices,
-                        });
-                    }
-                }
-                SurfaceType::Planar | SurfaceType::TriangleSoup => {
-                    if s.num_indexes % 3 != 0 {
-                        return Err(BspError::BadRange {
-                            lump: L::Surfaces,
-                            record: i,
-                            field: "indexes (not whole triangles)",
-                            first: s.first_index as i64,
-                            count: s.num_indexes as i64,
-                            limit: self.indexes.len(),
-                        });
-                    }
-                    let first = s.first_index as usize;
-                    for k in first..first + s.num_indexes as usize {
-                        check_index(
-                            L::Indexes,
-                            k,
-                            "vertex",
-                            self.indexes[k],
-                            s.num_vertices as usize,
-                        )?;
-                    }
-                }
-                SurfaceType::Bad | SurfaceType::Flare => {}
-            }
+            self.validate_surface_shape(i, s)?;
         }
-        if let Some(v) = &self.visibility {
-            check_visibility(v)?;
+        Ok(())
+    }
+
+    /// Surface `record`'s shape, its ranges already checked: a patch's grid
+    /// matches its vertices; a polygon's or mesh's indexes are whole
+    /// triangles of its own vertices.
+    fn validate_surface_shape(&self, record: usize, s: &BspSurface) -> Result<(), BspError> {
+        use Lump as L;
+        match s.surface_type {
+            SurfaceType::Patch => {
+                let (w, h) = (s.patch_width, s.patch_height);
+                let grid_ok = w >= 3 && h >= 3 && w % 2 == 1 && h % 2 == 1;
+                if !grid_ok || (w as i64) * (h as i64) != s.num_vertices as i64 {
+                    return Err(BspError::BadPatch {
+                        record,
+                        width: w,
+                        height: h,
+                        vertices: s.num_vertices,
+                    });
+                }
+            }
+            SurfaceType::Planar | SurfaceType::TriangleSoup => {
+                if s.num_indexes % 3 != 0 {
+                    return Err(BspError::BadRange {
+                        lump: L::Surfaces,
+                        record,
+                        field: "indexes (not whole triangles)",
+                        first: s.first_index as i64,
+                        count: s.num_indexes as i64,
+                        limit: self.indexes.len(),
+                    });
+                }
+                let first = s.first_index as usize;
+                for k in first..first + s.num_indexes as usize {
+                    check_index(
+                        L::Indexes,
+                        k,
+                        "vertex",
+                        self.indexes[k],
+                        s.num_vertices as usize,
+                    )?;
+                }
+            }
+            SurfaceType::Bad | SurfaceType::Flare => {}
         }
         Ok(())
     }
@@ -932,140 +1177,26 @@ impl Bsp {
     /// Writes the map in the IBSP v46 layout (lumps in directory order, each
     /// padded to 4 bytes). `Bsp::parse(&bsp.to_bytes())` gives `bsp` back.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut lumps: Vec<Vec<u8>> = Vec::with_capacity(17);
-        let mut w = Vec::new();
-        // entities (with the trailing NUL the game expects)
-        w.extend_from_slice(self.entities.as_bytes());
-        w.push(0);
-        lumps.push(std::mem::take(&mut w));
-        for s in &self.shaders {
-            put_name(&mut w, &s.name);
-            put_i32s(&mut w, &[s.surface_flags, s.content_flags]);
-        }
-        lumps.push(std::mem::take(&mut w));
-        for p in &self.planes {
-            put_vec3(&mut w, p.normal);
-            put_f32(&mut w, p.dist);
-        }
-        lumps.push(std::mem::take(&mut w));
-        for n in &self.nodes {
-            put_i32s(&mut w, &[n.plane, n.children[0], n.children[1]]);
-            put_i32s(&mut w, &n.mins);
-            put_i32s(&mut w, &n.maxs);
-        }
-        lumps.push(std::mem::take(&mut w));
-        for l in &self.leafs {
-            put_i32s(&mut w, &[l.cluster, l.area]);
-            put_i32s(&mut w, &l.mins);
-            put_i32s(&mut w, &l.maxs);
-            put_i32s(
-                &mut w,
-                &[
-                    l.first_leaf_surface,
-                    l.num_leaf_surfaces,
-                    l.first_leaf_brush,
-                    l.num_leaf_brushes,
-                ],
-            );
-        }
-        lumps.push(std::mem::take(&mut w));
-        put_i32s(&mut w, &self.leaf_surfaces);
-        lumps.push(std::mem::take(&mut w));
-        put_i32s(&mut w, &self.leaf_brushes);
-        lumps.push(std::mem::take(&mut w));
-        for m in &self.models {
-            put_vec3(&mut w, m.mins);
-            put_vec3(&mut w, m.maxs);
-            put_i32s(
-                &mut w,
-                &[
-                    m.first_surface,
-                    m.num_surfaces,
-                    m.first_brush,
-                    m.num_brushes,
-                ],
-            );
-        }
-        lumps.push(std::mem::take(&mut w));
-        for b in &self.brushes {
-            put_i32s(&mut w, &[b.first_side, b.num_sides, b.shader]);
-        }
-        lumps.push(std::mem::take(&mut w));
-        for s in &self.brush_sides {
-            put_i32s(&mut w, &[s.plane, s.shader]);
-        }
-        lumps.push(std::mem::take(&mut w));
-        for v in &self.vertices {
-            put_vec3(&mut w, v.position);
-            put_f32(&mut w, v.st.x);
-            put_f32(&mut w, v.st.y);
-            put_f32(&mut w, v.lightmap.x);
-            put_f32(&mut w, v.lightmap.y);
-            put_vec3(&mut w, v.normal);
-            w.extend_from_slice(&v.color);
-        }
-        lumps.push(std::mem::take(&mut w));
-        put_i32s(&mut w, &self.indexes);
-        lumps.push(std::mem::take(&mut w));
-        for f in &self.fogs {
-            put_name(&mut w, &f.shader);
-            put_i32s(&mut w, &[f.brush, f.visible_side]);
-        }
-        lumps.push(std::mem::take(&mut w));
-        for s in &self.surfaces {
-            put_i32s(
-                &mut w,
-                &[
-                    s.shader,
-                    s.fog,
-                    s.surface_type.to_i32(),
-                    s.first_vertex,
-                    s.num_vertices,
-                    s.first_index,
-                    s.num_indexes,
-                    s.lightmap,
-                    s.lightmap_origin_xy[0],
-                    s.lightmap_origin_xy[1],
-                    s.lightmap_size[0],
-                    s.lightmap_size[1],
-                ],
-            );
-            put_vec3(&mut w, s.lightmap_origin);
-            for v in s.lightmap_vecs {
-                put_vec3(&mut w, v);
-            }
-            put_i32s(&mut w, &[s.patch_width, s.patch_height]);
-        }
-        lumps.push(std::mem::take(&mut w));
-        // Only lump-sized light maps fit the lump; others are external
-        // images, not part of the file.
-        for l in &self.lightmaps {
-            if l.rgb.len() == LIGHTMAP_BYTES {
-                w.extend_from_slice(&l.rgb);
-            }
-        }
-        lumps.push(std::mem::take(&mut w));
-        lumps.push(self.light_grid.clone());
-        if let Some(v) = &self.visibility {
-            put_i32s(&mut w, &[v.num_clusters as i32, v.bytes_per_cluster as i32]);
-            w.extend_from_slice(&v.bits);
-        }
-        lumps.push(std::mem::take(&mut w));
-
-        let mut out =
-            Vec::with_capacity(HEADER_BYTES + lumps.iter().map(|l| l.len() + 3).sum::<usize>());
-        out.extend_from_slice(&MAGIC);
-        put_i32s(&mut out, &[VERSION]);
-        let mut offset = HEADER_BYTES;
-        for l in &lumps {
-            put_i32s(&mut out, &[offset as i32, l.len() as i32]);
-            offset += l.len().next_multiple_of(4);
-        }
-        for l in &lumps {
-            out.extend_from_slice(l);
-            out.resize(out.len().next_multiple_of(4), 0);
-        }
-        out
+        let lumps: [Vec<u8>; 17] = [
+            write_entities(&self.entities),
+            write_records(&self.shaders, BspShader::write),
+            write_records(&self.planes, BspPlane::write),
+            write_records(&self.nodes, BspNode::write),
+            write_records(&self.leafs, BspLeaf::write),
+            write_i32s(&self.leaf_surfaces),
+            write_i32s(&self.leaf_brushes),
+            write_records(&self.models, BspModel::write),
+            write_records(&self.brushes, BspBrush::write),
+            write_records(&self.brush_sides, BspBrushSide::write),
+            write_records(&self.vertices, BspVertex::write),
+            write_i32s(&self.indexes),
+            write_records(&self.fogs, BspFog::write),
+            write_records(&self.surfaces, BspSurface::write),
+            write_lightmaps(&self.lightmaps),
+            self.light_grid.clone(),
+            write_visibility(self.visibility.as_ref()),
+        ];
+        write_file(&lumps)
     }
 }
 

@@ -319,11 +319,24 @@ impl InspectReport {
         }
     }
 
-    /// The report as text for a person.
+    /// The report as text for a person: one step per part of the report,
+    /// in the order printed.
     pub fn to_text(&self) -> String {
-        use std::fmt::Write;
         let mut s = String::new();
-        let mb = |t: u64| t as f64 / 1e6;
+        self.write_file_counts(&mut s);
+        self.write_lightmaps(&mut s);
+        self.write_geometry(&mut s);
+        self.write_textures(&mut s);
+        self.write_sky(&mut s);
+        self.write_preparation(&mut s);
+        self.write_warnings(&mut s);
+        s
+    }
+
+    /// The map, its surfaces by type, those skipped, the light maps in the
+    /// lump, clusters and leafs.
+    fn write_file_counts(&self, s: &mut String) {
+        use std::fmt::Write;
         let _ = writeln!(s, "map {}", self.map);
         let c = &self.surfaces;
         let _ = writeln!(
@@ -341,6 +354,11 @@ impl InspectReport {
             "light maps: {}   clusters: {}   leafs: {}",
             self.lightmaps, self.clusters, self.leafs
         );
+    }
+
+    /// Where the light maps come from, and the ratio of light to texels.
+    fn write_lightmaps(&self, s: &mut String) {
+        use std::fmt::Write;
         let l = &self.lightmap_detail;
         let sizes: Vec<String> = l.sizes.iter().map(|(k, v)| format!("{v} of {k}")).collect();
         let deluxe = match l.deluxe {
@@ -375,6 +393,12 @@ impl InspectReport {
             "light to texels (texels per light-map texel): p10 {:.2}  p50 {:.2}  p90 {:.2}",
             t.p10, t.p50, t.p90
         );
+    }
+
+    /// Shaders, faces and pieces, texel and polygon area, densities.
+    fn write_geometry(&self, s: &mut String) {
+        use std::fmt::Write;
+        let mb = |t: u64| t as f64 / 1e6;
         let _ = writeln!(
             s,
             "shaders: {} ({} scripted)",
@@ -410,6 +434,11 @@ impl InspectReport {
             "density (texels/unit): p10 {:.2}  p50 {:.2}  p90 {:.2}  p99 {:.2}  max {:.2}",
             d.p10, d.p50, d.p90, d.p99, d.max
         );
+    }
+
+    /// Spawn points, and every texture with its image and stage.
+    fn write_textures(&self, s: &mut String) {
+        use std::fmt::Write;
         let _ = writeln!(s, "spawn points: {}", self.spawn_points);
         let _ = writeln!(
             s,
@@ -433,6 +462,11 @@ impl InspectReport {
                 }
             }
         }
+    }
+
+    /// The sky, and the shader keywords skipped.
+    fn write_sky(&self, s: &mut String) {
+        use std::fmt::Write;
         match &self.sky {
             Some(k) => {
                 let _ = writeln!(
@@ -458,6 +492,11 @@ impl InspectReport {
                 .collect();
             let _ = writeln!(s, "shader keywords skipped: {}", list.join(", "));
         }
+    }
+
+    /// What the preparation cost (with `inspect --scene`).
+    fn write_preparation(&self, s: &mut String) {
+        use std::fmt::Write;
         if let Some(c) = &self.preparation {
             let _ = writeln!(
                 s,
@@ -477,6 +516,11 @@ impl InspectReport {
                 let _ = writeln!(s, "tour: {} stops made from {from}", c.tour_stops);
             }
         }
+    }
+
+    /// Warning counts and the first warnings in full.
+    fn write_warnings(&self, s: &mut String) {
+        use std::fmt::Write;
         if self.warnings.is_empty() {
             let _ = writeln!(s, "warnings: none");
         } else {
@@ -488,6 +532,5 @@ impl InspectReport {
                 let _ = writeln!(s, "  {w}");
             }
         }
-        s
     }
 }

@@ -489,6 +489,9 @@ impl Assets {
         self.prepare_read(name, bsp, None, options)
     }
 
+    /// The preparation step, one named step after another: the shaders'
+    /// uses, the light maps, the surfaces kept and their textures, the
+    /// animation frames, the pieces, then the sky, visibility and entities.
     fn prepare_read(
         &self,
         name: String,
@@ -499,289 +502,25 @@ impl Assets {
         options.check()?;
         let mut warnings = Warnings::default();
         let mut stats = PrepareStats::default();
-
-        // Textures per shader, in shader order (ids are shader indexes of
-        // the shaders that are used; assigned in first-use order).
-        struct ShaderUse {
-            info: ShaderInfo,
-            skip: Option<&'static str>,
-        }
-        let uses: Vec<ShaderUse> = bsp
-            .shaders
-            .iter()
-            .map(|s| {
-                let info = self
-                    .shaders
-                    .get(&s.name)
-                    .cloned()
-                    .unwrap_or_else(ShaderInfo::unscripted);
-                let skip = if info.sky.is_some() || s.surface_flags & SURF_SKY != 0 {
-                    Some("sky")
-                } else if info.nodraw || s.surface_flags & SURF_NODRAW != 0 {
-                    Some("nodraw")
-                } else if info.fog {
-                    // A fog volume's face: the surface behind it is drawn.
-                    Some("fog")
-                } else if !options.vertex_lit
-                    && (info.nolightmap || s.surface_flags & SURF_NOLIGHTMAP != 0)
-                {
-                    Some("unlit")
-                } else {
-                    None
-                };
-                ShaderUse { info, skip }
-            })
-            .collect();
-
-        // The light maps of the surfaces that may be drawn: from the lump or
-        // from images beside the map.
+        let uses = self.shader_uses(&bsp, options);
         let entities = parse_entities(&bsp.entities);
-        let used: std::collections::BTreeSet<u32> = bsp
-            .surfaces
-            .iter()
-            .filter(|s| {
-                matches!(
-                    s.surface_type,
-                    SurfaceType::Planar | SurfaceType::Patch | SurfaceType::TriangleSoup
-                ) && uses[s.shader as usize].skip.is_none()
-            })
-            .filter_map(|s| u32::try_from(s.lightmap).ok())
-            .collect();
         let place = LightmapPlace {
             name: &name,
             search: &self.search,
             beside,
         };
-        let mut lightmaps =
-            crate::lightmaps::resolve(&bsp, &used, deluxe_key(&entities), place, &mut warnings);
-        // Light maps that shaders draw in place of `$lightmap`.
-        let named: std::collections::BTreeSet<String> = bsp
-            .surfaces
-            .iter()
-            .filter(|s| {
-                s.lightmap < 0
-                    && matches!(
-                        s.surface_type,
-                        SurfaceType::Planar | SurfaceType::Patch | SurfaceType::TriangleSoup
-                    )
-                    && uses[s.shader as usize].skip.is_none()
-            })
-            .filter_map(|s| uses[s.shader as usize].info.lightmap_image.clone())
-            .collect();
-        crate::lightmaps::resolve_named(&mut lightmaps, &named, place, &mut warnings);
-
-        let mut texture_of_shader: Vec<Option<u32>> = vec![None; bsp.shaders.len()];
-        let mut textures: Vec<TextureInfo> = Vec::new();
-        let mut kept: Vec<usize> = Vec::new();
-        let mut sky_surfaces: Vec<usize> = Vec::new();
-        // A map with no light map at all (none in the lump, none found
-        // beside it) keeps its vertex-lit surfaces whatever the options say.
-        let vertex_lit = options.vertex_lit || (bsp.lightmaps.is_empty() && !lightmaps.any());
-        let mut texture_texels = 0u64;
-        // Textures with their shaders, for the animation frames after them.
-        let mut animated: Vec<(usize, usize)> = Vec::new();
-        for (si, s) in bsp.surfaces.iter().enumerate() {
-            let u = &uses[s.shader as usize];
-            match s.surface_type {
-                SurfaceType::Flare | SurfaceType::Bad => {
-                    stats.skipped_other += 1;
-                    continue;
-                }
-                _ => {}
-            }
-            match u.skip {
-                Some("sky") => {
-                    stats.skipped_sky += 1;
-                    sky_surfaces.push(si);
-                }
-                Some("nodraw") => stats.skipped_nodraw += 1,
-                Some("fog") => stats.skipped_other += 1,
-                Some(_) => stats.skipped_unlit += 1,
-                None if s.lightmap < 0
-                    && u.info.lightmap_image.is_none()
-                    && !(vertex_lit
-                        && (options.vertex_lit || s.lightmap == LIGHTMAP_BY_VERTEX)) =>
-                {
-                    stats.skipped_unlit += 1
-                }
-                None => {
-                    let sh = s.shader as usize;
-                    if texture_of_shader[sh].is_none() {
-                        let shader_name = &bsp.shaders[sh].name;
-                        let image = u.info.image.clone().unwrap_or_else(|| shader_name.clone());
-                        let mut c = self.texture_size(&image, &mut warnings);
-                        let texels = u64::from(c.width) * u64::from(c.height);
-                        let limit = options.limits.texture_texels;
-                        if texture_texels + texels > limit {
-                            warnings.add(Warning::BadTexture, || {
-                                format!(
-                                    "{shader_name}: {image} ({}x{}) passes the map's {limit} texels of textures; a checker stands in",
-                                    c.width, c.height
-                                )
-                            });
-                            c = CachedTexture {
-                                file: None,
-                                width: PLACEHOLDER_SIZE,
-                                height: PLACEHOLDER_SIZE,
-                            };
-                        }
-                        texture_texels += u64::from(c.width) * u64::from(c.height);
-                        if c.file.is_none() {
-                            warnings.add(Warning::MissingTexture, || {
-                                format!("{shader_name}: no image {image} (.tga/.jpg/.png); a checker stands in")
-                            });
-                        }
-                        texture_of_shader[sh] = Some(textures.len() as u32);
-                        let base = if u.info.script.is_empty() {
-                            u.info.base.to_string()
-                        } else {
-                            format!("{} (in {})", u.info.base, u.info.script)
-                        };
-                        textures.push(TextureInfo {
-                            name: shader_name.clone(),
-                            file: c.file,
-                            base,
-                            tc_scale: u.info.tc_scale,
-                            width: c.width,
-                            height: c.height,
-                            frames: Vec::new(),
-                            frames_left_out: 0,
-                            frequency: 0.0,
-                            scroll: u.info.scroll,
-                            tc_mods: crate::scene::warping_tc_mods(&u.info.tc_mods),
-                            rgb_wave: u.info.rgb_wave,
-                        });
-                        animated.push((textures.len() - 1, sh));
-                    }
-                    kept.push(si);
-                }
-            }
-        }
-
-        // The frames of animated textures, after every base image: they
-        // take what the limit leaves and never change a still texture.
-        for (t, sh) in animated {
-            let Some(anim) = &uses[sh].info.animation else {
-                continue;
-            };
-            let t = &mut textures[t];
-            if t.file.is_none() {
-                continue;
-            }
-            for image in &anim.images[1..] {
-                let c = self.texture_size(image, &mut Warnings::default());
-                let texels = u64::from(c.width) * u64::from(c.height);
-                match c.file {
-                    Some(f)
-                        if (c.width, c.height) == (t.width, t.height)
-                            && texture_texels + texels <= options.limits.texture_texels =>
-                    {
-                        texture_texels += texels;
-                        t.frames.push(f);
-                    }
-                    _ => t.frames_left_out += 1,
-                }
-            }
-            if !t.frames.is_empty() {
-                t.frequency = anim.frequency;
-            }
-        }
-
-        // Surfaces → pieces, in parallel, in surface order.
-        let max_density = f64::from(options.max_density);
-        // Pieces made so far: once past the limit, the surfaces left are
-        // not prepared (and the map is refused below).
-        let made = std::sync::atomic::AtomicUsize::new(0);
-        let per_surface: Vec<(usize, Option<prepare::SurfaceOut>)> = kept
-            .par_iter()
-            .map(|&si| {
-                use std::sync::atomic::Ordering::Relaxed;
-                if made.load(Relaxed) > options.limits.pieces {
-                    return (si, None);
-                }
-                let s = &bsp.surfaces[si];
-                let tex = texture_of_shader[s.shader as usize].expect("texture assigned above");
-                let t = &textures[tex as usize];
-                let scale = uses[s.shader as usize].info.tc_scale;
-                let size = DVec2::new(
-                    f64::from(t.width) * f64::from(scale[0]),
-                    f64::from(t.height) * f64::from(scale[1]),
-                );
-                let named = uses[s.shader as usize].info.lightmap_image.as_deref();
-                let key = match (s.lightmap, named) {
-                    (i, _) if i >= 0 => Some(Some(i as u32)),
-                    (_, Some(image)) => Some(lightmaps.named_key(image)),
-                    _ => None,
-                };
-                let light = match key {
-                    None => SurfaceLight::Vertex,
-                    Some(key) => match key.and_then(|k| lightmaps.get_key(k).map(|m| (k, m))) {
-                        Some((key, m)) => SurfaceLight::Lightmap {
-                            key,
-                            size: DVec2::new(m.width() as f64, m.height() as f64),
-                        },
-                        None => SurfaceLight::Missing,
-                    },
-                };
-                let out = prepare::surface_pieces(
-                    &bsp,
-                    si,
-                    tex,
-                    size,
-                    light,
-                    uses[s.shader as usize].info.two_sided,
-                    options.density,
-                    max_density,
-                );
-                made.fetch_add(out.pieces.len(), Relaxed);
-                (si, Some(out))
-            })
-            .collect();
-        let made = made.into_inner();
-        if made > options.limits.pieces {
-            return Err(WorldError::TooLarge {
-                map: name,
-                what: "pieces",
-                count: made as u64,
-                limit: options.limits.pieces as u64,
-            });
-        }
-
-        let mut pieces = Vec::new();
-        let mut lights = Vec::new();
-        let mut surface_pieces_range: Vec<Range<u32>> = vec![0..0; bsp.surfaces.len()];
-        for (si, out) in per_surface {
-            let out = out.expect("every surface prepared within the limit");
-            let start = pieces.len() as u32;
-            stats.faces += out.faces;
-            stats.faces_split += out.faces_split;
-            stats.texel_area_before += out.texel_area_before;
-            stats.densities.extend(out.densities);
-            stats.texels_per_luxel.extend(out.texels_per_luxel);
-            stats.area.merge(&out.area);
-            warnings.merge(out.warnings);
-            pieces.extend(out.pieces);
-            lights.extend(out.lights);
-            surface_pieces_range[si] = start..pieces.len() as u32;
-        }
-
+        let lightmaps = surface_lightmaps(&bsp, &uses, &entities, place, &mut warnings);
+        let mut chosen =
+            self.choose_surfaces(&bsp, &uses, &lightmaps, options, &mut stats, &mut warnings);
+        self.add_frames(&uses, &mut chosen, options.limits.texture_texels);
+        let per_surface = surfaces_to_pieces(&name, &bsp, &uses, &chosen, &lightmaps, options)?;
+        let (pieces, lights, surface_pieces_range) =
+            gather_pieces(&bsp, &chosen, per_surface, &mut stats, &mut warnings);
         if options.illumination {
-            let samples: u64 = pieces
-                .iter()
-                .zip(&lights)
-                .map(|(p, l)| l.samples(p.rect))
-                .sum();
-            if samples > options.limits.light_samples {
-                return Err(WorldError::TooLarge {
-                    map: name,
-                    what: "light samples",
-                    count: samples,
-                    limit: options.limits.light_samples,
-                });
-            }
+            check_light_samples(&name, &pieces, &lights, options.limits.light_samples)?;
         }
 
-        let sky = prepare_sky(&bsp, &sky_surfaces, |sh| {
+        let sky = prepare_sky(&bsp, &chosen.sky_surfaces, |sh| {
             uses[sh].info.sky.clone().unwrap_or(SkyInfo {
                 cloud_height: 128.0,
                 ..SkyInfo::default()
@@ -790,18 +529,11 @@ impl Assets {
         let visibility = Visibility::from_bsp(&bsp, &surface_pieces_range);
         let spawn_points = spawn_points(&entities);
         let waypoints = crate::entities::waypoints(&entities);
-        let mut skipped_keywords = std::collections::BTreeMap::new();
-        for (sh, u) in uses.iter().enumerate() {
-            if texture_of_shader[sh].is_some() {
-                for k in &u.info.skipped {
-                    *skipped_keywords.entry(k.clone()).or_insert(0) += 1;
-                }
-            }
-        }
+        let skipped_keywords = skipped_keywords(&uses, &chosen.texture_of_shader);
         Ok(PreparedMap {
             name,
             bsp,
-            textures,
+            textures: chosen.textures,
             pieces,
             visibility,
             spawn_points,
@@ -813,6 +545,188 @@ impl Assets {
             lightmaps,
             skipped_keywords,
         })
+    }
+
+    /// Each shader of the map (in shader order) with what its script says
+    /// and whether its surfaces are skipped.
+    fn shader_uses(&self, bsp: &Bsp, options: &LoadOptions) -> Vec<ShaderUse> {
+        bsp.shaders
+            .iter()
+            .map(|s| {
+                let info = self
+                    .shaders
+                    .get(&s.name)
+                    .cloned()
+                    .unwrap_or_else(ShaderInfo::unscripted);
+                let skip = if info.sky.is_some() || s.surface_flags & SURF_SKY != 0 {
+                    Some(Skip::Sky)
+                } else if info.nodraw || s.surface_flags & SURF_NODRAW != 0 {
+                    Some(Skip::Nodraw)
+                } else if info.fog {
+                    Some(Skip::Fog)
+                } else if !options.vertex_lit
+                    && (info.nolightmap || s.surface_flags & SURF_NOLIGHTMAP != 0)
+                {
+                    Some(Skip::Unlit)
+                } else {
+                    None
+                };
+                ShaderUse { info, skip }
+            })
+            .collect()
+    }
+
+    /// Which surfaces are drawn (counting the others in `stats`), and the
+    /// texture of each shader they use, in first-use order (ids are the
+    /// order of first use).
+    fn choose_surfaces(
+        &self,
+        bsp: &Bsp,
+        uses: &[ShaderUse],
+        lightmaps: &LightmapSet,
+        options: &LoadOptions,
+        stats: &mut PrepareStats,
+        warnings: &mut Warnings,
+    ) -> ChosenSurfaces {
+        let mut chosen = ChosenSurfaces {
+            texture_of_shader: vec![None; bsp.shaders.len()],
+            textures: Vec::new(),
+            kept: Vec::new(),
+            sky_surfaces: Vec::new(),
+            texture_texels: 0,
+            animated: Vec::new(),
+        };
+        // A map with no light map at all (none in the lump, none found
+        // beside it) keeps its vertex-lit surfaces whatever the options say.
+        let vertex_lit = options.vertex_lit || (bsp.lightmaps.is_empty() && !lightmaps.any());
+        for (si, s) in bsp.surfaces.iter().enumerate() {
+            let u = &uses[s.shader as usize];
+            match s.surface_type {
+                SurfaceType::Flare | SurfaceType::Bad => {
+                    stats.skipped_other += 1;
+                    continue;
+                }
+                _ => {}
+            }
+            match u.skip {
+                Some(Skip::Sky) => {
+                    stats.skipped_sky += 1;
+                    chosen.sky_surfaces.push(si);
+                }
+                Some(Skip::Nodraw) => stats.skipped_nodraw += 1,
+                Some(Skip::Fog) => stats.skipped_other += 1,
+                Some(Skip::Unlit) => stats.skipped_unlit += 1,
+                None if s.lightmap < 0
+                    && u.info.lightmap_image.is_none()
+                    && !(vertex_lit
+                        && (options.vertex_lit || s.lightmap == LIGHTMAP_BY_VERTEX)) =>
+                {
+                    stats.skipped_unlit += 1
+                }
+                None => {
+                    let sh = s.shader as usize;
+                    if chosen.texture_of_shader[sh].is_none() {
+                        let texture = self.texture_info(
+                            &bsp.shaders[sh].name,
+                            &u.info,
+                            &mut chosen.texture_texels,
+                            options.limits.texture_texels,
+                            warnings,
+                        );
+                        chosen.texture_of_shader[sh] = Some(chosen.textures.len() as u32);
+                        chosen.textures.push(texture);
+                        chosen.animated.push((chosen.textures.len() - 1, sh));
+                    }
+                    chosen.kept.push(si);
+                }
+            }
+        }
+        chosen
+    }
+
+    /// The texture of shader `shader_name` (its base image's size, or a
+    /// checker's when the image is missing or would pass `limit` texels of
+    /// textures with the `texture_texels` counted so far, which it adds to).
+    fn texture_info(
+        &self,
+        shader_name: &str,
+        info: &ShaderInfo,
+        texture_texels: &mut u64,
+        limit: u64,
+        warnings: &mut Warnings,
+    ) -> TextureInfo {
+        let image = info.image.clone().unwrap_or_else(|| shader_name.to_string());
+        let mut c = self.texture_size(&image, warnings);
+        let texels = u64::from(c.width) * u64::from(c.height);
+        if *texture_texels + texels > limit {
+            warnings.add(Warning::BadTexture, || {
+                format!(
+                    "{shader_name}: {image} ({}x{}) passes the map's {limit} texels of textures; a checker stands in",
+                    c.width, c.height
+                )
+            });
+            c = CachedTexture {
+                file: None,
+                width: PLACEHOLDER_SIZE,
+                height: PLACEHOLDER_SIZE,
+            };
+        }
+        *texture_texels += u64::from(c.width) * u64::from(c.height);
+        if c.file.is_none() {
+            warnings.add(Warning::MissingTexture, || {
+                format!("{shader_name}: no image {image} (.tga/.jpg/.png); a checker stands in")
+            });
+        }
+        let base = if info.script.is_empty() {
+            info.base.to_string()
+        } else {
+            format!("{} (in {})", info.base, info.script)
+        };
+        TextureInfo {
+            name: shader_name.to_string(),
+            file: c.file,
+            base,
+            tc_scale: info.tc_scale,
+            width: c.width,
+            height: c.height,
+            frames: Vec::new(),
+            frames_left_out: 0,
+            frequency: 0.0,
+            scroll: info.scroll,
+            tc_mods: crate::scene::warping_tc_mods(&info.tc_mods),
+            rgb_wave: info.rgb_wave,
+        }
+    }
+
+    /// The frames of animated textures, after every base image: they take
+    /// what `limit` leaves and never change a still texture.
+    fn add_frames(&self, uses: &[ShaderUse], chosen: &mut ChosenSurfaces, limit: u64) {
+        for &(t, sh) in &chosen.animated {
+            let Some(anim) = &uses[sh].info.animation else {
+                continue;
+            };
+            let t = &mut chosen.textures[t];
+            if t.file.is_none() {
+                continue;
+            }
+            for image in &anim.images[1..] {
+                let c = self.texture_size(image, &mut Warnings::default());
+                let texels = u64::from(c.width) * u64::from(c.height);
+                match c.file {
+                    Some(f)
+                        if (c.width, c.height) == (t.width, t.height)
+                            && chosen.texture_texels + texels <= limit =>
+                    {
+                        chosen.texture_texels += texels;
+                        t.frames.push(f);
+                    }
+                    _ => t.frames_left_out += 1,
+                }
+            }
+            if !t.frames.is_empty() {
+                t.frequency = anim.frequency;
+            }
+        }
     }
 
     /// Loads a map as a scene: textures decoded (a checker for each missing
@@ -948,6 +862,225 @@ impl Assets {
             cloud_height: sky.info.cloud_height,
         }
     }
+}
+
+/// Why a shader's surfaces are left out of the pieces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Skip {
+    /// A sky: drawn apart from the cache.
+    Sky,
+    /// `nodraw`.
+    Nodraw,
+    /// A fog volume's face: the surface behind it is drawn.
+    Fog,
+    /// No light map, and the options leave vertex-lit surfaces out.
+    Unlit,
+}
+
+/// A shader of the map as the preparation uses it: what its script says,
+/// and whether its surfaces are left out.
+struct ShaderUse {
+    info: ShaderInfo,
+    skip: Option<Skip>,
+}
+
+/// The surfaces the preparation draws and the textures they use.
+struct ChosenSurfaces {
+    /// Per shader, its texture (`None`: no kept surface uses it).
+    texture_of_shader: Vec<Option<u32>>,
+    /// Textures, by [`TextureId`].
+    textures: Vec<TextureInfo>,
+    /// Surfaces kept, in surface order.
+    kept: Vec<usize>,
+    /// Sky surfaces, in surface order.
+    sky_surfaces: Vec<usize>,
+    /// Texels at mip 0 of the textures so far, animation frames included.
+    texture_texels: u64,
+    /// Each texture with its shader, for the animation frames after them.
+    animated: Vec<(usize, usize)>,
+}
+
+/// The light maps of the surfaces that may be drawn, from the lump or from
+/// images beside the map, and those that shaders draw in place of
+/// `$lightmap`.
+fn surface_lightmaps(
+    bsp: &Bsp,
+    uses: &[ShaderUse],
+    entities: &[crate::entities::Entity],
+    place: LightmapPlace<'_>,
+    warnings: &mut Warnings,
+) -> LightmapSet {
+    let drawable = |s: &&crate::bsp::BspSurface| {
+        matches!(
+            s.surface_type,
+            SurfaceType::Planar | SurfaceType::Patch | SurfaceType::TriangleSoup
+        ) && uses[s.shader as usize].skip.is_none()
+    };
+    let used: std::collections::BTreeSet<u32> = bsp
+        .surfaces
+        .iter()
+        .filter(drawable)
+        .filter_map(|s| u32::try_from(s.lightmap).ok())
+        .collect();
+    let mut lightmaps =
+        crate::lightmaps::resolve(bsp, &used, deluxe_key(entities), place, warnings);
+    let named: std::collections::BTreeSet<String> = bsp
+        .surfaces
+        .iter()
+        .filter(|s| s.lightmap < 0 && drawable(s))
+        .filter_map(|s| uses[s.shader as usize].info.lightmap_image.clone())
+        .collect();
+    crate::lightmaps::resolve_named(&mut lightmaps, &named, place, warnings);
+    lightmaps
+}
+
+/// How kept surface `s` is lit: by its light map (from the lump, or the
+/// image its shader names), flat when that is missing, else by its vertex
+/// colours.
+fn surface_light(
+    s: &crate::bsp::BspSurface,
+    info: &ShaderInfo,
+    lightmaps: &LightmapSet,
+) -> SurfaceLight {
+    let key = match (s.lightmap, info.lightmap_image.as_deref()) {
+        (i, _) if i >= 0 => Some(Some(i as u32)),
+        (_, Some(image)) => Some(lightmaps.named_key(image)),
+        _ => None,
+    };
+    match key {
+        None => SurfaceLight::Vertex,
+        Some(key) => match key.and_then(|k| lightmaps.get_key(k).map(|m| (k, m))) {
+            Some((key, m)) => SurfaceLight::Lightmap {
+                key,
+                size: DVec2::new(m.width() as f64, m.height() as f64),
+            },
+            None => SurfaceLight::Missing,
+        },
+    }
+}
+
+/// The kept surfaces → pieces, in parallel, in surface order. Once past the
+/// limit of pieces the surfaces left are not prepared and the map is
+/// refused.
+fn surfaces_to_pieces(
+    name: &str,
+    bsp: &Bsp,
+    uses: &[ShaderUse],
+    chosen: &ChosenSurfaces,
+    lightmaps: &LightmapSet,
+    options: &LoadOptions,
+) -> Result<Vec<prepare::SurfaceOut>, WorldError> {
+    let max_density = f64::from(options.max_density);
+    // Pieces made so far.
+    let made = std::sync::atomic::AtomicUsize::new(0);
+    let per_surface: Vec<Option<prepare::SurfaceOut>> = chosen
+        .kept
+        .par_iter()
+        .map(|&si| {
+            use std::sync::atomic::Ordering::Relaxed;
+            if made.load(Relaxed) > options.limits.pieces {
+                return None;
+            }
+            let s = &bsp.surfaces[si];
+            let info = &uses[s.shader as usize].info;
+            let tex = chosen.texture_of_shader[s.shader as usize].expect("texture assigned");
+            let t = &chosen.textures[tex as usize];
+            let look = prepare::SurfaceLook {
+                texture: tex,
+                texture_size: DVec2::new(
+                    f64::from(t.width) * f64::from(info.tc_scale[0]),
+                    f64::from(t.height) * f64::from(info.tc_scale[1]),
+                ),
+                light: surface_light(s, info, lightmaps),
+                two_sided: info.two_sided,
+            };
+            let out = prepare::surface_pieces(bsp, si, look, options.density, max_density);
+            made.fetch_add(out.pieces.len(), Relaxed);
+            Some(out)
+        })
+        .collect();
+    let made = made.into_inner();
+    if made > options.limits.pieces {
+        return Err(WorldError::TooLarge {
+            map: name.to_string(),
+            what: "pieces",
+            count: made as u64,
+            limit: options.limits.pieces as u64,
+        });
+    }
+    Ok(per_surface
+        .into_iter()
+        .map(|out| out.expect("every surface prepared within the limit"))
+        .collect())
+}
+
+/// The pieces and their lights of every kept surface (`per_surface`, in
+/// surface order) joined, their counts and warnings added to `stats` and
+/// `warnings`; with each surface's range of pieces.
+fn gather_pieces(
+    bsp: &Bsp,
+    chosen: &ChosenSurfaces,
+    per_surface: Vec<prepare::SurfaceOut>,
+    stats: &mut PrepareStats,
+    warnings: &mut Warnings,
+) -> (Vec<Piece>, Vec<PieceLight>, Vec<Range<u32>>) {
+    let mut pieces = Vec::new();
+    let mut lights = Vec::new();
+    let mut surface_pieces_range: Vec<Range<u32>> = vec![0..0; bsp.surfaces.len()];
+    for (&si, out) in chosen.kept.iter().zip(per_surface) {
+        let start = pieces.len() as u32;
+        stats.faces += out.faces;
+        stats.faces_split += out.faces_split;
+        stats.texel_area_before += out.texel_area_before;
+        stats.densities.extend(out.densities);
+        stats.texels_per_luxel.extend(out.texels_per_luxel);
+        stats.area.merge(&out.area);
+        warnings.merge(out.warnings);
+        pieces.extend(out.pieces);
+        lights.extend(out.lights);
+        surface_pieces_range[si] = start..pieces.len() as u32;
+    }
+    (pieces, lights, surface_pieces_range)
+}
+
+/// Refuses a map whose illumination maps would pass `limit` light samples.
+fn check_light_samples(
+    name: &str,
+    pieces: &[Piece],
+    lights: &[PieceLight],
+    limit: u64,
+) -> Result<(), WorldError> {
+    let samples: u64 = pieces
+        .iter()
+        .zip(lights)
+        .map(|(p, l)| l.samples(p.rect))
+        .sum();
+    if samples > limit {
+        return Err(WorldError::TooLarge {
+            map: name.to_string(),
+            what: "light samples",
+            count: samples,
+            limit,
+        });
+    }
+    Ok(())
+}
+
+/// The shader keywords skipped, over the shaders of drawn surfaces:
+/// keyword → count.
+fn skipped_keywords(
+    uses: &[ShaderUse],
+    texture_of_shader: &[Option<u32>],
+) -> std::collections::BTreeMap<String, u64> {
+    let mut skipped = std::collections::BTreeMap::new();
+    for (sh, u) in uses.iter().enumerate() {
+        if texture_of_shader[sh].is_some() {
+            for k in &u.info.skipped {
+                *skipped.entry(k.clone()).or_insert(0) += 1;
+            }
+        }
+    }
+    skipped
 }
 
 /// The convex polygons of the sky surfaces, and the sky shader most of them

@@ -1082,19 +1082,34 @@ pub(crate) enum SurfaceLight {
     Vertex,
 }
 
+/// What a surface is drawn with, as [`surface_pieces`] needs it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) struct SurfaceLook {
+    /// Its texture's id.
+    pub(crate) texture: u32,
+    /// The texture's size in texels at mip 0, times its `tcMod scale`.
+    pub(crate) texture_size: DVec2,
+    /// How it is lit.
+    pub(crate) light: SurfaceLight,
+    /// Whether its shader draws both sides.
+    pub(crate) two_sided: bool,
+}
+
 /// One surface → its pieces: steps 1 to 4 of the module doc, then a light
 /// lookup per piece (its face's ratio, see [`crate::illumination`]).
-#[allow(clippy::too_many_arguments)]
 pub(crate) fn surface_pieces(
     bsp: &Bsp,
     si: usize,
-    texture: u32,
-    texture_size: DVec2,
-    light: SurfaceLight,
-    two_sided: bool,
+    look: SurfaceLook,
     density: DensityMode,
     max_density: f64,
 ) -> SurfaceOut {
+    let SurfaceLook {
+        texture,
+        texture_size,
+        light,
+        two_sided,
+    } = look;
     let s = &bsp.surfaces[si];
     let lm_scale = match light {
         SurfaceLight::Lightmap { size, .. } => size,

@@ -460,7 +460,7 @@ impl fmt::Display for ConfigError {
             ConfigError::OutOfMemory { bytes } => write!(
                 f,
                 "out of memory: the arena of {bytes} bytes ({:.1} MiB) could not be allocated",
-                *bytes as f64 / f64::from(1u32 << 20)
+                crate::units::mib(*bytes)
             ),
         }
     }

@@ -218,6 +218,7 @@ mod error;
 mod layout;
 mod packer;
 mod stats;
+pub mod units;
 
 pub use atlas::{Allocation, Atlas};
 pub use cache::{PageMut, PagesMut, Surface, SurfaceCache, SurfaceMut};
@@ -226,3 +227,4 @@ pub use error::InsertError;
 pub use layout::{PagePlan, class_heights, plan_pages};
 pub use packer::{Change, Division, EntryView, PageView, Placement, Slab};
 pub use stats::{ClassStats, Stats, percent};
+pub use units::mib;

@@ -110,70 +110,66 @@ pub(super) struct Builder {
     pub(super) lights: Vec<Light>,
 }
 
+/// A wall for [`Builder::wall`]: the plane `axis = coord` (the wall's
+/// normal axis), facing `facing`, spanning `span` on the horizontal axis and
+/// `[0, height]` in height, with door openings `[d0, d1] × [0, dh]`.
+pub(super) struct Wall<'a> {
+    pub(super) axis: usize,
+    pub(super) coord: f32,
+    pub(super) facing: f32,
+    pub(super) span: (f32, f32),
+    pub(super) height: f32,
+    pub(super) doors: &'a [(f32, f32, f32)],
+    pub(super) texture: u32,
+    pub(super) cell: usize,
+}
+
 impl Builder {
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn quad(
-        &mut self,
-        axis: usize,
-        coord: f32,
-        facing: f32,
-        lo: Vec2,
-        hi: Vec2,
-        texture: u32,
-        cell: usize,
-    ) {
-        if hi.x - lo.x > 0.5 && hi.y - lo.y > 0.5 {
-            self.quads.push(Quad {
-                axis,
-                coord,
-                facing,
-                lo,
-                hi,
-                texture,
-                cell,
-            });
+    /// Adds `q` unless it is thinner than half a unit either way.
+    pub(super) fn quad(&mut self, q: Quad) {
+        if q.hi.x - q.lo.x > 0.5 && q.hi.y - q.lo.y > 0.5 {
+            self.quads.push(q);
         }
     }
 
     /// The six faces of a solid box seen from outside (bottom omitted).
     pub(super) fn solid_box(&mut self, mins: Vec3, maxs: Vec3, texture: u32, cell: usize) {
+        let face = |axis: usize, coord: f32, facing: f32, lo: Vec2, hi: Vec2| Quad {
+            axis,
+            coord,
+            facing,
+            lo,
+            hi,
+            texture,
+            cell,
+        };
         for axis in 0..2 {
             let (i, j) = if axis == 0 { (1, 2) } else { (0, 2) };
             let lo = Vec2::new(mins[i], mins[j]);
             let hi = Vec2::new(maxs[i], maxs[j]);
-            self.quad(axis, mins[axis], -1.0, lo, hi, texture, cell);
-            self.quad(axis, maxs[axis], 1.0, lo, hi, texture, cell);
+            self.quad(face(axis, mins[axis], -1.0, lo, hi));
+            self.quad(face(axis, maxs[axis], 1.0, lo, hi));
         }
-        self.quad(
-            2,
-            maxs.z,
-            1.0,
-            mins.truncate(),
-            maxs.truncate(),
-            texture,
-            cell,
-        );
+        self.quad(face(2, maxs.z, 1.0, mins.truncate(), maxs.truncate()));
     }
 
-    /// A wall along `axis` (the wall's normal axis) spanning `[a0, a1]` on
-    /// the horizontal axis and `[0, h]` in height, with optional door
-    /// openings `[d0, d1] × [0, dh]`.
-    #[allow(clippy::too_many_arguments)]
-    pub(super) fn wall(
-        &mut self,
-        axis: usize,
-        coord: f32,
-        facing: f32,
-        a0: f32,
-        a1: f32,
-        h: f32,
-        doors: &[(f32, f32, f32)],
-        texture: u32,
-        cell: usize,
-    ) {
-        let mut part = |lo: Vec2, hi: Vec2| self.quad(axis, coord, facing, lo, hi, texture, cell);
+    /// A wall's quads: beside and above each door, then to the wall's end.
+    pub(super) fn wall(&mut self, w: Wall<'_>) {
+        let mut part = |lo: Vec2, hi: Vec2| {
+            self.quad(Quad {
+                axis: w.axis,
+                coord: w.coord,
+                facing: w.facing,
+                lo,
+                hi,
+                texture: w.texture,
+                cell: w.cell,
+            })
+        };
+        let (a0, a1) = w.span;
+        let h = w.height;
         let mut x = a0;
-        let mut doors = doors.to_vec();
+        let mut doors = w.doors.to_vec();
         doors.sort_by(|a, b| a.0.total_cmp(&b.0));
         for (d0, d1, dh) in doors {
             // Beside the door, then above it.
@@ -238,187 +234,165 @@ pub(super) fn room_centre(i: u32, j: u32) -> Vec3 {
     room_origin(i, j) + Vec3::new(ROOM / 2.0, ROOM / 2.0, 0.0)
 }
 
+/// The whole scene: every room (row by row), then every corridor, in the
+/// order of [`Layout::links`].
 pub(super) fn build(l: &Layout) -> Builder {
     let mut b = Builder {
         quads: Vec::new(),
         cells: Vec::new(),
         lights: Vec::new(),
     };
-    let door0 = (ROOM - CORRIDOR_W) / 2.0;
-    let door1 = door0 + CORRIDOR_W;
     for j in 0..l.ny {
         for i in 0..l.nx {
-            let cell = b.cells.len();
-            let o = room_origin(i, j);
-            b.cells.push(Cell {
-                mins: o,
-                maxs: o + Vec3::new(ROOM, ROOM, ROOM_H),
-            });
-            let linked = |di: i32, dj: i32| {
-                let (ni, nj) = (i as i32 + di, j as i32 + dj);
-                if ni < 0 || nj < 0 {
-                    return false;
-                }
-                let (a, c) = ((i, j), (ni as u32, nj as u32));
-                let key = if a < c { (a, c) } else { (c, a) };
-                l.links.contains(&key)
-            };
-            let door = |on: bool, base: f32| {
-                if on {
-                    vec![(base + door0, base + door1, CORRIDOR_H)]
-                } else {
-                    vec![]
-                }
-            };
-            // floor, ceiling
-            b.quad(
-                2,
-                0.0,
-                1.0,
-                o.truncate(),
-                o.truncate() + Vec2::splat(ROOM),
-                T_TILES,
-                cell,
-            );
-            b.quad(
-                2,
-                ROOM_H,
-                -1.0,
-                o.truncate(),
-                o.truncate() + Vec2::splat(ROOM),
-                T_PLASTER,
-                cell,
-            );
-            // walls: west (x = o.x, faces +x), east, south (y = o.y, faces +y), north
-            b.wall(
-                0,
-                o.x,
-                1.0,
-                o.y,
-                o.y + ROOM,
-                ROOM_H,
-                &door(linked(-1, 0), o.y),
-                T_BRICK,
-                cell,
-            );
-            b.wall(
-                0,
-                o.x + ROOM,
-                -1.0,
-                o.y,
-                o.y + ROOM,
-                ROOM_H,
-                &door(linked(1, 0), o.y),
-                T_BRICK,
-                cell,
-            );
-            b.wall(
-                1,
-                o.y,
-                1.0,
-                o.x,
-                o.x + ROOM,
-                ROOM_H,
-                &door(linked(0, -1), o.x),
-                T_BRICK,
-                cell,
-            );
-            b.wall(
-                1,
-                o.y + ROOM,
-                -1.0,
-                o.x,
-                o.x + ROOM,
-                ROOM_H,
-                &door(linked(0, 1), o.x),
-                T_BRICK,
-                cell,
-            );
-            // pillars at the quarter points, a crate in a corner
-            for (px, py) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
-                let c = o + Vec3::new(ROOM * px, ROOM * py, 0.0);
-                b.solid_box(
-                    c - Vec3::new(24.0, 24.0, 0.0),
-                    c + Vec3::new(24.0, 24.0, ROOM_H),
-                    T_STONE,
-                    cell,
-                );
-            }
-            let corner = match (i + j) % 4 {
-                0 => (0.88, 0.88),
-                1 => (0.12, 0.88),
-                2 => (0.12, 0.12),
-                _ => (0.88, 0.12),
-            };
-            let c = o + Vec3::new(ROOM * corner.0, ROOM * corner.1, 0.0);
-            b.solid_box(
-                c - Vec3::new(32.0, 32.0, 0.0),
-                c + Vec3::new(32.0, 32.0, 64.0),
-                T_CRATE,
-                cell,
-            );
-            // two lights, warm and cool, varied by room
-            let tint = hash(i, j, 99);
-            b.lights.push(Light {
-                origin: o + Vec3::new(ROOM * 0.5, ROOM * 0.3, ROOM_H - 40.0),
-                color: Vec3::new(1.0, 0.85 + 0.1 * tint, 0.6),
-                radius: 560.0,
-            });
-            b.lights.push(Light {
-                origin: o + Vec3::new(ROOM * 0.4, ROOM * 0.72, ROOM_H - 56.0),
-                color: Vec3::new(0.55, 0.7, 1.0 - 0.2 * tint),
-                radius: 480.0,
-            });
+            build_room(&mut b, l, i, j);
         }
     }
-    for &((i0, j0), (i1, j1)) in &l.links {
-        let cell = b.cells.len();
-        let a = room_origin(i0, j0);
-        let door0 = (ROOM - CORRIDOR_W) / 2.0;
-        // The corridor runs along x (between the rooms' east and west walls)
-        // or along y; its side walls face across it.
-        let (x0, x1, y0, y1, wall_axis, walls, along) = if j0 == j1 {
-            let (x0, x1) = (a.x + ROOM, room_origin(i1, j1).x);
-            let (y0, y1) = (a.y + door0, a.y + door0 + CORRIDOR_W);
-            (x0, x1, y0, y1, 1, (y0, y1), (x0, x1))
-        } else {
-            let (y0, y1) = (a.y + ROOM, room_origin(i1, j1).y);
-            let (x0, x1) = (a.x + door0, a.x + door0 + CORRIDOR_W);
-            (x0, x1, y0, y1, 0, (x0, x1), (y0, y1))
-        };
-        b.cells.push(Cell {
-            mins: Vec3::new(x0, y0, 0.0),
-            maxs: Vec3::new(x1, y1, CORRIDOR_H),
-        });
-        for (z, facing) in [(0.0, 1.0), (CORRIDOR_H, -1.0)] {
-            b.quad(
-                2,
-                z,
-                facing,
-                Vec2::new(x0, y0),
-                Vec2::new(x1, y1),
-                T_PANEL,
-                cell,
-            );
-        }
-        for (w, facing) in [(walls.0, 1.0), (walls.1, -1.0)] {
-            b.quad(
-                wall_axis,
-                w,
-                facing,
-                Vec2::new(along.0, 0.0),
-                Vec2::new(along.1, CORRIDOR_H),
-                T_PANEL,
-                cell,
-            );
-        }
-        b.lights.push(Light {
-            origin: Vec3::new((x0 + x1) / 2.0, (y0 + y1) / 2.0, CORRIDOR_H - 24.0),
-            color: Vec3::new(0.9, 1.0, 0.8),
-            radius: 300.0,
-        });
+    for &link in &l.links {
+        build_corridor(&mut b, link);
     }
     b
+}
+
+/// Room `(i, j)`: its cell, floor, ceiling and walls (with a door towards
+/// each linked neighbour), pillars, a crate and two lights.
+fn build_room(b: &mut Builder, l: &Layout, i: u32, j: u32) {
+    let door0 = (ROOM - CORRIDOR_W) / 2.0;
+    let door1 = door0 + CORRIDOR_W;
+    let cell = b.cells.len();
+    let o = room_origin(i, j);
+    b.cells.push(Cell {
+        mins: o,
+        maxs: o + Vec3::new(ROOM, ROOM, ROOM_H),
+    });
+    let linked = |di: i32, dj: i32| {
+        let (ni, nj) = (i as i32 + di, j as i32 + dj);
+        if ni < 0 || nj < 0 {
+            return false;
+        }
+        let (a, c) = ((i, j), (ni as u32, nj as u32));
+        let key = if a < c { (a, c) } else { (c, a) };
+        l.links.contains(&key)
+    };
+    let door = |on: bool, base: f32| {
+        if on {
+            vec![(base + door0, base + door1, CORRIDOR_H)]
+        } else {
+            vec![]
+        }
+    };
+    // floor, ceiling
+    for (z, facing, texture) in [(0.0, 1.0, T_TILES), (ROOM_H, -1.0, T_PLASTER)] {
+        b.quad(Quad {
+            axis: 2,
+            coord: z,
+            facing,
+            lo: o.truncate(),
+            hi: o.truncate() + Vec2::splat(ROOM),
+            texture,
+            cell,
+        });
+    }
+    // walls: west (x = o.x, faces +x), east, south (y = o.y, faces +y), north
+    for (axis, coord, facing, a0, (di, dj)) in [
+        (0, o.x, 1.0, o.y, (-1, 0)),
+        (0, o.x + ROOM, -1.0, o.y, (1, 0)),
+        (1, o.y, 1.0, o.x, (0, -1)),
+        (1, o.y + ROOM, -1.0, o.x, (0, 1)),
+    ] {
+        b.wall(Wall {
+            axis,
+            coord,
+            facing,
+            span: (a0, a0 + ROOM),
+            height: ROOM_H,
+            doors: &door(linked(di, dj), a0),
+            texture: T_BRICK,
+            cell,
+        });
+    }
+    room_contents(b, i, j, o, cell);
+}
+
+/// What stands in room `(i, j)` at `o`: pillars at the quarter points, a
+/// crate in a corner, and two lights, warm and cool, varied by room.
+fn room_contents(b: &mut Builder, i: u32, j: u32, o: Vec3, cell: usize) {
+    for (px, py) in [(0.25, 0.25), (0.75, 0.25), (0.25, 0.75), (0.75, 0.75)] {
+        let c = o + Vec3::new(ROOM * px, ROOM * py, 0.0);
+        b.solid_box(
+            c - Vec3::new(24.0, 24.0, 0.0),
+            c + Vec3::new(24.0, 24.0, ROOM_H),
+            T_STONE,
+            cell,
+        );
+    }
+    let corner = match (i + j) % 4 {
+        0 => (0.88, 0.88),
+        1 => (0.12, 0.88),
+        2 => (0.12, 0.12),
+        _ => (0.88, 0.12),
+    };
+    let c = o + Vec3::new(ROOM * corner.0, ROOM * corner.1, 0.0);
+    b.solid_box(
+        c - Vec3::new(32.0, 32.0, 0.0),
+        c + Vec3::new(32.0, 32.0, 64.0),
+        T_CRATE,
+        cell,
+    );
+    let tint = hash(i, j, 99);
+    b.lights.push(Light {
+        origin: o + Vec3::new(ROOM * 0.5, ROOM * 0.3, ROOM_H - 40.0),
+        color: Vec3::new(1.0, 0.85 + 0.1 * tint, 0.6),
+        radius: 560.0,
+    });
+    b.lights.push(Light {
+        origin: o + Vec3::new(ROOM * 0.4, ROOM * 0.72, ROOM_H - 56.0),
+        color: Vec3::new(0.55, 0.7, 1.0 - 0.2 * tint),
+        radius: 480.0,
+    });
+}
+
+/// The corridor between two linked rooms: its cell, floor, ceiling, side
+/// walls and light.
+fn build_corridor(b: &mut Builder, ((i0, j0), (i1, j1)): ((u32, u32), (u32, u32))) {
+    let cell = b.cells.len();
+    let a = room_origin(i0, j0);
+    let door0 = (ROOM - CORRIDOR_W) / 2.0;
+    // The corridor runs along x (between the rooms' east and west walls)
+    // or along y; its side walls face across it.
+    let (x0, x1, y0, y1, wall_axis, walls, along) = if j0 == j1 {
+        let (x0, x1) = (a.x + ROOM, room_origin(i1, j1).x);
+        let (y0, y1) = (a.y + door0, a.y + door0 + CORRIDOR_W);
+        (x0, x1, y0, y1, 1, (y0, y1), (x0, x1))
+    } else {
+        let (y0, y1) = (a.y + ROOM, room_origin(i1, j1).y);
+        let (x0, x1) = (a.x + door0, a.x + door0 + CORRIDOR_W);
+        (x0, x1, y0, y1, 0, (x0, x1), (y0, y1))
+    };
+    b.cells.push(Cell {
+        mins: Vec3::new(x0, y0, 0.0),
+        maxs: Vec3::new(x1, y1, CORRIDOR_H),
+    });
+    let panel = |axis: usize, coord: f32, facing: f32, lo: Vec2, hi: Vec2| Quad {
+        axis,
+        coord,
+        facing,
+        lo,
+        hi,
+        texture: T_PANEL,
+        cell,
+    };
+    for (z, facing) in [(0.0, 1.0), (CORRIDOR_H, -1.0)] {
+        b.quad(panel(2, z, facing, Vec2::new(x0, y0), Vec2::new(x1, y1)));
+    }
+    for (w, facing) in [(walls.0, 1.0), (walls.1, -1.0)] {
+        let (lo, hi) = (Vec2::new(along.0, 0.0), Vec2::new(along.1, CORRIDOR_H));
+        b.quad(panel(wall_axis, w, facing, lo, hi));
+    }
+    b.lights.push(Light {
+        origin: Vec3::new((x0 + x1) / 2.0, (y0 + y1) / 2.0, CORRIDOR_H - 24.0),
+        color: Vec3::new(0.9, 1.0, 0.8),
+        radius: 300.0,
+    });
 }
 
 #[cfg(test)]

@@ -5,102 +5,145 @@
 
 use std::hash::Hash;
 
-use super::Packer;
+use super::{Entry, Packer, Slot};
 use super::gaps::widest_gap;
 use super::ids::{ClassId, PageId, SlabId};
 use super::order::Order;
 use crate::stats::Stats;
 
 impl<K: Hash + Eq + Clone> Packer<K> {
+    /// Every invariant, one step after another: the slabs, each page and
+    /// its entries (recounting the statistics), the slots, the pending
+    /// relinks, the free pages, the orders, and each class.
     pub(crate) fn check_invariants(&self) -> Result<(), String> {
-        let w = u32::from(self.width);
         self.check_slabs()?;
+        let (live, recount) = self.recount_pages()?;
+        self.check_slot_counts(live)?;
+        self.check_touches()?;
+        for p in &self.free_pages {
+            if self.pages[p.index()].alive {
+                return Err(format!("free page {} is alive", p.index()));
+            }
+        }
+        let alive = self.pages.iter().filter(|p| p.alive).count();
+        self.check_order(None, alive)?;
+        self.check_classes(&recount)
+    }
+
+    /// Checks every page of every slab ([`Packer::check_page`]); the live
+    /// surfaces in all, and per class the statistics recounted.
+    fn recount_pages(&self) -> Result<(usize, Vec<Stats>), String> {
         let mut live = 0usize;
         let mut recount = vec![Stats::default(); self.classes.len()];
         for (si, slab) in self.slabs.iter().enumerate() {
             for &page in &slab.pages {
-                let p = &self.pages[page.index()];
-                let pi = page.index();
-                let c = &self.classes[p.class.index()];
-                if p.height != c.height {
-                    return Err(format!(
-                        "page {pi} is {} tall in a class of {}",
-                        p.height, c.height
-                    ));
-                }
-                if self.lazy && p.entries.is_empty() {
-                    return Err(format!(
-                        "page {pi} of slab {si} is empty but keeps its rows"
-                    ));
-                }
-                let mut end = 0u32;
-                for (ei, e) in p.entries.iter().enumerate() {
-                    if e.width == 0 || u32::from(e.x) < end || e.end() > w {
-                        return Err(format!(
-                            "page {pi} entry {ei} at x {} width {} overlaps or leaves the page",
-                            e.x, e.width
-                        ));
-                    }
-                    end = e.end();
-                    let Some(s) = self.slots.get(e.slot.index()).and_then(Option::as_ref) else {
-                        return Err(format!("page {pi} entry {ei} names a free slot"));
-                    };
-                    if s.page != page
-                        || s.x != e.x
-                        || s.width != e.width
-                        || s.height != e.height
-                        || usize::from(s.pos) != ei
-                    {
-                        return Err(format!("page {pi} entry {ei} disagrees with its slot"));
-                    }
-                    if s.height == 0 || s.height > p.height {
-                        return Err(format!(
-                            "page {pi} of height {} holds a surface {} tall",
-                            p.height, s.height
-                        ));
-                    }
-                    if self.lookup.get(&s.key) != Some(&e.slot) {
-                        return Err(format!("page {pi} entry {ei}: lookup does not find it"));
-                    }
-                    if e.mru > self.access_count || e.mru > p.last {
-                        return Err(format!(
-                            "page {pi} entry {ei}: stamp {} after the page's {} or the count {}",
-                            e.mru, p.last, self.access_count
-                        ));
-                    }
-                    if s.y != p.y {
-                        return Err(format!(
-                            "page {pi} entry {ei}: its slot says row {}, the page {}",
-                            s.y, p.y
-                        ));
-                    }
-                    if e.mru < p.oldest {
-                        return Err(format!(
-                            "page {pi} entry {ei}: stamp {} older than the page's bound {}",
-                            e.mru, p.oldest
-                        ));
-                    }
-                    let st = &mut recount[p.class.index()];
-                    st.live_surfaces += 1;
-                    st.used_texels += s.area();
-                    st.waste_texels += u64::from(p.height - s.height) * u64::from(s.width);
-                    live += 1;
-                }
-                let gap = widest_gap(&p.entries, self.width);
-                if p.max_gap != gap {
-                    return Err(format!(
-                        "page {pi} records widest gap {} but has {gap}",
-                        p.max_gap
-                    ));
-                }
-                if !c.gaps.holds(page, p.bucket_pos, gap) {
-                    return Err(format!("page {pi} is not where the gap index says"));
-                }
-                let st = &mut recount[p.class.index()];
-                st.pages += 1;
-                st.cache_texels += u64::from(p.height) * u64::from(w);
+                live += self.check_page(si, page, &mut recount)?;
             }
         }
+        Ok((live, recount))
+    }
+
+    /// Page `page` of slab `si`: its height is its class's, its entries are
+    /// sorted, inside it and agree with their slots, and its widest gap is
+    /// recorded and indexed. Adds what it holds to its class's `recount`;
+    /// returns its number of surfaces.
+    fn check_page(&self, si: usize, page: PageId, recount: &mut [Stats]) -> Result<usize, String> {
+        let w = u32::from(self.width);
+        let p = &self.pages[page.index()];
+        let pi = page.index();
+        let c = &self.classes[p.class.index()];
+        if p.height != c.height {
+            return Err(format!(
+                "page {pi} is {} tall in a class of {}",
+                p.height, c.height
+            ));
+        }
+        if self.lazy && p.entries.is_empty() {
+            return Err(format!(
+                "page {pi} of slab {si} is empty but keeps its rows"
+            ));
+        }
+        let mut end = 0u32;
+        for (ei, e) in p.entries.iter().enumerate() {
+            if e.width == 0 || u32::from(e.x) < end || e.end() > w {
+                return Err(format!(
+                    "page {pi} entry {ei} at x {} width {} overlaps or leaves the page",
+                    e.x, e.width
+                ));
+            }
+            end = e.end();
+            let s = self.check_entry(page, ei, e)?;
+            let st = &mut recount[p.class.index()];
+            st.live_surfaces += 1;
+            st.used_texels += s.area();
+            st.waste_texels += u64::from(p.height - s.height) * u64::from(s.width);
+        }
+        let gap = widest_gap(&p.entries, self.width);
+        if p.max_gap != gap {
+            return Err(format!(
+                "page {pi} records widest gap {} but has {gap}",
+                p.max_gap
+            ));
+        }
+        if !c.gaps.holds(page, p.bucket_pos, gap) {
+            return Err(format!("page {pi} is not where the gap index says"));
+        }
+        let st = &mut recount[p.class.index()];
+        st.pages += 1;
+        st.cache_texels += u64::from(p.height) * u64::from(w);
+        Ok(p.entries.len())
+    }
+
+    /// Entry `ei` of page `page`, `e`: its slot is live and agrees with it,
+    /// fits the page, is found by the lookup, and its stamp lies within the
+    /// page's bounds. Returns the slot.
+    fn check_entry(&self, page: PageId, ei: usize, e: &Entry) -> Result<&Slot<K>, String> {
+        let p = &self.pages[page.index()];
+        let pi = page.index();
+        let Some(s) = self.slots.get(e.slot.index()).and_then(Option::as_ref) else {
+            return Err(format!("page {pi} entry {ei} names a free slot"));
+        };
+        if s.page != page
+            || s.x != e.x
+            || s.width != e.width
+            || s.height != e.height
+            || usize::from(s.pos) != ei
+        {
+            return Err(format!("page {pi} entry {ei} disagrees with its slot"));
+        }
+        if s.height == 0 || s.height > p.height {
+            return Err(format!(
+                "page {pi} of height {} holds a surface {} tall",
+                p.height, s.height
+            ));
+        }
+        if self.lookup.get(&s.key) != Some(&e.slot) {
+            return Err(format!("page {pi} entry {ei}: lookup does not find it"));
+        }
+        if e.mru > self.access_count || e.mru > p.last {
+            return Err(format!(
+                "page {pi} entry {ei}: stamp {} after the page's {} or the count {}",
+                e.mru, p.last, self.access_count
+            ));
+        }
+        if s.y != p.y {
+            return Err(format!(
+                "page {pi} entry {ei}: its slot says row {}, the page {}",
+                s.y, p.y
+            ));
+        }
+        if e.mru < p.oldest {
+            return Err(format!(
+                "page {pi} entry {ei}: stamp {} older than the page's bound {}",
+                e.mru, p.oldest
+            ));
+        }
+        Ok(s)
+    }
+
+    /// The pages' `live` surfaces are the lookup's, and the slots are those
+    /// live ones and the free ones.
+    fn check_slot_counts(&self, live: usize) -> Result<(), String> {
         if live != self.lookup.len() {
             return Err(format!(
                 "pages hold {live} surfaces, lookup {}",
@@ -114,14 +157,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 self.free_slots.len()
             ));
         }
-        self.check_touches()?;
-        for p in &self.free_pages {
-            if self.pages[p.index()].alive {
-                return Err(format!("free page {} is alive", p.index()));
-            }
-        }
-        let alive = self.pages.iter().filter(|p| p.alive).count();
-        self.check_order(None, alive)?;
+        Ok(())
+    }
+
+    /// Each class: its gap index, its statistics against the `recount`,
+    /// and its order of pages.
+    fn check_classes(&self, recount: &[Stats]) -> Result<(), String> {
         for (ci, c) in self.classes.iter().enumerate() {
             if !c.gaps.bits_agree() {
                 return Err(format!("class {ci}: a gap bucket's bit disagrees"));

@@ -719,7 +719,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             return Err(InsertError::NoRoom);
         };
         self.epoch += 1;
-        let slot = self.place(key, page, pos, x, w, h, rotated);
+        let slot = self.place(key, (page, pos, x), (w, h, rotated));
         self.after_mutation();
         Ok(slot)
     }
@@ -838,16 +838,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.evicted.push(key);
     }
 
-    #[allow(clippy::too_many_arguments)]
+    /// Stores `key`'s surface at `(page, pos, x)` (what [`Packer::make_room`]
+    /// found: its page, its entry's position there and its column), with
+    /// the size and rotation `(width, height, rotated)` of
+    /// [`Packer::orientation`].
     fn place(
         &mut self,
         key: K,
-        page: PageId,
-        pos: usize,
-        x: u16,
-        width: u16,
-        height: u16,
-        rotated: bool,
+        (page, pos, x): (PageId, usize, u16),
+        (width, height, rotated): (u16, u16, bool),
     ) -> SlotId {
         self.access_count += 1;
         let now = self.access_count;
