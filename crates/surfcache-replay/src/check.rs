@@ -430,9 +430,7 @@ fn serves(e: &Event, req: &Request, next: usize) -> Result<(), String> {
         ));
     }
     let answer_key = match *e {
-        Event::Hit { key, .. } | Event::Insert { key, .. } | Event::Reject { key, .. } => {
-            Some(key)
-        }
+        Event::Hit { key, .. } | Event::Insert { key, .. } | Event::Reject { key, .. } => Some(key),
         _ => None,
     };
     if let Some(key) = answer_key

@@ -577,8 +577,7 @@ impl Assets {
     }
 
     /// Which surfaces are drawn (counting the others in `stats`), and the
-    /// texture of each shader they use, in first-use order (ids are the
-    /// order of first use).
+    /// texture of each shader they use: ids in the order of first use.
     fn choose_surfaces(
         &self,
         bsp: &Bsp,
@@ -655,7 +654,10 @@ impl Assets {
         limit: u64,
         warnings: &mut Warnings,
     ) -> TextureInfo {
-        let image = info.image.clone().unwrap_or_else(|| shader_name.to_string());
+        let image = info
+            .image
+            .clone()
+            .unwrap_or_else(|| shader_name.to_string());
         let mut c = self.texture_size(&image, warnings);
         let texels = u64::from(c.width) * u64::from(c.height);
         if *texture_texels + texels > limit {

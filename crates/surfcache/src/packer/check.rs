@@ -5,10 +5,10 @@
 
 use std::hash::Hash;
 
-use super::{Entry, Packer, Slot};
 use super::gaps::widest_gap;
 use super::ids::{ClassId, PageId, SlabId};
 use super::order::Order;
+use super::{Entry, Packer, Slot};
 use crate::stats::Stats;
 
 impl<K: Hash + Eq + Clone> Packer<K> {
