@@ -184,6 +184,8 @@
 
 use std::collections::HashMap;
 
+use rustc_hash::FxHashMap;
+
 mod warp;
 
 pub(crate) use warp::{MAX_PHASES, Warp, built_apart, stage_texels};
@@ -540,8 +542,11 @@ fn grid(piece: &Piece, base: Option<&IlluminationMap>) -> (u32, u32, u32) {
     }
 }
 
-/// Calls `f(i, j, d)` for each illumination sample of `piece`, `d` its
-/// distance to `light`, until `f` returns `false`.
+/// Calls `f(i, j, d)` for each illumination sample of `piece` that may be
+/// within the light's radius, `d` its distance to `light`, until `f`
+/// returns `false`. A sample plainly beyond the radius (its squared
+/// distance past the radius's, with a margin for rounding) is passed over
+/// without its square root; `f` still decides the ones at the edge.
 fn each_sample(
     piece: &Piece,
     base: Option<&IlluminationMap>,
@@ -553,11 +558,13 @@ fn each_sample(
     };
     let (w, h, r) = grid(piece, base);
     let at = light.position.as_dvec3();
+    let beyond = (f64::from(light.light.radius) * (1.0 + 1e-9)).powi(2);
     for j in 0..h {
         for i in 0..w {
             let u = f64::from(piece.rect.u0) + f64::from(i * r);
             let v = f64::from(piece.rect.v0) + f64::from(j * r);
-            if !f(i, j, world.at(u, v).distance(at)) {
+            let d2 = world.at(u, v).distance_squared(at);
+            if d2 <= beyond && !f(i, j, d2.sqrt()) {
                 return;
             }
         }
@@ -707,12 +714,14 @@ impl PieceStates {
 /// and what each key handed out stands for.
 #[derive(Clone, Debug, Default)]
 pub(crate) struct Variants {
-    pieces: HashMap<u32, PieceStates>,
+    // Looked up for every changing surface of every frame, hits included:
+    // a fast hash of the small keys, not the default SipHash.
+    pieces: FxHashMap<u32, PieceStates>,
     /// The state each key handed out (variant ≠ 0) was for.
-    issued: HashMap<SurfaceKey, SurfaceState>,
+    issued: FxHashMap<SurfaceKey, SurfaceState>,
     /// The state each surface (its still key) was last built in, for the
     /// surfaces that have changed at least once.
-    built: HashMap<SurfaceKey, SurfaceState>,
+    built: FxHashMap<SurfaceKey, SurfaceState>,
     frame: u64,
 }
 
