@@ -59,7 +59,7 @@ pub use files::{ReadLimits, SearchPath};
 pub use load::{Assets, LoadOptions, PrepareLimits, PreparedMap, default_base};
 pub use prepare::{AreaLoss, DensityMode};
 pub use scene::{
-    Animation, Child, MAX_PIECE_SIZE, MAX_TC_MODS, Piece, PieceId, Plane, Scene, SceneTexture, Sky,
+    Animation, Child, MAX_PIECE_SIZE, MAX_TC_MODS, Piece, Plane, Scene, SceneTexture, Sky,
     SkyClouds, TexelMap, TexelRect, TextureId, VisLeaf, VisNode, Visibility, warping_tc_mods,
 };
 pub use shader::{TcMod, Wave, WaveFunc};

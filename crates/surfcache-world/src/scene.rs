@@ -28,11 +28,6 @@ use crate::solid::Solid;
 #[repr(transparent)]
 pub struct TextureId(pub u32);
 
-/// Index of a piece in [`Scene::pieces`] (a stable cache key).
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-#[repr(transparent)]
-pub struct PieceId(pub u32);
-
 /// The largest side of a piece's texel rectangle at mip 0 (the article's
 /// surface limit).
 pub const MAX_PIECE_SIZE: u32 = 256;
@@ -378,7 +373,8 @@ pub struct Scene {
     pub name: String,
     /// Textures, indexed by [`TextureId`].
     pub textures: Vec<SceneTexture>,
-    /// Pieces, indexed by [`PieceId`].
+    /// Pieces, indexed by their number (the `u32` a surface's key holds:
+    /// the same piece, the same number, in every run of the same map).
     pub pieces: Vec<Piece>,
     /// One illumination map per piece (same index), covering the piece's
     /// rectangle from its origin at one sample every 4, 8 or 16 texels (its
