@@ -182,8 +182,6 @@
 //! a seam. When the light leaves, the piece is still again, and its
 //! ordinary key hits if the cache has kept it.
 
-use std::collections::HashMap;
-
 use rustc_hash::FxHashMap;
 
 mod warp;
@@ -816,6 +814,8 @@ impl Variants {
 
 #[cfg(test)]
 mod tests {
+    use std::collections::HashMap;
+
     use super::*;
     use surfcache::CacheConfig;
 
