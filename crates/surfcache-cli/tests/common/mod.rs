@@ -44,6 +44,20 @@ pub enum Stdout {
     Full,
 }
 
+/// The `surfcache` binary as a command, run by `prefix` (a command such as
+/// `xvfb-run -a` and its arguments; empty: run directly).
+fn surfcache_after(prefix: &[String]) -> Command {
+    let bin = env!("CARGO_BIN_EXE_surfcache");
+    match prefix.split_first() {
+        Some((first, rest)) => {
+            let mut c = Command::new(first);
+            c.args(rest).arg(bin);
+            c
+        }
+        None => Command::new(bin),
+    }
+}
+
 /// Runs `surfcache ARGS` in `dir` with stdout as `to` says, after `prefix`
 /// (a command that runs it, such as `xvfb-run -a`; empty: none). Returns
 /// the exit code and, where stderr is not the pipe, what it said.
@@ -53,15 +67,7 @@ pub fn with_stdout(
     args: &[&str],
     to: Stdout,
 ) -> (Option<i32>, String) {
-    let bin = env!("CARGO_BIN_EXE_surfcache");
-    let mut cmd = match prefix.split_first() {
-        Some((first, rest)) => {
-            let mut c = Command::new(first);
-            c.args(rest).arg(bin);
-            c
-        }
-        None => Command::new(bin),
-    };
+    let mut cmd = surfcache_after(prefix);
     cmd.args(args)
         .current_dir(dir)
         .stdin(std::process::Stdio::null())
@@ -185,15 +191,7 @@ pub fn x_or_skip(test: &str) -> Option<Vec<String>> {
 /// Runs `surfcache view ARGS` under the X server prefix `x` (from
 /// [`x_or_skip`]; empty where `DISPLAY` is set).
 pub fn view_under_x(x: &[String], args: &[&str]) -> Output {
-    let bin = env!("CARGO_BIN_EXE_surfcache");
-    let mut cmd = match x.split_first() {
-        Some((first, rest)) => {
-            let mut c = Command::new(first);
-            c.args(rest).arg(bin);
-            c
-        }
-        None => Command::new(bin),
-    };
+    let mut cmd = surfcache_after(x);
     cmd.arg("view")
         .args(args)
         .output()
