@@ -535,7 +535,8 @@ impl<'s> Renderer<'s> {
             .options
             .build_budget
             .texels(camera.width, camera.height);
-        let dlight = self.place_light(camera);
+        // The dynamic light of this frame, placed near the camera.
+        let dlight = self.light.place(self.options.dlight, camera.position);
         self.want(camera, &polys[..first_sky], coverage, dlight.as_ref(), st);
         self.scratch.decisions.clear();
         self.scratch.decisions.resize(polys.len(), None);
@@ -815,12 +816,6 @@ impl<'s> Renderer<'s> {
             ws.texels += u64::from(r.width) * u64::from(r.height);
         }
         Ok(ws)
-    }
-
-    /// The dynamic light of this frame, placed near the camera
-    /// ([`LightTrail::place`]).
-    fn place_light(&mut self, camera: &Camera) -> Option<PlacedLight> {
-        self.light.place(self.options.dlight, camera.position)
     }
 
     fn mip_of(&self, density: f32, c: &Coverage, camera: &Camera, levels: u32) -> u32 {
