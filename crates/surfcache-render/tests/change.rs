@@ -44,10 +44,20 @@ fn frame(
     cache: &mut Cache,
     seconds: f64,
 ) -> (FrameStats, Vec<SurfaceRequest>) {
+    frame_from(r, cache, seconds, pose())
+}
+
+/// One frame at `seconds` from `at`: its statistics and requests.
+fn frame_from(
+    r: &mut Renderer<'_>,
+    cache: &mut Cache,
+    seconds: f64,
+    at: CameraPose,
+) -> (FrameStats, Vec<SurfaceRequest>) {
     r.set_time(seconds);
     let mut f = Frame::new(W, H);
     let stats = r
-        .render(Some(cache), &Camera::new(pose(), W, H), &mut f)
+        .render(Some(cache), &Camera::new(at, W, H), &mut f)
         .unwrap();
     (stats, r.requests().to_vec())
 }
@@ -360,11 +370,7 @@ fn the_carried_light_rebuilds_only_when_moved_past_its_tolerance() {
         p.position.x += x;
         p
     };
-    let mut shot = |r: &mut Renderer<'_>, p: CameraPose| {
-        let mut f = Frame::new(W, H);
-        r.render(Some(&mut c), &Camera::new(p, W, H), &mut f)
-            .unwrap()
-    };
+    let mut shot = |r: &mut Renderer<'_>, p: CameraPose| frame_from(r, &mut c, 0.0, p).0;
     let first = shot(&mut r, at(0.0));
     assert!(first.lit > 0);
     let start = r.light_position().unwrap();
