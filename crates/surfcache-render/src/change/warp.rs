@@ -284,12 +284,53 @@ impl Warp {
             .collect()
     }
 
+    /// The chain in the state `steps`, each `tcMod`'s values worked out
+    /// once for a whole surface (a rotation's sine and cosine, a scroll's
+    /// offsets), by the same expressions as texel by texel, so that its
+    /// texels are the same.
+    fn at_state(&self, steps: &[i32; MAX_PHASES]) -> Vec<Resolved> {
+        let mut k = 0;
+        let mut out = Vec::with_capacity(self.mods.len());
+        for m in &self.mods {
+            out.push(match *m {
+                Planned::Scale(a) => Resolved::Scale(a),
+                Planned::Scroll(n) => {
+                    k += 2;
+                    Resolved::Scroll([
+                        f64::from(steps[k - 2]) / f64::from(n[0]),
+                        f64::from(steps[k - 1]) / f64::from(n[1]),
+                    ])
+                }
+                Planned::Rotate(n) => {
+                    k += 1;
+                    let (sin, cos) = (TAU * f64::from(steps[k - 1]) / f64::from(n)).sin_cos();
+                    Resolved::Rotate { sin, cos }
+                }
+                Planned::Stretch(step) => {
+                    k += 1;
+                    Resolved::Stretch(f64::from(steps[k - 1]) * step)
+                }
+                Planned::Turb {
+                    amplitude,
+                    steps: n,
+                } => {
+                    k += 1;
+                    Resolved::Turb {
+                        amplitude,
+                        now: f64::from(steps[k - 1]) / f64::from(n),
+                    }
+                }
+            });
+        }
+        out
+    }
+
     /// The texel of the level that texel `(x, y)` of the level shows in
-    /// the state `steps` (`world`: the piece's texel space in the world,
-    /// for a turbulence).
+    /// the state `chain` ([`Warp::at_state`]; `world`: the piece's texel
+    /// space in the world, for a turbulence).
     fn source(
         &self,
-        steps: &[i32; MAX_PHASES],
+        chain: &[Resolved],
         x: i64,
         y: i64,
         world: Option<&TexelToWorld>,
@@ -300,37 +341,26 @@ impl Warp {
             cx / self.size.0 / self.scale[0],
             cy / self.size.1 / self.scale[1],
         );
-        let mut k = 0;
-        for m in &self.mods {
+        for m in chain {
             match *m {
-                Planned::Scale(a) => {
+                Resolved::Scale(a) => {
                     s *= a[0];
                     t *= a[1];
                 }
-                Planned::Scroll(n) => {
-                    s += f64::from(steps[k]) / f64::from(n[0]);
-                    t += f64::from(steps[k + 1]) / f64::from(n[1]);
-                    k += 2;
+                Resolved::Scroll(d) => {
+                    s += d[0];
+                    t += d[1];
                 }
-                Planned::Rotate(n) => {
-                    let a = TAU * f64::from(steps[k]) / f64::from(n);
-                    let (sin, cos) = a.sin_cos();
+                Resolved::Rotate { sin, cos } => {
                     let (ds, dt) = (s - CENTRE, t - CENTRE);
                     s = CENTRE + cos * ds - sin * dt;
                     t = CENTRE + sin * ds + cos * dt;
-                    k += 1;
                 }
-                Planned::Stretch(step) => {
-                    let p = f64::from(steps[k]) * step;
+                Resolved::Stretch(p) => {
                     s = CENTRE + p * (s - CENTRE);
                     t = CENTRE + p * (t - CENTRE);
-                    k += 1;
                 }
-                Planned::Turb {
-                    amplitude,
-                    steps: n,
-                } => {
-                    let now = f64::from(steps[k]) / f64::from(n);
+                Resolved::Turb { amplitude, now } => {
                     if let Some(w) = world {
                         // The texel's centre at mip 0 (the texel map's units).
                         let at = w.at(
@@ -340,7 +370,6 @@ impl Warp {
                         s += amplitude * (TAU * ((at.x + at.z) / 1024.0 + now)).sin();
                         t += amplitude * (TAU * (at.y / 1024.0 + now)).sin();
                     }
-                    k += 1;
                 }
             }
         }
@@ -354,6 +383,26 @@ impl Warp {
         };
         (q(s, self.size.0), q(t, self.size.1))
     }
+}
+
+/// One `tcMod` of a [`Warp`] in one state: what it does to every texel of
+/// a surface.
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Resolved {
+    Scale([f64; 2]),
+    /// Offsets along `s` and `t`, in repeats.
+    Scroll([f64; 2]),
+    Rotate {
+        sin: f64,
+        cos: f64,
+    },
+    /// The factor about the centre.
+    Stretch(f64),
+    /// The phase, a fraction of a period.
+    Turb {
+        amplitude: f64,
+        now: f64,
+    },
 }
 
 /// Whether a state's texels are built apart before the light
@@ -377,7 +426,11 @@ pub(crate) fn stage_texels(
     let texture = &scene.textures.get(state.texture as usize)?.texture;
     let level = texture.level(mip as usize)?;
     let warp = match state.warp {
-        Some(steps) => Some((Warp::of(scene, piece, mip)?, steps)),
+        Some(steps) => {
+            let plan = Warp::of(scene, piece, mip)?;
+            let chain = plan.at_state(&steps);
+            Some((plan, chain))
+        }
         None => None,
     };
     let world = TexelToWorld::of(p);
@@ -392,7 +445,7 @@ pub(crate) fn stage_texels(
         for i in 0..i64::from(w) {
             let (x, y) = (x0 + i, y0 + j);
             let (sx, sy) = match &warp {
-                Some((plan, steps)) => plan.source(steps, x, y, world.as_ref()),
+                Some((plan, chain)) => plan.source(chain, x, y, world.as_ref()),
                 None => (x + i64::from(state.scroll.0), y + i64::from(state.scroll.1)),
             };
             let c = level.texel_wrapped(sx, sy);
