@@ -181,6 +181,35 @@
 //! piece of a frame is lit from the same place, so neighbours meet without
 //! a seam. When the light leaves, the piece is still again, and its
 //! ordinary key hits if the cache has kept it.
+//!
+//! # While a lit surface waits
+//!
+//! A placing changes the state of every lit surface at once, and within a
+//! build budget ([`crate::budget`]) most of them wait. A lit surface that
+//! waits at its exact level is drawn from the version of it the cache
+//! holds lit from an earlier place of the same light, in the same state
+//! otherwise (texture, phases, tint) and of the same rectangle, if that
+//! place is within [`STALE_REACH`] tolerances of the camera: every sample
+//! is then within that many steps of the light exactly at the camera (the
+//! added light changes by one step over a tolerance), against the one step
+//! of a version of the current place. Such a version is found through the
+//! piece's numbered states and the keys they were handed out for, so it
+//! holds exactly the texels of its state (the invariant above), and the
+//! nearest place's is drawn.
+//!
+//! The rebuilds of one placing are then spread over the frames until
+//! those versions are out of reach: each waiting surface has the frames in
+//! which its version stays within reach if the camera goes on as it went
+//! (`PlacedLight::stale_frames`, at most [`REFRESH_FRAMES`], for a camera
+//! that stands still), and the frame builds of them the least rate that
+//! rebuilds each within its frames ([`crate::FrameBudget::with_deadline`],
+//! the frames as deadlines), those with the fewest frames first, then by
+//! the pixels they cover. This is apart from the build budget of the
+//! other misses, which it neither takes from nor adds to. Before, the
+//! frame of a placing rebuilt its lit surfaces up to the whole budget and
+//! drew the rest coarser, the frames between built little: the light's
+//! cost came in bursts. A surface whose version is out of reach (or that
+//! the light has just reached) waits as any miss does, drawn coarser.
 
 use rustc_hash::FxHashMap;
 
@@ -268,6 +297,46 @@ pub(crate) struct PlacedLight {
     pub light: DynamicLight,
     pub position: Vec3,
     pub cell: LightCell,
+    /// The camera's position in this frame.
+    pub eye: Vec3,
+    /// How far the camera moved since the last frame, in world units.
+    pub step: f32,
+}
+
+/// How far from the camera, in tolerances, an earlier place of the light
+/// may be while a surface lit from it is drawn in place of its version lit
+/// from the current place, which waits for the build budget (see the
+/// [module doc](self#while-a-lit-surface-waits)).
+pub const STALE_REACH: f32 = 3.0;
+
+/// The most frames over which the rebuilds waiting for one placing of the
+/// light are spread (see the [module doc](self#while-a-lit-surface-waits)).
+pub const REFRESH_FRAMES: u32 = 8;
+
+impl PlacedLight {
+    /// The frames left, this one included, in which a surface lit from
+    /// `cell` may still be drawn for this light, if the camera keeps its
+    /// last move: `None` where `cell` is another light's or more than
+    /// [`STALE_REACH`] tolerances from the camera; otherwise 1 to
+    /// [`REFRESH_FRAMES`].
+    pub fn stale_frames(&self, cell: &LightCell) -> Option<u32> {
+        if cell.light != self.cell.light {
+            return None;
+        }
+        let reach = STALE_REACH * self.light.tolerance();
+        let slack = reach - cell.position().distance(self.eye);
+        if !(slack >= 0.0) {
+            return None;
+        }
+        // Frames until the camera, going on as it went, is out of reach;
+        // this one counts.
+        let frames = if self.step > 0.0 {
+            (slack / self.step).floor().min(REFRESH_FRAMES as f32) as u32 + 1
+        } else {
+            REFRESH_FRAMES
+        };
+        Some(frames.min(REFRESH_FRAMES))
+    }
 }
 
 /// Where the camera's light stands, frame by frame (see the
@@ -330,6 +399,8 @@ impl LightTrail {
             light,
             position: cell.position(),
             cell,
+            eye,
+            step: moved.map_or(0.0, Vec3::length),
         })
     }
 
@@ -767,6 +838,41 @@ impl Variants {
         Some(k)
     }
 
+    /// A version of `rect` of `piece` at `mip` that `cache` holds, in
+    /// `state` but lit from an earlier place of `light` that may still be
+    /// drawn while `state`'s own version waits
+    /// ([`PlacedLight::stale_frames`]): its key and the frames it may still
+    /// be drawn, of the nearest such place (the most frames). `None` for a
+    /// state the light does not reach.
+    pub fn stale(
+        &self,
+        cache: &SurfaceCache<SurfaceKey, Rgb565>,
+        piece: u32,
+        mip: u32,
+        rect: SurfaceRect,
+        state: SurfaceState,
+        light: &PlacedLight,
+    ) -> Option<(SurfaceKey, u32)> {
+        state.light?;
+        let states = self.pieces.get(&piece)?;
+        let candidates = states.slots.iter().filter_map(|&(s, v, _)| {
+            let cell = s.light?;
+            let relit = SurfaceState {
+                light: state.light,
+                ..s
+            };
+            if s == state || relit != state {
+                return None;
+            }
+            let frames = light.stale_frames(&cell)?;
+            let k = SurfaceKey::with_variant(piece, mip, rect, v)?;
+            // The invariant of the module doc: a key the cache holds has
+            // the texels of the state recorded for it.
+            (self.issued.get(&k) == Some(&s) && cache.peek(&k).is_some()).then_some((k, frames))
+        });
+        candidates.max_by_key(|&(_, frames)| frames)
+    }
+
     /// Whether a miss of `key` in `state` is a surface rebuilt because it
     /// changed: the same piece, level and rectangle was cached before in
     /// another state (it is, still, in `cache`; or it was built last in
@@ -953,9 +1059,10 @@ mod tests {
 
     /// A light placed anywhere within its tolerance of the camera gives
     /// every sample of every piece it reaches within one step of the light
-    /// exactly at the camera.
+    /// exactly at the camera; one placed within [`STALE_REACH`]
+    /// tolerances, within that many steps.
     #[test]
-    fn a_placed_light_is_within_a_step_of_the_exact_one() {
+    fn a_placed_light_is_within_its_steps_of_the_exact_one() {
         let (scene, path) = surfcache_world::builtin_scene(&Default::default());
         let light = DynamicLight::new([255.0, 220.0, 180.0], 120.0).unwrap();
         let exact = |at: Vec3| PlacedLight {
@@ -965,40 +1072,80 @@ mod tests {
                 at: [0; 3],
                 light: 0,
             },
+            eye: at,
+            step: 0.0,
         };
         let eye = path.sample(2.0).position;
         let t = light.tolerance();
-        let (mut compared, mut differ) = (0, 0);
-        for dir in [
-            Vec3::X,
-            Vec3::Y,
-            Vec3::Z,
-            Vec3::new(1.0, -1.0, 1.0).normalize(),
-        ] {
-            let (at, moved) = (exact(eye), exact(eye + dir * t));
-            for (id, piece) in scene.pieces.iter().enumerate() {
-                let base = scene.illumination.get(id);
-                if !reaches(piece, base, &at) && !reaches(piece, base, &moved) {
-                    continue;
-                }
-                let (Some(a), Some(b)) = (lit_map(piece, base, &at), lit_map(piece, base, &moved))
-                else {
-                    continue;
-                };
-                for (x, y) in a.samples().iter().zip(b.samples()) {
-                    let step = |p: u16, q: u16| p.abs_diff(q) <= 1;
-                    assert!(
-                        step(x.r5(), y.r5()) && step(x.g6(), y.g6()) && step(x.b5(), y.b5()),
-                        "piece {id}: {x:?} against {y:?}"
-                    );
-                    compared += 1;
-                    differ += usize::from(x != y);
+        for (reach, steps) in [(1.0, 1), (STALE_REACH, STALE_REACH as u16)] {
+            let (mut compared, mut differ) = (0, 0);
+            for dir in [
+                Vec3::X,
+                Vec3::Y,
+                Vec3::Z,
+                Vec3::new(1.0, -1.0, 1.0).normalize(),
+            ] {
+                let (at, moved) = (exact(eye), exact(eye + dir * t * reach));
+                for (id, piece) in scene.pieces.iter().enumerate() {
+                    let base = scene.illumination.get(id);
+                    if !reaches(piece, base, &at) && !reaches(piece, base, &moved) {
+                        continue;
+                    }
+                    let (Some(a), Some(b)) =
+                        (lit_map(piece, base, &at), lit_map(piece, base, &moved))
+                    else {
+                        continue;
+                    };
+                    for (x, y) in a.samples().iter().zip(b.samples()) {
+                        let near = |p: u16, q: u16| p.abs_diff(q) <= steps;
+                        assert!(
+                            near(x.r5(), y.r5()) && near(x.g6(), y.g6()) && near(x.b5(), y.b5()),
+                            "piece {id}, {reach} tolerances: {x:?} against {y:?}"
+                        );
+                        compared += 1;
+                        differ += usize::from(x.g6().abs_diff(y.g6()) == steps);
+                    }
                 }
             }
+            assert!(
+                compared > 1000 && differ > 0,
+                "{compared} samples, {differ} moved by {steps} steps"
+            );
         }
-        assert!(
-            compared > 1000 && differ > 0,
-            "{compared} samples, {differ} moved"
+    }
+
+    /// A place's version may be drawn while the camera, going on as it
+    /// went, stays within reach of it: the frames counted so, for this
+    /// light only.
+    #[test]
+    fn an_earlier_place_counts_the_frames_it_stays_in_reach() {
+        let light = DynamicLight::new([255.0, 255.0, 255.0], 300.0).unwrap();
+        let t = light.tolerance();
+        let cell = |x: f32, light: u32| LightCell {
+            at: [(x * PLACE_GRID) as i32, 0, 0],
+            light,
+        };
+        let now = |eye: f32, step: f32| PlacedLight {
+            light,
+            position: Vec3::new(eye, 0.0, 0.0),
+            cell: cell(eye, 1),
+            eye: Vec3::new(eye, 0.0, 0.0),
+            step,
+        };
+        // 2.5 tolerances left at 1 tolerance a frame: this frame and 2 more.
+        let reach = STALE_REACH * t;
+        assert_eq!(now(reach - 2.5 * t, t).stale_frames(&cell(0.0, 1)), Some(3));
+        assert_eq!(now(reach, t).stale_frames(&cell(0.0, 1)), Some(1));
+        assert_eq!(now(reach + 0.5, t).stale_frames(&cell(0.0, 1)), None);
+        assert_eq!(now(t, t).stale_frames(&cell(0.0, 2)), None, "another light");
+        // A camera standing still: the most frames.
+        assert_eq!(
+            now(t, 0.0).stale_frames(&cell(0.0, 1)),
+            Some(REFRESH_FRAMES)
+        );
+        assert_eq!(
+            now(t, 1e-3).stale_frames(&cell(0.0, 1)),
+            Some(REFRESH_FRAMES)
         );
     }
 

@@ -81,7 +81,7 @@ mod test_rng;
 
 pub use budget::{BuildBudget, Deferrals, FrameBudget, Miss, plan_builds};
 pub use camera::{Camera, CameraError, View};
-pub use change::DynamicLight;
+pub use change::{DynamicLight, REFRESH_FRAMES, STALE_REACH};
 pub use flight::{FramePixels, FrameRecord, TourClock, fly};
 pub use key::{SurfaceKey, SurfaceRect};
 pub use pixel::{FramePixel, xrgb8888};

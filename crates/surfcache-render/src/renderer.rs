@@ -182,8 +182,13 @@ pub struct FrameStats {
     /// The build budget of the frame in texels (`None`: no limit); with
     /// [`BuildBudget::Auto`], as the deadline raised it.
     pub build_budget: Option<u64>,
-    /// Misses left for a later frame by the build budget (drawn coarser).
+    /// Misses left for a later frame by the build budget (drawn coarser,
+    /// or lit from an earlier place of the light).
     pub deferred: u64,
+    /// Of those, lit surfaces drawn at their exact level lit from an
+    /// earlier place of the dynamic light, within
+    /// [`crate::STALE_REACH`] tolerances from the camera.
+    pub stale: u64,
     /// Texels of those misses at their exact levels.
     pub texels_deferred: u64,
     /// The most consecutive frames, counting this one, that a piece visible
@@ -540,7 +545,7 @@ impl<'s> Renderer<'s> {
         self.want(camera, &polys[..first_sky], coverage, dlight.as_ref(), st);
         self.scratch.decisions.clear();
         self.scratch.decisions.resize(polys.len(), None);
-        st.build_budget = self.decide(cache.as_deref_mut(), budget);
+        st.build_budget = self.decide(cache.as_deref_mut(), budget, dlight);
         self.mark_coarser(st);
         st.blend_errors = self.blend(cache.as_deref_mut(), dlight);
         // Only a cached decision reads the arena, and there is one only
@@ -624,8 +629,15 @@ impl<'s> Renderer<'s> {
 
     /// Decides how each wanted surface is drawn: requested from `cache`
     /// (within `budget` texels of builds, if any), or without a cache
-    /// blended outside one. Returns the frame's build budget.
-    fn decide(&mut self, cache: Option<&mut Cache>, budget: Option<u64>) -> Option<u64> {
+    /// blended outside one; a lit surface waiting for its build may be
+    /// drawn lit from an earlier place of `dlight`. Returns the frame's
+    /// build budget.
+    fn decide(
+        &mut self,
+        cache: Option<&mut Cache>,
+        budget: Option<u64>,
+        dlight: Option<PlacedLight>,
+    ) -> Option<u64> {
         let s = &mut self.scratch;
         s.requested.clear();
         let block = self.options.visible_block;
@@ -640,6 +652,7 @@ impl<'s> Renderer<'s> {
             keys: Keys {
                 scene: self.scene,
                 variants: &mut self.variants,
+                light: dlight,
             },
             block,
             fallback: self.options.fallback,
@@ -722,6 +735,7 @@ impl<'s> Renderer<'s> {
         st.misses = n.misses;
         st.rejects = n.rejects;
         st.deferred = n.deferred;
+        st.stale = n.stale;
         st.texels_deferred = n.texels_deferred;
         st.direct = n.direct;
         st.texels_built = n.texels_built;

@@ -142,6 +142,9 @@ pub struct FlightSummary {
     pub visible_per_frame: Percentiles,
     /// Misses left for a later frame by the budget, summed over frames.
     pub deferred: u64,
+    /// Of those, lit surfaces drawn lit from an earlier place of the light
+    /// ([`crate::FrameStats::stale`]), summed over frames.
+    pub stale: u64,
     /// Their texels at their exact levels, summed over frames.
     pub texels_deferred: u64,
     /// The same per frame.
@@ -237,6 +240,7 @@ impl FlightSummary {
             drawn_per_frame: Percentiles::of(f.iter().map(|s| s.drawn).collect()),
             visible_per_frame: Percentiles::of(f.iter().map(|s| s.visible).collect()),
             deferred: sum(|s| s.deferred),
+            stale: sum(|s| s.stale),
             texels_deferred: sum(|s| s.texels_deferred),
             texels_deferred_per_frame: Percentiles::of(
                 f.iter().map(|s| s.texels_deferred).collect(),

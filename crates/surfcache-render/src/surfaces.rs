@@ -83,7 +83,7 @@ use surfcache_world::{Scene, TexelRect};
 
 use crate::budget::{Deferrals, FrameBudget, Miss};
 use crate::change::{
-    Motion, PlacedLight, SurfaceState, Variants, built_apart, lit_map, stage_texels,
+    Motion, PlacedLight, REFRESH_FRAMES, SurfaceState, Variants, built_apart, lit_map, stage_texels,
 };
 use crate::key::{MAX_MIPS, SurfaceKey};
 
@@ -253,6 +253,9 @@ pub(crate) struct RequestCounts {
     /// Misses of surfaces built before in another state: rebuilt because
     /// they changed.
     pub changed: u64,
+    /// Of the deferred misses, lit surfaces drawn lit from an earlier place
+    /// of the light while they wait ([`crate::change`]).
+    pub stale: u64,
 }
 
 /// Texels of a level rectangle.
@@ -266,6 +269,9 @@ fn area(r: &LevelRect) -> u64 {
 pub(crate) struct Keys<'a> {
     pub scene: &'a Scene,
     pub variants: &'a mut Variants,
+    /// The frame's dynamic light: a lit surface waiting for its build may
+    /// be drawn lit from one of its earlier places.
+    pub light: Option<PlacedLight>,
 }
 
 impl Keys<'_> {
@@ -348,6 +354,11 @@ pub(crate) struct Requested {
     /// [`Requests::within_budget`]'s finest coarser level cached of each
     /// wanted surface (`None`: a hit, or a miss with none cached).
     coarser: Vec<Option<u32>>,
+    /// [`Requests::within_budget`]'s lit misses that a version lit from an
+    /// earlier place of the light may stand in for, in its order.
+    refresh: Vec<Miss<usize>>,
+    /// Of each wanted surface, that version's key (`None`: none).
+    stale: Vec<Option<SurfaceKey>>,
 }
 
 impl Requested {
@@ -360,6 +371,8 @@ impl Requested {
         self.counts = RequestCounts::default();
         self.misses.clear();
         self.coarser.clear();
+        self.refresh.clear();
+        self.stale.clear();
     }
 
     /// Schedules `w`'s surface at level `mip` for blending outside the
@@ -440,11 +453,15 @@ enum Exact {
     /// outside the cache.
     Decided(Decision),
     /// A miss of `texels` texels. `coarser` is its finest coarser level
-    /// cached, `fallback` the texels that drawing it coarser blends.
+    /// cached, `fallback` the texels that drawing it coarser blends,
+    /// `stale` a cached version lit from an earlier place of the light that
+    /// may be drawn instead, and for how many frames
+    /// ([`crate::change::PlacedLight::stale_frames`]).
     Missed {
         texels: u64,
         coarser: Option<u32>,
         fallback: u64,
+        stale: Option<(SurfaceKey, u32)>,
     },
 }
 
@@ -487,28 +504,44 @@ impl Requests<'_> {
     ) -> u64 {
         self.out.misses.clear();
         self.out.coarser.clear();
+        self.out.refresh.clear();
+        self.out.stale.clear();
         for (i, w) in wanted.iter().enumerate() {
             match self.look_up_exact(w) {
                 Exact::Decided(d) => {
                     decisions[w.at] = Some(d);
                     self.out.coarser.push(None);
+                    self.out.stale.push(None);
                 }
                 Exact::Missed {
                     texels,
                     coarser,
                     fallback,
+                    stale,
                 } => {
                     self.out.coarser.push(coarser);
-                    self.out.misses.push(Miss {
+                    self.out.stale.push(stale.map(|(k, _)| k));
+                    let miss = Miss {
                         tag: i,
                         texels,
                         coverage: w.coverage,
                         age: ages.age(w.piece),
                         fallback,
-                    });
+                    };
+                    match stale {
+                        // Its frames left as an age against the refresh's
+                        // deadline: the fewer, the sooner.
+                        Some((_, frames)) => self.out.refresh.push(Miss {
+                            age: REFRESH_FRAMES - frames,
+                            fallback: 0,
+                            ..miss
+                        }),
+                        None => self.out.misses.push(miss),
+                    }
                 }
             }
         }
+        let refreshed = self.refresh(wanted, decisions);
         let mut spend = match deadline {
             Some(d) => FrameBudget::with_deadline(budget, d, &mut self.out.misses),
             None => FrameBudget::new(budget, &mut self.out.misses),
@@ -525,20 +558,82 @@ impl Requests<'_> {
                 spend.defer(&m, self.out.blended() - before);
             }
         }
+        spend.budget() + refreshed
+    }
+
+    /// The lit misses that a version lit from an earlier place may stand
+    /// in for: built at the least rate that rebuilds each before that
+    /// version is out of reach ([`FrameBudget::with_deadline`], the frames
+    /// left as deadlines), soonest out of reach first, then by coverage;
+    /// the others drawn from that version. Returns the texels this allowed.
+    fn refresh(&mut self, wanted: &[Wanted<'_>], decisions: &mut [Option<Decision>]) -> u64 {
+        let mut spend = FrameBudget::with_deadline(0, REFRESH_FRAMES - 1, &mut self.out.refresh);
+        for k in 0..self.out.refresh.len() {
+            let m = self.out.refresh[k];
+            let w = &wanted[m.tag];
+            let before = self.out.blended();
+            let stale = self.out.stale[m.tag];
+            let d = match stale {
+                Some(key) if !spend.admits(&m) => self.draw_stale(w, key, m.texels),
+                _ => None,
+            };
+            decisions[w.at] = Some(match d {
+                Some(d) => d,
+                None => self.request_from(w, w.mip, First::Missed),
+            });
+            spend.spend(&m, self.out.blended() - before);
+        }
         spend.budget()
+    }
+
+    /// Draws `w`'s surface at its exact level from `key`, its version lit
+    /// from an earlier place, while the version of this frame's place
+    /// waits (a deferred miss of `texels`); `None` if a build of this frame
+    /// has evicted it since it was found.
+    fn draw_stale(&mut self, w: &Wanted<'_>, key: SurfaceKey, texels: u64) -> Option<Decision> {
+        let r = visible_part(w.rect, w.exact(), &w.seen, self.block);
+        let placement = self.cache.get(&key)?.placement;
+        self.out.count_request(key, &r);
+        let n = &mut self.out.counts;
+        n.hits += 1;
+        n.deferred += 1;
+        n.texels_deferred += texels;
+        n.stale += 1;
+        Some(Decision::Cached {
+            mip: w.exact(),
+            rect: r,
+            placement,
+        })
     }
 
     /// The first request of a wanted surface within a budget: at its exact
     /// level, and on a miss, what the budget weighs.
     fn look_up_exact(&mut self, w: &Wanted<'_>) -> Exact {
         let m = w.exact();
-        let Some((r, key, _)) = self.key_of(w, m) else {
+        let Some((r, key, state)) = self.key_of(w, m) else {
             return Exact::Decided(self.direct(w, m));
         };
         if let Some(hit) = self.out.look_up(self.cache, key, m, r) {
             return Exact::Decided(hit);
         }
         let texels = area(&r);
+        let stale = self.keys.light.as_ref().and_then(|light| {
+            let rect = crate::key::SurfaceRect {
+                x: r.x,
+                y: r.y,
+                width: r.width,
+                height: r.height,
+            };
+            (self.keys.variants).stale(self.cache, w.piece, m, rect, state, light)
+        });
+        if stale.is_some() {
+            return Exact::Missed {
+                texels,
+                coarser: None,
+                fallback: 0,
+                stale,
+            };
+        }
         let last = w.last_level();
         let coarser = (m + 1..=last).find(|&c| {
             self.key_of(w, c)
@@ -558,6 +653,7 @@ impl Requests<'_> {
             texels,
             coarser,
             fallback,
+            stale: None,
         }
     }
 

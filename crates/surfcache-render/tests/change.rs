@@ -9,8 +9,8 @@ use std::sync::OnceLock;
 
 use surfcache::CacheConfig;
 use surfcache_render::{
-    Cache, Camera, DynamicLight, Frame, FrameStats, RenderOptions, Renderer, SurfaceKey,
-    SurfaceRequest, rect_at_mip,
+    BuildBudget, Cache, Camera, DynamicLight, Frame, FrameStats, RenderOptions, Renderer,
+    STALE_REACH, SurfaceKey, SurfaceRequest, rect_at_mip,
 };
 use surfcache_texels::{
     BlendRequest, IlluminationMap, MipLevel, Rgb565, Texture, blend_reference,
@@ -397,6 +397,80 @@ fn the_carried_light_rebuilds_only_when_moved_past_its_tolerance() {
     let back = shot(&mut r, at(0.0));
     assert_eq!(r.light_position(), Some(start));
     assert_eq!((back.misses, back.hits), (0, back.requests));
+}
+
+/// Within a build budget, a placing's rebuilds are spread: the lit
+/// surfaces that wait are drawn at their exact level from their versions
+/// lit from the last place, while it is within `STALE_REACH` tolerances of
+/// the camera, and are all rebuilt before it leaves; none is drawn coarser.
+#[test]
+fn a_waiting_lit_surface_is_drawn_lit_from_the_last_place() {
+    let (scene, _) = builtin();
+    let light = DynamicLight::new([255.0, 200.0, 120.0], 150.0).unwrap();
+    let mut c = cache();
+    let mut r = Renderer::new(
+        scene,
+        RenderOptions {
+            dlight: Some(light),
+            // Every miss but the waiting lit ones built at once.
+            build_budget: BuildBudget::Texels(1 << 40),
+            ..RenderOptions::default()
+        },
+    )
+    .unwrap();
+    let at = |x: f32| {
+        let mut p = pose();
+        p.position.x += x;
+        p
+    };
+    let (first, lit) = frame_from(&mut r, &mut c, 0.0, at(0.0));
+    assert!(first.lit > 0 && first.stale == 0);
+    let place = r.light_position().unwrap();
+    let from_first: BTreeSet<SurfaceKey> = lit
+        .iter()
+        .filter(|q| q.key.variant() != 0)
+        .map(|q| q.key)
+        .collect();
+    let reach = STALE_REACH * light.tolerance();
+    // A unit a frame: the light stays for 6 frames, is placed ahead, stays
+    // for about 12 more, and is placed again.
+    let (mut stale_frames, mut spread, mut last, mut rebuilt) = (0, 0, None, false);
+    for x in 1..40 {
+        let p = at(x as f32);
+        let (st, requests) = frame_from(&mut r, &mut c, 0.0, p);
+        assert_eq!(st.coarser, 0, "at {x}: nothing drawn coarser");
+        let now = r.light_position().unwrap();
+        if now == place {
+            assert_eq!((st.stale, st.changed), (0, 0), "at {x}: the light stayed");
+            continue;
+        }
+        if last.is_some_and(|l| l != now) {
+            break;
+        }
+        last = Some(now);
+        let drawn_stale = requests
+            .iter()
+            .filter(|q| from_first.contains(&q.key))
+            .count() as u64;
+        assert_eq!(st.stale, drawn_stale, "at {x}: drawn from the last place");
+        if st.stale > 0 {
+            assert!(
+                place.distance(p.position) <= reach,
+                "at {x}: the last place is out of reach"
+            );
+            stale_frames += 1;
+            spread += u64::from(st.misses > 0);
+        } else {
+            // Every lit surface rebuilt, before the last place left reach.
+            assert!(place.distance(p.position) <= reach + 1.0);
+            rebuilt = true;
+            break;
+        }
+    }
+    assert!(
+        rebuilt && stale_frames >= 2 && spread >= 2,
+        "rebuilt {rebuilt}: spread over {stale_frames} frames, {spread} of them building"
+    );
 }
 
 /// The reference texel of `piece`'s surface at level `m`: texel
