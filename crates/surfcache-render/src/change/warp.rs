@@ -325,22 +325,52 @@ impl Warp {
         out
     }
 
-    /// The texel of the level that texel `(x, y)` of the level shows in
-    /// the state `chain` ([`Warp::at_state`]; `world`: the piece's texel
-    /// space in the world, for a turbulence).
-    fn source(
+    /// The turbulences of `chain` along the row of texel `(x, y)` of the
+    /// level, from that texel on, into `out` (cleared first): each one's
+    /// two waves, whose angles grow by the same step from one texel of the
+    /// row to the next, since its world position does.
+    fn turbulence(
         &self,
         chain: &[Resolved],
         x: i64,
         y: i64,
-        world: Option<&TexelToWorld>,
-    ) -> (i64, i64) {
+        world: &TexelToWorld,
+        out: &mut Vec<Turbulence>,
+    ) {
+        out.clear();
+        let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
+        // The texel's centre at mip 0 (the texel map's units), and how far
+        // one texel of the level moves it.
+        let at = world.at(
+            cx / self.size.0 * self.base.0,
+            cy / self.size.1 * self.base.1,
+        );
+        let du = world.du * (self.base.0 / self.size.0);
+        for m in chain {
+            if let Resolved::Turb { now, .. } = *m {
+                out.push(Turbulence {
+                    s: Turning::new(
+                        TAU * ((at.x + at.z) / 1024.0 + now),
+                        TAU * ((du.x + du.z) / 1024.0),
+                    ),
+                    t: Turning::new(TAU * (at.y / 1024.0 + now), TAU * (du.y / 1024.0)),
+                });
+            }
+        }
+    }
+
+    /// The texel of the level that texel `(x, y)` of the level shows in
+    /// the state `chain` ([`Warp::at_state`]), `turbulence` being its
+    /// turbulences' waves at this texel ([`Warp::turbulence`]; empty where
+    /// the piece has no texel space in the world: they are left out).
+    fn source(&self, chain: &[Resolved], x: i64, y: i64, turbulence: &[Turbulence]) -> (i64, i64) {
         // The texel's centre in texture coordinates before the chain.
         let (cx, cy) = (x as f64 + 0.5, y as f64 + 0.5);
         let (mut s, mut t) = (
             cx / self.size.0 / self.scale[0],
             cy / self.size.1 / self.scale[1],
         );
+        let mut waves = turbulence.iter();
         for m in chain {
             match *m {
                 Resolved::Scale(a) => {
@@ -360,15 +390,10 @@ impl Warp {
                     s = CENTRE + p * (s - CENTRE);
                     t = CENTRE + p * (t - CENTRE);
                 }
-                Resolved::Turb { amplitude, now } => {
-                    if let Some(w) = world {
-                        // The texel's centre at mip 0 (the texel map's units).
-                        let at = w.at(
-                            cx / self.size.0 * self.base.0,
-                            cy / self.size.1 * self.base.1,
-                        );
-                        s += amplitude * (TAU * ((at.x + at.z) / 1024.0 + now)).sin();
-                        t += amplitude * (TAU * (at.y / 1024.0 + now)).sin();
+                Resolved::Turb { amplitude, .. } => {
+                    if let Some(w) = waves.next() {
+                        s += amplitude * w.s.sin;
+                        t += amplitude * w.t.sin;
                     }
                 }
             }
@@ -383,6 +408,45 @@ impl Warp {
         };
         (q(s, self.size.0), q(t, self.size.1))
     }
+}
+
+/// `sin(a + k·step)` for `k = 0, 1, …`: the sine and cosine turned by
+/// `step` at each [`Turning::turn`], four products a texel instead of a
+/// sine (the row's first texel has the sine itself; the turns drift from
+/// the exact sines by a few units in the last place over a row of 256).
+#[derive(Clone, Copy, Debug)]
+struct Turning {
+    sin: f64,
+    cos: f64,
+    step_sin: f64,
+    step_cos: f64,
+}
+
+impl Turning {
+    fn new(a: f64, step: f64) -> Turning {
+        let (sin, cos) = a.sin_cos();
+        let (step_sin, step_cos) = step.sin_cos();
+        Turning {
+            sin,
+            cos,
+            step_sin,
+            step_cos,
+        }
+    }
+
+    fn turn(&mut self) {
+        let (s, c) = (self.sin, self.cos);
+        self.sin = s * self.step_cos + c * self.step_sin;
+        self.cos = c * self.step_cos - s * self.step_sin;
+    }
+}
+
+/// A `turb`'s two waves at one texel: along `s` (by the world's `x + z`)
+/// and along `t` (by `y`).
+#[derive(Clone, Copy, Debug)]
+struct Turbulence {
+    s: Turning,
+    t: Turning,
 }
 
 /// One `tcMod` of a [`Warp`] in one state: what it does to every texel of
@@ -441,11 +505,23 @@ pub(crate) fn stage_texels(
     );
     let tint = state.tint.map(u16::from);
     let mut texels = Vec::with_capacity(w as usize * h as usize);
+    let mut turbulence = Vec::new();
     for j in 0..i64::from(h) {
+        let y = y0 + j;
+        if let (Some((plan, chain)), Some(world)) = (&warp, &world) {
+            plan.turbulence(chain, x0, y, world, &mut turbulence);
+        }
         for i in 0..i64::from(w) {
-            let (x, y) = (x0 + i, y0 + j);
+            let x = x0 + i;
             let (sx, sy) = match &warp {
-                Some((plan, chain)) => plan.source(chain, x, y, world.as_ref()),
+                Some((plan, chain)) => {
+                    let at = plan.source(chain, x, y, &turbulence);
+                    for t in &mut turbulence {
+                        t.s.turn();
+                        t.t.turn();
+                    }
+                    at
+                }
                 None => (x + i64::from(state.scroll.0), y + i64::from(state.scroll.1)),
             };
             let c = level.texel_wrapped(sx, sy);
@@ -531,6 +607,23 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// A row of turns stays on the exact sines: 256 texels, at angles and
+    /// steps as large as the maps' (a world position of tens of thousands
+    /// of units over 1024, a texel of up to 16 units).
+    #[test]
+    fn turns_follow_the_exact_sine_along_a_row() {
+        let mut worst = 0.0f64;
+        for (a, step) in [(0.0, 0.01), (1.0e2, 0.1), (-3.0e2, 0.098), (7.0, -1e-4)] {
+            let mut t = Turning::new(a, step);
+            for k in 0..256 {
+                let exact = (a + f64::from(k) * step).sin();
+                worst = worst.max((t.sin - exact).abs());
+                t.turn();
+            }
+        }
+        assert!(worst < 1e-12, "{worst}");
     }
 
     #[test]
