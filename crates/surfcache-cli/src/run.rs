@@ -708,13 +708,14 @@ fn print_table(out: &mut impl Write, summary: &RunSummary, dir: &Path) -> std::i
     if s.moving_per_frame.max > 0 || s.misses_changed > 0 {
         writeln!(
             out,
-            "changing surfaces  {} misses rebuilt because they changed, {} new; pieces changing/frame median {}, max {} (lit by the carried light: median {}, max {})",
+            "changing surfaces  {} misses rebuilt because they changed, {} new; pieces changing/frame median {}, max {} (lit by the carried light: median {}, max {}; {} drawn lit from an earlier place while they waited)",
             s.misses_changed,
             s.misses_new,
             s.moving_per_frame.p50,
             s.moving_per_frame.max,
             s.lit_per_frame.p50,
-            s.lit_per_frame.max
+            s.lit_per_frame.max,
+            s.stale
         )?;
     }
     writeln!(

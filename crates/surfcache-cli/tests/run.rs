@@ -397,6 +397,8 @@ fn the_carried_light_reaches_the_summary_and_the_trace_replays_to_runs_counts() 
     let (changed, new) = (field(&run, "misses_changed"), field(&run, "misses_new"));
     assert!(changed > 0, "lit surfaces are rebuilt: {run}");
     assert_eq!(changed + new, field(&run, "misses"));
+    // No build budget: no lit surface waits, none is drawn from an earlier place.
+    assert_eq!(field(&run, "stale"), 0);
     // The lit surfaces' keys are ordinary requests of the trace.
     assert_trace_replays_to(&dir, &common, &["--cache-mb", "1"], &run);
     // Without the light, nothing of the built-in scene changes.

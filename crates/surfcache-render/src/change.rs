@@ -325,7 +325,7 @@ impl PlacedLight {
         }
         let reach = STALE_REACH * self.light.tolerance();
         let slack = reach - cell.position().distance(self.eye);
-        if !(slack >= 0.0) {
+        if slack.is_nan() || slack < 0.0 {
             return None;
         }
         // Frames until the camera, going on as it went, is out of reach;
