@@ -73,7 +73,10 @@
 //! is looked up at its exact level first, and the misses are then built in
 //! the order and within the budget of [`crate::budget`]; the others are
 //! drawn from a coarser level (cached, or a stand-in blended now) and built
-//! in a later frame. The requests are then no longer the replay loop's
+//! in a later frame. A lit miss whose version lit from an earlier place of
+//! the dynamic light is cached is instead drawn from that version at its
+//! exact level, and rebuilt at a rate of its own ([`crate::change`], "While
+//! a lit surface waits"). The requests are then no longer the replay loop's
 //! (a deferred miss is looked up and not placed).
 
 use rayon::prelude::*;
@@ -492,8 +495,10 @@ impl Requests<'_> {
     /// finest coarser level cached, or from a stand-in blended
     /// [`STAND_IN_LEVELS`] coarser. With a `deadline`, the budget rises
     /// where the misses waiting need it ([`FrameBudget::with_deadline`]).
-    /// Decides every wanted surface `w` into `decisions[w.at]` and returns
-    /// the frame's budget.
+    /// The lit misses with a version lit from an earlier place of the light
+    /// are decided apart, first ([`Requests::refresh`]). Decides every
+    /// wanted surface `w` into `decisions[w.at]` and returns the frame's
+    /// budget, the two together.
     pub fn within_budget(
         &mut self,
         wanted: &[Wanted<'_>],
