@@ -563,7 +563,7 @@ impl Requests<'_> {
                 spend.defer(&m, self.out.blended() - before);
             }
         }
-        spend.budget() + refreshed
+        spend.budget().saturating_add(refreshed)
     }
 
     /// The lit misses that a version lit from an earlier place may stand
