@@ -78,6 +78,13 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             st.used_texels += s.area();
             st.waste_texels += u64::from(p.height - s.height) * u64::from(s.width);
         }
+        let texels: u64 = p.entries.iter().map(Entry::area).sum();
+        if p.texels != texels {
+            return Err(format!(
+                "page {pi} records {} texels of surfaces but holds {texels}",
+                p.texels
+            ));
+        }
         let gap = widest_gap(&p.entries, self.width);
         if p.max_gap != gap {
             return Err(format!(
@@ -165,13 +172,15 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     fn check_classes(&self, recount: &[Stats]) -> Result<(), String> {
         for (ci, c) in self.classes.iter().enumerate() {
             if !c.gaps.bits_agree() {
-                return Err(format!("class {ci}: a gap bucket's bit disagrees"));
+                return Err(format!(
+                    "class {ci}: a gap bucket's bit (or a node of the gap tree) disagrees"
+                ));
             }
-            for (g, page, _) in c.gaps.bucketed() {
+            for (g, page) in c.gaps.indexed() {
                 let p = &self.pages[page.index()];
                 if !p.alive || p.class.index() != ci || p.max_gap != g {
                     return Err(format!(
-                        "class {ci} gap bucket {g} holds page {}",
+                        "class {ci}'s gap index holds page {} with gap {g}",
                         page.index()
                     ));
                 }

@@ -188,7 +188,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 texels[i] = if p.last > self.frame_start {
                     IN_USE
                 } else {
-                    p.entries.iter().map(|e| e.area()).sum()
+                    p.texels
                 };
             }
             texels[i]
@@ -254,15 +254,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         if !self.free_rows.any_at_least_except(tallest, w.slab) {
             return false;
         }
-        room.clear();
-        room.extend(
-            self.slabs
-                .iter()
-                .enumerate()
-                .filter(|&(i, s)| i != w.slab.index() && s.max_free > 0)
-                .map(|(_, s)| s.max_free),
-        );
-        room.sort_unstable();
+        self.free_rows.runs_except(w.slab, room);
         heights.clear();
         heights.extend(
             pages

@@ -310,32 +310,63 @@ pub(crate) enum Victim {
 
 impl<K: Hash + Eq + Clone> Packer<K> {
     /// The best run for a surface `width` wide among the candidate pages of
-    /// `class`, and its newest member's stamp.
+    /// `class`, and its newest member's stamp; no search where the class's
+    /// memo of refusals (`run_refused`) already says there is none.
     pub(crate) fn find_run(&mut self, class: ClassId, width: u16) -> Option<(PageId, Run, u64)> {
+        let c = &self.classes[class.index()];
+        let (frame, version, narrowest) = c.run_refused;
+        let current = frame == self.frame && version == c.version;
+        if current && width >= narrowest {
+            // Debug builds search anyway: the memo must repeat the search's
+            // answer (and a search that finds nothing changes nothing).
+            debug_assert!(
+                self.search_run(class, width).is_none(),
+                "class {} refused a run {narrowest} wide, yet has one {width} wide",
+                class.index()
+            );
+            return None;
+        }
+        let found = self.search_run(class, width);
+        if found.is_none() {
+            let narrowest = if current { narrowest.min(width) } else { width };
+            let c = &mut self.classes[class.index()];
+            c.run_refused = (self.frame, c.version, narrowest);
+        }
+        found
+    }
+
+    /// [`Packer::find_run`]'s search.
+    fn search_run(&mut self, class: ClassId, width: u16) -> Option<(PageId, Run, u64)> {
         let mut candidates = std::mem::take(&mut self.scratch.candidates);
         candidates.clear();
         let list = self.classes[class.index()].pages;
         let take = self.candidate_pages();
-        candidates.extend(list.iter(&self.links, Order::Class).take(take));
+        // Each candidate with the bound of its oldest stamp; a page whose
+        // bound is younger than the frame's start holds nothing old enough
+        // to be evicted, and is left out at once.
+        for page in list.iter(&self.links, Order::Class).take(take) {
+            let oldest = self.pages[page.index()].oldest;
+            if oldest <= self.frame_start {
+                candidates.push((oldest, page));
+            }
+        }
         if self.policy == Policy::Newest {
             // Oldest first: the first pages read hold the oldest runs, and
             // the bound they set skips the rest unread. The choice is the
             // same in any order (stamps are unique, and a tie of equal runs
             // goes to the lower page).
-            let pages = &self.pages;
-            candidates.sort_unstable_by_key(|p| (pages[p.index()].oldest, p.index()));
+            candidates.sort_unstable();
         }
         let mut best: Option<(PageId, Run)> = None;
         let mut queue = std::mem::take(&mut self.scratch.queue);
         let mut items = std::mem::take(&mut self.scratch.items);
-        for &page in &candidates {
-            // Nothing in the page is old enough to be evicted or to win.
-            let oldest = self.pages[page.index()].oldest;
+        for &(oldest, page) in &candidates {
+            // Nothing in the page is old enough to win.
             let bound = match (self.policy, best) {
                 (Policy::Newest, Some((_, b))) => b.cost as u64,
                 _ => u64::MAX,
             };
-            if oldest > self.frame_start || oldest >= bound {
+            if oldest >= bound {
                 continue;
             }
             surfaces_of(&self.pages[page.index()].entries, &mut items);
@@ -378,8 +409,33 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     /// The best run of pages at least `rows` tall in the slabs of the pages
     /// touched least recently, by the newest stamp it holds, which must be
-    /// below `bound`.
+    /// below `bound`; without a bound (`u64::MAX`), no search where the memo
+    /// of refusals (`rows_refused`) already says there is none.
     pub(crate) fn find_rows(&mut self, rows: u32, bound: u64) -> Option<(SlabId, Run)> {
+        if bound != u64::MAX {
+            return self.search_rows(rows, bound);
+        }
+        let (frame, version, lowest) = self.rows_refused;
+        let current = frame == self.frame && version == self.rows_version;
+        if current && rows >= lowest {
+            // Debug builds search anyway: the memo must repeat the search's
+            // answer (and a search that finds nothing changes nothing).
+            debug_assert!(
+                self.search_rows(rows, bound).is_none(),
+                "the rows search refused {lowest} rows, yet finds {rows}"
+            );
+            return None;
+        }
+        let found = self.search_rows(rows, bound);
+        if found.is_none() {
+            let lowest = if current { lowest.min(rows) } else { rows };
+            self.rows_refused = (self.frame, self.rows_version, lowest);
+        }
+        found
+    }
+
+    /// [`Packer::find_rows`]'s search.
+    fn search_rows(&mut self, rows: u32, bound: u64) -> Option<(SlabId, Run)> {
         let take = self.candidate_slabs();
         // The slabs of the oldest pages that could be in a winning run (a
         // page as young as `bound` cannot), from a bounded walk of the order.

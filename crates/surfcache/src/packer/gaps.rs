@@ -6,32 +6,41 @@
 //!
 //! - buckets of pages by widest gap, with a bit set of the non-empty
 //!   buckets, so the page whose widest gap is the narrowest that still fits
-//!   is found in O(W/64) ([`GapChoice::Smallest`]);
+//!   is found in O(W/64) ([`GapChoice::Smallest`]); or
 //! - a max-tree over page ids of the widest gaps, so the lowest page id with
-//!   a gap that fits is found in O(log pages) ([`GapChoice::First`]).
+//!   a gap that fits is found in O(log pages) ([`GapChoice::First`], the
+//!   default).
 //!
-//! Invariant: a page with a widest gap `g > 0` is in bucket `g` at its
-//! `bucket_pos`, and the tree holds `g` at its id (0 for a page with no gap,
-//! and for ids of other classes or of no page).
+//! Each class keeps only the kind its choice reads. Invariant: under
+//! buckets, a page with a widest gap `g > 0` is in bucket `g` at its
+//! `bucket_pos`; under the tree, the tree holds `g` at its id (0 for a page
+//! with no gap, and for ids of other classes or of no page).
 
 use super::ids::PageId;
 use super::{Entry, Page};
 use crate::config::GapChoice;
 
-/// The gap index of one class (see the module documentation).
-pub(crate) struct GapIndex {
-    buckets: Vec<Vec<PageId>>,
-    bits: Vec<u64>,
-    tree: MaxTree,
+/// The gap index of one class (see the module documentation): one of two
+/// kinds, as the cache's [`GapChoice`] reads it.
+pub(crate) enum GapIndex {
+    /// [`GapChoice::Smallest`]: pages by widest gap, and a bit per
+    /// non-empty bucket.
+    Buckets {
+        buckets: Vec<Vec<PageId>>,
+        bits: Vec<u64>,
+    },
+    /// [`GapChoice::First`]: the widest gap of every page id.
+    Tree(MaxTree),
 }
 
 impl GapIndex {
-    pub(crate) fn new(page_width: u16) -> Self {
-        let words = (usize::from(page_width) + 1).div_ceil(64);
-        GapIndex {
-            buckets: vec![Vec::new(); usize::from(page_width) + 1],
-            bits: vec![0; words],
-            tree: MaxTree::new(0),
+    pub(crate) fn new(page_width: u16, choice: GapChoice) -> Self {
+        match choice {
+            GapChoice::Smallest => GapIndex::Buckets {
+                buckets: vec![Vec::new(); usize::from(page_width) + 1],
+                bits: vec![0; (usize::from(page_width) + 1).div_ceil(64)],
+            },
+            GapChoice::First => GapIndex::Tree(MaxTree::new(0)),
         }
     }
 
@@ -40,58 +49,81 @@ impl GapIndex {
         if old == new {
             return;
         }
-        if old > 0 {
-            let pos = pages[page.index()].bucket_pos as usize;
-            let bucket = &mut self.buckets[usize::from(old)];
-            bucket.swap_remove(pos);
-            if let Some(&moved) = bucket.get(pos) {
-                pages[moved.index()].bucket_pos = pos as u32;
+        match self {
+            GapIndex::Buckets { buckets, bits } => {
+                if old > 0 {
+                    let pos = pages[page.index()].bucket_pos as usize;
+                    let bucket = &mut buckets[usize::from(old)];
+                    bucket.swap_remove(pos);
+                    if let Some(&moved) = bucket.get(pos) {
+                        pages[moved.index()].bucket_pos = pos as u32;
+                    }
+                    if bucket.is_empty() {
+                        clear_bit(bits, usize::from(old));
+                    }
+                }
+                if new > 0 {
+                    let bucket = &mut buckets[usize::from(new)];
+                    pages[page.index()].bucket_pos = bucket.len() as u32;
+                    bucket.push(page);
+                    set_bit(bits, usize::from(new));
+                }
             }
-            if bucket.is_empty() {
-                clear_bit(&mut self.bits, usize::from(old));
-            }
+            GapIndex::Tree(tree) => tree.set(page.index(), new),
         }
-        if new > 0 {
-            let bucket = &mut self.buckets[usize::from(new)];
-            pages[page.index()].bucket_pos = bucket.len() as u32;
-            bucket.push(page);
-            set_bit(&mut self.bits, usize::from(new));
-        }
-        self.tree.set(page.index(), new);
         pages[page.index()].max_gap = new;
     }
 
-    /// A page with a gap at least `width` wide, as `choice` says.
-    pub(crate) fn find(&self, choice: GapChoice, width: u16) -> Option<PageId> {
-        match choice {
-            GapChoice::Smallest => {
-                let bucket = lowest_bit_at_least(&self.bits, usize::from(width))?;
-                self.buckets[bucket].last().copied()
+    /// A page with a gap at least `width` wide: under [`GapChoice::First`]
+    /// the lowest page id, else one whose widest gap is the narrowest that
+    /// fits.
+    pub(crate) fn find(&self, width: u16) -> Option<PageId> {
+        match self {
+            GapIndex::Buckets { buckets, bits } => {
+                let bucket = lowest_bit_at_least(bits, usize::from(width))?;
+                buckets[bucket].last().copied()
             }
-            GapChoice::First => self.tree.leftmost_at_least(width).map(PageId::new),
+            GapIndex::Tree(tree) => tree.leftmost_at_least(width).map(PageId::new),
         }
     }
 
     /// Whether `page` is where the index says its widest gap `gap` is.
     pub(crate) fn holds(&self, page: PageId, bucket_pos: u32, gap: u16) -> bool {
-        (gap == 0 || self.buckets[usize::from(gap)].get(bucket_pos as usize) == Some(&page))
-            && self.tree.get(page.index()) == gap
+        match self {
+            GapIndex::Buckets { buckets, .. } => {
+                gap == 0 || buckets[usize::from(gap)].get(bucket_pos as usize) == Some(&page)
+            }
+            GapIndex::Tree(tree) => tree.get(page.index()) == gap,
+        }
     }
 
-    /// Pages in the buckets: for the checker.
-    pub(crate) fn bucketed(&self) -> impl Iterator<Item = (u16, PageId, bool)> + '_ {
-        self.buckets.iter().enumerate().flat_map(move |(g, b)| {
-            let bit = self.bits[g / 64] >> (g % 64) & 1 == 1;
-            b.iter().map(move |&p| (g as u16, p, bit))
-        })
+    /// Every page the index holds with a gap, and that gap: for the
+    /// checker.
+    pub(crate) fn indexed(&self) -> Vec<(u16, PageId)> {
+        match self {
+            GapIndex::Buckets { buckets, .. } => buckets
+                .iter()
+                .enumerate()
+                .flat_map(|(g, b)| b.iter().map(move |&p| (g as u16, p)))
+                .collect(),
+            GapIndex::Tree(tree) => (0..tree.size)
+                .filter(|&i| tree.get(i) > 0)
+                .map(|i| (tree.get(i), PageId::new(i)))
+                .collect(),
+        }
     }
 
-    /// Whether the bit of every empty bucket is clear.
+    /// Whether the bit of every empty bucket is clear (and the tree's
+    /// inner nodes are the maxima of their children).
     pub(crate) fn bits_agree(&self) -> bool {
-        self.buckets
-            .iter()
-            .enumerate()
-            .all(|(g, b)| (self.bits[g / 64] >> (g % 64) & 1 == 1) != b.is_empty())
+        match self {
+            GapIndex::Buckets { buckets, bits } => buckets
+                .iter()
+                .enumerate()
+                .all(|(g, b)| (bits[g / 64] >> (g % 64) & 1 == 1) != b.is_empty()),
+            GapIndex::Tree(tree) => (1..tree.size)
+                .all(|n| tree.nodes[n] == tree.nodes[2 * n].max(tree.nodes[2 * n + 1])),
+        }
     }
 }
 
@@ -225,7 +257,11 @@ impl MaxTree {
         self.nodes[n] = v;
         while n > 1 {
             n /= 2;
-            self.nodes[n] = self.nodes[2 * n].max(self.nodes[2 * n + 1]);
+            let max = self.nodes[2 * n].max(self.nodes[2 * n + 1]);
+            if self.nodes[n] == max {
+                break; // and so every node above
+            }
+            self.nodes[n] = max;
         }
     }
 

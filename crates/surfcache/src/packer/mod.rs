@@ -191,6 +191,8 @@ pub(crate) struct Page {
     class: ClassId,
     slab: SlabId,
     entries: Vec<Entry>,
+    /// Texels of its surfaces as stored (what moving the page copies).
+    texels: u64,
     max_gap: u16,
     bucket_pos: u32,
     /// The newest stamp of its surfaces (an upper bound once the newest is
@@ -220,14 +222,25 @@ struct Class {
     pages: PageList,
     gaps: GapIndex,
     stats: Stats,
+    /// Counts the changes that can change the run search's answer in this
+    /// class ([`Packer::find_run`]): a page of the class touched (its order),
+    /// its entries changed (a placement, removal, eviction or compaction:
+    /// every one ends in [`Packer::refresh_gap`]), a page carved, released
+    /// or moved. A new frame changes it too, through `run_refused`'s frame.
+    version: u64,
+    /// `(frame, version, width)`: in that frame and version the run search
+    /// found no run `width` wide, so none at least as wide either (every
+    /// step of the search is monotone in the width) until either moves on.
+    run_refused: (u64, u64, u16),
 }
 
 /// The buffers of the searches (kept apart from the cache's state: what
 /// they hold means nothing between two searches).
 #[derive(Default)]
 struct Scratch {
-    /// The class's candidate pages of the run search.
-    candidates: Vec<PageId>,
+    /// The class's candidate pages of the run search, each with the bound
+    /// of its oldest stamp.
+    candidates: Vec<(u64, PageId)>,
     /// The run scan's queue of falling stamps.
     queue: Vec<usize>,
     /// The items of one scan.
@@ -322,6 +335,17 @@ pub(crate) struct Packer<K> {
     /// height found nothing (`u64::MAX`: none): until the epoch moves on,
     /// the search is skipped.
     moves_refused: Vec<u64>,
+    /// Counts the changes that can change the answer of the rows search
+    /// ([`Packer::find_rows`]): a page touched (the order of all pages, and
+    /// its newest stamp becoming young: a hit or placement that only makes
+    /// a page younger that is young already changes nothing the search
+    /// reads), carved, released or moved (the slabs' pages). A new frame
+    /// changes it too, through `rows_refused`'s frame.
+    rows_version: u64,
+    /// `(frame, rows_version, rows)`: in that frame and version the rows
+    /// search without a bound found no run of `rows` rows, so none taller
+    /// either, until either moves on.
+    rows_refused: (u64, u64, u32),
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -338,8 +362,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             .map(|&(height, _)| Class {
                 height,
                 pages: PageList::default(),
-                gaps: GapIndex::new(width),
+                gaps: GapIndex::new(width, config.gap_choice),
                 stats: Stats::default(),
+                version: 0,
+                run_refused: (u64::MAX, 0, u16::MAX),
             })
             .collect();
         let mut class_of_height = vec![ClassId::NONE; usize::from(config.max_height) + 1];
@@ -388,6 +414,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             refused: Vec::new(),
             moves_epoch: 0,
             moves_refused: Vec::new(),
+            rows_version: 0,
+            rows_refused: (u64::MAX, 0, u32::MAX),
         };
         packer.refused = vec![(u64::MAX, u16::MAX); packer.classes.len()];
         packer.moves_refused = vec![u64::MAX; packer.classes.len()];
@@ -586,9 +614,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             // frames, holding other texels), it can change the answer.
             self.moves_epoch += 1;
         }
-        self.classes[class.index()]
-            .pages
-            .move_to_back(&mut self.links, page, Order::Class);
+        self.rows_version += 1;
+        let c = &mut self.classes[class.index()];
+        c.version += 1;
+        c.pages.move_to_back(&mut self.links, page, Order::Class);
         self.all_pages
             .move_to_back(&mut self.links, page, Order::All);
     }
@@ -808,9 +837,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     fn find_gap(&self, class: ClassId, width: u16) -> Option<(PageId, usize, u16)> {
-        let page = self.classes[class.index()]
-            .gaps
-            .find(self.gap_choice, width)?;
+        let page = self.classes[class.index()].gaps.find(width)?;
         let entries = &self.pages[page.index()].entries;
         let (pos, x) = gaps::gap_in(entries, self.width, self.gap_choice, width)?;
         Some((page, pos, x))
@@ -824,7 +851,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let slot = self.pages[page.index()].entries[pos].slot;
             self.evict_slot(slot);
         }
-        self.pages[page.index()].entries.drain(run.first..=run.last);
+        let p = &mut self.pages[page.index()];
+        p.texels -= p.entries[run.first..=run.last]
+            .iter()
+            .map(Entry::area)
+            .sum::<u64>();
+        p.entries.drain(run.first..=run.last);
     }
 
     /// Throws a surface out: its slot, lookup entry and statistics (its
@@ -884,6 +916,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         );
         self.renumber(page, pos + 1);
         let p = &mut self.pages[page.index()];
+        p.texels += u64::from(width) * u64::from(height);
         p.last = now;
         p.oldest = p.oldest.min(now);
         let class = p.class;
@@ -918,7 +951,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.unlink_slot(slot);
         let entries = &mut self.pages[page.index()].entries;
         debug_assert_eq!(entries[pos].slot, slot, "a slot knows its entry");
-        entries.remove(pos);
+        let gone = entries.remove(pos);
+        self.pages[page.index()].texels -= gone.area();
         self.renumber(page, pos);
         self.refresh_gap(page);
         if self.lazy && self.pages[page.index()].entries.is_empty() {
@@ -960,9 +994,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let p = &self.pages[page.index()];
         let new = gaps::widest_gap(&p.entries, self.width);
         let (old, class) = (p.max_gap, p.class);
-        self.classes[class.index()]
-            .gaps
-            .update(&mut self.pages, page, old, new);
+        let c = &mut self.classes[class.index()];
+        c.version += 1;
+        c.gaps.update(&mut self.pages, page, old, new);
     }
 
     fn slot(&self, slot: SlotId) -> &Slot<K> {

@@ -127,6 +127,19 @@ impl FreeRows {
         false
     }
 
+    /// The largest free run of every slab but `except` that has free rows,
+    /// smallest first, into `out` (from the buckets' bits: O(slabs with
+    /// free rows + buckets / 64)).
+    pub(crate) fn runs_except(&self, except: SlabId, out: &mut Vec<u32>) {
+        out.clear();
+        let mut from = 1;
+        while let Some(b) = lowest_bit_at_least(&self.bits, from) {
+            let others = self.buckets[b].iter().filter(|&&s| s != except).count();
+            out.extend(std::iter::repeat_n(b as u32, others));
+            from = b + 1;
+        }
+    }
+
     /// Slabs with free rows, the tallest largest run first (the empty
     /// buckets skipped by their bits).
     pub(crate) fn largest_first(&self) -> impl Iterator<Item = SlabId> + '_ {
@@ -196,6 +209,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             class,
             slab,
             entries: Vec::new(),
+            texels: 0,
             max_gap: 0,
             bucket_pos: 0,
             last: self.access_count,
@@ -218,6 +232,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         };
         self.link_into_slab(slab, id, y);
         let c = &mut self.classes[class.index()];
+        c.version += 1;
         c.pages.push_back(&mut self.links, id, Order::Class);
         self.all_pages.push_back(&mut self.links, id, Order::All);
         c.gaps.update(&mut self.pages, id, 0, self.width);
@@ -238,6 +253,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     /// Puts `page`, starting at row `y`, in `slab`'s list of pages by row.
     pub(crate) fn link_into_slab(&mut self, slab: SlabId, page: PageId, y: u32) {
+        self.rows_version += 1;
         let pages = &self.pages;
         let list = &mut self.slabs[slab.index()].pages;
         let at = list.partition_point(|p| pages[p.index()].y < y);
@@ -246,6 +262,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     /// Takes `page` out of `slab`'s list of pages.
     pub(crate) fn unlink_from_slab(&mut self, slab: SlabId, page: PageId) {
+        self.rows_version += 1;
         let list = &mut self.slabs[slab.index()].pages;
         let at = list
             .iter()
@@ -260,6 +277,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         debug_assert!(p.alive && p.entries.is_empty());
         let (class, slab, height, gap) = (p.class, p.slab, p.height, p.max_gap);
         let c = &mut self.classes[class.index()];
+        c.version += 1;
         c.gaps.update(&mut self.pages, page, gap, 0);
         c.pages.unlink(&mut self.links, page, Order::Class);
         self.all_pages.unlink(&mut self.links, page, Order::All);
@@ -287,6 +305,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             }
             let mut entries = entries;
             entries.clear();
+            self.pages[page.index()].texels = 0;
             // Keep the allocation for the page that reuses this index.
             self.pages[page.index()].entries = entries;
             self.refresh_gap(page);
