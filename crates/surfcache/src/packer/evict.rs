@@ -436,13 +436,14 @@ impl<K: Hash + Eq + Clone> Packer<K> {
 
     /// [`Packer::find_rows`]'s search.
     fn search_rows(&mut self, rows: u32, bound: u64) -> Option<(SlabId, Run)> {
-        let take = self.candidate_slabs();
         // The slabs of the oldest pages that could be in a winning run (a
-        // page as young as `bound` cannot), from a bounded walk of the order.
+        // page as young as `bound` cannot), from a bounded walk of the order;
+        // it ends once every slab of the cache is a candidate.
+        let walk = self.candidate_slabs().saturating_mul(4);
+        let take = self.candidate_slabs().min(self.slabs.len());
         let mut slabs = std::mem::take(&mut self.scratch.slab_candidates);
         slabs.clear();
         self.searches += 1;
-        let walk = take.saturating_mul(4);
         for (i, page) in self.all_pages.iter(&self.links, Order::All).enumerate() {
             if i == walk {
                 break;
