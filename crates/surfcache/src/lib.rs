@@ -89,7 +89,14 @@
 //!
 //! and otherwise [`InsertError::NoRoom`], a *reject*. A class refused in an
 //! epoch (no frame, touch, removal or insertion since) refuses as wide a
-//! surface again without a search. With fixed pages
+//! surface again without a search. Each search keeps such a memo of its own
+//! refusals, cleared only by what can change its answer: the run search of
+//! a class by a change to that class's pages (a touch, a placement or
+//! removal, a page carved or released) or a new frame; the rows search by a
+//! page touched, carved, released or moved, or a new frame; the page-move
+//! search by a change to the free rows or the pinned pages. A repeated
+//! request that cannot be placed (a frame that asks for more than fits)
+//! then costs a few comparisons per search. With fixed pages
 //! ([`CacheConfig::redivide`] off) steps 2, 3 and the rows of 5 do not
 //! exist: the pages are the layout's, for the cache's life, as in the
 //! article.
