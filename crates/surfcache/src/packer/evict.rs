@@ -313,24 +313,22 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     /// `class`, and its newest member's stamp; no search where the class's
     /// memo of refusals (`run_refused`) already says there is none.
     pub(crate) fn find_run(&mut self, class: ClassId, width: u16) -> Option<(PageId, Run, u64)> {
-        let c = &self.classes[class.index()];
-        let (frame, version, narrowest) = c.run_refused;
-        let current = frame == self.frame && version == c.version;
-        if current && width >= narrowest {
-            // Debug builds search anyway: the memo must repeat the search's
-            // answer (and a search that finds nothing changes nothing).
+        let state = (self.frame, self.classes[class.index()].version);
+        if self.classes[class.index()]
+            .run_refused
+            .refuses(state, width)
+        {
+            // Debug builds search anyway ([`memo`](super::memo)).
             debug_assert!(
                 self.search_run(class, width).is_none(),
-                "class {} refused a run {narrowest} wide, yet has one {width} wide",
+                "class {} refused a run, yet has one {width} wide",
                 class.index()
             );
             return None;
         }
         let found = self.search_run(class, width);
         if found.is_none() {
-            let narrowest = if current { narrowest.min(width) } else { width };
-            let c = &mut self.classes[class.index()];
-            c.run_refused = (self.frame, c.version, narrowest);
+            self.classes[class.index()].run_refused.record(state, width);
         }
         found
     }
@@ -415,21 +413,18 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         if bound != u64::MAX {
             return self.search_rows(rows, bound);
         }
-        let (frame, version, lowest) = self.rows_refused;
-        let current = frame == self.frame && version == self.rows_version;
-        if current && rows >= lowest {
-            // Debug builds search anyway: the memo must repeat the search's
-            // answer (and a search that finds nothing changes nothing).
+        let state = (self.frame, self.rows_version);
+        if self.rows_refused.refuses(state, rows) {
+            // Debug builds search anyway ([`memo`](super::memo)).
             debug_assert!(
                 self.search_rows(rows, bound).is_none(),
-                "the rows search refused {lowest} rows, yet finds {rows}"
+                "the rows search refused, yet finds {rows} rows"
             );
             return None;
         }
         let found = self.search_rows(rows, bound);
         if found.is_none() {
-            let lowest = if current { lowest.min(rows) } else { rows };
-            self.rows_refused = (self.frame, self.rows_version, lowest);
+            self.rows_refused.record(state, rows);
         }
         found
     }

@@ -44,6 +44,7 @@ mod compact;
 mod evict;
 mod gaps;
 mod ids;
+mod memo;
 mod order;
 mod slabs;
 mod views;
@@ -60,6 +61,7 @@ use crate::stats::{ClassStats, Stats};
 use evict::Victim;
 use gaps::GapIndex;
 pub(crate) use ids::{ClassId, PageId, SlabId, SlotId};
+use memo::Refusal;
 use order::{Links, Order, PageList};
 use slabs::{FreeRows, SlabState};
 pub(crate) use views::delegate_to_packer;
@@ -228,10 +230,9 @@ struct Class {
     /// every one ends in [`Packer::refresh_gap`]), a page carved, released
     /// or moved. A new frame changes it too, through `run_refused`'s frame.
     version: u64,
-    /// `(frame, version, width)`: in that frame and version the run search
-    /// found no run `width` wide, so none at least as wide either (every
-    /// step of the search is monotone in the width) until either moves on.
-    run_refused: (u64, u64, u16),
+    /// The run search's refusals in this class, in the state `(frame,
+    /// version)`, by width ([`memo`]).
+    run_refused: Refusal<u16>,
 }
 
 /// The buffers of the searches (kept apart from the cache's state: what
@@ -314,12 +315,9 @@ pub(crate) struct Packer<K> {
     /// Counts the changes that can make room: a new frame, a page touched
     /// (the orders the searches walk), a surface removed, an insertion.
     epoch: u64,
-    /// Per class, the narrowest width whose search found no room, and the
-    /// epoch it was refused in: until the epoch moves on, a surface at
-    /// least as wide in that class is refused without a search (room only
-    /// shrinks meanwhile, and every step of the search is monotone in the
-    /// width).
-    refused: Vec<(u64, u16)>,
+    /// Per class, the insertions refused in the state `(epoch, 0)`, by
+    /// width ([`memo`]).
+    refused: Vec<Refusal<u16>>,
     /// Counts the changes that can change the page-move search's answer
     /// ([`Packer::relocate_for`]): a new frame (the pinned pages and the
     /// move budget), a division, release or move (the slabs' pages and free
@@ -331,10 +329,9 @@ pub(crate) struct Packer<K> {
     /// pinned already) or by the page's release; compaction only spends
     /// budget, which can only turn a window down.
     moves_epoch: u64,
-    /// Per class, the `moves_epoch` in which the page-move search for its
-    /// height found nothing (`u64::MAX`: none): until the epoch moves on,
-    /// the search is skipped.
-    moves_refused: Vec<u64>,
+    /// Per class, the page-move search's refusal for its height, in the
+    /// state `(moves_epoch, 0)` ([`memo`]).
+    moves_refused: Vec<Refusal<()>>,
     /// Counts the changes that can change the answer of the rows search
     /// ([`Packer::find_rows`]): a page touched (the order of all pages, and
     /// its newest stamp becoming young: a hit or placement that only makes
@@ -342,10 +339,9 @@ pub(crate) struct Packer<K> {
     /// reads), carved, released or moved (the slabs' pages). A new frame
     /// changes it too, through `rows_refused`'s frame.
     rows_version: u64,
-    /// `(frame, rows_version, rows)`: in that frame and version the rows
-    /// search without a bound found no run of `rows` rows, so none taller
-    /// either, until either moves on.
-    rows_refused: (u64, u64, u32),
+    /// The rows search's refusals without a bound, in the state `(frame,
+    /// rows_version)`, by rows ([`memo`]).
+    rows_refused: Refusal<u32>,
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -365,7 +361,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
                 gaps: GapIndex::new(width, config.gap_choice),
                 stats: Stats::default(),
                 version: 0,
-                run_refused: (u64::MAX, 0, u16::MAX),
+                run_refused: Refusal::none(u16::MAX),
             })
             .collect();
         let mut class_of_height = vec![ClassId::NONE; usize::from(config.max_height) + 1];
@@ -415,10 +411,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             moves_epoch: 0,
             moves_refused: Vec::new(),
             rows_version: 0,
-            rows_refused: (u64::MAX, 0, u32::MAX),
+            rows_refused: Refusal::none(u32::MAX),
         };
-        packer.refused = vec![(u64::MAX, u16::MAX); packer.classes.len()];
-        packer.moves_refused = vec![u64::MAX; packer.classes.len()];
+        packer.refused = vec![Refusal::none(u16::MAX); packer.classes.len()];
+        packer.moves_refused = vec![Refusal::none(()); packer.classes.len()];
         if config.redivide {
             // Slabs as tall as the tallest class, all rows free.
             for _ in 0..plan.budget_rows / slab_rows {
@@ -721,14 +717,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             self.counters.rejects += 1;
             return Err(InsertError::NoRoom);
         }
-        let (epoch, narrowest) = self.refused[first.index()];
-        let known = epoch == self.epoch && w >= narrowest;
-        let spot = if known {
-            // Debug builds search anyway: a refusal the memo repeats must be
-            // one the search would make (and a failed search changes nothing).
+        let state = (self.epoch, 0);
+        let spot = if self.refused[first.index()].refuses(state, w) {
+            // Debug builds search anyway ([`memo`]).
             debug_assert!(
                 self.make_room(first, w).is_none(),
-                "class {} refused {narrowest} wide in this epoch, yet has room for {w}",
+                "class {} refused in this epoch, yet has room for {w}",
                 first.index()
             );
             None
@@ -736,12 +730,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             self.make_room(first, w)
         };
         let Some((page, pos, x)) = spot else {
-            let narrowest = if epoch == self.epoch {
-                narrowest.min(w)
-            } else {
-                w
-            };
-            self.refused[first.index()] = (self.epoch, narrowest);
+            self.refused[first.index()].record(state, w);
             self.counters.rejects += 1;
             self.classes[first.index()].stats.rejects += 1;
             self.after_mutation();
@@ -808,12 +797,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     /// [`Packer::relocate_for`] for the height of `class`, unless it found
-    /// nothing since the last change that can change its answer (see
-    /// `moves_epoch`).
+    /// nothing since the last change that can change its answer ([`memo`]).
     fn relocate_unless_refused(&mut self, class: ClassId, height: u32) -> Option<(SlabId, u32)> {
-        if self.moves_refused[class.index()] == self.moves_epoch {
-            // Debug builds search anyway: the memo must repeat the search's
-            // answer (and a search that finds nothing changes nothing).
+        let state = (self.moves_epoch, 0);
+        if self.moves_refused[class.index()].refuses(state, ()) {
+            // Debug builds search anyway ([`memo`]).
             debug_assert!(
                 self.relocate_for(height).is_none(),
                 "the page-move search refused {height} rows in this epoch, yet finds them"
@@ -822,7 +810,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
         let found = self.relocate_for(height);
         if found.is_none() {
-            self.moves_refused[class.index()] = self.moves_epoch;
+            self.moves_refused[class.index()].record(state, ());
         }
         found
     }
