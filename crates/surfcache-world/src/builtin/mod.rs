@@ -35,7 +35,7 @@ use crate::entities::SpawnPoint;
 use crate::prepare::{self, Affine, Face, PVert};
 use crate::scene::{Piece, Plane, Scene, SceneTexture, TexelRect, TextureId};
 use crate::solid::Solid;
-use layout::{EYE, build, layout, room_centre};
+use layout::{Builder, EYE, build, layout, room_centre};
 
 /// Options of the built-in scene.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -81,12 +81,53 @@ pub fn builtin_scene(options: &BuiltinOptions) -> (Scene, CameraPath) {
     let d = options.density.clamp(0.125, 16.0);
     let l = layout(nx, ny);
     let b = build(&l);
+    let made = pieces_of(&b, d);
+    let lit: Vec<(TexelRect, usize)> = made.iter().map(|m| (m.piece.rect, m.quad)).collect();
+    let illumination = light::illumination(&b, &lit, d);
+    let pieces: Vec<Piece> = made.iter().map(|m| m.piece.clone()).collect();
+    let piece_cells: Vec<usize> = made.iter().map(|m| b.quads[m.quad].cell).collect();
+    let visibility = visibility::visibility(&b, &piece_cells);
+    let (mins, maxs) = crate::load::bounds(&pieces);
+    let spawn_points: Vec<SpawnPoint> = l
+        .tour
+        .iter()
+        .map(|&(i, j)| SpawnPoint {
+            origin: (room_centre(i, j) + Vec3::Z * (EYE - 26.0)).to_array(),
+            angle: 0.0,
+        })
+        .collect();
+    let textures = textures::textures()
+        .into_iter()
+        .map(|(name, texture)| SceneTexture::still(name, texture, true))
+        .collect();
+    (
+        Scene {
+            name: "builtin".into(),
+            textures,
+            pieces,
+            illumination,
+            visibility,
+            spawn_points,
+            waypoints: Vec::new(),
+            sky: None,
+            solid: Solid::default(),
+            mins,
+            maxs,
+        },
+        tour_path(&l.tour),
+    )
+}
 
-    // Pieces, quad by quad.
-    struct Made {
-        piece: Piece,
-        quad: usize,
-    }
+/// A piece of the scene and the quad it was cut from.
+struct Made {
+    piece: Piece,
+    quad: usize,
+}
+
+/// The pieces of every quad at `d` texels a unit, quad by quad (each quad
+/// split as a map's faces are, so that no surface exceeds the cache's
+/// largest).
+fn pieces_of(b: &Builder, d: f32) -> Vec<Made> {
     let mut made: Vec<Made> = Vec::new();
     for (qi, q) in b.quads.iter().enumerate() {
         let (ru, rv) = q.texture_axes();
@@ -133,60 +174,28 @@ pub fn builtin_scene(options: &BuiltinOptions) -> (Scene, CameraPath) {
             });
         }
     }
+    made
+}
 
-    let lit: Vec<(TexelRect, usize)> = made.iter().map(|m| (m.piece.rect, m.quad)).collect();
-    let illumination = light::illumination(&b, &lit, d);
-
-    let pieces: Vec<Piece> = made.iter().map(|m| m.piece.clone()).collect();
-    let piece_cells: Vec<usize> = made.iter().map(|m| b.quads[m.quad].cell).collect();
-    let visibility = visibility::visibility(&b, &piece_cells);
-    let (mins, maxs) = crate::load::bounds(&pieces);
-
-    let spawn_points: Vec<SpawnPoint> = l
-        .tour
-        .iter()
-        .map(|&(i, j)| SpawnPoint {
-            origin: (room_centre(i, j) + Vec3::Z * (EYE - 26.0)).to_array(),
-            angle: 0.0,
-        })
-        .collect();
+/// The camera's loop through the rooms of `tour`, at eye height, through
+/// the middle of each corridor between them.
+fn tour_path(tour: &[(u32, u32)]) -> CameraPath {
     let mut waypoints = Vec::new();
-    for k in 0..l.tour.len() {
-        let a = room_centre(l.tour[k].0, l.tour[k].1) + Vec3::Z * EYE;
-        let n = l.tour[(k + 1) % l.tour.len()];
+    for k in 0..tour.len() {
+        let a = room_centre(tour[k].0, tour[k].1) + Vec3::Z * EYE;
+        let n = tour[(k + 1) % tour.len()];
         let c = room_centre(n.0, n.1) + Vec3::Z * EYE;
         waypoints.push(a);
         // Through the middle of the corridor, so the spline keeps to it.
         waypoints.push(a.lerp(c, 0.35));
         waypoints.push(a.lerp(c, 0.65));
     }
-    let path = CameraPath::through(
+    CameraPath::through(
         &waypoints,
         PathOptions {
             eye_height: 0.0,
             ..PathOptions::default()
         },
     )
-    .expect("the tour has at least four rooms");
-
-    let textures = textures::textures()
-        .into_iter()
-        .map(|(name, texture)| SceneTexture::still(name, texture, true))
-        .collect();
-    (
-        Scene {
-            name: "builtin".into(),
-            textures,
-            pieces,
-            illumination,
-            visibility,
-            spawn_points,
-            waypoints: Vec::new(),
-            sky: None,
-            solid: Solid::default(),
-            mins,
-            maxs,
-        },
-        path,
-    )
+    .expect("the tour has at least four rooms")
 }
