@@ -1104,18 +1104,12 @@ pub(crate) fn surface_pieces(
     density: DensityMode,
     max_density: f64,
 ) -> SurfaceOut {
-    let SurfaceLook {
-        texture,
-        texture_size,
-        light,
-        two_sided,
-    } = look;
     let s = &bsp.surfaces[si];
-    let lm_scale = match light {
+    let lm_scale = match look.light {
         SurfaceLight::Lightmap { size, .. } => size,
         _ => DVec2::splat(LIGHTMAP_SIZE as f64),
     };
-    let (verts, front, tris) = surface_triangles(bsp, s, texture_size, lm_scale);
+    let (verts, front, tris) = surface_triangles(bsp, s, look.texture_size, lm_scale);
     let mut out = SurfaceOut {
         pieces: Vec::new(),
         lights: Vec::new(),
@@ -1128,89 +1122,97 @@ pub(crate) fn surface_pieces(
         warnings: Warnings::default(),
     };
     let shader = &bsp.shaders[s.shader as usize].name;
-    let BuiltFaces {
-        faces,
-        slivers_alone,
-        bad_triangles,
-        remapped_vertices,
-    } = build_faces(&verts, &front, &tris, &mut out.area);
-    if remapped_vertices > 0 {
-        out.warnings.add(Warning::BadTexcoords, || {
-            format!(
-                "surface {si} ({shader}): {remapped_vertices} vertices with texture or light-map coordinates out of range; projected on their plane at 1 texel per unit"
-            )
-        });
-    }
-    for _ in 0..slivers_alone {
-        out.warnings.add(Warning::SliverAlone, || {
-            format!(
-                "surface {si} ({shader}): a sliver triangle fits no neighbour; kept with its own mapping"
-            )
-        });
-    }
-    for _ in 0..bad_triangles {
-        out.warnings.add(Warning::BadGeometry, || {
-            format!("surface {si} ({shader}): a triangle out of range dropped")
-        });
-    }
-    for mut face in faces {
+    let built = build_faces(&verts, &front, &tris, &mut out.area);
+    warn_about_faces(&mut out.warnings, &built, si, shader);
+    for mut face in built.faces {
         if !control_density(&mut face, density, max_density, &mut out.warnings, || {
             format!("surface {si} ({shader})")
         }) {
             out.area.dropped_faces += polygon_area(&face.verts);
             continue;
         }
-        let (u0, v0, u1, v1) = rect_of(&face.verts);
-        out.faces += 1;
-        out.texel_area_before += ((u1 - u0) * (v1 - v0)) as u64;
-        let d = face.map.gu.cross(face.map.gv).length().sqrt() as f32;
-        out.densities.push(d);
-        let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
-        for v in &face.verts {
-            lo = lo.min(v.lm);
-            hi = hi.max(v.lm);
-        }
-        let (lo, hi) = (lo.floor().max(DVec2::ZERO), hi.ceil().min(lm_scale));
-        // One light ratio for the whole face, so that its pieces' samples
-        // lie on one grid (vertex-lit and flat light is linear: the
-        // coarsest).
-        let ratio = if let SurfaceLight::Lightmap { .. } = light {
-            let lookup = LightLookup::new(&face.verts, lo, hi);
-            out.texels_per_luxel
-                .extend(illumination::texels_per_luxel(&lookup));
-            illumination::face_ratio(&lookup)
-        } else {
-            illumination::MAX_FACE_RATIO
-        };
-        let split = split_face(&face);
-        if split.len() > 1 {
-            out.faces_split += 1;
-        }
-        let plane = plane_of(&face);
-        let texel_map = face.map.to_texel_map();
-        for g in split {
-            let verts = drop_repeated(g.verts);
-            let lookup = LightLookup::new(&verts, lo, hi).with_ratio(ratio);
-            out.lights.push(match light {
-                SurfaceLight::Lightmap { key, .. } => PieceLight::Lightmap { key, lookup },
-                SurfaceLight::Missing => PieceLight::Flat { lookup },
-                SurfaceLight::Vertex => PieceLight::Vertex { lookup },
-            });
-            let polygon = positions(&verts);
-            out.area.output += area_of(&polygon);
-            out.pieces.push(Piece {
-                texture: TextureId(texture),
-                polygon,
-                texel_map,
-                rect: g.rect,
-                density: d,
-                plane,
-                two_sided,
-                surface: si as u32,
-            });
-        }
+        face_pieces(&mut out, &face, si, look, lm_scale);
     }
     out
+}
+
+/// The warnings of surface `si`'s faces as [`build_faces`] made them:
+/// coordinates given anew, slivers alone, triangles dropped.
+fn warn_about_faces(warnings: &mut Warnings, built: &BuiltFaces, si: usize, shader: &str) {
+    let remapped = built.remapped_vertices;
+    if remapped > 0 {
+        warnings.add(Warning::BadTexcoords, || {
+            format!(
+                "surface {si} ({shader}): {remapped} vertices with texture or light-map coordinates out of range; projected on their plane at 1 texel per unit"
+            )
+        });
+    }
+    for _ in 0..built.slivers_alone {
+        warnings.add(Warning::SliverAlone, || {
+            format!(
+                "surface {si} ({shader}): a sliver triangle fits no neighbour; kept with its own mapping"
+            )
+        });
+    }
+    for _ in 0..built.bad_triangles {
+        warnings.add(Warning::BadGeometry, || {
+            format!("surface {si} ({shader}): a triangle out of range dropped")
+        });
+    }
+}
+
+/// One face of surface `si` (its density controlled) → its pieces and
+/// their light look-ups in `out`, with the face's counts: steps 3 and 4 of
+/// the module doc. `lm_scale` is the size of the surface's light map.
+fn face_pieces(out: &mut SurfaceOut, face: &Face, si: usize, look: SurfaceLook, lm_scale: DVec2) {
+    let (u0, v0, u1, v1) = rect_of(&face.verts);
+    out.faces += 1;
+    out.texel_area_before += ((u1 - u0) * (v1 - v0)) as u64;
+    let d = face.map.gu.cross(face.map.gv).length().sqrt() as f32;
+    out.densities.push(d);
+    let (mut lo, mut hi) = (DVec2::splat(f64::INFINITY), DVec2::splat(f64::NEG_INFINITY));
+    for v in &face.verts {
+        lo = lo.min(v.lm);
+        hi = hi.max(v.lm);
+    }
+    let (lo, hi) = (lo.floor().max(DVec2::ZERO), hi.ceil().min(lm_scale));
+    // One light ratio for the whole face, so that its pieces' samples lie on
+    // one grid (vertex-lit and flat light is linear: the coarsest).
+    let ratio = if let SurfaceLight::Lightmap { .. } = look.light {
+        let lookup = LightLookup::new(&face.verts, lo, hi);
+        out.texels_per_luxel
+            .extend(illumination::texels_per_luxel(&lookup));
+        illumination::face_ratio(&lookup)
+    } else {
+        illumination::MAX_FACE_RATIO
+    };
+    let split = split_face(face);
+    if split.len() > 1 {
+        out.faces_split += 1;
+    }
+    let plane = plane_of(face);
+    let texel_map = face.map.to_texel_map();
+    for g in split {
+        let verts = drop_repeated(g.verts);
+        let lookup = LightLookup::new(&verts, lo, hi).with_ratio(ratio);
+        out.lights.push(match look.light {
+            SurfaceLight::Lightmap { key, .. } => PieceLight::Lightmap { key, lookup },
+            SurfaceLight::Missing => PieceLight::Flat { lookup },
+            SurfaceLight::Vertex => PieceLight::Vertex { lookup },
+        });
+        let polygon = positions(&verts);
+        out.area.output += area_of(&polygon);
+        out.pieces.push(Piece {
+            texture: TextureId(look.texture),
+            polygon,
+            texel_map,
+            rect: g.rect,
+            density: d,
+            plane,
+            two_sided: look.two_sided,
+            surface: si as u32,
+        });
+    }
 }
 
 #[cfg(test)]
