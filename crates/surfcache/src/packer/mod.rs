@@ -44,6 +44,7 @@ mod compact;
 mod evict;
 mod gaps;
 mod ids;
+mod memo;
 mod order;
 mod slabs;
 mod views;
@@ -60,6 +61,7 @@ use crate::stats::{ClassStats, Stats};
 use evict::Victim;
 use gaps::GapIndex;
 pub(crate) use ids::{ClassId, PageId, SlabId, SlotId};
+use memo::Refusal;
 use order::{Links, Order, PageList};
 use slabs::{FreeRows, SlabState};
 pub(crate) use views::delegate_to_packer;
@@ -191,6 +193,8 @@ pub(crate) struct Page {
     class: ClassId,
     slab: SlabId,
     entries: Vec<Entry>,
+    /// Texels of its surfaces as stored (what moving the page copies).
+    texels: u64,
     max_gap: u16,
     bucket_pos: u32,
     /// The newest stamp of its surfaces (an upper bound once the newest is
@@ -220,14 +224,24 @@ struct Class {
     pages: PageList,
     gaps: GapIndex,
     stats: Stats,
+    /// Counts the changes that can change the run search's answer in this
+    /// class ([`Packer::find_run`]): a page of the class touched (its order),
+    /// its entries changed (a placement, removal, eviction or compaction:
+    /// every one ends in [`Packer::refresh_gap`]), a page carved, released
+    /// or moved. A new frame changes it too, through `run_refused`'s frame.
+    version: u64,
+    /// The run search's refusals in this class, in the state `(frame,
+    /// version)`, by width ([`memo`]).
+    run_refused: Refusal<u16>,
 }
 
 /// The buffers of the searches (kept apart from the cache's state: what
 /// they hold means nothing between two searches).
 #[derive(Default)]
 struct Scratch {
-    /// The class's candidate pages of the run search.
-    candidates: Vec<PageId>,
+    /// The class's candidate pages of the run search, each with the bound
+    /// of its oldest stamp.
+    candidates: Vec<(u64, PageId)>,
     /// The run scan's queue of falling stamps.
     queue: Vec<usize>,
     /// The items of one scan.
@@ -301,12 +315,9 @@ pub(crate) struct Packer<K> {
     /// Counts the changes that can make room: a new frame, a page touched
     /// (the orders the searches walk), a surface removed, an insertion.
     epoch: u64,
-    /// Per class, the narrowest width whose search found no room, and the
-    /// epoch it was refused in: until the epoch moves on, a surface at
-    /// least as wide in that class is refused without a search (room only
-    /// shrinks meanwhile, and every step of the search is monotone in the
-    /// width).
-    refused: Vec<(u64, u16)>,
+    /// Per class, the insertions refused in the state `(epoch, 0)`, by
+    /// width ([`memo`]).
+    refused: Vec<Refusal<u16>>,
     /// Counts the changes that can change the page-move search's answer
     /// ([`Packer::relocate_for`]): a new frame (the pinned pages and the
     /// move budget), a division, release or move (the slabs' pages and free
@@ -318,10 +329,19 @@ pub(crate) struct Packer<K> {
     /// pinned already) or by the page's release; compaction only spends
     /// budget, which can only turn a window down.
     moves_epoch: u64,
-    /// Per class, the `moves_epoch` in which the page-move search for its
-    /// height found nothing (`u64::MAX`: none): until the epoch moves on,
-    /// the search is skipped.
-    moves_refused: Vec<u64>,
+    /// Per class, the page-move search's refusal for its height, in the
+    /// state `(moves_epoch, 0)` ([`memo`]).
+    moves_refused: Vec<Refusal<()>>,
+    /// Counts the changes that can change the answer of the rows search
+    /// ([`Packer::find_rows`]): a page touched (the order of all pages, and
+    /// its newest stamp becoming young: a hit or placement that only makes
+    /// a page younger that is young already changes nothing the search
+    /// reads), carved, released or moved (the slabs' pages). A new frame
+    /// changes it too, through `rows_refused`'s frame.
+    rows_version: u64,
+    /// The rows search's refusals without a bound, in the state `(frame,
+    /// rows_version)`, by rows ([`memo`]).
+    rows_refused: Refusal<u32>,
 }
 
 impl<K: Hash + Eq + Clone> Packer<K> {
@@ -338,8 +358,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             .map(|&(height, _)| Class {
                 height,
                 pages: PageList::default(),
-                gaps: GapIndex::new(width),
+                gaps: GapIndex::new(width, config.gap_choice),
                 stats: Stats::default(),
+                version: 0,
+                run_refused: Refusal::none(u16::MAX),
             })
             .collect();
         let mut class_of_height = vec![ClassId::NONE; usize::from(config.max_height) + 1];
@@ -388,9 +410,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             refused: Vec::new(),
             moves_epoch: 0,
             moves_refused: Vec::new(),
+            rows_version: 0,
+            rows_refused: Refusal::none(u32::MAX),
         };
-        packer.refused = vec![(u64::MAX, u16::MAX); packer.classes.len()];
-        packer.moves_refused = vec![u64::MAX; packer.classes.len()];
+        packer.refused = vec![Refusal::none(u16::MAX); packer.classes.len()];
+        packer.moves_refused = vec![Refusal::none(()); packer.classes.len()];
         if config.redivide {
             // Slabs as tall as the tallest class, all rows free.
             for _ in 0..plan.budget_rows / slab_rows {
@@ -586,9 +610,10 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             // frames, holding other texels), it can change the answer.
             self.moves_epoch += 1;
         }
-        self.classes[class.index()]
-            .pages
-            .move_to_back(&mut self.links, page, Order::Class);
+        self.rows_version += 1;
+        let c = &mut self.classes[class.index()];
+        c.version += 1;
+        c.pages.move_to_back(&mut self.links, page, Order::Class);
         self.all_pages
             .move_to_back(&mut self.links, page, Order::All);
     }
@@ -692,14 +717,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             self.counters.rejects += 1;
             return Err(InsertError::NoRoom);
         }
-        let (epoch, narrowest) = self.refused[first.index()];
-        let known = epoch == self.epoch && w >= narrowest;
-        let spot = if known {
-            // Debug builds search anyway: a refusal the memo repeats must be
-            // one the search would make (and a failed search changes nothing).
+        let state = (self.epoch, 0);
+        let spot = if self.refused[first.index()].refuses(state, w) {
+            // Debug builds search anyway ([`memo`]).
             debug_assert!(
                 self.make_room(first, w).is_none(),
-                "class {} refused {narrowest} wide in this epoch, yet has room for {w}",
+                "class {} refused in this epoch, yet has room for {w}",
                 first.index()
             );
             None
@@ -707,12 +730,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             self.make_room(first, w)
         };
         let Some((page, pos, x)) = spot else {
-            let narrowest = if epoch == self.epoch {
-                narrowest.min(w)
-            } else {
-                w
-            };
-            self.refused[first.index()] = (self.epoch, narrowest);
+            self.refused[first.index()].record(state, w);
             self.counters.rejects += 1;
             self.classes[first.index()].stats.rejects += 1;
             self.after_mutation();
@@ -779,12 +797,11 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     /// [`Packer::relocate_for`] for the height of `class`, unless it found
-    /// nothing since the last change that can change its answer (see
-    /// `moves_epoch`).
+    /// nothing since the last change that can change its answer ([`memo`]).
     fn relocate_unless_refused(&mut self, class: ClassId, height: u32) -> Option<(SlabId, u32)> {
-        if self.moves_refused[class.index()] == self.moves_epoch {
-            // Debug builds search anyway: the memo must repeat the search's
-            // answer (and a search that finds nothing changes nothing).
+        let state = (self.moves_epoch, 0);
+        if self.moves_refused[class.index()].refuses(state, ()) {
+            // Debug builds search anyway ([`memo`]).
             debug_assert!(
                 self.relocate_for(height).is_none(),
                 "the page-move search refused {height} rows in this epoch, yet finds them"
@@ -793,7 +810,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         }
         let found = self.relocate_for(height);
         if found.is_none() {
-            self.moves_refused[class.index()] = self.moves_epoch;
+            self.moves_refused[class.index()].record(state, ());
         }
         found
     }
@@ -808,9 +825,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
     }
 
     fn find_gap(&self, class: ClassId, width: u16) -> Option<(PageId, usize, u16)> {
-        let page = self.classes[class.index()]
-            .gaps
-            .find(self.gap_choice, width)?;
+        let page = self.classes[class.index()].gaps.find(width)?;
         let entries = &self.pages[page.index()].entries;
         let (pos, x) = gaps::gap_in(entries, self.width, self.gap_choice, width)?;
         Some((page, pos, x))
@@ -824,7 +839,12 @@ impl<K: Hash + Eq + Clone> Packer<K> {
             let slot = self.pages[page.index()].entries[pos].slot;
             self.evict_slot(slot);
         }
-        self.pages[page.index()].entries.drain(run.first..=run.last);
+        let p = &mut self.pages[page.index()];
+        p.texels -= p.entries[run.first..=run.last]
+            .iter()
+            .map(Entry::area)
+            .sum::<u64>();
+        p.entries.drain(run.first..=run.last);
     }
 
     /// Throws a surface out: its slot, lookup entry and statistics (its
@@ -884,6 +904,7 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         );
         self.renumber(page, pos + 1);
         let p = &mut self.pages[page.index()];
+        p.texels += u64::from(width) * u64::from(height);
         p.last = now;
         p.oldest = p.oldest.min(now);
         let class = p.class;
@@ -918,7 +939,8 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         self.unlink_slot(slot);
         let entries = &mut self.pages[page.index()].entries;
         debug_assert_eq!(entries[pos].slot, slot, "a slot knows its entry");
-        entries.remove(pos);
+        let gone = entries.remove(pos);
+        self.pages[page.index()].texels -= gone.area();
         self.renumber(page, pos);
         self.refresh_gap(page);
         if self.lazy && self.pages[page.index()].entries.is_empty() {
@@ -960,9 +982,9 @@ impl<K: Hash + Eq + Clone> Packer<K> {
         let p = &self.pages[page.index()];
         let new = gaps::widest_gap(&p.entries, self.width);
         let (old, class) = (p.max_gap, p.class);
-        self.classes[class.index()]
-            .gaps
-            .update(&mut self.pages, page, old, new);
+        let c = &mut self.classes[class.index()];
+        c.version += 1;
+        c.gaps.update(&mut self.pages, page, old, new);
     }
 
     fn slot(&self, slot: SlotId) -> &Slot<K> {
