@@ -227,8 +227,10 @@ struct Class {
     /// Counts the changes that can change the run search's answer in this
     /// class ([`Packer::find_run`]): a page of the class touched (its order),
     /// its entries changed (a placement, removal, eviction or compaction:
-    /// every one ends in [`Packer::refresh_gap`]), a page carved, released
-    /// or moved. A new frame changes it too, through `run_refused`'s frame.
+    /// every one ends in [`Packer::refresh_gap`]), a page carved or
+    /// released (a page moved to other rows keeps its entries, and the
+    /// search reads no rows). A new frame changes it too, through
+    /// `run_refused`'s frame.
     version: u64,
     /// The run search's refusals in this class, in the state `(frame,
     /// version)`, by width ([`memo`]).
