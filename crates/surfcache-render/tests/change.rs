@@ -281,7 +281,7 @@ fn within_reach(scene: &Scene, piece: u32, at: Vec3, radius: f32) -> bool {
 #[test]
 fn the_carried_light_brightens_exactly_what_it_reaches_then_they_hit_again() {
     let (scene, _) = builtin();
-    let light = DynamicLight::new([255.0, 200.0, 120.0], 150.0).unwrap();
+    let light = carried_light();
     let mut c = cache();
     let mut r = Renderer::new(scene, RenderOptions::default()).unwrap();
     let (_, still) = frame(&mut r, &mut c, 0.0);
@@ -352,19 +352,28 @@ fn the_carried_light_brightens_exactly_what_it_reaches_then_they_hit_again() {
     assert_eq!((stats.misses, stats.hits), (0, stats.requests));
 }
 
-#[test]
-fn the_carried_light_rebuilds_only_when_moved_past_its_tolerance() {
-    let (scene, _) = builtin();
-    let light = DynamicLight::new([255.0, 200.0, 120.0], 150.0).unwrap();
-    let mut c = cache();
-    let mut r = Renderer::new(
-        scene,
+/// The light the carried-light tests carry.
+fn carried_light() -> DynamicLight {
+    DynamicLight::new([255.0, 200.0, 120.0], 150.0).unwrap()
+}
+
+/// The built-in scene's renderer carrying `light`, with `options` otherwise.
+fn carrying(light: DynamicLight, options: RenderOptions) -> Renderer<'static> {
+    Renderer::new(
+        &builtin().0,
         RenderOptions {
             dlight: Some(light),
-            ..RenderOptions::default()
+            ..options
         },
     )
-    .unwrap();
+    .unwrap()
+}
+
+#[test]
+fn the_carried_light_rebuilds_only_when_moved_past_its_tolerance() {
+    let light = carried_light();
+    let mut c = cache();
+    let mut r = carrying(light, RenderOptions::default());
     let at = |x: f32| {
         let mut p = pose();
         p.position.x += x;
@@ -405,19 +414,16 @@ fn the_carried_light_rebuilds_only_when_moved_past_its_tolerance() {
 /// the camera, and are all rebuilt before it leaves; none is drawn coarser.
 #[test]
 fn a_waiting_lit_surface_is_drawn_lit_from_the_last_place() {
-    let (scene, _) = builtin();
-    let light = DynamicLight::new([255.0, 200.0, 120.0], 150.0).unwrap();
+    let light = carried_light();
     let mut c = cache();
-    let mut r = Renderer::new(
-        scene,
+    let mut r = carrying(
+        light,
         RenderOptions {
-            dlight: Some(light),
             // Every miss but the waiting lit ones built at once.
             build_budget: BuildBudget::Texels(1 << 40),
             ..RenderOptions::default()
         },
-    )
-    .unwrap();
+    );
     let at = |x: f32| {
         let mut p = pose();
         p.position.x += x;
